@@ -1,0 +1,45 @@
+cmake_minimum_required(VERSION 3.25)
+project(telemand VERSION 0.1.0 LANGUAGES C CXX)
+
+set(CMAKE_CXX_STANDARD 20)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+set(CMAKE_POSITION_INDEPENDENT_CODE ON)
+set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+if(NOT CMAKE_BUILD_TYPE)
+  set(CMAKE_BUILD_TYPE RelWithDebInfo)
+endif()
+
+option(TELEMAND_WERROR "Treat warnings as errors (on in CI)" OFF)
+option(TELEMAND_BUILD_TESTS "Build tests and benchmarks" ON)
+
+# Never -march=native: Debian's KDL is built with 16-byte Eigen alignment (see docs/ARCHITECTURE.md).
+add_compile_options(-Wall -Wextra -Wpedantic -Wno-psabi)
+if(TELEMAND_WERROR)
+  add_compile_options(-Werror)
+endif()
+
+include(GNUInstallDirs)
+find_package(PkgConfig REQUIRED)
+find_package(Eigen3 3.3 REQUIRED NO_MODULE)
+find_package(Threads REQUIRED)
+pkg_check_modules(KDL REQUIRED IMPORTED_TARGET orocos-kdl)
+pkg_check_modules(URDFDOM REQUIRED IMPORTED_TARGET urdfdom)
+pkg_check_modules(ODE REQUIRED IMPORTED_TARGET ode)
+pkg_check_modules(YAMLCPP REQUIRED IMPORTED_TARGET yaml-cpp)
+
+# Where plugins are looked up by default: the build tree while developing, the install dir after install.
+set(TELEMAND_PLUGIN_INSTALL_DIR "${CMAKE_INSTALL_FULL_LIBDIR}/telemand/plugins")
+set(TELEMAND_BUILD_PLUGIN_DIR "${CMAKE_BINARY_DIR}/plugins")
+set(TELEMAND_SOURCE_CONFIG_DIR "${CMAKE_SOURCE_DIR}/config")
+
+add_subdirectory(shm)
+add_subdirectory(rt)
+add_subdirectory(plugins)
+add_subdirectory(daemon)
+add_subdirectory(tools)
+
+if(TELEMAND_BUILD_TESTS)
+  enable_testing()
+  add_subdirectory(tests)
+endif()

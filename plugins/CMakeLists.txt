@@ -1,0 +1,9 @@
+# telemand_plugins: the backend ABI header and the host-side loader (dlopen, version check).
+file(GLOB TELEMAND_PLUGINS_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/*.cpp)
+add_library(telemand_plugins STATIC ${TELEMAND_PLUGINS_SOURCES})
+target_include_directories(telemand_plugins PUBLIC $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>)
+target_link_libraries(telemand_plugins PUBLIC ${CMAKE_DL_LIBS})
+
+# Backends are MODULE libraries named libtelemand_<name>.so, all placed in one directory.
+set(CMAKE_LIBRARY_OUTPUT_DIRECTORY ${TELEMAND_BUILD_PLUGIN_DIR})
+add_subdirectory(sim_ode)

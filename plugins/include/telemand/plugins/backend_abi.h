@@ -1,0 +1,176 @@
+/* telemand hardware backend ABI (C, so a backend can be built with any compiler).
+ *
+ * A backend is a shared object exporting
+ *     const tm_backend_api* telemand_backend_entry(void);
+ * The host dlopen()s it, calls the entry point and refuses the plugin unless
+ * api->abi_version == TM_BACKEND_ABI_VERSION and api->struct_size >= sizeof(tm_backend_api).
+ *
+ * Threading: create/destroy/start/stop are called from the host's setup thread. step() is called
+ * either by the lockstep clock (between arm cycles, same thread) or by the host's simulation
+ * thread at 1 kHz (realtime clock). The per-device read/write functions are called by the arm
+ * thread that owns the device, concurrently with step() and with other arms' calls in realtime
+ * mode; a backend must make them lock-free, allocation-free and free of system calls other than
+ * the clock ("realtime context" below). Errors from realtime calls are return codes, never
+ * exceptions (a C++ backend must not let one escape).
+ *
+ * Frames: "root" is the arm's root_link (the side's common frame); "hand" the palm-centre frame
+ * at tip_link + hand offset. Units: SI (m, rad, N, Nm, s), time in ns of the host clock passed
+ * in step()/create (lockstep time or CLOCK_MONOTONIC).
+ */
+#ifndef TELEMAND_PLUGINS_BACKEND_ABI_H
+#define TELEMAND_PLUGINS_BACKEND_ABI_H
+
+#include <stddef.h>
+#include <stdint.h>
+
+#ifdef __cplusplus
+extern "C" {
+#endif
+
+#define TM_BACKEND_ABI_VERSION 1u
+#define TM_MAX_JOINTS 8
+#define TM_GLOVE_JOINTS 20
+#define TM_MAX_HAND_CHANNELS 12
+#define TM_FINGERS 5
+
+typedef enum tm_status {
+  TM_OK = 0,
+  TM_DEGRADED = 1, /* value usable but stale or partially valid; continue */
+  TM_FAULT = 2,    /* device failed; the arm goes to its safe state */
+} tm_status;
+
+typedef enum tm_slot_kind {
+  TM_SLOT_ARM = 0,
+  TM_SLOT_FT_SENSOR = 1,
+  TM_SLOT_HAND = 2,
+  TM_SLOT_GLOVE = 3,
+} tm_slot_kind;
+
+/* Description of one arm handed to the backend at create(). All strings stay valid until
+ * destroy(). */
+typedef struct tm_arm_desc {
+  const char* name;      /* "operator_left", ... */
+  const char* side;      /* "operator" or "avatar" */
+  const char* urdf_path; /* absolute path */
+  const char* root_link; /* common frame of the side */
+  const char* base_link;
+  const char* tip_link;
+  const char* ft_link;   /* F/T sensor frame link (== tip_link when the config names none) */
+  double hand_xyz[3];    /* hand (palm-centre) frame relative to tip_link */
+  double hand_rpy[3];
+  double q_initial_rad[TM_MAX_JOINTS]; /* start configuration */
+  uint32_t n_joints;     /* as found by the host in the URDF chain */
+  uint32_t reserved0;
+} tm_arm_desc;
+
+typedef struct tm_backend_config {
+  uint32_t struct_size;
+  uint32_t arm_count;
+  const tm_arm_desc* arms;
+  const char* backend_yaml;  /* the config file's `backend.options` node as YAML text ("" if none) */
+  const char* config_dir;    /* directory of the config file, to resolve relative paths */
+  const char* scenario_path; /* absolute path of the scenario YAML, or NULL */
+  uint32_t loop_scenario;    /* restart the scenario when it ends */
+  uint32_t reserved0;
+  uint64_t seed;             /* seeds every random source of a simulation */
+} tm_backend_config;
+
+typedef struct tm_arm_state {
+  uint64_t stamp_ns;
+  uint32_t n_joints;
+  uint32_t reserved0;
+  double q_rad[TM_MAX_JOINTS];
+  double dq_rad_s[TM_MAX_JOINTS];
+  double tau_measured_Nm[TM_MAX_JOINTS]; /* link-side joint torque sensors */
+  double tau_ext_Nm[TM_MAX_JOINTS];      /* estimated external joint torque */
+  double F_ext_root[6];                  /* estimated external wrench acting on the arm at the
+                                            hand frame origin, root frame (Franka O_F_ext_hat_K) */
+} tm_arm_state;
+
+/* Joint torque command, gravity excluded: the backend adds gravity compensation for the arm and
+ * its configured end-effector load itself (as Franka's FCI does). */
+typedef struct tm_arm_command {
+  uint64_t stamp_ns;
+  uint32_t n_joints;
+  uint32_t reserved0;
+  double tau_Nm[TM_MAX_JOINTS];
+} tm_arm_command;
+
+typedef struct tm_ft_sample {
+  uint64_t stamp_ns;  /* time of the sensor sample (sensor rate, e.g. 500 Hz) */
+  uint64_t seq;       /* increments per new sensor sample */
+  double F_sensor[6]; /* raw reading in the sensor frame (bias and load included) */
+} tm_ft_sample;
+
+typedef struct tm_hand_state {
+  uint64_t stamp_ns;
+  uint32_t n_channels;
+  uint32_t reserved0;
+  double q_rad[TM_MAX_HAND_CHANNELS];
+  double current_mA[TM_MAX_HAND_CHANNELS];
+} tm_hand_state;
+
+typedef struct tm_hand_command {
+  uint32_t n_channels;
+  uint32_t reserved0;
+  double q_rad[TM_MAX_HAND_CHANNELS];
+} tm_hand_command;
+
+typedef struct tm_glove_state {
+  uint64_t stamp_ns;
+  double q_rad[TM_GLOVE_JOINTS];
+} tm_glove_state;
+
+typedef struct tm_glove_command {
+  double brake[TM_FINGERS]; /* 0..1, blocks flexion only */
+} tm_glove_command;
+
+/* Ground truth a simulation can expose for tests and inspection (optional). */
+typedef struct tm_sim_probe {
+  double F_human_common[6];     /* operator arms: wrench the virtual human applies to the handle */
+  double p_common_target[3];    /* operator arms: scripted human hand position */
+  double quat_common_target[4]; /* (w, x, y, z) */
+  double F_contact_common[6];   /* avatar arms: total true contact wrench on hand + arm links,
+                                   about the hand frame origin, root frame */
+  double F_sensor_true_hand[6]; /* true wrist wrench (no noise/bias/filter), hand frame */
+} tm_sim_probe;
+
+typedef struct tm_backend tm_backend; /* opaque */
+
+typedef struct tm_backend_api {
+  uint32_t abi_version; /* TM_BACKEND_ABI_VERSION */
+  uint32_t struct_size; /* sizeof(tm_backend_api) */
+  const char* name;     /* "sim_ode" */
+  const char* version;  /* backend's own version string */
+
+  /* Setup (non-realtime). create() returns NULL and writes a NUL-terminated message into err on
+   * failure. */
+  tm_backend* (*create)(const tm_backend_config* config, char* err, size_t err_len);
+  void (*destroy)(tm_backend* backend);
+
+  /* Which devices exist for arm index `arm` (order of tm_backend_config.arms). Non-realtime. */
+  int (*has_device)(tm_backend* backend, uint32_t arm, tm_slot_kind kind);
+
+  /* Simulation only (NULL for hardware): advance the world by dt_ns to time now_ns. */
+  tm_status (*step)(tm_backend* backend, uint64_t now_ns, uint64_t dt_ns);
+
+  /* Realtime context, called by the arm's own thread. */
+  tm_status (*read_arm)(tm_backend* backend, uint32_t arm, tm_arm_state* out);
+  tm_status (*write_arm)(tm_backend* backend, uint32_t arm, const tm_arm_command* command);
+  tm_status (*read_ft)(tm_backend* backend, uint32_t arm, tm_ft_sample* out);
+  tm_status (*read_hand)(tm_backend* backend, uint32_t arm, tm_hand_state* out);
+  tm_status (*write_hand)(tm_backend* backend, uint32_t arm, const tm_hand_command* command);
+  tm_status (*read_glove)(tm_backend* backend, uint32_t arm, tm_glove_state* out);
+  tm_status (*write_glove)(tm_backend* backend, uint32_t arm, const tm_glove_command* command);
+  /* Optional (NULL): simulation ground truth. Realtime context. */
+  tm_status (*read_probe)(tm_backend* backend, uint32_t arm, tm_sim_probe* out);
+} tm_backend_api;
+
+typedef const tm_backend_api* (*tm_backend_entry_fn)(void);
+#define TM_BACKEND_ENTRY_SYMBOL "telemand_backend_entry"
+
+#ifdef __cplusplus
+}
+#endif
+
+#endif /* TELEMAND_PLUGINS_BACKEND_ABI_H */

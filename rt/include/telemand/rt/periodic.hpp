@@ -1,0 +1,133 @@
+// Periodic real-time threads, the lockstep clock, and cycle statistics.
+// A cycle callback runs in realtime context: it must be noexcept and allocation-free.
+#pragma once
+
+#include <array>
+#include <atomic>
+#include <cstdint>
+#include <functional>
+#include <memory>
+#include <string>
+#include <thread>
+#include <vector>
+
+namespace telemand::rt {
+
+/// Monotonic clock (CLOCK_MONOTONIC) in ns. The one system call the cycle may make.
+std::uint64_t monotonic_ns() noexcept;
+
+/// Fixed-size log-linear histogram of durations (ns), single writer, lock-free readers.
+/// Buckets: 1 µs wide up to 1 ms, then 8 sub-buckets per power of two up to ~68 s.
+class LatencyHistogram {
+ public:
+  static constexpr int kBuckets = 1024 + 8 * 26;
+  void record(std::uint64_t ns) noexcept;  // realtime context
+  void reset() noexcept;
+  std::uint64_t count() const noexcept;
+  std::uint64_t max_ns() const noexcept;
+  double mean_ns() const noexcept;
+  /// Upper edge of the bucket holding the q-quantile (0 <= q <= 1); 0 when empty.
+  std::uint64_t quantile_ns(double q) const noexcept;
+  /// Bucket bounds, for printing histograms.
+  static std::uint64_t bucket_upper_ns(int bucket) noexcept;
+  std::uint64_t bucket_count(int bucket) const noexcept;
+
+ private:
+  static int bucket_of(std::uint64_t ns) noexcept;
+  std::array<std::atomic<std::uint64_t>, kBuckets> counts_{};
+  std::atomic<std::uint64_t> n_{0}, max_{0}, sum_{0};
+};
+
+struct CycleStats {
+  LatencyHistogram wake_latency;  // actual wake - deadline
+  LatencyHistogram compute;       // callback duration
+  std::atomic<std::uint64_t> cycles{0};
+  std::atomic<std::uint64_t> overruns{0};  // callback end past the next deadline (cycles skipped)
+};
+
+/// What one cycle callback is told.
+struct CycleInfo {
+  std::uint64_t cycle;           // 0, 1, 2, ...
+  std::uint64_t deadline_ns;     // the scheduled time of this cycle (clock of the run)
+  std::uint64_t now_ns;          // when the callback started
+  std::uint64_t wake_latency_ns; // now - deadline (0 in lockstep)
+  std::uint64_t period_ns;
+};
+
+using CycleFn = std::function<void(const CycleInfo&)>;
+
+struct RtConfig {
+  int priority = 80;            // SCHED_FIFO priority 1..99
+  int cpu = -1;                 // CPU to pin to, -1: no affinity
+  std::uint64_t period_ns = 1'000'000;
+  std::uint64_t phase_ns = 0;   // offset of this thread's deadlines within the period
+  bool lock_memory = true;      // mlockall(MCL_CURRENT | MCL_FUTURE)
+  std::size_t prefault_stack_bytes = 256 * 1024;
+  bool require_rt = false;      // true: fail when SCHED_FIFO is refused; false: warn once
+};
+
+/// Outcome of the RT set-up of one thread; the policy (require_rt) decides enforce vs warn.
+struct RtSetupStatus {
+  bool fifo = false;            // SCHED_FIFO in effect
+  bool affinity = false;
+  bool memory_locked = false;
+  std::string message;          // empty when all requested settings took effect
+};
+
+/// Applies scheduling, affinity and stack pre-faulting to the calling thread. mlockall is
+/// process-wide and done once. Prints one warning per process when RT is refused.
+RtSetupStatus apply_rt_settings(const RtConfig& config) noexcept;
+
+/// One periodic thread: absolute CLOCK_MONOTONIC deadlines (clock_nanosleep TIMER_ABSTIME).
+/// An overrun skips the missed deadlines (no catch-up burst) and counts them.
+class PeriodicThread {
+ public:
+  PeriodicThread() = default;
+  ~PeriodicThread();  // stops and joins
+  PeriodicThread(const PeriodicThread&) = delete;
+  PeriodicThread& operator=(const PeriodicThread&) = delete;
+
+  /// Starts the thread; start_ns is the common epoch (deadline k = start_ns + phase + k*period).
+  /// Returns the RT status seen by the thread once it has applied its settings.
+  RtSetupStatus start(std::string name, const RtConfig& config, std::uint64_t start_ns, CycleFn fn);
+  void request_stop() noexcept;
+  void join();
+  bool running() const noexcept;
+  const CycleStats& stats() const noexcept { return stats_; }
+
+ private:
+  void run(std::string name, RtConfig config, std::uint64_t start_ns);
+  CycleFn fn_;
+  CycleStats stats_;
+  std::atomic<bool> stop_{false};
+  std::atomic<bool> running_{false};
+  std::thread thread_;
+};
+
+/// Lockstep clock for simulation: one thread runs every registered step in registration order,
+/// then advances simulated time by one period. Deterministic: no wall clock influences it.
+class LockstepClock {
+ public:
+  explicit LockstepClock(std::uint64_t period_ns = 1'000'000, std::uint64_t start_ns = 0);
+  /// Registers a step (e.g. "sim", then each arm). Setup only.
+  void add(std::string name, CycleFn fn);
+  /// Runs one period: every step in order with the same cycle time, then time += period.
+  void step() noexcept;
+  /// Runs n periods; speed_factor > 0 paces to that multiple of real time, 0 = as fast as possible.
+  void run(std::uint64_t n_periods, double speed_factor = 0.0,
+           const std::atomic<bool>* stop = nullptr);
+  std::uint64_t now_ns() const noexcept { return now_ns_; }
+  std::uint64_t cycle() const noexcept { return cycle_; }
+  /// Compute time per registered step.
+  const CycleStats& stats(std::size_t index) const noexcept { return *stats_[index]; }
+  std::size_t size() const noexcept { return steps_.size(); }
+
+ private:
+  std::uint64_t period_ns_;
+  std::uint64_t now_ns_;
+  std::uint64_t cycle_ = 0;
+  std::vector<std::pair<std::string, CycleFn>> steps_;
+  std::vector<std::unique_ptr<CycleStats>> stats_;
+};
+
+}  // namespace telemand::rt

@@ -1,0 +1,162 @@
+// Record types carried by the shared-memory rings. These structs ARE the wire/shm layout:
+// plain, trivially copyable, fixed size, little-endian x86-64, no pointers. docs/shm.md
+// documents every field's byte offset; kLayoutFingerprint (fingerprint.hpp) changes
+// whenever any of them changes. Frames and units are in the field names:
+//   *_common : expressed in the common frame (the side's `root_link`, see docs/config.md)
+//   *_hand   : expressed in the hand (palm-centre) frame
+//   p = position (m), quat = unit quaternion (w, x, y, z), F = wrench (Fx Fy Fz N, Tx Ty Tz Nm)
+#pragma once
+
+#include <cstddef>
+#include <cstdint>
+#include <type_traits>
+
+namespace telemand::shm {
+
+inline constexpr std::uint32_t kMaxJoints = 8;         // arms with up to 8 joints (6 or 7 used)
+inline constexpr std::uint32_t kGloveJoints = 20;      // 5 fingers x 4 angles
+inline constexpr std::uint32_t kMaxHandChannels = 12;  // SVH uses 9, SIH 5
+inline constexpr std::uint32_t kFingers = 5;
+
+/// Arm index used in every record; fixed order, also the lockstep order.
+enum class ArmId : std::uint32_t {
+  kOperatorLeft = 0,
+  kOperatorRight = 1,
+  kAvatarLeft = 2,
+  kAvatarRight = 3,
+};
+inline constexpr std::uint32_t kNumArms = 4;
+
+/// Per-arm controller state (state machine of issue 3; the skeleton uses a subset).
+enum class ArmState : std::uint32_t {
+  kIdle = 0,          // not started
+  kInitialising = 1,  // avatar: 3 s fade to a new goal
+  kTracking = 2,      // normal operation
+  kHolding = 3,       // avatar: no command for 100 ms; operator: safe hold on shutdown
+  kStopped = 4,       // safety stop, waiting for acknowledgement
+  kFault = 5,         // backend or numeric fault; torques zero / hold
+};
+
+/// Index of each torque term in ArmSample::tau_terms. Operator: tau_o = alpha∘cmd + beta·feedback
+/// + limit_op + limit_avatar + null + coriolis. Avatar: tau_a = cmd + init + null + coriolis.
+enum TorqueTerm : std::uint32_t {
+  kTermCmd = 0,          // operator: J^T F (before alpha); avatar: impedance toward the goal
+  kTermFeedback = 1,     // operator: tau_f (before beta)
+  kTermLimitOp = 2,      // operator: tau_lo
+  kTermLimitAvatar = 3,  // operator: tau_la
+  kTermNull = 4,         // tau_no / tau_na
+  kTermCoriolis = 5,     // tau_co / tau_ca
+  kTermInit = 6,         // avatar: tau_init
+  kNumTorqueTerms = 7,
+};
+
+/// Operator -> avatar, one ring per side ("cmd.left", "cmd.right"). Written by the operator
+/// arm thread every cycle while it is tracking.
+struct TeleopCommand {
+  std::uint64_t stamp_ns;         // sender's clock (CLOCK_MONOTONIC or lockstep time), ns
+  std::uint64_t seq;              // per-ring sequence, starts at 1
+  std::uint32_t flags;            // bit 0: valid pose; bit 1: hand command valid
+  std::uint32_t reserved0;
+  double p_common_hand[3];        // goal hand position in the common frame, m
+  double quat_common_hand[4];     // goal hand orientation (w, x, y, z)
+  double V_common_hand[6];        // operator hand twist (v m/s, w rad/s), common frame
+  double glove_q_rad[kGloveJoints];  // operator glove joint angles (proximal..distal per finger)
+};
+static_assert(sizeof(TeleopCommand) == 288);
+
+/// Avatar -> operator, one ring per side ("fb.left", "fb.right"). Every cycle.
+struct AvatarFeedback {
+  std::uint64_t stamp_ns;
+  std::uint64_t seq;
+  std::uint32_t state;            // ArmState of the avatar arm
+  std::uint32_t n_joints;         // valid entries of q_avatar_rad
+  double F_hand[6];               // avatar wrist wrench, bias/load corrected, hand frame
+  double F_ext_hand[6];           // arm-estimated external wrench (f_panda), hand frame
+  double q_avatar_rad[kMaxJoints];   // avatar arm joint positions
+  double finger_current_mA[kMaxHandChannels];
+  std::uint32_t n_hand_channels;
+  std::uint32_t reserved0;
+};
+static_assert(sizeof(AvatarFeedback) == 288);
+
+/// Published by every arm thread every cycle ("sample.<arm>").
+struct ArmSample {
+  std::uint64_t stamp_ns;          // cycle time (clock of the run), ns
+  std::uint64_t cycle;             // cycle counter, starts at 0
+  std::uint32_t arm;               // ArmId
+  std::uint32_t state;             // ArmState
+  std::uint32_t n_joints;
+  std::uint32_t flags;             // bit 0: command fresh (avatar) / feedback fresh (operator)
+  double q_rad[kMaxJoints];
+  double dq_rad_s[kMaxJoints];
+  double tau_Nm[kMaxJoints];                          // total commanded torque sent to the arm
+  double tau_terms_Nm[kNumTorqueTerms][kMaxJoints];   // each component, index TorqueTerm
+  double alpha[kMaxJoints];                           // operator tau_cmd scaling (1 on avatar)
+  double beta;                                        // operator feedback scaling (1 on avatar)
+  double d_pos_rad[kMaxJoints];    // distance to the nearer position limit
+  double d_vel_rad_s[kMaxJoints];  // distance to the velocity limit
+  double p_common_hand[3];         // measured hand pose, common frame
+  double quat_common_hand[4];
+  double p_common_goal[3];         // avatar: goal in use (after fade); operator: = measured
+  double quat_common_goal[4];
+  double F_hand[6];                // own wrist wrench, corrected, hand frame
+  double F_feedback_hand[6];       // operator: avatar wrench received; avatar: F_ext_hand
+  std::uint64_t wake_latency_ns;   // this cycle's wake-up latency (0 in lockstep)
+  std::uint64_t compute_ns;        // this cycle's compute time
+  std::uint64_t overruns;          // total so far
+  std::uint64_t reserved0;
+};
+static_assert(sizeof(ArmSample) == 1112);
+
+/// Simulation ground truth per arm ("sim.<arm>"), only published with a simulated backend.
+struct SimProbe {
+  std::uint64_t stamp_ns;
+  std::uint32_t arm;
+  std::uint32_t reserved0;
+  double F_human_common[6];        // operator: wrench the virtual human applies to the handle
+  double p_common_target[3];       // operator: scripted human hand position
+  double quat_common_target[4];
+  double F_contact_common[6];      // avatar: true total contact wrench on the hand, at the hand frame
+  double F_sensor_true_hand[6];    // true wrist wrench before noise/bias/filter, hand frame
+};
+static_assert(sizeof(SimProbe) == 216);
+
+enum class EventSeverity : std::uint32_t { kInfo = 0, kWarning = 1, kError = 2 };
+
+/// Events ("events"): state changes, safety stops, reloads, errors. Multi-writer ring.
+struct Event {
+  std::uint64_t stamp_ns;
+  std::uint32_t arm;         // ArmId, or 0xFFFFFFFF for the daemon
+  std::uint32_t severity;    // EventSeverity
+  std::uint32_t code;        // EventCode (daemon/events.hpp)
+  std::uint32_t from_state;  // ArmState for state changes
+  std::uint32_t to_state;
+  std::uint32_t reserved0;
+  char text[96];             // NUL-terminated, reason in words
+};
+static_assert(sizeof(Event) == 128);
+
+enum class RequestType : std::uint32_t {
+  kNone = 0, kAck = 1, kMode = 2, kReload = 3, kCalibrateFt = 4, kStop = 5,
+};
+
+/// Requests from telemandctl ("requests", in the separate group-writable request segment).
+struct Request {
+  std::uint64_t stamp_ns;
+  std::uint64_t id;          // chosen by the sender (pid << 32 | counter)
+  std::uint32_t type;        // RequestType
+  std::uint32_t arm;         // ArmId or 0xFFFFFFFF
+  std::uint32_t sender_pid;
+  std::uint32_t reserved0;
+  char arg[96];              // NUL-terminated argument (e.g. mode name)
+};
+static_assert(sizeof(Request) == 128);
+
+static_assert(std::is_trivially_copyable_v<TeleopCommand> && std::is_trivially_copyable_v<AvatarFeedback> &&
+              std::is_trivially_copyable_v<ArmSample> && std::is_trivially_copyable_v<SimProbe> &&
+              std::is_trivially_copyable_v<Event> && std::is_trivially_copyable_v<Request>);
+
+const char* arm_name(ArmId id) noexcept;        // "operator_left", ...
+const char* arm_state_name(ArmState s) noexcept;  // "idle", ...
+
+}  // namespace telemand::shm

@@ -1,0 +1,171 @@
+// POSIX shared-memory segment of one daemon instance and the broadcast rings inside it.
+// Byte layout: docs/shm.md. Setup functions throw ShmError (message says what and why);
+// ring publish/read are noexcept, lock-free, allocation-free and make no system call.
+#pragma once
+
+#include <atomic>
+#include <cstddef>
+#include <cstdint>
+#include <cstring>
+#include <stdexcept>
+#include <string>
+#include <string_view>
+#include <vector>
+
+namespace telemand::shm {
+
+inline constexpr char kMagic[8] = {'T', 'E', 'L', 'E', 'M', 'A', 'N', 'D'};
+inline constexpr std::uint32_t kLayoutVersion = 1;
+inline constexpr std::size_t kRingNameLen = 32;  // including NUL
+
+/// 64-bit fingerprint of all record layouts (sizes and field offsets of records.hpp).
+std::uint64_t layout_fingerprint() noexcept;
+/// Fingerprint of one record type (name, size and field offsets), stored per ring.
+template <class T>
+std::uint64_t record_fingerprint() noexcept;
+
+class ShmError : public std::runtime_error {
+ public:
+  enum class Code { kNoDaemon, kBusy, kBadMagic, kVersionMismatch, kFingerprintMismatch, kNoSuchRing, kSystem };
+  ShmError(Code code, const std::string& what) : std::runtime_error(what), code_(code) {}
+  Code code() const noexcept { return code_; }
+
+ private:
+  Code code_;
+};
+
+/// Segment header at offset 0 (see docs/shm.md for the exact layout).
+struct alignas(64) SegmentHeader {
+  char magic[8];
+  std::uint32_t layout_version;
+  std::uint32_t header_size;         // sizeof(SegmentHeader)
+  std::uint64_t layout_fingerprint;
+  std::uint64_t total_size;          // bytes of the whole segment
+  std::int32_t owner_pid;
+  std::uint32_t ring_count;
+  std::uint64_t directory_offset;    // from segment start
+  std::uint64_t start_realtime_ns;   // CLOCK_REALTIME at creation
+  char instance[64];
+  alignas(64) std::atomic<std::uint64_t> heartbeat_ns;  // CLOCK_MONOTONIC of owner, updated >= 10 Hz
+  std::atomic<std::uint32_t> state;  // 0 starting, 1 running, 2 stopping, 3 stopped
+  std::uint32_t reserved0;
+};
+
+struct RingDirectoryEntry {
+  char name[kRingNameLen];
+  std::uint64_t offset;              // of the RingHeader, from segment start
+  std::uint64_t type_fingerprint;
+  std::uint32_t record_size;
+  std::uint32_t capacity;            // power of two
+  std::uint32_t slot_stride;         // bytes per slot
+  std::uint32_t flags;               // bit 0: multi-writer
+};
+
+/// Ring header; slots follow at offset + sizeof(RingHeader).
+struct alignas(64) RingHeader {
+  std::uint32_t record_size;
+  std::uint32_t capacity;
+  std::uint32_t slot_stride;
+  std::uint32_t flags;
+  std::uint64_t type_fingerprint;
+  alignas(64) std::atomic<std::uint64_t> write_index;  // next ticket; own cache line
+};
+
+struct RingSpec {
+  std::string name;
+  std::uint32_t record_size = 0;
+  std::uint32_t capacity = 0;  // rounded up to a power of two
+  std::uint64_t type_fingerprint = 0;
+  bool multi_writer = false;
+  template <class T>
+  static RingSpec of(std::string name, std::uint32_t capacity, bool multi_writer = false) {
+    return RingSpec{std::move(name), sizeof(T), capacity, record_fingerprint<T>(), multi_writer};
+  }
+};
+
+/// Untyped view of one ring inside a mapped segment.
+class RawRing {
+ public:
+  RawRing() = default;
+  RawRing(RingHeader* header, std::byte* slots) noexcept : header_(header), slots_(slots) {}
+  bool valid() const noexcept { return header_ != nullptr; }
+  RingHeader* header() const noexcept { return header_; }
+  std::byte* slots() const noexcept { return slots_; }
+
+ private:
+  RingHeader* header_ = nullptr;
+  std::byte* slots_ = nullptr;
+};
+
+/// A mapped segment. Owner: create(); inspectors: attach() (read-only).
+class Segment {
+ public:
+  /// Creates "/telemand.<instance>" (mode 0640) holding the given rings. Refuses (ShmError kBusy,
+  /// naming the owner pid) while another live process owns it; replaces a dead owner's segment.
+  /// The owner holds an advisory lock on the segment for its whole life.
+  static Segment create(const std::string& instance, const std::vector<RingSpec>& rings,
+                        unsigned mode = 0640);
+  /// Maps an existing segment; checks magic, layout version and fingerprint.
+  static Segment attach(const std::string& instance, bool writable = false);
+  /// "/telemand.<instance>"
+  static std::string object_name(const std::string& instance);
+
+  Segment(Segment&&) noexcept;
+  Segment& operator=(Segment&&) noexcept;
+  Segment(const Segment&) = delete;
+  Segment& operator=(const Segment&) = delete;
+  ~Segment();  // unmaps; the owner also unlinks
+
+  SegmentHeader& header() const noexcept;
+  /// Ring by name; throws ShmError kNoSuchRing. Checks the record fingerprint when given.
+  RawRing ring(std::string_view name, std::uint64_t expected_fingerprint = 0) const;
+  std::vector<RingDirectoryEntry> directory() const;
+  /// True when the owner process is alive (kill(pid, 0)) — for inspectors.
+  bool owner_alive() const noexcept;
+  void heartbeat(std::uint64_t now_ns) noexcept;
+
+ private:
+  Segment() = default;
+  struct Impl;
+  Impl* impl_ = nullptr;
+};
+
+/// Single-writer (or multi-writer: tickets by fetch_add) broadcast ring. The writer never waits.
+template <class T>
+class RingWriter {
+ public:
+  RingWriter() = default;
+  explicit RingWriter(RawRing ring);
+  /// Publishes one record; overwrites the oldest when readers lag. noexcept, no syscall.
+  void publish(const T& record) noexcept;
+  std::uint64_t published() const noexcept;
+
+ private:
+  RawRing ring_;
+};
+
+/// One reader's cursor. Readers never disturb the writer or each other.
+template <class T>
+class RingReader {
+ public:
+  enum class Result { kOk, kEmpty };
+  RingReader() = default;
+  /// Starts at the oldest record still in the ring (from_oldest) or at the next new one.
+  explicit RingReader(RawRing ring, bool from_oldest = false);
+  /// Copies the next record into out. Records overwritten before they were read are skipped and
+  /// counted in lost(). noexcept, no syscall.
+  Result try_read(T& out) noexcept;
+  /// Copies the newest record (skipping, without counting as lost). False when none yet.
+  bool read_latest(T& out) noexcept;
+  std::uint64_t lost() const noexcept { return lost_; }
+  std::uint64_t next_index() const noexcept { return next_; }
+
+ private:
+  RawRing ring_;
+  std::uint64_t next_ = 0;
+  std::uint64_t lost_ = 0;
+};
+
+}  // namespace telemand::shm
+
+#include "telemand/shm/detail/ring_impl.hpp"

@@ -1,0 +1,6 @@
+# Every tests/daemon/test_*.cpp is one GoogleTest executable.
+file(GLOB TELEMAND_TESTS_daemon CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/test_*.cpp)
+foreach(src ${TELEMAND_TESTS_daemon})
+  get_filename_component(stem ${src} NAME_WE)
+  telemand_add_gtest(daemon_${stem} SOURCES ${src} LIBS telemand_daemon_lib LABELS daemon)
+endforeach()
