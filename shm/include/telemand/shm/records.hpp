@@ -121,6 +121,35 @@ struct SimProbe {
 };
 static_assert(sizeof(SimProbe) == 216);
 
+/// Per-arm thread figures inside DaemonStatus.
+struct ArmThreadStatus {
+  std::uint32_t state;          // ArmState
+  std::uint32_t sched_fifo;     // 1: SCHED_FIFO in effect, 0: SCHED_OTHER (or lockstep)
+  std::int32_t priority;
+  std::int32_t cpu;             // -1: no affinity
+  std::uint64_t cycles;
+  std::uint64_t overruns;
+  std::uint64_t wake_p50_ns, wake_p99_ns, wake_max_ns;
+  std::uint64_t compute_p50_ns, compute_p99_ns, compute_max_ns;
+};
+static_assert(sizeof(ArmThreadStatus) == 80);
+
+/// Daemon-wide status ("status"), published about 10 times a second by the daemon.
+struct DaemonStatus {
+  std::uint64_t stamp_ns;
+  std::uint32_t clock_mode;     // 0 realtime, 1 lockstep
+  std::uint32_t role;           // 0 both, 1 operator, 2 avatar
+  std::uint64_t sim_time_ns;    // time of the run's clock since start
+  std::uint64_t wall_time_ns;   // CLOCK_MONOTONIC since start
+  double real_time_factor;      // sim_time / wall_time
+  std::uint32_t arm_mask;       // bit i: arm i runs in this process
+  std::uint32_t reserved0;
+  ArmThreadStatus arms[kNumArms];
+  char config_path[128];
+  char scenario[64];
+};
+static_assert(sizeof(DaemonStatus) == 560);
+
 enum class EventSeverity : std::uint32_t { kInfo = 0, kWarning = 1, kError = 2 };
 
 /// Events ("events"): state changes, safety stops, reloads, errors. Multi-writer ring.
@@ -154,7 +183,8 @@ static_assert(sizeof(Request) == 128);
 
 static_assert(std::is_trivially_copyable_v<TeleopCommand> && std::is_trivially_copyable_v<AvatarFeedback> &&
               std::is_trivially_copyable_v<ArmSample> && std::is_trivially_copyable_v<SimProbe> &&
-              std::is_trivially_copyable_v<Event> && std::is_trivially_copyable_v<Request>);
+              std::is_trivially_copyable_v<Event> && std::is_trivially_copyable_v<Request> &&
+              std::is_trivially_copyable_v<DaemonStatus>);
 
 const char* arm_name(ArmId id) noexcept;        // "operator_left", ...
 const char* arm_state_name(ArmState s) noexcept;  // "idle", ...
