@@ -1,0 +1,81 @@
+// The daemon's configuration (docs/config.md lists every key). load_config() validates all of it
+// and throws ConfigError naming file, line, column and key.
+#pragma once
+
+#include <array>
+#include <cstdint>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "telemand/daemon/yaml_reader.hpp"
+#include "telemand/rt/arm_model.hpp"
+#include "telemand/rt/controllers.hpp"
+#include "telemand/rt/periodic.hpp"
+#include "telemand/shm/records.hpp"
+
+namespace telemand::daemon {
+
+enum class ClockMode { kRealtime, kLockstep };
+enum class Role { kBoth, kOperator, kAvatar };
+
+struct ArmConfig {
+  bool present = false;
+  std::string name;        // "operator_left", ...
+  std::string side;        // "operator" | "avatar"
+  rt::ArmModelSpec model;
+  std::vector<double> q_initial_rad;
+  std::vector<double> q_null_rad;
+  std::vector<double> dtau_max_Nm_s;  // torque-rate limit per joint
+  rt::FtCalibration ft;
+  bool ft_from_urdf = true;           // no ft_calibration in the file: load = links beyond ft_link
+  rt::RtConfig rt;
+};
+
+struct BackendConfig {
+  std::string plugin = "sim_ode";
+  std::vector<std::string> search_path;  // extra plugin directories (absolute)
+  std::string options_yaml;              // backend.options as YAML text
+};
+
+struct DaemonConfig {
+  std::string file;        // absolute path of the config file
+  std::string dir;         // its directory
+  std::string instance = "default";
+  ClockMode clock = ClockMode::kRealtime;
+  Role role = Role::kBoth;
+  double duration_s = 0.0;     // 0: until a signal (realtime) / one scenario length (lockstep, no loop)
+  double speed_factor = 0.0;   // lockstep pacing: 0 as fast as possible
+  std::uint64_t seed = 1;
+  std::string scenario_path;   // absolute, or empty
+  bool loop_scenario = true;
+  std::uint64_t period_ns = 1'000'000;
+  bool require_rt = false;
+  bool lock_memory = true;
+  rt::RtConfig sim_rt;         // the simulation thread in realtime mode
+  BackendConfig backend;
+  std::array<ArmConfig, shm::kNumArms> arms;
+  rt::OperatorParams operator_params;   // shared by both operator arms (limits/ft/null per arm added later)
+  rt::AvatarParams avatar_params;
+  double operator_null_stiffness = 0, operator_null_damping = 0;
+  double avatar_null_stiffness = 0, avatar_null_damping = 0;
+};
+
+/// Command-line overrides applied on top of the file.
+struct Overrides {
+  std::optional<ClockMode> clock;
+  std::optional<double> duration_s;
+  std::optional<std::string> scenario_path;  // as given (relative to the current directory)
+  std::optional<std::string> instance;
+  std::optional<Role> role;
+};
+
+DaemonConfig load_config(const std::string& path, const Overrides& overrides = {});
+
+/// Resolves a path relative to base_dir (absolute paths unchanged).
+std::string resolve_path(const std::string& base_dir, const std::string& path);
+
+const char* clock_name(ClockMode c) noexcept;
+const char* role_name(Role r) noexcept;
+
+}  // namespace telemand::daemon

@@ -1,0 +1,216 @@
+#include "telemand/daemon/config.hpp"
+
+#include <Eigen/Eigenvalues>
+#include <cmath>
+#include <filesystem>
+#include <sstream>
+
+namespace telemand::daemon {
+
+namespace fs = std::filesystem;
+
+std::string resolve_path(const std::string& base_dir, const std::string& path) {
+  if (path.empty()) return path;
+  fs::path p(path);
+  if (p.is_absolute()) return p.lexically_normal().string();
+  return (fs::path(base_dir) / p).lexically_normal().string();
+}
+
+const char* clock_name(ClockMode c) noexcept { return c == ClockMode::kLockstep ? "lockstep" : "realtime"; }
+const char* role_name(Role r) noexcept {
+  switch (r) {
+    case Role::kOperator:
+      return "operator";
+    case Role::kAvatar:
+      return "avatar";
+    default:
+      return "both";
+  }
+}
+
+namespace {
+
+Eigen::Vector3d vec3(const std::vector<double>& v) { return Eigen::Vector3d(v[0], v[1], v[2]); }
+
+rt::Matrix6 matrix6(MapReader& r, const std::string& key, const std::vector<double>& fallback_diag) {
+  std::vector<double> v;
+  if (r.has(key)) {
+    YAML::Node n = r.raw(key);
+    const std::size_t size = n.IsSequence() ? n.size() : 0;
+    if (size != 6 && size != 36) r.fail(key, "a list of 6 (diagonal) or 36 (row-major 6x6) numbers", describe(n));
+    v = r.numbers(key, size);
+  } else {
+    v = fallback_diag;
+  }
+  rt::Matrix6 M = rt::Matrix6::Zero();
+  if (v.size() == 6) {
+    for (int i = 0; i < 6; ++i) M(i, i) = v[static_cast<std::size_t>(i)];
+  } else {
+    for (int i = 0; i < 36; ++i) M(i / 6, i % 6) = v[static_cast<std::size_t>(i)];
+  }
+  if (!M.isApprox(M.transpose(), 1e-12)) r.fail(key, "a symmetric matrix", "an asymmetric one");
+  const Eigen::SelfAdjointEigenSolver<rt::Matrix6> eig(M);
+  if (eig.eigenvalues().minCoeff() <= 0.0) {
+    std::ostringstream o;
+    o << "a matrix with smallest eigenvalue " << eig.eigenvalues().minCoeff();
+    r.fail(key, "a positive-definite matrix", o.str());
+  }
+  return M;
+}
+
+rt::RtConfig read_rt(MapReader r, const rt::RtConfig& defaults) {
+  rt::RtConfig c = defaults;
+  c.priority = static_cast<int>(r.integer("priority", defaults.priority, 1, 99));
+  c.cpu = static_cast<int>(r.integer("cpu", defaults.cpu, -1, 1023));
+  c.phase_ns = static_cast<std::uint64_t>(r.number("phase_us", static_cast<double>(defaults.phase_ns) / 1e3, 0, 1e6) * 1e3);
+  r.finish();
+  return c;
+}
+
+void read_arm(MapReader r, ArmConfig& a, const std::string& config_dir, const DaemonConfig& cfg,
+              std::uint64_t default_phase_ns) {
+  a.present = true;
+  const std::string expected_side = a.name.rfind("operator", 0) == 0 ? "operator" : "avatar";
+  a.side = r.choice("side", {"operator", "avatar"}, expected_side);
+  if (a.side != expected_side) r.fail("side", "\"" + expected_side + "\" for arm " + a.name, "\"" + a.side + "\"");
+  a.model.urdf_path = resolve_path(config_dir, r.string("urdf"));
+  if (!fs::exists(a.model.urdf_path)) r.fail("urdf", "an existing URDF file", "\"" + a.model.urdf_path + "\" (no such file)");
+  a.model.root_link = r.string("root_link");
+  a.model.base_link = r.string("base_link");
+  a.model.tip_link = r.string("tip_link");
+  a.model.ft_link = r.string("ft_link", std::string());
+  a.model.hand_xyz = vec3(r.numbers("hand_xyz", 3, std::vector<double>{0, 0, 0}, -10, 10));
+  a.model.hand_rpy = vec3(r.numbers("hand_rpy", 3, std::vector<double>{0, 0, 0}, -10, 10));
+  a.q_initial_rad = r.numbers("q_initial", 0, std::nullopt, -100, 100);
+  if (a.q_initial_rad.size() > shm::kMaxJoints) r.fail("q_initial", "at most 8 joint values", "more");
+  a.q_null_rad = r.numbers("q_null", 0, a.q_initial_rad, -100, 100);
+  a.dtau_max_Nm_s = r.numbers("dtau_max_Nm_s", 0, std::vector<double>(a.q_initial_rad.size(), 1000.0), 1e-3, 1e6);
+  if (r.has("ft_calibration")) {
+    MapReader f = r.map("ft_calibration");
+    a.ft.bias_force_N = vec3(f.numbers("bias_force_N", 3, std::vector<double>{0, 0, 0}, -1e4, 1e4));
+    a.ft.bias_torque_Nm = vec3(f.numbers("bias_torque_Nm", 3, std::vector<double>{0, 0, 0}, -1e3, 1e3));
+    a.ft.load_mass_kg = f.number("mass_kg", 0.0, 0.0, 100.0);
+    a.ft.load_com_sensor_m = vec3(f.numbers("com_m", 3, std::vector<double>{0, 0, 0}, -2, 2));
+    a.ft_from_urdf = false;
+    f.finish();
+  }
+  rt::RtConfig rt_defaults;
+  rt_defaults.period_ns = cfg.period_ns;
+  rt_defaults.require_rt = cfg.require_rt;
+  rt_defaults.lock_memory = cfg.lock_memory;
+  rt_defaults.phase_ns = default_phase_ns;
+  a.rt = read_rt(r.map("rt"), rt_defaults);
+  r.finish();
+}
+
+}  // namespace
+
+DaemonConfig load_config(const std::string& path, const Overrides& ov) {
+  DaemonConfig cfg;
+  std::error_code ec;
+  cfg.file = fs::absolute(path, ec).lexically_normal().string();
+  cfg.dir = fs::path(cfg.file).parent_path().string();
+  YAML::Node root_node = load_yaml_file(cfg.file);
+  MapReader root(cfg.file, root_node, "");
+
+  cfg.instance = root.string("instance", std::string("default"));
+  cfg.clock = root.choice("clock", {"realtime", "lockstep"}, std::string("realtime")) == "lockstep" ? ClockMode::kLockstep
+                                                                                                  : ClockMode::kRealtime;
+  const std::string role = root.choice("role", {"both", "operator", "avatar"}, std::string("both"));
+  cfg.role = role == "operator" ? Role::kOperator : role == "avatar" ? Role::kAvatar : Role::kBoth;
+  cfg.duration_s = root.number("duration_s", 0.0, 0.0, 1e7);
+  cfg.speed_factor = root.number("speed_factor", 0.0, 0.0, 1e4);
+  cfg.seed = static_cast<std::uint64_t>(root.integer("seed", 1, 0));
+  const std::string scenario = root.string("scenario", std::string());
+  cfg.scenario_path = resolve_path(cfg.dir, scenario);
+  if (!scenario.empty() && !fs::exists(cfg.scenario_path)) {
+    root.fail("scenario", "an existing scenario file", "\"" + cfg.scenario_path + "\" (no such file)");
+  }
+  cfg.loop_scenario = root.boolean("loop_scenario", true);
+
+  {
+    MapReader r = root.map("realtime");
+    cfg.period_ns = static_cast<std::uint64_t>(r.number("period_us", 1000.0, 100.0, 100000.0) * 1e3);
+    cfg.require_rt = r.boolean("require_rt", false);
+    cfg.lock_memory = r.boolean("lock_memory", true);
+    rt::RtConfig sim_defaults;
+    sim_defaults.priority = 85;
+    sim_defaults.period_ns = cfg.period_ns;
+    sim_defaults.require_rt = cfg.require_rt;
+    sim_defaults.lock_memory = cfg.lock_memory;
+    cfg.sim_rt = read_rt(r.map("sim"), sim_defaults);
+    r.finish();
+  }
+  {
+    MapReader r = root.map("backend");
+    cfg.backend.plugin = r.string("plugin", std::string("sim_ode"));
+    for (const auto& p : r.strings("search_path", std::vector<std::string>{})) {
+      cfg.backend.search_path.push_back(resolve_path(cfg.dir, p));
+    }
+    YAML::Node options = r.raw("options");
+    if (options.IsDefined() && !options.IsNull()) {
+      if (!options.IsMap()) r.fail("options", "a map of backend options", describe(options));
+      YAML::Emitter e;
+      e << options;
+      cfg.backend.options_yaml = e.c_str();
+    }
+    r.finish();
+  }
+  {
+    MapReader r = root.map("operator");
+    auto& p = cfg.operator_params;
+    p.feedback_gain = r.number("feedback_gain", 2.0, 0.0, 10.0);
+    p.feedback_timeout_s = r.number("feedback_timeout_ms", 100.0, 1.0, 10000.0) * 1e-3;
+    p.feedback_fade_s = r.number("feedback_fade_s", 0.3, 0.0, 10.0);
+    p.hold_damping_Nms_rad = r.number("hold_damping_Nms_rad", 8.0, 0.0, 1000.0);
+    cfg.operator_null_stiffness = r.number("null_stiffness_Nm_rad", 2.0, 0.0, 1000.0);
+    cfg.operator_null_damping = r.number("null_damping_Nms_rad", 0.5, 0.0, 1000.0);
+    r.finish();
+  }
+  {
+    MapReader r = root.map("avatar");
+    auto& p = cfg.avatar_params;
+    p.stiffness = matrix6(r, "stiffness", {1500, 1500, 1500, 60, 60, 60});
+    p.damping = matrix6(r, "damping", {90, 90, 90, 4, 4, 4});
+    p.velocity_feedforward = r.number("velocity_feedforward", 1.0, 0.0, 1.0);
+    p.command_timeout_s = r.number("command_timeout_ms", 100.0, 1.0, 10000.0) * 1e-3;
+    p.init_duration_s = r.number("init_duration_s", 3.0, 0.0, 60.0);
+    cfg.avatar_null_stiffness = r.number("null_stiffness_Nm_rad", 5.0, 0.0, 1000.0);
+    cfg.avatar_null_damping = r.number("null_damping_Nms_rad", 1.0, 0.0, 1000.0);
+    r.finish();
+  }
+  {
+    MapReader arms = root.map("arms");
+    for (std::uint32_t i = 0; i < shm::kNumArms; ++i) {
+      ArmConfig& a = cfg.arms[i];
+      a.name = shm::arm_name(static_cast<shm::ArmId>(i));
+      // Stagger the four arm threads inside the period (equal-priority threads waking together on
+      // one core run one after another): 200, 400, 600, 800 µs after the simulation step.
+      const std::uint64_t phase = cfg.period_ns * (i + 1) / (shm::kNumArms + 1);
+      if (arms.has(a.name)) read_arm(arms.map(a.name), a, cfg.dir, cfg, phase);
+    }
+    arms.finish();
+  }
+  root.finish();
+
+  if (ov.clock) cfg.clock = *ov.clock;
+  if (ov.duration_s) cfg.duration_s = *ov.duration_s;
+  if (ov.scenario_path) {
+    cfg.scenario_path = fs::absolute(*ov.scenario_path, ec).lexically_normal().string();
+    if (!fs::exists(cfg.scenario_path)) throw ConfigError("--scenario " + *ov.scenario_path + ": no such file");
+  }
+  if (ov.instance) cfg.instance = *ov.instance;
+  if (ov.role) cfg.role = *ov.role;
+
+  for (const auto& a : cfg.arms) {
+    const bool operator_arm = a.name.rfind("operator", 0) == 0;
+    const bool needed = cfg.role == Role::kBoth || (cfg.role == Role::kOperator) == operator_arm;
+    if (needed && !a.present) {
+      throw ConfigError(cfg.file + ": arms." + a.name + ": missing; role '" + role_name(cfg.role) +
+                        "' needs this arm (keys urdf, root_link, base_link, tip_link, q_initial)");
+    }
+  }
+  return cfg;
+}
+
+}  // namespace telemand::daemon

@@ -1,0 +1,85 @@
+// Building blocks shared by the operator and avatar controllers: pose error, wrench correction
+// and frame changes, torque limiting, low-pass filters. All functions here are realtime context:
+// noexcept, allocation-free, no syscalls.
+#pragma once
+
+#include <Eigen/Core>
+#include <Eigen/Geometry>
+#include <cmath>
+
+#include "telemand/rt/arm_model.hpp"
+
+namespace telemand::rt {
+
+/// Orientation error as a rotation vector: the rotation taking R_goal to R_current, in the
+/// frame both are expressed in (angle in [0, pi], well-defined for any pair; near pi the axis is
+/// taken from the symmetric part, so the error never flips sign erratically).
+Eigen::Vector3d rotation_error(const Eigen::Matrix3d& R_current, const Eigen::Matrix3d& R_goal) noexcept;
+
+/// 6D pose error [p_current - p_goal; rotation_error(R_current, R_goal)].
+Vector6 pose_error(const Eigen::Isometry3d& T_current, const Eigen::Isometry3d& T_goal) noexcept;
+
+/// Linear interpolation of position and slerp of orientation, s in [0, 1].
+Eigen::Isometry3d interpolate_pose(const Eigen::Isometry3d& T_from, const Eigen::Isometry3d& T_to,
+                                   double s) noexcept;
+
+/// Wrist F/T calibration (paper, "Force-Torque Sensor Calibration"): bias and attached load.
+struct FtCalibration {
+  Eigen::Vector3d bias_force_N = Eigen::Vector3d::Zero();
+  Eigen::Vector3d bias_torque_Nm = Eigen::Vector3d::Zero();
+  double load_mass_kg = 0.0;
+  Eigen::Vector3d load_com_sensor_m = Eigen::Vector3d::Zero();  // in the sensor frame
+};
+
+/// Removes bias and load from a raw reading (sensor frame) and moves it to the hand frame.
+/// g_sensor: gravity vector in the sensor frame (m/s^2). Result: the external wrench on the tool,
+/// hand frame, torque about the hand-frame origin.
+Vector6 correct_wrench(const Vector6& F_sensor_raw, const FtCalibration& cal, const Eigen::Vector3d& g_sensor,
+                       const Eigen::Isometry3d& T_hand_sensor) noexcept;
+
+/// Re-expresses a wrench given in frame A (torque about A's origin) in frame B, T_B_A = pose of A in B.
+Vector6 transform_wrench(const Vector6& F_A, const Eigen::Isometry3d& T_B_A) noexcept;
+
+/// Per-joint clamp to |tau| <= tau_max and |dtau/dt| <= dtau_max relative to the previous command.
+/// Non-finite entries are replaced by the previous command's value; returns false if any was.
+bool limit_torque(JointVec& tau, const JointVec& tau_prev, const JointVec& tau_max, const JointVec& dtau_max,
+                  double dt_s) noexcept;
+
+/// First-order low-pass (exact discretisation of 1/(tau s + 1)), per element.
+template <int N>
+class LowPass {
+ public:
+  using Vec = Eigen::Matrix<double, N, 1>;
+  void configure(double cutoff_hz, double dt_s) noexcept {
+    const double a = std::exp(-2.0 * M_PI * cutoff_hz * dt_s);
+    alpha_ = 1.0 - a;
+  }
+  void reset(const Vec& value) noexcept {
+    y_ = value;
+    primed_ = true;
+  }
+  const Vec& update(const Vec& x) noexcept {
+    if (!primed_) {
+      reset(x);
+    } else {
+      y_ += alpha_ * (x - y_);
+    }
+    return y_;
+  }
+  const Vec& value() const noexcept { return y_; }
+
+ private:
+  double alpha_ = 1.0;
+  Vec y_ = Vec::Zero();
+  bool primed_ = false;
+};
+
+/// Null-space projection of a joint torque: (I - J^T J^{T#}) tau0, with the damped pseudo-inverse
+/// J^{T#} = (J J^T + lambda^2 I)^-1 J. Keeps tau0 from producing a hand wrench.
+void project_null_space(const Jacobian& J, const JointVec& tau0, double lambda, JointVec& tau_null) noexcept;
+
+/// Damped least-squares solution x of J^T x = tau (x = (J J^T + lambda^2 I)^-1 J tau): the wrench
+/// that best explains a joint torque.
+Vector6 wrench_from_torque(const Jacobian& J, const JointVec& tau, double lambda) noexcept;
+
+}  // namespace telemand::rt
