@@ -12,6 +12,8 @@
 #include <string_view>
 #include <vector>
 
+#include "telemand/shm/records.hpp"
+
 namespace telemand::shm {
 
 inline constexpr char kMagic[8] = {'T', 'E', 'L', 'E', 'M', 'A', 'N', 'D'};
@@ -26,7 +28,10 @@ std::uint64_t record_fingerprint() noexcept;
 
 class ShmError : public std::runtime_error {
  public:
-  enum class Code { kNoDaemon, kBusy, kBadMagic, kVersionMismatch, kFingerprintMismatch, kNoSuchRing, kSystem };
+  enum class Code {
+    kNoDaemon, kBusy, kBadMagic, kVersionMismatch, kFingerprintMismatch, kNoSuchRing, kSystem,
+    kInvalidArgument,  // bad instance name ([A-Za-z0-9_-]{1,48}) or ring spec
+  };
   ShmError(Code code, const std::string& what) : std::runtime_error(what), code_(code) {}
   Code code() const noexcept { return code_; }
 
@@ -50,6 +55,12 @@ struct alignas(64) SegmentHeader {
   std::atomic<std::uint32_t> state;  // 0 starting, 1 running, 2 stopping, 3 stopped
   std::uint32_t reserved0;
 };
+
+/// Values of SegmentHeader::state.
+enum class SegmentState : std::uint32_t { kStarting = 0, kRunning = 1, kStopping = 2, kStopped = 3 };
+
+/// RingDirectoryEntry::flags / RingHeader::flags bits.
+inline constexpr std::uint32_t kRingMultiWriter = 1u << 0;
 
 struct RingDirectoryEntry {
   char name[kRingNameLen];
@@ -124,8 +135,25 @@ class Segment {
   bool owner_alive() const noexcept;
   void heartbeat(std::uint64_t now_ns) noexcept;
 
+  /// Owner: publishes the life-cycle state (header.state). noexcept, no syscall.
+  void set_state(SegmentState state) noexcept;
+  /// Creator: pid of the dead owner whose stale segment create() unlinked and replaced; 0 when
+  /// nothing was replaced, -1 when the stale object had no readable header.
+  int replaced_stale_pid() const noexcept;
+  /// Creator: "replaced stale segment of dead pid N" (empty when nothing was replaced).
+  const std::string& notice() const noexcept;
+  bool is_owner() const noexcept;
+  bool writable() const noexcept;
+  /// Shared-memory object name, e.g. "/telemand.default".
+  const std::string& name() const noexcept;
+  std::size_t size_bytes() const noexcept;
+
  private:
+  friend class RequestChannel;
   Segment() = default;
+  static Segment create_object(const std::string& object, const std::string& instance,
+                               const std::vector<RingSpec>& rings, unsigned mode);
+  static Segment attach_object(const std::string& object, const std::string& instance, bool writable);
   struct Impl;
   Impl* impl_ = nullptr;
 };
@@ -157,6 +185,11 @@ class RingReader {
   Result try_read(T& out) noexcept;
   /// Copies the newest record (skipping, without counting as lost). False when none yet.
   bool read_latest(T& out) noexcept;
+  /// Skips the next record when the writer of its ticket has not completed it although its
+  /// ticket was taken (a writer that died or was stopped mid-publish, or a multi-writer record
+  /// dropped on a slot collision, see docs/shm.md). Counts it as lost. Returns true when skipped.
+  /// Use after the writers are known to be done, or after a timeout. noexcept, no syscall.
+  bool skip_stalled() noexcept;
   std::uint64_t lost() const noexcept { return lost_; }
   std::uint64_t next_index() const noexcept { return next_; }
 
@@ -164,6 +197,48 @@ class RingReader {
   RawRing ring_;
   std::uint64_t next_ = 0;
   std::uint64_t lost_ = 0;
+};
+
+/// The rings the daemon creates in its segment (docs/shm.md "Rings of the daemon"), in order:
+/// cmd.left, cmd.right, fb.left, fb.right, sample.<arm> x4, [sim.<arm> x4], events, status.
+std::vector<RingSpec> daemon_ring_specs(bool with_sim);
+/// "sample.operator_left", ...; "sim.avatar_right", ...; side: "left"/"right" for cmd./fb.
+std::string sample_ring_name(ArmId arm);
+std::string sim_ring_name(ArmId arm);
+inline constexpr const char* kEventsRing = "events";
+inline constexpr const char* kStatusRing = "status";
+inline constexpr const char* kRequestsRing = "requests";
+inline constexpr std::uint32_t kRequestsCapacity = 64;
+
+/// telemandctl -> daemon requests: the separate segment "/telemand.<instance>.req" (mode 0660,
+/// group-writable, while the state segment stays read-only for the group) holding one
+/// multi-writer ring "requests" of Request (capacity 64).
+class RequestChannel {
+ public:
+  /// Daemon side: creates the request segment (same busy/stale rules as Segment::create).
+  static RequestChannel create(const std::string& instance, unsigned mode = 0660);
+  /// telemandctl side: maps the request segment writable; ShmError kNoDaemon when missing.
+  static RequestChannel attach(const std::string& instance);
+  /// "/telemand.<instance>.req"
+  static std::string object_name(const std::string& instance);
+
+  /// Daemon: next request, in send order. Skips (and counts in lost()) a ticket whose sender
+  /// stalled mid-send for longer than stall_timeout_ns. noexcept; clock_gettime only.
+  bool try_pop(Request& out, std::uint64_t stall_timeout_ns = 1'000'000'000) noexcept;
+  /// telemandctl: enqueues a request; false when the daemon has marked the segment stopped.
+  /// Requests are never blocked; if more than 64 are pending the oldest are lost. noexcept.
+  bool send(const Request& request) noexcept;
+  std::uint64_t lost() const noexcept { return reader_.lost(); }
+  Segment& segment() noexcept { return segment_; }
+
+ private:
+  explicit RequestChannel(Segment segment);
+  Segment segment_;
+  RawRing ring_;
+  RingReader<Request> reader_;
+  RingWriter<Request> writer_;
+  std::uint64_t stalled_ticket_ = ~std::uint64_t{0};
+  std::uint64_t stalled_since_ns_ = 0;
 };
 
 }  // namespace telemand::shm

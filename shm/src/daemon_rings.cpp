@@ -1,0 +1,37 @@
+// The ring set of the daemon's segment (docs/shm.md "Rings of the daemon").
+#include "telemand/shm/segment.hpp"
+
+namespace telemand::shm {
+namespace {
+
+constexpr std::uint32_t kCommandCapacity = 256;
+constexpr std::uint32_t kFeedbackCapacity = 256;
+constexpr std::uint32_t kSampleCapacity = 4096;  // 4 s of 1 kHz samples for slow inspectors
+constexpr std::uint32_t kSimCapacity = 1024;
+constexpr std::uint32_t kEventCapacity = 1024;
+constexpr std::uint32_t kStatusCapacity = 64;  // ~6 s at 10 Hz
+
+constexpr ArmId kArms[kNumArms] = {ArmId::kOperatorLeft, ArmId::kOperatorRight, ArmId::kAvatarLeft,
+                                   ArmId::kAvatarRight};
+
+}  // namespace
+
+std::string sample_ring_name(ArmId arm) { return std::string("sample.") + arm_name(arm); }
+std::string sim_ring_name(ArmId arm) { return std::string("sim.") + arm_name(arm); }
+
+std::vector<RingSpec> daemon_ring_specs(bool with_sim) {
+  std::vector<RingSpec> specs;
+  specs.push_back(RingSpec::of<TeleopCommand>("cmd.left", kCommandCapacity));
+  specs.push_back(RingSpec::of<TeleopCommand>("cmd.right", kCommandCapacity));
+  specs.push_back(RingSpec::of<AvatarFeedback>("fb.left", kFeedbackCapacity));
+  specs.push_back(RingSpec::of<AvatarFeedback>("fb.right", kFeedbackCapacity));
+  for (ArmId arm : kArms) specs.push_back(RingSpec::of<ArmSample>(sample_ring_name(arm), kSampleCapacity));
+  if (with_sim) {
+    for (ArmId arm : kArms) specs.push_back(RingSpec::of<SimProbe>(sim_ring_name(arm), kSimCapacity));
+  }
+  specs.push_back(RingSpec::of<Event>(kEventsRing, kEventCapacity, /*multi_writer=*/true));
+  specs.push_back(RingSpec::of<DaemonStatus>(kStatusRing, kStatusCapacity));
+  return specs;
+}
+
+}  // namespace telemand::shm
