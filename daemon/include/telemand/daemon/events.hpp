@@ -1,0 +1,17 @@
+// Codes of the records in the "events" ring (shm::Event::code). docs/shm.md lists them.
+#pragma once
+
+#include <cstdint>
+
+namespace telemand::daemon {
+
+inline constexpr std::uint32_t kEventStateChange = 1;      // arm state machine transition (from/to set)
+inline constexpr std::uint32_t kEventBackendFault = 2;     // backend returned TM_FAULT for the arm or its sensor
+inline constexpr std::uint32_t kEventNonFiniteTorque = 3;  // controller produced NaN/inf; previous torque kept
+inline constexpr std::uint32_t kEventDaemonStart = 10;     // daemon running (text: clock, role, config)
+inline constexpr std::uint32_t kEventDaemonStop = 11;      // shutdown requested (text: reason)
+inline constexpr std::uint32_t kEventRtFallback = 12;      // SCHED_FIFO refused, running SCHED_OTHER
+
+const char* event_code_name(std::uint32_t code) noexcept;
+
+}  // namespace telemand::daemon

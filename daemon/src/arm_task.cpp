@@ -1,0 +1,326 @@
+#include "arm_task.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <cstring>
+#include <string>
+
+#include "telemand/daemon/events.hpp"
+
+namespace telemand::daemon {
+
+namespace {
+
+bool is_left(shm::ArmId id) { return id == shm::ArmId::kOperatorLeft || id == shm::ArmId::kAvatarLeft; }
+
+void copy_text(char* dst, std::size_t cap, const char* src) noexcept {
+  std::size_t i = 0;
+  for (; src[i] != '\0' && i + 1 < cap; ++i) dst[i] = src[i];
+  dst[i] = '\0';
+}
+
+void store_pose(const Eigen::Isometry3d& T, double* p, double* quat) noexcept {
+  const Eigen::Quaterniond q(T.linear());
+  for (int i = 0; i < 3; ++i) p[i] = T.translation()[i];
+  quat[0] = q.w();
+  quat[1] = q.x();
+  quat[2] = q.y();
+  quat[3] = q.z();
+}
+
+Eigen::Isometry3d load_pose(const double* p, const double* quat) noexcept {
+  Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
+  Eigen::Quaterniond q(quat[0], quat[1], quat[2], quat[3]);
+  const double norm = q.norm();
+  if (std::isfinite(norm) && norm > 1e-9) {
+    q.coeffs() /= norm;
+  } else {
+    q = Eigen::Quaterniond::Identity();
+  }
+  T.linear() = q.toRotationMatrix();
+  T.translation() = Eigen::Vector3d(p[0], p[1], p[2]);
+  return T;
+}
+
+// Why an arm changed state, in words for the event ring.
+const char* transition_reason(shm::ArmState from, shm::ArmState to, bool hold_requested) noexcept {
+  using S = shm::ArmState;
+  if (hold_requested && to == S::kHolding) return "shutdown: safe hold requested";
+  if (to == S::kInitialising) return from == S::kIdle ? "first command: 3 s initialisation fade" : "command again: 3 s initialisation fade";
+  if (to == S::kTracking) return from == S::kInitialising ? "initialisation complete" : "tracking";
+  if (to == S::kHolding) return "no command for 100 ms: holding the current pose";
+  if (to == S::kFault) return "backend fault: arm to safe state";
+  return "state change";
+}
+
+}  // namespace
+
+void LinkFaults::active(std::uint64_t now_ns, std::uint32_t side_bit, bool& drop_cmd, bool& drop_fb) const noexcept {
+  drop_cmd = drop_fb = false;
+  if (count == 0 || now_ns < start_ns) return;
+  std::uint64_t t = now_ns - start_ns;
+  if (period_ns > 0) t %= period_ns;
+  for (int i = 0; i < count; ++i) {
+    const Window& w = windows[static_cast<std::size_t>(i)];
+    if ((w.side_mask & side_bit) == 0 || t < w.start_ns || t >= w.end_ns) continue;
+    drop_cmd = drop_cmd || w.drop_commands;
+    drop_fb = drop_fb || w.drop_feedback;
+  }
+}
+
+void ErrorStats::record(double mm) noexcept {
+  if (!std::isfinite(mm)) return;
+  const auto b = static_cast<std::size_t>(std::min(mm / kBucketMm, static_cast<double>(kBuckets)));
+  ++counts[b];
+  ++n;
+  sum_mm += mm;
+  max_mm = std::max(max_mm, mm);
+}
+
+double ErrorStats::quantile_mm(double q) const noexcept {
+  if (n == 0) return 0.0;
+  const auto target = static_cast<std::uint64_t>(std::ceil(std::clamp(q, 0.0, 1.0) * static_cast<double>(n)));
+  std::uint64_t acc = 0;
+  for (std::size_t b = 0; b < counts.size(); ++b) {
+    acc += counts[b];
+    if (acc >= std::max<std::uint64_t>(target, 1)) return std::min((static_cast<double>(b) + 1.0) * kBucketMm, max_mm);
+  }
+  return max_mm;
+}
+
+ArmTask::ArmTask(const Setup& setup, const shm::Segment& segment)
+    : setup_(setup),
+      is_operator_(setup.id == shm::ArmId::kOperatorLeft || setup.id == shm::ArmId::kOperatorRight),
+      side_bit_(is_left(setup.id) ? 1u : 2u) {
+  const std::string name = shm::arm_name(setup.id);
+  const std::string side = is_left(setup.id) ? "left" : "right";
+  sample_w_ = shm::RingWriter<shm::ArmSample>(segment.ring("sample." + name, shm::record_fingerprint<shm::ArmSample>()));
+  event_w_ = shm::RingWriter<shm::Event>(segment.ring("events", shm::record_fingerprint<shm::Event>()));
+  for (const auto& e : segment.directory()) {
+    if (std::string(e.name) == "sim." + name) has_probe_ring_ = setup.backend->has_probe();
+  }
+  if (has_probe_ring_) {
+    probe_w_ = shm::RingWriter<shm::SimProbe>(segment.ring("sim." + name, shm::record_fingerprint<shm::SimProbe>()));
+  }
+  if (is_operator_) {
+    cmd_w_ = shm::RingWriter<shm::TeleopCommand>(segment.ring("cmd." + side, shm::record_fingerprint<shm::TeleopCommand>()));
+    fb_r_ = shm::RingReader<shm::AvatarFeedback>(segment.ring("fb." + side, shm::record_fingerprint<shm::AvatarFeedback>()));
+    has_glove_ = setup.backend->has_device(setup.backend_index, TM_SLOT_GLOVE);
+  } else {
+    fb_w_ = shm::RingWriter<shm::AvatarFeedback>(segment.ring("fb." + side, shm::record_fingerprint<shm::AvatarFeedback>()));
+    cmd_r_ = shm::RingReader<shm::TeleopCommand>(segment.ring("cmd." + side, shm::record_fingerprint<shm::TeleopCommand>()));
+  }
+  const int n = setup.model->n_joints();
+  for (auto* in : {&op_in_.q_rad, &op_in_.dq_rad_s, &av_in_.q_rad, &av_in_.dq_rad_s}) in->setZero(n);
+  out_.tau_Nm.setZero(n);
+  for (auto& t : out_.terms) t.setZero(n);
+  out_.alpha.setOnes(n);
+}
+
+void ArmTask::configure_operator(const rt::OperatorParams& p) { op_.configure(*setup_.model, p, setup_.dt_s); }
+void ArmTask::configure_avatar(const rt::AvatarParams& p) { av_.configure(*setup_.model, p, setup_.dt_s); }
+
+void ArmTask::reset(const rt::JointVec& q_initial) {
+  if (is_operator_) {
+    op_.reset(q_initial);
+  } else {
+    av_.reset(q_initial);
+  }
+}
+
+void ArmTask::publish_event(std::uint64_t now_ns, shm::EventSeverity sev, std::uint32_t code, shm::ArmState from,
+                            shm::ArmState to, const char* text) noexcept {
+  shm::Event e{};
+  e.stamp_ns = now_ns;
+  e.arm = static_cast<std::uint32_t>(setup_.id);
+  e.severity = static_cast<std::uint32_t>(sev);
+  e.code = code;
+  e.from_state = static_cast<std::uint32_t>(from);
+  e.to_state = static_cast<std::uint32_t>(to);
+  copy_text(e.text, sizeof(e.text), text);
+  event_w_.publish(e);
+}
+
+void ArmTask::cycle(const rt::CycleInfo& info) noexcept {
+  const std::uint64_t t_start = rt::monotonic_ns();
+  const std::uint64_t now = info.now_ns;
+  plugins::Backend& be = *setup_.backend;
+  const auto n = static_cast<Eigen::Index>(setup_.model->n_joints());
+
+  if (hold_requested_.load(std::memory_order_relaxed) && !hold_applied_) {
+    if (is_operator_) {
+      op_.request_hold();
+    } else {
+      av_.request_hold();
+    }
+    hold_applied_ = true;
+  }
+
+  const tm_status arm_status = be.read_arm(setup_.backend_index, arm_state_);
+  const tm_status ft_status = be.read_ft(setup_.backend_index, ft_);
+  const shm::ArmState prev_state = state_.load(std::memory_order_relaxed);
+
+  if (arm_status == TM_FAULT || ft_status == TM_FAULT) {
+    // Safe state first (zero torque: the arm's own gravity compensation holds it), then report.
+    tm_arm_command zero{};
+    zero.stamp_ns = now;
+    zero.n_joints = static_cast<std::uint32_t>(n);
+    be.write_arm(setup_.backend_index, zero);
+    if (prev_state != shm::ArmState::kFault) {
+      state_.store(shm::ArmState::kFault, std::memory_order_relaxed);
+      faulted_.store(true, std::memory_order_relaxed);
+      publish_event(now, shm::EventSeverity::kError, kEventBackendFault, prev_state, shm::ArmState::kFault,
+                    arm_status == TM_FAULT ? "backend reported an arm fault" : "backend reported an F/T sensor fault");
+    }
+    ++cycle_count_;
+    return;
+  }
+
+  bool drop_cmd = false, drop_fb = false;
+  if (setup_.faults != nullptr) setup_.faults->active(now, side_bit_, drop_cmd, drop_fb);
+
+  if (is_operator_) {
+    cycle_operator(now, drop_cmd);
+  } else {
+    cycle_avatar(now, drop_fb);
+  }
+
+  tm_arm_command cmd{};
+  cmd.stamp_ns = now;
+  cmd.n_joints = static_cast<std::uint32_t>(n);
+  for (Eigen::Index i = 0; i < n; ++i) cmd.tau_Nm[i] = out_.tau_Nm[i];
+  be.write_arm(setup_.backend_index, cmd);
+
+  if (out_.torque_was_nonfinite && !nonfinite_reported_) {
+    nonfinite_reported_ = true;
+    publish_event(now, shm::EventSeverity::kError, kEventNonFiniteTorque, prev_state, out_.state,
+                  "non-finite torque computed: previous command kept");
+  }
+  if (out_.state != prev_state) {
+    state_.store(out_.state, std::memory_order_relaxed);
+    publish_event(now, shm::EventSeverity::kInfo, kEventStateChange, prev_state, out_.state,
+                  transition_reason(prev_state, out_.state, hold_applied_));
+  }
+
+  // Tracking error between the operator's command and the avatar hand (report, paper's 6.6 mm).
+  if (!is_operator_ && out_.state == shm::ArmState::kTracking) {
+    tracking_error_.record((out_.T_common_hand.translation() - av_in_.T_common_goal.translation()).norm() * 1e3);
+  }
+
+  // ArmSample.
+  shm::ArmSample& s = sample_;
+  s.stamp_ns = now;
+  s.cycle = cycle_count_;
+  s.arm = static_cast<std::uint32_t>(setup_.id);
+  s.state = static_cast<std::uint32_t>(out_.state);
+  s.n_joints = static_cast<std::uint32_t>(n);
+  s.flags = out_.fresh ? 1u : 0u;
+  const rt::JointVec& q = is_operator_ ? op_in_.q_rad : av_in_.q_rad;
+  const rt::JointVec& dq = is_operator_ ? op_in_.dq_rad_s : av_in_.dq_rad_s;
+  const rt::JointLimits& lim = setup_.model->limits();
+  for (Eigen::Index i = 0; i < n; ++i) {
+    s.q_rad[i] = q[i];
+    s.dq_rad_s[i] = dq[i];
+    s.tau_Nm[i] = out_.tau_Nm[i];
+    for (int t = 0; t < rt::kNumTerms; ++t) s.tau_terms_Nm[t][i] = out_.terms[static_cast<std::size_t>(t)][i];
+    s.alpha[i] = out_.alpha[i];
+    s.d_pos_rad[i] = std::min(q[i] - lim.q_min_rad[i], lim.q_max_rad[i] - q[i]);
+    s.d_vel_rad_s[i] = lim.dq_max_rad_s[i] - std::abs(dq[i]);
+  }
+  s.beta = out_.beta;
+  store_pose(out_.T_common_hand, s.p_common_hand, s.quat_common_hand);
+  store_pose(out_.T_common_goal, s.p_common_goal, s.quat_common_goal);
+  for (int i = 0; i < 6; ++i) {
+    s.F_hand[i] = out_.F_hand[i];
+    s.F_feedback_hand[i] = out_.F_feedback_hand[i];
+  }
+  s.wake_latency_ns = info.wake_latency_ns;
+  s.overruns = stats_ ? stats_->overruns.load(std::memory_order_relaxed) : 0;
+  s.compute_ns = rt::monotonic_ns() - t_start;
+  sample_w_.publish(s);
+
+  if (has_probe_ring_ && be.read_probe(setup_.backend_index, probe_) != TM_FAULT) {
+    shm::SimProbe p{};
+    p.stamp_ns = now;
+    p.arm = static_cast<std::uint32_t>(setup_.id);
+    std::memcpy(p.F_human_common, probe_.F_human_common, sizeof(p.F_human_common));
+    std::memcpy(p.p_common_target, probe_.p_common_target, sizeof(p.p_common_target));
+    std::memcpy(p.quat_common_target, probe_.quat_common_target, sizeof(p.quat_common_target));
+    std::memcpy(p.F_contact_common, probe_.F_contact_common, sizeof(p.F_contact_common));
+    std::memcpy(p.F_sensor_true_hand, probe_.F_sensor_true_hand, sizeof(p.F_sensor_true_hand));
+    probe_w_.publish(p);
+  }
+  ++cycle_count_;
+}
+
+void ArmTask::cycle_operator(std::uint64_t now, bool drop_cmd) noexcept {
+  const auto n = static_cast<Eigen::Index>(setup_.model->n_joints());
+  rt::OperatorInput& in = op_in_;
+  in.now_ns = now;
+  for (Eigen::Index i = 0; i < n; ++i) {
+    in.q_rad[i] = arm_state_.q_rad[i];
+    in.dq_rad_s[i] = arm_state_.dq_rad_s[i];
+  }
+  for (int i = 0; i < 6; ++i) in.F_sensor_raw[i] = ft_.F_sensor[i];
+
+  if (fb_r_.read_latest(fb_) && fb_.seq != last_rx_seq_) {
+    last_rx_seq_ = fb_.seq;
+    in.feedback_valid = true;
+    in.feedback_rx_ns = now;
+    for (int i = 0; i < 6; ++i) in.F_avatar_hand[i] = fb_.F_hand[i];
+  }
+  op_.update(in, out_);
+
+  if (out_.state == shm::ArmState::kTracking && !drop_cmd) {
+    shm::TeleopCommand& c = cmd_;
+    c.stamp_ns = now;
+    c.seq = ++tx_seq_;
+    c.flags = 1u;
+    store_pose(out_.T_common_hand, c.p_common_hand, c.quat_common_hand);
+    for (int i = 0; i < 6; ++i) c.V_common_hand[i] = out_.V_common_hand[i];
+    if (has_glove_ && setup_.backend->read_glove(setup_.backend_index, glove_) != TM_FAULT) {
+      std::memcpy(c.glove_q_rad, glove_.q_rad, sizeof(c.glove_q_rad));
+      c.flags |= 2u;
+    }
+    cmd_w_.publish(c);
+  }
+}
+
+void ArmTask::cycle_avatar(std::uint64_t now, bool drop_fb) noexcept {
+  const auto n = static_cast<Eigen::Index>(setup_.model->n_joints());
+  rt::AvatarInput& in = av_in_;
+  in.now_ns = now;
+  for (Eigen::Index i = 0; i < n; ++i) {
+    in.q_rad[i] = arm_state_.q_rad[i];
+    in.dq_rad_s[i] = arm_state_.dq_rad_s[i];
+  }
+  for (int i = 0; i < 6; ++i) {
+    in.F_sensor_raw[i] = ft_.F_sensor[i];
+    in.F_ext_root[i] = arm_state_.F_ext_root[i];
+  }
+  if (cmd_r_.read_latest(cmd_) && cmd_.seq != last_rx_seq_ && (cmd_.flags & 1u) != 0) {
+    last_rx_seq_ = cmd_.seq;
+    in.command_valid = true;
+    in.command_rx_ns = now;
+    in.T_common_goal = load_pose(cmd_.p_common_hand, cmd_.quat_common_hand);
+    for (int i = 0; i < 6; ++i) in.V_common_goal[i] = std::isfinite(cmd_.V_common_hand[i]) ? cmd_.V_common_hand[i] : 0.0;
+  }
+  av_.update(in, out_);
+
+  if (!drop_fb) {
+    shm::AvatarFeedback& f = fb_;
+    f = shm::AvatarFeedback{};
+    f.stamp_ns = now;
+    f.seq = ++tx_seq_;
+    f.state = static_cast<std::uint32_t>(out_.state);
+    f.n_joints = static_cast<std::uint32_t>(n);
+    for (int i = 0; i < 6; ++i) {
+      f.F_hand[i] = out_.F_hand[i];
+      f.F_ext_hand[i] = out_.F_feedback_hand[i];
+    }
+    for (Eigen::Index i = 0; i < n; ++i) f.q_avatar_rad[i] = in.q_rad[i];
+    fb_w_.publish(f);
+  }
+}
+
+}  // namespace telemand::daemon

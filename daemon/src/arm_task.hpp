@@ -1,0 +1,125 @@
+// One arm's 1 kHz cycle: read the backend, run the controller, exchange TeleopCommand /
+// AvatarFeedback through the shm rings, publish the ArmSample. Runs on the arm's own thread
+// (realtime clock) or inside the lockstep loop. cycle() is realtime context.
+#pragma once
+
+#include <array>
+#include <atomic>
+#include <cstdint>
+#include <memory>
+
+#include "telemand/plugins/loader.hpp"
+#include "telemand/rt/arm_model.hpp"
+#include "telemand/rt/controllers.hpp"
+#include "telemand/rt/periodic.hpp"
+#include "telemand/shm/records.hpp"
+#include "telemand/shm/segment.hpp"
+
+namespace telemand::daemon {
+
+/// Fault-injection windows of the scenario (link drops), in scenario time.
+struct LinkFaults {
+  struct Window {
+    std::uint64_t start_ns = 0, end_ns = 0;
+    bool drop_commands = false;   // operator -> avatar
+    bool drop_feedback = false;   // avatar -> operator
+    std::uint32_t side_mask = 3;  // bit 0 left, bit 1 right
+  };
+  static constexpr int kMaxWindows = 64;
+  std::array<Window, kMaxWindows> windows{};
+  int count = 0;
+  std::uint64_t period_ns = 0;  // scenario length when looping, 0: no loop
+  std::uint64_t start_ns = 0;   // run time at which the scenario started
+  /// Realtime context.
+  void active(std::uint64_t now_ns, std::uint32_t side_bit, bool& drop_cmd, bool& drop_fb) const noexcept;
+};
+
+/// Tracking error distribution (avatar arms): 10 µm buckets up to 200 mm, exact mean and max.
+struct ErrorStats {
+  static constexpr int kBuckets = 20000;
+  static constexpr double kBucketMm = 0.01;
+  std::array<std::uint32_t, kBuckets + 1> counts{};
+  std::uint64_t n = 0;
+  double sum_mm = 0.0, max_mm = 0.0;
+  void record(double mm) noexcept;
+  double quantile_mm(double q) const noexcept;
+  double mean_mm() const noexcept { return n ? sum_mm / static_cast<double>(n) : 0.0; }
+};
+
+class ArmTask {
+ public:
+  struct Setup {
+    shm::ArmId id;
+    std::uint32_t backend_index = 0;
+    plugins::Backend* backend = nullptr;
+    const rt::ArmModel* model = nullptr;
+    const LinkFaults* faults = nullptr;
+    double dt_s = 1e-3;
+  };
+  ArmTask(const Setup& setup, const shm::Segment& segment);
+  void configure_operator(const rt::OperatorParams& p);
+  void configure_avatar(const rt::AvatarParams& p);
+  /// Setup: initial state from the backend.
+  void reset(const rt::JointVec& q_initial);
+
+  /// Realtime context.
+  void cycle(const rt::CycleInfo& info) noexcept;
+
+  void request_hold() noexcept { hold_requested_.store(true, std::memory_order_relaxed); }
+  bool is_operator() const noexcept { return is_operator_; }
+  shm::ArmId id() const noexcept { return setup_.id; }
+  shm::ArmState state() const noexcept { return state_.load(std::memory_order_relaxed); }
+  bool faulted() const noexcept { return faulted_.load(std::memory_order_relaxed); }
+  const ErrorStats& tracking_error() const noexcept { return tracking_error_; }
+  std::uint64_t cycles() const noexcept { return cycle_count_; }
+  /// Overruns as counted by whoever runs the cycle (set by the runtime before publishing).
+  void set_overrun_source(const rt::CycleStats* stats) noexcept { stats_ = stats; }
+
+ private:
+  void publish_event(std::uint64_t now_ns, shm::EventSeverity sev, std::uint32_t code, shm::ArmState from,
+                     shm::ArmState to, const char* text) noexcept;
+  void cycle_operator(std::uint64_t now_ns, bool drop_cmd) noexcept;
+  void cycle_avatar(std::uint64_t now_ns, bool drop_fb) noexcept;
+
+  Setup setup_;
+  bool is_operator_;
+  std::uint32_t side_bit_;
+  rt::OperatorController op_;
+  rt::AvatarController av_;
+  rt::ControllerOutput out_;
+  std::atomic<bool> hold_requested_{false};
+  bool hold_applied_ = false;
+  std::atomic<shm::ArmState> state_{shm::ArmState::kIdle};
+  std::atomic<bool> faulted_{false};
+  bool nonfinite_reported_ = false;
+  const rt::CycleStats* stats_ = nullptr;
+
+  // Per-cycle inputs (preallocated).
+  tm_arm_state arm_state_{};
+  tm_ft_sample ft_{};
+  tm_glove_state glove_{};
+  tm_sim_probe probe_{};
+  bool has_glove_ = false;
+  rt::OperatorInput op_in_;
+  rt::AvatarInput av_in_;
+
+  // Rings.
+  shm::RingWriter<shm::ArmSample> sample_w_;
+  shm::RingWriter<shm::SimProbe> probe_w_;
+  shm::RingWriter<shm::Event> event_w_;
+  shm::RingWriter<shm::TeleopCommand> cmd_w_;
+  shm::RingReader<shm::TeleopCommand> cmd_r_;
+  shm::RingWriter<shm::AvatarFeedback> fb_w_;
+  shm::RingReader<shm::AvatarFeedback> fb_r_;
+  bool has_probe_ring_ = false;
+  std::uint64_t last_rx_seq_ = 0;
+  std::uint64_t tx_seq_ = 0;
+  shm::TeleopCommand cmd_{};
+  shm::AvatarFeedback fb_{};
+  shm::ArmSample sample_{};
+
+  std::uint64_t cycle_count_ = 0;
+  ErrorStats tracking_error_;
+};
+
+}  // namespace telemand::daemon

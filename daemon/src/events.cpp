@@ -1,0 +1,17 @@
+#include "telemand/daemon/events.hpp"
+
+namespace telemand::daemon {
+
+const char* event_code_name(std::uint32_t code) noexcept {
+  switch (code) {
+    case kEventStateChange: return "state_change";
+    case kEventBackendFault: return "backend_fault";
+    case kEventNonFiniteTorque: return "nonfinite_torque";
+    case kEventDaemonStart: return "daemon_start";
+    case kEventDaemonStop: return "daemon_stop";
+    case kEventRtFallback: return "rt_fallback";
+    default: return "unknown";
+  }
+}
+
+}  // namespace telemand::daemon

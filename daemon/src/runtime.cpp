@@ -1,0 +1,513 @@
+#include "telemand/daemon/runtime.hpp"
+
+#include <kdl/tree.hpp>
+
+#include <cmath>
+#include <cstdio>
+#include <cstring>
+#include <ctime>
+#include <filesystem>
+#include <sstream>
+#include <thread>
+#include <unistd.h>
+
+#include "arm_task.hpp"
+#include "telemand/daemon/events.hpp"
+#include "telemand/daemon/json.hpp"
+#include "telemand/plugins/loader.hpp"
+#include "telemand/rt/scenario.hpp"
+#include "telemand/shm/segment.hpp"
+
+namespace telemand::daemon {
+
+namespace fs = std::filesystem;
+
+void log_stderr(const char* level, const std::string& message) {
+  std::fprintf(stderr, "telemand: %s: %s\n", level, message.c_str());
+  std::fflush(stderr);
+}
+
+namespace {
+
+constexpr std::uint32_t kNoArm = 0xFFFFFFFFu;
+
+bool arm_runs(const DaemonConfig& cfg, std::uint32_t i) {
+  const bool op = i == static_cast<std::uint32_t>(shm::ArmId::kOperatorLeft) ||
+                  i == static_cast<std::uint32_t>(shm::ArmId::kOperatorRight);
+  return cfg.arms[i].present && (cfg.role == Role::kBoth || (cfg.role == Role::kOperator) == op);
+}
+
+std::uint64_t realtime_ns() {
+  timespec ts{};
+  clock_gettime(CLOCK_REALTIME, &ts);
+  return static_cast<std::uint64_t>(ts.tv_sec) * 1'000'000'000ull + static_cast<std::uint64_t>(ts.tv_nsec);
+}
+
+// Mass and centre of mass (in the ft_link frame) of everything rigidly attached beyond the sensor:
+// the load the wrist sensor carries. Used when the config gives no ft_calibration.
+void tool_load_from_urdf(const std::string& urdf, const std::string& ft_link, rt::FtCalibration& ft) {
+  const KDL::Tree tree = rt::urdf_to_kdl_tree(urdf);
+  auto it = tree.getSegments().find(ft_link);
+  if (it == tree.getSegments().end()) return;
+  KDL::RigidBodyInertia I = KDL::RigidBodyInertia::Zero();
+  // Walk the subtree below ft_link accumulating inertias expressed in the ft_link frame.
+  struct Item {
+    KDL::SegmentMap::const_iterator seg;
+    KDL::Frame T_ft_parent;
+  };
+  std::vector<Item> stack;
+  for (auto child : GetTreeElementChildren(it->second)) stack.push_back({child, KDL::Frame::Identity()});
+  while (!stack.empty()) {
+    Item item = stack.back();
+    stack.pop_back();
+    const KDL::Segment& s = GetTreeElementSegment(item.seg->second);
+    const KDL::Frame T_ft_seg = item.T_ft_parent * s.pose(0.0);
+    I = I + T_ft_seg * s.getInertia();
+    for (auto child : GetTreeElementChildren(item.seg->second)) stack.push_back({child, T_ft_seg});
+  }
+  ft.load_mass_kg = I.getMass();
+  const KDL::Vector c = I.getCOG();
+  ft.load_com_sensor_m = Eigen::Vector3d(c.x(), c.y(), c.z());
+}
+
+rt::JointVec to_joint_vec(const std::vector<double>& v, int n) {
+  rt::JointVec out(n);
+  for (int i = 0; i < n; ++i) out[i] = v[static_cast<std::size_t>(i)];
+  return out;
+}
+
+void check_sizes(const ArmConfig& a, int n) {
+  auto check = [&](const std::vector<double>& v, const char* key) {
+    if (static_cast<int>(v.size()) != n) {
+      throw ConfigError("arms." + a.name + "." + key + ": expected " + std::to_string(n) + " values (the arm " +
+                        a.model.base_link + " -> " + a.model.tip_link + " in " + a.model.urdf_path + " has " +
+                        std::to_string(n) + " joints), found " + std::to_string(v.size()));
+    }
+  };
+  check(a.q_initial_rad, "q_initial");
+  check(a.q_null_rad, "q_null");
+  check(a.dtau_max_Nm_s, "dtau_max_Nm_s");
+}
+
+}  // namespace
+
+struct Runtime::Impl {
+  DaemonConfig cfg;
+  LogFn log;
+  std::array<std::unique_ptr<rt::ArmModel>, shm::kNumArms> models;
+  std::unique_ptr<rt::Scenario> scenario;
+  LinkFaults faults;
+  std::unique_ptr<shm::Segment> segment;
+  std::unique_ptr<plugins::Backend> backend;
+  std::vector<tm_arm_desc> descs;
+  std::array<std::unique_ptr<ArmTask>, shm::kNumArms> tasks;
+  shm::RingWriter<shm::Event> events;
+  shm::RingWriter<shm::DaemonStatus> status;
+  std::unique_ptr<rt::LockstepClock> lockstep;
+  std::array<std::unique_ptr<rt::PeriodicThread>, shm::kNumArms> threads;
+  std::unique_ptr<rt::PeriodicThread> sim_thread;
+  std::array<rt::RtSetupStatus, shm::kNumArms> rt_status;
+  std::uint64_t start_mono_ns = 0;
+  std::uint64_t end_mono_ns = 0;
+  std::uint64_t sim_ns = 0;        // lockstep time since start
+  std::atomic<bool> sim_fault{false};
+  bool ran = false;
+  std::string stop_reason = "duration reached";
+
+  void build();
+  void publish_event(std::uint32_t code, shm::EventSeverity sev, const std::string& text);
+  void publish_status();
+  const rt::CycleStats* arm_stats(std::uint32_t i) const {
+    if (lockstep) {
+      // Lockstep order: arm tasks first (in arm order), then the simulation step.
+      std::size_t k = 0;
+      for (std::uint32_t j = 0; j < i; ++j) k += tasks[j] ? 1 : 0;
+      return tasks[i] ? &lockstep->stats(k) : nullptr;
+    }
+    return threads[i] ? &threads[i]->stats() : nullptr;
+  }
+  double elapsed_s() const {
+    if (cfg.clock == ClockMode::kLockstep) return static_cast<double>(sim_ns) * 1e-9;
+    const std::uint64_t end = end_mono_ns ? end_mono_ns : rt::monotonic_ns();
+    return start_mono_ns ? static_cast<double>(end - start_mono_ns) * 1e-9 : 0.0;
+  }
+  void setup_lockstep();
+  void run_lockstep(const std::atomic<bool>& stop);
+  void run_realtime(const std::atomic<bool>& stop);
+  void hold_all();
+};
+
+void Runtime::Impl::publish_event(std::uint32_t code, shm::EventSeverity sev, const std::string& text) {
+  shm::Event e{};
+  e.stamp_ns = cfg.clock == ClockMode::kLockstep ? sim_ns : rt::monotonic_ns();
+  e.arm = kNoArm;
+  e.severity = static_cast<std::uint32_t>(sev);
+  e.code = code;
+  std::snprintf(e.text, sizeof(e.text), "%s", text.c_str());
+  events.publish(e);
+}
+
+void Runtime::Impl::publish_status() {
+  shm::DaemonStatus s{};
+  const std::uint64_t now = rt::monotonic_ns();
+  s.stamp_ns = now;
+  s.clock_mode = cfg.clock == ClockMode::kLockstep ? 1 : 0;
+  s.role = static_cast<std::uint32_t>(cfg.role);
+  s.wall_time_ns = now - start_mono_ns;
+  s.sim_time_ns = cfg.clock == ClockMode::kLockstep ? sim_ns : s.wall_time_ns;
+  s.real_time_factor = s.wall_time_ns ? static_cast<double>(s.sim_time_ns) / static_cast<double>(s.wall_time_ns) : 0.0;
+  for (std::uint32_t i = 0; i < shm::kNumArms; ++i) {
+    if (!tasks[i]) continue;
+    s.arm_mask |= 1u << i;
+    shm::ArmThreadStatus& a = s.arms[i];
+    a.state = static_cast<std::uint32_t>(tasks[i]->state());
+    a.sched_fifo = rt_status[i].fifo ? 1 : 0;
+    a.priority = cfg.arms[i].rt.priority;
+    a.cpu = cfg.arms[i].rt.cpu;
+    if (const rt::CycleStats* st = arm_stats(i)) {
+      a.cycles = st->cycles.load(std::memory_order_relaxed);
+      a.overruns = st->overruns.load(std::memory_order_relaxed);
+      a.wake_p50_ns = st->wake_latency.quantile_ns(0.5);
+      a.wake_p99_ns = st->wake_latency.quantile_ns(0.99);
+      a.wake_max_ns = st->wake_latency.max_ns();
+      a.compute_p50_ns = st->compute.quantile_ns(0.5);
+      a.compute_p99_ns = st->compute.quantile_ns(0.99);
+      a.compute_max_ns = st->compute.max_ns();
+    }
+  }
+  std::snprintf(s.config_path, sizeof(s.config_path), "%s", cfg.file.c_str());
+  std::snprintf(s.scenario, sizeof(s.scenario), "%s", scenario ? scenario->name.c_str() : "");
+  status.publish(s);
+  segment->heartbeat(now);
+}
+
+void Runtime::Impl::build() {
+  // 1. Models (validates URDFs and the per-arm array sizes).
+  for (std::uint32_t i = 0; i < shm::kNumArms; ++i) {
+    if (!arm_runs(cfg, i)) continue;
+    ArmConfig& a = cfg.arms[i];
+    models[i] = rt::ArmModel::load(a.model);
+    check_sizes(a, models[i]->n_joints());
+    if (a.ft_from_urdf) tool_load_from_urdf(a.model.urdf_path, a.model.ft_link.empty() ? a.model.tip_link : a.model.ft_link, a.ft);
+  }
+  // 2. Scenario: the backend plays the virtual operator, the daemon the link events.
+  if (!cfg.scenario_path.empty()) {
+    scenario = std::make_unique<rt::Scenario>(rt::load_scenario(cfg.scenario_path));
+    for (const auto& e : scenario->events) {
+      if (faults.count >= LinkFaults::kMaxWindows) break;
+      LinkFaults::Window& w = faults.windows[static_cast<std::size_t>(faults.count++)];
+      w.start_ns = static_cast<std::uint64_t>(e.start_s * 1e9);
+      w.end_ns = static_cast<std::uint64_t>((e.start_s + e.duration_s) * 1e9);
+      // link_drop: the link is down both ways; feedback_drop: only avatar -> operator.
+      w.drop_commands = e.type == rt::ScenarioEventType::kLinkDrop;
+      w.drop_feedback = true;
+      w.side_mask = (e.left ? 1u : 0u) | (e.right ? 2u : 0u);
+    }
+    faults.period_ns = cfg.loop_scenario ? static_cast<std::uint64_t>(scenario->duration_s * 1e9) : 0;
+  }
+  // 3. Shared memory.
+  std::vector<shm::RingSpec> rings = shm::daemon_ring_specs(true);
+  rings.push_back(shm::RingSpec::of<shm::DaemonStatus>("status", 16));
+  segment = std::make_unique<shm::Segment>(shm::Segment::create(cfg.instance, rings));
+  events = shm::RingWriter<shm::Event>(segment->ring(shm::kEventsRing, shm::record_fingerprint<shm::Event>()));
+  status = shm::RingWriter<shm::DaemonStatus>(segment->ring("status", shm::record_fingerprint<shm::DaemonStatus>()));
+
+  // 4. Backend.
+  std::array<std::uint32_t, shm::kNumArms> backend_index{};
+  for (std::uint32_t i = 0; i < shm::kNumArms; ++i) {
+    if (!models[i]) continue;
+    const ArmConfig& a = cfg.arms[i];
+    tm_arm_desc d{};
+    d.name = a.name.c_str();
+    d.side = a.side.c_str();
+    d.urdf_path = a.model.urdf_path.c_str();
+    d.root_link = a.model.root_link.c_str();
+    d.base_link = a.model.base_link.c_str();
+    d.tip_link = a.model.tip_link.c_str();
+    d.ft_link = a.model.ft_link.empty() ? a.model.tip_link.c_str() : a.model.ft_link.c_str();
+    for (int k = 0; k < 3; ++k) {
+      d.hand_xyz[k] = a.model.hand_xyz[k];
+      d.hand_rpy[k] = a.model.hand_rpy[k];
+    }
+    for (std::size_t k = 0; k < a.q_initial_rad.size(); ++k) d.q_initial_rad[k] = a.q_initial_rad[k];
+    d.n_joints = static_cast<std::uint32_t>(models[i]->n_joints());
+    backend_index[i] = static_cast<std::uint32_t>(descs.size());
+    descs.push_back(d);
+  }
+  tm_backend_config bc{};
+  bc.struct_size = sizeof(bc);
+  bc.arm_count = static_cast<std::uint32_t>(descs.size());
+  bc.arms = descs.data();
+  bc.backend_yaml = cfg.backend.options_yaml.c_str();
+  bc.config_dir = cfg.dir.c_str();
+  bc.scenario_path = cfg.scenario_path.empty() ? nullptr : cfg.scenario_path.c_str();
+  bc.loop_scenario = cfg.loop_scenario ? 1 : 0;
+  bc.seed = cfg.seed;
+  std::vector<std::string> dirs = cfg.backend.search_path;
+  for (const auto& d : plugins::default_search_dirs()) dirs.push_back(d);
+  backend = plugins::Backend::load(cfg.backend.plugin, dirs, bc);
+
+  // 5. Arm tasks.
+  const double dt_s = static_cast<double>(cfg.period_ns) * 1e-9;
+  for (std::uint32_t i = 0; i < shm::kNumArms; ++i) {
+    if (!models[i]) continue;
+    const ArmConfig& a = cfg.arms[i];
+    const rt::ArmModel& m = *models[i];
+    ArmTask::Setup s;
+    s.id = static_cast<shm::ArmId>(i);
+    s.backend_index = backend_index[i];
+    s.backend = backend.get();
+    s.model = &m;
+    s.faults = &faults;
+    s.dt_s = dt_s;
+    tasks[i] = std::make_unique<ArmTask>(s, *segment);
+    rt::TorqueLimits limits{m.limits().tau_max_Nm, to_joint_vec(a.dtau_max_Nm_s, m.n_joints())};
+    rt::NullSpaceParams ns;
+    ns.q_null_rad = to_joint_vec(a.q_null_rad, m.n_joints());
+    if (tasks[i]->is_operator()) {
+      rt::OperatorParams p = cfg.operator_params;
+      p.limits = limits;
+      p.ft = a.ft;
+      ns.stiffness_Nm_rad = cfg.operator_null_stiffness;
+      ns.damping_Nms_rad = cfg.operator_null_damping;
+      p.null_space = ns;
+      tasks[i]->configure_operator(p);
+    } else {
+      rt::AvatarParams p = cfg.avatar_params;
+      p.limits = limits;
+      p.ft = a.ft;
+      ns.stiffness_Nm_rad = cfg.avatar_null_stiffness;
+      ns.damping_Nms_rad = cfg.avatar_null_damping;
+      p.null_space = ns;
+      tasks[i]->configure_avatar(p);
+    }
+    tasks[i]->reset(to_joint_vec(a.q_initial_rad, m.n_joints()));
+  }
+}
+
+void Runtime::Impl::hold_all() {
+  for (auto& t : tasks) {
+    if (t) t->request_hold();
+  }
+}
+
+void Runtime::Impl::setup_lockstep() {
+  // Order per period: every arm reads the state at t and commands (operator arms first, so the
+  // avatar sees this period's command), then the simulation advances to t + period.
+  lockstep = std::make_unique<rt::LockstepClock>(cfg.period_ns, 0);
+  std::size_t k = 0;
+  for (std::uint32_t i = 0; i < shm::kNumArms; ++i) {
+    if (!tasks[i]) continue;
+    ArmTask* t = tasks[i].get();
+    lockstep->add(shm::arm_name(t->id()), [t](const rt::CycleInfo& ci) { t->cycle(ci); });
+    t->set_overrun_source(&lockstep->stats(k++));
+  }
+  if (backend->is_simulation()) {
+    plugins::Backend* b = backend.get();
+    const std::uint64_t period = cfg.period_ns;
+    std::atomic<bool>* fault = &sim_fault;
+    lockstep->add("sim", [b, period, fault](const rt::CycleInfo& ci) {
+      if (b->step(ci.now_ns + period, period) == TM_FAULT) fault->store(true, std::memory_order_relaxed);
+    });
+  }
+}
+
+void Runtime::Impl::run_lockstep(const std::atomic<bool>& stop) {
+  if (!lockstep) setup_lockstep();
+  const std::uint64_t total = cfg.duration_s > 0.0
+                                  ? static_cast<std::uint64_t>(std::llround(cfg.duration_s * 1e9 / static_cast<double>(cfg.period_ns)))
+                                  : (scenario && !cfg.loop_scenario
+                                         ? static_cast<std::uint64_t>(std::llround(scenario->duration_s * 1e9 / static_cast<double>(cfg.period_ns)))
+                                         : ~std::uint64_t{0});
+  constexpr std::uint64_t kChunk = 100;  // status + heartbeat every 100 simulated ms
+  std::uint64_t done = 0;
+  while (done < total && !stop.load(std::memory_order_relaxed) && !sim_fault.load(std::memory_order_relaxed)) {
+    const std::uint64_t n = std::min(kChunk, total - done);
+    lockstep->run(n, cfg.speed_factor, &stop);
+    done += n;
+    sim_ns = lockstep->now_ns();
+    publish_status();
+  }
+  if (stop.load()) stop_reason = "signal";
+  if (sim_fault.load()) stop_reason = "simulation fault";
+  // Safe hold: every arm holds for 300 simulated ms before the run ends.
+  hold_all();
+  lockstep->run(300'000'000ull / cfg.period_ns, cfg.speed_factor, nullptr);
+  sim_ns = lockstep->now_ns();
+  publish_status();
+}
+
+void Runtime::Impl::run_realtime(const std::atomic<bool>& stop) {
+  // A common epoch, 20 ms ahead so every thread is set up before its first deadline.
+  const std::uint64_t epoch = rt::monotonic_ns() + 20'000'000ull;
+  if (backend->is_simulation()) {
+    sim_thread = std::make_unique<rt::PeriodicThread>();
+    plugins::Backend* b = backend.get();
+    const std::uint64_t period = cfg.period_ns;
+    std::atomic<bool>* fault = &sim_fault;
+    const rt::RtSetupStatus st = sim_thread->start("tm-sim", cfg.sim_rt, epoch, [b, period, fault](const rt::CycleInfo& ci) {
+      if (b->step(ci.deadline_ns, period) == TM_FAULT) fault->store(true, std::memory_order_relaxed);
+    });
+    if (!st.fifo && cfg.require_rt) throw std::runtime_error("realtime.require_rt: " + st.message);
+  }
+  bool warned = false;
+  for (std::uint32_t i = 0; i < shm::kNumArms; ++i) {
+    if (!tasks[i]) continue;
+    threads[i] = std::make_unique<rt::PeriodicThread>();
+    ArmTask* t = tasks[i].get();
+    t->set_overrun_source(&threads[i]->stats());
+    const std::string name = std::string("tm-") + shm::arm_name(t->id());
+    rt_status[i] = threads[i]->start(name.substr(0, 15), cfg.arms[i].rt, epoch, [t](const rt::CycleInfo& ci) { t->cycle(ci); });
+    if (!rt_status[i].fifo) {
+      if (cfg.require_rt) throw std::runtime_error("realtime.require_rt is set: " + rt_status[i].message);
+      if (!warned) publish_event(kEventRtFallback, shm::EventSeverity::kWarning, "SCHED_FIFO refused: arm threads run SCHED_OTHER");
+      warned = true;
+    }
+  }
+  const std::uint64_t end = cfg.duration_s > 0.0 ? epoch + static_cast<std::uint64_t>(cfg.duration_s * 1e9) : ~std::uint64_t{0};
+  std::uint64_t next_status = 0;
+  while (!stop.load(std::memory_order_relaxed) && !sim_fault.load(std::memory_order_relaxed) && rt::monotonic_ns() < end) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(10));
+    const std::uint64_t now = rt::monotonic_ns();
+    segment->heartbeat(now);
+    if (now >= next_status) {
+      publish_status();
+      next_status = now + 100'000'000ull;
+    }
+  }
+  if (stop.load()) stop_reason = "signal";
+  if (sim_fault.load()) stop_reason = "simulation fault";
+  hold_all();
+  std::this_thread::sleep_for(std::chrono::milliseconds(300));
+  for (auto& th : threads) {
+    if (th) th->request_stop();
+  }
+  for (auto& th : threads) {
+    if (th) th->join();
+  }
+  if (sim_thread) {
+    sim_thread->request_stop();
+    sim_thread->join();
+  }
+  publish_status();
+}
+
+Runtime::Runtime(DaemonConfig config, LogFn log) : impl_(std::make_unique<Impl>()) {
+  impl_->cfg = std::move(config);
+  impl_->log = log;
+  impl_->build();
+}
+
+Runtime::~Runtime() {
+  if (impl_) {
+    for (auto& th : impl_->threads) {
+      if (th) th->request_stop();
+    }
+    if (impl_->sim_thread) impl_->sim_thread->request_stop();
+  }
+}
+
+int Runtime::run(const std::atomic<bool>& stop) {
+  Impl& m = *impl_;
+  m.ran = true;
+  m.start_mono_ns = rt::monotonic_ns();
+  std::ostringstream start;
+  start << "running: clock " << clock_name(m.cfg.clock) << ", role " << role_name(m.cfg.role) << ", backend "
+        << m.backend->name();
+  m.publish_event(kEventDaemonStart, shm::EventSeverity::kInfo, start.str());
+  m.segment->header().state.store(1, std::memory_order_release);
+  if (m.cfg.clock == ClockMode::kLockstep) {
+    if (!m.backend->is_simulation()) throw ConfigError(m.cfg.file + ": clock: lockstep needs a simulation backend, '" + m.backend->name() + "' is not one");
+    m.run_lockstep(stop);
+  } else {
+    m.run_realtime(stop);
+  }
+  m.end_mono_ns = rt::monotonic_ns();
+  m.publish_event(kEventDaemonStop, shm::EventSeverity::kInfo, "stopped: " + m.stop_reason);
+  m.segment->header().state.store(3, std::memory_order_release);
+  bool fault = m.sim_fault.load();
+  for (const auto& t : m.tasks) fault = fault || (t && t->faulted());
+  return fault ? 1 : 0;
+}
+
+void Runtime::step_lockstep(std::uint64_t n) {
+  Impl& m = *impl_;
+  if (!m.lockstep) {
+    if (m.cfg.clock != ClockMode::kLockstep) throw std::logic_error("step_lockstep needs clock: lockstep");
+    m.start_mono_ns = rt::monotonic_ns();
+    m.setup_lockstep();
+  }
+  m.lockstep->run(n, 0.0, nullptr);
+  m.sim_ns = m.lockstep->now_ns();
+}
+
+double Runtime::elapsed_s() const noexcept { return impl_->elapsed_s(); }
+const DaemonConfig& Runtime::config() const noexcept { return impl_->cfg; }
+const shm::Segment& Runtime::segment() const noexcept { return *impl_->segment; }
+
+std::string Runtime::report_json() const {
+  const Impl& m = *impl_;
+  Json j;
+  j.begin_object();
+  j.key("instance").value(m.cfg.instance);
+  j.key("config").value(m.cfg.file);
+  j.key("scenario").value(m.scenario ? m.scenario->name : std::string());
+  j.key("clock").value(clock_name(m.cfg.clock));
+  j.key("role").value(role_name(m.cfg.role));
+  j.key("backend").value(m.backend ? m.backend->name() : std::string());
+  const double wall = m.start_mono_ns ? static_cast<double>((m.end_mono_ns ? m.end_mono_ns : rt::monotonic_ns()) - m.start_mono_ns) * 1e-9 : 0.0;
+  const double sim = m.cfg.clock == ClockMode::kLockstep ? static_cast<double>(m.sim_ns) * 1e-9 : wall;
+  j.key("sim_time_s").value(sim);
+  j.key("wall_time_s").value(wall);
+  j.key("real_time_factor").value(wall > 0 ? sim / wall : 0.0);
+  j.key("stop_reason").value(m.stop_reason);
+  j.key("arms").begin_object();
+  for (std::uint32_t i = 0; i < shm::kNumArms; ++i) {
+    if (!m.tasks[i]) continue;
+    const ArmTask& t = *m.tasks[i];
+    j.key(shm::arm_name(t.id())).begin_object();
+    j.key("state").value(shm::arm_state_name(t.state()));
+    j.key("cycles").value(t.cycles());
+    const rt::CycleStats* st = m.arm_stats(i);
+    j.key("overruns").value(st ? st->overruns.load() : 0);
+    j.key("sched_fifo").value(m.rt_status[i].fifo);
+    auto hist = [&](const char* name, const rt::LatencyHistogram* h) {
+      j.key(name).begin_object();
+      j.key("median").value(h ? h->quantile_ns(0.5) : 0);
+      j.key("p99").value(h ? h->quantile_ns(0.99) : 0);
+      j.key("p999").value(h ? h->quantile_ns(0.999) : 0);
+      j.key("max").value(h ? h->max_ns() : 0);
+      j.key("mean").value(h ? h->mean_ns() : 0.0);
+      j.end_object();
+    };
+    hist("compute_ns", st ? &st->compute : nullptr);
+    hist("wake_latency_ns", st ? &st->wake_latency : nullptr);
+    if (!t.is_operator()) {
+      const ErrorStats& e = t.tracking_error();
+      j.key("translation_error_mm").begin_object();
+      j.key("mean").value(e.mean_mm());
+      j.key("p95").value(e.quantile_mm(0.95));
+      j.key("max").value(e.max_mm);
+      j.key("samples").value(e.n);
+      j.end_object();
+    }
+    j.end_object();
+  }
+  j.end_object();
+  j.end_object();
+  return j.str();
+}
+
+void check_config(const DaemonConfig& cfg) {
+  for (std::uint32_t i = 0; i < shm::kNumArms; ++i) {
+    if (!arm_runs(cfg, i)) continue;
+    const auto model = rt::ArmModel::load(cfg.arms[i].model);
+    check_sizes(cfg.arms[i], model->n_joints());
+  }
+  if (!cfg.scenario_path.empty()) (void)rt::load_scenario(cfg.scenario_path);
+  std::vector<std::string> dirs = cfg.backend.search_path;
+  for (const auto& d : plugins::default_search_dirs()) dirs.push_back(d);
+  (void)plugins::BackendLibrary::open(cfg.backend.plugin, dirs);
+}
+
+}  // namespace telemand::daemon
