@@ -1,0 +1,117 @@
+// Host side of the backend ABI: finds a backend plugin, dlopen()s it, checks its ABI version and
+// wraps the C function table. Opening and creating are setup code (they allocate and throw
+// PluginError with the file, the symbol and the versions involved); the device calls are thin
+// inline wrappers that run in realtime context.
+#pragma once
+
+#include <cstdint>
+#include <memory>
+#include <stdexcept>
+#include <string>
+#include <vector>
+
+#include "telemand/plugins/backend_abi.h"
+
+namespace telemand::plugins {
+
+class PluginError : public std::runtime_error {
+ public:
+  using std::runtime_error::runtime_error;
+};
+
+/// File name of a backend: "sim_ode" -> "libtelemand_sim_ode.so".
+std::string plugin_file_name(const std::string& backend_name);
+
+/// Resolves a backend: a value containing '/' is taken as a path (it must exist); otherwise
+/// libtelemand_<name>.so is looked up in search_dirs in order. Throws PluginError
+/// "backend plugin 'x' not found; searched: /a, /b".
+std::string resolve_plugin(const std::string& name_or_path, const std::vector<std::string>& search_dirs);
+
+/// Default search path: the entries of $TELEMAND_PLUGIN_PATH (':'-separated), then the build
+/// tree's plugin directory, then the install directory (both fixed at compile time).
+std::vector<std::string> default_search_dirs();
+
+/// A loaded and verified backend library (dlopen handle + its function table). Shared by every
+/// Backend created from it; dlclose()s when the last owner goes.
+class BackendLibrary {
+ public:
+  /// resolve_plugin + dlopen(RTLD_NOW | RTLD_LOCAL) + entry symbol + ABI version/size check.
+  static std::shared_ptr<BackendLibrary> open(const std::string& name_or_path,
+                                              const std::vector<std::string>& search_dirs);
+  ~BackendLibrary();
+  BackendLibrary(const BackendLibrary&) = delete;
+  BackendLibrary& operator=(const BackendLibrary&) = delete;
+
+  const std::string& path() const noexcept { return path_; }
+  /// The backend's own name (api->name), or the file stem when it gives none.
+  const std::string& name() const noexcept { return name_; }
+  const std::string& version() const noexcept { return version_; }
+  const tm_backend_api& api() const noexcept { return *api_; }
+  bool is_simulation() const noexcept { return api_->step != nullptr; }
+
+ private:
+  BackendLibrary() = default;
+  void* handle_ = nullptr;
+  const tm_backend_api* api_ = nullptr;
+  std::string path_, name_, version_;
+};
+
+/// One created backend instance. Destroying it calls the backend's destroy().
+class Backend {
+ public:
+  /// Calls api.create(config); throws PluginError "backend <name> failed to start: <message>".
+  static std::unique_ptr<Backend> create(std::shared_ptr<const BackendLibrary> library,
+                                         const tm_backend_config& config);
+  /// BackendLibrary::open + create.
+  static std::unique_ptr<Backend> load(const std::string& name_or_path, const std::vector<std::string>& search_dirs,
+                                       const tm_backend_config& config);
+  ~Backend();
+  Backend(const Backend&) = delete;
+  Backend& operator=(const Backend&) = delete;
+
+  const BackendLibrary& library() const noexcept { return *library_; }
+  const std::string& name() const noexcept { return library_->name(); }
+  bool is_simulation() const noexcept { return api_->step != nullptr; }
+  bool has_probe() const noexcept { return api_->read_probe != nullptr; }
+  /// Non-realtime.
+  bool has_device(std::uint32_t arm, tm_slot_kind kind) const noexcept {
+    return api_->has_device != nullptr && api_->has_device(backend_, arm, kind) != 0;
+  }
+
+  // ---- realtime context: forwarded as is; a missing optional function gives TM_FAULT ----
+  tm_status step(std::uint64_t now_ns, std::uint64_t dt_ns) noexcept {
+    return api_->step ? api_->step(backend_, now_ns, dt_ns) : TM_FAULT;
+  }
+  tm_status read_arm(std::uint32_t arm, tm_arm_state& out) noexcept {
+    return api_->read_arm ? api_->read_arm(backend_, arm, &out) : TM_FAULT;
+  }
+  tm_status write_arm(std::uint32_t arm, const tm_arm_command& command) noexcept {
+    return api_->write_arm ? api_->write_arm(backend_, arm, &command) : TM_FAULT;
+  }
+  tm_status read_ft(std::uint32_t arm, tm_ft_sample& out) noexcept {
+    return api_->read_ft ? api_->read_ft(backend_, arm, &out) : TM_FAULT;
+  }
+  tm_status read_hand(std::uint32_t arm, tm_hand_state& out) noexcept {
+    return api_->read_hand ? api_->read_hand(backend_, arm, &out) : TM_FAULT;
+  }
+  tm_status write_hand(std::uint32_t arm, const tm_hand_command& command) noexcept {
+    return api_->write_hand ? api_->write_hand(backend_, arm, &command) : TM_FAULT;
+  }
+  tm_status read_glove(std::uint32_t arm, tm_glove_state& out) noexcept {
+    return api_->read_glove ? api_->read_glove(backend_, arm, &out) : TM_FAULT;
+  }
+  tm_status write_glove(std::uint32_t arm, const tm_glove_command& command) noexcept {
+    return api_->write_glove ? api_->write_glove(backend_, arm, &command) : TM_FAULT;
+  }
+  tm_status read_probe(std::uint32_t arm, tm_sim_probe& out) noexcept {
+    return api_->read_probe ? api_->read_probe(backend_, arm, &out) : TM_FAULT;
+  }
+
+ private:
+  Backend() = default;
+  std::shared_ptr<const BackendLibrary> library_;
+  const tm_backend_api* api_ = nullptr;
+  tm_backend* backend_ = nullptr;
+};
+
+}  // namespace telemand::plugins

@@ -1,0 +1,158 @@
+// Backend plugin loader: resolve, dlopen, verify the ABI, create. Setup code only.
+#include "telemand/plugins/loader.hpp"
+
+#include <dlfcn.h>
+
+#include <cstdlib>
+#include <filesystem>
+#include <system_error>
+#include <utility>
+
+namespace telemand::plugins {
+namespace {
+
+#ifndef TELEMAND_BUILD_PLUGIN_DIR
+#define TELEMAND_BUILD_PLUGIN_DIR ""
+#endif
+#ifndef TELEMAND_PLUGIN_INSTALL_DIR
+#define TELEMAND_PLUGIN_INSTALL_DIR ""
+#endif
+
+std::string join(const std::vector<std::string>& items) {
+  std::string s;
+  for (const auto& item : items) s += (s.empty() ? "" : ", ") + item;
+  return s.empty() ? "(no directories)" : s;
+}
+
+bool is_regular_file(const std::filesystem::path& p) {
+  std::error_code ec;
+  return std::filesystem::is_regular_file(p, ec);
+}
+
+// "libtelemand_foo.so" -> "foo"; anything else: the file name.
+std::string stem_name(const std::string& path) {
+  std::string file = std::filesystem::path(path).filename().string();
+  const std::string prefix = "libtelemand_";
+  const std::string suffix = ".so";
+  if (file.size() > prefix.size() + suffix.size() && file.compare(0, prefix.size(), prefix) == 0 &&
+      file.compare(file.size() - suffix.size(), suffix.size(), suffix) == 0) {
+    return file.substr(prefix.size(), file.size() - prefix.size() - suffix.size());
+  }
+  return file;
+}
+
+}  // namespace
+
+std::string plugin_file_name(const std::string& backend_name) { return "libtelemand_" + backend_name + ".so"; }
+
+std::string resolve_plugin(const std::string& name_or_path, const std::vector<std::string>& search_dirs) {
+  if (name_or_path.empty()) throw PluginError("backend plugin name is empty");
+  if (name_or_path.find('/') != std::string::npos) {
+    if (!is_regular_file(name_or_path)) {
+      throw PluginError("backend plugin '" + name_or_path + "' not found (no such file)");
+    }
+    return name_or_path;
+  }
+  const std::string file = plugin_file_name(name_or_path);
+  for (const auto& dir : search_dirs) {
+    if (dir.empty()) continue;
+    const std::filesystem::path candidate = std::filesystem::path(dir) / file;
+    if (is_regular_file(candidate)) return candidate.string();
+  }
+  throw PluginError("backend plugin '" + name_or_path + "' not found; searched: " + join(search_dirs));
+}
+
+std::vector<std::string> default_search_dirs() {
+  std::vector<std::string> dirs;
+  if (const char* env = std::getenv("TELEMAND_PLUGIN_PATH")) {
+    std::string value(env);
+    std::size_t start = 0;
+    while (start <= value.size()) {
+      const std::size_t end = value.find(':', start);
+      const std::string entry = value.substr(start, end == std::string::npos ? std::string::npos : end - start);
+      if (!entry.empty()) dirs.push_back(entry);
+      if (end == std::string::npos) break;
+      start = end + 1;
+    }
+  }
+  for (const char* dir : {TELEMAND_BUILD_PLUGIN_DIR, TELEMAND_PLUGIN_INSTALL_DIR}) {
+    if (dir[0] != '\0') dirs.emplace_back(dir);
+  }
+  return dirs;
+}
+
+std::shared_ptr<BackendLibrary> BackendLibrary::open(const std::string& name_or_path,
+                                                     const std::vector<std::string>& search_dirs) {
+  const std::string path = resolve_plugin(name_or_path, search_dirs);
+  // dlopen keeps searching LD_LIBRARY_PATH for names without '/'; make the resolved file explicit.
+  const std::string open_path = path.find('/') == std::string::npos ? "./" + path : path;
+
+  dlerror();
+  void* handle = dlopen(open_path.c_str(), RTLD_NOW | RTLD_LOCAL);
+  if (handle == nullptr) {
+    const char* why = dlerror();
+    throw PluginError("cannot load " + path + ": " + (why ? why : "unknown dlopen error"));
+  }
+  std::shared_ptr<BackendLibrary> lib(new BackendLibrary());
+  lib->handle_ = handle;  // from here on the destructor dlclose()s on any error below
+  lib->path_ = path;
+
+  dlerror();
+  void* symbol = dlsym(handle, TM_BACKEND_ENTRY_SYMBOL);
+  if (symbol == nullptr) {
+    throw PluginError(path + " exports no " TM_BACKEND_ENTRY_SYMBOL " (not a telemand backend?)");
+  }
+  // POSIX guarantees that a function pointer survives the round trip through void*.
+  const auto entry = reinterpret_cast<tm_backend_entry_fn>(symbol);
+  const tm_backend_api* api = entry();
+  if (api == nullptr) throw PluginError(path + ": " TM_BACKEND_ENTRY_SYMBOL "() returned NULL");
+  if (api->abi_version != TM_BACKEND_ABI_VERSION) {
+    throw PluginError(path + " implements backend ABI version " + std::to_string(api->abi_version) +
+                      ", this telemand requires version " + std::to_string(TM_BACKEND_ABI_VERSION));
+  }
+  if (api->struct_size < sizeof(tm_backend_api)) {
+    throw PluginError(path + " has a backend function table of " + std::to_string(api->struct_size) +
+                      " bytes, this telemand requires at least " + std::to_string(sizeof(tm_backend_api)) +
+                      " (ABI version " + std::to_string(TM_BACKEND_ABI_VERSION) + ")");
+  }
+  if (api->create == nullptr || api->destroy == nullptr) {
+    throw PluginError(path + " has no create()/destroy() in its backend function table");
+  }
+  lib->api_ = api;
+  lib->name_ = (api->name != nullptr && api->name[0] != '\0') ? api->name : stem_name(path);
+  lib->version_ = api->version != nullptr ? api->version : "";
+  return lib;
+}
+
+BackendLibrary::~BackendLibrary() {
+  if (handle_ != nullptr) dlclose(handle_);
+}
+
+std::unique_ptr<Backend> Backend::create(std::shared_ptr<const BackendLibrary> library,
+                                         const tm_backend_config& config) {
+  if (!library) throw PluginError("Backend::create: no library");
+  char err[1024] = {0};
+  const tm_backend_api& api = library->api();
+  tm_backend* instance = api.create(&config, err, sizeof(err));
+  if (instance == nullptr) {
+    err[sizeof(err) - 1] = '\0';
+    throw PluginError("backend " + library->name() + " failed to start: " +
+                      (err[0] != '\0' ? std::string(err) : std::string("(no message)")));
+  }
+  std::unique_ptr<Backend> backend(new Backend());
+  backend->api_ = &api;
+  backend->backend_ = instance;
+  backend->library_ = std::move(library);
+  return backend;
+}
+
+std::unique_ptr<Backend> Backend::load(const std::string& name_or_path, const std::vector<std::string>& search_dirs,
+                                       const tm_backend_config& config) {
+  return create(BackendLibrary::open(name_or_path, search_dirs), config);
+}
+
+Backend::~Backend() {
+  if (backend_ != nullptr) api_->destroy(backend_);
+}
+
+}  // namespace telemand::plugins

@@ -1,0 +1,367 @@
+// Scenario files: strict YAML parsing (setup) and minimum-jerk sampling (realtime context).
+#include "telemand/rt/scenario.hpp"
+
+#include <yaml-cpp/yaml.h>
+
+#include <algorithm>
+#include <cmath>
+#include <fstream>
+#include <initializer_list>
+#include <iterator>
+#include <sstream>
+
+namespace telemand::rt {
+namespace {
+
+// ---------------------------------------------------------------- strict YAML reading --------
+
+std::string describe(const YAML::Node& node) {
+  if (!node.IsDefined() || node.IsNull()) return "nothing";
+  if (node.IsScalar()) return node.Scalar().empty() ? "an empty value" : node.Scalar();
+  if (node.IsSequence()) return "a sequence of " + std::to_string(node.size());
+  return "a map";
+}
+
+std::string position(const std::string& source, const YAML::Mark& mark) {
+  std::string s = "scenario " + source;
+  if (mark.line >= 0) s += ":" + std::to_string(mark.line + 1) + ":" + std::to_string(mark.column + 1);
+  return s;
+}
+
+std::string format_number(double v) {
+  std::ostringstream os;
+  os << v;
+  return os.str();
+}
+
+// One map being read: knows its dotted path, the mark to cite when a key is missing, and which
+// keys are allowed, so that finish() can reject the rest.
+class MapView {
+ public:
+  MapView(const std::string& source, const YAML::Node& node, std::string path, const YAML::Mark& mark)
+      : source_(source), node_(node), path_(std::move(path)), mark_(mark) {}
+
+  std::string key_path(const std::string& key) const { return path_.empty() ? key : path_ + "." + key; }
+
+  [[noreturn]] void fail_at(const YAML::Mark& mark, const std::string& key, const std::string& expected,
+                            const std::string& found) const {
+    throw ScenarioError(position(source_, mark) + ": " + key_path(key) + ": expected " + expected + ", found " +
+                        found);
+  }
+  [[noreturn]] void fail(const std::string& key, const std::string& expected) const {
+    const YAML::Node n = node_[key];
+    fail_at(n.IsDefined() ? n.Mark() : mark_, key, expected, n.IsDefined() ? describe(n) : "no such key");
+  }
+
+  bool has(const std::string& key) const { return node_[key].IsDefined(); }
+  YAML::Node get(const std::string& key) const { return node_[key]; }
+  const YAML::Mark& mark() const { return mark_; }
+
+  /// Every key must be one of `allowed`.
+  void only(std::initializer_list<const char*> allowed) const {
+    for (auto it = node_.begin(); it != node_.end(); ++it) {
+      const std::string key = it->first.Scalar();
+      if (std::none_of(allowed.begin(), allowed.end(), [&](const char* a) { return key == a; })) {
+        std::string list;
+        for (const char* a : allowed) list += std::string(list.empty() ? "" : ", ") + a;
+        throw ScenarioError(position(source_, it->first.Mark()) + ": " + key_path(key) +
+                            ": unknown key; expected one of: " + list);
+      }
+    }
+  }
+
+  double number(const std::string& key, double min, double max, const std::string& expected) const {
+    const YAML::Node n = node_[key];
+    double v = 0.0;
+    if (!n.IsDefined() || !n.IsScalar() || !YAML::convert<double>::decode(n, v) || !std::isfinite(v) || v < min ||
+        v > max) {
+      fail(key, expected);
+    }
+    return v;
+  }
+
+  Eigen::Vector3d vector3(const std::string& key) const {
+    const YAML::Node n = node_[key];
+    if (!n.IsSequence() || n.size() != 3) fail(key, "a sequence of 3 numbers");
+    Eigen::Vector3d v;
+    for (std::size_t i = 0; i < 3; ++i) {
+      double x = 0.0;
+      if (!n[i].IsScalar() || !YAML::convert<double>::decode(n[i], x) || !std::isfinite(x)) {
+        fail_at(n[i].Mark(), key + "[" + std::to_string(i) + "]", "a finite number", describe(n[i]));
+      }
+      v(static_cast<Eigen::Index>(i)) = x;
+    }
+    return v;
+  }
+
+  std::string string(const std::string& key) const {
+    const YAML::Node n = node_[key];
+    if (!n.IsDefined() || !n.IsScalar() || n.Scalar().empty()) fail(key, "a non-empty string");
+    return n.Scalar();
+  }
+
+  MapView map(const std::string& key, const std::string& sub_path) const {
+    const YAML::Node n = node_[key];
+    if (!n.IsMap()) fail(key, "a map");
+    return MapView(source_, n, sub_path, n.Mark());
+  }
+
+ private:
+  const std::string& source_;
+  YAML::Node node_;
+  std::string path_;
+  YAML::Mark mark_;
+};
+
+ScenarioSide side_of(int i) { return i == 0 ? ScenarioSide::kLeft : ScenarioSide::kRight; }
+const char* side_name(ScenarioSide s) { return s == ScenarioSide::kLeft ? "left" : "right"; }
+
+HandTrack parse_hand(const MapView& hands, const std::string& side, const std::string& source) {
+  const MapView h = hands.map(side, "hands." + side);
+  h.only({"frame", "keyframes"});
+  HandTrack track;
+  track.scripted = true;
+  if (h.has("frame")) {
+    const std::string f = h.string("frame");
+    if (f == "start") {
+      track.frame = ScenarioFrame::kStart;
+    } else if (f == "common") {
+      track.frame = ScenarioFrame::kCommon;
+    } else {
+      h.fail("frame", "\"start\" or \"common\"");
+    }
+  }
+  const YAML::Node seq = h.get("keyframes");
+  if (!seq.IsSequence() || seq.size() == 0) h.fail("keyframes", "a non-empty sequence of keyframes");
+  for (std::size_t i = 0; i < seq.size(); ++i) {
+    const std::string path = h.key_path("keyframes") + "[" + std::to_string(i) + "]";
+    const YAML::Node kn = seq[i];
+    if (!kn.IsMap()) {
+      throw ScenarioError(position(source, kn.Mark()) + ": " + path + ": expected a map {t_s, xyz_m, rpy_rad, grip}, found " +
+                          describe(kn));
+    }
+    const MapView k(source, kn, path, kn.Mark());
+    k.only({"t_s", "xyz_m", "rpy_rad", "grip"});
+    HandKeyframe kf;
+    if (i == 0) {
+      if (!k.has("t_s")) k.fail("t_s", "0 (the first keyframe starts the scenario)");
+      kf.t_s = k.number("t_s", 0.0, 0.0, "0 (the first keyframe starts the scenario)");
+      if (track.frame == ScenarioFrame::kCommon) {
+        if (!k.has("xyz_m")) k.fail("xyz_m", "a sequence of 3 numbers (frame \"common\" needs an absolute start)");
+        if (!k.has("rpy_rad")) k.fail("rpy_rad", "a sequence of 3 numbers (frame \"common\" needs an absolute start)");
+      }
+    } else {
+      const HandKeyframe& prev = track.keyframes.back();
+      kf = prev;  // omitted fields keep the previous keyframe's value
+      const std::string expected = "a number > " + format_number(prev.t_s) + " (times must increase)";
+      if (!k.has("t_s")) k.fail("t_s", expected);
+      const YAML::Node tn = k.get("t_s");
+      double t = 0.0;
+      if (!tn.IsScalar() || !YAML::convert<double>::decode(tn, t) || !std::isfinite(t) || !(t > prev.t_s) ||
+          t > 1e6) {
+        k.fail("t_s", expected);
+      }
+      kf.t_s = t;
+    }
+    if (k.has("xyz_m")) kf.xyz_m = k.vector3("xyz_m");
+    if (k.has("rpy_rad")) kf.rpy_rad = k.vector3("rpy_rad");
+    if (k.has("grip")) kf.grip = k.number("grip", 0.0, 1.0, "a number in [0, 1]");
+    kf.quat = Eigen::Quaterniond(rpy_to_matrix(kf.rpy_rad));
+    if (!track.keyframes.empty() && track.keyframes.back().quat.dot(kf.quat) < 0.0) {
+      kf.quat.coeffs() = -kf.quat.coeffs();  // same rotation; makes slerp take the short way
+    }
+    track.keyframes.push_back(kf);
+  }
+  return track;
+}
+
+ScenarioEvent parse_event(const YAML::Node& en, std::size_t i, const std::string& source) {
+  const std::string path = "events[" + std::to_string(i) + "]";
+  if (!en.IsMap()) {
+    throw ScenarioError(position(source, en.Mark()) + ": " + path + ": expected a map {type, start_s, duration_s}, found " +
+                        describe(en));
+  }
+  const MapView e(source, en, path, en.Mark());
+  e.only({"type", "start_s", "duration_s", "side"});
+  ScenarioEvent ev;
+  const std::string type = e.has("type") ? e.string("type") : "";
+  if (type == "link_drop") {
+    ev.type = ScenarioEventType::kLinkDrop;
+  } else if (type == "feedback_drop") {
+    ev.type = ScenarioEventType::kFeedbackDrop;
+  } else {
+    e.fail("type", "\"link_drop\" or \"feedback_drop\"");
+  }
+  ev.start_s = e.number("start_s", 0.0, 1e6, "a number >= 0");
+  ev.duration_s = e.number("duration_s", 1e-9, 1e6, "a number > 0");
+  if (e.has("side")) {
+    const std::string side = e.string("side");
+    if (side == "left") {
+      ev.right = false;
+    } else if (side == "right") {
+      ev.left = false;
+    } else {
+      e.fail("side", "\"left\" or \"right\" (omit the key for both sides)");
+    }
+  }
+  return ev;
+}
+
+}  // namespace
+
+// ------------------------------------------------------------------------------- parsing ------
+
+Eigen::Matrix3d rpy_to_matrix(const Eigen::Vector3d& rpy_rad) noexcept {
+  return (Eigen::AngleAxisd(rpy_rad.z(), Eigen::Vector3d::UnitZ()) *
+          Eigen::AngleAxisd(rpy_rad.y(), Eigen::Vector3d::UnitY()) *
+          Eigen::AngleAxisd(rpy_rad.x(), Eigen::Vector3d::UnitX()))
+      .toRotationMatrix();
+}
+
+Scenario parse_scenario(const std::string& yaml_text, const std::string& source) {
+  YAML::Node root;
+  try {
+    root = YAML::Load(yaml_text);
+  } catch (const YAML::Exception& e) {
+    throw ScenarioError(position(source, e.mark) + ": invalid YAML: " + e.msg);
+  }
+  if (!root.IsMap()) {
+    throw ScenarioError(position(source, root.Mark()) + ": expected a map with keys name, duration_s, hands, events; found " +
+                        describe(root));
+  }
+  const MapView top(source, root, "", root.Mark());
+  top.only({"name", "duration_s", "hands", "events"});
+
+  Scenario s;
+  s.source = source;
+  s.name = top.string("name");
+
+  double last_keyframe_s = 0.0;
+  if (top.has("hands")) {
+    const MapView hands = top.map("hands", "hands");
+    hands.only({"left", "right"});
+    for (int i = 0; i < 2; ++i) {
+      const std::string side = side_name(side_of(i));
+      if (!hands.has(side)) continue;
+      s.hands[static_cast<std::size_t>(i)] = parse_hand(hands, side, source);
+      last_keyframe_s = std::max(last_keyframe_s, s.hands[static_cast<std::size_t>(i)].keyframes.back().t_s);
+    }
+  }
+  for (auto& h : s.hands) {
+    if (!h.scripted) h.keyframes.assign(1, HandKeyframe{});  // hold the start pose
+  }
+
+  if (top.has("duration_s")) {
+    const double min = std::max(last_keyframe_s, 1e-3);
+    s.duration_s = top.number("duration_s", min, 1e6,
+                              "a number >= " + format_number(min) + " (not before the last keyframe)");
+  } else {
+    if (last_keyframe_s <= 0.0) top.fail("duration_s", "a number > 0 (no keyframe gives the length)");
+    s.duration_s = last_keyframe_s;
+  }
+
+  if (top.has("events")) {
+    const YAML::Node ev = top.get("events");
+    if (!ev.IsSequence()) top.fail("events", "a sequence of events");
+    for (std::size_t i = 0; i < ev.size(); ++i) s.events.push_back(parse_event(ev[i], i, source));
+  }
+  return s;
+}
+
+Scenario load_scenario(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) throw ScenarioError("scenario " + path + ": cannot open the file");
+  std::string text;
+  text.resize(kMaxScenarioBytes + 1);
+  in.read(text.data(), static_cast<std::streamsize>(text.size()));
+  const auto n = static_cast<std::size_t>(in.gcount());
+  if (in.bad()) throw ScenarioError("scenario " + path + ": read error");
+  if (n > kMaxScenarioBytes) {
+    throw ScenarioError("scenario " + path + ": larger than " + std::to_string(kMaxScenarioBytes) +
+                        " bytes; refusing to parse it");
+  }
+  text.resize(n);
+  return parse_scenario(text, path);
+}
+
+// ------------------------------------------------------------------------------ sampling ------
+
+void minimum_jerk(double tau, double& s, double& ds_dtau) noexcept {
+  if (!(tau > 0.0)) {
+    s = 0.0;
+    ds_dtau = 0.0;
+    return;
+  }
+  if (tau >= 1.0) {
+    s = 1.0;
+    ds_dtau = 0.0;
+    return;
+  }
+  const double t2 = tau * tau;
+  const double t3 = t2 * tau;
+  s = t3 * (10.0 - 15.0 * tau + 6.0 * t2);
+  ds_dtau = 30.0 * t2 * (1.0 - 2.0 * tau + t2);
+}
+
+double Scenario::scenario_time(double elapsed_s, bool loop) const noexcept {
+  if (!(elapsed_s > 0.0)) return 0.0;
+  if (loop && duration_s > 0.0) return std::fmod(elapsed_s, duration_s);
+  return elapsed_s;
+}
+
+void Scenario::sample(ScenarioSide side, double t_s, const Eigen::Isometry3d& T_common_start,
+                      HandSample& out) const noexcept {
+  const HandTrack& track = hands[static_cast<std::size_t>(side)];
+  const std::vector<HandKeyframe>& kf = track.keyframes;
+  Eigen::Vector3d p = Eigen::Vector3d::Zero(), v = Eigen::Vector3d::Zero(), w = Eigen::Vector3d::Zero();
+  Eigen::Quaterniond q = Eigen::Quaterniond::Identity();
+  double grip = 0.0;
+  if (!kf.empty()) {
+    // Segment [k, k+1] holding t; before the first / after the last keyframe: hold.
+    const auto after = std::upper_bound(kf.begin(), kf.end(), t_s,
+                                        [](double t, const HandKeyframe& k) { return t < k.t_s; });
+    if (after == kf.begin() || after == kf.end()) {
+      const HandKeyframe& k = after == kf.begin() ? kf.front() : kf.back();
+      p = k.xyz_m;
+      q = k.quat;
+      grip = k.grip;
+    } else {
+      const HandKeyframe& a = *std::prev(after);
+      const HandKeyframe& b = *after;
+      const double T = b.t_s - a.t_s;
+      double s = 0.0, ds_dtau = 0.0;
+      minimum_jerk((t_s - a.t_s) / T, s, ds_dtau);
+      const double ds_dt = ds_dtau / T;
+      p = a.xyz_m + s * (b.xyz_m - a.xyz_m);
+      v = ds_dt * (b.xyz_m - a.xyz_m);
+      grip = a.grip + s * (b.grip - a.grip);
+      // slerp(a, b, s) = a * exp(s * theta * u), u in a's frame: the angular velocity in the
+      // common frame is R_a u theta ds/dt.
+      q = a.quat.slerp(s, b.quat);
+      const Eigen::AngleAxisd rel(a.quat.conjugate() * b.quat);
+      w = ds_dt * rel.angle() * (a.quat * rel.axis());
+    }
+  }
+  if (track.frame == ScenarioFrame::kStart) {
+    out.p_m = T_common_start.translation() + p;
+    out.quat = Eigen::Quaterniond(q.toRotationMatrix() * T_common_start.linear());
+  } else {
+    out.p_m = p;
+    out.quat = q;
+  }
+  out.quat.normalize();
+  out.v_m_s = v;
+  out.w_rad_s = w;
+  out.grip = grip;
+}
+
+bool Scenario::event_active(ScenarioEventType type, ScenarioSide side, double t_s) const noexcept {
+  for (const ScenarioEvent& e : events) {
+    if (e.type != type) continue;
+    if (side == ScenarioSide::kLeft ? !e.left : !e.right) continue;
+    if (t_s >= e.start_s && t_s < e.start_s + e.duration_s) return true;
+  }
+  return false;
+}
+
+}  // namespace telemand::rt

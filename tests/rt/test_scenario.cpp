@@ -1,0 +1,330 @@
+// Scenario parser and sampler: valid and invalid files, minimum-jerk values worked out by hand,
+// velocities against finite differences, shipped scenarios.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <string>
+#include <unistd.h>
+
+#include "common/alloc_guard.hpp"
+#include "telemand/rt/scenario.hpp"
+
+TELEMAND_DEFINE_ALLOC_GUARD();
+
+namespace telemand::rt {
+namespace {
+
+constexpr double kPi = 3.14159265358979323846;
+
+class TempFile {
+ public:
+  explicit TempFile(const std::string& text, const std::string& name = "scenario.yaml") {
+    dir_ = std::filesystem::temp_directory_path() /
+           ("telemand_scn_" + std::to_string(::getpid()) + "_" + std::to_string(counter_++));
+    std::filesystem::create_directories(dir_);
+    path_ = (dir_ / name).string();
+    std::ofstream(path_) << text;
+  }
+  ~TempFile() {
+    std::error_code ec;
+    std::filesystem::remove_all(dir_, ec);
+  }
+  const std::string& path() const { return path_; }
+
+ private:
+  static inline int counter_ = 0;
+  std::filesystem::path dir_;
+  std::string path_;
+};
+
+std::string load_error(const std::string& text, std::string* path_out = nullptr) {
+  TempFile f(text);
+  if (path_out) *path_out = f.path();
+  try {
+    load_scenario(f.path());
+  } catch (const ScenarioError& e) {
+    return e.what();
+  }
+  return "(no error)";
+}
+
+const char* kValid = R"(name: test
+duration_s: 5.0
+hands:
+  left:
+    frame: start
+    keyframes:
+      - {t_s: 0.0, xyz_m: [0, 0, 0], rpy_rad: [0, 0, 0], grip: 0.0}
+      - {t_s: 1.0}
+      - {t_s: 3.0, xyz_m: [0.2, 0, 0], rpy_rad: [0, 0, 1.5707963267948966], grip: 1.0}
+  right:
+    frame: common
+    keyframes:
+      - {t_s: 0.0, xyz_m: [0.4, -0.2, -0.3], rpy_rad: [0, 0, 0]}
+      - {t_s: 2.0, xyz_m: [0.4, -0.4, -0.3]}
+events:
+  - {type: link_drop, start_s: 2.0, duration_s: 1.0}
+  - {type: feedback_drop, start_s: 4.0, duration_s: 0.5, side: right}
+)";
+
+TEST(Scenario, ParsesValidFile) {
+  TempFile f(kValid);
+  const Scenario s = load_scenario(f.path());
+  EXPECT_EQ(s.name, "test");
+  EXPECT_DOUBLE_EQ(s.duration_s, 5.0);
+  const HandTrack& l = s.hands[0];
+  ASSERT_TRUE(l.scripted);
+  EXPECT_EQ(l.frame, ScenarioFrame::kStart);
+  ASSERT_EQ(l.keyframes.size(), 3u);
+  // Omitted fields keep the previous keyframe's values.
+  EXPECT_EQ(l.keyframes[1].xyz_m, Eigen::Vector3d::Zero());
+  EXPECT_DOUBLE_EQ(l.keyframes[1].grip, 0.0);
+  EXPECT_DOUBLE_EQ(l.keyframes[2].xyz_m.x(), 0.2);
+  EXPECT_DOUBLE_EQ(l.keyframes[2].grip, 1.0);
+  const HandTrack& r = s.hands[1];
+  EXPECT_EQ(r.frame, ScenarioFrame::kCommon);
+  EXPECT_DOUBLE_EQ(r.keyframes[1].xyz_m.y(), -0.4);
+  EXPECT_DOUBLE_EQ(r.keyframes[1].xyz_m.z(), -0.3);  // kept from keyframe 0
+  ASSERT_EQ(s.events.size(), 2u);
+  EXPECT_EQ(s.events[0].type, ScenarioEventType::kLinkDrop);
+  EXPECT_TRUE(s.events[0].left && s.events[0].right);
+  EXPECT_EQ(s.events[1].type, ScenarioEventType::kFeedbackDrop);
+  EXPECT_FALSE(s.events[1].left);
+  EXPECT_TRUE(s.events[1].right);
+}
+
+TEST(Scenario, ErrorNamesFileLineColumnKeyExpectedAndFound) {
+  std::string path;
+  const std::string msg = load_error(R"(name: demo
+hands:
+  left:
+    keyframes:
+      - {t_s: 0.0}
+      - {t_s: 1.5}
+      - {t_s: 1.0}
+)",
+                                     &path);
+  EXPECT_EQ(msg, "scenario " + path +
+                     ":7:15: hands.left.keyframes[2].t_s: expected a number > 1.5 (times must increase), found 1.0");
+}
+
+TEST(Scenario, UnknownKeysAreErrors) {
+  const std::string m1 = load_error("name: a\nduraton_s: 3\n");
+  EXPECT_NE(m1.find(":2:1: duraton_s: unknown key; expected one of: name, duration_s, hands, events"),
+            std::string::npos)
+      << m1;
+  const std::string m2 = load_error("name: a\nhands:\n  left:\n    frme: start\n    keyframes: [{t_s: 0}]\n");
+  EXPECT_NE(m2.find(":4:5: hands.left.frme: unknown key"), std::string::npos) << m2;
+  const std::string m3 = load_error("name: a\nhands:\n  middle: {keyframes: [{t_s: 0}]}\n");
+  EXPECT_NE(m3.find("hands.middle: unknown key; expected one of: left, right"), std::string::npos) << m3;
+  const std::string m4 = load_error("name: a\nhands:\n  left:\n    keyframes:\n      - {t_s: 0, xyz: [0, 0, 0]}\n");
+  EXPECT_NE(m4.find(":5:18: hands.left.keyframes[0].xyz: unknown key"), std::string::npos) << m4;
+}
+
+TEST(Scenario, InvalidValuesAreExplained) {
+  struct Case {
+    const char* text;
+    const char* expected;
+  };
+  const Case cases[] = {
+      {"duration_s: 3\n", ":1:1: name: expected a non-empty string, found no such key"},
+      {"name: a\nhands:\n  left:\n    frame: tool\n    keyframes: [{t_s: 0}]\n",
+       ":4:12: hands.left.frame: expected \"start\" or \"common\", found tool"},
+      {"name: a\nhands:\n  left:\n    keyframes: [{t_s: 0.5}]\n",
+       "hands.left.keyframes[0].t_s: expected 0 (the first keyframe starts the scenario), found 0.5"},
+      {"name: a\nhands:\n  left:\n    keyframes: [{t_s: 0, grip: 1.5}]\n",
+       "hands.left.keyframes[0].grip: expected a number in [0, 1], found 1.5"},
+      {"name: a\nhands:\n  left:\n    keyframes: [{t_s: 0, xyz_m: [0, 1]}]\n",
+       "hands.left.keyframes[0].xyz_m: expected a sequence of 3 numbers, found a sequence of 2"},
+      {"name: a\nhands:\n  left:\n    keyframes: [{t_s: 0, xyz_m: [0, x, 1]}]\n",
+       "hands.left.keyframes[0].xyz_m[1]: expected a finite number, found x"},
+      {"name: a\nhands:\n  left:\n    keyframes: []\n",
+       "hands.left.keyframes: expected a non-empty sequence of keyframes, found a sequence of 0"},
+      {"name: a\nhands:\n  left:\n    frame: common\n    keyframes: [{t_s: 0, xyz_m: [0, 0, 0]}]\n",
+       "hands.left.keyframes[0].rpy_rad: expected a sequence of 3 numbers (frame \"common\" needs an absolute start)"},
+      {"name: a\nduration_s: 2\nhands:\n  left:\n    keyframes: [{t_s: 0}, {t_s: 3}]\n",
+       ":2:13: duration_s: expected a number >= 3 (not before the last keyframe), found 2"},
+      {"name: a\n", "duration_s: expected a number > 0 (no keyframe gives the length), found no such key"},
+      {"name: a\nduration_s: 2\nevents:\n  - {type: link_lost, start_s: 1, duration_s: 1}\n",
+       ":4:12: events[0].type: expected \"link_drop\" or \"feedback_drop\", found link_lost"},
+      {"name: a\nduration_s: 2\nevents:\n  - {type: link_drop, start_s: 1, duration_s: 0}\n",
+       "events[0].duration_s: expected a number > 0, found 0"},
+      {"name: a\nduration_s: 2\nevents:\n  - {type: link_drop, start_s: 1, duration_s: 1, side: both}\n",
+       "events[0].side: expected \"left\" or \"right\" (omit the key for both sides), found both"},
+      {"name: a\nduration_s: 2\nevents: {type: link_drop}\n", "events: expected a sequence of events, found a map"},
+      {"name: [a\n", "invalid YAML"},
+      {"- a\n- b\n", "expected a map with keys name, duration_s, hands, events; found a sequence of 2"},
+  };
+  for (const Case& c : cases) {
+    const std::string msg = load_error(c.text);
+    EXPECT_NE(msg.find(c.expected), std::string::npos) << "input:\n" << c.text << "message: " << msg;
+  }
+}
+
+TEST(Scenario, RefusesMissingAndOversizedFiles) {
+  try {
+    load_scenario("/nonexistent/dir/x.yaml");
+    FAIL();
+  } catch (const ScenarioError& e) {
+    EXPECT_NE(std::string(e.what()).find("/nonexistent/dir/x.yaml: cannot open"), std::string::npos);
+  }
+  std::string big = "name: big\nduration_s: 1\n";
+  big += "# " + std::string(kMaxScenarioBytes, 'x') + "\n";
+  const std::string msg = load_error(big);
+  EXPECT_NE(msg.find("larger than 1048576 bytes"), std::string::npos) << msg;
+}
+
+TEST(Scenario, MinimumJerkHandValues) {
+  double s = 0, ds = 0;
+  minimum_jerk(0.5, s, ds);
+  EXPECT_DOUBLE_EQ(s, 0.5);
+  EXPECT_DOUBLE_EQ(ds, 1.875);
+  minimum_jerk(0.25, s, ds);  // 10/64 - 15/256 + 6/1024; 30/16 (1 - 1/2 + 1/16)
+  EXPECT_DOUBLE_EQ(s, 0.103515625);
+  EXPECT_DOUBLE_EQ(ds, 1.0546875);
+  minimum_jerk(-1.0, s, ds);
+  EXPECT_EQ(s, 0.0);
+  EXPECT_EQ(ds, 0.0);
+  minimum_jerk(2.0, s, ds);
+  EXPECT_EQ(s, 1.0);
+  EXPECT_EQ(ds, 0.0);
+}
+
+TEST(Scenario, SamplesPositionOrientationVelocityAndGrip) {
+  TempFile f(kValid);
+  const Scenario sc = load_scenario(f.path());
+  Eigen::Isometry3d T_start = Eigen::Isometry3d::Identity();
+  T_start.translation() = Eigen::Vector3d(0.3, 0.25, -0.2);
+  T_start.linear() = Eigen::AngleAxisd(0.4, Eigen::Vector3d::UnitX()).toRotationMatrix();
+
+  HandSample h;
+  // t = 1.5: segment [1, 3], tau = 0.25 -> s = 0.103515625, ds/dt = 1.0546875 / 2.
+  sc.sample(ScenarioSide::kLeft, 1.5, T_start, h);
+  EXPECT_NEAR(h.p_m.x(), 0.3 + 0.2 * 0.103515625, 1e-12);
+  EXPECT_NEAR(h.p_m.y(), 0.25, 1e-12);
+  EXPECT_NEAR(h.v_m_s.x(), 0.2 * 1.0546875 / 2.0, 1e-12);
+  EXPECT_NEAR(h.grip, 0.103515625, 1e-12);
+  // Orientation: yaw 0 -> pi/2 about the common z, applied on top of the start orientation.
+  const Eigen::Matrix3d R_expected =
+      Eigen::AngleAxisd(0.103515625 * kPi / 2, Eigen::Vector3d::UnitZ()).toRotationMatrix() * T_start.linear();
+  EXPECT_LT((h.quat.toRotationMatrix() - R_expected).norm(), 1e-12);
+  EXPECT_NEAR(h.w_rad_s.z(), 1.0546875 / 2.0 * kPi / 2, 1e-12);
+  EXPECT_NEAR(h.w_rad_s.head<2>().norm(), 0.0, 1e-12);
+
+  // Hold before the first keyframe's blend and after the last one.
+  sc.sample(ScenarioSide::kLeft, 0.5, T_start, h);
+  EXPECT_NEAR((h.p_m - T_start.translation()).norm(), 0.0, 1e-15);
+  EXPECT_EQ(h.v_m_s.norm(), 0.0);
+  sc.sample(ScenarioSide::kLeft, 4.0, T_start, h);
+  EXPECT_NEAR(h.p_m.x(), 0.5, 1e-12);
+  EXPECT_EQ(h.v_m_s.norm(), 0.0);
+  EXPECT_DOUBLE_EQ(h.grip, 1.0);
+
+  // Frame "common" ignores the start pose.
+  sc.sample(ScenarioSide::kRight, 1.0, T_start, h);  // tau 0.5
+  EXPECT_NEAR(h.p_m.y(), -0.3, 1e-12);
+  EXPECT_NEAR(h.p_m.x(), 0.4, 1e-12);
+  EXPECT_NEAR(h.v_m_s.y(), -0.2 * 1.875 / 2.0, 1e-12);
+}
+
+TEST(Scenario, VelocitiesMatchFiniteDifferences) {
+  const Scenario sc = parse_scenario(R"(name: fd
+hands:
+  left:
+    keyframes:
+      - {t_s: 0, xyz_m: [0, 0, 0], rpy_rad: [0.1, -0.2, 0.3]}
+      - {t_s: 1.7, xyz_m: [0.1, -0.05, 0.2], rpy_rad: [0.9, 0.4, -1.2]}
+      - {t_s: 2.5, xyz_m: [-0.1, 0.0, 0.1], rpy_rad: [-0.3, 0.2, 2.5]}
+)",
+                                     "inline");
+  Eigen::Isometry3d T_start = Eigen::Isometry3d::Identity();
+  T_start.linear() = Eigen::AngleAxisd(0.7, Eigen::Vector3d(1, 2, 3).normalized()).toRotationMatrix();
+  const double h = 1e-6;
+  for (double t = 0.05; t < 2.5; t += 0.173) {
+    HandSample a, b, c;
+    sc.sample(ScenarioSide::kLeft, t - h, T_start, a);
+    sc.sample(ScenarioSide::kLeft, t, T_start, b);
+    sc.sample(ScenarioSide::kLeft, t + h, T_start, c);
+    const Eigen::Vector3d v_fd = (c.p_m - a.p_m) / (2 * h);
+    const Eigen::AngleAxisd dR(c.quat.toRotationMatrix() * a.quat.toRotationMatrix().transpose());
+    const Eigen::Vector3d w_fd = dR.angle() * dR.axis() / (2 * h);
+    EXPECT_LT((v_fd - b.v_m_s).norm(), 1e-6) << "t = " << t;
+    EXPECT_LT((w_fd - b.w_rad_s).norm(), 1e-6) << "t = " << t;
+  }
+}
+
+TEST(Scenario, UnscriptedSideHoldsStartPose) {
+  const Scenario sc = parse_scenario("name: x\nduration_s: 2\nhands:\n  left:\n    keyframes: [{t_s: 0}]\n", "x");
+  EXPECT_FALSE(sc.hands[1].scripted);
+  Eigen::Isometry3d T_start = Eigen::Isometry3d::Identity();
+  T_start.translation() = Eigen::Vector3d(1, 2, 3);
+  HandSample h;
+  sc.sample(ScenarioSide::kRight, 1.0, T_start, h);
+  EXPECT_EQ(h.p_m, Eigen::Vector3d(1, 2, 3));
+}
+
+TEST(Scenario, TimeLoopsAndEventsApplyPerSide) {
+  TempFile f(kValid);
+  const Scenario sc = load_scenario(f.path());
+  EXPECT_DOUBLE_EQ(sc.scenario_time(7.5, true), 2.5);
+  EXPECT_DOUBLE_EQ(sc.scenario_time(7.5, false), 7.5);
+  EXPECT_DOUBLE_EQ(sc.scenario_time(-1.0, true), 0.0);
+  EXPECT_FALSE(sc.event_active(ScenarioEventType::kLinkDrop, ScenarioSide::kLeft, 1.99));
+  EXPECT_TRUE(sc.event_active(ScenarioEventType::kLinkDrop, ScenarioSide::kLeft, 2.0));
+  EXPECT_TRUE(sc.event_active(ScenarioEventType::kLinkDrop, ScenarioSide::kRight, 2.99));
+  EXPECT_FALSE(sc.event_active(ScenarioEventType::kLinkDrop, ScenarioSide::kRight, 3.0));
+  EXPECT_TRUE(sc.event_active(ScenarioEventType::kFeedbackDrop, ScenarioSide::kRight, 4.2));
+  EXPECT_FALSE(sc.event_active(ScenarioEventType::kFeedbackDrop, ScenarioSide::kLeft, 4.2));
+}
+
+TEST(Scenario, SamplingAllocatesNothing) {
+  TempFile f(kValid);
+  const Scenario sc = load_scenario(f.path());
+  const Eigen::Isometry3d T_start = Eigen::Isometry3d::Identity();
+  HandSample h;
+  double sum = 0.0;
+  const telemand::test::AllocGuard guard;
+  for (int i = 0; i < 1000; ++i) {
+    const double t = sc.scenario_time(i * 0.013, true);
+    sc.sample(i % 2 ? ScenarioSide::kLeft : ScenarioSide::kRight, t, T_start, h);
+    sum += h.p_m.x() + (sc.event_active(ScenarioEventType::kLinkDrop, ScenarioSide::kLeft, t) ? 1 : 0);
+  }
+  EXPECT_EQ(guard.allocations(), 0u);
+  EXPECT_TRUE(std::isfinite(sum));
+}
+
+// The shipped scenarios parse and say what docs/scenarios.md promises.
+TEST(Scenario, ShippedScenariosParse) {
+  const std::string dir = std::string(TELEMAND_SOURCE_DIR) + "/config/scenarios/";
+  for (const char* name : {"demo.yaml", "reach_press.yaml", "link_loss.yaml"}) {
+    SCOPED_TRACE(name);
+    const Scenario s = load_scenario(dir + name);
+    EXPECT_GT(s.duration_s, 5.0);
+    EXPECT_TRUE(s.hands[0].scripted);
+    EXPECT_TRUE(s.hands[1].scripted);
+  }
+  const Scenario rp = load_scenario(dir + "reach_press.yaml");
+  for (const HandTrack& h : rp.hands) {
+    double x_max = 0, y_abs_max = 0, z_min = 0;
+    for (const HandKeyframe& k : h.keyframes) {
+      x_max = std::max(x_max, k.xyz_m.x());
+      y_abs_max = std::max(y_abs_max, std::abs(k.xyz_m.y()));
+      z_min = std::min(z_min, k.xyz_m.z());
+    }
+    EXPECT_DOUBLE_EQ(x_max, 0.20);
+    EXPECT_DOUBLE_EQ(y_abs_max, 0.15);
+    EXPECT_DOUBLE_EQ(z_min, -0.15);
+    EXPECT_EQ(h.keyframes.back().xyz_m, Eigen::Vector3d::Zero());  // back at the start
+  }
+  const Scenario ll = load_scenario(dir + "link_loss.yaml");
+  ASSERT_EQ(ll.events.size(), 1u);
+  EXPECT_EQ(ll.events[0].type, ScenarioEventType::kLinkDrop);
+  EXPECT_DOUBLE_EQ(ll.events[0].duration_s, 1.0);
+}
+
+}  // namespace
+}  // namespace telemand::rt
