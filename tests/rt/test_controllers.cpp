@@ -1,0 +1,327 @@
+// Controllers and their building blocks against independently computed values: hand calculations,
+// finite differences of the forward kinematics, analytic filter responses.
+#include <gtest/gtest.h>
+
+#include <cmath>
+
+#include "telemand/rt/arm_model.hpp"
+#include "telemand/rt/control_common.hpp"
+#include "telemand/rt/controllers.hpp"
+
+using namespace telemand::rt;
+
+namespace {
+
+constexpr double kPi = 3.14159265358979323846;
+
+std::unique_ptr<ArmModel> panda() {
+  ArmModelSpec s;
+  s.urdf_path = std::string(TELEMAND_SOURCE_DIR) + "/config/urdf/panda_arm.urdf";
+  s.root_link = "panda_link0";
+  s.base_link = "panda_link0";
+  s.tip_link = "palm";
+  s.ft_link = "ft_sensor";
+  return ArmModel::load(s);
+}
+
+JointVec q_test() {
+  JointVec q(7);
+  q << 0.1, -0.6, 0.2, -2.2, 0.3, 1.7, 0.5;
+  return q;
+}
+
+// Body twist of the hand frame for a joint step, from FK alone: log(T(q)^-1 T(q + h e_i)) / h.
+Vector6 fd_body_twist(const ArmModel& m, const JointVec& q, int i, double h) {
+  JointVec qp = q, qm = q;
+  qp[i] += h;
+  qm[i] -= h;
+  Eigen::Isometry3d Tp, Tm;
+  m.fk(qp, Tp);
+  m.fk(qm, Tm);
+  Eigen::Isometry3d T0;
+  m.fk(q, T0);
+  const Eigen::Isometry3d dT = T0.inverse() * Tp;
+  const Eigen::Isometry3d dTm = T0.inverse() * Tm;
+  Vector6 v;
+  v.head<3>() = (dT.translation() - dTm.translation()) / (2 * h);
+  const Eigen::AngleAxisd ap(dT.linear()), am(dTm.linear());
+  v.tail<3>() = (ap.angle() * ap.axis() - am.angle() * am.axis()) / (2 * h);
+  return v;
+}
+
+}  // namespace
+
+TEST(RotationError, AxisAngleByHand) {
+  const Eigen::Matrix3d R = Eigen::AngleAxisd(0.7, Eigen::Vector3d::UnitZ()).toRotationMatrix();
+  const Eigen::Vector3d e = rotation_error(R, Eigen::Matrix3d::Identity());
+  EXPECT_NEAR(e.x(), 0.0, 1e-12);
+  EXPECT_NEAR(e.y(), 0.0, 1e-12);
+  EXPECT_NEAR(e.z(), 0.7, 1e-12);
+  // Error is the rotation from goal to current, expressed in the common frame.
+  const Eigen::Matrix3d G = Eigen::AngleAxisd(0.4, Eigen::Vector3d::UnitX()).toRotationMatrix();
+  const Eigen::Vector3d e2 = rotation_error(R * G, G);
+  EXPECT_NEAR((e2 - Eigen::Vector3d(0, 0, 0.7)).norm(), 0.0, 1e-12);
+}
+
+TEST(RotationError, LargeRotationsStayWellDefined) {
+  // 179 deg about a tilted axis: magnitude 179 deg, axis preserved; 181 deg becomes 179 deg the other way.
+  const Eigen::Vector3d axis = Eigen::Vector3d(1, 2, 3).normalized();
+  const double a179 = 179.0 * kPi / 180.0;
+  const Eigen::Vector3d e = rotation_error(Eigen::AngleAxisd(a179, axis).toRotationMatrix(), Eigen::Matrix3d::Identity());
+  EXPECT_NEAR(e.norm(), a179, 1e-9);
+  EXPECT_NEAR(e.normalized().dot(axis), 1.0, 1e-9);
+  const Eigen::Vector3d e181 =
+      rotation_error(Eigen::AngleAxisd(181.0 * kPi / 180.0, axis).toRotationMatrix(), Eigen::Matrix3d::Identity());
+  EXPECT_NEAR(e181.norm(), a179, 1e-9);
+  EXPECT_NEAR(e181.normalized().dot(axis), -1.0, 1e-9);
+}
+
+TEST(Wrench, TransformByHand) {
+  // Sensor 5 cm along z of the hand frame, same orientation: a 1 N force along x at the sensor
+  // gives a torque p x f = (0, 0.05, 0) Nm about the hand origin.
+  Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
+  T.translation() = Eigen::Vector3d(0, 0, 0.05);
+  Vector6 F;
+  F << 1, 0, 0, 0, 0, 0;
+  const Vector6 Fh = transform_wrench(F, T);
+  EXPECT_NEAR((Fh - (Vector6() << 1, 0, 0, 0, 0.05, 0).finished()).norm(), 0.0, 1e-12);
+  // A rotation of 90 deg about z turns x into y.
+  T.linear() = Eigen::AngleAxisd(kPi / 2, Eigen::Vector3d::UnitZ()).toRotationMatrix();
+  T.translation().setZero();
+  const Vector6 Fr = transform_wrench(F, T);
+  EXPECT_NEAR((Fr - (Vector6() << 0, 1, 0, 0, 0, 0).finished()).norm(), 0.0, 1e-12);
+}
+
+TEST(Wrench, CorrectionRemovesBiasAndLoad) {
+  FtCalibration cal;
+  cal.bias_force_N = Eigen::Vector3d(0.5, -0.3, 1.2);
+  cal.bias_torque_Nm = Eigen::Vector3d(0.01, 0.02, -0.03);
+  cal.load_mass_kg = 1.3;
+  cal.load_com_sensor_m = Eigen::Vector3d(0.01, 0.0, 0.08);
+  // Sensor tilted: gravity along -x of the sensor. Load force m g = (-12.753, 0, 0) N; its torque
+  // c x f = (0.01, 0, 0.08) x (-12.753, 0, 0) = (0, -1.02024, 0) Nm.
+  const Eigen::Vector3d g(-9.81, 0, 0);
+  const double f = 1.3 * 9.81;
+  Vector6 raw;
+  raw << 0.5 - f, -0.3, 1.2, 0.01, 0.02 - 0.08 * f, -0.03;
+  // Plus an external push of 2 N along z.
+  raw[2] += 2.0;
+  const Vector6 F = correct_wrench(raw, cal, g, Eigen::Isometry3d::Identity());
+  EXPECT_NEAR((F - (Vector6() << 0, 0, 2, 0, 0, 0).finished()).norm(), 0.0, 1e-12);
+}
+
+TEST(TorqueLimit, ValueRateAndNonFinite) {
+  JointVec tau(3), prev(3), max(3), rate(3);
+  tau << 100, -0.5, std::nan("");
+  prev << 0, 0, 0.2;
+  max << 87, 87, 12;
+  rate << 1000, 1000, 1000;
+  EXPECT_FALSE(limit_torque(tau, prev, max, rate, 1e-3));
+  EXPECT_DOUBLE_EQ(tau[0], 1.0);    // rate: 1000 Nm/s * 1 ms
+  EXPECT_DOUBLE_EQ(tau[1], -0.5);
+  EXPECT_DOUBLE_EQ(tau[2], 0.2);    // NaN replaced by the previous command
+  JointVec t2(1), p2(1), m2(1), r2(1);
+  t2 << 20;
+  p2 << 11.9;
+  m2 << 12;
+  r2 << 1e6;
+  EXPECT_TRUE(limit_torque(t2, p2, m2, r2, 1e-3));
+  EXPECT_DOUBLE_EQ(t2[0], 12.0);
+}
+
+TEST(LowPass, FirstOrderStepResponse) {
+  LowPass<1> lp;
+  const double fc = 15.0, dt = 1e-3;
+  lp.configure(fc, dt);
+  lp.reset(Eigen::Matrix<double, 1, 1>::Zero());
+  const Eigen::Matrix<double, 1, 1> one = Eigen::Matrix<double, 1, 1>::Ones();
+  for (int k = 1; k <= 50; ++k) {
+    lp.update(one);
+    // Exact discretisation: y_k = 1 - exp(-2 pi fc k dt).
+    EXPECT_NEAR(lp.value()[0], 1.0 - std::exp(-2 * kPi * fc * k * dt), 1e-12);
+  }
+}
+
+TEST(NullSpace, ProjectionProducesNoHandWrench) {
+  auto m = panda();
+  Jacobian J;
+  m->jacobian_root(q_test(), J);
+  JointVec tau0(7), tau(7);
+  tau0 << 1, -2, 3, 0.5, -1, 2, 0.3;
+  project_null_space(J, tau0, 0.0, tau);
+  // A null-space torque is explained by no wrench: (J J^T)^-1 J tau = 0, i.e. J tau = 0 here.
+  EXPECT_LT((J * tau).norm(), 1e-9);
+  // Projection is idempotent.
+  JointVec tau2(7);
+  project_null_space(J, tau, 0.0, tau2);
+  EXPECT_LT((tau2 - tau).norm(), 1e-9);
+}
+
+TEST(OperatorController, CommandTorqueIsVirtualWorkOfTheHandWrench) {
+  auto m = panda();
+  OperatorParams p;
+  p.limits.tau_max_Nm = m->limits().tau_max_Nm;
+  p.limits.dtau_max_Nm_s = JointVec::Constant(7, 1e9);
+  p.feedback_gain = 0.0;
+  OperatorController c;
+  c.configure(*m, p, 1e-3);
+  const JointVec q = q_test();
+  c.reset(q);
+  // A pure push in the hand frame; sensor = hand frame orientation offset from the URDF.
+  Vector6 F_hand;
+  F_hand << 3, -2, 5, 0.2, -0.1, 0.05;
+  OperatorInput in;
+  in.q_rad = q;
+  in.dq_rad_s = JointVec::Zero(7);
+  // Raw reading that corrects to F_hand: sensor wrench = inverse transform (no bias, no load).
+  in.F_sensor_raw = transform_wrench(F_hand, m->T_hand_sensor().inverse());
+  ControllerOutput out;
+  c.update(in, out);
+  ASSERT_EQ(out.state, telemand::shm::ArmState::kTracking);
+  EXPECT_LT((out.F_hand - F_hand).norm(), 1e-9);
+  for (int i = 0; i < 7; ++i) {
+    // tau_i = F · (body twist per unit dq_i), the twist from finite differences of FK.
+    const double expected = F_hand.dot(fd_body_twist(*m, q, i, 1e-6));
+    EXPECT_NEAR(out.terms[telemand::shm::kTermCmd][i], expected, 1e-5) << "joint " << i;
+    EXPECT_NEAR(out.tau_Nm[i], expected, 1e-5);  // only term at rest (null term pulls to q_null = 0 stiffness)
+  }
+}
+
+TEST(OperatorController, FeedbackFadesInAndOut) {
+  auto m = panda();
+  OperatorParams p;
+  p.limits.tau_max_Nm = m->limits().tau_max_Nm;
+  p.limits.dtau_max_Nm_s = JointVec::Constant(7, 1e9);
+  p.feedback_gain = 2.0;
+  p.feedback_fade_s = 0.1;
+  p.feedback_timeout_s = 0.1;
+  OperatorController c;
+  c.configure(*m, p, 1e-3);
+  c.reset(q_test());
+  OperatorInput in;
+  in.q_rad = q_test();
+  in.dq_rad_s = JointVec::Zero(7);
+  in.F_avatar_hand << 0, 0, 10, 0, 0, 0;
+  in.feedback_valid = true;
+  ControllerOutput out;
+  // Fresh feedback every cycle: after 50 ms the scale is 0.5, after 100 ms it is 1 (gain 2 -> 20 N).
+  for (int k = 1; k <= 150; ++k) {
+    in.now_ns = static_cast<std::uint64_t>(k) * 1'000'000;
+    in.feedback_rx_ns = in.now_ns;
+    c.update(in, out);
+    if (k == 50) EXPECT_NEAR(out.F_feedback_hand[2], 10.0, 1e-9);
+    if (k == 150) EXPECT_NEAR(out.F_feedback_hand[2], 20.0, 1e-9);
+  }
+  // Feedback stops arriving: stale after 100 ms, then fades out over 100 ms.
+  const std::uint64_t last_rx = in.feedback_rx_ns;
+  for (int k = 151; k <= 400; ++k) {
+    in.now_ns = static_cast<std::uint64_t>(k) * 1'000'000;
+    c.update(in, out);
+    if (k == 250) EXPECT_NEAR(out.F_feedback_hand[2], 20.0, 1e-9) << "still fresh at exactly 100 ms";
+    if (k == 300) EXPECT_NEAR(out.F_feedback_hand[2], 10.0, 1e-9);
+    if (k == 400) EXPECT_NEAR(out.F_feedback_hand[2], 0.0, 1e-9);
+  }
+  (void)last_rx;
+}
+
+namespace {
+AvatarParams avatar_params(const ArmModel& m) {
+  AvatarParams p;
+  p.stiffness = Matrix6::Zero();
+  p.stiffness.diagonal() << 1000, 1200, 800, 50, 40, 30;
+  p.damping = Matrix6::Identity() * 10;
+  p.limits.tau_max_Nm = JointVec::Constant(7, 1e9);
+  p.limits.dtau_max_Nm_s = JointVec::Constant(7, 1e12);
+  p.null_space.q_null_rad = JointVec::Zero(7);
+  (void)m;
+  return p;
+}
+}  // namespace
+
+TEST(AvatarController, ImpedanceTorqueIsGradientOfTheSpringEnergy) {
+  auto m = panda();
+  AvatarController c;
+  c.configure(*m, avatar_params(*m), 1e-3);
+  const JointVec q = q_test();
+  c.reset(q);
+  Eigen::Isometry3d T0;
+  m->fk(q, T0);
+  // Goal 2 cm away in translation only (orientation equal): V = 1/2 dp^T S dp, tau = -dV/dq.
+  AvatarInput in;
+  in.q_rad = q;
+  in.dq_rad_s = JointVec::Zero(7);
+  in.command_valid = true;
+  in.T_common_goal = T0;
+  in.T_common_goal.translation() += Eigen::Vector3d(0.02, -0.01, 0.015);
+  ControllerOutput out;
+  // Run through the 3 s initialisation at rest; tracking afterwards uses the goal directly.
+  for (int k = 0; k <= 3100; ++k) {
+    in.now_ns = static_cast<std::uint64_t>(k) * 1'000'000;
+    in.command_rx_ns = in.now_ns;
+    c.update(in, out);
+  }
+  ASSERT_EQ(out.state, telemand::shm::ArmState::kTracking);
+  const Eigen::Vector3d s(1000, 1200, 800);
+  auto energy = [&](const JointVec& qq) {
+    Eigen::Isometry3d T;
+    m->fk(qq, T);
+    const Eigen::Vector3d d = T.translation() - in.T_common_goal.translation();
+    const Eigen::Vector3d r = rotation_error(T.linear(), in.T_common_goal.linear());
+    const Eigen::Vector3d sr(50, 40, 30);
+    return 0.5 * d.dot(s.cwiseProduct(d)) + 0.5 * r.dot(sr.cwiseProduct(r));
+  };
+  for (int i = 0; i < 7; ++i) {
+    JointVec qp = q, qm = q;
+    qp[i] += 1e-6;
+    qm[i] -= 1e-6;
+    const double expected = -(energy(qp) - energy(qm)) / 2e-6;
+    EXPECT_NEAR(out.terms[telemand::shm::kTermCmd][i], expected, 2e-3 * std::max(1.0, std::abs(expected))) << "joint " << i;
+  }
+}
+
+TEST(AvatarController, HoldAfter100msAndLinearInitialisationFade) {
+  auto m = panda();
+  AvatarController c;
+  c.configure(*m, avatar_params(*m), 1e-3);
+  const JointVec q = q_test();
+  c.reset(q);
+  Eigen::Isometry3d T0;
+  m->fk(q, T0);
+  AvatarInput in;
+  in.q_rad = q;
+  in.dq_rad_s = JointVec::Zero(7);
+  ControllerOutput out;
+  in.now_ns = 0;
+  c.update(in, out);
+  EXPECT_EQ(out.state, telemand::shm::ArmState::kIdle);
+  // First command at t = 1 s, 10 cm ahead: initialising; halfway (1.5 s later) the goal in use is
+  // the midpoint, after 3 s it is the goal.
+  in.command_valid = true;
+  in.T_common_goal = T0;
+  in.T_common_goal.translation() += Eigen::Vector3d(0.1, 0, 0);
+  for (int k = 1000; k <= 4100; ++k) {
+    in.now_ns = static_cast<std::uint64_t>(k) * 1'000'000;
+    in.command_rx_ns = in.now_ns;
+    c.update(in, out);
+    if (k == 1000) EXPECT_EQ(out.state, telemand::shm::ArmState::kInitialising);
+    if (k == 2500) {
+      EXPECT_NEAR((out.T_common_goal.translation() - (T0.translation() + Eigen::Vector3d(0.05, 0, 0))).norm(), 0.0, 1e-9);
+    }
+  }
+  EXPECT_EQ(out.state, telemand::shm::ArmState::kTracking);
+  // Commands stop at 4.1 s: at 4.2 s (exactly 100 ms) still tracking, one cycle later holding.
+  const std::uint64_t last = in.command_rx_ns;
+  in.now_ns = last + 100'000'000;
+  c.update(in, out);
+  EXPECT_EQ(out.state, telemand::shm::ArmState::kTracking);
+  in.now_ns = last + 101'000'000;
+  c.update(in, out);
+  EXPECT_EQ(out.state, telemand::shm::ArmState::kHolding);
+  // Holding keeps the pose measured when the hold began (here: the unchanged q), not the stale goal.
+  EXPECT_NEAR((out.T_common_goal.translation() - T0.translation()).norm(), 0.0, 1e-12);
+  // A command again: initialising from the current pose.
+  in.command_rx_ns = in.now_ns + 1'000'000;
+  in.now_ns = in.command_rx_ns;
+  c.update(in, out);
+  EXPECT_EQ(out.state, telemand::shm::ArmState::kInitialising);
+}
