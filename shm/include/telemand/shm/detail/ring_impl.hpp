@@ -133,6 +133,7 @@ RingReader<T>::RingReader(RawRing ring, bool from_oldest) : ring_(ring) {
   detail::check_record_type<T>();
   detail::check_ring_type(ring, sizeof(T), record_fingerprint<T>(), "reader");
   RingHeader* h = ring_.header();
+  if (h == nullptr) return;  // unreachable (checked above); keeps GCC's flow analysis quiet
   // relaxed: only a starting ticket; what is readable is decided by each slot's seq
   const std::uint64_t w = h->write_index.load(std::memory_order_relaxed);
   next_ = (from_oldest && w > h->capacity) ? w - h->capacity : (from_oldest ? 0 : w);
