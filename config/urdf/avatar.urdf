@@ -18,17 +18,17 @@
   <!-- torso (the common frame of the avatar side) -->
   <link name="avatar_torso">
     <inertial>
-      <origin xyz="-0.2 0 -0.15" rpy="0 0 0"/>
+      <origin xyz="-0.22 0 -0.3" rpy="0 0 0"/>
       <mass value="25"/>
-      <inertia ixx="1.08333333" ixy="0" ixz="0" iyy="0.880208333" iyz="0" izz="0.463541667"/>
+      <inertia ixx="0.817708333" ixy="0" ixz="0" iyy="0.731041667" iyz="0" izz="0.288333333"/>
     </inertial>
     <collision>
-      <origin xyz="-0.2 0 -0.15" rpy="0 0 0"/>
-      <geometry><box size="0.25 0.4 0.6"/></geometry>
+      <origin xyz="-0.22 0 -0.3" rpy="0 0 0"/>
+      <geometry><box size="0.22 0.3 0.55"/></geometry>
     </collision>
   </link>
   <joint name="left_panda_mount" type="fixed">
-    <origin xyz="-0.05 0.1 0.2" rpy="-2.2143 0 0"/>
+    <origin xyz="-0.130118 0.118237 0.214524" rpy="-2.296569 -0.242978 -0.109671"/>
     <parent link="avatar_torso"/>
     <child link="left_panda_link0"/>
   </joint>
@@ -315,7 +315,7 @@
   <!-- palm centre: the common hand frame (z approach, x palm normal) -->
   <link name="left_palm"/>
   <joint name="right_panda_mount" type="fixed">
-    <origin xyz="-0.05 -0.1 0.2" rpy="2.2143 0 0"/>
+    <origin xyz="-0.130118 -0.118237 0.214524" rpy="2.296569 -0.242978 0.109671"/>
     <parent link="avatar_torso"/>
     <child link="right_panda_link0"/>
   </joint>

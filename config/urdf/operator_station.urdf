@@ -18,12 +18,12 @@
   <!-- station frame (the operator's common frame; fixed to the world) -->
   <link name="operator_station">
     <collision>
-      <origin xyz="-0.35 0 0.35" rpy="0 0 0"/>
-      <geometry><box size="0.08 1.4 0.08"/></geometry>
+      <origin xyz="-0.3 0 0.43" rpy="0 0 0"/>
+      <geometry><box size="0.08 1.3 0.08"/></geometry>
     </collision>
   </link>
   <joint name="left_panda_mount" type="fixed">
-    <origin xyz="-0.2 0.55 0.2" rpy="3.14159265 0 0"/>
+    <origin xyz="-0.15 0.51 0.37" rpy="3.25 -0.47 0.11"/>
     <parent link="operator_station"/>
     <child link="left_panda_link0"/>
   </joint>
@@ -303,14 +303,14 @@
     </collision>
   </link>
   <joint name="left_palm_joint" type="fixed">
-    <origin xyz="0 -0.05 0.09" rpy="0 0 0"/>
+    <origin xyz="0 -0.08 0.09" rpy="0 0 0"/>
     <parent link="left_hand"/>
     <child link="left_palm"/>
   </joint>
   <!-- palm centre: the common hand frame (z approach, x palm normal) -->
   <link name="left_palm"/>
   <joint name="right_panda_mount" type="fixed">
-    <origin xyz="-0.2 -0.55 0.2" rpy="-3.14159265 0 0"/>
+    <origin xyz="-0.15 -0.51 0.37" rpy="-3.25 -0.47 -0.11"/>
     <parent link="operator_station"/>
     <child link="right_panda_link0"/>
   </joint>
@@ -590,7 +590,7 @@
     </collision>
   </link>
   <joint name="right_palm_joint" type="fixed">
-    <origin xyz="0 0.05 0.09" rpy="0 0 0"/>
+    <origin xyz="0 0.08 0.09" rpy="0 0 0"/>
     <parent link="right_hand"/>
     <child link="right_palm"/>
   </joint>

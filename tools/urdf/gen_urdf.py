@@ -125,12 +125,12 @@ SVH = Hand("schunk_svh", 1.3, (0.0, 0.0, 0.075), (0.05, 0.095, 0.21), (0.0, 0.0,
 # Avatar left: Schunk SIH type, ~0.7 kg [EST].
 SIH = Hand("schunk_sih", 0.7, (0.0, 0.0, 0.07), (0.045, 0.085, 0.19), (0.0, 0.0, 0.095), (0.0, 0.0, 0.09))
 # Operator: handle + strap + SenseGlove bracket, ~0.5 kg, holding the wrist from outside. The
-# operator's palm centre lies inward (toward the body's midline in the working pose: -y_hand for
-# the left arm, +y_hand for the right) and ahead of the strap.
+# operator's palm centre lies 0.08 m inward (toward the body's midline in the working pose: -y_hand
+# for the left arm, +y_hand for the right; the flange axis runs outside the forearm) and 0.09 m ahead.
 def operator_handle(side):
     s = -1.0 if side == "left" else 1.0
     return Hand("operator_handle", 0.5, (0.0, 0.015 * s, 0.04), (0.07, 0.06, 0.09), (0.0, 0.0, 0.045),
-                (0.0, 0.05 * s, 0.09))
+                (0.0, 0.08 * s, 0.09))
 
 
 # --- XML helpers ---------------------------------------------------------------------------------
@@ -236,8 +236,44 @@ def header(name, extra):
 # --- Mountings -----------------------------------------------------------------------------------
 # Each mounting is (xyz, rpy) of <side>_panda_link0 in the root (common) frame, for the LEFT arm;
 # the right arm is its mirror image in the x-z plane (y -> -y, roll -> -roll, yaw -> -yaw).
-AVATAR_LEFT_MOUNT = ((-0.05, 0.10, 0.20), (-2.2143, 0.0, 0.0))
-OPERATOR_LEFT_MOUNT = ((-0.20, 0.55, 0.20), (PI, 0.0, 0.0))
+# The numbers were chosen with an IK search (null-space joint-limit avoidance, then KDL LMA over
+# the demo workspace, see tests/rt/test_arm_model.cpp "Workspace"): every arm reaches the working
+# pose and the workspace around it with more than 20 deg to every joint limit.
+def matmul(a, b):
+    return [[sum(a[i][k] * b[k][j] for k in range(3)) for j in range(3)] for i in range(3)]
+
+
+def rot(axis, angle):
+    c, s = math.cos(angle), math.sin(angle)
+    if axis == "x":
+        return [[1, 0, 0], [0, c, -s], [0, s, c]]
+    if axis == "y":
+        return [[c, 0, s], [0, 1, 0], [-s, 0, c]]
+    return [[c, -s, 0], [s, c, 0], [0, 0, 1]]
+
+
+def rpy_of(R):
+    """URDF rpy (R = Rz(yaw) Ry(pitch) Rx(roll))."""
+    pitch = math.asin(max(-1.0, min(1.0, -R[2][0])))
+    return (math.atan2(R[2][1], R[2][2]), pitch, math.atan2(R[1][0], R[0][0]))
+
+
+def shoulder_mount(shoulder_xyz, tilt, yaw, spin):
+    """Avatar arm: joint 2 (the Panda's 'shoulder', 0.333 m up link0's z) placed at shoulder_xyz;
+    link0's z points outward (+y for the left arm), tilted down by `tilt`, turned about the vertical
+    by `yaw`, and link0 spun about its own z by `spin`: R = Rz(yaw) Rx(-(pi/2 + tilt)) Rz(spin)."""
+    R = matmul(matmul(rot("z", yaw), rot("x", -(PI / 2 + tilt))), rot("z", spin))
+    z0 = (R[0][2], R[1][2], R[2][2])
+    base = tuple(round(s - JOINT_ORIGINS[0][0][2] * z, 6) for s, z in zip(shoulder_xyz, z0))
+    return (base, tuple(round(a, 6) for a in rpy_of(R)))
+
+
+# Avatar: shoulders (joint 2) 0.72 m apart at the common frame's height, 5 cm behind it; link0 z
+# pointing outward, 40 deg down and 18 deg forward (a slight V), so the upper arms hang outward/down.
+AVATAR_LEFT_MOUNT = shoulder_mount((-0.05, 0.36, 0.0), 0.70, -0.32, -0.32)
+# Operator station: bases outside, behind and above the operator's shoulders, link0 z pointing
+# down and forward; the elbows stay ~0.5 m outside the operator's arms.
+OPERATOR_LEFT_MOUNT = ((-0.15, 0.51, 0.37), (3.25, -0.47, 0.11))
 
 
 def mirror(mount):
@@ -252,8 +288,9 @@ def avatar_xml():
                "  x forward, y left, z up; the simulation places it 1.10 m above the floor.\n"
                "  Right hand Schunk SVH type (~1.3 kg), left hand Schunk SIH type (~0.7 kg).")
     torso_m = 25.0
-    torso_box = (0.25, 0.40, 0.60)
-    torso_c = (-0.20, 0.0, -0.15)
+    # Below and behind the shoulders, narrower than the arm bases so no arm link starts inside it.
+    torso_box = (0.22, 0.30, 0.55)
+    torso_c = (-0.22, 0.0, -0.30)
     s += link_xml("avatar_torso", (torso_m, torso_c, box_inertia(torso_m, *torso_box)),
                   [("box", torso_box, torso_c)], "torso (the common frame of the avatar side)")
     for side, hand, mount in (("left", SIH, AVATAR_LEFT_MOUNT), ("right", SVH, mirror(AVATAR_LEFT_MOUNT))):
@@ -268,8 +305,9 @@ def operator_xml():
                "  outside. operator_station origin = the operator's common frame: midpoint between\n"
                "  the operator's shoulders, x forward, y left, z up. <side>_hand is the handle/glove\n"
                "  bracket strapped to the wrist; <side>_palm is the operator's palm centre.")
-    frame_box = (0.08, 1.40, 0.08)
-    frame_c = (-0.35, 0.0, 0.35)
+    # Cross beam above and behind the operator carrying both arm bases.
+    frame_box = (0.08, 1.30, 0.08)
+    frame_c = (-0.30, 0.0, 0.43)
     s += link_xml("operator_station", None, [("box", frame_box, frame_c)],
                   "station frame (the operator's common frame; fixed to the world)")
     for side in ("left", "right"):
