@@ -1,0 +1,131 @@
+// Configuration loading: the shipped file is valid; bad files are rejected with file, line,
+// column, key, what was expected and what was found.
+#include <gtest/gtest.h>
+
+#include <filesystem>
+#include <fstream>
+#include <regex>
+#include <string>
+#include <unistd.h>
+
+#include "telemand/daemon/config.hpp"
+#include "telemand/daemon/runtime.hpp"
+
+using namespace telemand::daemon;
+
+namespace {
+
+const std::string kSrc = TELEMAND_SOURCE_DIR;
+
+std::string write_temp(const std::string& name, const std::string& text) {
+  const std::string dir = "/tmp/telemand_test_config_" + std::to_string(getpid());
+  std::filesystem::create_directories(dir);
+  const std::string path = dir + "/" + name;
+  std::ofstream(path) << text;
+  return path;
+}
+
+std::string arms_block() {
+  // Minimal valid arms from the shipped avatar/operator URDFs.
+  std::string s = "arms:\n";
+  const char* names[] = {"operator_left", "operator_right", "avatar_left", "avatar_right"};
+  for (const char* n : names) {
+    const bool op = std::string(n).rfind("operator", 0) == 0;
+    const std::string side = std::string(n).find("left") != std::string::npos ? "left" : "right";
+    s += std::string("  ") + n + ":\n";
+    s += "    urdf: " + kSrc + (op ? "/config/urdf/operator_station.urdf\n" : "/config/urdf/avatar.urdf\n");
+    s += std::string("    root_link: ") + (op ? "operator_station\n" : "avatar_torso\n");
+    s += "    base_link: " + side + "_panda_link0\n";
+    s += "    tip_link: " + side + "_palm\n";
+    s += "    ft_link: " + side + "_ft_sensor\n";
+    s += "    q_initial: [0, -0.5, 0, -2.0, 0, 1.6, 0.7]\n";
+  }
+  return s;
+}
+
+std::string error_of(const std::string& text) {
+  const std::string path = write_temp("bad.yaml", text);
+  try {
+    (void)load_config(path);
+  } catch (const ConfigError& e) {
+    return e.what();
+  }
+  return "";
+}
+
+}  // namespace
+
+TEST(Config, ShippedConfigurationIsValid) {
+  const DaemonConfig cfg = load_config(kSrc + "/config/telemand.yaml");
+  for (const auto& a : cfg.arms) {
+    EXPECT_TRUE(a.present) << a.name;
+  }
+  EXPECT_EQ(cfg.backend.plugin, "sim_ode");
+  EXPECT_FALSE(cfg.scenario_path.empty());
+  EXPECT_NO_THROW(check_config(cfg));
+}
+
+TEST(Config, MinimalFileGetsDefaults) {
+  const DaemonConfig cfg = load_config(write_temp("min.yaml", arms_block()));
+  EXPECT_EQ(cfg.instance, "default");
+  EXPECT_EQ(cfg.clock, ClockMode::kRealtime);
+  EXPECT_EQ(cfg.period_ns, 1'000'000u);
+  EXPECT_DOUBLE_EQ(cfg.avatar_params.stiffness(0, 0), 1500.0);
+  EXPECT_DOUBLE_EQ(cfg.avatar_params.command_timeout_s, 0.1);
+  // Phases staggered through the period: 200, 400, 600, 800 µs.
+  EXPECT_EQ(cfg.arms[0].rt.phase_ns, 200'000u);
+  EXPECT_EQ(cfg.arms[3].rt.phase_ns, 800'000u);
+}
+
+TEST(Config, UnknownKeySuggestsNearest) {
+  const std::string e = error_of(arms_block() + "avatar:\n  stifness: [1, 1, 1, 1, 1, 1]\n");
+  EXPECT_NE(e.find("bad.yaml:"), std::string::npos) << e;
+  EXPECT_NE(e.find("avatar.stifness: unknown key; did you mean 'stiffness'?"), std::string::npos) << e;
+}
+
+TEST(Config, ErrorsNameLineColumnKeyExpectedAndFound) {
+  struct Case {
+    std::string text;
+    std::string expect;  // regex
+  };
+  const std::vector<Case> cases = {
+      {arms_block() + "clock: fast\n", R"(bad\.yaml:30:8: clock: expected one of realtime, lockstep, found "fast")"},
+      {arms_block() + "avatar:\n  init_duration_s: .nan\n", R"(bad\.yaml:31:20: avatar\.init_duration_s: expected a finite number in \[0, 60\], found ".nan")"},
+      {arms_block() + "avatar:\n  init_duration_s: -1\n", R"(avatar\.init_duration_s: expected a finite number in \[0, 60\], found "-1")"},
+      {arms_block() + "avatar:\n  stiffness: [1, 1, 1, 1]\n", R"(avatar\.stiffness: expected a list of 6 \(diagonal\) or 36)"},
+      {arms_block() + "avatar:\n  stiffness: [1, 1, -1, 1, 1, 1]\n", R"(avatar\.stiffness: expected a positive-definite matrix)"},
+      {arms_block() + "operator:\n  feedback_gain: [1]\n", R"(operator\.feedback_gain: expected a finite number .* found a list of 1 entries)"},
+      {arms_block() + "realtime:\n  period_us: abc\n", R"(realtime\.period_us: expected a finite number)"},
+      {arms_block() + "seed: 1.5\n", R"(seed: expected an integer)"},
+      {arms_block() + "scenario: nowhere.yaml\n", R"(scenario: expected an existing scenario file, found .*nowhere\.yaml.*no such file)"},
+      {"arms: [1, 2]\n", R"(bad\.yaml:1:7: arms: expected a map of keys, found a list of 2 entries)"},
+      {"clock: [\n", R"(bad\.yaml:\d+:\d+: YAML syntax error)"},
+      {"arms:\n  avatar_left:\n    urdf: /nonexistent.urdf\n", R"(arms\.avatar_left\.urdf: expected an existing URDF file)"},
+      {arms_block() + "arms2: {}\n", R"(arms2: unknown key; did you mean 'arms'\?)"},
+      {"instance: x\n", R"(arms\.operator_left: missing)"},
+  };
+  for (const auto& c : cases) {
+    const std::string e = error_of(c.text);
+    EXPECT_TRUE(std::regex_search(e, std::regex(c.expect))) << "expected /" << c.expect << "/\n got: " << e;
+  }
+}
+
+TEST(Config, HugeFileRefusedBeforeParsing) {
+  std::string big(2 << 20, '#');
+  const std::string e = error_of(big);
+  EXPECT_NE(e.find("larger than the 1048576 byte limit"), std::string::npos) << e;
+}
+
+TEST(Config, JointArraysCheckedAgainstTheModel) {
+  std::string text = arms_block();
+  text = std::regex_replace(text, std::regex("q_initial: \\[0, -0.5, 0, -2.0, 0, 1.6, 0.7\\]"), "q_initial: [0, 0, 0]",
+                            std::regex_constants::format_first_only);
+  const DaemonConfig cfg = load_config(write_temp("sizes.yaml", text));
+  try {
+    check_config(cfg);
+    FAIL() << "expected an error";
+  } catch (const ConfigError& e) {
+    EXPECT_NE(std::string(e.what()).find("arms.operator_left.q_initial: expected 7 values"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("found 3"), std::string::npos) << e.what();
+  }
+}
