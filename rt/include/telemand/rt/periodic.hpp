@@ -6,6 +6,7 @@
 #include <atomic>
 #include <cstdint>
 #include <functional>
+#include <future>
 #include <memory>
 #include <string>
 #include <thread>
@@ -17,19 +18,25 @@ namespace telemand::rt {
 std::uint64_t monotonic_ns() noexcept;
 
 /// Fixed-size log-linear histogram of durations (ns), single writer, lock-free readers.
-/// Buckets: 1 µs wide up to 1 ms, then 8 sub-buckets per power of two up to ~68 s.
+/// Buckets: 1 µs wide up to 1.024 ms, then 8 sub-buckets per power of two for 16 octaves, up to
+/// 1.024 ms * 2^16 = 67.1 s; the last bucket also takes everything bigger.
 class LatencyHistogram {
  public:
-  static constexpr int kBuckets = 1024 + 8 * 26;
+  static constexpr int kBuckets = 1024 + 8 * 16;
   void record(std::uint64_t ns) noexcept;  // realtime context
   void reset() noexcept;
   std::uint64_t count() const noexcept;
   std::uint64_t max_ns() const noexcept;
   double mean_ns() const noexcept;
-  /// Upper edge of the bucket holding the q-quantile (0 <= q <= 1); 0 when empty.
+  /// Upper edge of the bucket holding the ceil(q*n)-th smallest sample (0 <= q <= 1; q = 0 is
+  /// the smallest sample); max_ns() when that is the last (open) bucket; 0 when empty.
+  /// Readers may run concurrently with the writer: they see a relaxed snapshot.
   std::uint64_t quantile_ns(double q) const noexcept;
-  /// Bucket bounds, for printing histograms.
+  /// Bucket bounds, for printing histograms: bucket b holds [lower, upper). The last bucket
+  /// also catches everything bigger; its upper bound is UINT64_MAX.
+  static std::uint64_t bucket_lower_ns(int bucket) noexcept;
   static std::uint64_t bucket_upper_ns(int bucket) noexcept;
+  static int bucket_index(std::uint64_t ns) noexcept { return bucket_of(ns); }
   std::uint64_t bucket_count(int bucket) const noexcept;
 
  private:
@@ -47,7 +54,7 @@ struct CycleStats {
 
 /// What one cycle callback is told.
 struct CycleInfo {
-  std::uint64_t cycle;           // 0, 1, 2, ...
+  std::uint64_t cycle;           // deadline index k: 0, 1, 2, ...; skips the missed ones after an overrun
   std::uint64_t deadline_ns;     // the scheduled time of this cycle (clock of the run)
   std::uint64_t now_ns;          // when the callback started
   std::uint64_t wake_latency_ns; // now - deadline (0 in lockstep)
@@ -88,7 +95,10 @@ class PeriodicThread {
   PeriodicThread& operator=(const PeriodicThread&) = delete;
 
   /// Starts the thread; start_ns is the common epoch (deadline k = start_ns + phase + k*period).
+  /// If the epoch is already past, the thread begins at the first deadline not yet past (not
+  /// counted as overrun), so threads sharing an epoch share cycle indices.
   /// Returns the RT status seen by the thread once it has applied its settings.
+  /// Throws std::invalid_argument (period 0, no callback) or std::logic_error (already started).
   RtSetupStatus start(std::string name, const RtConfig& config, std::uint64_t start_ns, CycleFn fn);
   void request_stop() noexcept;
   void join();
@@ -96,7 +106,8 @@ class PeriodicThread {
   const CycleStats& stats() const noexcept { return stats_; }
 
  private:
-  void run(std::string name, RtConfig config, std::uint64_t start_ns);
+  void run(std::string name, RtConfig config, std::uint64_t start_ns,
+           std::promise<RtSetupStatus> ready);
   CycleFn fn_;
   CycleStats stats_;
   std::atomic<bool> stop_{false};
@@ -114,6 +125,8 @@ class LockstepClock {
   /// Runs one period: every step in order with the same cycle time, then time += period.
   void step() noexcept;
   /// Runs n periods; speed_factor > 0 paces to that multiple of real time, 0 = as fast as possible.
+  /// The stop flag is read before each period. When pacing falls behind by more than a period
+  /// the pace is re-based (no catch-up burst); simulated time is unaffected either way.
   void run(std::uint64_t n_periods, double speed_factor = 0.0,
            const std::atomic<bool>* stop = nullptr);
   std::uint64_t now_ns() const noexcept { return now_ns_; }
