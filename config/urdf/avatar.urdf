@@ -20,7 +20,7 @@
     <inertial>
       <origin xyz="-0.22 0 -0.3" rpy="0 0 0"/>
       <mass value="25"/>
-      <inertia ixx="0.817708333" ixy="0" ixz="0" iyy="0.731041667" iyz="0" izz="0.288333333"/>
+      <inertia ixx="0.817708333333333" ixy="0" ixz="0" iyy="0.731041666666667" iyz="0" izz="0.288333333333333"/>
     </inertial>
     <collision>
       <origin xyz="-0.22 0 -0.3" rpy="0 0 0"/>
@@ -75,7 +75,7 @@
     </collision>
   </link>
   <joint name="left_panda_joint2" type="revolute">
-    <origin xyz="0 0 0" rpy="-1.57079633 0 0"/>
+    <origin xyz="0 0 0" rpy="-1.5707963267949 0 0"/>
     <parent link="left_panda_link1"/>
     <child link="left_panda_link2"/>
     <axis xyz="0 0 1"/>
@@ -100,7 +100,7 @@
       <geometry><sphere radius="0.06"/></geometry>
     </collision>
     <collision>
-      <origin xyz="0 -0.085 0" rpy="1.57079633 0 0"/>
+      <origin xyz="0 -0.085 0" rpy="1.5707963267949 0 0"/>
       <geometry><cylinder radius="0.055" length="0.11"/></geometry>
     </collision>
     <collision>
@@ -113,7 +113,7 @@
     </collision>
   </link>
   <joint name="left_panda_joint3" type="revolute">
-    <origin xyz="0 -0.316 0" rpy="1.57079633 0 0"/>
+    <origin xyz="0 -0.316 0" rpy="1.5707963267949 0 0"/>
     <parent link="left_panda_link2"/>
     <child link="left_panda_link3"/>
     <axis xyz="0 0 1"/>
@@ -143,7 +143,7 @@
     </collision>
   </link>
   <joint name="left_panda_joint4" type="revolute">
-    <origin xyz="0.0825 0 0" rpy="1.57079633 0 0"/>
+    <origin xyz="0.0825 0 0" rpy="1.5707963267949 0 0"/>
     <parent link="left_panda_link3"/>
     <child link="left_panda_link4"/>
     <axis xyz="0 0 1"/>
@@ -173,7 +173,7 @@
     </collision>
   </link>
   <joint name="left_panda_joint5" type="revolute">
-    <origin xyz="-0.0825 0.384 0" rpy="-1.57079633 0 0"/>
+    <origin xyz="-0.0825 0.384 0" rpy="-1.5707963267949 0 0"/>
     <parent link="left_panda_link4"/>
     <child link="left_panda_link5"/>
     <axis xyz="0 0 1"/>
@@ -211,7 +211,7 @@
     </collision>
   </link>
   <joint name="left_panda_joint6" type="revolute">
-    <origin xyz="0 0 0" rpy="1.57079633 0 0"/>
+    <origin xyz="0 0 0" rpy="1.5707963267949 0 0"/>
     <parent link="left_panda_link5"/>
     <child link="left_panda_link6"/>
     <axis xyz="0 0 1"/>
@@ -241,7 +241,7 @@
     </collision>
   </link>
   <joint name="left_panda_joint7" type="revolute">
-    <origin xyz="0.088 0 0" rpy="1.57079633 0 0"/>
+    <origin xyz="0.088 0 0" rpy="1.5707963267949 0 0"/>
     <parent link="left_panda_link6"/>
     <child link="left_panda_link7"/>
     <axis xyz="0 0 1"/>
@@ -274,7 +274,7 @@
   <!-- flange (no mass) -->
   <link name="left_panda_link8"/>
   <joint name="left_ft_sensor_joint" type="fixed">
-    <origin xyz="0 0 0.02" rpy="0 0 -0.785398163"/>
+    <origin xyz="0 0 0.02" rpy="0 0 -0.785398163397448"/>
     <parent link="left_panda_link8"/>
     <child link="left_ft_sensor"/>
   </joint>
@@ -283,7 +283,7 @@
     <inertial>
       <origin xyz="0 0 0" rpy="0 0 0"/>
       <mass value="0.347"/>
-      <inertia ixx="0.000158694667" ixy="0" ixz="0" iyy="0.000158694667" iyz="0" izz="0.000224856"/>
+      <inertia ixx="0.000158694666666667" ixy="0" ixz="0" iyy="0.000158694666666667" iyz="0" izz="0.000224856"/>
     </inertial>
     <collision>
       <origin xyz="0 0 0" rpy="0 0 0"/>
@@ -300,7 +300,7 @@
     <inertial>
       <origin xyz="0 0 0.07" rpy="0 0 0"/>
       <mass value="0.7"/>
-      <inertia ixx="0.00252729167" ixy="0" ixz="0" iyy="0.00222395833" iyz="0" izz="0.000539583333"/>
+      <inertia ixx="0.00252729166666667" ixy="0" ixz="0" iyy="0.00222395833333333" iyz="0" izz="0.000539583333333333"/>
     </inertial>
     <collision>
       <origin xyz="0 0 0.095" rpy="0 0 0"/>
@@ -362,7 +362,7 @@
     </collision>
   </link>
   <joint name="right_panda_joint2" type="revolute">
-    <origin xyz="0 0 0" rpy="-1.57079633 0 0"/>
+    <origin xyz="0 0 0" rpy="-1.5707963267949 0 0"/>
     <parent link="right_panda_link1"/>
     <child link="right_panda_link2"/>
     <axis xyz="0 0 1"/>
@@ -387,7 +387,7 @@
       <geometry><sphere radius="0.06"/></geometry>
     </collision>
     <collision>
-      <origin xyz="0 -0.085 0" rpy="1.57079633 0 0"/>
+      <origin xyz="0 -0.085 0" rpy="1.5707963267949 0 0"/>
       <geometry><cylinder radius="0.055" length="0.11"/></geometry>
     </collision>
     <collision>
@@ -400,7 +400,7 @@
     </collision>
   </link>
   <joint name="right_panda_joint3" type="revolute">
-    <origin xyz="0 -0.316 0" rpy="1.57079633 0 0"/>
+    <origin xyz="0 -0.316 0" rpy="1.5707963267949 0 0"/>
     <parent link="right_panda_link2"/>
     <child link="right_panda_link3"/>
     <axis xyz="0 0 1"/>
@@ -430,7 +430,7 @@
     </collision>
   </link>
   <joint name="right_panda_joint4" type="revolute">
-    <origin xyz="0.0825 0 0" rpy="1.57079633 0 0"/>
+    <origin xyz="0.0825 0 0" rpy="1.5707963267949 0 0"/>
     <parent link="right_panda_link3"/>
     <child link="right_panda_link4"/>
     <axis xyz="0 0 1"/>
@@ -460,7 +460,7 @@
     </collision>
   </link>
   <joint name="right_panda_joint5" type="revolute">
-    <origin xyz="-0.0825 0.384 0" rpy="-1.57079633 0 0"/>
+    <origin xyz="-0.0825 0.384 0" rpy="-1.5707963267949 0 0"/>
     <parent link="right_panda_link4"/>
     <child link="right_panda_link5"/>
     <axis xyz="0 0 1"/>
@@ -498,7 +498,7 @@
     </collision>
   </link>
   <joint name="right_panda_joint6" type="revolute">
-    <origin xyz="0 0 0" rpy="1.57079633 0 0"/>
+    <origin xyz="0 0 0" rpy="1.5707963267949 0 0"/>
     <parent link="right_panda_link5"/>
     <child link="right_panda_link6"/>
     <axis xyz="0 0 1"/>
@@ -528,7 +528,7 @@
     </collision>
   </link>
   <joint name="right_panda_joint7" type="revolute">
-    <origin xyz="0.088 0 0" rpy="1.57079633 0 0"/>
+    <origin xyz="0.088 0 0" rpy="1.5707963267949 0 0"/>
     <parent link="right_panda_link6"/>
     <child link="right_panda_link7"/>
     <axis xyz="0 0 1"/>
@@ -561,7 +561,7 @@
   <!-- flange (no mass) -->
   <link name="right_panda_link8"/>
   <joint name="right_ft_sensor_joint" type="fixed">
-    <origin xyz="0 0 0.02" rpy="0 0 -0.785398163"/>
+    <origin xyz="0 0 0.02" rpy="0 0 -0.785398163397448"/>
     <parent link="right_panda_link8"/>
     <child link="right_ft_sensor"/>
   </joint>
@@ -570,7 +570,7 @@
     <inertial>
       <origin xyz="0 0 0" rpy="0 0 0"/>
       <mass value="0.347"/>
-      <inertia ixx="0.000158694667" ixy="0" ixz="0" iyy="0.000158694667" iyz="0" izz="0.000224856"/>
+      <inertia ixx="0.000158694666666667" ixy="0" ixz="0" iyy="0.000158694666666667" iyz="0" izz="0.000224856"/>
     </inertial>
     <collision>
       <origin xyz="0 0 0" rpy="0 0 0"/>
@@ -587,7 +587,7 @@
     <inertial>
       <origin xyz="0 0 0.075" rpy="0 0 0"/>
       <mass value="1.3"/>
-      <inertia ixx="0.00575520833" ixy="0" ixz="0" iyy="0.00504833333" iyz="0" izz="0.00124854167"/>
+      <inertia ixx="0.00575520833333333" ixy="0" ixz="0" iyy="0.00504833333333333" iyz="0" izz="0.00124854166666667"/>
     </inertial>
     <collision>
       <origin xyz="0 0 0.105" rpy="0 0 0"/>

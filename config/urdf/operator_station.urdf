@@ -70,7 +70,7 @@
     </collision>
   </link>
   <joint name="left_panda_joint2" type="revolute">
-    <origin xyz="0 0 0" rpy="-1.57079633 0 0"/>
+    <origin xyz="0 0 0" rpy="-1.5707963267949 0 0"/>
     <parent link="left_panda_link1"/>
     <child link="left_panda_link2"/>
     <axis xyz="0 0 1"/>
@@ -95,7 +95,7 @@
       <geometry><sphere radius="0.06"/></geometry>
     </collision>
     <collision>
-      <origin xyz="0 -0.085 0" rpy="1.57079633 0 0"/>
+      <origin xyz="0 -0.085 0" rpy="1.5707963267949 0 0"/>
       <geometry><cylinder radius="0.055" length="0.11"/></geometry>
     </collision>
     <collision>
@@ -108,7 +108,7 @@
     </collision>
   </link>
   <joint name="left_panda_joint3" type="revolute">
-    <origin xyz="0 -0.316 0" rpy="1.57079633 0 0"/>
+    <origin xyz="0 -0.316 0" rpy="1.5707963267949 0 0"/>
     <parent link="left_panda_link2"/>
     <child link="left_panda_link3"/>
     <axis xyz="0 0 1"/>
@@ -138,7 +138,7 @@
     </collision>
   </link>
   <joint name="left_panda_joint4" type="revolute">
-    <origin xyz="0.0825 0 0" rpy="1.57079633 0 0"/>
+    <origin xyz="0.0825 0 0" rpy="1.5707963267949 0 0"/>
     <parent link="left_panda_link3"/>
     <child link="left_panda_link4"/>
     <axis xyz="0 0 1"/>
@@ -168,7 +168,7 @@
     </collision>
   </link>
   <joint name="left_panda_joint5" type="revolute">
-    <origin xyz="-0.0825 0.384 0" rpy="-1.57079633 0 0"/>
+    <origin xyz="-0.0825 0.384 0" rpy="-1.5707963267949 0 0"/>
     <parent link="left_panda_link4"/>
     <child link="left_panda_link5"/>
     <axis xyz="0 0 1"/>
@@ -206,7 +206,7 @@
     </collision>
   </link>
   <joint name="left_panda_joint6" type="revolute">
-    <origin xyz="0 0 0" rpy="1.57079633 0 0"/>
+    <origin xyz="0 0 0" rpy="1.5707963267949 0 0"/>
     <parent link="left_panda_link5"/>
     <child link="left_panda_link6"/>
     <axis xyz="0 0 1"/>
@@ -236,7 +236,7 @@
     </collision>
   </link>
   <joint name="left_panda_joint7" type="revolute">
-    <origin xyz="0.088 0 0" rpy="1.57079633 0 0"/>
+    <origin xyz="0.088 0 0" rpy="1.5707963267949 0 0"/>
     <parent link="left_panda_link6"/>
     <child link="left_panda_link7"/>
     <axis xyz="0 0 1"/>
@@ -269,7 +269,7 @@
   <!-- flange (no mass) -->
   <link name="left_panda_link8"/>
   <joint name="left_ft_sensor_joint" type="fixed">
-    <origin xyz="0 0 0.02" rpy="0 0 -0.785398163"/>
+    <origin xyz="0 0 0.02" rpy="0 0 -0.785398163397448"/>
     <parent link="left_panda_link8"/>
     <child link="left_ft_sensor"/>
   </joint>
@@ -278,7 +278,7 @@
     <inertial>
       <origin xyz="0 0 0" rpy="0 0 0"/>
       <mass value="0.347"/>
-      <inertia ixx="0.000158694667" ixy="0" ixz="0" iyy="0.000158694667" iyz="0" izz="0.000224856"/>
+      <inertia ixx="0.000158694666666667" ixy="0" ixz="0" iyy="0.000158694666666667" iyz="0" izz="0.000224856"/>
     </inertial>
     <collision>
       <origin xyz="0 0 0" rpy="0 0 0"/>
@@ -295,7 +295,7 @@
     <inertial>
       <origin xyz="0 -0.015 0.04" rpy="0 0 0"/>
       <mass value="0.5"/>
-      <inertia ixx="0.0004875" ixy="0" ixz="0" iyy="0.000541666667" iyz="0" izz="0.000354166667"/>
+      <inertia ixx="0.0004875" ixy="0" ixz="0" iyy="0.000541666666666667" iyz="0" izz="0.000354166666666667"/>
     </inertial>
     <collision>
       <origin xyz="0 0 0.045" rpy="0 0 0"/>
@@ -357,7 +357,7 @@
     </collision>
   </link>
   <joint name="right_panda_joint2" type="revolute">
-    <origin xyz="0 0 0" rpy="-1.57079633 0 0"/>
+    <origin xyz="0 0 0" rpy="-1.5707963267949 0 0"/>
     <parent link="right_panda_link1"/>
     <child link="right_panda_link2"/>
     <axis xyz="0 0 1"/>
@@ -382,7 +382,7 @@
       <geometry><sphere radius="0.06"/></geometry>
     </collision>
     <collision>
-      <origin xyz="0 -0.085 0" rpy="1.57079633 0 0"/>
+      <origin xyz="0 -0.085 0" rpy="1.5707963267949 0 0"/>
       <geometry><cylinder radius="0.055" length="0.11"/></geometry>
     </collision>
     <collision>
@@ -395,7 +395,7 @@
     </collision>
   </link>
   <joint name="right_panda_joint3" type="revolute">
-    <origin xyz="0 -0.316 0" rpy="1.57079633 0 0"/>
+    <origin xyz="0 -0.316 0" rpy="1.5707963267949 0 0"/>
     <parent link="right_panda_link2"/>
     <child link="right_panda_link3"/>
     <axis xyz="0 0 1"/>
@@ -425,7 +425,7 @@
     </collision>
   </link>
   <joint name="right_panda_joint4" type="revolute">
-    <origin xyz="0.0825 0 0" rpy="1.57079633 0 0"/>
+    <origin xyz="0.0825 0 0" rpy="1.5707963267949 0 0"/>
     <parent link="right_panda_link3"/>
     <child link="right_panda_link4"/>
     <axis xyz="0 0 1"/>
@@ -455,7 +455,7 @@
     </collision>
   </link>
   <joint name="right_panda_joint5" type="revolute">
-    <origin xyz="-0.0825 0.384 0" rpy="-1.57079633 0 0"/>
+    <origin xyz="-0.0825 0.384 0" rpy="-1.5707963267949 0 0"/>
     <parent link="right_panda_link4"/>
     <child link="right_panda_link5"/>
     <axis xyz="0 0 1"/>
@@ -493,7 +493,7 @@
     </collision>
   </link>
   <joint name="right_panda_joint6" type="revolute">
-    <origin xyz="0 0 0" rpy="1.57079633 0 0"/>
+    <origin xyz="0 0 0" rpy="1.5707963267949 0 0"/>
     <parent link="right_panda_link5"/>
     <child link="right_panda_link6"/>
     <axis xyz="0 0 1"/>
@@ -523,7 +523,7 @@
     </collision>
   </link>
   <joint name="right_panda_joint7" type="revolute">
-    <origin xyz="0.088 0 0" rpy="1.57079633 0 0"/>
+    <origin xyz="0.088 0 0" rpy="1.5707963267949 0 0"/>
     <parent link="right_panda_link6"/>
     <child link="right_panda_link7"/>
     <axis xyz="0 0 1"/>
@@ -556,7 +556,7 @@
   <!-- flange (no mass) -->
   <link name="right_panda_link8"/>
   <joint name="right_ft_sensor_joint" type="fixed">
-    <origin xyz="0 0 0.02" rpy="0 0 -0.785398163"/>
+    <origin xyz="0 0 0.02" rpy="0 0 -0.785398163397448"/>
     <parent link="right_panda_link8"/>
     <child link="right_ft_sensor"/>
   </joint>
@@ -565,7 +565,7 @@
     <inertial>
       <origin xyz="0 0 0" rpy="0 0 0"/>
       <mass value="0.347"/>
-      <inertia ixx="0.000158694667" ixy="0" ixz="0" iyy="0.000158694667" iyz="0" izz="0.000224856"/>
+      <inertia ixx="0.000158694666666667" ixy="0" ixz="0" iyy="0.000158694666666667" iyz="0" izz="0.000224856"/>
     </inertial>
     <collision>
       <origin xyz="0 0 0" rpy="0 0 0"/>
@@ -582,7 +582,7 @@
     <inertial>
       <origin xyz="0 0.015 0.04" rpy="0 0 0"/>
       <mass value="0.5"/>
-      <inertia ixx="0.0004875" ixy="0" ixz="0" iyy="0.000541666667" iyz="0" izz="0.000354166667"/>
+      <inertia ixx="0.0004875" ixy="0" ixz="0" iyy="0.000541666666666667" iyz="0" izz="0.000354166666666667"/>
     </inertial>
     <collision>
       <origin xyz="0 0 0.045" rpy="0 0 0"/>

@@ -56,7 +56,7 @@
     </collision>
   </link>
   <joint name="panda_joint2" type="revolute">
-    <origin xyz="0 0 0" rpy="-1.57079633 0 0"/>
+    <origin xyz="0 0 0" rpy="-1.5707963267949 0 0"/>
     <parent link="panda_link1"/>
     <child link="panda_link2"/>
     <axis xyz="0 0 1"/>
@@ -81,7 +81,7 @@
       <geometry><sphere radius="0.06"/></geometry>
     </collision>
     <collision>
-      <origin xyz="0 -0.085 0" rpy="1.57079633 0 0"/>
+      <origin xyz="0 -0.085 0" rpy="1.5707963267949 0 0"/>
       <geometry><cylinder radius="0.055" length="0.11"/></geometry>
     </collision>
     <collision>
@@ -94,7 +94,7 @@
     </collision>
   </link>
   <joint name="panda_joint3" type="revolute">
-    <origin xyz="0 -0.316 0" rpy="1.57079633 0 0"/>
+    <origin xyz="0 -0.316 0" rpy="1.5707963267949 0 0"/>
     <parent link="panda_link2"/>
     <child link="panda_link3"/>
     <axis xyz="0 0 1"/>
@@ -124,7 +124,7 @@
     </collision>
   </link>
   <joint name="panda_joint4" type="revolute">
-    <origin xyz="0.0825 0 0" rpy="1.57079633 0 0"/>
+    <origin xyz="0.0825 0 0" rpy="1.5707963267949 0 0"/>
     <parent link="panda_link3"/>
     <child link="panda_link4"/>
     <axis xyz="0 0 1"/>
@@ -154,7 +154,7 @@
     </collision>
   </link>
   <joint name="panda_joint5" type="revolute">
-    <origin xyz="-0.0825 0.384 0" rpy="-1.57079633 0 0"/>
+    <origin xyz="-0.0825 0.384 0" rpy="-1.5707963267949 0 0"/>
     <parent link="panda_link4"/>
     <child link="panda_link5"/>
     <axis xyz="0 0 1"/>
@@ -192,7 +192,7 @@
     </collision>
   </link>
   <joint name="panda_joint6" type="revolute">
-    <origin xyz="0 0 0" rpy="1.57079633 0 0"/>
+    <origin xyz="0 0 0" rpy="1.5707963267949 0 0"/>
     <parent link="panda_link5"/>
     <child link="panda_link6"/>
     <axis xyz="0 0 1"/>
@@ -222,7 +222,7 @@
     </collision>
   </link>
   <joint name="panda_joint7" type="revolute">
-    <origin xyz="0.088 0 0" rpy="1.57079633 0 0"/>
+    <origin xyz="0.088 0 0" rpy="1.5707963267949 0 0"/>
     <parent link="panda_link6"/>
     <child link="panda_link7"/>
     <axis xyz="0 0 1"/>
@@ -255,7 +255,7 @@
   <!-- flange (no mass) -->
   <link name="panda_link8"/>
   <joint name="ft_sensor_joint" type="fixed">
-    <origin xyz="0 0 0.02" rpy="0 0 -0.785398163"/>
+    <origin xyz="0 0 0.02" rpy="0 0 -0.785398163397448"/>
     <parent link="panda_link8"/>
     <child link="ft_sensor"/>
   </joint>
@@ -264,7 +264,7 @@
     <inertial>
       <origin xyz="0 0 0" rpy="0 0 0"/>
       <mass value="0.347"/>
-      <inertia ixx="0.000158694667" ixy="0" ixz="0" iyy="0.000158694667" iyz="0" izz="0.000224856"/>
+      <inertia ixx="0.000158694666666667" ixy="0" ixz="0" iyy="0.000158694666666667" iyz="0" izz="0.000224856"/>
     </inertial>
     <collision>
       <origin xyz="0 0 0" rpy="0 0 0"/>
@@ -281,7 +281,7 @@
     <inertial>
       <origin xyz="0 0 0.075" rpy="0 0 0"/>
       <mass value="1.3"/>
-      <inertia ixx="0.00575520833" ixy="0" ixz="0" iyy="0.00504833333" iyz="0" izz="0.00124854167"/>
+      <inertia ixx="0.00575520833333333" ixy="0" ixz="0" iyy="0.00504833333333333" iyz="0" izz="0.00124854166666667"/>
     </inertial>
     <collision>
       <origin xyz="0 0 0.105" rpy="0 0 0"/>

@@ -70,6 +70,10 @@ class ArmModel {
   const KDL::Chain& chain() const noexcept;  // root -> hand frame
   /// Constant pose of the F/T sensor frame (ft_link) in the hand frame.
   const Eigen::Isometry3d& T_hand_sensor() const noexcept;
+  /// Constant pose of base_link (the arm's mounting) in the root frame.
+  const Eigen::Isometry3d& T_root_base() const noexcept;
+  /// Constant pose of tip_link in the hand frame (inverse of the hand_xyz/hand_rpy offset).
+  const Eigen::Isometry3d& T_hand_tip() const noexcept;
 
   // ---- realtime context: noexcept, allocation-free; q/dq must have n_joints() rows ----
   /// Pose of the hand frame in the root frame.

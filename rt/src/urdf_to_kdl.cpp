@@ -1,0 +1,168 @@
+// URDF -> KDL tree conversion (our own, instead of kdl_parser which drags in ROS 1).
+// Setup code: allocates and throws ModelError with the file and the link/joint at fault.
+#include <console_bridge/console.h>
+#include <urdf_parser/urdf_parser.h>
+
+#include <Eigen/Geometry>
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <kdl/tree.hpp>
+#include <mutex>
+#include <sstream>
+#include <string>
+
+#include "model_urdf.hpp"
+#include "telemand/rt/arm_model.hpp"
+
+namespace telemand::rt {
+namespace {
+
+// urdfdom reports what is wrong (malformed XML, missing attribute, ...) only through
+// console_bridge; capture it so the ModelError can say it instead of "parse failed".
+class CapturingOutputHandler final : public console_bridge::OutputHandler {
+ public:
+  void log(const std::string& text, console_bridge::LogLevel level, const char* /*filename*/,
+           int /*line*/) override {
+    if (level >= console_bridge::CONSOLE_BRIDGE_LOG_WARN) {
+      if (!messages_.empty()) messages_ += "; ";
+      messages_ += text;
+    }
+  }
+  const std::string& messages() const { return messages_; }
+
+ private:
+  std::string messages_;
+};
+
+std::mutex& console_bridge_mutex() {
+  static std::mutex m;
+  return m;
+}
+
+KDL::Frame to_kdl(const urdf::Pose& p) {
+  double x = 0, y = 0, z = 0, w = 1;
+  p.rotation.getQuaternion(x, y, z, w);
+  return KDL::Frame(KDL::Rotation::Quaternion(x, y, z, w), KDL::Vector(p.position.x, p.position.y, p.position.z));
+}
+
+// URDF: inertia about the CoM in the axes of the <inertial><origin> frame, which may be rotated
+// by its rpy. KDL::RigidBodyInertia(m, c, Ic) wants Ic about the CoM in the link (segment) axes,
+// so rotate: Ic_link = R Ic_inertial R^T.
+KDL::RigidBodyInertia to_kdl(const urdf::Inertial& in, const std::string& file, const std::string& link) {
+  if (!(in.mass >= 0.0) || !std::isfinite(in.mass)) {
+    throw ModelError("URDF '" + file + "': link '" + link + "' has an invalid mass " + std::to_string(in.mass) +
+                     " (expected a finite value >= 0)");
+  }
+  Eigen::Matrix3d I_inertial;
+  I_inertial << in.ixx, in.ixy, in.ixz, in.ixy, in.iyy, in.iyz, in.ixz, in.iyz, in.izz;
+  double x = 0, y = 0, z = 0, w = 1;
+  in.origin.rotation.getQuaternion(x, y, z, w);
+  const Eigen::Matrix3d R_link_inertial = Eigen::Quaterniond(w, x, y, z).normalized().toRotationMatrix();
+  const Eigen::Matrix3d I_link = R_link_inertial * I_inertial * R_link_inertial.transpose();
+  const KDL::RotationalInertia Ic(I_link(0, 0), I_link(1, 1), I_link(2, 2), I_link(0, 1), I_link(0, 2),
+                                  I_link(1, 2));
+  const KDL::Vector c(in.origin.position.x, in.origin.position.y, in.origin.position.z);
+  return KDL::RigidBodyInertia(in.mass, c, Ic);
+}
+
+KDL::Joint to_kdl(const urdf::Joint& j, const KDL::Frame& T_parent_joint, const std::string& file) {
+  switch (j.type) {
+    case urdf::Joint::FIXED:
+      return KDL::Joint(j.name, KDL::Joint::Fixed);
+    case urdf::Joint::REVOLUTE:
+    case urdf::Joint::CONTINUOUS:
+    case urdf::Joint::PRISMATIC: {
+      KDL::Vector axis(j.axis.x, j.axis.y, j.axis.z);
+      const double norm = axis.Norm();
+      if (!(norm > 1e-9)) {
+        throw ModelError("URDF '" + file + "': joint '" + j.name + "' (child link '" + j.child_link_name +
+                         "') has a zero-length axis");
+      }
+      axis = axis / norm;
+      // KDL joints live in the parent segment frame: origin and axis rotated by the joint origin.
+      const KDL::Vector axis_parent = T_parent_joint.M * axis;
+      const auto type = j.type == urdf::Joint::PRISMATIC ? KDL::Joint::TransAxis : KDL::Joint::RotAxis;
+      return KDL::Joint(j.name, T_parent_joint.p, axis_parent, type);
+    }
+    case urdf::Joint::FLOATING:
+    case urdf::Joint::PLANAR:
+    default: {
+      const char* type_name = j.type == urdf::Joint::FLOATING ? "floating"
+                              : j.type == urdf::Joint::PLANAR ? "planar"
+                                                              : "unknown";
+      throw ModelError("URDF '" + file + "': joint '" + j.name + "' (child link '" + j.child_link_name +
+                       "') is of type '" + type_name +
+                       "'; supported: revolute, continuous, prismatic, fixed");
+    }
+  }
+}
+
+void add_children(const urdf::Link& parent, KDL::Tree& tree, const std::string& file) {
+  for (const auto& child : parent.child_links) {
+    const auto& joint = child->parent_joint;
+    if (!joint) {
+      throw ModelError("URDF '" + file + "': link '" + child->name + "' has no parent joint");
+    }
+    const KDL::Frame T_parent_child = to_kdl(joint->parent_to_joint_origin_transform);
+    const KDL::RigidBodyInertia I =
+        child->inertial ? to_kdl(*child->inertial, file, child->name) : KDL::RigidBodyInertia::Zero();
+    // Segment(f_tip) is the child frame at q = 0 in the parent frame; KDL stores it relative to
+    // the joint pose so that pose(q) = joint.pose(q) * f_tip.
+    const KDL::Segment segment(child->name, to_kdl(*joint, T_parent_child, file), T_parent_child, I);
+    if (!tree.addSegment(segment, parent.name)) {
+      throw ModelError("URDF '" + file + "': could not add link '" + child->name + "' below '" + parent.name +
+                       "' (duplicate name?)");
+    }
+    add_children(*child, tree, file);
+  }
+}
+
+}  // namespace
+
+ParsedUrdf parse_urdf_to_kdl(const std::string& urdf_path) {
+  std::error_code ec;
+  if (!std::filesystem::is_regular_file(urdf_path, ec)) {
+    throw ModelError("URDF '" + urdf_path + "': file not found (or not a regular file)");
+  }
+  std::ifstream in(urdf_path);
+  if (!in) {
+    throw ModelError("URDF '" + urdf_path + "': cannot open for reading");
+  }
+  std::stringstream buffer;
+  buffer << in.rdbuf();
+  const std::string xml = buffer.str();
+
+  urdf::ModelInterfaceSharedPtr model;
+  std::string parser_messages;
+  {
+    const std::lock_guard<std::mutex> lock(console_bridge_mutex());
+    CapturingOutputHandler capture;
+    struct Restore {
+      ~Restore() { console_bridge::restorePreviousOutputHandler(); }
+    };
+    console_bridge::useOutputHandler(&capture);
+    {
+      const Restore restore;
+      model = urdf::parseURDF(xml);
+    }
+    parser_messages = capture.messages();
+  }
+  if (!model) {
+    throw ModelError("URDF '" + urdf_path + "': parse failed" +
+                     (parser_messages.empty() ? std::string() : ": " + parser_messages));
+  }
+  const urdf::LinkConstSharedPtr root = model->getRoot();
+  if (!root) {
+    throw ModelError("URDF '" + urdf_path + "': no root link");
+  }
+  // KDL's tree root is a bare frame: the root link's own inertial does not enter the tree
+  // (it never moves relative to the root, so no chain dynamics depends on it).
+  ParsedUrdf parsed{KDL::Tree(root->name), model};
+  add_children(*root, parsed.tree, urdf_path);
+  return parsed;
+}
+
+KDL::Tree urdf_to_kdl_tree(const std::string& urdf_path) { return parse_urdf_to_kdl(urdf_path).tree; }
+
+}  // namespace telemand::rt
