@@ -1,0 +1,53 @@
+# Stand-alone project: the realtime-context code of rt/ (and shm/) compiled by clang++-22 with
+# RealtimeSanitizer, linked into one executable that runs the "cycle cases" of
+# tests/rtsan/rtsan_cycles.cpp. Configured and built by tests/rtsan/CMakeLists.txt from the main
+# build (ExternalProject); by hand:
+#   cmake -S tests/rtsan/project -B build/rtsan -DCMAKE_CXX_COMPILER=clang++-22 \
+#         -DTELEMAND_SOURCE_DIR=$PWD && cmake --build build/rtsan && build/rtsan/rtsan_cycles
+cmake_minimum_required(VERSION 3.25)
+project(telemand_rtsan LANGUAGES CXX)
+
+set(TELEMAND_SOURCE_DIR "" CACHE PATH "Root of the telemand source tree")
+if(NOT EXISTS "${TELEMAND_SOURCE_DIR}/rt/include/telemand/rt/realtime.hpp")
+  message(FATAL_ERROR "TELEMAND_SOURCE_DIR='${TELEMAND_SOURCE_DIR}' is not the telemand source tree")
+endif()
+if(NOT CMAKE_CXX_COMPILER_ID STREQUAL "Clang" OR CMAKE_CXX_COMPILER_VERSION VERSION_LESS 20)
+  message(FATAL_ERROR "RealtimeSanitizer needs clang >= 20; got ${CMAKE_CXX_COMPILER_ID} ${CMAKE_CXX_COMPILER_VERSION}")
+endif()
+
+set(CMAKE_CXX_STANDARD 20)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+if(NOT CMAKE_BUILD_TYPE)
+  set(CMAKE_BUILD_TYPE RelWithDebInfo)
+endif()
+# Same rule as the main build: never -march=native (Debian KDL's Eigen alignment).
+add_compile_options(-fsanitize=realtime -fno-omit-frame-pointer -Wall -Wextra -Wno-psabi)
+add_link_options(-fsanitize=realtime)
+
+find_package(PkgConfig REQUIRED)
+find_package(Eigen3 3.3 REQUIRED NO_MODULE)
+find_package(Threads REQUIRED)
+pkg_check_modules(KDL REQUIRED IMPORTED_TARGET orocos-kdl)
+pkg_check_modules(URDFDOM REQUIRED IMPORTED_TARGET urdfdom)
+pkg_check_modules(YAMLCPP REQUIRED IMPORTED_TARGET yaml-cpp)
+
+# The library sources straight from the tree, as the main build globs them; static archives so
+# only what the cases reach is linked.
+file(GLOB RTSAN_SHM_SOURCES CONFIGURE_DEPENDS ${TELEMAND_SOURCE_DIR}/shm/src/*.cpp)
+file(GLOB RTSAN_RT_SOURCES CONFIGURE_DEPENDS ${TELEMAND_SOURCE_DIR}/rt/src/*.cpp)
+
+add_library(rtsan_shm STATIC ${RTSAN_SHM_SOURCES})
+target_include_directories(rtsan_shm PUBLIC ${TELEMAND_SOURCE_DIR}/shm/include)
+target_link_libraries(rtsan_shm PUBLIC Threads::Threads rt)
+
+add_library(rtsan_rt STATIC ${RTSAN_RT_SOURCES})
+target_include_directories(rtsan_rt PUBLIC ${TELEMAND_SOURCE_DIR}/rt/include)
+target_link_libraries(rtsan_rt
+  PUBLIC rtsan_shm Eigen3::Eigen PkgConfig::KDL
+  PRIVATE PkgConfig::URDFDOM PkgConfig::YAMLCPP Threads::Threads)
+
+add_executable(rtsan_cycles ${TELEMAND_SOURCE_DIR}/tests/rtsan/rtsan_cycles.cpp)
+target_include_directories(rtsan_cycles PRIVATE ${TELEMAND_SOURCE_DIR}/tests)
+target_compile_definitions(rtsan_cycles PRIVATE TELEMAND_SOURCE_DIR="${TELEMAND_SOURCE_DIR}")
+target_link_libraries(rtsan_cycles PRIVATE rtsan_rt)

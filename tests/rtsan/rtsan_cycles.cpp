@@ -1,0 +1,256 @@
+// Realtime-context code under clang's RealtimeSanitizer. Built only by tests/rtsan/project
+// (clang++-22, -fsanitize=realtime); see tests/rtsan/CMakeLists.txt.
+//
+// Every "cycle case" sets up its component like the daemon does (may allocate, may throw), then
+// runs the realtime-context calls many times inside a lambda marked TELEMAND_NONBLOCKING
+// ([[clang::nonblocking]] in this build). RTSan aborts the process, with a stack trace, on any
+// malloc/free, lock, blocking system call or throw reached from inside such a lambda.
+//
+//   rtsan_cycles                 run every case (ctest: rtsan_cycles)
+//   rtsan_cycles --case NAME     run one case
+//   rtsan_cycles --list          list the cases
+//   rtsan_cycles --violate WHAT  break the rules on purpose (malloc, lock, sleep) to prove the
+//                                sanitizer is live (ctest: rtsan_detects_malloc, ...)
+//
+// To add a component: write `double case_xxx(int iterations)` below and list it in kCases.
+#include <pthread.h>
+#include <time.h>
+
+#include <Eigen/Geometry>
+#include <array>
+#include <atomic>
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <cstring>
+#include <exception>
+#include <memory>
+#include <string>
+
+#include "telemand/rt/arm_model.hpp"
+#include "telemand/rt/periodic.hpp"
+#include "telemand/rt/realtime.hpp"
+
+#if !defined(TELEMAND_HAS_RTSAN)
+#error "rtsan_cycles must be compiled with clang -fsanitize=realtime (tests/rtsan/project)"
+#endif
+
+namespace {
+
+using namespace telemand::rt;
+
+constexpr int kIterations = 10'000;
+const std::string kSourceDir = TELEMAND_SOURCE_DIR;
+
+// Keeps the optimiser from dropping work whose result is unused.
+template <typename T>
+void escape(T* p) noexcept {
+  asm volatile("" : : "g"(p) : "memory");
+}
+
+// Calls body(i) for i in [0, n). The realtime context is the body: mark it TELEMAND_NONBLOCKING.
+template <typename Body>
+void repeat(int n, Body& body) {
+  for (int i = 0; i < n; ++i) {
+    body(i);
+  }
+}
+
+// A joint configuration that moves every joint over the iterations, inside the limits.
+void wiggle(const JointLimits& limits, int n, int i, JointVec& q) noexcept {
+  for (int j = 0; j < n; ++j) {
+    const double mid = 0.5 * (limits.q_min_rad[j] + limits.q_max_rad[j]);
+    const double half = 0.45 * (limits.q_max_rad[j] - limits.q_min_rad[j]);
+    q[j] = mid + half * std::sin(0.001 * i * (j + 1));
+  }
+}
+
+// ---- cycle cases ---------------------------------------------------------------------------
+
+double case_latency_histogram(int iterations) {
+  LatencyHistogram h;
+  std::uint64_t q99 = 0;
+  auto body = [&](int i) noexcept TELEMAND_NONBLOCKING {
+    h.record(static_cast<std::uint64_t>(i) * 7919 % 3'000'000);
+    q99 = h.quantile_ns(0.99);
+  };
+  repeat(iterations, body);
+  return static_cast<double>(q99 + h.count());
+}
+
+double case_lockstep_step(int iterations) {
+  LockstepClock clock(1'000'000);
+  std::uint64_t sum = 0;
+  clock.add("first", [&sum](const CycleInfo& info) noexcept TELEMAND_NONBLOCKING {
+    sum += info.cycle;
+  });
+  clock.add("second", [&sum](const CycleInfo& info) noexcept TELEMAND_NONBLOCKING {
+    sum ^= info.now_ns;
+  });
+  // step() itself (dispatch, per-step compute statistics, clock_gettime) is the checked path.
+  auto body = [&](int) noexcept TELEMAND_NONBLOCKING { clock.step(); };
+  repeat(iterations, body);
+  return static_cast<double>(sum + clock.cycle());
+}
+
+double case_periodic_thread_callback(int) {
+  // The loop sleeps by design (clock_nanosleep); its callback is the realtime context.
+  std::atomic<int> n{0};
+  std::uint64_t sum = 0;
+  PeriodicThread thread;
+  RtConfig config;
+  config.priority = 10;
+  config.lock_memory = false;
+  thread.start("rtsan_cb", config, monotonic_ns(),
+               [&](const CycleInfo& info) noexcept TELEMAND_NONBLOCKING {
+                 sum += info.wake_latency_ns;
+                 n.fetch_add(1, std::memory_order_release);
+               });
+  while (n.load(std::memory_order_acquire) < 20) {
+    const timespec ms{0, 1'000'000};
+    nanosleep(&ms, nullptr);
+  }
+  thread.request_stop();
+  thread.join();
+  return static_cast<double>(sum + thread.stats().cycles.load());
+}
+
+double arm_model_queries(const ArmModelSpec& spec, int iterations) {
+  const std::unique_ptr<ArmModel> model = ArmModel::load(spec);
+  const int n = model->n_joints();
+  JointVec q(n), dq(n), tau_g(n), tau_c(n);
+  dq.setConstant(0.3);
+  Jacobian J_root(6, n), J_hand(6, n);
+  JointMat M(n, n);
+  Eigen::Isometry3d T_root_hand, T_root_tip;
+  double checksum = 0.0;
+  auto body = [&](int i) noexcept TELEMAND_NONBLOCKING {
+    wiggle(model->limits(), n, i, q);
+    model->fk(q, T_root_hand);
+    model->fk_tip(q, T_root_tip);
+    model->jacobian_root(q, J_root);
+    model->jacobian_hand(q, J_hand);
+    model->gravity(q, tau_g);
+    model->coriolis(q, dq, tau_c);
+    model->mass(q, M);
+    checksum += T_root_hand.translation().x() + T_root_tip.translation().y() + J_root(0, 0) +
+                J_hand(5, n - 1) + tau_g[1] + tau_c[0] + M(0, 0);
+  };
+  repeat(iterations, body);
+  escape(&checksum);
+  return checksum;
+}
+
+double case_arm_model_panda(int iterations) {
+  ArmModelSpec spec;
+  spec.urdf_path = kSourceDir + "/config/urdf/panda_arm.urdf";
+  spec.root_link = "panda_link0";
+  spec.base_link = "panda_link0";
+  spec.tip_link = "palm";
+  spec.ft_link = "ft_sensor";
+  spec.load_mass_kg = 0.9;
+  spec.load_com_tip = Eigen::Vector3d(0.0, 0.0, 0.05);
+  return arm_model_queries(spec, iterations);
+}
+
+double case_arm_model_avatar_left(int iterations) {
+  ArmModelSpec spec;
+  spec.urdf_path = kSourceDir + "/config/urdf/avatar.urdf";
+  spec.root_link = "avatar_torso";
+  spec.base_link = "left_panda_link0";
+  spec.tip_link = "left_palm";
+  spec.ft_link = "left_ft_sensor";
+  return arm_model_queries(spec, iterations);
+}
+
+// Hook for the controllers: add OperatorController::update / AvatarController::update (and the
+// observer, filters, predictive avatar model) as cases here, each set up as the daemon does.
+
+struct CycleCase {
+  const char* name;
+  double (*run)(int iterations);
+};
+
+constexpr std::array kCases{
+    CycleCase{"latency_histogram", case_latency_histogram},
+    CycleCase{"lockstep_step", case_lockstep_step},
+    CycleCase{"periodic_thread_callback", case_periodic_thread_callback},
+    CycleCase{"arm_model_panda", case_arm_model_panda},
+    CycleCase{"arm_model_avatar_left", case_arm_model_avatar_left},
+};
+
+// ---- deliberate violations (negative tests) ------------------------------------------------
+
+pthread_mutex_t g_mutex = PTHREAD_MUTEX_INITIALIZER;
+
+int violate(const std::string& what) {
+  void* volatile sink = nullptr;
+  auto body = [&](int) noexcept TELEMAND_NONBLOCKING {
+    if (what == "malloc") {
+      sink = std::malloc(64);
+      std::free(sink);
+    } else if (what == "lock") {
+      pthread_mutex_lock(&g_mutex);
+      pthread_mutex_unlock(&g_mutex);
+    } else if (what == "sleep") {
+      const timespec us{0, 1000};
+      nanosleep(&us, nullptr);
+    }
+  };
+  if (what != "malloc" && what != "lock" && what != "sleep") {
+    std::fprintf(stderr, "rtsan_cycles: --violate expects malloc, lock or sleep, got '%s'\n",
+                 what.c_str());
+    return 2;
+  }
+  repeat(1, body);
+  std::printf("rtsan_cycles: NOT DETECTED: '%s' inside a nonblocking function went unreported\n",
+              what.c_str());
+  return 3;
+}
+
+int run_case(const CycleCase& c) {
+  const std::uint64_t t0 = monotonic_ns();
+  const double checksum = c.run(kIterations);
+  const double ms = static_cast<double>(monotonic_ns() - t0) * 1e-6;
+  std::printf("rtsan_cycles: %-26s ok (%.1f ms, checksum %.6g)\n", c.name, ms, checksum);
+  return std::isfinite(checksum) ? 0 : 1;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  try {
+    const std::string arg1 = argc > 1 ? argv[1] : "";
+    if (arg1 == "--violate" && argc > 2) {
+      return violate(argv[2]);
+    }
+    if (arg1 == "--list") {
+      for (const auto& c : kCases) {
+        std::printf("%s\n", c.name);
+      }
+      return 0;
+    }
+    if (arg1 == "--case" && argc > 2) {
+      for (const auto& c : kCases) {
+        if (std::strcmp(c.name, argv[2]) == 0) {
+          return run_case(c);
+        }
+      }
+      std::fprintf(stderr, "rtsan_cycles: no case '%s' (see --list)\n", argv[2]);
+      return 2;
+    }
+    if (!arg1.empty()) {
+      std::fprintf(stderr, "usage: %s [--list | --case NAME | --violate malloc|lock|sleep]\n",
+                   argv[0]);
+      return 2;
+    }
+    int failures = 0;
+    for (const auto& c : kCases) {
+      failures += run_case(c);
+    }
+    return failures == 0 ? 0 : 1;
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "rtsan_cycles: set-up failed: %s\n", e.what());
+    return 1;
+  }
+}
