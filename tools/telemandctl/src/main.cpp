@@ -1,0 +1,96 @@
+// telemandctl: inspects a running telemand through its shared-memory segment (read-only).
+// Commands and exit codes: docs/telemandctl.md.
+#include <cstdio>
+#include <exception>
+#include <string>
+#include <vector>
+
+#include "common.hpp"
+#include "telemand/shm/segment.hpp"
+
+namespace {
+
+constexpr const char* kUsage =
+    "usage: telemandctl [--instance NAME] [--json] <command> [options]\n"
+    "\n"
+    "Attaches read-only to the shared memory of the telemand instance NAME (default \"default\",\n"
+    "segment /dev/shm/telemand.NAME).\n"
+    "\n"
+    "commands:\n"
+    "  status                      daemon and per-arm thread status (--json: one JSON object)\n"
+    "  top [--duration S] [--once] live per-arm view at 5 Hz; 'q' or Ctrl-C quits\n"
+    "                              (--json: one JSON object per frame and line)\n"
+    "  record --out FILE.csv [--duration S] [--rings R1,R2,...] [--strict] [--poll-ms N]\n"
+    "                              every record of the rings (default: all sample.* rings) to CSV;\n"
+    "                              --out - writes to stdout; without --duration until Ctrl-C\n"
+    "  events [--follow]           the event ring from the oldest record (--json: JSON lines)\n"
+    "  rings                       the segment's ring directory (--json: one JSON object)\n"
+    "  ack <arm|all>               acknowledge a safety stop (request to the daemon)\n"
+    "  mode <name>                 switch the control mode (request to the daemon)\n"
+    "  reload                      reload the configuration (request to the daemon)\n"
+    "                              requests are only enqueued; the outcome shows in 'events'\n"
+    "  help                        this text\n"
+    "\n"
+    "exit codes: 0 ok, 1 failure (I/O, permission, record --strict lost records), 2 usage,\n"
+    "            3 no daemon or stale segment, 4 incompatible segment (version/fingerprint)\n";
+
+telemandctl::Options parse_global(int argc, char** argv) {
+  using telemandctl::CtlError;
+  telemandctl::Options opt;
+  // Global options are accepted before and after the command word.
+  for (int i = 1; i < argc; ++i) {
+    const std::string a = argv[i];
+    if (a == "--instance" || a == "-i") {
+      if (i + 1 >= argc) throw CtlError(telemandctl::kExitUsage, "option " + a + " needs a value");
+      opt.instance = argv[++i];
+    } else if (a.rfind("--instance=", 0) == 0) {
+      opt.instance = a.substr(11);
+    } else if (a == "--json") {
+      opt.json = true;
+    } else if (opt.command.empty() && (a == "-h" || a == "--help")) {
+      opt.command = "help";
+    } else if (opt.command.empty()) {
+      if (!a.empty() && a[0] == '-') throw CtlError(telemandctl::kExitUsage, "unknown option '" + a + "'");
+      opt.command = a;
+    } else {
+      opt.args.push_back(a);
+    }
+  }
+  return opt;
+}
+
+int run(int argc, char** argv) {
+  using namespace telemandctl;
+  const Options opt = parse_global(argc, argv);
+  if (opt.command.empty()) {
+    std::fputs(kUsage, stderr);
+    return kExitUsage;
+  }
+  if (opt.command == "help") {
+    std::fputs(kUsage, stdout);
+    return kExitOk;
+  }
+  if (opt.command == "status") return cmd_status(opt);
+  if (opt.command == "top") return cmd_top(opt);
+  if (opt.command == "record") return cmd_record(opt);
+  if (opt.command == "events") return cmd_events(opt);
+  if (opt.command == "rings") return cmd_rings(opt);
+  if (opt.command == "ack" || opt.command == "mode" || opt.command == "reload") return cmd_request(opt);
+  throw CtlError(kExitUsage, "unknown command '" + opt.command + "' (telemandctl help lists the commands)");
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  try {
+    return run(argc, argv);
+  } catch (const telemandctl::CtlError& e) {
+    std::fflush(stdout);
+    std::fprintf(stderr, "telemandctl: %s\n", e.what());
+    return e.exit_code();
+  } catch (const std::exception& e) {
+    std::fflush(stdout);
+    std::fprintf(stderr, "telemandctl: %s\n", e.what());
+    return telemandctl::kExitFailure;
+  }
+}

@@ -1,0 +1,217 @@
+// telemandctl record: every record of the chosen rings to one CSV file, lossless while the
+// poll loop keeps up (ring capacity 4096 = 4 s of headroom at 1 kHz).
+#include <cerrno>
+#include <cstdio>
+#include <cstring>
+#include <memory>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "common.hpp"
+#include "format.hpp"
+#include "record_types.hpp"
+
+namespace telemandctl {
+
+namespace shm = telemand::shm;
+
+namespace {
+
+constexpr std::size_t kFlushBytes = 1u << 20;       // write in 1 MiB chunks
+constexpr std::size_t kMaxRecordsPerDrain = 1024;   // bound the buffer between flushes
+constexpr double kLivenessPeriodS = 0.1;
+
+struct RecordOptions {
+  std::optional<double> duration_s;
+  std::string out;
+  std::vector<std::string> rings;
+  bool strict = false;
+  long poll_ms = 2;
+};
+
+RecordOptions parse(const Options& opt) {
+  RecordOptions r;
+  ArgCursor args("record", opt.args);
+  while (!args.done()) {
+    if (auto v = args.option("--duration")) {
+      r.duration_s = parse_seconds("record", "--duration", *v);
+    } else if (auto o = args.option("--out")) {
+      r.out = *o;
+    } else if (auto l = args.option("--rings")) {
+      std::size_t start = 0;
+      while (start <= l->size()) {
+        const std::size_t comma = l->find(',', start);
+        const std::string name = l->substr(start, comma == std::string::npos ? std::string::npos : comma - start);
+        if (!name.empty()) r.rings.push_back(name);
+        if (comma == std::string::npos) break;
+        start = comma + 1;
+      }
+      if (r.rings.empty()) throw CtlError(kExitUsage, "record: --rings needs at least one ring name");
+    } else if (auto p = args.option("--poll-ms")) {
+      r.poll_ms = parse_long("record", "--poll-ms", *p, 1, 10000);
+    } else if (args.flag("--strict")) {
+      r.strict = true;
+    } else {
+      args.unexpected();
+    }
+  }
+  if (r.out.empty()) throw CtlError(kExitUsage, "record: --out FILE.csv is required (--out - for stdout)");
+  return r;
+}
+
+std::string ring_list(const std::vector<shm::RingDirectoryEntry>& dir) {
+  std::string s;
+  for (const auto& e : dir) {
+    if (!s.empty()) s += ", ";
+    s += entry_name(e);
+  }
+  return s;
+}
+
+class Output {
+ public:
+  explicit Output(const std::string& path) : path_(path) {
+    if (path == "-") {
+      file_ = stdout;
+    } else {
+      file_ = std::fopen(path.c_str(), "w");
+      if (file_ == nullptr) {
+        throw CtlError(kExitFailure, "record: cannot write '" + path + "': " + std::strerror(errno));
+      }
+    }
+    buffer_.reserve(kFlushBytes + (1u << 16));
+  }
+  ~Output() {
+    if (file_ != nullptr && file_ != stdout) std::fclose(file_);
+  }
+  std::string& buffer() { return buffer_; }
+  void flush_if_full() {
+    if (buffer_.size() >= kFlushBytes) flush();
+  }
+  void flush() {
+    if (!buffer_.empty() && std::fwrite(buffer_.data(), 1, buffer_.size(), file_) != buffer_.size()) {
+      throw CtlError(kExitFailure, "record: writing '" + path_ + "' failed: " + std::strerror(errno));
+    }
+    buffer_.clear();
+  }
+  void close() {
+    flush();
+    const bool ok = file_ == stdout ? std::fflush(file_) == 0 : std::fclose(file_) == 0;
+    file_ = nullptr;
+    if (!ok) throw CtlError(kExitFailure, "record: writing '" + path_ + "' failed: " + std::strerror(errno));
+  }
+
+ private:
+  std::string path_;
+  std::FILE* file_ = nullptr;
+  std::string buffer_;
+};
+
+}  // namespace
+
+int cmd_record(const Options& opt) {
+  const RecordOptions r = parse(opt);
+  const Attached a = attach_daemon(opt.instance, true);
+  const auto dir = a.segment.directory();
+
+  // Resolve the rings and their record type; one CSV holds one record type.
+  struct Chosen {
+    std::string name;
+    const RecordType* type;
+  };
+  std::vector<Chosen> chosen;
+  if (r.rings.empty()) {
+    for (const auto& e : dir) {
+      const std::string name = entry_name(e);
+      if (name.rfind("sample.", 0) == 0 && carries<shm::ArmSample>(e)) chosen.push_back({name, record_type_of(e)});
+    }
+    if (chosen.empty()) {
+      throw CtlError(kExitFailure, "record: instance '" + a.instance + "' has no sample.* rings (rings: " +
+                                       ring_list(dir) + ")");
+    }
+  } else {
+    for (const std::string& name : r.rings) {
+      const auto* e = find_entry(dir, name);
+      if (e == nullptr) {
+        throw CtlError(kExitUsage,
+                       "record: no ring '" + name + "' in instance '" + a.instance + "' (rings: " + ring_list(dir) + ")");
+      }
+      const RecordType* type = record_type_of(*e);
+      if (type == nullptr) {
+        throw CtlError(kExitIncompatible, "record: ring '" + name +
+                                              "' carries a record type this telemandctl does not know "
+                                              "(type fingerprint " +
+                                              strf("0x%016llx", static_cast<unsigned long long>(e->type_fingerprint)) +
+                                              "); use the telemandctl of that telemand build");
+      }
+      for (const Chosen& c : chosen) {
+        if (c.name == name) throw CtlError(kExitUsage, "record: ring '" + name + "' given twice");
+        if (c.type != type) {
+          throw CtlError(kExitUsage, "record: rings of different record types cannot share one CSV ('" + c.name +
+                                         "' is " + c.type->name + ", '" + name + "' is " + type->name +
+                                         "); record them in separate runs");
+        }
+      }
+      chosen.push_back({name, type});
+    }
+  }
+
+  // Readers start at the next record, so the file holds exactly what is published from now on.
+  std::vector<std::unique_ptr<CsvSource>> sources;
+  for (const Chosen& c : chosen) sources.push_back(c.type->make_source(a.segment.ring(c.name), c.name));
+  const std::uint64_t start_ns = monotonic_ns();
+
+  install_stop_signals();
+  Output out(r.out);
+  out.buffer() += chosen.front().type->csv_header;
+  out.buffer() += '\n';
+
+  const double poll_s = static_cast<double>(r.poll_ms) * 1e-3;
+  const std::uint64_t end_ns =
+      r.duration_s ? start_ns + static_cast<std::uint64_t>(*r.duration_s * 1e9) : UINT64_MAX;
+  std::uint64_t next_liveness_ns = start_ns;
+  std::string gone_message;
+
+  auto drain_all = [&] {
+    for (auto& s : sources) {
+      while (s->drain(out.buffer(), kMaxRecordsPerDrain) == kMaxRecordsPerDrain) out.flush_if_full();
+      out.flush_if_full();
+    }
+  };
+
+  for (;;) {
+    drain_all();
+    const std::uint64_t now = monotonic_ns();
+    if (now >= end_ns || stop_requested()) break;
+    if (now >= next_liveness_ns) {
+      next_liveness_ns = now + static_cast<std::uint64_t>(kLivenessPeriodS * 1e9);
+      if (daemon_gone(liveness(a))) {
+        gone_message = strf("record: daemon pid %d of instance '%s' went away after %.1f s of recording; the file "
+                            "holds everything it published until then",
+                            a.segment.header().owner_pid, a.instance.c_str(),
+                            static_cast<double>(now - start_ns) * 1e-9);
+        break;
+      }
+    }
+    sleep_s(poll_s);
+  }
+  drain_all();  // what was published up to the stop moment
+  out.close();
+
+  if (!gone_message.empty()) std::fprintf(stderr, "telemandctl: %s\n", gone_message.c_str());
+  std::uint64_t total = 0, lost = 0;
+  std::string per_ring;
+  for (const auto& s : sources) {
+    total += s->count();
+    lost += s->lost();
+    if (!per_ring.empty()) per_ring += ", ";
+    per_ring += s->ring_name() + " " + std::to_string(s->count());
+    if (s->lost() != 0) per_ring += " (lost " + std::to_string(s->lost()) + ")";
+  }
+  std::fprintf(stderr, "recorded %llu records (per ring: %s), lost %llu\n", static_cast<unsigned long long>(total),
+               per_ring.c_str(), static_cast<unsigned long long>(lost));
+  return r.strict && lost > 0 ? kExitFailure : kExitOk;
+}
+
+}  // namespace telemandctl

@@ -1,0 +1,335 @@
+// telemandctl status: daemon and per-arm thread figures, text or one JSON object.
+#include <cstdint>
+#include <cstdio>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "common.hpp"
+#include "format.hpp"
+#include "json.hpp"
+
+namespace telemandctl {
+
+namespace shm = telemand::shm;
+
+namespace {
+
+// Time between the two sample reads from which the cycle rate is measured.
+constexpr double kRateWindowS = 0.2;
+
+struct Timing {
+  std::uint64_t wake_p50 = 0, wake_p99 = 0, wake_max = 0;
+  std::uint64_t compute_p50 = 0, compute_p99 = 0, compute_max = 0;
+  std::string source;  // "status" or "samples"
+  std::size_t window = 0;  // samples behind the figures (source "samples")
+};
+
+struct ArmView {
+  std::uint32_t arm = 0;
+  bool ring_present = false;
+  std::optional<shm::ArmSample> latest;
+  std::optional<double> rate_hz;
+  std::string state;
+  std::optional<shm::ArmThreadStatus> thread;  // from the status ring
+  std::uint64_t cycles = 0;
+  std::uint64_t overruns = 0;
+  std::optional<Timing> timing;
+};
+
+struct StatusView {
+  std::optional<shm::DaemonStatus> status;
+  std::string status_note;  // why there is no status record, when there is none
+  std::optional<double> rtf_estimate;  // from the sample stamps, without a status record
+  std::vector<ArmView> arms;
+};
+
+Timing timing_from_history(shm::RawRing ring) {
+  // The ring holds the last up to `capacity` cycles (4 s at 1 kHz): percentiles over them.
+  shm::RingReader<shm::ArmSample> reader(ring, true);
+  std::vector<std::uint64_t> wake, compute;
+  shm::ArmSample s{};
+  while (reader.try_read(s) == shm::RingReader<shm::ArmSample>::Result::kOk) {
+    wake.push_back(s.wake_latency_ns);
+    compute.push_back(s.compute_ns);
+  }
+  Timing t;
+  t.source = "samples";
+  t.window = wake.size();
+  if (wake.empty()) return t;
+  t.wake_p50 = percentile(wake, 50);
+  t.wake_p99 = percentile(wake, 99);
+  t.wake_max = wake.back();  // sorted by percentile()
+  t.compute_p50 = percentile(compute, 50);
+  t.compute_p99 = percentile(compute, 99);
+  t.compute_max = compute.back();
+  return t;
+}
+
+StatusView collect(const Attached& a) {
+  StatusView v;
+  const auto dir = a.segment.directory();
+
+  std::optional<shm::RingReader<shm::DaemonStatus>> status_reader;
+  if (const auto* e = find_entry(dir, "status"); e == nullptr) {
+    v.status_note = "no status ring in this segment";
+  } else if (!carries<shm::DaemonStatus>(*e)) {
+    v.status_note = "the status ring carries a record type this telemandctl does not know";
+  } else {
+    status_reader.emplace(a.segment.ring("status"));
+  }
+
+  struct Probe {
+    std::optional<shm::RingReader<shm::ArmSample>> reader;
+    shm::RawRing ring;
+    std::optional<shm::ArmSample> first;
+    std::uint64_t first_ns = 0;
+  };
+  Probe probes[shm::kNumArms];
+  for (std::uint32_t i = 0; i < shm::kNumArms; ++i) {
+    const auto* e = find_entry(dir, sample_ring_name(i));
+    if (e == nullptr || !carries<shm::ArmSample>(*e)) continue;
+    probes[i].ring = a.segment.ring(sample_ring_name(i));
+    probes[i].reader.emplace(probes[i].ring);
+    shm::ArmSample s{};
+    if (probes[i].reader->read_latest(s)) {
+      probes[i].first = s;
+      probes[i].first_ns = monotonic_ns();
+    }
+  }
+
+  sleep_s(kRateWindowS);
+
+  if (status_reader) {
+    shm::DaemonStatus d{};
+    if (status_reader->read_latest(d)) {
+      v.status = d;
+    } else {
+      v.status_note = "the status ring holds no record yet";
+    }
+  }
+
+  double stamp_span_s = 0.0, wall_span_s = 0.0;
+  for (std::uint32_t i = 0; i < shm::kNumArms; ++i) {
+    Probe& p = probes[i];
+    const bool runs_here = v.status ? ((v.status->arm_mask >> i) & 1u) != 0 : p.reader.has_value();
+    if (!runs_here) continue;
+    ArmView arm;
+    arm.arm = i;
+    arm.ring_present = p.reader.has_value();
+    if (p.reader) {
+      shm::ArmSample s{};
+      if (p.reader->read_latest(s)) {
+        const std::uint64_t now = monotonic_ns();
+        arm.latest = s;
+        if (p.first) {
+          const double dt_s = static_cast<double>(now - p.first_ns) * 1e-9;
+          if (dt_s > 0.0 && s.cycle >= p.first->cycle) {
+            arm.rate_hz = static_cast<double>(s.cycle - p.first->cycle) / dt_s;
+          }
+          if (s.stamp_ns > p.first->stamp_ns && dt_s > wall_span_s) {
+            stamp_span_s = static_cast<double>(s.stamp_ns - p.first->stamp_ns) * 1e-9;
+            wall_span_s = dt_s;
+          }
+        }
+      }
+    }
+    if (v.status) {
+      arm.thread = v.status->arms[i];
+      arm.cycles = arm.thread->cycles;
+      arm.overruns = arm.thread->overruns;
+      Timing t;
+      t.source = "status";
+      t.wake_p50 = arm.thread->wake_p50_ns;
+      t.wake_p99 = arm.thread->wake_p99_ns;
+      t.wake_max = arm.thread->wake_max_ns;
+      t.compute_p50 = arm.thread->compute_p50_ns;
+      t.compute_p99 = arm.thread->compute_p99_ns;
+      t.compute_max = arm.thread->compute_max_ns;
+      arm.timing = t;
+    } else if (arm.latest) {
+      arm.cycles = arm.latest->cycle + 1;
+      arm.overruns = arm.latest->overruns;
+      arm.timing = timing_from_history(p.ring);
+    }
+    // The sample is fresher (1 kHz) than the status record (10 Hz).
+    if (arm.latest) {
+      arm.state = state_label(arm.latest->state);
+    } else if (arm.thread) {
+      arm.state = state_label(arm.thread->state);
+    } else {
+      arm.state = "no samples yet";
+    }
+    v.arms.push_back(arm);
+  }
+  if (!v.status && wall_span_s > 0.0) v.rtf_estimate = stamp_span_s / wall_span_s;
+  return v;
+}
+
+void print_text(const Attached& a, const Liveness& l, const StatusView& v) {
+  const shm::SegmentHeader& h = a.segment.header();
+  std::string out;
+  out += strf("instance   %s (%s, layout version %u)\n", a.instance.c_str(), a.path.c_str(), h.layout_version);
+  out += strf("daemon     pid %d, %s, %s, heartbeat %s\n", h.owner_pid, l.owner_alive ? "alive" : "NOT RUNNING",
+              segment_state_name(l.state),
+              l.heartbeat_age_s ? strf("%.1f ms ago", *l.heartbeat_age_s * 1e3).c_str() : "never");
+  if (v.status) {
+    const shm::DaemonStatus& d = *v.status;
+    out += strf("clock      %s, role %s, sim time %.3f s, wall time %.3f s, real-time factor %.3f\n",
+                clock_mode_label(d.clock_mode), role_label(d.role), static_cast<double>(d.sim_time_ns) * 1e-9,
+                static_cast<double>(d.wall_time_ns) * 1e-9, d.real_time_factor);
+    out += strf("config     %s\n", bounded_string(d.config_path, sizeof d.config_path).c_str());
+    out += strf("scenario   %s\n", bounded_string(d.scenario, sizeof d.scenario).c_str());
+  } else {
+    out += strf("status     %s; figures derived from the arm samples\n", v.status_note.c_str());
+    if (v.rtf_estimate) out += strf("clock      real-time factor %.3f (estimated from sample stamps)\n", *v.rtf_estimate);
+  }
+  if (v.arms.empty()) out += "arms       none\n";
+  for (const ArmView& arm : v.arms) {
+    out += strf("\n%-16s %s\n", arm_label(arm.arm).c_str(), arm.state.c_str());
+    if (arm.thread) {
+      const auto& t = *arm.thread;
+      out += strf("  thread    %s priority %d, cpu %s\n", t.sched_fifo != 0 ? "SCHED_FIFO" : "SCHED_OTHER", t.priority,
+                  t.cpu < 0 ? "any" : std::to_string(t.cpu).c_str());
+    } else {
+      out += "  thread    scheduling unknown (no status record)\n";
+    }
+    out += strf("  cycles    %llu (%s), overruns %llu\n", static_cast<unsigned long long>(arm.cycles),
+                arm.rate_hz ? strf("%.1f Hz", *arm.rate_hz).c_str() : "rate unknown",
+                static_cast<unsigned long long>(arm.overruns));
+    if (arm.timing) {
+      const Timing& t = *arm.timing;
+      const std::string where =
+          t.source == "status" ? std::string() : strf(" (last %zu cycles)", t.window);
+      out += strf("  wake-up   p50 %s us, p99 %s us, max %s us%s\n", us(t.wake_p50).c_str(), us(t.wake_p99).c_str(),
+                  us(t.wake_max).c_str(), where.c_str());
+      out += strf("  compute   p50 %s us, p99 %s us, max %s us%s\n", us(t.compute_p50).c_str(),
+                  us(t.compute_p99).c_str(), us(t.compute_max).c_str(), where.c_str());
+    }
+    if (!arm.ring_present) {
+      out += "  samples   no sample ring\n";
+    } else if (arm.latest) {
+      const auto& s = *arm.latest;
+      out += strf("  hand      p_common (%.4f, %.4f, %.4f) m\n", s.p_common_hand[0], s.p_common_hand[1],
+                  s.p_common_hand[2]);
+      if (is_avatar(arm.arm)) out += strf("  tracking  error %.2f mm\n", tracking_error_mm(s));
+    }
+  }
+  std::fputs(out.c_str(), stdout);
+}
+
+void print_json(const Attached& a, const Liveness& l, const StatusView& v) {
+  const shm::SegmentHeader& h = a.segment.header();
+  std::string out;
+  JsonWriter w(out);
+  w.begin_object();
+  w.field("instance", a.instance);
+  w.field("segment", a.path);
+  w.field("layout_version", h.layout_version);
+  w.key("daemon");
+  w.begin_object();
+  w.field("pid", h.owner_pid);
+  w.field("alive", l.owner_alive);
+  w.field("state", segment_state_name(l.state));
+  if (l.heartbeat_age_s) {
+    w.field("heartbeat_age_ms", *l.heartbeat_age_s * 1e3);
+  } else {
+    w.null_field("heartbeat_age_ms");
+  }
+  w.end_object();
+  w.field("status_ring", v.status.has_value());
+  if (v.status) {
+    const shm::DaemonStatus& d = *v.status;
+    w.field("clock_mode", clock_mode_label(d.clock_mode));
+    w.field("role", role_label(d.role));
+    w.field("sim_time_ns", d.sim_time_ns);
+    w.field("wall_time_ns", d.wall_time_ns);
+    w.field("real_time_factor", d.real_time_factor);
+    w.field("real_time_factor_estimated", false);
+    w.field("config_path", bounded_string(d.config_path, sizeof d.config_path));
+    w.field("scenario", bounded_string(d.scenario, sizeof d.scenario));
+  } else {
+    w.field("status_note", v.status_note);
+    w.null_field("clock_mode");
+    w.null_field("role");
+    w.null_field("sim_time_ns");
+    w.null_field("wall_time_ns");
+    if (v.rtf_estimate) {
+      w.field("real_time_factor", *v.rtf_estimate);
+    } else {
+      w.null_field("real_time_factor");
+    }
+    w.field("real_time_factor_estimated", true);
+    w.null_field("config_path");
+    w.null_field("scenario");
+  }
+  w.key("arms");
+  w.begin_array();
+  for (const ArmView& arm : v.arms) {
+    w.begin_object();
+    w.field("name", arm_label(arm.arm));
+    w.field("state", arm.state);
+    if (arm.thread) {
+      w.field("sched", arm.thread->sched_fifo != 0 ? "SCHED_FIFO" : "SCHED_OTHER");
+      w.field("priority", arm.thread->priority);
+      w.field("cpu", arm.thread->cpu);
+    } else {
+      w.null_field("sched");
+      w.null_field("priority");
+      w.null_field("cpu");
+    }
+    w.field("cycles", arm.cycles);
+    if (arm.rate_hz) {
+      w.field("rate_hz", *arm.rate_hz);
+    } else {
+      w.null_field("rate_hz");
+    }
+    w.field("overruns", arm.overruns);
+    if (arm.timing) {
+      const Timing& t = *arm.timing;
+      w.field("timing_source", t.source);
+      if (t.source != "status") w.field("timing_window_cycles", t.window);
+      w.field("wake_p50_ns", t.wake_p50);
+      w.field("wake_p99_ns", t.wake_p99);
+      w.field("wake_max_ns", t.wake_max);
+      w.field("compute_p50_ns", t.compute_p50);
+      w.field("compute_p99_ns", t.compute_p99);
+      w.field("compute_max_ns", t.compute_max);
+    }
+    if (arm.latest) {
+      const auto& s = *arm.latest;
+      w.field("sample_cycle", s.cycle);
+      w.field("sample_stamp_ns", s.stamp_ns);
+      w.array_field("p_common_hand_m", s.p_common_hand, 3);
+      if (is_avatar(arm.arm)) {
+        w.array_field("p_common_goal_m", s.p_common_goal, 3);
+        w.field("tracking_error_mm", tracking_error_mm(s));
+      }
+    } else {
+      w.null_field("sample_cycle");
+    }
+    w.end_object();
+  }
+  w.end_array();
+  w.end_object();
+  out += '\n';
+  std::fputs(out.c_str(), stdout);
+}
+
+}  // namespace
+
+int cmd_status(const Options& opt) {
+  ArgCursor args("status", opt.args);
+  if (!args.done()) args.unexpected();
+  const Attached a = attach_daemon(opt.instance, true);
+  const StatusView v = collect(a);
+  const Liveness l = liveness(a);
+  if (opt.json) {
+    print_json(a, l, v);
+  } else {
+    print_text(a, l, v);
+  }
+  return kExitOk;
+}
+
+}  // namespace telemandctl

@@ -1,0 +1,335 @@
+// telemandctl top: a live per-arm view redrawn in place at 5 Hz (plain ANSI, no ncurses).
+#include <poll.h>
+#include <termios.h>
+#include <unistd.h>
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "common.hpp"
+#include "format.hpp"
+#include "json.hpp"
+
+namespace telemandctl {
+
+namespace shm = telemand::shm;
+
+namespace {
+
+constexpr double kFramePeriodS = 0.2;
+constexpr double kRadToDeg = 180.0 / 3.14159265358979323846;
+
+/// Raw keyboard input and the alternate screen while top runs; restores both on destruction.
+class TerminalGuard {
+ public:
+  explicit TerminalGuard(bool screen) {
+    if (::isatty(STDIN_FILENO) == 1 && ::tcgetattr(STDIN_FILENO, &saved_) == 0) {
+      termios raw = saved_;
+      // Keys arrive one by one without echo; ISIG stays on so Ctrl-C still raises SIGINT.
+      raw.c_lflag &= ~static_cast<tcflag_t>(ICANON | ECHO);
+      raw.c_cc[VMIN] = 0;
+      raw.c_cc[VTIME] = 0;
+      raw_input_ = ::tcsetattr(STDIN_FILENO, TCSANOW, &raw) == 0;
+    }
+    screen_ = screen;
+    if (screen_) {
+      std::fputs("\x1b[?1049h\x1b[?25l", stdout);  // alternate screen, hide cursor
+      std::fflush(stdout);
+    }
+  }
+  ~TerminalGuard() {
+    if (screen_) {
+      std::fputs("\x1b[?25h\x1b[?1049l", stdout);  // show cursor, leave alternate screen
+      std::fflush(stdout);
+    }
+    if (raw_input_) ::tcsetattr(STDIN_FILENO, TCSANOW, &saved_);
+  }
+  TerminalGuard(const TerminalGuard&) = delete;
+  TerminalGuard& operator=(const TerminalGuard&) = delete;
+
+  bool raw_input() const { return raw_input_; }
+  bool screen() const { return screen_; }
+
+  /// Waits up to timeout_s for input; true when 'q' was pressed.
+  bool wait_for_quit(double timeout_s) const {
+    if (!raw_input_) {
+      sleep_s(timeout_s);
+      return false;
+    }
+    pollfd p{STDIN_FILENO, POLLIN, 0};
+    const int n = ::poll(&p, 1, static_cast<int>(timeout_s * 1000.0));
+    if (n <= 0 || (p.revents & POLLIN) == 0) return false;
+    char buf[32];
+    const ssize_t got = ::read(STDIN_FILENO, buf, sizeof buf);
+    for (ssize_t i = 0; i < got; ++i) {
+      if (buf[i] == 'q' || buf[i] == 'Q') return true;
+    }
+    return false;
+  }
+
+ private:
+  termios saved_{};
+  bool raw_input_ = false;
+  bool screen_ = false;
+};
+
+struct ArmTrack {
+  std::uint32_t arm = 0;
+  std::optional<shm::RingReader<shm::ArmSample>> reader;
+  std::optional<shm::ArmSample> latest;
+  // Figures of the cycles read since the previous frame.
+  std::size_t frame_cycles = 0;
+  std::uint64_t wake_max_ns = 0, compute_max_ns = 0;
+  std::optional<double> rate_hz;
+  std::optional<std::uint64_t> prev_cycle;
+  std::uint64_t prev_ns = 0;
+};
+
+class Top {
+ public:
+  explicit Top(const Attached& a) : a_(a) {
+    const auto dir = a.segment.directory();
+    if (const auto* e = find_entry(dir, "status"); e != nullptr && carries<shm::DaemonStatus>(*e)) {
+      status_reader_.emplace(a.segment.ring("status"));
+    }
+    for (std::uint32_t i = 0; i < shm::kNumArms; ++i) {
+      const auto* e = find_entry(dir, sample_ring_name(i));
+      if (e == nullptr || !carries<shm::ArmSample>(*e)) continue;
+      ArmTrack t;
+      t.arm = i;
+      t.reader.emplace(a.segment.ring(sample_ring_name(i)));
+      shm::ArmSample s{};
+      if (t.reader->read_latest(s)) {
+        t.latest = s;
+        t.prev_cycle = s.cycle;
+        t.prev_ns = monotonic_ns();
+      }
+      arms_.push_back(std::move(t));
+    }
+    start_ns_ = monotonic_ns();
+  }
+
+  /// Reads everything published since the previous frame.
+  void update() {
+    if (status_reader_) {
+      shm::DaemonStatus d{};
+      if (status_reader_->read_latest(d)) status_ = d;
+    }
+    const std::uint64_t now = monotonic_ns();
+    for (ArmTrack& t : arms_) {
+      t.frame_cycles = 0;
+      t.wake_max_ns = t.compute_max_ns = 0;
+      shm::ArmSample s{};
+      while (t.reader->try_read(s) == shm::RingReader<shm::ArmSample>::Result::kOk) {
+        ++t.frame_cycles;
+        t.wake_max_ns = std::max(t.wake_max_ns, s.wake_latency_ns);
+        t.compute_max_ns = std::max(t.compute_max_ns, s.compute_ns);
+        t.latest = s;
+      }
+      // A rate over less than half a frame (the first, immediate frame) would be mostly jitter.
+      const double dt_s = static_cast<double>(now - t.prev_ns) * 1e-9;
+      if (t.latest && (!t.prev_cycle || dt_s >= 0.5 * kFramePeriodS)) {
+        if (t.prev_cycle && t.latest->cycle >= *t.prev_cycle) {
+          t.rate_hz = static_cast<double>(t.latest->cycle - *t.prev_cycle) / dt_s;
+        }
+        t.prev_cycle = t.latest->cycle;
+        t.prev_ns = now;
+      }
+    }
+    liveness_ = liveness(a_);
+  }
+
+  bool daemon_gone() const { return telemandctl::daemon_gone(liveness_); }
+
+  std::vector<std::string> text_frame(bool interactive) const {
+    std::vector<std::string> lines;
+    const shm::SegmentHeader& h = a_.segment.header();
+    std::string head = strf("telemand '%s'  pid %d %s, %s  heartbeat %s", a_.instance.c_str(), h.owner_pid,
+                            liveness_.owner_alive ? "alive" : "NOT RUNNING", segment_state_name(liveness_.state),
+                            liveness_.heartbeat_age_s ? strf("%.0f ms", *liveness_.heartbeat_age_s * 1e3).c_str()
+                                                      : "never");
+    if (status_) {
+      head += strf("  %s  t %.1f s  rtf %.2f", clock_mode_label(status_->clock_mode),
+                   static_cast<double>(status_->sim_time_ns) * 1e-9, status_->real_time_factor);
+    }
+    if (interactive) head += "   [q quits]";
+    lines.push_back(head);
+    if (arms_.empty()) lines.push_back("no sample rings in this segment");
+    for (const ArmTrack& t : arms_) {
+      lines.emplace_back();
+      if (!t.latest) {
+        lines.push_back(strf("%-16s no samples yet", arm_label(t.arm).c_str()));
+        continue;
+      }
+      const shm::ArmSample& s = *t.latest;
+      const std::uint32_t n = std::min(s.n_joints, shm::kMaxJoints);
+      lines.push_back(strf("%-16s %-13s cycle %-10llu %s  overruns %llu", arm_label(t.arm).c_str(),
+                           state_label(s.state).c_str(), static_cast<unsigned long long>(s.cycle),
+                           t.rate_hz ? strf("%7.1f Hz", *t.rate_hz).c_str() : "      - Hz",
+                           static_cast<unsigned long long>(s.overruns)));
+      std::string q = "  q deg     ", tau = "  tau Nm    ";
+      double alpha_min = n > 0 ? s.alpha[0] : 1.0;
+      for (std::uint32_t j = 0; j < n; ++j) {
+        q += strf(" %8.2f", s.q_rad[j] * kRadToDeg);
+        tau += strf(" %8.3f", s.tau_Nm[j]);
+        alpha_min = std::min(alpha_min, s.alpha[j]);
+      }
+      lines.push_back(q);
+      lines.push_back(tau);
+      std::string forces = strf("  alpha min %.3f  beta %.3f  |F_hand| %.2f N  |F_feedback| %.2f N", alpha_min, s.beta,
+                                force_norm(s.F_hand), force_norm(s.F_feedback_hand));
+      if (is_avatar(t.arm)) forces += strf("  track err %.2f mm", tracking_error_mm(s));
+      lines.push_back(forces);
+      lines.push_back(strf("  wake us   last %s max %s   compute us  last %s max %s   (%zu cycles, lost %llu)",
+                           us(s.wake_latency_ns).c_str(), t.frame_cycles ? us(t.wake_max_ns).c_str() : "-",
+                           us(s.compute_ns).c_str(), t.frame_cycles ? us(t.compute_max_ns).c_str() : "-",
+                           t.frame_cycles, static_cast<unsigned long long>(t.reader->lost())));
+    }
+    return lines;
+  }
+
+  std::string json_frame() const {
+    std::string out;
+    JsonWriter w(out);
+    w.begin_object();
+    w.field("instance", a_.instance);
+    w.field("pid", a_.segment.header().owner_pid);
+    w.field("alive", liveness_.owner_alive);
+    w.field("state", segment_state_name(liveness_.state));
+    w.field("t_s", static_cast<double>(monotonic_ns() - start_ns_) * 1e-9);
+    if (status_) {
+      w.field("clock_mode", clock_mode_label(status_->clock_mode));
+      w.field("sim_time_ns", status_->sim_time_ns);
+      w.field("real_time_factor", status_->real_time_factor);
+    }
+    w.key("arms");
+    w.begin_array();
+    for (const ArmTrack& t : arms_) {
+      w.begin_object();
+      w.field("name", arm_label(t.arm));
+      if (t.latest) {
+        const shm::ArmSample& s = *t.latest;
+        const std::uint32_t n = std::min(s.n_joints, shm::kMaxJoints);
+        double q_deg[shm::kMaxJoints];
+        double alpha_min = n > 0 ? s.alpha[0] : 1.0;
+        for (std::uint32_t j = 0; j < n; ++j) {
+          q_deg[j] = s.q_rad[j] * kRadToDeg;
+          alpha_min = std::min(alpha_min, s.alpha[j]);
+        }
+        w.field("state", state_label(s.state));
+        w.field("cycle", s.cycle);
+        if (t.rate_hz) {
+          w.field("rate_hz", *t.rate_hz);
+        } else {
+          w.null_field("rate_hz");
+        }
+        w.field("overruns", s.overruns);
+        w.array_field("q_deg", q_deg, n);
+        w.array_field("tau_Nm", s.tau_Nm, n);
+        w.field("alpha_min", alpha_min);
+        w.field("beta", s.beta);
+        w.field("F_hand_N", force_norm(s.F_hand));
+        w.field("F_feedback_N", force_norm(s.F_feedback_hand));
+        if (is_avatar(t.arm)) w.field("tracking_error_mm", tracking_error_mm(s));
+        w.field("wake_last_ns", s.wake_latency_ns);
+        w.field("compute_last_ns", s.compute_ns);
+        w.field("frame_cycles", t.frame_cycles);
+        w.field("wake_max_ns", t.wake_max_ns);
+        w.field("compute_max_ns", t.compute_max_ns);
+        w.field("lost", t.reader->lost());
+      } else {
+        w.null_field("state");
+      }
+      w.end_object();
+    }
+    w.end_array();
+    w.end_object();
+    out += '\n';
+    return out;
+  }
+
+ private:
+  const Attached& a_;
+  std::optional<shm::RingReader<shm::DaemonStatus>> status_reader_;
+  std::optional<shm::DaemonStatus> status_;
+  std::vector<ArmTrack> arms_;
+  Liveness liveness_;
+  std::uint64_t start_ns_ = 0;
+};
+
+void print_plain(const Top& top, bool json) {
+  std::string out;
+  if (json) {
+    out = top.json_frame();
+  } else {
+    for (const auto& l : top.text_frame(false)) out += l + '\n';
+  }
+  std::fputs(out.c_str(), stdout);
+  std::fflush(stdout);
+}
+
+}  // namespace
+
+int cmd_top(const Options& opt) {
+  std::optional<double> duration_s;
+  bool once = false;
+  ArgCursor args("top", opt.args);
+  while (!args.done()) {
+    if (auto v = args.option("--duration")) {
+      duration_s = parse_seconds("top", "--duration", *v);
+    } else if (args.flag("--once")) {
+      once = true;
+    } else {
+      args.unexpected();
+    }
+  }
+  const Attached a = attach_daemon(opt.instance, true);
+  Top top(a);
+  install_stop_signals();
+
+  if (once) {
+    // One frame period, so the frame has rates and per-cycle maxima like every live frame.
+    sleep_s(kFramePeriodS);
+    top.update();
+    print_plain(top, opt.json);
+    return kExitOk;
+  }
+
+  const std::uint64_t start_ns = monotonic_ns();
+  const std::uint64_t end_ns = duration_s ? start_ns + static_cast<std::uint64_t>(*duration_s * 1e9) : UINT64_MAX;
+  std::string farewell;
+  {
+    // Redraw in place only on a terminal; JSON and pipes get one frame after the other. Keys are
+    // read whenever stdin is a terminal.
+    const bool interactive = !opt.json && ::isatty(STDOUT_FILENO) == 1;
+    const TerminalGuard guard(interactive);
+    for (;;) {
+      top.update();
+      if (interactive) {
+        std::string out = "\x1b[H";
+        for (const auto& l : top.text_frame(guard.raw_input())) out += l + "\x1b[K\n";
+        out += "\x1b[J";
+        std::fputs(out.c_str(), stdout);
+        std::fflush(stdout);
+      } else {
+        print_plain(top, opt.json);
+        if (!opt.json) std::fputs("\n", stdout);
+      }
+      if (top.daemon_gone()) {
+        farewell = strf("top: daemon pid %d of instance '%s' went away", a.segment.header().owner_pid,
+                        a.instance.c_str());
+        break;
+      }
+      const bool quit = guard.wait_for_quit(kFramePeriodS);
+      if (quit || stop_requested() || monotonic_ns() >= end_ns) break;
+    }
+  }
+  if (!farewell.empty()) std::fprintf(stderr, "telemandctl: %s\n", farewell.c_str());
+  return kExitOk;
+}
+
+}  // namespace telemandctl
