@@ -1,0 +1,31 @@
+# Every tests/bench/bench_*.cpp is one benchmark executable; `make bench` (target `benchmarks`)
+# builds and runs them all. Files that use Google Benchmark (#include <benchmark/benchmark.h>)
+# are skipped when it is not installed; the others bring their own main().
+add_custom_target(benchmarks)
+file(GLOB TELEMAND_BENCH_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/bench_*.cpp)
+foreach(src ${TELEMAND_BENCH_SOURCES})
+  get_filename_component(stem ${src} NAME_WE)
+  file(READ ${src} bench_text)
+  string(FIND "${bench_text}" "benchmark/benchmark.h" uses_gbench)
+  if(NOT uses_gbench EQUAL -1 AND NOT TARGET benchmark::benchmark)
+    message(STATUS "Google Benchmark not found: skipping ${stem}")
+    continue()
+  endif()
+  add_executable(${stem} ${src})
+  target_link_libraries(${stem} PRIVATE telemand_shm telemand_rt)
+  if(TARGET benchmark::benchmark)
+    target_link_libraries(${stem} PRIVATE benchmark::benchmark)
+  endif()
+  if(TARGET telemand_daemon_lib)  # whole-cycle benchmarks run the daemon runtime
+    target_link_libraries(${stem} PRIVATE telemand_daemon_lib)
+  endif()
+  if(TARGET telemand_sim_ode)
+    add_dependencies(${stem} telemand_sim_ode)
+  endif()
+  target_include_directories(${stem} PRIVATE ${CMAKE_SOURCE_DIR}/tests)
+  target_compile_definitions(${stem} PRIVATE
+    TELEMAND_SOURCE_DIR="${CMAKE_SOURCE_DIR}"
+    TELEMAND_BINARY_DIR="${CMAKE_BINARY_DIR}"
+    TELEMAND_PLUGIN_DIR="${TELEMAND_BUILD_PLUGIN_DIR}")
+  add_dependencies(benchmarks ${stem})
+endforeach()
