@@ -1,7 +1,8 @@
 // Record types carried by the shared-memory rings. These structs ARE the wire/shm layout:
 // plain, trivially copyable, fixed size, little-endian x86-64, no pointers. docs/shm.md
-// documents every field's byte offset; kLayoutFingerprint (fingerprint.hpp) changes
-// whenever any of them changes. Frames and units are in the field names:
+// documents every field's byte offset; layout_fingerprint() (segment.hpp) changes whenever
+// any of them changes. Keep the field tables in shm/src/layout.cpp in step (a static_assert
+// there fails otherwise). Frames and units are in the field names:
 //   *_common : expressed in the common frame (the side's `root_link`, see docs/config.md)
 //   *_hand   : expressed in the hand (palm-centre) frame
 //   p = position (m), quat = unit quaternion (w, x, y, z), F = wrench (Fx Fy Fz N, Tx Ty Tz Nm)
