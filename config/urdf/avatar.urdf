@@ -28,7 +28,7 @@
     </collision>
   </link>
   <joint name="left_panda_mount" type="fixed">
-    <origin xyz="-0.130118 0.118237 0.214524" rpy="-2.296569 -0.242978 -0.109671"/>
+    <origin xyz="-0.080117727 0.118236907 0.21452449" rpy="-2.296569121 -0.24297755 -0.109670521"/>
     <parent link="avatar_torso"/>
     <child link="left_panda_link0"/>
   </joint>
@@ -315,7 +315,7 @@
   <!-- palm centre: the common hand frame (z approach, x palm normal) -->
   <link name="left_palm"/>
   <joint name="right_panda_mount" type="fixed">
-    <origin xyz="-0.130118 -0.118237 0.214524" rpy="2.296569 -0.242978 0.109671"/>
+    <origin xyz="-0.080117727 -0.118236907 0.21452449" rpy="2.296569121 -0.24297755 0.109670521"/>
     <parent link="avatar_torso"/>
     <child link="right_panda_link0"/>
   </joint>

@@ -264,13 +264,13 @@ def shoulder_mount(shoulder_xyz, tilt, yaw, spin):
     by `yaw`, and link0 spun about its own z by `spin`: R = Rz(yaw) Rx(-(pi/2 + tilt)) Rz(spin)."""
     R = matmul(matmul(rot("z", yaw), rot("x", -(PI / 2 + tilt))), rot("z", spin))
     z0 = (R[0][2], R[1][2], R[2][2])
-    base = tuple(round(s - JOINT_ORIGINS[0][0][2] * z, 6) for s, z in zip(shoulder_xyz, z0))
-    return (base, tuple(round(a, 6) for a in rpy_of(R)))
+    base = tuple(round(s - JOINT_ORIGINS[0][0][2] * z, 9) for s, z in zip(shoulder_xyz, z0))
+    return (base, tuple(round(a, 9) for a in rpy_of(R)))
 
 
-# Avatar: shoulders (joint 2) 0.72 m apart at the common frame's height, 5 cm behind it; link0 z
-# pointing outward, 40 deg down and 18 deg forward (a slight V), so the upper arms hang outward/down.
-AVATAR_LEFT_MOUNT = shoulder_mount((-0.05, 0.36, 0.0), 0.70, -0.32, -0.32)
+# Avatar: shoulders (joint 2) 0.72 m apart, the common frame midway between them; link0 z pointing
+# outward, 40 deg down and 18 deg forward (a slight V), so the upper arms hang outward/down.
+AVATAR_LEFT_MOUNT = shoulder_mount((0.0, 0.36, 0.0), 0.70, -0.32, -0.32)
 # Operator station: bases outside, behind and above the operator's shoulders, link0 z pointing
 # down and forward; the elbows stay ~0.5 m outside the operator's arms.
 OPERATOR_LEFT_MOUNT = ((-0.15, 0.51, 0.37), (3.25, -0.47, 0.11))

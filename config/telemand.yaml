@@ -1,0 +1,61 @@
+# telemand default configuration.
+#
+# arms: one entry per arm thread. Each arm's model is the chain root_link -> tip_link of its URDF
+# (our own URDF->KDL conversion, rt/include/telemand/rt/arm_model.hpp). root_link is the side's
+# COMMON FRAME (midpoint between the shoulders, x forward, y left, z up); tip_link is the palm
+# centre, the common hand frame of the paper (z = approach direction from the wrist toward the
+# fingertips, x = palm normal out of the palm, y = z cross x). Operator and avatar palms coincide
+# when both hand frames have the same pose in their common frames.
+#
+# q_initial puts every palm at the common working pose, in its common frame:
+#   left palm (0.40, +0.20, -0.30) m, right palm (0.40, -0.20, -0.30) m,
+#   rotation Ry(+90 deg): palm normal x = -z (palm facing down), approach z = +x (forward), y = +y.
+# From there the demo workspace (+0.20 m forward, +-0.15 m sideways, -0.15 m down and the corners
+# of that box) is reachable by every arm with more than 20 deg to every joint limit
+# (tests/rt/test_arm_model.cpp, ArmConfig.*). q_null is the preferred (elbow) configuration for
+# the null-space terms; here the working pose itself.
+arms:
+  operator_left:
+    side: operator
+    urdf: urdf/operator_station.urdf      # relative to this file's directory
+    root_link: operator_station
+    base_link: left_panda_link0
+    tip_link: left_palm
+    ft_link: left_ft_sensor
+    hand_xyz: [0, 0, 0]                   # extra hand-frame offset after tip_link
+    hand_rpy: [0, 0, 0]
+    q_initial: [1.635368, -0.669988, 0.045226, -2.278769, -1.996727, 1.623537, 2.249303]
+    q_null: [1.635368, -0.669988, 0.045226, -2.278769, -1.996727, 1.623537, 2.249303]
+  operator_right:
+    side: operator
+    urdf: urdf/operator_station.urdf
+    root_link: operator_station
+    base_link: right_panda_link0
+    tip_link: right_palm
+    ft_link: right_ft_sensor
+    hand_xyz: [0, 0, 0]
+    hand_rpy: [0, 0, 0]
+    q_initial: [-1.070804, -0.744549, -0.369324, -2.256627, 1.798467, 1.933515, -0.766712]
+    q_null: [-1.070804, -0.744549, -0.369324, -2.256627, 1.798467, 1.933515, -0.766712]
+  avatar_left:
+    side: avatar
+    urdf: urdf/avatar.urdf
+    root_link: avatar_torso
+    base_link: left_panda_link0
+    tip_link: left_palm
+    ft_link: left_ft_sensor
+    hand_xyz: [0, 0, 0]
+    hand_rpy: [0, 0, 0]
+    q_initial: [0.169453, -0.791787, 0.865839, -2.599296, -1.808636, 2.357300, 2.404320]
+    q_null: [0.169453, -0.791787, 0.865839, -2.599296, -1.808636, 2.357300, 2.404320]
+  avatar_right:
+    side: avatar
+    urdf: urdf/avatar.urdf
+    root_link: avatar_torso
+    base_link: right_panda_link0
+    tip_link: right_palm
+    ft_link: right_ft_sensor
+    hand_xyz: [0, 0, 0]
+    hand_rpy: [0, 0, 0]
+    q_initial: [0.214418, -1.312904, -1.026949, -2.595386, 1.580652, 2.899268, -0.906460]
+    q_null: [0.214418, -1.312904, -1.026949, -2.595386, 1.580652, 2.899268, -0.906460]
