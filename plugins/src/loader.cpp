@@ -24,7 +24,7 @@ std::string join(const std::vector<std::string>& items) {
   return s.empty() ? "(no directories)" : s;
 }
 
-bool is_regular_file(const std::filesystem::path& p) {
+bool regular_file_exists(const std::filesystem::path& p) {
   std::error_code ec;
   return std::filesystem::is_regular_file(p, ec);
 }
@@ -48,7 +48,7 @@ std::string plugin_file_name(const std::string& backend_name) { return "libtelem
 std::string resolve_plugin(const std::string& name_or_path, const std::vector<std::string>& search_dirs) {
   if (name_or_path.empty()) throw PluginError("backend plugin name is empty");
   if (name_or_path.find('/') != std::string::npos) {
-    if (!is_regular_file(name_or_path)) {
+    if (!regular_file_exists(name_or_path)) {
       throw PluginError("backend plugin '" + name_or_path + "' not found (no such file)");
     }
     return name_or_path;
@@ -57,7 +57,7 @@ std::string resolve_plugin(const std::string& name_or_path, const std::vector<st
   for (const auto& dir : search_dirs) {
     if (dir.empty()) continue;
     const std::filesystem::path candidate = std::filesystem::path(dir) / file;
-    if (is_regular_file(candidate)) return candidate.string();
+    if (regular_file_exists(candidate)) return candidate.string();
   }
   throw PluginError("backend plugin '" + name_or_path + "' not found; searched: " + join(search_dirs));
 }
