@@ -1,6 +1,7 @@
 # Every tests/bench/bench_*.cpp is one benchmark executable; `make bench` (target `benchmarks`)
 # builds and runs them all. Files that use Google Benchmark (#include <benchmark/benchmark.h>)
-# are skipped when it is not installed; the others bring their own main().
+# are skipped when it is not installed; the others bring their own main(). Every benchmark
+# links telemand_shm and telemand_rt; those including telemand/daemon/ headers also the daemon.
 add_custom_target(benchmarks)
 file(GLOB TELEMAND_BENCH_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/bench_*.cpp)
 foreach(src ${TELEMAND_BENCH_SOURCES})
@@ -16,11 +17,13 @@ foreach(src ${TELEMAND_BENCH_SOURCES})
   if(TARGET benchmark::benchmark)
     target_link_libraries(${stem} PRIVATE benchmark::benchmark)
   endif()
-  if(TARGET telemand_daemon_lib)  # whole-cycle benchmarks run the daemon runtime
+  string(FIND "${bench_text}" "telemand/daemon/" uses_daemon)
+  if(NOT uses_daemon EQUAL -1)  # whole-cycle benchmarks run the daemon runtime and its plugins
     target_link_libraries(${stem} PRIVATE telemand_daemon_lib)
-  endif()
-  if(TARGET telemand_sim_ode)
-    add_dependencies(${stem} telemand_sim_ode)
+    target_include_directories(${stem} PRIVATE ${CMAKE_SOURCE_DIR}/daemon/src)
+    if(TARGET telemand_sim_ode)
+      add_dependencies(${stem} telemand_sim_ode)
+    endif()
   endif()
   target_include_directories(${stem} PRIVATE ${CMAKE_SOURCE_DIR}/tests)
   target_compile_definitions(${stem} PRIVATE
