@@ -236,9 +236,11 @@ def header(name, extra):
 # --- Mountings -----------------------------------------------------------------------------------
 # Each mounting is (xyz, rpy) of <side>_panda_link0 in the root (common) frame, for the LEFT arm;
 # the right arm is its mirror image in the x-z plane (y -> -y, roll -> -roll, yaw -> -yaw).
-# The numbers were chosen with an IK search (null-space joint-limit avoidance, then KDL LMA over
-# the demo workspace, see tests/rt/test_arm_model.cpp "Workspace"): every arm reaches the working
-# pose and the workspace around it with more than 20 deg to every joint limit.
+# The numbers were chosen with an offline IK search (random mountings; per mounting a damped
+# least-squares IK with null-space joint-limit avoidance for the working pose, then KDL's LMA from
+# there to every workspace pose; maximise the smallest joint-limit distance). The result is
+# checked by tests/rt/test_arm_model.cpp ArmConfig.*: every arm reaches the working pose and the
+# demo workspace around it with more than 20 deg to every joint limit.
 def matmul(a, b):
     return [[sum(a[i][k] * b[k][j] for k in range(3)) for j in range(3)] for i in range(3)]
 

@@ -53,6 +53,8 @@ struct JointLimits {
   JointVec tau_max_Nm;            // <limit effort>
 };
 
+/// Queries use scratch arrays inside the instance (and KDL's per-joint pose caches): one
+/// instance per thread; never query the same instance from two threads at once.
 class ArmModel {
  public:
   /// Parses the URDF (urdfdom), converts the root->tip chain (fixed joints folded, revolute
@@ -67,7 +69,9 @@ class ArmModel {
   const JointLimits& limits() const noexcept;
   const std::array<std::string, kMaxJoints>& joint_names() const noexcept;
   const ArmModelSpec& spec() const noexcept;
-  const KDL::Chain& chain() const noexcept;  // root -> hand frame
+  /// root -> hand frame, fixed joints folded: one segment per moving joint, the last one ending
+  /// at the hand frame (so KDL solvers on it, e.g. IK, work in root/hand frames directly).
+  const KDL::Chain& chain() const noexcept;
   /// Constant pose of the F/T sensor frame (ft_link) in the hand frame.
   const Eigen::Isometry3d& T_hand_sensor() const noexcept;
   /// Constant pose of base_link (the arm's mounting) in the root frame.
