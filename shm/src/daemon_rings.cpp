@@ -9,7 +9,6 @@ constexpr std::uint32_t kFeedbackCapacity = 256;
 constexpr std::uint32_t kSampleCapacity = 4096;  // 4 s of 1 kHz samples for slow inspectors
 constexpr std::uint32_t kSimCapacity = 1024;
 constexpr std::uint32_t kEventCapacity = 1024;
-constexpr std::uint32_t kStatusCapacity = 64;  // ~6 s at 10 Hz
 
 constexpr ArmId kArms[kNumArms] = {ArmId::kOperatorLeft, ArmId::kOperatorRight, ArmId::kAvatarLeft,
                                    ArmId::kAvatarRight};
@@ -30,7 +29,6 @@ std::vector<RingSpec> daemon_ring_specs(bool with_sim) {
     for (ArmId arm : kArms) specs.push_back(RingSpec::of<SimProbe>(sim_ring_name(arm), kSimCapacity));
   }
   specs.push_back(RingSpec::of<Event>(kEventsRing, kEventCapacity, /*multi_writer=*/true));
-  specs.push_back(RingSpec::of<DaemonStatus>(kStatusRing, kStatusCapacity));
   return specs;
 }
 

@@ -317,7 +317,6 @@ TEST(DaemonRings, ExactlyTheDocumentedSet) {
       {"sim.avatar_left", record_fingerprint<SimProbe>(), 1024, false},
       {"sim.avatar_right", record_fingerprint<SimProbe>(), 1024, false},
       {"events", record_fingerprint<Event>(), 1024, true},
-      {"status", record_fingerprint<DaemonStatus>(), 64, false},
   };
   const auto with_sim = daemon_ring_specs(true);
   ASSERT_EQ(with_sim.size(), want.size());

@@ -133,6 +133,7 @@ class Segment {
   std::vector<RingDirectoryEntry> directory() const;
   /// True when the owner process is alive (kill(pid, 0)) — for inspectors.
   bool owner_alive() const noexcept;
+  /// Owner: stores CLOCK_MONOTONIC ns in header.heartbeat_ns; call at >= 10 Hz. noexcept, no syscall.
   void heartbeat(std::uint64_t now_ns) noexcept;
 
   /// Owner: publishes the life-cycle state (header.state). noexcept, no syscall.
@@ -159,12 +160,16 @@ class Segment {
 };
 
 /// Single-writer (or multi-writer: tickets by fetch_add) broadcast ring. The writer never waits.
+/// Needs a writable mapping (the owner, or attach(instance, /*writable=*/true)).
 template <class T>
 class RingWriter {
  public:
   RingWriter() = default;
+  /// Throws ShmError kFingerprintMismatch when the ring holds another record type.
   explicit RingWriter(RawRing ring);
-  /// Publishes one record; overwrites the oldest when readers lag. noexcept, no syscall.
+  /// Publishes one record; overwrites the oldest when readers lag. On a multi-writer ring a
+  /// record is dropped (never interleaved) if another writer still occupies its slot a full lap
+  /// later. Realtime context: noexcept, lock-free, no allocation, no syscall.
   void publish(const T& record) noexcept;
   std::uint64_t published() const noexcept;
 
@@ -179,11 +184,14 @@ class RingReader {
   enum class Result { kOk, kEmpty };
   RingReader() = default;
   /// Starts at the oldest record still in the ring (from_oldest) or at the next new one.
+  /// Throws ShmError kFingerprintMismatch when the ring holds another record type.
   explicit RingReader(RawRing ring, bool from_oldest = false);
   /// Copies the next record into out. Records overwritten before they were read are skipped and
-  /// counted in lost(). noexcept, no syscall.
+  /// counted in lost() (exactly, for a single writer). A record whose writer is mid-publish is
+  /// waited for (kEmpty), not skipped. Realtime context: noexcept, no allocation, no syscall.
   Result try_read(T& out) noexcept;
   /// Copies the newest record (skipping, without counting as lost). False when none yet.
+  /// Realtime context.
   bool read_latest(T& out) noexcept;
   /// Skips the next record when the writer of its ticket has not completed it although its
   /// ticket was taken (a writer that died or was stopped mid-publish, or a multi-writer record
@@ -200,7 +208,8 @@ class RingReader {
 };
 
 /// The rings the daemon creates in its segment (docs/shm.md "Rings of the daemon"), in order:
-/// cmd.left, cmd.right, fb.left, fb.right, sample.<arm> x4, [sim.<arm> x4], events, status.
+/// cmd.left, cmd.right, fb.left, fb.right, sample.<arm> x4, [sim.<arm> x4], events.
+/// (The daemon appends its own "status" ring of DaemonStatus.)
 std::vector<RingSpec> daemon_ring_specs(bool with_sim);
 /// "sample.operator_left", ...; "sim.avatar_right", ...; side: "left"/"right" for cmd./fb.
 std::string sample_ring_name(ArmId arm);
