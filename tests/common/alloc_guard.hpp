@@ -21,9 +21,25 @@
 //
 // Forgetting the macro is a link error (the counters are only declared here), never a guard
 // that silently counts nothing.
+//
+// Under a sanitizer that owns malloc itself (ASan, TSan, MSan, RTSan) the replacements would
+// fight its interceptors, so the macro then defines only the counters and the guard counts
+// nothing: AllocGuard::kActive is false, and tests that need counting should GTEST_SKIP.
 #pragma once
 
 #include <cstdint>
+
+#if defined(__SANITIZE_ADDRESS__) || defined(__SANITIZE_THREAD__)
+#define TELEMAND_ALLOC_GUARD_ACTIVE 0
+#elif defined(__has_feature)
+#if __has_feature(address_sanitizer) || __has_feature(thread_sanitizer) || \
+    __has_feature(memory_sanitizer) || __has_feature(realtime_sanitizer)
+#define TELEMAND_ALLOC_GUARD_ACTIVE 0
+#endif
+#endif
+#ifndef TELEMAND_ALLOC_GUARD_ACTIVE
+#define TELEMAND_ALLOC_GUARD_ACTIVE 1
+#endif
 
 namespace telemand::test::detail {
 // Defined by TELEMAND_DEFINE_ALLOC_GUARD(). Plain integers: TLS of a trivial type in the
@@ -38,6 +54,9 @@ namespace telemand::test {
 /// Counts heap allocations and frees made by the constructing thread while the guard lives.
 class AllocGuard {
  public:
+  /// False in sanitizer builds, where nothing is counted.
+  static constexpr bool kActive = TELEMAND_ALLOC_GUARD_ACTIVE != 0;
+
   AllocGuard() noexcept
       : allocations0_(detail::tls_allocations),
         deallocations0_(detail::tls_deallocations),
@@ -73,8 +92,7 @@ class AllocGuard {
   __attribute__((tls_model("initial-exec"))) thread_local std::uint64_t tls_deallocations = 0;   \
   __attribute__((tls_model("initial-exec"))) thread_local std::uint64_t tls_allocated_bytes = 0; \
   }                                                                                              \
-  TELEMAND_ALLOC_GUARD_DEFINE_MALLOC_()                                                          \
-  TELEMAND_ALLOC_GUARD_DEFINE_NEW_()                                                             \
+  TELEMAND_ALLOC_GUARD_REPLACEMENTS_()                                                           \
   static_assert(true, "TELEMAND_DEFINE_ALLOC_GUARD() is used with a trailing semicolon")
 // clang-format on
 
@@ -130,6 +148,14 @@ inline void* aligned_new_or_throw(std::size_t size, std::align_val_t alignment) 
   }
 }
 }  // namespace telemand::test::detail
+
+#if TELEMAND_ALLOC_GUARD_ACTIVE
+#define TELEMAND_ALLOC_GUARD_REPLACEMENTS_() \
+  TELEMAND_ALLOC_GUARD_DEFINE_MALLOC_()      \
+  TELEMAND_ALLOC_GUARD_DEFINE_NEW_()
+#else
+#define TELEMAND_ALLOC_GUARD_REPLACEMENTS_()
+#endif
 
 // clang-format off
 #define TELEMAND_ALLOC_GUARD_DEFINE_MALLOC_()                                                    \

@@ -22,11 +22,17 @@ void escape(T* p) {
   asm volatile("" : : "g"(p) : "memory");
 }
 
+#define SKIP_IF_GUARD_INACTIVE()                                  \
+  if (!AllocGuard::kActive) {                                     \
+    GTEST_SKIP() << "sanitizer build: the allocation guard counts nothing"; \
+  }
+
 struct alignas(64) CacheLine {
   unsigned char bytes[64];
 };
 
 TEST(AllocGuard, CountsNewAndDelete) {
+  SKIP_IF_GUARD_INACTIVE();
   AllocGuard guard;
   int* p = new int(7);
   escape(p);
@@ -37,6 +43,7 @@ TEST(AllocGuard, CountsNewAndDelete) {
 }
 
 TEST(AllocGuard, CountsEveryOperatorNewVariant) {
+  SKIP_IF_GUARD_INACTIVE();
   AllocGuard guard;
   auto* a = new int[3];
   escape(a);
@@ -59,6 +66,7 @@ TEST(AllocGuard, CountsEveryOperatorNewVariant) {
 }
 
 TEST(AllocGuard, CountsVectorGrowth) {
+  SKIP_IF_GUARD_INACTIVE();
   std::vector<double> v;
   AllocGuard guard;
   v.push_back(1.0);
@@ -66,6 +74,7 @@ TEST(AllocGuard, CountsVectorGrowth) {
 }
 
 TEST(AllocGuard, CountsMallocFamily) {
+  SKIP_IF_GUARD_INACTIVE();
   AllocGuard guard;
   void* p = std::malloc(32);
   escape(p);
@@ -89,6 +98,7 @@ TEST(AllocGuard, CountsMallocFamily) {
 }
 
 TEST(AllocGuard, CountsAllocationsInsideSharedLibraries) {
+  SKIP_IF_GUARD_INACTIVE();
   // std::string's out-of-line growth lives in libstdc++.so and reaches operator new from there.
   std::string s;
   AllocGuard guard;
@@ -97,6 +107,7 @@ TEST(AllocGuard, CountsAllocationsInsideSharedLibraries) {
 }
 
 TEST(AllocGuard, FixedSizeEigenDoesNotAllocate) {
+  SKIP_IF_GUARD_INACTIVE();
   Eigen::Matrix<double, 6, 7> J = Eigen::Matrix<double, 6, 7>::Random();
   Eigen::Matrix<double, 7, 1> q = Eigen::Matrix<double, 7, 1>::Random();
   AllocGuard guard;
@@ -112,6 +123,7 @@ TEST(AllocGuard, FixedSizeEigenDoesNotAllocate) {
 }
 
 TEST(AllocGuard, MaxSizeEigenDoesNotAllocate) {
+  SKIP_IF_GUARD_INACTIVE();
   using Vec = Eigen::Matrix<double, Eigen::Dynamic, 1, Eigen::ColMajor, 8, 1>;
   AllocGuard guard;
   Vec a(7);
@@ -122,6 +134,7 @@ TEST(AllocGuard, MaxSizeEigenDoesNotAllocate) {
 }
 
 TEST(AllocGuard, DynamicEigenAllocates) {
+  SKIP_IF_GUARD_INACTIVE();
   AllocGuard guard;
   Eigen::MatrixXd m = Eigen::MatrixXd::Identity(7, 7);
   escape(&m);
@@ -129,6 +142,7 @@ TEST(AllocGuard, DynamicEigenAllocates) {
 }
 
 TEST(AllocGuard, IgnoresOtherThreads) {
+  SKIP_IF_GUARD_INACTIVE();
   AllocGuard guard;
   std::uint64_t other_thread_count = 0;
   std::thread t;
@@ -151,6 +165,7 @@ TEST(AllocGuard, IgnoresOtherThreads) {
 }
 
 TEST(AllocGuard, NestedGuardsCountIndependently) {
+  SKIP_IF_GUARD_INACTIVE();
   AllocGuard outer;
   auto a = std::make_unique<int>(1);
   escape(a.get());

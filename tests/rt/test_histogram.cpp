@@ -156,6 +156,9 @@ TEST(LatencyHistogram, QuantilesMatchSortedSamples) {
 }
 
 TEST(LatencyHistogram, RecordDoesNotAllocate) {
+  if (!telemand::test::AllocGuard::kActive) {
+    GTEST_SKIP() << "sanitizer build: the allocation guard counts nothing";
+  }
   LatencyHistogram h;
   telemand::test::AllocGuard guard;
   for (std::uint64_t v = 0; v < 100'000'000; v += 99'991) {

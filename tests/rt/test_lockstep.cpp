@@ -107,6 +107,9 @@ TEST(LockstepClock, PacedRunIsNeverFasterThanTheSpeedFactor) {
 }
 
 TEST(LockstepClock, StepDoesNotAllocate) {
+  if (!telemand::test::AllocGuard::kActive) {
+    GTEST_SKIP() << "sanitizer build: the allocation guard counts nothing";
+  }
   LockstepClock clock(1'000'000);
   std::uint64_t sum = 0;
   clock.add("a", [&sum](const CycleInfo& info) { sum += info.cycle; });

@@ -223,6 +223,9 @@ TEST(PeriodicThread, RejectsBadStartsAndJoinsOnDestruction) {
 }
 
 TEST(PeriodicThread, CycleLoopDoesNotAllocate) {
+  if (!telemand::test::AllocGuard::kActive) {
+    GTEST_SKIP() << "sanitizer build: the allocation guard counts nothing";
+  }
   // The guard lives on the RT thread from the 3rd to the 50th callback, so it sees the
   // loop's own bookkeeping (stats, sleep, overrun arithmetic) between the callbacks too.
   std::atomic<int> n{0};
@@ -526,6 +529,10 @@ int memory_lock_checks() {
 }
 
 TEST(RtSettingsDeathTest, MemoryLockIsReportedTruthfully) {
+  if (!telemand::test::AllocGuard::kActive) {
+    // sanitizer_common intercepts mlockall as a successful no-op (shadow memory must not lock).
+    GTEST_SKIP() << "sanitizer build: mlockall is a no-op";
+  }
   GTEST_FLAG_SET(death_test_style, "threadsafe");
   EXPECT_EXIT(_exit(memory_lock_checks()), testing::ExitedWithCode(0), "");
 }
