@@ -1,4 +1,42 @@
-# telemand default configuration.
+# telemand default configuration (every key: docs/config.md).
+# `make run` starts the daemon on this file: the ODE simulation of both sides, the scripted
+# virtual operator looping scenarios/demo.yaml, the realtime clock.
+
+instance: default          # shared memory /dev/shm/telemand.default
+clock: realtime            # realtime | lockstep (simulation only, deterministic)
+role: both                 # both | operator | avatar
+duration_s: 0              # 0: run until SIGINT/SIGTERM
+seed: 1
+scenario: scenarios/demo.yaml
+loop_scenario: true
+
+realtime:
+  period_us: 1000
+  require_rt: false        # true: refuse to run without SCHED_FIFO
+  lock_memory: true
+  sim: {priority: 85, cpu: -1, phase_us: 0}
+
+backend:
+  plugin: sim_ode          # libtelemand_sim_ode.so; options: docs/sim_ode.md
+  options: {}
+
+operator:
+  feedback_gain: 2.0       # 2: the operator feels the avatar's contact force one to one (docs/control.md)
+  feedback_timeout_ms: 100
+  feedback_fade_s: 0.3
+  hold_damping_Nms_rad: 8.0
+  null_stiffness_Nm_rad: 2.0
+  null_damping_Nms_rad: 0.5
+
+avatar:
+  stiffness: [1500, 1500, 1500, 60, 60, 60]   # N/m, Nm/rad (diagonal of S)
+  damping: [90, 90, 90, 4, 4, 4]              # Ns/m, Nms/rad (diagonal of D)
+  velocity_feedforward: 1.0
+  command_timeout_ms: 100  # paper: hold after 100 ms without command
+  init_duration_s: 3.0     # paper: 3 s linear initialisation fade
+  null_stiffness_Nm_rad: 5.0
+  null_damping_Nms_rad: 1.0
+
 #
 # arms: one entry per arm thread. Each arm's model is the chain root_link -> tip_link of its URDF
 # (our own URDF->KDL conversion, rt/include/telemand/rt/arm_model.hpp). root_link is the side's

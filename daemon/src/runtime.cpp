@@ -37,11 +37,6 @@ bool arm_runs(const DaemonConfig& cfg, std::uint32_t i) {
   return cfg.arms[i].present && (cfg.role == Role::kBoth || (cfg.role == Role::kOperator) == op);
 }
 
-std::uint64_t realtime_ns() {
-  timespec ts{};
-  clock_gettime(CLOCK_REALTIME, &ts);
-  return static_cast<std::uint64_t>(ts.tv_sec) * 1'000'000'000ull + static_cast<std::uint64_t>(ts.tv_nsec);
-}
 
 // Mass and centre of mass (in the ft_link frame) of everything rigidly attached beyond the sensor:
 // the load the wrist sensor carries. Used when the config gives no ft_calibration.
