@@ -1,0 +1,80 @@
+// C entry points of the sim_ode backend (plugins/include/telemand/plugins/backend_abi.h). No
+// exception crosses this boundary: create() turns them into its error message, the realtime
+// calls cannot throw.
+#include <cstdio>
+#include <exception>
+
+#include "sim_backend.hpp"
+#include "telemand/plugins/backend_abi.h"
+
+namespace {
+
+using telemand::sim_ode::SimBackend;
+
+SimBackend* self(tm_backend* b) noexcept { return reinterpret_cast<SimBackend*>(b); }
+
+tm_backend* sim_create(const tm_backend_config* config, char* err, std::size_t err_len) {
+  const auto fail = [&](const char* msg) -> tm_backend* {
+    if (err != nullptr && err_len > 0) std::snprintf(err, err_len, "%s", msg);
+    return nullptr;
+  };
+  if (config == nullptr) return fail("no configuration");
+  try {
+    return reinterpret_cast<tm_backend*>(new SimBackend(*config));
+  } catch (const std::exception& e) {
+    return fail(e.what());
+  } catch (...) {
+    return fail("unknown error");
+  }
+}
+
+void sim_destroy(tm_backend* b) { delete self(b); }
+
+int sim_has_device(tm_backend* b, uint32_t arm, tm_slot_kind kind) { return self(b)->has_device(arm, kind); }
+
+tm_status sim_step(tm_backend* b, uint64_t now_ns, uint64_t dt_ns) { return self(b)->step(now_ns, dt_ns); }
+
+tm_status sim_read_arm(tm_backend* b, uint32_t arm, tm_arm_state* out) {
+  return out ? self(b)->read_arm(arm, *out) : TM_FAULT;
+}
+tm_status sim_write_arm(tm_backend* b, uint32_t arm, const tm_arm_command* c) {
+  return c ? self(b)->write_arm(arm, *c) : TM_FAULT;
+}
+tm_status sim_read_ft(tm_backend* b, uint32_t arm, tm_ft_sample* out) {
+  return out ? self(b)->read_ft(arm, *out) : TM_FAULT;
+}
+// Simulated hands come with the hands issue; until then there is no hand device.
+tm_status sim_read_hand(tm_backend*, uint32_t, tm_hand_state*) { return TM_FAULT; }
+tm_status sim_write_hand(tm_backend*, uint32_t, const tm_hand_command*) { return TM_FAULT; }
+tm_status sim_read_glove(tm_backend* b, uint32_t arm, tm_glove_state* out) {
+  return out ? self(b)->read_glove(arm, *out) : TM_FAULT;
+}
+tm_status sim_write_glove(tm_backend* b, uint32_t arm, const tm_glove_command* c) {
+  return c ? self(b)->write_glove(arm, *c) : TM_FAULT;
+}
+tm_status sim_read_probe(tm_backend* b, uint32_t arm, tm_sim_probe* out) {
+  return out ? self(b)->read_probe(arm, *out) : TM_FAULT;
+}
+
+const tm_backend_api kApi = {
+    TM_BACKEND_ABI_VERSION,
+    sizeof(tm_backend_api),
+    "sim_ode",
+    "0.1.0",
+    sim_create,
+    sim_destroy,
+    sim_has_device,
+    sim_step,
+    sim_read_arm,
+    sim_write_arm,
+    sim_read_ft,
+    sim_read_hand,
+    sim_write_hand,
+    sim_read_glove,
+    sim_write_glove,
+    sim_read_probe,
+};
+
+}  // namespace
+
+extern "C" __attribute__((visibility("default"))) const tm_backend_api* telemand_backend_entry(void) { return &kApi; }

@@ -1,0 +1,696 @@
+#include "sim_backend.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <mutex>
+#include <numbers>
+
+namespace telemand::sim_ode {
+namespace {
+
+// Gaz et al. 2019, Table/HARDWARE.md: friction parameters of the seven Panda joints.
+constexpr std::array<double, 7> kGazP1{0.54615, 0.87224, 0.64068, 1.2794, 0.83904, 0.30301, 0.56489};
+constexpr std::array<double, 7> kGazP2{5.1181, 9.0657, 10.136, 5.5903, 8.3469, 17.133, 10.336};
+constexpr std::array<double, 7> kGazP3{0.039533, 0.025882, -0.04607, 0.036194, 0.026226, -0.021047, 0.0035526};
+
+// ODE's global state is initialised once per process and shared by every backend instance.
+std::mutex g_ode_mutex;
+int g_ode_users = 0;
+
+Eigen::Isometry3d rpy_xyz(const double* xyz, const double* rpy) {
+  Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
+  T.linear() = rt::rpy_to_matrix(Eigen::Vector3d(rpy[0], rpy[1], rpy[2]));
+  T.translation() = Eigen::Vector3d(xyz[0], xyz[1], xyz[2]);
+  return T;
+}
+
+void set_body_pose(dBodyID b, const Eigen::Isometry3d& T_world_link, const Eigen::Vector3d& com_link) {
+  const Eigen::Vector3d p = T_world_link * com_link;
+  dBodySetPosition(b, p.x(), p.y(), p.z());
+  dMatrix3 R;
+  to_ode(T_world_link.linear(), R);
+  dBodySetRotation(b, R);
+  dBodySetLinearVel(b, 0, 0, 0);
+  dBodySetAngularVel(b, 0, 0, 0);
+}
+
+dBodyID make_body(dWorldID world, const Inertia& in, const std::string& what) {
+  dBodyID b = dBodyCreate(world);
+  dMass m;
+  dMassSetParameters(&m, in.m_kg, 0, 0, 0, in.I_c(0, 0), in.I_c(1, 1), in.I_c(2, 2), in.I_c(0, 1), in.I_c(0, 2),
+                     in.I_c(1, 2));
+  if (!(in.m_kg > 0.0) || !dMassCheck(&m)) {
+    throw SimError(what + ": mass " + std::to_string(in.m_kg) +
+                   " kg and its inertia are not physically valid for ODE (positive mass, positive definite "
+                   "inertia satisfying the triangle inequality)");
+  }
+  dBodySetMass(b, &m);
+  return b;
+}
+
+void limit_norm(Eigen::Vector3d& v, double max) noexcept {
+  const double n = v.norm();
+  if (n > max && n > 0.0) v *= max / n;
+}
+
+Eigen::Vector3d rotation_vector(const Eigen::Matrix3d& R) noexcept {
+  const Eigen::AngleAxisd aa(R);
+  return aa.angle() * aa.axis();
+}
+
+bool all_finite(const double* v, std::uint32_t n) noexcept {
+  for (std::uint32_t i = 0; i < n; ++i) {
+    if (!std::isfinite(v[i])) return false;
+  }
+  return true;
+}
+
+}  // namespace
+
+const std::array<double, TM_GLOVE_JOINTS> kGloveRange_rad = {
+    0.60, 0.50, 0.70, 0.80,  // thumb: abduction, MCP-like, PIP-like, tip
+    0.20, 1.20, 1.40, 1.00,  // index: abduction, proximal, middle, distal
+    0.15, 1.30, 1.50, 1.00,  // middle
+    0.15, 1.30, 1.50, 1.00,  // ring
+    0.20, 1.20, 1.40, 0.90,  // pinky
+};
+
+double gaz_friction(int joint, double dq) noexcept {
+  const auto j = static_cast<std::size_t>(joint);
+  const double p1 = kGazP1[j], p2 = kGazP2[j], p3 = kGazP3[j];
+  return p1 / (1.0 + std::exp(-p2 * (dq + p3))) - p1 / (1.0 + std::exp(-p2 * p3));
+}
+
+// ------------------------------------------------------------------------------ set-up ------
+
+struct OdeLibrary {
+  OdeLibrary() {
+    std::lock_guard<std::mutex> lock(g_ode_mutex);
+    if (g_ode_users++ == 0) dInitODE2(0);
+    dAllocateODEDataForThread(dAllocateMaskAll);
+  }
+  ~OdeLibrary() {
+    std::lock_guard<std::mutex> lock(g_ode_mutex);
+    if (--g_ode_users == 0) dCloseODE();
+  }
+};
+
+SimBackend::SimBackend(const tm_backend_config& config) {
+  static_assert(sizeof(tm_backend_config) >= 8);
+  if (config.struct_size < sizeof(tm_backend_config)) {
+    throw SimError("tm_backend_config of " + std::to_string(config.struct_size) + " bytes, expected " +
+                   std::to_string(sizeof(tm_backend_config)));
+  }
+  options_ = parse_options(config.backend_yaml != nullptr ? config.backend_yaml : "");
+  step_ns_ = static_cast<std::uint64_t>(std::llround(options_.world.step_s * 1e9));
+  loop_scenario_ = config.loop_scenario != 0;
+  if (config.arm_count > static_cast<std::uint32_t>(kMaxArms) || (config.arm_count > 0 && config.arms == nullptr)) {
+    throw SimError("arm_count " + std::to_string(config.arm_count) + ": expected at most " + std::to_string(kMaxArms) +
+                   " arms");
+  }
+  ode_ = std::make_shared<OdeLibrary>();
+
+  bool any_operator = false;
+  for (std::uint32_t i = 0; i < config.arm_count; ++i) {
+    const tm_arm_desc& d = config.arms[i];
+    const std::string side = d.side ? d.side : "";
+    const std::string name = d.name ? d.name : ("#" + std::to_string(i));
+    if (side == "operator") {
+      any_operator = true;
+      if (!operator_world_) operator_world_ = std::make_unique<SideWorld>(options_, options_.operator_world, false);
+    } else if (side == "avatar") {
+      if (!avatar_world_) avatar_world_ = std::make_unique<SideWorld>(options_, options_.avatar_world, true);
+    } else {
+      throw SimError("arm '" + name + "': side '" + side + "': expected \"operator\" or \"avatar\"");
+    }
+  }
+  if (any_operator && config.scenario_path != nullptr && config.scenario_path[0] != '\0') {
+    scenario_ = rt::load_scenario(config.scenario_path);
+  }
+
+  for (std::uint32_t i = 0; i < config.arm_count; ++i) {
+    auto arm = std::make_unique<SimArm>();
+    arm->index = static_cast<int>(i);
+    build_arm(*arm, config.arms[i], config);
+    arms_.push_back(std::move(arm));
+  }
+
+  // Collision filtering: no self-collision within an arm; arms vs environment; arms vs arms of
+  // the same world (option); arms vs their robot's fixed parts (option).
+  for (SideWorld* w : {operator_world_.get(), avatar_world_.get()}) {
+    if (!w) continue;
+    unsigned long world_bits = 0;
+    for (const auto& a : arms_) {
+      if (a->world == w) world_bits |= 1ul << a->index;
+    }
+    for (const auto& a : arms_) {
+      if (a->world != w) continue;
+      const unsigned long own = 1ul << a->index;
+      const unsigned long collide = kEnvironmentBit | (options_.arm.arm_arm_collision ? (world_bits & ~own) : 0ul) |
+                                    (options_.arm.static_collision ? kStaticRobotBit : 0ul);
+      for (int k = 0; k <= a->n; ++k) {
+        dBodyID b = k < a->n ? a->bodies[static_cast<std::size_t>(k)] : a->tool;
+        for (dGeomID g = dBodyGetFirstGeom(b); g != nullptr; g = dBodyGetNextGeom(g)) {
+          dGeomSetCategoryBits(g, own);
+          dGeomSetCollideBits(g, collide);
+        }
+      }
+    }
+    if (options_.arm.static_collision) {
+      std::vector<std::pair<std::string, std::string>> done;
+      for (const auto& a : arms_) {
+        if (a->world != w) continue;
+        const std::pair<std::string, std::string> key(a->model->spec().urdf_path, a->model->spec().root_link);
+        if (std::find(done.begin(), done.end(), key) != done.end()) continue;
+        done.push_back(key);
+        const auto model = parse_urdf(key.first);
+        for (const GeomDesc& g : static_geometry(*model, key.first, key.second, notes_)) {
+          w->add_geom(g, nullptr, w->T_world_root() * g.T_frame_geom, kStaticRobotBit, world_bits);
+        }
+      }
+    }
+    if (w->avatar()) {
+      std::vector<Eigen::Vector3d> palms;
+      std::vector<dGeomID> link_geoms;
+      for (const auto& a : arms_) {
+        if (a->world != w) continue;
+        palms.push_back(a->T_common_hand_start.translation());
+        link_geoms.insert(link_geoms.end(), a->link_geoms.begin(), a->link_geoms.end());
+      }
+      w->build_environment(options_.avatar_world, palms, link_geoms, world_bits, notes_);
+    }
+  }
+
+  // Valid states before the first step: the start configuration at rest.
+  for (const auto& a : arms_) {
+    read_joints(*a);
+    tm_arm_state s{};
+    s.n_joints = static_cast<std::uint32_t>(a->n);
+    for (int i = 0; i < a->n; ++i) s.q_rad[i] = a->q(i);
+    a->state.store(s);
+  }
+  for (const auto& n : notes_) std::fprintf(stderr, "sim_ode: note: %s\n", n.c_str());
+}
+
+SimBackend::~SimBackend() {
+  arms_.clear();
+  operator_world_.reset();
+  avatar_world_.reset();
+}
+
+void SimBackend::build_arm(SimArm& arm, const tm_arm_desc& d, const tm_backend_config& config) {
+  arm.name = d.name ? d.name : ("#" + std::to_string(arm.index));
+  arm.avatar = std::string(d.side) == "avatar";
+  arm.world = arm.avatar ? avatar_world_.get() : operator_world_.get();
+  SideWorld& w = *arm.world;
+  const std::string who = "arm '" + arm.name + "'";
+  const auto str = [](const char* s) { return std::string(s ? s : ""); };
+
+  ArmNames names{str(d.urdf_path), str(d.root_link), str(d.base_link), str(d.tip_link), str(d.ft_link)};
+  if (names.ft_link.empty()) names.ft_link = names.tip_link;
+
+  rt::ArmModelSpec spec;
+  spec.urdf_path = names.urdf_path;
+  spec.root_link = names.root_link;
+  spec.base_link = names.base_link;
+  spec.tip_link = names.tip_link;
+  spec.ft_link = names.ft_link;
+  spec.hand_xyz = Eigen::Vector3d(d.hand_xyz[0], d.hand_xyz[1], d.hand_xyz[2]);
+  spec.hand_rpy = Eigen::Vector3d(d.hand_rpy[0], d.hand_rpy[1], d.hand_rpy[2]);
+  spec.gravity_root = w.gravity_root();
+  try {
+    rt::ArmModel::load(spec);  // validates the names with ArmModel's messages first
+    const auto urdf = parse_urdf(names.urdf_path);
+    arm.desc = describe_arm(*urdf, names, DefaultTool{options_.arm.default_tool_mass_kg, options_.arm.default_tool_radius_m});
+    spec.load_mass_kg = arm.desc.load_mass_kg;
+    spec.load_com_tip = arm.desc.load_com_tip;
+    arm.model = rt::ArmModel::load(spec);
+  } catch (const std::exception& e) {
+    throw SimError(who + ": " + e.what());
+  }
+  for (const auto& n : arm.desc.notes) notes_.push_back(who + ": " + n);
+
+  const ArmDesc& desc = arm.desc;
+  arm.n = static_cast<int>(desc.joints.size());
+  const int n = arm.n;
+  if (n > TM_MAX_JOINTS || n != arm.model->n_joints()) {
+    throw SimError(who + ": " + std::to_string(n) + " joints between base_link and ft_link, " +
+                   std::to_string(arm.model->n_joints()) + " between root_link and tip_link");
+  }
+  if (d.n_joints != 0 && d.n_joints != static_cast<std::uint32_t>(n)) {
+    throw SimError(who + ": the host counts " + std::to_string(d.n_joints) + " joints, the URDF chain has " +
+                   std::to_string(n));
+  }
+  for (int i = 0; i < n; ++i) {
+    if (arm.model->joint_names()[static_cast<std::size_t>(i)] != desc.joints[static_cast<std::size_t>(i)].name) {
+      throw SimError(who + ": joint " + std::to_string(i) + " is '" + desc.joints[static_cast<std::size_t>(i)].name +
+                     "' in the simulated chain but '" + arm.model->joint_names()[static_cast<std::size_t>(i)] +
+                     "' in the arm model");
+    }
+  }
+
+  // Start configuration within the limits.
+  std::array<double, TM_MAX_JOINTS> q0{};
+  for (int i = 0; i < n; ++i) {
+    const auto k = static_cast<std::size_t>(i);
+    const JointDesc& j = desc.joints[k];
+    q0[k] = d.q_initial_rad[k];
+    if (!std::isfinite(q0[k]) || (j.limited && (q0[k] < j.lower_rad - 1e-9 || q0[k] > j.upper_rad + 1e-9))) {
+      throw SimError(who + ": q_initial[" + std::to_string(i) + "] = " + std::to_string(q0[k]) + " outside joint '" +
+                     j.name + "' limits [" + std::to_string(j.lower_rad) + ", " + std::to_string(j.upper_rad) + "]");
+    }
+    arm.continuous[k] = !j.limited;
+    // ODE measures hinge angles in (-pi, pi] from the pose at attachment and its stops only work
+    // inside that interval: attach at the middle of the range (Panda joint 6 spans 3.77 rad).
+    arm.q_ref[k] = j.limited ? 0.5 * (j.lower_rad + j.upper_rad) : 0.0;
+    arm.effort_Nm[k] = j.effort_Nm;
+  }
+
+  const std::string& fr = options_.arm.friction;
+  if (fr == "none") {
+    arm.friction = FrictionModel::kNone;
+  } else if (fr == "viscous" || (fr == "auto" && n != 7)) {
+    arm.friction = FrictionModel::kViscous;
+  } else {
+    if (n != 7) {
+      throw SimError("sim_ode options: arm.friction: gaz is the 7-joint Panda's model, " + who + " has " +
+                     std::to_string(n) + " joints (use viscous or auto)");
+    }
+    arm.friction = FrictionModel::kGaz;
+  }
+  arm.friction_scale = options_.arm.friction_scale;
+  arm.viscous_Nms_rad = options_.arm.viscous_Nms_rad;
+  arm.tau_measured_noise = options_.arm.tau_measured_noise_Nm;
+  arm.tau_ext_noise = options_.arm.tau_ext_noise_Nm;
+  arm.F_ext_damping = options_.arm.F_ext_damping;
+
+  // Bodies at the reference configuration (hinge angle 0), then joints, then moved to q0.
+  const Eigen::Isometry3d& T_wr = w.T_world_root();
+  std::vector<Eigen::Isometry3d> T_root_link;
+  desc.link_poses(arm.q_ref.data(), T_root_link);
+  arm.tags[static_cast<std::size_t>(n)] = BodyTag{arm.index, n};
+  for (int k = 0; k < n; ++k) {
+    const auto kk = static_cast<std::size_t>(k);
+    const BodyDesc& bd = desc.links[kk];
+    arm.tags[kk] = BodyTag{arm.index, k};
+    Inertia in = bd.inertia;
+    if (!(in.m_kg > 1e-6)) {
+      in.m_kg = 1e-3;
+      in.I_c = Eigen::Matrix3d::Identity() * 1e-7;
+      notes_.push_back(who + ": link '" + bd.name + "' has no mass; simulated with 1 g");
+    }
+    arm.com_link[kk] = in.c;
+    arm.bodies[kk] = make_body(w.world(), in, who + ": link '" + bd.name + "'");
+    dBodySetData(arm.bodies[kk], &arm.tags[kk]);
+    set_body_pose(arm.bodies[kk], T_wr * T_root_link[kk], in.c);
+    Eigen::Isometry3d T_body_ref = Eigen::Isometry3d::Identity();
+    T_body_ref.translation() = -in.c;
+    for (const GeomDesc& g : bd.geoms) {
+      arm.link_geoms.push_back(w.add_geom(g, arm.bodies[kk], T_body_ref * g.T_frame_geom, 0, 0));
+    }
+  }
+  for (int k = 0; k < n; ++k) {
+    const auto kk = static_cast<std::size_t>(k);
+    const JointDesc& j = desc.joints[kk];
+    const Eigen::Isometry3d T_root_parent = k == 0 ? Eigen::Isometry3d::Identity() : T_root_link[kk - 1];
+    const Eigen::Isometry3d T_world_joint = T_wr * T_root_parent * j.T_parent_joint;
+    const Eigen::Vector3d axis = T_world_joint.linear() * j.axis;
+    const Eigen::Vector3d anchor = T_world_joint.translation();
+    dJointID h = dJointCreateHinge(w.world(), nullptr);
+    dJointAttach(h, arm.bodies[kk], k == 0 ? nullptr : arm.bodies[kk - 1]);
+    dJointSetHingeAnchor(h, anchor.x(), anchor.y(), anchor.z());
+    dJointSetHingeAxis(h, axis.x(), axis.y(), axis.z());
+    if (j.limited) {
+      dJointSetHingeParam(h, dParamLoStop, j.lower_rad - arm.q_ref[kk]);
+      dJointSetHingeParam(h, dParamHiStop, j.upper_rad - arm.q_ref[kk]);
+      dJointSetHingeParam(h, dParamBounce, 0.0);
+    }
+    arm.hinges[kk] = h;
+  }
+  // Tool: one body in the ft_link axes, fixed to the last link: the joint's feedback is the
+  // wrist F/T sensor's measurement.
+  {
+    const Inertia& in = desc.tool.inertia;
+    arm.com_tool_ft = in.c;
+    arm.tool = make_body(w.world(), in, who + ": tool below '" + names.ft_link + "'");
+    dBodySetData(arm.tool, &arm.tags[static_cast<std::size_t>(n)]);
+    const Eigen::Isometry3d T_world_ft = T_wr * T_root_link[static_cast<std::size_t>(n - 1)] * desc.T_last_ft;
+    set_body_pose(arm.tool, T_world_ft, in.c);
+    Eigen::Isometry3d T_body_ft = Eigen::Isometry3d::Identity();
+    T_body_ft.translation() = -in.c;
+    for (const GeomDesc& g : desc.tool.geoms) w.add_geom(g, arm.tool, T_body_ft * g.T_frame_geom, 0, 0);
+    arm.ft_joint = dJointCreateFixed(w.world(), nullptr);
+    dJointAttach(arm.ft_joint, arm.tool, arm.bodies[static_cast<std::size_t>(n - 1)]);
+    dJointSetFixed(arm.ft_joint);
+    dJointSetFeedback(arm.ft_joint, &arm.ft_feedback);
+  }
+
+  // Move to the start configuration.
+  desc.link_poses(q0.data(), T_root_link);
+  for (int k = 0; k < n; ++k) {
+    const auto kk = static_cast<std::size_t>(k);
+    set_body_pose(arm.bodies[kk], T_wr * T_root_link[kk], arm.com_link[kk]);
+  }
+  const Eigen::Isometry3d T_root_ft = T_root_link[static_cast<std::size_t>(n - 1)] * desc.T_last_ft;
+  set_body_pose(arm.tool, T_wr * T_root_ft, arm.com_tool_ft);
+
+  arm.q.setZero(n);
+  arm.dq.setZero(n);
+  arm.tau_motor.setZero(n);
+  arm.tau_friction.setZero(n);
+  arm.tau_ext.setZero(n);
+  for (int k = 0; k < n; ++k) arm.q(k) = q0[static_cast<std::size_t>(k)];
+  JointVec q_check(n);
+  read_joints(arm);
+  q_check = arm.q;
+  for (int k = 0; k < n; ++k) {
+    if (std::abs(q_check(k) - q0[static_cast<std::size_t>(k)]) > 1e-6) {
+      throw SimError(who + ": internal: ODE hinge '" + desc.joints[static_cast<std::size_t>(k)].name + "' reads " +
+                     std::to_string(q_check(k)) + " rad after placing it at " +
+                     std::to_string(q0[static_cast<std::size_t>(k)]));
+    }
+  }
+
+  // Hand frame and its start pose; cross-checked against the arm model (same URDF, other code).
+  const Eigen::Isometry3d T_tip_hand = rpy_xyz(d.hand_xyz, d.hand_rpy);
+  arm.T_ft_hand = desc.T_ft_tip * T_tip_hand;
+  arm.T_common_hand_start = T_root_ft * arm.T_ft_hand;
+  Eigen::Isometry3d T_model;
+  arm.model->fk(arm.q, T_model);
+  if ((T_model.matrix() - arm.T_common_hand_start.matrix()).norm() > 1e-6) {
+    throw SimError(who + ": internal: simulated hand pose differs from the arm model's forward kinematics");
+  }
+
+  arm.ft.configure(options_.ft, config.seed ^ hash_name(arm.name + "/ft_sensor"));
+  arm.rng.reseed(config.seed ^ hash_name(arm.name + "/arm"));
+
+  if (!arm.avatar) {
+    arm.human = true;
+    const auto it = options_.human.hand_of.find(arm.name);
+    if (it != options_.human.hand_of.end()) {
+      arm.hand_side = it->second == "left" ? rt::ScenarioSide::kLeft : rt::ScenarioSide::kRight;
+    } else if (arm.name.find("left") != std::string::npos) {
+      arm.hand_side = rt::ScenarioSide::kLeft;
+    } else if (arm.name.find("right") != std::string::npos) {
+      arm.hand_side = rt::ScenarioSide::kRight;
+    } else {
+      arm.hand_side = arm.T_common_hand_start.translation().y() >= 0 ? rt::ScenarioSide::kLeft : rt::ScenarioSide::kRight;
+    }
+    arm.glove_period_ns = static_cast<std::uint64_t>(std::llround(1e9 / options_.glove.rate_hz));
+    arm.target.p_m = arm.T_common_hand_start.translation();
+    arm.target.quat = Eigen::Quaterniond(arm.T_common_hand_start.linear());
+  }
+}
+
+int SimBackend::has_device(std::uint32_t arm, tm_slot_kind kind) const noexcept {
+  if (arm >= arms_.size()) return 0;
+  const SimArm& a = *arms_[arm];
+  switch (kind) {
+    case TM_SLOT_ARM:
+    case TM_SLOT_FT_SENSOR: return 1;
+    case TM_SLOT_GLOVE: return a.avatar ? 0 : 1;
+    case TM_SLOT_HAND: return 0;  // simulated hands: a later issue
+  }
+  return 0;
+}
+
+// ---------------------------------------------------------------------------- stepping ------
+
+tm_status SimBackend::step(std::uint64_t now_ns, std::uint64_t dt_ns) noexcept {
+  // ODE keeps per-thread collision data; the host's simulation thread may not be the set-up
+  // thread. Allocates once per thread.
+  thread_local bool ode_thread_ready = false;
+  if (!ode_thread_ready) {
+    dAllocateODEDataForThread(dAllocateMaskAll);
+    ode_thread_ready = true;
+  }
+  if (!started_) {
+    started_ = true;
+    t0_ns_ = now_ns - std::min(dt_ns, now_ns);
+    sim_ns_ = t0_ns_;
+    for (const auto& a : arms_) a->next_glove_ns = t0_ns_;
+  }
+  tm_status status = TM_OK;
+  int k = 0;
+  while (sim_ns_ + step_ns_ <= now_ns) {
+    if (k == options_.world.max_substeps) {
+      sim_ns_ = now_ns;  // drop the backlog instead of falling further behind
+      status = TM_DEGRADED;
+      break;
+    }
+    substep(sim_ns_);
+    sim_ns_ += step_ns_;
+    ++k;
+  }
+  for (const auto& a : arms_) {
+    if (a->fault_seen) status = TM_DEGRADED;
+  }
+  return status;
+}
+
+void SimBackend::substep(std::uint64_t t_ns) noexcept {
+  for (const auto& a : arms_) pre_step(*a, t_ns);
+  const double h = static_cast<double>(step_ns_) * 1e-9;
+  for (SideWorld* w : {operator_world_.get(), avatar_world_.get()}) {
+    if (w) w->step(h);
+  }
+  for (SideWorld* w : {operator_world_.get(), avatar_world_.get()}) {
+    if (w) accumulate_contacts(*w);
+  }
+  for (const auto& a : arms_) post_step(*a, t_ns + step_ns_);
+}
+
+void SimBackend::read_joints(SimArm& arm) noexcept {
+  for (int i = 0; i < arm.n; ++i) {
+    const auto k = static_cast<std::size_t>(i);
+    double q = dJointGetHingeAngle(arm.hinges[k]) + arm.q_ref[k];
+    if (arm.continuous[k]) {
+      // Unwrap: ODE reports (-pi, pi]; continuous joints may turn further.
+      q = arm.q(i) + std::remainder(q - arm.q(i), 2.0 * std::numbers::pi);
+    }
+    arm.q(i) = q;
+    arm.dq(i) = dJointGetHingeAngleRate(arm.hinges[k]);
+  }
+}
+
+void SimBackend::pre_step(SimArm& arm, std::uint64_t t_ns) noexcept {
+  StoredCommand sc{};
+  const bool have = arm.command.load(sc);
+  read_joints(arm);
+
+  JointVec tau_g(arm.n);
+  arm.model->gravity(arm.q, tau_g);
+  const bool use = have && arm.command.version() > 0 && !sc.fault;
+  for (int i = 0; i < arm.n; ++i) {
+    const auto k = static_cast<std::size_t>(i);
+    // FCI: the commanded torque excludes gravity, the robot adds it; the sum is limited to the
+    // joint's torque rating. A lost command keeps the last one (the seqlock keeps it).
+    const double cmd = use ? sc.command.tau_Nm[k] : 0.0;
+    const double motor = std::clamp(cmd + tau_g(i), -arm.effort_Nm[k], arm.effort_Nm[k]);
+    double f = 0.0;
+    switch (arm.friction) {
+      case FrictionModel::kGaz: f = arm.friction_scale * gaz_friction(i, arm.dq(i)); break;
+      case FrictionModel::kViscous: f = arm.friction_scale * arm.viscous_Nms_rad * arm.dq(i); break;
+      case FrictionModel::kNone: break;
+    }
+    arm.tau_motor(i) = motor;
+    arm.tau_friction(i) = f;
+    dJointAddHingeTorque(arm.hinges[k], motor - f);
+    dVector3 v;
+    dJointGetHingeAnchor(arm.hinges[k], v);
+    arm.anchor_w[k] = from_ode(v);
+    dJointGetHingeAxis(arm.hinges[k], v);
+    arm.axis_w[k] = from_ode(v);
+  }
+  arm.fault_seen = have && sc.fault;
+
+  arm.c_tool_w = from_ode(dBodyGetPosition(arm.tool));
+  arm.R_world_ft = from_ode_rotation(dBodyGetRotation(arm.tool));
+  arm.p_ft_w = arm.c_tool_w - arm.R_world_ft * arm.com_tool_ft;
+  arm.p_hand_w = arm.p_ft_w + arm.R_world_ft * arm.T_ft_hand.translation();
+  arm.F_contact_w.setZero();
+  arm.tau_ext.setZero(arm.n);
+  if (arm.human) apply_human(arm, t_ns);
+}
+
+void SimBackend::apply_human(SimArm& arm, std::uint64_t t_ns) noexcept {
+  const Eigen::Isometry3d& T_wr = arm.world->T_world_root();
+  if (scenario_) {
+    const double t_s = scenario_->scenario_time(static_cast<double>(t_ns - t0_ns_) * 1e-9, loop_scenario_);
+    scenario_->sample(arm.hand_side, t_s, arm.T_common_hand_start, arm.target);
+  }
+  const Eigen::Vector3d p_t = T_wr * arm.target.p_m;
+  const Eigen::Matrix3d R_t = T_wr.linear() * arm.target.quat.toRotationMatrix();
+  const Eigen::Vector3d v_t = T_wr.linear() * arm.target.v_m_s;
+  const Eigen::Vector3d w_t = T_wr.linear() * arm.target.w_rad_s;
+
+  const Eigen::Vector3d& p = arm.p_hand_w;
+  const Eigen::Matrix3d R = arm.R_world_ft * arm.T_ft_hand.linear();
+  dVector3 vp;
+  dBodyGetPointVel(arm.tool, p.x(), p.y(), p.z(), vp);
+  const Eigen::Vector3d v = from_ode(vp);
+  const Eigen::Vector3d w = from_ode(dBodyGetAngularVel(arm.tool));
+
+  // The human hand pulls the handle towards the scripted pose: a 6-D spring-damper at the palm.
+  const HumanOptions& o = options_.human;
+  Eigen::Vector3d F = o.K_t_N_m * (p_t - p) + o.D_t_Ns_m * (v_t - v);
+  Eigen::Vector3d T = o.K_r_Nm_rad * rotation_vector(R_t * R.transpose()) + o.D_r_Nms_rad * (w_t - w);
+  limit_norm(F, o.force_limit_N);
+  limit_norm(T, o.torque_limit_Nm);
+  dBodyAddForceAtPos(arm.tool, F.x(), F.y(), F.z(), p.x(), p.y(), p.z());
+  dBodyAddTorque(arm.tool, T.x(), T.y(), T.z());
+  arm.F_human_w << F, T;
+}
+
+void SimBackend::add_external_force(SimArm& arm, int body_index, const Eigen::Vector3d& p_w,
+                                    const Eigen::Vector3d& f_w, const Eigen::Vector3d& torque_w) noexcept {
+  // tau_i = axis_i . ((p - anchor_i) x f) + axis_i . t, for the joints upstream of the body.
+  const int last = std::min(body_index, arm.n - 1);
+  for (int i = 0; i <= last; ++i) {
+    const auto k = static_cast<std::size_t>(i);
+    arm.tau_ext(i) += arm.axis_w[k].dot((p_w - arm.anchor_w[k]).cross(f_w) + torque_w);
+  }
+}
+
+void SimBackend::accumulate_contacts(SideWorld& w) noexcept {
+  const ContactRecord* r = w.contacts();
+  for (int c = 0; c < w.contact_count(); ++c) {
+    const ContactRecord& rec = r[c];
+    for (int side = 0; side < 2; ++side) {
+      dBodyID b = side == 0 ? rec.body1 : rec.body2;
+      if (b == nullptr) continue;
+      const auto* tag = static_cast<const BodyTag*>(dBodyGetData(b));
+      if (tag == nullptr || tag->arm < 0) continue;
+      SimArm& arm = *arms_[static_cast<std::size_t>(tag->arm)];
+      const Eigen::Vector3d f = from_ode(side == 0 ? rec.feedback->f1 : rec.feedback->f2);
+      add_external_force(arm, tag->index, rec.p_world, f, Eigen::Vector3d::Zero());
+      arm.F_contact_w.head<3>() += f;
+      arm.F_contact_w.tail<3>() += (rec.p_world - arm.p_hand_w).cross(f);
+    }
+  }
+}
+
+void SimBackend::post_step(SimArm& arm, std::uint64_t t_end_ns) noexcept {
+  read_joints(arm);
+  const int n = arm.n;
+  if (arm.human) add_external_force(arm, n, arm.p_hand_w, arm.F_human_w.head<3>(), arm.F_human_w.tail<3>());
+
+  // Wrist sensor: the fixed joint's force/torque on the tool (body 1), world frame, torque about
+  // the tool's CoM. The sensor feels the reaction, -f1, with the moment taken about its own
+  // measuring point: M = -t1 + (c_tool - p_ft) x (-f1). Reading = external force on the tool +
+  // the tool's weight (and inertia).
+  const Eigen::Vector3d f1 = from_ode(arm.ft_feedback.f1);
+  const Eigen::Vector3d t1 = from_ode(arm.ft_feedback.t1);
+  const Eigen::Vector3d F_w = -f1;
+  const Eigen::Vector3d M_w = -t1 + (arm.c_tool_w - arm.p_ft_w).cross(F_w);
+  Vector6 F_sensor;
+  F_sensor << arm.R_world_ft.transpose() * F_w, arm.R_world_ft.transpose() * M_w;
+  if (arm.ft.update(t_end_ns, F_sensor)) arm.ft_sample.store(arm.ft.sample());
+
+  if (arm.tau_ext_noise > 0.0) {
+    for (int i = 0; i < n; ++i) arm.tau_ext(i) += arm.tau_ext_noise * arm.rng.normal();
+  }
+  // F_ext at the hand frame, root frame: damped least squares of tau_ext = J^T F.
+  rt::Jacobian J(6, n);
+  arm.model->jacobian_root(arm.q, J);
+  const rt::Matrix6 A = J * J.transpose() + arm.F_ext_damping * arm.F_ext_damping * rt::Matrix6::Identity();
+  const rt::Vector6 F_ext = A.ldlt().solve(J * arm.tau_ext);
+
+  tm_arm_state s{};
+  s.stamp_ns = t_end_ns;
+  s.n_joints = static_cast<std::uint32_t>(n);
+  for (int i = 0; i < n; ++i) {
+    const auto k = static_cast<std::size_t>(i);
+    s.q_rad[k] = arm.q(i);
+    s.dq_rad_s[k] = arm.dq(i);
+    // Link-side torque sensor: motor torque minus the gear friction before it.
+    s.tau_measured_Nm[k] = arm.tau_motor(i) - arm.tau_friction(i) +
+                           (arm.tau_measured_noise > 0.0 ? arm.tau_measured_noise * arm.rng.normal() : 0.0);
+    s.tau_ext_Nm[k] = arm.tau_ext(i);
+  }
+  for (int i = 0; i < 6; ++i) s.F_ext_root[i] = F_ext(i);
+  arm.state.store(s);
+
+  const Eigen::Matrix3d R_rw = arm.world->T_world_root().linear().transpose();
+  tm_sim_probe p{};
+  const Eigen::Vector3d Fh = R_rw * arm.F_human_w.head<3>(), Th = R_rw * arm.F_human_w.tail<3>();
+  const Eigen::Vector3d Fc = R_rw * arm.F_contact_w.head<3>(), Tc = R_rw * arm.F_contact_w.tail<3>();
+  // True wrist wrench in the hand frame: rotate, and move the moment from the sensor origin to
+  // the palm: M_hand = R_hs M_s + p_hs x F_hand.
+  const Eigen::Matrix3d R_hs = arm.T_ft_hand.linear().transpose();
+  const Eigen::Vector3d p_hs = -(R_hs * arm.T_ft_hand.translation());
+  const Eigen::Vector3d F_hand = R_hs * F_sensor.head<3>();
+  const Eigen::Vector3d M_hand = R_hs * F_sensor.tail<3>() + p_hs.cross(F_hand);
+  for (int i = 0; i < 3; ++i) {
+    p.F_human_common[i] = Fh(i);
+    p.F_human_common[i + 3] = Th(i);
+    p.F_contact_common[i] = Fc(i);
+    p.F_contact_common[i + 3] = Tc(i);
+    p.F_sensor_true_hand[i] = F_hand(i);
+    p.F_sensor_true_hand[i + 3] = M_hand(i);
+    p.p_common_target[i] = arm.target.p_m(i);
+  }
+  p.quat_common_target[0] = arm.target.quat.w();
+  p.quat_common_target[1] = arm.target.quat.x();
+  p.quat_common_target[2] = arm.target.quat.y();
+  p.quat_common_target[3] = arm.target.quat.z();
+  arm.probe.store(p);
+
+  if (arm.human && t_end_ns >= arm.next_glove_ns) {
+    tm_glove_state g{};
+    g.stamp_ns = t_end_ns;
+    for (std::size_t i = 0; i < TM_GLOVE_JOINTS; ++i) g.q_rad[i] = arm.target.grip * kGloveRange_rad[i];
+    arm.glove_state.store(g);
+    arm.next_glove_ns += arm.glove_period_ns;
+    if (arm.next_glove_ns <= t_end_ns) arm.next_glove_ns = t_end_ns + arm.glove_period_ns;
+  }
+}
+
+// ------------------------------------------------------------------------- device calls -----
+
+tm_status SimBackend::read_arm(std::uint32_t arm, tm_arm_state& out) const noexcept {
+  if (arm >= arms_.size()) return TM_FAULT;
+  return arms_[arm]->state.load(out) ? TM_OK : TM_DEGRADED;
+}
+
+tm_status SimBackend::write_arm(std::uint32_t arm, const tm_arm_command& command) noexcept {
+  if (arm >= arms_.size()) return TM_FAULT;
+  SimArm& a = *arms_[arm];
+  StoredCommand sc{};
+  if (command.n_joints != static_cast<std::uint32_t>(a.n) || !all_finite(command.tau_Nm, command.n_joints)) {
+    sc.fault = 1;  // zero torque (gravity compensation stays on) until a valid command arrives
+    sc.command.stamp_ns = command.stamp_ns;
+    a.command.store(sc);
+    return TM_FAULT;
+  }
+  sc.command = command;
+  a.command.store(sc);
+  return TM_OK;
+}
+
+tm_status SimBackend::read_ft(std::uint32_t arm, tm_ft_sample& out) const noexcept {
+  if (arm >= arms_.size()) return TM_FAULT;
+  return arms_[arm]->ft_sample.load(out) ? TM_OK : TM_DEGRADED;
+}
+
+tm_status SimBackend::read_glove(std::uint32_t arm, tm_glove_state& out) const noexcept {
+  if (arm >= arms_.size() || arms_[arm]->avatar) return TM_FAULT;
+  return arms_[arm]->glove_state.load(out) ? TM_OK : TM_DEGRADED;
+}
+
+tm_status SimBackend::write_glove(std::uint32_t arm, const tm_glove_command& command) noexcept {
+  if (arm >= arms_.size() || arms_[arm]->avatar) return TM_FAULT;
+  if (!all_finite(command.brake, TM_FINGERS)) return TM_FAULT;
+  tm_glove_command c = command;
+  for (double& b : c.brake) b = std::clamp(b, 0.0, 1.0);
+  arms_[arm]->glove_command.store(c);
+  return TM_OK;
+}
+
+tm_status SimBackend::read_probe(std::uint32_t arm, tm_sim_probe& out) const noexcept {
+  if (arm >= arms_.size()) return TM_FAULT;
+  return arms_[arm]->probe.load(out) ? TM_OK : TM_DEGRADED;
+}
+
+}  // namespace telemand::sim_ode

@@ -1,0 +1,149 @@
+// The sim_ode backend: operator and avatar worlds, simulated Panda-like arms with an FCI-style
+// torque interface, wrist F/T sensors, the virtual human on the operator side, gloves.
+// Behaviour and options: docs/sim_ode.md.
+#pragma once
+
+#include <ode/ode.h>
+
+#include <Eigen/Core>
+#include <Eigen/Geometry>
+#include <array>
+#include <atomic>
+#include <cstdint>
+#include <memory>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "ft_sensor_model.hpp"
+#include "options.hpp"
+#include "rng.hpp"
+#include "seqlock.hpp"
+#include "side_world.hpp"
+#include "telemand/plugins/backend_abi.h"
+#include "telemand/rt/arm_model.hpp"
+#include "telemand/rt/scenario.hpp"
+#include "urdf_arm.hpp"
+
+namespace telemand::sim_ode {
+
+using rt::JointVec;
+
+enum class FrictionModel { kNone, kGaz, kViscous };
+
+/// Joint friction of the Panda identified by Gaz et al. (RA-L 2019), HARDWARE.md:
+/// tau_f = p1 / (1 + exp(-p2 (dq + p3))) - p1 / (1 + exp(-p2 p3)). Realtime context.
+double gaz_friction(int joint, double dq_rad_s) noexcept;
+
+/// Glove joint ranges (rad), 4 per finger proximal..distal, thumb first: q = grip * range.
+extern const std::array<double, TM_GLOVE_JOINTS> kGloveRange_rad;
+
+/// Command as the simulation keeps it: the last valid write, or zeros after an invalid one.
+struct StoredCommand {
+  tm_arm_command command;
+  std::uint32_t fault;  // the last write was rejected (non-finite / wrong size)
+  std::uint32_t reserved0;
+};
+
+struct SimArm {
+  // ---- configuration (setup) ----
+  int index = 0;
+  std::string name;
+  bool avatar = false;
+  SideWorld* world = nullptr;
+  int n = 0;
+  ArmDesc desc;
+  std::unique_ptr<rt::ArmModel> model;
+  std::array<double, TM_MAX_JOINTS> q_ref{};  // joint value at ODE hinge angle 0 (range middle)
+  std::array<bool, TM_MAX_JOINTS> continuous{};
+  std::array<double, TM_MAX_JOINTS> effort_Nm{};
+  FrictionModel friction = FrictionModel::kNone;
+  double friction_scale = 1.0, viscous_Nms_rad = 0.0;
+  std::array<dBodyID, TM_MAX_JOINTS> bodies{};
+  std::array<dJointID, TM_MAX_JOINTS> hinges{};
+  std::array<BodyTag, TM_MAX_JOINTS + 1> tags{};
+  std::array<Eigen::Vector3d, TM_MAX_JOINTS> com_link{};  // body CoM in its reference link frame
+  dBodyID tool = nullptr;
+  dJointID ft_joint = nullptr;
+  dJointFeedback ft_feedback{};
+  Eigen::Vector3d com_tool_ft = Eigen::Vector3d::Zero();        // tool CoM in the ft_link frame
+  Eigen::Isometry3d T_ft_hand = Eigen::Isometry3d::Identity();  // hand frame in the ft_link frame
+  Eigen::Isometry3d T_common_hand_start = Eigen::Isometry3d::Identity();
+  std::vector<dGeomID> link_geoms;  // arm links (not the tool), for table placement
+  FtSensorModel ft;
+  Rng rng;
+  double tau_measured_noise = 0.0, tau_ext_noise = 0.0, F_ext_damping = 0.0;
+  // virtual human (operator arms)
+  bool human = false;
+  rt::ScenarioSide hand_side = rt::ScenarioSide::kLeft;
+  // glove (operator arms)
+  std::uint64_t glove_period_ns = 5'000'000, next_glove_ns = 0;
+
+  // ---- state of the simulation thread (realtime) ----
+  JointVec q, dq, tau_motor, tau_friction, tau_ext;
+  std::array<Eigen::Vector3d, TM_MAX_JOINTS> anchor_w{}, axis_w{};  // before the step
+  Eigen::Vector3d p_hand_w = Eigen::Vector3d::Zero();
+  Eigen::Matrix3d R_world_ft = Eigen::Matrix3d::Identity();
+  Eigen::Vector3d p_ft_w = Eigen::Vector3d::Zero(), c_tool_w = Eigen::Vector3d::Zero();
+  Vector6 F_human_w = Vector6::Zero();       // force, torque (at the palm), world frame
+  Vector6 F_contact_w = Vector6::Zero();     // about the palm, world frame
+  rt::HandSample target;                     // common frame
+  bool fault_seen = false;
+
+  // ---- shared with the arm thread: one writer each ----
+  SeqLock<StoredCommand> command;            // arm thread -> simulation
+  SeqLock<tm_glove_command> glove_command;   // arm thread -> simulation
+  SeqLock<tm_arm_state> state;               // simulation -> arm thread
+  SeqLock<tm_ft_sample> ft_sample;
+  SeqLock<tm_sim_probe> probe;
+  SeqLock<tm_glove_state> glove_state;
+};
+
+struct OdeLibrary;  // ODE's process-wide init/close, reference counted
+
+class SimBackend {
+ public:
+  /// Builds everything; throws (OptionError, SimError, rt::ModelError, rt::ScenarioError) with
+  /// a message naming the option, file, arm or link at fault.
+  explicit SimBackend(const tm_backend_config& config);
+  ~SimBackend();
+  SimBackend(const SimBackend&) = delete;
+  SimBackend& operator=(const SimBackend&) = delete;
+
+  int has_device(std::uint32_t arm, tm_slot_kind kind) const noexcept;
+
+  // ---- realtime context ----
+  tm_status step(std::uint64_t now_ns, std::uint64_t dt_ns) noexcept;
+  tm_status read_arm(std::uint32_t arm, tm_arm_state& out) const noexcept;
+  tm_status write_arm(std::uint32_t arm, const tm_arm_command& command) noexcept;
+  tm_status read_ft(std::uint32_t arm, tm_ft_sample& out) const noexcept;
+  tm_status read_glove(std::uint32_t arm, tm_glove_state& out) const noexcept;
+  tm_status write_glove(std::uint32_t arm, const tm_glove_command& command) noexcept;
+  tm_status read_probe(std::uint32_t arm, tm_sim_probe& out) const noexcept;
+
+  const std::vector<std::string>& notes() const noexcept { return notes_; }
+
+ private:
+  void build_arm(SimArm& arm, const tm_arm_desc& d, const tm_backend_config& config);
+  void substep(std::uint64_t t_ns) noexcept;
+  void pre_step(SimArm& arm, std::uint64_t t_ns) noexcept;
+  void post_step(SimArm& arm, std::uint64_t t_end_ns) noexcept;
+  void read_joints(SimArm& arm) noexcept;
+  void apply_human(SimArm& arm, std::uint64_t t_ns) noexcept;
+  void accumulate_contacts(SideWorld& w) noexcept;
+  void add_external_force(SimArm& arm, int body_index, const Eigen::Vector3d& p_w, const Eigen::Vector3d& f_w,
+                          const Eigen::Vector3d& torque_w) noexcept;
+
+  std::shared_ptr<OdeLibrary> ode_;  // first member: ODE outlives the worlds
+  SimOptions options_;
+  std::unique_ptr<SideWorld> operator_world_, avatar_world_;
+  std::vector<std::unique_ptr<SimArm>> arms_;
+  std::optional<rt::Scenario> scenario_;
+  bool loop_scenario_ = true;
+  std::uint64_t step_ns_ = 1'000'000;
+  bool started_ = false;
+  std::uint64_t t0_ns_ = 0, sim_ns_ = 0;
+  std::vector<std::string> notes_;
+};
+
+}  // namespace telemand::sim_ode
