@@ -96,6 +96,17 @@ shm::Event make_event(std::uint32_t arm, shm::EventSeverity severity, std::uint3
   return e;
 }
 
+/// The daemon's rings plus its "status" ring (DaemonStatus, capacity 16), which the daemon
+/// appends itself; added here only when daemon_ring_specs() does not already list it.
+std::vector<shm::RingSpec> specs_with_status(bool with_sim) {
+  std::vector<shm::RingSpec> specs = shm::daemon_ring_specs(with_sim);
+  for (const auto& s : specs) {
+    if (s.name == "status") return specs;
+  }
+  specs.push_back(shm::RingSpec::of<shm::DaemonStatus>("status", 16));
+  return specs;
+}
+
 std::vector<shm::RingSpec> specs_without(const std::vector<shm::RingSpec>& in, const std::string& name) {
   std::vector<shm::RingSpec> out;
   for (const auto& s : in) {
@@ -124,7 +135,7 @@ struct FakeDaemon {
     seg.set_state(shm::SegmentState::kRunning);
     seg.heartbeat(now_ns());
   }
-  explicit FakeDaemon(const std::string& instance) : FakeDaemon(instance, shm::daemon_ring_specs(true)) {}
+  explicit FakeDaemon(const std::string& instance) : FakeDaemon(instance, specs_with_status(true)) {}
 };
 
 /// Publishes make_sample() for every arm at about 1 kHz (contiguous cycles from 0) and beats.
@@ -369,6 +380,7 @@ TEST(TelemandctlErrors, RingOfUnknownRecordTypeIsIncompatible) {
 TEST(TelemandctlStatus, TextShowsThePublishedValues) {
   const std::string inst = unique_instance("status_text");
   FakeDaemon d(inst);
+  ASSERT_TRUE(d.status.has_value());
   d.status->publish(make_status());
   Publisher pub(d);
   pub.wait_for_cycles(10);
@@ -418,6 +430,7 @@ TEST(TelemandctlStatus, TextShowsThePublishedValues) {
 TEST(TelemandctlStatus, JsonCarriesThePublishedValues) {
   const std::string inst = unique_instance("status_json");
   FakeDaemon d(inst);
+  ASSERT_TRUE(d.status.has_value());
   d.status->publish(make_status());
   Publisher pub(d);
   pub.wait_for_cycles(10);
@@ -471,7 +484,7 @@ TEST(TelemandctlStatus, JsonCarriesThePublishedValues) {
 
 TEST(TelemandctlStatus, WithoutStatusRingFiguresComeFromTheSamples) {
   const std::string inst = unique_instance("status_derived");
-  FakeDaemon d(inst, specs_without(shm::daemon_ring_specs(false), "status"));
+  FakeDaemon d(inst, specs_without(specs_with_status(false), "status"));
   ASSERT_FALSE(d.status.has_value());
   // 100 cycles of avatar_left with wake-up latency 1..100 us and compute 0.5..50 us:
   // nearest-rank p50 = 50th value, p99 = 99th value.
@@ -684,22 +697,23 @@ TEST(TelemandctlRecord, RecordsEventsGenerically) {
   d.events.publish(make_event(0, shm::EventSeverity::kInfo, 1, shm::ArmState::kIdle, shm::ArmState::kIdle, "old", 1));
   CtlProcess p({"--instance", inst, "record", "--duration", "0.5", "--rings", "events", "--out", csv});
   wait_for_file(csv);
-  d.events.publish(make_event(3, shm::EventSeverity::kWarning, 7, shm::ArmState::kTracking, shm::ArmState::kStopped,
+  d.events.publish(make_event(3, shm::EventSeverity::kWarning, 1, shm::ArmState::kTracking, shm::ArmState::kStopped,
                               "force 52 N > 50 N, \"stop\"", 1'500'000'000));
-  d.events.publish(make_event(0xFFFFFFFFu, shm::EventSeverity::kInfo, 2, shm::ArmState::kIdle, shm::ArmState::kIdle,
+  d.events.publish(make_event(0xFFFFFFFFu, shm::EventSeverity::kInfo, 99, shm::ArmState::kIdle, shm::ArmState::kIdle,
                               "config reloaded", 1'600'000'000));
   const RunResult r = p.wait();
   ASSERT_EQ(r.exit_code, 0) << r.err;
   const auto rows = parse_csv(read_file(csv));
   ::unlink(csv.c_str());
-  const std::vector<std::string> header = {"ring", "stamp_ns", "arm", "severity", "code", "from_state", "to_state",
-                                           "text"};
+  const std::vector<std::string> header = {"ring",       "stamp_ns", "arm",      "severity", "code",
+                                           "code_name",  "from_state", "to_state", "text"};
   ASSERT_EQ(rows.size(), 3u) << read_file(csv);
   EXPECT_EQ(rows[0], header);
-  EXPECT_EQ(rows[1], (std::vector<std::string>{"events", "1500000000", "avatar_right", "warning", "7", "tracking",
-                                               "stopped", "force 52 N > 50 N, \"stop\""}));
-  EXPECT_EQ(rows[2], (std::vector<std::string>{"events", "1600000000", "daemon", "info", "2", "idle", "idle",
-                                               "config reloaded"}));
+  // Code 1 is kEventStateChange (daemon/events.hpp); 99 is no known code.
+  EXPECT_EQ(rows[1], (std::vector<std::string>{"events", "1500000000", "avatar_right", "warning", "1", "state_change",
+                                               "tracking", "stopped", "force 52 N > 50 N, \"stop\""}));
+  EXPECT_EQ(rows[2], (std::vector<std::string>{"events", "1600000000", "daemon", "info", "99", "code#99", "idle",
+                                               "idle", "config reloaded"}));
   EXPECT_TRUE(contains(r.err, "recorded 2 records (per ring: events 2), lost 0")) << r.err;
 }
 
@@ -708,6 +722,7 @@ TEST(TelemandctlRecord, RecordsEventsGenerically) {
 TEST(TelemandctlTop, OnceFrameShowsEveryArm) {
   const std::string inst = unique_instance("top");
   FakeDaemon d(inst);
+  ASSERT_TRUE(d.status.has_value());
   d.status->publish(make_status());
   Publisher pub(d);
   pub.wait_for_cycles(10);
@@ -747,9 +762,9 @@ TEST(TelemandctlTop, OnceFrameShowsEveryArm) {
 TEST(TelemandctlEvents, PrintsFromTheOldestTextAndJson) {
   const std::string inst = unique_instance("events");
   FakeDaemon d(inst);
-  d.events.publish(make_event(2, shm::EventSeverity::kWarning, 7, shm::ArmState::kTracking, shm::ArmState::kStopped,
+  d.events.publish(make_event(2, shm::EventSeverity::kWarning, 1, shm::ArmState::kTracking, shm::ArmState::kStopped,
                               "force 52 N > 50 N", 2'000'000'000));
-  d.events.publish(make_event(0xFFFFFFFFu, shm::EventSeverity::kInfo, 3, shm::ArmState::kIdle, shm::ArmState::kIdle,
+  d.events.publish(make_event(0xFFFFFFFFu, shm::EventSeverity::kInfo, 10, shm::ArmState::kIdle, shm::ArmState::kIdle,
                               "reload: gains \"soft\"", 3'500'000'000));
   RunResult r = run_ctl({"--instance", inst, "events"});
   ASSERT_EQ(r.exit_code, 0) << r.err;
@@ -759,8 +774,9 @@ TEST(TelemandctlEvents, PrintsFromTheOldestTextAndJson) {
   ASSERT_NE(second, std::string::npos) << r.out;
   EXPECT_LT(first, second);
   EXPECT_TRUE(contains(r.out, "2.000000  avatar_left")) << r.out;
-  EXPECT_TRUE(contains(r.out, "warning  code 7    tracking -> stopped  force 52 N > 50 N\n")) << r.out;
-  EXPECT_TRUE(contains(r.out, "reload: gains \"soft\"\n")) << r.out;
+  // Codes 1 and 10 are kEventStateChange and kEventDaemonStart (daemon/events.hpp).
+  EXPECT_TRUE(contains(r.out, "warning  1   state_change     tracking -> stopped  force 52 N > 50 N\n")) << r.out;
+  EXPECT_TRUE(contains(r.out, "info     10  daemon_start      reload: gains \"soft\"\n")) << r.out;
 
   r = run_ctl({"--instance", inst, "--json", "events"});
   ASSERT_EQ(r.exit_code, 0) << r.err;
@@ -775,6 +791,8 @@ TEST(TelemandctlEvents, PrintsFromTheOldestTextAndJson) {
   EXPECT_EQ(lines[0]["severity"].str, "warning");
   EXPECT_EQ(lines[0]["from_state"].str, "tracking");
   EXPECT_EQ(lines[0]["to_state"].str, "stopped");
+  EXPECT_EQ(lines[0]["code"].num, 1);
+  EXPECT_EQ(lines[0]["code_name"].str, "state_change");
   EXPECT_EQ(lines[1]["arm"].str, "daemon");
   EXPECT_EQ(lines[1]["text"].str, "reload: gains \"soft\"");
 }
@@ -784,12 +802,12 @@ TEST(TelemandctlEvents, FollowPrintsNewEventsUntilTheDaemonStops) {
   FakeDaemon d(inst);
   CtlProcess p({"--instance", inst, "events", "--follow"});
   std::this_thread::sleep_for(std::chrono::milliseconds(200));
-  d.events.publish(make_event(1, shm::EventSeverity::kError, 11, shm::ArmState::kTracking, shm::ArmState::kFault,
+  d.events.publish(make_event(1, shm::EventSeverity::kError, 2, shm::ArmState::kTracking, shm::ArmState::kFault,
                               "backend fault", 4'000'000'000));
   d.seg.set_state(shm::SegmentState::kStopped);  // the daemon shuts down
   const RunResult r = p.wait();
   EXPECT_EQ(r.exit_code, 0) << r.err;
-  EXPECT_TRUE(contains(r.out, "operator_right  error    code 11   tracking -> fault  backend fault")) << r.out;
+  EXPECT_TRUE(contains(r.out, "operator_right  error    2   backend_fault    tracking -> fault  backend fault")) << r.out;
   EXPECT_TRUE(contains(r.err, "went away")) << r.err;
 }
 

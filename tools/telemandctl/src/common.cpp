@@ -1,5 +1,9 @@
 #include "common.hpp"
 
+#ifdef TELEMANDCTL_HAVE_EVENT_NAMES
+#include "telemand/daemon/events.hpp"
+#endif
+
 #include <fcntl.h>
 #include <signal.h>
 #include <sys/stat.h>
@@ -218,6 +222,14 @@ std::string severity_label(std::uint32_t severity) {
     case 2: return "error";
     default: return "severity#" + std::to_string(severity);
   }
+}
+
+std::string event_code_label(std::uint32_t code) {
+#ifdef TELEMANDCTL_HAVE_EVENT_NAMES
+  const std::string name = telemand::daemon::event_code_name(code);
+  if (name != "unknown") return name;
+#endif
+  return "code#" + std::to_string(code);
 }
 
 const char* clock_mode_label(std::uint32_t mode) {

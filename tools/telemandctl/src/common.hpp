@@ -103,6 +103,8 @@ bool carries(const telemand::shm::RingDirectoryEntry& e) {
 std::string arm_label(std::uint32_t arm);
 std::string state_label(std::uint32_t state);
 std::string severity_label(std::uint32_t severity);
+/// Name of an Event code ("state_change", ...; daemon/events.hpp), "code#N" when unknown.
+std::string event_code_label(std::uint32_t code);
 const char* clock_mode_label(std::uint32_t mode);
 const char* role_label(std::uint32_t role);
 /// Ring name of an arm's samples: "sample.operator_left".

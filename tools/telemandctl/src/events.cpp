@@ -25,8 +25,8 @@ std::string format_event(const shm::Event& e, bool json) {
     fields::visit(e, v);
     w.end_object();
   } else {
-    out = strf("%14.6f  %-15s %-8s code %-4u", static_cast<double>(e.stamp_ns) * 1e-9, arm_label(e.arm).c_str(),
-               severity_label(e.severity).c_str(), e.code);
+    out = strf("%14.6f  %-15s %-8s %-3u %-16s", static_cast<double>(e.stamp_ns) * 1e-9, arm_label(e.arm).c_str(),
+               severity_label(e.severity).c_str(), e.code, event_code_label(e.code).c_str());
     if (e.from_state != e.to_state) {
       out += strf(" %s -> %s", state_label(e.from_state).c_str(), state_label(e.to_state).c_str());
     }

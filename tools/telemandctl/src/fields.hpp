@@ -157,6 +157,7 @@ void visit(const shm::Event& e, V& v) {
   v.label("arm", arm_label(e.arm));
   v.label("severity", severity_label(e.severity));
   v.integer("code", e.code);
+  v.label("code_name", event_code_label(e.code));
   v.label("from_state", state_label(e.from_state));
   v.label("to_state", state_label(e.to_state));
   v.text("text", bounded_string(e.text, sizeof e.text));
