@@ -49,11 +49,9 @@ Summary summarize(std::vector<std::uint64_t> v) {
   return s;
 }
 
-// The baseline: the loop PeriodicThread runs, minus the class.
-std::vector<std::uint64_t> bare_loop(const RtConfig& config, std::uint64_t cycles,
-                                     RtSetupStatus& status) {
-  std::vector<std::uint64_t> latencies;
-  latencies.reserve(cycles);
+// The baseline: the loop PeriodicThread runs, minus the class. Appends `cycles` latencies.
+void bare_loop(const RtConfig& config, std::uint64_t cycles, std::vector<std::uint64_t>& out,
+               RtSetupStatus& status) {
   std::thread t([&] {
     status = apply_rt_settings(config);
     const std::uint64_t start = monotonic_ns() + 10 * kPeriodNs;
@@ -63,22 +61,22 @@ std::vector<std::uint64_t> bare_loop(const RtConfig& config, std::uint64_t cycle
                   static_cast<long>(deadline % 1'000'000'000)};
       while (clock_nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME, &ts, nullptr) == EINTR) {
       }
-      latencies.push_back(monotonic_ns() - deadline);
+      out.push_back(monotonic_ns() - deadline);  // reserved by the caller: no allocation
     }
   });
   t.join();
-  return latencies;
 }
 
-std::vector<std::uint64_t> periodic_thread(const RtConfig& config, std::uint64_t cycles,
-                                           RtSetupStatus& status, PeriodicThread& thread) {
-  std::vector<std::uint64_t> latencies;
-  latencies.reserve(cycles);
+// Appends `cycles` latencies seen by the callback; returns the thread's overrun count.
+std::uint64_t periodic_thread(const RtConfig& config, std::uint64_t cycles,
+                              std::vector<std::uint64_t>& out, RtSetupStatus& status) {
+  const std::size_t target = out.size() + cycles;
   std::atomic<bool> done{false};
+  PeriodicThread thread;
   status = thread.start("bench_periodic", config, monotonic_ns() + 10 * kPeriodNs,
                         [&](const CycleInfo& info) {
-                          if (latencies.size() < cycles) {
-                            latencies.push_back(info.wake_latency_ns);  // reserved: no allocation
+                          if (out.size() < target) {
+                            out.push_back(info.wake_latency_ns);
                           } else {
                             done.store(true, std::memory_order_release);
                           }
@@ -88,7 +86,7 @@ std::vector<std::uint64_t> periodic_thread(const RtConfig& config, std::uint64_t
   }
   thread.request_stop();
   thread.join();
-  return latencies;
+  return thread.stats().overruns.load();
 }
 
 double ratio(std::uint64_t a, std::uint64_t b) {
@@ -121,12 +119,23 @@ int main(int argc, char** argv) {
   }
   const auto cycles = static_cast<std::uint64_t>(seconds * 1e9 / static_cast<double>(kPeriodNs));
 
-  std::printf("bench_periodic: %.1f s at 1 kHz per variant, priority %d, cpu %d\n", seconds,
-              config.priority, config.cpu);
+  // Interleaved blocks, so both variants see the same background load (the VM is shared).
+  constexpr int kBlocks = 10;
+  const std::uint64_t per_block = std::max<std::uint64_t>(1, cycles / kBlocks);
+  std::printf("bench_periodic: %.1f s at 1 kHz per variant in %d interleaved blocks, priority %d, "
+              "cpu %d\n",
+              seconds, kBlocks, config.priority, config.cpu);
+  std::vector<std::uint64_t> bare_ns, class_ns;
+  bare_ns.reserve(per_block * kBlocks);
+  class_ns.reserve(per_block * kBlocks);
   RtSetupStatus bare_status, class_status;
-  const Summary bare = summarize(bare_loop(config, cycles, bare_status));
-  PeriodicThread thread;
-  const Summary cls = summarize(periodic_thread(config, cycles, class_status, thread));
+  std::uint64_t overruns = 0;
+  for (int b = 0; b < kBlocks; ++b) {
+    bare_loop(config, per_block, bare_ns, bare_status);
+    overruns += periodic_thread(config, per_block, class_ns, class_status);
+  }
+  const Summary bare = summarize(bare_ns);
+  const Summary cls = summarize(class_ns);
 
   std::printf("  SCHED_FIFO: %s%s%s\n", class_status.fifo ? "yes" : "no",
               class_status.message.empty() ? "" : " - ", class_status.message.c_str());
@@ -137,11 +146,7 @@ int main(int argc, char** argv) {
   std::printf("  ratio PeriodicThread / loop: median %.2f, p99 %.2f, p99.9 %.2f, max %.2f\n",
               ratio(cls.p50, bare.p50), ratio(cls.p99, bare.p99), ratio(cls.p999, bare.p999),
               ratio(cls.max, bare.max));
-  const auto& st = thread.stats();
-  std::printf("  PeriodicThread own stats: cycles %llu, overruns %llu, wake p99 <= %.0f us, "
-              "compute p99 <= %.0f us\n",
-              static_cast<unsigned long long>(st.cycles.load()),
-              static_cast<unsigned long long>(st.overruns.load()),
-              st.wake_latency.quantile_ns(0.99) * 1e-3, st.compute.quantile_ns(0.99) * 1e-3);
+  std::printf("  PeriodicThread overruns (skipped deadlines): %llu\n",
+              static_cast<unsigned long long>(overruns));
   return 0;
 }
