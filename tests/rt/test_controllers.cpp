@@ -209,17 +209,17 @@ TEST(OperatorController, FeedbackFadesInAndOut) {
     in.now_ns = static_cast<std::uint64_t>(k) * 1'000'000;
     in.feedback_rx_ns = in.now_ns;
     c.update(in, out);
-    if (k == 50) EXPECT_NEAR(out.F_feedback_hand[2], 10.0, 1e-9);
-    if (k == 150) EXPECT_NEAR(out.F_feedback_hand[2], 20.0, 1e-9);
+    if (k == 50) { EXPECT_NEAR(out.F_feedback_hand[2], 10.0, 1e-9); }
+    if (k == 150) { EXPECT_NEAR(out.F_feedback_hand[2], 20.0, 1e-9); }
   }
   // Feedback stops arriving: stale after 100 ms, then fades out over 100 ms.
   const std::uint64_t last_rx = in.feedback_rx_ns;
   for (int k = 151; k <= 400; ++k) {
     in.now_ns = static_cast<std::uint64_t>(k) * 1'000'000;
     c.update(in, out);
-    if (k == 250) EXPECT_NEAR(out.F_feedback_hand[2], 20.0, 1e-9) << "still fresh at exactly 100 ms";
-    if (k == 300) EXPECT_NEAR(out.F_feedback_hand[2], 10.0, 1e-9);
-    if (k == 400) EXPECT_NEAR(out.F_feedback_hand[2], 0.0, 1e-9);
+    if (k == 250) { EXPECT_NEAR(out.F_feedback_hand[2], 20.0, 1e-9) << "still fresh at exactly 100 ms"; }
+    if (k == 300) { EXPECT_NEAR(out.F_feedback_hand[2], 10.0, 1e-9); }
+    if (k == 400) { EXPECT_NEAR(out.F_feedback_hand[2], 0.0, 1e-9); }
   }
   (void)last_rx;
 }
@@ -303,7 +303,7 @@ TEST(AvatarController, HoldAfter100msAndLinearInitialisationFade) {
     in.now_ns = static_cast<std::uint64_t>(k) * 1'000'000;
     in.command_rx_ns = in.now_ns;
     c.update(in, out);
-    if (k == 1000) EXPECT_EQ(out.state, telemand::shm::ArmState::kInitialising);
+    if (k == 1000) { EXPECT_EQ(out.state, telemand::shm::ArmState::kInitialising); }
     if (k == 2500) {
       EXPECT_NEAR((out.T_common_goal.translation() - (T0.translation() + Eigen::Vector3d(0.05, 0, 0))).norm(), 0.0, 1e-9);
     }
