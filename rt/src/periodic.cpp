@@ -116,7 +116,7 @@ std::uint64_t first_index_not_before(std::uint64_t base_ns, std::uint64_t period
 
 }  // namespace
 
-std::uint64_t monotonic_ns() noexcept {
+std::uint64_t monotonic_ns() noexcept TELEMAND_NONBLOCKING {
   timespec ts{};
   clock_gettime(CLOCK_MONOTONIC, &ts);
   return static_cast<std::uint64_t>(ts.tv_sec) * kNsPerS + static_cast<std::uint64_t>(ts.tv_nsec);
@@ -169,7 +169,7 @@ std::uint64_t LatencyHistogram::bucket_upper_ns(int bucket) noexcept {
   return bucket_lower_ns(bucket < 0 ? 1 : bucket + 1);
 }
 
-void LatencyHistogram::record(std::uint64_t ns) noexcept {
+void LatencyHistogram::record(std::uint64_t ns) noexcept TELEMAND_NONBLOCKING {
   // Relaxed everywhere: counters are statistics, no reader infers anything about other memory
   // from them. fetch_add (not load+store) keeps a concurrent reset() from being torn apart.
   counts_[static_cast<std::size_t>(bucket_of(ns))].fetch_add(1, std::memory_order_relaxed);

@@ -12,10 +12,12 @@
 #include <thread>
 #include <vector>
 
+#include "telemand/rt/realtime.hpp"
+
 namespace telemand::rt {
 
 /// Monotonic clock (CLOCK_MONOTONIC) in ns. The one system call the cycle may make.
-std::uint64_t monotonic_ns() noexcept;
+std::uint64_t monotonic_ns() noexcept TELEMAND_NONBLOCKING;
 
 /// Fixed-size log-linear histogram of durations (ns), single writer, lock-free readers.
 /// Buckets: 1 µs wide up to 1.024 ms, then 8 sub-buckets per power of two for 16 octaves, up to
@@ -23,7 +25,7 @@ std::uint64_t monotonic_ns() noexcept;
 class LatencyHistogram {
  public:
   static constexpr int kBuckets = 1024 + 8 * 16;
-  void record(std::uint64_t ns) noexcept;  // realtime context
+  void record(std::uint64_t ns) noexcept TELEMAND_NONBLOCKING;  // realtime context
   void reset() noexcept;
   std::uint64_t count() const noexcept;
   std::uint64_t max_ns() const noexcept;
