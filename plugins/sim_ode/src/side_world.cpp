@@ -106,8 +106,8 @@ dBodyID SideWorld::add_object_body(const Eigen::Isometry3d& T_common_body, doubl
 }
 
 void SideWorld::build_environment(const AvatarWorldOptions& o, const std::vector<Eigen::Vector3d>& palms,
-                                  const std::vector<dGeomID>& arm_link_geoms, unsigned long all_arm_bits,
-                                  std::vector<std::string>& notes) {
+                                  const std::vector<dGeomID>& arm_link_geoms, const std::vector<dGeomID>& arm_geoms,
+                                  unsigned long all_arm_bits, std::vector<std::string>& notes) {
   if (!o.table.enabled) return;
   const unsigned long env_collide = all_arm_bits | kEnvironmentBit;
   Eigen::Vector3d palm_min = Eigen::Vector3d::Constant(0.0), palm_mean = Eigen::Vector3d::Zero();
@@ -162,10 +162,12 @@ void SideWorld::build_environment(const AvatarWorldOptions& o, const std::vector
   add_geom(table, nullptr, T_world_root_ * T_common_table, kEnvironmentBit, env_collide);
 
   // Objects between the hands (middle line), further forward than the palms; none lies on a
-  // hand's way straight down.
+  // hand's way straight down. With a single arm: 0.25 m beside its palm, towards the midline.
   const double gap = 5e-4;  // start just above the table
+  double objects_y = palm_mean.y();
+  if (palms.size() == 1) objects_y = palm_mean.y() + (palm_mean.y() > 0.0 ? -0.25 : 0.25);
   const auto place = [&](const ObjectOptions& oo, double dx, double half_height) {
-    const Eigen::Vector2d xy = oo.xy_m.value_or(Eigen::Vector2d(palm_mean.x() + dx, palm_mean.y()));
+    const Eigen::Vector2d xy = oo.xy_m.value_or(Eigen::Vector2d(palm_mean.x() + dx, objects_y));
     Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
     T.translation() = Eigen::Vector3d(xy.x(), xy.y(), table_top_z_ + half_height + gap);
     T.linear() = Eigen::AngleAxisd(oo.yaw_rad, Eigen::Vector3d::UnitZ()).toRotationMatrix();
@@ -223,6 +225,19 @@ void SideWorld::build_environment(const AvatarWorldOptions& o, const std::vector
     g.type = GeomType::kBox;
     g.size = s;
     add_geom(g, b, Eigen::Isometry3d::Identity(), kEnvironmentBit, env_collide);
+  }
+
+  // Objects that overlap an arm at the start pose would be pushed away at the first step.
+  for (dBodyID obj : objects_) {
+    for (dGeomID og = dBodyGetFirstGeom(obj); og != nullptr; og = dBodyGetNextGeom(og)) {
+      for (dGeomID ag : arm_geoms) {
+        dContactGeom c;
+        if (dCollide(og, ag, 1, &c, sizeof(c)) > 0) {
+          notes.push_back("avatar_world: an object overlaps an arm at the start pose; set its xy_m");
+          return;
+        }
+      }
+    }
   }
 }
 

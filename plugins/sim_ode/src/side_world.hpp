@@ -58,10 +58,11 @@ class SideWorld {
                    unsigned long collide);
 
   /// Builds the table and the objects (avatar world). Palms: start palm positions of the avatar
-  /// arms in the common frame; arm_geoms: every arm-link geom (for keeping the table clear).
+  /// arms in the common frame; arm_link_geoms: the arm links' geoms (the table is kept clear of
+  /// them); arm_geoms: all arm geoms including the hands (objects are checked against them).
   void build_environment(const AvatarWorldOptions& o, const std::vector<Eigen::Vector3d>& palms_common,
-                         const std::vector<dGeomID>& arm_link_geoms, unsigned long all_arm_bits,
-                         std::vector<std::string>& notes);
+                         const std::vector<dGeomID>& arm_link_geoms, const std::vector<dGeomID>& arm_geoms,
+                         unsigned long all_arm_bits, std::vector<std::string>& notes);
 
   /// Collision detection, contact joints, dWorldStep(h). Realtime context as far as ODE allows
   /// (contact joints come from a joint group that reuses its memory).

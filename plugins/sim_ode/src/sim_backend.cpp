@@ -172,13 +172,15 @@ SimBackend::SimBackend(const tm_backend_config& config) {
     }
     if (w->avatar()) {
       std::vector<Eigen::Vector3d> palms;
-      std::vector<dGeomID> link_geoms;
+      std::vector<dGeomID> link_geoms, all_geoms;
       for (const auto& a : arms_) {
         if (a->world != w) continue;
         palms.push_back(a->T_common_hand_start.translation());
         link_geoms.insert(link_geoms.end(), a->link_geoms.begin(), a->link_geoms.end());
+        all_geoms.insert(all_geoms.end(), a->link_geoms.begin(), a->link_geoms.end());
+        for (dGeomID g = dBodyGetFirstGeom(a->tool); g != nullptr; g = dBodyGetNextGeom(g)) all_geoms.push_back(g);
       }
-      w->build_environment(options_.avatar_world, palms, link_geoms, world_bits, notes_);
+      w->build_environment(options_.avatar_world, palms, link_geoms, all_geoms, world_bits, notes_);
     }
   }
 
