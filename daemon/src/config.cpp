@@ -34,6 +34,7 @@ Eigen::Vector3d vec3(const std::vector<double>& v) { return Eigen::Vector3d(v[0]
 
 rt::Matrix6 matrix6(MapReader& r, const std::string& key, const std::vector<double>& fallback_diag) {
   std::vector<double> v;
+  r.allow(key);
   if (r.has(key)) {
     YAML::Node n = r.raw(key);
     const std::size_t size = n.IsSequence() ? n.size() : 0;
