@@ -29,9 +29,11 @@ ExternalProject_Add(rtsan_cycles_build
     -DCMAKE_CXX_COMPILER=${CLANGXX22}
     -DCMAKE_BUILD_TYPE=RelWithDebInfo
     -DTELEMAND_SOURCE_DIR=${TELEMAND_RTSAN_SOURCE_ROOT}
+    -DTELEMAND_PLUGIN_DIR=${TELEMAND_BUILD_PLUGIN_DIR}
   BUILD_ALWAYS ON          # the inner build tracks rt/ and shm/ sources itself
   INSTALL_COMMAND ""
-  BUILD_BYPRODUCTS ${TELEMAND_RTSAN_EXE})
+  BUILD_BYPRODUCTS ${TELEMAND_RTSAN_EXE}
+  DEPENDS telemand_sim_ode)
 
 add_test(NAME rtsan_cycles COMMAND ${TELEMAND_RTSAN_EXE})
 set_tests_properties(rtsan_cycles PROPERTIES

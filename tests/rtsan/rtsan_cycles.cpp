@@ -27,7 +27,9 @@
 #include <memory>
 #include <string>
 
+#include "common/arm_tasks_fixture.hpp"
 #include "telemand/rt/arm_model.hpp"
+#include "telemand/rt/controllers.hpp"
 #include "telemand/rt/periodic.hpp"
 #include "telemand/rt/realtime.hpp"
 
@@ -163,8 +165,35 @@ double case_arm_model_avatar_left(int iterations) {
   return arm_model_queries(spec, iterations);
 }
 
-// Hook for the controllers: add OperatorController::update / AvatarController::update (and the
-// observer, filters, predictive avatar model) as cases here, each set up as the daemon does.
+// The whole arm cycle of the daemon: the four ArmTask::cycle() calls of the default configuration
+// (backend reads and writes into the gcc-built sim_ode plugin, wrench correction, operator and avatar
+// controllers, TeleopCommand/AvatarFeedback/ArmSample/SimProbe rings). RTSan's interceptors see
+// every malloc, lock or blocking call, also those made inside the plugin. The simulation step (the
+// plant) runs outside the nonblocking region.
+double case_arm_tasks_sim_ode(int iterations) {
+  telemand::test::ArmTasksFixture f(kSourceDir, TELEMAND_PLUGIN_DIR, "rtsan_cycles");
+  const std::uint64_t period = 1'000'000;
+  double checksum = 0.0;
+  std::uint64_t k = 0;
+  auto body = [&](int) noexcept TELEMAND_NONBLOCKING {
+    const CycleInfo ci{k, k * period, k * period, 0, period};
+    for (auto& t : f.tasks) t->cycle(ci);
+    checksum += static_cast<double>(f.tasks[2]->state());
+  };
+  for (int i = 0; i < iterations; ++i) {
+    body(i);
+    if (f.backend->step((k + 1) * period, period) == TM_FAULT) return std::nan("");
+    ++k;
+  }
+  // The cycles did real work: both avatar arms reached tracking through the 3 s initialisation.
+  if (f.tasks[2]->state() != telemand::shm::ArmState::kTracking ||
+      f.tasks[3]->state() != telemand::shm::ArmState::kTracking) {
+    std::fprintf(stderr, "rtsan_cycles: avatar arms did not reach tracking\n");
+    return std::nan("");
+  }
+  escape(&checksum);
+  return checksum;
+}
 
 struct CycleCase {
   const char* name;
@@ -177,6 +206,7 @@ constexpr std::array kCases{
     CycleCase{"periodic_thread_callback", case_periodic_thread_callback},
     CycleCase{"arm_model_panda", case_arm_model_panda},
     CycleCase{"arm_model_avatar_left", case_arm_model_avatar_left},
+    CycleCase{"arm_tasks_sim_ode", case_arm_tasks_sim_ode},
 };
 
 // ---- deliberate violations (negative tests) ------------------------------------------------

@@ -47,7 +47,21 @@ target_link_libraries(rtsan_rt
   PUBLIC rtsan_shm Eigen3::Eigen PkgConfig::KDL
   PRIVATE PkgConfig::URDFDOM PkgConfig::YAMLCPP Threads::Threads)
 
+# The daemon's arm task and the plugin loader; the backend itself is the main build's gcc-built
+# libtelemand_sim_ode.so, loaded at run time from TELEMAND_PLUGIN_DIR.
+set(TELEMAND_PLUGIN_DIR "" CACHE PATH "Directory of the main build's backend plugins")
+add_library(rtsan_daemon STATIC
+  ${TELEMAND_SOURCE_DIR}/plugins/src/loader.cpp
+  ${TELEMAND_SOURCE_DIR}/daemon/src/arm_task.cpp
+  ${TELEMAND_SOURCE_DIR}/daemon/src/events.cpp
+  ${TELEMAND_SOURCE_DIR}/daemon/src/config.cpp
+  ${TELEMAND_SOURCE_DIR}/daemon/src/yaml_reader.cpp)
+target_include_directories(rtsan_daemon PUBLIC ${TELEMAND_SOURCE_DIR}/plugins/include
+  ${TELEMAND_SOURCE_DIR}/daemon/include ${TELEMAND_SOURCE_DIR}/daemon/src)
+target_link_libraries(rtsan_daemon PUBLIC rtsan_rt PkgConfig::YAMLCPP ${CMAKE_DL_LIBS})
+
 add_executable(rtsan_cycles ${TELEMAND_SOURCE_DIR}/tests/rtsan/rtsan_cycles.cpp)
 target_include_directories(rtsan_cycles PRIVATE ${TELEMAND_SOURCE_DIR}/tests)
-target_compile_definitions(rtsan_cycles PRIVATE TELEMAND_SOURCE_DIR="${TELEMAND_SOURCE_DIR}")
-target_link_libraries(rtsan_cycles PRIVATE rtsan_rt)
+target_compile_definitions(rtsan_cycles PRIVATE TELEMAND_SOURCE_DIR="${TELEMAND_SOURCE_DIR}"
+  TELEMAND_PLUGIN_DIR="${TELEMAND_PLUGIN_DIR}")
+target_link_libraries(rtsan_cycles PRIVATE rtsan_daemon rtsan_rt)
