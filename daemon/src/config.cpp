@@ -90,9 +90,14 @@ void read_arm(MapReader r, ArmConfig& a, const std::string& config_dir, const Da
     MapReader f = r.map("ft_calibration");
     a.ft.bias_force_N = vec3(f.numbers("bias_force_N", 3, std::vector<double>{0, 0, 0}, -1e4, 1e4));
     a.ft.bias_torque_Nm = vec3(f.numbers("bias_torque_Nm", 3, std::vector<double>{0, 0, 0}, -1e3, 1e3));
+    // The load defaults to the URDF's inertia beyond ft_link unless both mass and centre are given.
+    if (f.has("mass_kg") != f.has("com_m")) {
+      f.fail(f.has("mass_kg") ? "com_m" : "mass_kg", "mass_kg and com_m together (or neither: load from the URDF)",
+             "only one of them");
+    }
+    a.ft_from_urdf = !f.has("mass_kg");
     a.ft.load_mass_kg = f.number("mass_kg", 0.0, 0.0, 100.0);
     a.ft.load_com_sensor_m = vec3(f.numbers("com_m", 3, std::vector<double>{0, 0, 0}, -2, 2));
-    a.ft_from_urdf = false;
     f.finish();
   }
   rt::RtConfig rt_defaults;

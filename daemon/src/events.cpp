@@ -10,6 +10,7 @@ const char* event_code_name(std::uint32_t code) noexcept {
     case kEventDaemonStart: return "daemon_start";
     case kEventDaemonStop: return "daemon_stop";
     case kEventRtFallback: return "rt_fallback";
+    case kEventRequestRejected: return "request_rejected";
     default: return "unknown";
   }
 }

@@ -93,6 +93,7 @@ struct Runtime::Impl {
   std::unique_ptr<rt::Scenario> scenario;
   LinkFaults faults;
   std::unique_ptr<shm::Segment> segment;
+  std::unique_ptr<shm::RequestChannel> requests;
   std::unique_ptr<plugins::Backend> backend;
   std::vector<tm_arm_desc> descs;
   std::array<std::unique_ptr<ArmTask>, shm::kNumArms> tasks;
@@ -112,6 +113,7 @@ struct Runtime::Impl {
   void build();
   void publish_event(std::uint32_t code, shm::EventSeverity sev, const std::string& text);
   void publish_status();
+  void handle_requests();
   const rt::CycleStats* arm_stats(std::uint32_t i) const {
     if (lockstep) {
       // Lockstep order: arm tasks first (in arm order), then the simulation step.
@@ -176,6 +178,28 @@ void Runtime::Impl::publish_status() {
   segment->heartbeat(now);
 }
 
+// Requests from telemandctl (request segment, group-writable). The skeleton answers each with an
+// event; acknowledging safety stops, mode switches and reloads arrive with their issues.
+void Runtime::Impl::handle_requests() {
+  shm::Request r{};
+  while (requests->try_pop(r)) {
+    r.arg[sizeof(r.arg) - 1] = '\0';
+    const char* what = "unknown";
+    switch (static_cast<shm::RequestType>(r.type)) {
+      case shm::RequestType::kAck: what = "ack"; break;
+      case shm::RequestType::kMode: what = "mode"; break;
+      case shm::RequestType::kReload: what = "reload"; break;
+      case shm::RequestType::kCalibrateFt: what = "calibrate"; break;
+      case shm::RequestType::kStop: what = "stop"; break;
+      default: break;
+    }
+    std::string text = std::string("request '") + what + (r.arg[0] ? std::string(" ") + r.arg : std::string()) +
+                       "' from pid " + std::to_string(r.sender_pid) + ": not supported by this version";
+    log("warning", text);
+    publish_event(kEventRequestRejected, shm::EventSeverity::kWarning, text);
+  }
+}
+
 void Runtime::Impl::build() {
   // 1. Models (validates URDFs and the per-arm array sizes).
   for (std::uint32_t i = 0; i < shm::kNumArms; ++i) {
@@ -204,6 +228,8 @@ void Runtime::Impl::build() {
   std::vector<shm::RingSpec> rings = shm::daemon_ring_specs(true);
   rings.push_back(shm::RingSpec::of<shm::DaemonStatus>("status", 16));
   segment = std::make_unique<shm::Segment>(shm::Segment::create(cfg.instance, rings));
+  if (!segment->notice().empty()) log("warning", segment->notice());
+  requests = std::make_unique<shm::RequestChannel>(shm::RequestChannel::create(cfg.instance));
   events = shm::RingWriter<shm::Event>(segment->ring(shm::kEventsRing, shm::record_fingerprint<shm::Event>()));
   status = shm::RingWriter<shm::DaemonStatus>(segment->ring("status", shm::record_fingerprint<shm::DaemonStatus>()));
 
@@ -322,6 +348,7 @@ void Runtime::Impl::run_lockstep(const std::atomic<bool>& stop) {
     done += n;
     sim_ns = lockstep->now_ns();
     publish_status();
+    handle_requests();
   }
   if (stop.load()) stop_reason = "signal";
   if (sim_fault.load()) stop_reason = "simulation fault";
@@ -365,6 +392,7 @@ void Runtime::Impl::run_realtime(const std::atomic<bool>& stop) {
     std::this_thread::sleep_for(std::chrono::milliseconds(10));
     const std::uint64_t now = rt::monotonic_ns();
     segment->heartbeat(now);
+    handle_requests();
     if (now >= next_status) {
       publish_status();
       next_status = now + 100'000'000ull;

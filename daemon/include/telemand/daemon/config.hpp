@@ -28,7 +28,7 @@ struct ArmConfig {
   std::vector<double> q_null_rad;
   std::vector<double> dtau_max_Nm_s;  // torque-rate limit per joint
   rt::FtCalibration ft;
-  bool ft_from_urdf = true;           // no ft_calibration in the file: load = links beyond ft_link
+  bool ft_from_urdf = true;           // no ft_calibration.mass_kg/com_m: load = links beyond ft_link
   rt::RtConfig rt;
 };
 

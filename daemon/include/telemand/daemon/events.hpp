@@ -11,6 +11,7 @@ inline constexpr std::uint32_t kEventNonFiniteTorque = 3;  // controller produce
 inline constexpr std::uint32_t kEventDaemonStart = 10;     // daemon running (text: clock, role, config)
 inline constexpr std::uint32_t kEventDaemonStop = 11;      // shutdown requested (text: reason)
 inline constexpr std::uint32_t kEventRtFallback = 12;      // SCHED_FIFO refused, running SCHED_OTHER
+inline constexpr std::uint32_t kEventRequestRejected = 13; // a telemandctl request this version does not handle
 
 const char* event_code_name(std::uint32_t code) noexcept;
 
