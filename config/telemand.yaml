@@ -46,12 +46,19 @@ avatar:
 # when both hand frames have the same pose in their common frames.
 #
 # q_initial puts every palm at the common working pose, in its common frame:
-#   left palm (0.40, +0.20, -0.30) m, right palm (0.40, -0.20, -0.30) m,
-#   rotation Ry(+90 deg): palm normal x = -z (palm facing down), approach z = +x (forward), y = +y.
-# From there the demo workspace (+0.20 m forward, +-0.15 m sideways, -0.15 m down and the corners
-# of that box) is reachable by every arm with more than 20 deg to every joint limit
-# (tests/rt/test_arm_model.cpp, ArmConfig.*). q_null is the preferred (elbow) configuration for
-# the null-space terms; here the working pose itself.
+#   left palm (0.38, +0.20, -0.35) m, right palm (0.38, -0.20, -0.35) m,
+#   rotation Ry(+90 deg + 15 deg): palm facing down, approach pitched 15 deg down toward the table
+#   (approach z = (cos15, 0, -sin15): forward and down; palm normal x = (-sin15, 0, -cos15): down,
+#   slightly back; y = +y), as a hand reaching for a table top.
+# The pitch and the avatar configurations make the avatar HAND the lowest part of each avatar arm
+# (at least 3 cm below the wrist, forearm and sensor at q_initial and over the reach_press poses
+# lowered by up to 10 cm), so on the table the hand touches first and the wrist F/T sensor sees
+# the contact (tests/rt/test_arm_model.cpp, AvatarHandLowest.*). From the working pose the demo
+# workspace (+0.20 m forward, +-0.15 m sideways, -0.15 m down and the corners of that box) is
+# reachable by every arm with at least 10 deg to every joint limit (ArmConfig.*); the operator
+# arms stay in their branch outside the operator's forearm. A steeper pitch (30-50 deg) leaves
+# the avatar arms' wrist joint 5 and the operator arms under 10 deg at the workspace corners.
+# q_null is the preferred (elbow) configuration for the null-space terms; here the working pose.
 arms:
   operator_left:
     side: operator
@@ -62,8 +69,8 @@ arms:
     ft_link: left_ft_sensor
     hand_xyz: [0, 0, 0]                   # extra hand-frame offset after tip_link
     hand_rpy: [0, 0, 0]
-    q_initial: [1.635368, -0.669988, 0.045226, -2.278769, -1.996727, 1.623537, 2.249303]
-    q_null: [1.635368, -0.669988, 0.045226, -2.278769, -1.996727, 1.623537, 2.249303]
+    q_initial: [1.372384, -0.702932, 0.223330, -2.301129, -2.158516, 1.747331, 2.354847]
+    q_null: [1.372384, -0.702932, 0.223330, -2.301129, -2.158516, 1.747331, 2.354847]
   operator_right:
     side: operator
     urdf: urdf/operator_station.urdf
@@ -73,8 +80,8 @@ arms:
     ft_link: right_ft_sensor
     hand_xyz: [0, 0, 0]
     hand_rpy: [0, 0, 0]
-    q_initial: [-1.070804, -0.744549, -0.369324, -2.256627, 1.798467, 1.933515, -0.766712]
-    q_null: [-1.070804, -0.744549, -0.369324, -2.256627, 1.798467, 1.933515, -0.766712]
+    q_initial: [-0.918537, -0.811334, -0.470785, -2.272879, 2.002303, 2.001933, -0.906146]
+    q_null: [-0.918537, -0.811334, -0.470785, -2.272879, 2.002303, 2.001933, -0.906146]
   avatar_left:
     side: avatar
     urdf: urdf/avatar.urdf
@@ -84,8 +91,8 @@ arms:
     ft_link: left_ft_sensor
     hand_xyz: [0, 0, 0]
     hand_rpy: [0, 0, 0]
-    q_initial: [0.169453, -0.791787, 0.865839, -2.599296, -1.808636, 2.357300, 2.404320]
-    q_null: [0.169453, -0.791787, 0.865839, -2.599296, -1.808636, 2.357300, 2.404320]
+    q_initial: [1.142086, -0.511067, 0.077323, -2.700917, -2.293203, 1.828640, 2.321242]
+    q_null: [1.142086, -0.511067, 0.077323, -2.700917, -2.293203, 1.828640, 2.321242]
   avatar_right:
     side: avatar
     urdf: urdf/avatar.urdf
@@ -95,5 +102,5 @@ arms:
     ft_link: right_ft_sensor
     hand_xyz: [0, 0, 0]
     hand_rpy: [0, 0, 0]
-    q_initial: [0.214418, -1.312904, -1.026949, -2.595386, 1.580652, 2.899268, -0.906460]
-    q_null: [0.214418, -1.312904, -1.026949, -2.595386, 1.580652, 2.899268, -0.906460]
+    q_initial: [-1.703111, -0.590478, 0.428922, -2.762773, 2.411194, 1.614012, -0.588355]
+    q_null: [-1.703111, -0.590478, 0.428922, -2.762773, 2.411194, 1.614012, -0.588355]

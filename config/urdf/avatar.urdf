@@ -3,7 +3,11 @@
   Avatar robot: anthropomorphic torso with two Franka Panda arms in a slight V.
   avatar_torso origin = the avatar's common frame: midpoint between the shoulders,
   x forward, y left, z up; the simulation places it 1.10 m above the floor.
-  Right hand Schunk SVH type (~1.3 kg), left hand Schunk SIH type (~0.7 kg).
+  Right hand Schunk SVH type (~1.3 kg), left hand Schunk SIH type (~0.7 kg); each hand's
+  collision box covers palm and fingers and reaches 4 cm (SVH) / 3.5 cm (SIH) below the
+  palm centre on the palm side, so in the working pose (palm down, approach pitched 15 deg
+  down; config/telemand.yaml arms:) the hand, not the wrist or forearm, is the lowest part
+  of each arm (tests/rt/test_arm_model.cpp, AvatarHandLowest.*).
   Hand-frame convention (common to operator and avatar, see the paper's "common control frame in
   the middle of the palm"): the <prefix>palm link is the palm centre with
     z = approach direction (from the wrist toward the fingertips, along the flange z),
@@ -300,15 +304,15 @@
     <inertial>
       <origin xyz="0 0 0.07" rpy="0 0 0"/>
       <mass value="0.7"/>
-      <inertia ixx="0.00252729166666667" ixy="0" ixz="0" iyy="0.00222395833333333" iyz="0" izz="0.000539583333333333"/>
+      <inertia ixx="0.00252729166666667" ixy="0" ixz="0" iyy="0.00240823333333333" iyz="0" izz="0.000723858333333333"/>
     </inertial>
     <collision>
-      <origin xyz="0 0 0.095" rpy="0 0 0"/>
-      <geometry><box size="0.045 0.085 0.19"/></geometry>
+      <origin xyz="0.014 0 0.095" rpy="0 0 0"/>
+      <geometry><box size="0.072 0.085 0.19"/></geometry>
     </collision>
   </link>
   <joint name="left_palm_joint" type="fixed">
-    <origin xyz="0 0 0.09" rpy="0 0 0"/>
+    <origin xyz="0.015 0 0.09" rpy="0 0 0"/>
     <parent link="left_hand"/>
     <child link="left_palm"/>
   </joint>
@@ -587,15 +591,15 @@
     <inertial>
       <origin xyz="0 0 0.075" rpy="0 0 0"/>
       <mass value="1.3"/>
-      <inertia ixx="0.00575520833333333" ixy="0" ixz="0" iyy="0.00504833333333333" iyz="0" izz="0.00124854166666667"/>
+      <inertia ixx="0.00575520833333333" ixy="0" ixz="0" iyy="0.00556020833333333" iyz="0" izz="0.00176041666666667"/>
     </inertial>
     <collision>
-      <origin xyz="0 0 0.105" rpy="0 0 0"/>
-      <geometry><box size="0.05 0.095 0.21"/></geometry>
+      <origin xyz="0.0175 0 0.105" rpy="0 0 0"/>
+      <geometry><box size="0.085 0.095 0.21"/></geometry>
     </collision>
   </link>
   <joint name="right_palm_joint" type="fixed">
-    <origin xyz="0 0 0.1" rpy="0 0 0"/>
+    <origin xyz="0.02 0 0.1" rpy="0 0 0"/>
     <parent link="right_hand"/>
     <child link="right_palm"/>
   </joint>

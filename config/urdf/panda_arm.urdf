@@ -281,15 +281,15 @@
     <inertial>
       <origin xyz="0 0 0.075" rpy="0 0 0"/>
       <mass value="1.3"/>
-      <inertia ixx="0.00575520833333333" ixy="0" ixz="0" iyy="0.00504833333333333" iyz="0" izz="0.00124854166666667"/>
+      <inertia ixx="0.00575520833333333" ixy="0" ixz="0" iyy="0.00556020833333333" iyz="0" izz="0.00176041666666667"/>
     </inertial>
     <collision>
-      <origin xyz="0 0 0.105" rpy="0 0 0"/>
-      <geometry><box size="0.05 0.095 0.21"/></geometry>
+      <origin xyz="0.0175 0 0.105" rpy="0 0 0"/>
+      <geometry><box size="0.085 0.095 0.21"/></geometry>
     </collision>
   </link>
   <joint name="palm_joint" type="fixed">
-    <origin xyz="0 0 0.1" rpy="0 0 0"/>
+    <origin xyz="0.02 0 0.1" rpy="0 0 0"/>
     <parent link="hand"/>
     <child link="palm"/>
   </joint>

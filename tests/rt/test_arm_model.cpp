@@ -2,19 +2,25 @@
 // gradient of an independent urdfdom+Eigen chain, mass matrix against link Jacobians, Coriolis
 // against finite differences of the mass matrix, sensor/hand frames by hand, zero allocations in
 // the queries, and the configured arms (config/telemand.yaml): working pose and demo workspace
-// reachable by IK with margin to every joint limit, operator and avatar palms coinciding.
+// reachable by IK with margin to every joint limit, operator and avatar palms coinciding, and the
+// avatar hand (not the forearm or wrist) the lowest part of each avatar arm near the table.
 #include <gtest/gtest.h>
 #include <yaml-cpp/yaml.h>
 
 #include <Eigen/Dense>
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
 #include <kdl/chain.hpp>
 #include <kdl/chainiksolverpos_lma.hpp>
 #include <kdl/jntarray.hpp>
+#include <map>
 #include <random>
+#include <sstream>
+#include <stdexcept>
 #include <string>
+#include <urdf_parser/urdf_parser.h>
 #include <vector>
 
 #include "common/alloc_guard.hpp"
@@ -263,9 +269,10 @@ TEST(ArmModelDynamics, CoriolisMatchesMassMatrixDerivatives) {
 // ---- frames by hand, from the URDF numbers ----
 TEST(ArmModelFrames, SensorInHandFrame) {
   {
-    // Avatar left: palm 0.09 beyond the hand mount, which is 0.02 beyond the sensor frame.
+    // Avatar left: palm 0.09 beyond the hand mount, which is 0.02 beyond the sensor frame, and
+    // 0.015 off the flange axis toward the palm side (+x).
     const auto m = ArmModel::load(configured_arm("avatar_left").spec);
-    EXPECT_LT((m->T_hand_sensor().translation() - Eigen::Vector3d(0, 0, -0.11)).norm(), 1e-12);
+    EXPECT_LT((m->T_hand_sensor().translation() - Eigen::Vector3d(-0.015, 0, -0.11)).norm(), 1e-12);
     EXPECT_LT((m->T_hand_sensor().linear() - Eigen::Matrix3d::Identity()).norm(), 1e-12);
   }
   {
@@ -379,12 +386,23 @@ TEST(ArmModelRealtime, TimePerCall) {
 }
 
 // ---- configured arms: working pose and demo workspace ----
+// The common working pose (config/telemand.yaml `arms:` header): palms at (0.38, +-0.20, -0.35) m,
+// palm facing down and the approach pitched 15 deg down toward the table: R = Ry(90 deg + 15 deg),
+// i.e. z_hand = (cos15, 0, -sin15), x_hand = (-sin15, 0, -cos15).
+constexpr double kApproachPitchRad = 15.0 * kDeg;
 Eigen::Isometry3d working_pose(bool left, const Eigen::Vector3d& offset = Eigen::Vector3d::Zero()) {
-  // Palm facing down (x_hand = -z), approach forward (z_hand = +x): R = Ry(+90 deg).
   Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
-  T.linear() = Eigen::AngleAxisd(M_PI / 2, Eigen::Vector3d::UnitY()).toRotationMatrix();
-  T.translation() = Eigen::Vector3d(0.40, left ? 0.20 : -0.20, -0.30) + offset;
+  T.linear() = Eigen::AngleAxisd(M_PI / 2 + kApproachPitchRad, Eigen::Vector3d::UnitY()).toRotationMatrix();
+  T.translation() = Eigen::Vector3d(0.38, left ? 0.20 : -0.20, -0.35) + offset;
   return T;
+}
+
+TEST(ArmConfig, WorkingPoseRotationByHand) {
+  const Eigen::Matrix3d R = working_pose(true).linear();
+  const double c = std::cos(15 * kDeg), s = std::sin(15 * kDeg);
+  EXPECT_LT((R.col(2) - Eigen::Vector3d(c, 0, -s)).norm(), 1e-12);   // approach: forward, 15 deg down
+  EXPECT_LT((R.col(0) - Eigen::Vector3d(-s, 0, -c)).norm(), 1e-12);  // palm normal: down, slightly back
+  EXPECT_LT((R.col(1) - Eigen::Vector3d(0, 1, 0)).norm(), 1e-12);
 }
 
 double min_limit_distance(const ArmModel& m, const JointVec& q) {
@@ -457,6 +475,149 @@ TEST(ArmConfig, DemoWorkspaceReachableWithJointLimitMargin) {
       worst = std::min(worst, d);
     }
     std::printf("%s: smallest joint-limit distance over the workspace %.1f deg\n", name, worst / kDeg);
+  }
+}
+
+
+// ---- avatar hands: the hand, not the forearm or wrist, reaches lowest (touches the table) ----
+// Lowest point (root-frame z) of one URDF collision primitive whose frame is T_root_geom.
+// Sphere: centre - r. Cylinder (axis a = local z, unit): the lowest rim point lies |a_z| L/2
+// below the centre along the axis and r sqrt(1 - a_z^2) below it across. Box: sum over the
+// local axes of half-size times |R(2, i)| (support function of the box in -z).
+double lowest_z(const urdf::Geometry& g, const Eigen::Isometry3d& T_root_geom) {
+  const double zc = T_root_geom.translation().z();
+  const Eigen::Matrix3d& R = T_root_geom.linear();
+  switch (g.type) {
+    case urdf::Geometry::SPHERE:
+      return zc - static_cast<const urdf::Sphere&>(g).radius;
+    case urdf::Geometry::CYLINDER: {
+      const auto& c = static_cast<const urdf::Cylinder&>(g);
+      const double az = R(2, 2);
+      return zc - std::abs(az) * 0.5 * c.length - c.radius * std::sqrt(std::max(0.0, 1.0 - az * az));
+    }
+    case urdf::Geometry::BOX: {
+      const auto& b = static_cast<const urdf::Box&>(g);
+      return zc - 0.5 * (std::abs(R(2, 0)) * b.dim.x + std::abs(R(2, 1)) * b.dim.y + std::abs(R(2, 2)) * b.dim.z);
+    }
+    default:
+      throw std::runtime_error("lowest_z: unsupported collision geometry");
+  }
+}
+
+TEST(AvatarHandLowest, LowestPointOfPrimitivesByHand) {
+  Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
+  T.translation() = Eigen::Vector3d(0.1, 0.2, 0.5);
+  urdf::Sphere sph;
+  sph.radius = 0.04;
+  EXPECT_NEAR(lowest_z(sph, T), 0.46, 1e-12);
+  // Cylinder r = 0.05, L = 0.2, tilted 30 deg from the vertical: 0.1 cos30 + 0.05 sin30 below the centre.
+  urdf::Cylinder cyl;
+  cyl.radius = 0.05;
+  cyl.length = 0.2;
+  T.linear() = Eigen::AngleAxisd(M_PI / 6, Eigen::Vector3d::UnitX()).toRotationMatrix();
+  EXPECT_NEAR(lowest_z(cyl, T), 0.5 - 0.1 * std::cos(M_PI / 6) - 0.05 * 0.5, 1e-12);
+  // Box 0.2 x 0.1 x 0.4 turned 90 deg about x: its y half-size (0.05) points down.
+  urdf::Box box;
+  box.dim = urdf::Vector3(0.2, 0.1, 0.4);
+  T.linear() = Eigen::AngleAxisd(M_PI / 2, Eigen::Vector3d::UnitX()).toRotationMatrix();
+  EXPECT_NEAR(lowest_z(box, T), 0.45, 1e-12);
+  // Same box turned 45 deg about y: (0.1 + 0.2) / sqrt(2) below the centre.
+  T.linear() = Eigen::AngleAxisd(M_PI / 4, Eigen::Vector3d::UnitY()).toRotationMatrix();
+  EXPECT_NEAR(lowest_z(box, T), 0.5 - 0.3 / std::sqrt(2.0), 1e-12);
+}
+
+// Lowest collision point per link on the chain root -> palm, link frames from the independent
+// urdfdom+Eigen reference chain (not from KDL).
+std::map<std::string, double> lowest_per_link(const urdf::ModelInterface& model, const ReferenceChain& ref,
+                                              const JointVec& q) {
+  std::map<std::string, double> out;
+  const auto frames = ref.frames(dyn(q));
+  for (std::size_t j = 0; j < ref.links().size(); ++j) {
+    const auto link = model.getLink(ref.links()[j].name);
+    for (const auto& col : link->collision_array) {
+      const double z = lowest_z(*col->geometry, frames[j] * telemand::test::to_iso(col->origin));
+      const auto it = out.find(link->name);
+      out[link->name] = it == out.end() ? z : std::min(it->second, z);
+    }
+  }
+  return out;
+}
+
+// reach_press keyframe offsets (config/scenarios/reach_press.yaml, relative to the start pose,
+// common frame) at the start height: start, forward, forward + sideways.
+std::vector<Eigen::Vector3d> reach_press_level_offsets(const char* side) {
+  const YAML::Node sc = YAML::LoadFile(kSrc + "/config/scenarios/reach_press.yaml");
+  std::vector<Eigen::Vector3d> out;
+  for (const auto& kf : sc["hands"][side]["keyframes"]) {
+    const Eigen::Vector3d off = vec3(kf["xyz_m"]);
+    if (std::abs(off.z()) > 1e-9) continue;
+    bool seen = false;
+    for (const auto& o : out) seen = seen || (o - off).norm() < 1e-9;
+    if (!seen) out.push_back(off);
+  }
+  return out;
+}
+
+// The avatar presses onto a table below its hands (sim_ode: table top ~0.11 m below the start
+// palms). The wrist F/T sensor measures the contact only if the hand touches first: at
+// q_initial and at every reach_press pose lowered by 0, 5 and 10 cm (KDL LMA from q_initial), the
+// hand's lowest collision point must lie at least 3 cm below that of every arm link
+// (panda_link0..7 and the sensor).
+TEST(AvatarHandLowest, HandIsAtLeast3cmBelowEveryArmLink) {
+  for (const char* name : {"avatar_left", "avatar_right"}) {
+    const ConfiguredArm c = configured_arm(name);
+    const auto m = ArmModel::load(c.spec);
+    const auto model = urdf::parseURDFFile(c.spec.urdf_path);
+    ASSERT_TRUE(model);
+    const ReferenceChain ref(c.spec.urdf_path, c.spec.root_link, c.spec.tip_link);
+    const bool left = std::string(name) == "avatar_left";
+    const std::string prefix = left ? "left_" : "right_";
+    const std::string hand = prefix + "hand";
+    KDL::ChainIkSolverPos_LMA ik(m->chain(), 1e-12, 2000);
+    const int n = m->n_joints();
+
+    std::vector<std::pair<std::string, JointVec>> poses = {{"q_initial", c.q_initial}};
+    for (const Eigen::Vector3d& level : reach_press_level_offsets(left ? "left" : "right")) {
+      for (const double dz : {0.0, -0.05, -0.10}) {
+        const Eigen::Vector3d off = level + Eigen::Vector3d(0, 0, dz);
+        const Eigen::Isometry3d T_goal = working_pose(left, off);
+        KDL::Frame F_goal;
+        for (int r = 0; r < 3; ++r) {
+          for (int k = 0; k < 3; ++k) F_goal.M(r, k) = T_goal.linear()(r, k);
+          F_goal.p(r) = T_goal.translation()(r);
+        }
+        KDL::JntArray q_seed(static_cast<unsigned>(n)), q_out(static_cast<unsigned>(n));
+        for (int i = 0; i < n; ++i) q_seed(i) = c.q_initial(i);
+        ik.CartToJnt(q_seed, F_goal, q_out);
+        JointVec q(n);
+        for (int i = 0; i < n; ++i) q(i) = q_out(i);
+        // The reference chain's palm must be where the IK put it (KDL and urdfdom agree).
+        EXPECT_LT((ref.tip(dyn(q)).translation() - T_goal.translation()).norm(), 1e-6) << name << " " << off.transpose();
+        std::ostringstream label;
+        label << "offset (" << off.transpose() << ")";
+        poses.emplace_back(label.str(), q);
+      }
+    }
+    double worst = 1e9;
+    for (const auto& [label, q] : poses) {
+      const auto low = lowest_per_link(*model, ref, q);
+      ASSERT_EQ(low.count(hand), 1u) << hand << " has no collision geometry";
+      std::string arm_link;
+      double arm_z = 1e9;
+      for (const auto& [link, z] : low) {
+        if (link == hand) continue;
+        if (z < arm_z) {
+          arm_z = z;
+          arm_link = link;
+        }
+      }
+      const double margin = arm_z - low.at(hand);
+      EXPECT_GE(margin, 0.03) << name << " " << label << ": hand lowest z " << low.at(hand) << ", " << arm_link
+                              << " lowest z " << arm_z;
+      worst = std::min(worst, margin);
+    }
+    std::printf("%s: hand at least %.3f m below every arm link over q_initial and %zu reach_press poses\n", name,
+                worst, poses.size() - 1);
   }
 }
 

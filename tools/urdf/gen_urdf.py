@@ -120,10 +120,18 @@ class Hand:
         self.inertia = box_inertia(mass, *box_size)
 
 
+# Avatar hands: the collision box covers palm and (slightly flexed) fingers, from the back of the
+# hand (-x_hand) to the finger pads 4 cm (SVH) / 3.5 cm (SIH) beyond the palm centre on the palm
+# side (+x_hand, the palm normal), and from the mount to the fingertips along z. In the working
+# pose (palm down, approach pitched down, see telemand.yaml `arms:`) its front-lower edge is the
+# lowest point of the whole arm, so the hand meets the table before the wrist or forearm does
+# (tests/rt/test_arm_model.cpp, AvatarHandLowest.*).
+# The palm centre (the common hand frame) lies on the palm surface, 2 cm (SVH) / 1.5 cm (SIH) off
+# the flange axis toward the palm side, as on a human hand whose palm is in front of the wrist axis.
 # Avatar right: Schunk SVH type, ~1.3 kg, palm centre ~0.10 m beyond the mount.
-SVH = Hand("schunk_svh", 1.3, (0.0, 0.0, 0.075), (0.05, 0.095, 0.21), (0.0, 0.0, 0.105), (0.0, 0.0, 0.10))
+SVH = Hand("schunk_svh", 1.3, (0.0, 0.0, 0.075), (0.085, 0.095, 0.21), (0.0175, 0.0, 0.105), (0.02, 0.0, 0.10))
 # Avatar left: Schunk SIH type, ~0.7 kg [EST].
-SIH = Hand("schunk_sih", 0.7, (0.0, 0.0, 0.07), (0.045, 0.085, 0.19), (0.0, 0.0, 0.095), (0.0, 0.0, 0.09))
+SIH = Hand("schunk_sih", 0.7, (0.0, 0.0, 0.07), (0.072, 0.085, 0.19), (0.014, 0.0, 0.095), (0.015, 0.0, 0.09))
 # Operator: handle + strap + SenseGlove bracket, ~0.5 kg, holding the wrist from outside. The
 # operator's palm centre lies 0.08 m inward (toward the body's midline in the working pose: -y_hand
 # for the left arm, +y_hand for the right; the flange axis runs outside the forearm) and 0.09 m ahead.
@@ -240,7 +248,11 @@ def header(name, extra):
 # least-squares IK with null-space joint-limit avoidance for the working pose, then KDL's LMA from
 # there to every workspace pose; maximise the smallest joint-limit distance). The result is
 # checked by tests/rt/test_arm_model.cpp ArmConfig.*: every arm reaches the working pose and the
-# demo workspace around it with more than 20 deg to every joint limit.
+# demo workspace around it with at least 10 deg to every joint limit. The mountings date from the
+# first (horizontal-approach) working pose; with today's pose (palms at (0.38, +-0.20, -0.35) m in
+# the common frame, approach pitched 15 deg down, config/telemand.yaml `arms:`) the limiting
+# joints are the wrist joints 5-7, which the base mounting hardly changes (a spin of link0 about
+# its z only shifts q1; turning the hand about the flange axis only shifts q7).
 def matmul(a, b):
     return [[sum(a[i][k] * b[k][j] for k in range(3)) for j in range(3)] for i in range(3)]
 
@@ -288,7 +300,11 @@ def avatar_xml():
                "  Avatar robot: anthropomorphic torso with two Franka Panda arms in a slight V.\n"
                "  avatar_torso origin = the avatar's common frame: midpoint between the shoulders,\n"
                "  x forward, y left, z up; the simulation places it 1.10 m above the floor.\n"
-               "  Right hand Schunk SVH type (~1.3 kg), left hand Schunk SIH type (~0.7 kg).")
+               "  Right hand Schunk SVH type (~1.3 kg), left hand Schunk SIH type (~0.7 kg); each hand's\n"
+               "  collision box covers palm and fingers and reaches 4 cm (SVH) / 3.5 cm (SIH) below the\n"
+               "  palm centre on the palm side, so in the working pose (palm down, approach pitched 15 deg\n"
+               "  down; config/telemand.yaml arms:) the hand, not the wrist or forearm, is the lowest part\n"
+               "  of each arm (tests/rt/test_arm_model.cpp, AvatarHandLowest.*).")
     torso_m = 25.0
     # Below and behind the shoulders, narrower than the arm bases so no arm link starts inside it.
     torso_box = (0.22, 0.30, 0.55)
