@@ -12,7 +12,7 @@ namespace {
 constexpr int kMaxPerPairCap = 32;
 
 // The single tag of every environment object (arm -1).
-BodyTag g_environment_tag{-1, -1};
+BodyTag g_environment_tag{-1, -1};  // read only; non-const for dBodySetData
 
 }  // namespace
 
@@ -42,6 +42,15 @@ SideWorld::SideWorld(const SimOptions& options, const SideWorldOptions& side, bo
   dWorldSetCFM(world_, options.world.cfm);
   dWorldSetContactSurfaceLayer(world_, 1e-4);
   dWorldSetAutoDisableFlag(world_, 0);
+  // dWorldStep's working memory is kept between steps and grows when an island needs more (an
+  // arm touching the table adds contact rows): reserve enough up front so that the first
+  // contacts do not allocate in the cycle. The dense LCP of an island with m rows needs about
+  // 8 m^2 bytes; 4 MiB cover ~700 rows (four arms and dozens of contacts in one island).
+  dWorldStepReserveInfo reserve{};
+  reserve.struct_size = sizeof(reserve);
+  reserve.reserve_factor = 1.5f;
+  reserve.reserve_minimum = 4u << 20;
+  dWorldSetStepMemoryReservationPolicy(world_, &reserve);
   // Simple space: O(n^2) broad phase over a few dozen geoms, deterministic order, and no
   // allocation during collision (dHashSpace allocates per call).
   space_ = dSimpleSpaceCreate(nullptr);
@@ -69,13 +78,20 @@ Eigen::Vector3d SideWorld::gravity_root() const noexcept {
   return T_world_root_.linear().transpose() * Eigen::Vector3d(0.0, 0.0, -9.81);
 }
 
+dSpaceID SideWorld::arm_space(int arm) {
+  dSpaceID& s = arm_spaces_[static_cast<std::size_t>(arm)];
+  if (s == nullptr) s = dSimpleSpaceCreate(space_);  // destroyed with the top space
+  return s;
+}
+
 dGeomID SideWorld::add_geom(const GeomDesc& g, dBodyID body, const Eigen::Isometry3d& T, unsigned long category,
-                            unsigned long collide) {
+                            unsigned long collide, dSpaceID space) {
+  if (space == nullptr) space = space_;
   dGeomID geom = nullptr;
   switch (g.type) {
-    case GeomType::kBox: geom = dCreateBox(space_, g.size.x(), g.size.y(), g.size.z()); break;
-    case GeomType::kCylinder: geom = dCreateCylinder(space_, g.size.x(), g.size.y()); break;
-    case GeomType::kSphere: geom = dCreateSphere(space_, g.size.x()); break;
+    case GeomType::kBox: geom = dCreateBox(space, g.size.x(), g.size.y(), g.size.z()); break;
+    case GeomType::kCylinder: geom = dCreateCylinder(space, g.size.x(), g.size.y()); break;
+    case GeomType::kSphere: geom = dCreateSphere(space, g.size.x()); break;
   }
   dMatrix3 R;
   to_ode(T.linear(), R);
@@ -101,6 +117,16 @@ dBodyID SideWorld::add_object_body(const Eigen::Isometry3d& T_common_body, doubl
   to_ode(T.linear(), R);
   dBodySetRotation(b, R);
   dBodySetData(b, &g_environment_tag);
+  // Resting objects drop out of the solver (a resting box on the table costs more than an arm)
+  // until something enabled touches them.
+  dBodySetAutoDisableFlag(b, 1);
+  // Thresholds on the mean over 20 steps: a cylinder standing on a box keeps jittering at
+  // ~1e-3 rad/s (ODE's cylinder-box contact points alternate).
+  dBodySetAutoDisableAverageSamplesCount(b, 20);
+  dBodySetAutoDisableLinearThreshold(b, 0.005);
+  dBodySetAutoDisableAngularThreshold(b, 0.02);
+  dBodySetAutoDisableSteps(b, 50);
+  dBodySetAutoDisableTime(b, 0.0);
   objects_.push_back(b);
   return b;
 }
@@ -242,14 +268,19 @@ void SideWorld::build_environment(const AvatarWorldOptions& o, const std::vector
 }
 
 void SideWorld::near_callback(void* data, dGeomID g1, dGeomID g2) {
+  if (dGeomIsSpace(g1) || dGeomIsSpace(g2)) {
+    dSpaceCollide2(g1, g2, data, &SideWorld::near_callback);  // an arm's sub-space vs the rest
+    return;
+  }
   static_cast<SideWorld*>(data)->collide_pair(g1, g2);
 }
 
 void SideWorld::collide_pair(dGeomID g1, dGeomID g2) noexcept {
   dBodyID b1 = dGeomGetBody(g1);
   dBodyID b2 = dGeomGetBody(g2);
-  if (b1 == nullptr && b2 == nullptr) return;
   if (b1 == b2) return;
+  // Nothing to do between static geometry and disabled (resting) objects.
+  if ((b1 == nullptr || !dBodyIsEnabled(b1)) && (b2 == nullptr || !dBodyIsEnabled(b2))) return;
   if (b1 != nullptr && b2 != nullptr && dAreConnectedExcluding(b1, b2, dJointTypeContact)) return;
   dContactGeom geoms[kMaxPerPairCap];
   const int max_n = std::min(contact_.max_per_pair, kMaxPerPairCap);

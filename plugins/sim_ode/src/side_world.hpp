@@ -7,6 +7,7 @@
 
 #include <Eigen/Core>
 #include <Eigen/Geometry>
+#include <array>
 #include <cstdint>
 #include <string>
 #include <vector>
@@ -53,9 +54,15 @@ class SideWorld {
   Eigen::Vector3d gravity_root() const noexcept;
 
   /// Creates a collision geom from a description, attached to `body` (or static when null),
-  /// T_body_geom relative to the body frame (or the world frame when static).
+  /// T_body_geom relative to the body frame (or the world frame when static), in `space` (the
+  /// world's top space when null).
   dGeomID add_geom(const GeomDesc& g, dBodyID body, const Eigen::Isometry3d& T_body_geom, unsigned long category,
-                   unsigned long collide);
+                   unsigned long collide, dSpaceID space = nullptr);
+
+  /// The sub-space holding arm `arm`'s geoms: pairs inside it are never tested (no
+  /// self-collision), and the broad phase tests the arm's geoms only when its bounding box
+  /// meets another arm's, the table's or an object's.
+  dSpaceID arm_space(int arm);
 
   /// Builds the table and the objects (avatar world). Palms: start palm positions of the avatar
   /// arms in the common frame; arm_link_geoms: the arm links' geoms (the table is kept clear of
@@ -92,7 +99,7 @@ class SideWorld {
   std::uint64_t overflow_ = 0;
   double table_top_z_ = 0.0;
   std::vector<dBodyID> objects_;
-  std::vector<BodyTag> object_tags_;
+  std::array<dSpaceID, kMaxArms> arm_spaces_{};
 };
 
 }  // namespace telemand::sim_ode

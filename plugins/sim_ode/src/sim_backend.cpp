@@ -309,7 +309,7 @@ void SimBackend::build_arm(SimArm& arm, const tm_arm_desc& d, const tm_backend_c
     Eigen::Isometry3d T_body_ref = Eigen::Isometry3d::Identity();
     T_body_ref.translation() = -in.c;
     for (const GeomDesc& g : bd.geoms) {
-      arm.link_geoms.push_back(w.add_geom(g, arm.bodies[kk], T_body_ref * g.T_frame_geom, 0, 0));
+      arm.link_geoms.push_back(w.add_geom(g, arm.bodies[kk], T_body_ref * g.T_frame_geom, 0, 0, w.arm_space(arm.index)));
     }
   }
   for (int k = 0; k < n; ++k) {
@@ -341,7 +341,9 @@ void SimBackend::build_arm(SimArm& arm, const tm_arm_desc& d, const tm_backend_c
     set_body_pose(arm.tool, T_world_ft, in.c);
     Eigen::Isometry3d T_body_ft = Eigen::Isometry3d::Identity();
     T_body_ft.translation() = -in.c;
-    for (const GeomDesc& g : desc.tool.geoms) w.add_geom(g, arm.tool, T_body_ft * g.T_frame_geom, 0, 0);
+    for (const GeomDesc& g : desc.tool.geoms) {
+      w.add_geom(g, arm.tool, T_body_ft * g.T_frame_geom, 0, 0, w.arm_space(arm.index));
+    }
     arm.ft_joint = dJointCreateFixed(w.world(), nullptr);
     dJointAttach(arm.ft_joint, arm.tool, arm.bodies[static_cast<std::size_t>(n - 1)]);
     dJointSetFixed(arm.ft_joint);
@@ -478,16 +480,17 @@ void SimBackend::read_joints(SimArm& arm) noexcept {
 
 void SimBackend::pre_step(SimArm& arm, std::uint64_t t_ns) noexcept {
   StoredCommand sc{};
-  const bool have = arm.command.load(sc);
+  arm.command.load(sc);
+  const bool have = arm.command.stores() > 0;
   read_joints(arm);
 
   JointVec tau_g(arm.n);
   arm.model->gravity(arm.q, tau_g);
-  const bool use = have && arm.command.version() > 0 && !sc.fault;
+  const bool use = have && !sc.fault;
   for (int i = 0; i < arm.n; ++i) {
     const auto k = static_cast<std::size_t>(i);
     // FCI: the commanded torque excludes gravity, the robot adds it; the sum is limited to the
-    // joint's torque rating. A lost command keeps the last one (the seqlock keeps it).
+    // joint's torque rating. A lost command keeps the last one (the buffer keeps it).
     const double cmd = use ? sc.command.tau_Nm[k] : 0.0;
     const double motor = std::clamp(cmd + tau_g(i), -arm.effort_Nm[k], arm.effort_Nm[k]);
     double f = 0.0;
@@ -651,9 +654,10 @@ void SimBackend::post_step(SimArm& arm, std::uint64_t t_end_ns) noexcept {
 
 // ------------------------------------------------------------------------- device calls -----
 
-tm_status SimBackend::read_arm(std::uint32_t arm, tm_arm_state& out) const noexcept {
+tm_status SimBackend::read_arm(std::uint32_t arm, tm_arm_state& out) noexcept {
   if (arm >= arms_.size()) return TM_FAULT;
-  return arms_[arm]->state.load(out) ? TM_OK : TM_DEGRADED;
+  arms_[arm]->state.load(out);
+  return TM_OK;
 }
 
 tm_status SimBackend::write_arm(std::uint32_t arm, const tm_arm_command& command) noexcept {
@@ -671,14 +675,16 @@ tm_status SimBackend::write_arm(std::uint32_t arm, const tm_arm_command& command
   return TM_OK;
 }
 
-tm_status SimBackend::read_ft(std::uint32_t arm, tm_ft_sample& out) const noexcept {
+tm_status SimBackend::read_ft(std::uint32_t arm, tm_ft_sample& out) noexcept {
   if (arm >= arms_.size()) return TM_FAULT;
-  return arms_[arm]->ft_sample.load(out) ? TM_OK : TM_DEGRADED;
+  arms_[arm]->ft_sample.load(out);
+  return TM_OK;
 }
 
-tm_status SimBackend::read_glove(std::uint32_t arm, tm_glove_state& out) const noexcept {
+tm_status SimBackend::read_glove(std::uint32_t arm, tm_glove_state& out) noexcept {
   if (arm >= arms_.size() || arms_[arm]->avatar) return TM_FAULT;
-  return arms_[arm]->glove_state.load(out) ? TM_OK : TM_DEGRADED;
+  arms_[arm]->glove_state.load(out);
+  return TM_OK;
 }
 
 tm_status SimBackend::write_glove(std::uint32_t arm, const tm_glove_command& command) noexcept {
@@ -690,9 +696,10 @@ tm_status SimBackend::write_glove(std::uint32_t arm, const tm_glove_command& com
   return TM_OK;
 }
 
-tm_status SimBackend::read_probe(std::uint32_t arm, tm_sim_probe& out) const noexcept {
+tm_status SimBackend::read_probe(std::uint32_t arm, tm_sim_probe& out) noexcept {
   if (arm >= arms_.size()) return TM_FAULT;
-  return arms_[arm]->probe.load(out) ? TM_OK : TM_DEGRADED;
+  arms_[arm]->probe.load(out);
+  return TM_OK;
 }
 
 }  // namespace telemand::sim_ode

@@ -18,8 +18,8 @@
 #include "ft_sensor_model.hpp"
 #include "options.hpp"
 #include "rng.hpp"
-#include "seqlock.hpp"
 #include "side_world.hpp"
+#include "triple_buffer.hpp"
 #include "telemand/plugins/backend_abi.h"
 #include "telemand/rt/arm_model.hpp"
 #include "telemand/rt/scenario.hpp"
@@ -90,13 +90,13 @@ struct SimArm {
   rt::HandSample target;                     // common frame
   bool fault_seen = false;
 
-  // ---- shared with the arm thread: one writer each ----
-  SeqLock<StoredCommand> command;            // arm thread -> simulation
-  SeqLock<tm_glove_command> glove_command;   // arm thread -> simulation
-  SeqLock<tm_arm_state> state;               // simulation -> arm thread
-  SeqLock<tm_ft_sample> ft_sample;
-  SeqLock<tm_sim_probe> probe;
-  SeqLock<tm_glove_state> glove_state;
+  // ---- shared with the arm thread: one writer and one reader each ----
+  TripleBuffer<StoredCommand> command;            // arm thread -> simulation
+  TripleBuffer<tm_glove_command> glove_command;   // arm thread -> simulation
+  TripleBuffer<tm_arm_state> state;               // simulation -> arm thread
+  TripleBuffer<tm_ft_sample> ft_sample;
+  TripleBuffer<tm_sim_probe> probe;
+  TripleBuffer<tm_glove_state> glove_state;
 };
 
 struct OdeLibrary;  // ODE's process-wide init/close, reference counted
@@ -114,12 +114,12 @@ class SimBackend {
 
   // ---- realtime context ----
   tm_status step(std::uint64_t now_ns, std::uint64_t dt_ns) noexcept;
-  tm_status read_arm(std::uint32_t arm, tm_arm_state& out) const noexcept;
+  tm_status read_arm(std::uint32_t arm, tm_arm_state& out) noexcept;
   tm_status write_arm(std::uint32_t arm, const tm_arm_command& command) noexcept;
-  tm_status read_ft(std::uint32_t arm, tm_ft_sample& out) const noexcept;
-  tm_status read_glove(std::uint32_t arm, tm_glove_state& out) const noexcept;
+  tm_status read_ft(std::uint32_t arm, tm_ft_sample& out) noexcept;
+  tm_status read_glove(std::uint32_t arm, tm_glove_state& out) noexcept;
   tm_status write_glove(std::uint32_t arm, const tm_glove_command& command) noexcept;
-  tm_status read_probe(std::uint32_t arm, tm_sim_probe& out) const noexcept;
+  tm_status read_probe(std::uint32_t arm, tm_sim_probe& out) noexcept;
 
   const std::vector<std::string>& notes() const noexcept { return notes_; }
 
