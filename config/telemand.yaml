@@ -18,7 +18,9 @@ realtime:
 
 backend:
   plugin: sim_ode          # libtelemand_sim_ode.so; options: docs/sim_ode.md
-  options: {}
+  options:
+    virtual_human: {D_t_Ns_m: 120.0}   # a pressing human arm is well damped
+    contact: {mu: 0.5}                 # hand on a table top
 
 operator:
   feedback_gain: 2.0       # 2: the operator feels the avatar's contact force one to one (docs/control.md)
@@ -29,8 +31,8 @@ operator:
   null_damping_Nms_rad: 0.5
 
 avatar:
-  stiffness: [1500, 1500, 1500, 60, 60, 60]   # N/m, Nm/rad (diagonal of S)
-  damping: [90, 90, 90, 4, 4, 4]              # Ns/m, Nms/rad (diagonal of D)
+  stiffness: [1000, 1000, 1000, 60, 60, 60]   # N/m, Nm/rad (diagonal of S)
+  damping: [80, 80, 80, 4, 4, 4]              # Ns/m, Nms/rad (diagonal of D)
   velocity_feedforward: 1.0
   command_timeout_ms: 100  # paper: hold after 100 ms without command
   init_duration_s: 3.0     # paper: 3 s linear initialisation fade
@@ -70,6 +72,9 @@ arms:
     hand_xyz: [0, 0, 0]                   # extra hand-frame offset after tip_link
     hand_rpy: [0, 0, 0]
     q_initial: [1.372384, -0.702932, 0.223330, -2.301129, -2.158516, 1.747331, 2.354847]
+    ft_calibration:                       # sim_ode's nominal sensor bias (docs/sim_ode.md)
+      bias_force_N: [1.2, -0.8, 2.5]
+      bias_torque_Nm: [0.04, -0.03, 0.015]
     q_null: [1.372384, -0.702932, 0.223330, -2.301129, -2.158516, 1.747331, 2.354847]
   operator_right:
     side: operator
@@ -81,6 +86,9 @@ arms:
     hand_xyz: [0, 0, 0]
     hand_rpy: [0, 0, 0]
     q_initial: [-0.918537, -0.811334, -0.470785, -2.272879, 2.002303, 2.001933, -0.906146]
+    ft_calibration:                       # sim_ode's nominal sensor bias (docs/sim_ode.md)
+      bias_force_N: [1.2, -0.8, 2.5]
+      bias_torque_Nm: [0.04, -0.03, 0.015]
     q_null: [-0.918537, -0.811334, -0.470785, -2.272879, 2.002303, 2.001933, -0.906146]
   avatar_left:
     side: avatar
@@ -92,6 +100,9 @@ arms:
     hand_xyz: [0, 0, 0]
     hand_rpy: [0, 0, 0]
     q_initial: [1.142086, -0.511067, 0.077323, -2.700917, -2.293203, 1.828640, 2.321242]
+    ft_calibration:                       # sim_ode's nominal sensor bias (docs/sim_ode.md)
+      bias_force_N: [1.2, -0.8, 2.5]
+      bias_torque_Nm: [0.04, -0.03, 0.015]
     q_null: [1.142086, -0.511067, 0.077323, -2.700917, -2.293203, 1.828640, 2.321242]
   avatar_right:
     side: avatar
@@ -103,4 +114,7 @@ arms:
     hand_xyz: [0, 0, 0]
     hand_rpy: [0, 0, 0]
     q_initial: [-1.703111, -0.590478, 0.428922, -2.762773, 2.411194, 1.614012, -0.588355]
+    ft_calibration:                       # sim_ode's nominal sensor bias (docs/sim_ode.md)
+      bias_force_N: [1.2, -0.8, 2.5]
+      bias_torque_Nm: [0.04, -0.03, 0.015]
     q_null: [-1.703111, -0.590478, 0.428922, -2.762773, 2.411194, 1.614012, -0.588355]

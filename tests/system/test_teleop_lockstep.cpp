@@ -127,6 +127,14 @@ TEST(TeleopLockstep, ReachAndPressOnTheTable) {
     }
     contact /= 1000.0;
     felt /= 1000.0;
+    // Ripple of the measured contact force over that second (quality of the quasi-static press).
+    double var = 0.0;
+    for (std::size_t k = end - 1000; k < end; ++k) {
+      const Eigen::Vector3d f_hand(as[k].F_hand[0], as[k].F_hand[1], as[k].F_hand[2]);
+      var += std::pow((rotation(as[k].quat_common_hand) * f_hand).z() - contact.z(), 2);
+    }
+    const double ripple = std::sqrt(var / 1000.0);
+    std::printf("side %u: contact force ripple (std of z over the last second) %.2f N\n", side, ripple);
     std::printf("side %u: contact (%.2f %.2f %.2f) N, felt (%.2f %.2f %.2f) N\n", side, contact.x(), contact.y(),
                 contact.z(), felt.x(), felt.y(), felt.z());
     EXPECT_GT(felt.z(), 0.0) << "felt force must point up";
