@@ -155,6 +155,7 @@ void SideWorld::build_environment(const AvatarWorldOptions& o, const std::vector
     // Near edge 0.15 m behind the rearmost palm, then pushed forward until no arm link that
     // reaches below the table top (plus 1 cm) overlaps the table at the start pose.
     double near_x = palm_min.x() - 0.15;
+    const double low_z = table_top_z_ + 0.01;
     const double y_lo = palm_mean.y() - 0.5 * size.y(), y_hi = palm_mean.y() + 0.5 * size.y();
     const Eigen::Isometry3d T_root_world = T_world_root_.inverse();
     for (dGeomID g : arm_link_geoms) {
@@ -168,7 +169,7 @@ void SideWorld::build_environment(const AvatarWorldOptions& o, const std::vector
         lo = lo.cwiseMin(pc);
         hi = hi.cwiseMax(pc);
       }
-      if (lo.z() < table_top_z_ + 0.01 && hi.x() > near_x && hi.y() > y_lo && lo.y() < y_hi) near_x = hi.x() + 0.02;
+      if (lo.z() < low_z && hi.x() > near_x && hi.y() > y_lo && lo.y() < y_hi) near_x = hi.x() + 0.02;
     }
     if (!palms.empty() && near_x > palm_min.x() - 0.03) {
       notes.push_back("avatar_world.table: arm links reach below the table top at the start pose; table near edge "
