@@ -66,7 +66,7 @@ void check_resting_reading(const ArmSpec& spec, const std::string& hand_link, co
   tm_arm_state s{};
   b->read_arm(0, s);
   const Load load = hand_load(spec.urdf, spec.ft, hand_link);
-  const auto W = expected_reading(load, R_root_sensor(cfg, 0, s.q_rad));
+  const Eigen::Matrix<double, 6, 1> W = expected_reading(load, R_root_sensor(cfg, 0, s.q_rad));
   const auto got = vec6(ft.F_sensor);
   for (int i = 0; i < 3; ++i) EXPECT_NEAR(got(i), W(i), 2e-3) << "force " << i;
   for (int i = 3; i < 6; ++i) EXPECT_NEAR(got(i), W(i), 2e-4) << "torque " << i - 3;
@@ -102,7 +102,7 @@ TEST(SimOdeFt, DefaultToolWhenNothingHangsBelowTheSensor) {
   b->read_ft(0, ft);
   tm_arm_state s{};
   b->read_arm(0, s);
-  const auto W = expected_reading(Load{0.3, Eigen::Vector3d(0, 0, 0.03)}, R_root_sensor(cfg, 0, s.q_rad));
+  const Eigen::Matrix<double, 6, 1> W = expected_reading(Load{0.3, Eigen::Vector3d(0, 0, 0.03)}, R_root_sensor(cfg, 0, s.q_rad));
   const auto got = vec6(ft.F_sensor);
   for (int i = 0; i < 6; ++i) EXPECT_NEAR(got(i), W(i), i < 3 ? 2e-3 : 2e-4) << i;
   // Gravity compensation includes the made-up tool: the arm holds still.
@@ -136,7 +136,7 @@ TEST(SimOdeFt, MeanReadingIsBiasPlusLoad) {
   b->read_arm(0, s);
   Eigen::Matrix<double, 6, 1> bias;
   bias << 1.5, -2.0, 3.0, 0.05, -0.04, 0.02;
-  const auto W = expected_reading(hand_load(spec.urdf, "ft", "hand"), R_root_sensor(cfg, 0, s.q_rad)) + bias;
+  const Eigen::Matrix<double, 6, 1> W = expected_reading(hand_load(spec.urdf, "ft", "hand"), R_root_sensor(cfg, 0, s.q_rad)) + bias;
   const Eigen::Matrix<double, 6, 1> mean = sum / n;
   const double noise[6] = {0.035, 0.035, 0.15, 0.002, 0.002, 0.001};
   for (int i = 0; i < 6; ++i) EXPECT_NEAR(mean(i), W(i), 5 * noise[i] / std::sqrt(n) + (i < 3 ? 2e-3 : 2e-4)) << i;
