@@ -7,6 +7,7 @@
 #include <atomic>
 #include <cstdint>
 #include <memory>
+#include <string>
 
 #include "telemand/plugins/loader.hpp"
 #include "telemand/rt/arm_model.hpp"
@@ -121,5 +122,17 @@ class ArmTask {
   std::uint64_t cycle_count_ = 0;
   ErrorStats tracking_error_;
 };
+
+struct ArmConfig;
+struct DaemonConfig;
+
+/// Setup helpers shared by the runtime and the tests that drive arm tasks directly.
+/// The descriptor's strings point into `a`.
+tm_arm_desc arm_desc(const ArmConfig& a, int n_joints);
+/// Controller parameters of one arm from the configuration (limits, F/T calibration, null space),
+/// then reset to q_initial.
+void configure_arm_task(ArmTask& task, const DaemonConfig& cfg, const ArmConfig& a, const rt::ArmModel& m);
+/// Load beyond the sensor from the URDF (mass, centre of mass in the ft_link frame).
+void tool_load_from_urdf(const std::string& urdf, const std::string& ft_link, rt::FtCalibration& ft);
 
 }  // namespace telemand::daemon

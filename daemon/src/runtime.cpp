@@ -38,38 +38,6 @@ bool arm_runs(const DaemonConfig& cfg, std::uint32_t i) {
 }
 
 
-// Mass and centre of mass (in the ft_link frame) of everything rigidly attached beyond the sensor:
-// the load the wrist sensor carries. Used when the config gives no ft_calibration.
-void tool_load_from_urdf(const std::string& urdf, const std::string& ft_link, rt::FtCalibration& ft) {
-  const KDL::Tree tree = rt::urdf_to_kdl_tree(urdf);
-  auto it = tree.getSegments().find(ft_link);
-  if (it == tree.getSegments().end()) return;
-  KDL::RigidBodyInertia I = KDL::RigidBodyInertia::Zero();
-  // Walk the subtree below ft_link accumulating inertias expressed in the ft_link frame.
-  struct Item {
-    KDL::SegmentMap::const_iterator seg;
-    KDL::Frame T_ft_parent;
-  };
-  std::vector<Item> stack;
-  for (auto child : GetTreeElementChildren(it->second)) stack.push_back({child, KDL::Frame::Identity()});
-  while (!stack.empty()) {
-    Item item = stack.back();
-    stack.pop_back();
-    const KDL::Segment& s = GetTreeElementSegment(item.seg->second);
-    const KDL::Frame T_ft_seg = item.T_ft_parent * s.pose(0.0);
-    I = I + T_ft_seg * s.getInertia();
-    for (auto child : GetTreeElementChildren(item.seg->second)) stack.push_back({child, T_ft_seg});
-  }
-  ft.load_mass_kg = I.getMass();
-  const KDL::Vector c = I.getCOG();
-  ft.load_com_sensor_m = Eigen::Vector3d(c.x(), c.y(), c.z());
-}
-
-rt::JointVec to_joint_vec(const std::vector<double>& v, int n) {
-  rt::JointVec out(n);
-  for (int i = 0; i < n; ++i) out[i] = v[static_cast<std::size_t>(i)];
-  return out;
-}
 
 void check_sizes(const ArmConfig& a, int n) {
   auto check = [&](const std::vector<double>& v, const char* key) {
@@ -237,21 +205,7 @@ void Runtime::Impl::build() {
   std::array<std::uint32_t, shm::kNumArms> backend_index{};
   for (std::uint32_t i = 0; i < shm::kNumArms; ++i) {
     if (!models[i]) continue;
-    const ArmConfig& a = cfg.arms[i];
-    tm_arm_desc d{};
-    d.name = a.name.c_str();
-    d.side = a.side.c_str();
-    d.urdf_path = a.model.urdf_path.c_str();
-    d.root_link = a.model.root_link.c_str();
-    d.base_link = a.model.base_link.c_str();
-    d.tip_link = a.model.tip_link.c_str();
-    d.ft_link = a.model.ft_link.empty() ? a.model.tip_link.c_str() : a.model.ft_link.c_str();
-    for (int k = 0; k < 3; ++k) {
-      d.hand_xyz[k] = a.model.hand_xyz[k];
-      d.hand_rpy[k] = a.model.hand_rpy[k];
-    }
-    for (std::size_t k = 0; k < a.q_initial_rad.size(); ++k) d.q_initial_rad[k] = a.q_initial_rad[k];
-    d.n_joints = static_cast<std::uint32_t>(models[i]->n_joints());
+    const tm_arm_desc d = arm_desc(cfg.arms[i], models[i]->n_joints());
     backend_index[i] = static_cast<std::uint32_t>(descs.size());
     descs.push_back(d);
   }
@@ -272,7 +226,6 @@ void Runtime::Impl::build() {
   const double dt_s = static_cast<double>(cfg.period_ns) * 1e-9;
   for (std::uint32_t i = 0; i < shm::kNumArms; ++i) {
     if (!models[i]) continue;
-    const ArmConfig& a = cfg.arms[i];
     const rt::ArmModel& m = *models[i];
     ArmTask::Setup s;
     s.id = static_cast<shm::ArmId>(i);
@@ -282,27 +235,7 @@ void Runtime::Impl::build() {
     s.faults = &faults;
     s.dt_s = dt_s;
     tasks[i] = std::make_unique<ArmTask>(s, *segment);
-    rt::TorqueLimits limits{m.limits().tau_max_Nm, to_joint_vec(a.dtau_max_Nm_s, m.n_joints())};
-    rt::NullSpaceParams ns;
-    ns.q_null_rad = to_joint_vec(a.q_null_rad, m.n_joints());
-    if (tasks[i]->is_operator()) {
-      rt::OperatorParams p = cfg.operator_params;
-      p.limits = limits;
-      p.ft = a.ft;
-      ns.stiffness_Nm_rad = cfg.operator_null_stiffness;
-      ns.damping_Nms_rad = cfg.operator_null_damping;
-      p.null_space = ns;
-      tasks[i]->configure_operator(p);
-    } else {
-      rt::AvatarParams p = cfg.avatar_params;
-      p.limits = limits;
-      p.ft = a.ft;
-      ns.stiffness_Nm_rad = cfg.avatar_null_stiffness;
-      ns.damping_Nms_rad = cfg.avatar_null_damping;
-      p.null_space = ns;
-      tasks[i]->configure_avatar(p);
-    }
-    tasks[i]->reset(to_joint_vec(a.q_initial_rad, m.n_joints()));
+    configure_arm_task(*tasks[i], cfg, cfg.arms[i], m);
   }
 }
 

@@ -31,23 +31,10 @@ struct ArmTasksFixture {
     segment = std::make_unique<shm::Segment>(
         shm::Segment::create(tag + "_" + std::to_string(getpid()), shm::daemon_ring_specs(true)));
     for (std::uint32_t i = 0; i < shm::kNumArms; ++i) {
-      const auto& a = cfg.arms[i];
+      auto& a = cfg.arms[i];
       models[i] = rt::ArmModel::load(a.model);
-      tm_arm_desc d{};
-      d.name = a.name.c_str();
-      d.side = a.side.c_str();
-      d.urdf_path = a.model.urdf_path.c_str();
-      d.root_link = a.model.root_link.c_str();
-      d.base_link = a.model.base_link.c_str();
-      d.tip_link = a.model.tip_link.c_str();
-      d.ft_link = a.model.ft_link.c_str();
-      for (int k = 0; k < 3; ++k) {
-        d.hand_xyz[k] = a.model.hand_xyz[k];
-        d.hand_rpy[k] = a.model.hand_rpy[k];
-      }
-      for (std::size_t k = 0; k < a.q_initial_rad.size(); ++k) d.q_initial_rad[k] = a.q_initial_rad[k];
-      d.n_joints = static_cast<std::uint32_t>(models[i]->n_joints());
-      descs.push_back(d);
+      if (a.ft_from_urdf) daemon::tool_load_from_urdf(a.model.urdf_path, a.model.ft_link.empty() ? a.model.tip_link : a.model.ft_link, a.ft);
+      descs.push_back(daemon::arm_desc(a, models[i]->n_joints()));
     }
     scenario = source_dir + "/config/scenarios/reach_press.yaml";
     tm_backend_config bc{};
@@ -67,31 +54,7 @@ struct ArmTasksFixture {
       s.backend = backend.get();
       s.model = models[i].get();
       auto t = std::make_unique<daemon::ArmTask>(s, *segment);
-      const rt::ArmModel& m = *models[i];
-      const auto vec = [&](const std::vector<double>& v) {
-        rt::JointVec out(m.n_joints());
-        for (int k = 0; k < m.n_joints(); ++k) out[k] = v[static_cast<std::size_t>(k)];
-        return out;
-      };
-      rt::TorqueLimits lim{m.limits().tau_max_Nm, vec(cfg.arms[i].dtau_max_Nm_s)};
-      rt::NullSpaceParams ns;
-      ns.q_null_rad = vec(cfg.arms[i].q_null_rad);
-      if (t->is_operator()) {
-        rt::OperatorParams p = cfg.operator_params;
-        p.limits = lim;
-        p.null_space = ns;
-        p.null_space.stiffness_Nm_rad = cfg.operator_null_stiffness;
-        p.null_space.damping_Nms_rad = cfg.operator_null_damping;
-        t->configure_operator(p);
-      } else {
-        rt::AvatarParams p = cfg.avatar_params;
-        p.limits = lim;
-        p.null_space = ns;
-        p.null_space.stiffness_Nm_rad = cfg.avatar_null_stiffness;
-        p.null_space.damping_Nms_rad = cfg.avatar_null_damping;
-        t->configure_avatar(p);
-      }
-      t->reset(vec(cfg.arms[i].q_initial_rad));
+      daemon::configure_arm_task(*t, cfg, cfg.arms[i], *models[i]);
       tasks.push_back(std::move(t));
     }
   }
