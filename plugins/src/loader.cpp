@@ -17,6 +17,9 @@ namespace {
 #ifndef TELEMAND_PLUGIN_INSTALL_DIR
 #define TELEMAND_PLUGIN_INSTALL_DIR ""
 #endif
+#ifndef TELEMAND_PLUGIN_INSTALL_RELDIR
+#define TELEMAND_PLUGIN_INSTALL_RELDIR "lib/telemand/plugins"
+#endif
 
 std::string join(const std::vector<std::string>& items) {
   std::string s;
@@ -74,6 +77,14 @@ std::vector<std::string> default_search_dirs() {
       if (end == std::string::npos) break;
       start = end + 1;
     }
+  }
+  // Next to the executable after an install under any prefix: <prefix>/bin/telemand ->
+  // <prefix>/lib/telemand/plugins (and lib64 / Debian's multiarch lib directory name).
+  std::error_code ec;
+  const std::filesystem::path exe = std::filesystem::read_symlink("/proc/self/exe", ec);
+  if (!ec) {
+    const std::filesystem::path prefix = exe.parent_path().parent_path();
+    dirs.push_back((prefix / TELEMAND_PLUGIN_INSTALL_RELDIR).string());
   }
   for (const char* dir : {TELEMAND_BUILD_PLUGIN_DIR, TELEMAND_PLUGIN_INSTALL_DIR}) {
     if (dir[0] != '\0') dirs.emplace_back(dir);

@@ -27,8 +27,9 @@ std::string plugin_file_name(const std::string& backend_name);
 /// "backend plugin 'x' not found; searched: /a, /b".
 std::string resolve_plugin(const std::string& name_or_path, const std::vector<std::string>& search_dirs);
 
-/// Default search path: the entries of $TELEMAND_PLUGIN_PATH (':'-separated), then the build
-/// tree's plugin directory, then the install directory (both fixed at compile time).
+/// Default search path: the entries of $TELEMAND_PLUGIN_PATH (':'-separated), then
+/// <executable>/../<libdir>/telemand/plugins (an install under any prefix), then the build tree's
+/// plugin directory, then the configured install directory (both fixed at compile time).
 std::vector<std::string> default_search_dirs();
 
 /// A loaded and verified backend library (dlopen handle + its function table). Shared by every
