@@ -122,10 +122,17 @@ TEST(Loader, DefaultSearchDirsStartWithTheEnvironment) {
   ::setenv("TELEMAND_PLUGIN_PATH", "/p1::/p2", 1);
   const auto dirs = default_search_dirs();
   ::unsetenv("TELEMAND_PLUGIN_PATH");
-  ASSERT_GE(dirs.size(), 3u);
+  ASSERT_GE(dirs.size(), 4u);
   EXPECT_EQ(dirs[0], "/p1");
   EXPECT_EQ(dirs[1], "/p2");
-  EXPECT_EQ(dirs[2], TELEMAND_PLUGIN_DIR);  // the build tree's plugin directory
+  // Then <prefix>/lib.../telemand/plugins beside the executable's bin/ (here: this test binary).
+  char exe[4096] = {};
+  ASSERT_GT(readlink("/proc/self/exe", exe, sizeof(exe) - 1), 0);
+  const std::string prefix = std::string(exe).substr(0, std::string(exe).rfind('/'));
+  const std::string expected_prefix = prefix.substr(0, prefix.rfind('/'));
+  EXPECT_EQ(dirs[2].rfind(expected_prefix + "/lib", 0), 0u) << dirs[2];
+  EXPECT_NE(dirs[2].find("/telemand/plugins"), std::string::npos) << dirs[2];
+  EXPECT_EQ(dirs[3], TELEMAND_PLUGIN_DIR);  // the build tree's plugin directory
 }
 
 TEST(Loader, SimOdeLoadsFromTheBuildTree) {
