@@ -1,15 +1,10 @@
 #include "telemand/daemon/runtime.hpp"
 
-#include <kdl/tree.hpp>
-
 #include <cmath>
 #include <cstdio>
 #include <cstring>
-#include <ctime>
-#include <filesystem>
 #include <sstream>
 #include <thread>
-#include <unistd.h>
 
 #include "arm_task.hpp"
 #include "telemand/daemon/events.hpp"
@@ -19,8 +14,6 @@
 #include "telemand/shm/segment.hpp"
 
 namespace telemand::daemon {
-
-namespace fs = std::filesystem;
 
 void log_stderr(const char* level, const std::string& message) {
   std::fprintf(stderr, "telemand: %s: %s\n", level, message.c_str());
