@@ -25,14 +25,24 @@ void null_space_term(const NullSpaceParams& p, const Jacobian& J, const JointVec
   project_null_space(J, tau0, p.lambda, tau);
 }
 
-Vector6 twist(const Jacobian& J, const JointVec& dq) noexcept { return J * dq; }
-
 }  // namespace
 
 Eigen::Vector3d gravity_in_sensor(const ArmModel& model, const Eigen::Isometry3d& T_root_hand) noexcept {
   const Eigen::Matrix3d R_root_sensor = T_root_hand.linear() * model.T_hand_sensor().linear();
   return R_root_sensor.transpose() * model.spec().gravity_root;
 }
+
+namespace {
+// What both controllers measure first: hand pose and twist in the common frame, the root Jacobian,
+// and the corrected wrist wrench in the hand frame.
+void measure_hand(const ArmModel& m, const JointVec& q, const JointVec& dq, const Vector6& F_sensor_raw,
+                  const FtCalibration& ft, Jacobian& J_root, ControllerOutput& out) noexcept {
+  m.fk(q, out.T_common_hand);
+  m.jacobian_root(q, J_root);
+  out.V_common_hand = J_root * dq;
+  out.F_hand = correct_wrench(F_sensor_raw, ft, gravity_in_sensor(m, out.T_common_hand), m.T_hand_sensor());
+}
+}  // namespace
 
 // ---------------------------------------------------------------- operator ----
 
@@ -57,14 +67,9 @@ void OperatorController::update(const OperatorInput& in, ControllerOutput& out) 
   const Eigen::Index n = m.n_joints();
   zero_terms(out, n);
 
-  m.fk(in.q_rad, out.T_common_hand);
+  measure_hand(m, in.q_rad, in.dq_rad_s, in.F_sensor_raw, params_.ft, J_root_, out);
   m.jacobian_hand(in.q_rad, J_hand_);
-  m.jacobian_root(in.q_rad, J_root_);
-  out.V_common_hand = twist(J_root_, in.dq_rad_s);
   out.T_common_goal = out.T_common_hand;
-
-  const Eigen::Vector3d g_sensor = gravity_in_sensor(m, out.T_common_hand);
-  out.F_hand = correct_wrench(in.F_sensor_raw, params_.ft, g_sensor, m.T_hand_sensor());
 
   // Feedback channel: fresh feedback fades in, stale feedback fades out (never a step).
   out.fresh = in.feedback_valid && age_s(in.now_ns, in.feedback_rx_ns) <= params_.feedback_timeout_s;
@@ -128,11 +133,7 @@ void AvatarController::update(const AvatarInput& in, ControllerOutput& out) noex
   const Eigen::Index n = m.n_joints();
   zero_terms(out, n);
 
-  m.fk(in.q_rad, out.T_common_hand);
-  m.jacobian_root(in.q_rad, J_root_);
-  out.V_common_hand = twist(J_root_, in.dq_rad_s);
-  const Eigen::Vector3d g_sensor = gravity_in_sensor(m, out.T_common_hand);
-  out.F_hand = correct_wrench(in.F_sensor_raw, params_.ft, g_sensor, m.T_hand_sensor());
+  measure_hand(m, in.q_rad, in.dq_rad_s, in.F_sensor_raw, params_.ft, J_root_, out);
   // f_panda in the hand frame (the wrench is already about the hand origin; rotate only).
   const Eigen::Matrix3d R_hand_root = out.T_common_hand.linear().transpose();
   out.F_feedback_hand.head<3>() = R_hand_root * in.F_ext_root.head<3>();
