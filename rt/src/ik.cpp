@@ -30,6 +30,8 @@ IkResult solve_dls_ik(const ArmModel& model, const Eigen::Isometry3d& T_root_han
     return result;
   }
   const double lambda2 = params.lambda * params.lambda;
+  const double lambda_min2 = params.lambda_min * params.lambda_min;
+  const double inv_damping_error = params.damping_error > 0.0 ? 1.0 / params.damping_error : 0.0;
   const int max_iterations = std::max(0, params.max_iterations);
   Jacobian J(6, n);
   JointVec q = q_seed;
@@ -56,7 +58,8 @@ IkResult solve_dls_ik(const ArmModel& model, const Eigen::Isometry3d& T_root_han
     // Geometric Jacobian and pose error both in the root frame: e ~ J dq to first order.
     model.jacobian_root(q, J);
     Matrix6 A = J * J.transpose();
-    A.diagonal().array() += lambda2;
+    const double fade = params.damping_error > 0.0 ? std::min(1.0, e.norm() * inv_damping_error) : 1.0;
+    A.diagonal().array() += lambda2 * fade + lambda_min2;
     const Vector6 y = A.llt().solve(e);
     dq.noalias() = -(J.transpose() * y);
     const double step = dq.cwiseAbs().maxCoeff();

@@ -16,9 +16,14 @@ namespace telemand::rt {
 
 struct DlsIkParams {
   int max_iterations = 10;       // fixed cap: bounded time (one FK + Jacobian + 6x6 solve each)
-  double lambda = 0.01;          // damping: dq = J^T (J J^T + lambda^2 I)^-1 e (units m ~ rad)
-  double tol_pos_m = 1e-5;       // converged when |e_pos| < tol_pos_m ...
-  double tol_rot_rad = 1e-4;     // ... and |e_rot| < tol_rot_rad
+  double lambda = 0.01;          // damping: dq = J^T (J J^T + lambda_eff^2 I)^-1 e (units m ~ rad)
+  // lambda_eff^2 = lambda^2 min(1, |e| / damping_error) + lambda_min^2: full damping far from the
+  // goal (robust near singularities, unreachable goals), fading near it so the last iterations
+  // converge quadratically even close to a singularity (fixed damping stalls there).
+  double damping_error = 0.01;
+  double lambda_min = 1e-4;
+  double tol_pos_m = 5e-5;       // converged when |e_pos| < tol_pos_m ...
+  double tol_rot_rad = 1e-3;     // ... and |e_rot| < tol_rot_rad
   double max_step_rad = 0.3;     // per iteration, the largest |dq_i|; the step is scaled, not clipped
   bool clamp_to_limits = true;   // clamp each iterate into [q_min, q_max]
 };
@@ -34,7 +39,7 @@ struct IkResult {
 
 /// Joint positions q_out whose hand pose (ArmModel::fk, root frame) approaches T_root_hand_goal,
 /// starting from q_seed (warm start, n_joints() rows). Each iteration: e = pose_error(fk(q), goal)
-/// in the root frame, dq = -J_root^T (J_root J_root^T + lambda^2 I)^-1 e, step scaled to
+/// in the root frame, dq = -J_root^T (J_root J_root^T + lambda_eff^2 I)^-1 e, step scaled to
 /// max_step_rad, optionally clamped to the joint limits. Stops when both tolerances hold
 /// (kConverged) or after max_iterations updates (kMaxIterations: q_out is the last iterate, finite,
 /// the best effort toward an unreachable goal). kNonFinite (non-finite seed, goal or iterate):
