@@ -30,6 +30,9 @@
 #include "common/arm_tasks_fixture.hpp"
 #include "telemand/rt/arm_model.hpp"
 #include "telemand/rt/controllers.hpp"
+#include "telemand/rt/ik.hpp"
+#include "telemand/rt/limit_avoidance.hpp"
+#include "telemand/rt/observer.hpp"
 #include "telemand/rt/periodic.hpp"
 #include "telemand/rt/realtime.hpp"
 
@@ -195,6 +198,102 @@ double case_arm_tasks_sim_ode(int iterations) {
   return checksum;
 }
 
+// The paper's oscillation observer (three Hann-windowed sliding DFTs, beta rate limit) fed a
+// force whose x axis oscillates at the observed bin, so beta is actually driven down; the run
+// crosses many rebase points (every 512 samples).
+double case_oscillation_observer(int iterations) {
+  OscillationObserver observer;
+  observer.configure(ObserverParams{});
+  const double w_rad = 2.0 * M_PI * observer.bin_frequency_hz() * observer.params().sample_period_s;
+  double checksum = 0.0;
+  auto body = [&](int i) noexcept TELEMAND_NONBLOCKING {
+    const Eigen::Vector3d f_N(20.0 * std::sin(w_rad * i), 1.0 + 0.1 * std::cos(0.01 * i), -3.0);
+    checksum += observer.update(f_N) + observer.v() + observer.amplitude().z();
+  };
+  repeat(iterations, body);
+  if (observer.beta() != 0.0) {
+    std::fprintf(stderr, "rtsan_cycles: observer beta %g, expected 0 under oscillation\n", observer.beta());
+    return std::nan("");
+  }
+  escape(&checksum);
+  return checksum;
+}
+
+// Operator limit avoidance (tau_lo, alpha) over the whole joint range, also at and beyond the
+// limits (wiggle at 1.2x the half-range) and near the velocity limits.
+double case_limit_avoidance(int iterations) {
+  ArmModelSpec spec;
+  spec.urdf_path = kSourceDir + "/config/urdf/operator_station.urdf";
+  spec.root_link = "operator_station";
+  spec.base_link = "left_panda_link0";
+  spec.tip_link = "left_palm";
+  spec.ft_link = "left_ft_sensor";
+  const std::unique_ptr<ArmModel> model = ArmModel::load(spec);
+  const JointLimits& limits = model->limits();
+  const int n = model->n_joints();
+  const LimitAvoidanceParams params;
+  JointVec q(n), dq(n);
+  LimitAvoidanceOutput out;
+  double checksum = 0.0;
+  auto body = [&](int i) noexcept TELEMAND_NONBLOCKING {
+    for (int j = 0; j < n; ++j) {
+      const double mid = 0.5 * (limits.q_min_rad[j] + limits.q_max_rad[j]);
+      const double half = 0.6 * (limits.q_max_rad[j] - limits.q_min_rad[j]);
+      q[j] = mid + half * std::sin(0.001 * i * (j + 1));
+      dq[j] = 1.1 * limits.dq_max_rad_s[j] * std::cos(0.0013 * i * (j + 1));
+    }
+    limit_avoidance(limits, q, dq, params, out);
+    checksum += out.tau_Nm.sum() + out.alpha.sum() + out.d_p_rad[0] + out.d_v_rad_s[n - 1];
+  };
+  repeat(iterations, body);
+  escape(&checksum);
+  return checksum;
+}
+
+// Predictive avatar model: DLS IK of the avatar arm for a moving goal (FK of a wiggling
+// configuration), warm-started from the previous solution, then the avatar->operator torque
+// mapping with both hand Jacobians.
+double case_dls_ik(int iterations) {
+  ArmModelSpec a_spec;
+  a_spec.urdf_path = kSourceDir + "/config/urdf/avatar.urdf";
+  a_spec.root_link = "avatar_torso";
+  a_spec.base_link = "left_panda_link0";
+  a_spec.tip_link = "left_palm";
+  a_spec.ft_link = "left_ft_sensor";
+  ArmModelSpec o_spec = a_spec;
+  o_spec.urdf_path = kSourceDir + "/config/urdf/operator_station.urdf";
+  o_spec.root_link = "operator_station";
+  const std::unique_ptr<ArmModel> avatar = ArmModel::load(a_spec);
+  const std::unique_ptr<ArmModel> op = ArmModel::load(o_spec);
+  const int n = avatar->n_joints();
+  const DlsIkParams params;
+  JointVec q_goal(n), q(n), q_seed(n), tau_A(n), tau_O(n);
+  wiggle(avatar->limits(), n, 0, q_seed);
+  Jacobian J_A(6, n), J_O(6, n);
+  Eigen::Isometry3d T_goal;
+  double checksum = 0.0;
+  int converged = 0;
+  auto body = [&](int i) noexcept TELEMAND_NONBLOCKING {
+    wiggle(avatar->limits(), n, 10 * i, q_goal);
+    avatar->fk(q_goal, T_goal);
+    const IkResult r = solve_dls_ik(*avatar, T_goal, q_seed, params, q);
+    converged += r.status == IkStatus::kConverged ? 1 : 0;
+    q_seed = q;
+    avatar->jacobian_hand(q, J_A);
+    op->jacobian_hand(q, J_O);
+    tau_A.setConstant(0.5);
+    map_avatar_torque_to_operator(J_O, J_A, tau_A, 0.01, tau_O);
+    checksum += q.sum() + tau_O.sum() + r.err_pos_m;
+  };
+  repeat(iterations, body);
+  if (converged < iterations * 9 / 10) {
+    std::fprintf(stderr, "rtsan_cycles: dls_ik converged only %d of %d times\n", converged, iterations);
+    return std::nan("");
+  }
+  escape(&checksum);
+  return checksum;
+}
+
 struct CycleCase {
   const char* name;
   double (*run)(int iterations);
@@ -207,6 +306,9 @@ constexpr std::array kCases{
     CycleCase{"arm_model_panda", case_arm_model_panda},
     CycleCase{"arm_model_avatar_left", case_arm_model_avatar_left},
     CycleCase{"arm_tasks_sim_ode", case_arm_tasks_sim_ode},
+    CycleCase{"limit_avoidance", case_limit_avoidance},
+    CycleCase{"dls_ik", case_dls_ik},
+    CycleCase{"oscillation_observer", case_oscillation_observer},
 };
 
 // ---- deliberate violations (negative tests) ------------------------------------------------
