@@ -12,8 +12,8 @@ namespace telemand::rt {
 namespace {
 
 [[noreturn]] void bad_param(const char* field, const std::string& expected, double found) {
-  throw std::invalid_argument("oscillation observer: " + std::string(field) + " must be " + expected +
-                              ", found " + std::to_string(found));
+  throw std::invalid_argument("oscillation observer: " + std::string(field) + " must be " + expected + ", found " +
+                              std::to_string(found));
 }
 
 // Largest per-sample change of beta for a full 0 → 1 swing taking time_s.

@@ -99,8 +99,8 @@ TEST(OscillationObserver, HannLeakageOfBinCentredToneIntoNeighbours) {
   // ±2 bins and beyond → exactly 0 (the periodic Hann window has three non-zero DFT taps).
   const int N = 512;
   const double A = 3.0;
-  for (const auto& [bin, expected] : {std::pair{3, A * N / 8.0}, std::pair{5, A * N / 8.0},
-                                     std::pair{6, 0.0}, std::pair{2, 0.0}, std::pair{9, 0.0}}) {
+  for (const auto& [bin, expected] : {std::pair{3, A * N / 8.0}, std::pair{5, A * N / 8.0}, std::pair{6, 0.0},
+                                      std::pair{2, 0.0}, std::pair{9, 0.0}}) {
     OscillationObserver obs;
     obs.configure(params_with(N, bin));
     for (long t = 0; t < 2 * N + 100; ++t) obs.update(Eigen::Vector3d(0.0, 0.0, tone(A, 4, N, t, -1.1)));

@@ -101,16 +101,16 @@ class OscillationObserver {
 
   ObserverParams params_;
   int n_ = 512;
-  double step_down_ = 0.0;  // max beta decrease per sample (infinity if unlimited)
-  double step_up_ = 0.0;    // max beta increase per sample
-  std::array<int, kBins> bin_index_{};       // k − 1, k, k + 1 (mod N)
-  std::array<Complex, kBins> rotation_{};    // e^{+j2π k_b / N}
+  double step_down_ = 0.0;                           // max beta decrease per sample (infinity if unlimited)
+  double step_up_ = 0.0;                             // max beta increase per sample
+  std::array<int, kBins> bin_index_{};               // k − 1, k, k + 1 (mod N)
+  std::array<Complex, kBins> rotation_{};            // e^{+j2π k_b / N}
   std::array<Complex, kMaxWindowLength> twiddle_{};  // e^{−j2π m / N}, m < N
 
   // State.
   std::array<std::array<double, kAxes>, kMaxWindowLength> window_{};  // circular, per axis
-  int head_ = 0;   // slot of the oldest sample, the one the next update() removes
-  int block_ = 0;  // position of the next sample in the rebase block, 0..N−1
+  int head_ = 0;                          // slot of the oldest sample, the one the next update() removes
+  int block_ = 0;                         // position of the next sample in the rebase block, 0..N−1
   std::array<int, kBins> twiddle_pos_{};  // k_b · block_ mod N
   std::array<std::array<Complex, kBins>, kAxes> sliding_{};  // S_{k_b}, recursive
   std::array<std::array<Complex, kBins>, kAxes> rebase_{};   // direct DFT of the current block
