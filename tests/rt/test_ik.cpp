@@ -253,3 +253,34 @@ TEST(AvatarTorqueMapping, TorqueOutsideRangeIsProjected) {
   map_avatar_torque_to_operator(J_O, J_A, tau_null, 1e-6, tau_O);
   EXPECT_LT(tau_O.norm(), 1e-6);
 }
+
+TEST(DlsIk, TracksMovingGoalSeededWithLaggedJoints) {
+  // The daemon's use: goal = the operator's hand pose, seed = the latest received avatar joint
+  // positions, which lag behind by the network latency (here 50 cycles of a motion sweeping 90%
+  // of every joint's range, the fastest joint at up to 3.6 rad/s, above the Panda's 2.6 rad/s).
+  const auto m = avatar();
+  const JointLimits& L = m->limits();
+  const int n = 7;
+  auto sweep = [&](int k, JointVec& q) {
+    for (int j = 0; j < n; ++j) {
+      const double mid = 0.5 * (L.q_min_rad[j] + L.q_max_rad[j]);
+      const double half = 0.45 * (L.q_max_rad[j] - L.q_min_rad[j]);
+      q[j] = mid + half * std::sin(2e-4 * k * (j + 1));
+    }
+  };
+  JointVec q_goal(n), q_seed(n), q(n);
+  int converged = 0, max_it = 0;
+  const int kSteps = 10000;
+  for (int k = 0; k < kSteps; ++k) {
+    sweep(k, q_goal);
+    sweep(k - 50, q_seed);
+    Eigen::Isometry3d T_goal, T;
+    m->fk(q_goal, T_goal);
+    const IkResult r = solve_dls_ik(*m, T_goal, q_seed, DlsIkParams{}, q);
+    m->fk(q, T);
+    if (r.status == IkStatus::kConverged && pos_err(T, T_goal) < 1e-4 && rot_err(T, T_goal) < 0.01) ++converged;
+    max_it = std::max(max_it, r.iterations);
+  }
+  EXPECT_EQ(converged, kSteps);
+  std::printf("[ IK track ] %d steps, lag 50 cycles: %d converged, max %d iterations\n", kSteps, converged, max_it);
+}

@@ -251,8 +251,9 @@ double case_limit_avoidance(int iterations) {
 }
 
 // Predictive avatar model: DLS IK of the avatar arm for a moving goal (FK of a wiggling
-// configuration), warm-started from the previous solution, then the avatar->operator torque
-// mapping with both hand Jacobians.
+// configuration), seeded like the daemon does with the "received" avatar joints (the same motion
+// a few cycles earlier: wiggle() moves ~10x faster than an arm, so 5 cycles ~ 50 ms latency), then the avatar->operator torque mapping with both hand
+// Jacobians.
 double case_dls_ik(int iterations) {
   ArmModelSpec a_spec;
   a_spec.urdf_path = kSourceDir + "/config/urdf/avatar.urdf";
@@ -268,17 +269,16 @@ double case_dls_ik(int iterations) {
   const int n = avatar->n_joints();
   const DlsIkParams params;
   JointVec q_goal(n), q(n), q_seed(n), tau_A(n), tau_O(n);
-  wiggle(avatar->limits(), n, 0, q_seed);
   Jacobian J_A(6, n), J_O(6, n);
   Eigen::Isometry3d T_goal;
   double checksum = 0.0;
   int converged = 0;
   auto body = [&](int i) noexcept TELEMAND_NONBLOCKING {
-    wiggle(avatar->limits(), n, 10 * i, q_goal);
+    wiggle(avatar->limits(), n, i, q_goal);
+    wiggle(avatar->limits(), n, i - 5, q_seed);
     avatar->fk(q_goal, T_goal);
     const IkResult r = solve_dls_ik(*avatar, T_goal, q_seed, params, q);
     converged += r.status == IkStatus::kConverged ? 1 : 0;
-    q_seed = q;
     avatar->jacobian_hand(q, J_A);
     op->jacobian_hand(q, J_O);
     tau_A.setConstant(0.5);
@@ -286,7 +286,7 @@ double case_dls_ik(int iterations) {
     checksum += q.sum() + tau_O.sum() + r.err_pos_m;
   };
   repeat(iterations, body);
-  if (converged < iterations * 9 / 10) {
+  if (converged < iterations) {
     std::fprintf(stderr, "rtsan_cycles: dls_ik converged only %d of %d times\n", converged, iterations);
     return std::nan("");
   }
