@@ -30,8 +30,12 @@ std::unique_ptr<ArmModel> load_left(const std::string& file, const std::string& 
   return ArmModel::load(s);
 }
 
-std::unique_ptr<ArmModel> avatar() { return load_left("avatar.urdf", "avatar_torso"); }
-std::unique_ptr<ArmModel> operator_arm() { return load_left("operator_station.urdf", "operator_station"); }
+std::unique_ptr<ArmModel> avatar() {
+  return load_left("avatar.urdf", "avatar_torso");
+}
+std::unique_ptr<ArmModel> operator_arm() {
+  return load_left("operator_station.urdf", "operator_station");
+}
 
 // A configuration well inside the limits: mid-range plus a fraction of the half-range.
 JointVec random_inside(const JointLimits& lim, std::mt19937& rng, double fraction) {
@@ -215,7 +219,7 @@ TEST(AvatarTorqueMapping, RecoversWrenchAndMatchesOperatorVirtualWork) {
     a->jacobian_hand(qA, J_A);
     o->jacobian_hand(qO, J_O);
     Vector6 W0;
-    W0 << 3.0, -2.0, 5.0, 0.4, -0.7, 0.25;  // N, Nm in the hand frame
+    W0 << 3.0, -2.0, 5.0, 0.4, -0.7, 0.25;        // N, Nm in the hand frame
     const JointVec tau_A = J_A.transpose() * W0;  // in the range of J_A^T by construction
     JointVec tau_O(7);
     {

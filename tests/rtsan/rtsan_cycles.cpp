@@ -252,8 +252,8 @@ double case_limit_avoidance(int iterations) {
 
 // Predictive avatar model: DLS IK of the avatar arm for a moving goal (FK of a wiggling
 // configuration), seeded like the daemon does with the "received" avatar joints (the same motion
-// a few cycles earlier: wiggle() moves ~10x faster than an arm, so 5 cycles ~ 50 ms latency), then the avatar->operator torque mapping with both hand
-// Jacobians.
+// a few cycles earlier: wiggle() moves ~10x faster than an arm, so 5 cycles ~ 50 ms latency), then
+// the avatar->operator torque mapping with both hand Jacobians.
 double case_dls_ik(int iterations) {
   ArmModelSpec a_spec;
   a_spec.urdf_path = kSourceDir + "/config/urdf/avatar.urdf";

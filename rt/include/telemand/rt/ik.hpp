@@ -15,26 +15,26 @@
 namespace telemand::rt {
 
 struct DlsIkParams {
-  int max_iterations = 10;       // fixed cap: bounded time (one FK + Jacobian + 6x6 solve each)
-  double lambda = 0.01;          // damping: dq = J^T (J J^T + lambda_eff^2 I)^-1 e (units m ~ rad)
+  int max_iterations = 10;  // fixed cap: bounded time (one FK + Jacobian + 6x6 solve each)
+  double lambda = 0.01;     // damping: dq = J^T (J J^T + lambda_eff^2 I)^-1 e (units m ~ rad)
   // lambda_eff^2 = lambda^2 min(1, |e| / damping_error) + lambda_min^2: full damping far from the
   // goal (robust near singularities, unreachable goals), fading near it so the last iterations
   // converge quadratically even close to a singularity (fixed damping stalls there).
   double damping_error = 0.01;
   double lambda_min = 1e-4;
-  double tol_pos_m = 5e-5;       // converged when |e_pos| < tol_pos_m ...
-  double tol_rot_rad = 1e-3;     // ... and |e_rot| < tol_rot_rad
-  double max_step_rad = 0.3;     // per iteration, the largest |dq_i|; the step is scaled, not clipped
-  bool clamp_to_limits = true;   // clamp each iterate into [q_min, q_max]
+  double tol_pos_m = 5e-5;      // converged when |e_pos| < tol_pos_m ...
+  double tol_rot_rad = 1e-3;    // ... and |e_rot| < tol_rot_rad
+  double max_step_rad = 0.3;    // per iteration, the largest |dq_i|; the step is scaled, not clipped
+  bool clamp_to_limits = true;  // clamp each iterate into [q_min, q_max]
 };
 
 enum class IkStatus { kConverged, kMaxIterations, kNonFinite };
 
 struct IkResult {
   IkStatus status = IkStatus::kNonFinite;
-  int iterations = 0;     // updates applied
-  double err_pos_m = 0.0;   // |p(q_out) - p_goal|
-  double err_rot_rad = 0.0; // angle of the rotation between R(q_out) and R_goal
+  int iterations = 0;        // updates applied
+  double err_pos_m = 0.0;    // |p(q_out) - p_goal|
+  double err_rot_rad = 0.0;  // angle of the rotation between R(q_out) and R_goal
 };
 
 /// Joint positions q_out whose hand pose (ArmModel::fk, root frame) approaches T_root_hand_goal,

@@ -15,24 +15,24 @@ namespace telemand::rt {
 inline constexpr double kDegToRad = 0.017453292519943295;
 
 struct LimitAvoidanceParams {
-  double t_p_rad = 10.0 * kDegToRad;     // position threshold t_p (paper: 10 deg)
-  double t_v_rad_s = 40.0 * kDegToRad;   // velocity threshold t_v (paper: 40 deg/s)
-  double gamma_p_Nm_rad = 0.5;           // gamma_p: tau = gamma_p (1/d_p - 1/t_p)
-  double gamma_v_Nm_rad_s = 0.5;         // gamma_v: tau = gamma_v (1/d_v - 1/t_v)
+  double t_p_rad = 10.0 * kDegToRad;    // position threshold t_p (paper: 10 deg)
+  double t_v_rad_s = 40.0 * kDegToRad;  // velocity threshold t_v (paper: 40 deg/s)
+  double gamma_p_Nm_rad = 0.5;          // gamma_p: tau = gamma_p (1/d_p - 1/t_p)
+  double gamma_v_Nm_rad_s = 0.5;        // gamma_v: tau = gamma_v (1/d_v - 1/t_v)
   // Distances are clamped to at least these before 1/d: at and beyond a limit (d <= 0) the
   // torque stays finite, at its largest value gamma (1/d_min - 1/t).
   double d_min_p_rad = 0.5 * kDegToRad;
   double d_min_v_rad_s = 2.0 * kDegToRad;
-  double tau_max_Nm = 10.0;              // |tau_p|, |tau_v| and |tau_p + tau_v| are clamped to this
+  double tau_max_Nm = 10.0;  // |tau_p|, |tau_v| and |tau_p + tau_v| are clamped to this
 };
 
 /// Per-joint result (rows = n_joints). d_p/d_v are the raw distances (negative beyond a limit),
 /// published by the daemon.
 struct LimitAvoidanceOutput {
-  JointVec tau_Nm;       // tau_lo = tau_p + tau_v
-  JointVec alpha;        // in [0, 1], scales tau_cmd per joint
-  JointVec d_p_rad;      // distance to the nearer position limit
-  JointVec d_v_rad_s;    // dq_max - |dq|
+  JointVec tau_Nm;     // tau_lo = tau_p + tau_v
+  JointVec alpha;      // in [0, 1], scales tau_cmd per joint
+  JointVec d_p_rad;    // distance to the nearer position limit
+  JointVec d_v_rad_s;  // dq_max - |dq|
 };
 
 /// One joint's terms (exposed for tests and for single-joint use).
