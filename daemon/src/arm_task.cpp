@@ -256,15 +256,19 @@ void ArmTask::cycle(const rt::CycleInfo& info) noexcept {
   ++cycle_count_;
 }
 
-void ArmTask::cycle_operator(std::uint64_t now, bool drop_cmd) noexcept {
+void ArmTask::read_measurement(rt::JointVec& q, rt::JointVec& dq, rt::Vector6& F_sensor_raw) const noexcept {
   const auto n = static_cast<Eigen::Index>(setup_.model->n_joints());
+  for (Eigen::Index i = 0; i < n; ++i) {
+    q[i] = arm_state_.q_rad[i];
+    dq[i] = arm_state_.dq_rad_s[i];
+  }
+  for (int i = 0; i < 6; ++i) F_sensor_raw[i] = ft_.F_sensor[i];
+}
+
+void ArmTask::cycle_operator(std::uint64_t now, bool drop_cmd) noexcept {
   rt::OperatorInput& in = op_in_;
   in.now_ns = now;
-  for (Eigen::Index i = 0; i < n; ++i) {
-    in.q_rad[i] = arm_state_.q_rad[i];
-    in.dq_rad_s[i] = arm_state_.dq_rad_s[i];
-  }
-  for (int i = 0; i < 6; ++i) in.F_sensor_raw[i] = ft_.F_sensor[i];
+  read_measurement(in.q_rad, in.dq_rad_s, in.F_sensor_raw);
 
   if (fb_r_.read_latest(fb_) && fb_.seq != last_rx_seq_) {
     last_rx_seq_ = fb_.seq;
@@ -293,14 +297,8 @@ void ArmTask::cycle_avatar(std::uint64_t now, bool drop_fb) noexcept {
   const auto n = static_cast<Eigen::Index>(setup_.model->n_joints());
   rt::AvatarInput& in = av_in_;
   in.now_ns = now;
-  for (Eigen::Index i = 0; i < n; ++i) {
-    in.q_rad[i] = arm_state_.q_rad[i];
-    in.dq_rad_s[i] = arm_state_.dq_rad_s[i];
-  }
-  for (int i = 0; i < 6; ++i) {
-    in.F_sensor_raw[i] = ft_.F_sensor[i];
-    in.F_ext_root[i] = arm_state_.F_ext_root[i];
-  }
+  read_measurement(in.q_rad, in.dq_rad_s, in.F_sensor_raw);
+  for (int i = 0; i < 6; ++i) in.F_ext_root[i] = arm_state_.F_ext_root[i];
   if (cmd_r_.read_latest(cmd_) && cmd_.seq != last_rx_seq_ && (cmd_.flags & 1u) != 0) {
     last_rx_seq_ = cmd_.seq;
     in.command_valid = true;

@@ -79,6 +79,8 @@ class ArmTask {
  private:
   void publish_event(std::uint64_t now_ns, shm::EventSeverity sev, std::uint32_t code, shm::ArmState from,
                      shm::ArmState to, const char* text) noexcept;
+  /// Joint state and raw wrist reading of this cycle from the backend buffers.
+  void read_measurement(rt::JointVec& q, rt::JointVec& dq, rt::Vector6& F_sensor_raw) const noexcept;
   void cycle_operator(std::uint64_t now_ns, bool drop_cmd) noexcept;
   void cycle_avatar(std::uint64_t now_ns, bool drop_fb) noexcept;
 
