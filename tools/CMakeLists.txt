@@ -1,1 +1,2 @@
 add_subdirectory(telemandctl)
+add_subdirectory(udp_impair)

@@ -1,0 +1,78 @@
+// The split-deployment link thread (issue 6, docs/link.md): a non-realtime thread that bridges the
+// shm rings and Eclipse Cyclone DDS in each direction. The arm threads never touch DDS; they see
+// the same rings as in role `both`.
+//   operator: cmd.<side> ring -> rt/telemand/<side>/teleop_command;  avatar_feedback -> fb.<side>
+//   avatar:   fb.<side> ring  -> rt/telemand/<side>/avatar_feedback; teleop_command  -> cmd.<side>
+// Both publish rt/telemand/link_status (clock ping/pong, figures) and write LinkQuality into the
+// ring "link" (when the segment has it). Stale, out-of-order, duplicate and other-session samples
+// are dropped, never written to a ring.
+#pragma once
+
+#include <cstdint>
+#include <functional>
+#include <memory>
+#include <stdexcept>
+#include <string>
+#include <vector>
+
+#include "telemand/daemon/link_config.hpp"
+#include "telemand/daemon/link_quality.hpp"
+
+namespace telemand::shm {
+class Segment;
+}
+
+namespace telemand::daemon {
+
+class LinkError : public std::runtime_error {
+ public:
+  using std::runtime_error::runtime_error;
+};
+
+/// Event codes the link publishes into the "events" ring (daemon/events.hpp lists all codes).
+inline constexpr std::uint32_t kEventLinkUp = 20;        // peer alive and samples fresh
+inline constexpr std::uint32_t kEventLinkDown = 21;      // liveliness lost or no sample (reason in text)
+inline constexpr std::uint32_t kEventLinkPeer = 22;      // new peer session adopted / peer restarted
+inline constexpr std::uint32_t kEventLinkSecurity = 23;  // DDS Security refused a participant or endpoint
+
+enum class LinkRole : std::uint32_t { kOperator = 1, kAvatar = 2 };
+
+class Link {
+ public:
+  using LogFn = std::function<void(const char* level, const std::string& message)>;
+  struct Options {
+    LinkRole role = LinkRole::kOperator;
+    std::uint32_t side_mask = 3;  // bit 0 left, bit 1 right: the sides whose arms run
+    /// Benchmark: the avatar answers every command at once with a feedback (no arm in the loop).
+    bool echo = false;
+    /// Keep every command -> feedback round trip (ns) for rtt_samples() (benchmark, tests).
+    bool record_rtt = false;
+  };
+
+  /// Creates the DDS participant (with DDS Security when configured), topics, readers and writers
+  /// and opens the rings in `segment` (owner mapping). Throws LinkError with the DDS reason.
+  Link(const LinkConfig& config, const Options& options, const shm::Segment& segment, LogFn log);
+  ~Link();  // stops the thread, deletes the participant
+  Link(const Link&) = delete;
+  Link& operator=(const Link&) = delete;
+
+  void start();
+  void stop();
+  /// Latest figures (as also published into the "link" ring).
+  LinkQuality quality() const;
+  /// Round trips recorded so far (Options::record_rtt), ns; clears them.
+  std::vector<std::uint64_t> take_rtt_samples();
+  /// Cyclone DDS log lines the link saw about refused participants/endpoints (security).
+  std::uint64_t security_rejections() const;
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+};
+
+/// Topic names for a prefix ("rt/telemand"): "<prefix>/<side>/teleop_command", ...
+std::string link_command_topic(const std::string& prefix, const char* side);
+std::string link_feedback_topic(const std::string& prefix, const char* side);
+std::string link_status_topic(const std::string& prefix);
+
+}  // namespace telemand::daemon

@@ -1,0 +1,15 @@
+# Every tests/link/test_*.cpp is one GoogleTest executable: the split-deployment link (docs/link.md).
+# test_netns_* run two telemand daemons in network namespaces (root needed; they skip otherwise).
+file(GLOB TELEMAND_TESTS_link CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/test_*.cpp)
+foreach(src ${TELEMAND_TESTS_link})
+  get_filename_component(stem ${src} NAME_WE)
+  telemand_add_gtest(link_${stem} SOURCES ${src} LIBS telemand_link LABELS link TIMEOUT 600)
+  target_compile_definitions(link_${stem} PRIVATE
+    TELEMAND_DAEMON_EXE="$<TARGET_FILE:telemand>"
+    TELEMAND_UDP_IMPAIR_EXE="$<TARGET_FILE:udp_impair>")
+  add_dependencies(link_${stem} udp_impair)
+  if(stem MATCHES "^test_netns")
+    add_dependencies(link_${stem} telemand telemand_sim_ode)
+    set_tests_properties(link_${stem} PROPERTIES RUN_SERIAL TRUE)
+  endif()
+endforeach()
