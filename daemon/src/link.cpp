@@ -515,7 +515,7 @@ void Link::Impl::update_state(std::uint64_t now) {
   bool fresh = false;
   const auto down_ns = static_cast<std::uint64_t>(cfg.down_after_ms * 1e6);
   for (std::size_t s = 0; s < 2; ++s) {
-    if (side_on(s) && rx[s].has_accepted() && now - rx[s].last_accept_ns() < down_ns) fresh = true;
+    if (side_on(s) && rx[s].has_accepted() && rx[s].last_accept_ns() + down_ns > now) fresh = true;  // drain stamps may be after now
   }
   const LinkState next = alive > 0 && fresh ? LinkState::kUp : LinkState::kDown;
   if (next != state) {
@@ -598,7 +598,7 @@ void Link::Impl::snapshot(std::uint64_t now, bool window_closed) {
   q.liveliness_lost = liveliness_lost;
   q.last_down_ns = last_down_ns;
   for (std::size_t s = 0; s < 2; ++s) q.rx[s] = rx[s].figures();
-  for (std::size_t s = 0; s < 2; ++s) q.rx[s].age_ms = rx[s].has_accepted() ? static_cast<double>(now - rx[s].last_accept_ns()) * 1e-6 : -1.0;
+  for (std::size_t s = 0; s < 2; ++s) q.rx[s].age_ms = rx[s].has_accepted() ? static_cast<double>(now - std::min(now, rx[s].last_accept_ns())) * 1e-6 : -1.0;
   {
     std::lock_guard<std::mutex> lock(mutex);
     quality = q;

@@ -68,7 +68,7 @@ RxTracker::Verdict RxTracker::on_sample(std::uint64_t session, std::uint64_t seq
   if (!have_session_ || session != session_) {
     // A restarted peer is a new session whose sequence starts again at 1. Only adopt it once the
     // current session has gone quiet, so two writers cannot take turns moving an arm.
-    if (have_session_ && rx_ns - last_accept_ns_ < session_timeout_ns_) {
+    if (have_session_ && last_accept_ns_ + session_timeout_ns_ > rx_ns) {
       ++fig_.foreign;
       return Verdict::kForeign;
     }
@@ -117,7 +117,7 @@ RxTracker::Verdict RxTracker::on_sample(std::uint64_t session, std::uint64_t seq
 
 void RxTracker::close_window(std::uint64_t now_ns) noexcept {
   fig_.jitter_ms = jitter_ns_ * 1e-6;
-  fig_.age_ms = have_session_ ? static_cast<double>(now_ns - last_accept_ns_) * 1e-6 : -1.0;
+  fig_.age_ms = have_session_ ? static_cast<double>(now_ns - std::min(now_ns, last_accept_ns_)) * 1e-6 : -1.0;
   const std::uint64_t expected = window_accepted_ + window_lost_;
   // Samples dropped as stale count against the window too: they were not applied.
   fig_.loss_ratio = expected ? static_cast<double>(window_lost_) / static_cast<double>(expected) : 0.0;
