@@ -110,6 +110,22 @@ class Section {
     value = v;
   }
 
+  void text(const std::string& key, std::string& value) {
+    if (!has(key)) return;
+    const YAML::Node n = at(key);
+    if (!n.IsScalar() || n.Scalar().empty()) fail(key, "a non-empty string");
+    value = n.Scalar();
+  }
+
+  /// The sequence under `key` (empty when absent); marks the key known.
+  YAML::Node raw_sequence(const std::string& key) {
+    known_.push_back(key);
+    const YAML::Node n = node_.IsMap() ? at(key) : YAML::Node();
+    if (!n.IsDefined() || n.IsNull()) return YAML::Node(YAML::NodeType::Sequence);
+    if (!n.IsSequence()) fail(key, "a sequence");
+    return n;
+  }
+
   Section section(const std::string& key) {
     known_.push_back(key);
     const YAML::Node n = node_.IsMap() ? at(key) : YAML::Node();
@@ -271,6 +287,46 @@ SimOptions parse_options(const std::string& yaml_text) {
     read_object(s.section("vase"), o.avatar_world.vase, "size_m", 2.0);
     read_object(s.section("bar"), o.avatar_world.bar, "size_m", 2.0);
     read_object(s.section("hole_part"), o.avatar_world.hole_part, "size_m", 2.0);
+    const YAML::Node obstacles = s.raw_sequence("obstacles");
+    for (std::size_t i = 0; i < obstacles.size(); ++i) {
+      const std::string path = "avatar_world.obstacles[" + std::to_string(i) + "]";
+      if (!obstacles[i].IsMap()) {
+        throw OptionError(where(obstacles[i].Mark()) + ": " + path +
+                          ": expected a map {name, size_m, xyz_m, rpy_rad, mu}, found " + describe(obstacles[i]));
+      }
+      Section b(obstacles[i], path);
+      ObstacleOptions ob;
+      ob.name = "obstacle " + std::to_string(i);
+      b.text("name", ob.name);
+      if (!b.has("size_m")) b.fail("size_m", "a sequence of 3 numbers (box edge lengths, m)");
+      b.vector("size_m", ob.size_m, 1e-3, 20.0);
+      if (!b.has("xyz_m")) b.fail("xyz_m", "a sequence of 3 numbers (box centre, common frame, m)");
+      b.vector("xyz_m", ob.xyz_m, -20.0, 20.0);
+      b.vector("rpy_rad", ob.rpy_rad, -7.0, 7.0);
+      b.optional_number("mu", ob.mu, 0.0, 10.0);
+      b.finish();
+      o.avatar_world.obstacles.push_back(ob);
+    }
+    {
+      Section h = s.section("held_object");
+      HeldObjectOptions& ho = o.avatar_world.held_object;
+      h.boolean("enabled", ho.enabled);
+      h.choice("shape", ho.shape, {"cylinder", "box"});
+      h.vector("size_m", ho.size_m, 0.0, 2.0);
+      h.number("mass_kg", ho.mass_kg, 1e-3, 100.0);
+      h.text("arm", ho.arm);
+      h.optional_vector("offset_xyz_m", ho.offset_xyz_m, -2.0, 2.0);
+      h.vector("offset_rpy_rad", ho.offset_rpy_rad, -7.0, 7.0);
+      h.finish();
+      const bool cylinder = ho.shape == "cylinder";
+      const Eigen::Vector3d& sz = ho.size_m;
+      if (sz.x() < 1e-3 || sz.y() < 1e-3 || (!cylinder && sz.z() < 1e-3)) {
+        throw OptionError(where(root.Mark()) + ": avatar_world.held_object.size_m: expected " +
+                          (cylinder ? std::string("[radius, height, -] with radius and height >= 0.001 m")
+                                    : std::string("[x, y, z] box edges >= 0.001 m")) +
+                          ", found [" + num(sz.x()) + ", " + num(sz.y()) + ", " + num(sz.z()) + "]");
+      }
+    }
     s.finish();
     const Eigen::Vector3d& hp = o.avatar_world.hole_part.size_m;
     if (hp.y() >= hp.x()) {

@@ -8,6 +8,7 @@
 #include <optional>
 #include <stdexcept>
 #include <string>
+#include <vector>
 
 namespace telemand::sim_ode {
 
@@ -78,9 +79,31 @@ struct ObjectOptions {
                                                      // hole_part: outer side, hole side, height
 };
 
+/// A static box in the avatar world (a wall for the "high-five" safety-stop scenario).
+struct ObstacleOptions {
+  std::string name;
+  Eigen::Vector3d size_m = Eigen::Vector3d::Zero();   // box edge lengths
+  Eigen::Vector3d xyz_m = Eigen::Vector3d::Zero();    // centre, common (root) frame
+  Eigen::Vector3d rpy_rad = Eigen::Vector3d::Zero();  // orientation, common frame
+  std::optional<double> mu;                           // Coulomb friction; default contact.mu
+};
+
+/// An object rigidly held by an avatar hand: part of the tool body beyond the wrist sensor.
+struct HeldObjectOptions {
+  bool enabled = false;
+  std::string shape = "cylinder";            // cylinder | box
+  Eigen::Vector3d size_m{0.045, 0.20, 0.0};  // cylinder: radius, height, -; box: x y z
+  double mass_kg = 0.4;
+  std::string arm;                                               // avatar arm name; default the first
+  std::optional<Eigen::Vector3d> offset_xyz_m;                   // object centre in the hand (palm) frame
+  Eigen::Vector3d offset_rpy_rad{0.0, 1.5707963267948966, 0.0};  // object axes in the hand frame
+};
+
 struct AvatarWorldOptions : SideWorldOptions {
   TableOptions table;
   ObjectOptions vase, bar, hole_part;
+  std::vector<ObstacleOptions> obstacles;
+  HeldObjectOptions held_object;
 };
 
 struct HumanOptions {

@@ -133,7 +133,8 @@ dBodyID SideWorld::add_object_body(const Eigen::Isometry3d& T_common_body, doubl
 
 void SideWorld::build_environment(const AvatarWorldOptions& o, const std::vector<Eigen::Vector3d>& palms,
                                   const std::vector<dGeomID>& arm_link_geoms, const std::vector<dGeomID>& arm_geoms,
-                                  unsigned long all_arm_bits, std::vector<std::string>& notes) {
+                                  unsigned long all_arm_bits, std::optional<double> held_low_z,
+                                  std::vector<std::string>& notes) {
   if (!o.table.enabled) return;
   const unsigned long env_collide = all_arm_bits | kEnvironmentBit;
   Eigen::Vector3d palm_min = Eigen::Vector3d::Constant(0.0), palm_mean = Eigen::Vector3d::Zero();
@@ -145,7 +146,15 @@ void SideWorld::build_environment(const AvatarWorldOptions& o, const std::vector
     }
     palm_mean /= static_cast<double>(palms.size());
   }
-  table_top_z_ = o.table.top_z_m.value_or(palm_min.z() - o.table.clearance_m);
+  double default_top = palm_min.z() - o.table.clearance_m;
+  if (held_low_z && *held_low_z - 0.02 < default_top) {
+    default_top = *held_low_z - 0.02;
+    if (!o.table.top_z_m) {
+      notes.push_back("avatar_world.table: default top lowered to z = " + std::to_string(default_top) +
+                      " m (common frame), 2 cm below the held object at the start pose");
+    }
+  }
+  table_top_z_ = o.table.top_z_m.value_or(default_top);
   const Eigen::Vector2d size = o.table.size_xy_m;
 
   Eigen::Vector2d center;
@@ -268,6 +277,36 @@ void SideWorld::build_environment(const AvatarWorldOptions& o, const std::vector
   }
 }
 
+void SideWorld::set_geom_mu(dGeomID geom, double mu) {
+  geom_mu_.push_back(mu);
+  dGeomSetData(geom, &geom_mu_.back());
+}
+
+void SideWorld::build_obstacles(const std::vector<ObstacleOptions>& obstacles, const std::vector<dGeomID>& arm_geoms,
+                                unsigned long all_arm_bits, std::vector<std::string>& notes) {
+  for (const ObstacleOptions& ob : obstacles) {
+    GeomDesc g;
+    g.type = GeomType::kBox;
+    g.size = ob.size_m;
+    Eigen::Isometry3d T_common_box = Eigen::Isometry3d::Identity();
+    T_common_box.translation() = ob.xyz_m;
+    T_common_box.linear() = rt::rpy_to_matrix(ob.rpy_rad);
+    // Static geometry (no body): rigid and immovable; its contacts are the soft contact model
+    // against the arm's bodies. A box-box or box-capsule test reports the penetration depth of
+    // the deepest points, so a hand moving 1.5 mm per step into a wall >= 5 cm thick is pushed
+    // back out, never through (tests/plugins/test_sim_ode_scene.cpp).
+    dGeomID geom = add_geom(g, nullptr, T_world_root_ * T_common_box, kEnvironmentBit, all_arm_bits | kEnvironmentBit);
+    if (ob.mu) set_geom_mu(geom, *ob.mu);
+    for (dGeomID ag : arm_geoms) {
+      dContactGeom c;
+      if (dCollide(geom, ag, 1, &c, sizeof(c)) > 0) {
+        notes.push_back("avatar_world.obstacles: '" + ob.name + "' overlaps an arm at the start pose");
+        break;
+      }
+    }
+  }
+}
+
 void SideWorld::near_callback(void* data, dGeomID g1, dGeomID g2) {
   if (dGeomIsSpace(g1) || dGeomIsSpace(g2)) {
     dSpaceCollide2(g1, g2, data, &SideWorld::near_callback);  // an arm's sub-space vs the rest
@@ -286,11 +325,20 @@ void SideWorld::collide_pair(dGeomID g1, dGeomID g2) noexcept {
   dContactGeom geoms[kMaxPerPairCap];
   const int max_n = std::min(contact_.max_per_pair, kMaxPerPairCap);
   const int n = dCollide(g1, g2, max_n, geoms, sizeof(dContactGeom));
+  if (n == 0) return;
+  const auto* mu1 = static_cast<const double*>(dGeomGetData(g1));
+  const auto* mu2 = static_cast<const double*>(dGeomGetData(g2));
+  double mu = contact_.mu;
+  if (mu1 != nullptr && mu2 != nullptr) {
+    mu = std::min(*mu1, *mu2);
+  } else if (mu1 != nullptr || mu2 != nullptr) {
+    mu = mu1 != nullptr ? *mu1 : *mu2;
+  }
   for (int i = 0; i < n; ++i) {
     dContact c;
     c.geom = geoms[i];
     c.surface.mode = dContactApprox1 | dContactSoftERP | dContactSoftCFM;
-    c.surface.mu = contact_.mu;
+    c.surface.mu = mu;
     c.surface.soft_erp = soft_erp_;
     c.surface.soft_cfm = soft_cfm_;
     c.surface.bounce = 0.0;

@@ -9,6 +9,8 @@
 #include <Eigen/Geometry>
 #include <array>
 #include <cstdint>
+#include <deque>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -67,9 +69,20 @@ class SideWorld {
   /// Builds the table and the objects (avatar world). Palms: start palm positions of the avatar
   /// arms in the common frame; arm_link_geoms: the arm links' geoms (the table is kept clear of
   /// them); arm_geoms: all arm geoms including the hands (objects are checked against them).
+  /// held_low_z_common: the lowest point of a held object at the start pose (common frame), if
+  /// any; the default table top stays 2 cm below it.
   void build_environment(const AvatarWorldOptions& o, const std::vector<Eigen::Vector3d>& palms_common,
                          const std::vector<dGeomID>& arm_link_geoms, const std::vector<dGeomID>& arm_geoms,
-                         unsigned long all_arm_bits, std::vector<std::string>& notes);
+                         unsigned long all_arm_bits, std::optional<double> held_low_z_common,
+                         std::vector<std::string>& notes);
+
+  /// Static boxes (avatar_world.obstacles), colliding with the arms, hands and objects.
+  void build_obstacles(const std::vector<ObstacleOptions>& obstacles, const std::vector<dGeomID>& arm_geoms,
+                       unsigned long all_arm_bits, std::vector<std::string>& notes);
+
+  /// Gives `geom` its own Coulomb friction: a contact between two such geoms uses the smaller,
+  /// with one of them its value, else contact.mu.
+  void set_geom_mu(dGeomID geom, double mu);
 
   /// Collision detection, contact joints, dWorldStep(h). Realtime context as far as ODE allows
   /// (contact joints come from a joint group that reuses its memory).
@@ -100,6 +113,7 @@ class SideWorld {
   double table_top_z_ = 0.0;
   std::vector<dBodyID> objects_;
   std::array<dSpaceID, kMaxArms> arm_spaces_{};
+  std::deque<double> geom_mu_;  // dGeomSetData targets (stable addresses)
 };
 
 }  // namespace telemand::sim_ode

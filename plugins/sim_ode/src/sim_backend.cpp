@@ -66,6 +66,20 @@ bool all_finite(const double* v, std::uint32_t n) noexcept {
   return true;
 }
 
+// Support function of a primitive: its extent from its centre along the unit direction u given in
+// its own axes. Box: sum |u_i| a_i / 2; cylinder (axis z): r |u_xy| + h/2 |u_z|; sphere: r.
+double support(const GeomDesc& g, const Eigen::Vector3d& u) {
+  switch (g.type) {
+    case GeomType::kBox:
+      return 0.5 * g.size.cwiseProduct(u.cwiseAbs()).sum();
+    case GeomType::kCylinder:
+      return g.size.x() * u.head<2>().norm() + 0.5 * g.size.y() * std::abs(u.z());
+    case GeomType::kSphere:
+      return g.size.x();
+  }
+  return 0.0;
+}
+
 }  // namespace
 
 const std::array<double, TM_GLOVE_JOINTS> kGloveRange_rad = {
@@ -125,6 +139,24 @@ SimBackend::SimBackend(const tm_backend_config& config) {
       throw SimError("arm '" + name + "': side '" + side + "': expected \"operator\" or \"avatar\"");
     }
   }
+  const HeldObjectOptions& held = options_.avatar_world.held_object;
+  if (held.enabled) {
+    std::string avatar_arms;
+    for (std::uint32_t i = 0; i < config.arm_count; ++i) {
+      const tm_arm_desc& d = config.arms[i];
+      if (d.side == nullptr || std::string(d.side) != "avatar" || d.name == nullptr) continue;
+      if (held_arm_.empty() && held.arm.empty()) held_arm_ = d.name;
+      if (held.arm == d.name) held_arm_ = d.name;
+      avatar_arms += (avatar_arms.empty() ? "" : ", ") + std::string(d.name);
+    }
+    if (held_arm_.empty()) {
+      throw SimError("sim_ode options: avatar_world.held_object.arm: expected the name of an avatar arm (" +
+                     (avatar_arms.empty() ? std::string("none configured") : avatar_arms) + "), found '" + held.arm +
+                     "'");
+    }
+    if (held.arm.empty())
+      notes_.push_back("avatar_world.held_object: held by arm '" + held_arm_ + "' (the first avatar arm)");
+  }
   if (any_operator && config.scenario_path != nullptr && config.scenario_path[0] != '\0') {
     scenario_ = rt::load_scenario(config.scenario_path);
   }
@@ -180,7 +212,12 @@ SimBackend::SimBackend(const tm_backend_config& config) {
         all_geoms.insert(all_geoms.end(), a->link_geoms.begin(), a->link_geoms.end());
         for (dGeomID g = dBodyGetFirstGeom(a->tool); g != nullptr; g = dBodyGetNextGeom(g)) all_geoms.push_back(g);
       }
-      w->build_environment(options_.avatar_world, palms, link_geoms, all_geoms, world_bits, notes_);
+      std::optional<double> held_low;
+      for (const auto& a : arms_) {
+        if (a->world == w && a->held_mass_kg > 0.0) held_low = a->held_low_z_common;
+      }
+      w->build_environment(options_.avatar_world, palms, link_geoms, all_geoms, world_bits, held_low, notes_);
+      w->build_obstacles(options_.avatar_world.obstacles, all_geoms, world_bits, notes_);
     }
   }
 
@@ -232,6 +269,8 @@ void SimBackend::build_arm(SimArm& arm, const tm_arm_desc& d, const tm_backend_c
     throw SimError(who + ": " + e.what());
   }
   for (const auto& n : arm.desc.notes) notes_.push_back(who + ": " + n);
+  arm.T_ft_hand = arm.desc.T_ft_tip * rpy_xyz(d.hand_xyz, d.hand_rpy);
+  if (arm.avatar && arm.name == held_arm_) attach_held_object(arm);
 
   const ArmDesc& desc = arm.desc;
   arm.n = static_cast<int>(desc.joints.size());
@@ -358,6 +397,13 @@ void SimBackend::build_arm(SimArm& arm, const tm_arm_desc& d, const tm_backend_c
   }
   const Eigen::Isometry3d T_root_ft = T_root_link[static_cast<std::size_t>(n - 1)] * desc.T_last_ft;
   set_body_pose(arm.tool, T_wr * T_root_ft, arm.com_tool_ft);
+  if (arm.held_mass_kg > 0.0) {
+    // Lowest point of the held object at the start pose (common frame), for the table height.
+    const GeomDesc& g = desc.tool.geoms.back();
+    const Eigen::Isometry3d T_root_obj = T_root_ft * g.T_frame_geom;
+    arm.held_low_z_common =
+        T_root_obj.translation().z() - support(g, T_root_obj.linear().transpose() * -Eigen::Vector3d::UnitZ());
+  }
 
   arm.q.setZero(n);
   arm.dq.setZero(n);
@@ -377,8 +423,6 @@ void SimBackend::build_arm(SimArm& arm, const tm_arm_desc& d, const tm_backend_c
   }
 
   // Hand frame and its start pose; cross-checked against the arm model (same URDF, other code).
-  const Eigen::Isometry3d T_tip_hand = rpy_xyz(d.hand_xyz, d.hand_rpy);
-  arm.T_ft_hand = desc.T_ft_tip * T_tip_hand;
   arm.T_common_hand_start = T_root_ft * arm.T_ft_hand;
   Eigen::Isometry3d T_model;
   arm.model->fk(arm.q, T_model);
@@ -405,6 +449,62 @@ void SimBackend::build_arm(SimArm& arm, const tm_arm_desc& d, const tm_backend_c
     arm.target.p_m = arm.T_common_hand_start.translation();
     arm.target.quat = Eigen::Quaterniond(arm.T_common_hand_start.linear());
   }
+}
+
+void SimBackend::attach_held_object(SimArm& arm) {
+  const HeldObjectOptions& o = options_.avatar_world.held_object;
+  const bool cylinder = o.shape == "cylinder";
+  const Eigen::Vector3d& sz = o.size_m;
+  GeomDesc geom;
+  geom.type = cylinder ? GeomType::kCylinder : GeomType::kBox;
+  geom.size = cylinder ? Eigen::Vector3d(sz.x(), sz.y(), 0.0) : sz;
+  geom.link = "(held object)";
+
+  Eigen::Isometry3d T_hand_obj = Eigen::Isometry3d::Identity();
+  T_hand_obj.linear() = rt::rpy_to_matrix(o.offset_rpy_rad);
+  if (o.offset_xyz_m) {
+    T_hand_obj.translation() = *o.offset_xyz_m;
+  } else {
+    // Default: against the palm side of the hand's collision geometry, on the palm normal (hand
+    // x) through the palm centre, so a palm-down hand carries it below the palm.
+    const Eigen::Vector3d d_ft = arm.T_ft_hand.linear().col(0);
+    const Eigen::Vector3d palm_ft = arm.T_ft_hand.translation();
+    double reach = 0.0;
+    for (const GeomDesc& g : arm.desc.tool.geoms) {
+      const Eigen::Vector3d u = g.T_frame_geom.linear().transpose() * d_ft;
+      reach = std::max(reach, (g.T_frame_geom.translation() - palm_ft).dot(d_ft) + support(g, u));
+    }
+    const double own = support(geom, T_hand_obj.linear().transpose() * -Eigen::Vector3d::UnitX());
+    T_hand_obj.translation() = Eigen::Vector3d(reach + own, 0.0, 0.0);
+  }
+  const Eigen::Isometry3d T_ft_obj = arm.T_ft_hand * T_hand_obj;
+  geom.T_frame_geom = T_ft_obj;
+
+  // Uniform solid (object axes): cylinder about its axis m r^2/2, across m (3 r^2 + h^2)/12.
+  Inertia in;
+  in.m_kg = o.mass_kg;
+  if (cylinder) {
+    const double r = sz.x(), h = sz.y();
+    in.I_c = Eigen::Vector3d(o.mass_kg * (3 * r * r + h * h) / 12.0, o.mass_kg * (3 * r * r + h * h) / 12.0,
+                             0.5 * o.mass_kg * r * r)
+                 .asDiagonal();
+  } else {
+    in.I_c = (o.mass_kg / 12.0 *
+              Eigen::Vector3d(sz.y() * sz.y() + sz.z() * sz.z(), sz.x() * sz.x() + sz.z() * sz.z(),
+                              sz.x() * sz.x() + sz.y() * sz.y()))
+                 .asDiagonal();
+  }
+  // Part of the tool body: the wrist sensor (the tool's fixed joint) carries its weight, inertia
+  // and every contact on it, like the hand's own.
+  arm.desc.tool.inertia = combined(arm.desc.tool.inertia, transformed(in, T_ft_obj));
+  arm.desc.tool.geoms.push_back(geom);
+  arm.held_mass_kg = o.mass_kg;
+  arm.held_com_ft = T_ft_obj.translation();
+
+  notes_.push_back("arm '" + arm.name + "': holds a " + std::to_string(o.mass_kg) + " kg " + o.shape +
+                   " (avatar_world.held_object) at (" + std::to_string(T_hand_obj.translation().x()) + ", " +
+                   std::to_string(T_hand_obj.translation().y()) + ", " + std::to_string(T_hand_obj.translation().z()) +
+                   ") m in the hand frame; it is not part of the URDF load");
 }
 
 int SimBackend::has_device(std::uint32_t arm, tm_slot_kind kind) const noexcept {
@@ -580,6 +680,12 @@ void SimBackend::post_step(SimArm& arm, std::uint64_t t_end_ns) noexcept {
   read_joints(arm);
   const int n = arm.n;
   if (arm.human) add_external_force(arm, n, arm.p_hand_w, arm.F_human_w.head<3>(), arm.F_human_w.tail<3>());
+  if (arm.held_mass_kg > 0.0) {
+    // The held object is not in the URDF load the gravity compensation uses: like an unconfigured
+    // payload on a Franka, its weight is an external torque (tau_ext = measured - model).
+    const Eigen::Vector3d p_w = arm.p_ft_w + arm.R_world_ft * arm.held_com_ft;
+    add_external_force(arm, n, p_w, Eigen::Vector3d(0.0, 0.0, -9.81 * arm.held_mass_kg), Eigen::Vector3d::Zero());
+  }
 
   // Wrist sensor: the fixed joint's force/torque on the tool (body 1), world frame, torque about
   // the tool's CoM. The sensor feels the reaction, -f1, with the moment taken about its own

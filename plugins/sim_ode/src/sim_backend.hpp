@@ -70,6 +70,11 @@ struct SimArm {
   Eigen::Isometry3d T_ft_hand = Eigen::Isometry3d::Identity();  // hand frame in the ft_link frame
   Eigen::Isometry3d T_common_hand_start = Eigen::Isometry3d::Identity();
   std::vector<dGeomID> link_geoms;  // arm links (not the tool), for table placement
+  // held object (avatar_world.held_object), part of the tool body: not in the URDF load, so an
+  // unmodelled payload for gravity compensation, tau_ext and the daemon's load correction
+  double held_mass_kg = 0.0;
+  Eigen::Vector3d held_com_ft = Eigen::Vector3d::Zero();  // its CoM in the ft_link frame
+  double held_low_z_common = 0.0;                         // its lowest point at the start pose
   FtSensorModel ft;
   Rng rng;
   double tau_measured_noise = 0.0, tau_ext_noise = 0.0, F_ext_damping = 0.0;
@@ -125,6 +130,7 @@ class SimBackend {
 
  private:
   void build_arm(SimArm& arm, const tm_arm_desc& d, const tm_backend_config& config);
+  void attach_held_object(SimArm& arm);
   void substep(std::uint64_t t_ns) noexcept;
   void pre_step(SimArm& arm, std::uint64_t t_ns) noexcept;
   void post_step(SimArm& arm, std::uint64_t t_end_ns) noexcept;
@@ -144,6 +150,7 @@ class SimBackend {
   bool started_ = false;
   std::uint64_t t0_ns_ = 0, sim_ns_ = 0;
   std::vector<std::string> notes_;
+  std::string held_arm_;  // arm holding avatar_world.held_object ("" when disabled)
 };
 
 }  // namespace telemand::sim_ode
