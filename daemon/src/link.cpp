@@ -8,6 +8,7 @@
 #include <atomic>
 #include <cmath>
 #include <cstdio>
+#include <cstdlib>
 #include <cstring>
 #include <ctime>
 #include <mutex>
@@ -68,6 +69,17 @@ void dds_log_callback(void*, const dds_log_data_t* d) {
   std::lock_guard<std::mutex> lock(hub.mutex);
   for (auto& c : hub.clients) c.second(c.first, d->message, d->priority);
 }
+// The trace sink also receives errors and warnings (already seen by the log sink): only the
+// discovery lines pass, where Cyclone reports endpoints of unauthenticated participants refused.
+void dds_trace_callback(void* arg, const dds_log_data_t* d) {
+  if ((d->priority & (DDS_LC_FATAL | DDS_LC_ERROR | DDS_LC_WARNING | DDS_LC_INFO)) == 0) dds_log_callback(arg, d);
+}
+
+// Appended to the Cyclone configuration of a secure link: discovery tracing into our trace sink
+// (not a file), so refused unauthenticated participants are logged.
+constexpr const char* kSecurityTraceXml =
+    "<CycloneDDS><Domain id=\"any\"><Tracing><Category>discovery</Category><OutputFile>/dev/null</OutputFile>"
+    "</Tracing></Domain></CycloneDDS>";
 
 }  // namespace
 
@@ -124,6 +136,7 @@ struct Link::Impl {
   std::thread thread;
   std::atomic<bool> stop_flag{false};
   std::atomic<std::uint64_t> security_log_count{0};
+  std::atomic<std::uint64_t> last_security_log_ns{0};
 
   CmdMsg cmd_msg{};
   FbMsg fb_msg{};
@@ -153,17 +166,26 @@ struct Link::Impl {
 
 void Link::Impl::on_dds_log(void* self, const char* message, std::uint32_t priority) {
   auto* m = static_cast<Impl*>(self);
-  if ((priority & (DDS_LC_ERROR | DDS_LC_WARNING)) == 0 || message == nullptr) return;
-  // Refusals by the security plugins (authentication handshake, access control) are warnings or
-  // errors in Cyclone's log; forward them as events so a rejected participant leaves a trace.
+  if (message == nullptr) return;
   std::string text(message);
   while (!text.empty() && (text.back() == '\n' || text.back() == '\r')) text.pop_back();
-  const bool security = text.find("ecurity") != std::string::npos || text.find("uthenticat") != std::string::npos ||
-                        text.find("ermission") != std::string::npos || text.find("andshake") != std::string::npos ||
-                        text.find("not allowed") != std::string::npos || text.find("ccess") != std::string::npos;
-  if (security) m->security_log_count.fetch_add(1, std::memory_order_relaxed);
-  if (m->log) m->log(priority & DDS_LC_ERROR ? "error" : "warning", std::string("dds: ") + text);
-  if (security) m->event(kEventLinkSecurity, shm::EventSeverity::kWarning, "dds security: " + text);
+  const bool problem = (priority & (DDS_LC_FATAL | DDS_LC_ERROR | DDS_LC_WARNING)) != 0;
+  // Refusals by DDS Security: failed authentication handshakes (warnings) and endpoints of
+  // participants without a valid identity (discovery trace: "Non secure remote writer ... is not
+  // allowed"). Logged and turned into events so an attempt leaves a trace; rate limited.
+  const bool refusal = (text.find("andshake") != std::string::npos && text.find("fail") != std::string::npos) || text.find("Non secure remote") != std::string::npos ||
+                       text.find("not allowed") != std::string::npos;
+  if (!problem && !refusal) return;
+  if (refusal) m->security_log_count.fetch_add(1, std::memory_order_relaxed);
+  const std::uint64_t now = mono_ns();
+  const std::uint64_t last = m->last_security_log_ns.load(std::memory_order_relaxed);
+  if (refusal && last != 0 && now - last < 1'000'000'000ull) return;  // at most one line a second
+  if (refusal) m->last_security_log_ns.store(now, std::memory_order_relaxed);
+  const auto p = text.find("dq.builtin: ");
+  if (p != std::string::npos) text = text.substr(p + 12);
+  const std::string what = refusal ? "dds security refused: " + text : "dds: " + text;
+  if (m->log) m->log(refusal || (priority & DDS_LC_WARNING) ? "warning" : "error", what);
+  if (refusal) m->event(kEventLinkSecurity, shm::EventSeverity::kWarning, what);
 }
 
 void Link::Impl::event(std::uint32_t code, shm::EventSeverity sev, const std::string& text) {
@@ -215,6 +237,7 @@ void Link::Impl::create_entities(const shm::Segment& segment) {
       hub.installed = true;
       dds_set_log_mask(DDS_LC_FATAL | DDS_LC_ERROR | DDS_LC_WARNING);
       dds_set_log_sink(&dds_log_callback, nullptr);
+      dds_set_trace_sink(&dds_trace_callback, nullptr);
     }
   }
   for (const auto& e : segment.directory()) {
@@ -235,8 +258,11 @@ void Link::Impl::create_entities(const shm::Segment& segment) {
     }
   }
 
-  if (!cfg.cyclonedds_uri.empty()) {
-    const dds_entity_t dom = dds_create_domain(cfg.domain_id, cfg.cyclonedds_uri.c_str());
+  std::string uri = cfg.cyclonedds_uri;
+  if (uri.empty() && std::getenv("CYCLONEDDS_URI") != nullptr) uri = std::getenv("CYCLONEDDS_URI");
+  if (cfg.security.enabled) uri += (uri.empty() ? "" : ",") + std::string(kSecurityTraceXml);
+  if (!uri.empty()) {
+    const dds_entity_t dom = dds_create_domain(cfg.domain_id, uri.c_str());
     if (dom < 0 && dom != DDS_RETCODE_PRECONDITION_NOT_MET) {
       throw LinkError("link.cyclonedds_uri: Cyclone DDS refused the configuration: " + dds_error(dom));
     }
