@@ -39,6 +39,23 @@ add_subdirectory(plugins)
 add_subdirectory(daemon)
 add_subdirectory(tools)
 
+# Install (`make install`, or `cmake --install build --prefix P`; docs/service.md): binaries to
+# P/bin and the sim plugin to P/lib/telemand/plugins (install() lines of their folders), here the
+# default configuration with its URDFs and scenarios (P/share/telemand), the documentation and
+# the systemd unit. The unit is rendered at install time so that it names the prefix actually
+# installed to (--prefix overrides the configured one). Everything is COMPONENT telemand.
+install(FILES config/telemand.yaml DESTINATION ${CMAKE_INSTALL_DATADIR}/telemand COMPONENT telemand)
+install(DIRECTORY config/urdf config/scenarios DESTINATION ${CMAKE_INSTALL_DATADIR}/telemand COMPONENT telemand)
+install(DIRECTORY docs/ DESTINATION ${CMAKE_INSTALL_DOCDIR} COMPONENT telemand FILES_MATCHING PATTERN "*.md")
+install(CODE "
+  set(TELEMAND_UNIT_BINDIR \"\${CMAKE_INSTALL_PREFIX}/${CMAKE_INSTALL_BINDIR}\")
+  set(TELEMAND_UNIT_DATADIR \"\${CMAKE_INSTALL_PREFIX}/${CMAKE_INSTALL_DATADIR}/telemand\")
+  set(TELEMAND_UNIT_DOCDIR \"\${CMAKE_INSTALL_PREFIX}/${CMAKE_INSTALL_DOCDIR}\")
+  configure_file(\"${CMAKE_SOURCE_DIR}/config/telemand.service.in\" \"${CMAKE_BINARY_DIR}/install/telemand.service\" @ONLY)
+  file(INSTALL DESTINATION \"\${CMAKE_INSTALL_PREFIX}/lib/systemd/system\" TYPE FILE
+       FILES \"${CMAKE_BINARY_DIR}/install/telemand.service\")
+" COMPONENT telemand)
+
 if(TELEMAND_BUILD_TESTS)
   enable_testing()
   add_subdirectory(tests)

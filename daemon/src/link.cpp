@@ -133,7 +133,8 @@ struct Link::Impl {
   std::uint64_t deadline_missed = 0, liveliness_lost = 0, link_downs = 0, last_down_ns = 0;
   LinkQuality quality{};
   mutable std::mutex mutex;  // quality snapshot, rtt_record
-  std::thread thread;
+  std::thread thread, rx_thread;
+  std::mutex state_mutex;  // everything the two link threads share (all link state above)
   std::atomic<bool> stop_flag{false};
   std::atomic<std::uint64_t> security_log_count{0};
   std::atomic<std::uint64_t> last_security_log_ns{0};
@@ -149,7 +150,8 @@ struct Link::Impl {
   bool side_on(std::size_t s) const { return (opt.side_mask >> s) & 1u; }
   void create_entities(const shm::Segment& segment);
   dds_qos_t* participant_qos() const;
-  void run();
+  void run_receive();
+  void run_poll();
   void drain(std::uint64_t now);
   void drain_commands(std::size_t side);
   void drain_feedback(std::size_t side);
@@ -379,9 +381,9 @@ void Link::Impl::drain_feedback(std::size_t s) {
         const std::uint64_t total = now - m.echo_send_time_ns;
         const std::uint64_t rtt = total > m.echo_hold_ns ? total - m.echo_hold_ns : 0;
         window_rtt_ms.push_back(static_cast<double>(rtt) * 1e-6);
-        if (opt.record_rtt) {
+        if (opt.record_rtt) {  // the whole round trip, avatar processing included (benchmark)
           std::lock_guard<std::mutex> lock(mutex);
-          if (rtt_record.size() < 1'000'000) rtt_record.push_back(rtt);
+          if (rtt_record.size() < 1'000'000) rtt_record.push_back(total);
         }
       }
       if (!finite_all(m.wrench_hand, 6) || !finite_all(m.wrench_ext_hand, 6)) continue;
@@ -632,29 +634,37 @@ void Link::Impl::snapshot(std::uint64_t now, bool window_closed) {
   if (has_quality_ring) quality_w.publish(q);
 }
 
-void Link::Impl::run() {
-  const auto poll_ns = static_cast<std::uint64_t>(opt.echo ? 100'000u : cfg.poll_period_us * 1000u);
+// Receive thread: blocks in the waitset and handles samples the moment they arrive (a thread that
+// mostly sleeps is woken promptly by the scheduler; a polling one is not, on a loaded machine).
+void Link::Impl::run_receive() {
+  while (!stop_flag.load(std::memory_order_relaxed)) {
+    dds_waitset_wait(waitset, nullptr, 0, DDS_MSECS(100));
+    if (stop_flag.load(std::memory_order_relaxed)) break;
+    std::lock_guard<std::mutex> lock(state_mutex);
+    drain(mono_ns());
+  }
+}
+
+// Poll thread: the outgoing shm rings (the arm threads cannot wake anyone: no system calls in the
+// cycle), link state, gain, statistics windows, LinkStatus and the LinkQuality record.
+void Link::Impl::run_poll() {
+  const auto poll_ns = static_cast<std::uint64_t>(cfg.poll_period_us) * 1000u;
   const auto status_ns = static_cast<std::uint64_t>(1e9 / cfg.status_rate_hz);
   const auto window_ns = static_cast<std::uint64_t>(cfg.window_s * 1e9);
   std::uint64_t now = mono_ns();
   std::uint64_t next_poll = now, next_status = now, next_window = now + window_ns, next_snapshot = now;
   while (!stop_flag.load(std::memory_order_relaxed)) {
+    timespec ts{};
+    ts.tv_sec = static_cast<time_t>(next_poll / 1'000'000'000ull);
+    ts.tv_nsec = static_cast<long>(next_poll % 1'000'000'000ull);
+    clock_nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME, &ts, nullptr);
     now = mono_ns();
-    const std::uint64_t next = std::min(next_poll, next_status);
-    if (next > now) {
-      // Wakes on data (read conditions) at once: the receive path adds no polling delay.
-      dds_waitset_wait(waitset, nullptr, 0, static_cast<dds_duration_t>(next - now));
-    }
-    if (stop_flag.load(std::memory_order_relaxed)) break;
-    now = mono_ns();
-    drain(now);
-    if (now >= next_poll) {
-      forward_outgoing(now);
-      update_state(now);
-      update_gain(now);
-      next_poll += poll_ns;
-      if (next_poll <= now) next_poll = now + poll_ns;
-    }
+    std::lock_guard<std::mutex> lock(state_mutex);
+    forward_outgoing(now);
+    update_state(now);
+    update_gain(now);
+    next_poll += poll_ns;
+    if (next_poll <= now) next_poll = now + poll_ns;
     bool window_closed = false;
     if (now >= next_window) {
       for (auto& r : rx) r.close_window(now);
@@ -711,9 +721,13 @@ Link::~Link() {
 void Link::start() {
   if (impl_->thread.joinable()) return;
   impl_->stop_flag.store(false);
+  impl_->rx_thread = std::thread([m = impl_.get()] {
+    pthread_setname_np(pthread_self(), "tm-link-rx");
+    m->run_receive();
+  });
   impl_->thread = std::thread([m = impl_.get()] {
     pthread_setname_np(pthread_self(), "tm-link");
-    m->run();
+    m->run_poll();
   });
 }
 
@@ -722,6 +736,7 @@ void Link::stop() {
   impl_->stop_flag.store(true);
   dds_set_guardcondition(impl_->stop_guard, true);
   impl_->thread.join();
+  impl_->rx_thread.join();
   dds_set_guardcondition(impl_->stop_guard, false);
 }
 

@@ -70,11 +70,13 @@ struct Runtime::Impl {
   std::atomic<bool> sim_fault{false};
   bool ran = false;
   std::string stop_reason = "duration reached";
+  SupervisionHook supervision_hook;
 
   void build();
   void publish_event(std::uint32_t code, shm::EventSeverity sev, const std::string& text);
   void publish_status();
   void handle_requests();
+  void supervise();
   const rt::CycleStats* arm_stats(std::uint32_t i) const {
     if (lockstep) {
       // Lockstep order: arm tasks first (in arm order), then the simulation step.
@@ -103,6 +105,25 @@ void Runtime::Impl::publish_event(std::uint32_t code, shm::EventSeverity sev, co
   e.code = code;
   std::snprintf(e.text, sizeof(e.text), "%s", text.c_str());
   events.publish(e);
+}
+
+// The service notifier's view (service.hpp): each arm's completed cycles tell whether its thread
+// still runs; the supervision loop calls this, never an arm thread.
+void Runtime::Impl::supervise() {
+  if (!supervision_hook) return;
+  Supervision s;
+  s.now_ns = rt::monotonic_ns();
+  s.clock = cfg.clock;
+  s.wall_time_s = static_cast<double>(s.now_ns - start_mono_ns) * 1e-9;
+  s.sim_time_s = cfg.clock == ClockMode::kLockstep ? static_cast<double>(sim_ns) * 1e-9 : s.wall_time_s;
+  for (std::uint32_t i = 0; i < shm::kNumArms; ++i) {
+    if (!tasks[i]) continue;
+    s.arm_mask |= 1u << i;
+    s.state[i] = tasks[i]->state();
+    const rt::CycleStats* st = arm_stats(i);
+    s.cycles[i] = st ? st->cycles.load(std::memory_order_relaxed) : 0;
+  }
+  supervision_hook(s);
 }
 
 void Runtime::Impl::publish_status() {
@@ -275,6 +296,7 @@ void Runtime::Impl::run_lockstep(const std::atomic<bool>& stop) {
     sim_ns = lockstep->now_ns();
     publish_status();
     handle_requests();
+    supervise();
   }
   if (stop.load()) stop_reason = "signal";
   if (sim_fault.load()) stop_reason = "simulation fault";
@@ -319,6 +341,7 @@ void Runtime::Impl::run_realtime(const std::atomic<bool>& stop) {
     const std::uint64_t now = rt::monotonic_ns();
     segment->heartbeat(now);
     handle_requests();
+    supervise();
     if (now >= next_status) {
       publish_status();
       next_status = now + 100'000'000ull;
@@ -378,6 +401,8 @@ int Runtime::run(const std::atomic<bool>& stop) {
   for (const auto& t : m.tasks) fault = fault || (t && t->faulted());
   return fault ? 1 : 0;
 }
+
+void Runtime::set_supervision_hook(SupervisionHook hook) { impl_->supervision_hook = std::move(hook); }
 
 void Runtime::step_lockstep(std::uint64_t n) {
   Impl& m = *impl_;

@@ -15,4 +15,4 @@ target_include_directories(telemand_sim_ode PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/
 target_link_options(telemand_sim_ode PRIVATE "LINKER:--exclude-libs,ALL" "LINKER:--no-undefined")
 target_link_libraries(telemand_sim_ode PRIVATE telemand_rt PkgConfig::ODE PkgConfig::URDFDOM PkgConfig::YAMLCPP
   Eigen3::Eigen)
-install(TARGETS telemand_sim_ode LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR}/telemand/plugins)
+install(TARGETS telemand_sim_ode LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR}/telemand/plugins COMPONENT telemand)

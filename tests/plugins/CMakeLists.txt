@@ -4,7 +4,7 @@ find_package(PkgConfig REQUIRED)
 
 # Fake backends for the loader tests: libtelemand_fake_<variant>.so in fake_plugins/.
 set(TELEMAND_FAKE_PLUGIN_DIR ${CMAKE_CURRENT_BINARY_DIR}/fake_plugins)
-set(fake_variants ok abi table create none)
+set(fake_variants ok abi table create none daemon)
 set(fake_index 1)
 foreach(variant ${fake_variants})
   add_library(telemand_fake_${variant} MODULE fake/fake_backend.c)

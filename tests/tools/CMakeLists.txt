@@ -1,9 +1,11 @@
 # Every tests/tools/test_*.cpp is one GoogleTest executable. They run the built telemandctl,
-# whose path they get as TELEMANDCTL_PATH.
+# whose path they get as TELEMANDCTL_PATH; test_install also installs the built tree (cmake
+# --install --component telemand) and runs the installed telemand.
 file(GLOB TELEMAND_TESTS_tools CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/test_*.cpp)
 foreach(src ${TELEMAND_TESTS_tools})
   get_filename_component(stem ${src} NAME_WE)
   telemand_add_gtest(tools_${stem} SOURCES ${src} LIBS telemand_shm LABELS tools TIMEOUT 120)
-  target_compile_definitions(tools_${stem} PRIVATE TELEMANDCTL_PATH="$<TARGET_FILE:telemandctl>")
-  add_dependencies(tools_${stem} telemandctl)
+  target_compile_definitions(tools_${stem} PRIVATE TELEMANDCTL_PATH="$<TARGET_FILE:telemandctl>"
+    TELEMAND_EXE="$<TARGET_FILE:telemand>" TELEMAND_CMAKE_COMMAND="${CMAKE_COMMAND}")
+  add_dependencies(tools_${stem} telemandctl telemand telemand_sim_ode)
 endforeach()

@@ -45,7 +45,8 @@ class Link {
     std::uint32_t side_mask = 3;  // bit 0 left, bit 1 right: the sides whose arms run
     /// Benchmark: the avatar answers every command at once with a feedback (no arm in the loop).
     bool echo = false;
-    /// Keep every command -> feedback round trip (ns) for rtt_samples() (benchmark, tests).
+    /// Keep every command -> feedback round trip (ns, from the command's DDS write to the echoing
+    /// feedback's arrival, avatar processing included) for take_rtt_samples() (benchmark, tests).
     bool record_rtt = false;
   };
 

@@ -3,8 +3,10 @@
 // (ConfigError, ModelError, ShmError, PluginError, ScenarioError); the run itself does not.
 #pragma once
 
+#include <array>
 #include <atomic>
 #include <cstdint>
+#include <functional>
 #include <memory>
 #include <string>
 
@@ -20,6 +22,19 @@ namespace telemand::daemon {
 using LogFn = void (*)(const char* level, const std::string& message);
 void log_stderr(const char* level, const std::string& message);
 
+/// What the supervision loop sees each time it runs (realtime: every 10 ms; lockstep: every 100
+/// simulated ms), for the service notifier (service.hpp). Non-realtime.
+struct Supervision {
+  std::uint64_t now_ns = 0;  // CLOCK_MONOTONIC
+  ClockMode clock = ClockMode::kRealtime;
+  double sim_time_s = 0.0;     // the run's clock since start
+  double wall_time_s = 0.0;    // CLOCK_MONOTONIC since start
+  std::uint32_t arm_mask = 0;  // bit i: arm i runs in this process
+  std::array<shm::ArmState, shm::kNumArms> state{};
+  std::array<std::uint64_t, shm::kNumArms> cycles{};  // cycles each arm thread completed
+};
+using SupervisionHook = std::function<void(const Supervision&)>;
+
 class Runtime {
  public:
   explicit Runtime(DaemonConfig config, LogFn log = &log_stderr);
@@ -30,6 +45,8 @@ class Runtime {
   /// Runs until `stop` becomes true or the configured duration has passed, then brings every arm
   /// to its safe hold and stops. Returns the exit code: 0 ok, 1 runtime fault.
   int run(const std::atomic<bool>& stop);
+  /// Called by run()'s supervision loop, on the thread that called run(); set before run().
+  void set_supervision_hook(SupervisionHook hook);
 
   /// Lockstep only, for tests: advances n periods (no safe-hold sequence).
   void step_lockstep(std::uint64_t n);
