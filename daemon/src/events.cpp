@@ -11,6 +11,8 @@ const char* event_code_name(std::uint32_t code) noexcept {
     case kEventDaemonStop: return "daemon_stop";
     case kEventRtFallback: return "rt_fallback";
     case kEventRequestRejected: return "request_rejected";
+    case kEventCalibration: return "calibration";
+    case kEventCalibrationFailed: return "calibration_failed";
     default: return "unknown";
   }
 }

@@ -12,6 +12,8 @@ inline constexpr std::uint32_t kEventDaemonStart = 10;     // daemon running (te
 inline constexpr std::uint32_t kEventDaemonStop = 11;      // shutdown requested (text: reason)
 inline constexpr std::uint32_t kEventRtFallback = 12;      // SCHED_FIFO refused, running SCHED_OTHER
 inline constexpr std::uint32_t kEventRequestRejected = 13; // a telemandctl request this version does not handle
+inline constexpr std::uint32_t kEventCalibration = 20;       // F/T calibration progress / result for the arm (text: step, figures)
+inline constexpr std::uint32_t kEventCalibrationFailed = 21; // F/T calibration refused or failed for the arm (text: why)
 
 const char* event_code_name(std::uint32_t code) noexcept;
 
