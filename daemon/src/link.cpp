@@ -26,7 +26,9 @@ std::string link_command_topic(const std::string& prefix, const char* side) {
 std::string link_feedback_topic(const std::string& prefix, const char* side) {
   return prefix + "/" + side + "/avatar_feedback";
 }
-std::string link_status_topic(const std::string& prefix) { return prefix + "/link_status"; }
+std::string link_status_topic(const std::string& prefix) {
+  return prefix + "/link_status";
+}
 
 namespace {
 
@@ -43,9 +45,13 @@ std::uint64_t mono_ns() noexcept {
   return static_cast<std::uint64_t>(ts.tv_sec) * 1'000'000'000ull + static_cast<std::uint64_t>(ts.tv_nsec);
 }
 
-dds_duration_t ms_to_dds(double ms) { return static_cast<dds_duration_t>(ms * 1e6); }
+dds_duration_t ms_to_dds(double ms) {
+  return static_cast<dds_duration_t>(ms * 1e6);
+}
 
-std::string dds_error(dds_return_t rc) { return std::string(dds_strretcode(rc)) + " (" + std::to_string(rc) + ")"; }
+std::string dds_error(dds_return_t rc) {
+  return std::string(dds_strretcode(rc)) + " (" + std::to_string(rc) + ")";
+}
 
 bool finite_all(const double* v, std::size_t n) {
   for (std::size_t i = 0; i < n; ++i) {
@@ -175,7 +181,8 @@ void Link::Impl::on_dds_log(void* self, const char* message, std::uint32_t prior
   // Refusals by DDS Security: failed authentication handshakes (warnings) and endpoints of
   // participants without a valid identity (discovery trace: "Non secure remote writer ... is not
   // allowed"). Logged and turned into events so an attempt leaves a trace; rate limited.
-  const bool refusal = (text.find("andshake") != std::string::npos && text.find("fail") != std::string::npos) || text.find("Non secure remote") != std::string::npos ||
+  const bool refusal = (text.find("andshake") != std::string::npos && text.find("fail") != std::string::npos) ||
+                       text.find("Non secure remote") != std::string::npos ||
                        text.find("not allowed") != std::string::npos;
   if (!problem && !refusal) return;
   if (refusal) m->security_log_count.fetch_add(1, std::memory_order_relaxed);
@@ -246,17 +253,22 @@ void Link::Impl::create_entities(const shm::Segment& segment) {
     if (std::string(e.name) == kLinkRing) has_quality_ring = true;
     if (std::string(e.name) == shm::kEventsRing) has_event_ring = true;
   }
-  if (has_event_ring) event_w = shm::RingWriter<shm::Event>(segment.ring(shm::kEventsRing, shm::record_fingerprint<shm::Event>()));
+  if (has_event_ring)
+    event_w = shm::RingWriter<shm::Event>(segment.ring(shm::kEventsRing, shm::record_fingerprint<shm::Event>()));
   if (has_quality_ring) quality_w = shm::RingWriter<LinkQuality>(segment.ring(kLinkRing, link_quality_fingerprint()));
   for (std::size_t s = 0; s < 2; ++s) {
     if (!side_on(s)) continue;
     const std::string side = kSides[s];
     if (is_operator) {
-      cmd_out_r[s] = shm::RingReader<shm::TeleopCommand>(segment.ring("cmd." + side, shm::record_fingerprint<shm::TeleopCommand>()));
-      fb_in_w[s] = shm::RingWriter<shm::AvatarFeedback>(segment.ring("fb." + side, shm::record_fingerprint<shm::AvatarFeedback>()));
+      cmd_out_r[s] = shm::RingReader<shm::TeleopCommand>(
+          segment.ring("cmd." + side, shm::record_fingerprint<shm::TeleopCommand>()));
+      fb_in_w[s] = shm::RingWriter<shm::AvatarFeedback>(
+          segment.ring("fb." + side, shm::record_fingerprint<shm::AvatarFeedback>()));
     } else {
-      fb_out_r[s] = shm::RingReader<shm::AvatarFeedback>(segment.ring("fb." + side, shm::record_fingerprint<shm::AvatarFeedback>()));
-      cmd_in_w[s] = shm::RingWriter<shm::TeleopCommand>(segment.ring("cmd." + side, shm::record_fingerprint<shm::TeleopCommand>()));
+      fb_out_r[s] = shm::RingReader<shm::AvatarFeedback>(
+          segment.ring("fb." + side, shm::record_fingerprint<shm::AvatarFeedback>()));
+      cmd_in_w[s] = shm::RingWriter<shm::TeleopCommand>(
+          segment.ring("cmd." + side, shm::record_fingerprint<shm::TeleopCommand>()));
     }
   }
 
@@ -303,8 +315,12 @@ void Link::Impl::create_entities(const shm::Segment& segment) {
     if (!side_on(s)) continue;
     const std::string ct = link_command_topic(cfg.topic_prefix, kSides[s]);
     const std::string ft = link_feedback_topic(cfg.topic_prefix, kSides[s]);
-    cmd_topic[s] = check(dds_create_topic(participant, &telemand_msgs_msg_dds__TeleopCommand__desc, ct.c_str(), q, nullptr), "topic " + ct);
-    fb_topic[s] = check(dds_create_topic(participant, &telemand_msgs_msg_dds__AvatarFeedback__desc, ft.c_str(), q, nullptr), "topic " + ft);
+    cmd_topic[s] =
+        check(dds_create_topic(participant, &telemand_msgs_msg_dds__TeleopCommand__desc, ct.c_str(), q, nullptr),
+              "topic " + ct);
+    fb_topic[s] =
+        check(dds_create_topic(participant, &telemand_msgs_msg_dds__AvatarFeedback__desc, ft.c_str(), q, nullptr),
+              "topic " + ft);
     if (is_operator) {
       out_writer[s] = check(dds_create_writer(participant, cmd_topic[s], q, nullptr), "writer " + ct);
       in_reader[s] = check(dds_create_reader(participant, fb_topic[s], q, nullptr), "reader " + ft);
@@ -314,7 +330,8 @@ void Link::Impl::create_entities(const shm::Segment& segment) {
     }
   }
   const std::string st = link_status_topic(cfg.topic_prefix);
-  status_topic = check(dds_create_topic(participant, &telemand_msgs_msg_dds__LinkStatus__desc, st.c_str(), qs, nullptr), "topic " + st);
+  status_topic = check(dds_create_topic(participant, &telemand_msgs_msg_dds__LinkStatus__desc, st.c_str(), qs, nullptr),
+                       "topic " + st);
   status_writer = check(dds_create_writer(participant, status_topic, qs, nullptr), "writer " + st);
   status_reader = check(dds_create_reader(participant, status_topic, qs, nullptr), "reader " + st);
   dds_delete_qos(q);
@@ -416,8 +433,12 @@ void Link::Impl::drain_status() {
       // status of a participant of our own role (a second operator is not our peer).
       if (m.session == session || m.role == static_cast<std::uint32_t>(opt.role)) continue;
       if (m.session != peer_status_session) {
-        if (log) log("info", std::string("link: peer ") + (m.role == 1 ? "operator" : "avatar") + " session " + std::to_string(m.session));
-        event(kEventLinkPeer, shm::EventSeverity::kInfo, std::string("link: peer ") + (m.role == 1 ? "operator" : "avatar") + " session " + std::to_string(m.session));
+        if (log)
+          log("info", std::string("link: peer ") + (m.role == 1 ? "operator" : "avatar") + " session " +
+                          std::to_string(m.session));
+        event(kEventLinkPeer, shm::EventSeverity::kInfo,
+              std::string("link: peer ") + (m.role == 1 ? "operator" : "avatar") + " session " +
+                  std::to_string(m.session));
         clock.reset();
       }
       peer_status_session = m.session;
@@ -543,7 +564,8 @@ void Link::Impl::update_state(std::uint64_t now) {
   bool fresh = false;
   const auto down_ns = static_cast<std::uint64_t>(cfg.down_after_ms * 1e6);
   for (std::size_t s = 0; s < 2; ++s) {
-    if (side_on(s) && rx[s].has_accepted() && rx[s].last_accept_ns() + down_ns > now) fresh = true;  // drain stamps may be after now
+    if (side_on(s) && rx[s].has_accepted() && rx[s].last_accept_ns() + down_ns > now)
+      fresh = true;  // drain stamps may be after now
   }
   const LinkState next = alive > 0 && fresh ? LinkState::kUp : LinkState::kDown;
   if (next != state) {
@@ -553,8 +575,9 @@ void Link::Impl::update_state(std::uint64_t now) {
     } else {
       ++link_downs;
       last_down_ns = now;
-      text = alive == 0 ? "link down: peer liveliness lost (lease " + std::to_string(static_cast<int>(cfg.lease_ms)) + " ms)"
-                        : "link down: no sample for " + std::to_string(static_cast<int>(cfg.down_after_ms)) + " ms";
+      text = alive == 0
+                 ? "link down: peer liveliness lost (lease " + std::to_string(static_cast<int>(cfg.lease_ms)) + " ms)"
+                 : "link down: no sample for " + std::to_string(static_cast<int>(cfg.down_after_ms)) + " ms";
     }
     if (log) log(next == LinkState::kUp ? "info" : "warning", text);
     event(next == LinkState::kUp ? kEventLinkUp : kEventLinkDown,
@@ -626,7 +649,9 @@ void Link::Impl::snapshot(std::uint64_t now, bool window_closed) {
   q.liveliness_lost = liveliness_lost;
   q.last_down_ns = last_down_ns;
   for (std::size_t s = 0; s < 2; ++s) q.rx[s] = rx[s].figures();
-  for (std::size_t s = 0; s < 2; ++s) q.rx[s].age_ms = rx[s].has_accepted() ? static_cast<double>(now - std::min(now, rx[s].last_accept_ns())) * 1e-6 : -1.0;
+  for (std::size_t s = 0; s < 2; ++s)
+    q.rx[s].age_ms =
+        rx[s].has_accepted() ? static_cast<double>(now - std::min(now, rx[s].last_accept_ns())) * 1e-6 : -1.0;
   {
     std::lock_guard<std::mutex> lock(mutex);
     quality = q;
@@ -752,6 +777,8 @@ std::vector<std::uint64_t> Link::take_rtt_samples() {
   return out;
 }
 
-std::uint64_t Link::security_rejections() const { return impl_->security_log_count.load(); }
+std::uint64_t Link::security_rejections() const {
+  return impl_->security_log_count.load();
+}
 
 }  // namespace telemand::daemon

@@ -47,7 +47,8 @@ LinkConfig parse_link_config(MapReader& r, const std::string& base_dir) {
       c.security.governance = existing_file(s, "governance", base_dir);
       c.security.permissions = existing_file(s, "permissions", base_dir);
     } else {
-      for (const char* k : {"identity_ca", "identity_certificate", "private_key", "permissions_ca", "governance", "permissions"}) {
+      for (const char* k :
+           {"identity_ca", "identity_certificate", "private_key", "permissions_ca", "governance", "permissions"}) {
         if (s.has(k)) (void)s.string(k);
       }
     }
@@ -58,8 +59,12 @@ LinkConfig parse_link_config(MapReader& r, const std::string& base_dir) {
     FfGainCurve& f = c.ff_gain;
     const auto delay = g.numbers("delay_ms", 2, std::vector<double>{f.delay_full_ms, f.delay_min_ms}, 0.0, 1e5);
     const auto loss = g.numbers("loss", 2, std::vector<double>{f.loss_full, f.loss_min}, 0.0, 1.0);
-    if (delay[1] <= delay[0]) g.fail("delay_ms", "[full_gain_up_to, min_gain_from] with the second larger", "[" + std::to_string(delay[0]) + ", " + std::to_string(delay[1]) + "]");
-    if (loss[1] <= loss[0]) g.fail("loss", "[full_gain_up_to, min_gain_from] with the second larger", "[" + std::to_string(loss[0]) + ", " + std::to_string(loss[1]) + "]");
+    if (delay[1] <= delay[0])
+      g.fail("delay_ms", "[full_gain_up_to, min_gain_from] with the second larger",
+             "[" + std::to_string(delay[0]) + ", " + std::to_string(delay[1]) + "]");
+    if (loss[1] <= loss[0])
+      g.fail("loss", "[full_gain_up_to, min_gain_from] with the second larger",
+             "[" + std::to_string(loss[0]) + ", " + std::to_string(loss[1]) + "]");
     f.delay_full_ms = delay[0];
     f.delay_min_ms = delay[1];
     f.loss_full = loss[0];

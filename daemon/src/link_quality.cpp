@@ -10,19 +10,29 @@ namespace telemand::daemon {
 std::uint64_t link_quality_fingerprint() noexcept {
   // FNV-1a over the record name, its size and the offsets of its fields: a layout change (or an
   // added field) changes the value and a reader of the old layout refuses the ring.
-  constexpr std::size_t kOffsets[] = {
-      offsetof(LinkQuality, stamp_ns),          offsetof(LinkQuality, role),
-      offsetof(LinkQuality, state),             offsetof(LinkQuality, flags),
-      offsetof(LinkQuality, peer_alive),        offsetof(LinkQuality, session),
-      offsetof(LinkQuality, peer_session),      offsetof(LinkQuality, clock_offset_ns),
-      offsetof(LinkQuality, status_rtt_ns),     offsetof(LinkQuality, cmd_rtt_ms),
-      offsetof(LinkQuality, round_trip_ms),     offsetof(LinkQuality, ff_gain),
-      offsetof(LinkQuality, peer_rx_latency_ms), offsetof(LinkQuality, peer_rx_jitter_ms),
-      offsetof(LinkQuality, peer_rx_loss_ratio), offsetof(LinkQuality, tx),
-      offsetof(LinkQuality, link_downs),        offsetof(LinkQuality, deadline_missed),
-      offsetof(LinkQuality, liveliness_lost),   offsetof(LinkQuality, last_down_ns),
-      offsetof(LinkQuality, rx),                sizeof(LinkRxFigures),
-      sizeof(LinkQuality)};
+  constexpr std::size_t kOffsets[] = {offsetof(LinkQuality, stamp_ns),
+                                      offsetof(LinkQuality, role),
+                                      offsetof(LinkQuality, state),
+                                      offsetof(LinkQuality, flags),
+                                      offsetof(LinkQuality, peer_alive),
+                                      offsetof(LinkQuality, session),
+                                      offsetof(LinkQuality, peer_session),
+                                      offsetof(LinkQuality, clock_offset_ns),
+                                      offsetof(LinkQuality, status_rtt_ns),
+                                      offsetof(LinkQuality, cmd_rtt_ms),
+                                      offsetof(LinkQuality, round_trip_ms),
+                                      offsetof(LinkQuality, ff_gain),
+                                      offsetof(LinkQuality, peer_rx_latency_ms),
+                                      offsetof(LinkQuality, peer_rx_jitter_ms),
+                                      offsetof(LinkQuality, peer_rx_loss_ratio),
+                                      offsetof(LinkQuality, tx),
+                                      offsetof(LinkQuality, link_downs),
+                                      offsetof(LinkQuality, deadline_missed),
+                                      offsetof(LinkQuality, liveliness_lost),
+                                      offsetof(LinkQuality, last_down_ns),
+                                      offsetof(LinkQuality, rx),
+                                      sizeof(LinkRxFigures),
+                                      sizeof(LinkQuality)};
   std::uint64_t h = 1469598103934665603ull;
   auto mix = [&h](std::uint64_t v) {
     for (int i = 0; i < 8; ++i) {
@@ -130,7 +140,7 @@ void RxTracker::close_window(std::uint64_t now_ns) noexcept {
     fig_.latency_mean_ms = sum / static_cast<double>(window_n_);
     auto quantile = [&](double q) {
       double* k = b + static_cast<std::ptrdiff_t>(std::min<double>(static_cast<double>(window_n_ - 1),
-                                                                  std::floor(q * static_cast<double>(window_n_))));
+                                                                   std::floor(q * static_cast<double>(window_n_))));
       std::nth_element(b, k, e);
       return *k;
     };

@@ -45,7 +45,8 @@ std::string run_capture(const std::string& cmd) {
 
 int child(const std::string& role, std::uint32_t domain, const std::string& uri, double seconds) {
   auto rings = shm::daemon_ring_specs(false);
-  rings.push_back(shm::RingSpec{daemon::kLinkRing, sizeof(daemon::LinkQuality), 16, daemon::link_quality_fingerprint(), false});
+  rings.push_back(
+      shm::RingSpec{daemon::kLinkRing, sizeof(daemon::LinkQuality), 16, daemon::link_quality_fingerprint(), false});
   shm::Segment seg = shm::Segment::create("bench_link_" + role + "_" + std::to_string(getpid()), rings);
   daemon::LinkConfig cfg;
   cfg.domain_id = domain;
@@ -81,7 +82,9 @@ int child(const std::string& role, std::uint32_t domain, const std::string& uri,
   pump_until(1.5 + seconds);
   std::vector<std::uint64_t> rtt = link.take_rtt_samples();
   const daemon::LinkQuality q = link.quality();
-  if (std::getenv("BENCH_VERBOSE")) std::fprintf(stderr, "cmd_rtt (avatar hold removed) %.1f us, fb one-way %.1f us\n", q.cmd_rtt_ms * 1e3, q.rx[0].latency_mean_ms * 1e3);
+  if (std::getenv("BENCH_VERBOSE"))
+    std::fprintf(stderr, "cmd_rtt (avatar hold removed) %.1f us, fb one-way %.1f us\n", q.cmd_rtt_ms * 1e3,
+                 q.rx[0].latency_mean_ms * 1e3);
   link.stop();
   std::sort(rtt.begin(), rtt.end());
   if (rtt.empty()) {
@@ -130,7 +133,8 @@ Stats parse_link(const std::string& out) {
 std::string uri_for(const std::string& iface_xml, const std::string& peer) {
   return "<CycloneDDS><Domain id=\"any\"><General><Interfaces>" + iface_xml +
          "</Interfaces><AllowMulticast>false</AllowMulticast></General><Discovery><ParticipantIndex>auto"
-         "</ParticipantIndex><Peers><Peer address=\"" + peer + "\"/></Peers></Discovery></Domain></CycloneDDS>";
+         "</ParticipantIndex><Peers><Peer address=\"" +
+         peer + "\"/></Peers></Discovery></Domain></CycloneDDS>";
 }
 
 struct Pair {
@@ -146,9 +150,11 @@ Pair measure(const std::string& ns_a, const std::string& uri_a, const std::strin
   const std::string d = std::to_string(domain);
   const std::string secs = std::to_string(seconds);
   // telemand link: avatar (echo) in the background, operator measures.
-  const std::string av = in_ns(ns_b) + g_self + " --child avatar --domain " + d + " --uri '" + uri_b + "' --seconds " + secs + " &";
+  const std::string av =
+      in_ns(ns_b) + g_self + " --child avatar --domain " + d + " --uri '" + uri_b + "' --seconds " + secs + " &";
   std::system(av.c_str());
-  r.link = parse_link(run_capture(in_ns(ns_a) + g_self + " --child operator --domain " + d + " --uri '" + uri_a + "' --seconds " + secs));
+  r.link = parse_link(run_capture(in_ns(ns_a) + g_self + " --child operator --domain " + d + " --uri '" + uri_a +
+                                  "' --seconds " + secs));
   std::this_thread::sleep_for(std::chrono::seconds(4));  // the echo child ends on its own
   // ddsperf on the same path, another domain so the two never mix.
   const std::string d2 = std::to_string(domain + 1);
@@ -157,17 +163,20 @@ Pair measure(const std::string& ns_a, const std::string& uri_a, const std::strin
   std::system(pong.c_str());
   std::this_thread::sleep_for(std::chrono::milliseconds(500));
   // The first second (discovery) is dropped by parse: it has no rtt line until pongs arrive.
-  r.ddsperf = parse_ddsperf(run_capture(env(uri_a) + in_ns(ns_a) + "ddsperf -i " + d2 + " -u -D " +
-                                        std::to_string(static_cast<int>(seconds) + 1) + " ping 1kHz size 320 waitset 2>&1"));
+  r.ddsperf =
+      parse_ddsperf(run_capture(env(uri_a) + in_ns(ns_a) + "ddsperf -i " + d2 + " -u -D " +
+                                std::to_string(static_cast<int>(seconds) + 1) + " ping 1kHz size 320 waitset 2>&1"));
   std::this_thread::sleep_for(std::chrono::seconds(1));
   return r;
 }
 
 void print(const char* path, const Pair& p) {
   const double ratio = p.ddsperf.median_us > 0 ? p.link.median_us / p.ddsperf.median_us : 0;
-  std::printf("%-10s link: n %6zu median %8.1f us p99 %8.1f us | ddsperf: n %6zu median %8.1f us p99 %8.1f us | median ratio %.2f%s\n",
-              path, p.link.n, p.link.median_us, p.link.p99_us, p.ddsperf.n, p.ddsperf.median_us, p.ddsperf.p99_us, ratio,
-              ratio > 0 && ratio <= 1.2 ? " (within 1.2x)" : "");
+  std::printf(
+      "%-10s link: n %6zu median %8.1f us p99 %8.1f us | ddsperf: n %6zu median %8.1f us p99 %8.1f us | median ratio "
+      "%.2f%s\n",
+      path, p.link.n, p.link.median_us, p.link.p99_us, p.ddsperf.n, p.ddsperf.median_us, p.ddsperf.p99_us, ratio,
+      ratio > 0 && ratio <= 1.2 ? " (within 1.2x)" : "");
 }
 
 }  // namespace
@@ -179,10 +188,14 @@ int main(int argc, char** argv) {
   std::uint32_t domain = 0;
   for (int i = 1; i + 1 < argc; i += 2) {
     const std::string a = argv[i];
-    if (a == "--child") role = argv[i + 1];
-    else if (a == "--domain") domain = static_cast<std::uint32_t>(std::atoi(argv[i + 1]));
-    else if (a == "--uri") uri = argv[i + 1];
-    else if (a == "--seconds") seconds = std::atof(argv[i + 1]);
+    if (a == "--child")
+      role = argv[i + 1];
+    else if (a == "--domain")
+      domain = static_cast<std::uint32_t>(std::atoi(argv[i + 1]));
+    else if (a == "--uri")
+      uri = argv[i + 1];
+    else if (a == "--seconds")
+      seconds = std::atof(argv[i + 1]);
   }
   if (!role.empty()) return child(role, domain, uri, seconds);
 
@@ -198,9 +211,10 @@ int main(int argc, char** argv) {
   const std::string tag = std::to_string(getpid());
   const std::string a = "tmb_a" + tag, b = "tmb_b" + tag;
   const std::string setup = "ip netns add " + a + " && ip netns add " + b + " && ip link add va" + tag + " netns " + a +
-                            " type veth peer name vb" + tag + " netns " + b + " && ip -n " + a + " addr add 169.254.77.1/24 dev va" +
-                            tag + " && ip -n " + b + " addr add 169.254.77.2/24 dev vb" + tag + " && ip -n " + a +
-                            " link set va" + tag + " up && ip -n " + b + " link set vb" + tag + " up && ip -n " + a +
+                            " type veth peer name vb" + tag + " netns " + b + " && ip -n " + a +
+                            " addr add 169.254.77.1/24 dev va" + tag + " && ip -n " + b +
+                            " addr add 169.254.77.2/24 dev vb" + tag + " && ip -n " + a + " link set va" + tag +
+                            " up && ip -n " + b + " link set vb" + tag + " up && ip -n " + a +
                             " link set lo up && ip -n " + b + " link set lo up";
   if (std::system(setup.c_str()) != 0) {
     std::printf("veth: network namespace set-up failed: %s\n", setup.c_str());

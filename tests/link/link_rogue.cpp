@@ -22,14 +22,22 @@ int main(int argc, char** argv) {
   double duration_s = 2.0;
   for (int i = 1; i + 1 < argc; i += 2) {
     const std::string a = argv[i], v = argv[i + 1];
-    if (a == "--domain") domain = static_cast<std::uint32_t>(std::atoi(v.c_str()));
-    else if (a == "--topic") topic = v;
-    else if (a == "--uri") uri = v;
-    else if (a == "--duration") duration_s = std::atof(v.c_str());
-    else if (a == "--security-dir") sec_dir = v;
-    else if (a == "--identity") identity = v;
-    else if (a == "--permissions") permissions = v;
-    else if (a == "--plugin-dir") plugin_dir = v;
+    if (a == "--domain")
+      domain = static_cast<std::uint32_t>(std::atoi(v.c_str()));
+    else if (a == "--topic")
+      topic = v;
+    else if (a == "--uri")
+      uri = v;
+    else if (a == "--duration")
+      duration_s = std::atof(v.c_str());
+    else if (a == "--security-dir")
+      sec_dir = v;
+    else if (a == "--identity")
+      identity = v;
+    else if (a == "--permissions")
+      permissions = v;
+    else if (a == "--plugin-dir")
+      plugin_dir = v;
     else {
       std::fprintf(stderr, "link_rogue: unknown argument %s\n", a.c_str());
       return 2;
@@ -88,15 +96,16 @@ int main(int argc, char** argv) {
   std::uint64_t n = 0;
   while (std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count() < duration_s) {
     m.seq = ++n;
-    m.send_time_ns = static_cast<std::uint64_t>(std::chrono::duration_cast<std::chrono::nanoseconds>(
-                                                    std::chrono::steady_clock::now().time_since_epoch())
-                                                    .count());
+    m.send_time_ns = static_cast<std::uint64_t>(
+        std::chrono::duration_cast<std::chrono::nanoseconds>(std::chrono::steady_clock::now().time_since_epoch())
+            .count());
     dds_write(w, &m);
     std::this_thread::sleep_for(std::chrono::milliseconds(1));
   }
   dds_publication_matched_status_t st{};
   dds_get_publication_matched_status(w, &st);
-  std::printf("rogue: published %llu samples, matched readers %u\n", static_cast<unsigned long long>(n), st.total_count);
+  std::printf("rogue: published %llu samples, matched readers %u\n", static_cast<unsigned long long>(n),
+              st.total_count);
   dds_delete(pp);
   return 0;
 }

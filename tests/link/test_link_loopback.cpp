@@ -24,9 +24,9 @@ using daemon::LinkRole;
 namespace {
 
 std::uint64_t mono_ns() {
-  return static_cast<std::uint64_t>(std::chrono::duration_cast<std::chrono::nanoseconds>(
-                                        std::chrono::steady_clock::now().time_since_epoch())
-                                        .count());
+  return static_cast<std::uint64_t>(
+      std::chrono::duration_cast<std::chrono::nanoseconds>(std::chrono::steady_clock::now().time_since_epoch())
+          .count());
 }
 
 shm::Segment make_segment(const std::string& name) {
@@ -50,7 +50,9 @@ LinkConfig test_config() {
   return c;
 }
 
-void quiet_log(const char* level, const std::string& m) { if (std::getenv("LINK_TEST_VERBOSE")) std::fprintf(stderr, "%s: %s\n", level, m.c_str()); }
+void quiet_log(const char* level, const std::string& m) {
+  if (std::getenv("LINK_TEST_VERBOSE")) std::fprintf(stderr, "%s: %s\n", level, m.c_str());
+}
 
 }  // namespace
 
@@ -112,7 +114,8 @@ TEST(LinkLoopback, CommandsAndFeedbackCrossWithFigures) {
               qo.rx[0].latency_mean_ms, qo.rx[0].latency_p99_ms, qo.rx[0].jitter_ms);
   std::printf("command rx: received %llu lost %llu latency mean %.3f ms; ring: %llu commands %llu feedback\n",
               static_cast<unsigned long long>(qa.rx[0].received), static_cast<unsigned long long>(qa.rx[0].lost),
-              qa.rx[0].latency_mean_ms, static_cast<unsigned long long>(got_cmd), static_cast<unsigned long long>(got_fb));
+              qa.rx[0].latency_mean_ms, static_cast<unsigned long long>(got_cmd),
+              static_cast<unsigned long long>(got_fb));
   EXPECT_EQ(bad, 0u);
   EXPECT_GT(got_cmd, 1000u);  // most of ~2000 (the link forwards the newest per poll)
   EXPECT_GT(got_fb, 1000u);

@@ -78,7 +78,7 @@ TEST(RxTracker, GapsReorderingDuplicatesAndLoss) {
   EXPECT_DOUBLE_EQ(f.loss_ratio, 1.0 / 5.0);  // 4 applied of 5 expected
   EXPECT_DOUBLE_EQ(f.latency_mean_ms, 10.0);
   EXPECT_DOUBLE_EQ(f.latency_max_ms, 10.0);
-  EXPECT_DOUBLE_EQ(f.age_ms, 5.0);  // last accepted at 15 ms
+  EXPECT_DOUBLE_EQ(f.age_ms, 5.0);     // last accepted at 15 ms
   EXPECT_DOUBLE_EQ(f.jitter_ms, 0.0);  // constant transit
 }
 
@@ -112,8 +112,8 @@ TEST(RxTracker, Rfc3550Jitter) {
 TEST(RxTracker, ANewSessionIsAdoptedOnlyAfterTheCurrentOneWentQuiet) {
   RxTracker r(80 * kMs, 100 * kMs);
   using V = RxTracker::Verdict;
-  EXPECT_EQ(r.on_sample(11, 500, 0, 10 * kMs, true, 0), V::kAccept);   // joins mid-stream: no loss counted
-  EXPECT_EQ(r.on_sample(22, 1, 50 * kMs, 60 * kMs, true, 0), V::kForeign);  // 50 ms after: current alive
+  EXPECT_EQ(r.on_sample(11, 500, 0, 10 * kMs, true, 0), V::kAccept);         // joins mid-stream: no loss counted
+  EXPECT_EQ(r.on_sample(22, 1, 50 * kMs, 60 * kMs, true, 0), V::kForeign);   // 50 ms after: current alive
   EXPECT_EQ(r.on_sample(22, 2, 100 * kMs, 111 * kMs, true, 0), V::kAccept);  // 101 ms quiet: restart adopted
   EXPECT_EQ(r.session(), 22u);
   EXPECT_EQ(r.on_sample(11, 501, 112 * kMs, 113 * kMs, true, 0), V::kForeign);

@@ -28,9 +28,9 @@ using daemon::LinkRole;
 namespace {
 
 std::uint64_t mono_ns() {
-  return static_cast<std::uint64_t>(std::chrono::duration_cast<std::chrono::nanoseconds>(
-                                        std::chrono::steady_clock::now().time_since_epoch())
-                                        .count());
+  return static_cast<std::uint64_t>(
+      std::chrono::duration_cast<std::chrono::nanoseconds>(std::chrono::steady_clock::now().time_since_epoch())
+          .count());
 }
 
 shm::Segment make_segment(const std::string& name) {
@@ -78,7 +78,8 @@ int run_rogue(std::uint32_t domain, const std::string& args) {
 }  // namespace
 
 TEST(LinkSecurity, OnlyTheOperatorIdentityMovesTheAvatar) {
-  const std::string tmp = (std::filesystem::temp_directory_path() / ("tm_link_sec_" + std::to_string(getpid()))).string();
+  const std::string tmp =
+      (std::filesystem::temp_directory_path() / ("tm_link_sec_" + std::to_string(getpid()))).string();
   const std::string script = std::string(TELEMAND_SOURCE_DIR) + "/tools/dds/make_identities.sh";
   ASSERT_EQ(std::system((script + " " + tmp + "/ids > /dev/null").c_str()), 0);
   ASSERT_EQ(std::system((script + " " + tmp + "/other > /dev/null").c_str()), 0);  // a second, unrelated CA
@@ -93,7 +94,8 @@ TEST(LinkSecurity, OnlyTheOperatorIdentityMovesTheAvatar) {
     int rc = 0;
     try {
       shm::Segment seg = make_segment(av_name);
-      Link av(secure_config(tmp + "/ids", "avatar", domain), Link::Options{LinkRole::kAvatar, 1, false, false}, seg, capture_log);
+      Link av(secure_config(tmp + "/ids", "avatar", domain), Link::Options{LinkRole::kAvatar, 1, false, false}, seg,
+              capture_log);
       av.start();
       shm::RingWriter<shm::AvatarFeedback> fb_w(seg.ring("fb.left", shm::record_fingerprint<shm::AvatarFeedback>()));
       for (std::uint64_t k = 1; k < 60'000 && getppid() != 1; ++k) {
@@ -132,7 +134,8 @@ TEST(LinkSecurity, OnlyTheOperatorIdentityMovesTheAvatar) {
     return q;
   };
   shm::Segment op_seg = make_segment("lnk_sop_" + std::to_string(getpid()));
-  Link op(secure_config(tmp + "/ids", "operator", domain), Link::Options{LinkRole::kOperator, 1, false, false}, op_seg, capture_log);
+  Link op(secure_config(tmp + "/ids", "operator", domain), Link::Options{LinkRole::kOperator, 1, false, false}, op_seg,
+          capture_log);
   op.start();
   shm::RingWriter<shm::TeleopCommand> cmd_w(op_seg.ring("cmd.left", shm::record_fingerprint<shm::TeleopCommand>()));
   shm::RingReader<shm::TeleopCommand> cmd_r(av_seg->ring("cmd.left", shm::record_fingerprint<shm::TeleopCommand>()));

@@ -7,8 +7,8 @@
 // the avatar daemon and its restart; an unauthenticated participant publishing commands.
 // Real-time clock by nature: only robust properties are asserted, with generous bounds.
 // Needs root (ip netns); skips otherwise.
-#include <gtest/gtest.h>
 #include <fcntl.h>
+#include <gtest/gtest.h>
 #include <signal.h>
 #include <sys/wait.h>
 #include <unistd.h>
@@ -113,15 +113,17 @@ class NetnsSplit : public ::testing::Test {
     dir_ = (fs::temp_directory_path() / ("tm_netns_" + tag_)).string();
     fs::create_directories(dir_);
     const std::string op = ns("op"), mid = ns("mid"), av = ns("av");
-    const std::string cmd =
-        "set -e; ip netns add " + op + "; ip netns add " + mid + "; ip netns add " + av +
-        "; ip link add o" + tag_ + " netns " + op + " type veth peer name mo" + tag_ + " netns " + mid +
-        "; ip link add a" + tag_ + " netns " + av + " type veth peer name ma" + tag_ + " netns " + mid +
-        "; ip -n " + op + " addr add 169.254.10.1/24 dev o" + tag_ + "; ip -n " + mid + " addr add 169.254.10.2/24 dev mo" + tag_ +
-        "; ip -n " + av + " addr add 169.254.20.1/24 dev a" + tag_ + "; ip -n " + mid + " addr add 169.254.20.2/24 dev ma" + tag_ +
-        "; for n in " + op + " " + mid + " " + av + "; do ip -n $n link set lo up; done"
-        "; ip -n " + op + " link set o" + tag_ + " up; ip -n " + mid + " link set mo" + tag_ + " up; ip -n " + mid +
-        " link set ma" + tag_ + " up; ip -n " + av + " link set a" + tag_ + " up";
+    const std::string cmd = "set -e; ip netns add " + op + "; ip netns add " + mid + "; ip netns add " + av +
+                            "; ip link add o" + tag_ + " netns " + op + " type veth peer name mo" + tag_ + " netns " +
+                            mid + "; ip link add a" + tag_ + " netns " + av + " type veth peer name ma" + tag_ +
+                            " netns " + mid + "; ip -n " + op + " addr add 169.254.10.1/24 dev o" + tag_ + "; ip -n " +
+                            mid + " addr add 169.254.10.2/24 dev mo" + tag_ + "; ip -n " + av +
+                            " addr add 169.254.20.1/24 dev a" + tag_ + "; ip -n " + mid +
+                            " addr add 169.254.20.2/24 dev ma" + tag_ + "; for n in " + op + " " + mid + " " + av +
+                            "; do ip -n $n link set lo up; done"
+                            "; ip -n " +
+                            op + " link set o" + tag_ + " up; ip -n " + mid + " link set mo" + tag_ + " up; ip -n " +
+                            mid + " link set ma" + tag_ + " up; ip -n " + av + " link set a" + tag_ + " up";
     if (sh(cmd + " 2> " + dir_ + "/netns.err") != 0) {
       skip_reason_ = "network namespace set-up failed: " + slurp(dir_ + "/netns.err");
       return;
@@ -143,8 +145,8 @@ class NetnsSplit : public ::testing::Test {
   }
   static void TearDownTestSuite() {
     if (tag_.empty()) return;
-    sh("ip netns del " + ns("op") + " 2>/dev/null; ip netns del " + ns("mid") + " 2>/dev/null; ip netns del " + ns("av") +
-       " 2>/dev/null");
+    sh("ip netns del " + ns("op") + " 2>/dev/null; ip netns del " + ns("mid") + " 2>/dev/null; ip netns del " +
+       ns("av") + " 2>/dev/null");
     if (!std::getenv("LINK_TEST_KEEP")) fs::remove_all(dir_);
   }
   void SetUp() override {
@@ -161,8 +163,8 @@ class NetnsSplit : public ::testing::Test {
     return "<CycloneDDS><Domain id=\"any\"><General><Interfaces><NetworkInterface address=\"" + self +
            "\"/></Interfaces><ExternalNetworkAddress>" + far_proxy +
            "</ExternalNetworkAddress><AllowMulticast>false</AllowMulticast></General><Discovery>"
-           "<ParticipantIndex>0</ParticipantIndex><Peers><Peer address=\"" + near_proxy + ":" + std::to_string(kPortMeta) +
-           "\"/></Peers></Discovery></Domain></CycloneDDS>";
+           "<ParticipantIndex>0</ParticipantIndex><Peers><Peer address=\"" +
+           near_proxy + ":" + std::to_string(kPortMeta) + "\"/></Peers></Discovery></Domain></CycloneDDS>";
   }
 
   Proc proxy(const std::string& impair) {
@@ -181,9 +183,19 @@ class NetnsSplit : public ::testing::Test {
 
   Proc daemon_proc(bool op, double duration_s, bool secure = false, const std::string& report = "") {
     const std::string who = op ? "operator" : "avatar";
-    std::vector<std::string> argv = {"ip", "netns", "exec", ns(op ? "op" : "av"), TELEMAND_DAEMON_EXE, "--config",
-                                     dir_ + (secure ? "/secure.yaml" : "/plain.yaml"), "--role", who, "--instance",
-                                     instance(op), "--duration", std::to_string(duration_s)};
+    std::vector<std::string> argv = {"ip",
+                                     "netns",
+                                     "exec",
+                                     ns(op ? "op" : "av"),
+                                     TELEMAND_DAEMON_EXE,
+                                     "--config",
+                                     dir_ + (secure ? "/secure.yaml" : "/plain.yaml"),
+                                     "--role",
+                                     who,
+                                     "--instance",
+                                     instance(op),
+                                     "--duration",
+                                     std::to_string(duration_s)};
     if (!report.empty()) {
       argv.push_back("--report");
       argv.push_back(report);
@@ -201,7 +213,8 @@ class NetnsSplit : public ::testing::Test {
       try {
         seg = std::make_unique<shm::Segment>(shm::Segment::attach(inst));
         link = shm::RingReader<LinkQuality>(seg->ring(daemon::kLinkRing, daemon::link_quality_fingerprint()));
-        sample = shm::RingReader<shm::ArmSample>(seg->ring(shm::sample_ring_name(arm), shm::record_fingerprint<shm::ArmSample>()));
+        sample = shm::RingReader<shm::ArmSample>(
+            seg->ring(shm::sample_ring_name(arm), shm::record_fingerprint<shm::ArmSample>()));
         return true;
       } catch (const shm::ShmError&) {
         return false;
@@ -236,13 +249,14 @@ class NetnsSplit : public ::testing::Test {
   }
 
   static void print_quality(const char* who, const LinkQuality& q) {
-    std::printf("  %-8s state %s offset %+.3f ms rtt(cmd) %.2f ms | rx latency mean %.2f p99 %.2f ms jitter %.2f ms "
-                "loss %.3f ooo %llu dup %llu stale %llu lost %llu | ff_gain %.2f downs %llu\n",
-                who, q.state ? "up" : "DOWN", static_cast<double>(q.clock_offset_ns) * 1e-6, q.cmd_rtt_ms,
-                q.rx[0].latency_mean_ms, q.rx[0].latency_p99_ms, q.rx[0].jitter_ms, q.rx[0].loss_ratio,
-                static_cast<unsigned long long>(q.rx[0].out_of_order), static_cast<unsigned long long>(q.rx[0].duplicates),
-                static_cast<unsigned long long>(q.rx[0].stale), static_cast<unsigned long long>(q.rx[0].lost), q.ff_gain[0],
-                static_cast<unsigned long long>(q.link_downs));
+    std::printf(
+        "  %-8s state %s offset %+.3f ms rtt(cmd) %.2f ms | rx latency mean %.2f p99 %.2f ms jitter %.2f ms "
+        "loss %.3f ooo %llu dup %llu stale %llu lost %llu | ff_gain %.2f downs %llu\n",
+        who, q.state ? "up" : "DOWN", static_cast<double>(q.clock_offset_ns) * 1e-6, q.cmd_rtt_ms,
+        q.rx[0].latency_mean_ms, q.rx[0].latency_p99_ms, q.rx[0].jitter_ms, q.rx[0].loss_ratio,
+        static_cast<unsigned long long>(q.rx[0].out_of_order), static_cast<unsigned long long>(q.rx[0].duplicates),
+        static_cast<unsigned long long>(q.rx[0].stale), static_cast<unsigned long long>(q.rx[0].lost), q.ff_gain[0],
+        static_cast<unsigned long long>(q.link_downs));
   }
 
   struct RunFigures {
@@ -286,14 +300,16 @@ class NetnsSplit : public ::testing::Test {
       r.error_p95_mm = json_number(j, "p95", e);
     }
     r.stopped = stopped;
-    std::printf("  avatar_left tracking error (goal received vs hand): mean %.2f mm p95 %.2f mm; samples in safety stop: %d\n",
-                r.error_mean_mm, r.error_p95_mm, stopped);
+    std::printf(
+        "  avatar_left tracking error (goal received vs hand): mean %.2f mm p95 %.2f mm; samples in safety stop: %d\n",
+        r.error_mean_mm, r.error_p95_mm, stopped);
     EXPECT_EQ(qo.state, 1u) << label;
     EXPECT_EQ(qa.state, 1u) << label;
     EXPECT_TRUE(qo.flags & daemon::kLinkFlagOffsetValid) << label;
     // Same host: both namespaces share CLOCK_MONOTONIC, so the true offset is 0; the NTP estimate
     // errs by at most half the round trip of its best ping/pong.
-    EXPECT_LE(std::abs(static_cast<double>(qo.clock_offset_ns)), static_cast<double>(qo.status_rtt_ns) / 2 + 2e6) << label;
+    EXPECT_LE(std::abs(static_cast<double>(qo.clock_offset_ns)), static_cast<double>(qo.status_rtt_ns) / 2 + 2e6)
+        << label;
     return r;
   }
 };
@@ -301,7 +317,8 @@ class NetnsSplit : public ::testing::Test {
 TEST_F(NetnsSplit, NoImpairmentThenDelayAndLoss) {
   const RunFigures base = steady_run("", "no impairment");
   const RunFigures bad = steady_run("--delay-ms 30 --jitter-ms 2 --loss 0.05 --seed 7", "30 ms each way + 5 % loss");
-  std::printf("  tracking error: %.2f mm with 30 ms + 5 %% vs %.2f mm without\n", bad.error_mean_mm, base.error_mean_mm);
+  std::printf("  tracking error: %.2f mm with 30 ms + 5 %% vs %.2f mm without\n", bad.error_mean_mm,
+              base.error_mean_mm);
   EXPECT_EQ(base.stopped, 0);
   EXPECT_EQ(bad.stopped, 0);  // no safety stop
   ASSERT_GT(base.error_mean_mm, 0.0);
@@ -336,18 +353,22 @@ TEST_F(NetnsSplit, TwoSecondCutHoldsFadesAndReturns) {
   const double t_back = now_s();
   bool saw_init = false, stopped = false;
   double max_gain_step = 0.0, last_gain = wo.quality().ff_gain[0];
-  const bool tracking_again = wait_for([&] {
-    const shm::ArmState s = wa.state();
-    saw_init = saw_init || s == shm::ArmState::kInitialising;
-    stopped = stopped || s == shm::ArmState::kStopped;
-    const double g = wo.quality().ff_gain[0];
-    max_gain_step = std::max(max_gain_step, std::abs(g - last_gain));
-    last_gain = g;
-    return saw_init && s == shm::ArmState::kTracking;
-  }, 8.0);
-  std::printf("[2 s link cut]\n  avatar holding %.0f ms after the cut; operator link down after %.0f ms; ff_gain %.2f -> min %.2f;"
-              " after restore: initialisation seen %d, tracking again after %.1f s, largest gain step between reads %.3f\n",
-              hold_ms, down_ms, gain_before, min_gain, saw_init, now_s() - t_back, max_gain_step);
+  const bool tracking_again = wait_for(
+      [&] {
+        const shm::ArmState s = wa.state();
+        saw_init = saw_init || s == shm::ArmState::kInitialising;
+        stopped = stopped || s == shm::ArmState::kStopped;
+        const double g = wo.quality().ff_gain[0];
+        max_gain_step = std::max(max_gain_step, std::abs(g - last_gain));
+        last_gain = g;
+        return saw_init && s == shm::ArmState::kTracking;
+      },
+      8.0);
+  std::printf(
+      "[2 s link cut]\n  avatar holding %.0f ms after the cut; operator link down after %.0f ms; ff_gain %.2f -> min "
+      "%.2f;"
+      " after restore: initialisation seen %d, tracking again after %.1f s, largest gain step between reads %.3f\n",
+      hold_ms, down_ms, gain_before, min_gain, saw_init, now_s() - t_back, max_gain_step);
   print_quality("operator", wo.quality());
   EXPECT_TRUE(held);
   EXPECT_LT(hold_ms, 600.0);  // 100 ms command timeout; generous for a loaded VM
@@ -377,13 +398,16 @@ TEST_F(NetnsSplit, KillAvatarDaemonAndRestart) {
   int st = 0;
   waitpid(av.pid, &st, 0);
   av.pid = -1;
-  fs::remove("/dev/shm/telemand." + instance(false));  // killed: its segment stays behind (the restart replaces it anyway)
+  fs::remove("/dev/shm/telemand." +
+             instance(false));  // killed: its segment stays behind (the restart replaces it anyway)
   const double t_restart = now_s();
   Proc av2 = daemon_proc(false, 20);
   const bool up_again = wait_for([&] { return wo.quality().state == 1 && wo.quality().peer_alive > 0; }, 15.0);
-  std::printf("[kill -9 avatar]\n  operator link down %.0f ms after the kill, peer liveliness lost after %.0f ms (lease 200 ms);"
-              " restarted avatar: link up again after %.1f s\n",
-              down_ms, lease_ms, now_s() - t_restart);
+  std::printf(
+      "[kill -9 avatar]\n  operator link down %.0f ms after the kill, peer liveliness lost after %.0f ms (lease 200 "
+      "ms);"
+      " restarted avatar: link up again after %.1f s\n",
+      down_ms, lease_ms, now_s() - t_restart);
   print_quality("operator", wo.quality());
   EXPECT_TRUE(down);
   EXPECT_LT(down_ms, 1000.0);
@@ -398,23 +422,25 @@ TEST_F(NetnsSplit, UnauthenticatedParticipantIsIgnored) {
   Proc px = proxy("");
   {
     std::ofstream f(dir_ + "/secure.yaml", std::ios::app);
-    f << "    identity_certificate: ids/avatar.pem\n    private_key: ids/avatar.key\n    permissions: ids/permissions_avatar.p7s\n";
+    f << "    identity_certificate: ids/avatar.pem\n    private_key: ids/avatar.key\n    permissions: "
+         "ids/permissions_avatar.p7s\n";
   }
   Proc av = daemon_proc(false, 12, true);
   Watch wa;
   ASSERT_TRUE(wa.wait_open(instance(false), shm::ArmId::kAvatarLeft));
   std::this_thread::sleep_for(std::chrono::seconds(1));
   const int rc = sh("CYCLONEDDS_URI='" + uri(true) + "' ip netns exec " + ns("op") + " " + TELEMAND_LINK_ROGUE_EXE +
-                    " --domain " + std::to_string(kDomain) + " --topic rt/telemand/left/teleop_command --duration 4 > " +
-                    dir_ + "/rogue.log 2>&1");
+                    " --domain " + std::to_string(kDomain) +
+                    " --topic rt/telemand/left/teleop_command --duration 4 > " + dir_ + "/rogue.log 2>&1");
   const LinkQuality q = wa.quality();
   const shm::ArmState s = wa.state();
   av.kill_wait();
   const std::string log = slurp(dir_ + "/avatar.log");
-  std::printf("[unauthenticated participant]\n  rogue: %s  avatar link: received %llu commands, state %s; avatar arm %s;"
-              " refusal logged: %s\n",
-              slurp(dir_ + "/rogue.log").c_str(), static_cast<unsigned long long>(q.rx[0].received), q.state ? "up" : "down",
-              shm::arm_state_name(s), log.find("dds security refused") != std::string::npos ? "yes" : "no");
+  std::printf(
+      "[unauthenticated participant]\n  rogue: %s  avatar link: received %llu commands, state %s; avatar arm %s;"
+      " refusal logged: %s\n",
+      slurp(dir_ + "/rogue.log").c_str(), static_cast<unsigned long long>(q.rx[0].received), q.state ? "up" : "down",
+      shm::arm_state_name(s), log.find("dds security refused") != std::string::npos ? "yes" : "no");
   EXPECT_EQ(rc, 0);
   EXPECT_EQ(q.rx[0].received, 0u);
   EXPECT_NE(s, shm::ArmState::kTracking);

@@ -32,9 +32,15 @@ namespace {
 volatile std::sig_atomic_t g_stop = 0;
 volatile std::sig_atomic_t g_cut = 0;
 
-void on_stop(int) { g_stop = 1; }
-void on_cut(int) { g_cut = 1; }
-void on_uncut(int) { g_cut = 0; }
+void on_stop(int) {
+  g_stop = 1;
+}
+void on_cut(int) {
+  g_cut = 1;
+}
+void on_uncut(int) {
+  g_cut = 0;
+}
 
 std::uint64_t mono_ns() {
   timespec ts{};
@@ -76,7 +82,9 @@ struct Packet {
   std::uint64_t order;  // tie-break: FIFO among equal release times
   std::size_t map;
   std::vector<unsigned char> data;
-  bool operator>(const Packet& o) const { return release_ns != o.release_ns ? release_ns > o.release_ns : order > o.order; }
+  bool operator>(const Packet& o) const {
+    return release_ns != o.release_ns ? release_ns > o.release_ns : order > o.order;
+  }
 };
 
 }  // namespace
@@ -151,7 +159,7 @@ int main(int argc, char** argv) {
       return 1;
     }
   }
-  struct sigaction sa{};
+  struct sigaction sa {};
   sa.sa_handler = on_stop;
   sigaction(SIGTERM, &sa, nullptr);
   sigaction(SIGINT, &sa, nullptr);
@@ -222,7 +230,8 @@ int main(int argc, char** argv) {
     while (!queue.empty() && queue.top().release_ns <= now) {
       const Packet& p = queue.top();
       const Map& m = maps[p.map];
-      if (sendto(m.send_fd, p.data.data(), p.data.size(), 0, reinterpret_cast<const sockaddr*>(&m.dest), sizeof(m.dest)) < 0) {
+      if (sendto(m.send_fd, p.data.data(), p.data.size(), 0, reinterpret_cast<const sockaddr*>(&m.dest),
+                 sizeof(m.dest)) < 0) {
         ++n_err;
       } else {
         ++n_out;

@@ -26,26 +26,26 @@ struct LinkSecurityConfig {
 /// with s(x; a, b) = 1 for x <= a, gain_min for x >= b and a smoothstep between, then rate
 /// limited (full decrease in fall_s, full increase in rise_s). 0 while the link is down.
 struct FfGainCurve {
-  double delay_full_ms = 80.0;   // round trip up to which the gain stays 1 (paper: 2 x 30 ms worked)
-  double delay_min_ms = 300.0;   // round trip at which it reaches gain_min
-  double loss_full = 0.10;       // loss ratio up to which the gain stays 1
-  double loss_min = 0.50;        // loss ratio at which it reaches gain_min
+  double delay_full_ms = 80.0;  // round trip up to which the gain stays 1 (paper: 2 x 30 ms worked)
+  double delay_min_ms = 300.0;  // round trip at which it reaches gain_min
+  double loss_full = 0.10;      // loss ratio up to which the gain stays 1
+  double loss_min = 0.50;       // loss ratio at which it reaches gain_min
   double gain_min = 0.0;
-  double fall_s = 0.5;           // time for a full 1 -> 0 decrease
-  double rise_s = 2.0;           // time for a full 0 -> 1 increase
+  double fall_s = 0.5;  // time for a full 1 -> 0 decrease
+  double rise_s = 2.0;  // time for a full 0 -> 1 increase
 };
 
 struct LinkConfig {
   std::uint32_t domain_id = 0;
   std::string topic_prefix = "rt/telemand";  // ROS 2: "rt/" + namespace
-  std::string cyclonedds_uri;   // Cyclone configuration (XML text or file://...); empty: CYCLONEDDS_URI
-  double deadline_ms = 20.0;    // DDS deadline of the 1 kHz command/feedback topics
-  double lease_ms = 200.0;      // automatic liveliness lease: a dead peer is noticed after this
-  double stale_ms = 80.0;       // samples older than this (one-way, offset corrected) are dropped
-  double down_after_ms = 100.0; // no accepted sample for this long: link down (avatar holds at 100 ms)
-  double status_rate_hz = 10.0; // LinkStatus (clock ping/pong, figures)
-  double window_s = 1.0;        // statistics window (loss ratio, latency percentiles)
-  std::uint32_t poll_period_us = 500;  // how often the link thread polls the outgoing shm rings
+  std::string cyclonedds_uri;                // Cyclone configuration (XML text or file://...); empty: CYCLONEDDS_URI
+  double deadline_ms = 20.0;                 // DDS deadline of the 1 kHz command/feedback topics
+  double lease_ms = 200.0;                   // automatic liveliness lease: a dead peer is noticed after this
+  double stale_ms = 80.0;                    // samples older than this (one-way, offset corrected) are dropped
+  double down_after_ms = 100.0;              // no accepted sample for this long: link down (avatar holds at 100 ms)
+  double status_rate_hz = 10.0;              // LinkStatus (clock ping/pong, figures)
+  double window_s = 1.0;                     // statistics window (loss ratio, latency percentiles)
+  std::uint32_t poll_period_us = 500;        // how often the link thread polls the outgoing shm rings
   LinkSecurityConfig security;
   FfGainCurve ff_gain;
 };

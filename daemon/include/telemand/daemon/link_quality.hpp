@@ -29,9 +29,9 @@ struct LinkRxFigures {
   double latency_p50_ms;
   double latency_p99_ms;
   double latency_max_ms;
-  double jitter_ms;            // RFC 3550 interarrival jitter (offset-free)
-  double loss_ratio;           // 1 - accepted / expected over the last window
-  double age_ms;               // time since the last accepted sample (at stamp_ns)
+  double jitter_ms;   // RFC 3550 interarrival jitter (offset-free)
+  double loss_ratio;  // 1 - accepted / expected over the last window
+  double age_ms;      // time since the last accepted sample (at stamp_ns)
   std::uint64_t window_samples;
 };
 static_assert(sizeof(LinkRxFigures) == 112);
@@ -40,27 +40,27 @@ static_assert(sizeof(LinkRxFigures) == 112);
 /// Operator side: rx = avatar feedback, ff_gain = force-feedback gain factor per side for the
 /// operator controller (multiply tau_f, next to beta). Avatar side: rx = teleop commands.
 struct LinkQuality {
-  std::uint64_t stamp_ns;          // CLOCK_MONOTONIC
-  std::uint32_t role;              // Role: 1 operator, 2 avatar
-  std::uint32_t state;             // LinkState
-  std::uint32_t flags;             // kLinkFlag*
-  std::uint32_t peer_alive;        // DDS liveliness: alive remote writers of the peer's topics
-  std::uint64_t session;           // this link's session id
-  std::uint64_t peer_session;      // the peer's (0: none seen)
-  std::int64_t clock_offset_ns;    // peer clock - own clock (valid with kLinkFlagOffsetValid)
-  std::uint64_t status_rtt_ns;     // round trip of the LinkStatus ping/pong used for the offset
-  double cmd_rtt_ms;               // operator: command -> feedback echo round trip, network only
-  double round_trip_ms;            // delay used by the gain curve (one-way rx + the peer's one-way)
-  double ff_gain[2];               // operator: force-feedback gain factor [left, right], 0..1
-  double peer_rx_latency_ms;       // the peer's receive direction, from its LinkStatus
+  std::uint64_t stamp_ns;        // CLOCK_MONOTONIC
+  std::uint32_t role;            // Role: 1 operator, 2 avatar
+  std::uint32_t state;           // LinkState
+  std::uint32_t flags;           // kLinkFlag*
+  std::uint32_t peer_alive;      // DDS liveliness: alive remote writers of the peer's topics
+  std::uint64_t session;         // this link's session id
+  std::uint64_t peer_session;    // the peer's (0: none seen)
+  std::int64_t clock_offset_ns;  // peer clock - own clock (valid with kLinkFlagOffsetValid)
+  std::uint64_t status_rtt_ns;   // round trip of the LinkStatus ping/pong used for the offset
+  double cmd_rtt_ms;             // operator: command -> feedback echo round trip, network only
+  double round_trip_ms;          // delay used by the gain curve (one-way rx + the peer's one-way)
+  double ff_gain[2];             // operator: force-feedback gain factor [left, right], 0..1
+  double peer_rx_latency_ms;     // the peer's receive direction, from its LinkStatus
   double peer_rx_jitter_ms;
   double peer_rx_loss_ratio;
-  std::uint64_t tx[2];             // samples published per side
-  std::uint64_t link_downs;        // transitions up -> down
-  std::uint64_t deadline_missed;   // DDS requested-deadline-missed total
-  std::uint64_t liveliness_lost;   // DDS liveliness alive -> not alive transitions
-  std::uint64_t last_down_ns;      // stamp of the last up -> down transition (0: never)
-  LinkRxFigures rx[2];             // per side (left, right)
+  std::uint64_t tx[2];            // samples published per side
+  std::uint64_t link_downs;       // transitions up -> down
+  std::uint64_t deadline_missed;  // DDS requested-deadline-missed total
+  std::uint64_t liveliness_lost;  // DDS liveliness alive -> not alive transitions
+  std::uint64_t last_down_ns;     // stamp of the last up -> down transition (0: never)
+  LinkRxFigures rx[2];            // per side (left, right)
 };
 static_assert(sizeof(LinkQuality) == 384);
 static_assert(std::is_trivially_copyable_v<LinkQuality>);
@@ -83,7 +83,10 @@ class ClockOffsetEstimator {
   bool valid() const noexcept { return count_ > 0; }
   std::int64_t offset_ns() const noexcept;
   std::uint64_t delay_ns() const noexcept;
-  void reset() noexcept { count_ = 0; next_ = 0; }
+  void reset() noexcept {
+    count_ = 0;
+    next_ = 0;
+  }
 
  private:
   struct Sample {
