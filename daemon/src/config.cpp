@@ -2,6 +2,7 @@
 
 #include <Eigen/Eigenvalues>
 #include <cmath>
+#include <cctype>
 #include <filesystem>
 #include <sstream>
 
@@ -28,6 +29,17 @@ const char* role_name(Role r) noexcept {
   }
 }
 
+std::string DaemonConfig::where(const std::string& key_path) const {
+  const auto it = keys.find(key_path);
+  return (it != keys.end() ? it->second.where : file + ":1:1") + ": " + key_path;
+}
+
+bool arm_selected(const DaemonConfig& cfg, std::uint32_t i) {
+  const bool op = i == static_cast<std::uint32_t>(shm::ArmId::kOperatorLeft) ||
+                  i == static_cast<std::uint32_t>(shm::ArmId::kOperatorRight);
+  return i < shm::kNumArms && cfg.arms[i].present && (cfg.role == Role::kBoth || (cfg.role == Role::kOperator) == op);
+}
+
 namespace {
 
 Eigen::Vector3d vec3(const std::vector<double>& v) { return Eigen::Vector3d(v[0], v[1], v[2]); }
@@ -49,7 +61,16 @@ rt::Matrix6 matrix6(MapReader& r, const std::string& key, const std::vector<doub
   } else {
     for (int i = 0; i < 36; ++i) M(i / 6, i % 6) = v[static_cast<std::size_t>(i)];
   }
-  if (!M.isApprox(M.transpose(), 1e-12)) r.fail(key, "a symmetric matrix", "an asymmetric one");
+  for (int i = 0; i < 6; ++i) {
+    for (int j = i + 1; j < 6; ++j) {
+      if (std::abs(M(i, j) - M(j, i)) > 1e-9 * std::max(1.0, std::abs(M(i, j)))) {
+        std::ostringstream o;
+        o << "an asymmetric one (row " << i << " column " << j << ": " << M(i, j) << ", row " << j << " column " << i
+          << ": " << M(j, i) << ")";
+        r.fail(key, "a symmetric matrix", o.str());
+      }
+    }
+  }
   const Eigen::SelfAdjointEigenSolver<rt::Matrix6> eig(M);
   if (eig.eigenvalues().minCoeff() <= 0.0) {
     std::ostringstream o;
@@ -75,7 +96,10 @@ void read_arm(MapReader r, ArmConfig& a, const std::string& config_dir, const Da
   a.side = r.choice("side", {"operator", "avatar"}, expected_side);
   if (a.side != expected_side) r.fail("side", "\"" + expected_side + "\" for arm " + a.name, "\"" + a.side + "\"");
   a.model.urdf_path = resolve_path(config_dir, r.string("urdf"));
-  if (!fs::exists(a.model.urdf_path)) r.fail("urdf", "an existing URDF file", "\"" + a.model.urdf_path + "\" (no such file)");
+  if (!fs::is_regular_file(a.model.urdf_path)) {
+    r.fail("urdf", "an existing URDF file",
+           "\"" + a.model.urdf_path + "\" (" + (fs::exists(a.model.urdf_path) ? "not a regular file" : "no such file") + ")");
+  }
   a.model.root_link = r.string("root_link");
   a.model.base_link = r.string("base_link");
   a.model.tip_link = r.string("tip_link");
@@ -83,7 +107,10 @@ void read_arm(MapReader r, ArmConfig& a, const std::string& config_dir, const Da
   a.model.hand_xyz = vec3(r.numbers("hand_xyz", 3, std::vector<double>{0, 0, 0}, -10, 10));
   a.model.hand_rpy = vec3(r.numbers("hand_rpy", 3, std::vector<double>{0, 0, 0}, -10, 10));
   a.q_initial_rad = r.numbers("q_initial", 0, std::nullopt, -100, 100);
-  if (a.q_initial_rad.size() > shm::kMaxJoints) r.fail("q_initial", "at most 8 joint values", "more");
+  if (a.q_initial_rad.size() > shm::kMaxJoints) {
+    r.fail("q_initial", "at most " + std::to_string(shm::kMaxJoints) + " joint values",
+           std::to_string(a.q_initial_rad.size()));
+  }
   a.q_null_rad = r.numbers("q_null", 0, a.q_initial_rad, -100, 100);
   a.dtau_max_Nm_s = r.numbers("dtau_max_Nm_s", 0, std::vector<double>(a.q_initial_rad.size(), 1000.0), 1e-3, 1e6);
   if (r.has("ft_calibration")) {
@@ -111,15 +138,36 @@ void read_arm(MapReader r, ArmConfig& a, const std::string& config_dir, const Da
 
 }  // namespace
 
-DaemonConfig load_config(const std::string& path, const Overrides& ov) {
+namespace {
+
+DaemonConfig config_named(const std::string& path) {
   DaemonConfig cfg;
   std::error_code ec;
   cfg.file = fs::absolute(path, ec).lexically_normal().string();
   cfg.dir = fs::path(cfg.file).parent_path().string();
-  YAML::Node root_node = load_yaml_file(cfg.file);
-  MapReader root(cfg.file, root_node, "");
+  return cfg;
+}
+
+bool valid_instance(const std::string& s) {
+  if (s.empty() || s.size() > 48) return false;
+  for (const char c : s) {
+    if (!std::isalnum(static_cast<unsigned char>(c)) && c != '_' && c != '-') return false;
+  }
+  return true;
+}
+
+DaemonConfig load_from_node(DaemonConfig cfg, const YAML::Node& root_node, const Overrides& ov) {
+  std::error_code ec;
+  if (root_node.IsNull()) {
+    throw ConfigError(location(cfg.file, root_node.Mark()) +
+                      ": (top level): expected a map of configuration keys, found an empty document");
+  }
+  MapReader root(cfg.file, root_node, "", &cfg.keys);
 
   cfg.instance = root.string("instance", std::string("default"));
+  if (!valid_instance(cfg.instance)) {
+    root.fail("instance", "1 to 48 characters from A-Z a-z 0-9 _ -", "\"" + cfg.instance + "\"");
+  }
   cfg.clock = root.choice("clock", {"realtime", "lockstep"}, std::string("realtime")) == "lockstep" ? ClockMode::kLockstep
                                                                                                   : ClockMode::kRealtime;
   const std::string role = root.choice("role", {"both", "operator", "avatar"}, std::string("both"));
@@ -129,8 +177,9 @@ DaemonConfig load_config(const std::string& path, const Overrides& ov) {
   cfg.seed = static_cast<std::uint64_t>(root.integer("seed", 1, 0));
   const std::string scenario = root.string("scenario", std::string());
   cfg.scenario_path = resolve_path(cfg.dir, scenario);
-  if (!scenario.empty() && !fs::exists(cfg.scenario_path)) {
-    root.fail("scenario", "an existing scenario file", "\"" + cfg.scenario_path + "\" (no such file)");
+  if (!scenario.empty() && !fs::is_regular_file(cfg.scenario_path)) {
+    root.fail("scenario", "an existing scenario file",
+              "\"" + cfg.scenario_path + "\" (" + (fs::exists(cfg.scenario_path) ? "not a regular file" : "no such file") + ")");
   }
   cfg.loop_scenario = root.boolean("loop_scenario", true);
 
@@ -186,6 +235,13 @@ DaemonConfig load_config(const std::string& path, const Overrides& ov) {
     r.finish();
   }
   {
+    MapReader r = root.map("reload");
+    cfg.reload.ramp_s = r.number("ramp_s", 1.0, 0.0, 60.0);
+    cfg.reload.watch = r.boolean("watch", true);
+    cfg.reload.debounce_ms = r.number("debounce_ms", 100.0, 0.0, 10000.0);
+    r.finish();
+  }
+  {
     MapReader arms = root.map("arms");
     for (std::uint32_t i = 0; i < shm::kNumArms; ++i) {
       ArmConfig& a = cfg.arms[i];
@@ -193,16 +249,19 @@ DaemonConfig load_config(const std::string& path, const Overrides& ov) {
       // Stagger the four arm threads inside the period (equal-priority threads waking together on
       // one core run one after another): 200, 400, 600, 800 µs after the simulation step.
       const std::uint64_t phase = cfg.period_ns * (i + 1) / (shm::kNumArms + 1);
+      arms.allow(a.name);  // known (for "did you mean") even when absent
       if (arms.has(a.name)) read_arm(arms.map(a.name), a, cfg.dir, cfg, phase);
     }
     arms.finish();
   }
   root.finish();
 
+  cfg.overrides = ov;
   if (ov.clock) cfg.clock = *ov.clock;
   if (ov.duration_s) cfg.duration_s = *ov.duration_s;
   if (ov.scenario_path) {
     cfg.scenario_path = fs::absolute(*ov.scenario_path, ec).lexically_normal().string();
+    cfg.overrides.scenario_path = cfg.scenario_path;
     if (!fs::exists(cfg.scenario_path)) throw ConfigError("--scenario " + *ov.scenario_path + ": no such file");
   }
   if (ov.instance) cfg.instance = *ov.instance;
@@ -212,11 +271,80 @@ DaemonConfig load_config(const std::string& path, const Overrides& ov) {
     const bool operator_arm = a.name.rfind("operator", 0) == 0;
     const bool needed = cfg.role == Role::kBoth || (cfg.role == Role::kOperator) == operator_arm;
     if (needed && !a.present) {
-      throw ConfigError(cfg.file + ": arms." + a.name + ": missing; role '" + role_name(cfg.role) +
-                        "' needs this arm (keys urdf, root_link, base_link, tip_link, q_initial)");
+      const auto arms = cfg.keys.find("arms");
+      throw ConfigError((arms != cfg.keys.end() ? arms->second.where : location(cfg.file, root_node.Mark())) +
+                        ": arms." + a.name + ": expected an arm (keys urdf, root_link, base_link, tip_link, q_initial) "
+                        "because role '" + role_name(cfg.role) + "' runs it, found nothing (arm missing)");
     }
   }
   return cfg;
+}
+
+}  // namespace
+
+DaemonConfig load_config(const std::string& path, const Overrides& ov) {
+  DaemonConfig cfg = config_named(path);
+  const YAML::Node root = load_yaml_file(cfg.file);
+  return load_from_node(std::move(cfg), root, ov);
+}
+
+DaemonConfig load_config_text(const std::string& text, const std::string& path, const Overrides& ov) {
+  DaemonConfig cfg = config_named(path);
+  const YAML::Node root = load_yaml_text(text, cfg.file);
+  return load_from_node(std::move(cfg), root, ov);
+}
+
+std::unique_ptr<rt::ArmModel> load_arm_model(const DaemonConfig& cfg, const ArmConfig& a) {
+  try {
+    return rt::ArmModel::load(a.model);
+  } catch (const rt::ModelError& e) {
+    // Cite the key the model names first: "tip_link 'x' not found" -> arms.<arm>.tip_link.
+    const std::string msg = e.what();
+    std::string key = "urdf";
+    std::size_t first = std::string::npos;
+    for (const char* k : {"root_link", "base_link", "tip_link", "ft_link"}) {
+      const std::size_t at = msg.find(std::string(k) + " '");
+      if (at < first) {
+        first = at;
+        key = k;
+      }
+    }
+    if (key == "ft_link" && !cfg.keys.count("arms." + a.name + ".ft_link")) key = "tip_link";
+    throw ConfigError(cfg.where("arms." + a.name + "." + key) + ": expected an arm chain the URDF defines, found: " +
+                      msg);
+  }
+}
+
+void check_arm_against_model(const DaemonConfig& cfg, const ArmConfig& a, const rt::ArmModel& m) {
+  const int n = m.n_joints();
+  const auto chain = "the chain " + a.model.root_link + " -> " + a.model.tip_link + " of " + a.model.urdf_path +
+                     " has " + std::to_string(n) + " moving joints";
+  auto check_size = [&](const std::vector<double>& v, const char* key) {
+    if (static_cast<int>(v.size()) != n) {
+      throw ConfigError(cfg.where("arms." + a.name + "." + key) + ": expected " + std::to_string(n) + " values (" +
+                        chain + "), found " + std::to_string(v.size()));
+    }
+  };
+  check_size(a.q_initial_rad, "q_initial");
+  check_size(a.q_null_rad, "q_null");
+  check_size(a.dtau_max_Nm_s, "dtau_max_Nm_s");
+  auto check_limits = [&](const std::vector<double>& q, const char* key) {
+    const rt::JointLimits& lim = m.limits();
+    for (int i = 0; i < n; ++i) {
+      const double v = q[static_cast<std::size_t>(i)];
+      if (v < lim.q_min_rad[i] - 1e-9 || v > lim.q_max_rad[i] + 1e-9) {
+        std::ostringstream o;
+        o << "a joint position within the limits [" << lim.q_min_rad[i] << ", " << lim.q_max_rad[i] << "] rad of joint '"
+          << m.joint_names()[static_cast<std::size_t>(i)] << "'";
+        std::ostringstream f;
+        f << v;
+        throw ConfigError(cfg.where("arms." + a.name + "." + key) + "[" + std::to_string(i) + "]: expected " + o.str() +
+                          ", found " + f.str());
+      }
+    }
+  };
+  check_limits(a.q_initial_rad, "q_initial");
+  check_limits(a.q_null_rad, "q_null");
 }
 
 }  // namespace telemand::daemon

@@ -7,6 +7,9 @@ const char* event_code_name(std::uint32_t code) noexcept {
     case kEventStateChange: return "state_change";
     case kEventBackendFault: return "backend_fault";
     case kEventNonFiniteTorque: return "nonfinite_torque";
+    case kEventReloadAccepted: return "reload_accepted";
+    case kEventReloadRejected: return "reload_rejected";
+    case kEventReloadNeedsRestart: return "reload_needs_restart";
     case kEventDaemonStart: return "daemon_start";
     case kEventDaemonStop: return "daemon_stop";
     case kEventRtFallback: return "rt_fallback";

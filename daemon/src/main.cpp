@@ -229,7 +229,10 @@ int main(int argc, char** argv) {
     cfg = daemon::load_config(config_path, ov);
     if (check_only) {
       daemon::check_config(cfg);
-      std::printf("telemand: configuration %s is valid\n", cfg.file.c_str());
+      int arms = 0;
+      for (std::uint32_t i = 0; i < shm::kNumArms; ++i) arms += daemon::arm_selected(cfg, i) ? 1 : 0;
+      std::printf("telemand: ok: %s is valid (%d arms with their models, backend %s, scenario %s)\n", cfg.file.c_str(),
+                  arms, cfg.backend.plugin.c_str(), cfg.scenario_path.empty() ? "none" : cfg.scenario_path.c_str());
       return 0;
     }
   } catch (const std::exception& e) {

@@ -32,19 +32,6 @@ bool arm_runs(const DaemonConfig& cfg, std::uint32_t i) {
 
 
 
-void check_sizes(const ArmConfig& a, int n) {
-  auto check = [&](const std::vector<double>& v, const char* key) {
-    if (static_cast<int>(v.size()) != n) {
-      throw ConfigError("arms." + a.name + "." + key + ": expected " + std::to_string(n) + " values (the arm " +
-                        a.model.base_link + " -> " + a.model.tip_link + " in " + a.model.urdf_path + " has " +
-                        std::to_string(n) + " joints), found " + std::to_string(v.size()));
-    }
-  };
-  check(a.q_initial_rad, "q_initial");
-  check(a.q_null_rad, "q_null");
-  check(a.dtau_max_Nm_s, "dtau_max_Nm_s");
-}
-
 }  // namespace
 
 struct Runtime::Impl {
@@ -187,8 +174,8 @@ void Runtime::Impl::build() {
   for (std::uint32_t i = 0; i < shm::kNumArms; ++i) {
     if (!arm_runs(cfg, i)) continue;
     ArmConfig& a = cfg.arms[i];
-    models[i] = rt::ArmModel::load(a.model);
-    check_sizes(a, models[i]->n_joints());
+    models[i] = load_arm_model(cfg, a);
+    check_arm_against_model(cfg, a, *models[i]);
     if (a.ft_from_urdf) tool_load_from_urdf(a.model.urdf_path, a.model.ft_link.empty() ? a.model.tip_link : a.model.ft_link, a.ft);
   }
   // 2. Scenario: the backend plays the virtual operator, the daemon the link events.
@@ -475,8 +462,8 @@ std::string Runtime::report_json() const {
 void check_config(const DaemonConfig& cfg) {
   for (std::uint32_t i = 0; i < shm::kNumArms; ++i) {
     if (!arm_runs(cfg, i)) continue;
-    const auto model = rt::ArmModel::load(cfg.arms[i].model);
-    check_sizes(cfg.arms[i], model->n_joints());
+    const auto model = load_arm_model(cfg, cfg.arms[i]);
+    check_arm_against_model(cfg, cfg.arms[i], *model);
   }
   if (!cfg.scenario_path.empty()) (void)rt::load_scenario(cfg.scenario_path);
   std::vector<std::string> dirs = cfg.backend.search_path;

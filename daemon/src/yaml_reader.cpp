@@ -1,34 +1,240 @@
 #include "telemand/daemon/yaml_reader.hpp"
 
+#include <yaml-cpp/eventhandler.h>
+#include <yaml-cpp/parser.h>
+
 #include <algorithm>
 #include <cerrno>
 #include <cmath>
+#include <cstdio>
 #include <cstring>
+#include <filesystem>
 #include <fstream>
+#include <set>
 #include <sstream>
+#include <unordered_map>
 
 namespace telemand::daemon {
 
-YAML::Node load_yaml_file(const std::string& path, std::size_t max_bytes) {
+std::string location(const std::string& file, const YAML::Mark& mark) {
+  const int line = mark.line >= 0 ? mark.line + 1 : 1;
+  const int column = mark.column >= 0 ? mark.column + 1 : 1;
+  return file + ":" + std::to_string(line) + ":" + std::to_string(column);
+}
+
+namespace {
+
+// Scalars quoted in messages: at most 60 characters, control and non-ASCII bytes as \xNN, so a
+// message stays one readable line whatever the file holds.
+std::string printable(const std::string& s) {
+  std::string out;
+  for (std::size_t i = 0; i < s.size() && i < 60; ++i) {
+    const auto c = static_cast<unsigned char>(s[i]);
+    if (c < 0x20 || c >= 0x7f || c == '"' || c == '\\') {
+      char buf[8];
+      std::snprintf(buf, sizeof(buf), "\\x%02x", c);
+      out += buf;
+    } else {
+      out += static_cast<char>(c);
+    }
+  }
+  if (s.size() > 60) out += "...";
+  return out;
+}
+
+// The pre-pass: yaml-cpp's event parser with a handler that tracks the key path, the nesting
+// depth, the keys of every open map and the node count with aliases expanded, and throws at the
+// first violation. yaml-cpp's parser recurses once per nesting level while it emits the events
+// (0.7 stops itself near 500 levels with a bare "bad file"); the handler stops it at
+// kMaxConfigDepth with a message that says what and where.
+class PrePass : public YAML::EventHandler {
+ public:
+  PrePass(const std::string& file, std::size_t max_nodes) : file_(file), max_nodes_(max_nodes) {}
+
+  std::string current_path() const {
+    std::string p;
+    for (const Frame& f : stack_) {
+      if (f.is_map) {
+        if (!f.key.empty()) p += (p.empty() ? "" : ".") + printable(f.key);
+      } else {
+        p += "[" + std::to_string(f.index) + "]";
+      }
+    }
+    return p.empty() ? "(top level)" : p;
+  }
+  int documents() const { return documents_; }
+
+  void OnDocumentStart(const YAML::Mark& mark) override {
+    if (++documents_ > 1) {
+      fail(mark, "(document)", "one YAML document", "a second document (---)");
+    }
+  }
+  void OnDocumentEnd() override {}
+  void OnNull(const YAML::Mark& mark, YAML::anchor_t anchor) override { leaf(mark, anchor, "an empty key", ""); }
+  void OnAlias(const YAML::Mark& mark, YAML::anchor_t anchor) override {
+    const auto it = anchor_sizes_.find(anchor);
+    node(mark, it == anchor_sizes_.end() ? 1 : it->second, /*is_key_ok=*/false, "an alias", "");
+  }
+  void OnScalar(const YAML::Mark& mark, const std::string&, YAML::anchor_t anchor, const std::string& value) override {
+    leaf(mark, anchor, "", value);
+  }
+  void OnSequenceStart(const YAML::Mark& mark, const std::string&, YAML::anchor_t anchor,
+                       YAML::EmitterStyle::value) override {
+    open(mark, anchor, false);
+  }
+  void OnSequenceEnd() override { close(); }
+  void OnMapStart(const YAML::Mark& mark, const std::string&, YAML::anchor_t anchor, YAML::EmitterStyle::value) override {
+    open(mark, anchor, true);
+  }
+  void OnMapEnd() override { close(); }
+
+ private:
+  struct Frame {
+    bool is_map = false;
+    bool expect_key = true;  // maps: the next node is a key
+    std::string key;         // maps: the key whose value is being read
+    std::size_t index = 0;   // sequences: entry being read
+    std::size_t nodes = 1;   // nodes inside, aliases expanded
+    YAML::anchor_t anchor = 0;
+    std::unordered_map<std::string, int> seen;  // key -> line (1-based)
+  };
+
+  [[noreturn]] void fail(const YAML::Mark& mark, const std::string& key, const std::string& expected,
+                         const std::string& found) const {
+    throw ConfigError(location(file_, mark) + ": " + key + ": expected " + expected + ", found " + found);
+  }
+
+  void count(const YAML::Mark& mark, std::size_t n) {
+    total_ += n;
+    if (total_ > max_nodes_) {
+      fail(mark, current_path(), "at most " + std::to_string(max_nodes_) + " nodes with aliases expanded",
+           "more (refused before building the document)");
+    }
+  }
+
+  // A node starts in the current frame: as a map key (must be a plain scalar, unique) or a value.
+  void node(const YAML::Mark& mark, std::size_t n, bool is_key_ok, const char* what, const std::string& scalar) {
+    count(mark, n);
+    if (stack_.empty()) return;
+    Frame& f = stack_.back();
+    f.nodes += n;
+    if (!f.is_map) {
+      return;
+    }
+    if (f.expect_key) {
+      const std::string parent = current_path();
+      if (!is_key_ok || scalar.empty()) {
+        fail(mark, parent == "(top level)" ? std::string("(key)") : parent + ".(key)", "a plain key name",
+             std::string(*what ? what : "an empty key"));
+      }
+      const auto [it, inserted] = f.seen.emplace(scalar, mark.line + 1);
+      if (!inserted) {
+        f.key = scalar;
+        fail(mark, current_path(), "each key once in a map",
+             "it again (first at line " + std::to_string(it->second) + ")");
+      }
+      f.key = scalar;
+      f.expect_key = false;
+    }
+  }
+  void after_value() {
+    if (stack_.empty()) return;
+    Frame& f = stack_.back();
+    if (f.is_map) {
+      if (!f.expect_key) f.expect_key = true;
+    } else {
+      ++f.index;
+    }
+  }
+  void leaf(const YAML::Mark& mark, YAML::anchor_t anchor, const char* what, const std::string& value) {
+    const bool as_key = !stack_.empty() && stack_.back().is_map && stack_.back().expect_key;
+    node(mark, 1, *what == '\0', what, value);
+    if (anchor) anchor_sizes_[anchor] = 1;
+    if (!as_key) after_value();
+  }
+  void open(const YAML::Mark& mark, YAML::anchor_t anchor, bool is_map) {
+    if (!stack_.empty() && stack_.back().is_map && stack_.back().expect_key) {
+      node(mark, 1, false, is_map ? "a map" : "a list", "");
+    }
+    count(mark, 1);
+    if (static_cast<int>(stack_.size()) >= kMaxConfigDepth) {
+      fail(mark, current_path(), "at most " + std::to_string(kMaxConfigDepth) + " levels of nested maps and lists",
+           "deeper nesting (refused before building the document)");
+    }
+    Frame f;
+    f.is_map = is_map;
+    f.anchor = anchor;
+    stack_.push_back(std::move(f));
+  }
+  void close() {
+    const Frame f = std::move(stack_.back());
+    stack_.pop_back();
+    if (f.anchor) anchor_sizes_[f.anchor] = f.nodes;
+    if (!stack_.empty()) {
+      stack_.back().nodes += f.nodes;
+      after_value();
+    }
+  }
+
+  const std::string& file_;
+  std::size_t max_nodes_;
+  std::vector<Frame> stack_;
+  std::unordered_map<YAML::anchor_t, std::size_t> anchor_sizes_;
+  std::size_t total_ = 0;
+  int documents_ = 0;
+};
+
+}  // namespace
+
+YAML::Node load_yaml_text(const std::string& text, const std::string& file, std::size_t max_bytes) {
+  if (text.size() > max_bytes) {
+    throw ConfigError(file + ":1:1: (file): expected at most " + std::to_string(max_bytes) + " bytes, found " +
+                      std::to_string(text.size()) + "; the file is larger than the " + std::to_string(max_bytes) +
+                      " byte limit, refusing to parse it");
+  }
+  PrePass pre(file, kMaxConfigNodes);
+  try {
+    std::istringstream in(text);
+    YAML::Parser parser(in);
+    while (parser.HandleNextDocument(pre)) {
+    }
+  } catch (const YAML::ParserException& e) {
+    throw ConfigError(location(file, e.mark) + ": " + pre.current_path() + ": expected valid YAML, found a syntax error: " +
+                      e.msg);
+  } catch (const YAML::Exception& e) {
+    throw ConfigError(location(file, e.mark) + ": " + pre.current_path() + ": YAML error: " + e.msg);
+  }
+  if (pre.documents() == 0) {
+    throw ConfigError(file + ":1:1: (top level): expected a map of configuration keys, found an empty document");
+  }
+  try {
+    return YAML::Load(text);
+  } catch (const YAML::Exception& e) {
+    throw ConfigError(location(file, e.mark) + ": (top level): YAML error: " + e.msg);
+  }
+}
+
+std::string read_config_file(const std::string& path, std::size_t max_bytes) {
+  std::error_code ec;
+  if (std::filesystem::is_directory(path, ec)) throw ConfigError(path + ": cannot open: is a directory");
   std::ifstream in(path, std::ios::binary);
   if (!in) throw ConfigError(path + ": cannot open: " + std::strerror(errno));
   std::string text;
   text.resize(max_bytes + 1);
   in.read(text.data(), static_cast<std::streamsize>(text.size()));
   const auto got = static_cast<std::size_t>(in.gcount());
+  if (in.bad()) throw ConfigError(path + ": cannot read: " + std::strerror(errno));
   if (got > max_bytes) {
-    throw ConfigError(path + ": file is larger than the " + std::to_string(max_bytes) +
-                      " byte limit; refusing to parse it");
+    throw ConfigError(path + ":1:1: (file): expected at most " + std::to_string(max_bytes) +
+                      " bytes, found more; the file is larger than the " + std::to_string(max_bytes) +
+                      " byte limit, refusing to parse it");
   }
   text.resize(got);
-  try {
-    return YAML::Load(text);
-  } catch (const YAML::ParserException& e) {
-    throw ConfigError(path + ":" + std::to_string(e.mark.line + 1) + ":" + std::to_string(e.mark.column + 1) +
-                      ": YAML syntax error: " + e.msg);
-  } catch (const YAML::Exception& e) {
-    throw ConfigError(path + ": YAML error: " + e.what());
-  }
+  return text;
+}
+
+YAML::Node load_yaml_file(const std::string& path, std::size_t max_bytes) {
+  return load_yaml_text(read_config_file(path, max_bytes), path, max_bytes);
 }
 
 std::size_t edit_distance(const std::string& a, const std::string& b) {
@@ -50,7 +256,7 @@ std::string describe(const YAML::Node& node) {
     case YAML::NodeType::Null:
       return "an empty value";
     case YAML::NodeType::Scalar:
-      return "\"" + node.Scalar() + "\"";
+      return (node.Tag() == "!" ? "the quoted string \"" : "\"") + printable(node.Scalar()) + "\"";
     case YAML::NodeType::Sequence:
       return "a list of " + std::to_string(node.size()) + " entries";
     case YAML::NodeType::Map:
@@ -60,13 +266,12 @@ std::string describe(const YAML::Node& node) {
   }
 }
 
-MapReader::MapReader(std::string file, YAML::Node node, std::string path)
-    : file_(std::move(file)), node_(std::move(node)), path_(std::move(path)) {
+MapReader::MapReader(std::string file, YAML::Node node, std::string path, KeyTable* table)
+    : file_(std::move(file)), node_(std::move(node)), path_(std::move(path)), table_(table) {
+  if (node_.IsDefined()) mark_ = node_.Mark();
   if (node_.IsDefined() && !node_.IsNull() && !node_.IsMap()) {
-    const auto m = node_.Mark();
-    throw ConfigError(file_ + ":" + std::to_string(m.line + 1) + ":" + std::to_string(m.column + 1) + ": " +
-                      (path_.empty() ? std::string("top level") : path_) + ": expected a map of keys, found " +
-                      describe(node_));
+    throw ConfigError(location(file_, mark_) + ": " + (path_.empty() ? std::string("(top level)") : path_) +
+                      ": expected a map of keys, found " + describe(node_));
   }
 }
 
@@ -80,36 +285,41 @@ YAML::Node MapReader::get(const std::string& key) const {
 
 bool MapReader::has(const std::string& key) const { return get(key).IsDefined(); }
 
-std::string MapReader::where(const std::string& key) const {
-  YAML::Node n = get(key);
-  YAML::Mark m = n.IsDefined() ? n.Mark() : node_.Mark();
-  std::string loc = file_;
-  if (m.line >= 0) loc += ":" + std::to_string(m.line + 1) + ":" + std::to_string(m.column + 1);
-  return loc + ": " + (path_.empty() ? key : path_ + "." + key);
+std::string MapReader::location_of(const std::string& key) const {
+  if (node_.IsDefined() && node_.IsMap()) {
+    for (auto it = node_.begin(); it != node_.end(); ++it) {
+      if (!it->first.IsScalar() || it->first.Scalar() != key) continue;
+      // An empty value has no position of its own (yaml-cpp marks where the next token starts):
+      // cite its key.
+      return location(file_, it->second.IsNull() ? it->first.Mark() : it->second.Mark());
+    }
+  }
+  return location(file_, mark_);
 }
+
+std::string MapReader::where(const std::string& key) const { return location_of(key) + ": " + key_path(key); }
 
 void MapReader::fail(const std::string& key, const std::string& expected, const std::string& found) const {
   throw ConfigError(where(key) + ": expected " + expected + ", found " + found);
 }
 
+void MapReader::record(const std::string& key, std::string value) {
+  if (table_) (*table_)[key_path(key)] = KeyInfo{std::move(value), location_of(key)};
+}
+
 namespace {
+
+// Plain decimal numbers only: digits, sign, point, exponent. YAML's .nan/.inf (which yaml-cpp
+// would convert) and hex are refused, so the message quotes what the file says.
 bool parse_double(const std::string& s, double& out) {
-  if (s.empty()) return false;
-  const std::string lower = [&] {
-    std::string l = s;
-    std::transform(l.begin(), l.end(), l.begin(), ::tolower);
-    return l;
-  }();
-  if (lower == ".nan" || lower == "nan" || lower == ".inf" || lower == "-.inf" || lower == "+.inf" ||
-      lower == "inf" || lower == "-inf") {
-    out = std::nan("");
-    return true;  // reported as not finite by the caller
-  }
+  if (s.empty() || s.find_first_not_of("0123456789+-.eE") != std::string::npos) return false;
   char* end = nullptr;
   errno = 0;
   out = std::strtod(s.c_str(), &end);
   return end == s.c_str() + s.size() && errno == 0;
 }
+
+bool quoted(const YAML::Node& n) { return n.Tag() == "!"; }
 
 std::string range_text(double min, double max) {
   std::ostringstream o;
@@ -122,64 +332,96 @@ std::string range_text(double min, double max) {
   }
   return o.str();
 }
+
+std::string canonical(double v) {
+  char buf[32];
+  std::snprintf(buf, sizeof(buf), "%.17g", v);
+  return buf;
+}
+
+std::string canonical(const std::vector<double>& v) {
+  std::string s = "[";
+  for (std::size_t i = 0; i < v.size(); ++i) s += (i ? ", " : "") + canonical(v[i]);
+  return s + "]";
+}
+
 }  // namespace
 
 double MapReader::number(const std::string& key, std::optional<double> fallback, double min, double max) {
   known_.push_back(key);
   YAML::Node n = get(key);
   const std::string expected = "a finite number" + range_text(min, max);
-  if (!n.IsDefined()) {
-    if (fallback) return *fallback;
-    fail(key, expected, "nothing (required key missing)");
-  }
   double v = 0.0;
-  if (!n.IsScalar() || !parse_double(n.Scalar(), v)) fail(key, expected, describe(n));
-  if (!std::isfinite(v) || v < min || v > max) fail(key, expected, describe(n));
+  if (!n.IsDefined()) {
+    if (!fallback) fail(key, expected, "nothing (required key missing)");
+    v = *fallback;
+  } else {
+    if (!n.IsScalar() || quoted(n) || !parse_double(n.Scalar(), v)) fail(key, expected, describe(n));
+    if (!std::isfinite(v) || v < min || v > max) fail(key, expected, describe(n));
+  }
+  record(key, canonical(v));
   return v;
 }
 
 long MapReader::integer(const std::string& key, std::optional<long> fallback, long min, long max) {
   known_.push_back(key);
   YAML::Node n = get(key);
-  const std::string expected = "an integer" + range_text(static_cast<double>(min), static_cast<double>(max));
+  // The default bounds (+-2^62) mean "no bound" in the message.
+  const std::string expected = "an integer" + range_text(min <= -(1L << 62) ? -1e300 : static_cast<double>(min),
+                                                         max >= (1L << 62) ? 1e300 : static_cast<double>(max));
+  long v = 0;
   if (!n.IsDefined()) {
-    if (fallback) return *fallback;
-    fail(key, expected, "nothing (required key missing)");
+    if (!fallback) fail(key, expected, "nothing (required key missing)");
+    v = *fallback;
+  } else {
+    if (!n.IsScalar() || quoted(n)) fail(key, expected, describe(n));
+    const std::string& s = n.Scalar();
+    char* end = nullptr;
+    errno = 0;
+    v = std::strtol(s.c_str(), &end, 10);
+    if (s.empty() || s.find_first_not_of("0123456789+-") != std::string::npos || end != s.c_str() + s.size() ||
+        errno != 0 || v < min || v > max) {
+      fail(key, expected, describe(n));
+    }
   }
-  if (!n.IsScalar()) fail(key, expected, describe(n));
-  char* end = nullptr;
-  errno = 0;
-  const long v = std::strtol(n.Scalar().c_str(), &end, 10);
-  if (n.Scalar().empty() || end != n.Scalar().c_str() + n.Scalar().size() || errno != 0 || v < min || v > max) {
-    fail(key, expected, describe(n));
-  }
+  record(key, std::to_string(v));
   return v;
 }
 
 bool MapReader::boolean(const std::string& key, std::optional<bool> fallback) {
   known_.push_back(key);
   YAML::Node n = get(key);
+  bool v = false;
   if (!n.IsDefined()) {
-    if (fallback) return *fallback;
-    fail(key, "true or false", "nothing (required key missing)");
+    if (!fallback) fail(key, "true or false", "nothing (required key missing)");
+    v = *fallback;
+  } else {
+    const std::string s = n.IsScalar() && !quoted(n) ? n.Scalar() : std::string();
+    if (s == "true" || s == "True" || s == "yes" || s == "on") {
+      v = true;
+    } else if (s == "false" || s == "False" || s == "no" || s == "off") {
+      v = false;
+    } else {
+      fail(key, "true or false", describe(n));
+    }
   }
-  if (n.IsScalar()) {
-    const std::string& s = n.Scalar();
-    if (s == "true" || s == "True" || s == "yes" || s == "on") return true;
-    if (s == "false" || s == "False" || s == "no" || s == "off") return false;
-  }
-  fail(key, "true or false", describe(n));
+  record(key, v ? "true" : "false");
+  return v;
 }
 
 std::string MapReader::string(const std::string& key, std::optional<std::string> fallback) {
   known_.push_back(key);
   YAML::Node n = get(key);
+  std::string v;
   if (!n.IsDefined()) {
-    if (fallback) return *fallback;
-    fail(key, "a string", "nothing (required key missing)");
+    if (!fallback) fail(key, "a string", "nothing (required key missing)");
+    v = *fallback;
+  } else {
+    if (!n.IsScalar()) fail(key, "a string", describe(n));
+    v = n.Scalar();
   }
-  if (!n.IsScalar()) fail(key, "a string", describe(n));
-  return n.Scalar();
+  record(key, "\"" + v + "\"");
+  return v;
 }
 
 std::string MapReader::choice(const std::string& key, const std::vector<std::string>& choices,
@@ -188,7 +430,7 @@ std::string MapReader::choice(const std::string& key, const std::vector<std::str
   if (std::find(choices.begin(), choices.end(), v) != choices.end()) return v;
   std::string list;
   for (const auto& c : choices) list += (list.empty() ? "" : ", ") + c;
-  fail(key, "one of " + list, "\"" + v + "\"");
+  fail(key, "one of " + list, "\"" + printable(v) + "\"");
 }
 
 std::vector<double> MapReader::numbers(const std::string& key, std::size_t size,
@@ -197,55 +439,76 @@ std::vector<double> MapReader::numbers(const std::string& key, std::size_t size,
   YAML::Node n = get(key);
   const std::string expected = (size ? "a list of " + std::to_string(size) : std::string("a non-empty list of")) +
                                " finite numbers" + range_text(min, max);
-  if (!n.IsDefined()) {
-    if (fallback) return *fallback;
-    fail(key, expected, "nothing (required key missing)");
-  }
-  if (!n.IsSequence() || (size && n.size() != size) || n.size() == 0) fail(key, expected, describe(n));
   std::vector<double> out;
-  for (std::size_t i = 0; i < n.size(); ++i) {
-    double v = 0.0;
-    if (!n[i].IsScalar() || !parse_double(n[i].Scalar(), v) || !std::isfinite(v) || v < min || v > max) {
-      const auto m = n[i].Mark();
-      throw ConfigError(file_ + ":" + std::to_string(m.line + 1) + ":" + std::to_string(m.column + 1) + ": " +
-                        (path_.empty() ? key : path_ + "." + key) + "[" + std::to_string(i) + "]: expected a finite number" +
-                        range_text(min, max) + ", found " + describe(n[i]));
+  if (!n.IsDefined()) {
+    if (!fallback) fail(key, expected, "nothing (required key missing)");
+    out = *fallback;
+  } else {
+    if (!n.IsSequence() || (size && n.size() != size) || n.size() == 0) fail(key, expected, describe(n));
+    for (std::size_t i = 0; i < n.size(); ++i) {
+      double v = 0.0;
+      const YAML::Node e = n[i];
+      if (!e.IsScalar() || quoted(e) || !parse_double(e.Scalar(), v) || !std::isfinite(v) || v < min || v > max) {
+        throw ConfigError(location(file_, e.Mark()) + ": " + key_path(key) + "[" + std::to_string(i) +
+                          "]: expected a finite number" + range_text(min, max) + ", found " + describe(e));
+      }
+      out.push_back(v);
     }
-    out.push_back(v);
   }
+  record(key, canonical(out));
   return out;
 }
 
 std::vector<std::string> MapReader::strings(const std::string& key, std::optional<std::vector<std::string>> fallback) {
   known_.push_back(key);
   YAML::Node n = get(key);
-  if (!n.IsDefined()) {
-    if (fallback) return *fallback;
-    fail(key, "a list of strings", "nothing (required key missing)");
-  }
-  if (!n.IsSequence()) fail(key, "a list of strings", describe(n));
   std::vector<std::string> out;
-  for (std::size_t i = 0; i < n.size(); ++i) {
-    if (!n[i].IsScalar()) fail(key + "[" + std::to_string(i) + "]", "a string", describe(n[i]));
-    out.push_back(n[i].Scalar());
+  if (!n.IsDefined()) {
+    if (!fallback) fail(key, "a list of strings", "nothing (required key missing)");
+    out = *fallback;
+  } else {
+    if (!n.IsSequence()) fail(key, "a list of strings", describe(n));
+    for (std::size_t i = 0; i < n.size(); ++i) {
+      const YAML::Node e = n[i];
+      if (!e.IsScalar()) {
+        throw ConfigError(location(file_, e.Mark()) + ": " + key_path(key) + "[" + std::to_string(i) +
+                          "]: expected a string, found " + describe(e));
+      }
+      out.push_back(e.Scalar());
+    }
   }
+  std::string text = "[";
+  for (const auto& s : out) text += (text.size() > 1 ? ", \"" : "\"") + s + "\"";
+  record(key, text + "]");
   return out;
 }
 
 MapReader MapReader::map(const std::string& key) {
   known_.push_back(key);
-  return MapReader(file_, get(key), path_.empty() ? key : path_ + "." + key);
+  MapReader sub(file_, get(key), key_path(key), table_);
+  if (!sub.node_.IsDefined()) sub.mark_ = mark_;
+  return sub;
 }
 
 YAML::Node MapReader::raw(const std::string& key) {
   known_.push_back(key);
-  return get(key);
+  YAML::Node n = get(key);
+  if (table_) {
+    std::string text;
+    if (n.IsDefined()) {
+      YAML::Emitter e;
+      e << YAML::Flow << n;
+      text = e.c_str();
+    }
+    record(key, text);
+  }
+  return n;
 }
 
 std::vector<std::string> MapReader::keys() const {
   std::vector<std::string> out;
   if (!node_.IsDefined() || node_.IsNull()) return out;
-  for (auto it = node_.begin(); it != node_.end(); ++it) out.push_back(it->first.as<std::string>(""));
+  for (auto it = node_.begin(); it != node_.end(); ++it) out.push_back(it->first.IsScalar() ? it->first.Scalar() : "");
   return out;
 }
 
@@ -263,14 +526,13 @@ void MapReader::finish() const {
         best = k;
       }
     }
-    const auto m = it->first.Mark();
-    std::string msg = file_ + ":" + std::to_string(m.line + 1) + ":" + std::to_string(m.column + 1) + ": " +
-                      (path_.empty() ? key : path_ + "." + key) + ": unknown key";
+    std::string msg = location(file_, it->first.Mark()) + ": " + key_path(printable(key)) + ": unknown key";
     if (!best.empty() && best_d <= std::max<std::size_t>(2, key.size() / 3)) msg += "; did you mean '" + best + "'?";
     if (best.empty() || best_d > 2) {
+      std::set<std::string> unique(known_.begin(), known_.end());
       std::string list;
-      for (const auto& k : known_) list += (list.empty() ? "" : ", ") + k;
-      msg += " (known keys here: " + list + ")";
+      for (const auto& k : unique) list += (list.empty() ? "" : ", ") + k;
+      msg += " (expected one of: " + (list.empty() ? std::string("no keys here") : list) + ")";
     }
     throw ConfigError(msg);
   }

@@ -99,10 +99,10 @@ TEST(Config, ErrorsNameLineColumnKeyExpectedAndFound) {
       {arms_block() + "seed: 1.5\n", R"(seed: expected an integer)"},
       {arms_block() + "scenario: nowhere.yaml\n", R"(scenario: expected an existing scenario file, found .*nowhere\.yaml.*no such file)"},
       {"arms: [1, 2]\n", R"(bad\.yaml:1:7: arms: expected a map of keys, found a list of 2 entries)"},
-      {"clock: [\n", R"(bad\.yaml:\d+:\d+: YAML syntax error)"},
+      {"clock: [\n", R"(bad\.yaml:\d+:\d+: clock\[0\]: expected valid YAML, found a syntax error)"},
       {"arms:\n  avatar_left:\n    urdf: /nonexistent.urdf\n", R"(arms\.avatar_left\.urdf: expected an existing URDF file)"},
       {arms_block() + "arms2: {}\n", R"(arms2: unknown key; did you mean 'arms'\?)"},
-      {"instance: x\n", R"(arms\.operator_left: missing)"},
+      {"instance: x\n", R"(bad\.yaml:1:1: arms\.operator_left: expected an arm .* found nothing \(arm missing\))"},
   };
   for (const auto& c : cases) {
     const std::string e = error_of(c.text);

@@ -12,6 +12,7 @@
 #include <cmath>
 #include <cstdio>
 #include <cstring>
+#include <fstream>
 #include <map>
 #include <numbers>
 #include <optional>
@@ -332,6 +333,52 @@ TEST(TelemandctlErrors, LayoutVersionAndFingerprintMismatchExitFour) {
                                   hex64(foreign) + ", this telemandctl understands " +
                                   hex64(shm::layout_fingerprint()) + "; use the telemandctl of that telemand build"))
       << r.err;
+}
+
+/// A segment file written byte by byte from the documented header layout (docs/shm.md
+/// "Segment header": magic at 0, layout_version u32 at 8), as another telemand build, a foreign
+/// program or a daemon killed while starting would leave it. No process owns it.
+void write_segment_file(const std::string& instance, const std::string& magic, std::uint32_t version,
+                        std::size_t size = 4096) {
+  std::string bytes(size, '\0');
+  bytes.replace(0, magic.size(), magic);
+  for (int b = 0; b < 4; ++b) bytes[8 + b] = static_cast<char>((version >> (8 * b)) & 0xFF);  // little-endian
+  std::ofstream("/dev/shm/telemand." + instance, std::ios::binary) << bytes;
+}
+
+TEST(TelemandctlErrors, SegmentFileOfAnotherVersionOrProgramIsRefusedClearly) {
+  const std::string inst = unique_instance("file");
+  ShmCleanup cleanup(inst);
+  write_segment_file(inst, "TELEMAND", 7);
+  for (const char* cmd : {"status", "events", "rings", "top", "reload"}) {
+    const RunResult r = run_ctl({"--instance", inst, cmd});
+    EXPECT_EQ(r.exit_code, 4) << cmd << ": " << r.err;
+    EXPECT_TRUE(contains(r.err, "telemandctl: segment of instance '" + inst + "' has layout version 7, this "
+                                    "telemandctl understands " + std::to_string(shm::kLayoutVersion) +
+                                    "; use the telemandctl of that telemand build"))
+        << cmd << ": " << r.err;
+  }
+  const RunResult rec = run_ctl({"--instance", inst, "record", "--duration", "1", "--out", temp_path("v7.csv")});
+  EXPECT_EQ(rec.exit_code, 4) << rec.err;
+  EXPECT_FALSE(file_exists(temp_path("v7.csv")));
+
+  write_segment_file(inst, "NOTOURS!", shm::kLayoutVersion);
+  RunResult r = run_ctl({"--instance", inst, "status"});
+  EXPECT_EQ(r.exit_code, 4) << r.err;
+  EXPECT_TRUE(contains(r.err, "/dev/shm/telemand." + inst + " is not a telemand segment")) << r.err;
+
+  // All zeros: a daemon that died before writing its header (or is still starting). After a
+  // short wait for the header, "not running yet", exit 3.
+  write_segment_file(inst, "", 0);
+  r = run_ctl({"--instance", inst, "status"});
+  EXPECT_EQ(r.exit_code, 3) << r.err;
+  EXPECT_TRUE(contains(r.err, "instance '" + inst + "' is not running yet: /dev/shm/telemand." + inst +
+                                  " has not been initialised within 2 s"))
+      << r.err;
+  write_segment_file(inst, "", 0, 16);  // shorter than a header
+  r = run_ctl({"--instance", inst, "events"});
+  EXPECT_EQ(r.exit_code, 3) << r.err;
+  EXPECT_TRUE(contains(r.err, "is not running yet")) << r.err;
 }
 
 TEST(TelemandctlErrors, UsageErrorsExitTwo) {

@@ -9,6 +9,7 @@
 #include <sys/stat.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <cerrno>
 #include <csignal>
 #include <charconv>
@@ -107,6 +108,29 @@ bool read_raw_header(const std::string& path, std::uint32_t& version, std::uint6
   return true;
 }
 
+// The object exists but its creator has not written the header yet: shorter than a header, or
+// the magic still zero.
+bool starting_up(const std::string& path) {
+  const int fd = ::open(path.c_str(), O_RDONLY | O_CLOEXEC);
+  if (fd < 0) return false;
+  struct stat st {};
+  char magic[sizeof shm::kMagic] = {};
+  bool starting = false;
+  if (::fstat(fd, &st) == 0) {
+    starting = static_cast<std::size_t>(st.st_size) < sizeof(shm::SegmentHeader) ||
+               (::pread(fd, magic, sizeof magic, 0) == static_cast<ssize_t>(sizeof magic) &&
+                std::all_of(magic, magic + sizeof magic, [](char c) { return c == 0; }));
+  }
+  ::close(fd);
+  return starting;
+}
+
+std::string strf_seconds(double s) {
+  char buf[32];
+  std::snprintf(buf, sizeof buf, "%g", s);
+  return buf;
+}
+
 std::string hex64(std::uint64_t v) {
   char buf[24];
   std::snprintf(buf, sizeof buf, "0x%016llx", static_cast<unsigned long long>(v));
@@ -123,8 +147,25 @@ Attached attach_daemon(const std::string& instance, bool require_alive) {
   if (::stat(path.c_str(), &st) != 0 && errno == ENOENT) throw CtlError(kExitNoDaemon, no_daemon);
 
   std::optional<shm::Segment> segment;
+  // A daemon that is starting has created the object but not written its header yet: wait for
+  // it a little instead of calling its segment foreign.
+  constexpr double kStartingWaitS = 2.0;
+  const std::uint64_t give_up_ns = monotonic_ns() + static_cast<std::uint64_t>(kStartingWaitS * 1e9);
   try {
-    segment.emplace(shm::Segment::attach(instance, false));
+    for (;;) {
+      try {
+        segment.emplace(shm::Segment::attach(instance, false));
+        break;
+      } catch (const shm::ShmError& e) {
+        if (e.code() != shm::ShmError::Code::kBadMagic || !starting_up(path)) throw;
+        if (monotonic_ns() >= give_up_ns) {
+          throw CtlError(kExitNoDaemon, "instance '" + instance + "' is not running yet: " + path +
+                                            " has not been initialised within " + strf_seconds(kStartingWaitS) +
+                                            " s (a daemon still starting, or one that died while starting)");
+        }
+        sleep_s(0.02);
+      }
+    }
   } catch (const shm::ShmError& e) {
     std::uint32_t version = 0;
     std::uint64_t fingerprint = 0;

@@ -20,6 +20,7 @@ enum ExitCode : int {
   kExitUsage = 2,         // bad arguments, unknown command, unsupported request
   kExitNoDaemon = 3,      // no segment, or the segment's owner is dead (stale)
   kExitIncompatible = 4,  // layout version / fingerprint / record type mismatch
+  kExitRejected = 5,      // the daemon refused the request (calibrate)
 };
 
 /// An error that ends the program with a message ("telemandctl: <what>") and an exit code.
@@ -133,5 +134,12 @@ int cmd_record(const Options& opt);
 int cmd_events(const Options& opt);
 int cmd_rings(const Options& opt);
 int cmd_request(const Options& opt);  // ack, mode, reload
+int cmd_calibrate(const Options& opt);
+int cmd_plot(const Options& opt);
+
+/// Enqueues `req` (type, arm, arg set by the caller; stamp, id, sender filled in when zero) into
+/// the daemon's request segment. CtlError: no request segment or daemon stopping (3),
+/// incompatible (4), other failures (1).
+void send_request(const Attached& a, telemand::shm::Request& req, const std::string& command);
 
 }  // namespace telemandctl

@@ -29,10 +29,17 @@ constexpr const char* kUsage =
     "  mode <name>                 switch the control mode (request to the daemon)\n"
     "  reload                      reload the configuration (request to the daemon)\n"
     "                              requests are only enqueued; the outcome shows in 'events'\n"
+    "  calibrate ft <arm> [--timeout S]\n"
+    "                              calibrate the arm's wrist F/T sensor and wait for the result\n"
+    "                              (default 120 s); prints the daemon's calibration events\n"
+    "  plot FILE.csv --out FILE.png [--columns C1,C2,...] [--rings R1,...] [--x COLUMN]\n"
+    "       [--title T] [--size WxH] [--max-points N]\n"
+    "                              time series of a recorded CSV drawn with gnuplot (no daemon needed)\n"
     "  help                        this text\n"
     "\n"
-    "exit codes: 0 ok, 1 failure (I/O, permission, record --strict lost records), 2 usage,\n"
-    "            3 no daemon or stale segment, 4 incompatible segment (version/fingerprint)\n";
+    "exit codes: 0 ok, 1 failure (I/O, permission, record --strict lost records, no gnuplot,\n"
+    "            calibrate timeout), 2 usage, 3 no daemon or stale segment, 4 incompatible segment\n"
+    "            (version/fingerprint), 5 request refused by the daemon (calibrate)\n";
 
 telemandctl::Options parse_global(int argc, char** argv) {
   using telemandctl::CtlError;
@@ -76,6 +83,8 @@ int run(int argc, char** argv) {
   if (opt.command == "events") return cmd_events(opt);
   if (opt.command == "rings") return cmd_rings(opt);
   if (opt.command == "ack" || opt.command == "mode" || opt.command == "reload") return cmd_request(opt);
+  if (opt.command == "calibrate") return cmd_calibrate(opt);
+  if (opt.command == "plot") return cmd_plot(opt);
   throw CtlError(kExitUsage, "unknown command '" + opt.command + "' (telemandctl help lists the commands)");
 }
 

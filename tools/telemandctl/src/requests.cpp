@@ -40,6 +40,30 @@ const char* request_name(shm::RequestType t) {
 
 }  // namespace
 
+void send_request(const Attached& a, shm::Request& req, const std::string& command) {
+  const std::string req_path = "/dev/shm" + shm::RequestChannel::object_name(a.instance);
+  std::optional<shm::RequestChannel> channel;
+  try {
+    channel.emplace(shm::RequestChannel::attach(a.instance));
+  } catch (const shm::ShmError& e) {
+    if (e.code() == shm::ShmError::Code::kNoDaemon) {
+      throw CtlError(kExitNoDaemon, "instance '" + a.instance + "' accepts no requests (no " + req_path + ")");
+    }
+    if (e.code() == shm::ShmError::Code::kVersionMismatch || e.code() == shm::ShmError::Code::kFingerprintMismatch) {
+      throw CtlError(kExitIncompatible, std::string(e.what()) + "; use the telemandctl of that telemand build");
+    }
+    throw CtlError(kExitFailure, command + ": " + e.what());
+  }
+  const auto pid = static_cast<std::uint32_t>(::getpid());
+  if (req.stamp_ns == 0) req.stamp_ns = monotonic_ns();
+  if (req.id == 0) req.id = (std::uint64_t{pid} << 32) | 1u;
+  if (req.sender_pid == 0) req.sender_pid = pid;
+  if (!channel->send(req)) {
+    throw CtlError(kExitNoDaemon, "daemon pid " + std::to_string(a.segment.header().owner_pid) + " of instance '" +
+                                      a.instance + "' is stopping; request not sent");
+  }
+}
+
 int cmd_request(const Options& opt) {
   ArgCursor args(opt.command, opt.args);
   shm::Request req{};
@@ -64,29 +88,8 @@ int cmd_request(const Options& opt) {
 
   // The daemon must be alive; a stale request segment would swallow the request silently.
   const Attached a = attach_daemon(opt.instance, true);
-  const std::string req_path = "/dev/shm" + shm::RequestChannel::object_name(opt.instance);
-  std::optional<shm::RequestChannel> channel;
-  try {
-    channel.emplace(shm::RequestChannel::attach(opt.instance));
-  } catch (const shm::ShmError& e) {
-    if (e.code() == shm::ShmError::Code::kNoDaemon) {
-      throw CtlError(kExitNoDaemon, "instance '" + opt.instance + "' accepts no requests (no " + req_path + ")");
-    }
-    if (e.code() == shm::ShmError::Code::kVersionMismatch || e.code() == shm::ShmError::Code::kFingerprintMismatch) {
-      throw CtlError(kExitIncompatible, std::string(e.what()) + "; use the telemandctl of that telemand build");
-    }
-    throw CtlError(kExitFailure, opt.command + ": " + e.what());
-  }
-
-  const auto pid = static_cast<std::uint32_t>(::getpid());
-  req.stamp_ns = monotonic_ns();
-  req.id = (std::uint64_t{pid} << 32) | 1u;
-  req.sender_pid = pid;
   std::memcpy(req.arg, arg.data(), arg.size());  // zero-initialised: stays NUL-terminated
-  if (!channel->send(req)) {
-    throw CtlError(kExitNoDaemon, "daemon pid " + std::to_string(a.segment.header().owner_pid) + " of instance '" +
-                                      opt.instance + "' is stopping; request not sent");
-  }
+  send_request(a, req, opt.command);
 
   const shm::RequestType type = static_cast<shm::RequestType>(req.type);
   if (opt.json) {

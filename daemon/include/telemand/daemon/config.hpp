@@ -4,6 +4,7 @@
 
 #include <array>
 #include <cstdint>
+#include <memory>
 #include <optional>
 #include <string>
 #include <vector>
@@ -38,6 +39,23 @@ struct BackendConfig {
   std::string options_yaml;              // backend.options as YAML text
 };
 
+/// Command-line overrides applied on top of the file.
+struct Overrides {
+  std::optional<ClockMode> clock;
+  std::optional<double> duration_s;
+  std::optional<std::string> scenario_path;  // as given (relative to the current directory)
+  std::optional<std::string> instance;
+  std::optional<Role> role;
+};
+
+/// Hot reload (docs/config.md "Hot reload").
+struct ReloadConfig {
+  double ramp_s = 1.0;        // gains move to their new values over this time
+  bool watch = true;          // inotify on the file's directory
+  double debounce_ms = 100.0; // quiet time after the last change before the file is read
+};
+
+
 struct DaemonConfig {
   std::string file;        // absolute path of the config file
   std::string dir;         // its directory
@@ -59,18 +77,30 @@ struct DaemonConfig {
   rt::AvatarParams avatar_params;
   double operator_null_stiffness = 0, operator_null_damping = 0;
   double avatar_null_stiffness = 0, avatar_null_damping = 0;
-};
+  ReloadConfig reload;
+  /// Every key read, with its effective value and position (hot reload diffs these; errors found
+  /// after loading, e.g. array sizes against the model, cite the position).
+  KeyTable keys;
+  Overrides overrides;  // the command line's, re-applied by every reload
 
-/// Command-line overrides applied on top of the file.
-struct Overrides {
-  std::optional<ClockMode> clock;
-  std::optional<double> duration_s;
-  std::optional<std::string> scenario_path;  // as given (relative to the current directory)
-  std::optional<std::string> instance;
-  std::optional<Role> role;
+  /// "file:line:col: key" of a dotted key path (the file alone when the key was never read).
+  std::string where(const std::string& key_path) const;
 };
 
 DaemonConfig load_config(const std::string& path, const Overrides& overrides = {});
+/// The same from text in memory; `path` names the file (relative paths resolve against its
+/// directory; it need not exist). The fuzz target uses this.
+DaemonConfig load_config_text(const std::string& text, const std::string& path, const Overrides& overrides = {});
+
+/// Loads the arm model of one configured arm; a ModelError becomes a ConfigError citing the
+/// config key at fault (urdf, root_link, base_link, tip_link or ft_link).
+std::unique_ptr<rt::ArmModel> load_arm_model(const DaemonConfig& cfg, const ArmConfig& arm);
+/// Checks the per-joint arrays of an arm against its model: q_initial, q_null and dtau_max_Nm_s
+/// have one value per joint; q_initial and q_null lie within the joint limits. Throws ConfigError
+/// citing the key's position in the file.
+void check_arm_against_model(const DaemonConfig& cfg, const ArmConfig& arm, const rt::ArmModel& model);
+/// True when the arm runs in this process (present and its side selected by the role).
+bool arm_selected(const DaemonConfig& cfg, std::uint32_t arm_index);
 
 /// Resolves a path relative to base_dir (absolute paths unchanged).
 std::string resolve_path(const std::string& base_dir, const std::string& path);

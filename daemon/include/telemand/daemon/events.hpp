@@ -14,6 +14,9 @@ inline constexpr std::uint32_t kEventRtFallback = 12;      // SCHED_FIFO refused
 inline constexpr std::uint32_t kEventRequestRejected = 13; // a telemandctl request this version does not handle
 inline constexpr std::uint32_t kEventCalibration = 20;       // F/T calibration progress / result for the arm (text: step, figures)
 inline constexpr std::uint32_t kEventCalibrationFailed = 21; // F/T calibration refused or failed for the arm (text: why)
+inline constexpr std::uint32_t kEventReloadAccepted = 30;     // hot reload applied (text: set number, changed keys) or no change
+inline constexpr std::uint32_t kEventReloadRejected = 31;     // hot reload refused, last good set kept (text: first error)
+inline constexpr std::uint32_t kEventReloadNeedsRestart = 32; // changed keys a reload does not apply (text: the keys)
 
 const char* event_code_name(std::uint32_t code) noexcept;
 

@@ -6,6 +6,7 @@
 
 #include <array>
 #include <cstddef>
+#include <map>
 #include <optional>
 #include <stdexcept>
 #include <string>
@@ -19,19 +20,47 @@ class ConfigError : public std::runtime_error {
 };
 
 inline constexpr std::size_t kMaxConfigBytes = 1 << 20;
+/// Maps and lists nested deeper than this are refused before YAML::Load (the shipped file uses 4).
+inline constexpr int kMaxConfigDepth = 32;
+/// Nodes of the document counted with every alias expanded (guards against "billion laughs").
+inline constexpr std::size_t kMaxConfigNodes = 1 << 20;
 
-/// Reads a file into memory, refusing more than max_bytes before any parsing, and parses it with
-/// YAML::Load (never LoadAll). Throws ConfigError "file: ..." on I/O, size or syntax errors.
+/// Reads a file into memory, refusing more than max_bytes before any parsing, then
+/// load_yaml_text(). Throws ConfigError.
 YAML::Node load_yaml_file(const std::string& path, std::size_t max_bytes = kMaxConfigBytes);
+/// The reading part of load_yaml_file(): the file's text, refused when larger than max_bytes
+/// (read stops at max_bytes + 1 bytes) or not a regular file. Throws ConfigError.
+std::string read_config_file(const std::string& path, std::size_t max_bytes = kMaxConfigBytes);
+
+/// Parses one YAML document held in memory; `file` names it in errors. Refuses, before YAML::Load
+/// builds any node, input over max_bytes and (in an event-only pre-pass of yaml-cpp's parser that
+/// stops at the first offending event, so its recursion stays shallow) nesting deeper than
+/// kMaxConfigDepth, more than kMaxConfigNodes nodes with aliases expanded, duplicate keys, keys
+/// that are not plain scalars and a second document. Syntax errors name the key being read.
+/// Throws ConfigError "file:line:col: key: ...".
+YAML::Node load_yaml_text(const std::string& text, const std::string& file, std::size_t max_bytes = kMaxConfigBytes);
 
 /// Levenshtein distance, for "did you mean" suggestions.
 std::size_t edit_distance(const std::string& a, const std::string& b);
+
+/// "file:line:col" of a node (line and column 1-based; a null mark gives "file:1:1").
+std::string location(const std::string& file, const YAML::Mark& mark);
+
+/// Every key a MapReader read, by dotted path ("avatar.stiffness", "arms.avatar_left.q_null"):
+/// its effective value as canonical text (defaults included, numbers with 17 digits) and where it
+/// is in the file (the enclosing map's position for a default). Hot reload diffs two of these.
+struct KeyInfo {
+  std::string value;
+  std::string where;  // "file:line:col"
+};
+using KeyTable = std::map<std::string, KeyInfo>;
 
 /// A view of one YAML map with its dotted key path. Reading a key marks it as known;
 /// finish() throws for every key present in the file but never read or allowed.
 class MapReader {
  public:
-  MapReader(std::string file, YAML::Node node, std::string path);
+  /// table: optional, receives every key read (sub-readers share it).
+  MapReader(std::string file, YAML::Node node, std::string path, KeyTable* table = nullptr);
 
   bool has(const std::string& key) const;
   double number(const std::string& key, std::optional<double> fallback = std::nullopt, double min = -1e300,
@@ -58,18 +87,26 @@ class MapReader {
 
   [[noreturn]] void fail(const std::string& key, const std::string& expected, const std::string& found) const;
   std::string where(const std::string& key) const;  // "file:line:col: path.key"
+  /// "file:line:col" of the key's value (of this map when the key is absent).
+  std::string location_of(const std::string& key) const;
+  /// Dotted path of a key of this map.
+  std::string key_path(const std::string& key) const { return path_.empty() ? key : path_ + "." + key; }
   const std::string& file() const { return file_; }
   const std::string& path() const { return path_; }
 
  private:
   YAML::Node get(const std::string& key) const;
+  void record(const std::string& key, std::string value);
   std::string file_;
   YAML::Node node_;
   std::string path_;
+  YAML::Mark mark_;  // of this map, or of the parent map when this one is absent
+  KeyTable* table_ = nullptr;
   std::vector<std::string> known_;
 };
 
-/// Describes a node's content for "found ..." messages: `a string "abc"`, `a sequence of 3`, ...
+/// Describes a node's content for "found ..." messages: `"abc"`, `a list of 3 entries`, ...
+/// Long or non-printable scalars are shortened and escaped.
 std::string describe(const YAML::Node& node);
 
 }  // namespace telemand::daemon

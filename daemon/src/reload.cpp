@@ -1,0 +1,411 @@
+#include "telemand/daemon/reload.hpp"
+
+#include <poll.h>
+#include <sys/eventfd.h>
+#include <sys/inotify.h>
+#include <unistd.h>
+
+#include <algorithm>
+#include <cerrno>
+#include <chrono>
+#include <cstring>
+#include <filesystem>
+#include <set>
+#include <sstream>
+
+#include "telemand/daemon/events.hpp"
+#include "telemand/daemon/yaml_reader.hpp"
+#include "telemand/plugins/loader.hpp"
+#include "telemand/rt/scenario.hpp"
+
+namespace telemand::daemon {
+
+namespace fs = std::filesystem;
+
+namespace {
+
+std::vector<std::string> split(const std::string& path) {
+  std::vector<std::string> out;
+  std::string cur;
+  for (const char c : path) {
+    if (c == '.') {
+      out.push_back(cur);
+      cur.clear();
+    } else {
+      cur += c;
+    }
+  }
+  out.push_back(cur);
+  return out;
+}
+
+// '*' matches one path component, a trailing "**" any number (at least one).
+bool matches(const std::string& pattern, const std::string& key) {
+  const auto p = split(pattern), k = split(key);
+  for (std::size_t i = 0; i < p.size(); ++i) {
+    if (p[i] == "**") return k.size() > i;
+    if (i >= k.size() || (p[i] != "*" && p[i] != k[i])) return false;
+  }
+  return p.size() == k.size();
+}
+
+// Keys that change the structure of the run (threads, shared memory, models, plugin, scenario,
+// clock) need a restart; so do enable switches that would make a whole torque term appear or
+// vanish in one cycle. Everything else under operator/avatar (gains, thresholds, timeouts) and the
+// per-arm null pose, torque-rate limit and F/T calibration is applied by a reload.
+constexpr const char* kRestartUnderHot[] = {
+    "operator.limit_avoidance_enabled",
+    "operator.predictive.enabled",
+    "operator.force_difference.enabled",
+    "operator.observer.window",
+    "operator.observer.bin",
+};
+constexpr const char* kHot[] = {
+    "operator.**", "avatar.**", "arms.*.q_null", "arms.*.dtau_max_Nm_s", "arms.*.ft_calibration.**", "reload.**",
+};
+// An arm whose model keys change gets a new model at the next start: all its keys wait for it.
+constexpr const char* kModelKeys[] = {"urdf", "root_link", "base_link", "tip_link", "ft_link", "hand_xyz", "hand_rpy", "side"};
+
+std::string format_seconds(double s) {
+  std::ostringstream o;
+  o << s;
+  return o.str();
+}
+
+std::string join(const std::vector<std::string>& v, const char* sep = ", ") {
+  std::string s;
+  for (const auto& x : v) s += (s.empty() ? "" : sep) + x;
+  return s;
+}
+
+std::string value_of(const KeyTable& t, const std::string& key) {
+  const auto it = t.find(key);
+  return it == t.end() ? std::string("\x01(absent)") : it->second.value;
+}
+
+// Sets (value given) or removes (nullopt) the node at a dotted path, creating maps on the way.
+void substitute(YAML::Node root, const std::string& key, const std::optional<std::string>& value) {
+  const auto comps = split(key);
+  YAML::Node cur = root;
+  for (std::size_t i = 0; i + 1 < comps.size(); ++i) {
+    YAML::Node child = cur[comps[i]];
+    if (!child.IsDefined() || !child.IsMap()) {
+      if (!value) return;  // nothing to remove below
+      cur[comps[i]] = YAML::Node(YAML::NodeType::Map);
+      child = cur[comps[i]];
+    }
+    cur.reset(child);  // rebind (operator= would assign the content)
+  }
+  if (value) {
+    cur[comps.back()] = value->empty() ? YAML::Node(YAML::NodeType::Null) : YAML::Load(*value);
+  } else if (cur.IsMap()) {
+    cur.remove(comps.back());
+  }
+}
+
+}  // namespace
+
+KeyClass classify_key(const std::string& key) {
+  for (const char* p : kRestartUnderHot) {
+    if (key == p || key.rfind(std::string(p) + ".", 0) == 0) return KeyClass::kRestart;
+  }
+  for (const char* p : kHot) {
+    if (matches(p, key)) return KeyClass::kHot;
+  }
+  return KeyClass::kRestart;
+}
+
+std::vector<std::string> changed_keys(const KeyTable& before, const KeyTable& after) {
+  std::set<std::string> out;
+  for (const auto& [k, v] : before) {
+    const auto it = after.find(k);
+    if (it == after.end() || it->second.value != v.value) out.insert(k);
+  }
+  for (const auto& [k, v] : after) {
+    if (!before.count(k)) out.insert(k);
+  }
+  return {out.begin(), out.end()};
+}
+
+std::string short_error(const std::string& message, const std::string& file) {
+  const std::string dir = fs::path(file).parent_path().string();
+  std::string m = message;
+  if (!dir.empty() && dir != "/") {
+    std::size_t at;
+    while ((at = m.find(dir + "/")) != std::string::npos) m.erase(at, dir.size() + 1);
+  }
+  return m;
+}
+
+Reloader::Reloader(Setup setup) : setup_(std::move(setup)), running_(setup_.running) {
+  wake_fd_ = ::eventfd(0, EFD_CLOEXEC | EFD_NONBLOCK);
+  if (wake_fd_ < 0) throw std::runtime_error(std::string("reload: eventfd: ") + std::strerror(errno));
+}
+
+Reloader::~Reloader() {
+  stop();
+  if (wake_fd_ >= 0) ::close(wake_fd_);
+}
+
+DaemonConfig Reloader::running() const {
+  std::lock_guard<std::mutex> lock(mutex_);
+  return running_;
+}
+
+std::uint64_t Reloader::count(ReloadOutcome::Result r) const noexcept {
+  return counts_[static_cast<std::size_t>(r)].load(std::memory_order_relaxed);
+}
+
+ReloadOutcome Reloader::reload(const std::string& trigger) {
+  ReloadOutcome o;
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    o = reload_locked(trigger);
+  }
+  counts_[static_cast<std::size_t>(o.result)].fetch_add(1, std::memory_order_relaxed);
+  report(o);
+  return o;
+}
+
+// Per-joint arrays against the model each arm will use: the running one when its model keys are
+// unchanged, else the new model loaded here (so a file that cannot start is refused now).
+void Reloader::validate_against_models(const DaemonConfig& next) const {
+  for (std::uint32_t i = 0; i < shm::kNumArms; ++i) {
+    const ArmConfig& a = next.arms[i];
+    const bool runs = setup_.models[i] != nullptr;
+    if (!a.present || (!runs && !arm_selected(next, i))) continue;
+    bool same_model = runs;
+    for (const char* k : kModelKeys) {
+      const std::string key = "arms." + a.name + "." + k;
+      same_model = same_model && value_of(running_.keys, key) == value_of(next.keys, key);
+    }
+    if (same_model) {
+      check_arm_against_model(next, a, *setup_.models[i]);
+    } else {
+      const auto model = load_arm_model(next, a);
+      check_arm_against_model(next, a, *model);
+    }
+  }
+}
+
+// The file's hot keys on top of the running set: every restart-class key (and every key of an arm
+// whose model changes) gets its running value back in the file's YAML tree, which is then loaded
+// again, so the result went through exactly the same validation as a start.
+DaemonConfig Reloader::merge(const DaemonConfig& next, const std::vector<std::string>& restart_keys,
+                             const std::string& text) const {
+  YAML::Node root = load_yaml_text(text, next.file);
+  for (const auto& k : restart_keys) {
+    const auto it = running_.keys.find(k);
+    substitute(root, k, it == running_.keys.end() ? std::nullopt : std::optional<std::string>(it->second.value));
+  }
+  // An arm that is not configured now stays out (its keys were removed one by one above).
+  if (YAML::Node arms = root["arms"]; arms.IsDefined() && arms.IsMap()) {
+    std::vector<std::string> empty;
+    for (auto it = arms.begin(); it != arms.end(); ++it) {
+      if (it->second.IsMap() && it->second.size() == 0) empty.push_back(it->first.Scalar());
+    }
+    for (const auto& e : empty) arms.remove(e);
+  }
+  YAML::Emitter e;
+  e << root;
+  return load_config_text(e.c_str(), next.file, setup_.running.overrides);
+}
+
+ReloadOutcome Reloader::reload_locked(const std::string& trigger) {
+  ReloadOutcome o;
+  o.trigger = trigger;
+  o.generation = generation_.load(std::memory_order_relaxed);
+  try {
+    const std::string text = read_config_file(running_.file);
+    DaemonConfig next = load_config_text(text, running_.file, setup_.running.overrides);
+    validate_against_models(next);
+    const std::vector<std::string> changed = changed_keys(running_.keys, next.keys);
+    if (changed.empty()) {
+      o.result = ReloadOutcome::Result::kUnchanged;
+      return o;
+    }
+    // Structural changes the running process cannot take, validated here all the same.
+    if (value_of(running_.keys, "scenario") != value_of(next.keys, "scenario") && !next.scenario_path.empty()) {
+      (void)rt::load_scenario(next.scenario_path);
+    }
+    if (value_of(running_.keys, "backend.plugin") != value_of(next.keys, "backend.plugin") ||
+        value_of(running_.keys, "backend.search_path") != value_of(next.keys, "backend.search_path")) {
+      std::vector<std::string> dirs = next.backend.search_path;
+      for (const auto& d : plugins::default_search_dirs()) dirs.push_back(d);
+      (void)plugins::BackendLibrary::open(next.backend.plugin, dirs);
+    }
+    std::set<std::string> model_changed_arms;
+    for (const auto& k : changed) {
+      const auto c = split(k);
+      if (c.size() == 3 && c[0] == "arms" && std::find(std::begin(kModelKeys), std::end(kModelKeys), c[2]) != std::end(kModelKeys)) {
+        model_changed_arms.insert(c[1]);
+      }
+    }
+    for (std::uint32_t i = 0; i < shm::kNumArms; ++i) {
+      if (next.arms[i].present != running_.arms[i].present) model_changed_arms.insert(next.arms[i].name);
+    }
+    std::vector<std::string> restart;
+    for (const auto& k : changed) {
+      const auto c = split(k);
+      const bool arm_waits = c.size() >= 3 && c[0] == "arms" && model_changed_arms.count(c[1]);
+      if (arm_waits || classify_key(k) == KeyClass::kRestart) restart.push_back(k);
+    }
+    DaemonConfig merged = restart.empty() ? next : merge(next, restart, text);
+    validate_against_models(merged);
+    o.applied = changed_keys(running_.keys, merged.keys);
+    for (const auto& k : changed) {
+      if (value_of(merged.keys, k) != value_of(next.keys, k)) o.needs_restart.push_back(k);
+    }
+    if (o.applied.empty()) {
+      o.result = ReloadOutcome::Result::kUnchanged;
+      return o;
+    }
+    // The positions of the new file (for later errors) but the values of the merged set.
+    o.generation = generation_.load(std::memory_order_relaxed) + 1;
+    o.ramp_s = merged.reload.ramp_s;
+    if (setup_.apply) setup_.apply(merged, o.generation);
+    generation_.store(o.generation, std::memory_order_relaxed);
+    running_ = std::move(merged);
+    o.result = ReloadOutcome::Result::kAccepted;
+  } catch (const std::exception& e) {
+    o.result = ReloadOutcome::Result::kRejected;
+    o.applied.clear();
+    o.needs_restart.clear();
+    o.error = e.what();
+  }
+  return o;
+}
+
+void Reloader::report(const ReloadOutcome& o) {
+  const std::string& file = setup_.running.file;
+  const std::string base = fs::path(file).filename().string();
+  auto log = [&](const char* level, const std::string& m) {
+    if (setup_.log) setup_.log(level, m);
+  };
+  auto event = [&](std::uint32_t code, shm::EventSeverity sev, const std::string& m) {
+    if (setup_.event) setup_.event(code, sev, m);
+  };
+  const std::string gen = std::to_string(o.generation);
+  switch (o.result) {
+    case ReloadOutcome::Result::kRejected:
+      log("error", "reload (" + o.trigger + ") rejected, still running on parameter set " + gen + ": " + o.error);
+      event(kEventReloadRejected, shm::EventSeverity::kError, "rejected: " + short_error(o.error, file));
+      return;
+    case ReloadOutcome::Result::kUnchanged:
+      log("info", "reload (" + o.trigger + "): " + base + " has no change to apply; parameter set " + gen + " stays");
+      event(kEventReloadAccepted, shm::EventSeverity::kInfo, "set " + gen + " unchanged (" + o.trigger + ")");
+      break;
+    case ReloadOutcome::Result::kAccepted:
+      log("info", "reload (" + o.trigger + ") accepted: parameter set " + gen + ", ramping over " +
+                      format_seconds(o.ramp_s) + " s: " + join(o.applied));
+      event(kEventReloadAccepted, shm::EventSeverity::kInfo,
+            "set " + gen + ": " + std::to_string(o.applied.size()) + " keys: " + join(o.applied));
+      break;
+  }
+  if (!o.needs_restart.empty()) {
+    log("warning", "reload (" + o.trigger + "): needs restart, not applied: " + join(o.needs_restart));
+    event(kEventReloadNeedsRestart, shm::EventSeverity::kWarning,
+          "needs restart, not applied: " + join(o.needs_restart));
+  }
+}
+
+void Reloader::request(const std::string& trigger) {
+  if (!thread_.joinable()) {
+    (void)reload(trigger);
+    return;
+  }
+  {
+    std::lock_guard<std::mutex> lock(queue_mutex_);
+    queue_.push_back(trigger);
+  }
+  const std::uint64_t one = 1;
+  (void)!::write(wake_fd_, &one, sizeof(one));
+}
+
+void Reloader::start(std::atomic<bool>* signal_flag) {
+  if (thread_.joinable()) return;
+  stop_.store(false);
+  // The watch exists when start() returns: a change right after it is seen.
+  const DaemonConfig cfg = running();
+  int in_fd = -1;
+  if (cfg.reload.watch) {
+    const std::string dir = fs::path(cfg.file).parent_path().string();
+    in_fd = ::inotify_init1(IN_CLOEXEC | IN_NONBLOCK);
+    if (in_fd < 0 || ::inotify_add_watch(in_fd, dir.c_str(),
+                                         IN_CLOSE_WRITE | IN_MOVED_TO | IN_CREATE | IN_MODIFY | IN_ATTRIB) < 0) {
+      if (setup_.log) {
+        setup_.log("warning", "reload: cannot watch " + dir + " (" + std::strerror(errno) +
+                                  "); reload with SIGHUP or telemandctl reload");
+      }
+      if (in_fd >= 0) ::close(in_fd);
+      in_fd = -1;
+    }
+  }
+  thread_ = std::thread([this, signal_flag, in_fd] { watch_loop(signal_flag, in_fd); });
+}
+
+void Reloader::stop() {
+  if (!thread_.joinable()) return;
+  stop_.store(true);
+  const std::uint64_t one = 1;
+  (void)!::write(wake_fd_, &one, sizeof(one));
+  thread_.join();
+}
+
+// The watcher: inotify on the DIRECTORY (an editor that renames a new file over the old one
+// replaces the inode a watch on the file would follow), filtered by the file's name; a change
+// starts the debounce (editors write in several steps: truncate, write, rename, chmod), the file
+// is read once it has been quiet for reload.debounce_ms.
+void Reloader::watch_loop(std::atomic<bool>* signal_flag, int in_fd) {
+  const std::string name = fs::path(setup_.running.file).filename().string();
+  using Clock = std::chrono::steady_clock;
+  bool pending = false;
+  Clock::time_point last_change{};
+  alignas(inotify_event) char buf[4096];
+  while (!stop_.load()) {
+    const double debounce_ms = running().reload.debounce_ms;
+    int timeout_ms = 50;  // SIGHUP flag polling
+    if (pending) {
+      const auto due = last_change + std::chrono::microseconds(static_cast<long>(debounce_ms * 1e3));
+      const auto left = std::chrono::duration_cast<std::chrono::milliseconds>(due - Clock::now()).count();
+      timeout_ms = static_cast<int>(std::clamp<long>(left, 0, 50));
+    }
+    pollfd fds[2] = {{wake_fd_, POLLIN, 0}, {in_fd, POLLIN, 0}};
+    const int n = ::poll(fds, in_fd >= 0 ? 2 : 1, timeout_ms);
+    if (n < 0 && errno != EINTR) break;
+    if (stop_.load()) break;
+    if (n > 0 && (fds[0].revents & POLLIN)) {
+      std::uint64_t v;
+      (void)!::read(wake_fd_, &v, sizeof(v));
+    }
+    if (in_fd >= 0 && n > 0 && (fds[1].revents & POLLIN)) {
+      for (;;) {
+        const ssize_t got = ::read(in_fd, buf, sizeof(buf));
+        if (got <= 0) break;
+        for (ssize_t off = 0; off < got;) {
+          const auto* ev = reinterpret_cast<const inotify_event*>(buf + off);
+          if (ev->len > 0 && name == ev->name) {
+            pending = true;
+            last_change = Clock::now();
+          }
+          off += static_cast<ssize_t>(sizeof(inotify_event) + ev->len);
+        }
+      }
+    }
+    std::vector<std::string> queued;
+    {
+      std::lock_guard<std::mutex> lock(queue_mutex_);
+      queued.swap(queue_);
+    }
+    // Requests that arrived together are one reload (the file is read once).
+    if (!queued.empty()) (void)reload(join(queued, " + "));
+    if (signal_flag && signal_flag->exchange(false)) (void)reload("SIGHUP");
+    if (pending && Clock::now() - last_change >= std::chrono::microseconds(static_cast<long>(debounce_ms * 1e3))) {
+      pending = false;
+      (void)reload("file change");
+    }
+  }
+  if (in_fd >= 0) ::close(in_fd);
+}
+
+}  // namespace telemand::daemon

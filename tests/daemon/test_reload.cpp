@@ -1,0 +1,316 @@
+// Hot reload (daemon/include/telemand/daemon/reload.hpp) without a running daemon: key
+// classification, the diff, accepted / rejected / needs-restart outcomes with their events, the
+// merge that keeps restart-class values, per-joint checks against the running models, and the
+// triggers: inotify on the directory (in-place write, rename over the file, debounce of a burst),
+// queued requests.
+#include <gtest/gtest.h>
+#include <unistd.h>
+
+#include <chrono>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <mutex>
+#include <regex>
+#include <sstream>
+#include <thread>
+
+#include "telemand/daemon/config.hpp"
+#include "telemand/daemon/events.hpp"
+#include "telemand/daemon/reload.hpp"
+
+using namespace telemand;
+using namespace telemand::daemon;
+namespace fs = std::filesystem;
+
+namespace {
+
+std::string slurp(const std::string& path) {
+  std::ifstream in(path);
+  std::stringstream s;
+  s << in.rdbuf();
+  return s.str();
+}
+
+// A copy of the shipped configuration in a temporary directory beside links to its urdf/ and
+// scenarios/, edited by the tests through replace().
+class ReloadTest : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    dir_ = "/tmp/telemand_test_reload_" + std::to_string(getpid()) + "_" +
+           ::testing::UnitTest::GetInstance()->current_test_info()->name();
+    fs::remove_all(dir_);
+    fs::create_directories(dir_);
+    fs::create_directory_symlink(std::string(TELEMAND_SOURCE_DIR) + "/config/urdf", dir_ + "/urdf");
+    fs::create_directory_symlink(std::string(TELEMAND_SOURCE_DIR) + "/config/scenarios", dir_ + "/scenarios");
+    file_ = dir_ + "/telemand.yaml";
+    original_ = slurp(std::string(TELEMAND_SOURCE_DIR) + "/config/telemand.yaml");
+    write(original_);
+    start_ = load_config(file_);
+    for (std::uint32_t i = 0; i < shm::kNumArms; ++i) {
+      if (arm_selected(start_, i)) models_[i] = load_arm_model(start_, start_.arms[i]);
+    }
+  }
+  void TearDown() override {
+    reloader_.reset();
+    fs::remove_all(dir_);
+  }
+
+  void write(const std::string& text) { std::ofstream(file_, std::ios::trunc) << text; }
+  static std::string replace(std::string text, const std::string& from, const std::string& to) {
+    const auto at = text.find(from);
+    EXPECT_NE(at, std::string::npos) << from;
+    if (at != std::string::npos) text.replace(at, from.size(), to);
+    return text;
+  }
+
+  Reloader& reloader() {
+    if (!reloader_) {
+      Reloader::Setup s;
+      s.running = start_;
+      for (std::uint32_t i = 0; i < shm::kNumArms; ++i) s.models[i] = models_[i].get();
+      s.log = [this](const char* level, const std::string& m) {
+        std::lock_guard<std::mutex> l(mutex_);
+        log_ += std::string(level) + ": " + m + "\n";
+      };
+      s.event = [this](std::uint32_t code, shm::EventSeverity, const std::string& text) {
+        std::lock_guard<std::mutex> l(mutex_);
+        events_.emplace_back(code, text);
+      };
+      s.apply = [this](const DaemonConfig& next, std::uint64_t generation) {
+        std::lock_guard<std::mutex> l(mutex_);
+        applied_.emplace_back(next, generation);
+      };
+      reloader_ = std::make_unique<Reloader>(s);
+    }
+    return *reloader_;
+  }
+  std::size_t applied_count() {
+    std::lock_guard<std::mutex> l(mutex_);
+    return applied_.size();
+  }
+  bool wait_for_reloads(std::uint64_t n, double timeout_s = 10.0) {
+    const auto end = std::chrono::steady_clock::now() + std::chrono::duration<double>(timeout_s);
+    auto total = [&] {
+      return reloader().count(ReloadOutcome::Result::kAccepted) + reloader().count(ReloadOutcome::Result::kUnchanged) +
+             reloader().count(ReloadOutcome::Result::kRejected);
+    };
+    while (total() < n && std::chrono::steady_clock::now() < end) std::this_thread::sleep_for(std::chrono::milliseconds(5));
+    return total() >= n;
+  }
+
+  std::string dir_, file_, original_;
+  DaemonConfig start_;
+  std::array<std::unique_ptr<rt::ArmModel>, shm::kNumArms> models_;
+  std::unique_ptr<Reloader> reloader_;
+  std::mutex mutex_;
+  std::string log_;
+  std::vector<std::pair<std::uint32_t, std::string>> events_;
+  std::vector<std::pair<DaemonConfig, std::uint64_t>> applied_;
+};
+
+}  // namespace
+
+TEST(ReloadKeys, Classification) {
+  for (const char* k : {"operator.feedback_gain", "operator.null_stiffness_Nm_rad", "avatar.stiffness", "avatar.damping",
+                        "avatar.command_timeout_ms", "arms.avatar_left.q_null", "arms.operator_right.dtau_max_Nm_s",
+                        "arms.avatar_right.ft_calibration.bias_force_N", "reload.ramp_s", "reload.debounce_ms"}) {
+    EXPECT_EQ(classify_key(k), KeyClass::kHot) << k;
+  }
+  for (const char* k : {"instance", "clock", "role", "seed", "scenario", "loop_scenario", "duration_s", "speed_factor",
+                        "realtime.period_us", "realtime.sim.priority", "backend.plugin", "backend.options",
+                        "arms.avatar_left.urdf", "arms.avatar_left.tip_link", "arms.avatar_left.q_initial",
+                        "arms.avatar_left.rt.priority", "arms.avatar_left.hand_xyz", "unknown.future.key"}) {
+    EXPECT_EQ(classify_key(k), KeyClass::kRestart) << k;
+  }
+}
+
+TEST(ReloadKeys, ChangedKeysIncludeAddedAndRemoved) {
+  KeyTable a{{"x", {"1", ""}}, {"y", {"2", ""}}, {"z", {"3", ""}}};
+  KeyTable b{{"x", {"1", ""}}, {"y", {"5", ""}}, {"w", {"0", ""}}};
+  EXPECT_EQ(changed_keys(a, b), (std::vector<std::string>{"w", "y", "z"}));
+  EXPECT_TRUE(changed_keys(a, a).empty());
+}
+
+TEST(ReloadKeys, ShortErrorDropsTheDirectory) {
+  EXPECT_EQ(short_error("/etc/telemand/telemand.yaml:3:4: clock: bad", "/etc/telemand/telemand.yaml"),
+            "telemand.yaml:3:4: clock: bad");
+}
+
+TEST_F(ReloadTest, UnchangedFileIsNoChange) {
+  const ReloadOutcome o = reloader().reload("test");
+  EXPECT_EQ(o.result, ReloadOutcome::Result::kUnchanged) << o.error;
+  EXPECT_EQ(applied_count(), 0u);
+  ASSERT_EQ(events_.size(), 1u);
+  EXPECT_EQ(events_[0].first, kEventReloadAccepted);
+}
+
+TEST_F(ReloadTest, HotKeysAppliedWithTheirNames) {
+  std::string t = replace(original_, "feedback_gain: 2.0", "feedback_gain: 1.5");
+  t = replace(t, "stiffness: [1000, 1000, 1000, 60, 60, 60]", "stiffness: [1200, 1000, 1000, 60, 60, 60]");
+  t = replace(t, "avatar:\n", "reload: {ramp_s: 0.5}\navatar:\n");
+  write(t);
+  const ReloadOutcome o = reloader().reload("test");
+  ASSERT_EQ(o.result, ReloadOutcome::Result::kAccepted) << o.error;
+  EXPECT_EQ(o.applied, (std::vector<std::string>{"avatar.stiffness", "operator.feedback_gain", "reload.ramp_s"}));
+  EXPECT_TRUE(o.needs_restart.empty());
+  EXPECT_EQ(o.generation, 1u);
+  EXPECT_DOUBLE_EQ(o.ramp_s, 0.5);
+  ASSERT_EQ(applied_count(), 1u);
+  EXPECT_DOUBLE_EQ(applied_[0].first.operator_params.feedback_gain, 1.5);
+  EXPECT_DOUBLE_EQ(applied_[0].first.avatar_params.stiffness(0, 0), 1200.0);
+  EXPECT_DOUBLE_EQ(applied_[0].first.avatar_params.stiffness(1, 1), 1000.0);
+  EXPECT_EQ(applied_[0].second, 1u);
+  EXPECT_DOUBLE_EQ(reloader().running().operator_params.feedback_gain, 1.5);
+  ASSERT_EQ(events_.size(), 1u);
+  EXPECT_EQ(events_[0].first, kEventReloadAccepted);
+  EXPECT_EQ(events_[0].second, "set 1: 3 keys: avatar.stiffness, operator.feedback_gain, reload.ramp_s");
+  EXPECT_NE(log_.find("accepted: parameter set 1, ramping over 0.5 s"), std::string::npos) << log_;
+  // The same file again: nothing more to apply.
+  EXPECT_EQ(reloader().reload("again").result, ReloadOutcome::Result::kUnchanged);
+}
+
+TEST_F(ReloadTest, RestartKeysReportedAndNotApplied) {
+  std::string t = replace(original_, "seed: 1", "seed: 7");
+  t = replace(t, "instance: default", "instance: other");
+  t = replace(t, "period_us: 1000", "period_us: 500");
+  t = replace(t, "feedback_gain: 2.0", "feedback_gain: 1.0");
+  write(t);
+  const ReloadOutcome o = reloader().reload("test");
+  ASSERT_EQ(o.result, ReloadOutcome::Result::kAccepted) << o.error;
+  EXPECT_EQ(o.applied, (std::vector<std::string>{"operator.feedback_gain"}));
+  // The arms' deadline phases default to fractions of the period: their effective values change too.
+  EXPECT_EQ(o.needs_restart,
+            (std::vector<std::string>{"arms.avatar_left.rt.phase_us", "arms.avatar_right.rt.phase_us",
+                                      "arms.operator_left.rt.phase_us", "arms.operator_right.rt.phase_us", "instance",
+                                      "realtime.period_us", "seed"}));
+  ASSERT_EQ(applied_count(), 1u);
+  const DaemonConfig& merged = applied_[0].first;
+  EXPECT_EQ(merged.instance, "default");
+  EXPECT_EQ(merged.seed, 1u);
+  EXPECT_EQ(merged.period_ns, 1'000'000u);
+  EXPECT_DOUBLE_EQ(merged.operator_params.feedback_gain, 1.0);
+  ASSERT_EQ(events_.size(), 2u);
+  EXPECT_EQ(events_[1].first, kEventReloadNeedsRestart);
+  EXPECT_EQ(events_[1].second.rfind("needs restart, not applied: arms.avatar_left.rt.phase_us, ", 0), 0u) << events_[1].second;
+  // Still differing from what runs: reported again by the next reload, nothing applied.
+  const ReloadOutcome again = reloader().reload("again");
+  EXPECT_EQ(again.result, ReloadOutcome::Result::kUnchanged);
+  EXPECT_EQ(again.needs_restart.size(), 7u);
+  EXPECT_EQ(applied_count(), 1u);
+}
+
+TEST_F(ReloadTest, RejectedFileChangesNothing) {
+  write(replace(original_, "damping: [80, 80, 80, 4, 4, 4]", "damping: [80, 80, 80, -4, 4, 4]"));
+  const ReloadOutcome o = reloader().reload("test");
+  EXPECT_EQ(o.result, ReloadOutcome::Result::kRejected);
+  EXPECT_NE(o.error.find(file_ + ":"), std::string::npos) << o.error;
+  EXPECT_NE(o.error.find("avatar.damping: expected a positive-definite matrix"), std::string::npos) << o.error;
+  EXPECT_EQ(applied_count(), 0u);
+  EXPECT_EQ(reloader().generation(), 0u);
+  EXPECT_EQ(changed_keys(reloader().running().keys, start_.keys).size(), 0u);
+  ASSERT_EQ(events_.size(), 1u);
+  EXPECT_EQ(events_[0].first, kEventReloadRejected);
+  EXPECT_TRUE(std::regex_search(events_[0].second, std::regex(R"(^rejected: telemand\.yaml:\d+:\d+: avatar\.damping)")))
+      << events_[0].second;
+  EXPECT_LE(events_[0].second.size() + 1, sizeof(shm::Event::text) + 200);  // truncated by the ring, not here
+  EXPECT_NE(log_.find("rejected, still running on parameter set 0"), std::string::npos) << log_;
+  // Fixed: accepted.
+  write(replace(original_, "feedback_gain: 2.0", "feedback_gain: 2.5"));
+  EXPECT_EQ(reloader().reload("fixed").result, ReloadOutcome::Result::kAccepted);
+}
+
+TEST_F(ReloadTest, PerJointArraysCheckedAgainstTheRunningModel) {
+  const std::string q = "q_null: [1.142086, -0.511067, 0.077323, -2.700917, -2.293203, 1.828640, 2.321242]";
+  write(replace(original_, q, "q_null: [1.142086, -0.511067, 0.077323, -2.700917, -2.293203, 1.828640]"));
+  const ReloadOutcome o = reloader().reload("test");
+  ASSERT_EQ(o.result, ReloadOutcome::Result::kRejected);
+  EXPECT_TRUE(std::regex_search(o.error, std::regex(R"(telemand\.yaml:\d+:\d+: arms\.avatar_left\.q_null: expected 7 values)")))
+      << o.error;
+  write(replace(original_, q, "q_null: [1.142086, -0.511067, 0.077323, -0.01, -2.293203, 1.828640, 2.321242]"));
+  const ReloadOutcome beyond = reloader().reload("test");
+  ASSERT_EQ(beyond.result, ReloadOutcome::Result::kRejected);
+  EXPECT_NE(beyond.error.find("arms.avatar_left.q_null[3]: expected a joint position within the limits"), std::string::npos)
+      << beyond.error;
+  write(replace(original_, q, "q_null: [1.142086, -0.511067, 0.077323, -2.5, -2.293203, 1.828640, 2.321242]"));
+  const ReloadOutcome ok = reloader().reload("test");
+  ASSERT_EQ(ok.result, ReloadOutcome::Result::kAccepted) << ok.error;
+  EXPECT_EQ(ok.applied, (std::vector<std::string>{"arms.avatar_left.q_null"}));
+  EXPECT_DOUBLE_EQ(applied_[0].first.arms[2].q_null_rad[3], -2.5);
+}
+
+TEST_F(ReloadTest, AnArmWithANewModelWaitsForTheRestartEntirely) {
+  // avatar_right's chain ends elsewhere (a model change): its new q_null waits with it; the other
+  // arms' hot keys apply.
+  std::string t = replace(original_, "    tip_link: right_palm\n    ft_link: right_ft_sensor\n    hand_xyz: [0, 0, 0]\n    hand_rpy: [0, 0, 0]\n    q_initial: [-1.703111",
+                          "    tip_link: right_palm\n    ft_link: right_ft_sensor\n    hand_xyz: [0, 0, 0.01]\n    hand_rpy: [0, 0, 0]\n    q_initial: [-1.703111");
+  t = replace(t, "q_null: [-1.703111, -0.590478, 0.428922, -2.762773, 2.411194, 1.614012, -0.588355]",
+              "q_null: [-1.703111, -0.590478, 0.428922, -2.5, 2.411194, 1.614012, -0.588355]");
+  t = replace(t, "q_null: [1.142086, -0.511067, 0.077323, -2.700917, -2.293203, 1.828640, 2.321242]",
+              "q_null: [1.142086, -0.511067, 0.077323, -2.5, -2.293203, 1.828640, 2.321242]");
+  write(t);
+  const ReloadOutcome o = reloader().reload("test");
+  ASSERT_EQ(o.result, ReloadOutcome::Result::kAccepted) << o.error;
+  EXPECT_EQ(o.applied, (std::vector<std::string>{"arms.avatar_left.q_null"}));
+  EXPECT_EQ(o.needs_restart, (std::vector<std::string>{"arms.avatar_right.hand_xyz", "arms.avatar_right.q_null"}));
+  EXPECT_DOUBLE_EQ(applied_[0].first.arms[3].q_null_rad[3], -2.762773);
+  EXPECT_DOUBLE_EQ(applied_[0].first.arms[3].model.hand_xyz.z(), 0.0);
+}
+
+// The watcher (reload.debounce_ms: 100 ms by default). Waits poll generously; nothing asserts a
+// wall-clock deadline.
+TEST_F(ReloadTest, WatcherSeesAnInPlaceWrite) {
+  reloader().start(nullptr);
+  write(replace(original_, "feedback_gain: 2.0", "feedback_gain: 1.1"));  // truncate + write, as `echo >`
+  ASSERT_TRUE(wait_for_reloads(1));
+  EXPECT_DOUBLE_EQ(reloader().running().operator_params.feedback_gain, 1.1);
+  reloader().stop();
+  EXPECT_NE(log_.find("reload (file change) accepted"), std::string::npos) << log_;
+}
+
+TEST_F(ReloadTest, WatcherSeesAFileRenamedOverTheConfig) {
+  reloader().start(nullptr);
+  // vim's default and most "safe save" editors: write a new file, rename it over the old one.
+  std::ofstream(dir_ + "/.telemand.yaml.swp") << replace(original_, "feedback_gain: 2.0", "feedback_gain: 1.2");
+  fs::rename(dir_ + "/.telemand.yaml.swp", file_);
+  ASSERT_TRUE(wait_for_reloads(1));
+  EXPECT_DOUBLE_EQ(reloader().running().operator_params.feedback_gain, 1.2);
+  // And again: the watch is on the directory, so the replaced inode does not matter.
+  std::ofstream(dir_ + "/.telemand.yaml.swp") << replace(original_, "feedback_gain: 2.0", "feedback_gain: 1.3");
+  fs::rename(dir_ + "/.telemand.yaml.swp", file_);
+  ASSERT_TRUE(wait_for_reloads(2));
+  EXPECT_DOUBLE_EQ(reloader().running().operator_params.feedback_gain, 1.3);
+}
+
+TEST_F(ReloadTest, WatcherIgnoresOtherFilesOfTheDirectory) {
+  reloader().start(nullptr);
+  std::ofstream(dir_ + "/notes.txt") << "x";
+  std::ofstream(dir_ + "/telemand.yaml.bak") << "x";
+  EXPECT_FALSE(wait_for_reloads(1, 0.5));
+}
+
+TEST_F(ReloadTest, WatcherDebouncesABurstOfWrites) {
+  reloader().start(nullptr);
+  // 20 writes 2 ms apart: one reload after the quiet time (two if the writer is descheduled for
+  // longer than the debounce), with the last content.
+  for (int i = 0; i < 20; ++i) {
+    write(replace(original_, "feedback_gain: 2.0", "feedback_gain: 1." + std::to_string(30 + i)));
+    std::this_thread::sleep_for(std::chrono::milliseconds(2));
+  }
+  ASSERT_TRUE(wait_for_reloads(1));
+  std::this_thread::sleep_for(std::chrono::milliseconds(500));
+  EXPECT_LE(applied_count(), 2u);
+  EXPECT_DOUBLE_EQ(reloader().running().operator_params.feedback_gain, 1.49);
+}
+
+TEST_F(ReloadTest, RequestsRunOnTheWatcherThread) {
+  write(replace(original_, "feedback_gain: 2.0", "feedback_gain: 1.7"));
+  Reloader& r = reloader();
+  r.start(nullptr);
+  std::this_thread::sleep_for(std::chrono::milliseconds(300));  // the write above predates the watch
+  r.request("request from pid 1");
+  ASSERT_TRUE(wait_for_reloads(1));
+  r.stop();
+  EXPECT_DOUBLE_EQ(r.running().operator_params.feedback_gain, 1.7);
+  EXPECT_NE(log_.find("reload (request from pid 1) accepted"), std::string::npos) << log_;
+}

@@ -1,0 +1,2 @@
+# arms as a list
+arms: [1, 2]

@@ -1,0 +1,2 @@
+# neither true nor false
+loop_scenario: maybe

@@ -1,0 +1,3 @@
+# a list used as a key
+? [a, b]
+: 1

@@ -1,0 +1,2 @@
+# an empty key
+"": 1

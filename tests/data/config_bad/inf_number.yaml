@@ -1,0 +1,3 @@
+# YAML infinity
+operator:
+  feedback_gain: .inf

@@ -1,0 +1,2 @@
+# instance names a /dev/shm object
+instance: a/b

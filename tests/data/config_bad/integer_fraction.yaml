@@ -1,0 +1,2 @@
+# fractional integer
+seed: 1.5

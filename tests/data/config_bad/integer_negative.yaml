@@ -1,0 +1,2 @@
+# negative seed
+seed: -3

@@ -1,0 +1,3 @@
+# a list instead of a map
+- clock
+- realtime

@@ -1,0 +1,3 @@
+# YAML NaN
+avatar:
+  init_duration_s: .nan

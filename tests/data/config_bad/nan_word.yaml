@@ -1,0 +1,2 @@
+# C spelling of NaN
+duration_s: nan

@@ -1,0 +1,3 @@
+# YAML minus infinity
+realtime:
+  period_us: -.inf

@@ -1,0 +1,3 @@
+# hex is not accepted
+realtime:
+  period_us: 0x3e8

@@ -1,0 +1,3 @@
+# a list for a number
+operator:
+  feedback_gain: [2]

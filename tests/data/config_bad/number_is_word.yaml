@@ -1,0 +1,3 @@
+# a word for a number
+operator:
+  feedback_gain: high

@@ -1,0 +1,3 @@
+# does not fit a double
+operator:
+  feedback_gain: 1e999

@@ -1,0 +1,3 @@
+# quoted: a string, not a number
+operator:
+  feedback_gain: "2.0"

@@ -1,0 +1,3 @@
+# backend options as a list
+backend:
+  options: [1]

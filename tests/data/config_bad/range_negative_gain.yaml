@@ -1,0 +1,3 @@
+# negative gain
+operator:
+  feedback_gain: -1

@@ -1,0 +1,3 @@
+# period too short
+realtime:
+  period_us: 10

@@ -1,0 +1,3 @@
+# SCHED_FIFO priority out of range
+realtime:
+  sim: {priority: 120}

@@ -1,0 +1,3 @@
+# reload ramp too long
+reload:
+  ramp_s: 100

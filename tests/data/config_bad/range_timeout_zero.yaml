@@ -1,0 +1,3 @@
+# zero timeout
+avatar:
+  command_timeout_ms: 0

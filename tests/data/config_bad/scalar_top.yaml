@@ -1,0 +1,2 @@
+# a scalar instead of a map
+hello

@@ -1,0 +1,2 @@
+# no such scenario
+scenario: nowhere.yaml

@@ -1,0 +1,4 @@
+# only one document is read
+instance: a
+---
+instance: b

@@ -1,0 +1,2 @@
+# a number where a section belongs
+operator: 5

@@ -1,0 +1,3 @@
+# negative diagonal
+avatar:
+  stiffness: [1000, 1000, -5, 60, 60, 60]

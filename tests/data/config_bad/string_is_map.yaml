@@ -1,0 +1,2 @@
+# map for a string
+instance: {a: 1}

@@ -1,0 +1,3 @@
+# nested list in a list of paths
+backend:
+  search_path: [[a]]

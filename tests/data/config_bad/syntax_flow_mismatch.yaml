@@ -1,0 +1,2 @@
+# ] missing before }
+avatar: {stiffness: [1, 2}

@@ -1,0 +1,3 @@
+# tab used for indentation
+operator:
+	feedback_gain: 2.0

@@ -1,0 +1,2 @@
+# a: b: c on one line
+clock: realtime: lockstep

@@ -1,0 +1,2 @@
+# flow list never closed
+clock: [realtime

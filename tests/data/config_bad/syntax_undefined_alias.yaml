@@ -1,0 +1,3 @@
+# alias without anchor
+operator:
+  feedback_gain: *gain
