@@ -20,6 +20,7 @@ struct Trace {
   std::vector<double> q;       // every arm's q, every step
   std::vector<double> ft;      // every arm's F/T reading, every step
   std::vector<double> tau_ext;
+  std::vector<double> hand;  // avatar hand positions and currents
   std::vector<double> step_us;
   double max_avatar_contact_N = 0.0;
   std::uint64_t allocations = 0;
@@ -29,10 +30,15 @@ struct Trace {
 constexpr double kKp[7] = {150, 150, 150, 150, 40, 40, 20};
 constexpr double kKd[7] = {10, 10, 10, 10, 2, 2, 0.5};
 
-Trace run(std::uint64_t seed, double seconds) {
-  SimConfig cfg({panda_arm("operator_left"), panda_arm("operator_right"), panda_arm("avatar_left"),
-                 panda_arm("avatar_right")},
-                "", source_path("config/scenarios/reach_press.yaml"), seed);
+bool hands_enabled(const std::string& options) {
+  return options.find("hands: {enabled: false}") == std::string::npos;
+}
+
+Trace run(std::uint64_t seed, double seconds, const std::string& options = "") {
+  SimConfig cfg(
+      {panda_arm("operator_left"), panda_arm("operator_right"), panda_arm("avatar_left"), panda_arm("avatar_right")},
+      options, source_path("config/scenarios/reach_press.yaml"), seed);
+  const bool hands = hands_enabled(options);
   auto b = cfg.load();
   std::vector<std::unique_ptr<rt::ArmModel>> models;
   std::vector<Eigen::Isometry3d> T0(4);
@@ -46,10 +52,22 @@ Trace run(std::uint64_t seed, double seconds) {
   Trace tr;
   const int steps = static_cast<int>(seconds * 1000);
   tm_arm_state s[4];
+  tm_hand_state hand[4] = {};
   for (int k = 0; k < steps; ++k) {
     {
       const AllocGuard guard;
       for (std::uint32_t i = 0; i < 4; ++i) b->read_arm(i, s[i]);
+      if (hands) {
+        // The avatar hands close every channel to 0.4 rad from 4 s on (reach_press has no grip), so
+        // that the fingers are half closed when the hands press on the table.
+        for (std::uint32_t i = 2; i < 4; ++i) {
+          tm_hand_command hc{};
+          hc.n_channels = i == 2 ? 5 : 9;
+          for (std::uint32_t c = 0; c < hc.n_channels; ++c) hc.q_rad[c] = k >= 4000 ? 0.4 : 0.0;
+          EXPECT_EQ(b->write_hand(i, hc), TM_OK);
+          EXPECT_EQ(b->read_hand(i, hand[i]), TM_OK);
+        }
+      }
       if (k < 500) tr.allocations -= guard.allocations();  // warm-up does not count
     }
     tm_arm_command cmd[4];
@@ -107,6 +125,13 @@ Trace run(std::uint64_t seed, double seconds) {
                     std::isfinite(s[i].F_ext_root[j]);
       }
       if (i >= 2) tr.max_avatar_contact_N = std::max(tr.max_avatar_contact_N, vec6(probe[i].F_contact_common).head<3>().norm());
+      if (i >= 2 && hands) {
+        for (std::uint32_t c = 0; c < hand[i].n_channels; ++c) {
+          tr.hand.push_back(hand[i].q_rad[c]);
+          tr.hand.push_back(hand[i].current_mA[c]);
+          tr.finite = tr.finite && std::isfinite(hand[i].q_rad[c]) && std::isfinite(hand[i].current_mA[c]);
+        }
+      }
     }
   }
   return tr;
@@ -129,6 +154,8 @@ TEST(SimOdeRun, ReachPressDeterministicFiniteAndAllocationFree) {
   EXPECT_TRUE(a.q == b.q);
   EXPECT_TRUE(a.ft == b.ft);
   EXPECT_TRUE(a.tau_ext == b.tau_ext);
+  EXPECT_TRUE(a.hand == b.hand);
+  EXPECT_FALSE(a.hand.empty());
   EXPECT_TRUE(std::equal(c.q.begin(), c.q.end(), a.q.begin()));
   EXPECT_FALSE(std::equal(c.ft.begin(), c.ft.end(), a.ft.begin()));
   // The avatar hands reached the table during the press.
@@ -140,6 +167,15 @@ TEST(SimOdeRun, ReachPressDeterministicFiniteAndAllocationFree) {
   std::printf("step cost, 4 arms: median %.1f us, p99 %.1f us; while both avatar hands press (11.5-13 s): median "
               "%.1f us, p99 %.1f us; max contact %.1f N\n",
               median, p99, quantile(pressing, 0.5), quantile(pressing, 0.99), a.max_avatar_contact_N);
+  // The same run without simulated hands: what the hands cost.
+  const Trace off = run(7, 13.0, "hands: {enabled: false}\n");
+  const std::vector<double> pressing_off(off.step_us.begin() + 11500, off.step_us.end());
+  std::printf(
+      "without hands: median %.1f us, p99 %.1f us; pressing: median %.1f us (hands add %.1f us median, %.1f us "
+      "pressing)\n",
+      quantile(off.step_us, 0.5), quantile(off.step_us, 0.99), quantile(pressing_off, 0.5),
+      median - quantile(off.step_us, 0.5), quantile(pressing, 0.5) - quantile(pressing_off, 0.5));
+  EXPECT_EQ(off.allocations, 0u);
   RecordProperty("step_median_us", std::to_string(median));
   RecordProperty("step_p99_us", std::to_string(p99));
 }

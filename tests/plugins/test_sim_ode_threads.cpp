@@ -45,6 +45,17 @@ TEST(SimOdeThreads, ConcurrentDeviceCallsSeeConsistentStates) {
         rt::JointVec tau = rt::JointVec::Zero(7);
         for (int j = 0; j < 7; ++j) tau(j) = -0.5 * s.dq_rad_s[j];
         if (b->write_arm(i, command(tau)) != TM_OK) ++bad;
+        if (i >= 2) {
+          tm_hand_state h{};
+          if (b->read_hand(i, h) != TM_OK || h.n_channels != (i == 2 ? 5u : 9u)) ++bad;
+          for (std::uint32_t c = 0; c < h.n_channels; ++c) {
+            if (!std::isfinite(h.q_rad[c]) || !std::isfinite(h.current_mA[c])) ++bad;
+          }
+          tm_hand_command hc{};
+          hc.n_channels = h.n_channels;
+          for (std::uint32_t c = 0; c < hc.n_channels; ++c) hc.q_rad[c] = 0.5;
+          if (b->write_hand(i, hc) != TM_OK) ++bad;
+        }
         if (i < 2) {
           tm_glove_state g{};
           if (b->read_glove(i, g) != TM_OK) ++bad;

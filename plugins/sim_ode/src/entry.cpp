@@ -43,9 +43,12 @@ tm_status sim_write_arm(tm_backend* b, uint32_t arm, const tm_arm_command* c) {
 tm_status sim_read_ft(tm_backend* b, uint32_t arm, tm_ft_sample* out) {
   return out ? self(b)->read_ft(arm, *out) : TM_FAULT;
 }
-// Simulated hands come with the hands issue; until then there is no hand device.
-tm_status sim_read_hand(tm_backend*, uint32_t, tm_hand_state*) { return TM_FAULT; }
-tm_status sim_write_hand(tm_backend*, uint32_t, const tm_hand_command*) { return TM_FAULT; }
+tm_status sim_read_hand(tm_backend* b, uint32_t arm, tm_hand_state* out) {
+  return out ? self(b)->read_hand(arm, *out) : TM_FAULT;
+}
+tm_status sim_write_hand(tm_backend* b, uint32_t arm, const tm_hand_command* c) {
+  return c ? self(b)->write_hand(arm, *c) : TM_FAULT;
+}
 tm_status sim_read_glove(tm_backend* b, uint32_t arm, tm_glove_state* out) {
   return out ? self(b)->read_glove(arm, *out) : TM_FAULT;
 }

@@ -356,6 +356,25 @@ SimOptions parse_options(const std::string& yaml_text) {
   {
     Section s = top.section("glove");
     s.number("rate_hz", o.glove.rate_hz, 1.0, 10000.0);
+    s.number("brake_engage_level", o.glove.brake_engage_level, 1e-6, 1.0);
+    s.finish();
+  }
+  {
+    Section s = top.section("hands");
+    s.boolean("enabled", o.hands.enabled);
+    s.number("rate_hz", o.hands.rate_hz, 1.0, 10000.0);
+    s.number("finger_mu", o.hands.finger_mu, 0.0, 10.0);
+    s.number("current_noise_mA", o.hands.current_noise_mA, 0.0, 1000.0);
+    s.number("servo_gain_1_s", o.hands.servo_gain_1_s, 0.1, 1000.0);
+    const YAML::Node types = s.raw_map("types");
+    for (auto it = types.begin(); it != types.end(); ++it) {
+      const std::string v = it->second.IsScalar() ? it->second.Scalar() : "";
+      if (v != "svh" && v != "sih" && v != "none") {
+        throw OptionError(where(it->second.Mark()) + ": hands.types." + it->first.Scalar() +
+                          ": expected svh, sih or none, found " + describe(it->second));
+      }
+      o.hands.type_of[it->first.Scalar()] = v;
+    }
     s.finish();
   }
   top.finish();

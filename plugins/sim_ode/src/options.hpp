@@ -118,6 +118,16 @@ struct HumanOptions {
 
 struct GloveOptions {
   double rate_hz = 200.0;
+  double brake_engage_level = 0.5;  // a brake command >= this blocks the finger's flexion
+};
+
+struct HandsOptions {
+  bool enabled = true;                         // simulated hands on the avatar arms
+  double rate_hz = 100.0;                      // hand state (positions, currents) sample rate
+  std::map<std::string, std::string> type_of;  // arm name -> svh | sih | none (default: by name/side)
+  double finger_mu = 1.0;                      // finger pads' Coulomb friction
+  double current_noise_mA = 2.0;               // white noise on the motor currents
+  double servo_gain_1_s = 20.0;                // free-motion position servo gain
 };
 
 struct SimOptions {
@@ -129,6 +139,7 @@ struct SimOptions {
   AvatarWorldOptions avatar_world;
   HumanOptions human;
   GloveOptions glove;
+  HandsOptions hands;
 };
 
 /// Parses the option YAML (empty text: all defaults). Throws OptionError

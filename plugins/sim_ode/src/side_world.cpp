@@ -277,9 +277,9 @@ void SideWorld::build_environment(const AvatarWorldOptions& o, const std::vector
   }
 }
 
-void SideWorld::set_geom_mu(dGeomID geom, double mu) {
-  geom_mu_.push_back(mu);
-  dGeomSetData(geom, &geom_mu_.back());
+void SideWorld::set_geom_tag(dGeomID geom, double mu, int hand_link) {
+  geom_tags_.push_back(GeomTag{mu, hand_link});
+  dGeomSetData(geom, &geom_tags_.back());
 }
 
 void SideWorld::build_obstacles(const std::vector<ObstacleOptions>& obstacles, const std::vector<dGeomID>& arm_geoms,
@@ -296,7 +296,7 @@ void SideWorld::build_obstacles(const std::vector<ObstacleOptions>& obstacles, c
     // the deepest points, so a hand moving 1.5 mm per step into a wall >= 5 cm thick is pushed
     // back out, never through (tests/plugins/test_sim_ode_scene.cpp).
     dGeomID geom = add_geom(g, nullptr, T_world_root_ * T_common_box, kEnvironmentBit, all_arm_bits | kEnvironmentBit);
-    if (ob.mu) set_geom_mu(geom, *ob.mu);
+    if (ob.mu) set_geom_tag(geom, *ob.mu);
     for (dGeomID ag : arm_geoms) {
       dContactGeom c;
       if (dCollide(geom, ag, 1, &c, sizeof(c)) > 0) {
@@ -326,13 +326,14 @@ void SideWorld::collide_pair(dGeomID g1, dGeomID g2) noexcept {
   const int max_n = std::min(contact_.max_per_pair, kMaxPerPairCap);
   const int n = dCollide(g1, g2, max_n, geoms, sizeof(dContactGeom));
   if (n == 0) return;
-  const auto* mu1 = static_cast<const double*>(dGeomGetData(g1));
-  const auto* mu2 = static_cast<const double*>(dGeomGetData(g2));
+  const auto* t1 = static_cast<const GeomTag*>(dGeomGetData(g1));
+  const auto* t2 = static_cast<const GeomTag*>(dGeomGetData(g2));
+  const double mu1 = t1 != nullptr ? t1->mu : -1.0, mu2 = t2 != nullptr ? t2->mu : -1.0;
   double mu = contact_.mu;
-  if (mu1 != nullptr && mu2 != nullptr) {
-    mu = std::min(*mu1, *mu2);
-  } else if (mu1 != nullptr || mu2 != nullptr) {
-    mu = mu1 != nullptr ? *mu1 : *mu2;
+  if (mu1 >= 0.0 && mu2 >= 0.0) {
+    mu = std::min(mu1, mu2);
+  } else if (mu1 >= 0.0 || mu2 >= 0.0) {
+    mu = std::max(mu1, mu2);
   }
   for (int i = 0; i < n; ++i) {
     dContact c;
@@ -350,7 +351,10 @@ void SideWorld::collide_pair(dGeomID g1, dGeomID g2) noexcept {
       ContactRecord& r = records_[static_cast<std::size_t>(n_records_)];
       r.body1 = b1;
       r.body2 = b2;
+      r.geom1 = g1;
+      r.geom2 = g2;
       r.p_world = Eigen::Vector3d(c.geom.pos[0], c.geom.pos[1], c.geom.pos[2]);
+      r.normal = Eigen::Vector3d(c.geom.normal[0], c.geom.normal[1], c.geom.normal[2]);
       r.feedback = &feedback_pool_[static_cast<std::size_t>(n_records_)];
       dJointSetFeedback(j, r.feedback);
       ++n_records_;

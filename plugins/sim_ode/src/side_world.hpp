@@ -31,9 +31,18 @@ inline constexpr unsigned long kStaticRobotBit = 1ul << 29;
 inline constexpr unsigned long kEnvironmentBit = 1ul << 30;
 inline constexpr int kMaxArms = 16;
 
+/// Attached to geoms that need more than the defaults (dGeomSetData): own friction, or which
+/// phalanx of a simulated hand the geom is.
+struct GeomTag {
+  double mu = -1.0;    // < 0: contact.mu
+  int hand_link = -1;  // >= 0: link index in the arm's SimHand
+};
+
 struct ContactRecord {
   dBodyID body1 = nullptr, body2 = nullptr;
+  dGeomID geom1 = nullptr, geom2 = nullptr;  // geom1 belongs to body1
   Eigen::Vector3d p_world = Eigen::Vector3d::Zero();
+  Eigen::Vector3d normal = Eigen::Vector3d::Zero();  // unit, world frame
   dJointFeedback* feedback = nullptr;  // force/torque on body1/body2 after the step (world frame)
 };
 
@@ -80,9 +89,9 @@ class SideWorld {
   void build_obstacles(const std::vector<ObstacleOptions>& obstacles, const std::vector<dGeomID>& arm_geoms,
                        unsigned long all_arm_bits, std::vector<std::string>& notes);
 
-  /// Gives `geom` its own Coulomb friction: a contact between two such geoms uses the smaller,
-  /// with one of them its value, else contact.mu.
-  void set_geom_mu(dGeomID geom, double mu);
+  /// Tags `geom`: its own Coulomb friction (mu >= 0; a contact between two such geoms uses the
+  /// smaller, with one of them its value, else contact.mu) and/or a hand link index.
+  void set_geom_tag(dGeomID geom, double mu, int hand_link = -1);
 
   /// Collision detection, contact joints, dWorldStep(h). Realtime context as far as ODE allows
   /// (contact joints come from a joint group that reuses its memory).
@@ -113,7 +122,7 @@ class SideWorld {
   double table_top_z_ = 0.0;
   std::vector<dBodyID> objects_;
   std::array<dSpaceID, kMaxArms> arm_spaces_{};
-  std::deque<double> geom_mu_;  // dGeomSetData targets (stable addresses)
+  std::deque<GeomTag> geom_tags_;  // dGeomSetData targets (stable addresses)
 };
 
 }  // namespace telemand::sim_ode

@@ -228,6 +228,11 @@ SimBackend::SimBackend(const tm_backend_config& config) {
     s.n_joints = static_cast<std::uint32_t>(a->n);
     for (int i = 0; i < a->n; ++i) s.q_rad[i] = a->q(i);
     a->state.store(s);
+    if (a->hand) {
+      tm_hand_state h{};  // open, no current
+      h.n_channels = static_cast<std::uint32_t>(a->hand->n_channels());
+      a->hand_state.store(h);
+    }
   }
   for (const auto& n : notes_) std::fprintf(stderr, "sim_ode: note: %s\n", n.c_str());
 }
@@ -270,7 +275,6 @@ void SimBackend::build_arm(SimArm& arm, const tm_arm_desc& d, const tm_backend_c
   }
   for (const auto& n : arm.desc.notes) notes_.push_back(who + ": " + n);
   arm.T_ft_hand = arm.desc.T_ft_tip * rpy_xyz(d.hand_xyz, d.hand_rpy);
-  if (arm.avatar && arm.name == held_arm_) attach_held_object(arm);
 
   const ArmDesc& desc = arm.desc;
   arm.n = static_cast<int>(desc.joints.size());
@@ -307,6 +311,11 @@ void SimBackend::build_arm(SimArm& arm, const tm_arm_desc& d, const tm_backend_c
     arm.q_ref[k] = j.limited ? 0.5 * (j.lower_rad + j.upper_rad) : 0.0;
     arm.effort_Nm[k] = j.effort_Nm;
   }
+
+  // Hand (fingers replace the URDF hand box), then the held object (against the palm box).
+  std::optional<HandDesc> hand_desc;
+  if (arm.avatar && options_.hands.enabled) hand_desc = prepare_hand(arm, q0);
+  if (arm.avatar && arm.name == held_arm_) attach_held_object(arm);
 
   const std::string& fr = options_.arm.friction;
   if (fr == "none") {
@@ -382,6 +391,27 @@ void SimBackend::build_arm(SimArm& arm, const tm_arm_desc& d, const tm_backend_c
     T_body_ft.translation() = -in.c;
     for (const GeomDesc& g : desc.tool.geoms) {
       w.add_geom(g, arm.tool, T_body_ft * g.T_frame_geom, 0, 0, w.arm_space(arm.index));
+    }
+    if (hand_desc) {
+      // Phalanges: boxes on the tool body, posed by SimHand every step.
+      std::array<dGeomID, kMaxHandLinks> geoms{};
+      for (std::size_t i = 0; i < hand_desc->links.size(); ++i) {
+        const HandLink& l = hand_desc->links[i];
+        if (!(l.box_m.minCoeff() > 0.0)) continue;
+        GeomDesc g;
+        g.type = GeomType::kBox;
+        g.size = l.box_m;
+        geoms[i] = w.add_geom(g, arm.tool, Eigen::Isometry3d::Identity(), 0, 0, w.arm_space(arm.index));
+        w.set_geom_tag(geoms[i], options_.hands.finger_mu, static_cast<int>(i));
+      }
+      HandModelOptions ho;
+      ho.contact_stiffness_N_m = options_.contact.stiffness_N_m;
+      ho.current_noise_mA = options_.hands.current_noise_mA;
+      ho.servo_gain_1_s = options_.hands.servo_gain_1_s;
+      arm.hand = std::make_unique<SimHand>();
+      arm.hand->configure(std::move(*hand_desc), geoms, T_body_ft * arm.T_ft_hand, ho);
+      arm.hand_period_ns = static_cast<std::uint64_t>(std::llround(1e9 / options_.hands.rate_hz));
+      arm.hand_rng.reseed(config.seed ^ hash_name(arm.name + "/hand"));
     }
     arm.ft_joint = dJointCreateFixed(w.world(), nullptr);
     dJointAttach(arm.ft_joint, arm.tool, arm.bodies[static_cast<std::size_t>(n - 1)]);
@@ -507,6 +537,54 @@ void SimBackend::attach_held_object(SimArm& arm) {
                    ") m in the hand frame; it is not part of the URDF load");
 }
 
+std::optional<HandDesc> SimBackend::prepare_hand(SimArm& arm, const std::array<double, TM_MAX_JOINTS>& q0) {
+  const std::string who = "arm '" + arm.name + "'";
+  std::string type;
+  const auto it = options_.hands.type_of.find(arm.name);
+  std::vector<Eigen::Isometry3d> T_root_link;
+  arm.desc.link_poses(q0.data(), T_root_link);
+  const Eigen::Isometry3d T_root_palm = T_root_link.back() * arm.desc.T_last_ft * arm.T_ft_hand;
+  if (it != options_.hands.type_of.end()) {
+    type = it->second;
+  } else if (arm.name.find("right") != std::string::npos) {
+    type = "svh";
+  } else if (arm.name.find("left") != std::string::npos) {
+    type = "sih";
+  } else {
+    type = T_root_palm.translation().y() < 0.0 ? "svh" : "sih";
+  }
+  if (type == "none") return std::nullopt;
+  // The hand's envelope: the largest URDF collision box below ft_link.
+  std::vector<GeomDesc>& geoms = arm.desc.tool.geoms;
+  int best = -1;
+  for (std::size_t i = 0; i < geoms.size(); ++i) {
+    if (geoms[i].type != GeomType::kBox) continue;
+    if (best < 0 || geoms[i].size.prod() > geoms[static_cast<std::size_t>(best)].size.prod())
+      best = static_cast<int>(i);
+  }
+  if (best < 0 || arm.desc.default_tool) {
+    notes_.push_back(who + ": no collision box below ft_link; no simulated hand");
+    return std::nullopt;
+  }
+  const GeomDesc box = geoms[static_cast<std::size_t>(best)];
+  const Eigen::Isometry3d T_palm_box = arm.T_ft_hand.inverse() * box.T_frame_geom;
+  Eigen::Vector3d lo, hi;
+  for (int e = 0; e < 3; ++e) {
+    const Eigen::Vector3d u = T_palm_box.linear().transpose() * Eigen::Vector3d::Unit(e);
+    const double r = support(box, u);
+    lo(e) = T_palm_box.translation()(e) - r;
+    hi(e) = T_palm_box.translation()(e) + r;
+  }
+  HandDesc hand = make_hand(type == "svh" ? HandType::kSvh : HandType::kSih, lo, hi);
+  GeomDesc palm = hand.palm;
+  palm.T_frame_geom = arm.T_ft_hand * hand.palm.T_frame_geom;
+  geoms[static_cast<std::size_t>(best)] = palm;
+  notes_.push_back(who + ": simulated " + std::string(type == "svh" ? "SVH" : "SIH") + " hand (" +
+                   std::to_string(hand.channels.size()) + " channels) replaces the URDF hand box '" + box.link +
+                   "' (palm box + " + std::to_string(hand.links.size()) + " finger links)");
+  return hand;
+}
+
 int SimBackend::has_device(std::uint32_t arm, tm_slot_kind kind) const noexcept {
   if (arm >= arms_.size()) return 0;
   const SimArm& a = *arms_[arm];
@@ -514,7 +592,8 @@ int SimBackend::has_device(std::uint32_t arm, tm_slot_kind kind) const noexcept 
     case TM_SLOT_ARM:
     case TM_SLOT_FT_SENSOR: return 1;
     case TM_SLOT_GLOVE: return a.avatar ? 0 : 1;
-    case TM_SLOT_HAND: return 0;  // simulated hands: a later issue
+    case TM_SLOT_HAND:
+      return a.hand ? 1 : 0;
   }
   return 0;
 }
@@ -533,7 +612,7 @@ tm_status SimBackend::step(std::uint64_t now_ns, std::uint64_t dt_ns) noexcept {
     started_ = true;
     t0_ns_ = now_ns - std::min(dt_ns, now_ns);
     sim_ns_ = t0_ns_;
-    for (const auto& a : arms_) a->next_glove_ns = t0_ns_;
+    for (const auto& a : arms_) a->next_glove_ns = a->next_hand_ns = t0_ns_;
   }
   tm_status status = TM_OK;
   int k = 0;
@@ -617,6 +696,14 @@ void SimBackend::pre_step(SimArm& arm, std::uint64_t t_ns) noexcept {
   arm.F_contact_w.setZero();
   arm.tau_ext.setZero(arm.n);
   if (arm.human) apply_human(arm, t_ns);
+  if (arm.hand) {
+    tm_hand_command hc{};
+    arm.hand_command.load(hc);  // zeros (open) before the first command
+    Eigen::Isometry3d T_world_palm = Eigen::Isometry3d::Identity();
+    T_world_palm.linear() = arm.R_world_ft * arm.T_ft_hand.linear();
+    T_world_palm.translation() = arm.p_hand_w;
+    arm.hand->pre_step(hc.q_rad, static_cast<double>(step_ns_) * 1e-9, T_world_palm);
+  }
 }
 
 void SimBackend::apply_human(SimArm& arm, std::uint64_t t_ns) noexcept {
@@ -670,6 +757,10 @@ void SimBackend::accumulate_contacts(SideWorld& w) noexcept {
       SimArm& arm = *arms_[static_cast<std::size_t>(tag->arm)];
       const Eigen::Vector3d f = from_ode(side == 0 ? rec.feedback->f1 : rec.feedback->f2);
       add_external_force(arm, tag->index, rec.p_world, f, Eigen::Vector3d::Zero());
+      if (arm.hand && tag->index == arm.n) {
+        const auto* gt = static_cast<const GeomTag*>(dGeomGetData(side == 0 ? rec.geom1 : rec.geom2));
+        if (gt != nullptr && gt->hand_link >= 0) arm.hand->add_contact(gt->hand_link, rec.p_world, f, rec.normal);
+      }
       arm.F_contact_w.head<3>() += f;
       arm.F_contact_w.tail<3>() += (rec.p_world - arm.p_hand_w).cross(f);
     }
@@ -748,14 +839,52 @@ void SimBackend::post_step(SimArm& arm, std::uint64_t t_end_ns) noexcept {
   p.quat_common_target[3] = arm.target.quat.z();
   arm.probe.store(p);
 
-  if (arm.human && t_end_ns >= arm.next_glove_ns) {
-    tm_glove_state g{};
-    g.stamp_ns = t_end_ns;
-    for (std::size_t i = 0; i < TM_GLOVE_JOINTS; ++i) g.q_rad[i] = arm.target.grip * kGloveRange_rad[i];
-    arm.glove_state.store(g);
-    arm.next_glove_ns += arm.glove_period_ns;
-    if (arm.next_glove_ns <= t_end_ns) arm.next_glove_ns = t_end_ns + arm.glove_period_ns;
+  if (arm.human) update_glove(arm, t_end_ns);
+
+  if (arm.hand) {
+    SimHand& h = *arm.hand;
+    h.post_step();
+    if (t_end_ns >= arm.next_hand_ns) {
+      tm_hand_state hs{};
+      hs.stamp_ns = t_end_ns;
+      hs.n_channels = static_cast<std::uint32_t>(h.n_channels());
+      for (int c = 0; c < h.n_channels(); ++c) {
+        const auto k = static_cast<std::size_t>(c);
+        const double limit = h.desc().channels[k].current_limit_mA;
+        const double noise = h.current_noise_mA() > 0.0 ? h.current_noise_mA() * arm.hand_rng.normal() : 0.0;
+        hs.q_rad[k] = h.q(c);
+        hs.current_mA[k] = std::clamp(h.current_mA(c) + noise, -limit, limit);
+      }
+      arm.hand_state.store(hs);
+      arm.next_hand_ns += arm.hand_period_ns;
+      if (arm.next_hand_ns <= t_end_ns) arm.next_hand_ns = t_end_ns + arm.hand_period_ns;
+    }
   }
+}
+
+void SimBackend::update_glove(SimArm& arm, std::uint64_t t_end_ns) noexcept {
+  // The virtual operator's fingers follow the scenario's grip; a brake blocks flexion only: while
+  // engaged, a finger's glove angles cannot increase beyond their values at engagement
+  // (SenseGlove DK1, HARDWARE.md); extension stays free.
+  for (std::size_t i = 0; i < TM_GLOVE_JOINTS; ++i) arm.glove_raw_rad[i] = arm.target.grip * kGloveRange_rad[i];
+  tm_glove_command gc{};
+  arm.glove_command.load(gc);
+  for (std::size_t f = 0; f < TM_FINGERS; ++f) {
+    const bool engaged = gc.brake[f] >= options_.glove.brake_engage_level;
+    if (engaged && !arm.brake_on[f]) {
+      for (std::size_t j = 4 * f; j < 4 * f + 4; ++j) arm.glove_block_rad[j] = arm.glove_raw_rad[j];
+    }
+    arm.brake_on[f] = engaged;
+  }
+  if (t_end_ns < arm.next_glove_ns) return;
+  tm_glove_state g{};
+  g.stamp_ns = t_end_ns;
+  for (std::size_t i = 0; i < TM_GLOVE_JOINTS; ++i) {
+    g.q_rad[i] = arm.brake_on[i / 4] ? std::min(arm.glove_raw_rad[i], arm.glove_block_rad[i]) : arm.glove_raw_rad[i];
+  }
+  arm.glove_state.store(g);
+  arm.next_glove_ns += arm.glove_period_ns;
+  if (arm.next_glove_ns <= t_end_ns) arm.next_glove_ns = t_end_ns + arm.glove_period_ns;
 }
 
 // ------------------------------------------------------------------------- device calls -----
@@ -799,6 +928,28 @@ tm_status SimBackend::write_glove(std::uint32_t arm, const tm_glove_command& com
   tm_glove_command c = command;
   for (double& b : c.brake) b = std::clamp(b, 0.0, 1.0);
   arms_[arm]->glove_command.store(c);
+  return TM_OK;
+}
+
+tm_status SimBackend::read_hand(std::uint32_t arm, tm_hand_state& out) noexcept {
+  if (arm >= arms_.size() || !arms_[arm]->hand) return TM_FAULT;
+  arms_[arm]->hand_state.load(out);
+  return TM_OK;
+}
+
+tm_status SimBackend::write_hand(std::uint32_t arm, const tm_hand_command& command) noexcept {
+  if (arm >= arms_.size() || !arms_[arm]->hand) return TM_FAULT;
+  SimArm& a = *arms_[arm];
+  const int n = a.hand->n_channels();
+  if (command.n_channels != static_cast<std::uint32_t>(n) || !all_finite(command.q_rad, command.n_channels)) {
+    return TM_FAULT;  // ignored: the hand keeps the last valid command
+  }
+  tm_hand_command c = command;
+  for (int i = 0; i < n; ++i) {
+    const auto k = static_cast<std::size_t>(i);
+    c.q_rad[k] = std::clamp(c.q_rad[k], 0.0, a.hand->desc().channels[k].range_rad);
+  }
+  a.hand_command.store(c);
   return TM_OK;
 }
 

@@ -19,10 +19,11 @@
 #include "options.hpp"
 #include "rng.hpp"
 #include "side_world.hpp"
-#include "triple_buffer.hpp"
+#include "sim_hand.hpp"
 #include "telemand/plugins/backend_abi.h"
 #include "telemand/rt/arm_model.hpp"
 #include "telemand/rt/scenario.hpp"
+#include "triple_buffer.hpp"
 #include "urdf_arm.hpp"
 
 namespace telemand::sim_ode {
@@ -83,6 +84,10 @@ struct SimArm {
   rt::ScenarioSide hand_side = rt::ScenarioSide::kLeft;
   // glove (operator arms)
   std::uint64_t glove_period_ns = 5'000'000, next_glove_ns = 0;
+  // hand (avatar arms with hands.enabled and a URDF hand box)
+  std::unique_ptr<SimHand> hand;
+  std::uint64_t hand_period_ns = 10'000'000, next_hand_ns = 0;
+  Rng hand_rng;
 
   // ---- state of the simulation thread (realtime) ----
   JointVec q, dq, tau_motor, tau_friction, tau_ext;
@@ -94,6 +99,9 @@ struct SimArm {
   Vector6 F_contact_w = Vector6::Zero();     // about the palm, world frame
   rt::HandSample target;                     // common frame
   bool fault_seen = false;
+  std::array<bool, TM_FINGERS> brake_on{};                // glove brake engaged
+  std::array<double, TM_GLOVE_JOINTS> glove_block_rad{};  // glove angles at engagement
+  std::array<double, TM_GLOVE_JOINTS> glove_raw_rad{};    // the virtual operator's finger angles
 
   // ---- shared with the arm thread: one writer and one reader each ----
   TripleBuffer<StoredCommand> command;            // arm thread -> simulation
@@ -102,6 +110,8 @@ struct SimArm {
   TripleBuffer<tm_ft_sample> ft_sample;
   TripleBuffer<tm_sim_probe> probe;
   TripleBuffer<tm_glove_state> glove_state;
+  TripleBuffer<tm_hand_command> hand_command;  // arm thread -> simulation
+  TripleBuffer<tm_hand_state> hand_state;      // simulation -> arm thread
 };
 
 struct OdeLibrary;  // ODE's process-wide init/close, reference counted
@@ -125,12 +135,18 @@ class SimBackend {
   tm_status read_glove(std::uint32_t arm, tm_glove_state& out) noexcept;
   tm_status write_glove(std::uint32_t arm, const tm_glove_command& command) noexcept;
   tm_status read_probe(std::uint32_t arm, tm_sim_probe& out) noexcept;
+  tm_status read_hand(std::uint32_t arm, tm_hand_state& out) noexcept;
+  tm_status write_hand(std::uint32_t arm, const tm_hand_command& command) noexcept;
 
   const std::vector<std::string>& notes() const noexcept { return notes_; }
 
  private:
   void build_arm(SimArm& arm, const tm_arm_desc& d, const tm_backend_config& config);
   void attach_held_object(SimArm& arm);
+  /// Replaces the URDF hand box of an avatar arm's tool by the palm box; returns the hand layout
+  /// (fingers made in build_arm once the tool body exists) or nothing.
+  std::optional<HandDesc> prepare_hand(SimArm& arm, const std::array<double, TM_MAX_JOINTS>& q0);
+  void update_glove(SimArm& arm, std::uint64_t t_end_ns) noexcept;
   void substep(std::uint64_t t_ns) noexcept;
   void pre_step(SimArm& arm, std::uint64_t t_ns) noexcept;
   void post_step(SimArm& arm, std::uint64_t t_end_ns) noexcept;
