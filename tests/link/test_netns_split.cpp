@@ -65,7 +65,7 @@ struct Proc {
     waitpid(pid, &st, 0);
     pid = -1;
   }
-  ~Proc() { kill_wait(SIGKILL); }
+  ~Proc() { kill_wait(SIGTERM); }  // SIGTERM: the daemon removes its segment (escalates after 5 s)
 };
 
 Proc spawn(const std::vector<std::string>& argv, const std::string& log, const std::string& env_uri = "") {
@@ -183,6 +183,9 @@ class NetnsSplit : public ::testing::Test {
 
   Proc daemon_proc(bool op, double duration_s, bool secure = false, const std::string& report = "") {
     const std::string who = op ? "operator" : "avatar";
+    // A daemon killed by an earlier case leaves its segment behind: never watch a dead one.
+    fs::remove("/dev/shm/telemand." + instance(op));
+    fs::remove("/dev/shm/telemand." + instance(op) + ".req");
     std::vector<std::string> argv = {"ip",
                                      "netns",
                                      "exec",
@@ -212,6 +215,10 @@ class NetnsSplit : public ::testing::Test {
     bool open(const std::string& inst, shm::ArmId arm) {
       try {
         seg = std::make_unique<shm::Segment>(shm::Segment::attach(inst));
+        if (!seg->owner_alive()) {
+          seg.reset();
+          return false;
+        }
         link = shm::RingReader<LinkQuality>(seg->ring(daemon::kLinkRing, daemon::link_quality_fingerprint()));
         sample = shm::RingReader<shm::ArmSample>(
             seg->ring(shm::sample_ring_name(arm), shm::record_fingerprint<shm::ArmSample>()));
@@ -377,7 +384,9 @@ TEST_F(NetnsSplit, TwoSecondCutHoldsFadesAndReturns) {
   EXPECT_TRUE(tracking_again);
   EXPECT_TRUE(saw_init);  // the return goes through the 3 s fade, no goal jump
   EXPECT_FALSE(stopped);
-  EXPECT_LT(max_gain_step, 0.2);  // the gain returns through its ramp (2 s rise), no jump
+  // The gain only moves along its ramps (fall 0.5 s, rise 2 s): read every ~2 ms from a record
+  // published every 100 ms, a step is at most 0.2 (one fall period) plus scheduling slack.
+  EXPECT_LT(max_gain_step, 0.3);
 }
 
 TEST_F(NetnsSplit, KillAvatarDaemonAndRestart) {
