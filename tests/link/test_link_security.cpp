@@ -61,6 +61,7 @@ LinkConfig secure_config(const std::string& dir, const std::string& who, std::ui
   return c;
 }
 
+volatile std::sig_atomic_t g_child_stop = 0;
 std::string g_log;
 void capture_log(const char* level, const std::string& m) {
   g_log += std::string(level) + ": " + m + "\n";
@@ -98,7 +99,8 @@ TEST(LinkSecurity, OnlyTheOperatorIdentityMovesTheAvatar) {
               capture_log);
       av.start();
       shm::RingWriter<shm::AvatarFeedback> fb_w(seg.ring("fb.left", shm::record_fingerprint<shm::AvatarFeedback>()));
-      for (std::uint64_t k = 1; k < 60'000 && getppid() != 1; ++k) {
+      std::signal(SIGTERM, [](int) { g_child_stop = 1; });  // end cleanly: the segment is removed
+      for (std::uint64_t k = 1; k < 60'000 && getppid() != 1 && g_child_stop == 0; ++k) {
         shm::AvatarFeedback f{};
         f.seq = k;
         fb_w.publish(f);
