@@ -1,0 +1,26 @@
+// The daemon's side of the split-deployment link: what the runtime adds in roles operator and
+// avatar (docs/link.md "In the daemon"). Kept here so runtime.cpp needs only a few lines:
+//   rings.push_back(link_ring_spec());                      // with the other rings
+//   link = make_daemon_link(cfg, *segment, log);            // after the segment; nullptr in role both
+//   if (link) link->start();  ...  if (link) link->stop();  // around the arm threads' run
+#pragma once
+
+#include <memory>
+#include <string>
+
+#include "telemand/daemon/config.hpp"
+#include "telemand/daemon/link.hpp"
+#include "telemand/shm/segment.hpp"
+
+namespace telemand::daemon {
+
+/// The "link" ring of LinkQuality records (single writer: the link thread), 16 deep.
+shm::RingSpec link_ring_spec();
+
+/// The link of a split-deployment daemon: role operator bridges the operator arms' sides, role
+/// avatar the avatar arms' sides; nullptr in role both. Throws ConfigError for lockstep with a
+/// split role (the peer runs on another clock) and LinkError when DDS refuses the set-up.
+std::unique_ptr<Link> make_daemon_link(const DaemonConfig& cfg, const shm::Segment& segment,
+                                       void (*log)(const char* level, const std::string& message));
+
+}  // namespace telemand::daemon
