@@ -16,11 +16,13 @@
 #include <map>
 #include <numbers>
 #include <optional>
+#include <set>
 #include <string>
 #include <thread>
 #include <vector>
 
 #include "ctl_test_support.hpp"
+#include "telemand/shm/layout.hpp"
 #include "telemand/shm/records.hpp"
 #include "telemand/shm/segment.hpp"
 
@@ -217,10 +219,11 @@ std::vector<std::string> expected_sample_header() {
   indexed("q_rad", 8);
   indexed("dq_rad_s", 8);
   indexed("tau_Nm", 8);
-  for (const char* t : {"tau_cmd", "tau_feedback", "tau_limit_op", "tau_limit_avatar", "tau_null", "tau_coriolis",
-                        "tau_init"}) {
-    indexed(t, 8);
-  }
+  // One stem per TorqueTerm, in index order (records.hpp); tau_diff is term 7 where it exists.
+  constexpr const char* kTermStems[] = {"tau_cmd",  "tau_feedback", "tau_limit_op", "tau_limit_avatar",
+                                        "tau_null", "tau_coriolis", "tau_init",     "tau_diff"};
+  static_assert(shm::kNumTorqueTerms <= std::size(kTermStems));
+  for (std::uint32_t t = 0; t < shm::kNumTorqueTerms; ++t) indexed(kTermStems[t], 8);
   indexed("alpha", 8);
   h.push_back("beta");
   indexed("d_pos_rad", 8);
@@ -234,6 +237,30 @@ std::vector<std::string> expected_sample_header() {
   h.push_back("wake_latency_ns");
   h.push_back("compute_ns");
   h.push_back("overruns");
+  // Fields the record gained after these columns were documented follow, in the order of the
+  // layout table, by the documented naming rule (docs/telemandctl.md "CSV columns").
+  static const std::set<std::string> documented = {
+      "stamp_ns", "cycle", "arm", "state", "n_joints", "flags", "q_rad", "dq_rad_s", "tau_Nm", "tau_terms_Nm",
+      "alpha", "beta", "d_pos_rad", "d_vel_rad_s", "p_common_hand", "quat_common_hand", "p_common_goal",
+      "quat_common_goal", "F_hand", "F_feedback_hand", "wake_latency_ns", "compute_ns", "overruns"};
+  const shm::RecordLayout* layout = shm::find_layout("ArmSample");
+  for (const shm::FieldInfo& f : layout->fields) {
+    const std::string name = f.name;
+    if (documented.count(name) != 0 || name.rfind("reserved", 0) == 0) continue;
+    if (f.count == 1) {
+      h.push_back(name);
+    } else if (f.elem != shm::ElemType::kF64) {
+      indexed(name, static_cast<int>(f.count));
+    } else if (f.count == 3) {
+      named(name, {"x", "y", "z"});
+    } else if (f.count == 6 && name.rfind("F_", 0) == 0) {
+      named(name, {"fx", "fy", "fz", "tx", "ty", "tz"});
+    } else if (f.count == 4 && name.rfind("quat", 0) == 0) {
+      named(name, {"w", "x", "y", "z"});
+    } else {
+      indexed(name, static_cast<int>(f.count));
+    }
+  }
   return h;
 }
 
@@ -780,10 +807,37 @@ TEST(TelemandctlTop, OnceFrameShowsEveryArm) {
   ASSERT_EQ(r.exit_code, 0) << r.err;
   EXPECT_EQ(r.out.find("\x1b["), std::string::npos) << "no terminal control codes when not on a terminal";
   for (const char* name : kArmNames) EXPECT_TRUE(contains(r.out, std::string("\n") + name + " ")) << r.out;
-  // Values of make_sample(): beta 0.75, |F_hand| 3 N, |F_feedback| 5 N, tracking error 5 mm (avatars).
-  EXPECT_TRUE(contains(r.out, "beta 0.750  |F_hand| 3.00 N  |F_feedback| 5.00 N  track err 5.00 mm")) << r.out;
-  EXPECT_TRUE(contains(r.out, "alpha min 0.940")) << r.out;  // 1 - 0.01 * 6 over 7 joints
+  // Values of make_sample(): alpha_j = 1 - 0.01 j (min 0.94 over 7 joints), beta 0.75, F_hand
+  // (1, 2, 2 | 0.1, 0.2, 0.3), |f| 3 N; F_feedback (0, 3, 4 | -0.1, -0.2, -0.3), |f| 5 N; tracking
+  // error 5 mm (avatars only).
+  EXPECT_TRUE(contains(r.out, "  alpha            1.000    0.990    0.980    0.970    0.960    0.950    0.940   "
+                              "min 0.940  beta 0.750"))
+      << r.out;
+  EXPECT_TRUE(contains(r.out, "  F_hand        fx    1.00 fy    2.00 fz    2.00 N  tx   0.100 ty   0.200 tz   0.300 Nm"
+                              "   |f| 3.00 N"))
+      << r.out;
+  EXPECT_TRUE(contains(r.out, "  F_feedback    fx    0.00 fy    3.00 fz    4.00 N  tx  -0.100 ty  -0.200 tz  -0.300 Nm"
+                              "   |f| 5.00 N"))
+      << r.out;
+  std::size_t track_lines = 0;
+  for (std::size_t at = r.out.find("tracking error 5.00 mm"); at != std::string::npos;
+       at = r.out.find("tracking error 5.00 mm", at + 1)) {
+    ++track_lines;
+  }
+  EXPECT_EQ(track_lines, 2u) << r.out;  // avatar_left, avatar_right
+  EXPECT_TRUE(contains(r.out, "  terms Nm      cmd ")) << r.out;
+  // Wake-up 10.000..10.099 us: every cycle in the 10-20 us bucket; compute 20 us: 20-50 us.
+  EXPECT_TRUE(contains(r.out, "  hist wake us  <5:0 <10:0 <20:")) << r.out;
+  EXPECT_TRUE(contains(r.out, "  hist comp us  <5:0 <10:0 <20:0 <50:")) << r.out;
   EXPECT_TRUE(contains(r.out, "lockstep")) << r.out;
+
+  // --terms: one row per torque term with its per-joint values.
+  const RunResult t = run_ctl({"--instance", inst, "top", "--once", "--terms"});
+  ASSERT_EQ(t.exit_code, 0) << t.err;
+  for (const char* term : {"tau_cmd", "tau_feedback", "tau_limit_op", "tau_limit_avatar", "tau_null", "tau_coriolis",
+                           "tau_init"}) {
+    EXPECT_TRUE(contains(t.out, std::string("\n  ") + term + " ")) << term << "\n" << t.out;
+  }
 
   ASSERT_EQ(j.exit_code, 0) << j.err;
   const Json frame = parse_json(j.out);
@@ -798,6 +852,28 @@ TEST(TelemandctlTop, OnceFrameShowsEveryArm) {
     EXPECT_NEAR(a["q_deg"][2].num, q2_rad * 180.0 / std::numbers::pi, 1e-9);
     EXPECT_NEAR(a["F_feedback_N"].num, 5.0, 1e-12);
     EXPECT_EQ(a["beta"].num, 0.75);
+    // Torque terms per joint: tau_terms[t][j] = 10 t + j + 0.001 cycle.
+    const Json& terms = a["tau_terms_Nm"];
+    ASSERT_EQ(terms["tau_cmd"].arr.size(), 7u);
+    EXPECT_NEAR(terms["tau_cmd"][3].num, 3.0 + 1e-3 * cycle, 1e-9);
+    EXPECT_NEAR(terms["tau_coriolis"][6].num, 50.0 + 6.0 + 1e-3 * cycle, 1e-9);
+    EXPECT_NEAR(a["alpha"][6].num, 0.94, 1e-12);
+    EXPECT_EQ(a["F_hand"][2].num, 2.0);
+    EXPECT_EQ(a["F_feedback_hand"][5].num, -0.3);
+    // Histograms over the cycles read: all wake-ups in [10, 20) us, all compute times in [20, 50) us.
+    const double cycles_read = a["frame_cycles"].num;
+    EXPECT_GT(cycles_read, 0.0);
+    ASSERT_EQ(a["wake_hist"]["bounds_us"].arr.size(), 8u);
+    EXPECT_EQ(a["wake_hist"]["bounds_us"][2].num, 20.0);
+    for (std::size_t b = 0; b < 9; ++b) {
+      EXPECT_EQ(a["wake_hist"]["counts"][b].num, b == 2 ? cycles_read : 0.0) << b;
+      EXPECT_EQ(a["compute_hist"]["counts"][b].num, b == 3 ? cycles_read : 0.0) << b;
+    }
+    if (i >= 2) {
+      EXPECT_NEAR(a["tracking_error_mm"].num, 5.0, 1e-9);
+    } else {
+      EXPECT_FALSE(a.has("tracking_error_mm"));
+    }
   }
 
   ASSERT_EQ(live.exit_code, 0) << live.err;

@@ -15,6 +15,7 @@
 #include <string_view>
 
 #include "common.hpp"
+#include "layout_fields.hpp"
 #include "telemand/shm/records.hpp"
 
 namespace telemandctl::fields {
@@ -58,8 +59,9 @@ struct RecordName<shm::Event> {
   static constexpr const char* kName = "Event";
 };
 
+/// The ArmSample fields this build names (docs/telemandctl.md "CSV columns").
 template <class V>
-void visit(const shm::ArmSample& s, V& v) {
+void visit_known(const shm::ArmSample& s, V& v) {
   v.integer("stamp_ns", s.stamp_ns);
   v.integer("cycle", s.cycle);
   v.label("arm", arm_label(s.arm));
@@ -85,6 +87,24 @@ void visit(const shm::ArmSample& s, V& v) {
   v.integer("wake_latency_ns", s.wake_latency_ns);
   v.integer("compute_ns", s.compute_ns);
   v.integer("overruns", s.overruns);
+}
+
+/// ArmSample fields of the layout table that visit_known() does not name (fields added to the
+/// record since), in layout order; their columns follow the known ones (layout_fields.hpp).
+inline const std::vector<const shm::FieldInfo*>& arm_sample_extras() {
+  static const std::vector<const shm::FieldInfo*> extras = [] {
+    NameCollector c;
+    visit_known(shm::ArmSample{}, c);
+    c.names.emplace("tau_terms_Nm");  // visited term by term (tau_cmd, ...)
+    return extra_fields("ArmSample", c.names);
+  }();
+  return extras;
+}
+
+template <class V>
+void visit(const shm::ArmSample& s, V& v) {
+  visit_known(s, v);
+  visit_extras(&s, arm_sample_extras(), v);
 }
 
 template <class V>

@@ -11,8 +11,10 @@
 #include <vector>
 
 #include "common.hpp"
+#include "fields.hpp"
 #include "format.hpp"
 #include "json.hpp"
+#include "visitors.hpp"
 
 namespace telemandctl {
 
@@ -22,6 +24,86 @@ namespace {
 
 constexpr double kFramePeriodS = 0.2;
 constexpr double kRadToDeg = 180.0 / 3.14159265358979323846;
+
+/// Timing histogram since top started: counts per bucket of upper bounds kHistBoundsUs (the last
+/// bucket is everything above the last bound).
+constexpr std::uint64_t kHistBoundsUs[] = {5, 10, 20, 50, 100, 200, 500, 1000};
+constexpr std::size_t kHistBuckets = std::size(kHistBoundsUs) + 1;
+struct Histogram {
+  std::uint64_t counts[kHistBuckets] = {};
+  void add(std::uint64_t ns) {
+    std::size_t b = 0;
+    while (b < std::size(kHistBoundsUs) && ns >= kHistBoundsUs[b] * 1000) ++b;
+    ++counts[b];
+  }
+  std::string text() const {
+    std::string out;
+    for (std::size_t b = 0; b < kHistBuckets; ++b) {
+      out += b < std::size(kHistBoundsUs) ? strf(" <%llu:%llu", static_cast<unsigned long long>(kHistBoundsUs[b]),
+                                                 static_cast<unsigned long long>(counts[b]))
+                                          : strf(" >=%llu:%llu", static_cast<unsigned long long>(kHistBoundsUs[b - 1]),
+                                                 static_cast<unsigned long long>(counts[b]));
+    }
+    return out;
+  }
+  void json(JsonWriter& w, const char* name) const {
+    w.key(name);
+    w.begin_object();
+    w.key("bounds_us");
+    w.begin_array();
+    for (std::uint64_t b : kHistBoundsUs) w.value(b);
+    w.end_array();
+    w.key("counts");
+    w.begin_array();
+    for (std::uint64_t c : counts) w.value(c);
+    w.end_array();
+    w.end_object();
+  }
+};
+
+/// Text lines for the ArmSample fields of the layout table that top has no place for (fields
+/// the record gained, e.g. predicted avatar joints, observer amplitudes): arrays one line each
+/// (joint arrays cut to n_joints, radians shown in degrees), scalars together on one line.
+struct ExtrasText {
+  std::uint32_t n_joints = shm::kMaxJoints;
+  std::vector<std::string> lines;
+  std::string scalars;
+  template <class I>
+  void integer(std::string_view name, I v) {
+    scalars += strf("  %.*s %lld", static_cast<int>(name.size()), name.data(), static_cast<long long>(v));
+  }
+  void real(std::string_view name, double v) {
+    scalars += strf("  %.*s %.4g", static_cast<int>(name.size()), name.data(), v);
+  }
+  void reals(std::string_view name, const double* p, std::size_t n, const char* const* suffixes) {
+    const bool joints = n == shm::kMaxJoints;
+    const bool rad = name.size() > 4 && name.substr(name.size() - 4) == "_rad";
+    std::string label(name);
+    if (rad) label = label.substr(0, label.size() - 4) + " deg";
+    std::string line = strf("  %-13s", label.c_str());
+    const std::size_t count = joints ? std::min<std::size_t>(n, n_joints) : n;
+    for (std::size_t i = 0; i < count; ++i) {
+      if (suffixes != nullptr) line += strf(" %s", suffixes[i]);
+      line += strf(" %8.3f", rad ? p[i] * kRadToDeg : p[i]);
+    }
+    lines.push_back(line);
+  }
+  void label(std::string_view name, std::string_view v) { text(name, v); }
+  void text(std::string_view name, std::string_view v) {
+    scalars += strf("  %.*s %.*s", static_cast<int>(name.size()), name.data(), static_cast<int>(v.size()), v.data());
+  }
+};
+
+double norm_over(const double* v, std::uint32_t n) {
+  double s = 0.0;
+  for (std::uint32_t j = 0; j < n; ++j) s += v[j] * v[j];
+  return std::sqrt(s);
+}
+
+std::string wrench_text(const double* F) {
+  return strf("fx %7.2f fy %7.2f fz %7.2f N  tx %7.3f ty %7.3f tz %7.3f Nm   |f| %.2f N", F[0], F[1], F[2], F[3],
+              F[4], F[5], force_norm(F));
+}
 
 /// Raw keyboard input and the alternate screen while top runs; restores both on destruction.
 class TerminalGuard {
@@ -54,8 +136,8 @@ class TerminalGuard {
   bool raw_input() const { return raw_input_; }
   bool screen() const { return screen_; }
 
-  /// Waits up to timeout_s for input; true when 'q' was pressed.
-  bool wait_for_quit(double timeout_s) const {
+  /// Waits up to timeout_s for input; true when 'q' was pressed. 't' toggles `terms`.
+  bool wait_for_quit(double timeout_s, bool& terms) const {
     if (!raw_input_) {
       sleep_s(timeout_s);
       return false;
@@ -67,6 +149,7 @@ class TerminalGuard {
     const ssize_t got = ::read(STDIN_FILENO, buf, sizeof buf);
     for (ssize_t i = 0; i < got; ++i) {
       if (buf[i] == 'q' || buf[i] == 'Q') return true;
+      if (buf[i] == 't' || buf[i] == 'T') terms = !terms;
     }
     return false;
   }
@@ -84,6 +167,7 @@ struct ArmTrack {
   // Figures of the cycles read since the previous frame.
   std::size_t frame_cycles = 0;
   std::uint64_t wake_max_ns = 0, compute_max_ns = 0;
+  Histogram wake_hist, compute_hist;  // every cycle read since top started
   std::optional<double> rate_hz;
   std::optional<std::uint64_t> prev_cycle;
   std::uint64_t prev_ns = 0;
@@ -128,6 +212,8 @@ class Top {
         ++t.frame_cycles;
         t.wake_max_ns = std::max(t.wake_max_ns, s.wake_latency_ns);
         t.compute_max_ns = std::max(t.compute_max_ns, s.compute_ns);
+        t.wake_hist.add(s.wake_latency_ns);
+        t.compute_hist.add(s.compute_ns);
         t.latest = s;
       }
       // A rate over less than half a frame (the first, immediate frame) would be mostly jitter.
@@ -145,7 +231,7 @@ class Top {
 
   bool daemon_gone() const { return telemandctl::daemon_gone(liveness_); }
 
-  std::vector<std::string> text_frame(bool interactive) const {
+  std::vector<std::string> text_frame(bool interactive, bool terms) const {
     std::vector<std::string> lines;
     const shm::SegmentHeader& h = a_.segment.header();
     std::string head = strf("telemand '%s'  pid %d %s, %s  heartbeat %s", a_.instance.c_str(), h.owner_pid,
@@ -156,7 +242,7 @@ class Top {
       head += strf("  %s  t %.1f s  rtf %.2f", clock_mode_label(status_->clock_mode),
                    static_cast<double>(status_->sim_time_ns) * 1e-9, status_->real_time_factor);
     }
-    if (interactive) head += "   [q quits]";
+    if (interactive) head += "   [q quits, t torque terms]";
     lines.push_back(head);
     if (arms_.empty()) lines.push_back("no sample rings in this segment");
     for (const ArmTrack& t : arms_) {
@@ -167,27 +253,51 @@ class Top {
       }
       const shm::ArmSample& s = *t.latest;
       const std::uint32_t n = std::min(s.n_joints, shm::kMaxJoints);
-      lines.push_back(strf("%-16s %-13s cycle %-10llu %s  overruns %llu", arm_label(t.arm).c_str(),
-                           state_label(s.state).c_str(), static_cast<unsigned long long>(s.cycle),
-                           t.rate_hz ? strf("%7.1f Hz", *t.rate_hz).c_str() : "      - Hz",
-                           static_cast<unsigned long long>(s.overruns)));
-      std::string q = "  q deg     ", tau = "  tau Nm    ";
+      std::string head_line = strf("%-16s %-13s cycle %-10llu %s  overruns %llu", arm_label(t.arm).c_str(),
+                                   state_label(s.state).c_str(), static_cast<unsigned long long>(s.cycle),
+                                   t.rate_hz ? strf("%7.1f Hz", *t.rate_hz).c_str() : "      - Hz",
+                                   static_cast<unsigned long long>(s.overruns));
+      // Avatar: |p_common_goal - p_common_hand|, the distance to the operator's hand pose.
+      if (is_avatar(t.arm)) head_line += strf("   tracking error %.2f mm", tracking_error_mm(s));
+      lines.push_back(head_line);
+      std::string q = "  q deg        ", tau = "  tau Nm       ", alpha = "  alpha        ";
       double alpha_min = n > 0 ? s.alpha[0] : 1.0;
       for (std::uint32_t j = 0; j < n; ++j) {
         q += strf(" %8.2f", s.q_rad[j] * kRadToDeg);
         tau += strf(" %8.3f", s.tau_Nm[j]);
+        alpha += strf(" %8.3f", s.alpha[j]);
         alpha_min = std::min(alpha_min, s.alpha[j]);
       }
       lines.push_back(q);
       lines.push_back(tau);
-      std::string forces = strf("  alpha min %.3f  beta %.3f  |F_hand| %.2f N  |F_feedback| %.2f N", alpha_min, s.beta,
-                                force_norm(s.F_hand), force_norm(s.F_feedback_hand));
-      if (is_avatar(t.arm)) forces += strf("  track err %.2f mm", tracking_error_mm(s));
-      lines.push_back(forces);
-      lines.push_back(strf("  wake us   last %s max %s   compute us  last %s max %s   (%zu cycles, lost %llu)",
+      if (terms) {
+        // One row per torque term, per joint (docs/control.md: each term of tau_o / tau_a).
+        for (std::uint32_t k = 0; k < shm::kNumTorqueTerms; ++k) {
+          std::string row = strf("  %-13s", fields::kTorqueTermNames[k]);
+          for (std::uint32_t j = 0; j < n; ++j) row += strf(" %8.3f", s.tau_terms_Nm[k][j]);
+          lines.push_back(row);
+        }
+      } else {
+        std::string norms = "  terms Nm     ";
+        for (std::uint32_t k = 0; k < shm::kNumTorqueTerms; ++k) {
+          norms += strf(" %s %.3f", fields::kTorqueTermNames[k] + 4, norm_over(s.tau_terms_Nm[k], n));
+        }
+        lines.push_back(norms + "   (|term| over the joints; t: per joint)");
+      }
+      lines.push_back(alpha + strf("   min %.3f  beta %.3f", alpha_min, s.beta));
+      lines.push_back("  F_hand        " + wrench_text(s.F_hand));
+      lines.push_back("  F_feedback    " + wrench_text(s.F_feedback_hand));
+      ExtrasText extras;
+      extras.n_joints = n;
+      fields::visit_extras(&s, fields::arm_sample_extras(), extras);
+      for (auto& l : extras.lines) lines.push_back(std::move(l));
+      if (!extras.scalars.empty()) lines.push_back(" " + extras.scalars);
+      lines.push_back(strf("  wake us       last %s max %s   compute us  last %s max %s   (%zu cycles, lost %llu)",
                            us(s.wake_latency_ns).c_str(), t.frame_cycles ? us(t.wake_max_ns).c_str() : "-",
                            us(s.compute_ns).c_str(), t.frame_cycles ? us(t.compute_max_ns).c_str() : "-",
                            t.frame_cycles, static_cast<unsigned long long>(t.reader->lost())));
+      lines.push_back("  hist wake us " + t.wake_hist.text());
+      lines.push_back("  hist comp us " + t.compute_hist.text());
     }
     return lines;
   }
@@ -230,8 +340,15 @@ class Top {
         w.field("overruns", s.overruns);
         w.array_field("q_deg", q_deg, n);
         w.array_field("tau_Nm", s.tau_Nm, n);
+        w.key("tau_terms_Nm");
+        w.begin_object();
+        for (std::uint32_t k = 0; k < shm::kNumTorqueTerms; ++k) w.array_field(fields::kTorqueTermNames[k], s.tau_terms_Nm[k], n);
+        w.end_object();
+        w.array_field("alpha", s.alpha, n);
         w.field("alpha_min", alpha_min);
         w.field("beta", s.beta);
+        w.array_field("F_hand", s.F_hand, 6);
+        w.array_field("F_feedback_hand", s.F_feedback_hand, 6);
         w.field("F_hand_N", force_norm(s.F_hand));
         w.field("F_feedback_N", force_norm(s.F_feedback_hand));
         if (is_avatar(t.arm)) w.field("tracking_error_mm", tracking_error_mm(s));
@@ -241,6 +358,11 @@ class Top {
         w.field("wake_max_ns", t.wake_max_ns);
         w.field("compute_max_ns", t.compute_max_ns);
         w.field("lost", t.reader->lost());
+        t.wake_hist.json(w, "wake_hist");
+        t.compute_hist.json(w, "compute_hist");
+        // Fields of a newer record layout, under their layout names.
+        JsonVisitor extras{w};
+        fields::visit_extras(&s, fields::arm_sample_extras(), extras);
       } else {
         w.null_field("state");
       }
@@ -261,12 +383,12 @@ class Top {
   std::uint64_t start_ns_ = 0;
 };
 
-void print_plain(const Top& top, bool json) {
+void print_plain(const Top& top, bool json, bool terms) {
   std::string out;
   if (json) {
     out = top.json_frame();
   } else {
-    for (const auto& l : top.text_frame(false)) out += l + '\n';
+    for (const auto& l : top.text_frame(false, terms)) out += l + '\n';
   }
   std::fputs(out.c_str(), stdout);
   std::fflush(stdout);
@@ -277,12 +399,15 @@ void print_plain(const Top& top, bool json) {
 int cmd_top(const Options& opt) {
   std::optional<double> duration_s;
   bool once = false;
+  bool terms_start = false;  // per-joint torque-term table from the start ('t' toggles it)
   ArgCursor args("top", opt.args);
   while (!args.done()) {
     if (auto v = args.option("--duration")) {
       duration_s = parse_seconds("top", "--duration", *v);
     } else if (args.flag("--once")) {
       once = true;
+    } else if (args.flag("--terms")) {
+      terms_start = true;
     } else {
       args.unexpected();
     }
@@ -295,7 +420,7 @@ int cmd_top(const Options& opt) {
     // One frame period, so the frame has rates and per-cycle maxima like every live frame.
     sleep_s(kFramePeriodS);
     top.update();
-    print_plain(top, opt.json);
+    print_plain(top, opt.json, terms_start);
     return kExitOk;
   }
 
@@ -307,16 +432,17 @@ int cmd_top(const Options& opt) {
     // read whenever stdin is a terminal.
     const bool interactive = !opt.json && ::isatty(STDOUT_FILENO) == 1;
     const TerminalGuard guard(interactive);
+    bool terms = terms_start;
     for (;;) {
       top.update();
       if (interactive) {
         std::string out = "\x1b[H";
-        for (const auto& l : top.text_frame(guard.raw_input())) out += l + "\x1b[K\n";
+        for (const auto& l : top.text_frame(guard.raw_input(), terms)) out += l + "\x1b[K\n";
         out += "\x1b[J";
         std::fputs(out.c_str(), stdout);
         std::fflush(stdout);
       } else {
-        print_plain(top, opt.json);
+        print_plain(top, opt.json, terms);
         if (!opt.json) std::fputs("\n", stdout);
       }
       if (top.daemon_gone()) {
@@ -324,7 +450,7 @@ int cmd_top(const Options& opt) {
                         a.instance.c_str());
         break;
       }
-      const bool quit = guard.wait_for_quit(kFramePeriodS);
+      const bool quit = guard.wait_for_quit(kFramePeriodS, terms);
       if (quit || stop_requested() || monotonic_ns() >= end_ns) break;
     }
   }
