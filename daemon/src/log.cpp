@@ -22,11 +22,16 @@ LogLevel log_level_from_name(const char* name) noexcept {
 
 const char* log_level_name(LogLevel level) noexcept {
   switch (level) {
-    case LogLevel::kError: return "error";
-    case LogLevel::kWarning: return "warning";
-    case LogLevel::kNotice: return "notice";
-    case LogLevel::kInfo: return "info";
-    case LogLevel::kDebug: return "debug";
+    case LogLevel::kError:
+      return "error";
+    case LogLevel::kWarning:
+      return "warning";
+    case LogLevel::kNotice:
+      return "notice";
+    case LogLevel::kInfo:
+      return "info";
+    case LogLevel::kDebug:
+      return "debug";
   }
   return "info";
 }
@@ -80,6 +85,8 @@ void log(LogLevel level, const std::string& message) {
   }
 }
 
-void log_line(const char* level, const std::string& message) { log(log_level_from_name(level), message); }
+void log_line(const char* level, const std::string& message) {
+  log(log_level_from_name(level), message);
+}
 
 }  // namespace telemand::daemon

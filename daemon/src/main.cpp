@@ -47,7 +47,9 @@ extern "C" void on_stop_signal(int sig) {
   ::_exit(1);
 }
 
-extern "C" void on_hup_signal(int) { g_reload.store(true); }
+extern "C" void on_hup_signal(int) {
+  g_reload.store(true);
+}
 
 void install_signal_handlers() {
   const std::string line = telemand::daemon::format_log_line(
@@ -97,7 +99,8 @@ class SignalWatcher {
         const int sig = g_stop_signal.load();
         const std::string name = sig == SIGINT ? "SIGINT" : sig == SIGTERM ? "SIGTERM" : "signal";
         deadline_ns = now + static_cast<std::uint64_t>(stop_timeout_s_ * 1e9);
-        log(LogLevel::kInfo, name + ": bringing every arm to its safe hold, then exiting (a second signal exits at once)");
+        log(LogLevel::kInfo,
+            name + ": bringing every arm to its safe hold, then exiting (a second signal exits at once)");
         notifier_.stopping("stopping (" + name + "): every arm to its safe hold");
       } else if (now >= deadline_ns) {
         char buf[64];
@@ -186,7 +189,8 @@ int main(int argc, char** argv) {
       const std::string d = next("seconds");
       char* end = nullptr;
       const double v = std::strtod(d.c_str(), &end);
-      if (d.empty() || *end != '\0' || !(v >= 0.0) || v > 1e7) usage_error("--duration: expected seconds >= 0, found \"" + d + "\"");
+      if (d.empty() || *end != '\0' || !(v >= 0.0) || v > 1e7)
+        usage_error("--duration: expected seconds >= 0, found \"" + d + "\"");
       ov.duration_s = v;
     } else if (a == "--scenario") {
       ov.scenario_path = next("a file");
@@ -270,17 +274,17 @@ int main(int argc, char** argv) {
   daemon::ServiceNotifier notifier(&daemon::log_line);
   runtime->set_supervision_hook([&notifier](const daemon::Supervision& s) { notifier.supervise(s); });
   if (notifier.active()) {
-    log(LogLevel::kInfo, "systemd notify socket found" +
-                             (notifier.watchdog_usec() != 0
-                                  ? ", watchdog " + std::to_string(notifier.watchdog_usec() / 1000) + " ms"
-                                  : std::string(", no watchdog")));
+    log(LogLevel::kInfo,
+        "systemd notify socket found" + (notifier.watchdog_usec() != 0
+                                             ? ", watchdog " + std::to_string(notifier.watchdog_usec() / 1000) + " ms"
+                                             : std::string(", no watchdog")));
   }
   const SignalWatcher watcher(notifier, cfg.instance, stop_timeout_s);
 
   log(LogLevel::kInfo, "running instance '" + cfg.instance + "' (clock " + daemon::clock_name(cfg.clock) + ", role " +
                            daemon::role_name(cfg.role) + ", config " + cfg.file + ")");
-  log(LogLevel::kInfo, "attach the inspector with:  telemandctl --instance " + cfg.instance +
-                           " status   (or: top, record, events)");
+  log(LogLevel::kInfo,
+      "attach the inspector with:  telemandctl --instance " + cfg.instance + " status   (or: top, record, events)");
   log(LogLevel::kInfo, "stop with Ctrl-C (SIGINT) or SIGTERM; SIGHUP reloads the configuration");
   int code = 1;
   try {

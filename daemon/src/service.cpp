@@ -87,8 +87,8 @@ void ServiceNotifier::supervise(const Supervision& s) {
       for (std::uint32_t i = 0; i < shm::kNumArms; ++i) {
         if (((stalled >> i) & 1u) == 0) continue;
         names += names.empty() ? "" : ", ";
-        names += shm::arm_name(static_cast<shm::ArmId>(i)) + std::string(" (cycle ") +
-                 std::to_string(s.cycles[i]) + ")";
+        names +=
+            shm::arm_name(static_cast<shm::ArmId>(i)) + std::string(" (cycle ") + std::to_string(s.cycles[i]) + ")";
       }
       stalled_mask_ |= stalled;
       if (log_ != nullptr) {

@@ -67,7 +67,9 @@ std::string slurp(const std::string& path) {
   return ss.str();
 }
 
-double seconds(const timeval& tv) { return static_cast<double>(tv.tv_sec) + 1e-6 * static_cast<double>(tv.tv_usec); }
+double seconds(const timeval& tv) {
+  return static_cast<double>(tv.tv_sec) + 1e-6 * static_cast<double>(tv.tv_usec);
+}
 
 }  // namespace
 
@@ -94,15 +96,16 @@ int main(int argc, char** argv) {
   const std::string dlog = "/tmp/bench_record_" + tag + ".daemon.log";
   const std::string rlog = "/tmp/bench_record_" + tag + ".record.log";
 
-  std::printf("bench_record: telemand lockstep run of %.0f simulated s, telemandctl record of every sample ring to %s\n",
-              sim_s, out.c_str());
+  std::printf(
+      "bench_record: telemand lockstep run of %.0f simulated s, telemandctl record of every sample ring to %s\n", sim_s,
+      out.c_str());
   std::fflush(stdout);
   const auto t0 = std::chrono::steady_clock::now();
   char dur[32];
   std::snprintf(dur, sizeof dur, "%g", sim_s);
-  const pid_t daemon = spawn({kTelemand, "--config", kConfig, "--clock", "lockstep", "--duration", dur, "--instance",
-                              instance},
-                             "/dev/null", dlog);
+  const pid_t daemon =
+      spawn({kTelemand, "--config", kConfig, "--clock", "lockstep", "--duration", dur, "--instance", instance},
+            "/dev/null", dlog);
   // The recorder attaches as soon as the segment is readable (the first simulated milliseconds
   // pass before that; they are not part of the recording).
   bool up = false;

@@ -36,7 +36,8 @@ TEST(ServiceProtocol, ReadyWatchdogStatusThenStoppingAndSafeHoldOnSigterm) {
   const std::string instance = "test_svc_" + std::to_string(::getpid());
   const std::string report = dir.file("report.json");
   // WatchdogSec=300ms: pings are due every 150 ms.
-  Daemon d(kExe, {"--config", kConfig, "--instance", instance, "--clock", "realtime", "--duration", "60", "--report", report},
+  Daemon d(kExe,
+           {"--config", kConfig, "--instance", instance, "--clock", "realtime", "--duration", "60", "--report", report},
            {"NOTIFY_SOCKET=" + sock.path(), "WATCHDOG_USEC=300000"}, dir.file("telemand.log"));
 
   const auto ready = sock.wait_for(30.0, [](const Notification& n) { return n.has("READY=1"); });
@@ -47,8 +48,8 @@ TEST(ServiceProtocol, ReadyWatchdogStatusThenStoppingAndSafeHoldOnSigterm) {
   shm::RingReader<shm::Event> events(seg.ring("events"), true);
   std::array<shm::RingReader<shm::ArmSample>, shm::kNumArms> samples;
   for (std::uint32_t i = 0; i < shm::kNumArms; ++i) {
-    samples[i] = shm::RingReader<shm::ArmSample>(
-        seg.ring(std::string("sample.") + shm::arm_name(static_cast<shm::ArmId>(i))));
+    samples[i] =
+        shm::RingReader<shm::ArmSample>(seg.ring(std::string("sample.") + shm::arm_name(static_cast<shm::ArmId>(i))));
     shm::ArmSample s{};
     EXPECT_TRUE(samples[i].read_latest(s)) << shm::arm_name(static_cast<shm::ArmId>(i));
   }
@@ -83,9 +84,9 @@ TEST(ServiceProtocol, ReadyWatchdogStatusThenStoppingAndSafeHoldOnSigterm) {
   ASSERT_TRUE(samples[0].read_latest(before));
   std::this_thread::sleep_for(std::chrono::milliseconds(200));
   ASSERT_TRUE(samples[0].read_latest(after));
-  const double moved_m = std::hypot(after.p_common_hand[0] - before.p_common_hand[0],
-                                    after.p_common_hand[1] - before.p_common_hand[1],
-                                    after.p_common_hand[2] - before.p_common_hand[2]);
+  const double moved_m =
+      std::hypot(after.p_common_hand[0] - before.p_common_hand[0], after.p_common_hand[1] - before.p_common_hand[1],
+                 after.p_common_hand[2] - before.p_common_hand[2]);
   EXPECT_GT(moved_m, 0.002) << "the operator hand should be moving when SIGTERM arrives";
 
   d.signal(SIGTERM);

@@ -37,7 +37,9 @@ inline std::string slurp(const std::string& path) {
   return ss.str();
 }
 
-inline bool contains(const std::string& s, const std::string& part) { return s.find(part) != std::string::npos; }
+inline bool contains(const std::string& s, const std::string& part) {
+  return s.find(part) != std::string::npos;
+}
 
 using Clock = std::chrono::steady_clock;
 
@@ -103,7 +105,8 @@ class NotifySocket {
   /// Receives everything that arrives within timeout_s (returns early when `until` matches).
   template <class Pred>
   std::optional<Notification> wait_for(double timeout_s, Pred until) {
-    const auto end = Clock::now() + std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(timeout_s));
+    const auto end =
+        Clock::now() + std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(timeout_s));
     for (;;) {
       const auto now = Clock::now();
       if (now >= end) return std::nullopt;
@@ -200,7 +203,8 @@ class Daemon {
   /// Exit code (128 + signal when killed), or nullopt when it has not exited within timeout_s.
   std::optional<int> wait(double timeout_s) {
     if (exited_) return code_;
-    const auto end = Clock::now() + std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(timeout_s));
+    const auto end =
+        Clock::now() + std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(timeout_s));
     for (;;) {
       int status = 0;
       const pid_t r = ::waitpid(pid_, &status, WNOHANG);
@@ -215,7 +219,8 @@ class Daemon {
   }
   /// Waits until the log contains `text` (or the process exits / timeout_s passes).
   bool wait_for_log(const std::string& text, double timeout_s) {
-    const auto end = Clock::now() + std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(timeout_s));
+    const auto end =
+        Clock::now() + std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(timeout_s));
     while (Clock::now() < end) {
       if (contains(log(), text)) return true;
       int status = 0;
@@ -238,7 +243,8 @@ class Daemon {
 
 /// The shipped configuration, copied into `dir` beside links to its urdf/ and scenarios/, with the
 /// `backend:` section replaced by `backend_yaml` when that is not empty.
-inline std::string write_config(const TempDir& dir, const std::string& backend_yaml, const std::string& name = "telemand.yaml") {
+inline std::string write_config(const TempDir& dir, const std::string& backend_yaml,
+                                const std::string& name = "telemand.yaml") {
   const std::string src = std::string(TELEMAND_SOURCE_DIR) + "/config";
   (void)::symlink((src + "/urdf").c_str(), dir.file("urdf").c_str());
   (void)::symlink((src + "/scenarios").c_str(), dir.file("scenarios").c_str());

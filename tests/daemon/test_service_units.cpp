@@ -22,7 +22,9 @@ using telemand::daemon::Supervision;
 using telemand::shm::ArmState;
 
 std::vector<std::string> g_log;
-void capture_log(const char* level, const std::string& message) { g_log.push_back(std::string(level) + ": " + message); }
+void capture_log(const char* level, const std::string& message) {
+  g_log.push_back(std::string(level) + ": " + message);
+}
 
 /// Sets the systemd variables for the scope of one test.
 struct SystemdEnv {

@@ -32,7 +32,8 @@ TEST(ServiceWatchdog, PingsStopWhenAnArmThreadStallsAndTheShutdownIsBounded) {
   TempDir dir("svc_stall");
   NotifySocket sock(dir);
   // avatar_left's 1000th read_arm() never returns: 1 s of normal cycles, then a stall.
-  const std::string config = svctest::write_config(dir, fake_backend("{stall_arm: avatar_left, stall_after_reads: 1000}"));
+  const std::string config =
+      svctest::write_config(dir, fake_backend("{stall_arm: avatar_left, stall_after_reads: 1000}"));
   const std::string instance = "test_svc_stall_" + std::to_string(::getpid());
   Daemon d(kExe, {"--config", config, "--instance", instance, "--clock", "realtime", "--stop-timeout", "1"},
            {"NOTIFY_SOCKET=" + sock.path(), "WATCHDOG_USEC=200000"}, dir.file("telemand.log"));
@@ -72,7 +73,8 @@ TEST(ServiceWatchdog, ArmThatNeverRunsWithholdsReadyAndASecondSignalExitsAtOnce)
   TempDir dir("svc_never");
   NotifySocket sock(dir);
   // operator_right blocks in its very first read_arm().
-  const std::string config = svctest::write_config(dir, fake_backend("{stall_arm: operator_right, stall_after_reads: 0}"));
+  const std::string config =
+      svctest::write_config(dir, fake_backend("{stall_arm: operator_right, stall_after_reads: 0}"));
   const std::string instance = "test_svc_never_" + std::to_string(::getpid());
   Daemon d(kExe, {"--config", config, "--instance", instance, "--clock", "realtime", "--stop-timeout", "600"},
            {"NOTIFY_SOCKET=" + sock.path(), "WATCHDOG_USEC=200000"}, dir.file("telemand.log"));
@@ -93,7 +95,8 @@ TEST(ServiceWatchdog, ArmThatNeverRunsWithholdsReadyAndASecondSignalExitsAtOnce)
   const auto code = d.wait(10.0);
   ASSERT_TRUE(code.has_value()) << d.log();
   EXPECT_EQ(*code, 1) << d.log();
-  EXPECT_TRUE(svctest::contains(d.log(), "telemand: error: second stop signal: exiting at once with code 1")) << d.log();
+  EXPECT_TRUE(svctest::contains(d.log(), "telemand: error: second stop signal: exiting at once with code 1"))
+      << d.log();
   ::unlink(("/dev/shm/telemand." + instance).c_str());
   ::unlink(("/dev/shm/telemand." + instance + ".req").c_str());
 }

@@ -34,9 +34,13 @@ bool exists(const std::string& path) {
   return ::stat(path.c_str(), &st) == 0;
 }
 
-bool executable(const std::string& path) { return ::access(path.c_str(), X_OK) == 0; }
+bool executable(const std::string& path) {
+  return ::access(path.c_str(), X_OK) == 0;
+}
 
-bool contains(const std::string& s, const std::string& part) { return s.find(part) != std::string::npos; }
+bool contains(const std::string& s, const std::string& part) {
+  return s.find(part) != std::string::npos;
+}
 
 struct Outcome {
   int code = -1;
@@ -93,25 +97,27 @@ TEST_F(Install, PutsEveryFileInItsUsualPlace) {
   EXPECT_TRUE(executable(prefix_ + "/bin/telemandctl"));
   EXPECT_TRUE(exists(prefix_ + "/lib/telemand/plugins/libtelemand_sim_ode.so"));
   EXPECT_TRUE(exists(prefix_ + "/share/telemand/telemand.yaml"));
-  for (const char* f : {"urdf/avatar.urdf", "urdf/operator_station.urdf", "scenarios/demo.yaml",
-                        "scenarios/reach_press.yaml"}) {
+  for (const char* f :
+       {"urdf/avatar.urdf", "urdf/operator_station.urdf", "scenarios/demo.yaml", "scenarios/reach_press.yaml"}) {
     EXPECT_TRUE(exists(prefix_ + "/share/telemand/" + f)) << f;
   }
   EXPECT_TRUE(exists(prefix_ + "/share/doc/telemand/service.md"));
   EXPECT_TRUE(exists(prefix_ + "/share/doc/telemand/telemandctl.md"));
   EXPECT_TRUE(exists(prefix_ + "/lib/systemd/system/telemand.service"));
   // The installed configuration is the shipped one.
-  EXPECT_EQ(slurp(prefix_ + "/share/telemand/telemand.yaml"), slurp(std::string(TELEMAND_SOURCE_DIR) + "/config/telemand.yaml"));
+  EXPECT_EQ(slurp(prefix_ + "/share/telemand/telemand.yaml"),
+            slurp(std::string(TELEMAND_SOURCE_DIR) + "/config/telemand.yaml"));
 }
 
 TEST_F(Install, UnitNamesThePrefixAndIsAcceptedBySystemd) {
   const std::string unit = slurp(prefix_ + "/lib/systemd/system/telemand.service");
   EXPECT_FALSE(contains(unit, "@")) << "unsubstituted variable\n" << unit;
-  for (const std::string& line : std::vector<std::string>{"Type=notify", "NotifyAccess=main", "WatchdogSec=2s", "Restart=on-failure", "LimitRTPRIO=99",
-        "LimitMEMLOCK=infinity", "ExecReload=/bin/kill -HUP $MAINPID",
-        "ExecStart=" + prefix_ + "/bin/telemand --config ${TELEMAND_CONFIG} $TELEMAND_ARGS",
-        "Environment=TELEMAND_CONFIG=" + prefix_ + "/share/telemand/telemand.yaml",
-        "Documentation=file://" + prefix_ + "/share/doc/telemand/service.md man:systemd.service(5)"}) {
+  for (const std::string& line : std::vector<std::string>{
+           "Type=notify", "NotifyAccess=main", "WatchdogSec=2s", "Restart=on-failure", "LimitRTPRIO=99",
+           "LimitMEMLOCK=infinity", "ExecReload=/bin/kill -HUP $MAINPID",
+           "ExecStart=" + prefix_ + "/bin/telemand --config ${TELEMAND_CONFIG} $TELEMAND_ARGS",
+           "Environment=TELEMAND_CONFIG=" + prefix_ + "/share/telemand/telemand.yaml",
+           "Documentation=file://" + prefix_ + "/share/doc/telemand/service.md man:systemd.service(5)"}) {
     EXPECT_TRUE(contains(unit, "\n" + line + "\n")) << line << "\n" << unit;
   }
   if (run("command -v systemd-analyze").code != 0) GTEST_SKIP() << "systemd-analyze not installed";
@@ -125,16 +131,18 @@ TEST_F(Install, InstalledDaemonChecksAndRunsTheInstalledConfigWithTheInstalledPl
   const std::string exe = prefix_ + "/bin/telemand";
   const std::string config = prefix_ + "/share/telemand/telemand.yaml";
   // The dynamic loader's trace shows which plugin file the installed daemon opened.
-  const Outcome check = run("env -u TELEMAND_PLUGIN_PATH LD_DEBUG=files '" + exe + "' --config '" + config + "' --check-config");
+  const Outcome check =
+      run("env -u TELEMAND_PLUGIN_PATH LD_DEBUG=files '" + exe + "' --config '" + config + "' --check-config");
   EXPECT_EQ(check.code, 0) << check.output;
-  EXPECT_TRUE(contains(check.output, "file=" + prefix_ + "/lib/telemand/plugins/libtelemand_sim_ode.so")) << check.output;
+  EXPECT_TRUE(contains(check.output, "file=" + prefix_ + "/lib/telemand/plugins/libtelemand_sim_ode.so"))
+      << check.output;
   EXPECT_FALSE(contains(check.output, "file=" + std::string(TELEMAND_PLUGIN_DIR) + "/libtelemand_sim_ode.so"))
       << check.output;
 
   const std::string instance = "test_install_" + std::to_string(::getpid());
   const std::string report = prefix_ + "/report.json";
-  const Outcome lockstep = run("env -u TELEMAND_PLUGIN_PATH '" + exe + "' --config '" + config + "' --instance " + instance +
-                           " --clock lockstep --duration 0.5 --report '" + report + "'");
+  const Outcome lockstep = run("env -u TELEMAND_PLUGIN_PATH '" + exe + "' --config '" + config + "' --instance " +
+                               instance + " --clock lockstep --duration 0.5 --report '" + report + "'");
   EXPECT_EQ(lockstep.code, 0) << lockstep.output;
   EXPECT_TRUE(contains(lockstep.output, "telemand: stopped after 0.800 s (exit code 0)")) << lockstep.output;
   const std::string r = slurp(report);

@@ -145,16 +145,17 @@ TEST(TelemandctlCalibrate, RefusalAndUnsupportedRequestExitFive) {
       ev.publish(event(r.arm, 21, shm::EventSeverity::kWarning, "refused: arm is tracking; hold it first"));
     } else {
       // What a daemon without calibration support answers (runtime.cpp handle_requests).
-      ev.publish(event(kNoArm, 13, shm::EventSeverity::kWarning,
-                       "request 'calibrate ft' from pid " + std::to_string(r.sender_pid) +
-                           ": not supported by this version"));
+      ev.publish(
+          event(kNoArm, 13, shm::EventSeverity::kWarning,
+                "request 'calibrate ft' from pid " + std::to_string(r.sender_pid) + ": not supported by this version"));
     }
   });
   RunResult r = run_ctl({"--instance", inst, "calibrate", "ft", "avatar_left", "--timeout", "20"});
   EXPECT_EQ(r.exit_code, 5) << r.err;
   EXPECT_TRUE(contains(r.out, "calibration_failed   refused: arm is tracking; hold it first")) << r.out;
-  EXPECT_TRUE(contains(r.err, "telemandctl: calibrate ft avatar_left: the daemon refused or aborted the calibration: "
-                              "refused: arm is tracking; hold it first"))
+  EXPECT_TRUE(contains(r.err,
+                       "telemandctl: calibrate ft avatar_left: the daemon refused or aborted the calibration: "
+                       "refused: arm is tracking; hold it first"))
       << r.err;
 
   r = run_ctl({"--instance", inst, "calibrate", "ft", "operator_right", "--timeout", "20"});
@@ -172,9 +173,11 @@ TEST(TelemandctlCalibrate, NoAnswerTimesOutAndUsageErrors) {
   RunResult r = run_ctl({"--instance", inst, "calibrate", "ft", "avatar_left", "--timeout", "0.5"});
   EXPECT_EQ(r.exit_code, 1) << r.err;
   EXPECT_TRUE(contains(r.err, "calibrate ft avatar_left: no result within 0.5 s (--timeout)")) << r.err;
-  for (const std::vector<std::string>& args :
-       {std::vector<std::string>{"calibrate"}, {"calibrate", "torque", "avatar_left"}, {"calibrate", "ft"},
-        {"calibrate", "ft", "elbow"}, {"calibrate", "ft", "avatar_left", "--timeout", "soon"}}) {
+  for (const std::vector<std::string>& args : {std::vector<std::string>{"calibrate"},
+                                               {"calibrate", "torque", "avatar_left"},
+                                               {"calibrate", "ft"},
+                                               {"calibrate", "ft", "elbow"},
+                                               {"calibrate", "ft", "avatar_left", "--timeout", "soon"}}) {
     std::vector<std::string> full = {"--instance", inst};
     full.insert(full.end(), args.begin(), args.end());
     r = run_ctl(full);

@@ -33,7 +33,9 @@ std::string temp_path(const std::string& tag) {
   return "/tmp/telemandctl_plot_test_" + std::to_string(::getpid()) + "_" + tag;
 }
 
-bool gnuplot_available() { return std::system("command -v gnuplot > /dev/null 2>&1") == 0; }
+bool gnuplot_available() {
+  return std::system("command -v gnuplot > /dev/null 2>&1") == 0;
+}
 
 std::uint32_t be32(const std::string& s, std::size_t at) {
   return (static_cast<std::uint32_t>(static_cast<unsigned char>(s[at])) << 24) |
@@ -98,8 +100,8 @@ TEST(TelemandctlPlot, DrawsTheRecordedSeriesIntoAPngOfTheRequestedSize) {
   if (!gnuplot_available()) GTEST_SKIP() << "gnuplot is not installed (Debian package gnuplot-nox)";
   const std::string csv = record_two_arms("size", 1500);
   const std::string png = temp_path("size.png");
-  RunResult r = run_ctl({"plot", csv, "--out", png, "--columns", "q_rad_0,q_rad_1", "--size", "800x450",
-                         "--title", "it's a test"});
+  RunResult r = run_ctl(
+      {"plot", csv, "--out", png, "--columns", "q_rad_0,q_rad_1", "--size", "800x450", "--title", "it's a test"});
   ASSERT_EQ(r.exit_code, 0) << r.err;
   expect_png(png, 800, 450);
   // Two rings x two columns; every row is one point of each of its ring's series.
@@ -168,8 +170,9 @@ TEST(TelemandctlPlot, MissingGnuplotIsAClearError) {
   const RunResult r = run_ctl({"plot", csv, "--out", temp_path("nognuplot.png")});
   ::setenv("PATH", saved.c_str(), 1);
   EXPECT_EQ(r.exit_code, 1) << r.err;
-  EXPECT_TRUE(contains(r.err, "telemandctl: plot: gnuplot not found on PATH; install it (Debian: apt-get install "
-                              "gnuplot-nox)"))
+  EXPECT_TRUE(contains(r.err,
+                       "telemandctl: plot: gnuplot not found on PATH; install it (Debian: apt-get install "
+                       "gnuplot-nox)"))
       << r.err;
   ::unlink(csv.c_str());
 }

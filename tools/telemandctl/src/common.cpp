@@ -11,9 +11,9 @@
 
 #include <algorithm>
 #include <cerrno>
-#include <csignal>
 #include <charconv>
 #include <cmath>
+#include <csignal>
 #include <cstddef>
 #include <cstdio>
 #include <cstring>
@@ -52,8 +52,8 @@ std::string ArgCursor::positional() {
 }
 
 void ArgCursor::unexpected() const {
-  throw CtlError(kExitUsage, command_ + ": unexpected argument '" + args_[pos_] +
-                                 "' (telemandctl help shows the options)");
+  throw CtlError(kExitUsage,
+                 command_ + ": unexpected argument '" + args_[pos_] + "' (telemandctl help shows the options)");
 }
 
 double parse_seconds(const std::string& command, std::string_view option, const std::string& text) {
@@ -66,14 +66,13 @@ double parse_seconds(const std::string& command, std::string_view option, const 
   return v;
 }
 
-long parse_long(const std::string& command, std::string_view option, const std::string& text, long min,
-                long max) {
+long parse_long(const std::string& command, std::string_view option, const std::string& text, long min, long max) {
   long v = 0;
   const char* end = text.data() + text.size();
   auto res = std::from_chars(text.data(), end, v);
   if (res.ec != std::errc() || res.ptr != end || v < min || v > max) {
-    throw CtlError(kExitUsage, command + ": " + std::string(option) + " expects an integer in [" +
-                                   std::to_string(min) + ", " + std::to_string(max) + "], got '" + text + "'");
+    throw CtlError(kExitUsage, command + ": " + std::string(option) + " expects an integer in [" + std::to_string(min) +
+                                   ", " + std::to_string(max) + "], got '" + text + "'");
   }
   return v;
 }
@@ -85,8 +84,8 @@ void validate_instance(const std::string& instance) {
   constexpr std::size_t kMaxInstanceLen = 48;
   bool ok = !instance.empty() && instance.size() <= kMaxInstanceLen;
   for (char c : instance) {
-    const bool allowed = (c >= 'a' && c <= 'z') || (c >= 'A' && c <= 'Z') || (c >= '0' && c <= '9') || c == '_' ||
-                         c == '-';
+    const bool allowed =
+        (c >= 'a' && c <= 'z') || (c >= 'A' && c <= 'Z') || (c >= '0' && c <= '9') || c == '_' || c == '-';
     ok = ok && allowed;
   }
   if (!ok) {
@@ -174,17 +173,15 @@ Attached attach_daemon(const std::string& instance, bool require_alive) {
       case shm::ShmError::Code::kNoDaemon:
         throw CtlError(kExitNoDaemon, no_daemon);
       case shm::ShmError::Code::kVersionMismatch:
-        throw CtlError(kExitIncompatible,
-                       "segment of instance '" + instance + "' has layout version " +
-                           (have_header ? std::to_string(version) : std::string("?")) +
-                           ", this telemandctl understands " + std::to_string(shm::kLayoutVersion) +
-                           "; use the telemandctl of that telemand build");
+        throw CtlError(kExitIncompatible, "segment of instance '" + instance + "' has layout version " +
+                                              (have_header ? std::to_string(version) : std::string("?")) +
+                                              ", this telemandctl understands " + std::to_string(shm::kLayoutVersion) +
+                                              "; use the telemandctl of that telemand build");
       case shm::ShmError::Code::kFingerprintMismatch:
-        throw CtlError(kExitIncompatible,
-                       "segment of instance '" + instance + "' has layout fingerprint " +
-                           (have_header ? hex64(fingerprint) : std::string("?")) +
-                           ", this telemandctl understands " + hex64(shm::layout_fingerprint()) +
-                           "; use the telemandctl of that telemand build");
+        throw CtlError(kExitIncompatible, "segment of instance '" + instance + "' has layout fingerprint " +
+                                              (have_header ? hex64(fingerprint) : std::string("?")) +
+                                              ", this telemandctl understands " + hex64(shm::layout_fingerprint()) +
+                                              "; use the telemandctl of that telemand build");
       case shm::ShmError::Code::kInvalidArgument:
         throw CtlError(kExitUsage, e.what());
       case shm::ShmError::Code::kBadMagic:
@@ -226,11 +223,16 @@ bool daemon_gone(const Liveness& l) {
 
 const char* segment_state_name(std::uint32_t state) {
   switch (state) {
-    case 0: return "starting";
-    case 1: return "running";
-    case 2: return "stopping";
-    case 3: return "stopped";
-    default: return "unknown";
+    case 0:
+      return "starting";
+    case 1:
+      return "running";
+    case 2:
+      return "stopping";
+    case 3:
+      return "stopped";
+    default:
+      return "unknown";
   }
 }
 
@@ -241,7 +243,9 @@ const shm::RingDirectoryEntry* find_entry(const std::vector<shm::RingDirectoryEn
   return nullptr;
 }
 
-std::string entry_name(const shm::RingDirectoryEntry& e) { return bounded_string(e.name, sizeof e.name); }
+std::string entry_name(const shm::RingDirectoryEntry& e) {
+  return bounded_string(e.name, sizeof e.name);
+}
 
 std::string arm_label(std::uint32_t arm) {
   if (arm == 0xFFFFFFFFu) return "daemon";
@@ -258,10 +262,14 @@ std::string state_label(std::uint32_t state) {
 
 std::string severity_label(std::uint32_t severity) {
   switch (severity) {
-    case 0: return "info";
-    case 1: return "warning";
-    case 2: return "error";
-    default: return "severity#" + std::to_string(severity);
+    case 0:
+      return "info";
+    case 1:
+      return "warning";
+    case 2:
+      return "error";
+    default:
+      return "severity#" + std::to_string(severity);
   }
 }
 
@@ -275,24 +283,35 @@ std::string event_code_label(std::uint32_t code) {
 
 const char* clock_mode_label(std::uint32_t mode) {
   switch (mode) {
-    case 0: return "realtime";
-    case 1: return "lockstep";
-    default: return "unknown";
+    case 0:
+      return "realtime";
+    case 1:
+      return "lockstep";
+    default:
+      return "unknown";
   }
 }
 
 const char* role_label(std::uint32_t role) {
   switch (role) {
-    case 0: return "both";
-    case 1: return "operator";
-    case 2: return "avatar";
-    default: return "unknown";
+    case 0:
+      return "both";
+    case 1:
+      return "operator";
+    case 2:
+      return "avatar";
+    default:
+      return "unknown";
   }
 }
 
-std::string sample_ring_name(std::uint32_t arm) { return "sample." + arm_label(arm); }
+std::string sample_ring_name(std::uint32_t arm) {
+  return "sample." + arm_label(arm);
+}
 
-std::string bounded_string(const char* p, std::size_t capacity) { return std::string(p, ::strnlen(p, capacity)); }
+std::string bounded_string(const char* p, std::size_t capacity) {
+  return std::string(p, ::strnlen(p, capacity));
+}
 
 std::uint64_t monotonic_ns() {
   timespec ts{};
@@ -311,7 +330,9 @@ void sleep_s(double seconds) {
 
 namespace {
 volatile std::sig_atomic_t g_stop = 0;
-extern "C" void on_stop_signal(int) { g_stop = 1; }
+extern "C" void on_stop_signal(int) {
+  g_stop = 1;
+}
 }  // namespace
 
 void install_stop_signals() {
@@ -322,9 +343,13 @@ void install_stop_signals() {
   for (int sig : {SIGINT, SIGTERM, SIGHUP}) ::sigaction(sig, &sa, nullptr);
 }
 
-bool stop_requested() { return g_stop != 0; }
+bool stop_requested() {
+  return g_stop != 0;
+}
 
-double force_norm(const double* F) { return std::sqrt(F[0] * F[0] + F[1] * F[1] + F[2] * F[2]); }
+double force_norm(const double* F) {
+  return std::sqrt(F[0] * F[0] + F[1] * F[1] + F[2] * F[2]);
+}
 
 double tracking_error_mm(const shm::ArmSample& s) {
   const double dx = s.p_common_goal[0] - s.p_common_hand[0];

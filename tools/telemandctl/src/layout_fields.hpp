@@ -83,7 +83,8 @@ void visit_extras(const void* record, const std::vector<const shm::FieldInfo*>& 
       case shm::ElemType::kU64: {
         const std::uint32_t size = f->elem == shm::ElemType::kU64 ? 8 : 4;
         for (std::uint32_t i = 0; i < f->count; ++i) {
-          const std::string name = f->count == 1 ? std::string(f->name) : std::string(f->name) + "_" + std::to_string(i);
+          const std::string name =
+              f->count == 1 ? std::string(f->name) : std::string(f->name) + "_" + std::to_string(i);
           if (f->elem == shm::ElemType::kU64) {
             std::uint64_t x = 0;
             std::memcpy(&x, p + i * size, size);
@@ -101,7 +102,8 @@ void visit_extras(const void* record, const std::vector<const shm::FieldInfo*>& 
         break;
       }
       case shm::ElemType::kChar:
-        v.text(f->name, std::string(reinterpret_cast<const char*>(p), ::strnlen(reinterpret_cast<const char*>(p), f->size)));
+        v.text(f->name,
+               std::string(reinterpret_cast<const char*>(p), ::strnlen(reinterpret_cast<const char*>(p), f->size)));
         break;
       default:
         break;

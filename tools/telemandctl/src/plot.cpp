@@ -35,7 +35,7 @@ struct PlotOptions {
   std::vector<std::string> rings;    // only rows of these rings (empty: every ring)
   std::string title;
   long width = 1200, height = 700;
-  long max_points = 20000;           // per series; 0 = every point
+  long max_points = 20000;  // per series; 0 = every point
 };
 
 std::vector<std::string> split_list(const std::string& s) {
@@ -228,7 +228,8 @@ struct TempFile {
   TempFile() {
     std::string tmpl = "/tmp/telemandctl_plot_XXXXXX";
     const int fd = ::mkstemp(tmpl.data());
-    if (fd < 0) throw CtlError(kExitFailure, std::string("plot: cannot create a temporary file: ") + std::strerror(errno));
+    if (fd < 0)
+      throw CtlError(kExitFailure, std::string("plot: cannot create a temporary file: ") + std::strerror(errno));
     ::close(fd);
     path = tmpl;
   }
@@ -310,8 +311,9 @@ int cmd_plot(const Options& opt) {
     const std::string ring = has_ring ? cells[0] : std::string();
     if (!p.rings.empty() && std::find(p.rings.begin(), p.rings.end(), ring) == p.rings.end()) continue;
     const std::optional<double> xv = number(cells[x_col]);
-    if (!xv) throw CtlError(kExitUsage, strf("plot: %s:%zu: x column '%s' is not a number ('%s')", p.csv.c_str(),
-                                             line_no, p.x.c_str(), cells[x_col].c_str()));
+    if (!xv)
+      throw CtlError(kExitUsage, strf("plot: %s:%zu: x column '%s' is not a number ('%s')", p.csv.c_str(), line_no,
+                                      p.x.c_str(), cells[x_col].c_str()));
     if (!x0) x0 = *xv;
     const double x = p.x == "stamp_ns" ? (*xv - *x0) * 1e-9 : *xv;
     ++rows;

@@ -31,10 +31,14 @@ std::uint32_t parse_arm(const std::string& command, const std::string& text) {
 
 const char* request_name(shm::RequestType t) {
   switch (t) {
-    case shm::RequestType::kAck: return "ack";
-    case shm::RequestType::kMode: return "mode";
-    case shm::RequestType::kReload: return "reload";
-    default: return "request";
+    case shm::RequestType::kAck:
+      return "ack";
+    case shm::RequestType::kMode:
+      return "mode";
+    case shm::RequestType::kReload:
+      return "reload";
+    default:
+      return "request";
   }
 }
 
@@ -108,9 +112,10 @@ int cmd_request(const Options& opt) {
     std::string what = request_name(type);
     if (type == shm::RequestType::kAck) what += std::string(" ") + (req.arm == kAllArms ? "all" : arm_label(req.arm));
     if (!arg.empty()) what += " " + arg;
-    std::printf("sent '%s' to instance '%s' (request id 0x%016llx); the daemon reports the outcome in "
-                "'telemandctl events'\n",
-                what.c_str(), opt.instance.c_str(), static_cast<unsigned long long>(req.id));
+    std::printf(
+        "sent '%s' to instance '%s' (request id 0x%016llx); the daemon reports the outcome in "
+        "'telemandctl events'\n",
+        what.c_str(), opt.instance.c_str(), static_cast<unsigned long long>(req.id));
   }
   return kExitOk;
 }

@@ -101,8 +101,8 @@ double norm_over(const double* v, std::uint32_t n) {
 }
 
 std::string wrench_text(const double* F) {
-  return strf("fx %7.2f fy %7.2f fz %7.2f N  tx %7.3f ty %7.3f tz %7.3f Nm   |f| %.2f N", F[0], F[1], F[2], F[3],
-              F[4], F[5], force_norm(F));
+  return strf("fx %7.2f fy %7.2f fz %7.2f N  tx %7.3f ty %7.3f tz %7.3f Nm   |f| %.2f N", F[0], F[1], F[2], F[3], F[4],
+              F[5], force_norm(F));
 }
 
 /// Raw keyboard input and the alternate screen while top runs; restores both on destruction.
@@ -234,10 +234,10 @@ class Top {
   std::vector<std::string> text_frame(bool interactive, bool terms) const {
     std::vector<std::string> lines;
     const shm::SegmentHeader& h = a_.segment.header();
-    std::string head = strf("telemand '%s'  pid %d %s, %s  heartbeat %s", a_.instance.c_str(), h.owner_pid,
-                            liveness_.owner_alive ? "alive" : "NOT RUNNING", segment_state_name(liveness_.state),
-                            liveness_.heartbeat_age_s ? strf("%.0f ms", *liveness_.heartbeat_age_s * 1e3).c_str()
-                                                      : "never");
+    std::string head =
+        strf("telemand '%s'  pid %d %s, %s  heartbeat %s", a_.instance.c_str(), h.owner_pid,
+             liveness_.owner_alive ? "alive" : "NOT RUNNING", segment_state_name(liveness_.state),
+             liveness_.heartbeat_age_s ? strf("%.0f ms", *liveness_.heartbeat_age_s * 1e3).c_str() : "never");
     if (status_) {
       head += strf("  %s  t %.1f s  rtf %.2f", clock_mode_label(status_->clock_mode),
                    static_cast<double>(status_->sim_time_ns) * 1e-9, status_->real_time_factor);
@@ -342,7 +342,8 @@ class Top {
         w.array_field("tau_Nm", s.tau_Nm, n);
         w.key("tau_terms_Nm");
         w.begin_object();
-        for (std::uint32_t k = 0; k < shm::kNumTorqueTerms; ++k) w.array_field(fields::kTorqueTermNames[k], s.tau_terms_Nm[k], n);
+        for (std::uint32_t k = 0; k < shm::kNumTorqueTerms; ++k)
+          w.array_field(fields::kTorqueTermNames[k], s.tau_terms_Nm[k], n);
         w.end_object();
         w.array_field("alpha", s.alpha, n);
         w.field("alpha_min", alpha_min);
@@ -446,8 +447,8 @@ int cmd_top(const Options& opt) {
         if (!opt.json) std::fputs("\n", stdout);
       }
       if (top.daemon_gone()) {
-        farewell = strf("top: daemon pid %d of instance '%s' went away", a.segment.header().owner_pid,
-                        a.instance.c_str());
+        farewell =
+            strf("top: daemon pid %d of instance '%s' went away", a.segment.header().owner_pid, a.instance.c_str());
         break;
       }
       const bool quit = guard.wait_for_quit(kFramePeriodS, terms);
