@@ -6,6 +6,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstring>
 #include <string>
 
 #include "telemand/daemon/events.hpp"
@@ -140,4 +141,36 @@ TEST(ServiceProtocol, NoNotifySocketMeansNoNotificationsAndAnOrdinaryRun) {
   EXPECT_EQ(*code, 0) << d.log();
   EXPECT_FALSE(svctest::contains(d.log(), "notify socket")) << d.log();
   EXPECT_TRUE(svctest::contains(d.log(), "telemand: stopped after 0.800 s (exit code 0)")) << d.log();
+}
+
+TEST(ServiceProtocol, SighupIsAReloadRequestNotTheEndOfTheDaemon) {
+  TempDir dir("svc_hup");
+  NotifySocket sock(dir);
+  const std::string instance = "test_svc_hup_" + std::to_string(::getpid());
+  Daemon d(kExe, {"--config", kConfig, "--instance", instance, "--clock", "realtime", "--duration", "60"},
+           {"NOTIFY_SOCKET=" + sock.path()}, dir.file("telemand.log"));
+  ASSERT_TRUE(sock.wait_for(30.0, [](const Notification& n) { return n.has("READY=1"); }).has_value()) << d.log();
+  shm::Segment seg = shm::Segment::attach(instance);
+  shm::RingReader<shm::Event> events(seg.ring("events"));
+  d.signal(SIGHUP);  // systemctl reload (ExecReload=/bin/kill -HUP $MAINPID)
+  // The reload path answers in the event ring: a reload outcome (codes 30-32) or, from a daemon
+  // without hot reload, the rejected "reload" request.
+  bool answered = false;
+  std::string seen;
+  for (int i = 0; i < 500 && !answered; ++i) {
+    shm::Event e{};
+    while (events.try_read(e) == shm::RingReader<shm::Event>::Result::kOk) {
+      const std::string text(e.text, ::strnlen(e.text, sizeof e.text));
+      seen += std::to_string(e.code) + " " + text + "\n";
+      answered = answered || (e.code >= 30 && e.code <= 32) ||
+                 (e.code == telemand::daemon::kEventRequestRejected && svctest::contains(text, "reload"));
+    }
+    std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  }
+  EXPECT_TRUE(answered) << seen << d.log();
+  EXPECT_FALSE(d.wait(0.0).has_value()) << "SIGHUP ended the daemon\n" << d.log();
+  d.signal(SIGTERM);
+  const auto code = d.wait(20.0);
+  ASSERT_TRUE(code.has_value()) << d.log();
+  EXPECT_EQ(*code, 0) << d.log();
 }
