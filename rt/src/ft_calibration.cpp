@@ -1,11 +1,15 @@
 #include "telemand/rt/ft_calibration.hpp"
 
+#include <urdf_model/model.h>
+
 #include <Eigen/Eigenvalues>
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <limits>
 #include <sstream>
+
+#include "model_urdf.hpp"
 
 
 namespace telemand::rt {
@@ -476,6 +480,68 @@ FtPoseSet generate_ft_poses(const ArmModel& model, const JointVec& q_start, cons
   set.direction_spread_rad = r.direction_spread_rad;
   set.condition = r.condition;
   return set;
+}
+
+namespace {
+Eigen::Isometry3d to_iso(const urdf::Pose& p) {
+  double x = 0, y = 0, z = 0, w = 1;
+  p.rotation.getQuaternion(x, y, z, w);
+  Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
+  T.linear() = Eigen::Quaterniond(w, x, y, z).normalized().toRotationMatrix();
+  T.translation() = Eigen::Vector3d(p.position.x, p.position.y, p.position.z);
+  return T;
+}
+}  // namespace
+
+std::vector<Eigen::Vector3d> tool_check_points(const ArmModel& model) {
+  const ArmModelSpec& spec = model.spec();
+  const std::string ft_link = spec.ft_link.empty() ? spec.tip_link : spec.ft_link;
+  const ParsedUrdf parsed = parse_urdf_to_kdl(spec.urdf_path);
+  const urdf::LinkConstSharedPtr root = parsed.model->getLink(ft_link);
+  if (!root) throw ModelError(spec.urdf_path + ": ft_link '" + ft_link + "' not found");
+  std::vector<Eigen::Vector3d> points;
+  // Depth-first over the links below ft_link, T_sensor_link composed on the way.
+  std::vector<std::pair<urdf::LinkConstSharedPtr, Eigen::Isometry3d>> stack{{root, Eigen::Isometry3d::Identity()}};
+  while (!stack.empty()) {
+    const auto [link, T_sensor_link] = stack.back();
+    stack.pop_back();
+    if (link != root) {
+      for (const auto& col : link->collision_array) {
+        if (!col || !col->geometry) continue;
+        Eigen::Vector3d half = Eigen::Vector3d::Zero();
+        switch (col->geometry->type) {
+          case urdf::Geometry::BOX: {
+            const auto& b = static_cast<const urdf::Box&>(*col->geometry);
+            half = 0.5 * Eigen::Vector3d(b.dim.x, b.dim.y, b.dim.z);
+            break;
+          }
+          case urdf::Geometry::CYLINDER: {
+            const auto& c = static_cast<const urdf::Cylinder&>(*col->geometry);
+            half = Eigen::Vector3d(c.radius, c.radius, 0.5 * c.length);
+            break;
+          }
+          case urdf::Geometry::SPHERE: {
+            const auto& sp = static_cast<const urdf::Sphere&>(*col->geometry);
+            half = Eigen::Vector3d::Constant(sp.radius);
+            break;
+          }
+          default:
+            continue;  // meshes: no primitive to bound
+        }
+        const Eigen::Isometry3d T_hand_geom = model.T_hand_sensor() * T_sensor_link * to_iso(col->origin);
+        for (int a : {-1, 1}) {
+          for (int b : {-1, 1}) {
+            for (int c : {-1, 1}) points.push_back(T_hand_geom * Eigen::Vector3d(a * half.x(), b * half.y(), c * half.z()));
+          }
+        }
+      }
+    }
+    for (const auto& child : link->child_links) {
+      const auto& j = child->parent_joint;
+      stack.emplace_back(child, T_sensor_link * to_iso(j->parent_to_joint_origin_transform));
+    }
+  }
+  return points;
 }
 
 }  // namespace telemand::rt

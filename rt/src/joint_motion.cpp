@@ -124,7 +124,8 @@ bool JointMotionController::arrived(std::uint64_t now_ns) const noexcept {
 }
 
 bool JointMotionController::settled(std::uint64_t now_ns) const noexcept {
-  return arrived(now_ns) && slow_ &&
+  return arrived(now_ns) && slow_ && now_ns >= slow_since_ns_ &&
+         static_cast<double>(now_ns - slow_since_ns_) * 1e-9 >= p_.settled_window_s - 1e-12 &&
          static_cast<double>(now_ns - move_start_ns_) * 1e-9 >= move_.duration_s() + p_.settle_s - 1e-12;
 }
 
@@ -136,7 +137,9 @@ bool JointMotionController::update(std::uint64_t now_ns, const JointVec& q, cons
     model_->coriolis(q, dq, tau_c_);
     tau_Nm += tau_c_;
   }
-  slow_ = dq.cwiseAbs().maxCoeff() < p_.settled_velocity_rad_s;
+  const bool slow = dq.cwiseAbs().maxCoeff() < p_.settled_velocity_rad_s;
+  if (slow && !slow_) slow_since_ns_ = now_ns;
+  slow_ = slow;
   const bool finite = limit_torque(tau_Nm, tau_prev_, p_.tau_max_Nm, p_.dtau_max_Nm_s, dt_s_);
   tau_prev_ = tau_Nm;
   return finite;

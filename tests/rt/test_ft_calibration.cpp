@@ -478,3 +478,16 @@ TEST(FtPoseSet, RefusesImpossibleRequests) {
   q[3] = 0.5;  // beyond the joint 4 limit (-0.0698)
   EXPECT_THROW(generate_ft_poses(*model, q, FtPoseSetParams{}), ModelError);
 }
+
+TEST(FtPoseSet, ToolCheckPointsAreTheHandBoxCorners) {
+  // The only collision primitive beyond right_ft_sensor is the hand box; the palm link has none.
+  const auto model = avatar_arm(true);
+  const std::vector<Eigen::Vector3d> pts = tool_check_points(*model);
+  const std::vector<Eigen::Vector3d> expected = hand_box_corners();
+  ASSERT_EQ(pts.size(), expected.size());
+  for (const auto& e : expected) {
+    double best = 1e9;
+    for (const auto& p : pts) best = std::min(best, (p - e).norm());
+    EXPECT_LT(best, 1e-12) << e.transpose();
+  }
+}

@@ -162,7 +162,34 @@ TEST(JointMotionController, ReachesAndSettlesOnAToyArm) {
   EXPECT_LT(max_err, 0.02);
   EXPECT_NEAR(static_cast<double>(arrived_ns) * 1e-9, 3.516, 0.001);
   EXPECT_GE(static_cast<double>(settled_ns) * 1e-9, 3.516 + 0.5 - 0.001);
-  EXPECT_LT(static_cast<double>(settled_ns) * 1e-9, 3.516 + 0.5 + 0.2);
+  EXPECT_LT(static_cast<double>(settled_ns) * 1e-9, 3.516 + 0.5 + 0.3);
+}
+
+// A velocity that only passes through zero (an oscillation) is not rest: settled() needs the
+// velocity below the threshold for the whole window (0.1 s).
+TEST(JointMotionController, ZeroCrossingIsNotRest) {
+  const auto model = avatar_right();
+  JointMotionParams p = default_joint_motion_params(*model);
+  p.coriolis = false;
+  JointMotionController c;
+  c.configure(*model, p, 1e-3);
+  const JointVec q0 = vec({-1.7, -0.6, 0.43, -2.76, 2.41, 1.61, -0.59});
+  c.reset(q0, JointVec::Zero(7), 0);
+  JointVec tau(7), dq = JointVec::Zero(7);
+  // 0 .. 1 s: oscillating at 3 Hz with 0.5 rad/s amplitude (never settled, although it is slow at
+  // every zero crossing); from 1 s at rest: settled 0.1 s later (1.1 s; the move of length 0 and
+  // settle_s = 0.5 s are long over).
+  std::uint64_t settled_ns = 0;
+  for (int k = 0; k < 1500; ++k) {
+    const std::uint64_t now = static_cast<std::uint64_t>(k) * 1'000'000ull;
+    dq[6] = k < 1000 ? 0.5 * std::cos(2.0 * M_PI * 3.0 * k * 1e-3) : 0.0;
+    c.update(now, q0, dq, tau);
+    if (c.settled(now) && !settled_ns) settled_ns = now;
+    if (k < 1000) {
+      ASSERT_FALSE(c.settled(now)) << k;
+    }
+  }
+  EXPECT_EQ(settled_ns, 1'100'000'000ull);
 }
 
 TEST(JointMotionController, GoalIsClampedIntoTheJointLimits) {

@@ -152,6 +152,11 @@ struct FtPoseSet {
 FtPoseSet generate_ft_poses(const ArmModel& model, const JointVec& q_start, const FtPoseSetParams& params,
                             std::span<const Eigen::Vector3d> check_points_hand = {});
 
+/// Check points of the tool for the pose-set height bound: the corners of the bounding boxes of the
+/// collision primitives (box, cylinder, sphere; meshes skipped) of every link attached beyond the
+/// model's ft_link (movable joints there taken at 0), in the hand frame. Setup; throws ModelError.
+std::vector<Eigen::Vector3d> tool_check_points(const ArmModel& model);
+
 /// Gravity in the sensor frame at joint positions q (FK, then R_root_sensor^T g_root; the same as
 /// gravity_in_sensor(model, fk(q))). Realtime context.
 Eigen::Vector3d gravity_in_sensor_at(const ArmModel& model, const JointVec& q) noexcept;

@@ -51,7 +51,8 @@ struct JointMotionParams {
   JointVec dtau_max_Nm_s;        // torque-rate limit per joint
   double min_duration_s = 1.0;   // shortest move
   double settle_s = 0.5;         // after the move ends, wait this long ...
-  double settled_velocity_rad_s = 0.01;  // ... and until every |dq| is below this
+  double settled_velocity_rad_s = 0.01;  // ... and until every |dq| has stayed below this
+  double settled_window_s = 0.1;         // ... for this long (a zero crossing is not rest)
   bool coriolis = true;          // add C(q, dq) dq
 };
 
@@ -75,7 +76,8 @@ class JointMotionController {
   bool update(std::uint64_t now_ns, const JointVec& q, const JointVec& dq, JointVec& tau_Nm) noexcept;
   /// The move's time is over (the reference rests at the goal).
   bool arrived(std::uint64_t now_ns) const noexcept;
-  /// Arrived at least settle_s ago and, in the last update, every |dq| below the threshold.
+  /// Arrived at least settle_s ago and every |dq| below the threshold in all updates of the last
+  /// settled_window_s.
   bool settled(std::uint64_t now_ns) const noexcept;
   const JointVec& q_ref() const noexcept { return q_ref_; }
   const JointVec& goal() const noexcept { return move_.goal(); }
@@ -89,7 +91,8 @@ class JointMotionController {
   MinJerkJointMove move_;
   std::uint64_t move_start_ns_ = 0;
   JointVec q_ref_, dq_ref_, ddq_ref_, tau_prev_, tau_c_;
-  bool slow_ = false;  // last update: every |dq| below settled_velocity_rad_s
+  bool slow_ = false;             // last update: every |dq| below settled_velocity_rad_s
+  std::uint64_t slow_since_ns_ = 0;  // since when (valid while slow_)
 };
 
 }  // namespace telemand::rt

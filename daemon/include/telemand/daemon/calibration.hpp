@@ -1,0 +1,188 @@
+// Wrist F/T sensor calibration run by the daemon (paper, "Force-Torque Sensor Calibration";
+// docs/calibration.md): `telemandctl calibrate ft <arm>` -> RequestType::kCalibrateFt -> the arm is
+// moved through 20 static poses, 100 raw samples are averaged in each, the least-squares estimate
+// (rt/ft_calibration.hpp) is checked and written into the configuration file.
+//
+// Split between two threads:
+//   - CalibrationDriver, arm thread (realtime context): on command it takes the arm over from the
+//     arm's own controller, runs a minimum-jerk joint move toward a goal under a joint impedance
+//     (rt/joint_motion.hpp), reports when the arm has settled, and averages raw sensor samples into
+//     a fixed accumulator. Commands and status cross in two wait-free mailboxes.
+//   - FtCalibrationSequencer, the daemon's supervision thread (non-realtime): generates the pose
+//     set, posts one command at a time and waits for its status, solves, reports events 20/21 and
+//     log lines, moves the arm back and hands it over, writes the config file.
+#pragma once
+
+#include <array>
+#include <cstdint>
+#include <functional>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "telemand/daemon/yaml_reader.hpp"
+#include "telemand/rt/arm_model.hpp"
+#include "telemand/rt/ft_calibration.hpp"
+#include "telemand/rt/joint_motion.hpp"
+#include "telemand/rt/param_mailbox.hpp"
+
+namespace telemand::daemon {
+
+/// Config `calibration:` (docs/calibration.md). Defaults are the paper's 20 poses x 100 samples.
+struct CalibrationConfig {
+  rt::FtPoseSetParams poses;
+  rt::FtSolveLimits limits;
+  int samples_per_pose = 100;       // new sensor samples averaged per pose
+  double settle_s = 0.5;            // after each move
+  double settled_velocity_rad_s = 0.01;
+  double move_timeout_s = 15.0;     // move + settle must finish within this (else abort)
+  double velocity_fraction = 0.4;   // move peak velocity as a fraction of each joint's limit (<= 2 rad/s)
+  double acceleration_rad_s2 = 1.0; // move peak acceleration per joint
+  double stiffness_scale = 1.0;     // scales the joint impedance (default_joint_motion_params)
+  bool write_config = true;         // write the result into the config file on success
+  bool allow_operator_arms = false; // operator arms carry the operator's hand: refused by default
+};
+
+/// Reads root's optional `calibration` key (marks it known). Call from load_config:
+/// `cfg.calibration = read_calibration_config(root);`.
+CalibrationConfig read_calibration_config(MapReader& root);
+
+/// Sequencer -> arm thread.
+struct CalibrationCommand {
+  enum Kind : std::uint32_t {
+    kNone = 0,
+    kBegin = 1,    // take the arm over where it is (reference = measured q, torque continues)
+    kMove = 2,     // minimum-jerk move to q_goal; done once settled
+    kMeasure = 3,  // average n_samples new sensor samples while holding; done with the mean
+    kEnd = 4,      // hand the arm back to its own controller (which restarts from the current pose)
+  };
+  std::uint64_t id = 0;  // increases with every command
+  Kind kind = kNone;
+  std::uint32_t n_samples = 0;
+  std::array<double, rt::kMaxJoints> q_goal_rad{};
+};
+
+/// Arm thread -> sequencer: the outcome of the command `id`.
+struct CalibrationStatus {
+  enum Result : std::uint32_t { kNone = 0, kDone = 1, kFailed = 2 };
+  enum Failure : std::uint32_t {
+    kNoFailure = 0,
+    kNotActive = 1,       // a move/measure without kBegin
+    kSettleTimeout = 2,   // not settled within move_timeout_s
+    kSensorStale = 3,     // no new sensor sample for 50 ms while measuring
+    kArmFault = 4,        // backend fault or non-finite torque during the calibration
+  };
+  std::uint64_t id = 0;
+  Result result = kNone;
+  Failure failure = kNoFailure;
+  std::uint32_t n_joints = 0;
+  std::uint32_t samples = 0;
+  std::array<double, rt::kMaxJoints> q_rad{};  // measured (kBegin, kMove) or mean over the window (kMeasure)
+  std::array<double, 6> F_mean{};              // raw sensor frame
+  std::array<double, 6> F_std{};
+  std::uint64_t t_begin_ns = 0, t_end_ns = 0;  // measuring window (run clock)
+  double max_speed_rad_s = 0.0;                // largest |dq| seen while measuring
+};
+
+/// Arm-thread side. configure() is setup; cycle() realtime context; post()/take_status() are
+/// called by the sequencer's thread (wait-free).
+class CalibrationDriver {
+ public:
+  /// Setup: the model must outlive the driver.
+  void configure(const rt::ArmModel& model, const rt::JointMotionParams& motion, double dt_s, double move_timeout_s);
+
+  enum class Cycle { kInactive, kActive, kReleased };
+  /// Every cycle before the arm's own controller. kActive: tau_Nm is this cycle's command (the arm
+  /// controller must not run); kReleased: the calibration just handed the arm back this cycle (the
+  /// arm controller restarts from q: reset, hold); kInactive: nothing to do. tau_prev is the last
+  /// command sent (the torque-rate limit continues from it). Realtime context.
+  Cycle cycle(std::uint64_t now_ns, const rt::JointVec& q, const rt::JointVec& dq, std::uint64_t ft_seq,
+              const rt::Vector6& F_sensor_raw, const rt::JointVec& tau_prev, rt::JointVec& tau_Nm) noexcept;
+  /// Realtime context: a fault of the arm or its sensor while active ends the calibration (the arm
+  /// goes to its safe state through the caller); the pending command fails with kArmFault.
+  void fault(std::uint64_t now_ns) noexcept;
+  bool active() const noexcept { return phase_ != Phase::kIdle; }
+
+  /// Sequencer side.
+  void post(const CalibrationCommand& c) { commands_.post(c); }
+  /// The newest status since the last call, if any.
+  bool take_status(CalibrationStatus& out);
+
+ private:
+  enum class Phase { kIdle, kHolding, kMoving, kMeasuring };
+  void start(const CalibrationCommand& c, std::uint64_t now_ns, const rt::JointVec& q, const rt::JointVec& tau_prev) noexcept;
+  void report(CalibrationStatus::Result r, CalibrationStatus::Failure f, const rt::JointVec& q) noexcept;
+
+  const rt::ArmModel* model_ = nullptr;
+  rt::JointMotionController motion_;
+  rt::FtSampleAccumulator acc_;
+  double move_timeout_s_ = 15.0;
+  Phase phase_ = Phase::kIdle;
+  std::uint64_t command_id_ = 0;
+  std::uint64_t phase_since_ns_ = 0, last_sample_ns_ = 0, now_ns_ = 0;
+  double max_speed_ = 0.0;
+  CalibrationStatus status_{};
+  rt::ParamMailbox<CalibrationCommand> commands_;
+  rt::ParamMailbox<CalibrationStatus> statuses_;
+};
+
+/// Everything one calibration run measured and concluded (events carry the summary, the log the
+/// details; tests read this).
+struct FtCalibrationReport {
+  bool finished = false;
+  bool success = false;
+  std::string reason;  // failure/refusal, or the summary
+  rt::JointVec q_start;
+  rt::FtPoseSet pose_set;
+  std::vector<rt::FtPoseMeasurement> measurements;
+  std::vector<CalibrationStatus> windows;  // per pose: the kMeasure status
+  rt::FtSolveResult result;
+  bool config_written = false;
+};
+
+/// Non-realtime side, one per arm that can be calibrated.
+class FtCalibrationSequencer {
+ public:
+  /// event(code, severity 0 info / 1 warning / 2 error, text <= 95 chars); log(level, text).
+  using EventFn = std::function<void(std::uint32_t code, std::uint32_t severity, const std::string& text)>;
+  using LogFn = std::function<void(const char* level, const std::string& text)>;
+  struct Setup {
+    std::string arm_name;
+    rt::ArmModelSpec model_spec;  // the sequencer loads its own model instance (one per thread)
+    bool operator_arm = false;
+    CalibrationConfig config;
+    std::string config_file;      // written on success when config.write_config
+    CalibrationDriver* driver = nullptr;
+    EventFn event;
+    LogFn log;
+  };
+  explicit FtCalibrationSequencer(Setup setup);
+  ~FtCalibrationSequencer();
+
+  /// Starts a run; false (and an event 21 with the reason) if one is running or the arm may not be
+  /// calibrated.
+  bool start(std::uint64_t now_ns);
+  /// Advances the run: call periodically from the supervision loop (any period up to ~100 ms).
+  void poll(std::uint64_t now_ns);
+  bool running() const noexcept { return state_ != State::kIdle; }
+  const FtCalibrationReport& report() const noexcept { return report_; }
+
+ private:
+  enum class State { kIdle, kBegin, kToPose, kViaLift, kMeasure, kBackLift, kBackStart, kEnd };
+  void send(CalibrationCommand::Kind kind, const rt::JointVec* q_goal, std::uint32_t n_samples, std::uint64_t now_ns);
+  void fail(const std::string& why, std::uint64_t now_ns);
+  void finish(std::uint64_t now_ns);
+  void progress(const std::string& text);
+
+  Setup s_;
+  std::unique_ptr<rt::ArmModel> model_;
+  std::vector<Eigen::Vector3d> check_points_hand_;
+  State state_ = State::kIdle;
+  std::uint64_t next_id_ = 1, pending_id_ = 0, sent_ns_ = 0;
+  std::size_t pose_ = 0;
+  bool failing_ = false;
+  std::string fail_reason_;
+  FtCalibrationReport report_;
+};
+
+}  // namespace telemand::daemon
