@@ -46,8 +46,9 @@ class BarRig {
     Eigen::Isometry3d T0;
     SimConfig({spec}).model(0)->fk(joint_vec(spec.q.data(), 7), T0);
     // Palm down, fingers forward (test start pose): palm x = -z, palm z = +x, palm y = +y. The
-    // block (4 x 2 x 6 cm, 2 kg: it neither slides nor tips) stands on a table 12 cm below the palm, its top 6 cm below
-    // the palm, centred 6 cm ahead of the palm centre, under the index finger.
+    // block (4 x 2 x 6 cm, 2 kg: it neither slides nor tips) stands on a table 12 cm below the
+    // palm, its top 6 cm below the palm, centred 6 cm ahead of the palm centre, under the index
+    // finger.
     const Eigen::Vector3d p = T0.translation();
     const double top = p.z() - 0.12;
     const Eigen::Vector3d block = p + T0.linear() * Eigen::Vector3d(0.0, kIndexKnuckle_palm.y() + 0.002, 0.06);
@@ -256,7 +257,7 @@ TEST(SimOdeHands, StalledFingerTorqueEqualsTheContactMomentAboutTheKnuckle) {
       end.q_rad[kIndexProx], end.current_mA[kIndexProx], M_knuckle, tau_limit, F.x(), F.y(), F.z());
   EXPECT_GT(end.q_rad[kIndexProx], 0.1);
   EXPECT_LT(end.q_rad[kIndexProx], kSvhRange[kIndexProx] - 0.1);
-  EXPECT_NEAR(end.current_mA[kIndexProx], 350.0, 1e-6);
+  EXPECT_NEAR(end.current_mA[kIndexProx], 350.0, 0.5);
   EXPECT_NEAR(-M_knuckle, tau_limit, 0.02 * tau_limit) << "the block pushes the finger open with the motor's torque";
   EXPECT_GT(F.norm(), tau_limit / kFingerLength) << "force >= torque / finger length";
 }
@@ -281,13 +282,13 @@ TEST(SimOdeHands, Deterministic) {
   EXPECT_FALSE(same_current_other_seed);
 }
 
-// The left SIH hand: 5 channels of 0..1.5 rad, 1 s for the full range.
+// The left SIH hand [EST]: 5 channels of 0..1.5 rad, 1 s for the full range (opposition 2 s).
 TEST(SimOdeHands, SihChannels) {
   SimConfig cfg({panda_arm("avatar_left")}, std::string(kNoTable));
   auto b = cfg.load();
   Lockstep clock(*b);
   tm_hand_state h{};
-  for (int k = 0; k < 1600; ++k) {
+  for (int k = 0; k < 2400; ++k) {
     tm_hand_command c{};
     c.n_channels = kSih;
     for (int i = 0; i < kSih; ++i) c.q_rad[i] = 2.0;
@@ -295,7 +296,10 @@ TEST(SimOdeHands, SihChannels) {
     clock.step();
     b->read_hand(0, h);
     if (k == 749) {
-      for (int i = 0; i < kSih; ++i) EXPECT_NEAR(h.q_rad[i], 1.5 * 0.75, 1.5 * 0.011);
+      for (int i = 0; i < kSih; ++i) {
+        const double v = i == 1 ? 0.75 : 1.5;  // opposition: full range in 2 s
+        EXPECT_NEAR(h.q_rad[i], v * 0.75, v * 0.011);
+      }
     }
   }
   for (int i = 0; i < kSih; ++i) EXPECT_NEAR(h.q_rad[i], 1.5, 1e-9);

@@ -366,6 +366,7 @@ SimOptions parse_options(const std::string& yaml_text) {
     s.number("finger_mu", o.hands.finger_mu, 0.0, 10.0);
     s.number("current_noise_mA", o.hands.current_noise_mA, 0.0, 1000.0);
     s.number("servo_gain_1_s", o.hands.servo_gain_1_s, 0.1, 1000.0);
+    s.number("current_filter_hz", o.hands.current_filter_hz, 0.0, 10000.0);
     const YAML::Node types = s.raw_map("types");
     for (auto it = types.begin(); it != types.end(); ++it) {
       const std::string v = it->second.IsScalar() ? it->second.Scalar() : "";

@@ -128,6 +128,7 @@ struct HandsOptions {
   double finger_mu = 1.0;                      // finger pads' Coulomb friction
   double current_noise_mA = 2.0;               // white noise on the motor currents
   double servo_gain_1_s = 20.0;                // free-motion position servo gain
+  double current_filter_hz = 20.0;             // low-pass of the current reading (0: off)
 };
 
 struct SimOptions {

@@ -92,6 +92,9 @@ dGeomID SideWorld::add_geom(const GeomDesc& g, dBodyID body, const Eigen::Isomet
     case GeomType::kBox: geom = dCreateBox(space, g.size.x(), g.size.y(), g.size.z()); break;
     case GeomType::kCylinder: geom = dCreateCylinder(space, g.size.x(), g.size.y()); break;
     case GeomType::kSphere: geom = dCreateSphere(space, g.size.x()); break;
+    case GeomType::kCapsule:
+      geom = dCreateCapsule(space, g.size.x(), g.size.y());
+      break;
   }
   dMatrix3 R;
   to_ode(T.linear(), R);

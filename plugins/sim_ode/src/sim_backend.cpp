@@ -67,7 +67,8 @@ bool all_finite(const double* v, std::uint32_t n) noexcept {
 }
 
 // Support function of a primitive: its extent from its centre along the unit direction u given in
-// its own axes. Box: sum |u_i| a_i / 2; cylinder (axis z): r |u_xy| + h/2 |u_z|; sphere: r.
+// its own axes. Box: sum |u_i| a_i / 2; cylinder (axis z): r |u_xy| + h/2 |u_z|; sphere: r;
+// capsule (axis z): r + h/2 |u_z|.
 double support(const GeomDesc& g, const Eigen::Vector3d& u) {
   switch (g.type) {
     case GeomType::kBox:
@@ -76,6 +77,8 @@ double support(const GeomDesc& g, const Eigen::Vector3d& u) {
       return g.size.x() * u.head<2>().norm() + 0.5 * g.size.y() * std::abs(u.z());
     case GeomType::kSphere:
       return g.size.x();
+    case GeomType::kCapsule:
+      return g.size.x() + 0.5 * g.size.y() * std::abs(u.z());
   }
   return 0.0;
 }
@@ -393,14 +396,14 @@ void SimBackend::build_arm(SimArm& arm, const tm_arm_desc& d, const tm_backend_c
       w.add_geom(g, arm.tool, T_body_ft * g.T_frame_geom, 0, 0, w.arm_space(arm.index));
     }
     if (hand_desc) {
-      // Phalanges: boxes on the tool body, posed by SimHand every step.
+      // Phalanges: capsules on the tool body, posed by SimHand whenever a channel moves.
       std::array<dGeomID, kMaxHandLinks> geoms{};
       for (std::size_t i = 0; i < hand_desc->links.size(); ++i) {
         const HandLink& l = hand_desc->links[i];
-        if (!(l.box_m.minCoeff() > 0.0)) continue;
+        if (!(l.radius_m > 0.0)) continue;
         GeomDesc g;
-        g.type = GeomType::kBox;
-        g.size = l.box_m;
+        g.type = GeomType::kCapsule;
+        g.size = Eigen::Vector3d(l.radius_m, l.capsule_m, 0.0);
         geoms[i] = w.add_geom(g, arm.tool, Eigen::Isometry3d::Identity(), 0, 0, w.arm_space(arm.index));
         w.set_geom_tag(geoms[i], options_.hands.finger_mu, static_cast<int>(i));
       }
@@ -408,6 +411,8 @@ void SimBackend::build_arm(SimArm& arm, const tm_arm_desc& d, const tm_backend_c
       ho.contact_stiffness_N_m = options_.contact.stiffness_N_m;
       ho.current_noise_mA = options_.hands.current_noise_mA;
       ho.servo_gain_1_s = options_.hands.servo_gain_1_s;
+      ho.current_filter_hz = options_.hands.current_filter_hz;
+      ho.step_s = options_.world.step_s;
       arm.hand = std::make_unique<SimHand>();
       arm.hand->configure(std::move(*hand_desc), geoms, T_body_ft * arm.T_ft_hand, ho);
       arm.hand_period_ns = static_cast<std::uint64_t>(std::llround(1e9 / options_.hands.rate_hz));

@@ -11,8 +11,8 @@ namespace {
 // Channel tables. SVH: HARDWARE.md (ranges, current limits, fingertip force slopes; thumb
 // opposition and finger spread have no force formula: 0.015 and 0.010 N/mA [EST]). Order = the
 // maker's driver (thumb flexion, thumb opposition, index distal, index proximal, middle distal,
-// middle proximal, ring, pinky, finger spread). SIH [EST]: five channels of 0..1.5 rad, 700 mA,
-// 0.012 N/mA (about 8 N at the index tip), full range in 1 s.
+// middle proximal, ring, pinky, finger spread). SIH [EST, as docs/hands.md]: five channels of
+// 0..1.5 rad, 750 mA, 0.012 N/mA (about 9 N at the index tip), full range in 1 s (opposition 2 s).
 std::vector<HandChannel> svh_channels() {
   return {
       {"thumb_flexion", 0.97, 500, 0.015, 4.0, 0},  {"thumb_opposition", 0.99, 500, 0.015, 4.0, 0},
@@ -25,9 +25,9 @@ std::vector<HandChannel> svh_channels() {
 
 std::vector<HandChannel> sih_channels() {
   return {
-      {"thumb_flexion", 1.5, 700, 0.012, 1.0, 0}, {"thumb_opposition", 1.5, 700, 0.012, 1.0, 0},
-      {"index", 1.5, 700, 0.012, 1.0, 1},         {"middle", 1.5, 700, 0.012, 1.0, 2},
-      {"ring_little", 1.5, 700, 0.012, 1.0, 3},
+      {"thumb_flexion", 1.5, 750, 0.012, 1.0, 0}, {"thumb_opposition", 1.5, 750, 0.012, 2.0, 0},
+      {"index", 1.5, 750, 0.012, 1.0, 1},         {"middle", 1.5, 750, 0.012, 1.0, 2},
+      {"ring_little", 1.5, 750, 0.012, 1.0, 3},
   };
 }
 
@@ -43,9 +43,11 @@ struct Drive {
   double ratio;
 };
 
+// radius > 0: a capsule over z in [0, length] ([0, length - radius] for a tip, so that its cap
+// ends at the fingertip).
 int add_link(HandDesc& h, const std::string& name, int parent, const Eigen::Isometry3d& T_parent_joint,
-             const Eigen::Vector3d& axis, std::initializer_list<Drive> drives, double length,
-             const Eigen::Vector3d& box, int finger) {
+             const Eigen::Vector3d& axis, std::initializer_list<Drive> drives, double length, double radius, bool tip,
+             int finger) {
   HandLink l;
   l.name = name;
   l.parent = parent;
@@ -57,7 +59,8 @@ int add_link(HandDesc& h, const std::string& name, int parent, const Eigen::Isom
     ++l.n_drive;
   }
   l.length_m = length;
-  l.box_m = box;
+  l.radius_m = radius;
+  l.capsule_m = std::max(tip ? length - radius : length, 1e-4);
   l.finger = finger;
   h.links.push_back(l);
   return static_cast<int>(h.links.size()) - 1;
@@ -82,10 +85,10 @@ HandDesc make_hand(HandType type, const Eigen::Vector3d& lo, const Eigen::Vector
   const double L = std::min(svh ? 0.095 : 0.085, 0.6 * box_len);
   h.finger_length_m = L;
   const double z_base = hi.z() - L;
-  const double t = std::min(svh ? 0.018 : 0.016, 0.8 * (hi.x() - lo.x()));  // finger thickness (x)
+  const double t = std::min(svh ? 0.018 : 0.016, 0.8 * (hi.x() - lo.x()));  // finger diameter
   const double w = hi.y() - lo.y(), yc = 0.5 * (hi.y() + lo.y());
-  const double fw = std::max(0.25 * w - 0.003, 0.005);  // finger width (y)
-  const double x_f = hi.x() - 0.002 - 0.5 * t;          // finger axis: 2 mm inside the palm surface
+  const double r = 0.5 * std::min(t, std::max(0.25 * w - 0.003, 0.005));  // finger capsule radius
+  const double x_f = hi.x() - 0.002 - r;  // finger axis: its surface 2 mm inside the palm surface
 
   h.palm.type = GeomType::kBox;
   h.palm.size = Eigen::Vector3d(hi.x() - lo.x(), w, z_base - lo.z());
@@ -101,39 +104,35 @@ HandDesc make_hand(HandType type, const Eigen::Vector3d& lo, const Eigen::Vector
     Eigen::Isometry3d T0 = at(Eigen::Vector3d(x_f, y, z_base));
     if (abduction.size() > 0) {
       // Spread about the palm normal at the knuckle (a link without geometry).
-      parent = add_link(h, std::string(name) + "_abduction", -1, T0, X, abduction, 0.0, Eigen::Vector3d::Zero(), f);
+      parent = add_link(h, std::string(name) + "_abduction", -1, T0, X, abduction, 0.0, 0.0, false, f);
       T0 = Eigen::Isometry3d::Identity();
     }
-    const int p =
-        add_link(h, std::string(name) + "_proximal", parent, T0, Y, {proximal}, l1, Eigen::Vector3d(t, fw, l1), f);
-    const int m = add_link(h, std::string(name) + "_middle", p, at(Eigen::Vector3d(0, 0, l1)), Y, {middle}, l2,
-                           Eigen::Vector3d(t, fw, l2), f);
-    add_link(h, std::string(name) + "_distal", m, at(Eigen::Vector3d(0, 0, l2)), Y, {distal}, l3,
-             Eigen::Vector3d(t, fw, l3), f);
+    const int p = add_link(h, std::string(name) + "_proximal", parent, T0, Y, {proximal}, l1, r, false, f);
+    const int m =
+        add_link(h, std::string(name) + "_middle", p, at(Eigen::Vector3d(0, 0, l1)), Y, {middle}, l2, r, false, f);
+    add_link(h, std::string(name) + "_distal", m, at(Eigen::Vector3d(0, 0, l2)), Y, {distal}, l3, r, true, f);
   };
 
   // Thumb: base on the palm side near the thumb edge, pointing forward and out in the palm plane
   // (z_l = (0, 0.5 s, 1) normalised, x_l = palm normal). Opposition turns it about the palm's
   // approach axis so that it swings in front of the palm (+x); flexion curls it toward +x_l.
   {
-    const double tl = 0.8 * L, lm = 0.30 * L, lp = 0.28 * L, ld = 0.22 * L;
-    (void)tl;
+    const double lm = 0.30 * L, lp = 0.28 * L, ld = 0.22 * L;
     const Eigen::Vector3d zl = Eigen::Vector3d(0, 0.5 * s, 1.0).normalized();
     const Eigen::Vector3d xl = X;
     const Eigen::Vector3d yl = zl.cross(xl);
     Eigen::Matrix3d R;
     R << xl, yl, zl;
-    const Eigen::Vector3d base(hi.x() - 0.002 - 0.5 * t, yc + s * (0.5 * w - 0.006), lo.z() + 0.45 * (z_base - lo.z()));
+    const Eigen::Vector3d base(x_f, yc + s * (0.5 * w - 0.006), lo.z() + 0.45 * (z_base - lo.z()));
     const Eigen::Vector3d opp_axis_joint = R.transpose() * Eigen::Vector3d(0, 0, -s);
     const int opp_channel = 1, flex_channel = 0;
     const double flex_ratio = svh ? 1.0 : 0.6;
-    const double tw = fw + 0.004;
-    const int m = add_link(h, "thumb_metacarpal", -1, at(base, R), opp_axis_joint, {{opp_channel, 1.0}}, lm,
-                           Eigen::Vector3d(t, tw, lm), 0);
+    const double tr = r + 0.001;  // a slightly thicker thumb
+    const int m =
+        add_link(h, "thumb_metacarpal", -1, at(base, R), opp_axis_joint, {{opp_channel, 1.0}}, lm, tr, false, 0);
     const int p = add_link(h, "thumb_proximal", m, at(Eigen::Vector3d(0, 0, lm)), Y, {{flex_channel, flex_ratio}}, lp,
-                           Eigen::Vector3d(t, tw, lp), 0);
-    add_link(h, "thumb_distal", p, at(Eigen::Vector3d(0, 0, lp)), Y, {{flex_channel, flex_ratio}}, ld,
-             Eigen::Vector3d(t, tw, ld), 0);
+                           tr, false, 0);
+    add_link(h, "thumb_distal", p, at(Eigen::Vector3d(0, 0, lp)), Y, {{flex_channel, flex_ratio}}, ld, tr, true, 0);
   }
   if (svh) {
     // Spread: index toward the thumb side, ring and pinky away from it (rotation about +x turns
@@ -180,6 +179,9 @@ void SimHand::configure(HandDesc desc, const std::array<dGeomID, kMaxHandLinks>&
   options_ = options;
   geoms_ = geoms;
   T_body_palm_ = T_body_palm;
+  current_alpha_ = options.current_filter_hz > 0.0
+                       ? 1.0 - std::exp(-2.0 * 3.141592653589793 * options.current_filter_hz * options.step_s)
+                       : 1.0;
   n_links_ = static_cast<int>(desc_.links.size());
   n_channels_ = static_cast<int>(desc_.channels.size());
   if (n_links_ > kMaxHandLinks || n_channels_ > TM_MAX_HAND_CHANNELS)
@@ -261,7 +263,7 @@ void SimHand::pre_step(const double* q_cmd, double h, const Eigen::Isometry3d& T
     axis_w_[k] = R_wp * (T_palm_joint_[k].linear() * l.axis);
     if (moved && geoms_[k] != nullptr) {
       Eigen::Isometry3d T_link_geom = Eigen::Isometry3d::Identity();
-      T_link_geom.translation().z() = 0.5 * l.length_m;
+      T_link_geom.translation().z() = 0.5 * l.capsule_m;
       const Eigen::Isometry3d T = T_body_palm_ * T_palm_link_[k] * T_link_geom;
       dMatrix3 R;
       to_ode(T.linear(), R);
@@ -319,7 +321,7 @@ void SimHand::post_step() noexcept {
       const double dq = q_[k] - q_prev_[k];
       if (std::abs(dq) > 1e-7) {
         const double k_obs = (load - load_Nm_[k]) / dq;
-        k_eff_[k] = k_obs > k_eff_[k] ? std::min(k_obs, k_geom) : std::max({k_obs, 0.9 * k_eff_[k], k_min});
+        k_eff_[k] = k_obs > k_eff_[k] ? std::min(k_obs, k_geom) : std::max({k_obs, 0.98 * k_eff_[k], k_min});
       }
       k_eff_[k] = std::min(k_eff_[k], k_geom);
     }
@@ -337,7 +339,9 @@ void SimHand::post_step() noexcept {
     const double tau_f = tau_max * (options_.friction_fraction * std::tanh(v / 0.05) +
                                     options_.viscous_fraction * v / std::max(ch.v_max_rad_s, 1e-9));
     const double tau = std::clamp(tau_m + tau_f, -tau_max, tau_max);
-    current_mA_[k] = tau / ch.k_t_Nm_mA;
+    // The driver's current reading: first-order low-pass (contacts with a light object come and
+    // go from step to step while the finger pushes it).
+    current_mA_[k] += current_alpha_ * (tau / ch.k_t_Nm_mA - current_mA_[k]);
   }
 }
 

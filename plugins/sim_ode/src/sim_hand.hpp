@@ -1,7 +1,7 @@
 // Simulated avatar hands: the Schunk SVH type (right, 9 channels) and the SIH type (left, 5
 // channels), docs/sim_ode.md "Hands".
 //
-// The phalanges are collision boxes ON THE TOOL BODY whose offsets follow the finger joints every
+// The phalanges are collision capsules ON THE TOOL BODY whose offsets follow the finger joints every
 // step; the finger joints themselves are integrated here by a quasi-static, torque-limited
 // position servo per channel. Why not jointed ODE bodies: dWorldStep factorises each island's
 // constraint matrix densely, and 15 hinged phalanges on an arm raise that arm's step from ~6 us to
@@ -57,9 +57,11 @@ struct HandLink {
   Eigen::Vector3d axis = Eigen::Vector3d::UnitY();  // unit, joint frame
   int n_drive = 0;
   std::array<int, kMaxDrives> channel{};
-  std::array<double, kMaxDrives> ratio{};           // joint angle = sum ratio * channel angle
-  double length_m = 0.0;                            // along the link z; the box spans z in [0, length]
-  Eigen::Vector3d box_m = Eigen::Vector3d::Zero();  // x thickness (palm side +x), y width, z length; 0: no geom
+  std::array<double, kMaxDrives> ratio{};  // joint angle = sum ratio * channel angle
+  double length_m = 0.0;                   // along the link z: the next joint (or the tip) is at z = length
+  // Collision capsule along the link z, its segment from z = 0 to z = capsule_m (a tip's cap ends
+  // at the fingertip); radius 0: no geom.
+  double radius_m = 0.0, capsule_m = 0.0;
   int finger = 0;
   std::string name;
 };
@@ -86,6 +88,8 @@ struct HandModelOptions {
   double servo_stiffness_error_rad = 0.1;  // position error at which the servo torque saturates
   double friction_fraction = 0.08;         // Coulomb friction, fraction of the torque limit
   double viscous_fraction = 0.04;          // extra at v_max, fraction of the torque limit
+  double current_filter_hz = 20.0;         // first-order low-pass of the current reading (0: off)
+  double step_s = 1e-3;                    // physics step
 };
 
 class SimHand {
@@ -121,6 +125,7 @@ class SimHand {
   HandDesc desc_;
   HandModelOptions options_;
   int n_links_ = 0, n_channels_ = 0;
+  double current_alpha_ = 1.0;
   std::array<dGeomID, kMaxHandLinks> geoms_{};
   Eigen::Isometry3d T_body_palm_ = Eigen::Isometry3d::Identity();
   std::array<std::array<int, kMaxHandDepth>, kMaxHandLinks> chain_{};  // link, parent, ... (joints up to the palm)

@@ -34,11 +34,11 @@ Inertia transformed(const Inertia& in, const Eigen::Isometry3d& T_new_old);
 /// Two bodies in the same frame, lumped (parallel-axis theorem).
 Inertia combined(const Inertia& a, const Inertia& b);
 
-enum class GeomType { kBox, kCylinder, kSphere };
+enum class GeomType { kBox, kCylinder, kSphere, kCapsule };
 
 struct GeomDesc {
   GeomType type = GeomType::kBox;
-  Eigen::Vector3d size = Eigen::Vector3d::Zero();  // box: x y z; cylinder: radius, length (z); sphere: radius
+  Eigen::Vector3d size = Eigen::Vector3d::Zero();  // box: x y z; cylinder, capsule: radius, length (z); sphere: radius
   Eigen::Isometry3d T_frame_geom = Eigen::Isometry3d::Identity();  // in the owning body's reference frame
   std::string link;
 };
