@@ -29,6 +29,28 @@ operator:
   hold_damping_Nms_rad: 8.0
   null_stiffness_Nm_rad: 2.0
   null_damping_Nms_rad: 0.5
+  limit_avoidance:         # tau_lo and alpha (paper: t_p 10 deg, t_v 40 deg/s)
+    enabled: true
+    t_p_deg: 10.0
+    t_v_deg_s: 40.0
+    gamma_p_Nm_rad: 2.0    # tau = gamma_p (1/d_p - 1/t_p): 11.5 Nm at 5 deg from a limit
+    gamma_v_Nm_rad_s: 2.0  # tau = gamma_v (1/d_v - 1/t_v): 2.9 Nm at 20 deg/s below a velocity limit
+    tau_max_Nm: 20.0
+  predictive_model:        # tau_la: IK of the avatar arm for the operator hand pose
+    enabled: true
+    velocity_cutoff_hz: 10.0
+    map_lambda: 0.05
+    ik: {max_iterations: 10, lambda: 0.01}
+    limit_avoidance: {t_p_deg: 10.0, t_v_deg_s: 40.0, gamma_p_Nm_rad: 2.0, gamma_v_Nm_rad_s: 2.0, tau_max_Nm: 20.0}
+  observer:                # beta (paper: N 512, bin 4, v 163..500, 0.8 s / 1.7 s)
+    enabled: true
+    window_length: 512
+    bin: 4
+    v_min: 163
+    v_max: 500
+    removal_time_s: 0.8
+    restore_time_s: 1.7
+  force_difference: {enabled: true, cutoff_hz: 2.0}   # tau_diff: lower-arm contact
 
 avatar:
   stiffness: [1000, 1000, 1000, 60, 60, 60]   # N/m, Nm/rad (diagonal of S)
@@ -38,6 +60,13 @@ avatar:
   init_duration_s: 3.0     # paper: 3 s linear initialisation fade
   null_stiffness_Nm_rad: 5.0
   null_damping_Nms_rad: 1.0
+  safety:                  # safety stop (as the Panda's reflexes); telemandctl ack <arm> restarts
+    enabled: true
+    force_N: 80.0          # |force| at the hand, arm estimate or wrist sensor
+    torque_fraction: 0.9   # |external joint torque| over this fraction of the joint's effort limit (Panda wrist: 10.8 Nm)
+    velocity_fraction: 0.95
+    filter_hz: 20.0        # low-pass of the force/torque estimates (contact impulses)
+    auto_restart_s: 0      # 0: wait for telemandctl ack
 
 #
 # arms: one entry per arm thread. Each arm's model is the chain root_link -> tip_link of its URDF

@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstring>
+#include <stdexcept>
 #include <string>
 
 #include <kdl/tree.hpp>
@@ -45,7 +46,7 @@ Eigen::Isometry3d load_pose(const double* p, const double* quat) noexcept {
   return T;
 }
 
-// Why an arm changed state, in words for the event ring.
+// Why an arm changed state, in words for the event ring (when the controller gave no reason).
 const char* transition_reason(shm::ArmState from, shm::ArmState to, bool hold_requested) noexcept {
   using S = shm::ArmState;
   if (hold_requested && to == S::kHolding) return "shutdown: safe hold requested";
@@ -114,13 +115,53 @@ ArmTask::ArmTask(const Setup& setup, const shm::Segment& segment)
     cmd_r_ = shm::RingReader<shm::TeleopCommand>(segment.ring("cmd." + side, shm::record_fingerprint<shm::TeleopCommand>()));
   }
   const int n = setup.model->n_joints();
-  for (auto* in : {&op_in_.q_rad, &op_in_.dq_rad_s, &av_in_.q_rad, &av_in_.dq_rad_s}) in->setZero(n);
+  for (auto* in : {&op_in_.q_rad, &op_in_.dq_rad_s, &av_in_.q_rad, &av_in_.dq_rad_s, &av_in_.tau_ext_Nm}) in->setZero(n);
+  op_in_.q_avatar_rad.setZero(setup.avatar_model != nullptr ? setup.avatar_model->n_joints() : 0);
+  const auto period_ns = static_cast<std::uint64_t>(setup.dt_s * 1e9);
+  if (setup.command_delay_ns > kMaxDelayNs || setup.feedback_delay_ns > kMaxDelayNs) {
+    throw std::invalid_argument("link emulation delay over 1 s");
+  }
+  cmd_delay_.reserve(setup.command_delay_ns, period_ns);
+  fb_delay_.reserve(setup.feedback_delay_ns, period_ns);
   out_.tau_Nm.setZero(n);
   for (auto& t : out_.terms) t.setZero(n);
   out_.alpha.setOnes(n);
 }
 
-void ArmTask::configure_operator(const rt::OperatorParams& p) { op_.configure(*setup_.model, p, setup_.dt_s); }
+void ArmTask::configure_operator(const rt::OperatorParams& p) {
+  op_.configure(*setup_.model, setup_.avatar_model, p, setup_.dt_s);
+}
+
+template <class Record>
+void ArmTask::DelayLine<Record>::reserve(std::uint64_t delay_ns, std::uint64_t period_ns) {
+  // One record per cycle arrives; twice the delay in cycles plus slack covers late cycles.
+  slots.assign(delay_ns > 0 ? static_cast<std::size_t>(2 * delay_ns / std::max<std::uint64_t>(period_ns, 1) + 16) : 0,
+               Record{});
+  head = size = 0;
+}
+
+template <class Record>
+void ArmTask::DelayLine<Record>::push(const Record& r) noexcept {
+  if (slots.empty()) return;
+  if (size == slots.size()) {
+    head = (head + 1) % slots.size();
+    --size;
+  }
+  slots[(head + size) % slots.size()] = r;
+  ++size;
+}
+
+template <class Record>
+bool ArmTask::DelayLine<Record>::pop_due(std::uint64_t now_ns, std::uint64_t delay_ns, Record& out) noexcept {
+  bool found = false;
+  while (size > 0 && slots[head].stamp_ns + delay_ns <= now_ns) {
+    out = slots[head];
+    found = true;
+    head = (head + 1) % slots.size();
+    --size;
+  }
+  return found;
+}
 void ArmTask::configure_avatar(const rt::AvatarParams& p) { av_.configure(*setup_.model, p, setup_.dt_s); }
 
 void ArmTask::reset(const rt::JointVec& q_initial) {
@@ -150,6 +191,7 @@ void ArmTask::cycle(const rt::CycleInfo& info) noexcept {
   plugins::Backend& be = *setup_.backend;
   const auto n = static_cast<Eigen::Index>(setup_.model->n_joints());
 
+  if (!is_operator_ && ack_requested_.exchange(false, std::memory_order_relaxed)) av_.acknowledge();
   if (hold_requested_.load(std::memory_order_relaxed) && !hold_applied_) {
     if (is_operator_) {
       op_.request_hold();
@@ -201,8 +243,18 @@ void ArmTask::cycle(const rt::CycleInfo& info) noexcept {
   }
   if (out_.state != prev_state) {
     state_.store(out_.state, std::memory_order_relaxed);
-    publish_event(now, shm::EventSeverity::kInfo, kEventStateChange, prev_state, out_.state,
-                  transition_reason(prev_state, out_.state, hold_applied_));
+    const bool stop = out_.state == shm::ArmState::kStopped;
+    publish_event(now, stop ? shm::EventSeverity::kError : shm::EventSeverity::kInfo,
+                  stop ? kEventSafetyStop : kEventStateChange, prev_state, out_.state,
+                  out_.reason[0] != '\0' ? out_.reason : transition_reason(prev_state, out_.state, hold_applied_));
+  }
+  // The operator is told when its avatar arm stops (and when it runs again).
+  if (is_operator_ && out_.avatar_stopped != avatar_stop_reported_) {
+    avatar_stop_reported_ = out_.avatar_stopped;
+    publish_event(now, out_.avatar_stopped ? shm::EventSeverity::kWarning : shm::EventSeverity::kInfo,
+                  kEventAvatarStopped, out_.state, out_.state,
+                  out_.avatar_stopped ? "avatar arm of this side is in a safety stop: telemandctl ack <arm>"
+                                      : "avatar arm of this side left its safety stop");
   }
 
   // Tracking error between the operator's command and the avatar hand (report, paper's 6.6 mm).
@@ -217,7 +269,7 @@ void ArmTask::cycle(const rt::CycleInfo& info) noexcept {
   s.arm = static_cast<std::uint32_t>(setup_.id);
   s.state = static_cast<std::uint32_t>(out_.state);
   s.n_joints = static_cast<std::uint32_t>(n);
-  s.flags = out_.fresh ? 1u : 0u;
+  s.flags = (out_.fresh ? 1u : 0u) | (out_.avatar_stopped ? 2u : 0u);
   const rt::JointVec& q = is_operator_ ? op_in_.q_rad : av_in_.q_rad;
   const rt::JointVec& dq = is_operator_ ? op_in_.dq_rad_s : av_in_.dq_rad_s;
   const rt::JointLimits& lim = setup_.model->limits();
@@ -231,6 +283,20 @@ void ArmTask::cycle(const rt::CycleInfo& info) noexcept {
     s.d_vel_rad_s[i] = lim.dq_max_rad_s[i] - std::abs(dq[i]);
   }
   s.beta = out_.beta;
+  for (std::size_t i = 0; i < shm::kMaxJoints; ++i) {
+    const auto k = static_cast<Eigen::Index>(i);
+    const bool valid = k < out_.q_model_rad.size();
+    s.q_model_rad[i] = valid ? out_.q_model_rad[k] : 0.0;
+    s.dq_model_rad_s[i] = valid && k < out_.dq_model_rad_s.size() ? out_.dq_model_rad_s[k] : 0.0;
+  }
+  for (int i = 0; i < 3; ++i) {
+    s.F_diff_hand[i] = out_.F_diff_hand[i];
+    s.observer_amplitude[i] = out_.observer_amplitude[i];
+  }
+  s.observer_v = out_.observer_v;
+  s.ik_iterations = out_.ik_iterations;
+  s.ik_status = out_.ik_status;
+  s.stop_reason = static_cast<std::uint32_t>(out_.stop_reason);
   store_pose(out_.T_common_hand, s.p_common_hand, s.quat_common_hand);
   store_pose(out_.T_common_goal, s.p_common_goal, s.quat_common_goal);
   for (int i = 0; i < 6; ++i) {
@@ -270,11 +336,30 @@ void ArmTask::cycle_operator(std::uint64_t now, bool drop_cmd) noexcept {
   in.now_ns = now;
   read_measurement(in.q_rad, in.dq_rad_s, in.F_sensor_raw);
 
-  if (fb_r_.read_latest(fb_) && fb_.seq != last_rx_seq_) {
-    last_rx_seq_ = fb_.seq;
+  bool got = fb_r_.read_latest(fb_) && fb_.seq != last_rx_seq_;
+  if (got) last_rx_seq_ = fb_.seq;
+  if (setup_.feedback_delay_ns > 0) {
+    if (got) fb_delay_.push(fb_);
+    got = fb_delay_.pop_due(now, setup_.feedback_delay_ns, fb_);
+  }
+  if (got) {
     in.feedback_valid = true;
     in.feedback_rx_ns = now;
-    for (int i = 0; i < 6; ++i) in.F_avatar_hand[i] = fb_.F_hand[i];
+    for (int i = 0; i < 6; ++i) {
+      in.F_avatar_hand[i] = fb_.F_hand[i];
+      in.F_ext_avatar_hand[i] = fb_.F_ext_hand[i];
+    }
+    in.avatar_state = static_cast<shm::ArmState>(fb_.state);
+    const auto na = static_cast<Eigen::Index>(fb_.n_joints);
+    if (setup_.avatar_model != nullptr && na == setup_.avatar_model->n_joints()) {
+      in.q_avatar_rad.resize(na);
+      bool finite = true;
+      for (Eigen::Index i = 0; i < na; ++i) {
+        in.q_avatar_rad[i] = fb_.q_avatar_rad[i];
+        finite = finite && std::isfinite(fb_.q_avatar_rad[i]);
+      }
+      in.avatar_q_valid = finite;
+    }
   }
   op_.update(in, out_);
 
@@ -299,8 +384,14 @@ void ArmTask::cycle_avatar(std::uint64_t now, bool drop_fb) noexcept {
   in.now_ns = now;
   read_measurement(in.q_rad, in.dq_rad_s, in.F_sensor_raw);
   for (int i = 0; i < 6; ++i) in.F_ext_root[i] = arm_state_.F_ext_root[i];
-  if (cmd_r_.read_latest(cmd_) && cmd_.seq != last_rx_seq_ && (cmd_.flags & 1u) != 0) {
-    last_rx_seq_ = cmd_.seq;
+  for (Eigen::Index i = 0; i < n; ++i) in.tau_ext_Nm[i] = arm_state_.tau_ext_Nm[i];
+  bool got = cmd_r_.read_latest(cmd_) && cmd_.seq != last_rx_seq_;
+  if (got) last_rx_seq_ = cmd_.seq;
+  if (setup_.command_delay_ns > 0) {
+    if (got) cmd_delay_.push(cmd_);
+    got = cmd_delay_.pop_due(now, setup_.command_delay_ns, cmd_);
+  }
+  if (got && (cmd_.flags & 1u) != 0) {
     in.command_valid = true;
     in.command_rx_ns = now;
     in.T_common_goal = load_pose(cmd_.p_common_hand, cmd_.quat_common_hand);
@@ -314,6 +405,7 @@ void ArmTask::cycle_avatar(std::uint64_t now, bool drop_fb) noexcept {
     f.stamp_ns = now;
     f.seq = ++tx_seq_;
     f.state = static_cast<std::uint32_t>(out_.state);
+    f.stop_reason = static_cast<std::uint32_t>(out_.stop_reason);
     f.n_joints = static_cast<std::uint32_t>(n);
     for (int i = 0; i < 6; ++i) {
       f.F_hand[i] = out_.F_hand[i];

@@ -8,6 +8,7 @@
 #include <cstdint>
 #include <memory>
 #include <string>
+#include <vector>
 
 #include "telemand/plugins/loader.hpp"
 #include "telemand/rt/arm_model.hpp"
@@ -56,7 +57,15 @@ class ArmTask {
     const rt::ArmModel* model = nullptr;
     const LinkFaults* faults = nullptr;
     double dt_s = 1e-3;
+    /// Operator arms: this side's avatar arm model (an instance of its own, for the predictive
+    /// model; nullptr disables it).
+    const rt::ArmModel* avatar_model = nullptr;
+    /// Link emulation in the single process (config `emulation`): commands reach the avatar
+    /// (feedback reaches the operator) this much later. At most kMaxDelayNs.
+    std::uint64_t command_delay_ns = 0;
+    std::uint64_t feedback_delay_ns = 0;
   };
+  static constexpr std::uint64_t kMaxDelayNs = 1'000'000'000ull;
   ArmTask(const Setup& setup, const shm::Segment& segment);
   void configure_operator(const rt::OperatorParams& p);
   void configure_avatar(const rt::AvatarParams& p);
@@ -67,6 +76,8 @@ class ArmTask {
   void cycle(const rt::CycleInfo& info) noexcept;
 
   void request_hold() noexcept { hold_requested_.store(true, std::memory_order_relaxed); }
+  /// Acknowledges the avatar arm's safety stop at its next cycle (telemandctl ack). Any thread.
+  void acknowledge() noexcept { ack_requested_.store(true, std::memory_order_relaxed); }
   bool is_operator() const noexcept { return is_operator_; }
   shm::ArmId id() const noexcept { return setup_.id; }
   shm::ArmState state() const noexcept { return state_.load(std::memory_order_relaxed); }
@@ -91,6 +102,8 @@ class ArmTask {
   rt::AvatarController av_;
   rt::ControllerOutput out_;
   std::atomic<bool> hold_requested_{false};
+  std::atomic<bool> ack_requested_{false};
+  bool avatar_stop_reported_ = false;
   bool hold_applied_ = false;
   std::atomic<shm::ArmState> state_{shm::ArmState::kIdle};
   std::atomic<bool> faulted_{false};
@@ -123,6 +136,21 @@ class ArmTask {
 
   std::uint64_t cycle_count_ = 0;
   ErrorStats tracking_error_;
+
+  /// Fixed-capacity FIFO of received records for the link emulation delay (allocated at setup).
+  template <class Record>
+  struct DelayLine {
+    std::vector<Record> slots;
+    std::size_t head = 0, size = 0;
+    void reserve(std::uint64_t delay_ns, std::uint64_t period_ns);
+    /// Realtime context: appends (dropping the oldest when full).
+    void push(const Record& r) noexcept;
+    /// Realtime context: the newest record with stamp_ns + delay_ns <= now_ns, if any (older ones
+    /// are discarded).
+    bool pop_due(std::uint64_t now_ns, std::uint64_t delay_ns, Record& out) noexcept;
+  };
+  DelayLine<shm::TeleopCommand> cmd_delay_;
+  DelayLine<shm::AvatarFeedback> fb_delay_;
 };
 
 struct ArmConfig;

@@ -220,6 +220,7 @@ DaemonConfig load_from_node(DaemonConfig cfg, const YAML::Node& root_node, const
     p.hold_damping_Nms_rad = r.number("hold_damping_Nms_rad", 8.0, 0.0, 1000.0);
     cfg.operator_null_stiffness = r.number("null_stiffness_Nm_rad", 2.0, 0.0, 1000.0);
     cfg.operator_null_damping = r.number("null_damping_Nms_rad", 0.5, 0.0, 1000.0);
+    read_operator_control(r, p);
     r.finish();
   }
   {
@@ -232,8 +233,10 @@ DaemonConfig load_from_node(DaemonConfig cfg, const YAML::Node& root_node, const
     p.init_duration_s = r.number("init_duration_s", 3.0, 0.0, 60.0);
     cfg.avatar_null_stiffness = r.number("null_stiffness_Nm_rad", 5.0, 0.0, 1000.0);
     cfg.avatar_null_damping = r.number("null_damping_Nms_rad", 1.0, 0.0, 1000.0);
+    read_avatar_control(r, p);
     r.finish();
   }
+  read_emulation(root.map("emulation"), cfg.emulation);
   {
     MapReader r = root.map("reload");
     cfg.reload.ramp_s = r.number("ramp_s", 1.0, 0.0, 60.0);

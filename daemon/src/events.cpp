@@ -7,6 +7,9 @@ const char* event_code_name(std::uint32_t code) noexcept {
     case kEventStateChange: return "state_change";
     case kEventBackendFault: return "backend_fault";
     case kEventNonFiniteTorque: return "nonfinite_torque";
+    case kEventSafetyStop: return "safety_stop";
+    case kEventAvatarStopped: return "avatar_stopped";
+    case kEventAckAccepted: return "ack";
     case kEventReloadAccepted: return "reload_accepted";
     case kEventReloadRejected: return "reload_rejected";
     case kEventReloadNeedsRestart: return "reload_needs_restart";

@@ -38,6 +38,8 @@ struct Runtime::Impl {
   DaemonConfig cfg;
   LogFn log;
   std::array<std::unique_ptr<rt::ArmModel>, shm::kNumArms> models;
+  // Operator arms: their side's avatar model, an instance of their own (predictive model).
+  std::array<std::unique_ptr<rt::ArmModel>, shm::kNumArms> predict_models;
   std::unique_ptr<rt::Scenario> scenario;
   LinkFaults faults;
   std::unique_ptr<shm::Segment> segment;
@@ -82,6 +84,7 @@ struct Runtime::Impl {
   void run_lockstep(const std::atomic<bool>& stop);
   void run_realtime(const std::atomic<bool>& stop);
   void hold_all();
+  void handle_ack(const shm::Request& r);
 };
 
 void Runtime::Impl::publish_event(std::uint32_t code, shm::EventSeverity sev, const std::string& text) {
@@ -153,6 +156,10 @@ void Runtime::Impl::handle_requests() {
   shm::Request r{};
   while (requests->try_pop(r)) {
     r.arg[sizeof(r.arg) - 1] = '\0';
+    if (static_cast<shm::RequestType>(r.type) == shm::RequestType::kAck) {
+      handle_ack(r);
+      continue;
+    }
     const char* what = "unknown";
     switch (static_cast<shm::RequestType>(r.type)) {
       case shm::RequestType::kAck: what = "ack"; break;
@@ -169,6 +176,29 @@ void Runtime::Impl::handle_requests() {
   }
 }
 
+// telemandctl ack <arm|all>: an avatar arm's safety stop is acknowledged at its next cycle; an
+// operator arm names its side's avatar arm.
+void Runtime::Impl::handle_ack(const shm::Request& r) {
+  std::string acked;
+  for (std::uint32_t i = 2; i < shm::kNumArms; ++i) {
+    const bool wanted = r.arm == kNoArm || r.arm == i || r.arm + 2 == i;
+    if (!wanted || !tasks[i]) continue;
+    const bool stopped = tasks[i]->state() == shm::ArmState::kStopped;
+    tasks[i]->acknowledge();
+    acked += std::string(acked.empty() ? "" : ", ") + shm::arm_name(static_cast<shm::ArmId>(i)) +
+             (stopped ? "" : " (not stopped)");
+  }
+  if (acked.empty()) {
+    const std::string text = "ack from pid " + std::to_string(r.sender_pid) + ": no avatar arm of that name runs here";
+    log("warning", text);
+    publish_event(kEventRequestRejected, shm::EventSeverity::kWarning, text);
+    return;
+  }
+  const std::string text = "ack from pid " + std::to_string(r.sender_pid) + ": " + acked;
+  log("info", text);
+  publish_event(kEventAckAccepted, shm::EventSeverity::kInfo, text);
+}
+
 void Runtime::Impl::build() {
   // 1. Models (validates URDFs and the per-arm array sizes).
   for (std::uint32_t i = 0; i < shm::kNumArms; ++i) {
@@ -177,6 +207,11 @@ void Runtime::Impl::build() {
     models[i] = load_arm_model(cfg, a);
     check_arm_against_model(cfg, a, *models[i]);
     if (a.ft_from_urdf) tool_load_from_urdf(a.model.urdf_path, a.model.ft_link.empty() ? a.model.tip_link : a.model.ft_link, a.ft);
+    // The predictive avatar model needs this side's avatar arm (configured even in role operator).
+    const std::uint32_t avatar = i + 2;
+    if (i < 2 && cfg.operator_params.predictive.enabled && cfg.arms[avatar].present) {
+      predict_models[i] = rt::ArmModel::load(cfg.arms[avatar].model);
+    }
   }
   // 2. Scenario: the backend plays the virtual operator, the daemon the link events.
   if (!cfg.scenario_path.empty()) {
@@ -235,6 +270,9 @@ void Runtime::Impl::build() {
     s.model = &m;
     s.faults = &faults;
     s.dt_s = dt_s;
+    s.avatar_model = predict_models[i].get();
+    s.command_delay_ns = static_cast<std::uint64_t>(cfg.emulation.command_delay_s * 1e9);
+    s.feedback_delay_ns = static_cast<std::uint64_t>(cfg.emulation.feedback_delay_s * 1e9);
     tasks[i] = std::make_unique<ArmTask>(s, *segment);
     configure_arm_task(*tasks[i], cfg, cfg.arms[i], m);
   }

@@ -125,7 +125,7 @@ constexpr std::array kAvatarFeedbackFields = {
     TELEMAND_FIELD(AvatarFeedback, q_avatar_rad, "f64[8]", kF64),
     TELEMAND_FIELD(AvatarFeedback, finger_current_mA, "f64[12]", kF64),
     TELEMAND_FIELD(AvatarFeedback, n_hand_channels, "u32", kU32),
-    TELEMAND_FIELD(AvatarFeedback, reserved0, "u32", kU32),
+    TELEMAND_FIELD(AvatarFeedback, stop_reason, "u32", kU32),
 };
 static_assert(tiles(kAvatarFeedbackFields, sizeof(AvatarFeedback)), "AvatarFeedback field table out of date");
 
@@ -139,7 +139,7 @@ constexpr std::array kArmSampleFields = {
     TELEMAND_FIELD(ArmSample, q_rad, "f64[8]", kF64),
     TELEMAND_FIELD(ArmSample, dq_rad_s, "f64[8]", kF64),
     TELEMAND_FIELD(ArmSample, tau_Nm, "f64[8]", kF64),
-    TELEMAND_FIELD(ArmSample, tau_terms_Nm, "f64[7][8]", kF64),
+    TELEMAND_FIELD(ArmSample, tau_terms_Nm, "f64[8][8]", kF64),
     TELEMAND_FIELD(ArmSample, alpha, "f64[8]", kF64),
     TELEMAND_FIELD(ArmSample, beta, "f64", kF64),
     TELEMAND_FIELD(ArmSample, d_pos_rad, "f64[8]", kF64),
@@ -150,6 +150,15 @@ constexpr std::array kArmSampleFields = {
     TELEMAND_FIELD(ArmSample, quat_common_goal, "f64[4]", kF64),
     TELEMAND_FIELD(ArmSample, F_hand, "f64[6]", kF64),
     TELEMAND_FIELD(ArmSample, F_feedback_hand, "f64[6]", kF64),
+    TELEMAND_FIELD(ArmSample, q_model_rad, "f64[8]", kF64),
+    TELEMAND_FIELD(ArmSample, dq_model_rad_s, "f64[8]", kF64),
+    TELEMAND_FIELD(ArmSample, F_diff_hand, "f64[3]", kF64),
+    TELEMAND_FIELD(ArmSample, observer_amplitude, "f64[3]", kF64),
+    TELEMAND_FIELD(ArmSample, observer_v, "f64", kF64),
+    TELEMAND_FIELD(ArmSample, ik_iterations, "u32", kU32),
+    TELEMAND_FIELD(ArmSample, ik_status, "u32", kU32),
+    TELEMAND_FIELD(ArmSample, stop_reason, "u32", kU32),
+    TELEMAND_FIELD(ArmSample, reserved1, "u32", kU32),
     TELEMAND_FIELD(ArmSample, wake_latency_ns, "u64", kU64),
     TELEMAND_FIELD(ArmSample, compute_ns, "u64", kU64),
     TELEMAND_FIELD(ArmSample, overruns, "u64", kU64),

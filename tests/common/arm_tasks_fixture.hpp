@@ -21,6 +21,7 @@ struct ArmTasksFixture {
   daemon::DaemonConfig cfg;
   std::unique_ptr<shm::Segment> segment;
   std::array<std::unique_ptr<rt::ArmModel>, shm::kNumArms> models;
+  std::array<std::unique_ptr<rt::ArmModel>, 2> predict_models;
   std::vector<tm_arm_desc> descs;
   std::string scenario;
   std::unique_ptr<plugins::Backend> backend;
@@ -53,6 +54,11 @@ struct ArmTasksFixture {
       s.backend_index = i;
       s.backend = backend.get();
       s.model = models[i].get();
+      // Operator arms run the predictive model on an avatar model instance of their own.
+      if (i < 2) {
+        predict_models[i] = rt::ArmModel::load(cfg.arms[i + 2].model);
+        s.avatar_model = predict_models[i].get();
+      }
       auto t = std::make_unique<daemon::ArmTask>(s, *segment);
       daemon::configure_arm_task(*t, cfg, cfg.arms[i], *models[i]);
       tasks.push_back(std::move(t));

@@ -164,7 +164,7 @@ TEST(OperatorController, CommandTorqueIsVirtualWorkOfTheHandWrench) {
   p.limits.dtau_max_Nm_s = JointVec::Constant(7, 1e9);
   p.feedback_gain = 0.0;
   OperatorController c;
-  c.configure(*m, p, 1e-3);
+  c.configure(*m, nullptr, p, 1e-3);
   const JointVec q = q_test();
   c.reset(q);
   // A pure push in the hand frame; sensor = hand frame orientation offset from the URDF.
@@ -196,7 +196,7 @@ TEST(OperatorController, FeedbackFadesInAndOut) {
   p.feedback_fade_s = 0.1;
   p.feedback_timeout_s = 0.1;
   OperatorController c;
-  c.configure(*m, p, 1e-3);
+  c.configure(*m, nullptr, p, 1e-3);
   c.reset(q_test());
   OperatorInput in;
   in.q_rad = q_test();

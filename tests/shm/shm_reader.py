@@ -14,13 +14,13 @@ import re
 import struct
 import sys
 
-LAYOUT_VERSION = 1
+LAYOUT_VERSION = 2
 HEADER_SIZE = 192
 DIR_ENTRY_SIZE = 64
 RING_HEADER_SIZE = 128
 
-# ArmSample, as tabled in docs/shm.md "### ArmSample (1112 bytes)": (offset, size, type, name)
-ARM_SAMPLE_SIZE = 1112
+# ArmSample, as tabled in docs/shm.md "### ArmSample (1376 bytes)": (offset, size, type, name)
+ARM_SAMPLE_SIZE = 1376
 ARM_SAMPLE_FIELDS = [
     (0, 8, "u64", "stamp_ns"),
     (8, 8, "u64", "cycle"),
@@ -31,21 +31,30 @@ ARM_SAMPLE_FIELDS = [
     (32, 64, "f64[8]", "q_rad"),
     (96, 64, "f64[8]", "dq_rad_s"),
     (160, 64, "f64[8]", "tau_Nm"),
-    (224, 448, "f64[7][8]", "tau_terms_Nm"),
-    (672, 64, "f64[8]", "alpha"),
-    (736, 8, "f64", "beta"),
-    (744, 64, "f64[8]", "d_pos_rad"),
-    (808, 64, "f64[8]", "d_vel_rad_s"),
-    (872, 24, "f64[3]", "p_common_hand"),
-    (896, 32, "f64[4]", "quat_common_hand"),
-    (928, 24, "f64[3]", "p_common_goal"),
-    (952, 32, "f64[4]", "quat_common_goal"),
-    (984, 48, "f64[6]", "F_hand"),
-    (1032, 48, "f64[6]", "F_feedback_hand"),
-    (1080, 8, "u64", "wake_latency_ns"),
-    (1088, 8, "u64", "compute_ns"),
-    (1096, 8, "u64", "overruns"),
-    (1104, 8, "u64", "reserved0"),
+    (224, 512, "f64[8][8]", "tau_terms_Nm"),
+    (736, 64, "f64[8]", "alpha"),
+    (800, 8, "f64", "beta"),
+    (808, 64, "f64[8]", "d_pos_rad"),
+    (872, 64, "f64[8]", "d_vel_rad_s"),
+    (936, 24, "f64[3]", "p_common_hand"),
+    (960, 32, "f64[4]", "quat_common_hand"),
+    (992, 24, "f64[3]", "p_common_goal"),
+    (1016, 32, "f64[4]", "quat_common_goal"),
+    (1048, 48, "f64[6]", "F_hand"),
+    (1096, 48, "f64[6]", "F_feedback_hand"),
+    (1144, 64, "f64[8]", "q_model_rad"),
+    (1208, 64, "f64[8]", "dq_model_rad_s"),
+    (1272, 24, "f64[3]", "F_diff_hand"),
+    (1296, 24, "f64[3]", "observer_amplitude"),
+    (1320, 8, "f64", "observer_v"),
+    (1328, 4, "u32", "ik_iterations"),
+    (1332, 4, "u32", "ik_status"),
+    (1336, 4, "u32", "stop_reason"),
+    (1340, 4, "u32", "reserved1"),
+    (1344, 8, "u64", "wake_latency_ns"),
+    (1352, 8, "u64", "compute_ns"),
+    (1360, 8, "u64", "overruns"),
+    (1368, 8, "u64", "reserved0"),
 ]
 ARM_NAMES = {0: "operator_left", 1: "operator_right", 2: "avatar_left", 3: "avatar_right"}
 STATE_NAMES = {0: "idle", 1: "initialising", 2: "tracking", 3: "holding", 4: "stopped", 5: "fault"}

@@ -33,18 +33,23 @@ TEST(Fnv1a, MatchesReferenceVectors) {
 
 TEST(Layout, HandComputedOffsets) {
   // ArmSample: 8+8+4*4 = 32 bytes of scalars, then 3 x f64[8] (192) -> tau_terms at 224,
-  // 56 doubles (448) -> alpha at 672, beta at 736, d_pos at 744, d_vel at 808, p_hand at 872,
-  // quat 896, p_goal 928, quat_goal 952, F_hand 984, F_feedback 1032, wake_latency 1080.
+  // 8 x 8 doubles (512) -> alpha at 736, beta at 800, d_pos at 808, d_vel at 872, p_hand at 936,
+  // quat 960, p_goal 992, quat_goal 1016, F_hand 1048, F_feedback 1096, q_model 1144,
+  // dq_model 1208, F_diff 1272, observer_amplitude 1296, observer_v 1320, four u32 from 1328,
+  // wake_latency 1344, compute 1352, overruns 1360, reserved0 1368, size 1376.
   EXPECT_EQ(field("ArmSample", "q_rad").offset, 32u);
   EXPECT_EQ(field("ArmSample", "tau_terms_Nm").offset, 224u);
-  EXPECT_EQ(field("ArmSample", "tau_terms_Nm").size, 448u);
-  EXPECT_EQ(field("ArmSample", "alpha").offset, 672u);
-  EXPECT_EQ(field("ArmSample", "beta").offset, 736u);
-  EXPECT_EQ(field("ArmSample", "d_pos_rad").offset, 744u);
-  EXPECT_EQ(field("ArmSample", "p_common_hand").offset, 872u);
-  EXPECT_EQ(field("ArmSample", "F_feedback_hand").offset, 1032u);
-  EXPECT_EQ(field("ArmSample", "wake_latency_ns").offset, 1080u);
-  EXPECT_EQ(field("ArmSample", "reserved0").offset, 1104u);
+  EXPECT_EQ(field("ArmSample", "tau_terms_Nm").size, 512u);
+  EXPECT_EQ(field("ArmSample", "alpha").offset, 736u);
+  EXPECT_EQ(field("ArmSample", "beta").offset, 800u);
+  EXPECT_EQ(field("ArmSample", "d_pos_rad").offset, 808u);
+  EXPECT_EQ(field("ArmSample", "p_common_hand").offset, 936u);
+  EXPECT_EQ(field("ArmSample", "F_feedback_hand").offset, 1096u);
+  EXPECT_EQ(field("ArmSample", "q_model_rad").offset, 1144u);
+  EXPECT_EQ(field("ArmSample", "observer_v").offset, 1320u);
+  EXPECT_EQ(field("ArmSample", "stop_reason").offset, 1336u);
+  EXPECT_EQ(field("ArmSample", "wake_latency_ns").offset, 1344u);
+  EXPECT_EQ(field("ArmSample", "reserved0").offset, 1368u);
   EXPECT_EQ(field("TeleopCommand", "glove_q_rad").offset, 128u);  // 24 + 3*8+4*8+6*8 = 128
   EXPECT_EQ(field("AvatarFeedback", "n_hand_channels").offset, 280u);
   EXPECT_EQ(field("DaemonStatus", "arms").offset, 48u);

@@ -29,7 +29,7 @@ inline constexpr const char* kTwist[] = {"vx", "vy", "vz", "wx", "wy", "wz"};
 
 /// Column stem of each torque term, in TorqueTerm order.
 inline constexpr const char* kTorqueTermNames[] = {"tau_cmd",  "tau_feedback", "tau_limit_op", "tau_limit_avatar",
-                                                   "tau_null", "tau_coriolis", "tau_init"};
+                                                   "tau_null", "tau_coriolis", "tau_init",     "tau_diff"};
 static_assert(std::size(kTorqueTermNames) == shm::kNumTorqueTerms, "one column stem per TorqueTerm");
 
 template <class T>

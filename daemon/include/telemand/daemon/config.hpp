@@ -55,6 +55,12 @@ struct ReloadConfig {
   double debounce_ms = 100.0; // quiet time after the last change before the file is read
 };
 
+/// Link emulation inside one process (role both; tests and demonstrations): delays added between
+/// the operator and avatar arm threads.
+struct EmulationConfig {
+  double command_delay_s = 0.0;   // operator -> avatar (the paper's "motion-execution delay")
+  double feedback_delay_s = 0.0;  // avatar -> operator
+};
 
 struct DaemonConfig {
   std::string file;        // absolute path of the config file
@@ -77,6 +83,7 @@ struct DaemonConfig {
   rt::AvatarParams avatar_params;
   double operator_null_stiffness = 0, operator_null_damping = 0;
   double avatar_null_stiffness = 0, avatar_null_damping = 0;
+  EmulationConfig emulation;  // (lead, issue 3: keep) link emulation delays
   ReloadConfig reload;
   /// Every key read, with its effective value and position (hot reload diffs these; errors found
   /// after loading, e.g. array sizes against the model, cite the position).
@@ -88,6 +95,13 @@ struct DaemonConfig {
 };
 
 DaemonConfig load_config(const std::string& path, const Overrides& overrides = {});
+
+/// (lead, issue 3: keep) The controller keys of the `operator:` and `avatar:` sections beyond the
+/// skeleton's (limit avoidance, predictive model, observer, force difference, safety stop) and
+/// `emulation:`. daemon/src/config_control.cpp; docs/config.md lists them.
+void read_operator_control(MapReader& r, rt::OperatorParams& p);
+void read_avatar_control(MapReader& r, rt::AvatarParams& p);
+void read_emulation(MapReader r, EmulationConfig& e);
 /// The same from text in memory; `path` names the file (relative paths resolve against its
 /// directory; it need not exist). The fuzz target uses this.
 DaemonConfig load_config_text(const std::string& text, const std::string& path, const Overrides& overrides = {});

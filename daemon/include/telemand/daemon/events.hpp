@@ -8,6 +8,9 @@ namespace telemand::daemon {
 inline constexpr std::uint32_t kEventStateChange = 1;      // arm state machine transition (from/to set)
 inline constexpr std::uint32_t kEventBackendFault = 2;     // backend returned TM_FAULT for the arm or its sensor
 inline constexpr std::uint32_t kEventNonFiniteTorque = 3;  // controller produced NaN/inf; previous torque kept
+inline constexpr std::uint32_t kEventSafetyStop = 4;       // avatar arm entered its safety stop (text: reason, value)
+inline constexpr std::uint32_t kEventAvatarStopped = 5;    // operator arm: its avatar arm stopped / runs again
+inline constexpr std::uint32_t kEventAckAccepted = 6;      // telemandctl ack delivered to an avatar arm
 inline constexpr std::uint32_t kEventDaemonStart = 10;     // daemon running (text: clock, role, config)
 inline constexpr std::uint32_t kEventDaemonStop = 11;      // shutdown requested (text: reason)
 inline constexpr std::uint32_t kEventRtFallback = 12;      // SCHED_FIFO refused, running SCHED_OTHER

@@ -2,10 +2,15 @@
 // over plain structs: no threads, no I/O, testable on the host. One instance per arm.
 //   operator: tau_o = alpha∘tau_cmd + beta·tau_f + tau_lo + tau_la + tau_no + tau_co
 //   avatar:   tau_a = tau_cmd + tau_init + tau_na + tau_ca
-// This is the first control loop of the end-to-end skeleton: tau_cmd, tau_f (wrist wrench only),
-// the null-space and Coriolis terms, the avatar's 100 ms hold and 3 s initialisation fade. The limit
-// avoidance terms, alpha/beta and the lower-arm term come with the full controllers.
-// configure()/reset() are setup; update() is realtime context (noexcept, no allocation).
+// Every term of the paper's section "Force Feedback Controller" (docs/control.md):
+//   operator: tau_cmd (J_hand^T F), tau_f = J^T F_avatar + tau_diff (lower-arm contact), tau_lo and
+//             alpha (hyperbolic limit avoidance), tau_la (predictive avatar model: fixed-size DLS IK
+//             of the avatar arm, the same avoidance law, mapped through J_O^T (J_A^T)^+), beta (the
+//             oscillation observer), tau_no (null space), tau_co (Coriolis);
+//   avatar:   6-D Cartesian impedance, tau_init (3 s fade), tau_na, tau_ca, the 100 ms hold and the
+//             safety stop (force, torque, velocity thresholds; acknowledgement or automatic restart).
+// configure()/reset() are setup; update() and the request functions are realtime context
+// (noexcept, no allocation, no lock, no syscall).
 #pragma once
 
 #include <array>
@@ -13,6 +18,9 @@
 
 #include "telemand/rt/arm_model.hpp"
 #include "telemand/rt/control_common.hpp"
+#include "telemand/rt/ik.hpp"
+#include "telemand/rt/limit_avoidance.hpp"
+#include "telemand/rt/observer.hpp"
 #include "telemand/shm/records.hpp"
 
 namespace telemand::rt {
@@ -49,6 +57,35 @@ struct ControllerOutput {
   Vector6 F_feedback_hand = Vector6::Zero();  // operator: applied feedback; avatar: F_ext in hand frame
   bool fresh = false;                       // operator: feedback fresh; avatar: command fresh
   bool torque_was_nonfinite = false;
+  // Operator only (zero / defaults on the avatar):
+  JointVec d_p_rad, d_v_rad_s;              // distances to the position / velocity limits
+  JointVec q_model_rad, dq_model_rad_s;     // predicted avatar joints and filtered velocities
+  std::uint32_t ik_iterations = 0;
+  std::uint32_t ik_status = 3;              // shm ArmSample.ik_status: 3 = not run
+  Eigen::Vector3d F_diff_hand = Eigen::Vector3d::Zero();
+  Eigen::Vector3d observer_amplitude = Eigen::Vector3d::Zero();
+  double observer_v = 0.0;
+  bool avatar_stopped = false;              // the avatar arm of this side reports its safety stop
+  // Avatar: latest safety stop.
+  shm::StopReason stop_reason = shm::StopReason::kNone;
+  /// Why the state changed in this cycle (static text or the controller's own buffer; valid until
+  /// the next update()). Empty when the state did not change.
+  const char* reason = "";
+};
+
+/// Predictive avatar model (paper, "Predictive Limit Avoidance"): runs on the operator side.
+struct PredictiveModelParams {
+  bool enabled = true;
+  DlsIkParams ik;                        // fixed iteration cap: bounded time
+  LimitAvoidanceParams limit_avoidance;  // the same law, on the avatar's joints (its own gains)
+  double velocity_cutoff_hz = 10.0;      // low-pass of the predicted joint velocity differences
+  double map_lambda = 0.05;              // damping of (J_A^T)^+ in tau_la = J_O^T (J_A^T)^+ tau_la_model
+};
+
+/// f_diff = lowpass(f_panda) - lowpass(f_sensor) of the avatar, forces only (lower-arm contact).
+struct ForceDifferenceParams {
+  bool enabled = true;
+  double cutoff_hz = 2.0;
 };
 
 struct OperatorParams {
@@ -59,6 +96,11 @@ struct OperatorParams {
   NullSpaceParams null_space;
   TorqueLimits limits;
   FtCalibration ft;
+  bool limit_avoidance_enabled = true;
+  LimitAvoidanceParams limit_avoidance;  // tau_lo and alpha on the operator's own joints
+  PredictiveModelParams predictive;
+  ObserverParams observer;               // sample_period_s is set from the cycle period
+  ForceDifferenceParams force_difference;
 };
 
 struct OperatorInput {
@@ -68,12 +110,18 @@ struct OperatorInput {
   bool feedback_valid = false;              // a feedback record has ever been received
   std::uint64_t feedback_rx_ns = 0;         // when the latest one arrived (local clock)
   Vector6 F_avatar_hand = Vector6::Zero();  // avatar wrist wrench, hand frame (corrected)
+  Vector6 F_ext_avatar_hand = Vector6::Zero();  // avatar f_panda (external wrench estimate), hand frame
+  bool avatar_q_valid = false;              // q_avatar_rad holds a received avatar configuration
+  JointVec q_avatar_rad;                    // latest received avatar joint positions (IK seed)
+  ArmState avatar_state = ArmState::kIdle;  // latest received avatar state
 };
 
 class OperatorController {
  public:
-  /// Setup: the model must outlive the controller.
-  void configure(const ArmModel& model, const OperatorParams& params, double dt_s);
+  /// Setup: the models must outlive the controller. avatar_model: this side's avatar arm (its own
+  /// instance: the queries use scratch memory), nullptr disables the predictive model. Throws
+  /// std::invalid_argument for invalid observer parameters.
+  void configure(const ArmModel& model, const ArmModel* avatar_model, const OperatorParams& params, double dt_s);
   void reset(const JointVec& q_rad) noexcept;
   void request_hold() noexcept { hold_requested_ = true; }
   /// Realtime context.
@@ -81,13 +129,36 @@ class OperatorController {
   const OperatorParams& params() const noexcept { return params_; }
 
  private:
+  void predictive_term(const OperatorInput& in, ControllerOutput& out) noexcept;
+
   const ArmModel* model_ = nullptr;
+  const ArmModel* avatar_model_ = nullptr;
   OperatorParams params_;
   double dt_s_ = 1e-3;
   double feedback_scale_ = 0.0;  // 0..1 fade of the force feedback channel
   bool hold_requested_ = false;
   JointVec tau_prev_;
-  Jacobian J_hand_, J_root_;
+  Jacobian J_hand_, J_root_, J_avatar_hand_;
+  LimitAvoidanceOutput limit_op_, limit_model_;
+  OscillationObserver observer_;
+  LowPass<3> lp_f_panda_, lp_f_sensor_;
+  // Predictive model state.
+  JointVec q_model_prev_, dq_model_;
+  bool model_primed_ = false;
+  double dq_model_alpha_ = 1.0;  // first-order low-pass coefficient of the velocity differences
+};
+
+/// Safety stop thresholds (paper: as the Panda's own reflexes; SPEC.md "Safety stop").
+struct SafetyParams {
+  bool enabled = true;
+  double force_N = 80.0;            // |force| at the hand: estimated external (f_panda) or wrist sensor
+  double torque_fraction = 0.9;     // |tau_ext_i| over this fraction of joint i's effort limit
+  double velocity_fraction = 0.95;  // |dq_i| over this fraction of joint i's velocity limit
+  double auto_restart_s = 0.0;      // > 0: acknowledge automatically after this time in the stop
+  // First-order low-pass of the arm's external force and torque estimates before the thresholds
+  // (the Panda's estimates are filtered too): a stiff contact's first millisecond is an impulse of
+  // several times the force that follows, which must not stop the arm on every touch.
+  double filter_hz = 20.0;
 };
 
 struct AvatarParams {
@@ -99,6 +170,7 @@ struct AvatarParams {
   NullSpaceParams null_space;
   TorqueLimits limits;
   FtCalibration ft;
+  SafetyParams safety;
 };
 
 struct AvatarInput {
@@ -106,6 +178,7 @@ struct AvatarInput {
   JointVec q_rad, dq_rad_s;
   Vector6 F_sensor_raw = Vector6::Zero();
   Vector6 F_ext_root = Vector6::Zero();     // arm-estimated external wrench at the hand, root frame
+  JointVec tau_ext_Nm;                      // arm-estimated external joint torque
   bool command_valid = false;               // a command has ever been received
   std::uint64_t command_rx_ns = 0;          // arrival time of the latest command (local clock)
   Eigen::Isometry3d T_common_goal = Eigen::Isometry3d::Identity();
@@ -117,18 +190,30 @@ class AvatarController {
   void configure(const ArmModel& model, const AvatarParams& params, double dt_s);
   void reset(const JointVec& q_rad) noexcept;
   void request_hold() noexcept { hold_requested_ = true; }
+  /// Acknowledges a safety stop (telemandctl ack): the next update() leaves kStopped for kHolding,
+  /// then initialises when commands are fresh. No effect in other states. Realtime context.
+  void acknowledge() noexcept { ack_requested_ = true; }
   /// Realtime context.
   void update(const AvatarInput& in, ControllerOutput& out) noexcept;
   ArmState state() const noexcept { return state_; }
   const AvatarParams& params() const noexcept { return params_; }
 
  private:
-  void enter(ArmState s, std::uint64_t now_ns, const Eigen::Isometry3d& T_current) noexcept;
+  void enter(ArmState s, std::uint64_t now_ns, const Eigen::Isometry3d& T_current, const char* reason) noexcept;
+  bool safety_check(const AvatarInput& in, const ControllerOutput& out) noexcept;
   const ArmModel* model_ = nullptr;
   AvatarParams params_;
   double dt_s_ = 1e-3;
   ArmState state_ = ArmState::kIdle;
   bool hold_requested_ = false;
+  bool ack_requested_ = false;
+  const char* reason_ = "";
+  shm::StopReason stop_reason_ = shm::StopReason::kNone;
+  char stop_text_[96] = {};
+  double safety_alpha_ = 1.0;  // low-pass coefficient of the safety filter
+  bool safety_primed_ = false;
+  Eigen::Vector3d f_ext_filtered_ = Eigen::Vector3d::Zero();
+  JointVec tau_ext_filtered_;
   std::uint64_t state_since_ns_ = 0;
   Eigen::Isometry3d T_hold_ = Eigen::Isometry3d::Identity();       // pose held while holding
   Eigen::Isometry3d T_init_from_ = Eigen::Isometry3d::Identity();  // fade start

@@ -38,8 +38,9 @@ enum class ArmState : std::uint32_t {
   kFault = 5,         // backend or numeric fault; torques zero / hold
 };
 
-/// Index of each torque term in ArmSample::tau_terms. Operator: tau_o = alpha∘cmd + beta·feedback
-/// + limit_op + limit_avatar + null + coriolis. Avatar: tau_a = cmd + init + null + coriolis.
+/// Index of each torque term in ArmSample::tau_terms. Operator: tau_o = alpha∘cmd
+/// + beta·(feedback + diff) + limit_op + limit_avatar + null + coriolis.
+/// Avatar: tau_a = cmd + init + null + coriolis.
 enum TorqueTerm : std::uint32_t {
   kTermCmd = 0,          // operator: J^T F (before alpha); avatar: impedance toward the goal
   kTermFeedback = 1,     // operator: tau_f (before beta)
@@ -48,7 +49,16 @@ enum TorqueTerm : std::uint32_t {
   kTermNull = 4,         // tau_no / tau_na
   kTermCoriolis = 5,     // tau_co / tau_ca
   kTermInit = 6,         // avatar: tau_init
-  kNumTorqueTerms = 7,
+  kTermDiff = 7,         // operator: tau_diff, lower-arm contact (part of tau_f, before beta)
+  kNumTorqueTerms = 8,
+};
+
+/// Why an avatar arm made a safety stop (ArmSample::stop_reason, AvatarFeedback::stop_reason).
+enum class StopReason : std::uint32_t {
+  kNone = 0,
+  kForce = 1,     // external force at the hand (estimated or wrist sensor) over avatar.safety.force_N
+  kTorque = 2,    // external joint torque over avatar.safety.torque_Nm
+  kVelocity = 3,  // joint velocity over avatar.safety.velocity_fraction of its limit
 };
 
 /// Operator -> avatar, one ring per side ("cmd.left", "cmd.right"). Written by the operator
@@ -76,7 +86,7 @@ struct AvatarFeedback {
   double q_avatar_rad[kMaxJoints];   // avatar arm joint positions
   double finger_current_mA[kMaxHandChannels];
   std::uint32_t n_hand_channels;
-  std::uint32_t reserved0;
+  std::uint32_t stop_reason;      // StopReason of the avatar arm's latest safety stop (0 none)
 };
 static_assert(sizeof(AvatarFeedback) == 288);
 
@@ -87,7 +97,8 @@ struct ArmSample {
   std::uint32_t arm;               // ArmId
   std::uint32_t state;             // ArmState
   std::uint32_t n_joints;
-  std::uint32_t flags;             // bit 0: command fresh (avatar) / feedback fresh (operator)
+  std::uint32_t flags;             // bit 0: command fresh (avatar) / feedback fresh (operator);
+                                   // bit 1 (operator): the avatar arm of this side is stopped
   double q_rad[kMaxJoints];
   double dq_rad_s[kMaxJoints];
   double tau_Nm[kMaxJoints];                          // total commanded torque sent to the arm
@@ -102,12 +113,21 @@ struct ArmSample {
   double quat_common_goal[4];
   double F_hand[6];                // own wrist wrench, corrected, hand frame
   double F_feedback_hand[6];       // operator: avatar wrench received; avatar: F_ext_hand
+  double q_model_rad[kMaxJoints];  // operator: predicted avatar joints (IK of the hand pose); avatar: 0
+  double dq_model_rad_s[kMaxJoints];  // operator: their low-pass filtered velocities
+  double F_diff_hand[3];           // operator: f_diff = lp(f_panda) - lp(f_sensor), hand frame, N
+  double observer_amplitude[3];    // operator: per-axis observer bin magnitude (x, y, z)
+  double observer_v;               // operator: observer v (norm of the three)
+  std::uint32_t ik_iterations;     // operator: iterations of this cycle's IK
+  std::uint32_t ik_status;         // operator: 0 converged, 1 iteration cap, 2 non-finite, 3 not run
+  std::uint32_t stop_reason;       // avatar: StopReason of the latest safety stop (0 none)
+  std::uint32_t reserved1;
   std::uint64_t wake_latency_ns;   // this cycle's wake-up latency (0 in lockstep)
   std::uint64_t compute_ns;        // this cycle's compute time
   std::uint64_t overruns;          // total so far
   std::uint64_t reserved0;
 };
-static_assert(sizeof(ArmSample) == 1112);
+static_assert(sizeof(ArmSample) == 1376);
 
 /// Simulation ground truth per arm ("sim.<arm>"), only published with a simulated backend.
 struct SimProbe {

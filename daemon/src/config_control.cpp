@@ -1,0 +1,97 @@
+// Controller keys of the full force-feedback controllers (issue 3): operator limit avoidance,
+// predictive avatar model, oscillation observer, force difference; avatar safety stop; link
+// emulation. Every key is documented in docs/config.md; angles are given in degrees in the file
+// (as the paper states them) and converted here.
+#include <cmath>
+
+#include "telemand/daemon/config.hpp"
+
+namespace telemand::daemon {
+
+namespace {
+
+constexpr double kDeg = M_PI / 180.0;
+
+rt::LimitAvoidanceParams read_limit_avoidance(MapReader r, const rt::LimitAvoidanceParams& d) {
+  rt::LimitAvoidanceParams p = d;
+  p.t_p_rad = r.number("t_p_deg", d.t_p_rad / kDeg, 0.1, 90.0) * kDeg;
+  p.t_v_rad_s = r.number("t_v_deg_s", d.t_v_rad_s / kDeg, 0.1, 360.0) * kDeg;
+  p.gamma_p_Nm_rad = r.number("gamma_p_Nm_rad", d.gamma_p_Nm_rad, 0.0, 1e3);
+  p.gamma_v_Nm_rad_s = r.number("gamma_v_Nm_rad_s", d.gamma_v_Nm_rad_s, 0.0, 1e3);
+  p.d_min_p_rad = r.number("d_min_p_deg", d.d_min_p_rad / kDeg, 1e-3, 90.0) * kDeg;
+  p.d_min_v_rad_s = r.number("d_min_v_deg_s", d.d_min_v_rad_s / kDeg, 1e-3, 360.0) * kDeg;
+  p.tau_max_Nm = r.number("tau_max_Nm", d.tau_max_Nm, 0.0, 1e3);
+  if (p.d_min_p_rad >= p.t_p_rad) r.fail("d_min_p_deg", "less than t_p_deg", std::to_string(p.d_min_p_rad / kDeg));
+  if (p.d_min_v_rad_s >= p.t_v_rad_s) r.fail("d_min_v_deg_s", "less than t_v_deg_s", std::to_string(p.d_min_v_rad_s / kDeg));
+  r.finish();
+  return p;
+}
+
+}  // namespace
+
+void read_operator_control(MapReader& r, rt::OperatorParams& p) {
+  {
+    MapReader la = r.map("limit_avoidance");
+    p.limit_avoidance_enabled = la.boolean("enabled", true);
+    la.allow("enabled");
+    p.limit_avoidance = read_limit_avoidance(la, p.limit_avoidance);
+  }
+  {
+    MapReader pm = r.map("predictive_model");
+    auto& q = p.predictive;
+    q.enabled = pm.boolean("enabled", true);
+    q.velocity_cutoff_hz = pm.number("velocity_cutoff_hz", q.velocity_cutoff_hz, 0.1, 500.0);
+    q.map_lambda = pm.number("map_lambda", q.map_lambda, 1e-6, 10.0);
+    {
+      MapReader ik = pm.map("ik");
+      q.ik.max_iterations = static_cast<int>(ik.integer("max_iterations", q.ik.max_iterations, 1, 100));
+      q.ik.lambda = ik.number("lambda", q.ik.lambda, 1e-6, 10.0);
+      q.ik.tol_pos_m = ik.number("tol_pos_m", q.ik.tol_pos_m, 1e-9, 0.1);
+      q.ik.tol_rot_rad = ik.number("tol_rot_rad", q.ik.tol_rot_rad, 1e-9, 1.0);
+      q.ik.max_step_rad = ik.number("max_step_rad", q.ik.max_step_rad, 1e-3, 3.0);
+      ik.finish();
+    }
+    q.limit_avoidance = read_limit_avoidance(pm.map("limit_avoidance"), q.limit_avoidance);
+    pm.finish();
+  }
+  {
+    MapReader o = r.map("observer");
+    auto& b = p.observer;
+    b.enabled = o.boolean("enabled", true);
+    b.window_length = static_cast<int>(o.integer("window_length", b.window_length, 4, rt::OscillationObserver::kMaxWindowLength));
+    b.bin = static_cast<int>(o.integer("bin", b.bin, 1, b.window_length / 2 - 1));
+    b.v_min = o.number("v_min", b.v_min, 0.0, 1e9);
+    b.v_max = o.number("v_max", b.v_max, 0.0, 1e9);
+    if (!(b.v_max > b.v_min)) o.fail("v_max", "a value greater than v_min (" + std::to_string(b.v_min) + ")", std::to_string(b.v_max));
+    b.amplitude_scale = o.number("amplitude_scale", b.amplitude_scale, 1e-9, 1e9);
+    b.removal_time_s = o.number("removal_time_s", b.removal_time_s, 0.0, 60.0);
+    b.restore_time_s = o.number("restore_time_s", b.restore_time_s, 0.0, 60.0);
+    o.finish();
+  }
+  {
+    MapReader f = r.map("force_difference");
+    p.force_difference.enabled = f.boolean("enabled", true);
+    p.force_difference.cutoff_hz = f.number("cutoff_hz", p.force_difference.cutoff_hz, 0.01, 100.0);
+    f.finish();
+  }
+}
+
+void read_avatar_control(MapReader& r, rt::AvatarParams& p) {
+  MapReader s = r.map("safety");
+  auto& q = p.safety;
+  q.enabled = s.boolean("enabled", true);
+  q.force_N = s.number("force_N", q.force_N, 1.0, 1e4);
+  q.torque_fraction = s.number("torque_fraction", q.torque_fraction, 0.01, 1.0);
+  q.velocity_fraction = s.number("velocity_fraction", q.velocity_fraction, 0.01, 1.0);
+  q.auto_restart_s = s.number("auto_restart_s", q.auto_restart_s, 0.0, 3600.0);
+  q.filter_hz = s.number("filter_hz", q.filter_hz, 0.1, 1000.0);
+  s.finish();
+}
+
+void read_emulation(MapReader r, EmulationConfig& e) {
+  e.command_delay_s = r.number("command_delay_ms", e.command_delay_s * 1e3, 0.0, 1000.0) * 1e-3;
+  e.feedback_delay_s = r.number("feedback_delay_ms", e.feedback_delay_s * 1e3, 0.0, 1000.0) * 1e-3;
+  r.finish();
+}
+
+}  // namespace telemand::daemon
