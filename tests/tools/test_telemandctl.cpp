@@ -239,10 +239,29 @@ std::vector<std::string> expected_sample_header() {
   h.push_back("overruns");
   // Fields the record gained after these columns were documented follow, in the order of the
   // layout table, by the documented naming rule (docs/telemandctl.md "CSV columns").
-  static const std::set<std::string> documented = {
-      "stamp_ns", "cycle", "arm", "state", "n_joints", "flags", "q_rad", "dq_rad_s", "tau_Nm", "tau_terms_Nm",
-      "alpha", "beta", "d_pos_rad", "d_vel_rad_s", "p_common_hand", "quat_common_hand", "p_common_goal",
-      "quat_common_goal", "F_hand", "F_feedback_hand", "wake_latency_ns", "compute_ns", "overruns"};
+  static const std::set<std::string> documented = {"stamp_ns",
+                                                   "cycle",
+                                                   "arm",
+                                                   "state",
+                                                   "n_joints",
+                                                   "flags",
+                                                   "q_rad",
+                                                   "dq_rad_s",
+                                                   "tau_Nm",
+                                                   "tau_terms_Nm",
+                                                   "alpha",
+                                                   "beta",
+                                                   "d_pos_rad",
+                                                   "d_vel_rad_s",
+                                                   "p_common_hand",
+                                                   "quat_common_hand",
+                                                   "p_common_goal",
+                                                   "quat_common_goal",
+                                                   "F_hand",
+                                                   "F_feedback_hand",
+                                                   "wake_latency_ns",
+                                                   "compute_ns",
+                                                   "overruns"};
   const shm::RecordLayout* layout = shm::find_layout("ArmSample");
   for (const shm::FieldInfo& f : layout->fields) {
     const std::string name = f.name;
@@ -296,8 +315,8 @@ TEST(TelemandctlErrors, NoDaemonExitsThreeWithMessage) {
   for (const char* cmd : {"status", "top", "events", "rings"}) {
     const RunResult r = run_ctl({"--instance", inst, cmd});
     EXPECT_EQ(r.exit_code, 3) << cmd;
-    EXPECT_TRUE(contains(r.err, "telemandctl: no telemand instance '" + inst + "' is running (no /dev/shm/telemand." +
-                                    inst + ")"))
+    EXPECT_TRUE(contains(
+        r.err, "telemandctl: no telemand instance '" + inst + "' is running (no /dev/shm/telemand." + inst + ")"))
         << r.err;
   }
 }
@@ -380,8 +399,10 @@ TEST(TelemandctlErrors, SegmentFileOfAnotherVersionOrProgramIsRefusedClearly) {
   for (const char* cmd : {"status", "events", "rings", "top", "reload"}) {
     const RunResult r = run_ctl({"--instance", inst, cmd});
     EXPECT_EQ(r.exit_code, 4) << cmd << ": " << r.err;
-    EXPECT_TRUE(contains(r.err, "telemandctl: segment of instance '" + inst + "' has layout version 7, this "
-                                    "telemandctl understands " + std::to_string(shm::kLayoutVersion) +
+    EXPECT_TRUE(contains(r.err, "telemandctl: segment of instance '" + inst +
+                                    "' has layout version 7, this "
+                                    "telemandctl understands " +
+                                    std::to_string(shm::kLayoutVersion) +
                                     "; use the telemandctl of that telemand build"))
         << cmd << ": " << r.err;
   }
@@ -415,9 +436,9 @@ TEST(TelemandctlErrors, UsageErrorsExitTwo) {
       {"frobnicate"},
       {"--bogus", "status"},
       {"status", "--extra"},
-      {"record", "--duration", "1"},                                  // no --out
-      {"record", "--duration", "-1", "--out", "-"},                   // negative duration
-      {"record", "--out", "-", "--rings", "nosuch"},                  // unknown ring
+      {"record", "--duration", "1"},                                     // no --out
+      {"record", "--duration", "-1", "--out", "-"},                      // negative duration
+      {"record", "--out", "-", "--rings", "nosuch"},                     // unknown ring
       {"record", "--out", "-", "--rings", "sample.avatar_left,events"},  // mixed record types
       {"top", "--duration", "x"},
       {"ack", "elbow"},
@@ -462,10 +483,13 @@ TEST(TelemandctlStatus, TextShowsThePublishedValues) {
   pub.stop();
   ASSERT_EQ(r.exit_code, 0) << r.err;
   const std::string& o = r.out;
-  EXPECT_TRUE(contains(o, "instance   " + inst + " (/dev/shm/telemand." + inst + ", layout version 1)")) << o;
+  EXPECT_TRUE(contains(o, "instance   " + inst + " (/dev/shm/telemand." + inst + ", layout version " +
+                              std::to_string(shm::kLayoutVersion) + ")"))
+      << o;
   EXPECT_TRUE(contains(o, "daemon     pid " + std::to_string(::getpid()) + ", alive, running, heartbeat ")) << o;
-  EXPECT_TRUE(contains(o, "clock      lockstep, role both, sim time 12.345 s, wall time 24.690 s, real-time factor "
-                          "0.500"))
+  EXPECT_TRUE(contains(o,
+                       "clock      lockstep, role both, sim time 12.345 s, wall time 24.690 s, real-time factor "
+                       "0.500"))
       << o;
   EXPECT_TRUE(contains(o, "config     /etc/telemand/test.yaml\n")) << o;
   EXPECT_TRUE(contains(o, "scenario   peg \"hole\" \\ test\n")) << o;
@@ -481,8 +505,8 @@ TEST(TelemandctlStatus, TextShowsThePublishedValues) {
     if (i == 3) {
       EXPECT_TRUE(contains(block, "thread    SCHED_OTHER priority 0, cpu any")) << block;
     } else {
-      EXPECT_TRUE(contains(block, "thread    SCHED_FIFO priority " + std::to_string(80 + i) + ", cpu " +
-                                      std::to_string(i)))
+      EXPECT_TRUE(
+          contains(block, "thread    SCHED_FIFO priority " + std::to_string(80 + i) + ", cpu " + std::to_string(i)))
           << block;
     }
     EXPECT_TRUE(contains(block, "cycles    " + std::to_string(5000 + i) + " (")) << block;
@@ -753,7 +777,8 @@ TEST(TelemandctlRecord, EndsGracefullyWhenTheDaemonDies) {
   ASSERT_EQ(::waitpid(child, &status, 0), child);  // reaped: its pid is gone
   const RunResult r = rec.wait();
   EXPECT_EQ(r.exit_code, 0) << r.err;
-  EXPECT_TRUE(contains(r.err, "daemon pid " + std::to_string(child) + " of instance '" + inst + "' went away")) << r.err;
+  EXPECT_TRUE(contains(r.err, "daemon pid " + std::to_string(child) + " of instance '" + inst + "' went away"))
+      << r.err;
   const auto rows = parse_csv(read_file(csv));
   ::unlink(csv.c_str());
   ASSERT_GE(rows.size(), 2u);
@@ -779,8 +804,8 @@ TEST(TelemandctlRecord, RecordsEventsGenerically) {
   ASSERT_EQ(r.exit_code, 0) << r.err;
   const auto rows = parse_csv(read_file(csv));
   ::unlink(csv.c_str());
-  const std::vector<std::string> header = {"ring",       "stamp_ns", "arm",      "severity", "code",
-                                           "code_name",  "from_state", "to_state", "text"};
+  const std::vector<std::string> header = {"ring",      "stamp_ns",   "arm",      "severity", "code",
+                                           "code_name", "from_state", "to_state", "text"};
   ASSERT_EQ(rows.size(), 3u) << read_file(csv);
   EXPECT_EQ(rows[0], header);
   // Code 1 is kEventStateChange (daemon/events.hpp); 99 is no known code.
@@ -810,14 +835,17 @@ TEST(TelemandctlTop, OnceFrameShowsEveryArm) {
   // Values of make_sample(): alpha_j = 1 - 0.01 j (min 0.94 over 7 joints), beta 0.75, F_hand
   // (1, 2, 2 | 0.1, 0.2, 0.3), |f| 3 N; F_feedback (0, 3, 4 | -0.1, -0.2, -0.3), |f| 5 N; tracking
   // error 5 mm (avatars only).
-  EXPECT_TRUE(contains(r.out, "  alpha            1.000    0.990    0.980    0.970    0.960    0.950    0.940   "
-                              "min 0.940  beta 0.750"))
+  EXPECT_TRUE(contains(r.out,
+                       "  alpha            1.000    0.990    0.980    0.970    0.960    0.950    0.940   "
+                       "min 0.940  beta 0.750"))
       << r.out;
-  EXPECT_TRUE(contains(r.out, "  F_hand        fx    1.00 fy    2.00 fz    2.00 N  tx   0.100 ty   0.200 tz   0.300 Nm"
-                              "   |f| 3.00 N"))
+  EXPECT_TRUE(contains(r.out,
+                       "  F_hand        fx    1.00 fy    2.00 fz    2.00 N  tx   0.100 ty   0.200 tz   0.300 Nm"
+                       "   |f| 3.00 N"))
       << r.out;
-  EXPECT_TRUE(contains(r.out, "  F_feedback    fx    0.00 fy    3.00 fz    4.00 N  tx  -0.100 ty  -0.200 tz  -0.300 Nm"
-                              "   |f| 5.00 N"))
+  EXPECT_TRUE(contains(r.out,
+                       "  F_feedback    fx    0.00 fy    3.00 fz    4.00 N  tx  -0.100 ty  -0.200 tz  -0.300 Nm"
+                       "   |f| 5.00 N"))
       << r.out;
   std::size_t track_lines = 0;
   for (std::size_t at = r.out.find("tracking error 5.00 mm"); at != std::string::npos;
@@ -834,8 +862,8 @@ TEST(TelemandctlTop, OnceFrameShowsEveryArm) {
   // --terms: one row per torque term with its per-joint values.
   const RunResult t = run_ctl({"--instance", inst, "top", "--once", "--terms"});
   ASSERT_EQ(t.exit_code, 0) << t.err;
-  for (const char* term : {"tau_cmd", "tau_feedback", "tau_limit_op", "tau_limit_avatar", "tau_null", "tau_coriolis",
-                           "tau_init"}) {
+  for (const char* term :
+       {"tau_cmd", "tau_feedback", "tau_limit_op", "tau_limit_avatar", "tau_null", "tau_coriolis", "tau_init"}) {
     EXPECT_TRUE(contains(t.out, std::string("\n  ") + term + " ")) << term << "\n" << t.out;
   }
 
@@ -930,7 +958,8 @@ TEST(TelemandctlEvents, FollowPrintsNewEventsUntilTheDaemonStops) {
   d.seg.set_state(shm::SegmentState::kStopped);  // the daemon shuts down
   const RunResult r = p.wait();
   EXPECT_EQ(r.exit_code, 0) << r.err;
-  EXPECT_TRUE(contains(r.out, "operator_right  error    2   backend_fault    tracking -> fault  backend fault")) << r.out;
+  EXPECT_TRUE(contains(r.out, "operator_right  error    2   backend_fault    tracking -> fault  backend fault"))
+      << r.out;
   EXPECT_TRUE(contains(r.err, "went away")) << r.err;
 }
 
@@ -945,10 +974,15 @@ TEST(TelemandctlRings, ListsTheDaemonRings) {
   const Json j = parse_json(r.out);
   std::map<std::string, const Json*> by_name;
   for (const Json& ring : j["rings"].arr) by_name[ring["name"].str] = &ring;
-  const std::map<std::string, std::string> expected = {
-      {"cmd.left", "TeleopCommand"},       {"cmd.right", "TeleopCommand"},      {"fb.left", "AvatarFeedback"},
-      {"fb.right", "AvatarFeedback"},      {"sample.operator_left", "ArmSample"}, {"sample.avatar_right", "ArmSample"},
-      {"sim.avatar_left", "SimProbe"},     {"events", "Event"},                 {"status", "DaemonStatus"}};
+  const std::map<std::string, std::string> expected = {{"cmd.left", "TeleopCommand"},
+                                                       {"cmd.right", "TeleopCommand"},
+                                                       {"fb.left", "AvatarFeedback"},
+                                                       {"fb.right", "AvatarFeedback"},
+                                                       {"sample.operator_left", "ArmSample"},
+                                                       {"sample.avatar_right", "ArmSample"},
+                                                       {"sim.avatar_left", "SimProbe"},
+                                                       {"events", "Event"},
+                                                       {"status", "DaemonStatus"}};
   for (const auto& [name, type] : expected) {
     ASSERT_TRUE(by_name.count(name)) << name << "\n" << r.out;
     EXPECT_EQ((*by_name[name])["record"].str, type) << name;
