@@ -789,6 +789,17 @@ TEST(TelemandctlRecord, EndsGracefullyWhenTheDaemonDies) {
   EXPECT_EQ(lost, 0u);
 }
 
+TEST(TelemandctlRecord, WriteErrorIsReportedWithExitOne) {
+  const std::string inst = unique_instance("record_full");
+  FakeDaemon d(inst);
+  Publisher pub(d);
+  // /dev/full: every write fails with ENOSPC, as a full disk would.
+  const RunResult r = run_ctl({"--instance", inst, "record", "--duration", "0.5", "--out", "/dev/full"});
+  pub.stop();
+  EXPECT_EQ(r.exit_code, 1) << r.err;
+  EXPECT_TRUE(contains(r.err, "telemandctl: record: writing '/dev/full' failed: No space left on device")) << r.err;
+}
+
 TEST(TelemandctlRecord, RecordsEventsGenerically) {
   const std::string inst = unique_instance("record_events");
   const std::string csv = temp_path("events.csv");

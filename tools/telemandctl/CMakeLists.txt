@@ -2,7 +2,7 @@
 # (docs/telemandctl.md). No dependencies beyond telemand_shm.
 file(GLOB TELEMANDCTL_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/*.cpp)
 add_executable(telemandctl ${TELEMANDCTL_SOURCES})
-target_link_libraries(telemandctl PRIVATE telemand_shm)
+target_link_libraries(telemandctl PRIVATE telemand_shm Threads::Threads)
 # Event code names (shm::Event::code) come from the daemon's table; it is self-contained, so it
 # is compiled in directly rather than linking the whole daemon library.
 set(TELEMANDCTL_EVENT_NAMES ${CMAKE_CURRENT_SOURCE_DIR}/../../daemon/src/events.cpp)

@@ -1,11 +1,16 @@
 // telemandctl record: every record of the chosen rings to one CSV file, lossless while the
-// poll loop keeps up (ring capacity 4096 = 4 s of headroom at 1 kHz).
+// poll loop keeps up (ring capacity 4096 = 4 s of headroom at 1 kHz); the file is written by a
+// thread of its own so that a stalling disk does not stop the reading.
 #include <cerrno>
+#include <condition_variable>
 #include <cstdio>
 #include <cstring>
+#include <deque>
 #include <memory>
+#include <mutex>
 #include <optional>
 #include <string>
+#include <thread>
 #include <vector>
 
 #include "common.hpp"
@@ -18,8 +23,8 @@ namespace shm = telemand::shm;
 
 namespace {
 
-constexpr std::size_t kFlushBytes = 1u << 20;       // write in 1 MiB chunks
-constexpr std::size_t kMaxRecordsPerDrain = 1024;   // bound the buffer between flushes
+constexpr std::size_t kFlushBytes = 1u << 20;      // write in 1 MiB chunks
+constexpr std::size_t kMaxRecordsPerDrain = 1024;  // bound the buffer between flushes
 constexpr double kLivenessPeriodS = 0.1;
 
 struct RecordOptions {
@@ -69,6 +74,10 @@ std::string ring_list(const std::vector<shm::RingDirectoryEntry>& dir) {
   return s;
 }
 
+/// The CSV file, written by a thread of its own: the drain loop only formats into 1 MiB chunks
+/// and hands them over, so a disk that stalls for a while (page-cache write-back, a slow
+/// medium) delays the file, not the reading of the rings (4 s of headroom at 1 kHz). Up to
+/// kMaxQueuedBytes wait in memory; beyond that the drain loop waits for the disk.
 class Output {
  public:
   explicit Output(const std::string& path) : path_(path) {
@@ -81,31 +90,82 @@ class Output {
       }
     }
     buffer_.reserve(kFlushBytes + (1u << 16));
+    writer_ = std::thread([this] { write_loop(); });
   }
   ~Output() {
+    stop_writer();
     if (file_ != nullptr && file_ != stdout) std::fclose(file_);
   }
+  Output(const Output&) = delete;
+  Output& operator=(const Output&) = delete;
+
   std::string& buffer() { return buffer_; }
   void flush_if_full() {
     if (buffer_.size() >= kFlushBytes) flush();
   }
+  /// Hands the buffer to the writer thread.
   void flush() {
-    if (!buffer_.empty() && std::fwrite(buffer_.data(), 1, buffer_.size(), file_) != buffer_.size()) {
-      throw CtlError(kExitFailure, "record: writing '" + path_ + "' failed: " + std::strerror(errno));
-    }
-    buffer_.clear();
+    if (buffer_.empty()) return;
+    std::unique_lock<std::mutex> lock(mutex_);
+    space_.wait(lock, [this] { return queued_bytes_ < kMaxQueuedBytes || !error_.empty(); });
+    if (!error_.empty()) throw CtlError(kExitFailure, error_);
+    queued_bytes_ += buffer_.size();
+    queue_.push_back(std::move(buffer_));
+    lock.unlock();
+    work_.notify_one();
+    buffer_ = std::string();
+    buffer_.reserve(kFlushBytes + (1u << 16));
   }
+  /// Writes everything, closes the file; throws on a write error.
   void close() {
     flush();
+    stop_writer();
+    if (!error_.empty()) throw CtlError(kExitFailure, error_);
     const bool ok = file_ == stdout ? std::fflush(file_) == 0 : std::fclose(file_) == 0;
     file_ = nullptr;
     if (!ok) throw CtlError(kExitFailure, "record: writing '" + path_ + "' failed: " + std::strerror(errno));
   }
 
  private:
+  static constexpr std::size_t kMaxQueuedBytes = std::size_t{256} << 20;  // ~23 s of samples at 1 kHz x 4
+
+  void write_loop() {
+    for (;;) {
+      std::string chunk;
+      {
+        std::unique_lock<std::mutex> lock(mutex_);
+        work_.wait(lock, [this] { return !queue_.empty() || done_; });
+        if (queue_.empty()) return;  // done and drained
+        chunk = std::move(queue_.front());
+        queue_.pop_front();
+      }
+      const bool ok = error_.empty() && std::fwrite(chunk.data(), 1, chunk.size(), file_) == chunk.size();
+      std::lock_guard<std::mutex> lock(mutex_);
+      if (!ok && error_.empty()) error_ = "record: writing '" + path_ + "' failed: " + std::strerror(errno);
+      queued_bytes_ -= chunk.size();
+      space_.notify_one();
+    }
+  }
+  void stop_writer() {
+    if (!writer_.joinable()) return;
+    {
+      std::lock_guard<std::mutex> lock(mutex_);
+      done_ = true;
+    }
+    work_.notify_one();
+    writer_.join();
+  }
+
   std::string path_;
   std::FILE* file_ = nullptr;
-  std::string buffer_;
+  std::string buffer_;  // being filled by the drain loop
+  std::mutex mutex_;    // guards queue_, queued_bytes_, done_, error_
+  std::condition_variable work_, space_;
+  std::deque<std::string> queue_;
+  std::size_t queued_bytes_ = 0;
+  bool done_ = false;
+  std::string error_;
+  std::thread writer_;
 };
 
 }  // namespace
@@ -127,15 +187,15 @@ int cmd_record(const Options& opt) {
       if (name.rfind("sample.", 0) == 0 && carries<shm::ArmSample>(e)) chosen.push_back({name, record_type_of(e)});
     }
     if (chosen.empty()) {
-      throw CtlError(kExitFailure, "record: instance '" + a.instance + "' has no sample.* rings (rings: " +
-                                       ring_list(dir) + ")");
+      throw CtlError(kExitFailure,
+                     "record: instance '" + a.instance + "' has no sample.* rings (rings: " + ring_list(dir) + ")");
     }
   } else {
     for (const std::string& name : r.rings) {
       const auto* e = find_entry(dir, name);
       if (e == nullptr) {
-        throw CtlError(kExitUsage,
-                       "record: no ring '" + name + "' in instance '" + a.instance + "' (rings: " + ring_list(dir) + ")");
+        throw CtlError(kExitUsage, "record: no ring '" + name + "' in instance '" + a.instance +
+                                       "' (rings: " + ring_list(dir) + ")");
       }
       const RecordType* type = record_type_of(*e);
       if (type == nullptr) {
@@ -168,8 +228,7 @@ int cmd_record(const Options& opt) {
   out.buffer() += '\n';
 
   const double poll_s = static_cast<double>(r.poll_ms) * 1e-3;
-  const std::uint64_t end_ns =
-      r.duration_s ? start_ns + static_cast<std::uint64_t>(*r.duration_s * 1e9) : UINT64_MAX;
+  const std::uint64_t end_ns = r.duration_s ? start_ns + static_cast<std::uint64_t>(*r.duration_s * 1e9) : UINT64_MAX;
   std::uint64_t next_liveness_ns = start_ns;
   std::string gone_message;
 
@@ -187,10 +246,10 @@ int cmd_record(const Options& opt) {
     if (now >= next_liveness_ns) {
       next_liveness_ns = now + static_cast<std::uint64_t>(kLivenessPeriodS * 1e9);
       if (daemon_gone(liveness(a))) {
-        gone_message = strf("record: daemon pid %d of instance '%s' went away after %.1f s of recording; the file "
-                            "holds everything it published until then",
-                            a.segment.header().owner_pid, a.instance.c_str(),
-                            static_cast<double>(now - start_ns) * 1e-9);
+        gone_message = strf(
+            "record: daemon pid %d of instance '%s' went away after %.1f s of recording; the file "
+            "holds everything it published until then",
+            a.segment.header().owner_pid, a.instance.c_str(), static_cast<double>(now - start_ns) * 1e-9);
         break;
       }
     }
