@@ -7,6 +7,7 @@
 #include <string>
 
 #include <kdl/tree.hpp>
+#include <span>
 
 #include "telemand/daemon/config.hpp"
 #include "telemand/daemon/events.hpp"
@@ -362,6 +363,7 @@ void ArmTask::cycle_operator(std::uint64_t now, bool drop_cmd) noexcept {
     }
   }
   op_.update(in, out_);
+  cycle_glove_operator(got);
 
   if (out_.state == shm::ArmState::kTracking && !drop_cmd) {
     shm::TeleopCommand& c = cmd_;
@@ -398,6 +400,8 @@ void ArmTask::cycle_avatar(std::uint64_t now, bool drop_fb) noexcept {
     for (int i = 0; i < 6; ++i) in.V_common_goal[i] = std::isfinite(cmd_.V_common_hand[i]) ? cmd_.V_common_hand[i] : 0.0;
   }
   av_.update(in, out_);
+  cycle_hand_avatar(got && (cmd_.flags & 2u) != 0,
+                    out_.state != shm::ArmState::kStopped && out_.state != shm::ArmState::kFault);
 
   if (!drop_fb) {
     shm::AvatarFeedback& f = fb_;
@@ -412,8 +416,87 @@ void ArmTask::cycle_avatar(std::uint64_t now, bool drop_fb) noexcept {
       f.F_ext_hand[i] = out_.F_feedback_hand[i];
     }
     for (Eigen::Index i = 0; i < n; ++i) f.q_avatar_rad[i] = in.q_rad[i];
+    if (hands_on_ && hand_state_valid_) {
+      f.n_hand_channels = static_cast<std::uint32_t>(hand_channels_);
+      for (int i = 0; i < hand_channels_; ++i) f.finger_current_mA[i] = hand_.current_mA[i];
+    }
     fb_w_.publish(f);
   }
+}
+
+void ArmTask::configure_hands(const rt::HandMapConfig& c) {
+  plugins::Backend& be = *setup_.backend;
+  hands_on_ = false;
+  if (!be.has_device(setup_.backend_index, is_operator_ ? TM_SLOT_GLOVE : TM_SLOT_HAND)) return;
+  if (c.n_channels <= 0 || c.n_channels > static_cast<int>(shm::kMaxHandChannels)) {
+    throw std::invalid_argument(std::string("hands: ") + shm::arm_name(setup_.id) + ": " +
+                                std::to_string(c.n_channels) + " channels, expected 1.." +
+                                std::to_string(shm::kMaxHandChannels));
+  }
+  if (is_operator_) {
+    brakes_.configure(c);
+    brakes_.reset();
+  } else {
+    hand_map_.configure(c, setup_.dt_s);
+    tm_hand_state h{};
+    if (be.read_hand(setup_.backend_index, h) == TM_FAULT || h.n_channels != static_cast<std::uint32_t>(c.n_channels)) {
+      throw std::invalid_argument(std::string("hands.") + shm::arm_name(setup_.id) + ": the map has " +
+                                  std::to_string(c.n_channels) + " channels, the backend's hand " +
+                                  std::to_string(h.n_channels) + " (hands.types / the hand map)");
+    }
+  }
+  hand_channels_ = c.n_channels;
+  hand_primed_ = false;
+  fb_stale_cycles_ = 0;
+  hands_on_ = true;
+}
+
+// Avatar arm: glove joints of the newest command -> channel targets (linear map, limits, rate
+// limits) -> write_hand; the hand state is read every cycle for the feedback's currents. Without a
+// fresh hand command the hand keeps its last target. Realtime context.
+void ArmTask::cycle_hand_avatar(bool command_fresh, bool allow_motion) noexcept {
+  if (!hands_on_) return;
+  plugins::Backend& be = *setup_.backend;
+  hand_state_valid_ = be.read_hand(setup_.backend_index, hand_) != TM_FAULT &&
+                      hand_.n_channels == static_cast<std::uint32_t>(hand_channels_);
+  if (!hand_state_valid_) return;
+  const auto n = static_cast<std::size_t>(hand_channels_);
+  if (!hand_primed_) {
+    // The rate limit starts where the fingers are: no jump on the first command.
+    hand_map_.reset(std::span<const double>(hand_.q_rad, n));
+    hand_primed_ = true;
+  }
+  if (!command_fresh || !allow_motion) return;
+  if (hand_map_.update(std::span<const double, rt::kGloveJointCount>(cmd_.glove_q_rad, rt::kGloveJointCount),
+                       std::span<double>(hand_cmd_.q_rad, n))) {
+    hand_cmd_.n_channels = static_cast<std::uint32_t>(n);
+    be.write_hand(setup_.backend_index, hand_cmd_);
+  }
+}
+
+// Operator arm: the avatar hand's currents -> per-finger thresholds with hysteresis -> glove brakes
+// ("The SenseGlove brake system is switched on or off depending on a pre-defined current
+// threshold"). Brakes are released while the arm is not tracking and when the feedback has been
+// missing for 100 ms (the avatar's state is unknown then: a blocked finger must not stay blocked).
+// Realtime context.
+void ArmTask::cycle_glove_operator(bool feedback_fresh) noexcept {
+  if (!hands_on_) return;
+  std::span<double, rt::kFingerCount> brake(glove_cmd_.brake, rt::kFingerCount);
+  if (feedback_fresh) {
+    fb_stale_cycles_ = 0;
+    if (fb_.n_hand_channels == static_cast<std::uint32_t>(hand_channels_)) {
+      brakes_.update(std::span<const double>(fb_.finger_current_mA, static_cast<std::size_t>(hand_channels_)), brake);
+    } else {
+      brakes_.reset();
+    }
+  } else if (fb_stale_cycles_ < 1000) {
+    ++fb_stale_cycles_;
+  }
+  if (fb_stale_cycles_ > 100 || out_.state != shm::ArmState::kTracking) brakes_.reset();
+  if (brakes_.mask() == 0) {
+    for (double& b : brake) b = 0.0;
+  }
+  setup_.backend->write_glove(setup_.backend_index, glove_cmd_);
 }
 
 // Mass and centre of mass (in the ft_link frame) of everything rigidly attached beyond the sensor:

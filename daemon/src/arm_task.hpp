@@ -13,6 +13,7 @@
 #include "telemand/plugins/loader.hpp"
 #include "telemand/rt/arm_model.hpp"
 #include "telemand/rt/controllers.hpp"
+#include "telemand/rt/hand_control.hpp"
 #include "telemand/rt/periodic.hpp"
 #include "telemand/shm/records.hpp"
 #include "telemand/shm/segment.hpp"
@@ -71,6 +72,10 @@ class ArmTask {
   void configure_avatar(const rt::AvatarParams& p);
   /// Setup: initial state from the backend.
   void reset(const rt::JointVec& q_initial);
+  /// Setup, optional: this side's hand map (docs/hands.md). Avatar arms with a hand device map the
+  /// operator's glove onto it and report its currents; operator arms with a glove switch its brakes
+  /// from those currents. Throws std::invalid_argument when the hand's channel count differs.
+  void configure_hands(const rt::HandMapConfig& c);
 
   /// Realtime context.
   void cycle(const rt::CycleInfo& info) noexcept;
@@ -136,6 +141,20 @@ class ArmTask {
 
   std::uint64_t cycle_count_ = 0;
   ErrorStats tracking_error_;
+
+  // Hand control (paper "Hand Control", docs/hands.md): avatar glove->hand map, operator brakes.
+  void cycle_hand_avatar(bool command_fresh, bool allow_motion) noexcept;
+  void cycle_glove_operator(bool feedback_fresh) noexcept;
+  bool hands_on_ = false;         // configure_hands() found the device of this arm
+  bool hand_primed_ = false;      // avatar: the map's rate limit starts from a measured hand state
+  bool hand_state_valid_ = false;
+  std::uint32_t fb_stale_cycles_ = 0;
+  int hand_channels_ = 0;
+  rt::HandMapper hand_map_;
+  rt::BrakeSwitch brakes_;
+  tm_hand_state hand_{};
+  tm_hand_command hand_cmd_{};
+  tm_glove_command glove_cmd_{};
 
   /// Fixed-capacity FIFO of received records for the link emulation delay (allocated at setup).
   template <class Record>
