@@ -24,3 +24,6 @@ idlc_generate(TARGET telemand_link_idl FILES ${CMAKE_CURRENT_SOURCE_DIR}/idl/tel
 add_library(telemand_link STATIC src/link.cpp src/link_quality.cpp)
 target_include_directories(telemand_link PUBLIC $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>)
 target_link_libraries(telemand_link PUBLIC telemand_shm PRIVATE telemand_link_idl CycloneDDS::ddsc Threads::Threads)
+# Roles operator/avatar: the runtime starts the link (link_runtime.cpp: ring spec, construction).
+target_sources(telemand_daemon_lib PRIVATE src/link_runtime.cpp)
+target_link_libraries(telemand_daemon_lib PUBLIC telemand_link)

@@ -111,6 +111,13 @@ ArmTask::ArmTask(const Setup& setup, const shm::Segment& segment)
     cmd_w_ = shm::RingWriter<shm::TeleopCommand>(segment.ring("cmd." + side, shm::record_fingerprint<shm::TeleopCommand>()));
     fb_r_ = shm::RingReader<shm::AvatarFeedback>(segment.ring("fb." + side, shm::record_fingerprint<shm::AvatarFeedback>()));
     has_glove_ = setup.backend->has_device(setup.backend_index, TM_SLOT_GLOVE);
+    for (const auto& e : segment.directory()) {
+      if (std::string(e.name) == kLinkRing) has_link_ring_ = true;
+    }
+    if (has_link_ring_) {
+      link_r_ = shm::RingReader<LinkQuality>(segment.ring(kLinkRing, shm::record_fingerprint<LinkQuality>()));
+      link_gain_ = link_gain_target_ = 0.0;  // no link figures yet: no feedback to display either
+    }
   } else {
     fb_w_ = shm::RingWriter<shm::AvatarFeedback>(segment.ring("fb." + side, shm::record_fingerprint<shm::AvatarFeedback>()));
     cmd_r_ = shm::RingReader<shm::TeleopCommand>(segment.ring("cmd." + side, shm::record_fingerprint<shm::TeleopCommand>()));
@@ -332,10 +339,32 @@ void ArmTask::read_measurement(rt::JointVec& q, rt::JointVec& dq, rt::Vector6& F
   for (int i = 0; i < 6; ++i) F_sensor_raw[i] = ft_.F_sensor[i];
 }
 
+// The link publishes its gain about 10 times a second, itself rate limited (link.ff_gain.fall_s,
+// rise_s). Applied record by record that would step the displayed force every 100 ms, so each new
+// value is approached over the interval between the last two records: a ramp one record late.
+void ArmTask::update_link_gain() noexcept {
+  if (link_r_.read_latest(link_q_) && link_q_.stamp_ns != link_stamp_ns_) {
+    const double g = link_q_.ff_gain[is_left(setup_.id) ? 0 : 1];
+    link_gain_target_ = std::isfinite(g) ? std::clamp(g, 0.0, 1.0) : 0.0;
+    const double change = std::abs(link_gain_target_ - link_gain_);
+    if (link_stamp_ns_ != 0 && link_q_.stamp_ns > link_stamp_ns_) {
+      const double interval_s = std::clamp(static_cast<double>(link_q_.stamp_ns - link_stamp_ns_) * 1e-9, setup_.dt_s, 1.0);
+      link_gain_step_ = change * setup_.dt_s / interval_s;
+    } else {
+      link_gain_step_ = change;  // the first record is taken as it is
+    }
+    link_stamp_ns_ = link_q_.stamp_ns;
+  }
+  link_gain_ = link_gain_target_ > link_gain_ ? std::min(link_gain_target_, link_gain_ + link_gain_step_)
+                                              : std::max(link_gain_target_, link_gain_ - link_gain_step_);
+}
+
 void ArmTask::cycle_operator(std::uint64_t now, bool drop_cmd) noexcept {
   rt::OperatorInput& in = op_in_;
   in.now_ns = now;
   read_measurement(in.q_rad, in.dq_rad_s, in.F_sensor_raw);
+  if (has_link_ring_) update_link_gain();
+  in.link_gain = link_gain_;
 
   bool got = fb_r_.read_latest(fb_) && fb_.seq != last_rx_seq_;
   if (got) last_rx_seq_ = fb_.seq;

@@ -10,6 +10,7 @@
 #include <string>
 #include <vector>
 
+#include "telemand/daemon/link_quality.hpp"
 #include "telemand/plugins/loader.hpp"
 #include "telemand/rt/arm_model.hpp"
 #include "telemand/rt/controllers.hpp"
@@ -98,6 +99,9 @@ class ArmTask {
   /// Joint state and raw wrist reading of this cycle from the backend buffers.
   void read_measurement(rt::JointVec& q, rt::JointVec& dq, rt::Vector6& F_sensor_raw) const noexcept;
   void cycle_operator(std::uint64_t now_ns, bool drop_cmd) noexcept;
+  /// Operator arms of a split deployment: the link's force-feedback factor from the "link" ring,
+  /// slewed between records. Realtime context.
+  void update_link_gain() noexcept;
   void cycle_avatar(std::uint64_t now_ns, bool drop_fb) noexcept;
 
   Setup setup_;
@@ -133,6 +137,12 @@ class ArmTask {
   shm::RingWriter<shm::AvatarFeedback> fb_w_;
   shm::RingReader<shm::AvatarFeedback> fb_r_;
   bool has_probe_ring_ = false;
+  // The link's force-feedback factor (operator arms, segment with a "link" ring; docs/link.md).
+  bool has_link_ring_ = false;
+  shm::RingReader<LinkQuality> link_r_;
+  LinkQuality link_q_{};
+  std::uint64_t link_stamp_ns_ = 0;  // stamp of the newest record taken
+  double link_gain_ = 1.0, link_gain_target_ = 1.0, link_gain_step_ = 0.0;  // step: per cycle
   std::uint64_t last_rx_seq_ = 0;
   std::uint64_t tx_seq_ = 0;
   shm::TeleopCommand cmd_{};

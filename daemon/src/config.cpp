@@ -172,6 +172,10 @@ DaemonConfig load_from_node(DaemonConfig cfg, const YAML::Node& root_node, const
                                                                                                   : ClockMode::kRealtime;
   const std::string role = root.choice("role", {"both", "operator", "avatar"}, std::string("both"));
   cfg.role = role == "operator" ? Role::kOperator : role == "avatar" ? Role::kAvatar : Role::kBoth;
+  {
+    MapReader l = root.map("link");
+    cfg.link = parse_link_config(l, cfg.dir);
+  }
   cfg.duration_s = root.number("duration_s", 0.0, 0.0, 1e7);
   cfg.speed_factor = root.number("speed_factor", 0.0, 0.0, 1e4);
   cfg.seed = static_cast<std::uint64_t>(root.integer("seed", 1, 0));

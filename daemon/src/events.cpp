@@ -19,6 +19,10 @@ const char* event_code_name(std::uint32_t code) noexcept {
     case kEventRequestRejected: return "request_rejected";
     case kEventCalibration: return "calibration";
     case kEventCalibrationFailed: return "calibration_failed";
+    case kEventLinkUp: return "link_up";
+    case kEventLinkDown: return "link_down";
+    case kEventLinkPeer: return "link_peer";
+    case kEventLinkSecurity: return "link_security";
     default: return "unknown";
   }
 }

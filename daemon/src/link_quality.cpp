@@ -7,44 +7,6 @@
 
 namespace telemand::daemon {
 
-std::uint64_t link_quality_fingerprint() noexcept {
-  // FNV-1a over the record name, its size and the offsets of its fields: a layout change (or an
-  // added field) changes the value and a reader of the old layout refuses the ring.
-  constexpr std::size_t kOffsets[] = {offsetof(LinkQuality, stamp_ns),
-                                      offsetof(LinkQuality, role),
-                                      offsetof(LinkQuality, state),
-                                      offsetof(LinkQuality, flags),
-                                      offsetof(LinkQuality, peer_alive),
-                                      offsetof(LinkQuality, session),
-                                      offsetof(LinkQuality, peer_session),
-                                      offsetof(LinkQuality, clock_offset_ns),
-                                      offsetof(LinkQuality, status_rtt_ns),
-                                      offsetof(LinkQuality, cmd_rtt_ms),
-                                      offsetof(LinkQuality, round_trip_ms),
-                                      offsetof(LinkQuality, ff_gain),
-                                      offsetof(LinkQuality, peer_rx_latency_ms),
-                                      offsetof(LinkQuality, peer_rx_jitter_ms),
-                                      offsetof(LinkQuality, peer_rx_loss_ratio),
-                                      offsetof(LinkQuality, tx),
-                                      offsetof(LinkQuality, link_downs),
-                                      offsetof(LinkQuality, deadline_missed),
-                                      offsetof(LinkQuality, liveliness_lost),
-                                      offsetof(LinkQuality, last_down_ns),
-                                      offsetof(LinkQuality, rx),
-                                      sizeof(LinkRxFigures),
-                                      sizeof(LinkQuality)};
-  std::uint64_t h = 1469598103934665603ull;
-  auto mix = [&h](std::uint64_t v) {
-    for (int i = 0; i < 8; ++i) {
-      h ^= (v >> (8 * i)) & 0xFFu;
-      h *= 1099511628211ull;
-    }
-  };
-  for (const char* c = "LinkQuality"; *c != '\0'; ++c) mix(static_cast<unsigned char>(*c));
-  for (std::size_t o : kOffsets) mix(o);
-  return h;
-}
-
 void ClockOffsetEstimator::add(std::uint64_t t1, std::uint64_t t2, std::uint64_t t3, std::uint64_t t4) noexcept {
   // Differences first, in signed 64-bit: the two clocks may be arbitrarily far apart.
   const auto d21 = static_cast<std::int64_t>(t2 - t1);
@@ -175,10 +137,3 @@ double ff_gain_step(const FfGainCurve& c, double gain, double target, double dt_
 }
 
 }  // namespace telemand::daemon
-
-namespace telemand::shm {
-template <>
-std::uint64_t record_fingerprint<daemon::LinkQuality>() noexcept {
-  return daemon::link_quality_fingerprint();
-}
-}  // namespace telemand::shm

@@ -9,6 +9,7 @@
 #include "arm_task.hpp"
 #include "telemand/daemon/events.hpp"
 #include "telemand/daemon/json.hpp"
+#include "telemand/daemon/link_runtime.hpp"
 #include "telemand/plugins/loader.hpp"
 #include "telemand/rt/scenario.hpp"
 #include "telemand/shm/segment.hpp"
@@ -49,6 +50,7 @@ struct Runtime::Impl {
   std::array<std::unique_ptr<ArmTask>, shm::kNumArms> tasks;
   shm::RingWriter<shm::Event> events;
   shm::RingWriter<shm::DaemonStatus> status;
+  std::unique_ptr<Link> link;  // roles operator/avatar (declared after the segment: destroyed first)
   std::unique_ptr<rt::LockstepClock> lockstep;
   std::array<std::unique_ptr<rt::PeriodicThread>, shm::kNumArms> threads;
   std::unique_ptr<rt::PeriodicThread> sim_thread;
@@ -231,11 +233,14 @@ void Runtime::Impl::build() {
   // 3. Shared memory.
   std::vector<shm::RingSpec> rings = shm::daemon_ring_specs(true);
   rings.push_back(shm::RingSpec::of<shm::DaemonStatus>("status", 16));
+  // Only a split role has a link: without the ring the operator arms apply no link gain (1).
+  if (cfg.role != Role::kBoth) rings.push_back(link_ring_spec());
   segment = std::make_unique<shm::Segment>(shm::Segment::create(cfg.instance, rings));
   if (!segment->notice().empty()) log("warning", segment->notice());
   requests = std::make_unique<shm::RequestChannel>(shm::RequestChannel::create(cfg.instance));
   events = shm::RingWriter<shm::Event>(segment->ring(shm::kEventsRing, shm::record_fingerprint<shm::Event>()));
   status = shm::RingWriter<shm::DaemonStatus>(segment->ring("status", shm::record_fingerprint<shm::DaemonStatus>()));
+  link = make_daemon_link(cfg, *segment, log);
 
   // 4. Backend.
   std::array<std::uint32_t, shm::kNumArms> backend_index{};
@@ -359,6 +364,7 @@ void Runtime::Impl::run_realtime(const std::atomic<bool>& stop) {
       warned = true;
     }
   }
+  if (link) link->start();
   const std::uint64_t end = cfg.duration_s > 0.0 ? epoch + static_cast<std::uint64_t>(cfg.duration_s * 1e9) : ~std::uint64_t{0};
   std::uint64_t next_status = 0;
   while (!stop.load(std::memory_order_relaxed) && !sim_fault.load(std::memory_order_relaxed) && rt::monotonic_ns() < end) {
@@ -382,6 +388,7 @@ void Runtime::Impl::run_realtime(const std::atomic<bool>& stop) {
   for (auto& th : threads) {
     if (th) th->join();
   }
+  if (link) link->stop();
   if (sim_thread) {
     sim_thread->request_stop();
     sim_thread->join();
@@ -493,6 +500,7 @@ std::string Runtime::report_json() const {
     j.end_object();
   }
   j.end_object();
+  write_link_report(j, m.link.get());
   j.end_object();
   return j.str();
 }
@@ -504,6 +512,7 @@ void check_config(const DaemonConfig& cfg) {
     check_arm_against_model(cfg, cfg.arms[i], *model);
   }
   if (!cfg.scenario_path.empty()) (void)rt::load_scenario(cfg.scenario_path);
+  check_link_config(cfg);
   std::vector<std::string> dirs = cfg.backend.search_path;
   for (const auto& d : plugins::default_search_dirs()) dirs.push_back(d);
   (void)plugins::BackendLibrary::open(cfg.backend.plugin, dirs);

@@ -178,7 +178,10 @@ void OperatorController::update(const OperatorInput& in, ControllerOutput& out) 
   out.fresh = in.feedback_valid && age_s(in.now_ns, in.feedback_rx_ns) <= params_.feedback_timeout_s;
   const double fade_step = params_.feedback_fade_s > 0.0 ? dt_s_ / params_.feedback_fade_s : 1.0;
   feedback_scale_ = std::clamp(feedback_scale_ + (out.fresh ? fade_step : -fade_step), 0.0, 1.0);
-  const double k_feedback = params_.feedback_gain * feedback_scale_;
+  // The link gain (docs/link.md) scales the displayed force only: the observer below keeps seeing
+  // the avatar force at full size, so a reduced gain cannot mask an oscillation from it.
+  const double link_gain = std::isfinite(in.link_gain) ? std::clamp(in.link_gain, 0.0, 1.0) : 0.0;
+  const double k_feedback = params_.feedback_gain * feedback_scale_ * link_gain;
 
   // Oscillation observer on the avatar force as displayed (before beta): beta in [0, 1].
   const Eigen::Vector3d F_avatar = feedback_scale_ * in.F_avatar_hand.head<3>();

@@ -469,3 +469,48 @@ TEST(AvatarFull, SafetyOffNeverStops) {
   r.step(10);
   EXPECT_NE(r.out.state, ArmState::kStopped);
 }
+
+// The split-deployment link's force-feedback factor (docs/link.md "Acting on it"): it multiplies
+// k_f, so F_feedback = k_f g F_avatar. By hand with k_f = 2, F_avatar = (4, -6, 10) N and
+// (0.2, 0, -0.4) Nm: g = 1 gives 2 F_avatar, g = 0.5 gives F_avatar itself, g = 0 (and a
+// non-finite g) nothing, g = 1.7 is clamped to 1.
+TEST(OperatorFull, LinkGainScalesTheDisplayedFeedback) {
+  auto m = panda();
+  OperatorParams p = operator_params(*m);
+  p.feedback_gain = 2.0;
+  p.observer.enabled = false;
+  p.force_difference.enabled = false;
+  OperatorController c;
+  c.configure(*m, nullptr, p, 1e-3);
+  const JointVec q = q_test();
+  c.reset(q);
+  OperatorInput in;
+  in.q_rad = q;
+  in.dq_rad_s = JointVec::Zero(7);
+  in.feedback_valid = true;
+  in.F_avatar_hand << 4, -6, 10, 0.2, 0, -0.4;
+  ControllerOutput out;
+  std::uint64_t k = 0;
+  auto run = [&](double link_gain) {
+    in.link_gain = link_gain;
+    in.now_ns = ++k * 1'000'000;
+    in.feedback_rx_ns = in.now_ns;
+    c.update(in, out);
+  };
+  EXPECT_EQ(OperatorInput{}.link_gain, 1.0);  // no link (role both): full feedback
+  run(1.0);
+  for (int i = 0; i < 6; ++i) EXPECT_NEAR(out.F_feedback_hand[i], 2.0 * in.F_avatar_hand[i], 1e-12) << i;
+  run(0.5);
+  for (int i = 0; i < 6; ++i) EXPECT_NEAR(out.F_feedback_hand[i], in.F_avatar_hand[i], 1e-12) << i;
+  // tau_f = J^T F_feedback: the virtual work of the halved wrench (finite differences of the FK).
+  for (int i = 0; i < 7; ++i) {
+    EXPECT_NEAR(out.terms[telemand::shm::kTermFeedback][i], in.F_avatar_hand.dot(fd_body_twist(*m, q, i)), 1e-5)
+        << "joint " << i;
+  }
+  run(0.0);
+  EXPECT_EQ(out.F_feedback_hand.norm(), 0.0);
+  run(std::nan(""));
+  EXPECT_EQ(out.F_feedback_hand.norm(), 0.0);
+  run(1.7);
+  for (int i = 0; i < 6; ++i) EXPECT_NEAR(out.F_feedback_hand[i], 2.0 * in.F_avatar_hand[i], 1e-12) << i;
+}

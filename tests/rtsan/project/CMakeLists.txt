@@ -55,6 +55,7 @@ add_library(rtsan_daemon STATIC
   ${TELEMAND_SOURCE_DIR}/daemon/src/arm_task.cpp
   ${TELEMAND_SOURCE_DIR}/daemon/src/events.cpp
   ${TELEMAND_SOURCE_DIR}/daemon/src/config.cpp
+  ${TELEMAND_SOURCE_DIR}/daemon/src/link_config.cpp
   ${TELEMAND_SOURCE_DIR}/daemon/src/config_control.cpp
   ${TELEMAND_SOURCE_DIR}/daemon/src/yaml_reader.cpp)
 target_include_directories(rtsan_daemon PUBLIC ${TELEMAND_SOURCE_DIR}/plugins/include

@@ -8,6 +8,7 @@
 #include "common.hpp"
 #include "format.hpp"
 #include "json.hpp"
+#include "link_view.hpp"
 
 namespace telemandctl {
 
@@ -42,6 +43,8 @@ struct StatusView {
   std::string status_note;  // why there is no status record, when there is none
   std::optional<double> rtf_estimate;  // from the sample stamps, without a status record
   std::vector<ArmView> arms;
+  bool link_ring = false;              // roles operator/avatar: the "link" ring exists
+  std::optional<LinkQuality> link;     // its newest record
 };
 
 Timing timing_from_history(shm::RawRing ring) {
@@ -98,7 +101,15 @@ StatusView collect(const Attached& a) {
     }
   }
 
+  auto link_reader = open_link_ring(a);
+  v.link_ring = link_reader.has_value();
+
   sleep_s(kRateWindowS);
+
+  if (link_reader) {
+    LinkQuality q{};
+    if (link_reader->read_latest(q)) v.link = q;
+  }
 
   if (status_reader) {
     shm::DaemonStatus d{};
@@ -184,6 +195,12 @@ void print_text(const Attached& a, const Liveness& l, const StatusView& v) {
     out += strf("status     %s; figures derived from the arm samples\n", v.status_note.c_str());
     if (v.rtf_estimate) out += strf("clock      real-time factor %.3f (estimated from sample stamps)\n", *v.rtf_estimate);
   }
+  if (v.link) {
+    out += "link       " + link_summary_text(*v.link) + "\n";
+    for (const auto& line : link_direction_lines(*v.link, "  ")) out += line + "\n";
+  } else if (v.link_ring) {
+    out += "link       no link record yet\n";
+  }
   if (v.arms.empty()) out += "arms       none\n";
   for (const ArmView& arm : v.arms) {
     out += strf("\n%-16s %s\n", arm_label(arm.arm).c_str(), arm.state.c_str());
@@ -263,6 +280,7 @@ void print_json(const Attached& a, const Liveness& l, const StatusView& v) {
     w.null_field("config_path");
     w.null_field("scenario");
   }
+  link_json(w, v.link_ring, v.link);
   w.key("arms");
   w.begin_array();
   for (const ArmView& arm : v.arms) {

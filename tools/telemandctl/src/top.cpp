@@ -14,6 +14,7 @@
 #include "fields.hpp"
 #include "format.hpp"
 #include "json.hpp"
+#include "link_view.hpp"
 #include "visitors.hpp"
 
 namespace telemandctl {
@@ -194,6 +195,7 @@ class Top {
       }
       arms_.push_back(std::move(t));
     }
+    link_reader_ = open_link_ring(a);
     start_ns_ = monotonic_ns();
   }
 
@@ -202,6 +204,10 @@ class Top {
     if (status_reader_) {
       shm::DaemonStatus d{};
       if (status_reader_->read_latest(d)) status_ = d;
+    }
+    if (link_reader_) {
+      LinkQuality q{};
+      if (link_reader_->read_latest(q)) link_ = q;
     }
     const std::uint64_t now = monotonic_ns();
     for (ArmTrack& t : arms_) {
@@ -244,6 +250,12 @@ class Top {
     }
     if (interactive) head += "   [q quits, t torque terms]";
     lines.push_back(head);
+    if (link_) {
+      lines.push_back("link  " + link_summary_text(*link_));
+      for (auto& l : link_direction_lines(*link_, "  ")) lines.push_back(std::move(l));
+    } else if (link_reader_) {
+      lines.push_back("link  no link record yet");
+    }
     if (arms_.empty()) lines.push_back("no sample rings in this segment");
     for (const ArmTrack& t : arms_) {
       lines.emplace_back();
@@ -316,6 +328,7 @@ class Top {
       w.field("sim_time_ns", status_->sim_time_ns);
       w.field("real_time_factor", status_->real_time_factor);
     }
+    link_json(w, link_reader_.has_value(), link_);
     w.key("arms");
     w.begin_array();
     for (const ArmTrack& t : arms_) {
@@ -379,6 +392,8 @@ class Top {
   const Attached& a_;
   std::optional<shm::RingReader<shm::DaemonStatus>> status_reader_;
   std::optional<shm::DaemonStatus> status_;
+  std::optional<shm::RingReader<LinkQuality>> link_reader_;
+  std::optional<LinkQuality> link_;
   std::vector<ArmTrack> arms_;
   Liveness liveness_;
   std::uint64_t start_ns_ = 0;

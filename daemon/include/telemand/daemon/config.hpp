@@ -9,6 +9,7 @@
 #include <string>
 #include <vector>
 
+#include "telemand/daemon/link_config.hpp"
 #include "telemand/daemon/yaml_reader.hpp"
 #include "telemand/rt/arm_model.hpp"
 #include "telemand/rt/controllers.hpp"
@@ -85,6 +86,7 @@ struct DaemonConfig {
   double avatar_null_stiffness = 0, avatar_null_damping = 0;
   EmulationConfig emulation;  // (lead, issue 3: keep) link emulation delays
   ReloadConfig reload;
+  LinkConfig link;  // split deployment (roles operator/avatar): the Cyclone DDS link, docs/link.md
   /// Every key read, with its effective value and position (hot reload diffs these; errors found
   /// after loading, e.g. array sizes against the model, cite the position).
   KeyTable keys;

@@ -20,6 +20,11 @@ inline constexpr std::uint32_t kEventCalibrationFailed = 21; // F/T calibration 
 inline constexpr std::uint32_t kEventReloadAccepted = 30;     // hot reload applied (text: set number, changed keys) or no change
 inline constexpr std::uint32_t kEventReloadRejected = 31;     // hot reload refused, last good set kept (text: first error)
 inline constexpr std::uint32_t kEventReloadNeedsRestart = 32; // changed keys a reload does not apply (text: the keys)
+// Split-deployment link (docs/link.md), published by the link thread (arm: none).
+inline constexpr std::uint32_t kEventLinkUp = 40;        // peer alive and samples fresh
+inline constexpr std::uint32_t kEventLinkDown = 41;      // liveliness lost or no sample (reason in text)
+inline constexpr std::uint32_t kEventLinkPeer = 42;      // new peer session adopted / peer restarted
+inline constexpr std::uint32_t kEventLinkSecurity = 43;  // DDS Security refused a participant or endpoint
 
 const char* event_code_name(std::uint32_t code) noexcept;
 

@@ -15,6 +15,7 @@
 #include <string>
 #include <vector>
 
+#include "telemand/daemon/events.hpp"  // kEventLink* codes the link publishes
 #include "telemand/daemon/link_config.hpp"
 #include "telemand/daemon/link_quality.hpp"
 
@@ -28,12 +29,6 @@ class LinkError : public std::runtime_error {
  public:
   using std::runtime_error::runtime_error;
 };
-
-/// Event codes the link publishes into the "events" ring (daemon/events.hpp lists all codes).
-inline constexpr std::uint32_t kEventLinkUp = 40;        // peer alive and samples fresh
-inline constexpr std::uint32_t kEventLinkDown = 41;      // liveliness lost or no sample (reason in text)
-inline constexpr std::uint32_t kEventLinkPeer = 42;      // new peer session adopted / peer restarted
-inline constexpr std::uint32_t kEventLinkSecurity = 43;  // DDS Security refused a participant or endpoint
 
 enum class LinkRole : std::uint32_t { kOperator = 1, kAvatar = 2 };
 

@@ -70,8 +70,45 @@ inline constexpr std::uint32_t kLinkFlagOffsetValid = 1u << 1;  // clock_offset_
 inline constexpr std::uint32_t kLinkFlagSideLeft = 1u << 2;     // left side bridged
 inline constexpr std::uint32_t kLinkFlagSideRight = 1u << 3;    // right side bridged
 inline constexpr char kLinkRing[] = "link";
-/// Fingerprint of LinkQuality for its shm ring (changes with the layout above).
-std::uint64_t link_quality_fingerprint() noexcept;
+/// Fingerprint of LinkQuality for its shm ring (changes with the layout above). Inline, so readers
+/// of the ring (arm tasks, telemandctl) need only this header.
+inline std::uint64_t link_quality_fingerprint() noexcept {
+  // FNV-1a over the record name, its size and the offsets of its fields: a layout change (or an
+  // added field) changes the value and a reader of the old layout refuses the ring.
+  constexpr std::size_t kOffsets[] = {offsetof(LinkQuality, stamp_ns),
+                                      offsetof(LinkQuality, role),
+                                      offsetof(LinkQuality, state),
+                                      offsetof(LinkQuality, flags),
+                                      offsetof(LinkQuality, peer_alive),
+                                      offsetof(LinkQuality, session),
+                                      offsetof(LinkQuality, peer_session),
+                                      offsetof(LinkQuality, clock_offset_ns),
+                                      offsetof(LinkQuality, status_rtt_ns),
+                                      offsetof(LinkQuality, cmd_rtt_ms),
+                                      offsetof(LinkQuality, round_trip_ms),
+                                      offsetof(LinkQuality, ff_gain),
+                                      offsetof(LinkQuality, peer_rx_latency_ms),
+                                      offsetof(LinkQuality, peer_rx_jitter_ms),
+                                      offsetof(LinkQuality, peer_rx_loss_ratio),
+                                      offsetof(LinkQuality, tx),
+                                      offsetof(LinkQuality, link_downs),
+                                      offsetof(LinkQuality, deadline_missed),
+                                      offsetof(LinkQuality, liveliness_lost),
+                                      offsetof(LinkQuality, last_down_ns),
+                                      offsetof(LinkQuality, rx),
+                                      sizeof(LinkRxFigures),
+                                      sizeof(LinkQuality)};
+  std::uint64_t h = 1469598103934665603ull;
+  auto mix = [&h](std::uint64_t v) {
+    for (int i = 0; i < 8; ++i) {
+      h ^= (v >> (8 * i)) & 0xFFu;
+      h *= 1099511628211ull;
+    }
+  };
+  for (const char* c = "LinkQuality"; *c != '\0'; ++c) mix(static_cast<unsigned char>(*c));
+  for (std::size_t o : kOffsets) mix(o);
+  return h;
+}
 
 /// NTP-style clock offset: t1 own send, t2 peer receive, t3 peer send, t4 own receive;
 /// offset = ((t2 - t1) + (t3 - t4)) / 2 (peer - own), delay = (t4 - t1) - (t3 - t2). Of the last
@@ -144,5 +181,7 @@ double ff_gain_step(const FfGainCurve& curve, double gain, double target, double
 namespace telemand::shm {
 /// The "link" ring's record type check (RingWriter/RingReader<LinkQuality>).
 template <>
-std::uint64_t record_fingerprint<daemon::LinkQuality>() noexcept;
+inline std::uint64_t record_fingerprint<daemon::LinkQuality>() noexcept {
+  return daemon::link_quality_fingerprint();
+}
 }  // namespace telemand::shm

@@ -3,6 +3,7 @@
 //   rings.push_back(link_ring_spec());                      // with the other rings
 //   link = make_daemon_link(cfg, *segment, log);            // after the segment; nullptr in role both
 //   if (link) link->start();  ...  if (link) link->stop();  // around the arm threads' run
+//   write_link_report(json, link.get());                    // in the run report
 #pragma once
 
 #include <memory>
@@ -14,6 +15,8 @@
 
 namespace telemand::daemon {
 
+class Json;
+
 /// The "link" ring of LinkQuality records (single writer: the link thread), 16 deep.
 shm::RingSpec link_ring_spec();
 
@@ -22,5 +25,11 @@ shm::RingSpec link_ring_spec();
 /// split role (the peer runs on another clock) and LinkError when DDS refuses the set-up.
 std::unique_ptr<Link> make_daemon_link(const DaemonConfig& cfg, const shm::Segment& segment,
                                        void (*log)(const char* level, const std::string& message));
+/// Refuses what make_daemon_link() refuses before anything is built (--check-config): lockstep
+/// with a split role. Throws ConfigError citing the clock key.
+void check_link_config(const DaemonConfig& cfg);
+/// The run report's "link" object: {"enabled": false} in role both, else the link's last figures
+/// (state, clock offset, round trips, ff_gain, totals, per bridged side the receive figures).
+void write_link_report(Json& j, const Link* link);
 
 }  // namespace telemand::daemon

@@ -114,6 +114,10 @@ struct OperatorInput {
   bool avatar_q_valid = false;              // q_avatar_rad holds a received avatar configuration
   JointVec q_avatar_rad;                    // latest received avatar joint positions (IK seed)
   ArmState avatar_state = ArmState::kIdle;  // latest received avatar state
+  /// Force-feedback factor of the split-deployment link from measured delay and loss (beyond the
+  /// paper, docs/link.md): multiplies k_f next to beta and the stale-feedback fade; clamped to
+  /// [0, 1], non-finite counts as 0. 1 without a link (role both).
+  double link_gain = 1.0;
 };
 
 class OperatorController {
