@@ -138,6 +138,7 @@ ArmTask::ArmTask(const Setup& setup, const shm::Segment& segment)
 
 void ArmTask::configure_operator(const rt::OperatorParams& p) {
   op_.configure(*setup_.model, setup_.avatar_model, p, setup_.dt_s);
+  feedback_gate_.configure(kModeFadeS, setup_.dt_s, mode());
 }
 
 template <class Record>
@@ -365,6 +366,10 @@ void ArmTask::cycle_operator(std::uint64_t now, bool drop_cmd) noexcept {
   read_measurement(in.q_rad, in.dq_rad_s, in.F_sensor_raw);
   if (has_link_ring_) update_link_gain();
   in.link_gain = link_gain_;
+  // Control mode: exo-noff and tracker display no avatar force (feedback term and tau_diff both
+  // scale with link_gain), ramped over kModeFadeS: a switch never steps the torque.
+  feedback_gate_.set_mode(mode());
+  in.link_gain = link_gain_ * feedback_gate_.update();
 
   bool got = fb_r_.read_latest(fb_) && fb_.seq != last_rx_seq_;
   if (got) last_rx_seq_ = fb_.seq;
@@ -521,7 +526,9 @@ void ArmTask::cycle_glove_operator(bool feedback_fresh) noexcept {
   } else if (fb_stale_cycles_ < 1000) {
     ++fb_stale_cycles_;
   }
-  if (fb_stale_cycles_ > 100 || out_.state != shm::ArmState::kTracking) brakes_.reset();
+  if (fb_stale_cycles_ > 100 || out_.state != shm::ArmState::kTracking || !feedback_gate_.brakes_allowed()) {
+    brakes_.reset();
+  }
   if (brakes_.mask() == 0) {
     for (double& b : brake) b = 0.0;
   }

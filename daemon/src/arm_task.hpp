@@ -13,6 +13,7 @@
 #include "telemand/daemon/link_quality.hpp"
 #include "telemand/plugins/loader.hpp"
 #include "telemand/rt/arm_model.hpp"
+#include "telemand/rt/control_mode.hpp"
 #include "telemand/rt/controllers.hpp"
 #include "telemand/rt/hand_control.hpp"
 #include "telemand/rt/periodic.hpp"
@@ -82,6 +83,12 @@ class ArmTask {
   void cycle(const rt::CycleInfo& info) noexcept;
 
   void request_hold() noexcept { hold_requested_.store(true, std::memory_order_relaxed); }
+  /// Control mode (telemandctl mode, docs/control.md): taken at the operator arm's next cycle, where
+  /// the force feedback (feedback term and tau_diff) ramps over kModeFadeS and the glove brakes are
+  /// allowed in exo-ff only. Avatar arms ignore it (so far). Any thread.
+  void request_mode(rt::ControlMode m) noexcept { mode_request_.store(static_cast<std::uint32_t>(m), std::memory_order_relaxed); }
+  rt::ControlMode mode() const noexcept { return static_cast<rt::ControlMode>(mode_request_.load(std::memory_order_relaxed)); }
+  static constexpr double kModeFadeS = 0.5;
   /// Acknowledges the avatar arm's safety stop at its next cycle (telemandctl ack). Any thread.
   void acknowledge() noexcept { ack_requested_.store(true, std::memory_order_relaxed); }
   bool is_operator() const noexcept { return is_operator_; }
@@ -160,6 +167,8 @@ class ArmTask {
   bool hand_state_valid_ = false;
   std::uint32_t fb_stale_cycles_ = 0;
   int hand_channels_ = 0;
+  std::atomic<std::uint32_t> mode_request_{0};  // rt::ControlMode
+  rt::FeedbackGate feedback_gate_;
   rt::HandMapper hand_map_;
   rt::BrakeSwitch brakes_;
   tm_hand_state hand_{};

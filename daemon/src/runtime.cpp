@@ -67,6 +67,7 @@ struct Runtime::Impl {
   void publish_event(std::uint32_t code, shm::EventSeverity sev, const std::string& text);
   void publish_status();
   void handle_requests();
+  void handle_mode(const shm::Request& r);
   void supervise();
   const rt::CycleStats* arm_stats(std::uint32_t i) const {
     if (lockstep) {
@@ -162,6 +163,10 @@ void Runtime::Impl::handle_requests() {
       handle_ack(r);
       continue;
     }
+    if (static_cast<shm::RequestType>(r.type) == shm::RequestType::kMode) {
+      handle_mode(r);
+      continue;
+    }
     const char* what = "unknown";
     switch (static_cast<shm::RequestType>(r.type)) {
       case shm::RequestType::kAck: what = "ack"; break;
@@ -176,6 +181,29 @@ void Runtime::Impl::handle_requests() {
     log("warning", text);
     publish_event(kEventRequestRejected, shm::EventSeverity::kWarning, text);
   }
+}
+
+// telemandctl mode <exo-ff|exo-noff>: every operator arm takes the mode at its next cycle (its force
+// feedback ramps, rt::FeedbackGate). tracker is refused until the tracker device slot is wired
+// (rt::TrackerClutch holds its relative-motion logic).
+void Runtime::Impl::handle_mode(const shm::Request& r) {
+  rt::ControlMode m = rt::ControlMode::kExoFf;
+  std::string text = "mode '" + std::string(r.arg) + "' from pid " + std::to_string(r.sender_pid);
+  if (!rt::parse_control_mode(r.arg, m)) {
+    text += ": unknown mode, expected exo-ff | exo-noff | tracker";
+  } else if (m == rt::ControlMode::kTracker) {
+    text += ": tracker mode is not available in this version";
+  } else {
+    for (auto& t : tasks) {
+      if (t) t->request_mode(m);
+    }
+    text += ": applied";
+    log("info", text);
+    publish_event(kEventAckAccepted, shm::EventSeverity::kInfo, text);
+    return;
+  }
+  log("warning", text);
+  publish_event(kEventRequestRejected, shm::EventSeverity::kWarning, text);
 }
 
 // telemandctl ack <arm|all>: an avatar arm's safety stop is acknowledged at its next cycle; an
