@@ -9,9 +9,12 @@ namespace telemand::rt {
 
 const char* control_mode_name(ControlMode m) noexcept {
   switch (m) {
-    case ControlMode::kExoFf: return "exo-ff";
-    case ControlMode::kExoNoff: return "exo-noff";
-    case ControlMode::kTracker: return "tracker";
+    case ControlMode::kExoFf:
+      return "exo-ff";
+    case ControlMode::kExoNoff:
+      return "exo-noff";
+    case ControlMode::kTracker:
+      return "tracker";
   }
   return "unknown";
 }

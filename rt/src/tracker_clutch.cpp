@@ -3,7 +3,9 @@
 namespace telemand::rt {
 
 namespace {
-bool finite(const Eigen::Isometry3d& T) noexcept { return T.matrix().allFinite(); }
+bool finite(const Eigen::Isometry3d& T) noexcept {
+  return T.matrix().allFinite();
+}
 }  // namespace
 
 void TrackerClutch::reset(const Eigen::Isometry3d& T_common_hand) noexcept {
@@ -26,7 +28,8 @@ const Eigen::Isometry3d& TrackerClutch::update(const Eigen::Isometry3d& T_common
   }
   engaged_ = held;
   if (engaged_) {
-    T_goal_.translation() = T_hand_press_.translation() + (T_common_tracker.translation() - T_tracker_press_.translation());
+    T_goal_.translation() =
+        T_hand_press_.translation() + (T_common_tracker.translation() - T_tracker_press_.translation());
     T_goal_.linear() = T_common_tracker.linear() * T_tracker_press_.linear().transpose() * T_hand_press_.linear();
   }
   return T_goal_;

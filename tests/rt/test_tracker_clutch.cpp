@@ -16,7 +16,9 @@ Eigen::Isometry3d pose(double x, double y, double z, const Eigen::Matrix3d& R = 
   T.translation() = Eigen::Vector3d(x, y, z);
   return T;
 }
-Eigen::Matrix3d rot(double angle, const Eigen::Vector3d& axis) { return Eigen::AngleAxisd(angle, axis).toRotationMatrix(); }
+Eigen::Matrix3d rot(double angle, const Eigen::Vector3d& axis) {
+  return Eigen::AngleAxisd(angle, axis).toRotationMatrix();
+}
 
 void expect_pos(const Eigen::Isometry3d& T, double x, double y, double z) {
   EXPECT_NEAR(T.translation().x(), x, 1e-12);
@@ -53,7 +55,8 @@ TEST(TrackerClutch, RotationIncrementIsAppliedInTheCommonFrame) {
   const Eigen::Isometry3d hand0 = pose(0.0, 0.0, 0.0, rot(M_PI / 2, Eigen::Vector3d::UnitX()));
   c.reset(hand0);
   c.update(pose(0.0, 0.0, 0.0), true, false, hand0);
-  const Eigen::Isometry3d& g = c.update(pose(0.0, 0.0, 0.0, rot(M_PI / 2, Eigen::Vector3d::UnitZ())), true, false, hand0);
+  const Eigen::Isometry3d& g =
+      c.update(pose(0.0, 0.0, 0.0, rot(M_PI / 2, Eigen::Vector3d::UnitZ())), true, false, hand0);
   // R_goal = Rz(90) Rx(90): hand y -> (Rx) z -> (Rz) z; hand x -> x -> y; hand z -> -y -> x.
   const Eigen::Vector3d y = g.linear() * Eigen::Vector3d::UnitY();
   const Eigen::Vector3d x = g.linear() * Eigen::Vector3d::UnitX();

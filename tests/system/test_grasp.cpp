@@ -97,7 +97,8 @@ TEST(GraspSystem, IndexStallsOnTheBarAndOnlyItsGloveBrakeEngages) {
     double I[5] = {0, 0, 0, 0, 0};
     for (int ch = 0; ch < 9; ++ch) {
       for (int fi = 0; fi < 5; ++fi) {
-        if ((map.finger_mask[static_cast<std::size_t>(ch)] >> fi) & 1u) I[fi] = std::max(I[fi], std::abs(f.finger_current_mA[ch]));
+        if ((map.finger_mask[static_cast<std::size_t>(ch)] >> fi) & 1u)
+          I[fi] = std::max(I[fi], std::abs(f.finger_current_mA[ch]));
       }
     }
     for (int fi = 0; fi < 5; ++fi) {
@@ -105,7 +106,8 @@ TEST(GraspSystem, IndexStallsOnTheBarAndOnlyItsGloveBrakeEngages) {
       if (I[fi] > map.current_on_mA[static_cast<std::size_t>(fi)]) {
         if (!on[fi] && first_on_ns[fi] == 0) first_on_ns[fi] = f.stamp_ns;
         on[fi] = true;
-      } else if (I[fi] < map.current_on_mA[static_cast<std::size_t>(fi)] - map.hysteresis_mA[static_cast<std::size_t>(fi)]) {
+      } else if (I[fi] <
+                 map.current_on_mA[static_cast<std::size_t>(fi)] - map.hysteresis_mA[static_cast<std::size_t>(fi)]) {
         on[fi] = false;
       }
       cycles_on[fi] += on[fi] ? 1 : 0;

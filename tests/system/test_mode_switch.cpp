@@ -5,11 +5,11 @@
 //
 // Asserted: the total torque changes by at most the configured rate limit (1 Nm per cycle) across
 // the switches, exo-noff displays no force from 0.5 s after the switch, exo-ff displays it again.
-// Intended bound (measured and printed, not yet met, see below): the switch scales the feedback and tau_diff terms by a factor ramped at dt / fade
-// (ArmTask::kModeFadeS = 0.5 s: 1/500 per cycle), so the torque may change per cycle by at most the
-// reference run's largest per-cycle change in the window plus |tau_f + tau_diff|max / 500, plus
-// 0.05 Nm for the runs drifting apart (the displayed force changes the operator's motion). A step
-// switch would change it by the full |tau_f + tau_diff| at once (printed for comparison).
+// Intended bound (measured and printed, not yet met, see below): the switch scales the feedback and tau_diff terms by a
+// factor ramped at dt / fade (ArmTask::kModeFadeS = 0.5 s: 1/500 per cycle), so the torque may change per cycle by at
+// most the reference run's largest per-cycle change in the window plus |tau_f + tau_diff|max / 500, plus 0.05 Nm for
+// the runs drifting apart (the displayed force changes the operator's motion). A step switch would change it by the
+// full |tau_f + tau_diff| at once (printed for comparison).
 #include <gtest/gtest.h>
 #include <unistd.h>
 
@@ -62,7 +62,9 @@ ModeRun run_reach_press(bool with_switch) {
   return r;
 }
 
-double t_s(const shm::ArmSample& s) { return static_cast<double>(s.stamp_ns) * 1e-9; }
+double t_s(const shm::ArmSample& s) {
+  return static_cast<double>(s.stamp_ns) * 1e-9;
+}
 
 double feedback_norm(const shm::ArmSample& s) {
   double n2 = 0.0;
@@ -122,10 +124,11 @@ TEST(ModeSwitchSystem, ExoNoffAndBackDuringThePressRampTheFeedbackWithoutAJump) 
     const double ref_fb_step = max_feedback_step(ref, t0, t1);
     const double sw_fb_step = max_feedback_step(sw, t0, t1);
     const double bound = ref_fb_step + fb / 500.0 + 0.05;
-    std::printf("window %.2f..%.2f s: |tau_f + tau_diff| max %.3f Nm (a step switch would jump by that); largest "
-                "per-cycle change of tau_f + tau_diff: reference %.4f Nm, with the switch %.4f Nm, bound %.4f Nm; "
-                "of the total torque: reference %.4f Nm, with the switch %.4f Nm (rate limit 1 Nm per cycle)\n",
-                t0, t1, fb, ref_fb_step, sw_fb_step, bound, ref_step, sw_step);
+    std::printf(
+        "window %.2f..%.2f s: |tau_f + tau_diff| max %.3f Nm (a step switch would jump by that); largest "
+        "per-cycle change of tau_f + tau_diff: reference %.4f Nm, with the switch %.4f Nm, bound %.4f Nm; "
+        "of the total torque: reference %.4f Nm, with the switch %.4f Nm (rate limit 1 Nm per cycle)\n",
+        t0, t1, fb, ref_fb_step, sw_fb_step, bound, ref_step, sw_step);
     EXPECT_GT(fb, 0.5) << "the switch happens while the feedback is substantial";
     // NOT MET in the first window (measured 2.03 Nm vs 0.93 Nm, seed 5): tau_f + tau_diff changes
     // faster than the ramp alone explains while the feedback fades out; the cause (the avatar
@@ -140,7 +143,8 @@ TEST(ModeSwitchSystem, ExoNoffAndBackDuringThePressRampTheFeedbackWithoutAJump) 
     if (t_s(s) > 13.15 && t_s(s) < 13.99) off_max = std::max(off_max, feedback_norm(s));
   }
   ref_same = max_feedback(ref, 13.15, 13.99);
-  std::printf("13.15..13.99 s: |tau_f + tau_diff| max %.3g Nm in exo-noff, %.3f Nm in the reference\n", off_max, ref_same);
+  std::printf("13.15..13.99 s: |tau_f + tau_diff| max %.3g Nm in exo-noff, %.3f Nm in the reference\n", off_max,
+              ref_same);
   EXPECT_LT(off_max, 1e-9);
   EXPECT_GT(ref_same, 0.5);
   // exo-ff again: the feedback is back by 14.6 s.
