@@ -208,6 +208,7 @@ void ArmTask::cycle(const rt::CycleInfo& info) noexcept {
       av_.request_hold();
     }
     hold_applied_ = true;
+    calib_.abort();  // a running F/T calibration ends here: the controller holds where the arm is
   }
 
   const tm_status arm_status = be.read_arm(setup_.backend_index, arm_state_);
@@ -215,6 +216,7 @@ void ArmTask::cycle(const rt::CycleInfo& info) noexcept {
   const shm::ArmState prev_state = state_.load(std::memory_order_relaxed);
 
   if (arm_status == TM_FAULT || ft_status == TM_FAULT) {
+    calib_.fault();
     // Safe state first (zero torque: the arm's own gravity compensation holds it), then report.
     tm_arm_command zero{};
     zero.stamp_ns = now;
@@ -396,7 +398,9 @@ void ArmTask::cycle_operator(std::uint64_t now, bool drop_cmd) noexcept {
       in.avatar_q_valid = finite;
     }
   }
-  op_.update(in, out_);
+  if (cycle_calibration(now, in.q_rad, in.dq_rad_s, in.F_sensor_raw) != CalibrationDriver::Cycle::kActive) {
+    op_.update(in, out_);
+  }
   cycle_glove_operator(got);
 
   if (out_.state == shm::ArmState::kTracking && !drop_cmd) {
@@ -433,9 +437,11 @@ void ArmTask::cycle_avatar(std::uint64_t now, bool drop_fb) noexcept {
     in.T_common_goal = load_pose(cmd_.p_common_hand, cmd_.quat_common_hand);
     for (int i = 0; i < 6; ++i) in.V_common_goal[i] = std::isfinite(cmd_.V_common_hand[i]) ? cmd_.V_common_hand[i] : 0.0;
   }
-  av_.update(in, out_);
-  cycle_hand_avatar(got && (cmd_.flags & 2u) != 0,
-                    out_.state != shm::ArmState::kStopped && out_.state != shm::ArmState::kFault);
+  const CalibrationDriver::Cycle cal = cycle_calibration(now, in.q_rad, in.dq_rad_s, in.F_sensor_raw);
+  if (cal != CalibrationDriver::Cycle::kActive) av_.update(in, out_);
+  cycle_hand_avatar(got && (cmd_.flags & 2u) != 0, cal != CalibrationDriver::Cycle::kActive &&
+                                                      out_.state != shm::ArmState::kStopped &&
+                                                      out_.state != shm::ArmState::kFault);
 
   if (!drop_fb) {
     shm::AvatarFeedback& f = fb_;
@@ -445,7 +451,8 @@ void ArmTask::cycle_avatar(std::uint64_t now, bool drop_fb) noexcept {
     f.state = static_cast<std::uint32_t>(out_.state);
     f.stop_reason = static_cast<std::uint32_t>(out_.stop_reason);
     f.n_joints = static_cast<std::uint32_t>(n);
-    for (int i = 0; i < 6; ++i) {
+    // A calibrating arm moves on its own: no force feedback from it.
+    for (int i = 0; i < 6 && cal != CalibrationDriver::Cycle::kActive; ++i) {
       f.F_hand[i] = out_.F_hand[i];
       f.F_ext_hand[i] = out_.F_feedback_hand[i];
     }
@@ -535,6 +542,60 @@ void ArmTask::cycle_glove_operator(bool feedback_fresh) noexcept {
   setup_.backend->write_glove(setup_.backend_index, glove_cmd_);
 }
 
+void ArmTask::configure_calibration(const CalibrationConfig& c) {
+  const rt::ArmModel& m = *setup_.model;
+  const int n = m.n_joints();
+  rt::JointMotionParams p = rt::default_joint_motion_params(m);
+  p.stiffness_Nm_rad *= c.stiffness_scale;
+  p.damping_Nms_rad *= std::sqrt(c.stiffness_scale);  // same damping ratio
+  p.dq_peak_rad_s = m.limits().dq_max_rad_s.cwiseMin(rt::JointVec::Constant(n, 2.0)) * c.velocity_fraction;
+  p.ddq_peak_rad_s2 = rt::JointVec::Constant(n, c.acceleration_rad_s2);
+  const rt::TorqueLimits& lim = is_operator_ ? op_.params().limits : av_.params().limits;
+  if (lim.tau_max_Nm.size() == n) p.tau_max_Nm = lim.tau_max_Nm;
+  if (lim.dtau_max_Nm_s.size() == n) p.dtau_max_Nm_s = lim.dtau_max_Nm_s;
+  p.settle_s = c.settle_s;
+  p.settled_velocity_rad_s = c.settled_velocity_rad_s;
+  calib_.configure(m, p, setup_.dt_s, c.move_timeout_s);
+  tau_cal_.setZero(n);
+  J_cal_.setZero(6, n);
+}
+
+CalibrationDriver::Cycle ArmTask::cycle_calibration(std::uint64_t now, const rt::JointVec& q, const rt::JointVec& dq,
+                                                    const rt::Vector6& F_sensor_raw) noexcept {
+  const CalibrationDriver::Cycle c = calib_.cycle(now, q, dq, ft_.seq, F_sensor_raw, out_.tau_Nm, tau_cal_);
+  if (c == CalibrationDriver::Cycle::kReleased) {
+    // The arm controller restarts from where the calibration left the arm: the avatar waits for a
+    // command (then the 3 s initialisation fade), the operator arm tracks again.
+    if (is_operator_) {
+      op_.reset(q);
+      if (hold_applied_) op_.request_hold();
+    } else {
+      av_.reset(q);
+      if (hold_applied_) av_.request_hold();
+    }
+    return c;
+  }
+  if (c != CalibrationDriver::Cycle::kActive) return c;
+  const rt::ArmModel& m = *setup_.model;
+  const rt::FtCalibration& ft = is_operator_ ? op_.params().ft : av_.params().ft;
+  out_.tau_Nm = tau_cal_;
+  for (auto& t : out_.terms) t.setZero(tau_cal_.size());
+  out_.terms[shm::kTermCmd] = tau_cal_;
+  out_.alpha.setOnes(tau_cal_.size());
+  out_.beta = 1.0;
+  m.fk(q, out_.T_common_hand);
+  m.jacobian_root(q, J_cal_);
+  out_.V_common_hand = J_cal_ * dq;
+  out_.T_common_goal = out_.T_common_hand;
+  out_.F_hand = rt::correct_wrench(F_sensor_raw, ft, rt::gravity_in_sensor(m, out_.T_common_hand), m.T_hand_sensor());
+  out_.F_feedback_hand.setZero();
+  out_.fresh = false;
+  out_.torque_was_nonfinite = false;
+  out_.state = shm::ArmState::kHolding;
+  out_.reason = "F/T calibration: the arm visits the calibration poses, teleoperation paused";
+  return c;
+}
+
 // Mass and centre of mass (in the ft_link frame) of everything rigidly attached beyond the sensor:
 // the load the wrist sensor carries. Used when the config gives no ft_calibration mass/com.
 void tool_load_from_urdf(const std::string& urdf, const std::string& ft_link, rt::FtCalibration& ft) {
@@ -607,6 +668,7 @@ void configure_arm_task(ArmTask& task, const DaemonConfig& cfg, const ArmConfig&
     p.null_space = ns;
     task.configure_avatar(p);
   }
+  task.configure_calibration(cfg.calibration);
   task.reset(to_joint_vec(a.q_initial_rad, m.n_joints()));
 }
 

@@ -11,6 +11,7 @@
 #include <vector>
 
 #include "telemand/daemon/link_quality.hpp"
+#include "telemand/daemon/calibration.hpp"
 #include "telemand/plugins/loader.hpp"
 #include "telemand/rt/arm_model.hpp"
 #include "telemand/rt/control_mode.hpp"
@@ -74,6 +75,11 @@ class ArmTask {
   void configure_avatar(const rt::AvatarParams& p);
   /// Setup: initial state from the backend.
   void reset(const rt::JointVec& q_initial);
+  /// Setup, after configure_operator/avatar: the F/T calibration's joint motion (its torque limits
+  /// are the arm controller's).
+  void configure_calibration(const CalibrationConfig& c);
+  /// The arm-thread side of the F/T calibration; its sequencer posts to it (docs/calibration.md).
+  CalibrationDriver& calibration() noexcept { return calib_; }
   /// Setup, optional: this side's hand map (docs/hands.md). Avatar arms with a hand device map the
   /// operator's glove onto it and report its currents; operator arms with a glove switch its brakes
   /// from those currents. Throws std::invalid_argument when the hand's channel count differs.
@@ -110,6 +116,10 @@ class ArmTask {
   /// slewed between records. Realtime context.
   void update_link_gain() noexcept;
   void cycle_avatar(std::uint64_t now_ns, bool drop_fb) noexcept;
+  /// The F/T calibration's share of the cycle: kActive fills out_ (the arm controller must not run),
+  /// kReleased restarts the arm controller from q. Realtime context.
+  CalibrationDriver::Cycle cycle_calibration(std::uint64_t now_ns, const rt::JointVec& q, const rt::JointVec& dq,
+                                             const rt::Vector6& F_sensor_raw) noexcept;
 
   Setup setup_;
   bool is_operator_;
@@ -158,6 +168,10 @@ class ArmTask {
 
   std::uint64_t cycle_count_ = 0;
   ErrorStats tracking_error_;
+
+  CalibrationDriver calib_;
+  rt::JointVec tau_cal_;
+  rt::Jacobian J_cal_;
 
   // Hand control (paper "Hand Control", docs/hands.md): avatar glove->hand map, operator brakes.
   void cycle_hand_avatar(bool command_fresh, bool allow_motion) noexcept;

@@ -57,6 +57,7 @@ void CalibrationDriver::configure(const rt::ArmModel& model, const rt::JointMoti
   acc_.start(1, model.n_joints());
   move_timeout_s_ = move_timeout_s;
   phase_ = Phase::kIdle;
+  release_pending_ = false;
   status_ = CalibrationStatus{};
   status_.n_joints = static_cast<std::uint32_t>(model.n_joints());
 }
@@ -117,6 +118,10 @@ CalibrationDriver::Cycle CalibrationDriver::cycle(std::uint64_t now_ns, const rt
                                                   std::uint64_t ft_seq, const rt::Vector6& F_sensor_raw,
                                                   const rt::JointVec& tau_prev, rt::JointVec& tau_Nm) noexcept {
   now_ns_ = now_ns;
+  if (release_pending_) {
+    release_pending_ = false;
+    return Cycle::kReleased;
+  }
   if (const CalibrationCommand* c = commands_.take(); c != nullptr && c->id != command_id_) {
     const bool was_active = active();
     start(*c, now_ns, q, tau_prev);
@@ -161,13 +166,13 @@ CalibrationDriver::Cycle CalibrationDriver::cycle(std::uint64_t now_ns, const rt
   return Cycle::kActive;
 }
 
-void CalibrationDriver::fault(std::uint64_t now_ns) noexcept {
+void CalibrationDriver::stop(CalibrationStatus::Failure why) noexcept {
   if (!active()) return;
-  now_ns_ = now_ns;
   phase_ = Phase::kIdle;
+  release_pending_ = true;
   status_.id = command_id_;
   status_.result = CalibrationStatus::kFailed;
-  status_.failure = CalibrationStatus::kArmFault;
+  status_.failure = why;
   statuses_.post(status_);
 }
 
@@ -216,6 +221,8 @@ const char* failure_text(CalibrationStatus::Failure f) {
       return "no new F/T samples for 50 ms";
     case CalibrationStatus::kArmFault:
       return "arm or sensor fault";
+    case CalibrationStatus::kAborted:
+      return "aborted: the daemon is stopping";
     default:
       return "failed";
   }
@@ -330,20 +337,31 @@ void FtCalibrationSequencer::poll(std::uint64_t now_ns) {
     return;
   }
   if (st.result == CalibrationStatus::kFailed && state_ != State::kEnd) {
-    const std::string where = state_ == State::kMeasure || state_ == State::kToPose || state_ == State::kViaLift
+    const std::string where = state_ == State::kMeasure || state_ == State::kToPose || state_ == State::kVia
                                   ? fmt("pose %zu/%zu: ", pose_ + 1, report_.pose_set.poses.size())
                                   : std::string();
     return fail(where + failure_text(st.failure), now_ns);
   }
   const int n = model_->n_joints();
+  // The next move toward pose i: its via configurations first, then the pose.
   auto to_pose = [&](std::size_t i) {
     const rt::FtPoseSet& set = report_.pose_set;
-    if (i > 0 && set.via_lift[i]) {
-      state_ = State::kViaLift;
-      send(CalibrationCommand::kMove, &set.q_lift, 0, now_ns);
+    if (via_ < set.via[i].size()) {
+      state_ = State::kVia;
+      send(CalibrationCommand::kMove, &set.via[i][via_++], 0, now_ns);
     } else {
       state_ = State::kToPose;
       send(CalibrationCommand::kMove, &set.poses[i], 0, now_ns);
+    }
+  };
+  auto back = [&] {
+    const rt::FtPoseSet& set = report_.pose_set;
+    if (via_ < set.via_back.size()) {
+      state_ = State::kBackVia;
+      send(CalibrationCommand::kMove, &set.via_back[via_++], 0, now_ns);
+    } else {
+      state_ = State::kBackLift;
+      send(CalibrationCommand::kMove, &set.q_lift, 0, now_ns);
     }
   };
   switch (state_) {
@@ -362,11 +380,11 @@ void FtCalibrationSequencer::poll(std::uint64_t now_ns) {
                            set.min_clearance_m));
       }
       pose_ = 0;
+      via_ = 0;
       return to_pose(0);
     }
-    case State::kViaLift:
-      state_ = State::kToPose;
-      return send(CalibrationCommand::kMove, &report_.pose_set.poses[pose_], 0, now_ns);
+    case State::kVia:
+      return to_pose(pose_);
     case State::kToPose:
       state_ = State::kMeasure;
       return send(CalibrationCommand::kMeasure, nullptr, static_cast<std::uint32_t>(s_.config.samples_per_pose), now_ns);
@@ -382,6 +400,7 @@ void FtCalibrationSequencer::poll(std::uint64_t now_ns) {
       progress(fmt("pose %zu/%zu: F (%.2f, %.2f, %.2f) N, noise %.3f N, %u samples", pose_ + 1, total, m.F_sensor_mean[0],
                    m.F_sensor_mean[1], m.F_sensor_mean[2], Eigen::Vector3d(st.F_std[0], st.F_std[1], st.F_std[2]).norm(),
                    st.samples));
+      via_ = 0;
       if (++pose_ < total) return to_pose(pose_);
       report_.result = rt::solve_ft_calibration(report_.measurements, s_.config.limits);
       if (s_.log) {
@@ -393,9 +412,10 @@ void FtCalibrationSequencer::poll(std::uint64_t now_ns) {
                    vec3(e.bias_torque_Nm, "%.5f").c_str(), e.load_mass_kg, vec3(e.load_com_sensor_m, "%.5f").c_str(),
                    r.max_force_residual_N, r.max_torque_residual_Nm));
       }
-      state_ = State::kBackLift;
-      return send(CalibrationCommand::kMove, &report_.pose_set.q_lift, 0, now_ns);
+      return back();
     }
+    case State::kBackVia:
+      return back();
     case State::kBackLift:
       state_ = State::kBackStart;
       return send(CalibrationCommand::kMove, &report_.q_start, 0, now_ns);

@@ -261,6 +261,8 @@ DaemonConfig load_from_node(DaemonConfig cfg, const YAML::Node& root_node, const
     }
     arms.finish();
   }
+  cfg.calibration = read_calibration_config(root);
+  cfg.hands = read_hands_config(root);
   root.finish();
 
   cfg.overrides = ov;

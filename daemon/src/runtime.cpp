@@ -67,6 +67,13 @@ struct Runtime::Impl {
   void publish_event(std::uint32_t code, shm::EventSeverity sev, const std::string& text);
   void publish_status();
   void handle_requests();
+  // F/T calibration (docs/calibration.md): one sequencer per arm of this process.
+  std::array<std::unique_ptr<FtCalibrationSequencer>, shm::kNumArms> calibrations;
+  void start_calibration(const shm::Request& r);
+  void poll_calibrations();
+  void make_calibrations();
+  void publish_arm_event(std::uint32_t arm, std::uint32_t code, shm::EventSeverity sev, const std::string& text);
+  std::uint64_t run_clock_ns() const { return cfg.clock == ClockMode::kLockstep ? sim_ns : rt::monotonic_ns(); }
   void handle_mode(const shm::Request& r);
   void supervise();
   const rt::CycleStats* arm_stats(std::uint32_t i) const {
@@ -161,6 +168,10 @@ void Runtime::Impl::handle_requests() {
     r.arg[sizeof(r.arg) - 1] = '\0';
     if (static_cast<shm::RequestType>(r.type) == shm::RequestType::kAck) {
       handle_ack(r);
+      continue;
+    }
+    if (static_cast<shm::RequestType>(r.type) == shm::RequestType::kCalibrateFt) {
+      start_calibration(r);
       continue;
     }
     if (static_cast<shm::RequestType>(r.type) == shm::RequestType::kMode) {
@@ -311,6 +322,55 @@ void Runtime::Impl::build() {
   }
 }
 
+void Runtime::Impl::publish_arm_event(std::uint32_t arm, std::uint32_t code, shm::EventSeverity sev,
+                                      const std::string& text) {
+  shm::Event e{};
+  e.stamp_ns = run_clock_ns();
+  e.arm = arm;
+  e.severity = static_cast<std::uint32_t>(sev);
+  e.code = code;
+  std::snprintf(e.text, sizeof(e.text), "%s", text.c_str());
+  events.publish(e);
+}
+
+void Runtime::Impl::start_calibration(const shm::Request& r) {
+  if (r.arm < shm::kNumArms && calibrations[r.arm]) {
+    calibrations[r.arm]->start(run_clock_ns());
+    return;
+  }
+  const std::string arm = r.arm < shm::kNumArms ? shm::arm_name(static_cast<shm::ArmId>(r.arm)) : std::to_string(r.arm);
+  const std::string text = "refused: arm " + arm + " does not run in this process (request from pid " +
+                           std::to_string(r.sender_pid) + ")";
+  log("warning", "calibrate ft: " + text);
+  publish_arm_event(r.arm, kEventCalibrationFailed, shm::EventSeverity::kWarning, text);
+}
+
+// One F/T calibration sequencer per arm task, with its own model instance (the arm threads keep
+// theirs); the sequencer refuses what may not be calibrated (operator arms by default).
+void Runtime::Impl::make_calibrations() {
+  for (std::uint32_t i = 0; i < shm::kNumArms; ++i) {
+    if (!tasks[i]) continue;
+    FtCalibrationSequencer::Setup s;
+    s.arm_name = cfg.arms[i].name;
+    s.model_spec = cfg.arms[i].model;
+    s.operator_arm = tasks[i]->is_operator();
+    s.config = cfg.calibration;
+    s.config_file = cfg.file;
+    s.driver = &tasks[i]->calibration();
+    s.event = [this, i](std::uint32_t code, std::uint32_t sev, const std::string& text) {
+      publish_arm_event(i, code, static_cast<shm::EventSeverity>(sev), text);
+    };
+    s.log = [this](const char* level, const std::string& text) { log(level, text); };
+    calibrations[i] = std::make_unique<FtCalibrationSequencer>(std::move(s));
+  }
+}
+
+void Runtime::Impl::poll_calibrations() {
+  for (auto& c : calibrations) {
+    if (c) c->poll(run_clock_ns());
+  }
+}
+
 void Runtime::Impl::hold_all() {
   for (auto& t : tasks) {
     if (t) t->request_hold();
@@ -354,6 +414,7 @@ void Runtime::Impl::run_lockstep(const std::atomic<bool>& stop) {
     sim_ns = lockstep->now_ns();
     publish_status();
     handle_requests();
+    poll_calibrations();
     supervise();
   }
   if (stop.load()) stop_reason = "signal";
@@ -400,6 +461,7 @@ void Runtime::Impl::run_realtime(const std::atomic<bool>& stop) {
     const std::uint64_t now = rt::monotonic_ns();
     segment->heartbeat(now);
     handle_requests();
+    poll_calibrations();
     supervise();
     if (now >= next_status) {
       publish_status();
@@ -428,6 +490,7 @@ Runtime::Runtime(DaemonConfig config, LogFn log) : impl_(std::make_unique<Impl>(
   impl_->cfg = std::move(config);
   impl_->log = log;
   impl_->build();
+  impl_->make_calibrations();
 }
 
 Runtime::~Runtime() {
@@ -463,6 +526,16 @@ int Runtime::run(const std::atomic<bool>& stop) {
 }
 
 void Runtime::set_supervision_hook(SupervisionHook hook) { impl_->supervision_hook = std::move(hook); }
+
+void Runtime::service() {
+  impl_->handle_requests();
+  impl_->poll_calibrations();
+}
+
+const FtCalibrationReport* Runtime::calibration_report(shm::ArmId arm) const {
+  const auto i = static_cast<std::size_t>(arm);
+  return i < shm::kNumArms && impl_->calibrations[i] ? &impl_->calibrations[i]->report() : nullptr;
+}
 
 void Runtime::step_lockstep(std::uint64_t n) {
   Impl& m = *impl_;

@@ -7,6 +7,8 @@
 #include <cmath>
 #include <cstdio>
 #include <limits>
+#include <map>
+#include <optional>
 #include <sstream>
 
 #include "model_urdf.hpp"
@@ -266,13 +268,22 @@ struct HeightCheck {
   Eigen::Vector3d p_start = Eigen::Vector3d::Zero();
   double max_horizontal_m = 0.0;
 
-  void set_bounds(const JointVec& q_start, double max_drop_m, double max_horizontal) {
+  double side = 0.0;  // +1 left arm, -1 right arm, 0 no mid-plane bound
+  double midline_margin_m = 0.0;
+  std::vector<double> mid_bound_m;  // per point: distance to the mid-plane it must keep
+
+  void set_bounds(const JointVec& q_start, double max_drop_m, double max_horizontal, double midline_margin) {
     Eigen::Isometry3d T;
     model.fk(q_start, T);
     p_start = T.translation();
     max_horizontal_m = max_horizontal;
+    midline_margin_m = midline_margin;
+    side = midline_margin >= 0.0 && std::abs(p_start.y()) > midline_margin ? (p_start.y() > 0.0 ? 1.0 : -1.0) : 0.0;
     bound_m.clear();
     for (std::size_t k = 0; k < points_hand.size(); ++k) bound_m.push_back(height(T, k) - max_drop_m);
+    // Never closer to the mid-plane than the margin, or than the point starts if that is closer.
+    mid_bound_m.clear();
+    for (std::size_t k = 0; k < points_hand.size(); ++k) mid_bound_m.push_back(std::min(midline_margin_m, side * (T * points_hand[k]).y()));
   }
   // Smallest margin above the bound over all points (negative: violated); the palm's sideways
   // excursion from its start counts as well (max_horizontal_m - distance).
@@ -282,7 +293,11 @@ struct HeightCheck {
     double c = std::numeric_limits<double>::infinity();
     for (std::size_t k = 0; k < points_hand.size(); ++k) c = std::min(c, height(T, k) - bound_m[k]);
     const Eigen::Vector3d d = T.translation() - p_start;
-    return std::min(c, max_horizontal_m - (d - up * up.dot(d)).norm());
+    c = std::min(c, max_horizontal_m - (d - up * up.dot(d)).norm());
+    if (side != 0.0) {
+      for (std::size_t k = 0; k < points_hand.size(); ++k) c = std::min(c, side * (T * points_hand[k]).y() - mid_bound_m[k]);
+    }
+    return c;
   }
   double path_clearance(const JointVec& a, const JointVec& b, int checks) const {
     double c = std::numeric_limits<double>::infinity();
@@ -328,39 +343,47 @@ FtPoseSet generate_ft_poses(const ArmModel& model, const JointVec& q_start, cons
   if (!inside_limits(model, q_start, 0.0)) throw ModelError("generate_ft_poses: q_start " + joints_text(q_start) + " outside the joint limits");
 
   HeightCheck heights(model, check_points_hand);
-  heights.set_bounds(q_start, params.max_drop_m, params.max_horizontal_m);
+  heights.set_bounds(q_start, params.max_drop_m, params.max_horizontal_m, params.midline_margin_m);
 
-  // 1. Lift: the palm lift_m higher, orientation free (a 1-row minimum-norm step per iteration
-  //    spreads the lift over all joints; keeping the orientation too folds the elbow of the bent
-  //    avatar arms into its limit).
+  // 1. Lift: the palm lift_m higher at the same sideways (root y) position, forward/back and
+  //    orientation free: a 2-row minimum-norm step per iteration spreads the lift over all joints
+  //    (holding the orientation as well folds the bent avatar elbows into joint 4's limit).
   FtPoseSet set;
   {
     Eigen::Isometry3d T0;
     model.fk(q_start, T0);
-    const double z_goal = heights.up.dot(T0.translation()) + params.lift_m;
+    const Eigen::Vector3d side_axis = Eigen::Vector3d::UnitY() - heights.up * heights.up.y();
+    const Eigen::Vector2d goal(heights.up.dot(T0.translation()) + params.lift_m, side_axis.dot(T0.translation()));
     JointVec q = q_start;
     Jacobian J(6, n);
     double err = params.lift_m;
-    for (int it = 0; it < 100 && std::abs(err) > 1e-7; ++it) {
+    for (int it = 0; it < 100; ++it) {
       Eigen::Isometry3d T;
       model.fk(q, T);
       model.jacobian_root(q, J);
-      err = z_goal - heights.up.dot(T.translation());
-      JointVec jz(n);
-      for (int i = 0; i < n; ++i) jz[i] = heights.up.dot(J.block<3, 1>(0, i));
-      const JointVec dq = jz * (err / (jz.squaredNorm() + 1e-9));
+      const Eigen::Vector2d e = goal - Eigen::Vector2d(heights.up.dot(T.translation()), side_axis.dot(T.translation()));
+      err = e.norm();
+      if (err < 1e-7) break;
+      Eigen::Matrix<double, 2, Eigen::Dynamic, 0, 2, kMaxJoints> A(2, n);
+      for (int i = 0; i < n; ++i) {
+        A(0, i) = heights.up.dot(J.block<3, 1>(0, i));
+        A(1, i) = side_axis.dot(J.block<3, 1>(0, i));
+      }
+      Eigen::Matrix2d G = A * A.transpose();
+      G.diagonal().array() += 1e-9;
+      const JointVec dq = A.transpose() * G.ldlt().solve(e);
       q += dq;
       for (int i = 0; i < n; ++i) q[i] = std::clamp(q[i], lim_min(model, i, params), lim_max(model, i, params));
     }
     if (std::abs(err) > 1e-4 || !inside_limits(model, q, params.joint_margin_rad)) {
       throw ModelError("generate_ft_poses: cannot lift the hand by " + std::to_string(params.lift_m) + " m from " +
                        joints_text(q_start) + " inside the joint limits minus " + std::to_string(params.joint_margin_rad) +
-                       " rad (height error " + std::to_string(err) + " m); lower calibration.ft.lift_m");
+                       " rad (position error " + std::to_string(err) + " m); lower calibration.ft.lift_m");
     }
     set.q_lift = q;
   }
   if (heights.path_clearance(q_start, set.q_lift, params.path_checks) < 0.0) {
-    throw ModelError("generate_ft_poses: the lift from " + joints_text(q_start) + " lowers the hand below the bound");
+    throw ModelError("generate_ft_poses: the lift from " + joints_text(q_start) + " leaves the safe region (height, sideways or mid-plane bound)");
   }
 
   // 2. Candidates: a grid over the last three joints around q_lift, inside limits minus margin.
@@ -421,53 +444,98 @@ FtPoseSet generate_ft_poses(const ArmModel& model, const JointVec& q_start, cons
     chosen.push_back(best);
   }
 
-  // 4. Visiting order: nearest neighbour in joint space from q_lift; every segment checked.
-  std::vector<int> order{chosen.front()};
+  // 4. Visiting order: nearest neighbour in joint space from q_lift. A straight joint-space segment
+  //    that dips below the bound is replaced by the shortest chain of safe segments through the
+  //    other candidates (breadth-first search; node 0 is q_lift), so every move is checked.
+  std::vector<const JointVec*> nodes{&set.q_lift};
+  for (const auto& c : cands) nodes.push_back(&c.q);
+  std::map<std::pair<int, int>, bool> edge_cache;
+  auto safe = [&](int a, int b) {
+    const auto key = std::minmax(a, b);
+    const auto it = edge_cache.find(key);
+    if (it != edge_cache.end()) return it->second;
+    const bool ok = heights.path_clearance(*nodes[static_cast<std::size_t>(a)], *nodes[static_cast<std::size_t>(b)],
+                                           params.path_checks) >= 0.0;
+    edge_cache.emplace(key, ok);
+    return ok;
+  };
+  // Intermediate nodes of a safe route a -> b (empty: direct); nullopt if there is none.
+  auto route = [&](int a, int b) -> std::optional<std::vector<int>> {
+    if (safe(a, b)) return std::vector<int>{};
+    std::vector<int> parent(nodes.size(), -2);
+    std::vector<int> frontier{a};
+    parent[static_cast<std::size_t>(a)] = -1;
+    while (!frontier.empty()) {
+      std::vector<int> next;
+      for (int u : frontier) {
+        for (int v = 0; v < static_cast<int>(nodes.size()); ++v) {
+          if (parent[static_cast<std::size_t>(v)] != -2 || !safe(u, v)) continue;
+          parent[static_cast<std::size_t>(v)] = u;
+          if (v == b) {
+            std::vector<int> via;
+            for (int w = parent[static_cast<std::size_t>(b)]; w != a; w = parent[static_cast<std::size_t>(w)]) via.push_back(w);
+            std::reverse(via.begin(), via.end());
+            return via;
+          }
+          next.push_back(v);
+        }
+      }
+      frontier = std::move(next);
+    }
+    return std::nullopt;
+  };
+  auto node_of = [&](int chosen_index) { return chosen[static_cast<std::size_t>(chosen_index)] + 1; };
   std::vector<bool> used(chosen.size(), false);
-  used[0] = true;
-  for (std::size_t step = 1; step < chosen.size(); ++step) {
-    const JointVec& q_now = cands[static_cast<std::size_t>(order.back())].q;
+  int at = 0;  // q_lift
+  for (std::size_t step = 0; step < chosen.size(); ++step) {
+    // Nearest unused pose reachable by a straight safe segment; else the nearest routable one.
     int best = -1;
     double best_d = std::numeric_limits<double>::infinity();
+    bool best_direct = false;
+    std::optional<std::vector<int>> best_route;
     for (std::size_t k = 0; k < chosen.size(); ++k) {
       if (used[k]) continue;
-      const JointVec& q = cands[static_cast<std::size_t>(chosen[k])].q;
-      const double d = (q - q_now).cwiseAbs().maxCoeff();
-      if (d < best_d && heights.path_clearance(q_now, q, params.path_checks) >= 0.0) {
-        best_d = d;
+      const int v = node_of(static_cast<int>(k));
+      const double d = (*nodes[static_cast<std::size_t>(v)] - *nodes[static_cast<std::size_t>(at)]).cwiseAbs().maxCoeff();
+      const bool direct = safe(at, v);
+      if ((direct && !best_direct) || (direct == best_direct && d < best_d)) {
         best = static_cast<int>(k);
+        best_d = d;
+        best_direct = direct;
       }
     }
-    if (best < 0) {
-      // No safe straight segment from here: go through q_lift (checked below like every segment).
-      for (std::size_t k = 0; k < chosen.size(); ++k) {
-        if (used[k]) continue;
-        best = static_cast<int>(k);
-        break;
-      }
+    if (best_direct) {
+      best_route = std::vector<int>{};
+    } else {
+      best_route = route(at, node_of(best));
+      if (!best_route) throw ModelError("generate_ft_poses: no safe joint-space path to " + joints_text(*nodes[static_cast<std::size_t>(node_of(best))]));
     }
     used[static_cast<std::size_t>(best)] = true;
-    order.push_back(chosen[static_cast<std::size_t>(best)]);
+    std::vector<JointVec> via;
+    for (int w : *best_route) via.push_back(*nodes[static_cast<std::size_t>(w)]);
+    set.via.push_back(via);
+    at = node_of(best);
+    set.poses.push_back(*nodes[static_cast<std::size_t>(at)]);
   }
+  {
+    const auto back = route(at, 0);
+    if (!back) throw ModelError("generate_ft_poses: no safe joint-space path back from " + joints_text(set.poses.back()));
+    for (int w : *back) set.via_back.push_back(*nodes[static_cast<std::size_t>(w)]);
+  }
+  // Clearance over every segment actually travelled.
+  double clearance = heights.path_clearance(q_start, set.q_lift, params.path_checks);
   JointVec prev = set.q_lift;
-  double clearance = std::numeric_limits<double>::infinity();
-  for (int idx : order) {
-    const JointVec& q = cands[static_cast<std::size_t>(idx)].q;
-    double c = heights.path_clearance(prev, q, params.path_checks);
-    if (c < 0.0) {
-      // Detour through q_lift: both halves must be clear.
-      c = std::min(heights.path_clearance(prev, set.q_lift, params.path_checks),
-                   heights.path_clearance(set.q_lift, q, params.path_checks));
-      if (c < 0.0) throw ModelError("generate_ft_poses: no safe joint-space path to " + joints_text(q));
-    }
-    clearance = std::min(clearance, c);
-    set.via_lift.push_back(heights.path_clearance(prev, q, params.path_checks) < 0.0);
-    set.poses.push_back(q);
+  auto travel = [&](const JointVec& q) {
+    clearance = std::min(clearance, heights.path_clearance(prev, q, params.path_checks));
     prev = q;
+  };
+  for (std::size_t i = 0; i < set.poses.size(); ++i) {
+    for (const JointVec& v : set.via[i]) travel(v);
+    travel(set.poses[i]);
   }
-  const double back = heights.path_clearance(prev, set.q_lift, params.path_checks);
-  if (back < 0.0) throw ModelError("generate_ft_poses: no safe joint-space path back from " + joints_text(prev));
-  set.min_clearance_m = std::min(clearance, back);
+  for (const JointVec& v : set.via_back) travel(v);
+  travel(set.q_lift);
+  set.min_clearance_m = clearance;
 
   // Quality of the set as the solver will see it (unit load, no bias: only the geometry matters).
   std::vector<FtPoseMeasurement> m;

@@ -418,7 +418,7 @@ TEST(FtPoseSet, TwentyWellSpreadPosesAboveTheStartHeightInsideTheLimits) {
     const auto corners = hand_box_corners();
     const FtPoseSet set = generate_ft_poses(*model, q0, params, corners);
     ASSERT_EQ(set.poses.size(), 20u);
-    ASSERT_EQ(set.via_lift.size(), 20u);
+    ASSERT_EQ(set.via.size(), 20u);
     EXPECT_LT((set.poses[0] - set.q_lift).norm(), 1e-12);
     const Eigen::Isometry3d T_palm0 = palm.tip(Eigen::VectorXd(q0));
     const Eigen::Isometry3d T_sensor0 = sensor.tip(Eigen::VectorXd(q0));
@@ -435,6 +435,11 @@ TEST(FtPoseSet, TwentyWellSpreadPosesAboveTheStartHeightInsideTheLimits) {
       // The table top is 0.11 m below the start palm (docs/sim_ode.md); the hand box starts 4.3 cm
       // above it and keeps at least 2 cm.
       for (const auto& c : corners) EXPECT_GT((T_palm * c).z(), T_palm0.translation().z() - 0.11 + 0.02) << p << what;
+      // Own side of the mid-plane y = 0, at least 8 cm from it (or as close as it started).
+      const double side = right ? -1.0 : 1.0;
+      for (const auto& c : corners) {
+        EXPECT_GE(side * (T_palm * c).y(), std::min(0.08, side * (T_palm0 * c).y()) - 1e-9) << p << what;
+      }
     };
     for (std::size_t i = 0; i < set.poses.size(); ++i) {
       const JointVec& q = set.poses[i];
@@ -445,11 +450,20 @@ TEST(FtPoseSet, TwentyWellSpreadPosesAboveTheStartHeightInsideTheLimits) {
       // Only the last three joints differ from the lifted configuration.
       EXPECT_LT((q.head<4>() - set.q_lift.head<4>()).norm(), 1e-12);
       check(q, " pose");
-      // The joint-space path from the previous pose (through q_lift when flagged), finely sampled.
-      const JointVec& from = (i == 0 || set.via_lift[i]) ? set.q_lift : set.poses[i - 1];
+      // The joint-space path from the previous pose (through its via configurations), finely sampled.
+      JointVec from = i == 0 ? set.q_lift : set.poses[i - 1];
+      for (const JointVec& v : set.via[i]) {
+        for (int s = 1; s <= 50; ++s) check(from + (s / 50.0) * (v - from), " via path");
+        from = v;
+      }
       for (int s = 1; s < 50; ++s) check(from + (s / 50.0) * (q - from), " path");
     }
-    for (int s = 1; s < 50; ++s) check(set.poses.back() + (s / 50.0) * (set.q_lift - set.poses.back()), " way back");
+    JointVec from = set.poses.back();
+    for (const JointVec& v : set.via_back) {
+      for (int s = 1; s <= 50; ++s) check(from + (s / 50.0) * (v - from), " via back");
+      from = v;
+    }
+    for (int s = 1; s < 50; ++s) check(from + (s / 50.0) * (set.q_lift - from), " way back");
     for (int s = 1; s < 50; ++s) check(q0 + (s / 50.0) * (set.q_lift - q0), " lift");
     std::printf("%s: spread %.1f deg, condition %.2f, clearance %.3f m\n", p.c_str(), set.direction_spread_rad / kDeg,
                 set.condition, set.min_clearance_m);
@@ -464,6 +478,50 @@ TEST(FtPoseSet, TwentyWellSpreadPosesAboveTheStartHeightInsideTheLimits) {
     }
     EXPECT_GT(Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d>(C).eigenvalues()[0], 0.1) << p;
   }
+}
+
+// The daemon starts from wherever the arm is (tracking leaves it near, not at, q_initial): sets from
+// perturbed starts exist, and every travelled segment keeps the palm, sensor and hand box above the
+// bound (sampled finely here, with the independent chain).
+TEST(FtPoseSet, PerturbedStartsGiveCheckedRoutes) {
+  const auto model = avatar_arm(true);
+  const telemand::test::ReferenceChain palm(model->spec().urdf_path, "avatar_torso", "right_palm");
+  const auto corners = hand_box_corners();
+  std::mt19937 rng(5);
+  std::uniform_real_distribution<double> u(-0.08, 0.08);
+  int with_via = 0;
+  for (int trial = 0; trial < 6; ++trial) {
+    JointVec q0 = q_initial(true);
+    for (int j = 0; j < 7; ++j) q0[j] += u(rng);
+    const FtPoseSet set = generate_ft_poses(*model, q0, FtPoseSetParams{}, corners);
+    ASSERT_EQ(set.poses.size(), 20u);
+    double low0 = 1e9;
+    const Eigen::Isometry3d T0 = palm.tip(Eigen::VectorXd(q0));
+    for (const auto& c : corners) low0 = std::min(low0, (T0 * c).z());
+    auto lowest = [&](const JointVec& q) {
+      const Eigen::Isometry3d T = palm.tip(Eigen::VectorXd(q));
+      double low = 1e9;
+      for (const auto& c : corners) low = std::min(low, (T * c).z());
+      return low;
+    };
+    std::vector<JointVec> route{q0, set.q_lift};
+    for (std::size_t i = 0; i < 20; ++i) {
+      with_via += set.via[i].empty() ? 0 : 1;
+      for (const auto& v : set.via[i]) route.push_back(v);
+      route.push_back(set.poses[i]);
+    }
+    for (const auto& v : set.via_back) route.push_back(v);
+    route.push_back(set.q_lift);
+    route.push_back(q0);
+    for (std::size_t k = 1; k < route.size(); ++k) {
+      for (int s = 0; s <= 40; ++s) {
+        const JointVec q = route[k - 1] + (s / 40.0) * (route[k] - route[k - 1]);
+        ASSERT_GE(lowest(q), low0 - 0.02 - 1e-9) << "trial " << trial << " segment " << k;
+      }
+    }
+    EXPECT_GT(set.direction_spread_rad, 30.0 * kDeg);
+  }
+  std::printf("poses reached through via configurations: %d of 120\n", with_via);
 }
 
 TEST(FtPoseSet, RefusesImpossibleRequests) {

@@ -71,6 +71,7 @@ struct CalibrationStatus {
     kSettleTimeout = 2,   // not settled within move_timeout_s
     kSensorStale = 3,     // no new sensor sample for 50 ms while measuring
     kArmFault = 4,        // backend fault or non-finite torque during the calibration
+    kAborted = 5,         // the daemon is stopping (safe hold)
   };
   std::uint64_t id = 0;
   Result result = kNone;
@@ -100,7 +101,10 @@ class CalibrationDriver {
               const rt::Vector6& F_sensor_raw, const rt::JointVec& tau_prev, rt::JointVec& tau_Nm) noexcept;
   /// Realtime context: a fault of the arm or its sensor while active ends the calibration (the arm
   /// goes to its safe state through the caller); the pending command fails with kArmFault.
-  void fault(std::uint64_t now_ns) noexcept;
+  void fault() noexcept { stop(CalibrationStatus::kArmFault); }
+  /// Realtime context: ends a running calibration at once (the daemon is stopping: safe hold); the
+  /// pending command fails with kAborted and the next cycle() returns kReleased.
+  void abort() noexcept { stop(CalibrationStatus::kAborted); }
   bool active() const noexcept { return phase_ != Phase::kIdle; }
 
   /// Sequencer side.
@@ -112,12 +116,14 @@ class CalibrationDriver {
   enum class Phase { kIdle, kHolding, kMoving, kMeasuring };
   void start(const CalibrationCommand& c, std::uint64_t now_ns, const rt::JointVec& q, const rt::JointVec& tau_prev) noexcept;
   void report(CalibrationStatus::Result r, CalibrationStatus::Failure f, const rt::JointVec& q) noexcept;
+  void stop(CalibrationStatus::Failure why) noexcept;
 
   const rt::ArmModel* model_ = nullptr;
   rt::JointMotionController motion_;
   rt::FtSampleAccumulator acc_;
   double move_timeout_s_ = 15.0;
   Phase phase_ = Phase::kIdle;
+  bool release_pending_ = false;  // stopped from outside: the next cycle() reports kReleased
   std::uint64_t command_id_ = 0;
   std::uint64_t phase_since_ns_ = 0, last_sample_ns_ = 0, now_ns_ = 0;
   double max_speed_ = 0.0;
@@ -168,7 +174,7 @@ class FtCalibrationSequencer {
   const FtCalibrationReport& report() const noexcept { return report_; }
 
  private:
-  enum class State { kIdle, kBegin, kToPose, kViaLift, kMeasure, kBackLift, kBackStart, kEnd };
+  enum class State { kIdle, kBegin, kVia, kToPose, kMeasure, kBackVia, kBackLift, kBackStart, kEnd };
   void send(CalibrationCommand::Kind kind, const rt::JointVec* q_goal, std::uint32_t n_samples, std::uint64_t now_ns);
   void fail(const std::string& why, std::uint64_t now_ns);
   void finish(std::uint64_t now_ns);
@@ -180,6 +186,7 @@ class FtCalibrationSequencer {
   State state_ = State::kIdle;
   std::uint64_t next_id_ = 1, pending_id_ = 0, sent_ns_ = 0;
   std::size_t pose_ = 0;
+  std::size_t via_ = 0;  // next via configuration on the way to pose_ (or back)
   bool failing_ = false;
   std::string fail_reason_;
   FtCalibrationReport report_;

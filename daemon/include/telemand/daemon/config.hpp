@@ -9,6 +9,8 @@
 #include <string>
 #include <vector>
 
+#include "telemand/daemon/calibration.hpp"
+#include "telemand/daemon/config_hands.hpp"
 #include "telemand/daemon/link_config.hpp"
 #include "telemand/daemon/yaml_reader.hpp"
 #include "telemand/rt/arm_model.hpp"
@@ -87,6 +89,8 @@ struct DaemonConfig {
   EmulationConfig emulation;  // (lead, issue 3: keep) link emulation delays
   ReloadConfig reload;
   LinkConfig link;  // split deployment (roles operator/avatar): the Cyclone DDS link, docs/link.md
+  CalibrationConfig calibration;  // `calibration:`, docs/calibration.md
+  HandsConfig hands;              // `hands:`, docs/hands.md
   /// Every key read, with its effective value and position (hot reload diffs these; errors found
   /// after loading, e.g. array sizes against the model, cite the position).
   KeyTable keys;

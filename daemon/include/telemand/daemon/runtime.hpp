@@ -10,6 +10,7 @@
 #include <memory>
 #include <string>
 
+#include "telemand/daemon/calibration.hpp"
 #include "telemand/daemon/config.hpp"
 
 namespace telemand::shm {
@@ -50,6 +51,11 @@ class Runtime {
 
   /// Lockstep only, for tests: advances n periods (no safe-hold sequence).
   void step_lockstep(std::uint64_t n);
+  /// What the run loops do between chunks, for tests driving step_lockstep(): handles pending
+  /// requests and advances running F/T calibrations.
+  void service();
+  /// The latest F/T calibration run of an arm (nullptr: the arm cannot be calibrated here).
+  const FtCalibrationReport* calibration_report(shm::ArmId arm) const;
   /// Simulated (lockstep) or wall (realtime) time since start, s.
   double elapsed_s() const noexcept;
 

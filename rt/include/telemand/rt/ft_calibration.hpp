@@ -128,15 +128,22 @@ struct FtPoseSetParams {
   /// Every check point must stay at or above (its height at the start - max_drop_m); the palm and
   /// the sensor origin are always checked, along the joint-space paths too.
   double max_drop_m = 0.02;
-  /// The palm stays within this horizontal distance of its start (keeps it off the other arm).
+  /// The palm stays within this horizontal distance of its start.
   double max_horizontal_m = 0.25;
+  /// Bimanual setups (the root frame between the shoulders, y to the left): every check point stays
+  /// on the arm's own side of the mid-plane y = 0, at least this far from it, so the tool cannot
+  /// reach the other arm. Negative: off. Also off when the palm starts closer than this to the plane.
+  double midline_margin_m = 0.08;
   int path_checks = 12;  // points checked per joint-space segment between poses
 };
 
 struct FtPoseSet {
   JointVec q_lift;                // lifted start (the first and last pose visited)
   std::vector<JointVec> poses;    // measurement poses in visiting order; poses[0] == q_lift
-  std::vector<bool> via_lift;     // per pose: go there through q_lift (the straight path dips)
+  /// Per pose: configurations passed on the way there from the previous pose (q_lift before the
+  /// first), in order; empty when the straight joint-space segment is safe.
+  std::vector<std::vector<JointVec>> via;
+  std::vector<JointVec> via_back;  // from the last pose back to q_lift
   double direction_spread_rad = 0.0;
   double condition = 0.0;         // of the design matrix these poses give
   double min_clearance_m = 0.0;   // lowest check-point height relative to its bound (>= 0)
@@ -147,8 +154,10 @@ struct FtPoseSet {
 /// the joint limits (minus the margin), keep those whose palm, sensor and extra check points
 /// (hand frame, e.g. the tool's corners) stay above the height bound, choose n_poses by farthest-point
 /// sampling of the gravity directions in the sensor frame, and order them by nearest neighbour in
-/// joint space (each segment, and the way there and back, is checked too). Setup: allocates, throws
-/// ModelError when no such set exists (naming what failed).
+/// joint space; every straight joint-space segment travelled (the way up, between poses, back) is
+/// checked against the same bound, and one that dips is replaced by a chain of safe segments through
+/// other candidate configurations (`via`). Setup: allocates, throws ModelError when no such set
+/// exists (naming what failed).
 FtPoseSet generate_ft_poses(const ArmModel& model, const JointVec& q_start, const FtPoseSetParams& params,
                             std::span<const Eigen::Vector3d> check_points_hand = {});
 
