@@ -11,6 +11,7 @@
 #include <Eigen/Core>
 #include <Eigen/Geometry>
 #include <array>
+#include <atomic>
 #include <cmath>
 #include <complex>
 #include <cstdint>
@@ -95,6 +96,20 @@ class LockstepRun {
       drain();
       n -= k;
     }
+  }
+  /// Runs the daemon's own lockstep loop instead (Runtime::run: requests are handled and the
+  /// supervision hook called every 100 simulated ms, as in the daemon) to its end: one scenario
+  /// length plus the 300 ms safe hold. `between_chunks(sim_time_s)` runs on that loop's thread
+  /// after the rings have been drained. Returns run()'s exit code.
+  int run_daemon(const std::function<void(double)>& between_chunks) {
+    runtime_->set_supervision_hook([this, &between_chunks](const daemon::Supervision& s) {
+      drain();
+      between_chunks(s.sim_time_s);
+    });
+    const std::atomic<bool> stop{false};
+    const int rc = runtime_->run(stop);
+    drain();
+    return rc;
   }
   std::uint64_t cycles() const { return rec_.samples[0].size(); }
   const Recording& rec() const { return rec_; }
