@@ -200,6 +200,20 @@ void ArmTask::cycle(const rt::CycleInfo& info) noexcept {
   plugins::Backend& be = *setup_.backend;
   const auto n = static_cast<Eigen::Index>(setup_.model->n_joints());
 
+  // Hot reload: a whole new parameter set at the cycle boundary (docs/config.md "Hot reload").
+  if (const ArmParams* p = params_box_.take()) {
+    if (arm_params_checksum(*p) != p->checksum) {
+      params_refused_.fetch_add(1, std::memory_order_relaxed);
+    } else {
+      if (is_operator_) {
+        op_.set_params(p->op, p->ramp_s);
+      } else {
+        av_.set_params(p->av, p->ramp_s);
+      }
+      params_generation_.store(p->generation, std::memory_order_relaxed);
+      params_taken_.fetch_add(1, std::memory_order_relaxed);
+    }
+  }
   if (!is_operator_ && ack_requested_.exchange(false, std::memory_order_relaxed)) av_.acknowledge();
   if (hold_requested_.load(std::memory_order_relaxed) && !hold_applied_) {
     if (is_operator_) {
@@ -647,26 +661,40 @@ tm_arm_desc arm_desc(const ArmConfig& a, int n_joints) {
   return d;
 }
 
+rt::OperatorParams operator_params_for(const DaemonConfig& cfg, const ArmConfig& a, const rt::ArmModel& m) {
+  rt::OperatorParams p = cfg.operator_params;
+  p.limits = rt::TorqueLimits{m.limits().tau_max_Nm, to_joint_vec(a.dtau_max_Nm_s, m.n_joints())};
+  p.ft = a.ft;
+  p.null_space.q_null_rad = to_joint_vec(a.q_null_rad, m.n_joints());
+  p.null_space.stiffness_Nm_rad = cfg.operator_null_stiffness;
+  p.null_space.damping_Nms_rad = cfg.operator_null_damping;
+  return p;
+}
+
+rt::AvatarParams avatar_params_for(const DaemonConfig& cfg, const ArmConfig& a, const rt::ArmModel& m) {
+  rt::AvatarParams p = cfg.avatar_params;
+  p.limits = rt::TorqueLimits{m.limits().tau_max_Nm, to_joint_vec(a.dtau_max_Nm_s, m.n_joints())};
+  p.ft = a.ft;
+  p.null_space.q_null_rad = to_joint_vec(a.q_null_rad, m.n_joints());
+  p.null_space.stiffness_Nm_rad = cfg.avatar_null_stiffness;
+  p.null_space.damping_Nms_rad = cfg.avatar_null_damping;
+  return p;
+}
+
+std::uint64_t arm_params_checksum(const ArmParams& p) noexcept {
+  std::uint64_t h = rt::param_checksum(p.op) * 1099511628211ull ^ rt::param_checksum(p.av);
+  h = (h ^ p.generation) * 1099511628211ull;
+  std::uint64_t ramp_bits = 0;
+  static_assert(sizeof ramp_bits == sizeof p.ramp_s);
+  std::memcpy(&ramp_bits, &p.ramp_s, sizeof ramp_bits);
+  return (h ^ ramp_bits) * 1099511628211ull;
+}
+
 void configure_arm_task(ArmTask& task, const DaemonConfig& cfg, const ArmConfig& a, const rt::ArmModel& m) {
-  rt::TorqueLimits limits{m.limits().tau_max_Nm, to_joint_vec(a.dtau_max_Nm_s, m.n_joints())};
-  rt::NullSpaceParams ns;
-  ns.q_null_rad = to_joint_vec(a.q_null_rad, m.n_joints());
   if (task.is_operator()) {
-    rt::OperatorParams p = cfg.operator_params;
-    p.limits = limits;
-    p.ft = a.ft;
-    ns.stiffness_Nm_rad = cfg.operator_null_stiffness;
-    ns.damping_Nms_rad = cfg.operator_null_damping;
-    p.null_space = ns;
-    task.configure_operator(p);
+    task.configure_operator(operator_params_for(cfg, a, m));
   } else {
-    rt::AvatarParams p = cfg.avatar_params;
-    p.limits = limits;
-    p.ft = a.ft;
-    ns.stiffness_Nm_rad = cfg.avatar_null_stiffness;
-    ns.damping_Nms_rad = cfg.avatar_null_damping;
-    p.null_space = ns;
-    task.configure_avatar(p);
+    task.configure_avatar(avatar_params_for(cfg, a, m));
   }
   task.configure_calibration(cfg.calibration);
   task.reset(to_joint_vec(a.q_initial_rad, m.n_joints()));

@@ -16,6 +16,7 @@
 #include "telemand/rt/arm_model.hpp"
 #include "telemand/rt/control_mode.hpp"
 #include "telemand/rt/controllers.hpp"
+#include "telemand/rt/param_mailbox.hpp"
 #include "telemand/rt/hand_control.hpp"
 #include "telemand/rt/periodic.hpp"
 #include "telemand/shm/records.hpp"
@@ -51,6 +52,17 @@ struct ErrorStats {
   double quantile_mm(double q) const noexcept;
   double mean_mm() const noexcept { return n ? sum_mm / static_cast<double>(n) : 0.0; }
 };
+
+/// One arm's controller parameters as a hot reload hands them over (docs/config.md "Hot reload").
+struct ArmParams {
+  std::uint64_t generation = 0;  // accepted reloads before this set
+  double ramp_s = 0.0;           // the gains move to these values over this time
+  rt::OperatorParams op;         // used by an operator arm
+  rt::AvatarParams av;           // used by an avatar arm
+  std::uint64_t checksum = 0;    // arm_params_checksum(), set by the producer, verified by the arm
+};
+/// Over generation, ramp_s and every field of op and av. Realtime context.
+std::uint64_t arm_params_checksum(const ArmParams& p) noexcept;
 
 class ArmTask {
  public:
@@ -103,6 +115,17 @@ class ArmTask {
   bool faulted() const noexcept { return faulted_.load(std::memory_order_relaxed); }
   const ErrorStats& tracking_error() const noexcept { return tracking_error_; }
   std::uint64_t cycles() const noexcept { return cycle_count_; }
+  /// Hot reload (not realtime; one producer at a time): the set is taken whole at the start of the
+  /// next cycle and the controller ramps to it. Wait-free for the arm thread (rt::ParamMailbox).
+  void post_params(const ArmParams& p) { params_box_.post(p); }
+  /// Generation of the set in use, sets taken, and sets refused for a checksum mismatch (a torn
+  /// or corrupted hand-over; never expected). Any thread.
+  std::uint64_t params_generation() const noexcept { return params_generation_.load(std::memory_order_relaxed); }
+  std::uint64_t params_taken() const noexcept { return params_taken_.load(std::memory_order_relaxed); }
+  std::uint64_t params_refused() const noexcept { return params_refused_.load(std::memory_order_relaxed); }
+  /// The controller's parameters in use (the thread running cycle() only, or while it is stopped).
+  const rt::OperatorParams& operator_params() const noexcept { return op_.params(); }
+  const rt::AvatarParams& avatar_params() const noexcept { return av_.params(); }
   /// Overruns as counted by whoever runs the cycle (set by the runtime before publishing).
   void set_overrun_source(const rt::CycleStats* stats) noexcept { stats_ = stats; }
 
@@ -127,6 +150,8 @@ class ArmTask {
   rt::OperatorController op_;
   rt::AvatarController av_;
   rt::ControllerOutput out_;
+  rt::ParamMailbox<ArmParams> params_box_;
+  std::atomic<std::uint64_t> params_generation_{0}, params_taken_{0}, params_refused_{0};
   std::atomic<bool> hold_requested_{false};
   std::atomic<bool> ack_requested_{false};
   bool avatar_stop_reported_ = false;
@@ -211,6 +236,10 @@ struct DaemonConfig;
 /// Setup helpers shared by the runtime and the tests that drive arm tasks directly.
 /// The descriptor's strings point into `a`.
 tm_arm_desc arm_desc(const ArmConfig& a, int n_joints);
+/// Controller parameters of one arm from the configuration: the section's gains with the arm's
+/// limits (model effort, configured rate), F/T calibration (a.ft as given) and null space.
+rt::OperatorParams operator_params_for(const DaemonConfig& cfg, const ArmConfig& a, const rt::ArmModel& m);
+rt::AvatarParams avatar_params_for(const DaemonConfig& cfg, const ArmConfig& a, const rt::ArmModel& m);
 /// Controller parameters of one arm from the configuration (limits, F/T calibration, null space),
 /// then reset to q_initial.
 void configure_arm_task(ArmTask& task, const DaemonConfig& cfg, const ArmConfig& a, const rt::ArmModel& m);

@@ -50,15 +50,20 @@ bool matches(const std::string& pattern, const std::string& key) {
 }
 
 // Keys that change the structure of the run (threads, shared memory, models, plugin, scenario,
-// clock) need a restart; so do enable switches that would make a whole torque term appear or
-// vanish in one cycle. Everything else under operator/avatar (gains, thresholds, timeouts) and the
-// per-arm null pose, torque-rate limit and F/T calibration is applied by a reload.
+// clock, link) need a restart; so do enable switches that would make a whole torque term appear or
+// vanish in one cycle, and the settings fixed when a filter or the observer is set up (their state
+// is sized or seeded then). Everything else under operator/avatar (gains, thresholds, timeouts,
+// IK settings) and the per-arm null pose, torque-rate limit and F/T calibration is applied by a
+// reload, ramped (docs/config.md "Hot reload").
 constexpr const char* kRestartUnderHot[] = {
-    "operator.limit_avoidance_enabled",
-    "operator.predictive.enabled",
+    "operator.limit_avoidance.enabled",
+    "operator.predictive_model.enabled",
+    "operator.predictive_model.velocity_cutoff_hz",
+    "operator.observer",
     "operator.force_difference.enabled",
-    "operator.observer.window",
-    "operator.observer.bin",
+    "operator.force_difference.cutoff_hz",
+    "avatar.safety.filter_hz",
+    "reload.watch",  // read when the watcher starts
 };
 constexpr const char* kHot[] = {
     "operator.**", "avatar.**", "arms.*.q_null", "arms.*.dtau_max_Nm_s", "arms.*.ft_calibration.**", "reload.**",

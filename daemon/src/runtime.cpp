@@ -58,6 +58,9 @@ struct Runtime::Impl {
   std::uint64_t start_mono_ns = 0;
   std::uint64_t end_mono_ns = 0;
   std::uint64_t sim_ns = 0;        // lockstep time since start
+  std::atomic<std::uint64_t> sim_clock_ns{0};  // sim_ns for other threads (event stamps)
+  std::unique_ptr<Reloader> reloader;
+  std::array<rt::FtCalibration, shm::kNumArms> start_ft{};  // as built (URDF load resolved)
   std::atomic<bool> sim_fault{false};
   bool ran = false;
   std::string stop_reason = "duration reached";
@@ -95,11 +98,13 @@ struct Runtime::Impl {
   void run_realtime(const std::atomic<bool>& stop);
   void hold_all();
   void handle_ack(const shm::Request& r);
+  void apply_params(const DaemonConfig& next, std::uint64_t generation);
 };
 
 void Runtime::Impl::publish_event(std::uint32_t code, shm::EventSeverity sev, const std::string& text) {
   shm::Event e{};
-  e.stamp_ns = cfg.clock == ClockMode::kLockstep ? sim_ns : rt::monotonic_ns();
+  // Any thread (the reload thread too): the ring takes several writers.
+  e.stamp_ns = cfg.clock == ClockMode::kLockstep ? sim_clock_ns.load(std::memory_order_relaxed) : rt::monotonic_ns();
   e.arm = kNoArm;
   e.severity = static_cast<std::uint32_t>(sev);
   e.code = code;
@@ -168,6 +173,12 @@ void Runtime::Impl::handle_requests() {
     r.arg[sizeof(r.arg) - 1] = '\0';
     if (static_cast<shm::RequestType>(r.type) == shm::RequestType::kAck) {
       handle_ack(r);
+      continue;
+    }
+    if (static_cast<shm::RequestType>(r.type) == shm::RequestType::kReload) {
+      // Read and validated on the reload thread: the supervision loop goes on meanwhile.
+      reloader->request(r.arg[0] ? std::string(r.arg) + " (pid " + std::to_string(r.sender_pid) + ")"
+                                 : "telemandctl reload (pid " + std::to_string(r.sender_pid) + ")");
       continue;
     }
     if (static_cast<shm::RequestType>(r.type) == shm::RequestType::kCalibrateFt) {
@@ -319,6 +330,35 @@ void Runtime::Impl::build() {
     s.feedback_delay_ns = static_cast<std::uint64_t>(cfg.emulation.feedback_delay_s * 1e9);
     tasks[i] = std::make_unique<ArmTask>(s, *segment);
     configure_arm_task(*tasks[i], cfg, cfg.arms[i], m);
+    start_ft[i] = cfg.arms[i].ft;
+  }
+  // 6. Hot reload (docs/config.md "Hot reload").
+  Reloader::Setup rs;
+  rs.running = cfg;
+  for (std::uint32_t i = 0; i < shm::kNumArms; ++i) rs.models[i] = models[i].get();
+  rs.log = [this](const char* level, const std::string& m) { log(level, m); };
+  rs.event = [this](std::uint32_t code, shm::EventSeverity sev, const std::string& text) { publish_event(code, sev, text); };
+  rs.apply = [this](const DaemonConfig& next, std::uint64_t generation) { apply_params(next, generation); };
+  reloader = std::make_unique<Reloader>(std::move(rs));
+}
+
+// The accepted set of a reload to every arm (reload thread): built as at start, then posted to
+// each arm's mailbox; each arm takes it whole at its next cycle and ramps to it.
+void Runtime::Impl::apply_params(const DaemonConfig& next, std::uint64_t generation) {
+  for (std::uint32_t i = 0; i < shm::kNumArms; ++i) {
+    if (!tasks[i]) continue;
+    ArmConfig a = next.arms[i];
+    if (a.ft_from_urdf) a.ft = start_ft[i];  // the load beyond the sensor, from the URDF in use
+    ArmParams p;
+    p.generation = generation;
+    p.ramp_s = next.reload.ramp_s;
+    if (tasks[i]->is_operator()) {
+      p.op = operator_params_for(next, a, *models[i]);
+    } else {
+      p.av = avatar_params_for(next, a, *models[i]);
+    }
+    p.checksum = arm_params_checksum(p);
+    tasks[i]->post_params(p);
   }
 }
 
@@ -412,6 +452,7 @@ void Runtime::Impl::run_lockstep(const std::atomic<bool>& stop) {
     lockstep->run(n, cfg.speed_factor, &stop);
     done += n;
     sim_ns = lockstep->now_ns();
+    sim_clock_ns.store(sim_ns, std::memory_order_relaxed);
     publish_status();
     handle_requests();
     poll_calibrations();
@@ -423,6 +464,7 @@ void Runtime::Impl::run_lockstep(const std::atomic<bool>& stop) {
   hold_all();
   lockstep->run(300'000'000ull / cfg.period_ns, cfg.speed_factor, nullptr);
   sim_ns = lockstep->now_ns();
+  sim_clock_ns.store(sim_ns, std::memory_order_relaxed);
   publish_status();
 }
 
@@ -511,12 +553,14 @@ int Runtime::run(const std::atomic<bool>& stop) {
         << m.backend->name();
   m.publish_event(kEventDaemonStart, shm::EventSeverity::kInfo, start.str());
   m.segment->header().state.store(1, std::memory_order_release);
+  m.reloader->start(nullptr);  // file watch + queued reload requests
   if (m.cfg.clock == ClockMode::kLockstep) {
     if (!m.backend->is_simulation()) throw ConfigError(m.cfg.file + ": clock: lockstep needs a simulation backend, '" + m.backend->name() + "' is not one");
     m.run_lockstep(stop);
   } else {
     m.run_realtime(stop);
   }
+  m.reloader->stop();
   m.end_mono_ns = rt::monotonic_ns();
   m.publish_event(kEventDaemonStop, shm::EventSeverity::kInfo, "stopped: " + m.stop_reason);
   m.segment->header().state.store(3, std::memory_order_release);
@@ -546,6 +590,19 @@ void Runtime::step_lockstep(std::uint64_t n) {
   }
   m.lockstep->run(n, 0.0, nullptr);
   m.sim_ns = m.lockstep->now_ns();
+  m.sim_clock_ns.store(m.sim_ns, std::memory_order_relaxed);
+}
+
+ReloadOutcome Runtime::reload(const std::string& trigger) { return impl_->reloader->reload(trigger); }
+
+Runtime::ParamStats Runtime::param_stats(std::uint32_t arm) const noexcept {
+  ParamStats s;
+  if (arm < shm::kNumArms && impl_->tasks[arm]) {
+    s.generation = impl_->tasks[arm]->params_generation();
+    s.taken = impl_->tasks[arm]->params_taken();
+    s.refused = impl_->tasks[arm]->params_refused();
+  }
+  return s;
 }
 
 double Runtime::elapsed_s() const noexcept { return impl_->elapsed_s(); }

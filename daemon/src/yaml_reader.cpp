@@ -219,16 +219,25 @@ std::string read_config_file(const std::string& path, std::size_t max_bytes) {
   if (std::filesystem::is_directory(path, ec)) throw ConfigError(path + ": cannot open: is a directory");
   std::ifstream in(path, std::ios::binary);
   if (!in) throw ConfigError(path + ": cannot open: " + std::strerror(errno));
+  auto too_large = [&] {
+    return ConfigError(path + ":1:1: (file): expected at most " + std::to_string(max_bytes) +
+                       " bytes, found more; the file is larger than the " + std::to_string(max_bytes) +
+                       " byte limit, refusing to parse it");
+  };
+  // The size as the file system reports it first (a cheap refusal), then at most max_bytes + 1
+  // bytes are read whatever it says (a file growing meanwhile, or /proc-like files reporting 0).
+  const auto reported = std::filesystem::file_size(path, ec);
+  if (!ec && reported > max_bytes) throw too_large();
   std::string text;
-  text.resize(max_bytes + 1);
-  in.read(text.data(), static_cast<std::streamsize>(text.size()));
-  const auto got = static_cast<std::size_t>(in.gcount());
-  if (in.bad()) throw ConfigError(path + ": cannot read: " + std::strerror(errno));
-  if (got > max_bytes) {
-    throw ConfigError(path + ":1:1: (file): expected at most " + std::to_string(max_bytes) +
-                      " bytes, found more; the file is larger than the " + std::to_string(max_bytes) +
-                      " byte limit, refusing to parse it");
+  text.resize(std::min<std::size_t>(ec ? max_bytes : static_cast<std::size_t>(reported), max_bytes) + 1);
+  std::size_t got = 0;
+  while (in && got < text.size()) {
+    in.read(text.data() + got, static_cast<std::streamsize>(text.size() - got));
+    got += static_cast<std::size_t>(in.gcount());
+    if (got == text.size() && got <= max_bytes) text.resize(std::min(text.size() * 2, max_bytes + 1));
   }
+  if (in.bad()) throw ConfigError(path + ": cannot read: " + std::strerror(errno));
+  if (got > max_bytes) throw too_large();
   text.resize(got);
   return text;
 }

@@ -100,6 +100,7 @@ void OperatorController::configure(const ArmModel& model, const ArmModel* avatar
   avatar_model_ = avatar_model;
   params_ = params;
   params_.observer.sample_period_s = dt_s;
+  ramp_.reset(params_);
   dt_s_ = dt_s;
   observer_.configure(params_.observer);
   const int n = model.n_joints();
@@ -113,6 +114,16 @@ void OperatorController::configure(const ArmModel& model, const ArmModel* avatar
   dq_model_alpha_ = 1.0 - std::exp(-2.0 * M_PI * params_.predictive.velocity_cutoff_hz * dt_s);
   lp_f_panda_.configure(params_.force_difference.cutoff_hz, dt_s);
   lp_f_sensor_.configure(params_.force_difference.cutoff_hz, dt_s);
+}
+
+void OperatorController::set_params(const OperatorParams& params, double ramp_s) noexcept {
+  OperatorParams target = params;
+  // Set up once in configure(): the observer's window and the filters' coefficients.
+  target.observer = params_.observer;
+  target.predictive.velocity_cutoff_hz = params_.predictive.velocity_cutoff_hz;
+  target.force_difference.cutoff_hz = params_.force_difference.cutoff_hz;
+  ramp_.start(target, ramp_s);
+  params_ = ramp_.current();
 }
 
 void OperatorController::reset(const JointVec& /*q_rad*/) noexcept {
@@ -165,6 +176,10 @@ void OperatorController::predictive_term(const OperatorInput& in, ControllerOutp
 }
 
 void OperatorController::update(const OperatorInput& in, ControllerOutput& out) noexcept {
+  if (ramp_.active()) {
+    ramp_.step(dt_s_);
+    params_ = ramp_.current();
+  }
   const ArmModel& m = *model_;
   const Eigen::Index n = m.n_joints();
   zero_terms(out, n);
@@ -242,10 +257,18 @@ void OperatorController::update(const OperatorInput& in, ControllerOutput& out) 
 void AvatarController::configure(const ArmModel& model, const AvatarParams& params, double dt_s) {
   model_ = &model;
   params_ = params;
+  ramp_.reset(params_);
   dt_s_ = dt_s;
   const int n = model.n_joints();
   tau_prev_.setZero(n);
   J_root_.setZero(6, n);
+}
+
+void AvatarController::set_params(const AvatarParams& params, double ramp_s) noexcept {
+  AvatarParams target = params;
+  target.safety.filter_hz = params_.safety.filter_hz;  // its coefficient is set in reset()
+  ramp_.start(target, ramp_s);
+  params_ = ramp_.current();
 }
 
 void AvatarController::reset(const JointVec& q_rad) noexcept {
@@ -324,6 +347,10 @@ bool AvatarController::safety_check(const AvatarInput& in, const ControllerOutpu
 }
 
 void AvatarController::update(const AvatarInput& in, ControllerOutput& out) noexcept {
+  if (ramp_.active()) {
+    ramp_.step(dt_s_);
+    params_ = ramp_.current();
+  }
   const ArmModel& m = *model_;
   const Eigen::Index n = m.n_joints();
   zero_terms(out, n);

@@ -113,14 +113,22 @@ class ReloadTest : public ::testing::Test {
 
 TEST(ReloadKeys, Classification) {
   for (const char* k : {"operator.feedback_gain", "operator.null_stiffness_Nm_rad", "avatar.stiffness", "avatar.damping",
-                        "avatar.command_timeout_ms", "arms.avatar_left.q_null", "arms.operator_right.dtau_max_Nm_s",
+                        "avatar.command_timeout_ms", "avatar.safety.force_N", "avatar.safety.enabled",
+                        "operator.limit_avoidance.t_p_deg", "operator.predictive_model.ik.max_iterations",
+                        "operator.predictive_model.limit_avoidance.gamma_p_Nm_rad", "operator.predictive_model.map_lambda",
+                        "arms.avatar_left.q_null", "arms.operator_right.dtau_max_Nm_s",
                         "arms.avatar_right.ft_calibration.bias_force_N", "reload.ramp_s", "reload.debounce_ms"}) {
     EXPECT_EQ(classify_key(k), KeyClass::kHot) << k;
   }
   for (const char* k : {"instance", "clock", "role", "seed", "scenario", "loop_scenario", "duration_s", "speed_factor",
                         "realtime.period_us", "realtime.sim.priority", "backend.plugin", "backend.options",
                         "arms.avatar_left.urdf", "arms.avatar_left.tip_link", "arms.avatar_left.q_initial",
-                        "arms.avatar_left.rt.priority", "arms.avatar_left.hand_xyz", "unknown.future.key"}) {
+                        "arms.avatar_left.rt.priority", "arms.avatar_left.hand_xyz", "operator.limit_avoidance.enabled",
+                        "operator.predictive_model.enabled", "operator.predictive_model.velocity_cutoff_hz",
+                        "operator.observer.window_length", "operator.observer.v_max", "operator.force_difference.enabled",
+                        "operator.force_difference.cutoff_hz", "avatar.safety.filter_hz", "emulation.command_delay_ms",
+                        "link.deadline_ms", "hands.avatar_left.type", "calibration.ft.poses", "reload.watch",
+                        "unknown.future.key"}) {
     EXPECT_EQ(classify_key(k), KeyClass::kRestart) << k;
   }
 }

@@ -12,6 +12,7 @@
 
 #include "telemand/daemon/calibration.hpp"
 #include "telemand/daemon/config.hpp"
+#include "telemand/daemon/reload.hpp"
 
 namespace telemand::shm {
 class Segment;
@@ -48,6 +49,17 @@ class Runtime {
   int run(const std::atomic<bool>& stop);
   /// Called by run()'s supervision loop, on the thread that called run(); set before run().
   void set_supervision_hook(SupervisionHook hook);
+
+  /// Hot reload now, on the calling thread (never an arm thread): reads and validates the file and
+  /// hands an accepted set to every arm at its next cycle (docs/config.md "Hot reload"). File
+  /// changes and `telemandctl reload` / SIGHUP requests take the same path on the reload thread
+  /// while run() runs.
+  ReloadOutcome reload(const std::string& trigger);
+  /// Per arm: generation of the parameter set in use, sets taken, sets refused (checksum).
+  struct ParamStats {
+    std::uint64_t generation = 0, taken = 0, refused = 0;
+  };
+  ParamStats param_stats(std::uint32_t arm) const noexcept;
 
   /// Lockstep only, for tests: advances n periods (no safe-hold sequence).
   void step_lockstep(std::uint64_t n);

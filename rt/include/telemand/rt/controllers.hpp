@@ -21,6 +21,7 @@
 #include "telemand/rt/ik.hpp"
 #include "telemand/rt/limit_avoidance.hpp"
 #include "telemand/rt/observer.hpp"
+#include "telemand/rt/param_ramp.hpp"
 #include "telemand/shm/records.hpp"
 
 namespace telemand::rt {
@@ -131,6 +132,10 @@ class OperatorController {
   /// Realtime context.
   void update(const OperatorInput& in, ControllerOutput& out) noexcept;
   const OperatorParams& params() const noexcept { return params_; }
+  /// Hot reload: every numeric parameter moves linearly from its value in use to `params` over
+  /// ramp_s, discrete ones switch now (docs/config.md "Hot reload"). The observer settings and the
+  /// filter cut-offs keep their configured values (they need a restart). Realtime context.
+  void set_params(const OperatorParams& params, double ramp_s) noexcept;
 
  private:
   void predictive_term(const OperatorInput& in, ControllerOutput& out) noexcept;
@@ -138,6 +143,7 @@ class OperatorController {
   const ArmModel* model_ = nullptr;
   const ArmModel* avatar_model_ = nullptr;
   OperatorParams params_;
+  ParamRamp<OperatorParams> ramp_;  // hot reload; ramp_.current() == params_
   double dt_s_ = 1e-3;
   double feedback_scale_ = 0.0;  // 0..1 fade of the force feedback channel
   bool hold_requested_ = false;
@@ -201,12 +207,16 @@ class AvatarController {
   void update(const AvatarInput& in, ControllerOutput& out) noexcept;
   ArmState state() const noexcept { return state_; }
   const AvatarParams& params() const noexcept { return params_; }
+  /// Hot reload, as OperatorController::set_params (safety.filter_hz keeps its configured value).
+  /// Realtime context.
+  void set_params(const AvatarParams& params, double ramp_s) noexcept;
 
  private:
   void enter(ArmState s, std::uint64_t now_ns, const Eigen::Isometry3d& T_current, const char* reason) noexcept;
   bool safety_check(const AvatarInput& in, const ControllerOutput& out) noexcept;
   const ArmModel* model_ = nullptr;
   AvatarParams params_;
+  ParamRamp<AvatarParams> ramp_;  // hot reload; ramp_.current() == params_
   double dt_s_ = 1e-3;
   ArmState state_ = ArmState::kIdle;
   bool hold_requested_ = false;
@@ -224,6 +234,17 @@ class AvatarController {
   JointVec tau_prev_;
   Jacobian J_root_;
 };
+
+/// Hot reload (rt/src/controller_params.cpp): the ramp's interpolation of a whole parameter set
+/// (numbers linear, booleans and integers take b) and a checksum over every field, which the arm
+/// verifies on a set handed over from the reload thread. Realtime context.
+void param_lerp(const OperatorParams& a, const OperatorParams& b, double s, OperatorParams& out) noexcept;
+void param_lerp(const AvatarParams& a, const AvatarParams& b, double s, AvatarParams& out) noexcept;
+std::uint64_t param_checksum(const OperatorParams& p) noexcept;
+std::uint64_t param_checksum(const AvatarParams& p) noexcept;
+/// Bytes of the fields the two functions above visit (tests: a field missing from the list).
+std::size_t listed_param_bytes(const OperatorParams& p) noexcept;
+std::size_t listed_param_bytes(const AvatarParams& p) noexcept;
 
 /// Sensor-frame gravity for the load correction: R_root_sensor^T g_root.
 Eigen::Vector3d gravity_in_sensor(const ArmModel& model, const Eigen::Isometry3d& T_root_hand) noexcept;
