@@ -681,15 +681,6 @@ rt::AvatarParams avatar_params_for(const DaemonConfig& cfg, const ArmConfig& a, 
   return p;
 }
 
-std::uint64_t arm_params_checksum(const ArmParams& p) noexcept {
-  std::uint64_t h = rt::param_checksum(p.op) * 1099511628211ull ^ rt::param_checksum(p.av);
-  h = (h ^ p.generation) * 1099511628211ull;
-  std::uint64_t ramp_bits = 0;
-  static_assert(sizeof ramp_bits == sizeof p.ramp_s);
-  std::memcpy(&ramp_bits, &p.ramp_s, sizeof ramp_bits);
-  return (h ^ ramp_bits) * 1099511628211ull;
-}
-
 void configure_arm_task(ArmTask& task, const DaemonConfig& cfg, const ArmConfig& a, const rt::ArmModel& m) {
   if (task.is_operator()) {
     task.configure_operator(operator_params_for(cfg, a, m));
@@ -697,7 +688,18 @@ void configure_arm_task(ArmTask& task, const DaemonConfig& cfg, const ArmConfig&
     task.configure_avatar(avatar_params_for(cfg, a, m));
   }
   task.configure_calibration(cfg.calibration);
+  const HandConfig& hand = is_left(task.id()) ? cfg.hands.left : cfg.hands.right;
+  if (hand.present) task.configure_hands(hand.map);
   task.reset(to_joint_vec(a.q_initial_rad, m.n_joints()));
+}
+
+std::uint64_t arm_params_checksum(const ArmParams& p) noexcept {
+  std::uint64_t h = rt::param_checksum(p.op) * 1099511628211ull ^ rt::param_checksum(p.av);
+  h = (h ^ p.generation) * 1099511628211ull;
+  std::uint64_t ramp_bits = 0;
+  static_assert(sizeof ramp_bits == sizeof p.ramp_s);
+  std::memcpy(&ramp_bits, &p.ramp_s, sizeof ramp_bits);
+  return (h ^ ramp_bits) * 1099511628211ull;
 }
 
 }  // namespace telemand::daemon
