@@ -57,6 +57,9 @@ add_library(rtsan_daemon STATIC
   ${TELEMAND_SOURCE_DIR}/daemon/src/config.cpp
   ${TELEMAND_SOURCE_DIR}/daemon/src/link_config.cpp
   ${TELEMAND_SOURCE_DIR}/daemon/src/config_control.cpp
+  ${TELEMAND_SOURCE_DIR}/daemon/src/config_hands.cpp
+  ${TELEMAND_SOURCE_DIR}/daemon/src/calibration.cpp
+  ${TELEMAND_SOURCE_DIR}/daemon/src/config_writer.cpp
   ${TELEMAND_SOURCE_DIR}/daemon/src/yaml_reader.cpp)
 target_include_directories(rtsan_daemon PUBLIC ${TELEMAND_SOURCE_DIR}/plugins/include
   ${TELEMAND_SOURCE_DIR}/daemon/include ${TELEMAND_SOURCE_DIR}/daemon/src)
