@@ -28,7 +28,9 @@
 
 namespace telemand::systest {
 
-inline std::string source_path(const std::string& rel) { return std::string(TELEMAND_SOURCE_DIR) + "/" + rel; }
+inline std::string source_path(const std::string& rel) {
+  return std::string(TELEMAND_SOURCE_DIR) + "/" + rel;
+}
 
 /// The shipped configuration in lockstep time with `scenario` (a file of config/scenarios/), run
 /// once (no loop), on an instance of its own.
@@ -58,7 +60,8 @@ inline void merge_yaml(YAML::Node dst, const YAML::Node& src) {
 /// Merges `yaml` (a map of sim_ode options, docs/sim_ode.md) into the config's backend.options,
 /// key by key (maps recursively, everything else replaced).
 inline void merge_backend_options(daemon::DaemonConfig& cfg, const std::string& yaml) {
-  YAML::Node base = cfg.backend.options_yaml.empty() ? YAML::Node(YAML::NodeType::Map) : YAML::Load(cfg.backend.options_yaml);
+  YAML::Node base =
+      cfg.backend.options_yaml.empty() ? YAML::Node(YAML::NodeType::Map) : YAML::Load(cfg.backend.options_yaml);
   if (!base.IsMap()) base = YAML::Node(YAML::NodeType::Map);
   detail::merge_yaml(base, YAML::Load(yaml));
   YAML::Emitter out;
@@ -140,11 +143,15 @@ inline std::unique_ptr<rt::ArmModel> arm_model(const daemon::DaemonConfig& cfg, 
   return daemon::load_arm_model(cfg, cfg.arms[static_cast<std::size_t>(id)]);
 }
 
-inline Eigen::Vector3d vec3(const double* p) { return Eigen::Vector3d(p[0], p[1], p[2]); }
+inline Eigen::Vector3d vec3(const double* p) {
+  return Eigen::Vector3d(p[0], p[1], p[2]);
+}
 inline Eigen::Matrix3d rotation(const double* quat) {
   return Eigen::Quaterniond(quat[0], quat[1], quat[2], quat[3]).normalized().toRotationMatrix();
 }
-inline shm::ArmState state_of(const shm::ArmSample& s) { return static_cast<shm::ArmState>(s.state); }
+inline shm::ArmState state_of(const shm::ArmSample& s) {
+  return static_cast<shm::ArmState>(s.state);
+}
 
 /// |DFT| of x[begin, begin + n) at frequency f_hz (sample period dt_s), Hann window, normalised
 /// so that a sinusoid of amplitude A at f_hz gives A (an independent direct DFT).

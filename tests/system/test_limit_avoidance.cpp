@@ -30,7 +30,8 @@ constexpr double kScriptedTwistRad = 1.5;    // limit_push.yaml, left hand, rpy 
 constexpr std::size_t kJ7 = 6;
 
 double d_pos(const rt::JointLimits& L, const shm::ArmSample& s, std::size_t j) {
-  return std::min(s.q_rad[j] - L.q_min_rad[static_cast<Eigen::Index>(j)], L.q_max_rad[static_cast<Eigen::Index>(j)] - s.q_rad[j]);
+  return std::min(s.q_rad[j] - L.q_min_rad[static_cast<Eigen::Index>(j)],
+                  L.q_max_rad[static_cast<Eigen::Index>(j)] - s.q_rad[j]);
 }
 double d_vel(const rt::JointLimits& L, const shm::ArmSample& s, std::size_t j) {
   return L.dq_max_rad_s[static_cast<Eigen::Index>(j)] - std::abs(s.dq_rad_s[j]);
@@ -75,17 +76,21 @@ TEST(LimitAvoidance, TwistIntoTheWristLimitAndWaveFast) {
         }
       }
     }
-    std::printf("%-14s closest to a position limit: joint %zu %.2f deg; fastest: joint %zu at %.1f %% of its velocity limit\n",
-                shm::arm_name(static_cast<shm::ArmId>(i)), jp + 1, min_dp * kRadToDeg, jv + 1, 100.0 * max_ratio_v);
-    EXPECT_GT(min_dp, 0.0) << shm::arm_name(static_cast<shm::ArmId>(i)) << " joint " << jp + 1 << " crossed its position limit";
-    EXPECT_LT(max_ratio_v, 1.0) << shm::arm_name(static_cast<shm::ArmId>(i)) << " joint " << jv + 1 << " crossed its velocity limit";
+    std::printf(
+        "%-14s closest to a position limit: joint %zu %.2f deg; fastest: joint %zu at %.1f %% of its velocity limit\n",
+        shm::arm_name(static_cast<shm::ArmId>(i)), jp + 1, min_dp * kRadToDeg, jv + 1, 100.0 * max_ratio_v);
+    EXPECT_GT(min_dp, 0.0) << shm::arm_name(static_cast<shm::ArmId>(i)) << " joint " << jp + 1
+                           << " crossed its position limit";
+    EXPECT_LT(max_ratio_v, 1.0) << shm::arm_name(static_cast<shm::ArmId>(i)) << " joint " << jv + 1
+                                << " crossed its velocity limit";
   }
   // The avoidance keeps the limits, not the safety stop: the avatar arms track throughout.
   for (const shm::Event& e : rec.events) {
     EXPECT_NE(e.code, daemon::kEventSafetyStop) << "at " << e.stamp_ns * 1e-9 << " s: " << e.text;
   }
   for (std::uint32_t i = 2; i < shm::kNumArms; ++i) {
-    for (std::size_t k = 3000; k < 13000; ++k) ASSERT_EQ(systest::state_of(rec.samples[i][k]), shm::ArmState::kTracking) << k;
+    for (std::size_t k = 3000; k < 13000; ++k)
+      ASSERT_EQ(systest::state_of(rec.samples[i][k]), shm::ArmState::kTracking) << k;
   }
 
   // 2. The twist (3.5 s .. 8 s): operator joint 7 is driven into its avoidance zone.
@@ -110,8 +115,9 @@ TEST(LimitAvoidance, TwistIntoTheWristLimitAndWaveFast) {
   const double d_min = d_pos(Lo, os[k_min], kJ7);
   double d_min_avatar = 1e9;
   for (std::size_t k = 3500; k < 8000; ++k) d_min_avatar = std::min(d_min_avatar, d_pos(La, rec.samples[2][k], kJ7));
-  std::printf("twist: operator joint 7 from %.1f deg to %.2f deg of its limit (t = %.3f s); avatar joint 7 down to %.2f deg\n",
-              room_rad * kRadToDeg, d_min * kRadToDeg, static_cast<double>(k_min) * 1e-3, d_min_avatar * kRadToDeg);
+  std::printf(
+      "twist: operator joint 7 from %.1f deg to %.2f deg of its limit (t = %.3f s); avatar joint 7 down to %.2f deg\n",
+      room_rad * kRadToDeg, d_min * kRadToDeg, static_cast<double>(k_min) * 1e-3, d_min_avatar * kRadToDeg);
   EXPECT_LT(d_min, t_p);
   EXPECT_GT(d_min, 0.0);
   EXPECT_LT(d_min_avatar, t_p) << "the teleoperated avatar wrist follows into its own zone";
@@ -134,8 +140,8 @@ TEST(LimitAvoidance, TwistIntoTheWristLimitAndWaveFast) {
     }
     ASSERT_GT(count, 5u) << "band " << b;
     band_torque.push_back(sum / static_cast<double>(count));
-    std::printf("  d_pos in [%4.1f, %4.1f) deg: human twist torque %.2f Nm (%zu cycles)\n", lo * kRadToDeg, hi * kRadToDeg,
-                band_torque.back(), count);
+    std::printf("  d_pos in [%4.1f, %4.1f) deg: human twist torque %.2f Nm (%zu cycles)\n", lo * kRadToDeg,
+                hi * kRadToDeg, band_torque.back(), count);
   }
   for (std::size_t b = 1; b < band_torque.size(); ++b) EXPECT_GT(band_torque[b], band_torque[b - 1]) << "band " << b;
   EXPECT_LT(band_torque[0], 0.2 * kHumanTorqueLimitNm) << "outside the zone the arm follows the twist freely";
@@ -146,8 +152,10 @@ TEST(LimitAvoidance, TwistIntoTheWristLimitAndWaveFast) {
     hold_norm += systest::vec3(op[k].F_human_common + 3).norm() / 1000.0;
     hold_d_min = std::min(hold_d_min, d_pos(Lo, os[k], kJ7));
   }
-  std::printf("hold: human torque %.2f Nm (%.2f Nm about the twist axis; its limit %.1f Nm), joint 7 at %.2f deg of its limit\n",
-              hold_norm, hold_torque, kHumanTorqueLimitNm, hold_d_min * kRadToDeg);
+  std::printf(
+      "hold: human torque %.2f Nm (%.2f Nm about the twist axis; its limit %.1f Nm), joint 7 at %.2f deg of its "
+      "limit\n",
+      hold_norm, hold_torque, kHumanTorqueLimitNm, hold_d_min * kRadToDeg);
   EXPECT_GT(hold_norm, 0.99 * kHumanTorqueLimitNm) << "the human twists with all its strength";
   EXPECT_GT(hold_torque, 0.8 * kHumanTorqueLimitNm);
   EXPECT_GT(hold_d_min, 0.0);
@@ -178,8 +186,9 @@ TEST(LimitAvoidance, TwistIntoTheWristLimitAndWaveFast) {
       }
       max_twist = std::max(max_twist, systest::vec3(rec.probes[i][k].F_human_common + 3).norm());
     }
-    std::printf("%s waves: smallest velocity margin %.3f rad/s (t_v %.3f), alpha down to %.3f, human torque up to %.2f Nm\n",
-                shm::arm_name(static_cast<shm::ArmId>(i)), min_dv, t_v, min_alpha, max_twist);
+    std::printf(
+        "%s waves: smallest velocity margin %.3f rad/s (t_v %.3f), alpha down to %.3f, human torque up to %.2f Nm\n",
+        shm::arm_name(static_cast<shm::ArmId>(i)), min_dv, t_v, min_alpha, max_twist);
     EXPECT_LE(min_dv, 0.5 * t_v);
     EXPECT_GT(min_dv, 0.0);
     EXPECT_LT(min_alpha, 1e-9);

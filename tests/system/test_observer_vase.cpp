@@ -48,7 +48,8 @@ VaseRun run_vase(const std::string& tag, bool observer, double feedback_gain) {
   r.av = run.rec().samples[2];
   EXPECT_EQ(r.op.size(), kCycles);
   EXPECT_EQ(r.av.size(), kCycles);
-  for (const shm::ArmSample& s : r.av) r.fz_common.push_back((systest::rotation(s.quat_common_hand) * systest::vec3(s.F_hand)).z());
+  for (const shm::ArmSample& s : r.av)
+    r.fz_common.push_back((systest::rotation(s.quat_common_hand) * systest::vec3(s.F_hand)).z());
   return r;
 }
 
@@ -135,8 +136,9 @@ TEST(ObserverVase, BetaRemovesTheFeedbackOscillationWhenPlacingAVase) {
   const double a_kf0 = systest::hann_amplitude(no_feedback.fz_common, w0, w_len, f_obs_hz, 1e-3);
   const double a_off_1s = systest::hann_amplitude(off.fz_common, w0, 1000, f_obs_hz, 1e-3);
   const double a_on_1s = systest::hann_amplitude(on.fz_common, w0, 1000, f_obs_hz, 1e-3);
-  std::printf("amplitude at %.2f Hz over [%.3f s, %.3f s): observer off %.2f N, on %.2f N (ratio %.3f); k_f = 0: %.2f N\n",
-              f_obs_hz, static_cast<double>(w0) * 1e-3, static_cast<double>(kCycles) * 1e-3, a_off, a_on, a_on / a_off, a_kf0);
+  std::printf(
+      "amplitude at %.2f Hz over [%.3f s, %.3f s): observer off %.2f N, on %.2f N (ratio %.3f); k_f = 0: %.2f N\n",
+      f_obs_hz, static_cast<double>(w0) * 1e-3, static_cast<double>(kCycles) * 1e-3, a_off, a_on, a_on / a_off, a_kf0);
   std::printf("  first second of that window: observer off %.2f N, on %.2f N\n", a_off_1s, a_on_1s);
   EXPECT_GT(a_off, 4.0 * op.v_max / n_window) << "the set-up oscillates with the observer off (above v_max)";
   EXPECT_LE(a_on_1s, 0.5 * a_off_1s);

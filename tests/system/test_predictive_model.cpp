@@ -95,21 +95,27 @@ TEST(PredictiveModel, PredictionLeadsTheDelayedAvatarByTheDelay) {
     };
     const Signal av_goal_rot = [&](std::size_t k) { return quat(as[k].quat_common_goal); };
     const Signal av_hand_rot = [&](std::size_t k) { return quat(as[k].quat_common_hand); };
-    const Signal q_model = [&](std::size_t k) -> Eigen::VectorXd { return Eigen::Map<const Eigen::VectorXd>(os[k].q_model_rad, n); };
-    const Signal q_avatar = [&](std::size_t k) -> Eigen::VectorXd { return Eigen::Map<const Eigen::VectorXd>(as[k].q_rad, n); };
+    const Signal q_model = [&](std::size_t k) -> Eigen::VectorXd {
+      return Eigen::Map<const Eigen::VectorXd>(os[k].q_model_rad, n);
+    };
+    const Signal q_avatar = [&](std::size_t k) -> Eigen::VectorXd {
+      return Eigen::Map<const Eigen::VectorXd>(as[k].q_rad, n);
+    };
     const Lag link = estimate_lag(op_hand, av_goal, begin, end, max_shift);
     const Lag tracking = estimate_lag(av_goal, av_hand, begin, end, max_shift);
     const Lag tracking_rot = estimate_lag(av_goal_rot, av_hand_rot, begin, end, max_shift);
     const double lo_ms = kDelayS * 1e3 + std::min(tracking.lag_ms, tracking_rot.lag_ms);
     const double hi_ms = kDelayS * 1e3 + std::max(tracking.lag_ms, tracking_rot.lag_ms);
     const Lag lead = estimate_lag(q_model, q_avatar, begin, end, max_shift);
-    std::printf("side %u: avatar leaves idle at %.3f s; operator hand -> avatar goal %.1f ms (configured %.0f ms); "
-                "avatar goal -> hand (tracking lag) %.1f ms position, %.1f ms orientation\n",
-                side, static_cast<double>(first_cmd) * 1e-3, link.lag_ms, kDelayS * 1e3, tracking.lag_ms, tracking_rot.lag_ms);
-    std::printf("side %u: predicted avatar joints lead the measured ones by %.1f ms (delay + tracking lag: %.1f .. %.1f ms); "
-                "rms joint difference %.4f rad at that shift, %.4f rad unshifted\n",
-                side, lead.lag_ms, lo_ms, hi_ms, lead.rms_best / std::sqrt(static_cast<double>(n)),
-                lead.rms_zero / std::sqrt(static_cast<double>(n)));
+    std::printf(
+        "side %u: avatar leaves idle at %.3f s; operator hand -> avatar goal %.1f ms (configured %.0f ms); "
+        "avatar goal -> hand (tracking lag) %.1f ms position, %.1f ms orientation\n",
+        side, static_cast<double>(first_cmd) * 1e-3, link.lag_ms, kDelayS * 1e3, tracking.lag_ms, tracking_rot.lag_ms);
+    std::printf(
+        "side %u: predicted avatar joints lead the measured ones by %.1f ms (delay + tracking lag: %.1f .. %.1f ms); "
+        "rms joint difference %.4f rad at that shift, %.4f rad unshifted\n",
+        side, lead.lag_ms, lo_ms, hi_ms, lead.rms_best / std::sqrt(static_cast<double>(n)),
+        lead.rms_zero / std::sqrt(static_cast<double>(n)));
     EXPECT_NEAR(link.lag_ms, kDelayS * 1e3, 1.5);
     for (const Lag& t : {tracking, tracking_rot}) {
       EXPECT_GT(t.lag_ms, 0.0);

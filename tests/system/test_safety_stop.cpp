@@ -85,7 +85,8 @@ std::size_t check_stop(const daemon::DaemonConfig& cfg, const systest::Recording
   EXPECT_EQ(e->severity, static_cast<std::uint32_t>(shm::EventSeverity::kError));
   EXPECT_EQ(e->to_state, static_cast<std::uint32_t>(shm::ArmState::kStopped));
   const auto reason = static_cast<shm::StopReason>(as[k_stop].stop_reason);
-  std::printf("stop at %.3f s: \"%s\" (stop_reason %u)\n", static_cast<double>(k_stop) * 1e-3, e->text, as[k_stop].stop_reason);
+  std::printf("stop at %.3f s: \"%s\" (stop_reason %u)\n", static_cast<double>(k_stop) * 1e-3, e->text,
+              as[k_stop].stop_reason);
   EXPECT_NE(reason, shm::StopReason::kNone);
   if (reason == shm::StopReason::kForce) {
     EXPECT_NE(std::strstr(e->text, "hand force"), nullptr);
@@ -93,7 +94,8 @@ std::size_t check_stop(const daemon::DaemonConfig& cfg, const systest::Recording
   // The physical cause: the block's true contact force on the hand (sim probe) exceeded the
   // threshold just before the stop (the arm estimate is low-passed at safety.filter_hz).
   double peak = 0.0;
-  for (std::size_t k = k_stop - 50; k <= k_stop; ++k) peak = std::max(peak, systest::vec3(rec.probes[kAv][k].F_contact_common).norm());
+  for (std::size_t k = k_stop - 50; k <= k_stop; ++k)
+    peak = std::max(peak, systest::vec3(rec.probes[kAv][k].F_contact_common).norm());
   std::printf("true contact force peak in the 50 ms before the stop: %.1f N (threshold %.1f N)\n", peak,
               cfg.avatar_params.safety.force_N);
   EXPECT_GT(peak, cfg.avatar_params.safety.force_N);
@@ -112,8 +114,8 @@ std::size_t check_stop(const daemon::DaemonConfig& cfg, const systest::Recording
 // From the stop to the restart (k_restart: first cycle in holding after the stop): stopped, the
 // hand holding the pose of the stop, the operator flag set; then holding one cycle, initialising
 // for init_duration_s, tracking; no jump; tracking error of the final motion.
-void check_restart(const daemon::DaemonConfig& cfg, const systest::Recording& rec, std::size_t k_stop, std::size_t k_restart,
-                   const char* reason) {
+void check_restart(const daemon::DaemonConfig& cfg, const systest::Recording& rec, std::size_t k_stop,
+                   std::size_t k_restart, const char* reason) {
   const auto& as = rec.samples[kAv];
   const auto& os = rec.samples[kOp];
   ASSERT_LT(k_restart, as.size());
@@ -138,20 +140,25 @@ void check_restart(const daemon::DaemonConfig& cfg, const systest::Recording& re
   bool saw_reason = false;
   for (const shm::Event& e : rec.events) {
     if (e.arm == kAv && e.code == daemon::kEventStateChange && e.stamp_ns == as[k_restart].stamp_ns) {
-      saw_reason = e.from_state == static_cast<std::uint32_t>(shm::ArmState::kStopped) && std::strstr(e.text, reason) != nullptr;
+      saw_reason =
+          e.from_state == static_cast<std::uint32_t>(shm::ArmState::kStopped) && std::strstr(e.text, reason) != nullptr;
     }
   }
   EXPECT_TRUE(saw_reason) << "stopped -> holding event with \"" << reason << "\"";
   EXPECT_NE(find_event(rec, kOperator, daemon::kEventAvatarStopped, 1), nullptr) << "operator told: runs again";
 
   // No jump: the fade starts at the pose held; goal and hand move smoothly.
-  EXPECT_LT((systest::vec3(as[k_restart + 1].p_common_goal) - systest::vec3(as[k_restart].p_common_hand)).norm(), 0.002);
+  EXPECT_LT((systest::vec3(as[k_restart + 1].p_common_goal) - systest::vec3(as[k_restart].p_common_hand)).norm(),
+            0.002);
   double max_goal_step = 0.0, max_speed = 0.0;
   for (std::size_t k = k_restart + 1; k < k_restart + 1 + init_cycles + 500; ++k) {
-    max_goal_step = std::max(max_goal_step, (systest::vec3(as[k].p_common_goal) - systest::vec3(as[k - 1].p_common_goal)).norm());
-    max_speed = std::max(max_speed, (systest::vec3(as[k].p_common_hand) - systest::vec3(as[k - 1].p_common_hand)).norm() / 1e-3);
+    max_goal_step =
+        std::max(max_goal_step, (systest::vec3(as[k].p_common_goal) - systest::vec3(as[k - 1].p_common_goal)).norm());
+    max_speed = std::max(max_speed,
+                         (systest::vec3(as[k].p_common_hand) - systest::vec3(as[k - 1].p_common_hand)).norm() / 1e-3);
   }
-  std::printf("re-initialisation: largest goal step %.3f mm/cycle, largest hand speed %.3f m/s\n", max_goal_step * 1e3, max_speed);
+  std::printf("re-initialisation: largest goal step %.3f mm/cycle, largest hand speed %.3f m/s\n", max_goal_step * 1e3,
+              max_speed);
   EXPECT_LT(max_goal_step, 0.0005);
   EXPECT_LT(max_speed, 0.2);
 
@@ -179,7 +186,8 @@ TEST(SafetyStop, TheSlapAloneDoesNotStopTheArm) {
   for (const shm::ArmSample& s : run.rec().samples[kAv]) EXPECT_NE(systest::state_of(s), shm::ArmState::kStopped);
   const auto& as = run.rec().samples[kAv];
   for (std::size_t k = 5500; k < 6500; ++k) {
-    peak_speed = std::max(peak_speed, (systest::vec3(as[k].p_common_hand) - systest::vec3(as[k - 1].p_common_hand)).norm() / 1e-3);
+    peak_speed = std::max(peak_speed,
+                          (systest::vec3(as[k].p_common_hand) - systest::vec3(as[k - 1].p_common_hand)).norm() / 1e-3);
   }
   std::printf("free slap: peak avatar hand speed %.2f m/s, no stop\n", peak_speed);
 }
