@@ -142,7 +142,8 @@ std::string short_error(const std::string& message, const std::string& file) {
   return m;
 }
 
-Reloader::Reloader(Setup setup) : setup_(std::move(setup)), running_(setup_.running) {
+Reloader::Reloader(Setup setup)
+    : setup_(std::move(setup)), running_(setup_.running), debounce_ms_(setup_.running.reload.debounce_ms) {
   wake_fd_ = ::eventfd(0, EFD_CLOEXEC | EFD_NONBLOCK);
   if (wake_fd_ < 0) throw std::runtime_error(std::string("reload: eventfd: ") + std::strerror(errno));
 }
@@ -271,6 +272,7 @@ ReloadOutcome Reloader::reload_locked(const std::string& trigger) {
     if (setup_.apply) setup_.apply(merged, o.generation);
     generation_.store(o.generation, std::memory_order_relaxed);
     running_ = std::move(merged);
+    debounce_ms_.store(running_.reload.debounce_ms, std::memory_order_relaxed);
     o.result = ReloadOutcome::Result::kAccepted;
   } catch (const std::exception& e) {
     o.result = ReloadOutcome::Result::kRejected;
@@ -368,7 +370,7 @@ void Reloader::watch_loop(std::atomic<bool>* signal_flag, int in_fd) {
   Clock::time_point last_change{};
   alignas(inotify_event) char buf[4096];
   while (!stop_.load()) {
-    const double debounce_ms = running().reload.debounce_ms;
+    const double debounce_ms = debounce_ms_.load(std::memory_order_relaxed);
     int timeout_ms = 50;  // SIGHUP flag polling
     if (pending) {
       const auto due = last_change + std::chrono::microseconds(static_cast<long>(debounce_ms * 1e3));

@@ -90,6 +90,7 @@ class Reloader {
   mutable std::mutex mutex_;  // serialises reloads, guards running_
   DaemonConfig running_;
   std::atomic<std::uint64_t> generation_{0};
+  std::atomic<double> debounce_ms_;  // reload.debounce_ms in use (read by the watcher)
   std::array<std::atomic<std::uint64_t>, 3> counts_{};
 
   std::mutex queue_mutex_;
