@@ -28,6 +28,7 @@
 #include <string>
 
 #include "common/arm_tasks_fixture.hpp"
+#include "common/controller_workout.hpp"
 #include "telemand/rt/arm_model.hpp"
 #include "telemand/rt/controllers.hpp"
 #include "telemand/rt/ik.hpp"
@@ -294,6 +295,25 @@ double case_dls_ik(int iterations) {
   return checksum;
 }
 
+// Both full controllers of one side through the scripted workout of
+// tests/common/controller_workout.hpp (every term, the observer driven down, stale feedback, a
+// safety stop with acknowledgement, the initialisation fade, the command-timeout hold, a
+// hot-reload ramp); the coverage counters prove the branches ran. iterations is ignored: the
+// workout is its own 10,000 cycles.
+double case_controllers_workout(int) {
+  telemand::test::ControllerWorkout w(kSourceDir);
+  auto body = [&](int i) noexcept TELEMAND_NONBLOCKING { w.step(i); };
+  repeat(telemand::test::ControllerWorkout::kCycles, body);
+  const auto& c = w.coverage();
+  if (c.avatar_stopped == 0 || c.avatar_holding == 0 || c.avatar_initialising == 0 || c.avatar_tracking == 0 ||
+      c.operator_beta_below_half == 0 || c.operator_ik_run == 0 || c.operator_model_torque == 0 ||
+      c.operator_limit_torque == 0 || c.operator_diff_torque == 0 || c.operator_stale == 0) {
+    std::fprintf(stderr, "rtsan_cycles: the controller workout missed a branch it should exercise\n");
+    return std::nan("");
+  }
+  return w.checksum();
+}
+
 struct CycleCase {
   const char* name;
   double (*run)(int iterations);
@@ -309,6 +329,7 @@ constexpr std::array kCases{
     CycleCase{"limit_avoidance", case_limit_avoidance},
     CycleCase{"dls_ik", case_dls_ik},
     CycleCase{"oscillation_observer", case_oscillation_observer},
+    CycleCase{"controllers_workout", case_controllers_workout},
 };
 
 // ---- deliberate violations (negative tests) ------------------------------------------------
