@@ -37,7 +37,8 @@ CalibrationConfig read_calibration_config(MapReader& root) {
   c.acceleration_rad_s2 = r.number("acceleration_rad_s2", c.acceleration_rad_s2, 0.01, 100.0);
   c.stiffness_scale = r.number("stiffness_scale", c.stiffness_scale, 0.01, 10.0);
   c.limits.max_condition = r.number("max_condition", c.limits.max_condition, 1.0, 1e12);
-  c.limits.min_direction_spread_rad = r.number("min_spread_deg", c.limits.min_direction_spread_rad * 180.0 / M_PI, 0.0, 90.0) * M_PI / 180.0;
+  c.limits.min_direction_spread_rad =
+      r.number("min_spread_deg", c.limits.min_direction_spread_rad * 180.0 / M_PI, 0.0, 90.0) * M_PI / 180.0;
   c.limits.max_rms_force_N = r.number("max_rms_force_N", c.limits.max_rms_force_N, 0.0, 1e4);
   c.limits.max_rms_torque_Nm = r.number("max_rms_torque_Nm", c.limits.max_rms_torque_Nm, 0.0, 1e3);
   c.limits.max_mass_kg = r.number("max_mass_kg", c.limits.max_mass_kg, 1e-3, 1e3);
@@ -62,7 +63,8 @@ void CalibrationDriver::configure(const rt::ArmModel& model, const rt::JointMoti
   status_.n_joints = static_cast<std::uint32_t>(model.n_joints());
 }
 
-void CalibrationDriver::report(CalibrationStatus::Result r, CalibrationStatus::Failure f, const rt::JointVec& q) noexcept {
+void CalibrationDriver::report(CalibrationStatus::Result r, CalibrationStatus::Failure f,
+                               const rt::JointVec& q) noexcept {
   status_.id = command_id_;
   status_.result = r;
   status_.failure = f;
@@ -304,7 +306,8 @@ void FtCalibrationSequencer::finish(std::uint64_t) {
                            fmt("calibrated %s by telemandctl calibrate ft: %d poses, residual RMS %.4f N / %.5f Nm",
                                utc_now().c_str(), r.n_poses, r.rms_force_N, r.rms_torque_Nm));
       report_.config_written = true;
-      if (s_.log) s_.log("info", "calibrate ft " + s_.arm_name + ": written to " + s_.config_file + " (previous: .bak)");
+      if (s_.log)
+        s_.log("info", "calibrate ft " + s_.arm_name + ": written to " + s_.config_file + " (previous: .bak)");
     } catch (const std::exception& ex) {
       return failed(std::string("estimate not written: ") + ex.what());
     }
@@ -376,8 +379,8 @@ void FtCalibrationSequencer::poll(std::uint64_t now_ns) {
       const rt::FtPoseSet& set = report_.pose_set;
       if (s_.log) {
         s_.log("info", fmt("calibrate ft %s: %zu poses, orientation spread %.1f deg, condition %.2f, clearance %.3f m",
-                           s_.arm_name.c_str(), set.poses.size(), set.direction_spread_rad * 180.0 / M_PI, set.condition,
-                           set.min_clearance_m));
+                           s_.arm_name.c_str(), set.poses.size(), set.direction_spread_rad * 180.0 / M_PI,
+                           set.condition, set.min_clearance_m));
       }
       pose_ = 0;
       via_ = 0;
@@ -387,7 +390,8 @@ void FtCalibrationSequencer::poll(std::uint64_t now_ns) {
       return to_pose(pose_);
     case State::kToPose:
       state_ = State::kMeasure;
-      return send(CalibrationCommand::kMeasure, nullptr, static_cast<std::uint32_t>(s_.config.samples_per_pose), now_ns);
+      return send(CalibrationCommand::kMeasure, nullptr, static_cast<std::uint32_t>(s_.config.samples_per_pose),
+                  now_ns);
     case State::kMeasure: {
       rt::JointVec q_mean(n);
       for (int i = 0; i < n; ++i) q_mean[i] = st.q_rad[static_cast<std::size_t>(i)];
@@ -397,9 +401,9 @@ void FtCalibrationSequencer::poll(std::uint64_t now_ns) {
       report_.measurements.push_back(m);
       report_.windows.push_back(st);
       const std::size_t total = report_.pose_set.poses.size();
-      progress(fmt("pose %zu/%zu: F (%.2f, %.2f, %.2f) N, noise %.3f N, %u samples", pose_ + 1, total, m.F_sensor_mean[0],
-                   m.F_sensor_mean[1], m.F_sensor_mean[2], Eigen::Vector3d(st.F_std[0], st.F_std[1], st.F_std[2]).norm(),
-                   st.samples));
+      progress(fmt("pose %zu/%zu: F (%.2f, %.2f, %.2f) N, noise %.3f N, %u samples", pose_ + 1, total,
+                   m.F_sensor_mean[0], m.F_sensor_mean[1], m.F_sensor_mean[2],
+                   Eigen::Vector3d(st.F_std[0], st.F_std[1], st.F_std[2]).norm(), st.samples));
       via_ = 0;
       if (++pose_ < total) return to_pose(pose_);
       report_.result = rt::solve_ft_calibration(report_.measurements, s_.config.limits);
@@ -408,9 +412,9 @@ void FtCalibrationSequencer::poll(std::uint64_t now_ns) {
         const rt::FtCalibration& e = r.estimate;
         s_.log(r.ok() ? "info" : "warning",
                fmt("calibrate ft %s: %s: %s; bias %s N %s Nm, mass %.5f kg, com %s m, max residual %.4f N / %.5f Nm",
-                   s_.arm_name.c_str(), rt::ft_solve_status_name(r.status), r.reason.data(), vec3(e.bias_force_N).c_str(),
-                   vec3(e.bias_torque_Nm, "%.5f").c_str(), e.load_mass_kg, vec3(e.load_com_sensor_m, "%.5f").c_str(),
-                   r.max_force_residual_N, r.max_torque_residual_Nm));
+                   s_.arm_name.c_str(), rt::ft_solve_status_name(r.status), r.reason.data(),
+                   vec3(e.bias_force_N).c_str(), vec3(e.bias_torque_Nm, "%.5f").c_str(), e.load_mass_kg,
+                   vec3(e.load_com_sensor_m, "%.5f").c_str(), r.max_force_residual_N, r.max_torque_residual_Nm));
       }
       return back();
     }

@@ -99,7 +99,8 @@ HandConfig read_hand(MapReader r, const std::string& arm) {
     for (const std::string& joint : g.keys()) {
       const int j = glove_joint_index(joint);
       if (j < 0) {
-        g.fail(joint, "a glove joint <finger>_<0..3>, finger one of thumb, index, middle, ring, little", "\"" + joint + "\"");
+        g.fail(joint, "a glove joint <finger>_<0..3>, finger one of thumb, index, middle, ring, little",
+               "\"" + joint + "\"");
       }
       c.map(i, j) = g.number(joint, std::nullopt, -100.0, 100.0);
     }
@@ -145,9 +146,11 @@ HandConfig read_hand(MapReader r, const std::string& arm) {
     MapReader fr = fingers.map(name);
     const double on = fr.number("on_mA", std::nullopt, 0.0, 1e6);
     const double hyst = fr.number("hysteresis_mA", 0.0, 0.0, 1e6);
-    if (!(on > hyst)) fr.fail("hysteresis_mA", "a value below on_mA (" + std::to_string(on) + ")", std::to_string(hyst));
+    if (!(on > hyst))
+      fr.fail("hysteresis_mA", "a value below on_mA (" + std::to_string(on) + ")", std::to_string(hyst));
     if (used && !(on < limit)) {
-      fr.fail("on_mA", "a threshold below the current limit of the finger's channels (" + std::to_string(limit) + " mA)",
+      fr.fail("on_mA",
+              "a threshold below the current limit of the finger's channels (" + std::to_string(limit) + " mA)",
               std::to_string(on));
     }
     c.current_on_mA[static_cast<std::size_t>(f)] = on;

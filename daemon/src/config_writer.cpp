@@ -168,7 +168,9 @@ int child_indent(const Lines& L, std::size_t at, std::size_t last) {
   return -1;
 }
 
-std::string where(const std::string& file, std::size_t line) { return file + ":" + std::to_string(line + 1) + ": "; }
+std::string where(const std::string& file, std::size_t line) {
+  return file + ":" + std::to_string(line + 1) + ": ";
+}
 
 std::string seq3(const Eigen::Vector3d& v) {
   return "[" + format_exact(v.x()) + ", " + format_exact(v.y()) + ", " + format_exact(v.z()) + "]";
@@ -188,14 +190,15 @@ std::string set_ft_calibration_text(const std::string& text, const std::string& 
     const auto k = parse_key(L.text[i]);
     if (k && k->key == "arms") {
       if (!k->value.empty()) {
-        throw ConfigWriteError(where(file_name, i) + "arms: a block map expected (one arm per line below), found \"" + k->value +
-                               "\"; cannot edit a flow-style map");
+        throw ConfigWriteError(where(file_name, i) + "arms: a block map expected (one arm per line below), found \"" +
+                               k->value + "\"; cannot edit a flow-style map");
       }
       arms_at = i;
       break;
     }
   }
-  if (!arms_at) throw ConfigWriteError(file_name + ": no top-level key 'arms' to write arms." + arm + ".ft_calibration into");
+  if (!arms_at)
+    throw ConfigWriteError(file_name + ": no top-level key 'arms' to write arms." + arm + ".ft_calibration into");
   const std::size_t arms_last = block_last(L, *arms_at, 0);
   const int arm_ind = child_indent(L, *arms_at, arms_last);
   const auto arm_at = arm_ind > 0 ? find_child(L, *arms_at, arms_last, arm_ind, arm) : std::nullopt;
@@ -235,7 +238,8 @@ std::string set_ft_calibration_text(const std::string& text, const std::string& 
   const KeyLine ft = *parse_key(L.text[*ft_at]);
   if (!ft.value.empty()) {
     if (ft.value.front() != '{' || ft.value.back() != '}') {
-      throw ConfigWriteError(where(file_name, *ft_at) + "arms." + arm + ".ft_calibration: a map expected, found \"" + ft.value + "\"");
+      throw ConfigWriteError(where(file_name, *ft_at) + "arms." + arm + ".ft_calibration: a map expected, found \"" +
+                             ft.value + "\"");
     }
     // Flow style on one line: rewritten as a block (its other keys would be lost: refuse them).
     const YAML::Node n = YAML::Load(ft.value);
@@ -246,7 +250,8 @@ std::string set_ft_calibration_text(const std::string& text, const std::string& 
                                "' in a flow-style map; write it in block style");
       }
     }
-    std::vector<std::string> block{std::string(static_cast<std::size_t>(key_ind), ' ') + "ft_calibration:" + ft.comment};
+    std::vector<std::string> block{std::string(static_cast<std::size_t>(key_ind), ' ') +
+                                   "ft_calibration:" + ft.comment};
     fresh_block(block);
     L.text.erase(L.text.begin() + static_cast<std::ptrdiff_t>(*ft_at));
     L.text.insert(L.text.begin() + static_cast<std::ptrdiff_t>(*ft_at), block.begin(), block.end());
@@ -265,7 +270,8 @@ std::string set_ft_calibration_text(const std::string& text, const std::string& 
       // A block sequence below the key (one item per line) is replaced by the flow sequence.
       const std::size_t value_last = block_last(L, *at, fi);
       L.text[*at] = pad + key + ": " + value + k.comment;
-      L.text.erase(L.text.begin() + static_cast<std::ptrdiff_t>(*at + 1), L.text.begin() + static_cast<std::ptrdiff_t>(value_last + 1));
+      L.text.erase(L.text.begin() + static_cast<std::ptrdiff_t>(*at + 1),
+                   L.text.begin() + static_cast<std::ptrdiff_t>(value_last + 1));
       ft_last -= value_last - *at;
     } else {
       L.text.insert(L.text.begin() + static_cast<std::ptrdiff_t>(ft_last + 1), pad + key + ": " + value);
@@ -388,12 +394,15 @@ void write_ft_calibration(const std::string& config_file, const std::string& arm
     const double m = n["mass_kg"].as<double>();
     bool same = f.size() == 3 && t.size() == 3 && c.size() == 3 && m == cal.load_mass_kg;
     for (int i = 0; same && i < 3; ++i) {
-      same = f[static_cast<std::size_t>(i)] == cal.bias_force_N[i] && t[static_cast<std::size_t>(i)] == cal.bias_torque_Nm[i] &&
+      same = f[static_cast<std::size_t>(i)] == cal.bias_force_N[i] &&
+             t[static_cast<std::size_t>(i)] == cal.bias_torque_Nm[i] &&
              c[static_cast<std::size_t>(i)] == cal.load_com_sensor_m[i];
     }
-    if (!same) throw ConfigWriteError(config_file + ": internal error: the edited text does not read back the calibration");
+    if (!same)
+      throw ConfigWriteError(config_file + ": internal error: the edited text does not read back the calibration");
   } catch (const YAML::Exception& e) {
-    throw ConfigWriteError(config_file + ": internal error: the edited text is not valid YAML (" + e.what() + "); file left unchanged");
+    throw ConfigWriteError(config_file + ": internal error: the edited text is not valid YAML (" + e.what() +
+                           "); file left unchanged");
   }
   replace_file_atomically(config_file, new_text, true);
 }

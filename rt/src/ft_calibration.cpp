@@ -13,7 +13,6 @@
 
 #include "model_urdf.hpp"
 
-
 namespace telemand::rt {
 
 namespace {
@@ -136,7 +135,8 @@ FtSolveResult solve_ft_calibration(std::span<const FtPoseMeasurement> poses_in, 
   constexpr double kDeg = 180.0 / M_PI;
   if (r.direction_spread_rad < limits.min_direction_spread_rad) {
     r.status = FtSolveStatus::kPoorSpread;
-    say(r.reason, "gravity directions in the sensor frame spread %.1f deg, at least %.1f deg needed (vary the orientation more)",
+    say(r.reason,
+        "gravity directions in the sensor frame spread %.1f deg, at least %.1f deg needed (vary the orientation more)",
         r.direction_spread_rad * kDeg, limits.min_direction_spread_rad * kDeg);
     return r;
   }
@@ -283,7 +283,8 @@ struct HeightCheck {
     for (std::size_t k = 0; k < points_hand.size(); ++k) bound_m.push_back(height(T, k) - max_drop_m);
     // Never closer to the mid-plane than the margin, or than the point starts if that is closer.
     mid_bound_m.clear();
-    for (std::size_t k = 0; k < points_hand.size(); ++k) mid_bound_m.push_back(std::min(midline_margin_m, side * (T * points_hand[k]).y()));
+    for (std::size_t k = 0; k < points_hand.size(); ++k)
+      mid_bound_m.push_back(std::min(midline_margin_m, side * (T * points_hand[k]).y()));
   }
   // Smallest margin above the bound over all points (negative: violated); the palm's sideways
   // excursion from its start counts as well (max_horizontal_m - distance).
@@ -295,7 +296,8 @@ struct HeightCheck {
     const Eigen::Vector3d d = T.translation() - p_start;
     c = std::min(c, max_horizontal_m - (d - up * up.dot(d)).norm());
     if (side != 0.0) {
-      for (std::size_t k = 0; k < points_hand.size(); ++k) c = std::min(c, side * (T * points_hand[k]).y() - mid_bound_m[k]);
+      for (std::size_t k = 0; k < points_hand.size(); ++k)
+        c = std::min(c, side * (T * points_hand[k]).y() - mid_bound_m[k]);
     }
     return c;
   }
@@ -311,8 +313,12 @@ struct HeightCheck {
 };
 
 // The joint range minus the margin (the start may lie inside the margin: then up to the start).
-double lim_min(const ArmModel& m, int i, const FtPoseSetParams& p) { return m.limits().q_min_rad[i] + p.joint_margin_rad; }
-double lim_max(const ArmModel& m, int i, const FtPoseSetParams& p) { return m.limits().q_max_rad[i] - p.joint_margin_rad; }
+double lim_min(const ArmModel& m, int i, const FtPoseSetParams& p) {
+  return m.limits().q_min_rad[i] + p.joint_margin_rad;
+}
+double lim_max(const ArmModel& m, int i, const FtPoseSetParams& p) {
+  return m.limits().q_max_rad[i] - p.joint_margin_rad;
+}
 
 bool inside_limits(const ArmModel& m, const JointVec& q, double margin) {
   const JointLimits& l = m.limits();
@@ -335,12 +341,16 @@ std::string joints_text(const JointVec& q) {
 FtPoseSet generate_ft_poses(const ArmModel& model, const JointVec& q_start, const FtPoseSetParams& params,
                             std::span<const Eigen::Vector3d> check_points_hand) {
   const int n = model.n_joints();
-  if (q_start.size() != n) throw ModelError("generate_ft_poses: q_start has " + std::to_string(q_start.size()) + " values, the arm " + std::to_string(n) + " joints");
+  if (q_start.size() != n)
+    throw ModelError("generate_ft_poses: q_start has " + std::to_string(q_start.size()) + " values, the arm " +
+                     std::to_string(n) + " joints");
   if (n < 3) throw ModelError("generate_ft_poses: the arm needs at least 3 joints, has " + std::to_string(n));
   if (params.n_poses < 6 || params.n_poses > kFtMaxPoses) {
-    throw ModelError("generate_ft_poses: n_poses must be in [6, " + std::to_string(kFtMaxPoses) + "], is " + std::to_string(params.n_poses));
+    throw ModelError("generate_ft_poses: n_poses must be in [6, " + std::to_string(kFtMaxPoses) + "], is " +
+                     std::to_string(params.n_poses));
   }
-  if (!inside_limits(model, q_start, 0.0)) throw ModelError("generate_ft_poses: q_start " + joints_text(q_start) + " outside the joint limits");
+  if (!inside_limits(model, q_start, 0.0))
+    throw ModelError("generate_ft_poses: q_start " + joints_text(q_start) + " outside the joint limits");
 
   HeightCheck heights(model, check_points_hand);
   heights.set_bounds(q_start, params.max_drop_m, params.max_horizontal_m, params.midline_margin_m);
@@ -377,13 +387,15 @@ FtPoseSet generate_ft_poses(const ArmModel& model, const JointVec& q_start, cons
     }
     if (std::abs(err) > 1e-4 || !inside_limits(model, q, params.joint_margin_rad)) {
       throw ModelError("generate_ft_poses: cannot lift the hand by " + std::to_string(params.lift_m) + " m from " +
-                       joints_text(q_start) + " inside the joint limits minus " + std::to_string(params.joint_margin_rad) +
-                       " rad (position error " + std::to_string(err) + " m); lower calibration.ft.lift_m");
+                       joints_text(q_start) + " inside the joint limits minus " +
+                       std::to_string(params.joint_margin_rad) + " rad (position error " + std::to_string(err) +
+                       " m); lower calibration.ft.lift_m");
     }
     set.q_lift = q;
   }
   if (heights.path_clearance(q_start, set.q_lift, params.path_checks) < 0.0) {
-    throw ModelError("generate_ft_poses: the lift from " + joints_text(q_start) + " leaves the safe region (height, sideways or mid-plane bound)");
+    throw ModelError("generate_ft_poses: the lift from " + joints_text(q_start) +
+                     " leaves the safe region (height, sideways or mid-plane bound)");
   }
 
   // 2. Candidates: a grid over the last three joints around q_lift, inside limits minus margin.
@@ -397,8 +409,10 @@ FtPoseSet generate_ft_poses(const ArmModel& model, const JointVec& q_start, cons
   std::array<std::vector<double>, 3> values;
   for (int k = 0; k < 3; ++k) {
     const int j = n - 3 + k;
-    const double lo = std::max(set.q_lift[j] - params.wrist_range_rad[static_cast<std::size_t>(k)], lim.q_min_rad[j] + params.joint_margin_rad);
-    const double hi = std::min(set.q_lift[j] + params.wrist_range_rad[static_cast<std::size_t>(k)], lim.q_max_rad[j] - params.joint_margin_rad);
+    const double lo = std::max(set.q_lift[j] - params.wrist_range_rad[static_cast<std::size_t>(k)],
+                               lim.q_min_rad[j] + params.joint_margin_rad);
+    const double hi = std::min(set.q_lift[j] + params.wrist_range_rad[static_cast<std::size_t>(k)],
+                               lim.q_max_rad[j] - params.joint_margin_rad);
     const int steps = kSteps[static_cast<std::size_t>(k)];
     for (int s = 0; s < steps; ++s) values[static_cast<std::size_t>(k)].push_back(lo + (hi - lo) * s / (steps - 1));
     values[static_cast<std::size_t>(k)].push_back(set.q_lift[j]);
@@ -416,7 +430,8 @@ FtPoseSet generate_ft_poses(const ArmModel& model, const JointVec& q_start, cons
     }
   }
   if (static_cast<int>(cands.size()) < params.n_poses) {
-    throw ModelError("generate_ft_poses: only " + std::to_string(cands.size()) + " wrist configurations keep the hand above the bound; " +
+    throw ModelError("generate_ft_poses: only " + std::to_string(cands.size()) +
+                     " wrist configurations keep the hand above the bound; " +
                      "raise calibration.ft.lift_m or the wrist ranges");
   }
 
@@ -473,7 +488,8 @@ FtPoseSet generate_ft_poses(const ArmModel& model, const JointVec& q_start, cons
           parent[static_cast<std::size_t>(v)] = u;
           if (v == b) {
             std::vector<int> via;
-            for (int w = parent[static_cast<std::size_t>(b)]; w != a; w = parent[static_cast<std::size_t>(w)]) via.push_back(w);
+            for (int w = parent[static_cast<std::size_t>(b)]; w != a; w = parent[static_cast<std::size_t>(w)])
+              via.push_back(w);
             std::reverse(via.begin(), via.end());
             return via;
           }
@@ -496,7 +512,8 @@ FtPoseSet generate_ft_poses(const ArmModel& model, const JointVec& q_start, cons
     for (std::size_t k = 0; k < chosen.size(); ++k) {
       if (used[k]) continue;
       const int v = node_of(static_cast<int>(k));
-      const double d = (*nodes[static_cast<std::size_t>(v)] - *nodes[static_cast<std::size_t>(at)]).cwiseAbs().maxCoeff();
+      const double d =
+          (*nodes[static_cast<std::size_t>(v)] - *nodes[static_cast<std::size_t>(at)]).cwiseAbs().maxCoeff();
       const bool direct = safe(at, v);
       if ((direct && !best_direct) || (direct == best_direct && d < best_d)) {
         best = static_cast<int>(k);
@@ -508,7 +525,9 @@ FtPoseSet generate_ft_poses(const ArmModel& model, const JointVec& q_start, cons
       best_route = std::vector<int>{};
     } else {
       best_route = route(at, node_of(best));
-      if (!best_route) throw ModelError("generate_ft_poses: no safe joint-space path to " + joints_text(*nodes[static_cast<std::size_t>(node_of(best))]));
+      if (!best_route)
+        throw ModelError("generate_ft_poses: no safe joint-space path to " +
+                         joints_text(*nodes[static_cast<std::size_t>(node_of(best))]));
     }
     used[static_cast<std::size_t>(best)] = true;
     std::vector<JointVec> via;
@@ -519,7 +538,8 @@ FtPoseSet generate_ft_poses(const ArmModel& model, const JointVec& q_start, cons
   }
   {
     const auto back = route(at, 0);
-    if (!back) throw ModelError("generate_ft_poses: no safe joint-space path back from " + joints_text(set.poses.back()));
+    if (!back)
+      throw ModelError("generate_ft_poses: no safe joint-space path back from " + joints_text(set.poses.back()));
     for (int w : *back) set.via_back.push_back(*nodes[static_cast<std::size_t>(w)]);
   }
   // Clearance over every segment actually travelled.
@@ -539,7 +559,8 @@ FtPoseSet generate_ft_poses(const ArmModel& model, const JointVec& q_start, cons
 
   // Quality of the set as the solver will see it (unit load, no bias: only the geometry matters).
   std::vector<FtPoseMeasurement> m;
-  for (int idx : chosen) m.push_back({gravity_in_sensor_at(model, cands[static_cast<std::size_t>(idx)].q), Vector6::Zero()});
+  for (int idx : chosen)
+    m.push_back({gravity_in_sensor_at(model, cands[static_cast<std::size_t>(idx)].q), Vector6::Zero()});
   FtSolveLimits any;
   any.max_condition = std::numeric_limits<double>::infinity();
   any.min_direction_spread_rad = 0.0;
@@ -599,7 +620,8 @@ std::vector<Eigen::Vector3d> tool_check_points(const ArmModel& model) {
         const Eigen::Isometry3d T_hand_geom = model.T_hand_sensor() * T_sensor_link * to_iso(col->origin);
         for (int a : {-1, 1}) {
           for (int b : {-1, 1}) {
-            for (int c : {-1, 1}) points.push_back(T_hand_geom * Eigen::Vector3d(a * half.x(), b * half.y(), c * half.z()));
+            for (int c : {-1, 1})
+              points.push_back(T_hand_geom * Eigen::Vector3d(a * half.x(), b * half.y(), c * half.z()));
           }
         }
       }

@@ -14,24 +14,32 @@ const char* finger_name(int finger) noexcept {
 }
 
 namespace {
-[[noreturn]] void invalid(const std::string& what) { throw std::invalid_argument("hand map: " + what); }
-std::string channel(int i) { return "channel " + std::to_string(i + 1); }
+[[noreturn]] void invalid(const std::string& what) {
+  throw std::invalid_argument("hand map: " + what);
+}
+std::string channel(int i) {
+  return "channel " + std::to_string(i + 1);
+}
 }  // namespace
 
 void validate_hand_map(const HandMapConfig& c) {
   if (c.n_channels < 1 || c.n_channels > kHandChannelsMax) {
-    invalid("between 1 and " + std::to_string(kHandChannelsMax) + " channels expected, found " + std::to_string(c.n_channels));
+    invalid("between 1 and " + std::to_string(kHandChannelsMax) + " channels expected, found " +
+            std::to_string(c.n_channels));
   }
   for (int i = 0; i < c.n_channels; ++i) {
-    if (!c.map.row(i).allFinite() || !std::isfinite(c.offset_rad[i])) invalid(channel(i) + ": non-finite map entry or offset");
+    if (!c.map.row(i).allFinite() || !std::isfinite(c.offset_rad[i]))
+      invalid(channel(i) + ": non-finite map entry or offset");
     if (!(c.q_min_rad[i] < c.q_max_rad[i])) {
       std::ostringstream o;
       o << channel(i) << ": min_rad < max_rad expected, found " << c.q_min_rad[i] << " and " << c.q_max_rad[i];
       invalid(o.str());
     }
-    if (!(c.rate_max_rad_s[i] > 0.0) || !std::isfinite(c.rate_max_rad_s[i])) invalid(channel(i) + ": rate_rad_s must be positive");
+    if (!(c.rate_max_rad_s[i] > 0.0) || !std::isfinite(c.rate_max_rad_s[i]))
+      invalid(channel(i) + ": rate_rad_s must be positive");
     if (!(c.current_limit_mA[i] > 0.0)) invalid(channel(i) + ": current_limit_mA must be positive");
-    if (c.finger_mask[static_cast<std::size_t>(i)] >> kFingerCount) invalid(channel(i) + ": finger mask beyond 5 fingers");
+    if (c.finger_mask[static_cast<std::size_t>(i)] >> kFingerCount)
+      invalid(channel(i) + ": finger mask beyond 5 fingers");
   }
   for (int f = 0; f < kFingerCount; ++f) {
     const double on = c.current_on_mA[static_cast<std::size_t>(f)];

@@ -78,8 +78,8 @@ JointMotionParams default_joint_motion_params(const ArmModel& model) {
 
 void JointMotionController::configure(const ArmModel& model, const JointMotionParams& p, double dt_s) {
   const int n = model.n_joints();
-  for (const JointVec* v : {&p.stiffness_Nm_rad, &p.damping_Nms_rad, &p.dq_peak_rad_s, &p.ddq_peak_rad_s2, &p.tau_max_Nm,
-                            &p.dtau_max_Nm_s}) {
+  for (const JointVec* v : {&p.stiffness_Nm_rad, &p.damping_Nms_rad, &p.dq_peak_rad_s, &p.ddq_peak_rad_s2,
+                            &p.tau_max_Nm, &p.dtau_max_Nm_s}) {
     if (v->size() != n) {
       throw std::invalid_argument("JointMotionController: a parameter vector has " + std::to_string(v->size()) +
                                   " entries, the arm " + std::to_string(n) + " joints");
@@ -119,8 +119,7 @@ void JointMotionController::move_to(const JointVec& q_goal, std::uint64_t now_ns
 }
 
 bool JointMotionController::arrived(std::uint64_t now_ns) const noexcept {
-  return now_ns >= move_start_ns_ &&
-         static_cast<double>(now_ns - move_start_ns_) * 1e-9 >= move_.duration_s() - 1e-12;
+  return now_ns >= move_start_ns_ && static_cast<double>(now_ns - move_start_ns_) * 1e-9 >= move_.duration_s() - 1e-12;
 }
 
 bool JointMotionController::settled(std::uint64_t now_ns) const noexcept {
@@ -129,7 +128,8 @@ bool JointMotionController::settled(std::uint64_t now_ns) const noexcept {
          static_cast<double>(now_ns - move_start_ns_) * 1e-9 >= move_.duration_s() + p_.settle_s - 1e-12;
 }
 
-bool JointMotionController::update(std::uint64_t now_ns, const JointVec& q, const JointVec& dq, JointVec& tau_Nm) noexcept {
+bool JointMotionController::update(std::uint64_t now_ns, const JointVec& q, const JointVec& dq,
+                                   JointVec& tau_Nm) noexcept {
   const double t = now_ns >= move_start_ns_ ? static_cast<double>(now_ns - move_start_ns_) * 1e-9 : 0.0;
   move_.sample(t, q_ref_, dq_ref_, ddq_ref_);
   tau_Nm = p_.stiffness_Nm_rad.cwiseProduct(q_ref_ - q) + p_.damping_Nms_rad.cwiseProduct(dq_ref_ - dq);

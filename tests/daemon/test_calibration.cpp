@@ -12,9 +12,12 @@
 #include <sstream>
 
 #include "../rt/model_reference.hpp"
+#include "common/alloc_guard.hpp"
 #include "telemand/daemon/calibration.hpp"
 #include "telemand/daemon/config.hpp"
 #include "telemand/daemon/events.hpp"
+
+TELEMAND_DEFINE_ALLOC_GUARD();
 
 using namespace telemand;
 namespace fs = std::filesystem;
@@ -50,8 +53,8 @@ rt::FtCalibration truth() {
 struct ConfigCopy {
   fs::path dir, file;
   ConfigCopy() {
-    dir = fs::temp_directory_path() /
-          ("telemand_cal_" + std::to_string(getpid()) + "_" + ::testing::UnitTest::GetInstance()->current_test_info()->name());
+    dir = fs::temp_directory_path() / ("telemand_cal_" + std::to_string(getpid()) + "_" +
+                                       ::testing::UnitTest::GetInstance()->current_test_info()->name());
     fs::remove_all(dir);
     fs::create_directories(dir);
     const fs::path src = fs::path(TELEMAND_SOURCE_DIR) / "config";
@@ -81,12 +84,13 @@ struct Rig {
   rt::JointVec q, dq, tau;
   std::uint64_t now_ns = 0, ft_seq = 0;
   int released = 0;
+  std::uint64_t cycle_allocations = 0;
   std::mt19937 rng{3};
   std::normal_distribution<double> nd{0.0, 1.0};
   // Disturbances for the failure paths.
-  bool shake = false;        // the arm never comes to rest
+  bool shake = false;  // the arm never comes to rest
   bool sensor_frozen = false;
-  int push_pose = -1;        // the sensor reads an extra 3 N while measuring this pose (0-based)
+  int push_pose = -1;  // the sensor reads an extra 3 N while measuring this pose (0-based)
 
   Rig(daemon::CalibrationConfig cfg, const std::string& config_file, bool operator_arm = false) {
     rt::JointMotionParams p = rt::default_joint_motion_params(*model);
@@ -134,7 +138,12 @@ struct Rig {
         F = reading();
       }
       rt::JointVec cmd = tau;
-      const auto c = driver.cycle(now_ns, q, dq, ft_seq, F, tau, cmd);
+      daemon::CalibrationDriver::Cycle c;
+      {
+        telemand::test::AllocGuard guard;  // the arm-thread side: realtime context
+        c = driver.cycle(now_ns, q, dq, ft_seq, F, tau, cmd);
+        cycle_allocations += guard.allocations();
+      }
       if (c == daemon::CalibrationDriver::Cycle::kReleased) ++released;
       // Without calibration the arm's own controller would hold; here: at rest, zero torque.
       tau = c == daemon::CalibrationDriver::Cycle::kActive ? cmd : rt::JointVec::Zero(7);
@@ -167,6 +176,7 @@ TEST(FtCalibrationProcedure, CalibratesTheToyArmAndWritesTheConfig) {
   ASSERT_TRUE(rep.finished);
   ASSERT_TRUE(rep.success) << rep.reason;
   EXPECT_EQ(rig.released, 1);
+  if (telemand::test::AllocGuard::kActive) EXPECT_EQ(rig.cycle_allocations, 0u) << "CalibrationDriver::cycle allocated";
 
   // Events: started, 20 poses, bias, done - all code 20, the last one starting "done".
   ASSERT_EQ(rig.events.size(), 23u);
@@ -234,7 +244,8 @@ TEST(FtCalibrationProcedure, ArmThatNeverComesToRestIsAbandoned) {
   ASSERT_TRUE(rig.seq->report().finished);
   EXPECT_FALSE(rig.seq->report().success);
   EXPECT_EQ(rig.events.back().code, daemon::kEventCalibrationFailed);
-  EXPECT_NE(rig.events.back().text.find("pose 1/20: the arm did not come to rest"), std::string::npos) << rig.events.back().text;
+  EXPECT_NE(rig.events.back().text.find("pose 1/20: the arm did not come to rest"), std::string::npos)
+      << rig.events.back().text;
   EXPECT_EQ(rig.released, 1);
   EXPECT_FALSE(rig.driver.active());
 }
@@ -277,10 +288,11 @@ TEST(CalibrationConfig, DefaultsAndOverrides) {
   EXPECT_EQ(d.poses.n_poses, 20);
   EXPECT_EQ(d.samples_per_pose, 100);
   EXPECT_FALSE(d.allow_operator_arms);
-  daemon::MapReader r("t.yaml",
-                      YAML::Load("calibration: {ft: {poses: 12, samples_per_pose: 50, min_spread_deg: 15, max_rms_force_N: 0.1, "
-                                 "lift_m: 0.05, write_config: false}}"),
-                      "");
+  daemon::MapReader r(
+      "t.yaml",
+      YAML::Load("calibration: {ft: {poses: 12, samples_per_pose: 50, min_spread_deg: 15, max_rms_force_N: 0.1, "
+                 "lift_m: 0.05, write_config: false}}"),
+      "");
   const daemon::CalibrationConfig c = daemon::read_calibration_config(r);
   r.finish();
   EXPECT_EQ(c.poses.n_poses, 12);

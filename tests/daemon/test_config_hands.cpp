@@ -96,8 +96,10 @@ TEST(HandsConfig, DefaultMapsOpenAndClosedGlove) {
     const rt::HandVec closed = m.unlimited(glove_ranges());
     for (int i = 0; i < hand->map.n_channels; ++i) {
       EXPECT_EQ(open[i], 0.0) << hand->arm << " " << hand->channel_names[static_cast<std::size_t>(i)];
-      EXPECT_GE(closed[i], hand->map.q_max_rad[i]) << hand->arm << " " << hand->channel_names[static_cast<std::size_t>(i)];
-      EXPECT_LT(closed[i], hand->map.q_max_rad[i] + 1e-5) << hand->arm << " " << hand->channel_names[static_cast<std::size_t>(i)];
+      EXPECT_GE(closed[i], hand->map.q_max_rad[i])
+          << hand->arm << " " << hand->channel_names[static_cast<std::size_t>(i)];
+      EXPECT_LT(closed[i], hand->map.q_max_rad[i] + 1e-5)
+          << hand->arm << " " << hand->channel_names[static_cast<std::size_t>(i)];
     }
   }
 }
@@ -171,25 +173,34 @@ TEST(HandsConfig, AbsentBlockGivesDefaultsAndOneHandReplacesOnlyItsOwn) {
 }
 
 TEST(HandsConfig, ErrorsNameTheKey) {
-  const std::string ch = "    channels:\n      - {name: c, glove: {index_1: 1}, max_rad: 1, rate_rad_s: 1, current_limit_mA: 300, fingers: [index]}\n";
+  const std::string ch =
+      "    channels:\n      - {name: c, glove: {index_1: 1}, max_rad: 1, rate_rad_s: 1, current_limit_mA: 300, "
+      "fingers: [index]}\n";
   const std::string fingers = "    fingers: {index: {on_mA: 100, hysteresis_mA: 10}}\n";
-  EXPECT_NE(error_of("hands:\n  operator_left:\n" + fingers + ch).find("avatar_left or avatar_right"), std::string::npos);
-  EXPECT_NE(error_of("hands:\n  avatar_left:\n" + fingers +
-                     "    channels:\n      - {name: c, glove: {index_9: 1}, max_rad: 1, rate_rad_s: 1, current_limit_mA: 300}\n")
-                .find("index_9"),
+  EXPECT_NE(error_of("hands:\n  operator_left:\n" + fingers + ch).find("avatar_left or avatar_right"),
             std::string::npos);
+  EXPECT_NE(
+      error_of(
+          "hands:\n  avatar_left:\n" + fingers +
+          "    channels:\n      - {name: c, glove: {index_9: 1}, max_rad: 1, rate_rad_s: 1, current_limit_mA: 300}\n")
+          .find("index_9"),
+      std::string::npos);
   EXPECT_NE(error_of("hands:\n  avatar_left:\n    fingers: {index: {on_mA: 300, hysteresis_mA: 10}}\n" + ch)
                 .find("hands.avatar_left.fingers.index.on_mA"),
             std::string::npos);
   EXPECT_NE(error_of("hands:\n  avatar_left:\n" + ch).find("hands.avatar_left.fingers.index"), std::string::npos);
-  EXPECT_NE(error_of("hands:\n  avatar_left:\n    fingers: {indx: {on_mA: 100}}\n" + ch).find("indx"), std::string::npos);
+  EXPECT_NE(error_of("hands:\n  avatar_left:\n    fingers: {indx: {on_mA: 100}}\n" + ch).find("indx"),
+            std::string::npos);
   EXPECT_NE(error_of("hands:\n  avatar_left:\n" + fingers +
-                     "    channels:\n      - {name: c, glove: {index_1: 1}, min_rad: 1, max_rad: 0.5, rate_rad_s: 1, current_limit_mA: 300}\n")
+                     "    channels:\n      - {name: c, glove: {index_1: 1}, min_rad: 1, max_rad: 0.5, rate_rad_s: 1, "
+                     "current_limit_mA: 300}\n")
                 .find("max_rad"),
             std::string::npos);
-  EXPECT_NE(error_of("hands:\n  avatar_left:\n" + fingers +
-                     "    channels:\n      - {name: c, glove: {index_1: 1}, max_rad: 1, rate: 1, current_limit_mA: 300}\n")
-                .find("rate_rad_s"),
+  EXPECT_NE(
+      error_of("hands:\n  avatar_left:\n" + fingers +
+               "    channels:\n      - {name: c, glove: {index_1: 1}, max_rad: 1, rate: 1, current_limit_mA: 300}\n")
+          .find("rate_rad_s"),
+      std::string::npos);
+  EXPECT_NE(error_of("hands:\n  avatar_left:\n    fingers: {}\n    channels: []\n").find("channels"),
             std::string::npos);
-  EXPECT_NE(error_of("hands:\n  avatar_left:\n    fingers: {}\n    channels: []\n").find("channels"), std::string::npos);
 }

@@ -132,9 +132,9 @@ TEST(FtCalibrationSolve, HandWorkedSixAxisCase) {
     return p;
   };
   const std::vector<FtPoseMeasurement> poses = {
-      pose(10, 0, 0, {6, -2, 3, 0.1, 0.7, -0.4}),   pose(-10, 0, 0, {-4, -2, 3, 0.1, -0.3, -0.2}),
-      pose(0, 10, 0, {1, 3, 3, -0.4, 0.2, -0.25}),  pose(0, -10, 0, {1, -7, 3, 0.6, 0.2, -0.35}),
-      pose(0, 0, 10, {1, -2, 8, 0.2, 0.15, -0.3}),  pose(0, 0, -10, {1, -2, -2, 0.0, 0.25, -0.3}),
+      pose(10, 0, 0, {6, -2, 3, 0.1, 0.7, -0.4}),  pose(-10, 0, 0, {-4, -2, 3, 0.1, -0.3, -0.2}),
+      pose(0, 10, 0, {1, 3, 3, -0.4, 0.2, -0.25}), pose(0, -10, 0, {1, -7, 3, 0.6, 0.2, -0.35}),
+      pose(0, 0, 10, {1, -2, 8, 0.2, 0.15, -0.3}), pose(0, 0, -10, {1, -2, -2, 0.0, 0.25, -0.3}),
   };
   const FtSolveResult r = solve_ft_calibration(poses, FtSolveLimits{});
   ASSERT_TRUE(r.ok()) << r.reason.data();
@@ -195,7 +195,8 @@ TEST(FtCalibrationSolve, MatchesAnIndependentQrSolveOnNoisyData) {
   for (const auto& p : poses) {
     const Eigen::Vector3d w = x[6] * p.g_sensor;
     sf += (p.F_sensor_mean.head<3>() - x.segment<3>(0) - w).squaredNorm();
-    st += (p.F_sensor_mean.tail<3>() - x.segment<3>(3) + p.g_sensor.cross(Eigen::Vector3d(x.segment<3>(7)))).squaredNorm();
+    st += (p.F_sensor_mean.tail<3>() - x.segment<3>(3) + p.g_sensor.cross(Eigen::Vector3d(x.segment<3>(7))))
+              .squaredNorm();
   }
   EXPECT_NEAR(r.rms_force_N, std::sqrt(sf / 20.0), 1e-10);
   EXPECT_NEAR(r.rms_torque_Nm, std::sqrt(st / 20.0), 1e-10);
@@ -268,7 +269,8 @@ TEST(FtCalibrationSolve, RecoversBiasMassAndComFromNoisySamples) {
     e.segment<3>(0) = r.estimate.bias_force_N - truth.bias_force_N;
     e.segment<3>(3) = r.estimate.bias_torque_Nm - truth.bias_torque_Nm;
     e[6] = r.estimate.load_mass_kg - truth.load_mass_kg;
-    e.segment<3>(7) = r.estimate.load_mass_kg * r.estimate.load_com_sensor_m - truth.load_mass_kg * truth.load_com_sensor_m;
+    e.segment<3>(7) =
+        r.estimate.load_mass_kg * r.estimate.load_com_sensor_m - truth.load_mass_kg * truth.load_com_sensor_m;
     e.segment<3>(10) = r.estimate.load_com_sensor_m - truth.load_com_sensor_m;
     for (int k = 0; k < 13; ++k) {
       ASSERT_LT(std::abs(e[k]), 4.5 * sd[k]) << "component " << k << " trial " << trial;
@@ -277,10 +279,10 @@ TEST(FtCalibrationSolve, RecoversBiasMassAndComFromNoisySamples) {
     sum_sq += e.cwiseProduct(e);
     if (trial == 0) {
       // Stated tolerances of one calibration (docs/calibration.md).
-      EXPECT_LT(e.segment<3>(0).cwiseAbs().maxCoeff(), 0.02);    // N
-      EXPECT_LT(e.segment<3>(3).cwiseAbs().maxCoeff(), 0.0005);  // Nm
-      EXPECT_LT(std::abs(e[6]), 0.003);                          // kg
-      EXPECT_LT(e.segment<3>(10).cwiseAbs().maxCoeff(), 0.0005); // m
+      EXPECT_LT(e.segment<3>(0).cwiseAbs().maxCoeff(), 0.02);     // N
+      EXPECT_LT(e.segment<3>(3).cwiseAbs().maxCoeff(), 0.0005);   // Nm
+      EXPECT_LT(std::abs(e[6]), 0.003);                           // kg
+      EXPECT_LT(e.segment<3>(10).cwiseAbs().maxCoeff(), 0.0005);  // m
       std::printf("one calibration: residual RMS %.4f N / %.5f Nm, condition %.2f\n", r.rms_force_N, r.rms_torque_Nm,
                   r.condition);
     }
@@ -425,12 +427,14 @@ TEST(FtPoseSet, TwentyWellSpreadPosesAboveTheStartHeightInsideTheLimits) {
     double lowest0 = 1e9;
     for (const auto& c : corners) lowest0 = std::min(lowest0, (T_palm0 * c).z());
     // Lifted by 10 cm.
-    EXPECT_NEAR(palm.tip(Eigen::VectorXd(set.q_lift)).translation().z() - T_palm0.translation().z(), params.lift_m, 1e-4);
+    EXPECT_NEAR(palm.tip(Eigen::VectorXd(set.q_lift)).translation().z() - T_palm0.translation().z(), params.lift_m,
+                1e-4);
     const JointLimits& lim = model->limits();
     auto check = [&](const JointVec& q, const char* what) {
       const Eigen::Isometry3d T_palm = palm.tip(Eigen::VectorXd(q));
       EXPECT_GE(T_palm.translation().z(), T_palm0.translation().z() - 0.02 - 1e-9) << p << what;
-      EXPECT_GE(sensor.tip(Eigen::VectorXd(q)).translation().z(), T_sensor0.translation().z() - 0.02 - 1e-9) << p << what;
+      EXPECT_GE(sensor.tip(Eigen::VectorXd(q)).translation().z(), T_sensor0.translation().z() - 0.02 - 1e-9)
+          << p << what;
       for (const auto& c : corners) EXPECT_GE((T_palm * c).z(), lowest0 - 0.02 - 1e-9) << p << what;
       // The table top is 0.11 m below the start palm (docs/sim_ode.md); the hand box starts 4.3 cm
       // above it and keeps at least 2 cm.

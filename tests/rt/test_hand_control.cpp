@@ -141,7 +141,7 @@ TEST(BrakeSwitch, HysteresisSwitchingSequence) {
     double I;
     bool on;
   };
-  const Step seq[] = {{100, false}, {250, false}, {260, true}, {220, true}, {200, true},
+  const Step seq[] = {{100, false}, {250, false}, {260, true}, {220, true},  {200, true},
                       {199, false}, {240, false}, {251, true}, {-300, true}, {-150, false}};
   telemand::test::AllocGuard guard;
   for (const Step& s : seq) {

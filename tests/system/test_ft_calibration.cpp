@@ -136,7 +136,8 @@ TEST(FtCalibrationSystem, AvatarRightRecoversTheSimulatedBiasAndTheUrdfLoad) {
     // No contact while measuring (the pose set keeps the tool off the table and the other arm).
     for (const auto& p : probes) {
       if (p.stamp_ns < w.t_begin_ns || p.stamp_ns > w.t_end_ns) continue;
-      EXPECT_LT(Eigen::Vector3d(p.F_contact_common[0], p.F_contact_common[1], p.F_contact_common[2]).norm(), 1e-6) << "pose " << i;
+      EXPECT_LT(Eigen::Vector3d(p.F_contact_common[0], p.F_contact_common[1], p.F_contact_common[2]).norm(), 1e-6)
+          << "pose " << i;
     }
     // Hand frame -> sensor frame (torque about the sensor origin).
     const rt::Vector6 true_sensor = rt::transform_wrench(true_hand, T_sensor_hand);
@@ -146,8 +147,8 @@ TEST(FtCalibrationSystem, AvatarRightRecoversTheSimulatedBiasAndTheUrdfLoad) {
     const Eigen::Vector3d w_urdf = load.load_mass_kg * rep->measurements[i].g_sensor;
     max_true_vs_urdf_N = std::max(max_true_vs_urdf_N, (true_sensor.head<3>() - w_urdf).norm());
   }
-  std::printf("true bias (mean over poses): f (%.4f %.4f %.4f) N, t (%.5f %.5f %.5f) Nm\n", bias_mean[0],
-              bias_mean[1], bias_mean[2], bias_mean[3], bias_mean[4], bias_mean[5]);
+  std::printf("true bias (mean over poses): f (%.4f %.4f %.4f) N, t (%.5f %.5f %.5f) Nm\n", bias_mean[0], bias_mean[1],
+              bias_mean[2], bias_mean[3], bias_mean[4], bias_mean[5]);
   std::printf("estimate:                    f (%.4f %.4f %.4f) N, t (%.5f %.5f %.5f) Nm\n", e.bias_force_N.x(),
               e.bias_force_N.y(), e.bias_force_N.z(), e.bias_torque_Nm.x(), e.bias_torque_Nm.y(), e.bias_torque_Nm.z());
   std::printf("mass %.5f kg (URDF %.5f), com (%.5f %.5f %.5f) m (URDF %.5f %.5f %.5f)\n", e.load_mass_kg,

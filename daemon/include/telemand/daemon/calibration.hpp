@@ -32,15 +32,15 @@ namespace telemand::daemon {
 struct CalibrationConfig {
   rt::FtPoseSetParams poses;
   rt::FtSolveLimits limits;
-  int samples_per_pose = 100;       // new sensor samples averaged per pose
-  double settle_s = 0.5;            // after each move
+  int samples_per_pose = 100;  // new sensor samples averaged per pose
+  double settle_s = 0.5;       // after each move
   double settled_velocity_rad_s = 0.01;
-  double move_timeout_s = 15.0;     // move + settle must finish within this (else abort)
-  double velocity_fraction = 0.4;   // move peak velocity as a fraction of each joint's limit (<= 2 rad/s)
-  double acceleration_rad_s2 = 1.0; // move peak acceleration per joint
-  double stiffness_scale = 1.0;     // scales the joint impedance (default_joint_motion_params)
-  bool write_config = true;         // write the result into the config file on success
-  bool allow_operator_arms = false; // operator arms carry the operator's hand: refused by default
+  double move_timeout_s = 15.0;      // move + settle must finish within this (else abort)
+  double velocity_fraction = 0.4;    // move peak velocity as a fraction of each joint's limit (<= 2 rad/s)
+  double acceleration_rad_s2 = 1.0;  // move peak acceleration per joint
+  double stiffness_scale = 1.0;      // scales the joint impedance (default_joint_motion_params)
+  bool write_config = true;          // write the result into the config file on success
+  bool allow_operator_arms = false;  // operator arms carry the operator's hand: refused by default
 };
 
 /// Reads root's optional `calibration` key (marks it known). Call from load_config:
@@ -67,11 +67,11 @@ struct CalibrationStatus {
   enum Result : std::uint32_t { kNone = 0, kDone = 1, kFailed = 2 };
   enum Failure : std::uint32_t {
     kNoFailure = 0,
-    kNotActive = 1,       // a move/measure without kBegin
-    kSettleTimeout = 2,   // not settled within move_timeout_s
-    kSensorStale = 3,     // no new sensor sample for 50 ms while measuring
-    kArmFault = 4,        // backend fault or non-finite torque during the calibration
-    kAborted = 5,         // the daemon is stopping (safe hold)
+    kNotActive = 1,      // a move/measure without kBegin
+    kSettleTimeout = 2,  // not settled within move_timeout_s
+    kSensorStale = 3,    // no new sensor sample for 50 ms while measuring
+    kArmFault = 4,       // backend fault or non-finite torque during the calibration
+    kAborted = 5,        // the daemon is stopping (safe hold)
   };
   std::uint64_t id = 0;
   Result result = kNone;
@@ -114,7 +114,8 @@ class CalibrationDriver {
 
  private:
   enum class Phase { kIdle, kHolding, kMoving, kMeasuring };
-  void start(const CalibrationCommand& c, std::uint64_t now_ns, const rt::JointVec& q, const rt::JointVec& tau_prev) noexcept;
+  void start(const CalibrationCommand& c, std::uint64_t now_ns, const rt::JointVec& q,
+             const rt::JointVec& tau_prev) noexcept;
   void report(CalibrationStatus::Result r, CalibrationStatus::Failure f, const rt::JointVec& q) noexcept;
   void stop(CalibrationStatus::Failure why) noexcept;
 
@@ -157,7 +158,7 @@ class FtCalibrationSequencer {
     rt::ArmModelSpec model_spec;  // the sequencer loads its own model instance (one per thread)
     bool operator_arm = false;
     CalibrationConfig config;
-    std::string config_file;      // written on success when config.write_config
+    std::string config_file;  // written on success when config.write_config
     CalibrationDriver* driver = nullptr;
     EventFn event;
     LogFn log;

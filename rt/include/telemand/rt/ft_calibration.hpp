@@ -57,20 +57,20 @@ enum class FtSolveStatus : std::uint32_t {
   kOk = 0,
   kTooFewPoses = 1,
   kNonFinite = 2,
-  kPoorSpread = 3,       // gravity directions too similar
-  kIllConditioned = 4,   // condition number over the bound
-  kBadMass = 5,          // mass not in (0, max_mass_kg]
-  kResidualTooLarge = 6, // data inconsistent with the model (motion, contact, drift)
+  kPoorSpread = 3,        // gravity directions too similar
+  kIllConditioned = 4,    // condition number over the bound
+  kBadMass = 5,           // mass not in (0, max_mass_kg]
+  kResidualTooLarge = 6,  // data inconsistent with the model (motion, contact, drift)
 };
 
 struct FtSolveResult {
   FtSolveStatus status = FtSolveStatus::kTooFewPoses;
-  FtCalibration estimate;          // valid when the solve ran (also on a residual refusal)
+  FtCalibration estimate;  // valid when the solve ran (also on a residual refusal)
   int n_poses = 0;
-  double condition = 0.0;          // of the column-equilibrated design matrix
+  double condition = 0.0;  // of the column-equilibrated design matrix
   double direction_spread_rad = 0.0;
-  double rms_force_N = 0.0;        // sqrt(mean_i |f_i - b_f - m g_i|^2)
-  double rms_torque_Nm = 0.0;      // sqrt(mean_i |t_i - b_t - c x m g_i|^2)
+  double rms_force_N = 0.0;    // sqrt(mean_i |f_i - b_f - m g_i|^2)
+  double rms_torque_Nm = 0.0;  // sqrt(mean_i |t_i - b_t - c x m g_i|^2)
   double max_force_residual_N = 0.0;
   double max_torque_residual_Nm = 0.0;
   int worst_pose = -1;             // index of the pose with the largest force residual
@@ -138,15 +138,15 @@ struct FtPoseSetParams {
 };
 
 struct FtPoseSet {
-  JointVec q_lift;                // lifted start (the first and last pose visited)
-  std::vector<JointVec> poses;    // measurement poses in visiting order; poses[0] == q_lift
+  JointVec q_lift;              // lifted start (the first and last pose visited)
+  std::vector<JointVec> poses;  // measurement poses in visiting order; poses[0] == q_lift
   /// Per pose: configurations passed on the way there from the previous pose (q_lift before the
   /// first), in order; empty when the straight joint-space segment is safe.
   std::vector<std::vector<JointVec>> via;
   std::vector<JointVec> via_back;  // from the last pose back to q_lift
   double direction_spread_rad = 0.0;
-  double condition = 0.0;         // of the design matrix these poses give
-  double min_clearance_m = 0.0;   // lowest check-point height relative to its bound (>= 0)
+  double condition = 0.0;        // of the design matrix these poses give
+  double min_clearance_m = 0.0;  // lowest check-point height relative to its bound (>= 0)
 };
 
 /// Static joint configurations with well-spread sensor orientations for one arm, around q_start

@@ -25,7 +25,9 @@ enum class Finger : int { kThumb = 0, kIndex = 1, kMiddle = 2, kRing = 3, kLittl
 /// "thumb", "index", "middle", "ring", "little".
 const char* finger_name(int finger) noexcept;
 /// Glove joint index of (finger, k): 4 * finger + k, k = 0..3 proximal to distal.
-constexpr int glove_joint(Finger f, int k) noexcept { return 4 * static_cast<int>(f) + k; }
+constexpr int glove_joint(Finger f, int k) noexcept {
+  return 4 * static_cast<int>(f) + k;
+}
 
 using GloveVec = Eigen::Matrix<double, kGloveJointCount, 1>;
 using HandVec = Eigen::Matrix<double, kHandChannelsMax, 1>;
@@ -38,8 +40,8 @@ struct HandMapConfig {
   HandVec offset_rad = HandVec::Zero();
   HandVec q_min_rad = HandVec::Zero();
   HandVec q_max_rad = HandVec::Zero();
-  HandVec rate_max_rad_s = HandVec::Zero();     // > 0
-  HandVec current_limit_mA = HandVec::Zero();   // the channel's motor current limit (validation)
+  HandVec rate_max_rad_s = HandVec::Zero();    // > 0
+  HandVec current_limit_mA = HandVec::Zero();  // the channel's motor current limit (validation)
   /// Bit f set: the channel's current counts for finger f's brake (SIH's coupled ring+little
   /// channel sets two bits; spread/opposition channels none).
   std::array<std::uint8_t, kHandChannelsMax> finger_mask{};

@@ -43,17 +43,17 @@ class MinJerkJointMove {
 };
 
 struct JointMotionParams {
-  JointVec stiffness_Nm_rad;     // per joint
-  JointVec damping_Nms_rad;      // per joint (discrete-time stability: damping * dt < 2 * inertia)
-  JointVec dq_peak_rad_s;        // peak velocity of a move, per joint
-  JointVec ddq_peak_rad_s2;      // peak acceleration of a move, per joint
-  JointVec tau_max_Nm;           // torque limit per joint
-  JointVec dtau_max_Nm_s;        // torque-rate limit per joint
-  double min_duration_s = 1.0;   // shortest move
-  double settle_s = 0.5;         // after the move ends, wait this long ...
+  JointVec stiffness_Nm_rad;             // per joint
+  JointVec damping_Nms_rad;              // per joint (discrete-time stability: damping * dt < 2 * inertia)
+  JointVec dq_peak_rad_s;                // peak velocity of a move, per joint
+  JointVec ddq_peak_rad_s2;              // peak acceleration of a move, per joint
+  JointVec tau_max_Nm;                   // torque limit per joint
+  JointVec dtau_max_Nm_s;                // torque-rate limit per joint
+  double min_duration_s = 1.0;           // shortest move
+  double settle_s = 0.5;                 // after the move ends, wait this long ...
   double settled_velocity_rad_s = 0.01;  // ... and until every |dq| has stayed below this
   double settled_window_s = 0.1;         // ... for this long (a zero crossing is not rest)
-  bool coriolis = true;          // add C(q, dq) dq
+  bool coriolis = true;                  // add C(q, dq) dq
 };
 
 /// Panda-type defaults for n joints (franka's joint impedance example gains, damping lowered on
@@ -91,7 +91,7 @@ class JointMotionController {
   MinJerkJointMove move_;
   std::uint64_t move_start_ns_ = 0;
   JointVec q_ref_, dq_ref_, ddq_ref_, tau_prev_, tau_c_;
-  bool slow_ = false;             // last update: every |dq| below settled_velocity_rad_s
+  bool slow_ = false;                // last update: every |dq| below settled_velocity_rad_s
   std::uint64_t slow_since_ns_ = 0;  // since when (valid while slow_)
 };
 
