@@ -299,12 +299,22 @@ void Link::Impl::create_entities(const shm::Segment& segment) {
   dds_qset_durability(q, DDS_DURABILITY_VOLATILE);
   dds_qset_deadline(q, ms_to_dds(cfg.deadline_ms));
   dds_qset_liveliness(q, DDS_LIVELINESS_AUTOMATIC, ms_to_dds(cfg.lease_ms));
+  // Readers keep the last kTakeBatch samples, not 1: datagrams that arrive back to back (a
+  // network queue releasing a burst, e.g. after jitter; measured with tools/udp_impair 30 ms +
+  // 2 ms jitter: 6-12 % of the commands) would otherwise overwrite each other in the reader
+  // before the receive thread takes them, and the overwritten ones would count as lost (gaps in
+  // seq) although the network delivered them, lowering the gain curve's loss factor for nothing.
+  // Writers keep last 1 (best effort never retransmits); history is not a matched (RxO) QoS.
+  dds_qos_t* qr = dds_create_qos();
+  dds_copy_qos(qr, q);
+  dds_qset_history(qr, DDS_HISTORY_KEEP_LAST, static_cast<std::int32_t>(kTakeBatch));
   dds_qos_t* qs = dds_create_qos();
   dds_copy_qos(qs, q);
   dds_qset_deadline(qs, ms_to_dds(std::max(cfg.deadline_ms, 3000.0 / cfg.status_rate_hz)));
   auto check = [&](dds_entity_t e, const std::string& what) {
     if (e < 0) {
       dds_delete_qos(q);
+      dds_delete_qos(qr);
       dds_delete_qos(qs);
       throw LinkError("link: creating " + what + " failed: " + dds_error(e) +
                       (cfg.security.enabled ? " (the permissions document may not allow it)" : ""));
@@ -323,10 +333,10 @@ void Link::Impl::create_entities(const shm::Segment& segment) {
               "topic " + ft);
     if (is_operator) {
       out_writer[s] = check(dds_create_writer(participant, cmd_topic[s], q, nullptr), "writer " + ct);
-      in_reader[s] = check(dds_create_reader(participant, fb_topic[s], q, nullptr), "reader " + ft);
+      in_reader[s] = check(dds_create_reader(participant, fb_topic[s], qr, nullptr), "reader " + ft);
     } else {
       out_writer[s] = check(dds_create_writer(participant, fb_topic[s], q, nullptr), "writer " + ft);
-      in_reader[s] = check(dds_create_reader(participant, cmd_topic[s], q, nullptr), "reader " + ct);
+      in_reader[s] = check(dds_create_reader(participant, cmd_topic[s], qr, nullptr), "reader " + ct);
     }
   }
   const std::string st = link_status_topic(cfg.topic_prefix);
@@ -335,6 +345,7 @@ void Link::Impl::create_entities(const shm::Segment& segment) {
   status_writer = check(dds_create_writer(participant, status_topic, qs, nullptr), "writer " + st);
   status_reader = check(dds_create_reader(participant, status_topic, qs, nullptr), "reader " + st);
   dds_delete_qos(q);
+  dds_delete_qos(qr);
   dds_delete_qos(qs);
 
   waitset = check(dds_create_waitset(participant), "waitset");

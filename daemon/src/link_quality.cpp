@@ -49,6 +49,7 @@ RxTracker::Verdict RxTracker::on_sample(std::uint64_t session, std::uint64_t seq
     newest_seq_ = seq - 1;  // this sample is the first of the session: no loss before it
     window_accepted_ = 0;
     window_lost_ = 0;
+    window_stale_ = 0;
     have_transit_ = false;
   }
   if (seq == newest_seq_) {
@@ -67,6 +68,7 @@ RxTracker::Verdict RxTracker::on_sample(std::uint64_t session, std::uint64_t seq
     window_lost_ += seq - newest_seq_ - 1;
     newest_seq_ = seq;
     ++fig_.stale;
+    ++window_stale_;
     return Verdict::kStale;
   }
   fig_.lost += seq - newest_seq_ - 1;
@@ -90,9 +92,11 @@ RxTracker::Verdict RxTracker::on_sample(std::uint64_t session, std::uint64_t seq
 void RxTracker::close_window(std::uint64_t now_ns) noexcept {
   fig_.jitter_ms = jitter_ns_ * 1e-6;
   fig_.age_ms = have_session_ ? static_cast<double>(now_ns - std::min(now_ns, last_accept_ns_)) * 1e-6 : -1.0;
-  const std::uint64_t expected = window_accepted_ + window_lost_;
-  // Samples dropped as stale count against the window too: they were not applied.
-  fig_.loss_ratio = expected ? static_cast<double>(window_lost_) / static_cast<double>(expected) : 0.0;
+  const std::uint64_t expected = window_accepted_ + window_lost_ + window_stale_;
+  // Samples dropped as stale count against the window too: they were not applied. Reordered and
+  // duplicate arrivals are not in `expected`: a reordered sample's sequence number was already
+  // counted as a gap (lost) when the newer one overtook it.
+  fig_.loss_ratio = expected ? static_cast<double>(window_lost_ + window_stale_) / static_cast<double>(expected) : 0.0;
   fig_.window_samples = window_accepted_;
   if (window_n_ > 0) {
     double* b = window_latency_ms_.data();
@@ -113,6 +117,7 @@ void RxTracker::close_window(std::uint64_t now_ns) noexcept {
   window_n_ = 0;
   window_accepted_ = 0;
   window_lost_ = 0;
+  window_stale_ = 0;
 }
 
 double ff_gain_factor(double x, double full_at, double min_at, double gain_min) noexcept {

@@ -94,6 +94,19 @@ TEST(RxTracker, StaleSamplesAreDroppedOnlyWithAClockOffset) {
   EXPECT_EQ(r.figures().received, 2u);
 }
 
+TEST(RxTracker, StaleSamplesCountAsLostInTheLossRatio) {
+  RxTracker r(80 * kMs, 100 * kMs);
+  using V = RxTracker::Verdict;
+  EXPECT_EQ(r.on_sample(1, 1, 0, 10 * kMs, true, 0), V::kAccept);         // 10 ms old
+  EXPECT_EQ(r.on_sample(1, 2, 1 * kMs, 90 * kMs, true, 0), V::kStale);    // 89 ms old: not applied
+  EXPECT_EQ(r.on_sample(1, 4, 85 * kMs, 95 * kMs, true, 0), V::kAccept);  // 10 ms old; 3 missing
+  r.close_window(100 * kMs);
+  // Expected 4 (seq 1..4): applied 1 and 4, seq 2 stale, seq 3 lost -> 2 of 4 not applied.
+  EXPECT_EQ(r.figures().lost, 1u);
+  EXPECT_EQ(r.figures().stale, 1u);
+  EXPECT_DOUBLE_EQ(r.figures().loss_ratio, 0.5);
+}
+
 TEST(RxTracker, Rfc3550Jitter) {
   // Transits 10, 12, 10, 14 ms: |D| = 2, 2, 4; J = 0.125, 0.2421875, 0.4770507...
   RxTracker r(80 * kMs, 100 * kMs);

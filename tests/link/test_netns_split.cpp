@@ -3,10 +3,14 @@
 //   ns op: 169.254.10.1 -- veth -- 169.254.10.2 (ns mid, udp_impair) 169.254.20.2 -- veth -- 169.254.20.1: ns av
 // Each side advertises the proxy's address on the far side as its own (Cyclone
 // ExternalNetworkAddress) with a fixed participant index, so the peers only ever send to the proxy.
-// Cases (figures printed): no impairment; 30 ms each way + 5 % loss; a 2 s link cut; kill -9 of
-// the avatar daemon and its restart; an unauthenticated participant publishing commands.
+// Cases (figures printed): no impairment and 30 ms each way + 5 % loss (free-space motion, see
+// free_motion.yaml below; the sample loss the link measures is printed beside the proxy's own
+// drop count); a 2 s link cut; kill -9 of the avatar daemon and its restart; an unauthenticated
+// participant publishing commands.
 // Real-time clock by nature: only robust properties are asserted, with generous bounds.
-// Needs root (ip netns); skips otherwise.
+// Processes are Proc objects (SIGTERM, then SIGKILL after 5 s, in their destructors) and the
+// namespaces are removed in TearDownTestSuite, so a failing assertion leaves nothing behind.
+// Needs root (ip netns); skips otherwise (GTEST_SKIP with the reason).
 #include <fcntl.h>
 #include <gtest/gtest.h>
 #include <signal.h>
@@ -65,6 +69,24 @@ struct Proc {
     waitpid(pid, &st, 0);
     pid = -1;
   }
+  // Waits up to timeout_s for the process to end by itself, then kills it (SIGKILL): a daemon that
+  // hangs must not hang the test. False when it had to be killed.
+  bool wait_exit(double timeout_s) {
+    if (pid <= 0) return true;
+    int st = 0;
+    const double t0 = now_s();
+    while (now_s() - t0 < timeout_s) {
+      if (waitpid(pid, &st, WNOHANG) == pid) {
+        pid = -1;
+        return true;
+      }
+      std::this_thread::sleep_for(std::chrono::milliseconds(10));
+    }
+    ::kill(pid, SIGKILL);
+    waitpid(pid, &st, 0);
+    pid = -1;
+    return false;
+  }
   ~Proc() { kill_wait(SIGTERM); }  // SIGTERM: the daemon removes its segment (escalates after 5 s)
 };
 
@@ -97,6 +119,12 @@ double json_number(const std::string& j, const std::string& key, std::size_t fro
   const auto p = j.find("\"" + key + "\"", from);
   if (p == std::string::npos) return -1;
   return std::atof(j.c_str() + j.find(':', p) + 1);
+}
+
+// Number after `word` at or after `from` in a text line ("udp_impair: in 123 out ...").
+double number_after(const std::string& text, const std::string& word, std::size_t from) {
+  const auto p = text.find(word, from);
+  return p == std::string::npos ? -1 : std::atof(text.c_str() + p + word.size());
 }
 
 class NetnsSplit : public ::testing::Test {
@@ -133,6 +161,26 @@ class NetnsSplit : public ::testing::Test {
     fs::create_directory_symlink(src + "/config/urdf", dir_ + "/urdf");
     fs::create_directory_symlink(src + "/config/scenarios", dir_ + "/scenarios");
     sh(src + "/tools/dds/make_identities.sh " + dir_ + "/ids > /dev/null");
+    // The steady runs' scenario: demo.yaml's free-space part (reach 20 cm forward closing the
+    // hand, sweep sideways with a twist, come back), looped every 9 s, without demo's table press.
+    // The press is left out on purpose: with 30 ms each way it chatters and trips the avatar's
+    // joint-5 torque stop in role both with emulation delays as well (no DDS involved; measured
+    // figures in docs/link.md "Contact under delay"), i.e. a control property, not the link's.
+    {
+      std::ofstream f(dir_ + "/free_motion.yaml");
+      f << "name: link_free_motion\nduration_s: 9.0\nhands:\n";
+      for (const char* side : {"left", "right"}) {
+        const char* y = side[0] == 'l' ? "" : "-";
+        const char* ny = side[0] == 'l' ? "-" : "";
+        f << "  " << side << ":\n    frame: start\n    keyframes:\n"
+          << "      - {t_s: 0.0, xyz_m: [0.0, 0.0, 0.0], rpy_rad: [0, 0, 0], grip: 0.0}\n"
+          << "      - {t_s: 1.0}\n"
+          << "      - {t_s: 3.0, xyz_m: [0.20, 0.0, 0.0], grip: 0.8}\n"
+          << "      - {t_s: 5.0, xyz_m: [0.20, " << y << "0.12, 0.05], rpy_rad: [0, 0, " << y << "0.3]}\n"
+          << "      - {t_s: 7.0, xyz_m: [0.10, " << ny << "0.02, 0.0], rpy_rad: [0, 0, " << ny << "0.2]}\n"
+          << "      - {t_s: 9.0, xyz_m: [0.0, 0.0, 0.0], rpy_rad: [0, 0, 0], grip: 0.0}\n";
+      }
+    }
     for (const bool secure : {false, true}) {
       std::ofstream f(dir_ + (secure ? "/secure.yaml" : "/plain.yaml"));
       f << slurp(src + "/config/telemand.yaml") << "\nlink:\n  domain_id: " << kDomain << "\n";
@@ -147,6 +195,11 @@ class NetnsSplit : public ::testing::Test {
     if (tag_.empty()) return;
     sh("ip netns del " + ns("op") + " 2>/dev/null; ip netns del " + ns("mid") + " 2>/dev/null; ip netns del " +
        ns("av") + " 2>/dev/null");
+    // A daemon that had to be SIGKILLed leaves its segments behind.
+    for (const bool op : {true, false}) {
+      fs::remove("/dev/shm/telemand." + instance(op));
+      fs::remove("/dev/shm/telemand." + instance(op) + ".req");
+    }
     if (!std::getenv("LINK_TEST_KEEP")) fs::remove_all(dir_);
   }
   void SetUp() override {
@@ -181,7 +234,8 @@ class NetnsSplit : public ::testing::Test {
     return p;
   }
 
-  Proc daemon_proc(bool op, double duration_s, bool secure = false, const std::string& report = "") {
+  Proc daemon_proc(bool op, double duration_s, bool secure = false, const std::string& report = "",
+                   const std::string& scenario = "") {
     const std::string who = op ? "operator" : "avatar";
     // A daemon killed by an earlier case leaves its segment behind: never watch a dead one.
     fs::remove("/dev/shm/telemand." + instance(op));
@@ -203,7 +257,15 @@ class NetnsSplit : public ::testing::Test {
       argv.push_back("--report");
       argv.push_back(report);
     }
+    if (!scenario.empty()) {
+      argv.push_back("--scenario");
+      argv.push_back(scenario);
+    }
     return spawn(argv, dir_ + "/" + who + ".log", uri(op));
+  }
+  // Both daemons' logs, for failure messages.
+  static std::string logs() {
+    return "\noperator log:\n" + slurp(dir_ + "/operator.log") + "\navatar log:\n" + slurp(dir_ + "/avatar.log");
   }
   static std::string instance(bool op) { return std::string(op ? "lop" : "lav") + tag_; }
 
@@ -212,6 +274,7 @@ class NetnsSplit : public ::testing::Test {
     std::unique_ptr<shm::Segment> seg;
     shm::RingReader<LinkQuality> link;
     shm::RingReader<shm::ArmSample> sample;
+    shm::RingReader<shm::Event> events;
     bool open(const std::string& inst, shm::ArmId arm) {
       try {
         seg = std::make_unique<shm::Segment>(shm::Segment::attach(inst));
@@ -222,6 +285,7 @@ class NetnsSplit : public ::testing::Test {
         link = shm::RingReader<LinkQuality>(seg->ring(daemon::kLinkRing, daemon::link_quality_fingerprint()));
         sample = shm::RingReader<shm::ArmSample>(
             seg->ring(shm::sample_ring_name(arm), shm::record_fingerprint<shm::ArmSample>()));
+        events = shm::RingReader<shm::Event>(seg->ring(shm::kEventsRing, shm::record_fingerprint<shm::Event>()), true);
         return true;
       } catch (const shm::ShmError&) {
         return false;
@@ -244,6 +308,20 @@ class NetnsSplit : public ::testing::Test {
       shm::ArmSample s{};
       return sample.read_latest(s) ? static_cast<shm::ArmState>(s.state) : shm::ArmState::kIdle;
     }
+    // The daemon's events since the last call, one line each ("+12.345 s avatar_left: text"),
+    // times from t0_s (steady clock, shared by the namespaces).
+    std::string new_events(double t0_s) {
+      std::string out;
+      shm::Event e{};
+      while (events.try_read(e) == shm::RingReader<shm::Event>::Result::kOk) {
+        char line[192];
+        const double t = static_cast<double>(e.stamp_ns) * 1e-9 - t0_s;
+        std::snprintf(line, sizeof(line), "    %+8.3f s %s: %s\n", t,
+                      e.arm < 4 ? shm::arm_name(static_cast<shm::ArmId>(e.arm)) : "daemon", e.text);
+        out += line;
+      }
+      return out;
+    }
   };
 
   static bool wait_for(const std::function<bool()>& f, double timeout_s) {
@@ -255,19 +333,26 @@ class NetnsSplit : public ::testing::Test {
     return f();
   }
 
+  // Sample loss of one received topic over the whole run: not applied (gaps + stale) / expected.
+  static double run_loss(const daemon::LinkRxFigures& f) {
+    const double expected = static_cast<double>(f.received + f.lost + f.stale);
+    return expected > 0 ? static_cast<double>(f.lost + f.stale) / expected : 0.0;
+  }
   static void print_quality(const char* who, const LinkQuality& q) {
     std::printf(
         "  %-8s state %s offset %+.3f ms rtt(cmd) %.2f ms | rx latency mean %.2f p99 %.2f ms jitter %.2f ms "
-        "loss %.3f ooo %llu dup %llu stale %llu lost %llu | ff_gain %.2f downs %llu\n",
+        "loss %.3f (last window) %.3f (run) ooo %llu dup %llu stale %llu lost %llu of %llu | ff_gain %.2f downs "
+        "%llu\n",
         who, q.state ? "up" : "DOWN", static_cast<double>(q.clock_offset_ns) * 1e-6, q.cmd_rtt_ms,
-        q.rx[0].latency_mean_ms, q.rx[0].latency_p99_ms, q.rx[0].jitter_ms, q.rx[0].loss_ratio,
+        q.rx[0].latency_mean_ms, q.rx[0].latency_p99_ms, q.rx[0].jitter_ms, q.rx[0].loss_ratio, run_loss(q.rx[0]),
         static_cast<unsigned long long>(q.rx[0].out_of_order), static_cast<unsigned long long>(q.rx[0].duplicates),
-        static_cast<unsigned long long>(q.rx[0].stale), static_cast<unsigned long long>(q.rx[0].lost), q.ff_gain[0],
+        static_cast<unsigned long long>(q.rx[0].stale), static_cast<unsigned long long>(q.rx[0].lost),
+        static_cast<unsigned long long>(q.rx[0].received + q.rx[0].lost + q.rx[0].stale), q.ff_gain[0],
         static_cast<unsigned long long>(q.link_downs));
   }
 
   struct RunFigures {
-    double error_mean_mm = -1, error_p95_mm = -1;
+    double error_mean_mm = -1, error_p95_mm = -1, min_gain = -1;
     int stopped = 0;
   };
   // One timed run of both daemons through the proxy; returns the avatar report's figures.
@@ -275,30 +360,47 @@ class NetnsSplit : public ::testing::Test {
     Proc px = proxy(impair);
     const std::string rep_av = dir_ + "/report_av.json", rep_op = dir_ + "/report_op.json";
     fs::remove(rep_av);
-    Proc av = daemon_proc(false, duration_s, false, rep_av);
-    Proc op = daemon_proc(true, duration_s, false, rep_op);
+    // Both daemons count their --duration from after this point: reading the figures until
+    // t_spawn + duration - 1.5 s sees both still running however slowly they start.
+    const double t_spawn = now_s();
+    Proc av = daemon_proc(false, duration_s, false, rep_av, dir_ + "/free_motion.yaml");
+    Proc op = daemon_proc(true, duration_s, false, rep_op, dir_ + "/free_motion.yaml");
     Watch wo, wa;
-    EXPECT_TRUE(wo.wait_open(instance(true), shm::ArmId::kOperatorLeft));
-    EXPECT_TRUE(wa.wait_open(instance(false), shm::ArmId::kAvatarLeft));
+    const bool opened = wo.wait_open(instance(true), shm::ArmId::kOperatorLeft) &&
+                        wa.wait_open(instance(false), shm::ArmId::kAvatarLeft);
+    EXPECT_TRUE(opened) << label << ": a daemon did not come up" << logs();
+    if (!opened) return RunFigures{};
     int stopped = 0;
     LinkQuality qo{}, qa{};
     const double t0 = now_s();
-    while (now_s() - t0 < duration_s - 1.5) {
+    std::string ev_av, ev_op;
+    double min_gain = 1.0;
+    while (now_s() - t_spawn < duration_s - 1.5) {
       if (wa.state() == shm::ArmState::kStopped) ++stopped;
       qo = wo.quality();
       qa = wa.quality();
+      if (now_s() - t0 > 5.0) min_gain = std::min(min_gain, qo.ff_gain[0]);  // after the fade and gain rise
+      ev_av += wa.new_events(t0);
+      ev_op += wo.new_events(t0);
       std::this_thread::sleep_for(std::chrono::milliseconds(20));
     }
     std::printf("[%s]\n", label);
     print_quality("operator", qo);
     print_quality("avatar", qa);
-    int st = 0;
-    waitpid(av.pid, &st, 0);
-    av.pid = -1;
-    waitpid(op.pid, &st, 0);
-    op.pid = -1;
+    std::printf("  avatar events:\n%s  operator events:\n%s", ev_av.c_str(), ev_op.c_str());
+    EXPECT_TRUE(av.wait_exit(15)) << label << ": the avatar daemon did not end after --duration";
+    EXPECT_TRUE(op.wait_exit(15)) << label << ": the operator daemon did not end after --duration";
     px.kill_wait();
+    // The proxy's own count (its last line in the log, both directions, every datagram).
+    const std::string plog = slurp(dir_ + "/proxy.log");
+    const auto pl = plog.rfind("udp_impair: in ");
+    if (pl != std::string::npos) {
+      const double in = number_after(plog, "in ", pl), lost = number_after(plog, "lost ", pl);
+      std::printf("  proxy: %.0f datagrams in, %.0f dropped (%.1f %%)\n", in, lost, in > 0 ? 100.0 * lost / in : 0.0);
+    }
+    std::printf("  operator ff_gain[left] min %.2f (from 5 s on)\n", min_gain);
     RunFigures r;
+    r.min_gain = min_gain;
     const std::string j = slurp(rep_av);
     const auto p = j.find("\"avatar_left\"");
     if (p != std::string::npos) {
@@ -339,8 +441,8 @@ TEST_F(NetnsSplit, TwoSecondCutHoldsFadesAndReturns) {
   Proc av = daemon_proc(false, 22);
   Proc op = daemon_proc(true, 22);
   Watch wo, wa;
-  ASSERT_TRUE(wo.wait_open(instance(true), shm::ArmId::kOperatorLeft));
-  ASSERT_TRUE(wa.wait_open(instance(false), shm::ArmId::kAvatarLeft));
+  ASSERT_TRUE(wo.wait_open(instance(true), shm::ArmId::kOperatorLeft)) << logs();
+  ASSERT_TRUE(wa.wait_open(instance(false), shm::ArmId::kAvatarLeft)) << logs();
   // Up and tracking (the 3 s initialisation fade has passed), feedback gain restored.
   ASSERT_TRUE(wait_for([&] { return wa.state() == shm::ArmState::kTracking && wo.quality().state == 1; }, 15));
   std::this_thread::sleep_for(std::chrono::seconds(2));
@@ -394,7 +496,7 @@ TEST_F(NetnsSplit, KillAvatarDaemonAndRestart) {
   Proc av = daemon_proc(false, 30);
   Proc op = daemon_proc(true, 30);
   Watch wo;
-  ASSERT_TRUE(wo.wait_open(instance(true), shm::ArmId::kOperatorLeft));
+  ASSERT_TRUE(wo.wait_open(instance(true), shm::ArmId::kOperatorLeft)) << logs();
   ASSERT_TRUE(wait_for([&] { return wo.quality().state == 1; }, 15));
   std::this_thread::sleep_for(std::chrono::seconds(1));
   const std::uint64_t lost_before = wo.quality().liveliness_lost;
@@ -404,9 +506,7 @@ TEST_F(NetnsSplit, KillAvatarDaemonAndRestart) {
   const double down_ms = (now_s() - t_kill) * 1e3;
   const bool not_alive = wait_for([&] { return wo.quality().peer_alive == 0; }, 3.0);
   const double lease_ms = (now_s() - t_kill) * 1e3;
-  int st = 0;
-  waitpid(av.pid, &st, 0);
-  av.pid = -1;
+  av.wait_exit(5);
   fs::remove("/dev/shm/telemand." +
              instance(false));  // killed: its segment stays behind (the restart replaces it anyway)
   const double t_restart = now_s();
@@ -428,6 +528,9 @@ TEST_F(NetnsSplit, KillAvatarDaemonAndRestart) {
 
 TEST_F(NetnsSplit, UnauthenticatedParticipantIsIgnored) {
   // A secure avatar alone; an unauthenticated participant on the operator side publishes commands.
+  if (!fs::exists(dir_ + "/ids/avatar.pem")) {
+    GTEST_SKIP() << "no DDS Security identities: tools/dds/make_identities.sh failed (openssl missing?)";
+  }
   Proc px = proxy("");
   {
     std::ofstream f(dir_ + "/secure.yaml", std::ios::app);
@@ -436,7 +539,7 @@ TEST_F(NetnsSplit, UnauthenticatedParticipantIsIgnored) {
   }
   Proc av = daemon_proc(false, 12, true);
   Watch wa;
-  ASSERT_TRUE(wa.wait_open(instance(false), shm::ArmId::kAvatarLeft));
+  ASSERT_TRUE(wa.wait_open(instance(false), shm::ArmId::kAvatarLeft)) << logs();
   std::this_thread::sleep_for(std::chrono::seconds(1));
   const int rc = sh("CYCLONEDDS_URI='" + uri(true) + "' ip netns exec " + ns("op") + " " + TELEMAND_LINK_ROGUE_EXE +
                     " --domain " + std::to_string(kDomain) +

@@ -30,7 +30,7 @@ struct LinkRxFigures {
   double latency_p99_ms;
   double latency_max_ms;
   double jitter_ms;   // RFC 3550 interarrival jitter (offset-free)
-  double loss_ratio;  // 1 - accepted / expected over the last window
+  double loss_ratio;  // (lost + stale) / (accepted + lost + stale) over the last window
   double age_ms;      // time since the last accepted sample (at stamp_ns)
   std::uint64_t window_samples;
 };
@@ -163,7 +163,7 @@ class RxTracker {
   bool have_transit_ = false;
   double jitter_ns_ = 0.0;
   // window
-  std::uint64_t window_accepted_ = 0, window_lost_ = 0;
+  std::uint64_t window_accepted_ = 0, window_lost_ = 0, window_stale_ = 0;
   std::array<double, kMaxWindowSamples> window_latency_ms_{};
   std::size_t window_n_ = 0;
   LinkRxFigures fig_{};
