@@ -3,6 +3,8 @@
 // emulation. Every key is documented in docs/config.md; angles are given in degrees in the file
 // (as the paper states them) and converted here.
 #include <cmath>
+#include <sstream>
+#include <string>
 
 #include "telemand/daemon/config.hpp"
 
@@ -11,6 +13,13 @@ namespace telemand::daemon {
 namespace {
 
 constexpr double kDeg = M_PI / 180.0;
+
+// A number as a message quotes it: as short as the file would write it (163, not 163.000000).
+std::string text(double v) {
+  std::ostringstream o;
+  o << v;
+  return o.str();
+}
 
 rt::LimitAvoidanceParams read_limit_avoidance(MapReader r, const rt::LimitAvoidanceParams& d) {
   rt::LimitAvoidanceParams p = d;
@@ -21,8 +30,12 @@ rt::LimitAvoidanceParams read_limit_avoidance(MapReader r, const rt::LimitAvoida
   p.d_min_p_rad = r.number("d_min_p_deg", d.d_min_p_rad / kDeg, 1e-3, 90.0) * kDeg;
   p.d_min_v_rad_s = r.number("d_min_v_deg_s", d.d_min_v_rad_s / kDeg, 1e-3, 360.0) * kDeg;
   p.tau_max_Nm = r.number("tau_max_Nm", d.tau_max_Nm, 0.0, 1e3);
-  if (p.d_min_p_rad >= p.t_p_rad) r.fail("d_min_p_deg", "less than t_p_deg", std::to_string(p.d_min_p_rad / kDeg));
-  if (p.d_min_v_rad_s >= p.t_v_rad_s) r.fail("d_min_v_deg_s", "less than t_v_deg_s", std::to_string(p.d_min_v_rad_s / kDeg));
+  if (p.d_min_p_rad >= p.t_p_rad) {
+    r.fail("d_min_p_deg", "less than t_p_deg (" + text(p.t_p_rad / kDeg) + ")", text(p.d_min_p_rad / kDeg));
+  }
+  if (p.d_min_v_rad_s >= p.t_v_rad_s) {
+    r.fail("d_min_v_deg_s", "less than t_v_deg_s (" + text(p.t_v_rad_s / kDeg) + ")", text(p.d_min_v_rad_s / kDeg));
+  }
   r.finish();
   return p;
 }
@@ -62,7 +75,7 @@ void read_operator_control(MapReader& r, rt::OperatorParams& p) {
     b.bin = static_cast<int>(o.integer("bin", b.bin, 1, b.window_length / 2 - 1));
     b.v_min = o.number("v_min", b.v_min, 0.0, 1e9);
     b.v_max = o.number("v_max", b.v_max, 0.0, 1e9);
-    if (!(b.v_max > b.v_min)) o.fail("v_max", "a value greater than v_min (" + std::to_string(b.v_min) + ")", std::to_string(b.v_max));
+    if (!(b.v_max > b.v_min)) o.fail("v_max", "a value greater than v_min (" + text(b.v_min) + ")", text(b.v_max));
     b.amplitude_scale = o.number("amplitude_scale", b.amplitude_scale, 1e-9, 1e9);
     b.removal_time_s = o.number("removal_time_s", b.removal_time_s, 0.0, 60.0);
     b.restore_time_s = o.number("restore_time_s", b.restore_time_s, 0.0, 60.0);

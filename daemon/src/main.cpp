@@ -140,8 +140,8 @@ class SignalWatcher {
 
 constexpr const char* kUsage =
     "usage: telemand --config FILE [--clock realtime|lockstep] [--duration S] [--scenario FILE]\n"
-    "                [--instance NAME] [--role both|operator|avatar] [--report FILE.json] [--check-config]\n"
-    "                [--stop-timeout S]\n"
+    "                [--instance NAME] [--role both|operator|avatar] [--report FILE.json] [--stop-timeout S]\n"
+    "       telemand --check-config FILE   (or --check-config --config FILE)\n"
     "  --config FILE      configuration (YAML, see docs/config.md)\n"
     "  --clock MODE       realtime (default; 1 kHz threads) or lockstep (simulation, deterministic)\n"
     "  --duration S       stop after S seconds of run time (default: config duration_s; 0 = until a signal)\n"
@@ -149,7 +149,7 @@ constexpr const char* kUsage =
     "  --instance NAME    shared-memory instance name (default: config `instance`, else \"default\")\n"
     "  --role ROLE        both (default), operator or avatar\n"
     "  --report FILE      write the run report as JSON when the run ends\n"
-    "  --check-config     validate the configuration, models, scenario and plugin, then exit 0 or 2\n"
+    "  --check-config [FILE]  validate the configuration, models, scenario and plugin, then exit 0 or 2\n"
     "  --stop-timeout S   after SIGTERM/SIGINT, exit with code 1 if the safe hold and shutdown take\n"
     "                     longer than S seconds (default 5); a second signal exits at once\n"
     "signals: SIGTERM/SIGINT stop (every arm to its safe hold first), SIGHUP reloads the configuration\n"
@@ -219,6 +219,8 @@ int main(int argc, char** argv) {
       stop_timeout_s = v;
     } else if (a == "--check-config") {
       check_only = true;
+      // `telemand --check-config FILE` as well as `--check-config --config FILE`.
+      if (i + 1 < argc && argv[i + 1][0] != '-') config_path = argv[++i];
     } else if (a == "--help" || a == "-h") {
       std::fputs(kUsage, stdout);
       return 0;

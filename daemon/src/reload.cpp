@@ -238,7 +238,11 @@ ReloadOutcome Reloader::reload_locked(const std::string& trigger) {
         value_of(running_.keys, "backend.search_path") != value_of(next.keys, "backend.search_path")) {
       std::vector<std::string> dirs = next.backend.search_path;
       for (const auto& d : plugins::default_search_dirs()) dirs.push_back(d);
-      (void)plugins::BackendLibrary::open(next.backend.plugin, dirs);
+      try {
+        (void)plugins::BackendLibrary::open(next.backend.plugin, dirs);
+      } catch (const plugins::PluginError& e) {
+        throw ConfigError(next.where("backend.plugin") + ": expected a loadable backend plugin, found: " + e.what());
+      }
     }
     std::set<std::string> model_changed_arms;
     for (const auto& k : changed) {

@@ -555,7 +555,11 @@ int Runtime::run(const std::atomic<bool>& stop) {
   m.segment->header().state.store(1, std::memory_order_release);
   m.reloader->start(nullptr);  // file watch + queued reload requests
   if (m.cfg.clock == ClockMode::kLockstep) {
-    if (!m.backend->is_simulation()) throw ConfigError(m.cfg.file + ": clock: lockstep needs a simulation backend, '" + m.backend->name() + "' is not one");
+    if (!m.backend->is_simulation()) {
+      throw ConfigError((m.cfg.overrides.clock ? std::string("--clock") : m.cfg.where("clock")) +
+                        ": expected a simulation backend for lockstep (or clock: realtime), found backend '" +
+                        m.backend->name() + "', which is not one");
+    }
     m.run_lockstep(stop);
   } else {
     m.run_realtime(stop);
@@ -673,7 +677,12 @@ void check_config(const DaemonConfig& cfg) {
   check_link_config(cfg);
   std::vector<std::string> dirs = cfg.backend.search_path;
   for (const auto& d : plugins::default_search_dirs()) dirs.push_back(d);
-  (void)plugins::BackendLibrary::open(cfg.backend.plugin, dirs);
+  try {
+    (void)plugins::BackendLibrary::open(cfg.backend.plugin, dirs);
+  } catch (const plugins::PluginError& e) {
+    // Named like every other configuration error: the key that chose the plugin.
+    throw ConfigError(cfg.where("backend.plugin") + ": expected a loadable backend plugin, found: " + e.what());
+  }
 }
 
 }  // namespace telemand::daemon

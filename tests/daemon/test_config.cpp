@@ -129,3 +129,36 @@ TEST(Config, JointArraysCheckedAgainstTheModel) {
     EXPECT_NE(std::string(e.what()).find("found 3"), std::string::npos) << e.what();
   }
 }
+
+TEST(Config, ArraySizesFollowEachArmsOwnModel) {
+  // avatar_left swapped for the 6-joint arm of tests/data/arm6.urdf (joints j1..j6, base_link ->
+  // tool): 6 values are right for it while the other arms keep 7; 7 values are refused for it.
+  const std::string six = "    urdf: " + kSrc +
+                          "/tests/data/arm6.urdf\n    root_link: base_link\n"
+                          "    base_link: base_link\n    tip_link: tool\n";
+  auto with_avatar_left = [&](const std::string& q_lines) {
+    std::string text = arms_block();
+    const auto from = text.find("  avatar_left:\n");
+    const auto to = text.find("  avatar_right:\n");
+    return text.substr(0, from) + "  avatar_left:\n" + six + q_lines + text.substr(to);
+  };
+  const DaemonConfig ok =
+      load_config(write_temp("arm6_ok.yaml", with_avatar_left("    q_initial: [0, 0.3, 0.5, 0, 0.4, 0]\n"
+                                                              "    dtau_max_Nm_s: [500, 500, 500, 500, 500, 500]\n")));
+  EXPECT_NO_THROW(check_config(ok));
+  EXPECT_EQ(ok.arms[2].q_initial_rad.size(), 6u);
+  EXPECT_EQ(ok.arms[3].q_initial_rad.size(), 7u);
+
+  const DaemonConfig bad =
+      load_config(write_temp("arm6_bad.yaml", with_avatar_left("    q_initial: [0, 0, 0, 0, 0, 0, 0]\n")));
+  try {
+    check_config(bad);
+    FAIL() << "7 values accepted for a 6-joint arm";
+  } catch (const ConfigError& e) {
+    EXPECT_TRUE(std::regex_search(
+        e.what(),
+        std::regex(
+            R"(arm6_bad\.yaml:\d+:\d+: arms\.avatar_left\.q_initial: expected 6 values \(the chain base_link -> tool of .*arm6\.urdf has 6 moving joints\), found 7)")))
+        << e.what();
+  }
+}

@@ -88,6 +88,14 @@ TEST(DaemonProcess, CheckConfig) {
   const Result r = run("--config " + bad + " --check-config");
   EXPECT_EQ(r.code, 2);
   EXPECT_NE(r.output.find("bogus_key: unknown key"), std::string::npos) << r.output;
+  // The short form the issue names: `telemand --check-config FILE`.
+  const Result ok_short = run("--check-config " + kConfig);
+  EXPECT_EQ(ok_short.code, 0) << ok_short.output;
+  EXPECT_NE(ok_short.output.find("telemand: ok: " + kConfig + " is valid"), std::string::npos) << ok_short.output;
+  const Result bad_short = run("--check-config " + bad);
+  EXPECT_EQ(bad_short.code, 2) << bad_short.output;
+  EXPECT_NE(bad_short.output.find(bad + ":"), std::string::npos) << bad_short.output;
+  EXPECT_NE(bad_short.output.find(": bogus_key: unknown key"), std::string::npos) << bad_short.output;
   std::remove(bad.c_str());
   std::remove((dir + "/urdf").c_str());
   std::remove((dir + "/scenarios").c_str());

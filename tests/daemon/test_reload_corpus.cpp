@@ -62,11 +62,13 @@ std::vector<Case> corpus() {
 
 TEST(ReloadCorpus, EveryBadFileRejectedWhileTheDaemonRunsOnItsLastGoodSet) {
   // <tmp>/tests/data/config_bad/telemand.yaml beside <tmp>/config -> the source config/: the
-  // corpus files' relative paths (../../../config/urdf/...) resolve as in the source tree.
+  // corpus files' relative paths (../../../config/urdf/..., ../arm6.urdf) resolve as in the source
+  // tree.
   const std::string root = "/tmp/telemand_test_reload_corpus_" + std::to_string(getpid());
   fs::remove_all(root);
   fs::create_directories(root + "/tests/data/config_bad");
   fs::create_directory_symlink(kSrc + "/config", root + "/config");
+  fs::create_symlink(kSrc + "/tests/data/arm6.urdf", root + "/tests/data/arm6.urdf");  // arm6_* cases
   const std::string file = root + "/tests/data/config_bad/telemand.yaml";
   std::string good = slurp(kSrc + "/config/telemand.yaml");
   good = replace_all(good, "urdf/", "../../../config/urdf/");

@@ -153,8 +153,8 @@ TEST(ServiceProtocol, SighupIsAReloadRequestNotTheEndOfTheDaemon) {
   shm::Segment seg = shm::Segment::attach(instance);
   shm::RingReader<shm::Event> events(seg.ring("events"));
   d.signal(SIGHUP);  // systemctl reload (ExecReload=/bin/kill -HUP $MAINPID)
-  // The reload path answers in the event ring: a reload outcome (codes 30-32) or, from a daemon
-  // without hot reload, the rejected "reload" request.
+  // The reload path answers in the event ring with a reload outcome (codes 30-32); the shipped
+  // file is unchanged, so: "set 0 unchanged (SIGHUP (pid N))".
   bool answered = false;
   std::string seen;
   for (int i = 0; i < 500 && !answered; ++i) {
@@ -162,8 +162,8 @@ TEST(ServiceProtocol, SighupIsAReloadRequestNotTheEndOfTheDaemon) {
     while (events.try_read(e) == shm::RingReader<shm::Event>::Result::kOk) {
       const std::string text(e.text, ::strnlen(e.text, sizeof e.text));
       seen += std::to_string(e.code) + " " + text + "\n";
-      answered = answered || (e.code >= 30 && e.code <= 32) ||
-                 (e.code == telemand::daemon::kEventRequestRejected && svctest::contains(text, "reload"));
+      answered = answered || (e.code == telemand::daemon::kEventReloadAccepted &&
+                              text.rfind("set 0 unchanged (SIGHUP (pid ", 0) == 0);
     }
     std::this_thread::sleep_for(std::chrono::milliseconds(20));
   }

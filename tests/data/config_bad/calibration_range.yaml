@@ -1,0 +1,4 @@
+# fewer poses than the solve needs
+calibration:
+  ft:
+    poses: 3

@@ -1,0 +1,4 @@
+# typo in the calibration block
+calibration:
+  ft:
+    pose: 20

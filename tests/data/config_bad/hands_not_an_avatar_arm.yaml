@@ -1,0 +1,3 @@
+# hands belong to avatar arms
+hands:
+  operator_left: {}

@@ -1,0 +1,3 @@
+# observer thresholds swapped
+operator:
+  observer: {v_min: 500, v_max: 163}
