@@ -9,6 +9,14 @@ duration_s: 0              # 0: run until SIGINT/SIGTERM
 seed: 1
 scenario: scenarios/demo.yaml
 loop_scenario: true
+mode: exo-ff               # exo-ff | exo-noff | tracker at start; telemandctl mode switches (docs/modes.md)
+tracker:                   # tracker mode's hand poses, one value per channel of hands.<arm> (rad)
+  avatar_right:            # SVH: thumb flex, thumb opp, index dist, index prox, middle dist, middle prox, ring, pinky, spread
+    open_rad:   [0, 0, 0, 0, 0, 0, 0, 0, 0]
+    closed_rad: [0.6, 0.9, 1.0, 0.6, 1.0, 0.6, 0.8, 0.8, 0.1]
+  avatar_left:             # SIH: thumb flex, thumb opp, index, middle, ring+little
+    open_rad:   [0, 0, 0, 0, 0]
+    closed_rad: [1.0, 1.2, 1.2, 1.2, 1.2]
 
 realtime:
   period_us: 1000

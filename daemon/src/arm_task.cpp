@@ -111,6 +111,7 @@ ArmTask::ArmTask(const Setup& setup, const shm::Segment& segment)
     cmd_w_ = shm::RingWriter<shm::TeleopCommand>(segment.ring("cmd." + side, shm::record_fingerprint<shm::TeleopCommand>()));
     fb_r_ = shm::RingReader<shm::AvatarFeedback>(segment.ring("fb." + side, shm::record_fingerprint<shm::AvatarFeedback>()));
     has_glove_ = setup.backend->has_device(setup.backend_index, TM_SLOT_GLOVE);
+    has_tracker_ = setup.backend->has_device(setup.backend_index, TM_SLOT_TRACKER);
     for (const auto& e : segment.directory()) {
       if (std::string(e.name) == kLinkRing) has_link_ring_ = true;
     }
@@ -132,6 +133,9 @@ ArmTask::ArmTask(const Setup& setup, const shm::Segment& segment)
   cmd_delay_.reserve(setup.command_delay_ns, period_ns);
   fb_delay_.reserve(setup.feedback_delay_ns, period_ns);
   out_.tau_Nm.setZero(n);
+  tau_sent_prev_.setZero(n);
+  tau_hold_.setZero(n);
+  M_hold_.setZero(n, n);
   for (auto& t : out_.terms) t.setZero(n);
   out_.alpha.setOnes(n);
 }
@@ -139,6 +143,8 @@ ArmTask::ArmTask(const Setup& setup, const shm::Segment& segment)
 void ArmTask::configure_operator(const rt::OperatorParams& p) {
   op_.configure(*setup_.model, setup_.avatar_model, p, setup_.dt_s);
   feedback_gate_.configure(kModeFadeS, setup_.dt_s, mode());
+  // A daemon started in tracker mode holds the operator arms from the first cycle.
+  hold_blend_ = mode() == rt::ControlMode::kTracker ? 1.0 : 0.0;
 }
 
 template <class Record>
@@ -384,7 +390,8 @@ void ArmTask::cycle_operator(std::uint64_t now, bool drop_cmd) noexcept {
   in.link_gain = link_gain_;
   // Control mode: exo-noff and tracker display no avatar force (feedback term and tau_diff both
   // scale with link_gain), ramped over kModeFadeS: a switch never steps the torque.
-  feedback_gate_.set_mode(mode());
+  const rt::ControlMode mode_now = mode();
+  feedback_gate_.set_mode(mode_now);
   in.link_gain = link_gain_ * feedback_gate_.update();
 
   bool got = fb_r_.read_latest(fb_) && fb_.seq != last_rx_seq_;
@@ -416,12 +423,24 @@ void ArmTask::cycle_operator(std::uint64_t now, bool drop_cmd) noexcept {
     op_.update(in, out_);
   }
   cycle_glove_operator(got);
+  cycle_tracker_operator(mode_now);
+  const bool tracker_goal = mode_now == rt::ControlMode::kTracker && clutch_armed_;
+  // Tracker mode before the avatar hand's pose is known (no feedback yet): no goal to send.
+  const bool send = mode_now != rt::ControlMode::kTracker || tracker_goal;
 
-  if (out_.state == shm::ArmState::kTracking && !drop_cmd) {
+  if (out_.state == shm::ArmState::kTracking && !drop_cmd && send) {
     shm::TeleopCommand& c = cmd_;
     c.stamp_ns = now;
     c.seq = ++tx_seq_;
     c.flags = 1u;
+    if (tracker_goal) {
+      // The clutch's goal; the hand's open/closed pose is the avatar's (configured there).
+      store_pose(clutch_.goal(), c.p_common_hand, c.quat_common_hand);
+      for (double& v : c.V_common_hand) v = 0.0;
+      c.flags |= kCmdGoalFromTracker | kCmdHandPose | (clutch_.hand_closed() ? kCmdHandClosed : 0u);
+      cmd_w_.publish(c);
+      return;
+    }
     store_pose(out_.T_common_hand, c.p_common_hand, c.quat_common_hand);
     for (int i = 0; i < 6; ++i) c.V_common_hand[i] = out_.V_common_hand[i];
     if (has_glove_ && setup_.backend->read_glove(setup_.backend_index, glove_) != TM_FAULT) {
@@ -450,12 +469,33 @@ void ArmTask::cycle_avatar(std::uint64_t now, bool drop_fb) noexcept {
     in.command_rx_ns = now;
     in.T_common_goal = load_pose(cmd_.p_common_hand, cmd_.quat_common_hand);
     for (int i = 0; i < 6; ++i) in.V_common_goal[i] = std::isfinite(cmd_.V_common_hand[i]) ? cmd_.V_common_hand[i] : 0.0;
+    // Control mode (docs/modes.md): a new goal source (into or out of tracker mode) fades in over
+    // the initialisation time instead of stepping the goal.
+    const bool from_tracker = (cmd_.flags & kCmdGoalFromTracker) != 0;
+    if (cmd_source_known_ && from_tracker != goal_from_tracker_) av_.request_reinitialise();
+    cmd_source_known_ = true;
+    goal_from_tracker_ = from_tracker;
+    const bool pose_mode = (cmd_.flags & kCmdHandPose) != 0;
+    hand_pose_closed_ = (cmd_.flags & kCmdHandClosed) != 0;
+    if (pose_mode != hand_pose_mode_) {
+      // Back to the glove map: its rate limit starts where the pose command left the fingers.
+      if (!pose_mode && hand_pose_primed_) {
+        hand_map_.reset(std::span<const double>(pose_cmd_rad_.data(), static_cast<std::size_t>(hand_channels_)));
+        hand_primed_ = true;
+      }
+      hand_pose_primed_ = false;
+      hand_pose_mode_ = pose_mode;
+    }
   }
   const CalibrationDriver::Cycle cal = cycle_calibration(now, in.q_rad, in.dq_rad_s, in.F_sensor_raw);
   if (cal != CalibrationDriver::Cycle::kActive) av_.update(in, out_);
-  cycle_hand_avatar(got && (cmd_.flags & 2u) != 0, cal != CalibrationDriver::Cycle::kActive &&
-                                                      out_.state != shm::ArmState::kStopped &&
-                                                      out_.state != shm::ArmState::kFault);
+  const bool hand_allowed = cal != CalibrationDriver::Cycle::kActive && out_.state != shm::ArmState::kStopped &&
+                            out_.state != shm::ArmState::kFault;
+  if (hand_pose_mode_ && tracker_poses_) {
+    cycle_hand_pose_avatar(hand_allowed);
+  } else {
+    cycle_hand_avatar(got && (cmd_.flags & 2u) != 0, hand_allowed);
+  }
 
   if (!drop_fb) {
     shm::AvatarFeedback& f = fb_;
@@ -527,6 +567,101 @@ void ArmTask::cycle_hand_avatar(bool command_fresh, bool allow_motion) noexcept 
     hand_cmd_.n_channels = static_cast<std::uint32_t>(n);
     be.write_hand(setup_.backend_index, hand_cmd_);
   }
+}
+
+void ArmTask::configure_tracker_hand(const rt::HandMapConfig& c, const std::vector<double>& open_rad,
+                                     const std::vector<double>& closed_rad) {
+  tracker_poses_ = false;
+  if (is_operator_ || !hands_on_) return;
+  const auto n = static_cast<std::size_t>(c.n_channels);
+  if (open_rad.size() != n || closed_rad.size() != n) {
+    throw std::invalid_argument(std::string("tracker.") + shm::arm_name(setup_.id) + ": open_rad/closed_rad have " +
+                                std::to_string(open_rad.size()) + "/" + std::to_string(closed_rad.size()) +
+                                " values, the hand " + std::to_string(n) + " channels");
+  }
+  for (std::size_t i = 0; i < n; ++i) {
+    const auto k = static_cast<Eigen::Index>(i);
+    pose_open_rad_[k] = std::clamp(open_rad[i], c.q_min_rad[k], c.q_max_rad[k]);
+    pose_closed_rad_[k] = std::clamp(closed_rad[i], c.q_min_rad[k], c.q_max_rad[k]);
+    pose_rate_rad_s_[k] = c.rate_max_rad_s[k];
+  }
+  hand_pose_primed_ = false;
+  tracker_poses_ = true;
+}
+
+// Avatar arm in tracker mode: the hand moves to the configured open or closed pose (the operator's
+// button toggles it), each channel at its rate limit, starting from the last command (no jump). The
+// hand state is read every cycle for the feedback's currents. Realtime context.
+void ArmTask::cycle_hand_pose_avatar(bool allow_motion) noexcept {
+  if (!hands_on_) return;
+  plugins::Backend& be = *setup_.backend;
+  hand_state_valid_ = be.read_hand(setup_.backend_index, hand_) != TM_FAULT &&
+                      hand_.n_channels == static_cast<std::uint32_t>(hand_channels_);
+  if (!hand_state_valid_) return;
+  const auto n = static_cast<std::size_t>(hand_channels_);
+  if (!hand_pose_primed_) {
+    if (!hand_primed_) {
+      hand_map_.reset(std::span<const double>(hand_.q_rad, n));
+      hand_primed_ = true;
+    }
+    pose_cmd_rad_ = hand_map_.q_cmd();
+    hand_pose_primed_ = true;
+  }
+  if (!allow_motion) return;
+  const rt::HandVec& target = hand_pose_closed_ ? pose_closed_rad_ : pose_open_rad_;
+  for (std::size_t i = 0; i < n; ++i) {
+    const auto k = static_cast<Eigen::Index>(i);
+    const double step = pose_rate_rad_s_[k] * setup_.dt_s;
+    pose_cmd_rad_[k] += std::clamp(target[k] - pose_cmd_rad_[k], -step, step);
+    hand_cmd_.q_rad[i] = pose_cmd_rad_[k];
+  }
+  hand_cmd_.n_channels = static_cast<std::uint32_t>(n);
+  be.write_hand(setup_.backend_index, hand_cmd_);
+}
+
+// Operator arm in tracker mode (docs/modes.md): the arm holds itself — its torque blends over
+// kModeFadeS from the exoskeleton controller's to joint damping (gravity compensation is the arm's
+// own), never a step — and the goal is TrackerClutch's: the tracker's motion while the clutch is
+// held, relative to the avatar hand's pose at the press (FK of the received avatar joints through
+// the predictive model's avatar arm model). On entering the mode the clutch starts released with
+// its goal at the avatar hand. Realtime context.
+void ArmTask::cycle_tracker_operator(rt::ControlMode mode) noexcept {
+  const bool tracker = mode == rt::ControlMode::kTracker && tracker_available();
+  const double step = setup_.dt_s / kModeFadeS;
+  hold_blend_ = std::clamp(hold_blend_ + (tracker ? step : -step), 0.0, 1.0);
+  if (hold_blend_ > 0.0 && out_.state == shm::ArmState::kTracking) {
+    // Damping weighted by the arm's inertia, tau = -M(q) dq / kTrackerHoldTimeS: every joint's
+    // velocity decays with the same time constant (a uniform joint damping gain would be 100 times
+    // too stiff for the light wrist joints at a 1 kHz period), then the arm's torque limits.
+    setup_.model->mass(op_in_.q_rad, M_hold_);
+    tau_hold_.noalias() = M_hold_ * op_in_.dq_rad_s;
+    tau_hold_ *= -1.0 / kTrackerHoldTimeS;
+    out_.tau_Nm = (1.0 - hold_blend_) * out_.tau_Nm + hold_blend_ * tau_hold_;
+    const rt::TorqueLimits& lim = op_.params().limits;
+    rt::limit_torque(out_.tau_Nm, tau_sent_prev_, lim.tau_max_Nm, lim.dtau_max_Nm_s, setup_.dt_s);
+  }
+  tau_sent_prev_ = out_.tau_Nm;
+  if (!tracker) {
+    clutch_armed_ = false;
+    return;
+  }
+  if (op_in_.avatar_q_valid) {
+    setup_.avatar_model->fk(op_in_.q_avatar_rad, T_avatar_hand_);
+    avatar_hand_known_ = T_avatar_hand_.matrix().allFinite();
+  }
+  if (!clutch_armed_ && avatar_hand_known_) {
+    clutch_.reset(T_avatar_hand_);
+    clutch_armed_ = true;
+  }
+  if (!clutch_armed_) return;
+  bool clutch = false, button = false;
+  Eigen::Isometry3d T_tracker = clutch_.goal();
+  if (setup_.backend->read_tracker(setup_.backend_index, tracker_) != TM_FAULT && tracker_.valid != 0) {
+    T_tracker = load_pose(tracker_.p_common_hand, tracker_.quat_common_hand);
+    clutch = tracker_.clutch != 0;
+    button = tracker_.button != 0;
+  }
+  clutch_.update(T_tracker, clutch, button, T_avatar_hand_);
 }
 
 // Operator arm: the avatar hand's currents -> per-finger thresholds with hysteresis -> glove brakes
@@ -682,6 +817,7 @@ rt::AvatarParams avatar_params_for(const DaemonConfig& cfg, const ArmConfig& a, 
 }
 
 void configure_arm_task(ArmTask& task, const DaemonConfig& cfg, const ArmConfig& a, const rt::ArmModel& m) {
+  task.request_mode(cfg.mode.initial);  // before configure_operator: the feedback gate starts in it
   if (task.is_operator()) {
     task.configure_operator(operator_params_for(cfg, a, m));
   } else {
@@ -690,6 +826,13 @@ void configure_arm_task(ArmTask& task, const DaemonConfig& cfg, const ArmConfig&
   task.configure_calibration(cfg.calibration);
   const HandConfig& hand = is_left(task.id()) ? cfg.hands.left : cfg.hands.right;
   if (hand.present) task.configure_hands(hand.map);
+  const TrackerHandPoses& poses = is_left(task.id()) ? cfg.mode.left : cfg.mode.right;
+  if (hand.present && !poses.open_rad.empty()) task.configure_tracker_hand(hand.map, poses.open_rad, poses.closed_rad);
+  if (task.is_operator() && cfg.mode.initial == rt::ControlMode::kTracker && !task.tracker_available()) {
+    throw std::invalid_argument(cfg.where("mode") + ": expected a tracker for every operator arm in tracker mode, found " +
+                                std::string(shm::arm_name(task.id())) + " without one (backend " +
+                                cfg.backend.plugin + " has no TM_SLOT_TRACKER, or no predictive avatar model)");
+  }
   task.reset(to_joint_vec(a.q_initial_rad, m.n_joints()));
 }
 

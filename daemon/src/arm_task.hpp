@@ -19,6 +19,7 @@
 #include "telemand/rt/param_mailbox.hpp"
 #include "telemand/rt/hand_control.hpp"
 #include "telemand/rt/periodic.hpp"
+#include "telemand/rt/tracker_clutch.hpp"
 #include "telemand/shm/records.hpp"
 #include "telemand/shm/segment.hpp"
 
@@ -96,17 +97,35 @@ class ArmTask {
   /// operator's glove onto it and report its currents; operator arms with a glove switch its brakes
   /// from those currents. Throws std::invalid_argument when the hand's channel count differs.
   void configure_hands(const rt::HandMapConfig& c);
+  /// Setup, optional, after configure_hands (avatar arms with a hand): tracker mode's open and
+  /// closed hand poses (c.n_channels values each, docs/modes.md); the hand moves to them at the
+  /// channels' rate limits. Throws std::invalid_argument for a wrong count.
+  void configure_tracker_hand(const rt::HandMapConfig& c, const std::vector<double>& open_rad,
+                              const std::vector<double>& closed_rad);
+  /// Operator arms: the backend has this side's tracker (TM_SLOT_TRACKER) and the predictive model's
+  /// avatar arm model (the clutch needs the avatar hand pose): tracker mode is available.
+  bool tracker_available() const noexcept { return has_tracker_ && setup_.avatar_model != nullptr; }
 
   /// Realtime context.
   void cycle(const rt::CycleInfo& info) noexcept;
 
   void request_hold() noexcept { hold_requested_.store(true, std::memory_order_relaxed); }
-  /// Control mode (telemandctl mode, docs/control.md): taken at the operator arm's next cycle, where
+  /// Control mode (telemandctl mode, docs/modes.md): taken at the operator arm's next cycle, where
   /// the force feedback (feedback term and tau_diff) ramps over kModeFadeS and the glove brakes are
-  /// allowed in exo-ff only. Avatar arms ignore it (so far). Any thread.
+  /// allowed in exo-ff only; in tracker mode the goal comes from the tracker and the clutch, and the
+  /// operator arm's torque blends over kModeFadeS to a joint-damping hold. Avatar arms follow the
+  /// mode through the commands' flags (kCmd*), not through this. Any thread.
   void request_mode(rt::ControlMode m) noexcept { mode_request_.store(static_cast<std::uint32_t>(m), std::memory_order_relaxed); }
   rt::ControlMode mode() const noexcept { return static_cast<rt::ControlMode>(mode_request_.load(std::memory_order_relaxed)); }
   static constexpr double kModeFadeS = 0.5;
+  /// Tracker mode's operator hold: joint velocities decay with this time constant.
+  static constexpr double kTrackerHoldTimeS = 0.1;
+  /// TeleopCommand::flags beyond bit 0 (pose valid) and bit 1 (glove angles valid), docs/modes.md:
+  /// the goal comes from the tracker (a change makes the avatar re-initialise), the hand command is
+  /// tracker mode's open/closed pose, and which.
+  static constexpr std::uint32_t kCmdGoalFromTracker = 1u << 2;
+  static constexpr std::uint32_t kCmdHandPose = 1u << 3;
+  static constexpr std::uint32_t kCmdHandClosed = 1u << 4;
   /// Acknowledges the avatar arm's safety stop at its next cycle (telemandctl ack). Any thread.
   void acknowledge() noexcept { ack_requested_.store(true, std::memory_order_relaxed); }
   bool is_operator() const noexcept { return is_operator_; }
@@ -213,6 +232,25 @@ class ArmTask {
   tm_hand_state hand_{};
   tm_hand_command hand_cmd_{};
   tm_glove_command glove_cmd_{};
+
+  // Tracker mode (docs/modes.md). Operator: the tracker device, the clutch, the hold blend.
+  void cycle_tracker_operator(rt::ControlMode mode) noexcept;
+  void cycle_hand_pose_avatar(bool allow_motion) noexcept;
+  bool has_tracker_ = false;
+  tm_tracker_state tracker_{};
+  rt::TrackerClutch clutch_;
+  double hold_blend_ = 0.0;  // 0: the exoskeleton controller's torque, 1: damping hold (tracker mode)
+  Eigen::Isometry3d T_avatar_hand_ = Eigen::Isometry3d::Identity();  // FK of the received avatar joints
+  bool avatar_hand_known_ = false;
+  bool clutch_armed_ = false;  // the clutch was reset to the avatar hand since entering tracker mode
+  rt::JointMat M_hold_;                    // operator tracker hold: inertia matrix
+  rt::JointVec tau_hold_, tau_sent_prev_;  // hold torque; the torque sent last cycle (rate limit)
+  // Avatar: the goal source of the latest command, tracker mode's hand poses.
+  bool cmd_source_known_ = false, goal_from_tracker_ = false;
+  bool hand_pose_mode_ = false, hand_pose_closed_ = false, hand_pose_primed_ = false;
+  bool tracker_poses_ = false;
+  rt::HandVec pose_open_rad_ = rt::HandVec::Zero(), pose_closed_rad_ = rt::HandVec::Zero();
+  rt::HandVec pose_rate_rad_s_ = rt::HandVec::Zero(), pose_cmd_rad_ = rt::HandVec::Zero();
 
   /// Fixed-capacity FIFO of received records for the link emulation delay (allocated at setup).
   template <class Record>

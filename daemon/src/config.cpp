@@ -263,6 +263,7 @@ DaemonConfig load_from_node(DaemonConfig cfg, const YAML::Node& root_node, const
   }
   cfg.calibration = read_calibration_config(root);
   cfg.hands = read_hands_config(root);
+  read_mode_config(root, cfg.hands, cfg.mode);
   root.finish();
 
   cfg.overrides = ov;

@@ -205,16 +205,20 @@ void Runtime::Impl::handle_requests() {
   }
 }
 
-// telemandctl mode <exo-ff|exo-noff>: every operator arm takes the mode at its next cycle (its force
-// feedback ramps, rt::FeedbackGate). tracker is refused until the tracker device slot is wired
-// (rt::TrackerClutch holds its relative-motion logic).
+// telemandctl mode <exo-ff|exo-noff|tracker>: every arm task takes the mode at its next cycle (the
+// operator's force feedback ramps, rt::FeedbackGate; tracker mode: docs/modes.md). tracker is refused
+// when an operator arm of this process has no tracker device (TM_SLOT_TRACKER) or avatar model.
 void Runtime::Impl::handle_mode(const shm::Request& r) {
   rt::ControlMode m = rt::ControlMode::kExoFf;
   std::string text = "mode '" + std::string(r.arg) + "' from pid " + std::to_string(r.sender_pid);
+  const char* no_tracker = nullptr;
+  for (auto& t : tasks) {
+    if (t && t->is_operator() && !t->tracker_available() && no_tracker == nullptr) no_tracker = shm::arm_name(t->id());
+  }
   if (!rt::parse_control_mode(r.arg, m)) {
     text += ": unknown mode, expected exo-ff | exo-noff | tracker";
-  } else if (m == rt::ControlMode::kTracker) {
-    text += ": tracker mode is not available in this version";
+  } else if (m == rt::ControlMode::kTracker && no_tracker != nullptr) {
+    text += std::string(": ") + no_tracker + " has no tracker device (TM_SLOT_TRACKER) or no predictive avatar model";
   } else {
     for (auto& t : tasks) {
       if (t) t->request_mode(m);

@@ -3,7 +3,9 @@
 
 #include <dlfcn.h>
 
+#include <algorithm>
 #include <cstdlib>
+#include <cstring>
 #include <filesystem>
 #include <system_error>
 #include <utility>
@@ -121,15 +123,19 @@ std::shared_ptr<BackendLibrary> BackendLibrary::open(const std::string& name_or_
     throw PluginError(path + " implements backend ABI version " + std::to_string(api->abi_version) +
                       ", this telemand requires version " + std::to_string(TM_BACKEND_ABI_VERSION));
   }
-  if (api->struct_size < sizeof(tm_backend_api)) {
+  if (api->struct_size < TM_BACKEND_API_SIZE_1_0) {
     throw PluginError(path + " has a backend function table of " + std::to_string(api->struct_size) +
-                      " bytes, this telemand requires at least " + std::to_string(sizeof(tm_backend_api)) +
-                      " (ABI version " + std::to_string(TM_BACKEND_ABI_VERSION) + ")");
+                      " bytes, this telemand requires at least " + std::to_string(TM_BACKEND_API_SIZE_1_0) +
+                      " (ABI version " + std::to_string(TM_BACKEND_ABI_VERSION) + ".0)");
   }
   if (api->create == nullptr || api->destroy == nullptr) {
     throw PluginError(path + " has no create()/destroy() in its backend function table");
   }
-  lib->api_ = api;
+  // The table as this host knows it (ABI minor versions append functions): a smaller table from an
+  // older minor version is copied and its missing functions left NULL.
+  std::memcpy(&lib->table_, api, std::min<std::size_t>(api->struct_size, sizeof(tm_backend_api)));
+  lib->table_.struct_size = static_cast<std::uint32_t>(sizeof(tm_backend_api));
+  lib->api_ = &lib->table_;
   lib->name_ = (api->name != nullptr && api->name[0] != '\0') ? api->name : stem_name(path);
   lib->version_ = api->version != nullptr ? api->version : "";
   return lib;

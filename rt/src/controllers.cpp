@@ -278,6 +278,10 @@ void AvatarController::reset(const JointVec& q_rad) noexcept {
   tau_ext_filtered_.setZero(model_->n_joints());
   model_->fk(q_rad, T_hold_);
   T_init_from_ = T_hold_;
+  T_goal_prev_ = T_hold_;
+  V_goal_prev_.setZero();
+  coast_ = false;
+  reinit_requested_ = false;
   state_ = ArmState::kIdle;
   state_since_ns_ = 0;
   hold_requested_ = false;
@@ -290,6 +294,7 @@ void AvatarController::enter(ArmState s, std::uint64_t now_ns, const Eigen::Isom
                              const char* reason) noexcept {
   if (s == ArmState::kHolding || s == ArmState::kIdle || s == ArmState::kStopped) T_hold_ = T_current;
   if (s == ArmState::kInitialising) T_init_from_ = T_current;
+  coast_ = false;
   state_ = s;
   state_since_ns_ = now_ns;
   reason_ = reason;
@@ -392,6 +397,16 @@ void AvatarController::update(const AvatarInput& in, ControllerOutput& out) noex
     }
   }
 
+  // A new goal source (control mode, docs/modes.md): fade again, from the goal in use, never a jump.
+  if (reinit_requested_) {
+    reinit_requested_ = false;
+    if (!hold_requested_ && (state_ == ArmState::kTracking || state_ == ArmState::kInitialising)) {
+      enter(ArmState::kInitialising, in.now_ns, T_goal_prev_, "goal source changed: initialisation fade");
+      coast_ = true;
+      V_coast_ = V_goal_prev_;
+    }
+  }
+
   Vector6 V_goal = Vector6::Zero();
   Eigen::Isometry3d T_goal = T_hold_;
   int term = shm::kTermCmd;
@@ -400,6 +415,20 @@ void AvatarController::update(const AvatarInput& in, ControllerOutput& out) noex
     if (s >= 1.0) {
       enter(ArmState::kTracking, in.now_ns, out.T_common_hand, "initialisation complete");
     } else {
+      if (coast_) {
+        // Re-initialisation: the old goal keeps its velocity, falling linearly to rest over
+        // kReinitCoastS, and the goal velocity blends from it to the new source's with the fade.
+        const double c = std::max(0.0, 1.0 - age_s(in.now_ns, state_since_ns_) / kReinitCoastS);
+        const Vector6 V_from = c * V_coast_;
+        T_init_from_.translation() += dt_s_ * V_from.head<3>();
+        const double w_rad_s = V_from.tail<3>().norm();
+        if (w_rad_s > 1e-12) {
+          const Eigen::Matrix3d dR(Eigen::AngleAxisd(w_rad_s * dt_s_, V_from.tail<3>() / w_rad_s));
+          const Eigen::Matrix3d R_from = dR * T_init_from_.linear();
+          T_init_from_.linear() = R_from;
+        }
+        V_goal = (1.0 - s) * V_from + s * params_.velocity_feedforward * in.V_common_goal;
+      }
       T_goal = interpolate_pose(T_init_from_, in.T_common_goal, s);
       term = shm::kTermInit;
     }
@@ -410,6 +439,8 @@ void AvatarController::update(const AvatarInput& in, ControllerOutput& out) noex
   }
   out.state = state_;
   out.T_common_goal = T_goal;
+  T_goal_prev_ = T_goal;
+  V_goal_prev_ = V_goal;
   out.stop_reason = stop_reason_;
   out.reason = state_ != state_before ? reason_ : "";
 

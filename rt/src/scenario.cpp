@@ -94,6 +94,13 @@ class MapView {
     return v;
   }
 
+  bool boolean(const std::string& key) const {
+    const YAML::Node n = node_[key];
+    bool v = false;
+    if (!n.IsDefined() || !n.IsScalar() || !YAML::convert<bool>::decode(n, v)) fail(key, "true or false");
+    return v;
+  }
+
   std::string string(const std::string& key) const {
     const YAML::Node n = node_[key];
     if (!n.IsDefined() || !n.IsScalar() || n.Scalar().empty()) fail(key, "a non-empty string");
@@ -116,8 +123,11 @@ class MapView {
 ScenarioSide side_of(int i) { return i == 0 ? ScenarioSide::kLeft : ScenarioSide::kRight; }
 const char* side_name(ScenarioSide s) { return s == ScenarioSide::kLeft ? "left" : "right"; }
 
-HandTrack parse_hand(const MapView& hands, const std::string& side, const std::string& source) {
-  const MapView h = hands.map(side, "hands." + side);
+// A hand track (section "hands") or a tracker track (section "trackers": clutch/button instead of grip).
+HandTrack parse_hand(const MapView& hands, const std::string& side, const std::string& source,
+                     const std::string& section = "hands") {
+  const bool tracker = section == "trackers";
+  const MapView h = hands.map(side, section + "." + side);
   h.only({"frame", "keyframes"});
   HandTrack track;
   track.scripted = true;
@@ -137,11 +147,15 @@ HandTrack parse_hand(const MapView& hands, const std::string& side, const std::s
     const std::string path = h.key_path("keyframes") + "[" + std::to_string(i) + "]";
     const YAML::Node kn = seq[i];
     if (!kn.IsMap()) {
-      throw ScenarioError(position(source, kn.Mark()) + ": " + path + ": expected a map {t_s, xyz_m, rpy_rad, grip}, found " +
-                          describe(kn));
+      throw ScenarioError(position(source, kn.Mark()) + ": " + path + ": expected a map {t_s, xyz_m, rpy_rad, " +
+                          (tracker ? "clutch, button" : "grip") + "}, found " + describe(kn));
     }
     const MapView k(source, kn, path, kn.Mark());
-    k.only({"t_s", "xyz_m", "rpy_rad", "grip"});
+    if (tracker) {
+      k.only({"t_s", "xyz_m", "rpy_rad", "clutch", "button"});
+    } else {
+      k.only({"t_s", "xyz_m", "rpy_rad", "grip"});
+    }
     HandKeyframe kf;
     if (i == 0) {
       if (!k.has("t_s")) k.fail("t_s", "0 (the first keyframe starts the scenario)");
@@ -166,6 +180,8 @@ HandTrack parse_hand(const MapView& hands, const std::string& side, const std::s
     if (k.has("xyz_m")) kf.xyz_m = k.vector3("xyz_m");
     if (k.has("rpy_rad")) kf.rpy_rad = k.vector3("rpy_rad");
     if (k.has("grip")) kf.grip = k.number("grip", 0.0, 1.0, "a number in [0, 1]");
+    if (k.has("clutch")) kf.clutch = k.boolean("clutch");
+    if (k.has("button")) kf.button = k.boolean("button");
     kf.quat = Eigen::Quaterniond(rpy_to_matrix(kf.rpy_rad));
     if (!track.keyframes.empty() && track.keyframes.back().quat.dot(kf.quat) < 0.0) {
       kf.quat.coeffs() = -kf.quat.coeffs();  // same rotation; makes slerp take the short way
@@ -226,11 +242,11 @@ Scenario parse_scenario(const std::string& yaml_text, const std::string& source)
     throw ScenarioError(position(source, e.mark) + ": invalid YAML: " + e.msg);
   }
   if (!root.IsMap()) {
-    throw ScenarioError(position(source, root.Mark()) + ": expected a map with keys name, duration_s, hands, events; found " +
+    throw ScenarioError(position(source, root.Mark()) + ": expected a map with keys name, duration_s, hands, trackers, events; found " +
                         describe(root));
   }
   const MapView top(source, root, "", root.Mark());
-  top.only({"name", "duration_s", "hands", "events"});
+  top.only({"name", "duration_s", "hands", "trackers", "events"});
 
   Scenario s;
   s.source = source;
@@ -247,8 +263,20 @@ Scenario parse_scenario(const std::string& yaml_text, const std::string& source)
       last_keyframe_s = std::max(last_keyframe_s, s.hands[static_cast<std::size_t>(i)].keyframes.back().t_s);
     }
   }
-  for (auto& h : s.hands) {
-    if (!h.scripted) h.keyframes.assign(1, HandKeyframe{});  // hold the start pose
+  if (top.has("trackers")) {
+    const MapView trackers = top.map("trackers", "trackers");
+    trackers.only({"left", "right"});
+    for (int i = 0; i < 2; ++i) {
+      const std::string side = side_name(side_of(i));
+      if (!trackers.has(side)) continue;
+      s.trackers[static_cast<std::size_t>(i)] = parse_hand(trackers, side, source, "trackers");
+      last_keyframe_s = std::max(last_keyframe_s, s.trackers[static_cast<std::size_t>(i)].keyframes.back().t_s);
+    }
+  }
+  for (auto* tracks : {&s.hands, &s.trackers}) {
+    for (auto& h : *tracks) {
+      if (!h.scripted) h.keyframes.assign(1, HandKeyframe{});  // hold the start pose
+    }
   }
 
   if (top.has("duration_s")) {
@@ -309,13 +337,15 @@ double Scenario::scenario_time(double elapsed_s, bool loop) const noexcept {
   return elapsed_s;
 }
 
-void Scenario::sample(ScenarioSide side, double t_s, const Eigen::Isometry3d& T_common_start,
-                      HandSample& out) const noexcept {
-  const HandTrack& track = hands[static_cast<std::size_t>(side)];
+namespace {
+
+void sample_track(const HandTrack& track, double t_s, const Eigen::Isometry3d& T_common_start,
+                  HandSample& out) noexcept {
   const std::vector<HandKeyframe>& kf = track.keyframes;
   Eigen::Vector3d p = Eigen::Vector3d::Zero(), v = Eigen::Vector3d::Zero(), w = Eigen::Vector3d::Zero();
   Eigen::Quaterniond q = Eigen::Quaterniond::Identity();
   double grip = 0.0;
+  out.clutch = out.button = false;
   if (!kf.empty()) {
     // Segment [k, k+1] holding t; before the first / after the last keyframe: hold.
     const auto after = std::upper_bound(kf.begin(), kf.end(), t_s,
@@ -325,9 +355,14 @@ void Scenario::sample(ScenarioSide side, double t_s, const Eigen::Isometry3d& T_
       p = k.xyz_m;
       q = k.quat;
       grip = k.grip;
+      // Levels: before the first keyframe (t < 0) nothing is pressed.
+      out.clutch = after != kf.begin() && k.clutch;
+      out.button = after != kf.begin() && k.button;
     } else {
       const HandKeyframe& a = *std::prev(after);
       const HandKeyframe& b = *after;
+      out.clutch = a.clutch;
+      out.button = a.button;
       const double T = b.t_s - a.t_s;
       double s = 0.0, ds_dtau = 0.0;
       minimum_jerk((t_s - a.t_s) / T, s, ds_dtau);
@@ -353,6 +388,19 @@ void Scenario::sample(ScenarioSide side, double t_s, const Eigen::Isometry3d& T_
   out.v_m_s = v;
   out.w_rad_s = w;
   out.grip = grip;
+}
+
+}  // namespace
+
+void Scenario::sample(ScenarioSide side, double t_s, const Eigen::Isometry3d& T_common_start,
+                      HandSample& out) const noexcept {
+  sample_track(hands[static_cast<std::size_t>(side)], t_s, T_common_start, out);
+}
+
+void Scenario::sample_tracker(ScenarioSide side, double t_s, const Eigen::Isometry3d& T_common_start,
+                              HandSample& out) const noexcept {
+  sample_track(trackers[static_cast<std::size_t>(side)], t_s, T_common_start, out);
+  out.grip = 0.0;
 }
 
 bool Scenario::event_active(ScenarioEventType type, ScenarioSide side, double t_s) const noexcept {

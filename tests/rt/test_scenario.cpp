@@ -114,7 +114,7 @@ hands:
 
 TEST(Scenario, UnknownKeysAreErrors) {
   const std::string m1 = load_error("name: a\nduraton_s: 3\n");
-  EXPECT_NE(m1.find(":2:1: duraton_s: unknown key; expected one of: name, duration_s, hands, events"),
+  EXPECT_NE(m1.find(":2:1: duraton_s: unknown key; expected one of: name, duration_s, hands, trackers, events"),
             std::string::npos)
       << m1;
   const std::string m2 = load_error("name: a\nhands:\n  left:\n    frme: start\n    keyframes: [{t_s: 0}]\n");
@@ -157,7 +157,7 @@ TEST(Scenario, InvalidValuesAreExplained) {
        "events[0].side: expected \"left\" or \"right\" (omit the key for both sides), found both"},
       {"name: a\nduration_s: 2\nevents: {type: link_drop}\n", "events: expected a sequence of events, found a map"},
       {"name: [a\n", "invalid YAML"},
-      {"- a\n- b\n", "expected a map with keys name, duration_s, hands, events; found a sequence of 2"},
+      {"- a\n- b\n", "expected a map with keys name, duration_s, hands, trackers, events; found a sequence of 2"},
   };
   for (const Case& c : cases) {
     const std::string msg = load_error(c.text);

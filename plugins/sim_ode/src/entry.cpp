@@ -58,6 +58,9 @@ tm_status sim_write_glove(tm_backend* b, uint32_t arm, const tm_glove_command* c
 tm_status sim_read_probe(tm_backend* b, uint32_t arm, tm_sim_probe* out) {
   return out ? self(b)->read_probe(arm, *out) : TM_FAULT;
 }
+tm_status sim_read_tracker(tm_backend* b, uint32_t arm, tm_tracker_state* out) {
+  return out ? self(b)->read_tracker(arm, *out) : TM_FAULT;
+}
 
 const tm_backend_api kApi = {
     TM_BACKEND_ABI_VERSION,
@@ -76,6 +79,7 @@ const tm_backend_api kApi = {
     sim_read_glove,
     sim_write_glove,
     sim_read_probe,
+    sim_read_tracker,
 };
 
 }  // namespace

@@ -599,6 +599,7 @@ int SimBackend::has_device(std::uint32_t arm, tm_slot_kind kind) const noexcept 
     case TM_SLOT_GLOVE: return a.avatar ? 0 : 1;
     case TM_SLOT_HAND:
       return a.hand ? 1 : 0;
+    case TM_SLOT_TRACKER: return a.avatar ? 0 : 1;
   }
   return 0;
 }
@@ -844,7 +845,10 @@ void SimBackend::post_step(SimArm& arm, std::uint64_t t_end_ns) noexcept {
   p.quat_common_target[3] = arm.target.quat.z();
   arm.probe.store(p);
 
-  if (arm.human) update_glove(arm, t_end_ns);
+  if (arm.human) {
+    update_glove(arm, t_end_ns);
+    update_tracker(arm, t_end_ns);
+  }
 
   if (arm.hand) {
     SimHand& h = *arm.hand;
@@ -890,6 +894,30 @@ void SimBackend::update_glove(SimArm& arm, std::uint64_t t_end_ns) noexcept {
   arm.glove_state.store(g);
   arm.next_glove_ns += arm.glove_period_ns;
   if (arm.next_glove_ns <= t_end_ns) arm.next_glove_ns = t_end_ns + arm.glove_period_ns;
+}
+
+// The scripted tracker (tracker mode): a pose source of its own, independent of the virtual human's
+// hand (the human holds the tracker, not the exoskeleton handle, in that mode). Sampled every step.
+void SimBackend::update_tracker(SimArm& arm, std::uint64_t t_end_ns) noexcept {
+  rt::HandSample ts;
+  if (scenario_) {
+    const double t_s = scenario_->scenario_time(static_cast<double>(t_end_ns - t0_ns_) * 1e-9, loop_scenario_);
+    scenario_->sample_tracker(arm.hand_side, t_s, arm.T_common_hand_start, ts);
+  } else {
+    ts.p_m = arm.T_common_hand_start.translation();
+    ts.quat = Eigen::Quaterniond(arm.T_common_hand_start.linear());
+  }
+  tm_tracker_state s{};
+  s.stamp_ns = t_end_ns;
+  for (int i = 0; i < 3; ++i) s.p_common_hand[i] = ts.p_m(i);
+  s.quat_common_hand[0] = ts.quat.w();
+  s.quat_common_hand[1] = ts.quat.x();
+  s.quat_common_hand[2] = ts.quat.y();
+  s.quat_common_hand[3] = ts.quat.z();
+  s.clutch = ts.clutch ? 1u : 0u;
+  s.button = ts.button ? 1u : 0u;
+  s.valid = 1u;
+  arm.tracker_state.store(s);
 }
 
 // ------------------------------------------------------------------------- device calls -----
@@ -955,6 +983,12 @@ tm_status SimBackend::write_hand(std::uint32_t arm, const tm_hand_command& comma
     c.q_rad[k] = std::clamp(c.q_rad[k], 0.0, a.hand->desc().channels[k].range_rad);
   }
   a.hand_command.store(c);
+  return TM_OK;
+}
+
+tm_status SimBackend::read_tracker(std::uint32_t arm, tm_tracker_state& out) noexcept {
+  if (arm >= arms_.size() || arms_[arm]->avatar) return TM_FAULT;
+  arms_[arm]->tracker_state.load(out);
   return TM_OK;
 }
 

@@ -112,6 +112,7 @@ struct SimArm {
   TripleBuffer<tm_glove_state> glove_state;
   TripleBuffer<tm_hand_command> hand_command;  // arm thread -> simulation
   TripleBuffer<tm_hand_state> hand_state;      // simulation -> arm thread
+  TripleBuffer<tm_tracker_state> tracker_state;  // simulation -> arm thread (operator arms)
 };
 
 struct OdeLibrary;  // ODE's process-wide init/close, reference counted
@@ -137,6 +138,9 @@ class SimBackend {
   tm_status read_probe(std::uint32_t arm, tm_sim_probe& out) noexcept;
   tm_status read_hand(std::uint32_t arm, tm_hand_state& out) noexcept;
   tm_status write_hand(std::uint32_t arm, const tm_hand_command& command) noexcept;
+  /// Operator arms: the scripted tracker of the arm's hand side (scenario `trackers:`,
+  /// docs/scenarios.md; unscripted: the hand's start pose, clutch and button released).
+  tm_status read_tracker(std::uint32_t arm, tm_tracker_state& out) noexcept;
 
   const std::vector<std::string>& notes() const noexcept { return notes_; }
 
@@ -147,6 +151,7 @@ class SimBackend {
   /// (fingers made in build_arm once the tool body exists) or nothing.
   std::optional<HandDesc> prepare_hand(SimArm& arm, const std::array<double, TM_MAX_JOINTS>& q0);
   void update_glove(SimArm& arm, std::uint64_t t_end_ns) noexcept;
+  void update_tracker(SimArm& arm, std::uint64_t t_end_ns) noexcept;
   void substep(std::uint64_t t_ns) noexcept;
   void pre_step(SimArm& arm, std::uint64_t t_ns) noexcept;
   void post_step(SimArm& arm, std::uint64_t t_end_ns) noexcept;

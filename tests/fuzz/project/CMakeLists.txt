@@ -46,7 +46,7 @@ target_link_libraries(fuzz_rt PUBLIC fuzz_shm Eigen3::Eigen PkgConfig::KDL PRIVA
 
 # The loader: every daemon source that reads configuration keys (those that exist in this tree).
 set(FUZZ_DAEMON_SOURCES)
-foreach(f yaml_reader.cpp config.cpp config_control.cpp link_config.cpp config_hands.cpp calibration.cpp config_writer.cpp events.cpp)
+foreach(f yaml_reader.cpp config.cpp config_control.cpp link_config.cpp config_hands.cpp config_mode.cpp calibration.cpp config_writer.cpp events.cpp)
   if(EXISTS ${TELEMAND_SOURCE_DIR}/daemon/src/${f})
     list(APPEND FUZZ_DAEMON_SOURCES ${TELEMAND_SOURCE_DIR}/daemon/src/${f})
   endif()

@@ -1,5 +1,5 @@
 /* Minimal backends for the loader tests, one per failure mode (FAKE_VARIANT):
- *   1 ok: a working backend with one arm; 2 abi: ABI version 2; 3 table: function table too
+ *   1 ok: a working backend with one arm, its table of ABI 1.0 size (an older minor version); 2 abi: ABI version 2; 3 table: function table too
  *   small; 4 create: create() fails with a message; 5 none: no entry symbol at all;
  *   6 daemon: a backend the whole daemon can run on (tests/daemon/test_service_*.cpp): every
  *     configured arm with its F/T sensor, standing still at q_initial, commands accepted and
@@ -161,11 +161,13 @@ static const tm_backend_api kApi = {
 #endif
 #if FAKE_VARIANT == 3
     16u,
+#elif FAKE_VARIANT == 1
+    (uint32_t)TM_BACKEND_API_SIZE_1_0, /* built against ABI 1.0: no read_tracker */
 #else
     sizeof(tm_backend_api),
 #endif
     "fake", "9.9", fake_create, fake_destroy, fake_has_device, fake_step, fake_read_arm,
-    FAKE_WRITE_ARM, FAKE_READ_FT, NULL, NULL, NULL, NULL, NULL};
+    FAKE_WRITE_ARM, FAKE_READ_FT, NULL, NULL, NULL, NULL, NULL, NULL};
 
 __attribute__((visibility("default"))) const tm_backend_api* telemand_backend_entry(void) { return &kApi; }
 #else

@@ -58,6 +58,7 @@ add_library(rtsan_daemon STATIC
   ${TELEMAND_SOURCE_DIR}/daemon/src/link_config.cpp
   ${TELEMAND_SOURCE_DIR}/daemon/src/config_control.cpp
   ${TELEMAND_SOURCE_DIR}/daemon/src/config_hands.cpp
+  ${TELEMAND_SOURCE_DIR}/daemon/src/config_mode.cpp
   ${TELEMAND_SOURCE_DIR}/daemon/src/calibration.cpp
   ${TELEMAND_SOURCE_DIR}/daemon/src/config_writer.cpp
   ${TELEMAND_SOURCE_DIR}/daemon/src/yaml_reader.cpp)

@@ -14,6 +14,7 @@
 #include "telemand/daemon/link_config.hpp"
 #include "telemand/daemon/yaml_reader.hpp"
 #include "telemand/rt/arm_model.hpp"
+#include "telemand/rt/control_mode.hpp"
 #include "telemand/rt/controllers.hpp"
 #include "telemand/rt/periodic.hpp"
 #include "telemand/shm/records.hpp"
@@ -65,6 +66,17 @@ struct EmulationConfig {
   double feedback_delay_s = 0.0;  // avatar -> operator
 };
 
+/// Tracker mode's hand poses of one avatar hand (`tracker.<avatar arm>`), one value per channel.
+struct TrackerHandPoses {
+  std::vector<double> open_rad, closed_rad;  // empty: the arm has no hand
+};
+
+/// `mode:` and `tracker:` (docs/modes.md; daemon/src/config_mode.cpp).
+struct ModeConfig {
+  rt::ControlMode initial = rt::ControlMode::kExoFf;  // the mode the daemon starts in
+  TrackerHandPoses left, right;                       // avatar_left, avatar_right
+};
+
 struct DaemonConfig {
   std::string file;        // absolute path of the config file
   std::string dir;         // its directory
@@ -91,6 +103,7 @@ struct DaemonConfig {
   LinkConfig link;  // split deployment (roles operator/avatar): the Cyclone DDS link, docs/link.md
   CalibrationConfig calibration;  // `calibration:`, docs/calibration.md
   HandsConfig hands;              // `hands:`, docs/hands.md
+  ModeConfig mode;                // `mode:` and `tracker:`, docs/modes.md
   /// Every key read, with its effective value and position (hot reload diffs these; errors found
   /// after loading, e.g. array sizes against the model, cite the position).
   KeyTable keys;
@@ -108,6 +121,8 @@ DaemonConfig load_config(const std::string& path, const Overrides& overrides = {
 void read_operator_control(MapReader& r, rt::OperatorParams& p);
 void read_avatar_control(MapReader& r, rt::AvatarParams& p);
 void read_emulation(MapReader r, EmulationConfig& e);
+/// `mode:` and `tracker:` (after `hands:`: the poses are checked against the hand channels).
+void read_mode_config(MapReader& root, const HandsConfig& hands, ModeConfig& out);
 /// The same from text in memory; `path` names the file (relative paths resolve against its
 /// directory; it need not exist). The fuzz target uses this.
 DaemonConfig load_config_text(const std::string& text, const std::string& path, const Overrides& overrides = {});

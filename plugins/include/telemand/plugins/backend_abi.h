@@ -3,7 +3,14 @@
  * A backend is a shared object exporting
  *     const tm_backend_api* telemand_backend_entry(void);
  * The host dlopen()s it, calls the entry point and refuses the plugin unless
- * api->abi_version == TM_BACKEND_ABI_VERSION and api->struct_size >= sizeof(tm_backend_api).
+ * api->abi_version == TM_BACKEND_ABI_VERSION (the major version: an incompatible change) and
+ * api->struct_size >= TM_BACKEND_API_SIZE_1_0 (the table of ABI 1.0).
+ *
+ * Minor versions add functions at the end of tm_backend_api only; a backend built against an
+ * older minor version has a smaller struct_size, and the host treats every function beyond it as
+ * NULL (absent). History:
+ *   1.0  arm, F/T sensor, hand, glove, probe.
+ *   1.1  TM_SLOT_TRACKER and read_tracker (tracker mode's hand-pose input device, docs/modes.md).
  *
  * Threading: create/destroy/start/stop are called from the host's setup thread. step() is called
  * either by the lockstep clock (between arm cycles, same thread) or by the host's simulation
@@ -27,7 +34,8 @@
 extern "C" {
 #endif
 
-#define TM_BACKEND_ABI_VERSION 1u
+#define TM_BACKEND_ABI_VERSION 1u       /* major */
+#define TM_BACKEND_ABI_VERSION_MINOR 1u /* functions up to read_tracker */
 #define TM_MAX_JOINTS 8
 #define TM_GLOVE_JOINTS 20
 #define TM_MAX_HAND_CHANNELS 12
@@ -44,6 +52,7 @@ typedef enum tm_slot_kind {
   TM_SLOT_FT_SENSOR = 1,
   TM_SLOT_HAND = 2,
   TM_SLOT_GLOVE = 3,
+  TM_SLOT_TRACKER = 4, /* ABI 1.1: hand-pose input device of an operator arm's side */
 } tm_slot_kind;
 
 /* Description of one arm handed to the backend at create(). All strings stay valid until
@@ -125,6 +134,20 @@ typedef struct tm_glove_command {
   double brake[TM_FINGERS]; /* 0..1, blocks flexion only */
 } tm_glove_command;
 
+/* Tracker mode's input device (ABI 1.1), one per operator arm (the operator's hand of that side):
+ * the tracked hand (palm) pose in the operator side's common frame (the operator arm's
+ * root_link), the clutch and the button as levels (1 while held), and whether the pose is usable
+ * (0: tracking lost; the host then treats the clutch as released). */
+typedef struct tm_tracker_state {
+  uint64_t stamp_ns;
+  double p_common_hand[3];    /* m */
+  double quat_common_hand[4]; /* (w, x, y, z) */
+  uint32_t clutch;            /* 1 while the clutch is held */
+  uint32_t button;            /* 1 while the button is pressed */
+  uint32_t valid;             /* 1: the pose is tracked */
+  uint32_t reserved0;
+} tm_tracker_state;
+
 /* Ground truth a simulation can expose for tests and inspection (optional). */
 typedef struct tm_sim_probe {
   double F_human_common[6];     /* operator arms: wrench the virtual human applies to the handle */
@@ -164,7 +187,14 @@ typedef struct tm_backend_api {
   tm_status (*write_glove)(tm_backend* backend, uint32_t arm, const tm_glove_command* command);
   /* Optional (NULL): simulation ground truth. Realtime context. */
   tm_status (*read_probe)(tm_backend* backend, uint32_t arm, tm_sim_probe* out);
+  /* ---- ABI 1.1 ---- */
+  /* Optional (NULL): the tracker of operator arm `arm` (TM_SLOT_TRACKER). Realtime context. */
+  tm_status (*read_tracker)(tm_backend* backend, uint32_t arm, tm_tracker_state* out);
 } tm_backend_api;
+
+/* Size of the ABI 1.0 function table (everything before read_tracker): the smallest table the
+ * host accepts. */
+#define TM_BACKEND_API_SIZE_1_0 (offsetof(tm_backend_api, read_tracker))
 
 typedef const tm_backend_api* (*tm_backend_entry_fn)(void);
 #define TM_BACKEND_ENTRY_SYMBOL "telemand_backend_entry"

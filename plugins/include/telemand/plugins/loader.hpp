@@ -36,7 +36,9 @@ std::vector<std::string> default_search_dirs();
 /// Backend created from it; dlclose()s when the last owner goes.
 class BackendLibrary {
  public:
-  /// resolve_plugin + dlopen(RTLD_NOW | RTLD_LOCAL) + entry symbol + ABI version/size check.
+  /// resolve_plugin + dlopen(RTLD_NOW | RTLD_LOCAL) + entry symbol + ABI version/size check (major
+  /// version equal, table at least the ABI 1.0 size; functions of later minor versions a smaller
+  /// table lacks are NULL in api()).
   static std::shared_ptr<BackendLibrary> open(const std::string& name_or_path,
                                               const std::vector<std::string>& search_dirs);
   ~BackendLibrary();
@@ -53,7 +55,8 @@ class BackendLibrary {
  private:
   BackendLibrary() = default;
   void* handle_ = nullptr;
-  const tm_backend_api* api_ = nullptr;
+  const tm_backend_api* api_ = nullptr;  // &table_
+  tm_backend_api table_{};               // the plugin's table, functions beyond its size NULL
   std::string path_, name_, version_;
 };
 
@@ -106,6 +109,10 @@ class Backend {
   }
   tm_status read_probe(std::uint32_t arm, tm_sim_probe& out) noexcept {
     return api_->read_probe ? api_->read_probe(backend_, arm, &out) : TM_FAULT;
+  }
+  /// ABI 1.1; TM_FAULT when the backend has no tracker function.
+  tm_status read_tracker(std::uint32_t arm, tm_tracker_state& out) noexcept {
+    return api_->read_tracker ? api_->read_tracker(backend_, arm, &out) : TM_FAULT;
   }
 
  private:

@@ -203,6 +203,14 @@ class AvatarController {
   /// Acknowledges a safety stop (telemandctl ack): the next update() leaves kStopped for kHolding,
   /// then initialises when commands are fresh. No effect in other states. Realtime context.
   void acknowledge() noexcept { ack_requested_ = true; }
+  /// The goal's source changed (a control-mode switch into or out of tracker mode, docs/modes.md):
+  /// a tracking or initialising arm goes through the initialisation fade again at the next
+  /// update(), from the goal it used in its last cycle to the new goal. The old goal coasts to rest
+  /// over kReinitCoastS (its velocity falls linearly to zero) and the goal velocity blends with the
+  /// fade, so the goal's pose and velocity — and with them the impedance torque — stay continuous.
+  /// No effect in other states (they fade on the next command anyway). Realtime context.
+  void request_reinitialise() noexcept { reinit_requested_ = true; }
+  static constexpr double kReinitCoastS = 0.2;
   /// Realtime context.
   void update(const AvatarInput& in, ControllerOutput& out) noexcept;
   ArmState state() const noexcept { return state_; }
@@ -221,6 +229,7 @@ class AvatarController {
   ArmState state_ = ArmState::kIdle;
   bool hold_requested_ = false;
   bool ack_requested_ = false;
+  bool reinit_requested_ = false;
   const char* reason_ = "";
   shm::StopReason stop_reason_ = shm::StopReason::kNone;
   char stop_text_[96] = {};
@@ -231,6 +240,10 @@ class AvatarController {
   std::uint64_t state_since_ns_ = 0;
   Eigen::Isometry3d T_hold_ = Eigen::Isometry3d::Identity();       // pose held while holding
   Eigen::Isometry3d T_init_from_ = Eigen::Isometry3d::Identity();  // fade start
+  Eigen::Isometry3d T_goal_prev_ = Eigen::Isometry3d::Identity();  // goal in use last cycle (re-initialise)
+  Vector6 V_goal_prev_ = Vector6::Zero();                           // its velocity
+  Vector6 V_coast_ = Vector6::Zero();                               // re-initialise: old goal's velocity
+  bool coast_ = false;                                              // this fade is a re-initialisation
   JointVec tau_prev_;
   Jacobian J_root_;
 };

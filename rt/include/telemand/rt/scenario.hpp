@@ -1,5 +1,6 @@
 // Scripted scenarios (config/scenarios/*.yaml, format in docs/scenarios.md): per side a virtual
-// human hand moving through keyframes with minimum-jerk blends, plus timed link events.
+// human hand moving through keyframes with minimum-jerk blends, optionally a scripted tracker
+// (tracker mode), plus timed link events.
 // Shared by the simulation backend (virtual operator) and the daemon (link events).
 // Loading is setup code (allocates, throws ScenarioError naming file:line:column and key);
 // sampling is realtime context: noexcept, allocation-free.
@@ -37,6 +38,9 @@ struct HandKeyframe {
   Eigen::Quaterniond quat = Eigen::Quaterniond::Identity();  // from rpy_rad, sign-aligned with
                                                              // the previous keyframe (shortest slerp)
   double grip = 0.0;  // 0 open .. 1 closed
+  // Trackers only (tracker mode, docs/modes.md): levels held from this keyframe's time on.
+  bool clutch = false;
+  bool button = false;
 };
 
 struct HandTrack {
@@ -63,6 +67,8 @@ struct HandSample {
   Eigen::Vector3d v_m_s = Eigen::Vector3d::Zero();
   Eigen::Vector3d w_rad_s = Eigen::Vector3d::Zero();
   double grip = 0.0;
+  bool clutch = false;  // trackers: the levels of the latest keyframe at or before t (not blended)
+  bool button = false;
 };
 
 /// Minimum-jerk blend s(tau) = 10 tau^3 - 15 tau^4 + 6 tau^5 and ds/dtau, tau clamped to [0, 1].
@@ -73,6 +79,10 @@ struct Scenario {
   std::string source;  // file path as given (for messages)
   double duration_s = 0.0;
   std::array<HandTrack, 2> hands;  // indexed by ScenarioSide
+  /// Scripted tracker of each side (tracker mode's input device, key `trackers:`): the same
+  /// keyframes with clutch and button levels instead of grip; frame "start" is relative to the
+  /// operator hand's start pose. Unscripted: holds the start pose, clutch and button released.
+  std::array<HandTrack, 2> trackers;
   std::vector<ScenarioEvent> events;
 
   /// Scenario time for a run that started `elapsed_s` ago: clamped at >= 0; when `loop`, wrapped
@@ -84,6 +94,11 @@ struct Scenario {
   /// pose): p = p_start + xyz, R = R(rpy) R_start. Realtime context.
   void sample(ScenarioSide side, double t_s, const Eigen::Isometry3d& T_common_start,
               HandSample& out) const noexcept;
+
+  /// Samples the tracker of `side` as sample() does a hand (grip 0), plus its clutch and button
+  /// levels. Realtime context.
+  void sample_tracker(ScenarioSide side, double t_s, const Eigen::Isometry3d& T_common_start,
+                      HandSample& out) const noexcept;
 
   /// True while an event of `type` affecting `side` is active at scenario time t_s.
   /// Realtime context.

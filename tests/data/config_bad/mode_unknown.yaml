@@ -1,0 +1,2 @@
+# not one of the control modes
+mode: autopilot
