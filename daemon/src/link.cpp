@@ -131,7 +131,7 @@ struct Link::Impl {
   std::array<shm::AvatarFeedback, 2> last_fb{};
   // Operator: command round trips over the window.
   std::vector<double> window_rtt_ms;
-  std::vector<std::uint64_t> rtt_record;
+  std::vector<std::uint64_t> rtt_record, ring_rtt_record;
   std::array<double, 2> gain{0.0, 0.0};
   std::uint64_t last_gain_ns = 0;
   LinkState state = LinkState::kDown;
@@ -385,7 +385,13 @@ void Link::Impl::drain_commands(std::size_t s) {
       echo_seq[s] = m.seq;
       echo_send_ns[s] = m.send_time_ns;
       echo_rx_ns[s] = now;
-      if (opt.echo) publish_feedback(s, last_fb[s], mono_ns());
+      if (opt.echo) {
+        // Benchmark echo: the feedback carries the command's shm stamp as its source stamp, so the
+        // operator can also time the round trip from its command ring (its polling included).
+        shm::AvatarFeedback f = last_fb[s];
+        f.stamp_ns = m.source_stamp_ns;
+        publish_feedback(s, f, mono_ns());
+      }
     }
     if (static_cast<std::size_t>(n) < kTakeBatch) return;
   }
@@ -412,6 +418,9 @@ void Link::Impl::drain_feedback(std::size_t s) {
         if (opt.record_rtt) {  // the whole round trip, avatar processing included (benchmark)
           std::lock_guard<std::mutex> lock(mutex);
           if (rtt_record.size() < 1'000'000) rtt_record.push_back(total);
+          if (opt.echo_stamp && m.source_stamp_ns != 0 && m.source_stamp_ns <= now &&
+              ring_rtt_record.size() < 1'000'000)
+            ring_rtt_record.push_back(now - m.source_stamp_ns);
         }
       }
       if (!finite_all(m.wrench_hand, 6) || !finite_all(m.wrench_ext_hand, 6)) continue;
@@ -785,6 +794,13 @@ std::vector<std::uint64_t> Link::take_rtt_samples() {
   std::lock_guard<std::mutex> lock(impl_->mutex);
   std::vector<std::uint64_t> out;
   out.swap(impl_->rtt_record);
+  return out;
+}
+
+std::vector<std::uint64_t> Link::take_ring_rtt_samples() {
+  std::lock_guard<std::mutex> lock(impl_->mutex);
+  std::vector<std::uint64_t> out;
+  out.swap(impl_->ring_rtt_record);
   return out;
 }
 

@@ -1,11 +1,24 @@
 // Link round trip (issue 6): an operator link publishes TeleopCommand at 1 kHz, an avatar link in
 // echo mode answers each with an AvatarFeedback at once; the round trip runs from the command's
-// DDS write to the feedback's arrival. Measured over loopback and over a veth pair between two
-// network namespaces (root only), each beside `ddsperf ping/pong` (best effort, 1 kHz, similar
-// payload, waitset) measured in the same run with the same Cyclone configuration.
-//   bench_link [--seconds S]                         all cases, table on stdout
+// DDS write to the feedback's arrival (the receive thread's take). Measured over loopback and over
+// a veth pair between two network namespaces (root only), each beside `ddsperf ping/pong` (best
+// effort, 1 kHz, 320-byte payload, waitset on both sides, no DDS Security: the link here runs
+// without security too) with the same Cyclone configuration, alternating link and ddsperf rounds
+// in the same run so both see the same machine load.
+//
+// ddsperf's "ping" prints HALF the round trip (ddsperf.c process_pong: update_roundtrip(...,
+// (tnow - source_timestamp) / 2, ...)); checked here by pinging back to back: the per-second
+// count times the reported mean is 0.50 s, not 1 s. Its figures are doubled below to compare
+// round trip with round trip.
+//
+// A second link figure, "from ring", starts at the command record's shm stamp: it adds the
+// operator link thread's ring polling (link.poll_period_us) that an arm's command waits for
+// before its DDS write.
+//   bench_link [--seconds S] [--rounds N]            all cases, table on stdout
 //   bench_link --child operator|avatar --domain D --uri XML --seconds S   (internal)
+// Environment: BENCH_POLL_US (link poll period, default the daemon's 500), BENCH_LOOPBACK_ONLY.
 #include <sys/wait.h>
+#include <time.h>
 #include <unistd.h>
 
 #include <algorithm>
@@ -28,10 +41,11 @@ namespace {
 
 std::string g_self;
 
-struct Stats {
-  double median_us = 0, p99_us = 0;
-  std::size_t n = 0;
-};
+std::uint64_t mono_ns() {
+  timespec ts{};
+  clock_gettime(CLOCK_MONOTONIC, &ts);
+  return static_cast<std::uint64_t>(ts.tv_sec) * 1'000'000'000ull + static_cast<std::uint64_t>(ts.tv_nsec);
+}
 
 std::string run_capture(const std::string& cmd) {
   std::string out;
@@ -48,15 +62,17 @@ int child(const std::string& role, std::uint32_t domain, const std::string& uri,
   rings.push_back(
       shm::RingSpec{daemon::kLinkRing, sizeof(daemon::LinkQuality), 16, daemon::link_quality_fingerprint(), false});
   shm::Segment seg = shm::Segment::create("bench_link_" + role + "_" + std::to_string(getpid()), rings);
-  daemon::LinkConfig cfg;
+  daemon::LinkConfig cfg;  // the daemon's defaults (poll period 500 us, deadline, lease, no security)
   cfg.domain_id = domain;
   cfg.cyclonedds_uri = uri;
-  cfg.poll_period_us = 200;
   if (const char* e = std::getenv("BENCH_POLL_US")) cfg.poll_period_us = static_cast<std::uint32_t>(std::atoi(e));
-  if (const char* e = std::getenv("BENCH_DEADLINE_MS")) cfg.deadline_ms = std::atof(e);
-  if (const char* e = std::getenv("BENCH_LEASE_MS")) cfg.lease_ms = std::atof(e);
   const bool op = role == "operator";
-  daemon::Link::Options o{op ? daemon::LinkRole::kOperator : daemon::LinkRole::kAvatar, 1, !op, op};
+  daemon::Link::Options o;
+  o.role = op ? daemon::LinkRole::kOperator : daemon::LinkRole::kAvatar;
+  o.side_mask = 1;
+  o.echo = !op;
+  o.record_rtt = op;
+  o.echo_stamp = op;
   daemon::Link link(cfg, o, seg, [](const char*, const std::string&) {});
   link.start();
   if (!op) {
@@ -64,71 +80,85 @@ int child(const std::string& role, std::uint32_t domain, const std::string& uri,
     return 0;
   }
   shm::RingWriter<shm::TeleopCommand> w(seg.ring("cmd.left", shm::record_fingerprint<shm::TeleopCommand>()));
-  // Discovery first (up to 3 s), then the measured run.
-  const auto t0 = std::chrono::steady_clock::now();
-  std::uint64_t k = 0;
+  // A command record every 1 ms on an absolute clock, as an arm thread publishes them. Discovery
+  // first (1.5 s), then the measured run.
+  const std::uint64_t t0 = mono_ns();
+  std::uint64_t next = t0, k = 0;
   auto pump_until = [&](double t_s) {
-    while (std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count() < t_s) {
+    while (static_cast<double>(mono_ns() - t0) * 1e-9 < t_s) {
+      next += 1'000'000;
+      timespec ts{static_cast<time_t>(next / 1'000'000'000ull), static_cast<long>(next % 1'000'000'000ull)};
+      clock_nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME, &ts, nullptr);
       shm::TeleopCommand c{};
       c.seq = ++k;
       c.flags = 1;
       c.quat_common_hand[0] = 1.0;
+      c.stamp_ns = mono_ns();
       w.publish(c);
-      std::this_thread::sleep_for(std::chrono::milliseconds(1));
     }
   };
   pump_until(1.5);
   (void)link.take_rtt_samples();
+  (void)link.take_ring_rtt_samples();
   pump_until(1.5 + seconds);
-  std::vector<std::uint64_t> rtt = link.take_rtt_samples();
-  const daemon::LinkQuality q = link.quality();
-  if (std::getenv("BENCH_VERBOSE"))
-    std::fprintf(stderr, "cmd_rtt (avatar hold removed) %.1f us, fb one-way %.1f us\n", q.cmd_rtt_ms * 1e3,
-                 q.rx[0].latency_mean_ms * 1e3);
+  const std::vector<std::uint64_t> rtt = link.take_rtt_samples();
+  const std::vector<std::uint64_t> ring = link.take_ring_rtt_samples();
   link.stop();
-  std::sort(rtt.begin(), rtt.end());
-  if (rtt.empty()) {
-    std::printf("RTT 0 0 0\n");
-    return 1;
-  }
-  std::printf("RTT %zu %.3f %.3f\n", rtt.size(), static_cast<double>(rtt[rtt.size() / 2]) * 1e-3,
-              static_cast<double>(rtt[std::min(rtt.size() - 1, rtt.size() * 99 / 100)]) * 1e-3);
-  return 0;
+  for (std::uint64_t v : rtt) std::printf("R %llu\n", static_cast<unsigned long long>(v));
+  for (std::uint64_t v : ring) std::printf("G %llu\n", static_cast<unsigned long long>(v));
+  return rtt.empty() ? 1 : 0;
 }
 
-// ddsperf prints one line per second: "... size S mean Xus min Xus 50% Xus 90% Xus 99% Xus max Xus cnt N".
-// Summary: the count-weighted mean of the per-second medians and of the per-second p99s.
-Stats parse_ddsperf(const std::string& out) {
-  Stats s;
-  double w = 0, med = 0, p99 = 0;
-  std::istringstream in(out);
-  std::string line;
-  while (std::getline(in, line)) {
-    const auto a = line.find(" 50% "), b = line.find(" 99% "), c = line.find(" cnt ");
-    if (a == std::string::npos || b == std::string::npos || c == std::string::npos) continue;
-    const double m = std::atof(line.c_str() + a + 5), p = std::atof(line.c_str() + b + 5);
-    const double n = std::atof(line.c_str() + c + 5);
-    med += m * n;
-    p99 += p * n;
-    w += n;
-  }
-  if (w > 0) {
-    s.median_us = med / w;
-    s.p99_us = p99 / w;
-    s.n = static_cast<std::size_t>(w);
-  }
-  return s;
+struct Quantiles {
+  std::size_t n = 0;
+  double median_us = 0, p99_us = 0, p999_us = 0, max_us = 0;
+};
+
+Quantiles quantiles(std::vector<double> v) {
+  Quantiles q;
+  if (v.empty()) return q;
+  std::sort(v.begin(), v.end());
+  auto at = [&](double p) {
+    return v[std::min(v.size() - 1, static_cast<std::size_t>(p * static_cast<double>(v.size())))];
+  };
+  q.n = v.size();
+  q.median_us = at(0.5);
+  q.p99_us = at(0.99);
+  q.p999_us = at(0.999);
+  q.max_us = v.back();
+  return q;
 }
 
-Stats parse_link(const std::string& out) {
-  Stats s;
-  const auto p = out.find("RTT ");
-  if (p != std::string::npos) {
-    std::istringstream in(out.substr(p + 4));
-    in >> s.n >> s.median_us >> s.p99_us;
+// ddsperf prints one line per second: "... size S mean Xus min Xus 50% Xus 90% Xus 99% Xus max Xus cnt N",
+// every figure half a round trip. Summary over all lines: the count-weighted mean of the
+// per-second medians and p99s and the largest max, each doubled (round trip). It has no p99.9.
+struct DdsperfSums {
+  double w = 0, med = 0, p99 = 0, max = 0;
+  void add(const std::string& out) {
+    std::istringstream in(out);
+    std::string line;
+    while (std::getline(in, line)) {
+      const auto a = line.find(" 50% "), b = line.find(" 99% "), c = line.find(" cnt "), m = line.find(" max ");
+      if (a == std::string::npos || b == std::string::npos || c == std::string::npos || m == std::string::npos)
+        continue;
+      const double n = std::atof(line.c_str() + c + 5);
+      med += 2.0 * std::atof(line.c_str() + a + 5) * n;
+      p99 += 2.0 * std::atof(line.c_str() + b + 5) * n;
+      max = std::max(max, 2.0 * std::atof(line.c_str() + m + 5));
+      w += n;
+    }
   }
-  return s;
-}
+  Quantiles result() const {
+    Quantiles q;
+    if (w <= 0) return q;
+    q.n = static_cast<std::size_t>(w);
+    q.median_us = med / w;
+    q.p99_us = p99 / w;
+    q.p999_us = -1;
+    q.max_us = max;
+    return q;
+  }
+};
 
 std::string uri_for(const std::string& iface_xml, const std::string& peer) {
   return "<CycloneDDS><Domain id=\"any\"><General><Interfaces>" + iface_xml +
@@ -137,53 +167,94 @@ std::string uri_for(const std::string& iface_xml, const std::string& peer) {
          peer + "\"/></Peers></Discovery></Domain></CycloneDDS>";
 }
 
-struct Pair {
-  Stats link, ddsperf;
+struct Result {
+  Quantiles link, ring, ddsperf;
+  std::vector<double> round_link_median_us, round_ddsperf_median_us;
 };
 
-// ns_a/ns_b empty: both in the current namespace.
-Pair measure(const std::string& ns_a, const std::string& uri_a, const std::string& ns_b, const std::string& uri_b,
-             std::uint32_t domain, double seconds) {
+// ns_a/ns_b empty: both in the current namespace. `rounds` times: the link, then ddsperf.
+Result measure(const std::string& ns_a, const std::string& uri_a, const std::string& ns_b, const std::string& uri_b,
+               std::uint32_t domain, double seconds, int rounds) {
   auto in_ns = [](const std::string& ns) { return ns.empty() ? std::string() : "ip netns exec " + ns + " "; };
   auto env = [](const std::string& uri) { return "CYCLONEDDS_URI='" + uri + "' "; };
-  Pair r;
   const std::string d = std::to_string(domain);
+  const std::string d2 = std::to_string(domain + 1);  // ddsperf on another domain: the two never mix
   const std::string secs = std::to_string(seconds);
-  // telemand link: avatar (echo) in the background, operator measures.
-  const std::string av =
-      in_ns(ns_b) + g_self + " --child avatar --domain " + d + " --uri '" + uri_b + "' --seconds " + secs + " &";
-  std::system(av.c_str());
-  r.link = parse_link(run_capture(in_ns(ns_a) + g_self + " --child operator --domain " + d + " --uri '" + uri_a +
-                                  "' --seconds " + secs));
-  std::this_thread::sleep_for(std::chrono::seconds(4));  // the echo child ends on its own
-  // ddsperf on the same path, another domain so the two never mix.
-  const std::string d2 = std::to_string(domain + 1);
-  const std::string pong = env(uri_b) + in_ns(ns_b) + "timeout " + std::to_string(static_cast<int>(seconds) + 6) +
-                           " ddsperf -i " + d2 + " -u pong waitset > /dev/null 2>&1 &";
-  std::system(pong.c_str());
-  std::this_thread::sleep_for(std::chrono::milliseconds(500));
-  // The first second (discovery) is dropped by parse: it has no rtt line until pongs arrive.
-  r.ddsperf =
-      parse_ddsperf(run_capture(env(uri_a) + in_ns(ns_a) + "ddsperf -i " + d2 + " -u -D " +
-                                std::to_string(static_cast<int>(seconds) + 1) + " ping 1kHz size 320 waitset 2>&1"));
-  std::this_thread::sleep_for(std::chrono::seconds(1));
+  std::vector<double> link_us, ring_us;
+  DdsperfSums dp;
+  Result r;
+  for (int round = 0; round < rounds; ++round) {
+    // telemand link: avatar (echo) in the background, operator measures.
+    std::system(
+        (in_ns(ns_b) + g_self + " --child avatar --domain " + d + " --uri '" + uri_b + "' --seconds " + secs + " &")
+            .c_str());
+    const std::string out = run_capture(in_ns(ns_a) + g_self + " --child operator --domain " + d + " --uri '" + uri_a +
+                                        "' --seconds " + secs);
+    std::vector<double> this_round;
+    std::istringstream in(out);
+    std::string tag;
+    double v = 0;
+    while (in >> tag >> v) {
+      if (tag == "R") {
+        link_us.push_back(v * 1e-3);
+        this_round.push_back(v * 1e-3);
+      } else if (tag == "G") {
+        ring_us.push_back(v * 1e-3);
+      }
+    }
+    r.round_link_median_us.push_back(quantiles(this_round).median_us);
+    std::this_thread::sleep_for(std::chrono::seconds(2));  // the echo child ends on its own
+    const std::string pong = env(uri_b) + in_ns(ns_b) + "timeout " + std::to_string(static_cast<int>(seconds) + 4) +
+                             " ddsperf -i " + d2 + " -u pong waitset > /dev/null 2>&1 &";
+    std::system(pong.c_str());
+    std::this_thread::sleep_for(std::chrono::milliseconds(500));
+    // The first second (discovery) has no round-trip line until pongs arrive.
+    const std::string dout =
+        run_capture(env(uri_a) + in_ns(ns_a) + "ddsperf -i " + d2 + " -u -D " +
+                    std::to_string(static_cast<int>(seconds) + 1) + " ping 1kHz size 320 waitset 2>&1");
+    DdsperfSums one;
+    one.add(dout);
+    dp.add(dout);
+    r.round_ddsperf_median_us.push_back(one.result().median_us);
+    std::this_thread::sleep_for(std::chrono::milliseconds(3500));  // pong's timeout
+  }
+  r.link = quantiles(link_us);
+  r.ring = quantiles(ring_us);
+  r.ddsperf = dp.result();
   return r;
 }
 
-void print(const char* path, const Pair& p) {
-  const double ratio = p.ddsperf.median_us > 0 ? p.link.median_us / p.ddsperf.median_us : 0;
-  std::printf(
-      "%-10s link: n %6zu median %8.1f us p99 %8.1f us | ddsperf: n %6zu median %8.1f us p99 %8.1f us | median ratio "
-      "%.2f%s\n",
-      path, p.link.n, p.link.median_us, p.link.p99_us, p.ddsperf.n, p.ddsperf.median_us, p.ddsperf.p99_us, ratio,
-      ratio > 0 && ratio <= 1.2 ? " (within 1.2x)" : "");
+void print(const char* path, const Result& r, std::uint32_t poll_us) {
+  auto row = [](const char* what, const Quantiles& q) {
+    char p999[32];
+    if (q.p999_us < 0)
+      std::snprintf(p999, sizeof(p999), "%9s", "n/a");
+    else
+      std::snprintf(p999, sizeof(p999), "%9.1f", q.p999_us);
+    std::printf("  %-44s n %6zu  median %7.1f  p99 %8.1f  p99.9 %s  max %8.1f us\n", what, q.n, q.median_us, q.p99_us,
+                p999, q.max_us);
+  };
+  std::printf("%s\n", path);
+  row("link, DDS write -> echo taken", r.link);
+  char what[64];
+  std::snprintf(what, sizeof(what), "link, from the command ring (poll %u us)", poll_us);
+  row(what, r.ring);
+  row("ddsperf ping/pong waitset (2 x its figures)", r.ddsperf);
+  std::printf("  per round, link median / ddsperf median:");
+  for (std::size_t i = 0; i < r.round_link_median_us.size(); ++i)
+    std::printf(" %.1f/%.1f", r.round_link_median_us[i], r.round_ddsperf_median_us[i]);
+  const double ratio = r.ddsperf.median_us > 0 ? r.link.median_us / r.ddsperf.median_us : 0;
+  const double ratio99 = r.ddsperf.p99_us > 0 ? r.link.p99_us / r.ddsperf.p99_us : 0;
+  std::printf(" us\n  ratio link / ddsperf: median %.2f%s, p99 %.2f\n", ratio,
+              ratio > 0 && ratio <= 1.2 ? " (within 1.2x)" : " (target 1.2x missed)", ratio99);
 }
 
 }  // namespace
 
 int main(int argc, char** argv) {
   g_self = argv[0];
-  double seconds = 5.0;
+  double seconds = 4.0;
+  int rounds = 3;
   std::string role, uri;
   std::uint32_t domain = 0;
   for (int i = 1; i + 1 < argc; i += 2) {
@@ -196,16 +267,22 @@ int main(int argc, char** argv) {
       uri = argv[i + 1];
     else if (a == "--seconds")
       seconds = std::atof(argv[i + 1]);
+    else if (a == "--rounds")
+      rounds = std::max(1, std::atoi(argv[i + 1]));
   }
   if (!role.empty()) return child(role, domain, uri, seconds);
 
+  std::uint32_t poll_us = daemon::LinkConfig{}.poll_period_us;
+  if (const char* e = std::getenv("BENCH_POLL_US")) poll_us = static_cast<std::uint32_t>(std::atoi(e));
   const auto base = static_cast<std::uint32_t>(150 + getpid() % 40 * 2);
-  std::printf("bench_link: round trip command -> echoed feedback, 1 kHz, %.0f s per case\n", seconds);
+  std::printf(
+      "bench_link: round trip command -> echoed feedback, 1 kHz, %d rounds of %.0f s link + %.0f s ddsperf per path\n",
+      rounds, seconds, seconds + 1);
   const std::string lo = uri_for("<NetworkInterface name=\"lo\"/>", "127.0.0.1");
-  print("loopback", measure("", lo, "", lo, base, seconds));
+  print("loopback", measure("", lo, "", lo, base, seconds, rounds), poll_us);
 
   if (geteuid() != 0 || std::getenv("BENCH_LOOPBACK_ONLY")) {
-    std::printf("veth: skipped (needs root for network namespaces)\n");
+    std::printf("veth: skipped (%s)\n", geteuid() != 0 ? "needs root for network namespaces" : "BENCH_LOOPBACK_ONLY");
     return 0;
   }
   const std::string tag = std::to_string(getpid());
@@ -219,8 +296,10 @@ int main(int argc, char** argv) {
   if (std::system(setup.c_str()) != 0) {
     std::printf("veth: network namespace set-up failed: %s\n", setup.c_str());
   } else {
-    print("veth", measure(a, uri_for("<NetworkInterface address=\"169.254.77.1\"/>", "169.254.77.2"), b,
-                          uri_for("<NetworkInterface address=\"169.254.77.2\"/>", "169.254.77.1"), base, seconds));
+    print("veth pair",
+          measure(a, uri_for("<NetworkInterface address=\"169.254.77.1\"/>", "169.254.77.2"), b,
+                  uri_for("<NetworkInterface address=\"169.254.77.2\"/>", "169.254.77.1"), base, seconds, rounds),
+          poll_us);
   }
   std::system(("ip netns del " + a + " 2>/dev/null; ip netns del " + b + " 2>/dev/null").c_str());
   return 0;

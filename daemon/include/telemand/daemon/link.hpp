@@ -43,6 +43,10 @@ class Link {
     /// Keep every command -> feedback round trip (ns, from the command's DDS write to the echoing
     /// feedback's arrival, avatar processing included) for take_rtt_samples() (benchmark, tests).
     bool record_rtt = false;
+    /// With record_rtt on the operator, against an avatar in echo mode: also keep the round trip
+    /// from the command record's shm stamp (TeleopCommand::stamp_ns, CLOCK_MONOTONIC) to the
+    /// echo's arrival, i.e. with the operator's ring polling (take_ring_rtt_samples()).
+    bool echo_stamp = false;
   };
 
   /// Creates the DDS participant (with DDS Security when configured), topics, readers and writers
@@ -58,6 +62,8 @@ class Link {
   LinkQuality quality() const;
   /// Round trips recorded so far (Options::record_rtt), ns; clears them.
   std::vector<std::uint64_t> take_rtt_samples();
+  /// Round trips from the command's shm stamp (Options::echo_stamp), ns; clears them.
+  std::vector<std::uint64_t> take_ring_rtt_samples();
   /// Cyclone DDS log lines the link saw about refused participants/endpoints (security).
   std::uint64_t security_rejections() const;
 
