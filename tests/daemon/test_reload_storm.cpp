@@ -5,7 +5,9 @@
 // set to the arms). The reloads run on the test thread, concurrently with the arm cycles.
 //
 // Checked:
-//  - every reload's outcome is the expected one (valid: accepted, invalid: rejected);
+//  - exactly 1000 reloads, one per 10 simulated ms (a supervision-step gate keeps a loaded machine
+//    from thinning the storm), and every reload's outcome is the expected one (valid: accepted,
+//    invalid: rejected);
 //  - every cycle computes with a whole parameter set: each set an arm takes is verified against
 //    the checksum its producer computed (a torn or mixed set would be refused and counted);
 //  - no arm's torque jumps: the largest per-cycle |delta tau| of every joint during the storm stays
@@ -185,20 +187,33 @@ TEST_F(Storm, HundredReloadsPerSecondConsistentSetsNoTorqueJumps) {
   }
 
   // 2. The storm, concurrent with the run: reload k is made when the run's simulated clock has
-  //    reached k x 10 ms, on this thread while the lockstep thread runs the cycles. The run is
-  //    paced at half real time, so a reload (a few ms of YAML parsing and validation) fits its
-  //    10 simulated ms even on a loaded machine.
+  //    reached k x 10 ms, on this thread while the lockstep thread runs the cycles (paced at real
+  //    time). So that a loaded machine cannot make the storm thinner than 100 per simulated
+  //    second, the run waits at its supervision step (every 100 simulated ms) until the reloads
+  //    due by then have been made: the reloads stay concurrent with the cycles, and the run is
+  //    never more than 100 ms (+ one period) of simulated time ahead of them.
   std::array<double, shm::kNumArms> storm{};
   {
-    Runtime rt(config("test_storm", 0.5));
+    Runtime rt(config("test_storm", 1.0));
     Jumps j(rt.segment());
-    std::atomic<bool> stop{false}, ended{false};
+    std::atomic<bool> stop{false}, ended{false}, give_up{false};
+    std::atomic<int> reloads_done{0};
+    rt.set_supervision_hook([&](const Supervision& s) {
+      // Reloads k with k x 10 ms <= t - 5 ms are due at simulated time t.
+      const int due = s.sim_time_s < 0.005 ? 0 : static_cast<int>(std::floor((s.sim_time_s - 0.005) / 0.010)) + 1;
+      const auto limit = std::chrono::steady_clock::now() + std::chrono::seconds(60);
+      while (reloads_done.load() < std::min(due, kReloads) && !give_up.load() &&
+             std::chrono::steady_clock::now() < limit) {
+        std::this_thread::sleep_for(std::chrono::microseconds(200));
+      }
+    });
     int code = -1;
     std::thread runner([&] {
       code = rt.run(stop);
       ended.store(true);
     });
     int k = 0, accepted = 0, rejected = 0, wrong = 0, late = 0;
+    double max_lag_s = 0.0;
     while (k < kReloads && !ended.load()) {
       j.drain();
       if (j.latest_s + 1e-9 < 0.010 * k) {
@@ -206,6 +221,7 @@ TEST_F(Storm, HundredReloadsPerSecondConsistentSetsNoTorqueJumps) {
         continue;
       }
       if (j.latest_s > 0.010 * k + 0.010) ++late;  // more than one reload period behind
+      max_lag_s = std::max(max_lag_s, j.latest_s - 0.010 * k);
       write(variant(k, "1.0"));
       const ReloadOutcome o = rt.reload("storm");
       const bool valid = k % 4 != 3;
@@ -215,23 +231,32 @@ TEST_F(Storm, HundredReloadsPerSecondConsistentSetsNoTorqueJumps) {
         if (++wrong < 5) ADD_FAILURE() << "reload " << k << ": " << o.error;
       }
       ++k;
+      reloads_done.store(k);
     }
+    give_up.store(true);
     runner.join();
     j.drain();
-    std::printf("storm: %d reloads during %.2f simulated s (%d more than 10 ms late), %d accepted, %d rejected\n", k,
-                j.latest_s, late, accepted, rejected);
+    std::printf(
+        "storm: %d reloads during %.2f simulated s (%d made more than 10 ms late, largest lag %.1f ms), %d accepted, "
+        "%d rejected\n",
+        k, j.latest_s, late, max_lag_s * 1e3, accepted, rejected);
     EXPECT_EQ(code, 0);
     EXPECT_EQ(k, kReloads);
-    EXPECT_LT(late, kReloads / 10);
+    EXPECT_LE(max_lag_s, 0.100 + 0.010 + 1e-6) << "the supervision gate holds the run within 100 ms of the storm";
     EXPECT_EQ(accepted, kReloads * 3 / 4);
     EXPECT_EQ(rejected, kReloads / 4);
     for (std::uint32_t i = 0; i < shm::kNumArms; ++i) {
       const auto p = rt.param_stats(i);
+      std::printf("arm %u: took %llu of %d accepted sets, generation %llu\n", i,
+                  static_cast<unsigned long long>(p.taken), accepted, static_cast<unsigned long long>(p.generation));
       EXPECT_EQ(p.refused, 0u) << "arm " << i << ": a parameter set failed its checksum";
-      // Each arm takes the newest set at its next cycle: about one per valid reload.
-      EXPECT_GE(p.taken, static_cast<std::uint64_t>(accepted) * 9 / 10) << "arm " << i;
+      // Each arm takes the newest set at its next cycle: one per valid reload when the storm keeps
+      // pace, and at least one per 100 ms gate otherwise (sets made while the run waits collapse
+      // into the newest).
+      EXPECT_GE(p.taken, static_cast<std::uint64_t>(kReloads / 10 - 1)) << "arm " << i;
       EXPECT_LE(p.taken, static_cast<std::uint64_t>(accepted));
-      EXPECT_EQ(p.generation, rt.param_stats(0).generation);
+      // Every arm ends on the last accepted set.
+      EXPECT_EQ(p.generation, static_cast<std::uint64_t>(accepted)) << "arm " << i;
       EXPECT_GE(j.pairs[i], 9000u);
       storm[i] = j.max_dtau[i];
     }
