@@ -5,7 +5,9 @@
 // Time bounds are generous limits on waiting, never measurements.
 #include <gtest/gtest.h>
 
+#include <chrono>
 #include <cmath>
+#include <cstdio>
 #include <cstring>
 #include <string>
 
@@ -90,12 +92,17 @@ TEST(ServiceProtocol, ReadyWatchdogStatusThenStoppingAndSafeHoldOnSigterm) {
                  after.p_common_hand[2] - before.p_common_hand[2]);
   EXPECT_GT(moved_m, 0.002) << "the operator hand should be moving when SIGTERM arrives";
 
+  const auto sigterm_at = std::chrono::steady_clock::now();
   d.signal(SIGTERM);
   const auto stopping = sock.wait_for(10.0, [](const Notification& n) { return n.has("STOPPING=1"); });
   ASSERT_TRUE(stopping.has_value()) << d.log();
   const auto code = d.wait(20.0);
   ASSERT_TRUE(code.has_value()) << "telemand did not exit within 20 s of SIGTERM\n" << d.log();
   EXPECT_EQ(*code, 0) << d.log();
+  // A figure, not a check (the bound the daemon enforces is --stop-timeout, 5 s by default:
+  // test_service_watchdog.cpp): SIGTERM to exit, 300 ms of it the arms' safe hold.
+  std::printf("SIGTERM during motion -> exit code %d after %.3f s\n", *code,
+              std::chrono::duration<double>(std::chrono::steady_clock::now() - sigterm_at).count());
   sock.collect(0.1);
   // No ping after STOPPING=1; a final status with the exit code.
   bool after_stopping = false;
