@@ -29,8 +29,9 @@ std::vector<double> read_pose(MapReader& r, const std::string& key, const HandCo
     const double lo = hand.map.q_min_rad[k], hi = hand.map.q_max_rad[k];
     if (q[i] < lo || q[i] > hi) {
       const std::string name = i < hand.channel_names.size() ? hand.channel_names[i] : "channel " + std::to_string(i);
-      r.fail(key, "channel " + std::to_string(i) + " (" + name + ") within its limits [" + number_text(lo) + ", " +
-                      number_text(hi) + "] rad (hands." + hand.arm + ".channels)",
+      r.fail(key,
+             "channel " + std::to_string(i) + " (" + name + ") within its limits [" + number_text(lo) + ", " +
+                 number_text(hi) + "] rad (hands." + hand.arm + ".channels)",
              number_text(q[i]));
     }
   }

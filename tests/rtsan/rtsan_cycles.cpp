@@ -199,6 +199,37 @@ double case_arm_tasks_sim_ode(int iterations) {
   return checksum;
 }
 
+// The same four arm tasks switched to tracker mode (docs/modes.md) at 4 s and back to exo-ff at 7 s:
+// the operator's hold blend (inertia matrix, torque limits), the avatar FK and TrackerClutch, the
+// tracker reads, the avatar's re-initialisation and tracker hand poses, all inside the region.
+double case_arm_tasks_tracker_mode(int iterations) {
+  telemand::test::ArmTasksFixture f(kSourceDir, TELEMAND_PLUGIN_DIR, "rtsan_tracker");
+  const std::uint64_t period = 1'000'000;
+  double checksum = 0.0;
+  std::uint64_t k = 0;
+  bool reinitialised = false;
+  auto body = [&](int) noexcept TELEMAND_NONBLOCKING {
+    const CycleInfo ci{k, k * period, k * period, 0, period};
+    for (auto& t : f.tasks) t->cycle(ci);
+    reinitialised = reinitialised || (k > 4000 && f.tasks[3]->state() == telemand::shm::ArmState::kInitialising);
+    checksum += static_cast<double>(f.tasks[3]->state());
+  };
+  for (int i = 0; i < iterations; ++i) {
+    if (k == 4000 || k == 7000) {
+      for (auto& t : f.tasks) t->request_mode(k == 4000 ? telemand::rt::ControlMode::kTracker : telemand::rt::ControlMode::kExoFf);
+    }
+    body(i);
+    if (f.backend->step((k + 1) * period, period) == TM_FAULT) return std::nan("");
+    ++k;
+  }
+  if (!reinitialised) {
+    std::fprintf(stderr, "rtsan_cycles: the avatar did not re-initialise on the tracker mode switch\n");
+    return std::nan("");
+  }
+  escape(&checksum);
+  return checksum;
+}
+
 // The paper's oscillation observer (three Hann-windowed sliding DFTs, beta rate limit) fed a
 // force whose x axis oscillates at the observed bin, so beta is actually driven down; the run
 // crosses many rebase points (every 512 samples).
@@ -326,6 +357,7 @@ constexpr std::array kCases{
     CycleCase{"arm_model_panda", case_arm_model_panda},
     CycleCase{"arm_model_avatar_left", case_arm_model_avatar_left},
     CycleCase{"arm_tasks_sim_ode", case_arm_tasks_sim_ode},
+    CycleCase{"arm_tasks_tracker_mode", case_arm_tasks_tracker_mode},
     CycleCase{"limit_avoidance", case_limit_avoidance},
     CycleCase{"dls_ik", case_dls_ik},
     CycleCase{"oscillation_observer", case_oscillation_observer},

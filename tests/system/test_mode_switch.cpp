@@ -27,8 +27,8 @@
 #include <unistd.h>
 
 #include <cmath>
-#include <cstdlib>
 #include <cstdio>
+#include <cstdlib>
 #include <vector>
 
 #include "telemand/daemon/config.hpp"
@@ -160,13 +160,15 @@ void explain_feedback_step(const ModeRun& r, double t0, double t1) {
     const auto& y = r.samples[k];
     if (y.cycle != x.cycle + 1 || t_s(y) < t0 || t_s(y) > t1) continue;
     double d2 = 0.0;
-    for (int i = 0; i < 3; ++i) d2 += (y.p_common_hand[i] - x.p_common_hand[i]) * (y.p_common_hand[i] - x.p_common_hand[i]);
+    for (int i = 0; i < 3; ++i)
+      d2 += (y.p_common_hand[i] - x.p_common_hand[i]) * (y.p_common_hand[i] - x.p_common_hand[i]);
     v_max = std::max(v_max, std::sqrt(d2) * 1e3);
   }
-  std::printf("  largest change %.4f Nm at %.3f s: displayed wrench F_feedback_hand changes by %.3f (largest "
-              "component), the avatar's wrist force by %.3f N there (|F| %.1f N); largest avatar wrist force change in "
-              "the window %.3f N per cycle; operator hand speed up to %.3f m/s\n",
-              m, t_s(b), dFfb, dFav, Fav, dFav_max, v_max);
+  std::printf(
+      "  largest change %.4f Nm at %.3f s: displayed wrench F_feedback_hand changes by %.3f (largest "
+      "component), the avatar's wrist force by %.3f N there (|F| %.1f N); largest avatar wrist force change in "
+      "the window %.3f N per cycle; operator hand speed up to %.3f m/s\n",
+      m, t_s(b), dFfb, dFav, Fav, dFav_max, v_max);
 }
 
 /// The gain k = F_feedback_hand . F_avatar / |F_avatar|^2 (forces), F_avatar the avatar's wrist

@@ -2,7 +2,8 @@
 //
 // 1. TrackerModeSystem.ClutchFollowsHoldsAndRegripsAndTheButtonTogglesTheHand: the daemon's four arm
 //    tasks on sim_ode exactly as the runtime wires them (stepped here, so that the simulated hand's
-//    channels can be read from the backend), started in tracker mode, scenario
+//    channels can be read from the backend, and the cycles run under the allocation guard), started
+//    in tracker mode, scenario
 //    config/scenarios/tracker_clutch.yaml. Expected values are the script's numbers:
 //      press at 4.0 s, tracker moves d1 = (+0.10, +0.05, -0.04) m and turns 0.2 rad about the common z
 //      axis by 6.0 s  -> goal = hand pose at the press + d1, R_goal = Rz(0.2) R_press (TrackerClutch's
@@ -13,8 +14,8 @@
 // 2. TrackerModeSystem.SwitchesDuringMotionFadeWithoutAJump: the whole daemon (Runtime, requests as
 //    telemandctl sends them), config/scenarios/tracker_switch.yaml: exo-ff -> tracker at 5.0 s while
 //    the operator reaches, tracker -> exo-ff at 11.0 s while the operator's hand reaches again and
-//    the avatar hand (moved 0.10 m up by the tracker meanwhile) is 0.13 m away from it. Bounds are derived in the test below; the same switches
-//    with the avatar's initialisation fade removed (avatar.init_duration_s = 0: a step switch)
+//    the avatar hand (moved 0.10 m up by the tracker meanwhile) is 0.13 m away from it. Bounds are derived in the test
+//    below; the same switches with the avatar's initialisation fade removed (avatar.init_duration_s = 0: a step switch)
 //    break them, which shows the test can fail.
 #include <gtest/gtest.h>
 #include <unistd.h>
@@ -24,8 +25,11 @@
 #include <vector>
 
 #include "arm_task.hpp"
+#include "common/alloc_guard.hpp"
 #include "system_util.hpp"
 #include "telemand/plugins/loader.hpp"
+
+TELEMAND_DEFINE_ALLOC_GUARD();
 
 using namespace telemand;
 
@@ -47,6 +51,7 @@ struct Rig {
   std::array<shm::RingReader<shm::ArmSample>, shm::kNumArms> readers;
   std::array<std::vector<shm::ArmSample>, shm::kNumArms> samples;
   std::uint64_t k = 0;
+  std::uint64_t allocations = 0;  // heap allocations inside the arm cycles (AllocGuard)
 
   explicit Rig(daemon::DaemonConfig c) : cfg(std::move(c)) {
     segment = std::make_unique<shm::Segment>(shm::Segment::create(cfg.instance, shm::daemon_ring_specs(true)));
@@ -90,7 +95,11 @@ struct Rig {
   void step(std::uint64_t n) {
     for (std::uint64_t j = 0; j < n; ++j, ++k) {
       const rt::CycleInfo ci{k, k * kPeriodNs, k * kPeriodNs, 0, kPeriodNs};
-      for (auto& t : tasks) t->cycle(ci);
+      {
+        test::AllocGuard guard;
+        for (auto& t : tasks) t->cycle(ci);
+        allocations += guard.allocations() + guard.deallocations();
+      }
       ASSERT_NE(backend->step((k + 1) * kPeriodNs, kPeriodNs), TM_FAULT);
       for (std::uint32_t i = 0; i < shm::kNumArms; ++i) {
         shm::ArmSample s;
@@ -115,8 +124,12 @@ struct Rig {
   }
 };
 
-Eigen::Vector3d p_hand(const shm::ArmSample& s) { return systest::vec3(s.p_common_hand); }
-Eigen::Vector3d p_goal(const shm::ArmSample& s) { return systest::vec3(s.p_common_goal); }
+Eigen::Vector3d p_hand(const shm::ArmSample& s) {
+  return systest::vec3(s.p_common_hand);
+}
+Eigen::Vector3d p_goal(const shm::ArmSample& s) {
+  return systest::vec3(s.p_common_goal);
+}
 double angle_between(const Eigen::Matrix3d& A, const Eigen::Matrix3d& B) {
   return Eigen::AngleAxisd(A * B.transpose()).angle();
 }
@@ -204,12 +217,18 @@ TEST(TrackerModeSystem, ClutchFollowsHoldsAndRegripsAndTheButtonTogglesTheHand) 
     open_err = std::max(open_err, std::abs(h_open.q_rad[c] - cfg.mode.right.open_rad[c]));
     moved = std::max(moved, std::abs(h_closed.q_rad[c] - h_before.q_rad[c]));
   }
-  std::printf("hand: largest channel error closed %.4f rad (1.45 s after the button), open %.4f rad (1.45 s "
-              "after the second press); largest closing motion %.3f rad\n",
-              closed_err, open_err, moved);
+  std::printf(
+      "hand: largest channel error closed %.4f rad (1.45 s after the button), open %.4f rad (1.45 s "
+      "after the second press); largest closing motion %.3f rad\n",
+      closed_err, open_err, moved);
   EXPECT_LT(closed_err, 0.01);
   EXPECT_LT(open_err, 0.01);
   EXPECT_GT(moved, 0.3) << "the hand really moved";
+  // Every tracker-mode path ran (clutch engaged and released, button, hand poses): the four arm
+  // cycles allocated nothing in 16,000 cycles (realtime contract).
+  if (test::AllocGuard::kActive) {
+    EXPECT_EQ(rig.allocations, 0u);
+  }
 }
 
 namespace {
@@ -247,7 +266,9 @@ SwitchRun run_switch(bool with_switch, double init_duration_s, const std::string
   return r;
 }
 
-double t_of(const shm::ArmSample& s) { return static_cast<double>(s.stamp_ns) * 1e-9; }
+double t_of(const shm::ArmSample& s) {
+  return static_cast<double>(s.stamp_ns) * 1e-9;
+}
 
 struct Steps {
   double goal_m = 0.0;     // largest per-cycle move of the avatar's goal in use
@@ -261,12 +282,14 @@ Steps steps(const SwitchRun& r, double t0, double t1) {
     const auto &a = r.av[k - 1], &b = r.av[k];
     if (b.cycle != a.cycle + 1 || t_of(b) < t0 || t_of(b) > t1) continue;
     s.goal_m = std::max(s.goal_m, (p_goal(b) - p_goal(a)).norm());
-    for (std::uint32_t i = 0; i < b.n_joints; ++i) s.tau_av_Nm = std::max(s.tau_av_Nm, std::abs(b.tau_Nm[i] - a.tau_Nm[i]));
+    for (std::uint32_t i = 0; i < b.n_joints; ++i)
+      s.tau_av_Nm = std::max(s.tau_av_Nm, std::abs(b.tau_Nm[i] - a.tau_Nm[i]));
   }
   for (std::size_t k = 1; k < r.op.size(); ++k) {
     const auto &a = r.op[k - 1], &b = r.op[k];
     if (b.cycle != a.cycle + 1 || t_of(b) < t0 || t_of(b) > t1) continue;
-    for (std::uint32_t i = 0; i < b.n_joints; ++i) s.tau_op_Nm = std::max(s.tau_op_Nm, std::abs(b.tau_Nm[i] - a.tau_Nm[i]));
+    for (std::uint32_t i = 0; i < b.n_joints; ++i)
+      s.tau_op_Nm = std::max(s.tau_op_Nm, std::abs(b.tau_Nm[i] - a.tau_Nm[i]));
   }
   return s;
 }
@@ -281,7 +304,9 @@ TEST(TrackerModeSystem, SwitchesDuringMotionFadeWithoutAJump) {
   ASSERT_GT(step.av.size(), 14000u);
 
   // Where the goal sources are at the switches: the operator hand (exo) and the avatar hand.
-  auto sample_at = [](const std::vector<shm::ArmSample>& v, double t) { return v[static_cast<std::size_t>(std::llround(t * 1e3))]; };
+  auto sample_at = [](const std::vector<shm::ArmSample>& v, double t) {
+    return v[static_cast<std::size_t>(std::llround(t * 1e3))];
+  };
   const double gap_in = (p_hand(sample_at(sw.op, 5.0)) - p_hand(sample_at(sw.av, 5.0))).norm();
   const double gap_out = (p_hand(sample_at(sw.op, 11.0)) - p_goal(sample_at(sw.av, 10.999))).norm();
   std::printf("operator hand - avatar goal at the switch back (11.0 s): %.1f mm; at 5.0 s %.1f mm\n", gap_out * 1e3,
@@ -343,8 +368,8 @@ TEST(TrackerModeSystem, SwitchesDuringMotionFadeWithoutAJump) {
         "window %.2f..%.2f s (gap %.1f mm): per-cycle goal step ref %.4f / switch %.4f / step switch %.3f mm, bound "
         "%.4f mm; avatar torque ref %.3f / switch %.3f / step switch %.3f Nm, bound %.3f Nm; operator torque ref "
         "%.3f / switch %.3f Nm, bound %.3f Nm\n",
-        t0, t1, gap * 1e3, r.goal_m * 1e3, s.goal_m * 1e3, st.goal_m * 1e3, goal_bound * 1e3, r.tau_av_Nm,
-        s.tau_av_Nm, st.tau_av_Nm, tau_av_bound, r.tau_op_Nm, s.tau_op_Nm, tau_op_bound);
+        t0, t1, gap * 1e3, r.goal_m * 1e3, s.goal_m * 1e3, st.goal_m * 1e3, goal_bound * 1e3, r.tau_av_Nm, s.tau_av_Nm,
+        st.tau_av_Nm, tau_av_bound, r.tau_op_Nm, s.tau_op_Nm, tau_op_bound);
     EXPECT_LE(s.goal_m, goal_bound);
     EXPECT_LE(s.tau_av_Nm, tau_av_bound);
     EXPECT_LE(s.tau_op_Nm, tau_op_bound);

@@ -66,7 +66,9 @@ enum class StopReason : std::uint32_t {
 struct TeleopCommand {
   std::uint64_t stamp_ns;         // sender's clock (CLOCK_MONOTONIC or lockstep time), ns
   std::uint64_t seq;              // per-ring sequence, starts at 1
-  std::uint32_t flags;            // bit 0: valid pose; bit 1: hand command valid
+  std::uint32_t flags;            // bit 0: valid pose; bit 1: hand command valid; tracker mode
+                                  // (docs/modes.md): bit 2 goal from the tracker, bit 3 hand pose
+                                  // command (no glove angles), bit 4 that pose is the closed one
   std::uint32_t reserved0;
   double p_common_hand[3];        // goal hand position in the common frame, m
   double quat_common_hand[4];     // goal hand orientation (w, x, y, z)
