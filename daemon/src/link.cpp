@@ -2,6 +2,7 @@
 
 #include <dds/dds.h>
 #include <dds/ddsrt/log.h>
+#include <sys/prctl.h>
 
 #include <algorithm>
 #include <array>
@@ -38,6 +39,16 @@ using StatusMsg = telemand_msgs_msg_dds__LinkStatus_;
 
 constexpr std::array<const char*, 2> kSides = {"left", "right"};
 constexpr std::size_t kTakeBatch = 16;
+// Phase-aligned polling (Link::Impl::next_outgoing_poll): the lag from a record's stamp to its
+// publication starts at 30 us (an arm cycle's compute, docs/BENCHMARKS.md) and adapts in steps,
+// within [0, 400] us; a record not there when due is looked for again every 50 us; the alignment
+// holds while the newest stamp is less than 10 ms old and one cycle is 0.2-10 ms.
+constexpr std::int64_t kInitialLagNs = 30'000;
+constexpr std::int64_t kMaxLagNs = 400'000;
+constexpr std::int64_t kLagUpNs = 10'000, kLagDownNs = 2'000;
+constexpr std::uint64_t kRetryNs = 50'000;
+constexpr std::uint64_t kAlignedForNs = 10'000'000;
+constexpr std::uint64_t kMinCycleNs = 200'000, kMaxCycleNs = 10'000'000;
 
 std::uint64_t mono_ns() noexcept {
   timespec ts{};
@@ -117,6 +128,13 @@ struct Link::Impl {
 
   // state (link thread only, except what `mutex` guards)
   std::array<std::uint64_t, 2> last_out_source_seq{};
+  // Phase-aligned polling of the outgoing rings (run_poll): the arm threads publish once per cycle
+  // at a steady phase, so the poll thread sleeps until the next record is due instead of finding
+  // it up to a whole poll period late. Per side: stamp and period of the records, and the learned
+  // lag from a record's stamp (its cycle's start) to the moment it is in the ring.
+  std::array<std::uint64_t, 2> out_stamp_ns{}, out_period_ns{};
+  std::array<std::int64_t, 2> out_lag_ns{kInitialLagNs, kInitialLagNs};
+  std::array<bool, 2> out_missed{};
   std::array<std::uint64_t, 2> tx_seq{};
   std::array<std::uint64_t, 2> ring_seq{};
   std::uint64_t status_seq = 0;
@@ -162,7 +180,12 @@ struct Link::Impl {
   void drain_commands(std::size_t side);
   void drain_feedback(std::size_t side);
   void drain_status();
-  void forward_outgoing(std::uint64_t now);
+  /// Forwards the newest outgoing record of each side; bit s set when side s had a new one.
+  std::uint32_t forward_outgoing(std::uint64_t now);
+  void note_outgoing(std::size_t side, std::uint64_t seq, std::uint64_t stamp_ns);
+  std::uint64_t next_outgoing_poll(std::uint64_t now, std::uint64_t regular_ns) const;
+  std::uint64_t outgoing_due(std::size_t side) const;
+  void adapt_outgoing_lag(std::uint32_t forwarded, std::uint64_t now, const std::array<std::uint64_t, 2>& due);
   void publish_feedback(std::size_t side, const shm::AvatarFeedback& f, std::uint64_t now);
   void publish_status(std::uint64_t now);
   void update_state(std::uint64_t now);
@@ -507,13 +530,70 @@ void Link::Impl::publish_feedback(std::size_t s, const shm::AvatarFeedback& f, s
   dds_write(out_writer[s], &m);
 }
 
-void Link::Impl::forward_outgoing(std::uint64_t now) {
+void Link::Impl::note_outgoing(std::size_t s, std::uint64_t seq, std::uint64_t stamp_ns) {
+  // One cycle = stamp difference / sequence difference (a slow poll may have skipped records: the
+  // ring's seq counts every cycle), so the alignment also starts from a long regular period.
+  if (out_stamp_ns[s] != 0 && seq > last_out_source_seq[s] && stamp_ns > out_stamp_ns[s] &&
+      seq - last_out_source_seq[s] <= 1000) {
+    const std::uint64_t d = (stamp_ns - out_stamp_ns[s]) / (seq - last_out_source_seq[s]);
+    if (d >= kMinCycleNs && d <= kMaxCycleNs) out_period_ns[s] = d;
+  }
+  out_stamp_ns[s] = stamp_ns;
+  last_out_source_seq[s] = seq;
+}
+
+// When the poll thread wakes next: at the latest after the regular period, earlier when a side's
+// next record is due (stamp + period + lag), and every kRetryNs while a due record is missing
+// (up to the regular period past its due time). Records stamped by another clock than
+// CLOCK_MONOTONIC, or an arm that stopped publishing, fall back to the regular period.
+std::uint64_t Link::Impl::next_outgoing_poll(std::uint64_t now, std::uint64_t regular_ns) const {
+  std::uint64_t next = now + regular_ns;
+  for (std::size_t s = 0; s < 2; ++s) {
+    if (!side_on(s) || out_period_ns[s] == 0 || out_stamp_ns[s] > now + kAlignedForNs ||
+        out_stamp_ns[s] + kAlignedForNs < now)
+      continue;
+    const std::uint64_t due = outgoing_due(s);
+    std::uint64_t at = due;
+    if (due <= now) {
+      if (now > due + regular_ns) continue;  // overdue: the arm is late or stopped
+      at = now + kRetryNs;
+    }
+    next = std::min(next, at);
+  }
+  return next;
+}
+
+std::uint64_t Link::Impl::outgoing_due(std::size_t s) const {
+  return out_period_ns[s] == 0 ? 0 : out_stamp_ns[s] + out_period_ns[s] + static_cast<std::uint64_t>(out_lag_ns[s]);
+}
+
+// After a poll at `now` (due[s]: side s's due time before it): a record that was already there at
+// its first due poll, or before, means we could have looked earlier (lag down a little); a due
+// record not yet there means too early (lag up). Converges where about kLagDownNs / (kLagUpNs +
+// kLagDownNs) = 1/6 of the due polls come too early.
+void Link::Impl::adapt_outgoing_lag(std::uint32_t forwarded, std::uint64_t now,
+                                    const std::array<std::uint64_t, 2>& due) {
+  for (std::size_t s = 0; s < 2; ++s) {
+    if (!side_on(s) || due[s] == 0) continue;
+    if ((forwarded >> s) & 1u) {
+      if (!out_missed[s]) out_lag_ns[s] = std::max<std::int64_t>(0, out_lag_ns[s] - kLagDownNs);
+      out_missed[s] = false;
+    } else if (now >= due[s] && now < due[s] + kMaxCycleNs && !out_missed[s]) {
+      out_lag_ns[s] = std::min(kMaxLagNs, out_lag_ns[s] + kLagUpNs);
+      out_missed[s] = true;
+    }
+  }
+}
+
+std::uint32_t Link::Impl::forward_outgoing(std::uint64_t now) {
+  std::uint32_t forwarded = 0;
   for (std::size_t s = 0; s < 2; ++s) {
     if (!side_on(s)) continue;
     if (is_operator) {
       shm::TeleopCommand c{};
       if (!cmd_out_r[s].read_latest(c) || c.seq == last_out_source_seq[s]) continue;
-      last_out_source_seq[s] = c.seq;
+      note_outgoing(s, c.seq, c.stamp_ns);
+      forwarded |= 1u << s;
       CmdMsg& m = cmd_msg;
       m.session = session;
       m.seq = ++tx_seq[s];
@@ -529,11 +609,13 @@ void Link::Impl::forward_outgoing(std::uint64_t now) {
     } else {
       shm::AvatarFeedback f{};
       if (!fb_out_r[s].read_latest(f) || f.seq == last_out_source_seq[s]) continue;
-      last_out_source_seq[s] = f.seq;
+      note_outgoing(s, f.seq, f.stamp_ns);
+      forwarded |= 1u << s;
       last_fb[s] = f;
       if (!opt.echo) publish_feedback(s, f, now);
     }
   }
+  return forwarded;
 }
 
 void Link::Impl::publish_status(std::uint64_t now) {
@@ -691,8 +773,12 @@ void Link::Impl::run_receive() {
 }
 
 // Poll thread: the outgoing shm rings (the arm threads cannot wake anyone: no system calls in the
-// cycle), link state, gain, statistics windows, LinkStatus and the LinkQuality record.
+// cycle), link state, gain, statistics windows, LinkStatus and the LinkQuality record. It wakes
+// when the next outgoing record is due (phase-aligned, next_outgoing_poll), at the latest every
+// link.poll_period_us.
 void Link::Impl::run_poll() {
+  // Timer slack (default 50 us for SCHED_OTHER) would make every aligned wake-up late.
+  prctl(PR_SET_TIMERSLACK, 1UL, 0UL, 0UL, 0UL);
   const auto poll_ns = static_cast<std::uint64_t>(cfg.poll_period_us) * 1000u;
   const auto status_ns = static_cast<std::uint64_t>(1e9 / cfg.status_rate_hz);
   const auto window_ns = static_cast<std::uint64_t>(cfg.window_s * 1e9);
@@ -705,11 +791,11 @@ void Link::Impl::run_poll() {
     clock_nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME, &ts, nullptr);
     now = mono_ns();
     std::lock_guard<std::mutex> lock(state_mutex);
-    forward_outgoing(now);
+    const std::array<std::uint64_t, 2> due = {outgoing_due(0), outgoing_due(1)};
+    adapt_outgoing_lag(forward_outgoing(now), now, due);
     update_state(now);
     update_gain(now);
-    next_poll += poll_ns;
-    if (next_poll <= now) next_poll = now + poll_ns;
+    next_poll = cfg.poll_aligned ? next_outgoing_poll(mono_ns(), poll_ns) : now + poll_ns;
     bool window_closed = false;
     if (now >= next_window) {
       for (auto& r : rx) r.close_window(now);

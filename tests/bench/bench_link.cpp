@@ -16,7 +16,8 @@
 // before its DDS write.
 //   bench_link [--seconds S] [--rounds N]            all cases, table on stdout
 //   bench_link --child operator|avatar --domain D --uri XML --seconds S   (internal)
-// Environment: BENCH_POLL_US (link poll period, default the daemon's 500), BENCH_LOOPBACK_ONLY.
+// Environment: BENCH_POLL_US (link poll period, default the daemon's 500), BENCH_ALIGN=0 (the poll
+// thread not phase-aligned to the command records: every poll period), BENCH_LOOPBACK_ONLY.
 #include <sys/wait.h>
 #include <time.h>
 #include <unistd.h>
@@ -66,6 +67,7 @@ int child(const std::string& role, std::uint32_t domain, const std::string& uri,
   cfg.domain_id = domain;
   cfg.cyclonedds_uri = uri;
   if (const char* e = std::getenv("BENCH_POLL_US")) cfg.poll_period_us = static_cast<std::uint32_t>(std::atoi(e));
+  if (const char* e = std::getenv("BENCH_ALIGN")) cfg.poll_aligned = std::atoi(e) != 0;
   const bool op = role == "operator";
   daemon::Link::Options o;
   o.role = op ? daemon::LinkRole::kOperator : daemon::LinkRole::kAvatar;

@@ -46,6 +46,10 @@ struct LinkConfig {
   double status_rate_hz = 10.0;              // LinkStatus (clock ping/pong, figures)
   double window_s = 1.0;                     // statistics window (loss ratio, latency percentiles)
   std::uint32_t poll_period_us = 500;        // how often the link thread polls the outgoing shm rings
+  /// Wake the poll thread when the next outgoing record is due (arm phase learned from the
+  /// records' stamps), poll_period_us being the longest sleep. Not a YAML key: off only for the
+  /// benchmark's comparison (BENCH_ALIGN=0).
+  bool poll_aligned = true;
   LinkSecurityConfig security;
   FfGainCurve ff_gain;
 };
