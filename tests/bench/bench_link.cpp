@@ -77,20 +77,32 @@ int child(const std::string& role, std::uint32_t domain, const std::string& uri,
   o.echo_stamp = op;
   daemon::Link link(cfg, o, seg, [](const char*, const std::string&) {});
   link.start();
+  const std::uint64_t t0 = mono_ns();
+  std::uint64_t next = t0, k = 0;
+  auto sleep_cycle = [&] {
+    next += 1'000'000;
+    timespec ts{static_cast<time_t>(next / 1'000'000'000ull), static_cast<long>(next % 1'000'000'000ull)};
+    clock_nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME, &ts, nullptr);
+  };
   if (!op) {
-    std::this_thread::sleep_for(std::chrono::duration<double>(seconds + 3.0));
+    // As the avatar arm does in the daemon: a feedback record every 1 ms (the echo answers each
+    // command at once; these records only give the poll thread the daemon's rhythm).
+    shm::RingWriter<shm::AvatarFeedback> fw(seg.ring("fb.left", shm::record_fingerprint<shm::AvatarFeedback>()));
+    while (static_cast<double>(mono_ns() - t0) * 1e-9 < seconds + 3.0) {
+      sleep_cycle();
+      shm::AvatarFeedback f{};
+      f.seq = ++k;
+      f.stamp_ns = mono_ns();
+      fw.publish(f);
+    }
     return 0;
   }
   shm::RingWriter<shm::TeleopCommand> w(seg.ring("cmd.left", shm::record_fingerprint<shm::TeleopCommand>()));
   // A command record every 1 ms on an absolute clock, as an arm thread publishes them. Discovery
   // first (1.5 s), then the measured run.
-  const std::uint64_t t0 = mono_ns();
-  std::uint64_t next = t0, k = 0;
   auto pump_until = [&](double t_s) {
     while (static_cast<double>(mono_ns() - t0) * 1e-9 < t_s) {
-      next += 1'000'000;
-      timespec ts{static_cast<time_t>(next / 1'000'000'000ull), static_cast<long>(next % 1'000'000'000ull)};
-      clock_nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME, &ts, nullptr);
+      sleep_cycle();
       shm::TeleopCommand c{};
       c.seq = ++k;
       c.flags = 1;
