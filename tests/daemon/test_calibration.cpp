@@ -176,7 +176,9 @@ TEST(FtCalibrationProcedure, CalibratesTheToyArmAndWritesTheConfig) {
   ASSERT_TRUE(rep.finished);
   ASSERT_TRUE(rep.success) << rep.reason;
   EXPECT_EQ(rig.released, 1);
-  if (telemand::test::AllocGuard::kActive) EXPECT_EQ(rig.cycle_allocations, 0u) << "CalibrationDriver::cycle allocated";
+  if (telemand::test::AllocGuard::kActive) {
+    EXPECT_EQ(rig.cycle_allocations, 0u) << "CalibrationDriver::cycle allocated";
+  }
 
   // Events: started, 20 poses, bias, done - all code 20, the last one starting "done".
   ASSERT_EQ(rig.events.size(), 23u);
