@@ -177,6 +177,7 @@ struct Link::Impl {
   void run_receive();
   void run_poll();
   void drain(std::uint64_t now);
+  void discard_pending();
   void drain_commands(std::size_t side);
   void drain_feedback(std::size_t side);
   void drain_status();
@@ -497,6 +498,24 @@ void Link::Impl::drain_status() {
   }
 }
 
+void Link::Impl::discard_pending() {
+  auto discard = [this](dds_entity_t reader, void* buf, std::size_t size) {
+    if (reader <= 0) return;
+    for (std::size_t i = 0; i < kTakeBatch; ++i) ptrs[i] = static_cast<char*>(buf) + i * size;
+    while (dds_take(reader, ptrs.data(), infos.data(), kTakeBatch, kTakeBatch) > 0) {
+    }
+  };
+  for (std::size_t s = 0; s < 2; ++s) {
+    if (!side_on(s)) continue;
+    if (is_operator) {
+      discard(in_reader[s], fb_buf.data(), sizeof(FbMsg));
+    } else {
+      discard(in_reader[s], cmd_buf.data(), sizeof(CmdMsg));
+    }
+  }
+  discard(status_reader, status_buf.data(), sizeof(StatusMsg));
+}
+
 void Link::Impl::drain(std::uint64_t) {
   for (std::size_t s = 0; s < 2; ++s) {
     if (!side_on(s)) continue;
@@ -764,6 +783,14 @@ void Link::Impl::snapshot(std::uint64_t now, bool window_closed) {
 // Receive thread: blocks in the waitset and handles samples the moment they arrive (a thread that
 // mostly sleeps is woken promptly by the scheduler; a polling one is not, on a loaded machine).
 void Link::Impl::run_receive() {
+  {
+    // Samples that reached the readers between their creation and this thread's start have no
+    // arrival time: a command could be older than it looks, and a peer status stamped now would
+    // feed the clock filter a late t2 (offset error of half the wait; seen as +28 ms for 1 s
+    // after a peer restart). Drop them; the next ones come within a cycle / a status period.
+    std::lock_guard<std::mutex> lock(state_mutex);
+    discard_pending();
+  }
   while (!stop_flag.load(std::memory_order_relaxed)) {
     dds_waitset_wait(waitset, nullptr, 0, DDS_MSECS(100));
     if (stop_flag.load(std::memory_order_relaxed)) break;

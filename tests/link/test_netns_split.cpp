@@ -340,11 +340,12 @@ class NetnsSplit : public ::testing::Test {
   }
   static void print_quality(const char* who, const LinkQuality& q) {
     std::printf(
-        "  %-8s state %s offset %+.3f ms rtt(cmd) %.2f ms | rx latency mean %.2f p99 %.2f ms jitter %.2f ms "
+        "  %-8s state %s offset %+.3f ms%s rtt(cmd) %.2f ms | rx latency mean %.2f p99 %.2f ms jitter %.2f ms "
         "loss %.3f (last window) %.3f (run) ooo %llu dup %llu stale %llu lost %llu of %llu | ff_gain %.2f downs "
         "%llu\n",
-        who, q.state ? "up" : "DOWN", static_cast<double>(q.clock_offset_ns) * 1e-6, q.cmd_rtt_ms,
-        q.rx[0].latency_mean_ms, q.rx[0].latency_p99_ms, q.rx[0].jitter_ms, q.rx[0].loss_ratio, run_loss(q.rx[0]),
+        who, q.state ? "up" : "DOWN", static_cast<double>(q.clock_offset_ns) * 1e-6,
+        (q.flags & daemon::kLinkFlagOffsetValid) ? "" : " (no estimate yet)", q.cmd_rtt_ms, q.rx[0].latency_mean_ms,
+        q.rx[0].latency_p99_ms, q.rx[0].jitter_ms, q.rx[0].loss_ratio, run_loss(q.rx[0]),
         static_cast<unsigned long long>(q.rx[0].out_of_order), static_cast<unsigned long long>(q.rx[0].duplicates),
         static_cast<unsigned long long>(q.rx[0].stale), static_cast<unsigned long long>(q.rx[0].lost),
         static_cast<unsigned long long>(q.rx[0].received + q.rx[0].lost + q.rx[0].stale), q.ff_gain[0],
@@ -524,6 +525,20 @@ TEST_F(NetnsSplit, KillAvatarDaemonAndRestart) {
   EXPECT_LT(lease_ms, 1500.0);  // lease 200 ms; generous bound
   EXPECT_GT(wo.quality().liveliness_lost, lost_before);
   EXPECT_TRUE(up_again);
+  // The new session's first clock-offset estimate: same host, true offset 0, so within half the
+  // round trip of its ping/pong (+2 ms slack) as in the steady runs; and that ping/pong is a real
+  // one. Before the link dropped the samples waiting in its readers at thread start, the first
+  // estimate came from a status that had sat in the restarted avatar's reader: measured +38.8 ms
+  // (ping/pong 81.9 ms), +16.8 ms (34.0 ms), +0.5 ms (1.2 ms); now 0.35-0.77 ms. 20 ms: this
+  // unimpaired same-host path's p99.9 round trip is 3-8 ms under load (docs/BENCHMARKS.md).
+  constexpr double kMaxFirstPingPongNs = 20e6;
+  const bool estimated = wait_for([&] { return (wo.quality().flags & daemon::kLinkFlagOffsetValid) != 0; }, 3.0);
+  const LinkQuality q = wo.quality();
+  std::printf("  first clock offset of the new session %+.3f ms (ping/pong round trip %.3f ms)\n",
+              static_cast<double>(q.clock_offset_ns) * 1e-6, static_cast<double>(q.status_rtt_ns) * 1e-6);
+  EXPECT_TRUE(estimated);
+  EXPECT_LE(std::abs(static_cast<double>(q.clock_offset_ns)), static_cast<double>(q.status_rtt_ns) / 2 + 2e6);
+  EXPECT_LT(static_cast<double>(q.status_rtt_ns), kMaxFirstPingPongNs);
 }
 
 TEST_F(NetnsSplit, UnauthenticatedParticipantIsIgnored) {
