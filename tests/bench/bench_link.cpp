@@ -218,14 +218,16 @@ Result measure(const std::string& ns_a, const std::string& uri_a, const std::str
     }
     r.round_link_median_us.push_back(quantiles(this_round).median_us);
     std::this_thread::sleep_for(std::chrono::seconds(2));  // the echo child ends on its own
-    const std::string pong = env(uri_b) + in_ns(ns_b) + "timeout " + std::to_string(static_cast<int>(seconds) + 4) +
-                             " ddsperf -i " + d2 + " -u pong waitset > /dev/null 2>&1 &";
+    // timeout -k: a ddsperf pong was once seen ignoring SIGTERM (hung in its shutdown) for an hour.
+    const std::string pong = env(uri_b) + in_ns(ns_b) + "timeout -k 2 " +
+                             std::to_string(static_cast<int>(seconds) + 4) + " ddsperf -i " + d2 +
+                             " -u pong waitset > /dev/null 2>&1 &";
     std::system(pong.c_str());
     std::this_thread::sleep_for(std::chrono::milliseconds(500));
     // The first second (discovery) has no round-trip line until pongs arrive.
-    const std::string dout =
-        run_capture(env(uri_a) + in_ns(ns_a) + "ddsperf -i " + d2 + " -u -D " +
-                    std::to_string(static_cast<int>(seconds) + 1) + " ping 1kHz size 320 waitset 2>&1");
+    const std::string dout = run_capture(
+        env(uri_a) + in_ns(ns_a) + "timeout -k 2 " + std::to_string(static_cast<int>(seconds) + 4) + " ddsperf -i " +
+        d2 + " -u -D " + std::to_string(static_cast<int>(seconds) + 1) + " ping 1kHz size 320 waitset 2>&1");
     DdsperfSums one;
     one.add(dout);
     dp.add(dout);
