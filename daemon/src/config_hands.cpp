@@ -65,6 +65,13 @@ int glove_joint_index(const std::string& name) {
 
 namespace {
 
+// A number as a message quotes it: as short as the file would write it (150, not 150.000000).
+std::string text(double v) {
+  std::ostringstream o;
+  o << v;
+  return o.str();
+}
+
 int finger_index(const std::string& name) {
   for (int f = 0; f < rt::kFingerCount; ++f) {
     if (name == rt::finger_name(f)) return f;
@@ -111,7 +118,7 @@ HandConfig read_hand(MapReader r, const std::string& arm) {
     if (!(c.q_max_rad[i] > c.q_min_rad[i])) {
       std::ostringstream o;
       o << c.q_max_rad[i];
-      ch.fail("max_rad", "a value above min_rad (" + std::to_string(c.q_min_rad[i]) + ")", o.str());
+      ch.fail("max_rad", "a value above min_rad (" + text(c.q_min_rad[i]) + ")", o.str());
     }
     c.rate_max_rad_s[i] = ch.number("rate_rad_s", std::nullopt, 1e-6, 1000.0);
     c.current_limit_mA[i] = ch.number("current_limit_mA", std::nullopt, 1e-3, 1e6);
@@ -147,11 +154,10 @@ HandConfig read_hand(MapReader r, const std::string& arm) {
     const double on = fr.number("on_mA", std::nullopt, 0.0, 1e6);
     const double hyst = fr.number("hysteresis_mA", 0.0, 0.0, 1e6);
     if (!(on > hyst))
-      fr.fail("hysteresis_mA", "a value below on_mA (" + std::to_string(on) + ")", std::to_string(hyst));
+      fr.fail("hysteresis_mA", "a value below on_mA (" + text(on) + ")", text(hyst));
     if (used && !(on < limit)) {
       fr.fail("on_mA",
-              "a threshold below the current limit of the finger's channels (" + std::to_string(limit) + " mA)",
-              std::to_string(on));
+              "a threshold below the current limit of the finger's channels (" + text(limit) + " mA)", text(on));
     }
     c.current_on_mA[static_cast<std::size_t>(f)] = on;
     c.hysteresis_mA[static_cast<std::size_t>(f)] = hyst;
