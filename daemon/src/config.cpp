@@ -17,6 +17,17 @@ std::string resolve_path(const std::string& base_dir, const std::string& path) {
   return (fs::path(base_dir) / p).lexically_normal().string();
 }
 
+std::string regular_file_problem(const std::string& path) {
+  // The error_code overload: the throwing one raises filesystem_error for names the system
+  // refuses (too long, bad component), which a config file may well contain.
+  std::error_code ec;
+  const fs::file_status st = fs::status(path, ec);
+  if (st.type() == fs::file_type::not_found) return "no such file";
+  if (ec) return ec.message();
+  if (!fs::is_regular_file(st)) return "not a regular file";
+  return "";
+}
+
 const char* clock_name(ClockMode c) noexcept { return c == ClockMode::kLockstep ? "lockstep" : "realtime"; }
 const char* role_name(Role r) noexcept {
   switch (r) {
@@ -96,9 +107,8 @@ void read_arm(MapReader r, ArmConfig& a, const std::string& config_dir, const Da
   a.side = r.choice("side", {"operator", "avatar"}, expected_side);
   if (a.side != expected_side) r.fail("side", "\"" + expected_side + "\" for arm " + a.name, "\"" + a.side + "\"");
   a.model.urdf_path = resolve_path(config_dir, r.string("urdf"));
-  if (!fs::is_regular_file(a.model.urdf_path)) {
-    r.fail("urdf", "an existing URDF file",
-           "\"" + a.model.urdf_path + "\" (" + (fs::exists(a.model.urdf_path) ? "not a regular file" : "no such file") + ")");
+  if (const std::string why = regular_file_problem(a.model.urdf_path); !why.empty()) {
+    r.fail("urdf", "an existing URDF file", "\"" + a.model.urdf_path + "\" (" + why + ")");
   }
   a.model.root_link = r.string("root_link");
   a.model.base_link = r.string("base_link");
@@ -181,9 +191,8 @@ DaemonConfig load_from_node(DaemonConfig cfg, const YAML::Node& root_node, const
   cfg.seed = static_cast<std::uint64_t>(root.integer("seed", 1, 0));
   const std::string scenario = root.string("scenario", std::string());
   cfg.scenario_path = resolve_path(cfg.dir, scenario);
-  if (!scenario.empty() && !fs::is_regular_file(cfg.scenario_path)) {
-    root.fail("scenario", "an existing scenario file",
-              "\"" + cfg.scenario_path + "\" (" + (fs::exists(cfg.scenario_path) ? "not a regular file" : "no such file") + ")");
+  if (const std::string why = scenario.empty() ? "" : regular_file_problem(cfg.scenario_path); !why.empty()) {
+    root.fail("scenario", "an existing scenario file", "\"" + cfg.scenario_path + "\" (" + why + ")");
   }
   cfg.loop_scenario = root.boolean("loop_scenario", true);
 
@@ -272,7 +281,9 @@ DaemonConfig load_from_node(DaemonConfig cfg, const YAML::Node& root_node, const
   if (ov.scenario_path) {
     cfg.scenario_path = fs::absolute(*ov.scenario_path, ec).lexically_normal().string();
     cfg.overrides.scenario_path = cfg.scenario_path;
-    if (!fs::exists(cfg.scenario_path)) throw ConfigError("--scenario " + *ov.scenario_path + ": no such file");
+    if (const std::string why = regular_file_problem(cfg.scenario_path); !why.empty()) {
+      throw ConfigError("--scenario " + *ov.scenario_path + ": " + why);
+    }
   }
   if (ov.instance) cfg.instance = *ov.instance;
   if (ov.role) cfg.role = *ov.role;

@@ -15,8 +15,8 @@ constexpr const char* kDefaultPluginDir = "/usr/lib/x86_64-linux-gnu/libddsc0deb
 std::string existing_file(MapReader& r, const std::string& key, const std::string& base_dir) {
   const std::string given = r.string(key);
   const std::string path = resolve_path(base_dir, given);
-  if (!std::filesystem::is_regular_file(path)) {
-    r.fail(key, "an existing file (tools/dds/make_identities.sh creates them)", "\"" + path + "\" (no such file)");
+  if (const std::string why = regular_file_problem(path); !why.empty()) {
+    r.fail(key, "an existing file (tools/dds/make_identities.sh creates them)", "\"" + path + "\" (" + why + ")");
   }
   return path;
 }

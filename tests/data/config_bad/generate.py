@@ -95,6 +95,7 @@ case("unknown_arm_key", arms(operator_right=arm("operator_right", q_inital="[0, 
 # --- files
 case("urdf_missing", arms(avatar_left=arm("avatar_left", urdf="nowhere.urdf")), "arms.avatar_left.urdf: expected an existing URDF file, found", "no such URDF")
 case("urdf_is_directory", arms(avatar_left=arm("avatar_left", urdf="../../../config/urdf")), "arms.avatar_left.urdf: expected an existing URDF file, found", "a directory, not a file")
+case("urdf_name_too_long", arms(avatar_left=arm("avatar_left", urdf="x" * 300 + ".urdf")), "arms.avatar_left.urdf: expected an existing URDF file, found", "a file name longer than the system allows (found by fuzz_config: filesystem_error escaped)")
 case("scenario_missing", "scenario: nowhere.yaml\n", ":2:11: scenario: expected an existing scenario file, found", "no such scenario")
 case("required_key_missing", arms(avatar_right=arm("avatar_right", tip_link=None)), "arms.avatar_right.tip_link: expected a string, found nothing (required key missing)", "tip_link left out")
 case("arm_missing", arms(operator_right="skip"), "arms.operator_right: expected an arm", "role both needs all four arms")

@@ -139,6 +139,9 @@ bool arm_selected(const DaemonConfig& cfg, std::uint32_t arm_index);
 
 /// Resolves a path relative to base_dir (absolute paths unchanged).
 std::string resolve_path(const std::string& base_dir, const std::string& path);
+/// Why `path` is not a readable regular file ("no such file", "not a regular file", or the
+/// system's reason, e.g. "File name too long"); empty when it is one. Never throws on a path.
+std::string regular_file_problem(const std::string& path);
 
 const char* clock_name(ClockMode c) noexcept;
 const char* role_name(Role r) noexcept;
