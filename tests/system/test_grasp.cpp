@@ -57,9 +57,13 @@ TEST(GraspSystem, IndexStallsOnTheBarAndOnlyItsGloveBrakeEngages) {
   model->fk(q0, T0);
   const Eigen::Vector3d c = T0 * Eigen::Vector3d(0.09, 0.375 * 0.095 + 0.002, 0.06);
   const Eigen::Vector3d ypr = T0.linear().eulerAngles(2, 1, 0);
+  // No table: with it, the curling ring and little fingertips touch its top (the palm starts
+  // 0.11 m above it, pitched 15 deg down): 266 / 264 mA for 140 / 50 ms around 5.2 s, real
+  // contact their brakes rightly report; without it they read 38 mA. The bar is then the only
+  // thing a finger can touch, so "exactly the fingers in contact" is exactly the index finger.
   char opts[512];
   std::snprintf(opts, sizeof opts,
-                "avatar_world: {vase: {enabled: false}, hole_part: {enabled: false}, bar: {enabled: false}, "
+                "avatar_world: {table: {enabled: false}, vase: {enabled: false}, hole_part: {enabled: false}, bar: {enabled: false}, "
                 "obstacles: [{name: bar, size_m: [0.06, 0.02, 0.04], xyz_m: [%.6f, %.6f, %.6f], "
                 "rpy_rad: [%.6f, %.6f, %.6f]}]}\n",
                 c.x(), c.y(), c.z(), ypr[2], ypr[1], ypr[0]);
@@ -137,10 +141,12 @@ TEST(GraspSystem, IndexStallsOnTheBarAndOnlyItsGloveBrakeEngages) {
   EXPECT_TRUE(on[1]);
   EXPECT_TRUE(blocked[1]);
   EXPECT_GT(first_on_ns[1], 4'000'000'000ull) << "no brake before the grip starts";
-  // Middle, ring and little close freely past the bar: no brake.
-  for (int fi : {2, 3, 4}) {
+  // Thumb, middle, ring and little close freely past the bar: their brake never engages, not
+  // even for one cycle.
+  for (int fi : {0, 2, 3, 4}) {
     EXPECT_FALSE(on[fi]) << kFinger[fi];
     EXPECT_FALSE(blocked[fi]) << kFinger[fi];
+    EXPECT_EQ(cycles_on[fi], 0) << kFinger[fi] << ": a brake engaged on a finger touching nothing";
   }
   // Exactly the fingers whose current is over the threshold are blocked (the thumb included).
   for (int fi = 0; fi < 5; ++fi) EXPECT_EQ(on[fi], blocked[fi]) << kFinger[fi];
