@@ -549,18 +549,21 @@ void ArmTask::configure_hands(const rt::HandMapConfig& c) {
 // Avatar arm: glove joints of the newest command -> channel targets (linear map, limits, rate
 // limits) -> write_hand; the hand state is read every cycle for the feedback's currents. Without a
 // fresh hand command the hand keeps its last target. Realtime context.
-void ArmTask::cycle_hand_avatar(bool command_fresh, bool allow_motion) noexcept {
-  if (!hands_on_) return;
-  plugins::Backend& be = *setup_.backend;
-  hand_state_valid_ = be.read_hand(setup_.backend_index, hand_) != TM_FAULT &&
+bool ArmTask::read_hand_state() noexcept {
+  hand_state_valid_ = setup_.backend->read_hand(setup_.backend_index, hand_) != TM_FAULT &&
                       hand_.n_channels == static_cast<std::uint32_t>(hand_channels_);
-  if (!hand_state_valid_) return;
-  const auto n = static_cast<std::size_t>(hand_channels_);
-  if (!hand_primed_) {
+  if (hand_state_valid_ && !hand_primed_) {
     // The rate limit starts where the fingers are: no jump on the first command.
-    hand_map_.reset(std::span<const double>(hand_.q_rad, n));
+    hand_map_.reset(std::span<const double>(hand_.q_rad, static_cast<std::size_t>(hand_channels_)));
     hand_primed_ = true;
   }
+  return hand_state_valid_;
+}
+
+void ArmTask::cycle_hand_avatar(bool command_fresh, bool allow_motion) noexcept {
+  if (!hands_on_ || !read_hand_state()) return;
+  plugins::Backend& be = *setup_.backend;
+  const auto n = static_cast<std::size_t>(hand_channels_);
   if (!command_fresh || !allow_motion) return;
   if (hand_map_.update(std::span<const double, rt::kGloveJointCount>(cmd_.glove_q_rad, rt::kGloveJointCount),
                        std::span<double>(hand_cmd_.q_rad, n))) {
@@ -593,17 +596,10 @@ void ArmTask::configure_tracker_hand(const rt::HandMapConfig& c, const std::vect
 // button toggles it), each channel at its rate limit, starting from the last command (no jump). The
 // hand state is read every cycle for the feedback's currents. Realtime context.
 void ArmTask::cycle_hand_pose_avatar(bool allow_motion) noexcept {
-  if (!hands_on_) return;
+  if (!hands_on_ || !read_hand_state()) return;
   plugins::Backend& be = *setup_.backend;
-  hand_state_valid_ = be.read_hand(setup_.backend_index, hand_) != TM_FAULT &&
-                      hand_.n_channels == static_cast<std::uint32_t>(hand_channels_);
-  if (!hand_state_valid_) return;
   const auto n = static_cast<std::size_t>(hand_channels_);
   if (!hand_pose_primed_) {
-    if (!hand_primed_) {
-      hand_map_.reset(std::span<const double>(hand_.q_rad, n));
-      hand_primed_ = true;
-    }
     pose_cmd_rad_ = hand_map_.q_cmd();
     hand_pose_primed_ = true;
   }
@@ -796,24 +792,29 @@ tm_arm_desc arm_desc(const ArmConfig& a, int n_joints) {
   return d;
 }
 
-rt::OperatorParams operator_params_for(const DaemonConfig& cfg, const ArmConfig& a, const rt::ArmModel& m) {
-  rt::OperatorParams p = cfg.operator_params;
+namespace {
+
+// The side's parameter set completed with what each arm has of its own: torque limits from its
+// model, its F/T calibration and null-space posture (Params: rt::OperatorParams or AvatarParams).
+template <class Params>
+Params arm_params(Params p, const ArmConfig& a, const rt::ArmModel& m, double null_stiffness,
+                  double null_damping) {
   p.limits = rt::TorqueLimits{m.limits().tau_max_Nm, to_joint_vec(a.dtau_max_Nm_s, m.n_joints())};
   p.ft = a.ft;
   p.null_space.q_null_rad = to_joint_vec(a.q_null_rad, m.n_joints());
-  p.null_space.stiffness_Nm_rad = cfg.operator_null_stiffness;
-  p.null_space.damping_Nms_rad = cfg.operator_null_damping;
+  p.null_space.stiffness_Nm_rad = null_stiffness;
+  p.null_space.damping_Nms_rad = null_damping;
   return p;
 }
 
+}  // namespace
+
+rt::OperatorParams operator_params_for(const DaemonConfig& cfg, const ArmConfig& a, const rt::ArmModel& m) {
+  return arm_params(cfg.operator_params, a, m, cfg.operator_null_stiffness, cfg.operator_null_damping);
+}
+
 rt::AvatarParams avatar_params_for(const DaemonConfig& cfg, const ArmConfig& a, const rt::ArmModel& m) {
-  rt::AvatarParams p = cfg.avatar_params;
-  p.limits = rt::TorqueLimits{m.limits().tau_max_Nm, to_joint_vec(a.dtau_max_Nm_s, m.n_joints())};
-  p.ft = a.ft;
-  p.null_space.q_null_rad = to_joint_vec(a.q_null_rad, m.n_joints());
-  p.null_space.stiffness_Nm_rad = cfg.avatar_null_stiffness;
-  p.null_space.damping_Nms_rad = cfg.avatar_null_damping;
-  return p;
+  return arm_params(cfg.avatar_params, a, m, cfg.avatar_null_stiffness, cfg.avatar_null_damping);
 }
 
 void configure_arm_task(ArmTask& task, const DaemonConfig& cfg, const ArmConfig& a, const rt::ArmModel& m) {

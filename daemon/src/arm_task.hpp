@@ -219,6 +219,9 @@ class ArmTask {
 
   // Hand control (paper "Hand Control", docs/hands.md): avatar glove->hand map, operator brakes.
   void cycle_hand_avatar(bool command_fresh, bool allow_motion) noexcept;
+  /// Reads the hand into hand_ (hand_state_valid_) and, the first time, starts the glove map's
+  /// rate limit at the measured fingers. Realtime context.
+  bool read_hand_state() noexcept;
   void cycle_glove_operator(bool feedback_fresh) noexcept;
   bool hands_on_ = false;         // configure_hands() found the device of this arm
   bool hand_primed_ = false;      // avatar: the map's rate limit starts from a measured hand state
