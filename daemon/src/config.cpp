@@ -105,7 +105,7 @@ void read_arm(MapReader r, ArmConfig& a, const std::string& config_dir, const Da
   a.present = true;
   const std::string expected_side = a.name.rfind("operator", 0) == 0 ? "operator" : "avatar";
   a.side = r.choice("side", {"operator", "avatar"}, expected_side);
-  if (a.side != expected_side) r.fail("side", "\"" + expected_side + "\" for arm " + a.name, "\"" + a.side + "\"");
+  if (a.side != expected_side) r.fail("side", "\"" + expected_side + "\" for arm " + a.name, "\"" + printable(a.side) + "\"");
   a.model.urdf_path = resolve_path(config_dir, r.string("urdf"));
   if (const std::string why = regular_file_problem(a.model.urdf_path); !why.empty()) {
     r.fail("urdf", "an existing URDF file", "\"" + a.model.urdf_path + "\" (" + why + ")");
@@ -176,7 +176,7 @@ DaemonConfig load_from_node(DaemonConfig cfg, const YAML::Node& root_node, const
 
   cfg.instance = root.string("instance", std::string("default"));
   if (!valid_instance(cfg.instance)) {
-    root.fail("instance", "1 to 48 characters from A-Z a-z 0-9 _ -", "\"" + cfg.instance + "\"");
+    root.fail("instance", "1 to 48 characters from A-Z a-z 0-9 _ -", "\"" + printable(cfg.instance) + "\"");
   }
   cfg.clock = root.choice("clock", {"realtime", "lockstep"}, std::string("realtime")) == "lockstep" ? ClockMode::kLockstep
                                                                                                   : ClockMode::kRealtime;

@@ -107,7 +107,7 @@ HandConfig read_hand(MapReader r, const std::string& arm) {
       const int j = glove_joint_index(joint);
       if (j < 0) {
         g.fail(joint, "a glove joint <finger>_<0..3>, finger one of thumb, index, middle, ring, little",
-               "\"" + joint + "\"");
+               "\"" + printable(joint) + "\"");
       }
       c.map(i, j) = g.number(joint, std::nullopt, -100.0, 100.0);
     }
@@ -125,7 +125,7 @@ HandConfig read_hand(MapReader r, const std::string& arm) {
     std::uint8_t mask = 0;
     for (const std::string& f : ch.strings("fingers", std::vector<std::string>{})) {
       const int fi = finger_index(f);
-      if (fi < 0) ch.fail("fingers", "finger names among thumb, index, middle, ring, little", "\"" + f + "\"");
+      if (fi < 0) ch.fail("fingers", "finger names among thumb, index, middle, ring, little", "\"" + printable(f) + "\"");
       mask = static_cast<std::uint8_t>(mask | (1u << fi));
     }
     c.finger_mask[static_cast<std::size_t>(i)] = mask;
@@ -134,7 +134,7 @@ HandConfig read_hand(MapReader r, const std::string& arm) {
 
   MapReader fingers = r.map("fingers");
   for (const std::string& f : fingers.keys()) {
-    if (finger_index(f) < 0) fingers.fail(f, "a finger among thumb, index, middle, ring, little", "\"" + f + "\"");
+    if (finger_index(f) < 0) fingers.fail(f, "a finger among thumb, index, middle, ring, little", "\"" + printable(f) + "\"");
   }
   for (int f = 0; f < rt::kFingerCount; ++f) {
     const std::string name = rt::finger_name(f);
@@ -176,7 +176,7 @@ HandConfig read_hand(MapReader r, const std::string& arm) {
 HandsConfig read_hands_block(MapReader hands, HandsConfig base) {
   for (const std::string& key : hands.keys()) {
     if (key != "avatar_left" && key != "avatar_right") {
-      hands.fail(key, "a hand of an avatar arm: avatar_left or avatar_right", "\"" + key + "\"");
+      hands.fail(key, "a hand of an avatar arm: avatar_left or avatar_right", "\"" + printable(key) + "\"");
     }
   }
   if (hands.has("avatar_left")) base.left = read_hand(hands.map("avatar_left"), "avatar_left");

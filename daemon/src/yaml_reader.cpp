@@ -6,6 +6,7 @@
 #include <algorithm>
 #include <cerrno>
 #include <cmath>
+#include <cstdint>
 #include <cstdio>
 #include <cstring>
 #include <filesystem>
@@ -22,10 +23,6 @@ std::string location(const std::string& file, const YAML::Mark& mark) {
   return file + ":" + std::to_string(line) + ":" + std::to_string(column);
 }
 
-namespace {
-
-// Scalars quoted in messages: at most 60 characters, control and non-ASCII bytes as \xNN, so a
-// message stays one readable line whatever the file holds.
 std::string printable(const std::string& s) {
   std::string out;
   for (std::size_t i = 0; i < s.size() && i < 60; ++i) {
@@ -41,6 +38,50 @@ std::string printable(const std::string& s) {
   if (s.size() > 60) out += "...";
   return out;
 }
+
+std::string one_line(const std::string& text) {
+  std::string out;
+  out.reserve(text.size());
+  auto escape = [&out](unsigned char c) {
+    char buf[8];
+    std::snprintf(buf, sizeof(buf), "\\x%02x", c);
+    out += buf;
+  };
+  const std::size_t n = text.size();
+  for (std::size_t i = 0; i < n;) {
+    const auto c = static_cast<unsigned char>(text[i]);
+    if (c < 0x80) {
+      if (c < 0x20 || c == 0x7f) escape(c); else out += static_cast<char>(c);
+      ++i;
+      continue;
+    }
+    // A UTF-8 sequence: lead byte, length, the smallest code point of that length (no overlong
+    // forms), no surrogates, nothing above U+10FFFF.
+    std::size_t len = 0;
+    std::uint32_t cp = 0;
+    if (c >= 0xc2 && c <= 0xdf) { len = 2; cp = c & 0x1fu; }
+    else if (c >= 0xe0 && c <= 0xef) { len = 3; cp = c & 0x0fu; }
+    else if (c >= 0xf0 && c <= 0xf4) { len = 4; cp = c & 0x07u; }
+    bool ok = len != 0 && i + len <= n;
+    for (std::size_t k = 1; ok && k < len; ++k) {
+      const auto cc = static_cast<unsigned char>(text[i + k]);
+      ok = (cc & 0xc0u) == 0x80u;
+      cp = (cp << 6) | (cc & 0x3fu);
+    }
+    if (ok) ok = !(len == 3 && cp < 0x800) && !(len == 4 && (cp < 0x10000 || cp > 0x10ffff)) &&
+                 !(cp >= 0xd800 && cp <= 0xdfff);
+    if (!ok) {
+      escape(c);
+      ++i;
+      continue;
+    }
+    out.append(text, i, len);
+    i += len;
+  }
+  return out;
+}
+
+namespace {
 
 // The pre-pass: yaml-cpp's event parser with a handler that tracks the key path, the nesting
 // depth, the keys of every open map and the node count with aliases expanded, and throws at the
@@ -306,7 +347,7 @@ std::string MapReader::location_of(const std::string& key) const {
   return location(file_, mark_);
 }
 
-std::string MapReader::where(const std::string& key) const { return location_of(key) + ": " + key_path(key); }
+std::string MapReader::where(const std::string& key) const { return location_of(key) + ": " + key_path(printable(key)); }
 
 void MapReader::fail(const std::string& key, const std::string& expected, const std::string& found) const {
   throw ConfigError(where(key) + ": expected " + expected + ", found " + found);

@@ -162,3 +162,30 @@ TEST(Config, ArraySizesFollowEachArmsOwnModel) {
         << e.what();
   }
 }
+
+// one_line(): what ConfigError applies to every message. Hand-worked byte strings.
+TEST(Config, MessagesAreOneLineOfValidUtf8) {
+  EXPECT_EQ(one_line("plain text: 1.5"), "plain text: 1.5");
+  EXPECT_EQ(one_line("a\rb\nc\td\x7f"), "a\\x0db\\x0ac\\x09d\\x7f");
+  // Valid UTF-8 stays: "Ü" (c3 9c), "€" (e2 82 ac), U+1F600 (f0 9f 98 80).
+  EXPECT_EQ(one_line("/home/J\xc3\x9crgen/\xe2\x82\xac/\xf0\x9f\x98\x80"), "/home/J\xc3\x9crgen/\xe2\x82\xac/\xf0\x9f\x98\x80");
+  // Not UTF-8: a lone continuation byte, 0xff, a truncated sequence at the end, an overlong
+  // "/" (c0 af), an encoded surrogate U+D800 (ed a0 80), and U+110000 (f4 90 80 80).
+  EXPECT_EQ(one_line("x\x80y\xffz\xe2\x82"), "x\\x80y\\xffz\\xe2\\x82");
+  EXPECT_EQ(one_line("\xc0\xaf"), "\\xc0\\xaf");
+  EXPECT_EQ(one_line("\xed\xa0\x80"), "\\xed\\xa0\\x80");
+  EXPECT_EQ(one_line("\xf4\x90\x80\x80"), "\\xf4\\x90\\x80\\x80");
+  // The constructor applies it.
+  EXPECT_STREQ(ConfigError("f.yaml:1:1: k\r: bad").what(), "f.yaml:1:1: k\\x0d: bad");
+  // A key with a CR, a control byte and 0xff from a file ends up escaped in the message.
+  const std::string path = write_temp("ctl_key.yaml", std::string("hands:\n  tp:er\x13\x13\r\x13\xff\xff: {}\n"));
+  try {
+    (void)load_config(path);
+    FAIL() << "accepted a hands key that is no avatar arm";
+  } catch (const ConfigError& e) {
+    const std::string msg = e.what();
+    EXPECT_EQ(msg.find('\r'), std::string::npos) << msg;
+    EXPECT_NE(msg.find("hands.tp:er\\x13\\x13\\x0d\\x13\\xff\\xff: expected a hand of an avatar arm"), std::string::npos)
+        << msg;
+  }
+}

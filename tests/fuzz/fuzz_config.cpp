@@ -35,7 +35,8 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
       check_arm_against_model(cfg, cfg.arms[i], *model);
     }
   } catch (const ConfigError& e) {
-    if (!well_formed(e.what())) {
+    // One line of valid UTF-8 (ConfigError guarantees it) in the documented shape.
+    if (telemand::daemon::one_line(e.what()) != e.what() || !well_formed(e.what())) {
       std::fprintf(stderr, "ConfigError without file:line:col: key: \"%s\"\n", e.what());
       std::abort();
     }

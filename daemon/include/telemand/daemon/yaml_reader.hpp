@@ -14,10 +14,20 @@
 
 namespace telemand::daemon {
 
+/// Escapes what would break a one-line message: control characters (including CR and LF) and
+/// bytes that are not valid UTF-8 become \xNN; valid UTF-8 (a path with non-ASCII names) stays.
+std::string one_line(const std::string& text);
+
+/// Every configuration error. Its message is always one line of valid UTF-8, whatever bytes the
+/// file held (keys and values come from the input): the constructor applies one_line().
 class ConfigError : public std::runtime_error {
  public:
-  using std::runtime_error::runtime_error;
+  explicit ConfigError(const std::string& what) : std::runtime_error(one_line(what)) {}
 };
+
+/// A scalar or key from the input as messages quote it: at most 60 characters, control,
+/// non-ASCII, '"' and '\\' bytes as \xNN.
+std::string printable(const std::string& s);
 
 inline constexpr std::size_t kMaxConfigBytes = 1 << 20;
 /// Maps and lists nested deeper than this are refused before YAML::Load (the shipped file uses 4).
