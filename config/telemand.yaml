@@ -64,6 +64,8 @@ avatar:
   stiffness: [1000, 1000, 1000, 60, 60, 60]   # N/m, Nm/rad (diagonal of S)
   damping: [80, 80, 80, 4, 4, 4]              # Ns/m, Nms/rad (diagonal of D)
   velocity_feedforward: 1.0
+  feedforward_fade_start_N: 2.0   # contact gate of the feedforward: stable contact under link delay
+  feedforward_fade_end_N: 6.0     #   (docs/control.md "Contact under delay"); 0: gate off
   command_timeout_ms: 100  # paper: hold after 100 ms without command
   init_duration_s: 3.0     # paper: 3 s linear initialisation fade
   null_stiffness_Nm_rad: 5.0
@@ -75,6 +77,7 @@ avatar:
     velocity_fraction: 0.95
     filter_hz: 20.0        # low-pass of the force/torque estimates (contact impulses)
     auto_restart_s: 0      # 0: wait for telemandctl ack
+    push_budget: 0.8       # the spring never commands more than 80 % of the thresholds above
 
 #
 # arms: one entry per arm thread. Each arm's model is the chain root_link -> tip_link of its URDF

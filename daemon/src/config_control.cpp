@@ -90,6 +90,13 @@ void read_operator_control(MapReader& r, rt::OperatorParams& p) {
 }
 
 void read_avatar_control(MapReader& r, rt::AvatarParams& p) {
+  p.feedforward_fade_start_N = r.number("feedforward_fade_start_N", p.feedforward_fade_start_N, 0.0, 1e4);
+  p.feedforward_fade_end_N = r.number("feedforward_fade_end_N", p.feedforward_fade_end_N, 0.0, 1e4);
+  if (p.feedforward_fade_end_N != 0.0 && !(p.feedforward_fade_end_N > p.feedforward_fade_start_N)) {
+    r.fail("feedforward_fade_end_N",
+           "0 (gate off) or more than feedforward_fade_start_N (" + text(p.feedforward_fade_start_N) + ")",
+           text(p.feedforward_fade_end_N));
+  }
   MapReader s = r.map("safety");
   auto& q = p.safety;
   q.enabled = s.boolean("enabled", true);
@@ -98,6 +105,7 @@ void read_avatar_control(MapReader& r, rt::AvatarParams& p) {
   q.velocity_fraction = s.number("velocity_fraction", q.velocity_fraction, 0.01, 1.0);
   q.auto_restart_s = s.number("auto_restart_s", q.auto_restart_s, 0.0, 3600.0);
   q.filter_hz = s.number("filter_hz", q.filter_hz, 0.1, 1000.0);
+  q.push_budget = s.number("push_budget", q.push_budget, 0.0, 1.0);
   s.finish();
 }
 

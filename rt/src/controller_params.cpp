@@ -91,6 +91,8 @@ void avatar_fields(F& f, P&... p) {
   f(p.stiffness...);
   f(p.damping...);
   f(p.velocity_feedforward...);
+  f(p.feedforward_fade_start_N...);
+  f(p.feedforward_fade_end_N...);
   f(p.command_timeout_s...);
   f(p.init_duration_s...);
   null_space_fields(f, p.null_space...);
@@ -102,6 +104,7 @@ void avatar_fields(F& f, P&... p) {
   f(p.safety.velocity_fraction...);
   f(p.safety.auto_restart_s...);
   f(p.safety.filter_hz...);
+  f(p.safety.push_budget...);
 }
 
 struct Lerp {

@@ -24,6 +24,8 @@ void zero_terms(ControllerOutput& out, Eigen::Index n) noexcept {
   out.F_diff_hand.setZero();
   out.observer_amplitude.setZero();
   out.observer_v = 0.0;
+  out.spring_scale = 1.0;
+  out.feedforward_scale = 1.0;
   out.avatar_stopped = false;
 }
 
@@ -281,6 +283,7 @@ void AvatarController::reset(const JointVec& q_rad) noexcept {
   T_goal_prev_ = T_hold_;
   V_goal_prev_.setZero();
   coast_ = false;
+  ff_scale_ = 1.0;
   reinit_requested_ = false;
   state_ = ArmState::kIdle;
   state_since_ns_ = 0;
@@ -298,6 +301,25 @@ void AvatarController::enter(ArmState s, std::uint64_t now_ns, const Eigen::Isom
   state_ = s;
   state_since_ns_ = now_ns;
   reason_ = reason;
+}
+
+// SafetyParams::push_budget: the factor in (0, 1] that keeps the spring wrench within the budget of
+// the safety thresholds (hand force and every joint's torque).
+double AvatarController::push_budget_scale(const Vector6& F_spring) const noexcept {
+  const SafetyParams& p = params_.safety;
+  if (!p.enabled || !(p.push_budget > 0.0) || !F_spring.allFinite()) return 1.0;
+  double s = 1.0;
+  const double f = F_spring.head<3>().norm();
+  const double f_max = p.push_budget * p.force_N;
+  if (f > f_max) s = f_max / f;
+  const JointLimits& lim = model_->limits();
+  const Eigen::Index n = model_->n_joints();
+  for (Eigen::Index i = 0; i < n; ++i) {
+    const double t = std::abs(J_root_.col(i).dot(F_spring));
+    const double t_max = p.push_budget * p.torque_fraction * lim.tau_max_Nm[i];
+    if (t > t_max) s = std::min(s, t_max / t);
+  }
+  return s;
 }
 
 // The Panda's reflexes, in software: the external force at the hand (the arm's estimate, which
@@ -446,7 +468,21 @@ void AvatarController::update(const AvatarInput& in, ControllerOutput& out) noex
 
   // Cartesian impedance: tau = J^T (-S dp - D (J dq - V_goal)), J the zero (root) Jacobian.
   const Vector6 dp = pose_error(out.T_common_hand, T_goal);
-  const Vector6 F = -params_.stiffness * dp - params_.damping * (out.V_common_hand - V_goal);
+  Vector6 F_spring = -params_.stiffness * dp;
+  out.spring_scale = push_budget_scale(F_spring);
+  F_spring *= out.spring_scale;
+  // Contact gate of the feedforward (AvatarParams::feedforward_fade_*).
+  double ff_target = 1.0;
+  if (params_.feedforward_fade_end_N > params_.feedforward_fade_start_N) {
+    const double f_ext = in.F_ext_root.head<3>().allFinite() ? in.F_ext_root.head<3>().norm() : 0.0;
+    const double f_contact = std::max(f_ext, out.F_hand.head<3>().allFinite() ? out.F_hand.head<3>().norm() : 0.0);
+    ff_target = std::clamp((params_.feedforward_fade_end_N - f_contact) /
+                               (params_.feedforward_fade_end_N - params_.feedforward_fade_start_N),
+                           0.0, 1.0);
+  }
+  ff_scale_ = std::clamp(ff_target, ff_scale_ - dt_s_ / kFeedforwardDropS, ff_scale_ + dt_s_ / kFeedforwardRestoreS);
+  out.feedforward_scale = ff_scale_;
+  const Vector6 F = F_spring - params_.damping * (out.V_common_hand - ff_scale_ * V_goal);
   out.terms[term] = J_root_.transpose() * F;
   null_space_term(params_.null_space, J_root_, in.q_rad, in.dq_rad_s, out.terms[shm::kTermNull]);
   m.coriolis(in.q_rad, in.dq_rad_s, out.terms[shm::kTermCoriolis]);

@@ -3,9 +3,9 @@
 //   ns op: 169.254.10.1 -- veth -- 169.254.10.2 (ns mid, udp_impair) 169.254.20.2 -- veth -- 169.254.20.1: ns av
 // Each side advertises the proxy's address on the far side as its own (Cyclone
 // ExternalNetworkAddress) with a fixed participant index, so the peers only ever send to the proxy.
-// Cases (figures printed): no impairment and 30 ms each way + 5 % loss (free-space motion, see
-// free_motion.yaml below; the sample loss the link measures is printed beside the proxy's own
-// drop count); a 2 s link cut; kill -9 of the avatar daemon and its restart; an unauthenticated
+// Cases (figures printed): no impairment and 30 ms each way + 5 % loss (the shipped demo.yaml up
+// to the end of its table press: reach, sweep, back, press both hands onto the table; the sample
+// loss the link measures is printed beside the proxy's own drop count); a 2 s link cut; kill -9 of the avatar daemon and its restart; an unauthenticated
 // participant publishing commands.
 // Real-time clock by nature: only robust properties are asserted, with generous bounds.
 // Processes are Proc objects (SIGTERM, then SIGKILL after 5 s, in their destructors) and the
@@ -161,26 +161,6 @@ class NetnsSplit : public ::testing::Test {
     fs::create_directory_symlink(src + "/config/urdf", dir_ + "/urdf");
     fs::create_directory_symlink(src + "/config/scenarios", dir_ + "/scenarios");
     sh(src + "/tools/dds/make_identities.sh " + dir_ + "/ids > /dev/null");
-    // The steady runs' scenario: demo.yaml's free-space part (reach 20 cm forward closing the
-    // hand, sweep sideways with a twist, come back), looped every 9 s, without demo's table press.
-    // The press is left out on purpose: with 30 ms each way it chatters and trips the avatar's
-    // joint-5 torque stop in role both with emulation delays as well (no DDS involved; measured
-    // figures in docs/link.md "Contact under delay"), i.e. a control property, not the link's.
-    {
-      std::ofstream f(dir_ + "/free_motion.yaml");
-      f << "name: link_free_motion\nduration_s: 9.0\nhands:\n";
-      for (const char* side : {"left", "right"}) {
-        const char* y = side[0] == 'l' ? "" : "-";
-        const char* ny = side[0] == 'l' ? "-" : "";
-        f << "  " << side << ":\n    frame: start\n    keyframes:\n"
-          << "      - {t_s: 0.0, xyz_m: [0.0, 0.0, 0.0], rpy_rad: [0, 0, 0], grip: 0.0}\n"
-          << "      - {t_s: 1.0}\n"
-          << "      - {t_s: 3.0, xyz_m: [0.20, 0.0, 0.0], grip: 0.8}\n"
-          << "      - {t_s: 5.0, xyz_m: [0.20, " << y << "0.12, 0.05], rpy_rad: [0, 0, " << y << "0.3]}\n"
-          << "      - {t_s: 7.0, xyz_m: [0.10, " << ny << "0.02, 0.0], rpy_rad: [0, 0, " << ny << "0.2]}\n"
-          << "      - {t_s: 9.0, xyz_m: [0.0, 0.0, 0.0], rpy_rad: [0, 0, 0], grip: 0.0}\n";
-      }
-    }
     for (const bool secure : {false, true}) {
       std::ofstream f(dir_ + (secure ? "/secure.yaml" : "/plain.yaml"));
       f << slurp(src + "/config/telemand.yaml") << "\nlink:\n  domain_id: " << kDomain << "\n";
@@ -354,18 +334,20 @@ class NetnsSplit : public ::testing::Test {
 
   struct RunFigures {
     double error_mean_mm = -1, error_p95_mm = -1, min_gain = -1;
-    int stopped = 0;
+    int stopped = 0;      // polls that saw avatar_left stopped
+    int stop_events = 0;  // safety stop events of either avatar arm
   };
   // One timed run of both daemons through the proxy; returns the avatar report's figures.
-  RunFigures steady_run(const std::string& impair, const char* label, double duration_s = 14) {
+  // duration 17 s: demo.yaml's press lasts from about 10 s to 15 s of scenario time.
+  RunFigures steady_run(const std::string& impair, const char* label, double duration_s = 17) {
     Proc px = proxy(impair);
     const std::string rep_av = dir_ + "/report_av.json", rep_op = dir_ + "/report_op.json";
     fs::remove(rep_av);
     // Both daemons count their --duration from after this point: reading the figures until
     // t_spawn + duration - 1.5 s sees both still running however slowly they start.
     const double t_spawn = now_s();
-    Proc av = daemon_proc(false, duration_s, false, rep_av, dir_ + "/free_motion.yaml");
-    Proc op = daemon_proc(true, duration_s, false, rep_op, dir_ + "/free_motion.yaml");
+    Proc av = daemon_proc(false, duration_s, false, rep_av, dir_ + "/scenarios/demo.yaml");
+    Proc op = daemon_proc(true, duration_s, false, rep_op, dir_ + "/scenarios/demo.yaml");
     Watch wo, wa;
     const bool opened = wo.wait_open(instance(true), shm::ArmId::kOperatorLeft) &&
                         wa.wait_open(instance(false), shm::ArmId::kAvatarLeft);
@@ -410,6 +392,7 @@ class NetnsSplit : public ::testing::Test {
       r.error_p95_mm = json_number(j, "p95", e);
     }
     r.stopped = stopped;
+    for (auto at = ev_av.find("safety stop"); at != std::string::npos; at = ev_av.find("safety stop", at + 1)) ++r.stop_events;
     std::printf(
         "  avatar_left tracking error (goal received vs hand): mean %.2f mm p95 %.2f mm; samples in safety stop: %d\n",
         r.error_mean_mm, r.error_p95_mm, stopped);
@@ -430,7 +413,9 @@ TEST_F(NetnsSplit, NoImpairmentThenDelayAndLoss) {
   std::printf("  tracking error: %.2f mm with 30 ms + 5 %% vs %.2f mm without\n", bad.error_mean_mm,
               base.error_mean_mm);
   EXPECT_EQ(base.stopped, 0);
-  EXPECT_EQ(bad.stopped, 0);  // no safety stop
+  EXPECT_EQ(bad.stopped, 0);  // no safety stop, through the table press too
+  EXPECT_EQ(base.stop_events, 0);
+  EXPECT_EQ(bad.stop_events, 0);
   ASSERT_GT(base.error_mean_mm, 0.0);
   ASSERT_GT(bad.error_mean_mm, 0.0);
   // Stable tracking: the error stays bounded (generous: within 3x + 10 mm of the undelayed run).

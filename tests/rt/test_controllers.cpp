@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstdio>
 
 #include "telemand/rt/arm_model.hpp"
 #include "telemand/rt/control_common.hpp"
@@ -324,4 +325,150 @@ TEST(AvatarController, HoldAfter100msAndLinearInitialisationFade) {
   in.now_ns = in.command_rx_ns;
   c.update(in, out);
   EXPECT_EQ(out.state, telemand::shm::ArmState::kInitialising);
+}
+
+namespace {
+// An arm at rest at q with commands toward T_goal.
+AvatarInput at_rest(const JointVec& q, const Eigen::Isometry3d& T_goal) {
+  AvatarInput in;
+  in.q_rad = q;
+  in.dq_rad_s = JointVec::Zero(q.size());
+  in.command_valid = true;
+  in.T_common_goal = T_goal;
+  return in;
+}
+// Runs an avatar controller through its 3 s initialisation at rest to tracking.
+void track(AvatarController& c, AvatarInput& in, ControllerOutput& out, int cycles = 3100) {
+  for (int k = 0; k <= cycles; ++k) {
+    in.now_ns = static_cast<std::uint64_t>(k) * 1'000'000;
+    in.command_rx_ns = in.now_ns;
+    c.update(in, out);
+  }
+}
+// Translational Jacobian column i of the hand origin by central differences of FK (independent
+// of ArmModel::jacobian_root).
+Eigen::Vector3d fd_dp_dq(const ArmModel& m, const JointVec& q, int i) {
+  JointVec qp = q, qm = q;
+  qp[i] += 1e-6;
+  qm[i] -= 1e-6;
+  Eigen::Isometry3d Tp, Tm;
+  m.fk(qp, Tp);
+  m.fk(qm, Tm);
+  return (Tp.translation() - Tm.translation()) / 2e-6;
+}
+}  // namespace
+
+// safety.push_budget: the spring wrench is scaled by the largest factor that keeps its force under
+// budget·force_N and its joint torques under budget·torque_fraction·effort (Panda efforts from
+// panda_arm.urdf, typed here: 87 on joints 1-4, 12 on 5-7). Two goals 10 cm away: along x and
+// along -z; for each the factor by hand from the FD Jacobian, and the impedance torque = factor · J^T F.
+TEST(AvatarController, PushBudgetKeepsTheSpringUnderTheSafetyThresholds) {
+  auto m = panda();
+  const JointVec q = q_test();
+  Eigen::Isometry3d T0;
+  m->fk(q, T0);
+  const double effort[7] = {87, 87, 87, 87, 12, 12, 12};
+  bool torque_bound_seen = false;
+  for (const Eigen::Vector3d& offset : {Eigen::Vector3d(0.1, 0, 0), Eigen::Vector3d(0, 0, -0.1)}) {
+    AvatarParams p = avatar_params(*m);
+    p.stiffness = Matrix6::Identity() * 1000.0;
+    p.safety.force_N = 80.0;
+    p.safety.torque_fraction = 0.9;
+    p.safety.push_budget = 0.8;
+    AvatarController c;
+    c.configure(*m, p, 1e-3);
+    c.reset(q);
+    Eigen::Isometry3d T_goal = T0;
+    T_goal.translation() += offset;
+    AvatarInput in = at_rest(q, T_goal);
+    ControllerOutput out;
+    track(c, in, out);
+    ASSERT_EQ(out.state, telemand::shm::ArmState::kTracking);
+    const Eigen::Vector3d F = 1000.0 * offset;  // spring force toward the goal, 100 N
+    double s = 0.8 * 80.0 / F.norm();           // 0.64
+    const double s_force = s;
+    for (int i = 0; i < 7; ++i) {
+      const double t = std::abs(fd_dp_dq(*m, q, i).dot(F));
+      s = std::min(s, 0.8 * 0.9 * effort[i] / t);
+    }
+    torque_bound_seen = torque_bound_seen || s < s_force - 1e-6;
+    std::printf("goal offset (%.2f %.2f %.2f): factor %.4f (force alone %.4f)\n", offset.x(), offset.y(), offset.z(), s,
+                s_force);
+    EXPECT_NEAR(out.spring_scale, s, 1e-6);
+    for (int i = 0; i < 7; ++i) {
+      const double expected = s * fd_dp_dq(*m, q, i).dot(F);
+      EXPECT_NEAR(out.terms[telemand::shm::kTermCmd][i], expected, 1e-4 * std::max(1.0, std::abs(expected))) << i;
+      EXPECT_LE(std::abs(out.terms[telemand::shm::kTermCmd][i]), 0.8 * 0.9 * effort[i] + 1e-6) << i;
+    }
+    // Budget 0: the full spring.
+    p.safety.push_budget = 0.0;
+    c.set_params(p, 0.0);
+    in.now_ns += 1'000'000;
+    in.command_rx_ns = in.now_ns;
+    c.update(in, out);
+    EXPECT_EQ(out.spring_scale, 1.0);
+    EXPECT_NEAR(out.terms[telemand::shm::kTermCmd][1], fd_dp_dq(*m, q, 1).dot(F), 1e-3);
+  }
+  EXPECT_TRUE(torque_bound_seen) << "neither goal made a joint torque the binding limit";
+}
+
+// feedforward_fade_*: at the goal (no spring), the impedance force is D·(ff·V_goal) along the goal
+// velocity. Contact force 4 N with the gate at 2..6 N: target 0.5, reached at the drop rate
+// (1 per 20 ms: 0.95 after one cycle, 0.5 after ten); contact gone: back at 1 per 200 ms.
+TEST(AvatarController, FeedforwardFadesOutInContactAndBack) {
+  auto m = panda();
+  const JointVec q = q_test();
+  Eigen::Isometry3d T0;
+  m->fk(q, T0);
+  AvatarParams p = avatar_params(*m);
+  p.damping = Matrix6::Identity() * 10.0;
+  p.velocity_feedforward = 1.0;
+  p.feedforward_fade_start_N = 2.0;
+  p.feedforward_fade_end_N = 6.0;
+  AvatarController c;
+  c.configure(*m, p, 1e-3);
+  c.reset(q);
+  AvatarInput in = at_rest(q, T0);
+  in.V_common_goal << 0.1, 0, 0, 0, 0, 0;  // the goal moves at 0.1 m/s along x (held in place here)
+  ControllerOutput out;
+  track(c, in, out);
+  ASSERT_EQ(out.state, telemand::shm::ArmState::kTracking);
+  auto expect_ff = [&](double ff, const char* when) {
+    EXPECT_NEAR(out.feedforward_scale, ff, 1e-9) << when;
+    const Eigen::Vector3d F = 10.0 * ff * Eigen::Vector3d(0.1, 0, 0);
+    for (int i = 0; i < 7; ++i) {
+      EXPECT_NEAR(out.terms[telemand::shm::kTermCmd][i], fd_dp_dq(*m, q, i).dot(F), 1e-6) << when << " joint " << i;
+    }
+  };
+  auto step = [&](int n) {
+    for (int k = 0; k < n; ++k) {
+      in.now_ns += 1'000'000;
+      in.command_rx_ns = in.now_ns;
+      c.update(in, out);
+    }
+  };
+  expect_ff(1.0, "free");
+  in.F_ext_root << 0, 4.0, 0, 0, 0, 0;  // 4 N, the arm estimate
+  step(1);
+  expect_ff(0.95, "1 ms into contact");
+  step(9);
+  expect_ff(0.5, "10 ms into contact");
+  step(50);
+  expect_ff(0.5, "60 ms into contact");
+  // The wrist sensor counts too: 8 N raw (no bias, no load configured) -> target 0.
+  in.F_sensor_raw << 0, 0, 8.0, 0, 0, 0;
+  step(10);
+  expect_ff(0.0, "8 N on the wrist sensor");
+  in.F_ext_root.setZero();
+  in.F_sensor_raw.setZero();
+  step(100);
+  expect_ff(0.5, "100 ms after the contact");
+  step(100);
+  expect_ff(1.0, "200 ms after the contact");
+  // Gate off (end 0): full feedforward at any contact force.
+  p.feedforward_fade_end_N = 0.0;
+  c.set_params(p, 0.0);
+  in.F_ext_root << 0, 30.0, 0, 0, 0, 0;
+  step(50);
+  expect_ff(1.0, "gate off");
 }

@@ -9,6 +9,10 @@
 //   - the natural frequency is not the paper's bin 4 (7.8 Hz at N 512, main lobe 3.9 .. 11.7 Hz), so
 //     the observer watches bin 9 (17.58 Hz; operator.observer.bin, window 512 unchanged, so the
 //     thresholds keep their amplitude meaning: v = A N / 4, v_min 163 = 1.27 N, v_max 500 = 3.91 N);
+//   - avatar.feedforward_fade_end_N = 0: the contact gate of the avatar's goal-velocity feedforward
+//     (docs/control.md "Contact under delay") off, as before it existed: with the gate the avatar
+//     no longer turns the operator's hand velocity into contact force, and this loop stops
+//     oscillating (beta then never falls to 0.1);
 //   - avatar.safety off: the harsh placement exceeds the wrist's external-torque threshold (joint 5,
 //     10.85 Nm > 10.8 Nm through the vase's lever) and the stop would end the contact.
 // Expected, computed here independently of the observer code (direct Hann DFT of the avatar's
@@ -38,6 +42,7 @@ VaseRun run_vase(const std::string& tag, bool observer, double feedback_gain) {
   daemon::DaemonConfig cfg = systest::load_scenario_config("vase_place.yaml", tag);
   systest::merge_backend_options(cfg, kOptions);
   cfg.avatar_params.safety.enabled = false;
+  cfg.avatar_params.feedforward_fade_end_N = 0.0;
   cfg.operator_params.observer.bin = kBin;
   cfg.operator_params.observer.enabled = observer;
   cfg.operator_params.feedback_gain = feedback_gain;

@@ -119,6 +119,8 @@ case("link_security_file_missing", "link:\n  security:\n    enabled: true\n    i
 case("link_ff_gain_order", "link:\n  ff_gain: {delay_ms: [300, 80]}\n", "link.ff_gain.delay_ms: expected [full_gain_up_to, min_gain_from] with the second larger", "gain curve points in the wrong order")
 case("calibration_unknown_key", "calibration:\n  ft:\n    pose: 20\n", ":4:5: calibration.ft.pose: unknown key; did you mean 'poses'?", "typo in the calibration block")
 case("calibration_range", "calibration:\n  ft:\n    poses: 3\n", "calibration.ft.poses: expected an integer in [6, 64], found \"3\"", "fewer poses than the solve needs")
+case("feedforward_fade_order", "avatar:\n  feedforward_fade_start_N: 5\n  feedforward_fade_end_N: 3\n", ":4:27: avatar.feedforward_fade_end_N: expected 0 (gate off) or more than feedforward_fade_start_N (5), found 3", "the gate's end force below its start")
+case("push_budget_range", "avatar:\n  safety: {push_budget: 1.5}\n", "avatar.safety.push_budget: expected a finite number in [0, 1], found \"1.5\"", "a budget over the thresholds")
 case("hands_not_an_avatar_arm", "hands:\n  operator_left: {}\n", "hands.operator_left: expected a hand of an avatar arm: avatar_left or avatar_right, found \"operator_left\"", "hands belong to avatar arms")
 case("hands_key_control_chars", "hands:\n  \"tp:er\\r\\x13x\": {}\n", "hands.tp:er\\x0d\\x13x: expected a hand of an avatar arm: avatar_left or avatar_right, found \"tp:er\\x0d\\x13x\"", "a key holding CR and a control character: the message shows them escaped, on one line (found by fuzz_config)")
 case("unknown_key_control_chars", "operator:\n  \"feedback_gain\\n\": 2\n", ":3:3: operator.feedback_gain\\x0a: unknown key", "an unknown key ending in a newline: escaped in the message")

@@ -58,6 +58,8 @@ struct ControllerOutput {
   Vector6 F_feedback_hand = Vector6::Zero();  // operator: applied feedback; avatar: F_ext in hand frame
   bool fresh = false;                       // operator: feedback fresh; avatar: command fresh
   bool torque_was_nonfinite = false;
+  double spring_scale = 1.0;                // avatar: push budget's factor on the spring wrench (1: none)
+  double feedforward_scale = 1.0;           // avatar: contact gate's factor on the goal-velocity feedforward
   // Operator only (zero / defaults on the avatar):
   JointVec d_p_rad, d_v_rad_s;              // distances to the position / velocity limits
   JointVec q_model_rad, dq_model_rad_s;     // predicted avatar joints and filtered velocities
@@ -169,12 +171,26 @@ struct SafetyParams {
   // (the Panda's estimates are filtered too): a stiff contact's first millisecond is an impulse of
   // several times the force that follows, which must not stop the arm on every touch.
   double filter_hz = 20.0;
+  // Push budget (beyond the paper): the impedance spring's wrench is scaled down whenever it would
+  // command more than this fraction of the thresholds above - its force over push_budget·force_N,
+  // its joint torque J^T F over push_budget·torque_fraction·effort on any joint - so that the arm's
+  // own push against an obstacle (a goal driven deep into a table) never trips its reflex: the stop
+  // stays for what the arm does not command (impacts, pushes from outside). 0 switches it off.
+  double push_budget = 0.8;
 };
 
 struct AvatarParams {
   Matrix6 stiffness = Matrix6::Identity();  // S: N/m (translation), Nm/rad (rotation)
   Matrix6 damping = Matrix6::Identity();    // D
   double velocity_feedforward = 1.0;        // 0: paper's D·J·dq; 1: D·(J·dq − V_goal)
+  // Contact gate of the goal-velocity feedforward (beyond the paper; docs/control.md "Contact
+  // under delay"): in contact the feedforward would turn the operator's hand velocity, delayed by
+  // the link, into contact force - a derivative coupling across the delay that makes a stiff
+  // contact chatter at 30 ms each way. It fades out linearly as the contact force (the larger of
+  // the wrist sensor's and the arm estimate's) rises from start to end, in kFeedforwardDropS,
+  // and back in over kFeedforwardRestoreS when the contact ends. end <= start switches the gate off.
+  double feedforward_fade_start_N = 2.0;
+  double feedforward_fade_end_N = 6.0;
   double command_timeout_s = 0.1;           // paper: hold after 100 ms without command
   double init_duration_s = 3.0;             // paper: linear fade to a new goal over about 3 s
   NullSpaceParams null_space;
@@ -211,6 +227,10 @@ class AvatarController {
   /// No effect in other states (they fade on the next command anyway). Realtime context.
   void request_reinitialise() noexcept { reinit_requested_ = true; }
   static constexpr double kReinitCoastS = 0.2;
+  /// AvatarParams::feedforward_fade_*: the gate's factor falls 1 -> 0 in at least this time, and
+  /// rises 0 -> 1 in at least kFeedforwardRestoreS.
+  static constexpr double kFeedforwardDropS = 0.02;
+  static constexpr double kFeedforwardRestoreS = 0.2;
   /// Realtime context.
   void update(const AvatarInput& in, ControllerOutput& out) noexcept;
   ArmState state() const noexcept { return state_; }
@@ -222,6 +242,7 @@ class AvatarController {
  private:
   void enter(ArmState s, std::uint64_t now_ns, const Eigen::Isometry3d& T_current, const char* reason) noexcept;
   bool safety_check(const AvatarInput& in, const ControllerOutput& out) noexcept;
+  double push_budget_scale(const Vector6& F_spring) const noexcept;
   const ArmModel* model_ = nullptr;
   AvatarParams params_;
   ParamRamp<AvatarParams> ramp_;  // hot reload; ramp_.current() == params_
@@ -244,6 +265,7 @@ class AvatarController {
   Vector6 V_goal_prev_ = Vector6::Zero();                           // its velocity
   Vector6 V_coast_ = Vector6::Zero();                               // re-initialise: old goal's velocity
   bool coast_ = false;                                              // this fade is a re-initialisation
+  double ff_scale_ = 1.0;                                           // contact gate of the feedforward
   JointVec tau_prev_;
   Jacobian J_root_;
 };

@@ -1,0 +1,3 @@
+# a budget over the thresholds
+avatar:
+  safety: {push_budget: 1.5}
