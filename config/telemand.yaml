@@ -64,8 +64,8 @@ avatar:
   stiffness: [1000, 1000, 1000, 60, 60, 60]   # N/m, Nm/rad (diagonal of S)
   damping: [80, 80, 80, 4, 4, 4]              # Ns/m, Nms/rad (diagonal of D)
   velocity_feedforward: 1.0
-  feedforward_fade_start_N: 2.0   # contact gate of the feedforward: stable contact under link delay
-  feedforward_fade_end_N: 6.0     #   (docs/control.md "Contact under delay"); 0: gate off
+  feedforward_fade_start_N: 3.0   # contact gate of the feedforward: stable contact under link delay
+  feedforward_fade_end_N: 8.0     #   (docs/control.md "Contact under delay"); 0: gate off
   command_timeout_ms: 100  # paper: hold after 100 ms without command
   init_duration_s: 3.0     # paper: 3 s linear initialisation fade
   null_stiffness_Nm_rad: 5.0

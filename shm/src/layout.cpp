@@ -163,6 +163,8 @@ constexpr std::array kArmSampleFields = {
     TELEMAND_FIELD(ArmSample, compute_ns, "u64", kU64),
     TELEMAND_FIELD(ArmSample, overruns, "u64", kU64),
     TELEMAND_FIELD(ArmSample, reserved0, "u64", kU64),
+    TELEMAND_FIELD(ArmSample, push_budget_scale, "f64", kF64),
+    TELEMAND_FIELD(ArmSample, feedforward_gate, "f64", kF64),
 };
 static_assert(tiles(kArmSampleFields, sizeof(ArmSample)), "ArmSample field table out of date");
 

@@ -14,13 +14,13 @@ import re
 import struct
 import sys
 
-LAYOUT_VERSION = 2
+LAYOUT_VERSION = 3
 HEADER_SIZE = 192
 DIR_ENTRY_SIZE = 64
 RING_HEADER_SIZE = 128
 
-# ArmSample, as tabled in docs/shm.md "### ArmSample (1376 bytes)": (offset, size, type, name)
-ARM_SAMPLE_SIZE = 1376
+# ArmSample, as tabled in docs/shm.md "### ArmSample (1392 bytes)": (offset, size, type, name)
+ARM_SAMPLE_SIZE = 1392
 ARM_SAMPLE_FIELDS = [
     (0, 8, "u64", "stamp_ns"),
     (8, 8, "u64", "cycle"),
@@ -55,6 +55,8 @@ ARM_SAMPLE_FIELDS = [
     (1352, 8, "u64", "compute_ns"),
     (1360, 8, "u64", "overruns"),
     (1368, 8, "u64", "reserved0"),
+    (1376, 8, "f64", "push_budget_scale"),
+    (1384, 8, "f64", "feedforward_gate"),
 ]
 ARM_NAMES = {0: "operator_left", 1: "operator_right", 2: "avatar_left", 3: "avatar_right"}
 STATE_NAMES = {0: "idle", 1: "initialising", 2: "tracking", 3: "holding", 4: "stopped", 5: "fault"}

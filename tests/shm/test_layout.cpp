@@ -36,7 +36,8 @@ TEST(Layout, HandComputedOffsets) {
   // 8 x 8 doubles (512) -> alpha at 736, beta at 800, d_pos at 808, d_vel at 872, p_hand at 936,
   // quat 960, p_goal 992, quat_goal 1016, F_hand 1048, F_feedback 1096, q_model 1144,
   // dq_model 1208, F_diff 1272, observer_amplitude 1296, observer_v 1320, four u32 from 1328,
-  // wake_latency 1344, compute 1352, overruns 1360, reserved0 1368, size 1376.
+  // wake_latency 1344, compute 1352, overruns 1360, reserved0 1368, push_budget_scale 1376,
+  // feedforward_gate 1384, size 1392.
   EXPECT_EQ(field("ArmSample", "q_rad").offset, 32u);
   EXPECT_EQ(field("ArmSample", "tau_terms_Nm").offset, 224u);
   EXPECT_EQ(field("ArmSample", "tau_terms_Nm").size, 512u);
@@ -50,6 +51,8 @@ TEST(Layout, HandComputedOffsets) {
   EXPECT_EQ(field("ArmSample", "stop_reason").offset, 1336u);
   EXPECT_EQ(field("ArmSample", "wake_latency_ns").offset, 1344u);
   EXPECT_EQ(field("ArmSample", "reserved0").offset, 1368u);
+  EXPECT_EQ(field("ArmSample", "push_budget_scale").offset, 1376u);
+  EXPECT_EQ(field("ArmSample", "feedforward_gate").offset, 1384u);
   EXPECT_EQ(field("TeleopCommand", "glove_q_rad").offset, 128u);  // 24 + 3*8+4*8+6*8 = 128
   EXPECT_EQ(field("AvatarFeedback", "n_hand_channels").offset, 280u);
   EXPECT_EQ(field("DaemonStatus", "arms").offset, 48u);

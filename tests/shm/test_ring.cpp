@@ -200,7 +200,7 @@ TEST(Ring, ReadOnlyMappingCanBeRead) {
 }
 
 TEST(Ring, SlotStrideIsPayloadPlusSeqRoundedToCacheLines) {
-  EXPECT_EQ(detail::slot_stride_for(sizeof(ArmSample)), 1408u);     // 8 + 1376 = 1384 -> 22 lines
+  EXPECT_EQ(detail::slot_stride_for(sizeof(ArmSample)), 1408u);     // 8 + 1392 = 1400 -> 22 lines
   EXPECT_EQ(detail::slot_stride_for(sizeof(TeleopCommand)), 320u);  // 8 + 288 = 296 -> 5 lines
   EXPECT_EQ(detail::slot_stride_for(sizeof(Event)), 192u);          // 8 + 128 = 136 -> 3 lines
   EXPECT_EQ(detail::slot_stride_for(56), 64u);

@@ -90,7 +90,7 @@ TEST(Segment, CreateWritesTheDocumentedHeader) {
     EXPECT_EQ(std::string(h.instance), inst);
     EXPECT_GE(h.start_realtime_ns, static_cast<std::uint64_t>(before.tv_sec) * 1'000'000'000ULL);
     EXPECT_EQ(h.state.load(), 0u);  // starting
-    // Hand layout (ArmSample 1376 B, stride 8 + 1376 = 1384 -> 22 cache lines = 1408):
+    // Hand layout (ArmSample 1392 B, stride 8 + 1392 = 1400 -> 22 cache lines = 1408):
     // directory 192 + 2*64 = 320; ring 0 at 320: 128 + 128 slots * 1408 = 180352 -> ends at
     // 180672; ring 1 at 180672: 128 + 16 * 192 = 3200 -> 183872; page-rounded 184320.
     const auto dir = seg.directory();
@@ -98,7 +98,7 @@ TEST(Segment, CreateWritesTheDocumentedHeader) {
     EXPECT_STREQ(dir[0].name, "sample.test");
     EXPECT_EQ(dir[0].offset, 320u);
     EXPECT_EQ(dir[0].capacity, 128u);  // 100 rounded up to a power of two
-    EXPECT_EQ(dir[0].record_size, 1376u);
+    EXPECT_EQ(dir[0].record_size, 1392u);
     EXPECT_EQ(dir[0].slot_stride, 1408u);
     EXPECT_EQ(dir[0].flags, 0u);
     EXPECT_EQ(dir[0].type_fingerprint, record_fingerprint<ArmSample>());
@@ -242,7 +242,7 @@ TEST(Segment, VersionMismatchIsAClearError) {
   }
   std::string what;
   EXPECT_EQ(error_code([&] { Segment::attach(inst); }, &what), ShmError::Code::kVersionMismatch);
-  EXPECT_NE(what.find("segment layout version 7, this tool understands 2"), std::string::npos) << what;
+  EXPECT_NE(what.find("segment layout version 7, this tool understands 3"), std::string::npos) << what;
 }
 
 TEST(Segment, FingerprintMismatchIsAClearError) {

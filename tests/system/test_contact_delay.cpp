@@ -25,6 +25,7 @@
 #include <algorithm>
 #include <complex>
 #include <cstdio>
+#include <cstdlib>
 
 #include "system/system_util.hpp"
 
@@ -175,6 +176,8 @@ bool tracking_throughout(const PressRun& r, std::uint32_t avatar, std::size_t fr
 }  // namespace
 
 TEST(ContactDelay, TablePressStaysStableWithThirtyMsEachWay) {
+  const double gate_start_N =
+      systest::load_scenario_config("demo.yaml", "contact_delay_cfg").avatar_params.feedforward_fade_start_N;
   const PressRun base = run_press("contact_delay_0", Variant{});
   const PressRun delayed = run_press("contact_delay_30", Variant{.delay_s = 0.03});
   const PressRun ungated = run_press("contact_delay_30_ungated", Variant{.delay_s = 0.03, .gate = false});
@@ -196,6 +199,33 @@ TEST(ContactDelay, TablePressStaysStableWithThirtyMsEachWay) {
     EXPECT_NEAR(d.steady_N, b.steady_N, 0.10 * b.steady_N);
     EXPECT_NEAR(d.felt_N, d.steady_N, 0.15 * d.steady_N);
     EXPECT_LT(d.free_error_mm, b.free_error_mm + 1.0);
+    // The gate as published (ArmSample.feedforward_gate), against its rule by hand: closed in the
+    // steady press; fully open once the contact force (the larger of |F_hand| and the arm estimate
+    // |F_feedback_hand|) has stayed under feedforward_fade_start_N (shipped: 3 N) for 200 ms (the restore
+    // time). The right hand brushes the table during demo's sweep (3-6 N from 6.6 to 7.8 s): the
+    // gate closes there too, as it should.
+    const auto& av = delayed.rec.samples[avatar];
+    double press_max = 0.0;
+    for (std::size_t k = 13500; k < 15000; ++k) press_max = std::max(press_max, av[k].feedforward_gate);
+    std::size_t quiet = 0, open_checked = 0, open_wrong = 0;
+    for (std::size_t k = 3500; k < 9500; ++k) {
+      const double f = std::max(systest::vec3(av[k].F_hand).norm(), systest::vec3(av[k].F_feedback_hand).norm());
+      quiet = f < gate_start_N ? quiet + 1 : 0;
+      if (quiet > 200) {
+        ++open_checked;
+        if (av[k].feedforward_gate != 1.0) ++open_wrong;
+      }
+    }
+    if (std::getenv("CD_DEBUG")) {
+      for (std::size_t k = 3000; k < 9500; k += 100)
+        std::printf("DBG %u %zu gate %.2f |F_hand| %.2f |F_ext| %.2f\n", avatar, k, av[k].feedforward_gate,
+                    systest::vec3(av[k].F_hand).norm(), systest::vec3(av[k].F_feedback_hand).norm());
+    }
+    std::printf("  feedforward gate: largest in the steady press %.3f; open in %zu of %zu quiet free-motion cycles\n",
+                press_max, open_checked - open_wrong, open_checked);
+    EXPECT_EQ(press_max, 0.0);
+    EXPECT_GT(open_checked, 3000u);
+    EXPECT_EQ(open_wrong, 0u);
   }
   // Control: without the gate the same run chatters and stops.
   EXPECT_FALSE(ungated.stops.empty()) << "the ungated run did not stop: the test no longer sees the failure";
@@ -223,8 +253,12 @@ TEST(ContactDelay, PushBudgetKeepsAHarderPressUnderTheStop) {
         worst = std::max(worst, t / (0.8 * 0.9 * model->limits().tau_max_Nm[i]));
       }
     }
-    std::printf("  largest spring joint torque in the steady press: %.3f of the budget\n", worst);
+    const double scale = budget.rec.samples[avatar][14000].push_budget_scale;
+    std::printf("  largest spring joint torque in the steady press: %.3f of the budget (published factor %.3f)\n",
+                worst, scale);
     EXPECT_LE(worst, 1.02);
+    EXPECT_LT(scale, 1.0);
+    EXPECT_EQ(budget.rec.samples[avatar - 2][14000].push_budget_scale, 1.0);  // operator arms: 1
   }
   EXPECT_TRUE(budget.stops.empty());
   EXPECT_FALSE(none.stops.empty()) << "without the budget the harder press did not stop: the test sees nothing";

@@ -189,8 +189,8 @@ struct AvatarParams {
   // contact chatter at 30 ms each way. It fades out linearly as the contact force (the larger of
   // the wrist sensor's and the arm estimate's) rises from start to end, in kFeedforwardDropS,
   // and back in over kFeedforwardRestoreS when the contact ends. end <= start switches the gate off.
-  double feedforward_fade_start_N = 2.0;
-  double feedforward_fade_end_N = 6.0;
+  double feedforward_fade_start_N = 3.0;
+  double feedforward_fade_end_N = 8.0;
   double command_timeout_s = 0.1;           // paper: hold after 100 ms without command
   double init_duration_s = 3.0;             // paper: linear fade to a new goal over about 3 s
   NullSpaceParams null_space;

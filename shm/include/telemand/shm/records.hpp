@@ -128,8 +128,11 @@ struct ArmSample {
   std::uint64_t compute_ns;        // this cycle's compute time
   std::uint64_t overruns;          // total so far
   std::uint64_t reserved0;
+  // Layout 3 (docs/control.md "Contact under delay", "Push budget"); 1 on the operator arms:
+  double push_budget_scale;        // avatar: factor of the impedance spring wrench (1: within budget)
+  double feedforward_gate;         // avatar: factor of the goal-velocity feedforward (0 in contact)
 };
-static_assert(sizeof(ArmSample) == 1376);
+static_assert(sizeof(ArmSample) == 1392);
 
 /// Simulation ground truth per arm ("sim.<arm>"), only published with a simulated backend.
 struct SimProbe {
