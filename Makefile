@@ -7,7 +7,7 @@ CMAKE_FLAGS ?=
 # Every Debian package the build, the tests and the tools need.
 DEB_PACKAGES := build-essential cmake pkg-config libeigen3-dev liborocos-kdl-dev liburdfdom-dev \
   libode-dev libyaml-cpp-dev libgtest-dev libgmock-dev libbenchmark-dev libsystemd-dev \
-  clang-22 libclang-rt-22-dev gnuplot-nox python3 cyclonedds-dev cyclonedds-tools openssl iproute2
+  clang-22 libclang-rt-22-dev gnuplot-nox python3 cyclonedds-dev cyclonedds-tools openssl iproute2 nftables
 
 .PHONY: all deps build run test bench install clean
 all: build

@@ -181,8 +181,39 @@ std::string uri_for(const std::string& iface_xml, const std::string& peer) {
          peer + "\"/></Peers></Discovery></Domain></CycloneDDS>";
 }
 
+// The link's samples summarised the way ddsperf summarises its own: per second of samples (1000 at
+// 1 kHz, in arrival order) the median and p99, then their count-weighted means. Pooled quantiles
+// (Quantiles) and this can differ by several percent when the VM's wake-up state drifts from one
+// second to the next, so the like-for-like ratio uses this one.
+struct PerSecondSums {
+  double w = 0, med = 0, p99 = 0, max = 0;
+  void add(const std::vector<double>& samples_us) {
+    for (std::size_t b = 0; b < samples_us.size(); b += 1000) {
+      const std::vector<double> sec(samples_us.begin() + static_cast<std::ptrdiff_t>(b),
+                                    samples_us.begin() + static_cast<std::ptrdiff_t>(std::min(b + 1000, samples_us.size())));
+      if (sec.size() < 100) continue;  // a last partial second too short for a p99
+      const Quantiles q = quantiles(sec);
+      const double n = static_cast<double>(sec.size());
+      med += q.median_us * n;
+      p99 += q.p99_us * n;
+      max = std::max(max, q.max_us);
+      w += n;
+    }
+  }
+  Quantiles result() const {
+    Quantiles q;
+    if (w <= 0) return q;
+    q.n = static_cast<std::size_t>(w);
+    q.median_us = med / w;
+    q.p99_us = p99 / w;
+    q.p999_us = -1;
+    q.max_us = max;
+    return q;
+  }
+};
+
 struct Result {
-  Quantiles link, ring, ddsperf;
+  Quantiles link, ring, ddsperf, link_per_second;
   std::vector<double> round_link_median_us, round_ddsperf_median_us;
 };
 
@@ -196,6 +227,7 @@ Result measure(const std::string& ns_a, const std::string& uri_a, const std::str
   const std::string secs = std::to_string(seconds);
   std::vector<double> link_us, ring_us;
   DdsperfSums dp;
+  PerSecondSums ps;
   Result r;
   for (int round = 0; round < rounds; ++round) {
     // telemand link: avatar (echo) in the background, operator measures.
@@ -217,6 +249,7 @@ Result measure(const std::string& ns_a, const std::string& uri_a, const std::str
       }
     }
     r.round_link_median_us.push_back(quantiles(this_round).median_us);
+    ps.add(this_round);
     std::this_thread::sleep_for(std::chrono::seconds(2));  // the echo child ends on its own
     // timeout -k: a ddsperf pong was once seen ignoring SIGTERM (hung in its shutdown) for an hour.
     const std::string pong = env(uri_b) + in_ns(ns_b) + "timeout -k 2 " +
@@ -237,6 +270,7 @@ Result measure(const std::string& ns_a, const std::string& uri_a, const std::str
   r.link = quantiles(link_us);
   r.ring = quantiles(ring_us);
   r.ddsperf = dp.result();
+  r.link_per_second = ps.result();
   return r;
 }
 
@@ -255,14 +289,16 @@ void print(const char* path, const Result& r, std::uint32_t poll_us) {
   char what[64];
   std::snprintf(what, sizeof(what), "link, from the command ring (poll %u us)", poll_us);
   row(what, r.ring);
+  row("link, per-second quantiles averaged (as ddsperf)", r.link_per_second);
   row("ddsperf ping/pong waitset (2 x its figures)", r.ddsperf);
   std::printf("  per round, link median / ddsperf median:");
   for (std::size_t i = 0; i < r.round_link_median_us.size(); ++i)
     std::printf(" %.1f/%.1f", r.round_link_median_us[i], r.round_ddsperf_median_us[i]);
-  const double ratio = r.ddsperf.median_us > 0 ? r.link.median_us / r.ddsperf.median_us : 0;
-  const double ratio99 = r.ddsperf.p99_us > 0 ? r.link.p99_us / r.ddsperf.p99_us : 0;
-  std::printf(" us\n  ratio link / ddsperf: median %.2f%s, p99 %.2f\n", ratio,
-              ratio > 0 && ratio <= 1.2 ? " (within 1.2x)" : " (target 1.2x missed)", ratio99);
+  const double ratio_pooled = r.ddsperf.median_us > 0 ? r.link.median_us / r.ddsperf.median_us : 0;
+  const double ratio = r.ddsperf.median_us > 0 ? r.link_per_second.median_us / r.ddsperf.median_us : 0;
+  const double ratio99 = r.ddsperf.p99_us > 0 ? r.link_per_second.p99_us / r.ddsperf.p99_us : 0;
+  std::printf(" us\n  ratio link / ddsperf (both as per-second quantiles): median %.2f%s, p99 %.2f; pooled link median / ddsperf %.2f\n",
+              ratio, ratio > 0 && ratio <= 1.2 ? " (within 1.2x)" : " (target 1.2x missed)", ratio99, ratio_pooled);
 }
 
 }  // namespace

@@ -5,8 +5,9 @@
 // ExternalNetworkAddress) with a fixed participant index, so the peers only ever send to the proxy.
 // Cases (figures printed): no impairment and 30 ms each way + 5 % loss (the shipped demo.yaml up
 // to the end of its table press: reach, sweep, back, press both hands onto the table; the sample
-// loss the link measures is printed beside the proxy's own drop count); a 2 s link cut; kill -9 of the avatar daemon and its restart; an unauthenticated
-// participant publishing commands.
+// loss the link measures is printed beside the proxy's own drop count); 5 % loss made by nftables
+// in the middle namespace; a 2 s link cut; kill -9 of the avatar daemon and its restart; an
+// unauthenticated participant publishing commands.
 // Real-time clock by nature: only robust properties are asserted, with generous bounds.
 // Processes are Proc objects (SIGTERM, then SIGKILL after 5 s, in their destructors) and the
 // namespaces are removed in TearDownTestSuite, so a failing assertion leaves nothing behind.
@@ -336,6 +337,7 @@ class NetnsSplit : public ::testing::Test {
     double error_mean_mm = -1, error_p95_mm = -1, min_gain = -1;
     int stopped = 0;      // polls that saw avatar_left stopped
     int stop_events = 0;  // safety stop events of either avatar arm
+    double loss_op = -1, loss_av = -1;  // sample loss the links measured over the run (left side)
   };
   // One timed run of both daemons through the proxy; returns the avatar report's figures.
   // duration 17 s: demo.yaml's press lasts from about 10 s to 15 s of scenario time.
@@ -392,6 +394,8 @@ class NetnsSplit : public ::testing::Test {
       r.error_p95_mm = json_number(j, "p95", e);
     }
     r.stopped = stopped;
+    r.loss_op = run_loss(qo.rx[0]);
+    r.loss_av = run_loss(qa.rx[0]);
     for (auto at = ev_av.find("safety stop"); at != std::string::npos; at = ev_av.find("safety stop", at + 1)) ++r.stop_events;
     std::printf(
         "  avatar_left tracking error (goal received vs hand): mean %.2f mm p95 %.2f mm; samples in safety stop: %d\n",
@@ -420,6 +424,34 @@ TEST_F(NetnsSplit, NoImpairmentThenDelayAndLoss) {
   ASSERT_GT(bad.error_mean_mm, 0.0);
   // Stable tracking: the error stays bounded (generous: within 3x + 10 mm of the undelayed run).
   EXPECT_LT(bad.error_mean_mm, 3.0 * base.error_mean_mm + 10.0);
+}
+
+// Loss made by the kernel instead of the proxy: an nftables rule in the middle namespace drops
+// 5 % of the UDP datagrams arriving there (both directions pass through it), the proxy forwards
+// the rest unimpaired. The links must measure about that loss (2-9 %, generous: 10 s of samples)
+// and the arms stay out of any safety stop.
+TEST_F(NetnsSplit, KernelLossFromNftables) {
+  if (sh("command -v nft > /dev/null") != 0) GTEST_SKIP() << "nft (Debian package nftables) not installed";
+  const std::string nft = "ip netns exec " + ns("mid") + " nft ";
+  ASSERT_EQ(sh(nft + "add table inet telemand_loss"), 0);
+  ASSERT_EQ(sh(nft + "'add chain inet telemand_loss in { type filter hook input priority 0; }'"), 0);
+  ASSERT_EQ(sh(nft + "add rule inet telemand_loss in udp dport 1-65535 numgen random mod 100 '<' 5 counter drop"), 0);
+  const RunFigures r = steady_run("", "5 % loss from nftables", 12);
+  const std::string counters = dir_ + "/nft.txt";
+  sh(nft + "list table inet telemand_loss > " + counters + " 2>&1");
+  sh(nft + "delete table inet telemand_loss");
+  const std::string text = slurp(counters);
+  const auto at = text.find("packets ");
+  const double dropped = at == std::string::npos ? -1 : std::atof(text.c_str() + at + 8);
+  std::printf("  nftables dropped %.0f datagrams; link sample loss operator %.3f, avatar %.3f\n", dropped, r.loss_op,
+              r.loss_av);
+  EXPECT_GT(dropped, 0);
+  for (const double loss : {r.loss_op, r.loss_av}) {
+    EXPECT_GT(loss, 0.02);
+    EXPECT_LT(loss, 0.09);
+  }
+  EXPECT_EQ(r.stopped, 0);
+  EXPECT_EQ(r.stop_events, 0);
 }
 
 TEST_F(NetnsSplit, TwoSecondCutHoldsFadesAndReturns) {
