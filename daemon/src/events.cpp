@@ -23,6 +23,7 @@ const char* event_code_name(std::uint32_t code) noexcept {
     case kEventLinkDown: return "link_down";
     case kEventLinkPeer: return "link_peer";
     case kEventLinkSecurity: return "link_security";
+    case kEventLinkInvalid: return "link_invalid";
     default: return "unknown";
   }
 }

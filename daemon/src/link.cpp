@@ -64,11 +64,60 @@ std::string dds_error(dds_return_t rc) {
   return std::string(dds_strretcode(rc)) + " (" + std::to_string(rc) + ")";
 }
 
-bool finite_all(const double* v, std::size_t n) {
+// A received goal orientation whose norm is off by more than this is refused, not renormalised.
+constexpr double kUnitQuatTolerance = 1e-3;
+
+// Content checks of a received sample: "" when it can be applied, else what is wrong, naming the
+// field, what was found and what was expected (the link's warning and event text).
+std::string bad_reals(const char* field, const double* v, std::size_t n) {
   for (std::size_t i = 0; i < n; ++i) {
-    if (!std::isfinite(v[i])) return false;
+    if (!std::isfinite(v[i])) {
+      char b[128];
+      std::snprintf(b, sizeof(b), "%s[%zu] is %g (expected a finite number)", field, i, v[i]);
+      return b;
+    }
   }
-  return true;
+  return "";
+}
+
+std::string check_command(const CmdMsg& m) {
+  std::string why = bad_reals("p_common_hand", m.p_common_hand, 3);
+  if (why.empty()) why = bad_reals("quat_common_hand", m.quat_common_hand, 4);
+  if (why.empty()) {
+    const double n = std::sqrt(m.quat_common_hand[0] * m.quat_common_hand[0] + m.quat_common_hand[1] * m.quat_common_hand[1] +
+                               m.quat_common_hand[2] * m.quat_common_hand[2] + m.quat_common_hand[3] * m.quat_common_hand[3]);
+    if (!(std::abs(n - 1.0) <= kUnitQuatTolerance)) {
+      char b[128];
+      std::snprintf(b, sizeof(b), "quat_common_hand has norm %.6f (expected a unit quaternion, within %g)", n,
+                    kUnitQuatTolerance);
+      why = b;
+    }
+  }
+  if (why.empty()) why = bad_reals("twist_common_hand", m.twist_common_hand, 6);
+  if (why.empty()) why = bad_reals("glove_q_rad", m.glove_q_rad, shm::kGloveJoints);
+  return why;
+}
+
+std::string check_feedback(const FbMsg& m) {
+  char b[128];
+  if (m.state > static_cast<std::uint32_t>(shm::ArmState::kFault)) {
+    std::snprintf(b, sizeof(b), "state %u (expected an ArmState, 0 to %u)", m.state,
+                  static_cast<unsigned>(shm::ArmState::kFault));
+    return b;
+  }
+  if (m.n_joints > shm::kMaxJoints) {
+    std::snprintf(b, sizeof(b), "n_joints %u (expected at most %u)", m.n_joints, shm::kMaxJoints);
+    return b;
+  }
+  if (m.n_hand_channels > shm::kMaxHandChannels) {
+    std::snprintf(b, sizeof(b), "n_hand_channels %u (expected at most %u)", m.n_hand_channels, shm::kMaxHandChannels);
+    return b;
+  }
+  std::string why = bad_reals("wrench_hand", m.wrench_hand, 6);
+  if (why.empty()) why = bad_reals("wrench_ext_hand", m.wrench_ext_hand, 6);
+  if (why.empty()) why = bad_reals("q_avatar_rad", m.q_avatar_rad, m.n_joints);
+  if (why.empty()) why = bad_reals("finger_current_ma", m.finger_current_ma, m.n_hand_channels);
+  return why;
 }
 
 // Cyclone's log sink is process-wide: the first link installs it, every link counts what it sees.
@@ -193,6 +242,10 @@ struct Link::Impl {
   void update_gain(std::uint64_t now);
   void snapshot(std::uint64_t now, bool window_closed);
   void event(std::uint32_t code, shm::EventSeverity sev, const std::string& text);
+  void report_invalid(std::size_t s, const char* type, const std::string& why, std::uint64_t now);
+  void flush_invalid(std::size_t s, std::uint64_t now);
+  std::array<std::uint64_t, 2> invalid_unreported{}, invalid_log_ns{};
+  std::array<std::string, 2> invalid_type, invalid_why;
   static void on_dds_log(void* self, const char* message, std::uint32_t priority);
 };
 
@@ -219,6 +272,28 @@ void Link::Impl::on_dds_log(void* self, const char* message, std::uint32_t prior
   const std::string what = refusal ? "dds security refused: " + text : "dds: " + text;
   if (m->log) m->log(refusal || (priority & DDS_LC_WARNING) ? "warning" : "error", what);
   if (refusal) m->event(kEventLinkSecurity, shm::EventSeverity::kWarning, what);
+}
+
+// An invalid sample (check_command / check_feedback): the first at once, then at most one warning
+// and event a second per side, with the count since the previous one and the latest reason
+// (flush_invalid, also called from snapshot(), so the last ones are reported too).
+void Link::Impl::report_invalid(std::size_t s, const char* type, const std::string& why, std::uint64_t now) {
+  ++invalid_unreported[s];
+  invalid_type[s] = type;
+  invalid_why[s] = why;
+  flush_invalid(s, now);
+}
+
+void Link::Impl::flush_invalid(std::size_t s, std::uint64_t now) {
+  if (invalid_unreported[s] == 0) return;
+  if (invalid_log_ns[s] != 0 && now - invalid_log_ns[s] < 1'000'000'000ull) return;
+  const std::uint64_t n = invalid_unreported[s];
+  const std::string text = "link: dropped " + std::to_string(n) + " invalid " + invalid_type[s] + (n == 1 ? "" : "s") +
+                           " (" + (s == 0 ? "left" : "right") + "): " + invalid_why[s];
+  invalid_log_ns[s] = now;
+  invalid_unreported[s] = 0;
+  if (log) log("warning", text);
+  event(kEventLinkInvalid, shm::EventSeverity::kWarning, text);
 }
 
 void Link::Impl::event(std::uint32_t code, shm::EventSeverity sev, const std::string& text) {
@@ -396,7 +471,11 @@ void Link::Impl::drain_commands(std::size_t s) {
       const RxTracker::Verdict v =
           rx[s].on_sample(m.session, m.seq, m.send_time_ns, now, clock.valid(), clock.offset_ns());
       if (v != RxTracker::Verdict::kAccept) continue;
-      if (!finite_all(m.p_common_hand, 3) || !finite_all(m.quat_common_hand, 4)) continue;
+      if (const std::string why = check_command(m); !why.empty()) {
+        rx[s].on_invalid();
+        report_invalid(s, "TeleopCommand", why, now);
+        continue;
+      }
       shm::TeleopCommand c{};
       c.stamp_ns = m.source_stamp_ns;
       c.seq = ++ring_seq[s];
@@ -447,17 +526,21 @@ void Link::Impl::drain_feedback(std::size_t s) {
             ring_rtt_record.push_back(now - m.source_stamp_ns);
         }
       }
-      if (!finite_all(m.wrench_hand, 6) || !finite_all(m.wrench_ext_hand, 6)) continue;
+      if (const std::string why = check_feedback(m); !why.empty()) {
+        rx[s].on_invalid();
+        report_invalid(s, "AvatarFeedback", why, now);
+        continue;
+      }
       shm::AvatarFeedback f{};
       f.stamp_ns = m.source_stamp_ns;
       f.seq = ++ring_seq[s];
       f.state = m.state;
-      f.n_joints = std::min<std::uint32_t>(m.n_joints, shm::kMaxJoints);
+      f.n_joints = m.n_joints;
       std::memcpy(f.F_hand, m.wrench_hand, sizeof(f.F_hand));
       std::memcpy(f.F_ext_hand, m.wrench_ext_hand, sizeof(f.F_ext_hand));
       std::memcpy(f.q_avatar_rad, m.q_avatar_rad, sizeof(f.q_avatar_rad));
       std::memcpy(f.finger_current_mA, m.finger_current_ma, sizeof(f.finger_current_mA));
-      f.n_hand_channels = std::min<std::uint32_t>(m.n_hand_channels, shm::kMaxHandChannels);
+      f.n_hand_channels = m.n_hand_channels;
       fb_in_w[s].publish(f);
     }
     if (static_cast<std::size_t>(n) < kTakeBatch) return;
@@ -722,6 +805,7 @@ void Link::Impl::update_gain(std::uint64_t now) {
 }
 
 void Link::Impl::snapshot(std::uint64_t now, bool window_closed) {
+  for (std::size_t s = 0; s < 2; ++s) flush_invalid(s, now);
   LinkQuality q = quality;
   q.stamp_ns = now;
   q.role = static_cast<std::uint32_t>(opt.role);

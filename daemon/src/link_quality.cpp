@@ -50,6 +50,7 @@ RxTracker::Verdict RxTracker::on_sample(std::uint64_t session, std::uint64_t seq
     window_accepted_ = 0;
     window_lost_ = 0;
     window_stale_ = 0;
+    window_invalid_ = 0;
     have_transit_ = false;
   }
   if (seq == newest_seq_) {
@@ -76,6 +77,7 @@ RxTracker::Verdict RxTracker::on_sample(std::uint64_t session, std::uint64_t seq
   newest_seq_ = seq;
   ++fig_.received;
   ++window_accepted_;
+  prev_accept_ns_ = last_accept_ns_;
   last_accept_ns_ = rx_ns;
   // RFC 3550 section 6.4.1: D = transit difference of consecutive packets, J += (|D| - J) / 16.
   const auto transit = static_cast<std::int64_t>(rx_ns - send_ns);
@@ -89,14 +91,24 @@ RxTracker::Verdict RxTracker::on_sample(std::uint64_t session, std::uint64_t seq
   return Verdict::kAccept;
 }
 
+void RxTracker::on_invalid() noexcept {
+  if (fig_.received > 0) --fig_.received;
+  if (window_accepted_ > 0) --window_accepted_;
+  ++fig_.invalid;
+  ++window_invalid_;
+  last_accept_ns_ = prev_accept_ns_;
+  // Its latency and jitter stay in the figures: the network did deliver it.
+}
+
 void RxTracker::close_window(std::uint64_t now_ns) noexcept {
   fig_.jitter_ms = jitter_ns_ * 1e-6;
   fig_.age_ms = have_session_ ? static_cast<double>(now_ns - std::min(now_ns, last_accept_ns_)) * 1e-6 : -1.0;
-  const std::uint64_t expected = window_accepted_ + window_lost_ + window_stale_;
-  // Samples dropped as stale count against the window too: they were not applied. Reordered and
+  const std::uint64_t expected = window_accepted_ + window_lost_ + window_stale_ + window_invalid_;
+  // Samples dropped as stale or invalid count against the window too: they were not applied. Reordered and
   // duplicate arrivals are not in `expected`: a reordered sample's sequence number was already
   // counted as a gap (lost) when the newer one overtook it.
-  fig_.loss_ratio = expected ? static_cast<double>(window_lost_ + window_stale_) / static_cast<double>(expected) : 0.0;
+  fig_.loss_ratio =
+      expected ? static_cast<double>(window_lost_ + window_stale_ + window_invalid_) / static_cast<double>(expected) : 0.0;
   fig_.window_samples = window_accepted_;
   if (window_n_ > 0) {
     double* b = window_latency_ms_.data();
@@ -118,6 +130,7 @@ void RxTracker::close_window(std::uint64_t now_ns) noexcept {
   window_accepted_ = 0;
   window_lost_ = 0;
   window_stale_ = 0;
+  window_invalid_ = 0;
 }
 
 double ff_gain_factor(double x, double full_at, double min_at, double gain_min) noexcept {

@@ -66,6 +66,7 @@ void write_link_report(Json& j, const Link* link) {
     j.key("duplicates").value(r.duplicates);
     j.key("stale").value(r.stale);
     j.key("foreign").value(r.foreign);
+    j.key("invalid").value(r.invalid);
     j.key("latency_ms").begin_object();
     j.key("mean").value(r.latency_mean_ms);
     j.key("p50").value(r.latency_p50_ms);

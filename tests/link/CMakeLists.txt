@@ -25,6 +25,10 @@ endif()
 
 # A participant that tries to publish commands (security tests).
 find_package(CycloneDDS REQUIRED)
+# Raw DDS writers of the telemand types (content checks).
+if(TARGET link_test_link_invalid)
+  target_link_libraries(link_test_link_invalid PRIVATE telemand_link_idl CycloneDDS::ddsc)
+endif()
 add_executable(link_rogue link_rogue.cpp)
 target_link_libraries(link_rogue PRIVATE telemand_link_idl CycloneDDS::ddsc)
 foreach(t link_test_link_security link_test_netns_split)

@@ -124,6 +124,8 @@ TEST(LinkEvents, CodesHaveNames) {
   EXPECT_STREQ(daemon::event_code_name(42), "link_peer");
   EXPECT_STREQ(daemon::event_code_name(43), "link_security");
   EXPECT_EQ(daemon::kEventLinkSecurity, 43u);
+  EXPECT_STREQ(daemon::event_code_name(44), "link_invalid");
+  EXPECT_EQ(daemon::kEventLinkInvalid, 44u);
 }
 
 namespace {

@@ -107,6 +107,24 @@ TEST(RxTracker, StaleSamplesCountAsLostInTheLossRatio) {
   EXPECT_DOUBLE_EQ(r.figures().loss_ratio, 0.5);
 }
 
+TEST(RxTracker, InvalidSamplesCountAsNotAppliedAndNotAsLife) {
+  RxTracker r(80 * kMs, 100 * kMs);
+  using V = RxTracker::Verdict;
+  for (std::uint64_t k = 1; k <= 8; ++k) {
+    ASSERT_EQ(r.on_sample(1, k, k * kMs, k * kMs + kMs, true, 0), V::kAccept);
+    if (k == 3 || k == 8) r.on_invalid();  // content refused by the link
+  }
+  r.close_window(20 * kMs);
+  // 8 sequence numbers, 6 applied, 2 invalid: received 6, loss ratio 2/8; the last life sign is
+  // seq 7's arrival at 8 ms (seq 8, arriving at 9 ms, was invalid): age 12 ms at 20 ms.
+  EXPECT_EQ(r.figures().received, 6u);
+  EXPECT_EQ(r.figures().invalid, 2u);
+  EXPECT_EQ(r.figures().lost, 0u);
+  EXPECT_DOUBLE_EQ(r.figures().loss_ratio, 0.25);
+  EXPECT_DOUBLE_EQ(r.figures().age_ms, 12.0);
+  EXPECT_EQ(r.last_accept_ns(), 8 * kMs);
+}
+
 TEST(RxTracker, Rfc3550Jitter) {
   // Transits 10, 12, 10, 14 ms: |D| = 2, 2, 4; J = 0.125, 0.2421875, 0.4770507...
   RxTracker r(80 * kMs, 100 * kMs);

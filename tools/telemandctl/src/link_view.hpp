@@ -79,9 +79,10 @@ inline std::vector<std::string> link_direction_lines(const LinkQuality& q, const
         strf("%s%-5s %-16s latency %.2f ms (p99 %.2f)  jitter %.2f ms  loss %.1f %%", indent, s == 0 ? "left" : "right",
              rx_direction(q), r.latency_mean_ms, r.latency_p99_ms, r.jitter_ms, r.loss_ratio * 100.0);
     if (is_operator(q)) l += strf("  ff_gain %.2f", q.ff_gain[s]);
-    l += strf("  (received %llu, lost %llu, reordered %llu, stale %llu)", static_cast<unsigned long long>(r.received),
+    l += strf("  (received %llu, lost %llu, reordered %llu, stale %llu", static_cast<unsigned long long>(r.received),
               static_cast<unsigned long long>(r.lost), static_cast<unsigned long long>(r.out_of_order),
               static_cast<unsigned long long>(r.stale));
+    l += r.invalid > 0 ? strf(", invalid %llu)", static_cast<unsigned long long>(r.invalid)) : std::string(")");
     lines.push_back(l);
   }
   if (has_peer_status(q)) {
@@ -145,6 +146,7 @@ inline void link_json(JsonWriter& w, bool ring_present, const std::optional<Link
       w.field("duplicates", r.duplicates);
       w.field("stale", r.stale);
       w.field("foreign", r.foreign);
+      w.field("invalid", r.invalid);
       w.end_object();
     }
     w.end_object();

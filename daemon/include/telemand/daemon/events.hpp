@@ -25,6 +25,7 @@ inline constexpr std::uint32_t kEventLinkUp = 40;        // peer alive and sampl
 inline constexpr std::uint32_t kEventLinkDown = 41;      // liveliness lost or no sample (reason in text)
 inline constexpr std::uint32_t kEventLinkPeer = 42;      // new peer session adopted / peer restarted
 inline constexpr std::uint32_t kEventLinkSecurity = 43;  // DDS Security refused a participant or endpoint
+inline constexpr std::uint32_t kEventLinkInvalid = 44;   // received samples dropped: content invalid (count, reason)
 
 const char* event_code_name(std::uint32_t code) noexcept;
 

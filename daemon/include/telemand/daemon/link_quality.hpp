@@ -25,6 +25,9 @@ struct LinkRxFigures {
   std::uint64_t duplicates;    // dropped: same sequence as the newest accepted
   std::uint64_t stale;         // dropped: one-way age above link.stale_ms
   std::uint64_t foreign;       // dropped: another session while the current one is alive
+  std::uint64_t invalid;       // dropped: content failed validation (non-finite value, quaternion
+                               // not unit, a count over its array, unknown state); also not applied,
+                               // so it counts in loss_ratio
   double latency_mean_ms;      // one-way latency over the last window (clock-offset corrected)
   double latency_p50_ms;
   double latency_p99_ms;
@@ -34,7 +37,7 @@ struct LinkRxFigures {
   double age_ms;      // time since the last accepted sample (at stamp_ns)
   std::uint64_t window_samples;
 };
-static_assert(sizeof(LinkRxFigures) == 112);
+static_assert(sizeof(LinkRxFigures) == 120);
 
 /// Published by the link thread about 10 times a second into the shm ring "link" (single writer).
 /// Operator side: rx = avatar feedback, ff_gain = force-feedback gain factor per side for the
@@ -62,7 +65,7 @@ struct LinkQuality {
   std::uint64_t last_down_ns;     // stamp of the last up -> down transition (0: never)
   LinkRxFigures rx[2];            // per side (left, right)
 };
-static_assert(sizeof(LinkQuality) == 384);
+static_assert(sizeof(LinkQuality) == 400);
 static_assert(std::is_trivially_copyable_v<LinkQuality>);
 
 inline constexpr std::uint32_t kLinkFlagSecure = 1u << 0;       // DDS Security enabled
@@ -146,6 +149,9 @@ class RxTracker {
   /// A new session is adopted once the current one has been silent for session_timeout_ns.
   Verdict on_sample(std::uint64_t session, std::uint64_t seq, std::uint64_t send_ns, std::uint64_t rx_ns,
                     bool offset_valid, std::int64_t offset_ns) noexcept;
+  /// The sample just accepted failed the content checks and was not applied: counted as invalid
+  /// instead of received, in the window's loss, and it does not count as a sign of life.
+  void on_invalid() noexcept;
   /// Closes the statistics window at now_ns: fills latency mean/percentiles/max and loss ratio
   /// of the samples since the previous call.
   void close_window(std::uint64_t now_ns) noexcept;
@@ -163,7 +169,8 @@ class RxTracker {
   bool have_transit_ = false;
   double jitter_ns_ = 0.0;
   // window
-  std::uint64_t window_accepted_ = 0, window_lost_ = 0, window_stale_ = 0;
+  std::uint64_t window_accepted_ = 0, window_lost_ = 0, window_stale_ = 0, window_invalid_ = 0;
+  std::uint64_t prev_accept_ns_ = 0;  // last_accept_ns_ before the latest accepted sample
   std::array<double, kMaxWindowSamples> window_latency_ms_{};
   std::size_t window_n_ = 0;
   LinkRxFigures fig_{};
