@@ -125,6 +125,19 @@ TEST(LinkInvalid, BrokenCommandsAreDroppedCountedAndReported) {
                           "glove_q_rad[19] is nan"};
   int sent_bad = 0;
   std::uint64_t got = 0, got_bad = 0;
+  auto drain = [&] {  // the avatar's command ring: every record must be sound
+    shm::TeleopCommand c{};
+    while (cmd_r.try_read(c) == shm::RingReader<shm::TeleopCommand>::Result::kOk) {
+      ++got;
+      double qn = 0;
+      for (double v : c.quat_common_hand) qn += v * v;
+      bool ok = std::abs(qn - 1.0) < 1e-9;
+      for (double v : c.p_common_hand) ok = ok && std::isfinite(v);
+      for (double v : c.V_common_hand) ok = ok && std::isfinite(v);
+      for (double v : c.glove_q_rad) ok = ok && std::isfinite(v);
+      if (!ok) ++got_bad;
+    }
+  };
   for (int k = 1; k <= kSamples; ++k) {
     telemand_msgs_msg_dds__TeleopCommand_ m{};
     m.session = 0x5E55;
@@ -145,19 +158,10 @@ TEST(LinkInvalid, BrokenCommandsAreDroppedCountedAndReported) {
     }
     dds_write(raw.w, &m);
     std::this_thread::sleep_for(std::chrono::milliseconds(1));
-    shm::TeleopCommand c{};
-    while (cmd_r.try_read(c) == shm::RingReader<shm::TeleopCommand>::Result::kOk) {
-      ++got;
-      double qn = 0;
-      for (double v : c.quat_common_hand) qn += v * v;
-      bool ok = std::abs(qn - 1.0) < 1e-9;
-      for (double v : c.p_common_hand) ok = ok && std::isfinite(v);
-      for (double v : c.V_common_hand) ok = ok && std::isfinite(v);
-      for (double v : c.glove_q_rad) ok = ok && std::isfinite(v);
-      if (!ok) ++got_bad;
-    }
+    drain();
   }
   std::this_thread::sleep_for(std::chrono::milliseconds(300));  // a snapshot (10 Hz) flushes the reports
+  drain();
   const LinkQuality q = av.quality();
   const auto ev = events_with_code(ev_r, daemon::kEventLinkInvalid);
   std::printf("sent %d (%d broken); ring got %llu, broken among them %llu; rx received %llu invalid %llu lost %llu; "
@@ -172,8 +176,11 @@ TEST(LinkInvalid, BrokenCommandsAreDroppedCountedAndReported) {
   EXPECT_LE(q.rx[0].invalid, static_cast<std::uint64_t>(sent_bad));
   EXPECT_GE(q.rx[0].received, static_cast<std::uint64_t>(kSamples - sent_bad) * 9 / 10);
   EXPECT_LE(q.rx[0].received, static_cast<std::uint64_t>(kSamples - sent_bad));
-  EXPECT_EQ(q.rx[0].received + q.rx[0].invalid + q.rx[0].lost, static_cast<std::uint64_t>(kSamples));
-  EXPECT_GT(got, 0u);
+  // Every sample counted as received reached the ring, and nothing the link saw went uncounted
+  // (DDS itself may drop one before the session starts or after the last accepted one).
+  EXPECT_EQ(got, q.rx[0].received);
+  EXPECT_LE(q.rx[0].received + q.rx[0].invalid + q.rx[0].lost, static_cast<std::uint64_t>(kSamples));
+  EXPECT_GE(q.rx[0].received + q.rx[0].invalid + q.rx[0].lost, static_cast<std::uint64_t>(kSamples) * 95 / 100);
   // Reported: the first at once, then at most once a second (the run lasts about 0.5 s: 1-2 reports).
   ASSERT_FALSE(ev.empty());
   EXPECT_LE(ev.size(), 3u);
@@ -202,6 +209,16 @@ TEST(LinkInvalid, BrokenFeedbackIsDroppedCountedAndReported) {
   ASSERT_TRUE(raw.wait_matched());
   int sent_bad = 0;
   std::uint64_t got = 0, got_bad = 0;
+  auto drain = [&] {  // the operator's feedback ring: every record must be sound
+    shm::AvatarFeedback f{};
+    while (fb_r.try_read(f) == shm::RingReader<shm::AvatarFeedback>::Result::kOk) {
+      ++got;
+      bool ok = f.state == 2 && f.n_joints == 7 && f.n_hand_channels == 5;
+      for (std::uint32_t j = 0; j < 7; ++j) ok = ok && std::isfinite(f.q_avatar_rad[j]);
+      for (double v : f.F_ext_hand) ok = ok && std::isfinite(v);
+      if (!ok) ++got_bad;
+    }
+  };
   for (int k = 1; k <= kSamples; ++k) {
     telemand_msgs_msg_dds__AvatarFeedback_ m{};
     m.session = 0xFEED;
@@ -224,16 +241,10 @@ TEST(LinkInvalid, BrokenFeedbackIsDroppedCountedAndReported) {
     m.q_avatar_rad[7] = kNaN;  // beyond n_joints (7): not looked at
     dds_write(raw.w, &m);
     std::this_thread::sleep_for(std::chrono::milliseconds(1));
-    shm::AvatarFeedback f{};
-    while (fb_r.try_read(f) == shm::RingReader<shm::AvatarFeedback>::Result::kOk) {
-      ++got;
-      bool ok = f.state == 2 && f.n_joints == 7 && f.n_hand_channels == 5;
-      for (std::uint32_t j = 0; j < 7; ++j) ok = ok && std::isfinite(f.q_avatar_rad[j]);
-      for (double v : f.F_ext_hand) ok = ok && std::isfinite(v);
-      if (!ok) ++got_bad;
-    }
+    drain();
   }
   std::this_thread::sleep_for(std::chrono::milliseconds(300));
+  drain();
   const LinkQuality q = op.quality();
   const auto ev = events_with_code(ev_r, daemon::kEventLinkInvalid);
   std::printf("sent %d (%d broken); ring got %llu, broken among them %llu; rx received %llu invalid %llu\n", kSamples,
@@ -244,7 +255,7 @@ TEST(LinkInvalid, BrokenFeedbackIsDroppedCountedAndReported) {
   EXPECT_GE(q.rx[0].invalid, static_cast<std::uint64_t>(sent_bad) * 9 / 10);
   EXPECT_LE(q.rx[0].invalid, static_cast<std::uint64_t>(sent_bad));
   EXPECT_GE(q.rx[0].received, static_cast<std::uint64_t>(kSamples - sent_bad) * 9 / 10);
-  EXPECT_GT(got, 0u);
+  EXPECT_EQ(got, q.rx[0].received);
   ASSERT_FALSE(ev.empty());
   EXPECT_TRUE(logs.contains("link: dropped 1 invalid AvatarFeedback (left): ")) << "first report";
   const bool reason = logs.contains("state 9 (expected an ArmState, 0 to 5)") ||
