@@ -325,8 +325,8 @@ void ArmTask::cycle(const rt::CycleInfo& info) noexcept {
     s.observer_amplitude[i] = out_.observer_amplitude[i];
   }
   s.observer_v = out_.observer_v;
-  s.push_budget_scale = out_.spring_scale;
-  s.feedforward_gate = out_.feedforward_scale;
+  s.push_budget_scale = out_.push_budget_scale;
+  s.feedforward_gate = out_.feedforward_gate;
   s.ik_iterations = out_.ik_iterations;
   s.ik_status = out_.ik_status;
   s.stop_reason = static_cast<std::uint32_t>(out_.stop_reason);

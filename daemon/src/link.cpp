@@ -13,6 +13,7 @@
 #include <cstring>
 #include <ctime>
 #include <mutex>
+#include <numeric>
 #include <random>
 #include <thread>
 
@@ -84,8 +85,8 @@ std::string check_command(const CmdMsg& m) {
   std::string why = bad_reals("p_common_hand", m.p_common_hand, 3);
   if (why.empty()) why = bad_reals("quat_common_hand", m.quat_common_hand, 4);
   if (why.empty()) {
-    const double n = std::sqrt(m.quat_common_hand[0] * m.quat_common_hand[0] + m.quat_common_hand[1] * m.quat_common_hand[1] +
-                               m.quat_common_hand[2] * m.quat_common_hand[2] + m.quat_common_hand[3] * m.quat_common_hand[3]);
+    const double* qv = m.quat_common_hand;
+    const double n = std::sqrt(std::inner_product(qv, qv + 4, qv, 0.0));
     if (!(std::abs(n - 1.0) <= kUnitQuatTolerance)) {
       char b[128];
       std::snprintf(b, sizeof(b), "quat_common_hand has norm %.6f (expected a unit quaternion, within %g)", n,

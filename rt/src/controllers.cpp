@@ -24,8 +24,8 @@ void zero_terms(ControllerOutput& out, Eigen::Index n) noexcept {
   out.F_diff_hand.setZero();
   out.observer_amplitude.setZero();
   out.observer_v = 0.0;
-  out.spring_scale = 1.0;
-  out.feedforward_scale = 1.0;
+  out.push_budget_scale = 1.0;
+  out.feedforward_gate = 1.0;
   out.avatar_stopped = false;
 }
 
@@ -283,7 +283,7 @@ void AvatarController::reset(const JointVec& q_rad) noexcept {
   T_goal_prev_ = T_hold_;
   V_goal_prev_.setZero();
   coast_ = false;
-  ff_scale_ = 1.0;
+  feedforward_gate_ = 1.0;
   reinit_requested_ = false;
   state_ = ArmState::kIdle;
   state_since_ns_ = 0;
@@ -469,8 +469,8 @@ void AvatarController::update(const AvatarInput& in, ControllerOutput& out) noex
   // Cartesian impedance: tau = J^T (-S dp - D (J dq - V_goal)), J the zero (root) Jacobian.
   const Vector6 dp = pose_error(out.T_common_hand, T_goal);
   Vector6 F_spring = -params_.stiffness * dp;
-  out.spring_scale = push_budget_scale(F_spring);
-  F_spring *= out.spring_scale;
+  out.push_budget_scale = push_budget_scale(F_spring);
+  F_spring *= out.push_budget_scale;
   // Contact gate of the feedforward (AvatarParams::feedforward_fade_*).
   double ff_target = 1.0;
   if (params_.feedforward_fade_end_N > params_.feedforward_fade_start_N) {
@@ -480,9 +480,10 @@ void AvatarController::update(const AvatarInput& in, ControllerOutput& out) noex
                                (params_.feedforward_fade_end_N - params_.feedforward_fade_start_N),
                            0.0, 1.0);
   }
-  ff_scale_ = std::clamp(ff_target, ff_scale_ - dt_s_ / kFeedforwardDropS, ff_scale_ + dt_s_ / kFeedforwardRestoreS);
-  out.feedforward_scale = ff_scale_;
-  const Vector6 F = F_spring - params_.damping * (out.V_common_hand - ff_scale_ * V_goal);
+  feedforward_gate_ = std::clamp(ff_target, feedforward_gate_ - dt_s_ / kFeedforwardDropS,
+                                 feedforward_gate_ + dt_s_ / kFeedforwardRestoreS);
+  out.feedforward_gate = feedforward_gate_;
+  const Vector6 F = F_spring - params_.damping * (out.V_common_hand - feedforward_gate_ * V_goal);
   out.terms[term] = J_root_.transpose() * F;
   null_space_term(params_.null_space, J_root_, in.q_rad, in.dq_rad_s, out.terms[shm::kTermNull]);
   m.coriolis(in.q_rad, in.dq_rad_s, out.terms[shm::kTermCoriolis]);

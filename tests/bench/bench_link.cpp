@@ -143,24 +143,15 @@ Quantiles quantiles(std::vector<double> v) {
   return q;
 }
 
-// ddsperf prints one line per second: "... size S mean Xus min Xus 50% Xus 90% Xus 99% Xus max Xus cnt N",
-// every figure half a round trip. Summary over all lines: the count-weighted mean of the
-// per-second medians and p99s and the largest max, each doubled (round trip). It has no p99.9.
-struct DdsperfSums {
+// Per-second medians and p99s summed with their sample counts: the summary ddsperf gives of itself
+// (count-weighted means, the largest max; no p99.9).
+struct WeightedSums {
   double w = 0, med = 0, p99 = 0, max = 0;
-  void add(const std::string& out) {
-    std::istringstream in(out);
-    std::string line;
-    while (std::getline(in, line)) {
-      const auto a = line.find(" 50% "), b = line.find(" 99% "), c = line.find(" cnt "), m = line.find(" max ");
-      if (a == std::string::npos || b == std::string::npos || c == std::string::npos || m == std::string::npos)
-        continue;
-      const double n = std::atof(line.c_str() + c + 5);
-      med += 2.0 * std::atof(line.c_str() + a + 5) * n;
-      p99 += 2.0 * std::atof(line.c_str() + b + 5) * n;
-      max = std::max(max, 2.0 * std::atof(line.c_str() + m + 5));
-      w += n;
-    }
+  void add(double median_us, double p99_us, double max_us, double n) {
+    med += median_us * n;
+    p99 += p99_us * n;
+    max = std::max(max, max_us);
+    w += n;
   }
   Quantiles result() const {
     Quantiles q;
@@ -173,6 +164,33 @@ struct DdsperfSums {
     return q;
   }
 };
+
+// ddsperf prints one line per second: "... size S mean Xus min Xus 50% Xus 90% Xus 99% Xus max Xus cnt N",
+// every figure half a round trip: each doubled (round trip).
+void add_ddsperf(WeightedSums& sums, const std::string& out) {
+  std::istringstream in(out);
+  std::string line;
+  while (std::getline(in, line)) {
+    const auto a = line.find(" 50% "), b = line.find(" 99% "), c = line.find(" cnt "), m = line.find(" max ");
+    if (a == std::string::npos || b == std::string::npos || c == std::string::npos || m == std::string::npos) continue;
+    sums.add(2.0 * std::atof(line.c_str() + a + 5), 2.0 * std::atof(line.c_str() + b + 5),
+             2.0 * std::atof(line.c_str() + m + 5), std::atof(line.c_str() + c + 5));
+  }
+}
+
+// The link's samples summarised the way ddsperf summarises its own: per second of samples (1000 at
+// 1 kHz, in arrival order). Pooled quantiles (Quantiles) and this can differ by several percent
+// when the VM's wake-up state drifts from one second to the next, so the like-for-like ratio uses
+// this one.
+void add_per_second(WeightedSums& sums, const std::vector<double>& samples_us) {
+  for (std::size_t b = 0; b < samples_us.size(); b += 1000) {
+    const std::vector<double> sec(samples_us.begin() + static_cast<std::ptrdiff_t>(b),
+                                  samples_us.begin() + static_cast<std::ptrdiff_t>(std::min(b + 1000, samples_us.size())));
+    if (sec.size() < 100) continue;  // a last partial second too short for a p99
+    const Quantiles q = quantiles(sec);
+    sums.add(q.median_us, q.p99_us, q.max_us, static_cast<double>(sec.size()));
+  }
+}
 
 std::string uri_for(const std::string& iface_xml, const std::string& peer) {
   return "<CycloneDDS><Domain id=\"any\"><General><Interfaces>" + iface_xml +
@@ -180,37 +198,6 @@ std::string uri_for(const std::string& iface_xml, const std::string& peer) {
          "</ParticipantIndex><Peers><Peer address=\"" +
          peer + "\"/></Peers></Discovery></Domain></CycloneDDS>";
 }
-
-// The link's samples summarised the way ddsperf summarises its own: per second of samples (1000 at
-// 1 kHz, in arrival order) the median and p99, then their count-weighted means. Pooled quantiles
-// (Quantiles) and this can differ by several percent when the VM's wake-up state drifts from one
-// second to the next, so the like-for-like ratio uses this one.
-struct PerSecondSums {
-  double w = 0, med = 0, p99 = 0, max = 0;
-  void add(const std::vector<double>& samples_us) {
-    for (std::size_t b = 0; b < samples_us.size(); b += 1000) {
-      const std::vector<double> sec(samples_us.begin() + static_cast<std::ptrdiff_t>(b),
-                                    samples_us.begin() + static_cast<std::ptrdiff_t>(std::min(b + 1000, samples_us.size())));
-      if (sec.size() < 100) continue;  // a last partial second too short for a p99
-      const Quantiles q = quantiles(sec);
-      const double n = static_cast<double>(sec.size());
-      med += q.median_us * n;
-      p99 += q.p99_us * n;
-      max = std::max(max, q.max_us);
-      w += n;
-    }
-  }
-  Quantiles result() const {
-    Quantiles q;
-    if (w <= 0) return q;
-    q.n = static_cast<std::size_t>(w);
-    q.median_us = med / w;
-    q.p99_us = p99 / w;
-    q.p999_us = -1;
-    q.max_us = max;
-    return q;
-  }
-};
 
 struct Result {
   Quantiles link, ring, ddsperf, link_per_second;
@@ -226,8 +213,7 @@ Result measure(const std::string& ns_a, const std::string& uri_a, const std::str
   const std::string d2 = std::to_string(domain + 1);  // ddsperf on another domain: the two never mix
   const std::string secs = std::to_string(seconds);
   std::vector<double> link_us, ring_us;
-  DdsperfSums dp;
-  PerSecondSums ps;
+  WeightedSums dp, ps;
   Result r;
   for (int round = 0; round < rounds; ++round) {
     // telemand link: avatar (echo) in the background, operator measures.
@@ -249,7 +235,7 @@ Result measure(const std::string& ns_a, const std::string& uri_a, const std::str
       }
     }
     r.round_link_median_us.push_back(quantiles(this_round).median_us);
-    ps.add(this_round);
+    add_per_second(ps, this_round);
     std::this_thread::sleep_for(std::chrono::seconds(2));  // the echo child ends on its own
     // timeout -k: a ddsperf pong was once seen ignoring SIGTERM (hung in its shutdown) for an hour.
     const std::string pong = env(uri_b) + in_ns(ns_b) + "timeout -k 2 " +
@@ -261,9 +247,9 @@ Result measure(const std::string& ns_a, const std::string& uri_a, const std::str
     const std::string dout = run_capture(
         env(uri_a) + in_ns(ns_a) + "timeout -k 2 " + std::to_string(static_cast<int>(seconds) + 4) + " ddsperf -i " +
         d2 + " -u -D " + std::to_string(static_cast<int>(seconds) + 1) + " ping 1kHz size 320 waitset 2>&1");
-    DdsperfSums one;
-    one.add(dout);
-    dp.add(dout);
+    WeightedSums one;
+    add_ddsperf(one, dout);
+    add_ddsperf(dp, dout);
     r.round_ddsperf_median_us.push_back(one.result().median_us);
     std::this_thread::sleep_for(std::chrono::milliseconds(3500));  // pong's timeout
   }

@@ -16,9 +16,8 @@
 #include <thread>
 #include <vector>
 
+#include "link/link_test_util.hpp"
 #include "telemand/daemon/events.hpp"
-#include "telemand/daemon/link.hpp"
-#include "telemand/shm/segment.hpp"
 #include "telemand_msgs.h"
 
 using namespace telemand;
@@ -26,17 +25,13 @@ using daemon::Link;
 using daemon::LinkConfig;
 using daemon::LinkQuality;
 using daemon::LinkRole;
+using linktest::make_segment;
+using linktest::mono_ns;
 
 namespace {
 
 constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
 constexpr int kSamples = 400;
-
-std::uint64_t mono_ns() {
-  return static_cast<std::uint64_t>(
-      std::chrono::duration_cast<std::chrono::nanoseconds>(std::chrono::steady_clock::now().time_since_epoch())
-          .count());
-}
 
 LinkConfig test_config() {
   LinkConfig c;
@@ -106,11 +101,7 @@ std::vector<shm::Event> events_with_code(shm::RingReader<shm::Event>& r, std::ui
 
 TEST(LinkInvalid, BrokenCommandsAreDroppedCountedAndReported) {
   const LinkConfig cfg = test_config();
-  shm::Segment seg = shm::Segment::create("lnk_inv_av_" + std::to_string(getpid()), [] {
-    auto rings = shm::daemon_ring_specs(false);
-    rings.push_back(shm::RingSpec{daemon::kLinkRing, sizeof(LinkQuality), 16, daemon::link_quality_fingerprint(), false});
-    return rings;
-  }());
+  shm::Segment seg = make_segment("lnk_inv_av_" + std::to_string(getpid()));
   shm::RingReader<shm::TeleopCommand> cmd_r(seg.ring("cmd.left", shm::record_fingerprint<shm::TeleopCommand>()));
   shm::RingReader<shm::Event> ev_r(seg.ring(shm::kEventsRing, shm::record_fingerprint<shm::Event>()), true);
   Logs logs;
@@ -194,11 +185,7 @@ TEST(LinkInvalid, BrokenCommandsAreDroppedCountedAndReported) {
 
 TEST(LinkInvalid, BrokenFeedbackIsDroppedCountedAndReported) {
   const LinkConfig cfg = test_config();
-  shm::Segment seg = shm::Segment::create("lnk_inv_op_" + std::to_string(getpid()), [] {
-    auto rings = shm::daemon_ring_specs(false);
-    rings.push_back(shm::RingSpec{daemon::kLinkRing, sizeof(LinkQuality), 16, daemon::link_quality_fingerprint(), false});
-    return rings;
-  }());
+  shm::Segment seg = make_segment("lnk_inv_op_" + std::to_string(getpid()));
   shm::RingReader<shm::AvatarFeedback> fb_r(seg.ring("fb.left", shm::record_fingerprint<shm::AvatarFeedback>()));
   shm::RingReader<shm::Event> ev_r(seg.ring(shm::kEventsRing, shm::record_fingerprint<shm::Event>()), true);
   Logs logs;

@@ -16,28 +16,17 @@
 #include <string>
 #include <thread>
 
-#include "telemand/daemon/link.hpp"
-#include "telemand/shm/segment.hpp"
+#include "link/link_test_util.hpp"
 
 using namespace telemand;
 using daemon::Link;
 using daemon::LinkConfig;
 using daemon::LinkQuality;
 using daemon::LinkRole;
+using linktest::make_segment;
+using linktest::mono_ns;
 
 namespace {
-
-std::uint64_t mono_ns() {
-  return static_cast<std::uint64_t>(
-      std::chrono::duration_cast<std::chrono::nanoseconds>(std::chrono::steady_clock::now().time_since_epoch())
-          .count());
-}
-
-shm::Segment make_segment(const std::string& name) {
-  auto rings = shm::daemon_ring_specs(false);
-  rings.push_back(shm::RingSpec{daemon::kLinkRing, sizeof(LinkQuality), 16, daemon::link_quality_fingerprint(), false});
-  return shm::Segment::create(name, rings);
-}
 
 const std::string kUri =
     "<CycloneDDS><Domain id=\"any\"><General><Interfaces><NetworkInterface name=\"lo\"/></Interfaces>"

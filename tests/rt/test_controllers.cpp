@@ -394,7 +394,7 @@ TEST(AvatarController, PushBudgetKeepsTheSpringUnderTheSafetyThresholds) {
     torque_bound_seen = torque_bound_seen || s < s_force - 1e-6;
     std::printf("goal offset (%.2f %.2f %.2f): factor %.4f (force alone %.4f)\n", offset.x(), offset.y(), offset.z(), s,
                 s_force);
-    EXPECT_NEAR(out.spring_scale, s, 1e-6);
+    EXPECT_NEAR(out.push_budget_scale, s, 1e-6);
     for (int i = 0; i < 7; ++i) {
       const double expected = s * fd_dp_dq(*m, q, i).dot(F);
       EXPECT_NEAR(out.terms[telemand::shm::kTermCmd][i], expected, 1e-4 * std::max(1.0, std::abs(expected))) << i;
@@ -406,7 +406,7 @@ TEST(AvatarController, PushBudgetKeepsTheSpringUnderTheSafetyThresholds) {
     in.now_ns += 1'000'000;
     in.command_rx_ns = in.now_ns;
     c.update(in, out);
-    EXPECT_EQ(out.spring_scale, 1.0);
+    EXPECT_EQ(out.push_budget_scale, 1.0);
     EXPECT_NEAR(out.terms[telemand::shm::kTermCmd][1], fd_dp_dq(*m, q, 1).dot(F), 1e-3);
   }
   EXPECT_TRUE(torque_bound_seen) << "neither goal made a joint torque the binding limit";
@@ -434,7 +434,7 @@ TEST(AvatarController, FeedforwardFadesOutInContactAndBack) {
   track(c, in, out);
   ASSERT_EQ(out.state, telemand::shm::ArmState::kTracking);
   auto expect_ff = [&](double ff, const char* when) {
-    EXPECT_NEAR(out.feedforward_scale, ff, 1e-9) << when;
+    EXPECT_NEAR(out.feedforward_gate, ff, 1e-9) << when;
     const Eigen::Vector3d F = 10.0 * ff * Eigen::Vector3d(0.1, 0, 0);
     for (int i = 0; i < 7; ++i) {
       EXPECT_NEAR(out.terms[telemand::shm::kTermCmd][i], fd_dp_dq(*m, q, i).dot(F), 1e-6) << when << " joint " << i;

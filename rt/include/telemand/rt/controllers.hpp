@@ -58,8 +58,8 @@ struct ControllerOutput {
   Vector6 F_feedback_hand = Vector6::Zero();  // operator: applied feedback; avatar: F_ext in hand frame
   bool fresh = false;                       // operator: feedback fresh; avatar: command fresh
   bool torque_was_nonfinite = false;
-  double spring_scale = 1.0;                // avatar: push budget's factor on the spring wrench (1: none)
-  double feedforward_scale = 1.0;           // avatar: contact gate's factor on the goal-velocity feedforward
+  double push_budget_scale = 1.0;           // avatar: push budget's factor on the spring wrench (1: none)
+  double feedforward_gate = 1.0;            // avatar: contact gate's factor on the goal-velocity feedforward
   // Operator only (zero / defaults on the avatar):
   JointVec d_p_rad, d_v_rad_s;              // distances to the position / velocity limits
   JointVec q_model_rad, dq_model_rad_s;     // predicted avatar joints and filtered velocities
@@ -265,7 +265,7 @@ class AvatarController {
   Vector6 V_goal_prev_ = Vector6::Zero();                           // its velocity
   Vector6 V_coast_ = Vector6::Zero();                               // re-initialise: old goal's velocity
   bool coast_ = false;                                              // this fade is a re-initialisation
-  double ff_scale_ = 1.0;                                           // contact gate of the feedforward
+  double feedforward_gate_ = 1.0;                                   // contact gate of the feedforward
   JointVec tau_prev_;
   Jacobian J_root_;
 };
