@@ -10,6 +10,15 @@ const char* event_code_name(std::uint32_t code) noexcept {
     case kEventSafetyStop: return "safety_stop";
     case kEventAvatarStopped: return "avatar_stopped";
     case kEventAckAccepted: return "ack";
+    case kEventDeviceInvalid: return "device_invalid";
+    case kEventPartnerFault: return "partner_fault";
+    case kEventDeviceDegraded: return "device_degraded";
+    case kEventModeChanged: return "mode_changed";
+    case kEventRequestsDropped: return "requests_dropped";
+    case kEventMemoryLock: return "memory_lock";
+    case kEventArmStalled: return "arm_stalled";
+    case kEventArmResumed: return "arm_resumed";
+    case kEventFaultAck: return "fault_ack";
     case kEventReloadAccepted: return "reload_accepted";
     case kEventReloadRejected: return "reload_rejected";
     case kEventReloadNeedsRestart: return "reload_needs_restart";
@@ -24,6 +33,7 @@ const char* event_code_name(std::uint32_t code) noexcept {
     case kEventLinkPeer: return "link_peer";
     case kEventLinkSecurity: return "link_security";
     case kEventLinkInvalid: return "link_invalid";
+    case kEventLinkInsecure: return "link_insecure";
     default: return "unknown";
   }
 }

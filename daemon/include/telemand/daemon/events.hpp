@@ -11,10 +11,19 @@ inline constexpr std::uint32_t kEventNonFiniteTorque = 3;  // controller produce
 inline constexpr std::uint32_t kEventSafetyStop = 4;       // avatar arm entered its safety stop (text: reason, value)
 inline constexpr std::uint32_t kEventAvatarStopped = 5;    // operator arm: its avatar arm stopped / runs again
 inline constexpr std::uint32_t kEventAckAccepted = 6;      // telemandctl ack delivered to an avatar arm
+inline constexpr std::uint32_t kEventDeviceInvalid = 7;    // a device value failed its boundary check (arm, device, field, value)
+inline constexpr std::uint32_t kEventPartnerFault = 8;     // the other arm of this side faulted or stalled / is back
+inline constexpr std::uint32_t kEventDeviceDegraded = 9;   // a device reported TM_DEGRADED (count, device)
 inline constexpr std::uint32_t kEventDaemonStart = 10;     // daemon running (text: clock, role, config)
 inline constexpr std::uint32_t kEventDaemonStop = 11;      // shutdown requested (text: reason)
 inline constexpr std::uint32_t kEventRtFallback = 12;      // SCHED_FIFO refused, running SCHED_OTHER
 inline constexpr std::uint32_t kEventRequestRejected = 13; // a telemandctl request this version does not handle
+inline constexpr std::uint32_t kEventModeChanged = 14;     // telemandctl mode applied (text: mode, sender)
+inline constexpr std::uint32_t kEventRequestsDropped = 15; // requests over the rate limit dropped (text: count)
+inline constexpr std::uint32_t kEventMemoryLock = 16;      // mlockall refused (text: reason); fatal with require_rt
+inline constexpr std::uint32_t kEventArmStalled = 17;      // supervisor: an arm thread made no cycle for stall_timeout (arm set)
+inline constexpr std::uint32_t kEventArmResumed = 18;      // supervisor: a stalled arm thread cycles again
+inline constexpr std::uint32_t kEventFaultAck = 19;        // a latched fault acknowledged (telemandctl ack / auto recovery)
 inline constexpr std::uint32_t kEventCalibration = 20;       // F/T calibration progress / result for the arm (text: step, figures)
 inline constexpr std::uint32_t kEventCalibrationFailed = 21; // F/T calibration refused or failed for the arm (text: why)
 inline constexpr std::uint32_t kEventReloadAccepted = 30;     // hot reload applied (text: set number, changed keys) or no change
@@ -26,6 +35,7 @@ inline constexpr std::uint32_t kEventLinkDown = 41;      // liveliness lost or n
 inline constexpr std::uint32_t kEventLinkPeer = 42;      // new peer session adopted / peer restarted
 inline constexpr std::uint32_t kEventLinkSecurity = 43;  // DDS Security refused a participant or endpoint
 inline constexpr std::uint32_t kEventLinkInvalid = 44;   // received samples dropped: content invalid (count, reason)
+inline constexpr std::uint32_t kEventLinkInsecure = 45;  // split role running without DDS Security (link.allow_insecure)
 
 const char* event_code_name(std::uint32_t code) noexcept;
 
