@@ -13,3 +13,4 @@ target_compile_definitions(telemand_plugins PRIVATE
 # Backends are MODULE libraries named libtelemand_<name>.so, all placed in one directory.
 set(CMAKE_LIBRARY_OUTPUT_DIRECTORY ${TELEMAND_BUILD_PLUGIN_DIR})
 add_subdirectory(sim_ode)
+add_subdirectory(fault_inject)

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <cstring>
 #include <stdexcept>
 #include <string>
@@ -133,6 +134,10 @@ ArmTask::ArmTask(const Setup& setup, const shm::Segment& segment)
   cmd_delay_.reserve(setup.command_delay_ns, period_ns);
   fb_delay_.reserve(setup.feedback_delay_ns, period_ns);
   out_.tau_Nm.setZero(n);
+  tau_sent_.setZero(n);
+  tau_safe_.setZero(n);
+  has_ft_ = setup.backend->has_device(setup.backend_index, TM_SLOT_FT_SENSOR);
+  checks_.configure(*setup.model, DeviceLimits{}, setup.dt_s);
   tau_sent_prev_.setZero(n);
   tau_hold_.setZero(n);
   M_hold_.setZero(n, n);
@@ -220,7 +225,8 @@ void ArmTask::cycle(const rt::CycleInfo& info) noexcept {
       params_taken_.fetch_add(1, std::memory_order_relaxed);
     }
   }
-  if (!is_operator_ && ack_requested_.exchange(false, std::memory_order_relaxed)) av_.acknowledge();
+  const bool ack = ack_requested_.exchange(false, std::memory_order_relaxed);
+  if (ack && !fault_latched_ && !is_operator_) av_.acknowledge();
   if (hold_requested_.load(std::memory_order_relaxed) && !hold_applied_) {
     if (is_operator_) {
       op_.request_hold();
@@ -232,22 +238,29 @@ void ArmTask::cycle(const rt::CycleInfo& info) noexcept {
   }
 
   const tm_status arm_status = be.read_arm(setup_.backend_index, arm_state_);
-  const tm_status ft_status = be.read_ft(setup_.backend_index, ft_);
+  const tm_status ft_status = has_ft_ ? be.read_ft(setup_.backend_index, ft_) : TM_OK;
   const shm::ArmState prev_state = state_.load(std::memory_order_relaxed);
 
-  if (arm_status == TM_FAULT || ft_status == TM_FAULT) {
-    calib_.fault();
-    // Safe state first (zero torque: the arm's own gravity compensation holds it), then report.
-    tm_arm_command zero{};
-    zero.stamp_ns = now;
-    zero.n_joints = static_cast<std::uint32_t>(n);
-    be.write_arm(setup_.backend_index, zero);
-    if (prev_state != shm::ArmState::kFault) {
-      state_.store(shm::ArmState::kFault, std::memory_order_relaxed);
-      faulted_.store(true, std::memory_order_relaxed);
-      publish_event(now, shm::EventSeverity::kError, kEventBackendFault, prev_state, shm::ArmState::kFault,
-                    arm_status == TM_FAULT ? "backend reported an arm fault" : "backend reported an F/T sensor fault");
-    }
+  // The boundary (docs/safety.md): no device value reaches a controller unchecked. A bad one
+  // latches the arm's fault: its torque ramps to zero, then it reports.
+  verdict_ = DeviceVerdict{};
+  const bool healthy = checks_.check_arm(arm_status, arm_state_, verdict_) &&
+                       (!has_ft_ || checks_.check_ft(ft_status, ft_, verdict_));
+  report_degraded(now, arm_status, ft_status);
+  if (!healthy) {
+    enter_fault(arm_status == TM_FAULT || (has_ft_ && ft_status == TM_FAULT) ? kEventBackendFault : kEventDeviceInvalid,
+                verdict_.text);
+  } else if (prev_cycle_ns_ != 0 && now > prev_cycle_ns_ && now - prev_cycle_ns_ > stall_timeout_ns_) {
+    // The thread came back from a stall (a device call that blocked): what it computed before is
+    // stale, and the partner was told it stalled.
+    DeviceVerdict v;
+    v.fail(DeviceSlot::kArm, "cycle stalled %.1f ms (expected at most %.1f ms)",
+           static_cast<double>(now - prev_cycle_ns_) * 1e-6, static_cast<double>(stall_timeout_ns_) * 1e-6);
+    enter_fault(kEventArmStalled, v.text);
+  }
+  prev_cycle_ns_ = now;
+  if (fault_latched_) {
+    cycle_fault(now, prev_state, healthy, ack, info, t_start);
     ++cycle_count_;
     return;
   }
@@ -266,11 +279,12 @@ void ArmTask::cycle(const rt::CycleInfo& info) noexcept {
   cmd.n_joints = static_cast<std::uint32_t>(n);
   for (Eigen::Index i = 0; i < n; ++i) cmd.tau_Nm[i] = out_.tau_Nm[i];
   be.write_arm(setup_.backend_index, cmd);
+  tau_sent_ = out_.tau_Nm;
 
   if (out_.torque_was_nonfinite && !nonfinite_reported_) {
     nonfinite_reported_ = true;
     publish_event(now, shm::EventSeverity::kError, kEventNonFiniteTorque, prev_state, out_.state,
-                  "non-finite torque computed: previous command kept");
+                  "non-finite torque computed: previous command kept, fault latched");
   }
   if (out_.state != prev_state) {
     state_.store(out_.state, std::memory_order_relaxed);
@@ -292,8 +306,27 @@ void ArmTask::cycle(const rt::CycleInfo& info) noexcept {
   if (!is_operator_ && out_.state == shm::ArmState::kTracking) {
     tracking_error_.record((out_.T_common_hand.translation() - av_in_.T_common_goal.translation()).norm() * 1e3);
   }
+  publish_sample(now, info, t_start);
 
-  // ArmSample.
+  if (has_probe_ring_ && be.read_probe(setup_.backend_index, probe_) != TM_FAULT) {
+    shm::SimProbe p{};
+    p.stamp_ns = now;
+    p.arm = static_cast<std::uint32_t>(setup_.id);
+    std::memcpy(p.F_human_common, probe_.F_human_common, sizeof(p.F_human_common));
+    std::memcpy(p.p_common_target, probe_.p_common_target, sizeof(p.p_common_target));
+    std::memcpy(p.quat_common_target, probe_.quat_common_target, sizeof(p.quat_common_target));
+    std::memcpy(p.F_contact_common, probe_.F_contact_common, sizeof(p.F_contact_common));
+    std::memcpy(p.F_sensor_true_hand, probe_.F_sensor_true_hand, sizeof(p.F_sensor_true_hand));
+    probe_w_.publish(p);
+  }
+  // A torque the controller could not compute is a fault from the next cycle on (this one sent
+  // the previous command).
+  if (out_.torque_was_nonfinite) enter_fault(kEventNonFiniteTorque, "controller torque non-finite");
+  ++cycle_count_;
+}
+
+void ArmTask::publish_sample(std::uint64_t now, const rt::CycleInfo& info, std::uint64_t t_start) noexcept {
+  const auto n = static_cast<Eigen::Index>(setup_.model->n_joints());
   shm::ArmSample& s = sample_;
   s.stamp_ns = now;
   s.cycle = cycle_count_;
@@ -340,19 +373,162 @@ void ArmTask::cycle(const rt::CycleInfo& info) noexcept {
   s.overruns = stats_ ? stats_->overruns.load(std::memory_order_relaxed) : 0;
   s.compute_ns = rt::monotonic_ns() - t_start;
   sample_w_.publish(s);
+}
 
-  if (has_probe_ring_ && be.read_probe(setup_.backend_index, probe_) != TM_FAULT) {
-    shm::SimProbe p{};
-    p.stamp_ns = now;
-    p.arm = static_cast<std::uint32_t>(setup_.id);
-    std::memcpy(p.F_human_common, probe_.F_human_common, sizeof(p.F_human_common));
-    std::memcpy(p.p_common_target, probe_.p_common_target, sizeof(p.p_common_target));
-    std::memcpy(p.quat_common_target, probe_.quat_common_target, sizeof(p.quat_common_target));
-    std::memcpy(p.F_contact_common, probe_.F_contact_common, sizeof(p.F_contact_common));
-    std::memcpy(p.F_sensor_true_hand, probe_.F_sensor_true_hand, sizeof(p.F_sensor_true_hand));
-    probe_w_.publish(p);
+void ArmTask::configure_devices(const DeviceLimits& limits, double stall_timeout_s) {
+  checks_.configure(*setup_.model, limits, setup_.dt_s);
+  stall_timeout_ns_ = static_cast<std::uint64_t>(stall_timeout_s * 1e9);
+}
+
+void ArmTask::enter_fault(std::uint32_t code, const char* text) noexcept {
+  if (fault_latched_) return;  // the first reason stands until the fault is cleared
+  fault_latched_ = true;
+  fault_report_pending_ = true;
+  fault_latched_flag_.store(true, std::memory_order_relaxed);
+  faulted_.store(true, std::memory_order_relaxed);
+  fault_code_ = code;
+  fault_healthy_since_ns_ = 0;
+  copy_text(fault_text_, sizeof fault_text_, text);
+  calib_.fault();
+}
+
+// A latched fault (docs/safety.md): safe state first — the torque of the last command falls to
+// zero at the arm's torque-rate limit, so the arm's own gravity compensation holds it without a
+// step — then the report; the arm publishes its sample (state fault) and tells its partner
+// (avatar: feedback with state fault and no forces; operator: a command with kCmdOperatorFault and
+// no pose). The fault clears on acknowledge() or after devices.fault_recover_s, and only while
+// every device of the arm is valid.
+void ArmTask::cycle_fault(std::uint64_t now, shm::ArmState prev_state, bool healthy, bool ack,
+                          const rt::CycleInfo& info, std::uint64_t t_start) noexcept {
+  plugins::Backend& be = *setup_.backend;
+  const auto n = static_cast<Eigen::Index>(setup_.model->n_joints());
+  const rt::TorqueLimits& lim = is_operator_ ? op_.params().limits : av_.params().limits;
+  tau_safe_.setZero(n);
+  rt::limit_torque(tau_safe_, tau_sent_, lim.tau_max_Nm, lim.dtau_max_Nm_s, setup_.dt_s);
+  tm_arm_command cmd{};
+  cmd.stamp_ns = now;
+  cmd.n_joints = static_cast<std::uint32_t>(n);
+  for (Eigen::Index i = 0; i < n; ++i) cmd.tau_Nm[i] = tau_safe_[i];
+  be.write_arm(setup_.backend_index, cmd);
+  tau_sent_ = tau_safe_;
+  if (is_operator_ && hands_on_) {
+    for (double& b : glove_cmd_.brake) b = 0.0;  // brakes released: the operator's fingers are free
+    brakes_.reset();
+    be.write_glove(setup_.backend_index, glove_cmd_);
   }
-  ++cycle_count_;
+
+  if (fault_report_pending_) {
+    fault_report_pending_ = false;
+    state_.store(shm::ArmState::kFault, std::memory_order_relaxed);
+    publish_event(now, shm::EventSeverity::kError, fault_code_, prev_state, shm::ArmState::kFault, fault_text_);
+    if (prev_state != shm::ArmState::kFault) {
+      publish_event(now, shm::EventSeverity::kError, kEventStateChange, prev_state, shm::ArmState::kFault,
+                    "fault latched: torque ramps to zero; telemandctl ack <arm> when the device is valid");
+    }
+  }
+
+  // Partner record.
+  if (is_operator_) {
+    shm::TeleopCommand& c = cmd_;
+    c = shm::TeleopCommand{};
+    c.stamp_ns = now;
+    c.seq = ++tx_seq_;
+    c.flags = kCmdOperatorFault;
+    cmd_w_.publish(c);
+  } else {
+    shm::AvatarFeedback& f = fb_;
+    f = shm::AvatarFeedback{};
+    f.stamp_ns = now;
+    f.seq = ++tx_seq_;
+    f.state = static_cast<std::uint32_t>(shm::ArmState::kFault);
+    f.stop_reason = static_cast<std::uint32_t>(out_.stop_reason);
+    fb_w_.publish(f);
+  }
+
+  // The sample: state fault, the safe torque, the last valid measurement.
+  out_.state = shm::ArmState::kFault;
+  out_.tau_Nm = tau_safe_;
+  for (auto& t : out_.terms) t.setZero(n);
+  out_.alpha.setOnes(n);
+  out_.fresh = false;
+  out_.F_feedback_hand.setZero();
+  publish_sample(now, info, t_start);
+
+  if (healthy) {
+    if (fault_healthy_since_ns_ == 0) fault_healthy_since_ns_ = now;
+  } else {
+    fault_healthy_since_ns_ = 0;
+  }
+  const double recover_s = checks_.limits().fault_recover_s;
+  const bool auto_recover = recover_s > 0.0 && fault_healthy_since_ns_ != 0 &&
+                            static_cast<double>(now - fault_healthy_since_ns_) * 1e-9 >= recover_s;
+  if (ack && !healthy) {
+    char text[96];
+    std::snprintf(text, sizeof text, "ack refused: %.80s", verdict_.text);
+    publish_event(now, shm::EventSeverity::kWarning, kEventFaultAck, shm::ArmState::kFault, shm::ArmState::kFault, text);
+  } else if ((ack || auto_recover) && healthy) {
+    leave_fault(now, ack ? "fault acknowledged: re-engaging through the start fade"
+                         : "devices valid for devices.fault_recover_s: re-engaging through the start fade");
+  }
+}
+
+void ArmTask::leave_fault(std::uint64_t now, const char* how) noexcept {
+  fault_latched_ = false;
+  fault_latched_flag_.store(false, std::memory_order_relaxed);
+  nonfinite_reported_ = false;
+  // The controller starts again from the measured (checked) state: the avatar waits for a
+  // command, then fades in over init_duration_s; the operator's feedback fades in and its torque
+  // rises from zero at the rate limit.
+  if (is_operator_) {
+    read_measurement(op_in_.q_rad, op_in_.dq_rad_s, op_in_.F_sensor_raw);
+    op_.reset(op_in_.q_rad);
+    if (hold_applied_) op_.request_hold();
+  } else {
+    read_measurement(av_in_.q_rad, av_in_.dq_rad_s, av_in_.F_sensor_raw);
+    av_.reset(av_in_.q_rad);
+    if (hold_applied_) av_.request_hold();
+    last_rx_seq_ = 0;
+  }
+  publish_event(now, shm::EventSeverity::kInfo, kEventFaultAck, shm::ArmState::kFault, shm::ArmState::kFault, how);
+}
+
+void ArmTask::report_slot(std::uint64_t now, const DeviceVerdict& v) noexcept {
+  SlotReport& r = slot_reports_[static_cast<std::size_t>(v.slot)];
+  ++r.unreported;
+  if (r.last_ns != 0 && now - r.last_ns < 1'000'000'000ull) return;
+  char text[96];
+  if (r.unreported == 1) {
+    std::snprintf(text, sizeof text, "%s", v.text);
+  } else {
+    std::snprintf(text, sizeof text, "%u invalid in 1 s, latest: %.60s", r.unreported, v.text);
+  }
+  const shm::ArmState st = state_.load(std::memory_order_relaxed);
+  publish_event(now, shm::EventSeverity::kWarning, kEventDeviceInvalid, st, st, text);
+  r.last_ns = now;
+  r.unreported = 0;
+}
+
+void ArmTask::report_degraded(std::uint64_t now, tm_status arm_status, tm_status ft_status) noexcept {
+  const bool arm = arm_status == TM_DEGRADED, ft = has_ft_ && ft_status == TM_DEGRADED;
+  if (!arm && !ft) return;
+  degraded_cycles_.fetch_add(1, std::memory_order_relaxed);
+  ++degraded_unreported_;
+  if (degraded_report_ns_ != 0 && now - degraded_report_ns_ < 1'000'000'000ull) return;
+  char text[96];
+  std::snprintf(text, sizeof text, "%s%s%s TM_DEGRADED: %llu cycles (%llu in total)", arm ? "arm" : "",
+                arm && ft ? " and " : "", ft ? "ft_sensor" : "", static_cast<unsigned long long>(degraded_unreported_),
+                static_cast<unsigned long long>(degraded_cycles_.load(std::memory_order_relaxed)));
+  const shm::ArmState st = state_.load(std::memory_order_relaxed);
+  publish_event(now, shm::EventSeverity::kWarning, kEventDeviceDegraded, st, st, text);
+  degraded_report_ns_ = now;
+  degraded_unreported_ = 0;
+}
+
+void ArmTask::report_partner(std::uint64_t now, bool faulted, const char* text) noexcept {
+  if (faulted == partner_reported_) return;
+  partner_reported_ = faulted;
+  const shm::ArmState st = state_.load(std::memory_order_relaxed);
+  publish_event(now, faulted ? shm::EventSeverity::kWarning : shm::EventSeverity::kInfo, kEventPartnerFault, st, st, text);
 }
 
 void ArmTask::read_measurement(rt::JointVec& q, rt::JointVec& dq, rt::Vector6& F_sensor_raw) const noexcept {
@@ -398,10 +574,24 @@ void ArmTask::cycle_operator(std::uint64_t now, bool drop_cmd) noexcept {
 
   bool got = fb_r_.read_latest(fb_) && fb_.seq != last_rx_seq_;
   if (got) last_rx_seq_ = fb_.seq;
+  if (got && !check_feedback_record(fb_, slot_verdict_)) {
+    report_slot(now, slot_verdict_);  // dropped: as if it never came
+    got = false;
+  }
   if (setup_.feedback_delay_ns > 0) {
     if (got) fb_delay_.push(fb_);
     got = fb_delay_.pop_due(now, setup_.feedback_delay_ns, fb_);
   }
+  // The avatar arm in fault (its record says so) or stalled (the supervisor says so): its
+  // feedback is not displayed (the channel fades out as stale feedback does) and the glove brakes
+  // are released.
+  if (got) partner_faulted_ = fb_.state == static_cast<std::uint32_t>(shm::ArmState::kFault);
+  const bool partner_stalled = partner_stalled_.load(std::memory_order_relaxed);
+  report_partner(now, partner_faulted_ || partner_stalled,
+                 partner_stalled ? "avatar arm of this side stalled: force feedback fades out, glove brakes released"
+                 : partner_faulted_ ? "avatar arm of this side in fault: force feedback fades out, glove brakes released"
+                                    : "avatar arm of this side is back from its fault or stall");
+  if (partner_faulted_ || partner_stalled) got = false;
   if (got) {
     in.feedback_valid = true;
     in.feedback_rx_ns = now;
@@ -445,9 +635,14 @@ void ArmTask::cycle_operator(std::uint64_t now, bool drop_cmd) noexcept {
     }
     store_pose(out_.T_common_hand, c.p_common_hand, c.quat_common_hand);
     for (int i = 0; i < 6; ++i) c.V_common_hand[i] = out_.V_common_hand[i];
-    if (has_glove_ && setup_.backend->read_glove(setup_.backend_index, glove_) != TM_FAULT) {
-      std::memcpy(c.glove_q_rad, glove_.q_rad, sizeof(c.glove_q_rad));
-      c.flags |= 2u;
+    if (has_glove_) {
+      glove_ok_ = DeviceChecker::check_glove(setup_.backend->read_glove(setup_.backend_index, glove_), glove_, slot_verdict_);
+      if (glove_ok_) {
+        std::memcpy(c.glove_q_rad, glove_.q_rad, sizeof(c.glove_q_rad));
+        c.flags |= 2u;
+      } else {
+        report_slot(now, slot_verdict_);  // no hand command this cycle; the brakes release
+      }
     }
     cmd_w_.publish(c);
   }
@@ -462,6 +657,18 @@ void ArmTask::cycle_avatar(std::uint64_t now, bool drop_fb) noexcept {
   for (Eigen::Index i = 0; i < n; ++i) in.tau_ext_Nm[i] = arm_state_.tau_ext_Nm[i];
   bool got = cmd_r_.read_latest(cmd_) && cmd_.seq != last_rx_seq_;
   if (got) last_rx_seq_ = cmd_.seq;
+  if (got && !check_command_record(cmd_, slot_verdict_)) {
+    report_slot(now, slot_verdict_);  // dropped: as if it never came (the hold follows its timeout)
+    got = false;
+  }
+  // The operator arm in fault sends commands without a pose (the avatar holds after its command
+  // timeout); stalled, it sends none.
+  if (got) partner_faulted_ = (cmd_.flags & kCmdOperatorFault) != 0;
+  const bool partner_stalled = partner_stalled_.load(std::memory_order_relaxed);
+  report_partner(now, partner_faulted_ || partner_stalled,
+                 partner_stalled ? "operator arm of this side stalled: holding after command_timeout_s"
+                 : partner_faulted_ ? "operator arm of this side in fault: holding after command_timeout_s"
+                                    : "operator arm of this side is back from its fault or stall");
   if (setup_.command_delay_ns > 0) {
     if (got) cmd_delay_.push(cmd_);
     got = cmd_delay_.pop_due(now, setup_.command_delay_ns, cmd_);
@@ -552,8 +759,10 @@ void ArmTask::configure_hands(const rt::HandMapConfig& c) {
 // limits) -> write_hand; the hand state is read every cycle for the feedback's currents. Without a
 // fresh hand command the hand keeps its last target. Realtime context.
 bool ArmTask::read_hand_state() noexcept {
-  hand_state_valid_ = setup_.backend->read_hand(setup_.backend_index, hand_) != TM_FAULT &&
-                      hand_.n_channels == static_cast<std::uint32_t>(hand_channels_);
+  const tm_status st = setup_.backend->read_hand(setup_.backend_index, hand_);
+  hand_state_valid_ = DeviceChecker::check_hand(st, hand_, static_cast<std::uint32_t>(hand_channels_), slot_verdict_);
+  // An invalid hand keeps its last command and reports no currents (the operator's brakes release).
+  if (!hand_state_valid_) report_slot(av_in_.now_ns, slot_verdict_);
   if (hand_state_valid_ && !hand_primed_) {
     // The rate limit starts where the fingers are: no jump on the first command.
     hand_map_.reset(std::span<const double>(hand_.q_rad, static_cast<std::size_t>(hand_channels_)));
@@ -654,7 +863,10 @@ void ArmTask::cycle_tracker_operator(rt::ControlMode mode) noexcept {
   if (!clutch_armed_) return;
   bool clutch = false, button = false;
   Eigen::Isometry3d T_tracker = clutch_.goal();
-  if (setup_.backend->read_tracker(setup_.backend_index, tracker_) != TM_FAULT && tracker_.valid != 0) {
+  const tm_status tracker_status = setup_.backend->read_tracker(setup_.backend_index, tracker_);
+  const bool tracker_ok = DeviceChecker::check_tracker(tracker_status, tracker_, slot_verdict_);
+  if (!tracker_ok && tracker_status != TM_FAULT) report_slot(op_in_.now_ns, slot_verdict_);  // treated as tracking lost
+  if (tracker_ok && tracker_.valid != 0) {
     T_tracker = load_pose(tracker_.p_common_hand, tracker_.quat_common_hand);
     clutch = tracker_.clutch != 0;
     button = tracker_.button != 0;
@@ -680,7 +892,8 @@ void ArmTask::cycle_glove_operator(bool feedback_fresh) noexcept {
   } else if (fb_stale_cycles_ < 1000) {
     ++fb_stale_cycles_;
   }
-  if (fb_stale_cycles_ > 100 || out_.state != shm::ArmState::kTracking || !feedback_gate_.brakes_allowed()) {
+  if (fb_stale_cycles_ > 100 || out_.state != shm::ArmState::kTracking || !feedback_gate_.brakes_allowed() || !glove_ok_ ||
+      partner_faulted_ || partner_stalled_.load(std::memory_order_relaxed)) {
     brakes_.reset();
   }
   if (brakes_.mask() == 0) {
@@ -827,6 +1040,7 @@ void configure_arm_task(ArmTask& task, const DaemonConfig& cfg, const ArmConfig&
     task.configure_avatar(avatar_params_for(cfg, a, m));
   }
   task.configure_calibration(cfg.calibration);
+  task.configure_devices(cfg.devices, cfg.stall_timeout_s);
   const HandConfig& hand = is_left(task.id()) ? cfg.hands.left : cfg.hands.right;
   if (hand.present) task.configure_hands(hand.map);
   const TrackerHandPoses& poses = is_left(task.id()) ? cfg.mode.left : cfg.mode.right;

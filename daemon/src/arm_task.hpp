@@ -12,6 +12,7 @@
 
 #include "telemand/daemon/link_quality.hpp"
 #include "telemand/daemon/calibration.hpp"
+#include "telemand/daemon/device_checks.hpp"
 #include "telemand/plugins/loader.hpp"
 #include "telemand/rt/arm_model.hpp"
 #include "telemand/rt/control_mode.hpp"
@@ -126,8 +127,25 @@ class ArmTask {
   static constexpr std::uint32_t kCmdGoalFromTracker = 1u << 2;
   static constexpr std::uint32_t kCmdHandPose = 1u << 3;
   static constexpr std::uint32_t kCmdHandClosed = 1u << 4;
-  /// Acknowledges the avatar arm's safety stop at its next cycle (telemandctl ack). Any thread.
+  /// Setup: the boundary checks of this arm's devices and the cycle gap that counts as a stall
+  /// (docs/safety.md).
+  void configure_devices(const DeviceLimits& limits, double stall_timeout_s);
+  /// telemandctl ack, taken at the arm's next cycle: clears a latched fault when every device of
+  /// the arm is valid again (the arm re-engages through its controller's start: the avatar's
+  /// initialisation fade, the operator's feedback fade and torque-rate limit); otherwise
+  /// acknowledges an avatar arm's safety stop. Any thread.
   void acknowledge() noexcept { ack_requested_.store(true, std::memory_order_relaxed); }
+  /// TeleopCommand::flags bit 5: the operator arm of this side is in fault (no pose; the avatar
+  /// holds after its command timeout and reports it).
+  static constexpr std::uint32_t kCmdOperatorFault = 1u << 5;
+  /// The supervisor's word that the other arm of this side made no cycle for the stall timeout
+  /// (true) or cycles again (false): the arm reports it and takes its partner-fault behaviour.
+  /// Any thread.
+  void set_partner_stalled(bool stalled) noexcept { partner_stalled_.store(stalled, std::memory_order_relaxed); }
+  /// A device, ring or numeric fault is latched (until acknowledge() or devices.fault_recover_s).
+  bool fault_latched() const noexcept { return fault_latched_flag_.load(std::memory_order_relaxed); }
+  /// Cycles in which a device answered TM_DEGRADED.
+  std::uint64_t degraded_cycles() const noexcept { return degraded_cycles_.load(std::memory_order_relaxed); }
   bool is_operator() const noexcept { return is_operator_; }
   shm::ArmId id() const noexcept { return setup_.id; }
   shm::ArmState state() const noexcept { return state_.load(std::memory_order_relaxed); }
@@ -151,6 +169,18 @@ class ArmTask {
  private:
   void publish_event(std::uint64_t now_ns, shm::EventSeverity sev, std::uint32_t code, shm::ArmState from,
                      shm::ArmState to, const char* text) noexcept;
+  /// The ArmSample of this cycle from out_ and the controller input in use.
+  void publish_sample(std::uint64_t now_ns, const rt::CycleInfo& info, std::uint64_t t_start_ns) noexcept;
+  // Faults (docs/safety.md). Realtime context.
+  void enter_fault(std::uint32_t code, const char* text) noexcept;
+  void cycle_fault(std::uint64_t now_ns, shm::ArmState prev_state, bool healthy, bool ack, const rt::CycleInfo& info,
+                   std::uint64_t t_start_ns) noexcept;
+  void leave_fault(std::uint64_t now_ns, const char* how) noexcept;
+  /// A slot-level invalid value (hand, glove, tracker, ring record): reported at once, then at most
+  /// once a second with the count; the slot's own safe behaviour is the caller's.
+  void report_slot(std::uint64_t now_ns, const DeviceVerdict& v) noexcept;
+  void report_degraded(std::uint64_t now_ns, tm_status arm_status, tm_status ft_status) noexcept;
+  void report_partner(std::uint64_t now_ns, bool faulted, const char* text) noexcept;
   /// Joint state and raw wrist reading of this cycle from the backend buffers.
   void read_measurement(rt::JointVec& q, rt::JointVec& dq, rt::Vector6& F_sensor_raw) const noexcept;
   void cycle_operator(std::uint64_t now_ns, bool drop_cmd) noexcept;
@@ -179,6 +209,30 @@ class ArmTask {
   std::atomic<bool> faulted_{false};
   bool nonfinite_reported_ = false;
   const rt::CycleStats* stats_ = nullptr;
+
+  // Boundary checks and latched faults (docs/safety.md).
+  DeviceChecker checks_;
+  DeviceVerdict verdict_, slot_verdict_;
+  bool has_ft_ = false;
+  bool fault_latched_ = false, fault_report_pending_ = false;
+  std::atomic<bool> fault_latched_flag_{false};
+  std::uint32_t fault_code_ = 0;
+  char fault_text_[96] = {};
+  std::uint64_t fault_healthy_since_ns_ = 0;
+  std::uint64_t stall_timeout_ns_ = 100'000'000ull;
+  std::uint64_t prev_cycle_ns_ = 0;
+  rt::JointVec tau_sent_, tau_safe_;  // the torque written last cycle; the fault ramp's
+  struct SlotReport {
+    std::uint64_t last_ns = 0;
+    std::uint32_t unreported = 0;
+  };
+  std::array<SlotReport, 6> slot_reports_{};  // index DeviceSlot
+  std::atomic<std::uint64_t> degraded_cycles_{0};
+  std::uint64_t degraded_report_ns_ = 0, degraded_unreported_ = 0;
+  std::atomic<bool> partner_stalled_{false};
+  bool partner_faulted_ = false;     // the partner's last record said fault (or it stalled)
+  bool partner_reported_ = false;    // the event for the partner's current condition is out
+  bool glove_ok_ = true;             // operator: this cycle's glove reading passed its check
 
   // Per-cycle inputs (preallocated).
   tm_arm_state arm_state_{};

@@ -201,6 +201,7 @@ DaemonConfig load_from_node(DaemonConfig cfg, const YAML::Node& root_node, const
     cfg.period_ns = static_cast<std::uint64_t>(r.number("period_us", 1000.0, 100.0, 100000.0) * 1e3);
     cfg.require_rt = r.boolean("require_rt", false);
     cfg.lock_memory = r.boolean("lock_memory", true);
+    cfg.stall_timeout_s = r.number("stall_timeout_s", 0.1, 0.005, 10.0);
     rt::RtConfig sim_defaults;
     sim_defaults.priority = 85;
     sim_defaults.period_ns = cfg.period_ns;
@@ -255,6 +256,19 @@ DaemonConfig load_from_node(DaemonConfig cfg, const YAML::Node& root_node, const
     cfg.reload.ramp_s = r.number("ramp_s", 1.0, 0.0, 60.0);
     cfg.reload.watch = r.boolean("watch", true);
     cfg.reload.debounce_ms = r.number("debounce_ms", 100.0, 0.0, 10000.0);
+    r.finish();
+  }
+  {
+    MapReader r = root.map("devices");
+    DeviceLimits& d = cfg.devices;
+    d.stale_timeout_s = r.number("stale_timeout_s", d.stale_timeout_s, 0.002, 1.0);
+    d.degraded_timeout_s = r.number("degraded_timeout_s", d.degraded_timeout_s, 0.001, 60.0);
+    d.joint_margin_rad = r.number("joint_margin_rad", d.joint_margin_rad, 0.0, 1.0);
+    d.velocity_factor = r.number("velocity_factor", d.velocity_factor, 1.0, 10.0);
+    d.torque_factor = r.number("torque_factor", d.torque_factor, 1.0, 10.0);
+    d.force_max_N = r.number("force_max_N", d.force_max_N, 1.0, 1e5);
+    d.torque_max_Nm = r.number("torque_max_Nm", d.torque_max_Nm, 0.1, 1e4);
+    d.fault_recover_s = r.number("fault_recover_s", d.fault_recover_s, 0.0, 3600.0);
     r.finish();
   }
   {

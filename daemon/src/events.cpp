@@ -34,6 +34,7 @@ const char* event_code_name(std::uint32_t code) noexcept {
     case kEventLinkSecurity: return "link_security";
     case kEventLinkInvalid: return "link_invalid";
     case kEventLinkInsecure: return "link_insecure";
+    case kEventOverruns: return "overruns";
     default: return "unknown";
   }
 }

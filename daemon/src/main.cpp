@@ -281,6 +281,7 @@ int main(int argc, char** argv) {
                                              ? ", watchdog " + std::to_string(notifier.watchdog_usec() / 1000) + " ms"
                                              : std::string(", no watchdog")));
   }
+  runtime->set_stop_timeout(stop_timeout_s);
   const SignalWatcher watcher(notifier, cfg.instance, stop_timeout_s);
 
   log(LogLevel::kInfo, "running instance '" + cfg.instance + "' (clock " + daemon::clock_name(cfg.clock) + ", role " +
@@ -306,6 +307,11 @@ int main(int argc, char** argv) {
       log(LogLevel::kError, "cannot write report " + report_path);
       if (code == 0) code = 1;
     }
+  }
+  if (runtime->threads_abandoned()) {
+    // A thread is still inside the backend: unloading it (destructors) would run code under it.
+    std::fflush(nullptr);
+    std::_Exit(code);
   }
   return code;
 }

@@ -1,5 +1,6 @@
 #include "telemand/daemon/runtime.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <cstring>
@@ -65,6 +66,15 @@ struct Runtime::Impl {
   bool ran = false;
   std::string stop_reason = "duration reached";
   SupervisionHook supervision_hook;
+  // Stall supervision of the arm threads (realtime clock, docs/safety.md).
+  std::array<std::uint64_t, shm::kNumArms> watch_cycles{}, watch_change_ns{}, watch_overruns{}, watch_overrun_ns{};
+  std::array<bool, shm::kNumArms> stalled{};
+  std::vector<std::string> abandoned;  // arm threads that did not end at shutdown
+  std::uint64_t join_timeout_ns = 5'000'000'000ull;  // shutdown: the longest wait for the threads
+  void watch_arms(std::uint64_t now);
+  // The arm threads' events mirrored into the log (journal), read back from the events ring.
+  shm::RingReader<shm::Event> event_log;
+  void log_arm_events();
 
   void build();
   void publish_event(std::uint32_t code, shm::EventSeverity sev, const std::string& text);
@@ -144,7 +154,7 @@ void Runtime::Impl::publish_status() {
     if (!tasks[i]) continue;
     s.arm_mask |= 1u << i;
     shm::ArmThreadStatus& a = s.arms[i];
-    a.state = static_cast<std::uint32_t>(tasks[i]->state());
+    a.state = static_cast<std::uint32_t>(stalled[i] ? shm::ArmState::kStalled : tasks[i]->state());
     a.sched_fifo = rt_status[i].fifo ? 1 : 0;
     a.priority = cfg.arms[i].rt.priority;
     a.cpu = cfg.arms[i].rt.cpu;
@@ -232,17 +242,21 @@ void Runtime::Impl::handle_mode(const shm::Request& r) {
   publish_event(kEventRequestRejected, shm::EventSeverity::kWarning, text);
 }
 
-// telemandctl ack <arm|all>: an avatar arm's safety stop is acknowledged at its next cycle; an
-// operator arm names its side's avatar arm.
+// telemandctl ack <arm|all>: taken by the arm at its next cycle: a latched fault of that arm is
+// cleared (when its devices are valid again), an avatar arm's safety stop acknowledged; an
+// operator arm also names its side's avatar arm.
 void Runtime::Impl::handle_ack(const shm::Request& r) {
   std::string acked;
-  for (std::uint32_t i = 2; i < shm::kNumArms; ++i) {
-    const bool wanted = r.arm == kNoArm || r.arm == i || r.arm + 2 == i;
+  for (std::uint32_t i = 0; i < shm::kNumArms; ++i) {
+    const bool avatar = i >= 2;
+    const bool wanted = r.arm == kNoArm || r.arm == i || (avatar && r.arm + 2 == i);
     if (!wanted || !tasks[i]) continue;
+    const bool fault = tasks[i]->fault_latched();
+    if (!avatar && !fault) continue;  // nothing of its own to acknowledge
     const bool stopped = tasks[i]->state() == shm::ArmState::kStopped;
     tasks[i]->acknowledge();
     acked += std::string(acked.empty() ? "" : ", ") + shm::arm_name(static_cast<shm::ArmId>(i)) +
-             (stopped ? "" : " (not stopped)");
+             (fault ? " (fault)" : stopped ? "" : " (not stopped)");
   }
   if (acked.empty()) {
     const std::string text = "ack from pid " + std::to_string(r.sender_pid) + ": no avatar arm of that name runs here";
@@ -294,6 +308,7 @@ void Runtime::Impl::build() {
   requests = std::make_unique<shm::RequestChannel>(shm::RequestChannel::create(cfg.instance));
   events = shm::RingWriter<shm::Event>(segment->ring(shm::kEventsRing, shm::record_fingerprint<shm::Event>()));
   status = shm::RingWriter<shm::DaemonStatus>(segment->ring("status", shm::record_fingerprint<shm::DaemonStatus>()));
+  event_log = shm::RingReader<shm::Event>(segment->ring(shm::kEventsRing, shm::record_fingerprint<shm::Event>()), true);
   link = make_daemon_link(cfg, *segment, log);
 
   // 4. Backend.
@@ -415,6 +430,69 @@ void Runtime::Impl::poll_calibrations() {
   }
 }
 
+// Every 10 ms of the supervision loop (realtime clock): an arm thread whose cycle counter has not
+// moved for realtime.stall_timeout_s is stalled — logged, an event, `stalled` in the status record,
+// and its partner arm told (it reports and takes its partner-fault behaviour); the stalled arm
+// itself latches a fault when it cycles again. Missed deadlines are reported at most once a second.
+void Runtime::Impl::watch_arms(std::uint64_t now) {
+  const auto stall_ns = static_cast<std::uint64_t>(cfg.stall_timeout_s * 1e9);
+  for (std::uint32_t i = 0; i < shm::kNumArms; ++i) {
+    if (!tasks[i] || !threads[i]) continue;
+    const std::string name = shm::arm_name(static_cast<shm::ArmId>(i));
+    ArmTask* partner = tasks[i < 2 ? i + 2 : i - 2].get();
+    const rt::CycleStats& st = threads[i]->stats();
+    const std::uint64_t cycles = st.cycles.load(std::memory_order_relaxed);
+    if (cycles != watch_cycles[i] || watch_change_ns[i] == 0) {
+      watch_cycles[i] = cycles;
+      watch_change_ns[i] = now;
+      if (stalled[i]) {
+        stalled[i] = false;
+        const std::string text = name + " cycles again after a stall (its fault is latched: telemandctl ack " + name + ")";
+        log("warning", text);
+        publish_arm_event(i, kEventArmResumed, shm::EventSeverity::kWarning, text);
+        if (partner) partner->set_partner_stalled(false);
+      }
+    } else if (!stalled[i] && now - watch_change_ns[i] > stall_ns) {
+      stalled[i] = true;
+      char ms[32];
+      std::snprintf(ms, sizeof ms, "%.0f", static_cast<double>(now - watch_change_ns[i]) * 1e-6);
+      const std::string text = "arm thread " + name + " made no cycle for " + ms +
+                               " ms (realtime.stall_timeout_s): stalled, partner arm told";
+      log("error", text);
+      publish_arm_event(i, kEventArmStalled, shm::EventSeverity::kError, text);
+      if (partner) partner->set_partner_stalled(true);
+    }
+    const std::uint64_t overruns = st.overruns.load(std::memory_order_relaxed);
+    if (overruns > watch_overruns[i] && now - watch_overrun_ns[i] >= 1'000'000'000ull) {
+      const std::string text = name + ": " + std::to_string(overruns - watch_overruns[i]) + " missed deadlines (" +
+                               std::to_string(overruns) + " in total)";
+      log("warning", text);
+      publish_arm_event(i, kEventOverruns, shm::EventSeverity::kWarning, text);
+      watch_overruns[i] = overruns;
+      watch_overrun_ns[i] = now;
+    }
+  }
+}
+
+// Events the arm threads publish (faults, partner faults, safety stops, state changes) reach the
+// log as "<arm>: <code name>: <text>" at the level of their severity; the daemon's own events are
+// logged where they are published.
+void Runtime::Impl::log_arm_events() {
+  shm::Event e{};
+  const std::uint64_t lost_before = event_log.lost();
+  while (event_log.try_read(e) == shm::RingReader<shm::Event>::Result::kOk) {
+    if (e.arm >= shm::kNumArms) continue;
+    e.text[sizeof(e.text) - 1] = '\0';
+    const char* level = e.severity == static_cast<std::uint32_t>(shm::EventSeverity::kError)     ? "error"
+                        : e.severity == static_cast<std::uint32_t>(shm::EventSeverity::kWarning) ? "warning"
+                                                                                                : "info";
+    log(level, std::string(shm::arm_name(static_cast<shm::ArmId>(e.arm))) + ": " + event_code_name(e.code) + ": " + e.text);
+  }
+  if (event_log.lost() > lost_before) {
+    log("warning", "event log: " + std::to_string(event_log.lost() - lost_before) + " events overwritten before they were logged");
+  }
+}
+
 void Runtime::Impl::hold_all() {
   for (auto& t : tasks) {
     if (t) t->request_hold();
@@ -460,6 +538,7 @@ void Runtime::Impl::run_lockstep(const std::atomic<bool>& stop) {
     publish_status();
     handle_requests();
     poll_calibrations();
+    log_arm_events();
     supervise();
   }
   if (stop.load()) stop_reason = "signal";
@@ -508,6 +587,8 @@ void Runtime::Impl::run_realtime(const std::atomic<bool>& stop) {
     segment->heartbeat(now);
     handle_requests();
     poll_calibrations();
+    watch_arms(now);
+    log_arm_events();
     supervise();
     if (now >= next_status) {
       publish_status();
@@ -521,13 +602,27 @@ void Runtime::Impl::run_realtime(const std::atomic<bool>& stop) {
   for (auto& th : threads) {
     if (th) th->request_stop();
   }
-  for (auto& th : threads) {
-    if (th) th->join();
+  // Bounded even with a thread stuck in a device call: it is left behind (named in the log and
+  // the exit code), and the process ends without unloading the backend it is inside.
+  const std::uint64_t join_deadline = rt::monotonic_ns() + join_timeout_ns;
+  const auto join_left = [join_deadline] {
+    const std::uint64_t now = rt::monotonic_ns();
+    return now < join_deadline ? join_deadline - now : 0;
+  };
+  for (std::uint32_t i = 0; i < shm::kNumArms; ++i) {
+    if (!threads[i] || threads[i]->join_for(join_left())) continue;
+    const std::string name = shm::arm_name(static_cast<shm::ArmId>(i));
+    abandoned.push_back(name);
+    char s[32];
+    std::snprintf(s, sizeof s, "%g", static_cast<double>(join_timeout_ns) * 1e-9);
+    log("error", "arm thread " + name + " did not end its cycle within " + s +
+                     " s (stalled in a device call): exiting with code 1");
+    stop_reason = "arm thread " + name + " stalled";
   }
   if (link) link->stop();
   if (sim_thread) {
     sim_thread->request_stop();
-    sim_thread->join();
+    if (!sim_thread->join_for(join_left())) abandoned.push_back("sim");
   }
   publish_status();
 }
@@ -569,12 +664,19 @@ int Runtime::run(const std::atomic<bool>& stop) {
     m.run_realtime(stop);
   }
   m.reloader->stop();
+  m.log_arm_events();
   m.end_mono_ns = rt::monotonic_ns();
   m.publish_event(kEventDaemonStop, shm::EventSeverity::kInfo, "stopped: " + m.stop_reason);
   m.segment->header().state.store(3, std::memory_order_release);
-  bool fault = m.sim_fault.load();
+  bool fault = m.sim_fault.load() || !m.abandoned.empty();
   for (const auto& t : m.tasks) fault = fault || (t && t->faulted());
   return fault ? 1 : 0;
+}
+
+bool Runtime::threads_abandoned() const noexcept { return !impl_->abandoned.empty(); }
+
+void Runtime::set_stop_timeout(double seconds) noexcept {
+  impl_->join_timeout_ns = static_cast<std::uint64_t>(std::clamp(seconds, 0.0, 1e6) * 1e9);
 }
 
 void Runtime::set_supervision_hook(SupervisionHook hook) { impl_->supervision_hook = std::move(hook); }
@@ -640,6 +742,8 @@ std::string Runtime::report_json() const {
     j.key(shm::arm_name(t.id())).begin_object();
     j.key("state").value(shm::arm_state_name(t.state()));
     j.key("cycles").value(t.cycles());
+    j.key("fault_latched").value(t.fault_latched());
+    j.key("degraded_cycles").value(t.degraded_cycles());
     const rt::CycleStats* st = m.arm_stats(i);
     j.key("overruns").value(st ? st->overruns.load() : 0);
     j.key("sched_fifo").value(m.rt_status[i].fifo);

@@ -363,6 +363,20 @@ void PeriodicThread::join() {
   }
 }
 
+bool PeriodicThread::join_for(std::uint64_t timeout_ns) {
+  if (!thread_.joinable()) return true;
+  const std::uint64_t deadline = monotonic_ns() + timeout_ns;
+  while (running_.load(std::memory_order_acquire) && monotonic_ns() < deadline) {
+    sleep_until_ns(monotonic_ns() + 5'000'000ull);
+  }
+  if (running_.load(std::memory_order_acquire)) {
+    thread_.detach();
+    return false;
+  }
+  thread_.join();
+  return true;
+}
+
 bool PeriodicThread::running() const noexcept {
   return running_.load(std::memory_order_acquire);
 }

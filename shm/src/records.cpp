@@ -30,6 +30,8 @@ const char* arm_state_name(ArmState s) noexcept {
       return "stopped";
     case ArmState::kFault:
       return "fault";
+    case ArmState::kStalled:
+      return "stalled";
   }
   return "unknown_state";
 }

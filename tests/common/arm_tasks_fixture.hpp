@@ -1,6 +1,7 @@
 // The four arm tasks of the default configuration wired to the sim_ode backend and a fresh shm
 // segment, exactly as the daemon's runtime wires them, but stepped by the test: lets a test run
 // ArmTask::cycle() under an allocation guard or RealtimeSanitizer with the simulation step outside.
+// With a fault list the simulation is wrapped by fault_inject: the fault paths run in the cycles.
 #pragma once
 
 #include <unistd.h>
@@ -9,6 +10,8 @@
 #include <memory>
 #include <string>
 #include <vector>
+
+#include <yaml-cpp/yaml.h>
 
 #include "arm_task.hpp"
 #include "telemand/daemon/config.hpp"
@@ -26,8 +29,19 @@ struct ArmTasksFixture {
   std::string scenario;
   std::unique_ptr<plugins::Backend> backend;
   std::vector<std::unique_ptr<daemon::ArmTask>> tasks;
+  std::string options;  // the backend's options as handed to it
 
-  ArmTasksFixture(const std::string& source_dir, const std::string& plugin_dir, const std::string& tag) {
+  /// A YAML document re-emitted in flow style (one line), to nest it in another flow map.
+  static std::string to_flow(const std::string& yaml) {
+    YAML::Emitter e;
+    e << YAML::Flow << YAML::Load(yaml);
+    return e.c_str();
+  }
+
+  /// backend: a plugin of plugin_dir; faults: when not empty, the backend is wrapped by
+  /// fault_inject with this YAML list of faults (docs/safety.md "Fault injection").
+  ArmTasksFixture(const std::string& source_dir, const std::string& plugin_dir, const std::string& tag,
+                  const std::string& faults = "") {
     cfg = daemon::load_config(source_dir + "/config/telemand.yaml");
     segment = std::make_unique<shm::Segment>(
         shm::Segment::create(tag + "_" + std::to_string(getpid()), shm::daemon_ring_specs(true)));
@@ -42,11 +56,18 @@ struct ArmTasksFixture {
     bc.struct_size = sizeof(bc);
     bc.arm_count = static_cast<std::uint32_t>(descs.size());
     bc.arms = descs.data();
-    bc.backend_yaml = cfg.backend.options_yaml.c_str();
+    if (!faults.empty()) {
+      options = "{inner: " + plugin_dir + "/libtelemand_sim_ode.so, inner_options: " +
+                (cfg.backend.options_yaml.empty() ? std::string("{}") : to_flow(cfg.backend.options_yaml)) +
+                ", faults: " + faults + "}";
+    } else {
+      options = cfg.backend.options_yaml;
+    }
+    bc.backend_yaml = options.c_str();
     bc.config_dir = cfg.dir.c_str();
     bc.scenario_path = scenario.c_str();
     bc.seed = 7;
-    backend = plugins::Backend::load("sim_ode", {plugin_dir}, bc);
+    backend = plugins::Backend::load(faults.empty() ? "sim_ode" : "fault_inject", {plugin_dir}, bc);
 
     for (std::uint32_t i = 0; i < shm::kNumArms; ++i) {
       daemon::ArmTask::Setup s;

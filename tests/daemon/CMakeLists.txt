@@ -4,7 +4,7 @@ foreach(src ${TELEMAND_TESTS_daemon})
   get_filename_component(stem ${src} NAME_WE)
   telemand_add_gtest(daemon_${stem} SOURCES ${src} LIBS telemand_daemon_lib LABELS daemon)
   target_include_directories(daemon_${stem} PRIVATE ${CMAKE_SOURCE_DIR}/daemon/src)
-  add_dependencies(daemon_${stem} telemand_sim_ode telemand)
+  add_dependencies(daemon_${stem} telemand_sim_ode telemand_fault_inject telemand)
   target_compile_definitions(daemon_${stem} PRIVATE TELEMAND_EXE="$<TARGET_FILE:telemand>")
   # The service tests run the daemon on the fake backend with fault injection (tests/plugins/fake).
   if(TARGET telemand_fake_daemon)

@@ -6,6 +6,7 @@
 
 #include "common/alloc_guard.hpp"
 #include "common/arm_tasks_fixture.hpp"
+#include "common/fault_workout.hpp"
 
 TELEMAND_DEFINE_ALLOC_GUARD();
 
@@ -31,4 +32,33 @@ TEST(CycleAlloc, FourArmCyclesAllocateNothing) {
   // The cycles did real work: the avatar arms went through initialisation into tracking.
   EXPECT_EQ(f.tasks[2]->state(), shm::ArmState::kTracking);
   EXPECT_EQ(f.tasks[3]->state(), shm::ArmState::kTracking);
+}
+
+// The fault paths (tests/common/fault_workout.hpp): boundary checks failing, latched faults with
+// their torque ramp, partner records, slot reports, acknowledgement and re-engagement.
+TEST(CycleAlloc, FaultPathsAllocateNothing) {
+  test::ArmTasksFixture f(TELEMAND_SOURCE_DIR, TELEMAND_PLUGIN_DIR, "test_alloc_faults", test::kFaultWorkout);
+  std::uint64_t allocations = 0, frees = 0, fault_cycles = 0;
+  const std::uint64_t period = 1'000'000;
+  for (std::uint64_t k = 0; k < test::kFaultWorkoutCycles; ++k) {
+    const rt::CycleInfo ci{k, k * period, k * period, 0, period};
+    {
+      test::AllocGuard guard;
+      if (k == test::kFaultWorkoutAckCycle) {
+        for (auto& t : f.tasks) t->acknowledge();
+      }
+      for (auto& t : f.tasks) t->cycle(ci);
+      allocations += guard.allocations();
+      frees += guard.deallocations();
+    }
+    for (auto& t : f.tasks) fault_cycles += t->state() == shm::ArmState::kFault ? 1 : 0;
+    ASSERT_NE(f.backend->step((k + 1) * period, period), TM_FAULT);
+  }
+  EXPECT_EQ(allocations, 0u);
+  EXPECT_EQ(frees, 0u);
+  // Worked out from the script: in fault from the first bad cycle through the ack cycle 6000
+  // (the arm leaves it at the next): avatar_left 4000..6000, operator_right 4200..6000,
+  // avatar_right 5550..6000 (stale after 50 cycles): 2001 + 1801 + 451 cycles.
+  EXPECT_EQ(fault_cycles, 2001u + 1801u + 451u);
+  for (auto& t : f.tasks) EXPECT_EQ(t->state(), shm::ArmState::kTracking) << shm::arm_name(t->id());
 }

@@ -28,6 +28,7 @@
 #include <string>
 
 #include "common/arm_tasks_fixture.hpp"
+#include "common/fault_workout.hpp"
 #include "common/controller_workout.hpp"
 #include "telemand/rt/arm_model.hpp"
 #include "telemand/rt/controllers.hpp"
@@ -199,6 +200,39 @@ double case_arm_tasks_sim_ode(int iterations) {
   return checksum;
 }
 
+// The four arm tasks on fault_inject over sim_ode through every fault path of the cycle
+// (tests/common/fault_workout.hpp): failing boundary checks, latched faults and their torque ramp,
+// partner records and reports, slot-level reports, acknowledgement and re-engagement. iterations is
+// ignored: the script has its own length.
+double case_arm_tasks_faults(int /*iterations*/) {
+  const auto iterations = static_cast<int>(telemand::test::kFaultWorkoutCycles);
+  telemand::test::ArmTasksFixture f(kSourceDir, TELEMAND_PLUGIN_DIR, "rtsan_faults", telemand::test::kFaultWorkout);
+  const std::uint64_t period = 1'000'000;
+  double checksum = 0.0;
+  std::uint64_t k = 0, fault_cycles = 0;
+  auto body = [&](int) noexcept TELEMAND_NONBLOCKING {
+    const CycleInfo ci{k, k * period, k * period, 0, period};
+    if (k == telemand::test::kFaultWorkoutAckCycle) {
+      for (auto& t : f.tasks) t->acknowledge();
+    }
+    for (auto& t : f.tasks) t->cycle(ci);
+    for (auto& t : f.tasks) fault_cycles += t->state() == telemand::shm::ArmState::kFault ? 1 : 0;
+    checksum += static_cast<double>(f.tasks[2]->state());
+  };
+  for (int i = 0; i < iterations; ++i) {
+    body(i);
+    if (f.backend->step((k + 1) * period, period) == TM_FAULT) return std::nan("");
+    ++k;
+  }
+  if (fault_cycles != 2001u + 1801u + 451u || f.tasks[2]->state() != telemand::shm::ArmState::kTracking) {
+    std::fprintf(stderr, "rtsan_cycles: fault workout: %llu fault cycles (expected 4253 = 2001 + 1801 + 451), avatar_left %s\n",
+                 static_cast<unsigned long long>(fault_cycles), telemand::shm::arm_state_name(f.tasks[2]->state()));
+    return std::nan("");
+  }
+  escape(&checksum);
+  return checksum;
+}
+
 // The same four arm tasks switched to tracker mode (docs/modes.md) at 4 s and back to exo-ff at 7 s:
 // the operator's hold blend (inertia matrix, torque limits), the avatar FK and TrackerClutch, the
 // tracker reads, the avatar's re-initialisation and tracker hand poses, all inside the region.
@@ -358,6 +392,7 @@ constexpr std::array kCases{
     CycleCase{"arm_model_avatar_left", case_arm_model_avatar_left},
     CycleCase{"arm_tasks_sim_ode", case_arm_tasks_sim_ode},
     CycleCase{"arm_tasks_tracker_mode", case_arm_tasks_tracker_mode},
+    CycleCase{"arm_tasks_faults", case_arm_tasks_faults},
     CycleCase{"limit_avoidance", case_limit_avoidance},
     CycleCase{"dls_ik", case_dls_ik},
     CycleCase{"oscillation_observer", case_oscillation_observer},

@@ -59,7 +59,7 @@ ARM_SAMPLE_FIELDS = [
     (1384, 8, "f64", "feedforward_gate"),
 ]
 ARM_NAMES = {0: "operator_left", 1: "operator_right", 2: "avatar_left", 3: "avatar_right"}
-STATE_NAMES = {0: "idle", 1: "initialising", 2: "tracking", 3: "holding", 4: "stopped", 5: "fault"}
+STATE_NAMES = {0: "idle", 1: "initialising", 2: "tracking", 3: "holding", 4: "stopped", 5: "fault", 6: "stalled"}
 SCALAR = {"u8": "B", "char": "c", "u32": "I", "i32": "i", "u64": "Q", "f64": "d"}
 FNV_OFFSET = 0xCBF29CE484222325
 FNV_PRIME = 0x100000001B3

@@ -3,6 +3,6 @@ file(GLOB TELEMAND_TESTS_system CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/te
 foreach(src ${TELEMAND_TESTS_system})
   get_filename_component(stem ${src} NAME_WE)
   telemand_add_gtest(system_${stem} SOURCES ${src} LIBS telemand_daemon_lib LABELS system TIMEOUT 900)
-  add_dependencies(system_${stem} telemand_sim_ode)
+  add_dependencies(system_${stem} telemand_sim_ode telemand_fault_inject)
   target_include_directories(system_${stem} PRIVATE ${CMAKE_SOURCE_DIR}/daemon/src)  # arm_task.hpp (test_tracker_mode)
 endforeach()

@@ -53,6 +53,7 @@ set(TELEMAND_PLUGIN_DIR "" CACHE PATH "Directory of the main build's backend plu
 add_library(rtsan_daemon STATIC
   ${TELEMAND_SOURCE_DIR}/plugins/src/loader.cpp
   ${TELEMAND_SOURCE_DIR}/daemon/src/arm_task.cpp
+  ${TELEMAND_SOURCE_DIR}/daemon/src/device_checks.cpp
   ${TELEMAND_SOURCE_DIR}/daemon/src/events.cpp
   ${TELEMAND_SOURCE_DIR}/daemon/src/config.cpp
   ${TELEMAND_SOURCE_DIR}/daemon/src/link_config.cpp

@@ -254,7 +254,7 @@ std::string arm_label(std::uint32_t arm) {
 }
 
 std::string state_label(std::uint32_t state) {
-  if (state <= static_cast<std::uint32_t>(shm::ArmState::kFault)) {
+  if (state <= static_cast<std::uint32_t>(shm::ArmState::kStalled)) {
     return shm::arm_state_name(static_cast<shm::ArmState>(state));
   }
   return "state#" + std::to_string(state);

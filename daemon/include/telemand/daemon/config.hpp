@@ -11,6 +11,7 @@
 
 #include "telemand/daemon/calibration.hpp"
 #include "telemand/daemon/config_hands.hpp"
+#include "telemand/daemon/device_checks.hpp"
 #include "telemand/daemon/link_config.hpp"
 #include "telemand/daemon/yaml_reader.hpp"
 #include "telemand/rt/arm_model.hpp"
@@ -91,6 +92,7 @@ struct DaemonConfig {
   std::uint64_t period_ns = 1'000'000;
   bool require_rt = false;
   bool lock_memory = true;
+  double stall_timeout_s = 0.1;  // supervisor: an arm thread without a cycle this long is stalled
   rt::RtConfig sim_rt;         // the simulation thread in realtime mode
   BackendConfig backend;
   std::array<ArmConfig, shm::kNumArms> arms;
@@ -100,6 +102,7 @@ struct DaemonConfig {
   double avatar_null_stiffness = 0, avatar_null_damping = 0;
   EmulationConfig emulation;  // (lead, issue 3: keep) link emulation delays
   ReloadConfig reload;
+  DeviceLimits devices;  // `devices:`: the boundary checks of every device value (docs/safety.md)
   LinkConfig link;  // split deployment (roles operator/avatar): the Cyclone DDS link, docs/link.md
   CalibrationConfig calibration;  // `calibration:`, docs/calibration.md
   HandsConfig hands;              // `hands:`, docs/hands.md

@@ -37,6 +37,9 @@ inline constexpr std::uint32_t kEventLinkSecurity = 43;  // DDS Security refused
 inline constexpr std::uint32_t kEventLinkInvalid = 44;   // received samples dropped: content invalid (count, reason)
 inline constexpr std::uint32_t kEventLinkInsecure = 45;  // split role running without DDS Security (link.allow_insecure)
 
+// Supervision of the arm threads (realtime clock), published by the supervision loop.
+inline constexpr std::uint32_t kEventOverruns = 50;      // an arm thread missed deadlines (text: count in the last second)
+
 const char* event_code_name(std::uint32_t code) noexcept;
 
 }  // namespace telemand::daemon

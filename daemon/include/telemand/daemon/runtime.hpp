@@ -49,6 +49,13 @@ class Runtime {
   int run(const std::atomic<bool>& stop);
   /// Called by run()'s supervision loop, on the thread that called run(); set before run().
   void set_supervision_hook(SupervisionHook hook);
+  /// After run(): an arm thread did not end at shutdown (stuck in a device call). The process must
+  /// then end without destroying the runtime (the thread is still inside the backend): _Exit.
+  bool threads_abandoned() const noexcept;
+  /// Realtime clock: how long run() waits at the end for the arm threads to finish their cycle
+  /// (default 5 s; the daemon passes --stop-timeout). A thread still in a device call then is
+  /// abandoned (threads_abandoned()).
+  void set_stop_timeout(double seconds) noexcept;
 
   /// Hot reload now, on the calling thread (never an arm thread): reads and validates the file and
   /// hands an accepted set to every arm at its next cycle (docs/config.md "Hot reload"). File

@@ -58,7 +58,9 @@ class LowPass {
     y_ = value;
     primed_ = true;
   }
+  /// A non-finite sample is skipped (the output holds): one bad value must not latch the filter.
   const Vec& update(const Vec& x) noexcept {
+    if (!x.allFinite()) return y_;
     if (!primed_) {
       reset(x);
     } else {

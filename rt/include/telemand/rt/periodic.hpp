@@ -104,6 +104,10 @@ class PeriodicThread {
   RtSetupStatus start(std::string name, const RtConfig& config, std::uint64_t start_ns, CycleFn fn);
   void request_stop() noexcept;
   void join();
+  /// Waits up to timeout_ns for the thread to end (after request_stop) and joins it. A thread
+  /// still inside its callback then (a device call that never returns) is detached and false
+  /// returned: the caller must end the process without destroying what the callback uses.
+  bool join_for(std::uint64_t timeout_ns);
   bool running() const noexcept;
   const CycleStats& stats() const noexcept { return stats_; }
 

@@ -35,7 +35,8 @@ enum class ArmState : std::uint32_t {
   kTracking = 2,      // normal operation
   kHolding = 3,       // avatar: no command for 100 ms; operator: safe hold on shutdown
   kStopped = 4,       // safety stop, waiting for acknowledgement
-  kFault = 5,         // backend or numeric fault; torques zero / hold
+  kFault = 5,         // device, ring or numeric fault, latched until acknowledged; torque ramps to zero
+  kStalled = 6,       // DaemonStatus only: the supervisor saw the arm thread make no cycle
 };
 
 /// Index of each torque term in ArmSample::tau_terms. Operator: tau_o = alpha∘cmd

@@ -1,0 +1,89 @@
+// The boundary between devices (and rings) and the controllers: every value a backend hands over
+// and every record taken from another arm's ring is checked here before a controller sees it —
+// sizes, finiteness, physical ranges, stamps that move (docs/safety.md "Boundary checks").
+// A failed check names the device, the field, the index, the value and what was expected, in a
+// fixed-size text the arm thread can publish as an event. Realtime context throughout: no
+// allocation, no exception, no system call.
+#pragma once
+
+#include <cstdint>
+
+#include "telemand/plugins/backend_abi.h"
+#include "telemand/rt/arm_model.hpp"
+#include "telemand/shm/records.hpp"
+
+namespace telemand::daemon {
+
+/// `devices:` (docs/config.md): what a device value may be before it counts as a fault.
+struct DeviceLimits {
+  double stale_timeout_s = 0.05;     // arm stamp / F/T sequence unchanged this long: stale
+  double degraded_timeout_s = 0.5;   // TM_DEGRADED without a break this long: fault
+  double joint_margin_rad = 0.1;     // q beyond the URDF limits by more: invalid
+  double velocity_factor = 2.0;      // |dq| over this multiple of the URDF velocity limit: invalid
+  double torque_factor = 3.0;        // |tau_measured|, |tau_ext| over this multiple of the effort limit
+  double force_max_N = 2000.0;       // |F| of any axis of a wrist wrench (sensor or arm estimate)
+  double torque_max_Nm = 200.0;      // |T| of any axis of a wrist wrench
+  double fault_recover_s = 0.0;      // > 0: a latched fault clears by itself after this long healthy
+};
+
+/// Which device of an arm a value came from (event texts, docs/safety.md).
+enum class DeviceSlot : std::uint32_t { kArm = 0, kFtSensor = 1, kHand = 2, kGlove = 3, kTracker = 4, kRing = 5 };
+const char* device_slot_name(DeviceSlot s) noexcept;
+
+/// The verdict of one check. ok() or a text such as
+///   "arm q[3] = nan (expected a finite value)"
+///   "ft_sensor F[2] = 5200 N (expected |F| <= 2000 N)"
+struct DeviceVerdict {
+  bool bad = false;
+  DeviceSlot slot = DeviceSlot::kArm;
+  char text[80] = {};
+  bool ok() const noexcept { return !bad; }
+  /// Sets the verdict (printf-style text, truncated to the buffer). Returns false (bad).
+  bool fail(DeviceSlot s, const char* fmt, ...) noexcept __attribute__((format(printf, 3, 4)));
+};
+
+/// One arm's checks with the state they need across cycles (stamps, degraded time).
+class DeviceChecker {
+ public:
+  /// Setup.
+  void configure(const rt::ArmModel& model, const DeviceLimits& limits, double dt_s);
+  void reset() noexcept;
+  const DeviceLimits& limits() const noexcept { return limits_; }
+
+  /// Arm state: status (TM_FAULT is a fault, TM_DEGRADED is counted and a fault only after
+  /// degraded_timeout_s), n_joints, finite values, joint positions within limits + margin,
+  /// velocities and torques within their factor of the URDF limits, F_ext_root within the wrench
+  /// bounds, stamp_ns increasing (unchanged for stale_timeout_s: stale; backwards: invalid).
+  bool check_arm(tm_status status, const tm_arm_state& s, DeviceVerdict& v) noexcept;
+  /// Wrist F/T sample: status, finite, within the wrench bounds, seq moving (stale_timeout_s).
+  bool check_ft(tm_status status, const tm_ft_sample& s, DeviceVerdict& v) noexcept;
+  /// Hand state: status, channel count, finite positions and currents.
+  static bool check_hand(tm_status status, const tm_hand_state& s, std::uint32_t n_channels, DeviceVerdict& v) noexcept;
+  /// Glove state: status, finite joint angles.
+  static bool check_glove(tm_status status, const tm_glove_state& s, DeviceVerdict& v) noexcept;
+  /// Tracker state: status, finite pose, unit quaternion (within 1e-3).
+  static bool check_tracker(tm_status status, const tm_tracker_state& s, DeviceVerdict& v) noexcept;
+
+  /// Cycles with TM_DEGRADED from any slot since configure (counted, reported).
+  std::uint64_t degraded_cycles() const noexcept { return degraded_cycles_; }
+
+ private:
+  bool degraded(tm_status status, DeviceSlot slot, std::uint32_t& run, DeviceVerdict& v) noexcept;
+  const rt::ArmModel* model_ = nullptr;
+  DeviceLimits limits_;
+  double dt_s_ = 1e-3;
+  std::uint32_t stale_cycles_ = 50, degraded_limit_cycles_ = 500;
+  std::uint64_t arm_stamp_ = 0, ft_seq_ = 0;
+  bool arm_stamp_seen_ = false, ft_seq_seen_ = false;
+  std::uint32_t arm_same_ = 0, ft_same_ = 0;
+  std::uint32_t arm_degraded_run_ = 0, ft_degraded_run_ = 0;
+  std::uint64_t degraded_cycles_ = 0;
+};
+
+/// Records from another arm's ring (role both) or from the link thread (split roles): the same
+/// content rules the link applies to DDS samples (docs/link.md), so nothing non-finite crosses
+/// from one side to the other.
+bool check_command_record(const shm::TeleopCommand& c, DeviceVerdict& v) noexcept;
+bool check_feedback_record(const shm::AvatarFeedback& f, DeviceVerdict& v) noexcept;
+
+}  // namespace telemand::daemon

@@ -1,0 +1,382 @@
+// fault_inject: a backend that wraps another backend (by default the simulation) and corrupts the
+// values of chosen device slots in chosen time windows — TM_FAULT, TM_DEGRADED, NaN, an
+// out-of-range value, stale data, a call that blocks, a wrong size (docs/safety.md "Fault
+// injection"). Everything else is forwarded unchanged. Its options (backend.options):
+//
+//   inner: sim_ode            # the wrapped backend (name or path), default sim_ode
+//   inner_options: {...}      # that backend's options
+//   faults:
+//     - {arm: avatar_left, slot: arm, kind: nan, field: q, index: 3, start_s: 4.0, duration_s: 1.0}
+//
+// Run time is the simulation's: the time of the latest step() since the first (lockstep time, or
+// the realtime clock's deadlines). A stall blocks the read call for duration_s of wall-clock time
+// (0: for ever), once per window.
+#include <time.h>
+
+#include <algorithm>
+#include <array>
+#include <atomic>
+#include <cmath>
+#include <cstdio>
+#include <cstring>
+#include <exception>
+#include <limits>
+#include <memory>
+#include <stdexcept>
+#include <string>
+#include <vector>
+
+#include <yaml-cpp/yaml.h>
+
+#include "telemand/plugins/backend_abi.h"
+#include "telemand/plugins/loader.hpp"
+
+namespace {
+
+using telemand::plugins::Backend;
+
+enum class Kind { kFault, kDegraded, kNan, kValue, kStale, kStall, kWrongSize };
+
+struct Fault {
+  std::uint32_t arm = 0;
+  tm_slot_kind slot = TM_SLOT_ARM;
+  Kind kind = Kind::kFault;
+  std::string field;  // setup only
+  int field_id = 0;   // index into the slot's field table
+  std::uint32_t index = 0;
+  double value = 0.0;
+  std::uint64_t start_ns = 0, end_ns = std::numeric_limits<std::uint64_t>::max();
+  double duration_s = 0.0;
+  // Realtime state (one arm thread reads each slot).
+  bool stalled = false;   // this window's stall is done
+  bool frozen = false;    // stale: the copy below holds
+  tm_arm_state arm_copy{};
+  tm_ft_sample ft_copy{};
+  tm_hand_state hand_copy{};
+  tm_glove_state glove_copy{};
+  tm_tracker_state tracker_copy{};
+};
+
+constexpr const char* kArmFields[] = {"q", "dq", "tau_measured", "tau_ext", "F_ext", "stamp"};
+constexpr const char* kFtFields[] = {"F", "seq"};
+constexpr const char* kHandFields[] = {"q", "current"};
+constexpr const char* kGloveFields[] = {"q"};
+constexpr const char* kTrackerFields[] = {"p", "quat"};
+
+template <std::size_t N>
+int field_id(const char* const (&names)[N], const std::string& f, const std::string& where) {
+  std::string known;
+  for (std::size_t i = 0; i < N; ++i) {
+    if (f == names[i]) return static_cast<int>(i);
+    known += std::string(i ? " | " : "") + names[i];
+  }
+  throw std::invalid_argument(where + ".field: expected " + known + ", found '" + f + "'");
+}
+
+std::uint64_t wall_ns() noexcept {
+  timespec ts{};
+  clock_gettime(CLOCK_MONOTONIC, &ts);
+  return static_cast<std::uint64_t>(ts.tv_sec) * 1'000'000'000ull + static_cast<std::uint64_t>(ts.tv_nsec);
+}
+
+class FaultInject {
+ public:
+  explicit FaultInject(const tm_backend_config& config) {
+    const YAML::Node opt = config.backend_yaml != nullptr && config.backend_yaml[0] != '\0'
+                               ? YAML::Load(config.backend_yaml)
+                               : YAML::Node(YAML::NodeType::Map);
+    if (!opt.IsMap()) throw std::invalid_argument("fault_inject options: expected a map");
+    for (const auto& kv : opt) {
+      const std::string k = kv.first.as<std::string>();
+      if (k != "inner" && k != "inner_options" && k != "faults") {
+        throw std::invalid_argument("fault_inject options." + k + ": unknown key (expected inner, inner_options, faults)");
+      }
+    }
+    const std::string inner = opt["inner"] ? opt["inner"].as<std::string>() : std::string("sim_ode");
+    if (inner == "fault_inject") throw std::invalid_argument("fault_inject options.inner: expected another backend, found itself");
+    std::string inner_yaml;
+    if (opt["inner_options"]) {
+      YAML::Emitter e;
+      e << opt["inner_options"];
+      inner_yaml = e.c_str();
+    }
+    if (opt["faults"]) {
+      if (!opt["faults"].IsSequence()) throw std::invalid_argument("fault_inject options.faults: expected a list");
+      for (std::size_t i = 0; i < opt["faults"].size(); ++i) faults_.push_back(parse_fault(opt["faults"][i], i, config));
+    }
+    tm_backend_config inner_config = config;
+    inner_config.backend_yaml = inner_yaml.c_str();
+    std::vector<std::string> dirs = telemand::plugins::default_search_dirs();
+    inner_ = Backend::load(inner, dirs, inner_config);
+    if (!inner_->is_simulation()) {
+      throw std::invalid_argument("fault_inject options.inner: expected a simulation backend (one with step), found '" +
+                                  inner_->name() + "'");
+    }
+  }
+
+  int has_device(std::uint32_t arm, tm_slot_kind kind) const noexcept { return inner_->has_device(arm, kind) ? 1 : 0; }
+
+  tm_status step(std::uint64_t now_ns, std::uint64_t dt_ns) noexcept {
+    // The run starts one period before the first step's target time.
+    if (!started_.load(std::memory_order_relaxed)) {
+      t0_ns_.store(now_ns > dt_ns ? now_ns - dt_ns : 0, std::memory_order_relaxed);
+      // Release: pairs with the acquire load in run_time(), which then sees t0.
+      started_.store(true, std::memory_order_release);
+    }
+    now_ns_.store(now_ns, std::memory_order_relaxed);
+    return inner_->step(now_ns, dt_ns);
+  }
+
+  tm_status read_arm(std::uint32_t arm, tm_arm_state& out) noexcept {
+    tm_status st = inner_->read_arm(arm, out);
+    for (Fault& f : faults_) {
+      if (f.arm != arm || f.slot != TM_SLOT_ARM) continue;
+      if (!active(f)) continue;
+      st = apply_status(f, st);
+      if (f.kind == Kind::kStale) {
+        if (!f.frozen) f.arm_copy = out;
+        f.frozen = true;
+        out = f.arm_copy;
+      } else if (f.kind == Kind::kWrongSize) {
+        out.n_joints = f.value != 0.0 ? static_cast<std::uint32_t>(f.value) : out.n_joints + 1;
+      } else if (f.kind == Kind::kNan || f.kind == Kind::kValue) {
+        const double v = f.kind == Kind::kNan ? std::nan("") : f.value;
+        const std::uint32_t k = f.index;
+        switch (f.field_id) {
+          case 0: if (k < TM_MAX_JOINTS) out.q_rad[k] = v; break;
+          case 1: if (k < TM_MAX_JOINTS) out.dq_rad_s[k] = v; break;
+          case 2: if (k < TM_MAX_JOINTS) out.tau_measured_Nm[k] = v; break;
+          case 3: if (k < TM_MAX_JOINTS) out.tau_ext_Nm[k] = v; break;
+          case 4: if (k < 6) out.F_ext_root[k] = v; break;
+          case 5: out.stamp_ns = static_cast<std::uint64_t>(std::max(0.0, v)); break;
+          default: break;
+        }
+      }
+    }
+    return st;
+  }
+
+  tm_status read_ft(std::uint32_t arm, tm_ft_sample& out) noexcept {
+    tm_status st = inner_->read_ft(arm, out);
+    for (Fault& f : faults_) {
+      if (f.arm != arm || f.slot != TM_SLOT_FT_SENSOR || !active(f)) continue;
+      st = apply_status(f, st);
+      if (f.kind == Kind::kStale) {
+        if (!f.frozen) f.ft_copy = out;
+        f.frozen = true;
+        out = f.ft_copy;
+      } else if (f.kind == Kind::kNan || f.kind == Kind::kValue) {
+        const double v = f.kind == Kind::kNan ? std::nan("") : f.value;
+        if (f.field_id == 0 && f.index < 6) out.F_sensor[f.index] = v;
+        if (f.field_id == 1) out.seq = static_cast<std::uint64_t>(std::max(0.0, v));
+      }
+    }
+    return st;
+  }
+
+  tm_status read_hand(std::uint32_t arm, tm_hand_state& out) noexcept {
+    tm_status st = inner_->read_hand(arm, out);
+    for (Fault& f : faults_) {
+      if (f.arm != arm || f.slot != TM_SLOT_HAND || !active(f)) continue;
+      st = apply_status(f, st);
+      if (f.kind == Kind::kStale) {
+        if (!f.frozen) f.hand_copy = out;
+        f.frozen = true;
+        out = f.hand_copy;
+      } else if (f.kind == Kind::kWrongSize) {
+        out.n_channels = f.value != 0.0 ? static_cast<std::uint32_t>(f.value) : out.n_channels + 1;
+      } else if ((f.kind == Kind::kNan || f.kind == Kind::kValue) && f.index < TM_MAX_HAND_CHANNELS) {
+        const double v = f.kind == Kind::kNan ? std::nan("") : f.value;
+        (f.field_id == 0 ? out.q_rad : out.current_mA)[f.index] = v;
+      }
+    }
+    return st;
+  }
+
+  tm_status read_glove(std::uint32_t arm, tm_glove_state& out) noexcept {
+    tm_status st = inner_->read_glove(arm, out);
+    for (Fault& f : faults_) {
+      if (f.arm != arm || f.slot != TM_SLOT_GLOVE || !active(f)) continue;
+      st = apply_status(f, st);
+      if (f.kind == Kind::kStale) {
+        if (!f.frozen) f.glove_copy = out;
+        f.frozen = true;
+        out = f.glove_copy;
+      } else if ((f.kind == Kind::kNan || f.kind == Kind::kValue) && f.index < TM_GLOVE_JOINTS) {
+        out.q_rad[f.index] = f.kind == Kind::kNan ? std::nan("") : f.value;
+      }
+    }
+    return st;
+  }
+
+  tm_status read_tracker(std::uint32_t arm, tm_tracker_state& out) noexcept {
+    tm_status st = inner_->read_tracker(arm, out);
+    for (Fault& f : faults_) {
+      if (f.arm != arm || f.slot != TM_SLOT_TRACKER || !active(f)) continue;
+      st = apply_status(f, st);
+      if (f.kind == Kind::kStale) {
+        if (!f.frozen) f.tracker_copy = out;
+        f.frozen = true;
+        out = f.tracker_copy;
+      } else if (f.kind == Kind::kNan || f.kind == Kind::kValue) {
+        const double v = f.kind == Kind::kNan ? std::nan("") : f.value;
+        if (f.field_id == 0 && f.index < 3) out.p_common_hand[f.index] = v;
+        if (f.field_id == 1 && f.index < 4) out.quat_common_hand[f.index] = v;
+      }
+    }
+    return st;
+  }
+
+  tm_status write_arm(std::uint32_t arm, const tm_arm_command& c) noexcept { return inner_->write_arm(arm, c); }
+  tm_status write_hand(std::uint32_t arm, const tm_hand_command& c) noexcept { return inner_->write_hand(arm, c); }
+  tm_status write_glove(std::uint32_t arm, const tm_glove_command& c) noexcept { return inner_->write_glove(arm, c); }
+  tm_status read_probe(std::uint32_t arm, tm_sim_probe& out) noexcept { return inner_->read_probe(arm, out); }
+  bool has_probe() const noexcept { return inner_->has_probe(); }
+
+ private:
+  static Fault parse_fault(const YAML::Node& n, std::size_t i, const tm_backend_config& config) {
+    const std::string where = "fault_inject options.faults[" + std::to_string(i) + "]";
+    if (!n.IsMap()) throw std::invalid_argument(where + ": expected a map");
+    Fault f;
+    for (const auto& kv : n) {
+      const std::string k = kv.first.as<std::string>();
+      if (k != "arm" && k != "slot" && k != "kind" && k != "field" && k != "index" && k != "value" && k != "start_s" &&
+          k != "duration_s") {
+        throw std::invalid_argument(where + "." + k +
+                                    ": unknown key (expected arm, slot, kind, field, index, value, start_s, duration_s)");
+      }
+    }
+    const std::string arm = n["arm"] ? n["arm"].as<std::string>() : std::string();
+    bool found = false;
+    for (std::uint32_t a = 0; a < config.arm_count; ++a) {
+      if (arm == config.arms[a].name) {
+        f.arm = a;
+        found = true;
+      }
+    }
+    if (!found) throw std::invalid_argument(where + ".arm: expected an arm this process runs, found '" + arm + "'");
+    const std::string slot = n["slot"] ? n["slot"].as<std::string>() : std::string("arm");
+    const std::string kind = n["kind"] ? n["kind"].as<std::string>() : std::string();
+    f.field = n["field"] ? n["field"].as<std::string>() : std::string();
+    if (slot == "arm") {
+      f.slot = TM_SLOT_ARM;
+      f.field_id = field_id(kArmFields, f.field.empty() ? "q" : f.field, where);
+    } else if (slot == "ft_sensor") {
+      f.slot = TM_SLOT_FT_SENSOR;
+      f.field_id = field_id(kFtFields, f.field.empty() ? "F" : f.field, where);
+    } else if (slot == "hand") {
+      f.slot = TM_SLOT_HAND;
+      f.field_id = field_id(kHandFields, f.field.empty() ? "q" : f.field, where);
+    } else if (slot == "glove") {
+      f.slot = TM_SLOT_GLOVE;
+      f.field_id = field_id(kGloveFields, f.field.empty() ? "q" : f.field, where);
+    } else if (slot == "tracker") {
+      f.slot = TM_SLOT_TRACKER;
+      f.field_id = field_id(kTrackerFields, f.field.empty() ? "p" : f.field, where);
+    } else {
+      throw std::invalid_argument(where + ".slot: expected arm | ft_sensor | hand | glove | tracker, found '" + slot + "'");
+    }
+    if (kind == "fault") f.kind = Kind::kFault;
+    else if (kind == "degraded") f.kind = Kind::kDegraded;
+    else if (kind == "nan") f.kind = Kind::kNan;
+    else if (kind == "value") f.kind = Kind::kValue;
+    else if (kind == "stale") f.kind = Kind::kStale;
+    else if (kind == "stall") f.kind = Kind::kStall;
+    else if (kind == "wrong_size") f.kind = Kind::kWrongSize;
+    else {
+      throw std::invalid_argument(where + ".kind: expected fault | degraded | nan | value | stale | stall | wrong_size, found '" +
+                                  kind + "'");
+    }
+    f.index = n["index"] ? n["index"].as<std::uint32_t>() : 0u;
+    f.value = n["value"] ? n["value"].as<double>() : 0.0;
+    const double start = n["start_s"] ? n["start_s"].as<double>() : 0.0;
+    f.duration_s = n["duration_s"] ? n["duration_s"].as<double>() : 0.0;
+    if (!(start >= 0.0 && start < 1e6) || !(f.duration_s >= 0.0 && f.duration_s < 1e6)) {
+      throw std::invalid_argument(where + ": expected start_s and duration_s in [0, 1e6) s");
+    }
+    f.start_ns = static_cast<std::uint64_t>(start * 1e9);
+    // A stall's duration is the time it blocks; its window is the first call at or after start_s.
+    if (f.kind != Kind::kStall && f.duration_s > 0.0) f.end_ns = f.start_ns + static_cast<std::uint64_t>(f.duration_s * 1e9);
+    return f;
+  }
+
+  std::uint64_t run_time() const noexcept {
+    if (!started_.load(std::memory_order_acquire)) return 0;
+    const std::uint64_t t0 = t0_ns_.load(std::memory_order_relaxed);
+    const std::uint64_t now = now_ns_.load(std::memory_order_relaxed);
+    return now >= t0 ? now - t0 : 0;
+  }
+
+  bool active(Fault& f) noexcept {
+    const std::uint64_t t = run_time();
+    const bool in = t >= f.start_ns && t < f.end_ns;
+    if (!in) f.frozen = false;
+    if (in && f.kind == Kind::kStall && !f.stalled) {
+      f.stalled = true;
+      // The device call that never returns (duration 0) or returns late.
+      const std::uint64_t until = f.duration_s > 0.0 ? wall_ns() + static_cast<std::uint64_t>(f.duration_s * 1e9)
+                                                      : std::numeric_limits<std::uint64_t>::max();
+      while (wall_ns() < until) {
+        const timespec ts{0, 1'000'000};
+        nanosleep(&ts, nullptr);
+      }
+    }
+    return in;
+  }
+
+  static tm_status apply_status(const Fault& f, tm_status st) noexcept {
+    if (f.kind == Kind::kFault) return TM_FAULT;
+    if (f.kind == Kind::kDegraded && st == TM_OK) return TM_DEGRADED;
+    return st;
+  }
+
+  std::unique_ptr<Backend> inner_;
+  std::vector<Fault> faults_;  // fixed after create
+  std::atomic<bool> started_{false};
+  std::atomic<std::uint64_t> t0_ns_{0}, now_ns_{0};
+};
+
+FaultInject* self(tm_backend* b) noexcept { return reinterpret_cast<FaultInject*>(b); }
+
+tm_backend* fi_create(const tm_backend_config* config, char* err, std::size_t err_len) {
+  const auto fail = [&](const char* msg) -> tm_backend* {
+    if (err != nullptr && err_len > 0) std::snprintf(err, err_len, "%s", msg);
+    return nullptr;
+  };
+  if (config == nullptr) return fail("no configuration");
+  try {
+    return reinterpret_cast<tm_backend*>(new FaultInject(*config));
+  } catch (const std::exception& e) {
+    return fail(e.what());
+  } catch (...) {
+    return fail("unknown error");
+  }
+}
+
+void fi_destroy(tm_backend* b) { delete self(b); }
+int fi_has_device(tm_backend* b, uint32_t arm, tm_slot_kind kind) { return self(b)->has_device(arm, kind); }
+tm_status fi_step(tm_backend* b, uint64_t now_ns, uint64_t dt_ns) { return self(b)->step(now_ns, dt_ns); }
+tm_status fi_read_arm(tm_backend* b, uint32_t arm, tm_arm_state* out) { return out ? self(b)->read_arm(arm, *out) : TM_FAULT; }
+tm_status fi_write_arm(tm_backend* b, uint32_t arm, const tm_arm_command* c) { return c ? self(b)->write_arm(arm, *c) : TM_FAULT; }
+tm_status fi_read_ft(tm_backend* b, uint32_t arm, tm_ft_sample* out) { return out ? self(b)->read_ft(arm, *out) : TM_FAULT; }
+tm_status fi_read_hand(tm_backend* b, uint32_t arm, tm_hand_state* out) { return out ? self(b)->read_hand(arm, *out) : TM_FAULT; }
+tm_status fi_write_hand(tm_backend* b, uint32_t arm, const tm_hand_command* c) { return c ? self(b)->write_hand(arm, *c) : TM_FAULT; }
+tm_status fi_read_glove(tm_backend* b, uint32_t arm, tm_glove_state* out) { return out ? self(b)->read_glove(arm, *out) : TM_FAULT; }
+tm_status fi_write_glove(tm_backend* b, uint32_t arm, const tm_glove_command* c) {
+  return c ? self(b)->write_glove(arm, *c) : TM_FAULT;
+}
+tm_status fi_read_probe(tm_backend* b, uint32_t arm, tm_sim_probe* out) { return out ? self(b)->read_probe(arm, *out) : TM_FAULT; }
+tm_status fi_read_tracker(tm_backend* b, uint32_t arm, tm_tracker_state* out) {
+  return out ? self(b)->read_tracker(arm, *out) : TM_FAULT;
+}
+
+// The wrapped backend is a simulation (create() refuses others): step and read_probe forwarded.
+const tm_backend_api kSimApi = {
+    TM_BACKEND_ABI_VERSION, sizeof(tm_backend_api), "fault_inject", "0.1.0", fi_create, fi_destroy, fi_has_device, fi_step,
+    fi_read_arm, fi_write_arm, fi_read_ft, fi_read_hand, fi_write_hand, fi_read_glove, fi_write_glove, fi_read_probe,
+    fi_read_tracker,
+};
+
+}  // namespace
+
+extern "C" __attribute__((visibility("default"))) const tm_backend_api* telemand_backend_entry(void) { return &kSimApi; }
