@@ -31,13 +31,6 @@ bool DeviceVerdict::fail(DeviceSlot s, const char* fmt, ...) noexcept {
 
 namespace {
 
-constexpr const char* kStatusName[] = {"TM_OK", "TM_DEGRADED", "TM_FAULT"};
-
-const char* status_name(tm_status s) noexcept {
-  const auto i = static_cast<unsigned>(s);
-  return i < 3 ? kStatusName[i] : "an unknown status";
-}
-
 /// Every value of v[0..n) finite; else the verdict names field[index].
 bool all_finite(const double* v, std::uint32_t n, DeviceSlot slot, const char* field, DeviceVerdict& out) noexcept {
   for (std::uint32_t i = 0; i < n; ++i) {

@@ -113,8 +113,10 @@ TEST(DeviceChecks, StaleAfterFiftyUnchangedStampsAndBackwardsAtOnce) {
     f.seq = static_cast<std::uint64_t>(i / 2);
     ASSERT_TRUE(c.check_ft(TM_OK, f, v)) << i;
   }
-  for (int i = 1; i < 50; ++i) ASSERT_TRUE(c.check_ft(TM_OK, f, v)) << i;
+  // seq 99 came at i = 198 and again at i = 199 (1 repeat): 48 more repeats pass, the 50th fails.
+  for (int i = 2; i < 50; ++i) ASSERT_TRUE(c.check_ft(TM_OK, f, v)) << i;
   EXPECT_FALSE(c.check_ft(TM_OK, f, v));
+  EXPECT_STREQ(v.text, "ft_sensor stale: seq 99 unchanged for 50 cycles (expected new samples within 0.05 s)");
 }
 
 TEST(DeviceChecks, DegradedIsCountedAndAFaultAfterItsTimeout) {

@@ -143,6 +143,31 @@ TEST(LowPass, FirstOrderStepResponse) {
   }
 }
 
+// A non-finite sample is skipped: the output holds and the step response goes on as if the bad
+// sample never came (y_k = 1 - exp(-2 pi fc (k - 1) dt) after one skipped cycle).
+TEST(LowPass, NonFiniteSampleIsSkippedAndTheFilterRecovers) {
+  LowPass<1> lp;
+  const double fc = 15.0, dt = 1e-3;
+  lp.configure(fc, dt);
+  lp.reset(Eigen::Matrix<double, 1, 1>::Zero());
+  const Eigen::Matrix<double, 1, 1> one = Eigen::Matrix<double, 1, 1>::Ones();
+  const Eigen::Matrix<double, 1, 1> nan = Eigen::Matrix<double, 1, 1>::Constant(std::nan(""));
+  for (int k = 1; k <= 10; ++k) lp.update(one);
+  const double y10 = lp.value()[0];
+  lp.update(nan);
+  EXPECT_EQ(lp.value()[0], y10);
+  for (int k = 11; k <= 40; ++k) {
+    lp.update(one);
+    EXPECT_NEAR(lp.value()[0], 1.0 - std::exp(-2 * kPi * fc * k * dt), 1e-12) << k;
+  }
+  // Unprimed: a NaN first sample does not prime the filter; the first finite one does.
+  LowPass<1> fresh;
+  fresh.configure(fc, dt);
+  fresh.update(nan);
+  fresh.update(one);
+  EXPECT_EQ(fresh.value()[0], 1.0);
+}
+
 TEST(NullSpace, ProjectionProducesNoHandWrench) {
   auto m = panda();
   Jacobian J;

@@ -105,13 +105,16 @@ std::size_t expect_latched_safe_fault(const systest::Recording& rec, const daemo
     tau_peak = std::max(tau_peak, std::abs(s[k - 1].tau_Nm[i]));
     zero_at = std::max(zero_at, static_cast<std::size_t>(std::ceil(std::abs(s[k - 1].tau_Nm[i]) / (dtau[i] * dt) - 1e-9)));
   }
+  std::size_t off_ramp = 0, not_zero = 0;
   for (std::size_t c = k; c < s.size() && systest::state_of(s[c]) == shm::ArmState::kFault; ++c) {
     for (std::uint32_t i = 0; i < s[c].n_joints; ++i) {
       const double expected = std::max(0.0, std::abs(s[c - 1].tau_Nm[i]) - dtau[i] * dt);
-      ASSERT_NEAR(std::abs(s[c].tau_Nm[i]), expected, 1e-9) << "cycle " << c << " joint " << i;
-      if (c >= k + zero_at - 1) ASSERT_EQ(s[c].tau_Nm[i], 0.0) << "cycle " << c;
+      off_ramp += std::abs(std::abs(s[c].tau_Nm[i]) - expected) > 1e-9 ? 1 : 0;
+      if (c + 1 >= k + zero_at) not_zero += s[c].tau_Nm[i] != 0.0 ? 1 : 0;
     }
   }
+  EXPECT_EQ(off_ramp, 0u) << "torques off the rate-limited ramp to zero";
+  EXPECT_EQ(not_zero, 0u) << "torques not zero after the ramp";
   std::printf("%s: fault at cycle %zu (expected %zu), torque %.3f Nm -> 0 in %zu cycles at the rate limit\n",
               shm::arm_name(arm), k, expected_first, tau_peak, zero_at);
   const shm::Event* ev = nullptr;
@@ -141,37 +144,44 @@ void expect_no_jump_no_nan(const systest::Recording& rec, const daemon::DaemonCo
   }
 }
 
-struct Run {
+struct FaultRun {
   daemon::DaemonConfig cfg;
   systest::LockstepRun run;
-  explicit Run(daemon::DaemonConfig c) : cfg(c), run(std::move(c)) {}
+  explicit FaultRun(daemon::DaemonConfig c) : cfg(c), run(std::move(c)) {}
   const systest::Recording& rec() const { return run.rec(); }
 };
 
 }  // namespace
 
 // Defect: NaN joint positions from cycle 4000 left the arm `tracking`, the last torque going out.
+// Here the window opens at 13.0 s, in the middle of the press on the table (12-15 s), where the
+// arm's torques are several Nm: the ramp to zero takes several cycles.
 TEST(FaultInjection, NanJointPositionLatchesFaultAndRampsTorqueToZero) {
-  Run r(fault_config("fi_nan_q", "[{arm: avatar_left, slot: arm, kind: nan, field: q, index: 2, start_s: 4.0}]"));
-  r.run.step(6000);
+  constexpr std::size_t kPress = 13000;
+  FaultRun r(fault_config("fi_nan_q", "[{arm: avatar_left, slot: arm, kind: nan, field: q, index: 2, start_s: 13.0}]"));
+  r.run.step(15000);
   const systest::Recording& rec = r.rec();
-  expect_latched_safe_fault(rec, r.cfg, kAvLeft, kWindow, "arm q[2] = nan");
+  expect_latched_safe_fault(rec, r.cfg, kAvLeft, kPress, "arm q[2] = nan");
   expect_no_jump_no_nan(rec, r.cfg);
   // The partner: told, its displayed force fades out (feedback_timeout_s 0.1 + fade 0.3 s).
   const shm::Event* pe = find_event(rec, kOpLeft, daemon::kEventPartnerFault);
   ASSERT_NE(pe, nullptr);
   std::printf("partner event at %.3f s: \"%s\"\n", static_cast<double>(pe->stamp_ns) * 1e-9, pe->text);
   const auto& op = rec.samples[idx(kOpLeft)];
-  for (std::size_t c = kWindow + 450; c < op.size(); ++c) {
+  double felt_before = 0.0;
+  for (int i = 0; i < 3; ++i) felt_before = std::max(felt_before, std::abs(op[kPress - 1].F_feedback_hand[i]));
+  std::printf("operator_left displayed force before the fault %.2f N\n", felt_before);
+  EXPECT_GT(felt_before, 5.0) << "the press was felt before the fault";
+  for (std::size_t c = kPress + 450; c < op.size(); ++c) {
     for (int i = 0; i < 6; ++i) ASSERT_NEAR(op[c].F_feedback_hand[i], 0.0, 1e-9) << c;
   }
   // The other side is untouched.
-  for (std::size_t c = 3200; c < 6000; ++c) ASSERT_EQ(systest::state_of(rec.samples[idx(kAvRight)][c]), shm::ArmState::kTracking);
+  for (std::size_t c = 3200; c < 15000; ++c) ASSERT_EQ(systest::state_of(rec.samples[idx(kAvRight)][c]), shm::ArmState::kTracking);
 }
 
 // Defect: NaN F/T readings raised no event at all and blinded the force safety.
 TEST(FaultInjection, NanWristSensorLatchesFault) {
-  Run r(fault_config("fi_nan_ft", "[{arm: avatar_left, slot: ft_sensor, kind: nan, field: F, index: 1, start_s: 4.0}]"));
+  FaultRun r(fault_config("fi_nan_ft", "[{arm: avatar_left, slot: ft_sensor, kind: nan, field: F, index: 1, start_s: 4.0}]"));
   r.run.step(5000);
   expect_latched_safe_fault(r.rec(), r.cfg, kAvLeft, kWindow, "ft_sensor F[1] = nan");
   expect_no_jump_no_nan(r.rec(), r.cfg);
@@ -181,7 +191,7 @@ TEST(FaultInjection, NanWristSensorLatchesFault) {
 // froze its torque; the avatar resumed with a 105 mm error. Now the fault stays until the ack, and
 // the avatar re-engages through its initialisation fade from the pose it is in.
 TEST(FaultInjection, NanThenGoodDataStaysFaultedUntilAckThenFadesIn) {
-  Run r(fault_config("fi_nan_ack", "[{arm: avatar_left, slot: arm, kind: nan, field: q, start_s: 4.0, duration_s: 1.0}]"));
+  FaultRun r(fault_config("fi_nan_ack", "[{arm: avatar_left, slot: arm, kind: nan, field: q, start_s: 4.0, duration_s: 1.0}]"));
   r.run.step(6000);
   send_ack(r.cfg.instance, kAvLeft);
   r.run.runtime().service();
@@ -218,7 +228,7 @@ TEST(FaultInjection, NanThenGoodDataStaysFaultedUntilAckThenFadesIn) {
 // Defect: TM_FAULT for 300 ms cleared itself (fault -> tracking, 0 -> 1.4 Nm step), the partner
 // got no event and status showed the faulted arm tracking at 0.0 Hz.
 TEST(FaultInjection, DeviceFaultIsLatchedAndPublishedEveryCycle) {
-  Run r(fault_config("fi_fault", "[{arm: avatar_left, slot: arm, kind: fault, start_s: 4.0, duration_s: 0.3}]"));
+  FaultRun r(fault_config("fi_fault", "[{arm: avatar_left, slot: arm, kind: fault, start_s: 4.0, duration_s: 0.3}]"));
   r.run.step(6000);
   const systest::Recording& rec = r.rec();
   expect_latched_safe_fault(rec, r.cfg, kAvLeft, kWindow, "arm reported TM_FAULT");
@@ -233,7 +243,7 @@ TEST(FaultInjection, DeviceFaultIsLatchedAndPublishedEveryCycle) {
 TEST(FaultInjection, AutoRecoveryAfterConfiguredHealthyTime) {
   daemon::DaemonConfig cfg = fault_config("fi_auto", "[{arm: avatar_left, slot: arm, kind: fault, start_s: 4.0, duration_s: 0.3}]");
   cfg.devices.fault_recover_s = 0.5;
-  Run r(cfg);
+  FaultRun r(cfg);
   r.run.step(8500);
   const auto& av = r.rec().samples[idx(kAvLeft)];
   EXPECT_EQ(first_in_state(av, shm::ArmState::kFault), kWindow);
@@ -249,14 +259,14 @@ TEST(FaultInjection, AutoRecoveryAfterConfiguredHealthyTime) {
 
 // Stale data: the arm's stamp frozen from cycle 4000; devices.stale_timeout_s 0.05 s = 50 cycles.
 TEST(FaultInjection, StaleArmStateFaultsAfterTimeout) {
-  Run r(fault_config("fi_stale", "[{arm: avatar_left, slot: arm, kind: stale, start_s: 4.0, duration_s: 0.2}]"));
+  FaultRun r(fault_config("fi_stale", "[{arm: avatar_left, slot: arm, kind: stale, start_s: 4.0, duration_s: 0.2}]"));
   r.run.step(4500);
   expect_latched_safe_fault(r.rec(), r.cfg, kAvLeft, kWindow + 50, "stale");
 }
 
 // TM_DEGRADED for ever used to pass silently: counted, reported, a fault after 0.5 s.
 TEST(FaultInjection, DegradedForEverIsCountedThenFaults) {
-  Run r(fault_config("fi_degraded", "[{arm: avatar_left, slot: ft_sensor, kind: degraded, start_s: 4.0}]"));
+  FaultRun r(fault_config("fi_degraded", "[{arm: avatar_left, slot: ft_sensor, kind: degraded, start_s: 4.0}]"));
   r.run.step(5000);
   expect_latched_safe_fault(r.rec(), r.cfg, kAvLeft, kWindow + 499, "TM_DEGRADED for 0.500 s");
   const shm::Event* d = find_event(r.rec(), kAvLeft, daemon::kEventDeviceDegraded);
@@ -268,12 +278,12 @@ TEST(FaultInjection, DegradedForEverIsCountedThenFaults) {
 // A wrong size and an out-of-range velocity from the arm.
 TEST(FaultInjection, WrongSizeAndOutOfRangeValues) {
   {
-    Run r(fault_config("fi_size", "[{arm: avatar_left, slot: arm, kind: wrong_size, value: 6, start_s: 4.0}]"));
+    FaultRun r(fault_config("fi_size", "[{arm: avatar_left, slot: arm, kind: wrong_size, value: 6, start_s: 4.0}]"));
     r.run.step(4300);
     expect_latched_safe_fault(r.rec(), r.cfg, kAvLeft, kWindow, "arm n_joints = 6 (expected 7");
   }
   {
-    Run r(fault_config("fi_range", "[{arm: operator_left, slot: arm, kind: value, field: dq, index: 0, value: 100, start_s: 4.0}]"));
+    FaultRun r(fault_config("fi_range", "[{arm: operator_left, slot: arm, kind: value, field: dq, index: 0, value: 100, start_s: 4.0}]"));
     r.run.step(4300);
     expect_latched_safe_fault(r.rec(), r.cfg, kOpLeft, kWindow, "arm dq[0] = 100 rad/s");
     // The operator arm in fault: its avatar arm is told and holds after command_timeout_s (0.1 s).
@@ -286,7 +296,7 @@ TEST(FaultInjection, WrongSizeAndOutOfRangeValues) {
 // Slot-level checks: a glove or hand value that is not finite is reported and left out (no hand
 // command from that glove reading; no currents from that hand reading); the arm keeps tracking.
 TEST(FaultInjection, InvalidGloveAndHandValuesAreReportedNotUsed) {
-  Run r(fault_config("fi_hand",
+  FaultRun r(fault_config("fi_hand",
                      "[{arm: operator_left, slot: glove, kind: nan, index: 3, start_s: 4.0, duration_s: 0.5},"
                      " {arm: avatar_right, slot: hand, kind: nan, field: current, index: 0, start_s: 4.0, duration_s: 0.5}]"));
   r.run.step(5000);

@@ -36,7 +36,7 @@ const char* device_slot_name(DeviceSlot s) noexcept;
 struct DeviceVerdict {
   bool bad = false;
   DeviceSlot slot = DeviceSlot::kArm;
-  char text[80] = {};
+  char text[96] = {};
   bool ok() const noexcept { return !bad; }
   /// Sets the verdict (printf-style text, truncated to the buffer). Returns false (bad).
   bool fail(DeviceSlot s, const char* fmt, ...) noexcept __attribute__((format(printf, 3, 4)));
