@@ -225,6 +225,12 @@ DaemonConfig load_from_node(DaemonConfig cfg, const YAML::Node& root_node, const
     r.finish();
   }
   {
+    MapReader r = root.map("requests");
+    cfg.requests.rate_per_s = r.number("rate_per_s", 20.0, 0.1, 10000.0);
+    cfg.requests.burst = static_cast<std::uint32_t>(r.integer("burst", 40, 1, 10000));
+    r.finish();
+  }
+  {
     MapReader r = root.map("operator");
     auto& p = cfg.operator_params;
     p.feedback_gain = r.number("feedback_gain", 2.0, 0.0, 10.0);

@@ -10,6 +10,8 @@
 #include "telemand/daemon/events.hpp"
 #include "telemand/daemon/json.hpp"
 #include "telemand/daemon/link_runtime.hpp"
+#include "telemand/daemon/request_limiter.hpp"
+#include "telemand/daemon/yaml_reader.hpp"
 #include "telemand/plugins/loader.hpp"
 #include "telemand/rt/scenario.hpp"
 #include "telemand/shm/segment.hpp"
@@ -24,6 +26,27 @@ void log_stderr(const char* level, const std::string& message) {
 namespace {
 
 constexpr std::uint32_t kNoArm = 0xFFFFFFFFu;
+// Requests taken from the request ring per supervision pass: a flood cannot hold the loop (what
+// stays behind is overwritten and counted lost by the ring reader).
+constexpr std::uint32_t kMaxRequestsPerPass = 4 * shm::kRequestsCapacity;
+constexpr std::uint64_t kDropReportInterval_ns = 1'000'000'000;  // one drop summary per second at most
+
+// A request's argument as logs and events show it: NUL-bounded, control characters and invalid
+// UTF-8 escaped (one line, whatever the sender wrote).
+std::string request_arg(const shm::Request& r) {
+  return one_line(std::string(r.arg, ::strnlen(r.arg, sizeof r.arg)));
+}
+
+// Copies text into a record's char field, NUL-terminated; a cut never splits a UTF-8 sequence.
+template <std::size_t N>
+void copy_text(char (&out)[N], const std::string& text) {
+  std::size_t n = std::min(text.size(), N - 1);
+  if (n < text.size()) {
+    while (n > 0 && (static_cast<unsigned char>(text[n]) & 0xc0u) == 0x80u) --n;
+  }
+  std::memcpy(out, text.data(), n);
+  out[n] = '\0';
+}
 
 bool arm_runs(const DaemonConfig& cfg, std::uint32_t i) {
   const bool op = i == static_cast<std::uint32_t>(shm::ArmId::kOperatorLeft) ||
@@ -49,6 +72,14 @@ struct Runtime::Impl {
   std::vector<tm_arm_desc> descs;
   std::array<std::unique_ptr<ArmTask>, shm::kNumArms> tasks;
   shm::RingWriter<shm::Event> events;
+  shm::RingWriter<shm::Event> replies;  // answers to requests (docs/shm.md "replies")
+  RequestLimiter limiter;
+  std::uint64_t requests_handled = 0;
+  std::uint64_t requests_limited = 0;   // dropped by the rate limit
+  std::uint64_t limited_reported = 0, lost_reported = 0;
+  std::uint64_t last_drop_report_ns = 0;
+  bool drop_reported_once = false;
+  bool answering_request = false;  // a calibration refusal now is a reply
   shm::RingWriter<shm::DaemonStatus> status;
   std::unique_ptr<Link> link;  // roles operator/avatar (declared after the segment: destroyed first)
   std::unique_ptr<rt::LockstepClock> lockstep;
@@ -70,6 +101,9 @@ struct Runtime::Impl {
   void publish_event(std::uint32_t code, shm::EventSeverity sev, const std::string& text);
   void publish_status();
   void handle_requests();
+  void handle_request(const shm::Request& r);
+  void publish_reply(std::uint32_t arm, std::uint32_t code, shm::EventSeverity sev, const std::string& text);
+  void report_dropped(std::uint64_t now_ns, bool now_or_never);
   // F/T calibration (docs/calibration.md): one sequencer per arm of this process.
   std::array<std::unique_ptr<FtCalibrationSequencer>, shm::kNumArms> calibrations;
   void start_calibration(const shm::Request& r);
@@ -108,8 +142,20 @@ void Runtime::Impl::publish_event(std::uint32_t code, shm::EventSeverity sev, co
   e.arm = kNoArm;
   e.severity = static_cast<std::uint32_t>(sev);
   e.code = code;
-  std::snprintf(e.text, sizeof(e.text), "%s", text.c_str());
+  copy_text(e.text, text);
   events.publish(e);
+}
+
+// Answers to requests go to their own ring, so a request flood cannot evict the events.
+void Runtime::Impl::publish_reply(std::uint32_t arm, std::uint32_t code, shm::EventSeverity sev,
+                                  const std::string& text) {
+  shm::Event e{};
+  e.stamp_ns = run_clock_ns();
+  e.arm = arm;
+  e.severity = static_cast<std::uint32_t>(sev);
+  e.code = code;
+  copy_text(e.text, text);
+  replies.publish(e);
 }
 
 // The service notifier's view (service.hpp): each arm's completed cycles tell whether its thread
@@ -165,44 +211,74 @@ void Runtime::Impl::publish_status() {
   segment->heartbeat(now);
 }
 
-// Requests from telemandctl (request segment, group-writable). The skeleton answers each with an
-// event; acknowledging safety stops, mode switches and reloads arrive with their issues.
+// Requests from telemandctl (request segment, group-writable), at most requests.rate_per_s with
+// bursts of requests.burst: the rest are drained and counted, and the count is reported (reply
+// event requests_dropped and a log line) once per second at most, together with the requests the
+// request ring lost when it was full.
 void Runtime::Impl::handle_requests() {
+  const std::uint64_t now = run_clock_ns();
   shm::Request r{};
-  while (requests->try_pop(r)) {
-    r.arg[sizeof(r.arg) - 1] = '\0';
-    if (static_cast<shm::RequestType>(r.type) == shm::RequestType::kAck) {
-      handle_ack(r);
+  for (std::uint32_t n = 0; n < kMaxRequestsPerPass && requests->try_pop(r); ++n) {
+    if (!limiter.take(now)) {
+      ++requests_limited;
       continue;
     }
-    if (static_cast<shm::RequestType>(r.type) == shm::RequestType::kReload) {
-      // Read and validated on the reload thread: the supervision loop goes on meanwhile.
-      reloader->request(r.arg[0] ? std::string(r.arg) + " (pid " + std::to_string(r.sender_pid) + ")"
-                                 : "telemandctl reload (pid " + std::to_string(r.sender_pid) + ")");
-      continue;
-    }
-    if (static_cast<shm::RequestType>(r.type) == shm::RequestType::kCalibrateFt) {
-      start_calibration(r);
-      continue;
-    }
-    if (static_cast<shm::RequestType>(r.type) == shm::RequestType::kMode) {
-      handle_mode(r);
-      continue;
-    }
-    const char* what = "unknown";
-    switch (static_cast<shm::RequestType>(r.type)) {
-      case shm::RequestType::kAck: what = "ack"; break;
-      case shm::RequestType::kMode: what = "mode"; break;
-      case shm::RequestType::kReload: what = "reload"; break;
-      case shm::RequestType::kCalibrateFt: what = "calibrate"; break;
-      case shm::RequestType::kStop: what = "stop"; break;
-      default: break;
-    }
-    std::string text = std::string("request '") + what + (r.arg[0] ? std::string(" ") + r.arg : std::string()) +
-                       "' from pid " + std::to_string(r.sender_pid) + ": not supported by this version";
-    log("warning", text);
-    publish_event(kEventRequestRejected, shm::EventSeverity::kWarning, text);
+    ++requests_handled;
+    handle_request(r);
   }
+  report_dropped(now, false);
+}
+
+// now_or_never: report what is pending even within a second of the last report (end of the run).
+void Runtime::Impl::report_dropped(std::uint64_t now_ns, bool now_or_never) {
+  const std::uint64_t lost = requests->lost();
+  const std::uint64_t limited = requests_limited - limited_reported;
+  const std::uint64_t ring = lost - lost_reported;
+  if (limited + ring == 0) return;
+  if (!now_or_never && drop_reported_once && now_ns - last_drop_report_ns < kDropReportInterval_ns) return;
+  const std::uint64_t total = requests_limited + lost;
+  std::ostringstream text;
+  text << "dropped " << limited + ring << " requests: " << limited << " over the rate limit, " << ring
+       << " ring full; " << total << " since start";
+  std::ostringstream line;
+  line << "requests: " << text.str() << " (limit requests.rate_per_s " << cfg.requests.rate_per_s
+       << ", requests.burst " << cfg.requests.burst << "; handled " << requests_handled << ")";
+  log("warning", line.str());
+  publish_reply(kNoArm, kEventRequestsDropped, shm::EventSeverity::kWarning, text.str());
+  limited_reported = requests_limited;
+  lost_reported = lost;
+  last_drop_report_ns = now_ns;
+  drop_reported_once = true;
+}
+
+void Runtime::Impl::handle_request(const shm::Request& r) {
+  const auto type = static_cast<shm::RequestType>(r.type);
+  if (type == shm::RequestType::kAck) {
+    handle_ack(r);
+    return;
+  }
+  const std::string arg = request_arg(r);
+  if (type == shm::RequestType::kReload) {
+    // Read and validated on the reload thread: the supervision loop goes on meanwhile.
+    reloader->request(!arg.empty() ? arg + " (pid " + std::to_string(r.sender_pid) + ")"
+                                   : "telemandctl reload (pid " + std::to_string(r.sender_pid) + ")");
+    return;
+  }
+  if (type == shm::RequestType::kCalibrateFt) {
+    answering_request = true;
+    start_calibration(r);
+    answering_request = false;
+    return;
+  }
+  if (type == shm::RequestType::kMode) {
+    handle_mode(r);
+    return;
+  }
+  const std::string what = type == shm::RequestType::kStop ? std::string("stop") : "type " + std::to_string(r.type);
+  const std::string text = "request '" + what + (arg.empty() ? std::string() : " " + arg) +
+                           "' from pid " + std::to_string(r.sender_pid) + ": not supported by this version";
+  log("warning", text);
+  publish_reply(kNoArm, kEventRequestRejected, shm::EventSeverity::kWarning, text);
 }
 
 // telemandctl mode <exo-ff|exo-noff|tracker>: every arm task takes the mode at its next cycle (the
@@ -210,7 +286,7 @@ void Runtime::Impl::handle_requests() {
 // when an operator arm of this process has no tracker device (TM_SLOT_TRACKER) or avatar model.
 void Runtime::Impl::handle_mode(const shm::Request& r) {
   rt::ControlMode m = rt::ControlMode::kExoFf;
-  std::string text = "mode '" + std::string(r.arg) + "' from pid " + std::to_string(r.sender_pid);
+  std::string text = "mode '" + request_arg(r) + "' from pid " + std::to_string(r.sender_pid);
   const char* no_tracker = nullptr;
   for (auto& t : tasks) {
     if (t && t->is_operator() && !t->tracker_available() && no_tracker == nullptr) no_tracker = shm::arm_name(t->id());
@@ -225,11 +301,11 @@ void Runtime::Impl::handle_mode(const shm::Request& r) {
     }
     text += ": applied";
     log("info", text);
-    publish_event(kEventAckAccepted, shm::EventSeverity::kInfo, text);
+    publish_reply(kNoArm, kEventModeChanged, shm::EventSeverity::kInfo, text);
     return;
   }
   log("warning", text);
-  publish_event(kEventRequestRejected, shm::EventSeverity::kWarning, text);
+  publish_reply(kNoArm, kEventRequestRejected, shm::EventSeverity::kWarning, text);
 }
 
 // telemandctl ack <arm|all>: an avatar arm's safety stop is acknowledged at its next cycle; an
@@ -247,12 +323,12 @@ void Runtime::Impl::handle_ack(const shm::Request& r) {
   if (acked.empty()) {
     const std::string text = "ack from pid " + std::to_string(r.sender_pid) + ": no avatar arm of that name runs here";
     log("warning", text);
-    publish_event(kEventRequestRejected, shm::EventSeverity::kWarning, text);
+    publish_reply(kNoArm, kEventRequestRejected, shm::EventSeverity::kWarning, text);
     return;
   }
   const std::string text = "ack from pid " + std::to_string(r.sender_pid) + ": " + acked;
   log("info", text);
-  publish_event(kEventAckAccepted, shm::EventSeverity::kInfo, text);
+  publish_reply(kNoArm, kEventAckAccepted, shm::EventSeverity::kInfo, text);
 }
 
 void Runtime::Impl::build() {
@@ -293,6 +369,8 @@ void Runtime::Impl::build() {
   if (!segment->notice().empty()) log("warning", segment->notice());
   requests = std::make_unique<shm::RequestChannel>(shm::RequestChannel::create(cfg.instance));
   events = shm::RingWriter<shm::Event>(segment->ring(shm::kEventsRing, shm::record_fingerprint<shm::Event>()));
+  replies = shm::RingWriter<shm::Event>(segment->ring(shm::kRepliesRing, shm::record_fingerprint<shm::Event>()));
+  limiter = RequestLimiter(cfg.requests.rate_per_s, cfg.requests.burst);
   status = shm::RingWriter<shm::DaemonStatus>(segment->ring("status", shm::record_fingerprint<shm::DaemonStatus>()));
   link = make_daemon_link(cfg, *segment, log);
 
@@ -373,7 +451,7 @@ void Runtime::Impl::publish_arm_event(std::uint32_t arm, std::uint32_t code, shm
   e.arm = arm;
   e.severity = static_cast<std::uint32_t>(sev);
   e.code = code;
-  std::snprintf(e.text, sizeof(e.text), "%s", text.c_str());
+  copy_text(e.text, text);
   events.publish(e);
 }
 
@@ -386,7 +464,7 @@ void Runtime::Impl::start_calibration(const shm::Request& r) {
   const std::string text = "refused: arm " + arm + " does not run in this process (request from pid " +
                            std::to_string(r.sender_pid) + ")";
   log("warning", "calibrate ft: " + text);
-  publish_arm_event(r.arm, kEventCalibrationFailed, shm::EventSeverity::kWarning, text);
+  publish_reply(r.arm, kEventCalibrationFailed, shm::EventSeverity::kWarning, text);
 }
 
 // One F/T calibration sequencer per arm task, with its own model instance (the arm threads keep
@@ -402,7 +480,12 @@ void Runtime::Impl::make_calibrations() {
     s.config_file = cfg.file;
     s.driver = &tasks[i]->calibration();
     s.event = [this, i](std::uint32_t code, std::uint32_t sev, const std::string& text) {
-      publish_arm_event(i, code, static_cast<shm::EventSeverity>(sev), text);
+      // Refusing a request is its answer; progress and results are the arm's events.
+      if (answering_request && code == kEventCalibrationFailed) {
+        publish_reply(i, code, static_cast<shm::EventSeverity>(sev), text);
+      } else {
+        publish_arm_event(i, code, static_cast<shm::EventSeverity>(sev), text);
+      }
     };
     s.log = [this](const char* level, const std::string& text) { log(level, text); };
     calibrations[i] = std::make_unique<FtCalibrationSequencer>(std::move(s));
@@ -569,6 +652,7 @@ int Runtime::run(const std::atomic<bool>& stop) {
     m.run_realtime(stop);
   }
   m.reloader->stop();
+  m.report_dropped(m.run_clock_ns(), true);
   m.end_mono_ns = rt::monotonic_ns();
   m.publish_event(kEventDaemonStop, shm::EventSeverity::kInfo, "stopped: " + m.stop_reason);
   m.segment->header().state.store(3, std::memory_order_release);

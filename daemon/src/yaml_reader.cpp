@@ -70,6 +70,12 @@ std::string one_line(const std::string& text) {
     }
     if (ok) ok = !(len == 3 && cp < 0x800) && !(len == 4 && (cp < 0x10000 || cp > 0x10ffff)) &&
                  !(cp >= 0xd800 && cp <= 0xdfff);
+    if (ok && cp >= 0x80 && cp <= 0x9f) {  // C1 controls (NEL, CSI, ...): both bytes escaped
+      escape(c);
+      escape(static_cast<unsigned char>(text[i + 1]));
+      i += 2;
+      continue;
+    }
     if (!ok) {
       escape(c);
       ++i;

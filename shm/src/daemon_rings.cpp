@@ -9,6 +9,7 @@ constexpr std::uint32_t kFeedbackCapacity = 256;
 constexpr std::uint32_t kSampleCapacity = 4096;  // 4 s of 1 kHz samples for slow inspectors
 constexpr std::uint32_t kSimCapacity = 1024;
 constexpr std::uint32_t kEventCapacity = 1024;
+constexpr std::uint32_t kReplyCapacity = 1024;
 
 constexpr ArmId kArms[kNumArms] = {ArmId::kOperatorLeft, ArmId::kOperatorRight, ArmId::kAvatarLeft,
                                    ArmId::kAvatarRight};
@@ -29,6 +30,8 @@ std::vector<RingSpec> daemon_ring_specs(bool with_sim) {
     for (ArmId arm : kArms) specs.push_back(RingSpec::of<SimProbe>(sim_ring_name(arm), kSimCapacity));
   }
   specs.push_back(RingSpec::of<Event>(kEventsRing, kEventCapacity, /*multi_writer=*/true));
+  // Answers to requests have a ring of their own: a request flood cannot evict the events.
+  specs.push_back(RingSpec::of<Event>(kRepliesRing, kReplyCapacity, /*multi_writer=*/true));
   return specs;
 }
 

@@ -2,12 +2,14 @@
 """Independent reader of a telemand shared-memory segment, written from docs/shm.md only.
 
 Standard library only (mmap, struct). Attaches read-only, validates the header, finds a ring of
-ArmSample records and prints every record still in it. With --doc it also recomputes the
-layout fingerprint from the tables in docs/shm.md. Exercised by tests/shm/test_python_reader.cpp.
+ArmSample or Event records and prints every record still in it; --ring events,replies prints the
+Event records of both rings merged by stamp_ns. With --doc it also recomputes the layout
+fingerprint from the tables in docs/shm.md. Exercised by tests/shm/test_python_reader.cpp.
 
 Exit codes: 0 ok, 2 no such segment, 3 invalid segment, 4 no such ring / wrong record type.
 """
 import argparse
+import heapq
 import mmap
 import os
 import re
@@ -58,8 +60,21 @@ ARM_SAMPLE_FIELDS = [
     (1376, 8, "f64", "push_budget_scale"),
     (1384, 8, "f64", "feedforward_gate"),
 ]
+# Event, as tabled in docs/shm.md "### Event (128 bytes)"
+EVENT_SIZE = 128
+EVENT_FIELDS = [
+    (0, 8, "u64", "stamp_ns"),
+    (8, 4, "u32", "arm"),
+    (12, 4, "u32", "severity"),
+    (16, 4, "u32", "code"),
+    (20, 4, "u32", "from_state"),
+    (24, 4, "u32", "to_state"),
+    (28, 4, "u32", "reserved0"),
+    (32, 96, "char[96]", "text"),
+]
 ARM_NAMES = {0: "operator_left", 1: "operator_right", 2: "avatar_left", 3: "avatar_right"}
 STATE_NAMES = {0: "idle", 1: "initialising", 2: "tracking", 3: "holding", 4: "stopped", 5: "fault"}
+SEVERITY_NAMES = {0: "info", 1: "warning", 2: "error"}
 SCALAR = {"u8": "B", "char": "c", "u32": "I", "i32": "i", "u64": "Q", "f64": "d"}
 FNV_OFFSET = 0xCBF29CE484222325
 FNV_PRIME = 0x100000001B3
@@ -118,6 +133,9 @@ def decode(fields, raw):
         count = 1
         for d in dims:
             count *= d
+        if base == "char":
+            rec[name] = raw[offset:offset + count]
+            continue
         values = struct.unpack_from("<%d%s" % (count, SCALAR[base]), raw, offset)
         rec[name] = values[0] if not dims else list(values)
     return rec
@@ -130,7 +148,7 @@ def cstr(b):
 def main():
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--instance", default="default")
-    ap.add_argument("--ring", default="sample.avatar_left")
+    ap.add_argument("--ring", default="sample.avatar_left", help="a ring, or rings separated by commas")
     ap.add_argument("--doc", help="docs/shm.md, to verify layout_fingerprint from its tables")
     args = ap.parse_args()
 
@@ -171,28 +189,51 @@ def main():
     if check == "MISMATCH":
         return 3
 
+    per_ring = []  # per ring, in ticket order: (stamp_ns, line)
+    for ring in args.ring.split(","):
+        records = []
+        status = read_ring(m, directory_offset, ring_count, ring, records)
+        if status != 0:
+            return status
+        per_ring.append(records)
+    # Merged by stamp_ns; each ring keeps its own order, equal stamps go in the order the rings were named.
+    read = 0
+    for _stamp, line in heapq.merge(*per_ring, key=lambda r: r[0]):
+        print(line)
+        read += 1
+    print("summary read=%d lost=%d" % (read, LOST[0]))
+    return 0
+
+
+LOST = [0]
+
+
+def read_ring(m, directory_offset, ring_count, ring, records):
     entry = None
     for i in range(ring_count):
         name, offset, type_fp, record_size, capacity, stride, flags = struct.unpack_from(
             "<32sQQIIII", m, directory_offset + DIR_ENTRY_SIZE * i)
-        if cstr(name) == args.ring:
+        if cstr(name) == ring:
             entry = (offset, type_fp, record_size, capacity, stride, flags)
     if entry is None:
-        print("error: no ring '%s'" % args.ring)
+        print("error: no ring '%s'" % ring)
         return 4
     offset, type_fp, record_size, capacity, stride, flags = entry
-    want_fp = fnv1a64(layout_text("ArmSample", ARM_SAMPLE_SIZE, ARM_SAMPLE_FIELDS))
-    if record_size != ARM_SAMPLE_SIZE or type_fp != want_fp:
-        print("error: ring '%s' does not hold ArmSample (size %d, fingerprint 0x%016x, want 0x%016x)"
-              % (args.ring, record_size, type_fp, want_fp))
+    kinds = {fnv1a64(layout_text("ArmSample", ARM_SAMPLE_SIZE, ARM_SAMPLE_FIELDS)): ("ArmSample", ARM_SAMPLE_SIZE,
+                                                                                     ARM_SAMPLE_FIELDS),
+             fnv1a64(layout_text("Event", EVENT_SIZE, EVENT_FIELDS)): ("Event", EVENT_SIZE, EVENT_FIELDS)}
+    kind = kinds.get(type_fp)
+    if kind is None or record_size != kind[1]:
+        print("error: ring '%s' holds neither ArmSample nor Event (size %d, fingerprint 0x%016x)"
+              % (ring, record_size, type_fp))
         return 4
+    kind_name, _size, fields = kind
     (write_index,) = struct.unpack_from("<Q", m, offset + 64)
     print("ring name=%s capacity=%d record_size=%d stride=%d flags=%d write_index=%d type_fingerprint_check=ok"
-          % (args.ring, capacity, record_size, stride, flags, write_index))
+          % (ring, capacity, record_size, stride, flags, write_index))
 
     slots = offset + RING_HEADER_SIZE
     n = max(0, write_index - capacity)
-    read = lost = 0
     while n < write_index:
         slot = slots + (n & (capacity - 1)) * stride
         (s1,) = struct.unpack_from("<Q", m, slot)
@@ -202,23 +243,30 @@ def main():
             raw = m[slot + 8:slot + 8 + record_size]
             (s2,) = struct.unpack_from("<Q", m, slot)
             if s2 == s1:
-                r = decode(ARM_SAMPLE_FIELDS, raw)
-                print("record cycle=%d stamp_ns=%d arm=%s state=%s n_joints=%d q_rad0=%.6f tau_terms_Nm67=%.6f "
-                      "beta=%.6f p_common_goal2=%.6f F_feedback_hand5=%.6f overruns=%d"
-                      % (r["cycle"], r["stamp_ns"], ARM_NAMES.get(r["arm"], "?"), STATE_NAMES.get(r["state"], "?"),
-                         r["n_joints"], r["q_rad"][0], r["tau_terms_Nm"][6 * 8 + 7], r["beta"],
-                         r["p_common_goal"][2], r["F_feedback_hand"][5], r["overruns"]))
-                read += 1
+                r = decode(fields, raw)
+                records.append((r["stamp_ns"], format_record(kind_name, r)))
                 n += 1
                 continue
         # lapped: resume at the oldest ticket still in the ring
         (w,) = struct.unpack_from("<Q", m, offset + 64)
         resume = max(n + 1, w - capacity)
-        lost += resume - n
+        LOST[0] += resume - n
         n = resume
         write_index = max(write_index, w)
-    print("summary read=%d lost=%d" % (read, lost))
     return 0
+
+
+def format_record(kind_name, r):
+    if kind_name == "Event":
+        return ("event stamp_ns=%d arm=%s severity=%s code=%d from_state=%s to_state=%s text=%s"
+                % (r["stamp_ns"], ARM_NAMES.get(r["arm"], "daemon" if r["arm"] == 0xFFFFFFFF else "?"),
+                   SEVERITY_NAMES.get(r["severity"], "?"), r["code"], STATE_NAMES.get(r["from_state"], "?"),
+                   STATE_NAMES.get(r["to_state"], "?"), cstr(r["text"])))
+    return ("record cycle=%d stamp_ns=%d arm=%s state=%s n_joints=%d q_rad0=%.6f tau_terms_Nm67=%.6f "
+            "beta=%.6f p_common_goal2=%.6f F_feedback_hand5=%.6f overruns=%d"
+            % (r["cycle"], r["stamp_ns"], ARM_NAMES.get(r["arm"], "?"), STATE_NAMES.get(r["state"], "?"),
+               r["n_joints"], r["q_rad"][0], r["tau_terms_Nm"][6 * 8 + 7], r["beta"],
+               r["p_common_goal"][2], r["F_feedback_hand"][5], r["overruns"]))
 
 
 if __name__ == "__main__":

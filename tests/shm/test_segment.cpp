@@ -318,6 +318,7 @@ TEST(DaemonRings, ExactlyTheDocumentedSet) {
       {"sim.avatar_left", record_fingerprint<SimProbe>(), 1024, false},
       {"sim.avatar_right", record_fingerprint<SimProbe>(), 1024, false},
       {"events", record_fingerprint<Event>(), 1024, true},
+      {"replies", record_fingerprint<Event>(), 1024, true},
   };
   const auto with_sim = daemon_ring_specs(true);
   ASSERT_EQ(with_sim.size(), want.size());
@@ -335,6 +336,7 @@ TEST(DaemonRings, ExactlyTheDocumentedSet) {
   Segment seg = Segment::create(inst, with_sim);
   EXPECT_EQ(seg.directory().size(), want.size());
   EXPECT_NO_THROW(RingReader<Event>(seg.ring(kEventsRing)));
+  EXPECT_NO_THROW(RingReader<Event>(seg.ring(kRepliesRing)));
 }
 
 TEST(RequestChannel, SendAndPopInOrder) {

@@ -73,7 +73,7 @@ inline void merge_backend_options(daemon::DaemonConfig& cfg, const std::string& 
 struct Recording {
   std::array<std::vector<shm::ArmSample>, shm::kNumArms> samples;
   std::array<std::vector<shm::SimProbe>, shm::kNumArms> probes;
-  std::vector<shm::Event> events;
+  std::vector<shm::Event> events;  // the events ring, then each chunk's replies (answers to requests)
   std::array<std::uint64_t, shm::kNumArms> lost{};
 };
 
@@ -89,6 +89,7 @@ class LockstepRun {
       probe_[i] = shm::RingReader<shm::SimProbe>(seg.ring(shm::sim_ring_name(id)));
     }
     events_ = shm::RingReader<shm::Event>(seg.ring(shm::kEventsRing), true);
+    replies_ = shm::RingReader<shm::Event>(seg.ring(shm::kRepliesRing), true);
   }
 
   /// Advances n cycles in chunks of at most 500, draining the rings after each.
@@ -129,12 +130,14 @@ class LockstepRun {
     }
     shm::Event e;
     while (events_.try_read(e) == shm::RingReader<shm::Event>::Result::kOk) rec_.events.push_back(e);
+    while (replies_.try_read(e) == shm::RingReader<shm::Event>::Result::kOk) rec_.events.push_back(e);
   }
 
   std::unique_ptr<daemon::Runtime> runtime_;
   std::array<shm::RingReader<shm::ArmSample>, shm::kNumArms> sample_;
   std::array<shm::RingReader<shm::SimProbe>, shm::kNumArms> probe_;
   shm::RingReader<shm::Event> events_;
+  shm::RingReader<shm::Event> replies_;
   Recording rec_;
 };
 

@@ -190,7 +190,8 @@ TEST(FtCalibrationSystem, OperatorArmIsRefusedWithTheReason) {
   daemon::DaemonConfig cfg = daemon::load_config(std::string(TELEMAND_SOURCE_DIR) + "/config/telemand.yaml", ov);
   cfg.scenario_path.clear();
   daemon::Runtime runtime(cfg);
-  shm::RingReader<shm::Event> events(runtime.segment().ring(shm::kEventsRing), true);
+  // A refusal answers the request: the replies ring (docs/shm.md "Rings of the daemon").
+  shm::RingReader<shm::Event> events(runtime.segment().ring(shm::kRepliesRing), true);
   runtime.step_lockstep(100);
   shm::RequestChannel requests = shm::RequestChannel::attach(cfg.instance);
   shm::Request req{};

@@ -7,6 +7,7 @@
 #include <time.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <atomic>
 #include <chrono>
 #include <cmath>
@@ -957,6 +958,55 @@ TEST(TelemandctlEvents, PrintsFromTheOldestTextAndJson) {
   EXPECT_EQ(lines[0]["code_name"].str, "state_change");
   EXPECT_EQ(lines[1]["arm"].str, "daemon");
   EXPECT_EQ(lines[1]["text"].str, "reload: gains \"soft\"");
+}
+
+// Answers to requests (replies ring) and events, merged by stamp: each ring keeps its order, equal
+// stamps show the events ring first; --json names the ring of each line.
+TEST(TelemandctlEvents, MergesRepliesWithEventsByTime) {
+  const std::string inst = unique_instance("events_replies");
+  FakeDaemon d(inst);
+  shm::RingWriter<shm::Event> replies(d.seg.ring(shm::kRepliesRing));
+  d.events.publish(make_event(0xFFFFFFFFu, shm::EventSeverity::kInfo, 10, shm::ArmState::kIdle, shm::ArmState::kIdle,
+                              "running: clock realtime", 1'000'000'000));
+  replies.publish(make_event(0xFFFFFFFFu, shm::EventSeverity::kInfo, 14, shm::ArmState::kIdle, shm::ArmState::kIdle,
+                             "mode 'exo-noff' from pid 7: applied", 2'000'000'000));
+  d.events.publish(make_event(2, shm::EventSeverity::kError, 1, shm::ArmState::kTracking, shm::ArmState::kStopped,
+                              "force 52 N > 50 N", 3'000'000'000));
+  replies.publish(make_event(0xFFFFFFFFu, shm::EventSeverity::kWarning, 15, shm::ArmState::kIdle,
+                             shm::ArmState::kIdle, "dropped 9 requests: 9 over the rate limit, 0 ring full; 9 since start",
+                             3'000'000'000));
+  replies.publish(make_event(0xFFFFFFFFu, shm::EventSeverity::kInfo, 6, shm::ArmState::kIdle, shm::ArmState::kIdle,
+                             "ack from pid 7: avatar_left", 3'500'000'000));
+  RunResult r = run_ctl({"--instance", inst, "events"});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  const std::vector<std::string> want = {
+      "1.000000  daemon          info     10  daemon_start      running: clock realtime\n",
+      "2.000000  daemon          info     14  mode_changed      mode 'exo-noff' from pid 7: applied\n",
+      "3.000000  avatar_left     error    1   state_change     tracking -> stopped  force 52 N > 50 N\n",
+      "3.000000  daemon          warning  15  requests_dropped  dropped 9 requests: 9 over the rate limit, 0 ring full; 9 since start\n",
+      "3.500000  daemon          info     6   ack               ack from pid 7: avatar_left\n"};
+  std::size_t at = 0;
+  for (const std::string& line : want) {
+    const std::size_t found = r.out.find(line, at);
+    ASSERT_NE(found, std::string::npos) << line << "in\n" << r.out;
+    at = found + line.size();
+  }
+  EXPECT_EQ(std::count(r.out.begin(), r.out.end(), '\n'), 5) << r.out;
+
+  r = run_ctl({"--instance", inst, "--json", "events"});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  std::vector<Json> lines;
+  std::size_t start = 0;
+  for (std::size_t nl; (nl = r.out.find('\n', start)) != std::string::npos; start = nl + 1) {
+    lines.push_back(parse_json(r.out.substr(start, nl - start)));
+  }
+  ASSERT_EQ(lines.size(), 5u);
+  const char* rings[] = {"events", "replies", "events", "replies", "replies"};
+  const double codes[] = {10, 14, 1, 15, 6};
+  for (std::size_t i = 0; i < 5; ++i) {
+    EXPECT_EQ(lines[i]["ring"].str, rings[i]) << i;
+    EXPECT_EQ(lines[i]["code"].num, codes[i]) << i;
+  }
 }
 
 TEST(TelemandctlEvents, FollowPrintsNewEventsUntilTheDaemonStops) {

@@ -42,15 +42,16 @@ shm::Event event(std::uint32_t arm, std::uint32_t code, shm::EventSeverity sev, 
   return e;
 }
 
-/// A daemon whose request handler is `answer` (called on its own thread for every request).
+/// A daemon whose request handler is `answer` (called on its own thread for every request), given
+/// the events ring's writer, or with in_replies the replies ring's (where the daemon puts refusals).
 class RespondingDaemon {
  public:
   using Answer = std::function<void(const shm::Request&, shm::RingWriter<shm::Event>&)>;
-  RespondingDaemon(const std::string& instance, Answer answer)
+  RespondingDaemon(const std::string& instance, Answer answer, bool in_replies = false)
       : cleanup_(instance),
         seg_(shm::Segment::create(instance, shm::daemon_ring_specs(false))),
         channel_(shm::RequestChannel::create(instance)),
-        events_(seg_.ring("events")),
+        events_(seg_.ring(in_replies ? shm::kRepliesRing : shm::kEventsRing)),
         answer_(std::move(answer)) {
     seg_.set_state(shm::SegmentState::kRunning);
     seg_.heartbeat(now_ns());
@@ -162,6 +163,22 @@ TEST(TelemandctlCalibrate, RefusalAndUnsupportedRequestExitFive) {
   EXPECT_EQ(r.exit_code, 5) << r.err;
   EXPECT_TRUE(contains(r.out, "request_rejected")) << r.out;
   EXPECT_TRUE(contains(r.err, "not supported by this version")) << r.err;
+}
+
+// The daemon answers a refused request in its replies ring (docs/shm.md "Rings of the daemon").
+TEST(TelemandctlCalibrate, RefusalInTheRepliesRingExitsFive) {
+  const std::string inst = unique_instance("calib_reply");
+  RespondingDaemon d(
+      inst,
+      [](const shm::Request& r, shm::RingWriter<shm::Event>& replies) {
+        replies.publish(event(r.arm, 21, shm::EventSeverity::kWarning,
+                              "refused: operator arms carry the operator's hand (calibration.ft.allow_operator_arms)"));
+      },
+      /*in_replies=*/true);
+  const RunResult r = run_ctl({"--instance", inst, "calibrate", "ft", "operator_left", "--timeout", "20"});
+  EXPECT_EQ(r.exit_code, 5) << r.err;
+  EXPECT_TRUE(contains(r.out, "operator_left   warning  calibration_failed   refused: operator arms carry")) << r.out;
+  EXPECT_TRUE(contains(r.err, "the daemon refused or aborted the calibration: refused: operator arms")) << r.err;
 }
 
 TEST(TelemandctlCalibrate, NoAnswerTimesOutAndUsageErrors) {

@@ -1,7 +1,7 @@
 // telemandctl calibrate ft <arm>: asks the daemon to calibrate the arm's wrist F/T sensor (bias,
 // tool mass and centre of mass) and follows the event ring until the result. The request goes
 // through the request segment like ack/mode/reload; the daemon reports progress and the outcome
-// as events (daemon/include/telemand/daemon/events.hpp):
+// as events (daemon/include/telemand/daemon/events.hpp), a refusal in the replies ring:
 //   kEventCalibration (20)       progress for the arm; the text of the final one starts "done"
 //   kEventCalibrationFailed (21) refused or failed for the arm
 //   kEventRequestRejected (13)   a daemon without calibration support ("... from pid <ours> ...")
@@ -11,6 +11,7 @@
 #include <cstring>
 #include <optional>
 #include <string>
+#include <vector>
 
 #include "common.hpp"
 #include "fields.hpp"
@@ -91,8 +92,13 @@ int cmd_calibrate(const Options& opt) {
                                           "' has no events ring this telemandctl can read, so the result "
                                           "could not be shown; use the telemandctl of that telemand build");
   }
-  // The reader starts at the next record: only events after the request are considered.
-  shm::RingReader<shm::Event> events(a.segment.ring("events"));
+  // The readers start at the next record: only events after the request are considered. A
+  // refusal is an answer to the request (replies ring); progress and the result are events.
+  std::vector<shm::RingReader<shm::Event>> readers;
+  readers.emplace_back(a.segment.ring("events"));
+  if (const auto* replies = find_entry(dir, shm::kRepliesRing); replies != nullptr && carries<shm::Event>(*replies)) {
+    readers.emplace_back(a.segment.ring(shm::kRepliesRing));
+  }
 
   const std::uint32_t pid = static_cast<std::uint32_t>(::getpid());
   shm::Request req{};
@@ -114,20 +120,22 @@ int cmd_calibrate(const Options& opt) {
   const std::uint64_t end_ns = monotonic_ns() + static_cast<std::uint64_t>(timeout_s * 1e9);
   for (;;) {
     shm::Event e{};
-    while (events.try_read(e) == shm::RingReader<shm::Event>::Result::kOk) {
-      const std::string text = bounded_string(e.text, sizeof e.text);
-      const bool ours_rejected = e.code == kCodeRequestRejected && text.find(our_pid) != std::string::npos &&
-                                 (e.arm == arm || e.arm == 0xFFFFFFFFu);
-      const bool for_arm = e.arm == arm && (e.code == kCodeCalibration || e.code == kCodeCalibrationFailed);
-      if (!ours_rejected && !for_arm) continue;
-      std::fputs(event_line(e, opt.json).c_str(), stdout);
-      std::fflush(stdout);
-      if (ours_rejected || e.code == kCodeCalibrationFailed) {
-        std::fprintf(stderr, "telemandctl: calibrate ft %s: the daemon refused or aborted the calibration: %s\n",
-                     arm_text.c_str(), text.c_str());
-        return kExitRejected;
+    for (auto& events : readers) {
+      while (events.try_read(e) == shm::RingReader<shm::Event>::Result::kOk) {
+        const std::string text = bounded_string(e.text, sizeof e.text);
+        const bool ours_rejected = e.code == kCodeRequestRejected && text.find(our_pid) != std::string::npos &&
+                                   (e.arm == arm || e.arm == 0xFFFFFFFFu);
+        const bool for_arm = e.arm == arm && (e.code == kCodeCalibration || e.code == kCodeCalibrationFailed);
+        if (!ours_rejected && !for_arm) continue;
+        std::fputs(event_line(e, opt.json).c_str(), stdout);
+        std::fflush(stdout);
+        if (ours_rejected || e.code == kCodeCalibrationFailed) {
+          std::fprintf(stderr, "telemandctl: calibrate ft %s: the daemon refused or aborted the calibration: %s\n",
+                       arm_text.c_str(), text.c_str());
+          return kExitRejected;
+        }
+        if (text.rfind("done", 0) == 0) return kExitOk;
       }
-      if (text.rfind("done", 0) == 0) return kExitOk;
     }
     if (stop_requested()) {
       std::fprintf(stderr, "telemandctl: calibrate ft %s: interrupted; the daemon carries on with the request\n",

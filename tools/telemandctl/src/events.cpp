@@ -1,6 +1,10 @@
 // telemandctl events: the event ring from its oldest record; --follow keeps printing.
+#include <algorithm>
 #include <cstdio>
+#include <iterator>
 #include <string>
+#include <utility>
+#include <vector>
 
 #include "common.hpp"
 #include "fields.hpp"
@@ -16,11 +20,12 @@ namespace {
 
 constexpr double kFollowPollS = 0.02;
 
-std::string format_event(const shm::Event& e, bool json) {
+std::string format_event(const shm::Event& e, const char* ring, bool json) {
   std::string out;
   if (json) {
     JsonWriter w(out);
     w.begin_object();
+    w.field("ring", ring);
     JsonVisitor v{w};
     fields::visit(e, v);
     w.end_object();
@@ -36,6 +41,14 @@ std::string format_event(const shm::Event& e, bool json) {
   out += '\n';
   return out;
 }
+
+/// One Event ring (events, or the daemon's answers to requests in replies) from its oldest record.
+struct EventSource {
+  const char* name;
+  shm::RingReader<shm::Event> reader;
+  std::uint64_t reported_lost = 0;
+  std::vector<shm::Event> batch;
+};
 
 }  // namespace
 
@@ -54,25 +67,44 @@ int cmd_events(const Options& opt) {
   const auto dir = a.segment.directory();
   const auto* entry = find_entry(dir, "events");
   if (entry == nullptr) throw CtlError(kExitFailure, "events: instance '" + a.instance + "' has no events ring");
-  if (!carries<shm::Event>(*entry)) {
+  const auto* replies = find_entry(dir, shm::kRepliesRing);
+  if (!carries<shm::Event>(*entry) || (replies != nullptr && !carries<shm::Event>(*replies))) {
     throw CtlError(kExitIncompatible,
-                   "events: the events ring carries a record type this telemandctl does not know; use the "
-                   "telemandctl of that telemand build");
+                   std::string("events: the ") + (carries<shm::Event>(*entry) ? "replies" : "events") +
+                       " ring carries a record type this telemandctl does not know; use the "
+                       "telemandctl of that telemand build");
   }
-  shm::RingReader<shm::Event> reader(a.segment.ring("events"), true);
+  // Answers to requests have their own ring (a daemon before it had none): both, merged by time.
+  std::vector<EventSource> sources;
+  sources.push_back({"events", shm::RingReader<shm::Event>(a.segment.ring("events"), true), 0, {}});
+  if (replies != nullptr) {
+    sources.push_back({shm::kRepliesRing, shm::RingReader<shm::Event>(a.segment.ring(shm::kRepliesRing), true), 0, {}});
+  }
   install_stop_signals();
 
-  std::uint64_t reported_lost = 0;
   auto drain = [&] {
-    shm::Event e{};
-    std::string out;
-    while (reader.try_read(e) == shm::RingReader<shm::Event>::Result::kOk) out += format_event(e, opt.json);
-    if (reader.lost() != reported_lost) {
-      std::fflush(stdout);
-      std::fprintf(stderr, "telemandctl: events: %llu events were overwritten before they could be read\n",
-                   static_cast<unsigned long long>(reader.lost() - reported_lost));
-      reported_lost = reader.lost();
+    using Item = std::pair<const shm::Event*, const char*>;
+    std::vector<Item> merged, ring_items, next;
+    for (EventSource& src : sources) {
+      src.batch.clear();
+      shm::Event e{};
+      while (src.reader.try_read(e) == shm::RingReader<shm::Event>::Result::kOk) src.batch.push_back(e);
+      if (src.reader.lost() != src.reported_lost) {
+        std::fflush(stdout);
+        std::fprintf(stderr, "telemandctl: events: %llu %s were overwritten before they could be read\n",
+                     static_cast<unsigned long long>(src.reader.lost() - src.reported_lost), src.name);
+        src.reported_lost = src.reader.lost();
+      }
+      // Merged by stamp_ns; each ring keeps its own order, equal stamps keep ring order (events first).
+      ring_items.clear();
+      for (const shm::Event& x : src.batch) ring_items.emplace_back(&x, src.name);
+      next.clear();
+      std::merge(merged.begin(), merged.end(), ring_items.begin(), ring_items.end(), std::back_inserter(next),
+                 [](const Item& x, const Item& y) { return x.first->stamp_ns < y.first->stamp_ns; });
+      merged.swap(next);
     }
+    std::string out;
+    for (const auto& [e, ring] : merged) out += format_event(*e, ring, opt.json);
     std::fputs(out.c_str(), stdout);
     std::fflush(stdout);
   };

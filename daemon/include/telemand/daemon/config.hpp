@@ -43,6 +43,12 @@ struct BackendConfig {
   std::string options_yaml;              // backend.options as YAML text
 };
 
+/// `requests:` the rate limit of telemandctl requests (docs/config.md; RequestLimiter).
+struct RequestsConfig {
+  double rate_per_s = 20.0;  // requests handled per second of the run clock, sustained
+  std::uint32_t burst = 40;  // requests handled at once after a quiet time
+};
+
 /// Command-line overrides applied on top of the file.
 struct Overrides {
   std::optional<ClockMode> clock;
@@ -104,6 +110,7 @@ struct DaemonConfig {
   CalibrationConfig calibration;  // `calibration:`, docs/calibration.md
   HandsConfig hands;              // `hands:`, docs/hands.md
   ModeConfig mode;                // `mode:` and `tracker:`, docs/modes.md
+  RequestsConfig requests;        // `requests:`, the request rate limit
   /// Every key read, with its effective value and position (hot reload diffs these; errors found
   /// after loading, e.g. array sizes against the model, cite the position).
   KeyTable keys;

@@ -14,8 +14,9 @@
 
 namespace telemand::daemon {
 
-/// Escapes what would break a one-line message: control characters (including CR and LF) and
-/// bytes that are not valid UTF-8 become \xNN; valid UTF-8 (a path with non-ASCII names) stays.
+/// Escapes what would break a one-line message: control characters (C0 including CR and LF, DEL,
+/// and the C1 code points U+0080..U+009F) and bytes that are not valid UTF-8 become \xNN per
+/// byte; other valid UTF-8 (a path with non-ASCII names) stays.
 std::string one_line(const std::string& text);
 
 /// Every configuration error. Its message is always one line of valid UTF-8, whatever bytes the
