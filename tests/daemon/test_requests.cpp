@@ -71,12 +71,15 @@ shm::Request request(shm::RequestType type, std::uint64_t n, const char* arg = "
   return r;
 }
 
-std::vector<shm::Event> read_all(const shm::Segment& seg, const char* ring, std::uint64_t* lost = nullptr) {
-  shm::RingReader<shm::Event> reader(seg.ring(ring), /*from_oldest=*/true);
+// Every record still in the ring; overwritten: how many of those ever published are gone.
+std::vector<shm::Event> read_all(const shm::Segment& seg, const char* ring, std::uint64_t* overwritten = nullptr) {
+  const shm::RawRing raw = seg.ring(ring);
+  shm::RingReader<shm::Event> reader(raw, /*from_oldest=*/true);
   std::vector<shm::Event> out;
   shm::Event e{};
   while (reader.try_read(e) == shm::RingReader<shm::Event>::Result::kOk) out.push_back(e);
-  if (lost != nullptr) *lost = reader.lost();
+  const std::uint64_t published = raw.header()->write_index.load(std::memory_order_acquire);
+  if (overwritten != nullptr) *overwritten = published - out.size();
   return out;
 }
 
@@ -154,10 +157,12 @@ TEST(RequestFlood, EventsKeptEveryRequestAccountedLogBounded) {
 
   // The events ring: nothing overwritten, daemon_start first, daemon_stop last, both avatar arms'
   // state changes into tracking (3 s initialisation), and no answer to any request.
-  std::uint64_t events_lost = 0;
+  std::uint64_t events_lost = 0;  // overwritten
   const std::vector<shm::Event> events = read_all(seg, shm::kEventsRing, &events_lost);
-  EXPECT_EQ(events_lost, 0u);
   ASSERT_GE(events.size(), 2u);
+  std::printf("events ring: %zu records (first code %u), %llu overwritten\n", events.size(), events.front().code,
+              static_cast<unsigned long long>(events_lost));
+  EXPECT_EQ(events_lost, 0u);
   EXPECT_LT(events.size(), 1024u);
   EXPECT_EQ(events.front().code, kEventDaemonStart);
   EXPECT_EQ(events.back().code, kEventDaemonStop);
@@ -220,6 +225,7 @@ TEST(RequestFlood, EventsKeptEveryRequestAccountedLogBounded) {
   for (const std::string& line : log) {
     if (line.find("requests: dropped ") != std::string::npos) ++drop_lines;
   }
+  std::printf("log: %zu lines, %llu of them drop reports\n", log.size(), static_cast<unsigned long long>(drop_lines));
   EXPECT_EQ(drop_lines, reports);
   EXPECT_LE(log.size(), answered + reports + 10) << log.size() << " log lines";
 }
@@ -237,13 +243,6 @@ TEST(RequestText, ControlCharactersAreEscapedInLogAndReply) {
   runtime.service();
 
   const std::string escaped = "exo-ff\\x0atelemand: error: forged\\x1b[31m";
-  const std::vector<shm::Event> replies = read_all(runtime.segment(), shm::kRepliesRing);
-  ASSERT_EQ(replies.size(), 1u);
-  const std::string text = replies[0].text;
-  EXPECT_EQ(replies[0].code, kEventRequestRejected);
-  EXPECT_EQ(text.rfind("mode '" + escaped + "' from pid ", 0), 0u) << text;
-  EXPECT_FALSE(has_control_byte(text)) << text;
-
   const std::vector<std::string> log = take_log();
   ASSERT_EQ(log.size(), 1u);
   EXPECT_NE(log[0].find("mode '" + escaped + "' from pid " + std::to_string(getpid()) + ": unknown mode"),
@@ -255,6 +254,14 @@ TEST(RequestText, ControlCharactersAreEscapedInLogAndReply) {
   EXPECT_EQ(journal.find('\n'), journal.size() - 1) << journal;
   EXPECT_EQ(journal.rfind("<4>", 0), 0u);
   EXPECT_EQ(journal.find("<4>", 1), std::string::npos) << journal;
+
+  // The answer (replies ring) quotes the same escaped text.
+  const std::vector<shm::Event> replies = read_all(runtime.segment(), shm::kRepliesRing);
+  ASSERT_EQ(replies.size(), 1u);
+  const std::string text = replies[0].text;
+  EXPECT_EQ(replies[0].code, kEventRequestRejected);
+  EXPECT_EQ(text.rfind("mode '" + escaped + "' from pid ", 0), 0u) << text;
+  EXPECT_FALSE(has_control_byte(text)) << text;
 }
 
 TEST(RequestText, ModeSwitchIsAnsweredWithModeChanged) {
