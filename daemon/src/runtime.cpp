@@ -750,6 +750,12 @@ std::string Runtime::report_json() const {
     j.end_object();
   }
   j.end_object();
+  // Requests (docs/config.md `requests`): handled, and dropped by the rate limit or a full ring.
+  j.key("requests").begin_object();
+  j.key("handled").value(m.requests_handled);
+  j.key("dropped_rate_limit").value(m.requests_limited);
+  j.key("dropped_ring_full").value(m.requests ? m.requests->lost() : std::uint64_t{0});
+  j.end_object();
   write_link_report(j, m.link.get());
   j.end_object();
   return j.str();

@@ -218,6 +218,14 @@ TEST(RequestFlood, EventsKeptEveryRequestAccountedLogBounded) {
   // Handled at most: the full bucket plus rate x (run time: duration + 0.3 s safe hold).
   EXPECT_LE(answered, static_cast<std::uint64_t>(burst + rate * (kDurationS + 0.3)));
   EXPECT_GE(answered, static_cast<std::uint64_t>(burst));
+  // The run report counts the same (docs/report.md "requests").
+  const std::string report = runtime.report_json();
+  const auto field = [&](const std::string& key) {
+    const std::size_t at = report.find("\"" + key + "\": ");
+    return at == std::string::npos ? ~0ull : std::stoull(report.substr(at + key.size() + 4));
+  };
+  EXPECT_EQ(field("handled"), answered) << report;
+  EXPECT_EQ(field("dropped_rate_limit") + field("dropped_ring_full"), dropped) << report;
 
   // The log: one line per answer and per report, and the few lines of the run itself.
   const std::vector<std::string> log = take_log();
