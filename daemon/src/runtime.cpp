@@ -75,7 +75,7 @@ struct Runtime::Impl {
   shm::RingWriter<shm::Event> replies;  // answers to requests (docs/shm.md "replies")
   RequestLimiter limiter;
   std::uint64_t requests_handled = 0;
-  std::uint64_t requests_limited = 0;   // dropped by the rate limit
+  std::uint64_t requests_limited = 0;  // dropped by the rate limit
   std::uint64_t limited_reported = 0, lost_reported = 0;
   std::uint64_t last_drop_report_ns = 0;
   bool drop_reported_once = false;
@@ -238,11 +238,11 @@ void Runtime::Impl::report_dropped(std::uint64_t now_ns, bool now_or_never) {
   if (!now_or_never && drop_reported_once && now_ns - last_drop_report_ns < kDropReportInterval_ns) return;
   const std::uint64_t total = requests_limited + lost;
   std::ostringstream text;
-  text << "dropped " << limited + ring << " requests: " << limited << " over the rate limit, " << ring
-       << " ring full; " << total << " since start";
+  text << "dropped " << limited + ring << " requests: " << limited << " over the rate limit, " << ring << " ring full; "
+       << total << " since start";
   std::ostringstream line;
-  line << "requests: " << text.str() << " (limit requests.rate_per_s " << cfg.requests.rate_per_s
-       << ", requests.burst " << cfg.requests.burst << "; handled " << requests_handled << ")";
+  line << "requests: " << text.str() << " (limit requests.rate_per_s " << cfg.requests.rate_per_s << ", requests.burst "
+       << cfg.requests.burst << "; handled " << requests_handled << ")";
   log("warning", line.str());
   publish_reply(kNoArm, kEventRequestsDropped, shm::EventSeverity::kWarning, text.str());
   limited_reported = requests_limited;
@@ -275,8 +275,8 @@ void Runtime::Impl::handle_request(const shm::Request& r) {
     return;
   }
   const std::string what = type == shm::RequestType::kStop ? std::string("stop") : "type " + std::to_string(r.type);
-  const std::string text = "request '" + what + (arg.empty() ? std::string() : " " + arg) +
-                           "' from pid " + std::to_string(r.sender_pid) + ": not supported by this version";
+  const std::string text = "request '" + what + (arg.empty() ? std::string() : " " + arg) + "' from pid " +
+                           std::to_string(r.sender_pid) + ": not supported by this version";
   log("warning", text);
   publish_reply(kNoArm, kEventRequestRejected, shm::EventSeverity::kWarning, text);
 }

@@ -176,7 +176,10 @@ TEST(Config, MessagesAreOneLineOfValidUtf8) {
   EXPECT_EQ(one_line("\xed\xa0\x80"), "\\xed\\xa0\\x80");
   EXPECT_EQ(one_line("\xf4\x90\x80\x80"), "\\xf4\\x90\\x80\\x80");
   // C1 controls, valid UTF-8 but control characters: NEL U+0085, CSI U+009B; U+00A0 stays.
-  EXPECT_EQ(one_line("a\xc2\x85" "b\xc2\x9b" "c\xc2\xa0"), "a\\xc2\\x85b\\xc2\\x9bc\xc2\xa0");
+  EXPECT_EQ(one_line("a\xc2\x85"
+                     "b\xc2\x9b"
+                     "c\xc2\xa0"),
+            "a\\xc2\\x85b\\xc2\\x9bc\xc2\xa0");
   // The constructor applies it.
   EXPECT_STREQ(ConfigError("f.yaml:1:1: k\r: bad").what(), "f.yaml:1:1: k\\x0d: bad");
   // A key with a CR, a control byte and 0xff from a file ends up escaped in the message.

@@ -109,7 +109,7 @@ TEST(RequestLimiter, TokenBucketByHand) {
   EXPECT_TRUE(b.take(t0 + 1'499'000'000));
   EXPECT_FALSE(b.take(t0 + 1'000'000'000));  // earlier: no tokens added, 0.998 left
   EXPECT_FALSE(b.take(t0 + 1'499'000'000));
-  EXPECT_TRUE(b.take(t0 + 1'500'000'000));   // 0.998 + 0.002 = 1
+  EXPECT_TRUE(b.take(t0 + 1'500'000'000));  // 0.998 + 0.002 = 1
   const std::uint64_t t1 = t0 + 101 * kS;
   for (int i = 0; i < 3; ++i) EXPECT_TRUE(b.take(t1)) << i;
   EXPECT_FALSE(b.take(t1));
@@ -142,7 +142,8 @@ TEST(RequestFlood, EventsKeptEveryRequestAccountedLogBounded) {
       writer = std::thread([&] {
         shm::RequestChannel channel = shm::RequestChannel::attach(cfg.instance);
         for (std::uint64_t i = 1; i <= kSent; ++i) {
-          const shm::Request r = i % 2 ? request(shm::RequestType::kAck, i) : request(shm::RequestType::kMode, i, "exo-ff");
+          const shm::Request r =
+              i % 2 ? request(shm::RequestType::kAck, i) : request(shm::RequestType::kMode, i, "exo-ff");
           ASSERT_TRUE(channel.send(r));
         }
         written.store(true);

@@ -84,9 +84,9 @@ TEST(PythonReader, ReadsTheDaemonSegmentFromTheDocumentAlone) {
                              "/docs/shm.md");
   ASSERT_EQ(run.exit_code, 0) << (run.lines.empty() ? "" : run.lines.back());
   ASSERT_EQ(run.lines.size(), 8u);
-  EXPECT_TRUE(contains(run.lines[0], "header magic=TELEMAND version=3 header_size=192 owner_pid=" +
-                                         std::to_string(getpid()) + " ring_count=14 instance=" + inst +
-                                         " state=1 heartbeat_ns=777 "))
+  EXPECT_TRUE(
+      contains(run.lines[0], "header magic=TELEMAND version=3 header_size=192 owner_pid=" + std::to_string(getpid()) +
+                                 " ring_count=14 instance=" + inst + " state=1 heartbeat_ns=777 "))
       << run.lines[0];
   EXPECT_TRUE(contains(run.lines[0], "fingerprint_check=ok")) << run.lines[0];
   char hex[32];
@@ -132,8 +132,7 @@ TEST(PythonReader, ReadsEventsAndRepliesMergedByTime) {
   Segment seg = Segment::create(inst, daemon_ring_specs(false));
   RingWriter<Event> events(seg.ring(kEventsRing));
   RingWriter<Event> replies(seg.ring(kRepliesRing));
-  auto event = [](std::uint64_t stamp_ns, std::uint32_t arm, std::uint32_t code, std::uint32_t sev,
-                  const char* text) {
+  auto event = [](std::uint64_t stamp_ns, std::uint32_t arm, std::uint32_t code, std::uint32_t sev, const char* text) {
     Event e{};
     e.stamp_ns = stamp_ns;
     e.arm = arm;
@@ -147,25 +146,32 @@ TEST(PythonReader, ReadsEventsAndRepliesMergedByTime) {
   events.publish(event(1'000, 0xFFFFFFFFu, 10, 0, "running: clock lockstep"));
   events.publish(event(3'000, 2, 1, 2, "force 52 N > 50 N"));
   replies.publish(event(2'000, 0xFFFFFFFFu, 14, 0, "mode 'exo-noff' from pid 7: applied"));
-  replies.publish(event(3'000, 0xFFFFFFFFu, 15, 1, "dropped 5 requests: 5 over the rate limit, 0 ring full; 5 since start"));
-  const ReaderRun run = run_reader("--instance " + inst + " --ring events,replies --doc " + TELEMAND_SOURCE_DIR +
-                                   "/docs/shm.md");
+  replies.publish(
+      event(3'000, 0xFFFFFFFFu, 15, 1, "dropped 5 requests: 5 over the rate limit, 0 ring full; 5 since start"));
+  const ReaderRun run =
+      run_reader("--instance " + inst + " --ring events,replies --doc " + TELEMAND_SOURCE_DIR + "/docs/shm.md");
   ASSERT_EQ(run.exit_code, 0) << (run.lines.empty() ? "" : run.lines.back());
   ASSERT_EQ(run.lines.size(), 8u);
   EXPECT_TRUE(contains(run.lines[0], "fingerprint_check=ok")) << run.lines[0];
-  EXPECT_EQ(run.lines[1], "ring name=events capacity=1024 record_size=128 stride=192 flags=1 write_index=2 "
-                          "type_fingerprint_check=ok");
-  EXPECT_EQ(run.lines[2], "ring name=replies capacity=1024 record_size=128 stride=192 flags=1 write_index=2 "
-                          "type_fingerprint_check=ok");
-  EXPECT_EQ(run.lines[3], "event stamp_ns=1000 arm=daemon severity=info code=10 from_state=tracking "
-                          "to_state=tracking text=running: clock lockstep");
-  EXPECT_EQ(run.lines[4], "event stamp_ns=2000 arm=daemon severity=info code=14 from_state=tracking "
-                          "to_state=tracking text=mode 'exo-noff' from pid 7: applied");
+  EXPECT_EQ(run.lines[1],
+            "ring name=events capacity=1024 record_size=128 stride=192 flags=1 write_index=2 "
+            "type_fingerprint_check=ok");
+  EXPECT_EQ(run.lines[2],
+            "ring name=replies capacity=1024 record_size=128 stride=192 flags=1 write_index=2 "
+            "type_fingerprint_check=ok");
+  EXPECT_EQ(run.lines[3],
+            "event stamp_ns=1000 arm=daemon severity=info code=10 from_state=tracking "
+            "to_state=tracking text=running: clock lockstep");
+  EXPECT_EQ(run.lines[4],
+            "event stamp_ns=2000 arm=daemon severity=info code=14 from_state=tracking "
+            "to_state=tracking text=mode 'exo-noff' from pid 7: applied");
   // Equal stamps: the ring named first (events) first.
-  EXPECT_EQ(run.lines[5], "event stamp_ns=3000 arm=avatar_left severity=error code=1 from_state=tracking "
-                          "to_state=stopped text=force 52 N > 50 N");
-  EXPECT_EQ(run.lines[6], "event stamp_ns=3000 arm=daemon severity=warning code=15 from_state=tracking "
-                          "to_state=tracking text=dropped 5 requests: 5 over the rate limit, 0 ring full; 5 since start");
+  EXPECT_EQ(run.lines[5],
+            "event stamp_ns=3000 arm=avatar_left severity=error code=1 from_state=tracking "
+            "to_state=stopped text=force 52 N > 50 N");
+  EXPECT_EQ(run.lines[6],
+            "event stamp_ns=3000 arm=daemon severity=warning code=15 from_state=tracking "
+            "to_state=tracking text=dropped 5 requests: 5 over the rate limit, 0 ring full; 5 since start");
   EXPECT_EQ(run.lines[7], "summary read=4 lost=0");
 }
 

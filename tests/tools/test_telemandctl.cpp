@@ -972,9 +972,8 @@ TEST(TelemandctlEvents, MergesRepliesWithEventsByTime) {
                              "mode 'exo-noff' from pid 7: applied", 2'000'000'000));
   d.events.publish(make_event(2, shm::EventSeverity::kError, 1, shm::ArmState::kTracking, shm::ArmState::kStopped,
                               "force 52 N > 50 N", 3'000'000'000));
-  replies.publish(make_event(0xFFFFFFFFu, shm::EventSeverity::kWarning, 15, shm::ArmState::kIdle,
-                             shm::ArmState::kIdle, "dropped 9 requests: 9 over the rate limit, 0 ring full; 9 since start",
-                             3'000'000'000));
+  replies.publish(make_event(0xFFFFFFFFu, shm::EventSeverity::kWarning, 15, shm::ArmState::kIdle, shm::ArmState::kIdle,
+                             "dropped 9 requests: 9 over the rate limit, 0 ring full; 9 since start", 3'000'000'000));
   replies.publish(make_event(0xFFFFFFFFu, shm::EventSeverity::kInfo, 6, shm::ArmState::kIdle, shm::ArmState::kIdle,
                              "ack from pid 7: avatar_left", 3'500'000'000));
   RunResult r = run_ctl({"--instance", inst, "events"});
@@ -983,7 +982,8 @@ TEST(TelemandctlEvents, MergesRepliesWithEventsByTime) {
       "1.000000  daemon          info     10  daemon_start      running: clock realtime\n",
       "2.000000  daemon          info     14  mode_changed      mode 'exo-noff' from pid 7: applied\n",
       "3.000000  avatar_left     error    1   state_change     tracking -> stopped  force 52 N > 50 N\n",
-      "3.000000  daemon          warning  15  requests_dropped  dropped 9 requests: 9 over the rate limit, 0 ring full; 9 since start\n",
+      "3.000000  daemon          warning  15  requests_dropped  dropped 9 requests: 9 over the rate limit, 0 ring "
+      "full; 9 since start\n",
       "3.500000  daemon          info     6   ack               ack from pid 7: avatar_left\n"};
   std::size_t at = 0;
   for (const std::string& line : want) {

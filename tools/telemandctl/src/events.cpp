@@ -69,10 +69,10 @@ int cmd_events(const Options& opt) {
   if (entry == nullptr) throw CtlError(kExitFailure, "events: instance '" + a.instance + "' has no events ring");
   const auto* replies = find_entry(dir, shm::kRepliesRing);
   if (!carries<shm::Event>(*entry) || (replies != nullptr && !carries<shm::Event>(*replies))) {
-    throw CtlError(kExitIncompatible,
-                   std::string("events: the ") + (carries<shm::Event>(*entry) ? "replies" : "events") +
-                       " ring carries a record type this telemandctl does not know; use the "
-                       "telemandctl of that telemand build");
+    throw CtlError(kExitIncompatible, std::string("events: the ") +
+                                          (carries<shm::Event>(*entry) ? "replies" : "events") +
+                                          " ring carries a record type this telemandctl does not know; use the "
+                                          "telemandctl of that telemand build");
   }
   // Answers to requests have their own ring (a daemon before it had none): both, merged by time.
   std::vector<EventSource> sources;

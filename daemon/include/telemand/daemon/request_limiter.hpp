@@ -19,7 +19,7 @@ class RequestLimiter {
   /// the last one adds no tokens.
   bool take(std::uint64_t now_ns) noexcept {
     if (started_ && now_ns > last_ns_) {
-      // Tokens in units of 1e-9: whole-number rates refill exactly (20/s: 0.02 per ms).
+      // Whole-number rates refill exactly (20/s: 0.02 tokens per ms).
       const double gained = rate_per_s_ * static_cast<double>(now_ns - last_ns_);
       const double room = static_cast<double>(full_ - tokens_);
       tokens_ = gained >= room ? full_ : tokens_ + static_cast<std::uint64_t>(std::llround(gained));
@@ -32,8 +32,9 @@ class RequestLimiter {
   }
 
  private:
-  static constexpr std::uint64_t kUnit = 1'000'000'000;  // one token
-  double rate_per_s_ = 20.0;       // = units per ns
+  // One token; the bucket counts in 1e-9 tokens, so rate_per_s_ is also the refill in units per ns.
+  static constexpr std::uint64_t kUnit = 1'000'000'000;
+  double rate_per_s_ = 20.0;
   std::uint64_t full_ = 40 * kUnit;
   std::uint64_t tokens_ = 40 * kUnit;
   std::uint64_t last_ns_ = 0;
