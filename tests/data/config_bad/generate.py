@@ -83,6 +83,8 @@ case("range_period", "realtime:\n  period_us: 10\n", "realtime.period_us: expect
 case("range_priority", "realtime:\n  sim: {priority: 120}\n", "realtime.sim.priority: expected an integer in [1, 99], found \"120\"", "SCHED_FIFO priority out of range")
 case("range_negative_gain", "operator:\n  feedback_gain: -1\n", "operator.feedback_gain: expected a finite number in [0, 10], found \"-1\"", "negative gain")
 case("range_ramp", "reload:\n  ramp_s: 100\n", "reload.ramp_s: expected a finite number in [0, 60], found \"100\"", "reload ramp too long")
+case("requests_rate_zero", "requests:\n  rate_per_s: 0\n", "requests.rate_per_s: expected a finite number in [0.1, 10000], found \"0\"", "a rate limit that would refuse every request")
+case("requests_burst_fraction", "requests:\n  burst: 2.5\n", "requests.burst: expected an integer in [1, 10000], found \"2.5\"", "a burst is a number of requests")
 case("range_timeout_zero", "avatar:\n  command_timeout_ms: 0\n", "avatar.command_timeout_ms: expected a finite number in [1, 10000], found \"0\"", "zero timeout")
 case("instance_bad_chars", "instance: a/b\n", ":2:11: instance: expected 1 to 48 characters from A-Z a-z 0-9 _ -, found \"a/b\"", "instance names a /dev/shm object")
 case("hand_offset_size", arms(avatar_right=arm("avatar_right", hand_xyz="[0, 0]")), "arms.avatar_right.hand_xyz: expected a list of 3 finite numbers in [-10, 10], found a list of 2 entries", "wrong length of a fixed-size list")

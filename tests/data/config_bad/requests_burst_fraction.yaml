@@ -1,0 +1,3 @@
+# a burst is a number of requests
+requests:
+  burst: 2.5

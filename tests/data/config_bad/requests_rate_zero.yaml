@@ -1,0 +1,3 @@
+# a rate limit that would refuse every request
+requests:
+  rate_per_s: 0
