@@ -1,4 +1,5 @@
-// telemandctl events: the event ring from its oldest record; --follow keeps printing.
+// telemandctl events: the events and replies rings from their oldest records, merged by time;
+// --follow keeps printing.
 #include <algorithm>
 #include <cstdio>
 #include <iterator>
