@@ -2,6 +2,7 @@
 #include "telemand/shm/segment.hpp"
 
 #include <fcntl.h>
+#include <pwd.h>
 #include <signal.h>
 #include <sys/file.h>
 #include <sys/mman.h>
@@ -88,6 +89,36 @@ int read_owner_pid(int fd) {
 }
 
 bool process_alive(int pid) { return pid > 0 && (kill(pid, 0) == 0 || errno == EPERM); }
+
+// "nobody (uid 65534)", or "uid 1234" for a uid without a passwd entry.
+std::string user_text(uid_t uid) {
+  passwd pw{};
+  passwd* found = nullptr;
+  char buf[1024];
+  const std::string id = "uid " + std::to_string(uid);
+  if (getpwuid_r(uid, &pw, buf, sizeof buf, &found) == 0 && found != nullptr && found->pw_name != nullptr) {
+    return std::string(found->pw_name) + " (" + id + ")";
+  }
+  return id;
+}
+
+// An existing object is ours to judge (a lock holder's pid from its header, or stale and to be
+// replaced) only when it is a regular file of this process's user: anything in /dev/shm that
+// another user created says nothing about our instance, and its header may be forged.
+void refuse_unless_ours(const struct stat& st, const std::string& path, const std::string& instance) {
+  const uid_t self = geteuid();
+  if (!S_ISREG(st.st_mode)) {
+    throw ShmError(ShmError::Code::kBusy, path + " exists but is not a regular file (owner " + user_text(st.st_uid) +
+                                              "): refusing to use it for instance '" + instance +
+                                              "'; remove it or use --instance to start another");
+  }
+  if (st.st_uid != self) {
+    throw ShmError(ShmError::Code::kBusy,
+                   path + " belongs to user " + user_text(st.st_uid) + ", not to this daemon's user " +
+                       user_text(self) + ": refusing to use or remove another user's object for instance '" +
+                       instance + "'; remove it (after checking what created it) or use --instance to start another");
+  }
+}
 
 std::uint64_t realtime_ns() {
   timespec ts{};
@@ -267,10 +298,27 @@ Segment Segment::create_object(const std::string& object, const std::string& ins
     }
     if (errno != EEXIST) throw_system("cannot create shared memory " + path, errno);
 
-    fd = shm_open(object.c_str(), O_RDWR | O_CLOEXEC, 0);
+    // Read-only is enough to lock, read the header and judge the object; shm_open never follows
+    // a symbolic link.
+    fd = shm_open(object.c_str(), O_RDONLY | O_CLOEXEC | O_NONBLOCK, 0);
     if (fd < 0) {
-      if (errno == ENOENT) continue;  // removed between our two opens: try creating again
-      throw_system("cannot open existing " + path + " to check whether its owner is alive", errno);
+      const int err = errno;
+      if (err == ENOENT) continue;  // removed between our two opens: try creating again
+      struct stat by_path {};
+      if (err == EACCES && lstat(path.c_str(), &by_path) == 0) refuse_unless_ours(by_path, path, instance);
+      throw_system("cannot open existing " + path + " to check whether its owner is alive", err);
+    }
+    struct stat existing {};
+    if (fstat(fd, &existing) != 0) {
+      const int err = errno;
+      close(fd);
+      throw_system("fstat " + path, err);
+    }
+    try {
+      refuse_unless_ours(existing, path, instance);
+    } catch (...) {
+      close(fd);
+      throw;
     }
     if (flock(fd, LOCK_EX | LOCK_NB) != 0) {
       const int err = errno;

@@ -1,5 +1,6 @@
 // Segment create/attach/validation against /dev/shm (docs/shm.md "Objects", "Header").
 #include <fcntl.h>
+#include <signal.h>
 #include <sys/file.h>
 #include <sys/mman.h>
 #include <sys/stat.h>
@@ -223,6 +224,138 @@ TEST(Segment, StaleObjectWithAFakeHeaderIsReplaced) {
   Segment seg2 = Segment::create(inst2, small_rings());
   EXPECT_EQ(seg2.replaced_stale_pid(), -1);
   EXPECT_NE(seg2.notice().find("no readable header"), std::string::npos);
+}
+
+// Objects another user left in /dev/shm (docs/shm.md "Ownership"). Giving an object to another
+// user needs root; these tests skip otherwise.
+constexpr uid_t kOtherUid = 65534;  // nobody
+constexpr uid_t kThirdUid = 64999;  // neither root nor nobody, no passwd entry needed
+
+bool give_to_other_user(const std::string& instance) {
+  return chown(("/dev/shm/telemand." + instance).c_str(), kOtherUid, kOtherUid) == 0;
+}
+
+uid_t object_uid(const std::string& instance) {
+  struct stat st {};
+  return stat(("/dev/shm/telemand." + instance).c_str(), &st) == 0 ? st.st_uid : static_cast<uid_t>(-1);
+}
+
+TEST(Segment, ForgedHeaderOfAnotherUsersLockedObjectIsNotBelieved) {
+  if (geteuid() != 0) GTEST_SKIP() << "needs root to give an object to another user";
+  const std::string inst = unique_instance("squat");
+  // A squatter's object: a valid-looking header naming pid 1 (alive: init), and a lock held on it.
+  write_raw_object(inst, [](unsigned char* p) {
+    std::memcpy(p, "TELEMAND", 8);
+    const std::int32_t init_pid = 1;
+    std::memcpy(p + 32, &init_pid, 4);
+  });
+  ASSERT_TRUE(give_to_other_user(inst));
+  const int squat_fd = shm_open(("/telemand." + inst).c_str(), O_RDONLY, 0);
+  ASSERT_GE(squat_fd, 0);
+  ASSERT_EQ(flock(squat_fd, LOCK_EX | LOCK_NB), 0);
+
+  std::string what;
+  EXPECT_EQ(error_code([&] { Segment::create(inst, small_rings()); }, &what), ShmError::Code::kBusy);
+  EXPECT_EQ(what.find("already running"), std::string::npos) << what;
+  EXPECT_EQ(what.find("pid 1"), std::string::npos) << what;
+  EXPECT_NE(what.find("/dev/shm/telemand." + inst + " belongs to user "), std::string::npos) << what;
+  EXPECT_NE(what.find("uid 65534)"), std::string::npos) << what;
+  EXPECT_NE(what.find("not to this daemon's user root (uid 0)"), std::string::npos) << what;
+  EXPECT_NE(what.find("--instance"), std::string::npos) << what;
+  EXPECT_EQ(object_uid(inst), kOtherUid);  // left alone
+  close(squat_fd);
+  shm_unlink(("/telemand." + inst).c_str());
+}
+
+TEST(Segment, AnotherUsersUnlockedObjectIsNeitherReplacedNorUsed) {
+  if (geteuid() != 0) GTEST_SKIP() << "needs root to give an object to another user";
+  const std::string inst = unique_instance("foreign");
+  write_raw_object(inst, [](unsigned char* p) { std::memcpy(p, "TELEMAND", 8); });
+  ASSERT_TRUE(give_to_other_user(inst));
+  std::string what;
+  EXPECT_EQ(error_code([&] { Segment::create(inst, small_rings()); }, &what), ShmError::Code::kBusy);
+  EXPECT_NE(what.find("uid 65534)"), std::string::npos) << what;
+  EXPECT_EQ(object_uid(inst), kOtherUid);  // not replaced by a fresh root-owned segment
+  EXPECT_TRUE(object_exists(inst));
+
+  // A daemon of a third user cannot even open the 0600 object: the refusal still names its owner.
+  const std::string name = "/telemand." + inst;
+  ASSERT_EQ(chmod(("/dev/shm" + name).c_str(), 0600), 0);
+  const pid_t child = fork();
+  ASSERT_GE(child, 0);
+  if (child == 0) {
+    if (setgid(kThirdUid) != 0 || setuid(kThirdUid) != 0) _exit(3);
+    try {
+      Segment::create(inst, small_rings());
+    } catch (const ShmError& e) {
+      const std::string m = e.what();
+      _exit(e.code() == ShmError::Code::kBusy && m.find("uid 65534)") != std::string::npos &&
+                    m.find("not to this daemon's user uid 64999") != std::string::npos
+                ? 0
+                : 2);
+    }
+    _exit(1);
+  }
+  int status = 0;
+  ASSERT_EQ(waitpid(child, &status, 0), child);
+  ASSERT_TRUE(WIFEXITED(status));
+  EXPECT_EQ(WEXITSTATUS(status), 0) << "0: refused naming the owner, 1: created, 2: other error, 3: setuid failed";
+  shm_unlink(name.c_str());
+}
+
+// Another user (nobody) creates and removes the name as fast as it can, with mode 0666 so that
+// anyone may open it; the daemon runs as a third user, so it can neither remove nobody's objects
+// (sticky /dev/shm) nor win every race. It used to loop until "could not create ... after 200
+// attempts"; each attempt must now end in its own segment or in a refusal naming the churner.
+TEST(Segment, AnotherUsersChurnEndsInARefusalNamingItOrInOurOwnSegment) {
+  if (geteuid() != 0) GTEST_SKIP() << "needs root to run processes as other users";
+  const std::string inst = unique_instance("churn");
+  const std::string name = "/telemand." + inst;
+  const pid_t churner = fork();
+  ASSERT_GE(churner, 0);
+  if (churner == 0) {
+    if (setgid(kOtherUid) != 0 || setuid(kOtherUid) != 0) _exit(3);
+    for (;;) {  // until killed
+      const int fd = shm_open(name.c_str(), O_RDWR | O_CREAT | O_EXCL, 0666);
+      if (fd >= 0) {
+        fchmod(fd, 0666);
+        close(fd);
+        shm_unlink(name.c_str());
+      }
+    }
+  }
+  // Until the churner has created the object once.
+  for (int i = 0; i < 2000 && object_uid(inst) != kOtherUid; ++i) usleep(1000);
+  const pid_t daemon = fork();
+  ASSERT_GE(daemon, 0);
+  if (daemon == 0) {
+    if (setgid(kThirdUid) != 0 || setuid(kThirdUid) != 0) _exit(3);
+    int refused = 0, created = 0;
+    for (int attempt = 0; attempt < 20; ++attempt) {
+      try {
+        Segment seg = Segment::create(inst, small_rings());
+        ++created;
+      } catch (const ShmError& e) {
+        const std::string m = e.what();
+        if (e.code() != ShmError::Code::kBusy || m.find("belongs to user nobody (uid 65534)") == std::string::npos) {
+          std::fprintf(stderr, "attempt %d: %s\n", attempt, m.c_str());
+          _exit(2);
+        }
+        ++refused;
+      }
+    }
+    std::printf("churn: %d refusals naming the churner, %d own segments\n", refused, created);
+    std::fflush(stdout);
+    _exit(refused + created == 20 ? 0 : 1);
+  }
+  int status = 0;
+  ASSERT_EQ(waitpid(daemon, &status, 0), daemon);
+  kill(churner, SIGKILL);
+  int churner_status = 0;
+  waitpid(churner, &churner_status, 0);
+  shm_unlink(name.c_str());
+  ASSERT_TRUE(WIFEXITED(status));
+  EXPECT_EQ(WEXITSTATUS(status), 0) << "2: an attempt failed otherwise (message above), 3: setuid failed";
 }
 
 TEST(Segment, AttachToMissingInstanceSaysNoDaemon) {
