@@ -254,7 +254,7 @@ DaemonConfig load_from_node(DaemonConfig cfg, const YAML::Node& root_node, const
     MapReader r = root.map("reload");
     cfg.reload.ramp_s = r.number("ramp_s", 1.0, 0.0, 60.0);
     cfg.reload.watch = r.boolean("watch", true);
-    cfg.reload.debounce_ms = r.number("debounce_ms", 100.0, 0.0, 10000.0);
+    cfg.reload.debounce_ms = r.number("debounce_ms", 500.0, 0.0, 10000.0);
     r.finish();
   }
   {

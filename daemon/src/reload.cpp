@@ -10,6 +10,7 @@
 #include <chrono>
 #include <cstring>
 #include <filesystem>
+#include <iterator>
 #include <set>
 #include <sstream>
 
@@ -83,6 +84,28 @@ std::string join(const std::vector<std::string>& v, const char* sep = ", ") {
   return s;
 }
 
+// "k1, k2 +3 more": as many keys as fit after `prefix` in an event text (shm::Event::text).
+std::string fit_keys(const std::string& prefix, const std::vector<std::string>& keys) {
+  constexpr std::size_t kCapacity = sizeof(shm::Event::text) - 1;
+  std::string out = prefix;
+  for (std::size_t i = 0; i < keys.size(); ++i) {
+    const std::string item = (i ? ", " : "") + keys[i];
+    const std::size_t after = keys.size() - i - 1;
+    const std::string tail = after ? " +" + std::to_string(after) + " more" : "";
+    if (out.size() + item.size() + tail.size() > kCapacity) return out + " +" + std::to_string(keys.size() - i) + " more";
+    out += item;
+  }
+  return out;
+}
+
+std::set<std::string> keys_in_file(const KeyTable& t) {
+  std::set<std::string> out;
+  for (const auto& [k, v] : t) {
+    if (v.in_file) out.insert(k);
+  }
+  return out;
+}
+
 std::string value_of(const KeyTable& t, const std::string& key) {
   const auto it = t.find(key);
   return it == t.end() ? std::string("\x01(absent)") : it->second.value;
@@ -143,7 +166,10 @@ std::string short_error(const std::string& message, const std::string& file) {
 }
 
 Reloader::Reloader(Setup setup)
-    : setup_(std::move(setup)), running_(setup_.running), debounce_ms_(setup_.running.reload.debounce_ms) {
+    : setup_(std::move(setup)),
+      running_(setup_.running),
+      file_keys_(keys_in_file(setup_.running.keys)),
+      debounce_ms_(setup_.running.reload.debounce_ms) {
   wake_fd_ = ::eventfd(0, EFD_CLOEXEC | EFD_NONBLOCK);
   if (wake_fd_ < 0) throw std::runtime_error(std::string("reload: eventfd: ") + std::strerror(errno));
 }
@@ -218,6 +244,14 @@ DaemonConfig Reloader::merge(const DaemonConfig& next, const std::vector<std::st
 }
 
 ReloadOutcome Reloader::reload_locked(const std::string& trigger) {
+  std::set<std::string> in_file;
+  ReloadOutcome o = evaluate_locked(trigger, in_file);
+  // The next reload names what vanished since this file (a rejected one leaves no trace).
+  if (o.result != ReloadOutcome::Result::kRejected) file_keys_ = std::move(in_file);
+  return o;
+}
+
+ReloadOutcome Reloader::evaluate_locked(const std::string& trigger, std::set<std::string>& in_file) {
   ReloadOutcome o;
   o.trigger = trigger;
   o.generation = generation_.load(std::memory_order_relaxed);
@@ -225,6 +259,9 @@ ReloadOutcome Reloader::reload_locked(const std::string& trigger) {
     const std::string text = read_config_file(running_.file);
     DaemonConfig next = load_config_text(text, running_.file, setup_.running.overrides);
     validate_against_models(next);
+    in_file = keys_in_file(next.keys);
+    std::set_difference(file_keys_.begin(), file_keys_.end(), in_file.begin(), in_file.end(),
+                        std::back_inserter(o.vanished));
     const std::vector<std::string> changed = changed_keys(running_.keys, next.keys);
     if (changed.empty()) {
       o.result = ReloadOutcome::Result::kUnchanged;
@@ -282,6 +319,7 @@ ReloadOutcome Reloader::reload_locked(const std::string& trigger) {
     o.result = ReloadOutcome::Result::kRejected;
     o.applied.clear();
     o.needs_restart.clear();
+    o.vanished.clear();
     o.error = e.what();
   }
   return o;
@@ -297,6 +335,14 @@ void Reloader::report(const ReloadOutcome& o) {
     if (setup_.event) setup_.event(code, sev, m);
   };
   const std::string gen = std::to_string(o.generation);
+  // A key that vanished is a reason to look twice (a file saved half-way, a deleted line): it
+  // is named, and makes the outcome a warning.
+  const bool vanished = !o.vanished.empty();
+  const auto sev = vanished ? shm::EventSeverity::kWarning : shm::EventSeverity::kInfo;
+  if (vanished) {
+    log("warning", "reload (" + o.trigger + "): " + std::to_string(o.vanished.size()) + " keys gone from " + base +
+                       ", their defaults apply (restart-class ones at the next start): " + join(o.vanished));
+  }
   switch (o.result) {
     case ReloadOutcome::Result::kRejected:
       log("error", "reload (" + o.trigger + ") rejected, still running on parameter set " + gen + ": " + o.error);
@@ -304,13 +350,17 @@ void Reloader::report(const ReloadOutcome& o) {
       return;
     case ReloadOutcome::Result::kUnchanged:
       log("info", "reload (" + o.trigger + "): " + base + " has no change to apply; parameter set " + gen + " stays");
-      event(kEventReloadAccepted, shm::EventSeverity::kInfo, "set " + gen + " unchanged (" + o.trigger + ")");
+      event(kEventReloadAccepted, sev,
+            vanished ? fit_keys("set " + gen + " unchanged; gone from file: ", o.vanished)
+                     : "set " + gen + " unchanged (" + o.trigger + ")");
       break;
     case ReloadOutcome::Result::kAccepted:
       log("info", "reload (" + o.trigger + ") accepted: parameter set " + gen + ", ramping over " +
                       format_seconds(o.ramp_s) + " s: " + join(o.applied));
-      event(kEventReloadAccepted, shm::EventSeverity::kInfo,
-            "set " + gen + ": " + std::to_string(o.applied.size()) + " keys: " + join(o.applied));
+      event(kEventReloadAccepted, sev,
+            vanished ? fit_keys("set " + gen + ": " + std::to_string(o.applied.size()) + " keys; gone from file: ",
+                                o.vanished)
+                     : "set " + gen + ": " + std::to_string(o.applied.size()) + " keys: " + join(o.applied));
       break;
   }
   if (!o.needs_restart.empty()) {
@@ -342,8 +392,7 @@ void Reloader::start(std::atomic<bool>* signal_flag) {
   if (cfg.reload.watch) {
     const std::string dir = fs::path(cfg.file).parent_path().string();
     in_fd = ::inotify_init1(IN_CLOEXEC | IN_NONBLOCK);
-    if (in_fd < 0 || ::inotify_add_watch(in_fd, dir.c_str(),
-                                         IN_CLOSE_WRITE | IN_MOVED_TO | IN_CREATE | IN_MODIFY | IN_ATTRIB) < 0) {
+    if (in_fd < 0 || ::inotify_add_watch(in_fd, dir.c_str(), IN_CLOSE_WRITE | IN_MOVED_TO | IN_CREATE | IN_MODIFY) < 0) {
       if (setup_.log) {
         setup_.log("warning", "reload: cannot watch " + dir + " (" + std::strerror(errno) +
                                   "); reload with SIGHUP or telemandctl reload");
@@ -364,13 +413,15 @@ void Reloader::stop() {
 }
 
 // The watcher: inotify on the DIRECTORY (an editor that renames a new file over the old one
-// replaces the inode a watch on the file would follow), filtered by the file's name; a change
-// starts the debounce (editors write in several steps: truncate, write, rename, chmod), the file
-// is read once it has been quiet for reload.debounce_ms.
+// replaces the inode a watch on the file would follow), filtered by the file's name. A file is
+// read only when its writer is done: it closed the file (IN_CLOSE_WRITE) or renamed it into place
+// (IN_MOVED_TO), and nothing changed it for reload.debounce_ms since (a save in several steps,
+// e.g. truncate + write + close, then append + close, is read once, whole). A write after the
+// close (IN_MODIFY, IN_CREATE) means a writer is at work again: the file waits for its close.
 void Reloader::watch_loop(std::atomic<bool>* signal_flag, int in_fd) {
   const std::string name = fs::path(setup_.running.file).filename().string();
   using Clock = std::chrono::steady_clock;
-  bool pending = false;
+  bool pending = false;  // a closed or renamed file waits for its quiet time
   Clock::time_point last_change{};
   alignas(inotify_event) char buf[4096];
   while (!stop_.load()) {
@@ -396,7 +447,8 @@ void Reloader::watch_loop(std::atomic<bool>* signal_flag, int in_fd) {
         for (ssize_t off = 0; off < got;) {
           const auto* ev = reinterpret_cast<const inotify_event*>(buf + off);
           if (ev->len > 0 && name == ev->name) {
-            pending = true;
+            // Events of one read come in order: the last one decides whether a writer is done.
+            pending = (ev->mask & (IN_CLOSE_WRITE | IN_MOVED_TO)) != 0;
             last_change = Clock::now();
           }
           off += static_cast<ssize_t>(sizeof(inotify_event) + ev->len);

@@ -354,7 +354,7 @@ void MapReader::fail(const std::string& key, const std::string& expected, const 
 }
 
 void MapReader::record(const std::string& key, std::string value) {
-  if (table_) (*table_)[key_path(key)] = KeyInfo{std::move(value), location_of(key)};
+  if (table_) (*table_)[key_path(key)] = KeyInfo{std::move(value), location_of(key), has(key)};
 }
 
 namespace {

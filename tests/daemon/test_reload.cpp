@@ -73,9 +73,10 @@ class ReloadTest : public ::testing::Test {
         std::lock_guard<std::mutex> l(mutex_);
         log_ += std::string(level) + ": " + m + "\n";
       };
-      s.event = [this](std::uint32_t code, shm::EventSeverity, const std::string& text) {
+      s.event = [this](std::uint32_t code, shm::EventSeverity severity, const std::string& text) {
         std::lock_guard<std::mutex> l(mutex_);
         events_.emplace_back(code, text);
+        severities_.push_back(severity);
       };
       s.apply = [this](const DaemonConfig& next, std::uint64_t generation) {
         std::lock_guard<std::mutex> l(mutex_);
@@ -106,8 +107,38 @@ class ReloadTest : public ::testing::Test {
   std::mutex mutex_;
   std::string log_;
   std::vector<std::pair<std::uint32_t, std::string>> events_;
+  std::vector<shm::EventSeverity> severities_;
   std::vector<std::pair<DaemonConfig, std::uint64_t>> applied_;
 };
+
+// The shipped file with operator.feedback_gain 2.0 -> 1.5 (a hot key), and the point where a save
+// of it is cut in two: before avatar_right's ft_calibration. The first part alone is a valid
+// configuration in which avatar_right's F/T biases and q_null fall back to their defaults (0 and
+// q_initial): exactly what a half-written file did to a running daemon.
+struct TwoPartFile {
+  std::string whole, first, second;
+  explicit TwoPartFile(const std::string& original) {
+    whole = original;
+    const auto gain = whole.find("feedback_gain: 2.0");
+    whole.replace(gain, 18, "feedback_gain: 1.5");
+    const auto cut = whole.rfind("    ft_calibration:");
+    first = whole.substr(0, cut);
+    second = whole.substr(cut);
+  }
+};
+
+// Every parameter set handed to the arms is the whole file's: gain 1.5 and avatar_right's biases
+// as the file gives them (config/telemand.yaml: [1.2, -0.8, 2.5] N, [0.04, -0.03, 0.015] Nm).
+void expect_only_whole_sets(const std::vector<std::pair<DaemonConfig, std::uint64_t>>& applied) {
+  for (const auto& [cfg, generation] : applied) {
+    EXPECT_DOUBLE_EQ(cfg.operator_params.feedback_gain, 1.5) << "set " << generation;
+    const rt::FtCalibration& ft = cfg.arms[3].ft;
+    EXPECT_DOUBLE_EQ(ft.bias_force_N.x(), 1.2) << "set " << generation << " has avatar_right's half-written biases";
+    EXPECT_DOUBLE_EQ(ft.bias_force_N.y(), -0.8) << "set " << generation;
+    EXPECT_DOUBLE_EQ(ft.bias_force_N.z(), 2.5) << "set " << generation;
+    EXPECT_DOUBLE_EQ(ft.bias_torque_Nm.z(), 0.015) << "set " << generation;
+  }
+}
 
 }  // namespace
 
@@ -265,7 +296,7 @@ TEST_F(ReloadTest, AnArmWithANewModelWaitsForTheRestartEntirely) {
   EXPECT_DOUBLE_EQ(applied_[0].first.arms[3].model.hand_xyz.z(), 0.0);
 }
 
-// The watcher (reload.debounce_ms: 100 ms by default). Waits poll generously; nothing asserts a
+// The watcher (reload.debounce_ms: 500 ms by default). Waits poll generously; nothing asserts a
 // wall-clock deadline.
 TEST_F(ReloadTest, WatcherSeesAnInPlaceWrite) {
   reloader().start(nullptr);
@@ -321,4 +352,133 @@ TEST_F(ReloadTest, RequestsRunOnTheWatcherThread) {
   r.stop();
   EXPECT_DOUBLE_EQ(r.running().operator_params.feedback_gain, 1.7);
   EXPECT_NE(log_.find("reload (request from pid 1) accepted"), std::string::npos) << log_;
+}
+
+// A writer that keeps the file open between two writes 200 ms apart (longer than the quiet time of
+// 100 ms the watcher used to wait for): the first half is in the file, valid YAML, for 200 ms.
+TEST_F(ReloadTest, WatcherWaitsForTheWriterToCloseTheFile) {
+  const TwoPartFile file(original_);
+  reloader().start(nullptr);
+  {
+    std::ofstream f(file_, std::ios::trunc);
+    f << file.first;
+    f.flush();
+    std::this_thread::sleep_for(std::chrono::milliseconds(200));
+    f << file.second;
+  }
+  ASSERT_TRUE(wait_for_reloads(1));
+  // Room for a second (late) reload to show up before the sets are judged.
+  std::this_thread::sleep_for(std::chrono::milliseconds(static_cast<int>(start_.reload.debounce_ms) + 300));
+  reloader().stop();
+  std::lock_guard<std::mutex> l(mutex_);
+  EXPECT_EQ(applied_.size(), 1u) << log_;
+  expect_only_whole_sets(applied_);
+  EXPECT_EQ(log_.find("gone from"), std::string::npos) << log_;
+}
+
+// The same with a quiet time far shorter than the pause: only the close counts.
+TEST_F(ReloadTest, WatcherWaitsForTheCloseWhateverTheQuietTime) {
+  original_ += "\nreload:\n  debounce_ms: 10\n";
+  write(original_);
+  start_ = load_config(file_);
+  ASSERT_DOUBLE_EQ(start_.reload.debounce_ms, 10.0);
+  const TwoPartFile file(original_);
+  reloader().start(nullptr);
+  {
+    std::ofstream f(file_, std::ios::trunc);
+    f << file.first;
+    f.flush();
+    std::this_thread::sleep_for(std::chrono::milliseconds(200));
+    f << file.second;
+  }
+  ASSERT_TRUE(wait_for_reloads(1));
+  std::this_thread::sleep_for(std::chrono::milliseconds(300));
+  reloader().stop();
+  std::lock_guard<std::mutex> l(mutex_);
+  EXPECT_EQ(applied_.size(), 1u) << log_;
+  expect_only_whole_sets(applied_);
+}
+
+// A save in two steps, each closing the file, 200 ms apart (write, then append): read once,
+// whole, because the default quiet time (500 ms) outlasts the pause. If this process was held up
+// for longer than the quiet time between the two steps the watcher rightly read the first one;
+// the test cannot judge that run and says so.
+TEST_F(ReloadTest, WatcherReadsATwoStepSaveOnceWhole) {
+  ASSERT_DOUBLE_EQ(start_.reload.debounce_ms, 500.0);  // the default (docs/config.md)
+  const TwoPartFile file(original_);
+  reloader().start(nullptr);
+  std::ofstream(file_, std::ios::trunc) << file.first;
+  const auto first_closed = std::chrono::steady_clock::now();
+  std::this_thread::sleep_for(std::chrono::milliseconds(200));
+  std::ofstream(file_, std::ios::app) << file.second;
+  const auto gap_ms =
+      std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - first_closed).count();
+  ASSERT_TRUE(wait_for_reloads(1));
+  std::this_thread::sleep_for(std::chrono::milliseconds(800));
+  reloader().stop();
+  if (gap_ms >= start_.reload.debounce_ms) GTEST_SKIP() << "the two steps were " << gap_ms << " ms apart";
+  std::lock_guard<std::mutex> l(mutex_);
+  EXPECT_EQ(applied_.size(), 1u) << log_;
+  expect_only_whole_sets(applied_);
+}
+
+TEST_F(ReloadTest, KeysThatVanishedFromTheFileAreNamed) {
+  const TwoPartFile file(original_);
+  // The first part alone (a save cut short, or lines deleted): avatar_right's ft_calibration
+  // (two keys) and q_null are gone (q_null's default is q_initial, the value the file gave).
+  write(file.first);
+  const ReloadOutcome o = reloader().reload("test");
+  ASSERT_EQ(o.result, ReloadOutcome::Result::kAccepted) << o.error;
+  EXPECT_EQ(o.vanished, (std::vector<std::string>{"arms.avatar_right.ft_calibration.bias_force_N",
+                                                  "arms.avatar_right.ft_calibration.bias_torque_Nm",
+                                                  "arms.avatar_right.q_null"}));
+  // Applied: what changed, the gain and both biases, plus mass_kg and com_m, which the key table
+  // holds only while the file has an ft_calibration map (a key leaving the table is a change).
+  EXPECT_EQ(o.applied, (std::vector<std::string>{"arms.avatar_right.ft_calibration.bias_force_N",
+                                                 "arms.avatar_right.ft_calibration.bias_torque_Nm",
+                                                 "arms.avatar_right.ft_calibration.com_m",
+                                                 "arms.avatar_right.ft_calibration.mass_kg", "operator.feedback_gain"}));
+  ASSERT_EQ(events_.size(), 1u);
+  EXPECT_EQ(events_[0].first, kEventReloadAccepted);
+  EXPECT_EQ(severities_[0], shm::EventSeverity::kWarning);
+  // 31 + 45 characters and " +2 more": the second name (47) would not fit in 95.
+  EXPECT_EQ(events_[0].second, "set 1: 5 keys; gone from file: arms.avatar_right.ft_calibration.bias_force_N +2 more");
+  EXPECT_LE(events_[0].second.size(), sizeof(shm::Event::text) - 1);
+  EXPECT_NE(log_.find("warning: reload (test): 3 keys gone from telemand.yaml, their defaults apply (restart-class "
+                      "ones at the next start): arms.avatar_right.ft_calibration.bias_force_N, "
+                      "arms.avatar_right.ft_calibration.bias_torque_Nm, arms.avatar_right.q_null"),
+            std::string::npos)
+      << log_;
+
+  // Read again: nothing vanished since the last file.
+  const ReloadOutcome again = reloader().reload("test");
+  EXPECT_EQ(again.result, ReloadOutcome::Result::kUnchanged);
+  EXPECT_TRUE(again.vanished.empty());
+  ASSERT_EQ(events_.size(), 2u);
+  EXPECT_EQ(severities_[1], shm::EventSeverity::kInfo);
+
+  // A rejected file leaves the comparison where it was: the keys it lacks are not "gone".
+  write(replace(file.first, "feedback_gain: 1.5", "feedback_gain: lots"));
+  EXPECT_EQ(reloader().reload("test").result, ReloadOutcome::Result::kRejected);
+  write(file.first);
+  EXPECT_TRUE(reloader().reload("test").vanished.empty());
+
+  // The whole file back: its keys return, none vanished; the usual event.
+  write(file.whole);
+  const ReloadOutcome whole = reloader().reload("test");
+  ASSERT_EQ(whole.result, ReloadOutcome::Result::kAccepted) << whole.error;
+  EXPECT_TRUE(whole.vanished.empty());
+  EXPECT_EQ(events_.back().second.rfind("set 2: 4 keys: arms.avatar_right.ft_calibration.bias_force_N, ", 0), 0u)
+      << events_.back().second;
+  EXPECT_EQ(severities_.back(), shm::EventSeverity::kInfo);
+
+  // An unchanged outcome names vanished keys too: a line equal to its default deleted.
+  write(replace(file.whole, "  feedback_gain: 1.5", "  feedback_gain: 2.0"));
+  ASSERT_EQ(reloader().reload("test").result, ReloadOutcome::Result::kAccepted);
+  std::string without_gain = replace(file.whole, "  feedback_gain: 1.5", "");
+  write(without_gain);
+  const ReloadOutcome unchanged = reloader().reload("test");
+  EXPECT_EQ(unchanged.result, ReloadOutcome::Result::kUnchanged);
+  EXPECT_EQ(unchanged.vanished, (std::vector<std::string>{"operator.feedback_gain"}));
+  EXPECT_EQ(events_.back().second, "set 3 unchanged; gone from file: operator.feedback_gain");
 }

@@ -56,7 +56,7 @@ struct Overrides {
 struct ReloadConfig {
   double ramp_s = 1.0;        // gains move to their new values over this time
   bool watch = true;          // inotify on the file's directory
-  double debounce_ms = 100.0; // quiet time after the last change before the file is read
+  double debounce_ms = 500.0; // quiet time after the writer closed or renamed the file before it is read
 };
 
 /// Link emulation inside one process (role both; tests and demonstrations): delays added between

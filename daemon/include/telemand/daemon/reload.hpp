@@ -1,7 +1,8 @@
 // Hot reload of the configuration (docs/config.md "Hot reload"): triggers (a change of the file,
-// SIGHUP, `telemandctl reload`), parse and validate away from the arm threads, diff against the
-// set in use, classify every changed key as hot (applied, ramped) or needing a restart (reported,
-// not applied), and hand the new set to the arms. A rejected file changes nothing.
+// read once its writer closed or renamed it and it stayed quiet; SIGHUP; `telemandctl reload`),
+// parse and validate away from the arm threads, diff against the set in use, classify every
+// changed key as hot (applied, ramped) or needing a restart (reported, not applied), name the keys
+// that vanished from the file, and hand the new set to the arms. A rejected file changes nothing.
 //
 // Threads: reload() runs on the caller's thread (never an arm thread); the watcher thread started
 // by start() calls it for file changes, SIGHUP and queued requests. Calls are serialised.
@@ -12,6 +13,7 @@
 #include <functional>
 #include <memory>
 #include <mutex>
+#include <set>
 #include <string>
 #include <thread>
 #include <vector>
@@ -38,6 +40,7 @@ struct ReloadOutcome {
   double ramp_s = 0.0;                     // accepted: time over which the gains move
   std::vector<std::string> applied;        // hot keys now ramping to their new values
   std::vector<std::string> needs_restart;  // changed keys not applied
+  std::vector<std::string> vanished;       // keys the previous file gave and this one lacks (defaults now)
   std::string error;                       // rejected: the first error (file:line:col: key: ...)
 };
 
@@ -64,7 +67,9 @@ class Reloader {
   ReloadOutcome reload(const std::string& trigger);
 
   /// Starts the watcher thread: inotify on the file's directory (when reload.watch), queued
-  /// requests, and `signal_flag` (set by a SIGHUP handler; may be nullptr).
+  /// requests, and `signal_flag` (set by a SIGHUP handler; may be nullptr). A file change is read
+  /// only after its writer closed it (IN_CLOSE_WRITE) or renamed it into place (IN_MOVED_TO) and
+  /// it then stayed quiet for reload.debounce_ms; a writer that keeps it open is waited for.
   void start(std::atomic<bool>* signal_flag);
   /// Stops and joins the watcher thread (also done by the destructor).
   void stop();
@@ -80,6 +85,7 @@ class Reloader {
 
  private:
   ReloadOutcome reload_locked(const std::string& trigger);
+  ReloadOutcome evaluate_locked(const std::string& trigger, std::set<std::string>& in_file);
   void validate_against_models(const DaemonConfig& next) const;
   DaemonConfig merge(const DaemonConfig& next, const std::vector<std::string>& restart_keys,
                      const std::string& text) const;
@@ -89,6 +95,7 @@ class Reloader {
   Setup setup_;
   mutable std::mutex mutex_;  // serialises reloads, guards running_
   DaemonConfig running_;
+  std::set<std::string> file_keys_;  // keys the last accepted or unchanged file gave (guarded by mutex_)
   std::atomic<std::uint64_t> generation_{0};
   std::atomic<double> debounce_ms_;  // reload.debounce_ms in use (read by the watcher)
   std::array<std::atomic<std::uint64_t>, 3> counts_{};

@@ -61,7 +61,8 @@ std::string location(const std::string& file, const YAML::Mark& mark);
 /// is in the file (the enclosing map's position for a default). Hot reload diffs two of these.
 struct KeyInfo {
   std::string value;
-  std::string where;  // "file:line:col"
+  std::string where;     // "file:line:col"
+  bool in_file = false;  // the file gives the key (false: the default applies)
 };
 using KeyTable = std::map<std::string, KeyInfo>;
 
