@@ -35,6 +35,7 @@ LinkConfig parse_link_config(MapReader& r, const std::string& base_dir) {
   c.status_rate_hz = r.number("status_rate_hz", c.status_rate_hz, 0.5, 1000.0);
   c.window_s = r.number("window_s", c.window_s, 0.1, 60.0);
   c.poll_period_us = static_cast<std::uint32_t>(r.integer("poll_period_us", c.poll_period_us, 50, 100000));
+  c.allow_insecure = r.boolean("allow_insecure", false);
   {
     MapReader s = r.map("security");
     c.security.enabled = s.boolean("enabled", false);

@@ -9,12 +9,36 @@ shm::RingSpec link_ring_spec() {
   return shm::RingSpec{kLinkRing, sizeof(LinkQuality), 16, link_quality_fingerprint(), false};
 }
 
+namespace {
+
+std::string role_origin(const DaemonConfig& cfg) {
+  return "role '" + std::string(role_name(cfg.role)) + "'" + (cfg.overrides.role ? " (--role)" : "");
+}
+
+}  // namespace
+
 void check_link_config(const DaemonConfig& cfg) {
   if (cfg.role != Role::kBoth && cfg.clock == ClockMode::kLockstep) {
     throw ConfigError((cfg.overrides.clock ? std::string("--clock") : cfg.where("clock")) +
                       ": lockstep needs role both (role '" + role_name(cfg.role) +
                       "' talks to a peer daemon running on its own clock); use clock: realtime");
   }
+  if (cfg.role != Role::kBoth && !cfg.link.security.enabled && !cfg.link.allow_insecure) {
+    throw ConfigError(cfg.where("link.security.enabled") + ": " + role_origin(cfg) +
+                      " links to its peer over DDS domain " + std::to_string(cfg.link.domain_id) +
+                      ": expected link.security.enabled: true with its certificates (docs/link.md \"Security\", "
+                      "tools/dds/make_identities.sh), or link.allow_insecure: true to accept an unauthenticated, "
+                      "unencrypted link on a trusted network; found neither (anyone reaching the domain could "
+                      "command the arms)");
+  }
+}
+
+std::string insecure_link_warning(const DaemonConfig& cfg) {
+  if (cfg.role == Role::kBoth || cfg.link.security.enabled) return {};
+  return role_origin(cfg) + ": the link runs WITHOUT DDS Security (link.allow_insecure: true): no authentication, "
+         "no encryption; anyone reaching DDS domain " + std::to_string(cfg.link.domain_id) +
+         " can " + (cfg.role == Role::kAvatar ? "command this daemon's arms" : "feed this daemon's operator arms") +
+         " (docs/link.md \"Security\")";
 }
 
 std::unique_ptr<Link> make_daemon_link(const DaemonConfig& cfg, const shm::Segment& segment,

@@ -294,7 +294,25 @@ void Runtime::Impl::build() {
   requests = std::make_unique<shm::RequestChannel>(shm::RequestChannel::create(cfg.instance));
   events = shm::RingWriter<shm::Event>(segment->ring(shm::kEventsRing, shm::record_fingerprint<shm::Event>()));
   status = shm::RingWriter<shm::DaemonStatus>(segment->ring("status", shm::record_fingerprint<shm::DaemonStatus>()));
+  // Memory is locked once for the process, before the backend and the threads exist (MCL_FUTURE
+  // covers what they allocate): a refusal is fatal with require_rt, else a warning in the log and
+  // the event ring, and the run goes on unlocked. Lockstep runs are not real-time.
+  if (cfg.clock == ClockMode::kRealtime && cfg.lock_memory) {
+    const rt::MemoryLockStatus lock = rt::lock_process_memory();
+    if (!lock.locked) {
+      if (cfg.require_rt) throw std::runtime_error("realtime.require_rt is set: " + lock.message);
+      log("warning", lock.message);
+      publish_event(kEventMemoryLock, shm::EventSeverity::kWarning,
+                    std::string("mlockall refused (") + std::strerror(lock.error) + "): memory not locked");
+    }
+  }
   link = make_daemon_link(cfg, *segment, log);
+  if (const std::string insecure = insecure_link_warning(cfg); link && !insecure.empty()) {
+    log("warning", insecure);
+    publish_event(kEventLinkInsecure, shm::EventSeverity::kWarning,
+                  "link WITHOUT DDS Security (link.allow_insecure): domain " + std::to_string(cfg.link.domain_id) +
+                      " is open to anyone");
+  }
 
   // 4. Backend.
   std::array<std::uint32_t, shm::kNumArms> backend_index{};

@@ -248,19 +248,29 @@ std::uint64_t LatencyHistogram::quantile_ns(double q) const noexcept {
 // ---------------------------------------------------------------------------------------------
 // RT set-up
 
+MemoryLockStatus lock_process_memory() noexcept {
+  MemoryLockStatus status;
+  status.error = lock_process_memory_once();
+  status.locked = status.error == 0;
+  if (status.locked) {
+    g_memory_locked.store(true, std::memory_order_relaxed);
+  } else {
+    try {
+      status.message = std::string("mlockall(MCL_CURRENT|MCL_FUTURE) failed (") + error_text(status.error) +
+                       "): page faults may stall the cycle. Raise RLIMIT_MEMLOCK "
+                       "(LimitMEMLOCK=infinity in systemd) or grant CAP_IPC_LOCK.";
+    } catch (...) {  // out of memory for the text: the flags still tell
+    }
+  }
+  return status;
+}
+
 RtSetupStatus apply_rt_settings(const RtConfig& config) noexcept {
   RtSetupStatus status;
 
   if (config.lock_memory) {
-    const int err = lock_process_memory_once();
-    if (err == 0) {
-      g_memory_locked.store(true, std::memory_order_relaxed);
-    } else {
-      append(status.message, std::string("mlockall(MCL_CURRENT|MCL_FUTURE) failed (") +
-                                 error_text(err) +
-                                 "): page faults may stall the cycle. Raise RLIMIT_MEMLOCK "
-                                 "(LimitMEMLOCK=infinity in systemd) or grant CAP_IPC_LOCK.");
-    }
+    const MemoryLockStatus lock = lock_process_memory();
+    if (!lock.locked) append(status.message, lock.message);
   }
   status.memory_locked = g_memory_locked.load(std::memory_order_relaxed);
 

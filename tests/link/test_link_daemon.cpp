@@ -102,10 +102,11 @@ TEST(LinkConfig, KeysAreReadWithDefaultsAndErrorsNameTheKey) {
 TEST(LinkConfig, LockstepIsRefusedInASplitRole) {
   daemon::Overrides ov;
   ov.role = daemon::Role::kOperator;
-  const daemon::DaemonConfig split = shipped_config_with("", ov);
+  const std::string insecure = "link:\n  allow_insecure: true\n";
+  const daemon::DaemonConfig split = shipped_config_with(insecure, ov);
   EXPECT_NO_THROW(daemon::check_link_config(split));  // the shipped file runs realtime
   ov.clock = daemon::ClockMode::kLockstep;
-  const daemon::DaemonConfig lockstep = shipped_config_with("", ov);
+  const daemon::DaemonConfig lockstep = shipped_config_with(insecure, ov);
   try {
     daemon::check_link_config(lockstep);
     FAIL() << "lockstep with role operator accepted";
@@ -116,6 +117,44 @@ TEST(LinkConfig, LockstepIsRefusedInASplitRole) {
   daemon::Overrides both;
   both.clock = daemon::ClockMode::kLockstep;
   EXPECT_NO_THROW(daemon::check_link_config(shipped_config_with("", both)));
+}
+
+TEST(LinkConfig, SplitRoleWithoutSecurityIsRefusedUnlessExplicitlyAllowed) {
+  auto error_of = [](const std::string& extra, daemon::Role role) {
+    daemon::Overrides ov;
+    ov.role = role;
+    try {
+      daemon::check_link_config(shipped_config_with(extra, ov));
+    } catch (const daemon::ConfigError& e) {
+      return std::string(e.what());
+    }
+    return std::string("no error");
+  };
+  // The shipped file (no link section) in a split role: refused, naming both ways out.
+  for (const daemon::Role role : {daemon::Role::kAvatar, daemon::Role::kOperator}) {
+    const std::string e = error_of("", role);
+    EXPECT_NE(e.find("link.security.enabled: role '" + std::string(daemon::role_name(role)) + "' (--role) links to "
+                     "its peer over DDS domain 0"),
+              std::string::npos)
+        << e;
+    EXPECT_NE(e.find("expected link.security.enabled: true"), std::string::npos) << e;
+    EXPECT_NE(e.find("or link.allow_insecure: true"), std::string::npos) << e;
+  }
+  EXPECT_NE(error_of("link:\n  domain_id: 9\n", daemon::Role::kAvatar).find("DDS domain 9"), std::string::npos);
+  EXPECT_NE(error_of("link:\n  allow_insecure: false\n", daemon::Role::kAvatar).find("link.allow_insecure: true"),
+            std::string::npos);
+  // Role both has no link: neither key is needed (the default configuration and `make run`).
+  EXPECT_EQ(error_of("", daemon::Role::kBoth), "no error");
+  EXPECT_EQ(daemon::insecure_link_warning(shipped_config_with("")), "");
+  // Explicitly allowed: it starts, and says what it means.
+  EXPECT_EQ(error_of("link:\n  allow_insecure: true\n", daemon::Role::kAvatar), "no error");
+  daemon::Overrides ov;
+  ov.role = daemon::Role::kAvatar;
+  const std::string w = daemon::insecure_link_warning(shipped_config_with("link:\n  allow_insecure: true\n", ov));
+  EXPECT_NE(w.find("WITHOUT DDS Security (link.allow_insecure: true)"), std::string::npos) << w;
+  EXPECT_NE(w.find("anyone reaching DDS domain 0 can command this daemon's arms"), std::string::npos) << w;
+  EXPECT_EQ(daemon::kEventLinkInsecure, 45u);
+  EXPECT_STREQ(daemon::event_code_name(45), "link_insecure");
 }
 
 TEST(LinkEvents, CodesHaveNames) {
@@ -395,6 +434,33 @@ TEST(LinkCtl, StatusAndTopShowTheLinkRing) {
   r = telemandctl("--instance " + inst + " --json top --once");
   ASSERT_EQ(r.code, 0) << r.out;
   EXPECT_NE(r.out.find("\"ff_gain\":[0.92,0.5]"), std::string::npos) << r.out;
+}
+
+TEST(LinkCtl, StatusAndTopSayWhenTheLinkIsInsecure) {
+  const std::string inst = unique_instance("ctl_insecure");
+  std::vector<shm::RingSpec> rings = shm::daemon_ring_specs(false);
+  rings.push_back(daemon::link_ring_spec());
+  shm::Segment seg = shm::Segment::create(inst, rings);
+  seg.header().state.store(1, std::memory_order_release);
+  seg.heartbeat(rt::monotonic_ns());
+  shm::RingWriter<LinkQuality> w(seg.ring(daemon::kLinkRing, daemon::link_quality_fingerprint()));
+  LinkQuality q{};
+  q.stamp_ns = rt::monotonic_ns();
+  q.role = 2;  // avatar
+  q.state = 1;
+  q.flags = daemon::kLinkFlagSideLeft;  // no kLinkFlagSecure
+  q.peer_alive = 2;
+  w.publish(q);
+  CtlRun r = telemandctl("--instance " + inst + " status");
+  ASSERT_EQ(r.code, 0) << r.out;
+  EXPECT_NE(r.out.find("link       avatar, up, INSECURE (no DDS Security), peer writers alive 2"), std::string::npos)
+      << r.out;
+  r = telemandctl("--instance " + inst + " top --once");
+  ASSERT_EQ(r.code, 0) << r.out;
+  EXPECT_NE(r.out.find("avatar, up, INSECURE (no DDS Security)"), std::string::npos) << r.out;
+  r = telemandctl("--instance " + inst + " --json status");
+  ASSERT_EQ(r.code, 0) << r.out;
+  EXPECT_NE(r.out.find("\"state\":\"up\",\"secure\":false"), std::string::npos) << r.out;
 }
 
 TEST(LinkCtl, NoLinkRingNoLinkFigures) {

@@ -165,6 +165,7 @@ class NetnsSplit : public ::testing::Test {
     for (const bool secure : {false, true}) {
       std::ofstream f(dir_ + (secure ? "/secure.yaml" : "/plain.yaml"));
       f << slurp(src + "/config/telemand.yaml") << "\nlink:\n  domain_id: " << kDomain << "\n";
+      if (!secure) f << "  allow_insecure: true\n";  // the impairment cases measure the plain link
       if (secure) {
         f << "  security:\n    enabled: true\n";
         for (const char* k : {"identity_ca", "permissions_ca"}) f << "    " << k << ": ids/" << k << ".pem\n";

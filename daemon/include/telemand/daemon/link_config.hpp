@@ -51,6 +51,9 @@ struct LinkConfig {
   /// benchmark's comparison (BENCH_ALIGN=0).
   bool poll_aligned = true;
   LinkSecurityConfig security;
+  /// A split role without security.enabled starts only with this set (then it warns): without
+  /// DDS Security anyone who reaches the DDS domain can command the arms.
+  bool allow_insecure = false;
   FfGainCurve ff_gain;
 };
 

@@ -26,8 +26,12 @@ shm::RingSpec link_ring_spec();
 std::unique_ptr<Link> make_daemon_link(const DaemonConfig& cfg, const shm::Segment& segment,
                                        void (*log)(const char* level, const std::string& message));
 /// Refuses what make_daemon_link() refuses before anything is built (--check-config): lockstep
-/// with a split role. Throws ConfigError citing the clock key.
+/// with a split role (ConfigError citing the clock key), and a split role without DDS Security
+/// unless link.allow_insecure is set (ConfigError naming both keys).
 void check_link_config(const DaemonConfig& cfg);
+/// The log warning of a split role that runs without DDS Security (allowed by
+/// link.allow_insecure); empty in role both or with security.
+std::string insecure_link_warning(const DaemonConfig& cfg);
 /// The run report's "link" object: {"enabled": false} in role both, else the link's last figures
 /// (state, clock offset, round trips, ff_gain, totals, per bridged side the receive figures).
 void write_link_report(Json& j, const Link* link);

@@ -83,8 +83,21 @@ struct RtSetupStatus {
   std::string message;          // empty when all requested settings took effect
 };
 
+/// Outcome of locking the process's memory (process-wide, so separate from a thread's set-up).
+struct MemoryLockStatus {
+  bool locked = false;
+  int error = 0;         // errno of the failed mlockall, 0 when locked
+  std::string message;   // empty when locked; else what failed and what to do about it
+};
+
+/// mlockall(MCL_CURRENT | MCL_FUTURE), done once per process: every later call (and every
+/// apply_rt_settings with lock_memory) returns the first call's outcome. Prints nothing: the
+/// caller's policy (realtime.require_rt) decides whether a failure is fatal or a warning.
+MemoryLockStatus lock_process_memory() noexcept;
+
 /// Applies scheduling, affinity and stack pre-faulting to the calling thread. mlockall is
-/// process-wide and done once. Prints one warning per process when RT is refused.
+/// process-wide and done once (lock_process_memory). Prints one warning per process when
+/// SCHED_FIFO is refused.
 RtSetupStatus apply_rt_settings(const RtConfig& config) noexcept;
 
 /// One periodic thread: absolute CLOCK_MONOTONIC deadlines (clock_nanosleep TIMER_ABSTIME).
