@@ -53,10 +53,11 @@ struct RunResult {
   pid_t pid = -1;
 };
 
-/// A running telemandctl; stdout/stderr go to temporary files, stdin is /dev/null.
+/// A running telemandctl; stdout/stderr go to temporary files (stdout to `stdout_path` when
+/// given, e.g. /dev/full), stdin is /dev/null.
 class CtlProcess {
  public:
-  explicit CtlProcess(const std::vector<std::string>& args) {
+  explicit CtlProcess(const std::vector<std::string>& args, const std::string& stdout_path = "") {
     const std::string base = "/tmp/telemandctl_test_" + std::to_string(::getpid()) + "_" + std::to_string(counter()++);
     out_path_ = base + ".out";
     err_path_ = base + ".err";
@@ -70,7 +71,8 @@ class CtlProcess {
     if (pid_ < 0) throw std::runtime_error("fork failed");
     if (pid_ == 0) {
       const int in = ::open("/dev/null", O_RDONLY);
-      const int out = ::open(out_path_.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0600);
+      const int out = ::open(stdout_path.empty() ? out_path_.c_str() : stdout_path.c_str(),
+                             O_WRONLY | O_CREAT | O_TRUNC, 0600);
       const int err = ::open(err_path_.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0600);
       if (in < 0 || out < 0 || err < 0) ::_exit(127);
       ::dup2(in, 0);

@@ -974,6 +974,60 @@ TEST(TelemandctlEvents, FollowPrintsNewEventsUntilTheDaemonStops) {
   EXPECT_TRUE(contains(r.err, "went away")) << r.err;
 }
 
+// Output that cannot be written (/dev/full: every write fails with ENOSPC, as on a full disk) is
+// a failure with a message, not exit 0.
+TEST(TelemandctlOutput, WriteErrorsExitOneNamingTheCommand) {
+  const std::string inst = unique_instance("out_full");
+  FakeDaemon d(inst);
+  d.status->publish(make_status());
+  d.events.publish(make_event(2, shm::EventSeverity::kWarning, 1, shm::ArmState::kTracking, shm::ArmState::kStopped,
+                              "force 52 N > 50 N", 2'000'000'000));
+  for (int k = 0; k < 3; ++k) {
+    for (std::uint32_t a = 0; a < shm::kNumArms; ++a) d.samples[a].publish(make_sample(a, static_cast<std::uint64_t>(k)));
+  }
+  const std::vector<std::pair<std::vector<std::string>, std::string>> cases = {
+      {{"status"}, "status"},         {{"--json", "status"}, "status"}, {{"events"}, "events"},
+      {{"--json", "events"}, "events"}, {{"rings"}, "rings"},           {{"top", "--once"}, "top"},
+      {{"--json", "top", "--once"}, "top"},
+  };
+  for (const auto& [args, command] : cases) {
+    std::vector<std::string> argv = {"--instance", inst};
+    argv.insert(argv.end(), args.begin(), args.end());
+    CtlProcess p(argv, "/dev/full");
+    const RunResult r = p.wait();
+    EXPECT_EQ(r.exit_code, 1) << args.back() << ": " << r.err;
+    EXPECT_TRUE(contains(r.err, "telemandctl: " + command + ": cannot write to standard output: No space left on device"))
+        << args.back() << ": " << r.err;
+  }
+  // help has no daemon to talk to; its text is output all the same.
+  CtlProcess help({"help"}, "/dev/full");
+  const RunResult h = help.wait();
+  EXPECT_EQ(h.exit_code, 1) << h.err;
+  EXPECT_TRUE(contains(h.err, "telemandctl: cannot write to standard output: No space left on device")) << h.err;
+  // record to stdout: the CSV's own write check.
+  CtlProcess rec({"--instance", inst, "record", "--duration", "0.2", "--out", "-"}, "/dev/full");
+  const RunResult rr = rec.wait();
+  EXPECT_EQ(rr.exit_code, 1) << rr.err;
+  EXPECT_TRUE(contains(rr.err, "No space left on device")) << rr.err;
+}
+
+TEST(TelemandctlOutput, FollowEndsWithExitOneWhenItsOutputFails) {
+  const std::string inst = unique_instance("follow_full");
+  FakeDaemon d(inst);
+  CtlProcess p({"--instance", inst, "events", "--follow"}, "/dev/full");
+  std::this_thread::sleep_for(std::chrono::milliseconds(200));
+  d.events.publish(make_event(1, shm::EventSeverity::kError, 2, shm::ArmState::kTracking, shm::ArmState::kFault,
+                              "backend fault", 4'000'000'000));
+  // The daemon goes away a little later: a follower that ignored the failed write would now end
+  // with exit 0; one that noticed it has ended already, or ends at its final drain.
+  std::this_thread::sleep_for(std::chrono::milliseconds(500));
+  d.seg.set_state(shm::SegmentState::kStopped);
+  const RunResult r = p.wait();
+  EXPECT_EQ(r.exit_code, 1) << r.err;
+  EXPECT_TRUE(contains(r.err, "telemandctl: events --follow: cannot write to standard output: No space left on device"))
+      << r.err;
+}
+
 // ---------------------------------------------------------------------------------------------
 
 TEST(TelemandctlRings, ListsTheDaemonRings) {

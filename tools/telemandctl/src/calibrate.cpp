@@ -105,9 +105,10 @@ int cmd_calibrate(const Options& opt) {
   send_request(a, req, "calibrate");
   install_stop_signals();
   if (!opt.json) {
-    std::printf("sent 'calibrate ft %s' to instance '%s' (request id 0x%016llx); waiting up to %g s for the result\n",
-                arm_text.c_str(), a.instance.c_str(), static_cast<unsigned long long>(req.id), timeout_s);
-    std::fflush(stdout);
+    write_stdout(strf("sent 'calibrate ft %s' to instance '%s' (request id 0x%016llx); waiting up to %g s for the "
+                      "result\n",
+                      arm_text.c_str(), a.instance.c_str(), static_cast<unsigned long long>(req.id), timeout_s),
+                 "calibrate");
   }
 
   const std::string our_pid = "pid " + std::to_string(pid);
@@ -120,8 +121,7 @@ int cmd_calibrate(const Options& opt) {
                                  (e.arm == arm || e.arm == 0xFFFFFFFFu);
       const bool for_arm = e.arm == arm && (e.code == kCodeCalibration || e.code == kCodeCalibrationFailed);
       if (!ours_rejected && !for_arm) continue;
-      std::fputs(event_line(e, opt.json).c_str(), stdout);
-      std::fflush(stdout);
+      write_stdout(event_line(e, opt.json), "calibrate");
       if (ours_rejected || e.code == kCodeCalibrationFailed) {
         std::fprintf(stderr, "telemandctl: calibrate ft %s: the daemon refused or aborted the calibration: %s\n",
                      arm_text.c_str(), text.c_str());

@@ -313,6 +313,20 @@ std::string bounded_string(const char* p, std::size_t capacity) {
   return std::string(p, ::strnlen(p, capacity));
 }
 
+bool stdout_ok() {
+  // fflush first: the error of a buffered write shows only when the buffer goes out.
+  const bool flushed = std::fflush(stdout) == 0;
+  return flushed && std::ferror(stdout) == 0;
+}
+
+void write_stdout(const std::string& text, const std::string& command) {
+  errno = 0;
+  const bool written = std::fwrite(text.data(), 1, text.size(), stdout) == text.size();
+  if (written && stdout_ok()) return;
+  const int err = errno != 0 ? errno : EIO;
+  throw CtlError(kExitFailure, command + ": cannot write to standard output: " + std::strerror(err));
+}
+
 std::uint64_t monotonic_ns() {
   timespec ts{};
   ::clock_gettime(CLOCK_MONOTONIC, &ts);

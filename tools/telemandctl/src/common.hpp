@@ -113,6 +113,12 @@ std::string sample_ring_name(std::uint32_t arm);
 /// Bounded copy of a NUL-terminated char array from shared memory.
 std::string bounded_string(const char* p, std::size_t capacity);
 
+/// Writes text to stdout and flushes it. A failed write (a full disk, a closed pipe) throws
+/// CtlError(kExitFailure, "<command>: cannot write to standard output: <reason>").
+void write_stdout(const std::string& text, const std::string& command);
+/// Flushes stdout; false (with errno set) when any earlier write to it failed.
+bool stdout_ok();
+
 std::uint64_t monotonic_ns();
 /// Sleeps; a stop signal ends the sleep early.
 void sleep_s(double seconds);

@@ -73,8 +73,7 @@ int cmd_events(const Options& opt) {
                    static_cast<unsigned long long>(reader.lost() - reported_lost));
       reported_lost = reader.lost();
     }
-    std::fputs(out.c_str(), stdout);
-    std::fflush(stdout);
+    write_stdout(out, follow ? "events --follow" : "events");
   };
 
   drain();

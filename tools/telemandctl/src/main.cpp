@@ -1,6 +1,8 @@
 // telemandctl: inspects a running telemand through its shared-memory segment (read-only).
 // Commands and exit codes: docs/telemandctl.md.
+#include <cerrno>
 #include <cstdio>
+#include <cstring>
 #include <exception>
 #include <string>
 #include <vector>
@@ -94,7 +96,14 @@ int run(int argc, char** argv) {
 
 int main(int argc, char** argv) {
   try {
-    return run(argc, argv);
+    const int code = run(argc, argv);
+    // A command that wrote without checking (or whose last buffered write failed) must not
+    // report success for output that never arrived.
+    if (!telemandctl::stdout_ok()) {
+      std::fprintf(stderr, "telemandctl: cannot write to standard output: %s\n", std::strerror(errno));
+      return code == telemandctl::kExitOk ? telemandctl::kExitFailure : code;
+    }
+    return code;
   } catch (const telemandctl::CtlError& e) {
     std::fflush(stdout);
     std::fprintf(stderr, "telemandctl: %s\n", e.what());

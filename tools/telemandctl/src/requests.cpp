@@ -107,15 +107,15 @@ int cmd_request(const Options& opt) {
     if (!arg.empty()) w.field("arg", arg);
     w.end_object();
     out += '\n';
-    std::fputs(out.c_str(), stdout);
+    write_stdout(out, opt.command);
   } else {
     std::string what = request_name(type);
     if (type == shm::RequestType::kAck) what += std::string(" ") + (req.arm == kAllArms ? "all" : arm_label(req.arm));
     if (!arg.empty()) what += " " + arg;
-    std::printf(
-        "sent '%s' to instance '%s' (request id 0x%016llx); the daemon reports the outcome in "
-        "'telemandctl events'\n",
-        what.c_str(), opt.instance.c_str(), static_cast<unsigned long long>(req.id));
+    write_stdout(strf("sent '%s' to instance '%s' (request id 0x%016llx); the daemon reports the outcome in "
+                      "'telemandctl events'\n",
+                      what.c_str(), opt.instance.c_str(), static_cast<unsigned long long>(req.id)),
+                 opt.command);
   }
   return kExitOk;
 }

@@ -54,7 +54,7 @@ int cmd_rings(const Options& opt) {
     w.end_object();
     out += '\n';
   }
-  std::fputs(out.c_str(), stdout);
+  write_stdout(out, "rings");
   if (!a.segment.owner_alive()) throw CtlError(kExitNoDaemon, stale_message(a));
   return kExitOk;
 }

@@ -232,7 +232,7 @@ void print_text(const Attached& a, const Liveness& l, const StatusView& v) {
       if (is_avatar(arm.arm)) out += strf("  tracking  error %.2f mm\n", tracking_error_mm(s));
     }
   }
-  std::fputs(out.c_str(), stdout);
+  write_stdout(out, "status");
 }
 
 void print_json(const Attached& a, const Liveness& l, const StatusView& v) {
@@ -331,7 +331,7 @@ void print_json(const Attached& a, const Liveness& l, const StatusView& v) {
   w.end_array();
   w.end_object();
   out += '\n';
-  std::fputs(out.c_str(), stdout);
+  write_stdout(out, "status");
 }
 
 }  // namespace

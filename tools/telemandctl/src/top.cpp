@@ -406,8 +406,7 @@ void print_plain(const Top& top, bool json, bool terms) {
   } else {
     for (const auto& l : top.text_frame(false, terms)) out += l + '\n';
   }
-  std::fputs(out.c_str(), stdout);
-  std::fflush(stdout);
+  write_stdout(out, "top");
 }
 
 }  // namespace
@@ -455,11 +454,10 @@ int cmd_top(const Options& opt) {
         std::string out = "\x1b[H";
         for (const auto& l : top.text_frame(guard.raw_input(), terms)) out += l + "\x1b[K\n";
         out += "\x1b[J";
-        std::fputs(out.c_str(), stdout);
-        std::fflush(stdout);
+        write_stdout(out, "top");
       } else {
         print_plain(top, opt.json, terms);
-        if (!opt.json) std::fputs("\n", stdout);
+        if (!opt.json) write_stdout("\n", "top");
       }
       if (top.daemon_gone()) {
         farewell =
