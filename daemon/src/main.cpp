@@ -17,6 +17,7 @@
 #include <thread>
 
 #include "telemand/daemon/config.hpp"
+#include "telemand/daemon/link_runtime.hpp"
 #include "telemand/daemon/log.hpp"
 #include "telemand/daemon/runtime.hpp"
 #include "telemand/daemon/service.hpp"
@@ -241,6 +242,9 @@ int main(int argc, char** argv) {
                   arms, cfg.backend.plugin.c_str(), cfg.scenario_path.empty() ? "none" : cfg.scenario_path.c_str());
       return 0;
     }
+    // Refused before anything is built, as --check-config refuses it: lockstep or no DDS Security
+    // in a split role.
+    daemon::check_link_config(cfg);
   } catch (const std::exception& e) {
     std::fprintf(stderr, "telemand: configuration error: %s\n", e.what());
     return 2;

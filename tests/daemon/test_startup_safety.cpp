@@ -227,7 +227,7 @@ TEST(StartupSafety, SplitRoleWithoutSecurityIsRefused) {
     const std::string instance = unique_instance(role);
     const Result r = run("--config " + kConfig + " --role " + role + " --instance " + instance + " --duration 1");
     EXPECT_EQ(r.code, 2) << r.output;
-    EXPECT_NE(r.output.find("configuration: " + kConfig + ":"), std::string::npos) << r.output;
+    EXPECT_NE(r.output.find("telemand: configuration error: " + kConfig + ":"), std::string::npos) << r.output;
     EXPECT_NE(r.output.find(": link.security.enabled: role '" + std::string(role) +
                             "' (--role) links to its peer over DDS domain 0: expected link.security.enabled: true"),
               std::string::npos)
