@@ -354,8 +354,8 @@ TEST_F(ReloadTest, RequestsRunOnTheWatcherThread) {
   EXPECT_NE(log_.find("reload (request from pid 1) accepted"), std::string::npos) << log_;
 }
 
-// A writer that keeps the file open between two writes 200 ms apart (longer than the quiet time of
-// 100 ms the watcher used to wait for): the first half is in the file, valid YAML, for 200 ms.
+// A writer that keeps the file open between two writes 200 ms apart: the first half is in the
+// file, valid YAML, for 200 ms, far longer than a quiet time of 100 ms.
 TEST_F(ReloadTest, WatcherWaitsForTheWriterToCloseTheFile) {
   const TwoPartFile file(original_);
   reloader().start(nullptr);

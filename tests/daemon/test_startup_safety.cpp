@@ -152,7 +152,8 @@ std::string unique_instance(const char* tag) { return std::string("tstart_") + t
 }  // namespace
 
 // A squatter (another user, here nobody) pre-creates the instance's object with a header naming
-// pid 1 and holds a lock on it: the root daemon used to say "already running (pid 1)".
+// pid 1 and holds a lock on it: a daemon that believed the header would say "already running
+// (pid 1)".
 TEST(StartupSafety, SquattedInstanceIsRefusedNamingTheObjectsOwner) {
   if (geteuid() != 0) GTEST_SKIP() << "needs root to give an object to another user";
   const std::string instance = unique_instance("squat");

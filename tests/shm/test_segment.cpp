@@ -305,8 +305,8 @@ TEST(Segment, AnotherUsersUnlockedObjectIsNeitherReplacedNorUsed) {
 
 // Another user (nobody) creates and removes the name as fast as it can, with mode 0666 so that
 // anyone may open it; the daemon runs as a third user, so it can neither remove nobody's objects
-// (sticky /dev/shm) nor win every race. It used to loop until "could not create ... after 200
-// attempts"; each attempt must now end in its own segment or in a refusal naming the churner.
+// (sticky /dev/shm) nor win every race: retrying ends in "could not create ... after 200
+// attempts". Each attempt must end in its own segment or in a refusal naming the churner.
 TEST(Segment, AnotherUsersChurnEndsInARefusalNamingItOrInOurOwnSegment) {
   if (geteuid() != 0) GTEST_SKIP() << "needs root to run processes as other users";
   const std::string inst = unique_instance("churn");
