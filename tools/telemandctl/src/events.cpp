@@ -106,8 +106,7 @@ int cmd_events(const Options& opt) {
     }
     std::string out;
     for (const auto& [e, ring] : merged) out += format_event(*e, ring, opt.json);
-    std::fputs(out.c_str(), stdout);
-    std::fflush(stdout);
+    write_stdout(out, follow ? "events --follow" : "events");
   };
 
   drain();
