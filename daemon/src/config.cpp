@@ -1,10 +1,13 @@
 #include "telemand/daemon/config.hpp"
 
+#include "telemand/rt/scenario.hpp"
+
 #include <Eigen/Eigenvalues>
 #include <cmath>
 #include <cctype>
 #include <filesystem>
 #include <sstream>
+#include <tuple>
 
 namespace telemand::daemon {
 
@@ -166,6 +169,47 @@ bool valid_instance(const std::string& s) {
   return true;
 }
 
+// Which arms a role needs (docs/config.md "arms"): role both runs each side as a pair, so a side
+// is configured whole (operator_<side> with avatar_<side>) or not at all, and at least one side is;
+// roles operator and avatar run the arms of their side that are configured, at least one. Errors
+// cite the `arms:` key (the top level when it is absent).
+void check_arm_set(const DaemonConfig& cfg, const YAML::Node& root_node) {
+  std::string where = location(cfg.file, root_node.Mark());
+  for (auto it = root_node.begin(); it != root_node.end(); ++it) {
+    if (it->first.IsScalar() && it->first.Scalar() == "arms") where = location(cfg.file, it->first.Mark());
+  }
+  const auto present = [&](shm::ArmId id) { return cfg.arms[static_cast<std::size_t>(id)].present; };
+  const auto name = [](shm::ArmId id) { return std::string(shm::arm_name(id)); };
+  const std::string role = std::string("role '") + role_name(cfg.role) + "'";
+  if (cfg.role == Role::kBoth) {
+    bool any = false;
+    for (const auto& [op, av, side] : {std::tuple{shm::ArmId::kOperatorLeft, shm::ArmId::kAvatarLeft, "left"},
+                                       std::tuple{shm::ArmId::kOperatorRight, shm::ArmId::kAvatarRight, "right"}}) {
+      if (present(op) != present(av)) {
+        const shm::ArmId missing = present(op) ? av : op;
+        const shm::ArmId partner = present(op) ? op : av;
+        throw ConfigError(where + ": arms." + name(missing) +
+                          ": expected an arm (keys urdf, root_link, base_link, tip_link, q_initial) as the partner of "
+                          "arms." + name(partner) + " (" + role + " runs each side as an operator/avatar pair; or "
+                          "leave out both arms of the " + side + " side), found nothing (arm missing)");
+      }
+      any = any || present(op);
+    }
+    if (!any) {
+      throw ConfigError(where + ": arms: expected at least one pair of arms (operator_left with avatar_left, "
+                        "operator_right with avatar_right) for " + role + ", found none");
+    }
+    return;
+  }
+  const bool op = cfg.role == Role::kOperator;
+  const shm::ArmId left = op ? shm::ArmId::kOperatorLeft : shm::ArmId::kAvatarLeft;
+  const shm::ArmId right = op ? shm::ArmId::kOperatorRight : shm::ArmId::kAvatarRight;
+  if (!present(left) && !present(right)) {
+    throw ConfigError(where + ": arms: expected " + name(left) + " or " + name(right) + " (keys urdf, root_link, "
+                      "base_link, tip_link, q_initial) because " + role + " runs them, found neither (arm missing)");
+  }
+}
+
 DaemonConfig load_from_node(DaemonConfig cfg, const YAML::Node& root_node, const Overrides& ov) {
   std::error_code ec;
   if (root_node.IsNull()) {
@@ -288,16 +332,7 @@ DaemonConfig load_from_node(DaemonConfig cfg, const YAML::Node& root_node, const
   if (ov.instance) cfg.instance = *ov.instance;
   if (ov.role) cfg.role = *ov.role;
 
-  for (const auto& a : cfg.arms) {
-    const bool operator_arm = a.name.rfind("operator", 0) == 0;
-    const bool needed = cfg.role == Role::kBoth || (cfg.role == Role::kOperator) == operator_arm;
-    if (needed && !a.present) {
-      const auto arms = cfg.keys.find("arms");
-      throw ConfigError((arms != cfg.keys.end() ? arms->second.where : location(cfg.file, root_node.Mark())) +
-                        ": arms." + a.name + ": expected an arm (keys urdf, root_link, base_link, tip_link, q_initial) "
-                        "because role '" + role_name(cfg.role) + "' runs it, found nothing (arm missing)");
-    }
-  }
+  check_arm_set(cfg, root_node);
   return cfg;
 }
 
@@ -333,6 +368,17 @@ std::unique_ptr<rt::ArmModel> load_arm_model(const DaemonConfig& cfg, const ArmC
     if (key == "ft_link" && !cfg.keys.count("arms." + a.name + ".ft_link")) key = "tip_link";
     throw ConfigError(cfg.where("arms." + a.name + "." + key) + ": expected an arm chain the URDF defines, found: " +
                       msg);
+  }
+}
+
+void check_scenario(const DaemonConfig& cfg) {
+  if (cfg.scenario_path.empty()) return;
+  try {
+    (void)rt::load_scenario(cfg.scenario_path);
+  } catch (const rt::ScenarioError& e) {
+    // Named like every other configuration error: the key (or option) that chose the file.
+    throw ConfigError((cfg.overrides.scenario_path ? std::string("--scenario") : cfg.where("scenario")) +
+                      ": expected a scenario file the simulation can run (docs/scenarios.md), found: " + e.what());
   }
 }
 

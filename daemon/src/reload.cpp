@@ -231,9 +231,7 @@ ReloadOutcome Reloader::reload_locked(const std::string& trigger) {
       return o;
     }
     // Structural changes the running process cannot take, validated here all the same.
-    if (value_of(running_.keys, "scenario") != value_of(next.keys, "scenario") && !next.scenario_path.empty()) {
-      (void)rt::load_scenario(next.scenario_path);
-    }
+    if (value_of(running_.keys, "scenario") != value_of(next.keys, "scenario")) check_scenario(next);
     if (value_of(running_.keys, "backend.plugin") != value_of(next.keys, "backend.plugin") ||
         value_of(running_.keys, "backend.search_path") != value_of(next.keys, "backend.search_path")) {
       std::vector<std::string> dirs = next.backend.search_path;

@@ -677,7 +677,7 @@ void check_config(const DaemonConfig& cfg) {
     const auto model = load_arm_model(cfg, cfg.arms[i]);
     check_arm_against_model(cfg, cfg.arms[i], *model);
   }
-  if (!cfg.scenario_path.empty()) (void)rt::load_scenario(cfg.scenario_path);
+  check_scenario(cfg);
   check_link_config(cfg);
   std::vector<std::string> dirs = cfg.backend.search_path;
   for (const auto& d : plugins::default_search_dirs()) dirs.push_back(d);

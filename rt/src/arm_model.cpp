@@ -19,6 +19,7 @@
 #include <vector>
 
 #include "model_urdf.hpp"
+#include "telemand/rt/urdf_parse.hpp"
 
 namespace telemand::rt {
 namespace {
@@ -243,6 +244,18 @@ std::unique_ptr<ArmModel> ArmModel::load(const ArmModelSpec& spec) {
     throw ModelError("URDF '" + file + "': " + std::to_string(n_moving) + " moving joints between root_link '" +
                      spec.root_link + "' and tip_link '" + spec.tip_link + "'; at most " +
                      std::to_string(kMaxJoints) + " supported");
+  }
+  // Every link a joint of the chain moves must be a body the dynamics (mass matrix) and the
+  // simulation (ODE's mass check) can accelerate: mass > 0, principal moments > 0.
+  for (const KDL::Segment& s : raw) {
+    if (!is_moving(s)) continue;
+    const urdf::LinkConstSharedPtr link = parsed.model->getLink(s.getName());
+    const std::string why = link && link->inertial ? inertial_problem(*link->inertial, true)
+                                                   : "expected an <inertial> with mass > 0, found none";
+    if (!why.empty()) {
+      throw ModelError("URDF '" + file + "': link '" + s.getName() + "' (moved by joint '" + s.getJoint().getName() +
+                       "' of the arm chain): " + why);
+    }
   }
   // The link the last joint moves: tip, hand frame and F/T sensor must all be rigid to it.
   const std::string last_link = raw[last_moving].getName();

@@ -80,14 +80,18 @@ class MapView {
     return v;
   }
 
-  Eigen::Vector3d vector3(const std::string& key) const {
+  /// Three finite numbers, each within [-bound, bound] (`what` names the bound in messages).
+  Eigen::Vector3d vector3(const std::string& key, double bound, const std::string& what) const {
     const YAML::Node n = node_[key];
     if (!n.IsSequence() || n.size() != 3) fail(key, "a sequence of 3 numbers");
     Eigen::Vector3d v;
     for (std::size_t i = 0; i < 3; ++i) {
       double x = 0.0;
-      if (!n[i].IsScalar() || !YAML::convert<double>::decode(n[i], x) || !std::isfinite(x)) {
-        fail_at(n[i].Mark(), key + "[" + std::to_string(i) + "]", "a finite number", describe(n[i]));
+      if (!n[i].IsScalar() || !YAML::convert<double>::decode(n[i], x) || !std::isfinite(x) || x < -bound ||
+          x > bound) {
+        fail_at(n[i].Mark(), key + "[" + std::to_string(i) + "]",
+                "a finite number in [" + format_number(-bound) + ", " + format_number(bound) + "] (" + what + ")",
+                describe(n[i]));
       }
       v(static_cast<Eigen::Index>(i)) = x;
     }
@@ -177,8 +181,8 @@ HandTrack parse_hand(const MapView& hands, const std::string& side, const std::s
       }
       kf.t_s = t;
     }
-    if (k.has("xyz_m")) kf.xyz_m = k.vector3("xyz_m");
-    if (k.has("rpy_rad")) kf.rpy_rad = k.vector3("rpy_rad");
+    if (k.has("xyz_m")) kf.xyz_m = k.vector3("xyz_m", kScenarioWorkspace_m, "the scenario workspace");
+    if (k.has("rpy_rad")) kf.rpy_rad = k.vector3("rpy_rad", kScenarioAngleBound_rad, "rpy angles");
     if (k.has("grip")) kf.grip = k.number("grip", 0.0, 1.0, "a number in [0, 1]");
     if (k.has("clutch")) kf.clutch = k.boolean("clutch");
     if (k.has("button")) kf.button = k.boolean("button");

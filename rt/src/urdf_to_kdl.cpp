@@ -3,6 +3,7 @@
 #include <console_bridge/console.h>
 #include <urdf_parser/urdf_parser.h>
 
+#include <Eigen/Eigenvalues>
 #include <Eigen/Geometry>
 #include <cmath>
 #include <filesystem>
@@ -11,15 +12,18 @@
 #include <mutex>
 #include <sstream>
 #include <string>
+#include <vector>
 
 #include "model_urdf.hpp"
 #include "telemand/rt/arm_model.hpp"
+#include "telemand/rt/urdf_parse.hpp"
 
 namespace telemand::rt {
 namespace {
 
-// urdfdom reports what is wrong (malformed XML, missing attribute, ...) only through
-// console_bridge; capture it so the ModelError can say it instead of "parse failed".
+// urdfdom reports what is wrong (malformed XML, missing attribute, a number it cannot read, ...)
+// only through console_bridge; capture it so the ModelError can say it instead of "parse failed".
+// Errors are kept apart: urdfdom logs some (a mass "nan" it reads as 0) and still returns a model.
 class CapturingOutputHandler final : public console_bridge::OutputHandler {
  public:
   void log(const std::string& text, console_bridge::LogLevel level, const char* /*filename*/,
@@ -28,11 +32,17 @@ class CapturingOutputHandler final : public console_bridge::OutputHandler {
       if (!messages_.empty()) messages_ += "; ";
       messages_ += text;
     }
+    if (level >= console_bridge::CONSOLE_BRIDGE_LOG_ERROR) {
+      if (!errors_.empty()) errors_ += "; ";
+      errors_ += text;
+    }
   }
   const std::string& messages() const { return messages_; }
+  const std::string& errors() const { return errors_; }
 
  private:
   std::string messages_;
+  std::string errors_;
 };
 
 std::mutex& console_bridge_mutex() {
@@ -49,11 +59,8 @@ KDL::Frame to_kdl(const urdf::Pose& p) {
 // URDF: inertia about the CoM in the axes of the <inertial><origin> frame, which may be rotated
 // by its rpy. KDL::RigidBodyInertia(m, c, Ic) wants Ic about the CoM in the link (segment) axes,
 // so rotate: Ic_link = R Ic_inertial R^T.
-KDL::RigidBodyInertia to_kdl(const urdf::Inertial& in, const std::string& file, const std::string& link) {
-  if (!(in.mass >= 0.0) || !std::isfinite(in.mass)) {
-    throw ModelError("URDF '" + file + "': link '" + link + "' has an invalid mass " + std::to_string(in.mass) +
-                     " (expected a finite value >= 0)");
-  }
+// parse_urdf_file() has checked the values (inertial_problem).
+KDL::RigidBodyInertia to_kdl(const urdf::Inertial& in) {
   Eigen::Matrix3d I_inertial;
   I_inertial << in.ixx, in.ixy, in.ixz, in.ixy, in.iyy, in.iyz, in.ixz, in.iyz, in.izz;
   double x = 0, y = 0, z = 0, w = 1;
@@ -106,7 +113,7 @@ void add_children(const urdf::Link& parent, KDL::Tree& tree, const std::string& 
     }
     const KDL::Frame T_parent_child = to_kdl(joint->parent_to_joint_origin_transform);
     const KDL::RigidBodyInertia I =
-        child->inertial ? to_kdl(*child->inertial, file, child->name) : KDL::RigidBodyInertia::Zero();
+        child->inertial ? to_kdl(*child->inertial) : KDL::RigidBodyInertia::Zero();
     // Segment(f_tip) is the child frame at q = 0 in the parent frame; KDL stores it relative to
     // the joint pose so that pose(q) = joint.pose(q) * f_tip.
     const KDL::Segment segment(child->name, to_kdl(*joint, T_parent_child, file), T_parent_child, I);
@@ -120,7 +127,7 @@ void add_children(const urdf::Link& parent, KDL::Tree& tree, const std::string& 
 
 }  // namespace
 
-ParsedUrdf parse_urdf_to_kdl(const std::string& urdf_path) {
+urdf::ModelInterfaceSharedPtr parse_urdf_file(const std::string& urdf_path) {
   std::error_code ec;
   if (!std::filesystem::is_regular_file(urdf_path, ec)) {
     throw ModelError("URDF '" + urdf_path + "': file not found (or not a regular file)");
@@ -134,7 +141,7 @@ ParsedUrdf parse_urdf_to_kdl(const std::string& urdf_path) {
   const std::string xml = buffer.str();
 
   urdf::ModelInterfaceSharedPtr model;
-  std::string parser_messages;
+  std::string parser_messages, parser_errors;
   {
     const std::lock_guard<std::mutex> lock(console_bridge_mutex());
     CapturingOutputHandler capture;
@@ -147,11 +154,60 @@ ParsedUrdf parse_urdf_to_kdl(const std::string& urdf_path) {
       model = urdf::parseURDF(xml);
     }
     parser_messages = capture.messages();
+    parser_errors = capture.errors();
   }
   if (!model) {
     throw ModelError("URDF '" + urdf_path + "': parse failed" +
                      (parser_messages.empty() ? std::string() : ": " + parser_messages));
   }
+  if (!parser_errors.empty()) {
+    throw ModelError("URDF '" + urdf_path + "': urdfdom could not read it: " + parser_errors);
+  }
+  std::vector<urdf::LinkSharedPtr> links;
+  model->getLinks(links);
+  for (const auto& link : links) {
+    if (!link->inertial) continue;
+    const std::string why = inertial_problem(*link->inertial, false);
+    if (!why.empty()) throw ModelError("URDF '" + urdf_path + "': link '" + link->name + "': " + why);
+  }
+  return model;
+}
+
+std::string inertial_problem(const urdf::Inertial& in, bool moving) {
+  std::ostringstream o;
+  if (!std::isfinite(in.mass) || in.mass < 0.0 || (moving && !(in.mass > 0.0))) {
+    o << "expected a finite mass " << (moving ? "> 0" : ">= 0")
+      << ", found " << in.mass;
+    return o.str();
+  }
+  const double v[6] = {in.ixx, in.iyy, in.izz, in.ixy, in.ixz, in.iyz};
+  const char* names[6] = {"ixx", "iyy", "izz", "ixy", "ixz", "iyz"};
+  for (int i = 0; i < 6; ++i) {
+    if (!std::isfinite(v[i])) {
+      o << "expected a finite inertia " << names[i] << ", found " << v[i];
+      return o.str();
+    }
+  }
+  Eigen::Matrix3d I;
+  I << in.ixx, in.ixy, in.ixz, in.ixy, in.iyy, in.iyz, in.ixz, in.iyz, in.izz;
+  const Eigen::Vector3d l = Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d>(I, Eigen::EigenvaluesOnly).eigenvalues();
+  const double tol = 1e-9 * std::abs(I.trace());
+  if (l(0) < -tol || (moving && !(l(0) > tol))) {
+    o << "expected an inertia tensor with principal moments " << (moving ? "> 0" : ">= 0")
+      << ", found principal moments " << l(0) << ", " << l(1) << ", " << l(2) << " kg m^2";
+    return o.str();
+  }
+  // Ascending order: I1 + I2 >= I3 is the only one of the three inequalities that can fail.
+  if (l(0) + l(1) < l(2) - tol) {
+    o << "expected principal moments of inertia satisfying the triangle inequality (I1 + I2 >= I3), found "
+      << l(0) << " + " << l(1) << " < " << l(2) << " kg m^2";
+    return o.str();
+  }
+  return "";
+}
+
+ParsedUrdf parse_urdf_to_kdl(const std::string& urdf_path) {
+  const urdf::ModelInterfaceSharedPtr model = parse_urdf_file(urdf_path);
   const urdf::LinkConstSharedPtr root = model->getRoot();
   if (!root) {
     throw ModelError("URDF '" + urdf_path + "': no root link");

@@ -102,7 +102,7 @@ TEST(Config, ErrorsNameLineColumnKeyExpectedAndFound) {
       {"clock: [\n", R"(bad\.yaml:\d+:\d+: clock\[0\]: expected valid YAML, found a syntax error)"},
       {"arms:\n  avatar_left:\n    urdf: /nonexistent.urdf\n", R"(arms\.avatar_left\.urdf: expected an existing URDF file)"},
       {arms_block() + "arms2: {}\n", R"(arms2: unknown key; did you mean 'arms'\?)"},
-      {"instance: x\n", R"(bad\.yaml:1:1: arms\.operator_left: expected an arm .* found nothing \(arm missing\))"},
+      {"instance: x\n", R"(bad\.yaml:1:1: arms: expected at least one pair of arms .* found none)"},
   };
   for (const auto& c : cases) {
     const std::string e = error_of(c.text);

@@ -69,6 +69,9 @@ TEST(ReloadCorpus, EveryBadFileRejectedWhileTheDaemonRunsOnItsLastGoodSet) {
   fs::create_directories(root + "/tests/data/config_bad");
   fs::create_directory_symlink(kSrc + "/config", root + "/config");
   fs::create_symlink(kSrc + "/tests/data/arm6.urdf", root + "/tests/data/arm6.urdf");  // arm6_* cases
+  for (const char* dir : {"urdf", "scenarios"}) {  // the URDF variants and scenarios of the corpus
+    fs::create_directory_symlink(kSrc + "/tests/data/config_bad/" + dir, root + "/tests/data/config_bad/" + dir);
+  }
   const std::string file = root + "/tests/data/config_bad/telemand.yaml";
   std::string good = slurp(kSrc + "/config/telemand.yaml");
   good = replace_all(good, "urdf/", "../../../config/urdf/");

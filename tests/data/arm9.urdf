@@ -7,53 +7,53 @@
     <parent link="l0"/><child link="l1"/>
     <axis xyz="0 0 1"/><limit lower="-1" upper="1" velocity="1" effort="1"/>
   </joint>
-  <link name="l1"/>
+  <link name="l1"><inertial><mass value="1"/><inertia ixx="0.01" ixy="0" ixz="0" iyy="0.01" iyz="0" izz="0.01"/></inertial></link>
   <joint name="j2" type="revolute">
     <origin xyz="0 0 0.1" rpy="0 0 0"/>
     <parent link="l1"/><child link="l2"/>
     <axis xyz="0 1 0"/><limit lower="-1" upper="1" velocity="1" effort="1"/>
   </joint>
-  <link name="l2"/>
+  <link name="l2"><inertial><mass value="1"/><inertia ixx="0.01" ixy="0" ixz="0" iyy="0.01" iyz="0" izz="0.01"/></inertial></link>
   <joint name="j3" type="revolute">
     <origin xyz="0 0 0.1" rpy="0 0 0"/>
     <parent link="l2"/><child link="l3"/>
     <axis xyz="0 0 1"/><limit lower="-1" upper="1" velocity="1" effort="1"/>
   </joint>
-  <link name="l3"/>
+  <link name="l3"><inertial><mass value="1"/><inertia ixx="0.01" ixy="0" ixz="0" iyy="0.01" iyz="0" izz="0.01"/></inertial></link>
   <joint name="j4" type="revolute">
     <origin xyz="0 0 0.1" rpy="0 0 0"/>
     <parent link="l3"/><child link="l4"/>
     <axis xyz="0 1 0"/><limit lower="-1" upper="1" velocity="1" effort="1"/>
   </joint>
-  <link name="l4"/>
+  <link name="l4"><inertial><mass value="1"/><inertia ixx="0.01" ixy="0" ixz="0" iyy="0.01" iyz="0" izz="0.01"/></inertial></link>
   <joint name="j5" type="revolute">
     <origin xyz="0 0 0.1" rpy="0 0 0"/>
     <parent link="l4"/><child link="l5"/>
     <axis xyz="0 0 1"/><limit lower="-1" upper="1" velocity="1" effort="1"/>
   </joint>
-  <link name="l5"/>
+  <link name="l5"><inertial><mass value="1"/><inertia ixx="0.01" ixy="0" ixz="0" iyy="0.01" iyz="0" izz="0.01"/></inertial></link>
   <joint name="j6" type="revolute">
     <origin xyz="0 0 0.1" rpy="0 0 0"/>
     <parent link="l5"/><child link="l6"/>
     <axis xyz="0 1 0"/><limit lower="-1" upper="1" velocity="1" effort="1"/>
   </joint>
-  <link name="l6"/>
+  <link name="l6"><inertial><mass value="1"/><inertia ixx="0.01" ixy="0" ixz="0" iyy="0.01" iyz="0" izz="0.01"/></inertial></link>
   <joint name="j7" type="revolute">
     <origin xyz="0 0 0.1" rpy="0 0 0"/>
     <parent link="l6"/><child link="l7"/>
     <axis xyz="0 0 1"/><limit lower="-1" upper="1" velocity="1" effort="1"/>
   </joint>
-  <link name="l7"/>
+  <link name="l7"><inertial><mass value="1"/><inertia ixx="0.01" ixy="0" ixz="0" iyy="0.01" iyz="0" izz="0.01"/></inertial></link>
   <joint name="j8" type="revolute">
     <origin xyz="0 0 0.1" rpy="0 0 0"/>
     <parent link="l7"/><child link="l8"/>
     <axis xyz="0 1 0"/><limit lower="-1" upper="1" velocity="1" effort="1"/>
   </joint>
-  <link name="l8"/>
+  <link name="l8"><inertial><mass value="1"/><inertia ixx="0.01" ixy="0" ixz="0" iyy="0.01" iyz="0" izz="0.01"/></inertial></link>
   <joint name="j9" type="revolute">
     <origin xyz="0 0 0.1" rpy="0 0 0"/>
     <parent link="l8"/><child link="l9"/>
     <axis xyz="0 0 1"/><limit lower="-1" upper="1" velocity="1" effort="1"/>
   </joint>
-  <link name="l9"/>
+  <link name="l9"><inertial><mass value="1"/><inertia ixx="0.01" ixy="0" ixz="0" iyy="0.01" iyz="0" izz="0.01"/></inertial></link>
 </robot>

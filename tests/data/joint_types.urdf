@@ -1,7 +1,8 @@
 <?xml version="1.0"?>
 <!-- Test model for the URDF->KDL conversion: a revolute joint about an oblique axis behind a
      rotated origin, a prismatic joint, a continuous joint, a fixed joint between moving ones, and
-     inertials whose <origin> is rotated (inertia given in rotated axes). -->
+     inertials whose <origin> is rotated (inertia given in rotated axes), each physical (principal moments satisfy
+     the triangle inequality). -->
 <robot name="joint_types">
   <link name="base"/>
   <joint name="ja" type="revolute">
@@ -11,7 +12,7 @@
   </joint>
   <link name="la">
     <inertial><origin xyz="0.05 -0.02 0.1" rpy="0.4 -0.3 0.7"/><mass value="2.5"/>
-      <inertia ixx="0.03" ixy="0.002" ixz="-0.001" iyy="0.02" iyz="0.003" izz="0.01"/></inertial>
+      <inertia ixx="0.03" ixy="0.002" ixz="-0.001" iyy="0.02" iyz="0.003" izz="0.015"/></inertial>
   </link>
   <joint name="jb" type="prismatic">
     <origin xyz="0 0 0.3" rpy="0 0.5 0"/>

@@ -141,7 +141,16 @@ TEST(Scenario, InvalidValuesAreExplained) {
       {"name: a\nhands:\n  left:\n    keyframes: [{t_s: 0, xyz_m: [0, 1]}]\n",
        "hands.left.keyframes[0].xyz_m: expected a sequence of 3 numbers, found a sequence of 2"},
       {"name: a\nhands:\n  left:\n    keyframes: [{t_s: 0, xyz_m: [0, x, 1]}]\n",
-       "hands.left.keyframes[0].xyz_m[1]: expected a finite number, found x"},
+       "hands.left.keyframes[0].xyz_m[1]: expected a finite number in [-2, 2] (the scenario workspace), found x"},
+      // The workspace bound (docs/scenarios.md): each coordinate in [-2, 2] m, each angle in [-2 pi, 2 pi].
+      {"name: a\nhands:\n  left:\n    keyframes: [{t_s: 0}, {t_s: 1, xyz_m: [1e308, 0, 0]}]\n",
+       ":4:44: hands.left.keyframes[1].xyz_m[0]: expected a finite number in [-2, 2] (the scenario workspace), found 1e308"},
+      {"name: a\nhands:\n  right:\n    frame: common\n    keyframes: [{t_s: 0, xyz_m: [0.4, -2.001, 0], rpy_rad: [0, 0, 0]}]\n",
+       "hands.right.keyframes[0].xyz_m[1]: expected a finite number in [-2, 2] (the scenario workspace), found -2.001"},
+      {"name: a\nhands:\n  left:\n    keyframes: [{t_s: 0, rpy_rad: [0, 6.3, 0]}]\n",
+       "hands.left.keyframes[0].rpy_rad[1]: expected a finite number in [-6.28319, 6.28319] (rpy angles), found 6.3"},
+      {"name: a\ntrackers:\n  left:\n    keyframes: [{t_s: 0, xyz_m: [0, 0, -1e9]}]\n",
+       "trackers.left.keyframes[0].xyz_m[2]: expected a finite number in [-2, 2] (the scenario workspace), found -1e9"},
       {"name: a\nhands:\n  left:\n    keyframes: []\n",
        "hands.left.keyframes: expected a non-empty sequence of keyframes, found a sequence of 0"},
       {"name: a\nhands:\n  left:\n    frame: common\n    keyframes: [{t_s: 0, xyz_m: [0, 0, 0]}]\n",
@@ -163,6 +172,16 @@ TEST(Scenario, InvalidValuesAreExplained) {
     const std::string msg = load_error(c.text);
     EXPECT_NE(msg.find(c.expected), std::string::npos) << "input:\n" << c.text << "message: " << msg;
   }
+}
+
+// The bound itself is inside the workspace: [-2, 2] m and [-2 pi, 2 pi] rad are closed intervals.
+TEST(Scenario, TargetsOnTheWorkspaceBoundAreAccepted) {
+  const Scenario s = parse_scenario(
+      "name: a\nhands:\n  left:\n    frame: common\n"
+      "    keyframes: [{t_s: 0, xyz_m: [2, -2, 2], rpy_rad: [6.283185307179586, -6.283185307179586, 0]},"
+      " {t_s: 1, xyz_m: [-2, 2, -2]}]\n",
+      "bound.yaml");
+  EXPECT_EQ(s.hands[0].keyframes[0].xyz_m, Eigen::Vector3d(2, -2, 2));
 }
 
 TEST(Scenario, RefusesMissingAndOversizedFiles) {

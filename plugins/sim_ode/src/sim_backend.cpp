@@ -1,5 +1,6 @@
 #include "sim_backend.hpp"
 
+#include <Eigen/Eigenvalues>
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
@@ -35,21 +36,35 @@ void set_body_pose(dBodyID b, const Eigen::Isometry3d& T_world_link, const Eigen
   dBodySetAngularVel(b, 0, 0, 0);
 }
 
+// The values are checked before ODE sees them: dMassSetParameters runs dMassCheck, which only
+// prints, and dBodySetMass asserts it (an abort where ODE keeps its internal checks). NaN passes
+// ODE's own test (mass <= 0 is false for NaN), so finiteness is checked here.
 dBodyID make_body(dWorldID world, const Inertia& in, const std::string& what) {
-  dBodyID b = dBodyCreate(world);
+  const Eigen::Matrix3d I = 0.5 * (in.I_c + in.I_c.transpose());
+  const bool finite = std::isfinite(in.m_kg) && I.allFinite();
+  const double l_min =
+      finite ? Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d>(I, Eigen::EigenvaluesOnly).eigenvalues().minCoeff() : 0.0;
   dMass m;
-  dMassSetParameters(&m, in.m_kg, 0, 0, 0, in.I_c(0, 0), in.I_c(1, 1), in.I_c(2, 2), in.I_c(0, 1), in.I_c(0, 2),
-                     in.I_c(1, 2));
-  if (!(in.m_kg > 0.0) || !dMassCheck(&m)) {
-    throw SimError(what + ": mass " + std::to_string(in.m_kg) +
-                   " kg and its inertia are not physically valid for ODE (positive mass, positive definite "
-                   "inertia satisfying the triangle inequality)");
+  if (finite && in.m_kg > 0.0 && l_min > 0.0) {
+    dMassSetParameters(&m, in.m_kg, 0, 0, 0, I(0, 0), I(1, 1), I(2, 2), I(0, 1), I(0, 2), I(1, 2));
   }
+  if (!finite || !(in.m_kg > 0.0) || !(l_min > 0.0) || !dMassCheck(&m)) {
+    throw SimError(what + ": mass " + std::to_string(in.m_kg) + " kg, smallest principal moment " +
+                   std::to_string(l_min) +
+                   " kg m^2: not physically valid for ODE (finite positive mass, positive definite inertia)");
+  }
+  dBodyID b = dBodyCreate(world);
   dBodySetMass(b, &m);
   return b;
 }
 
+// A non-finite vector becomes zero: ODE must never see a NaN force (its quaternion normalisation
+// asserts on the resulting state).
 void limit_norm(Eigen::Vector3d& v, double max) noexcept {
+  if (!v.allFinite()) {
+    v.setZero();
+    return;
+  }
   const double n = v.norm();
   if (n > max && n > 0.0) v *= max / n;
 }

@@ -6,6 +6,9 @@
 #include <cmath>
 #include <functional>
 
+#include "telemand/rt/arm_model.hpp"
+#include "telemand/rt/urdf_parse.hpp"
+
 namespace telemand::sim_ode {
 namespace {
 
@@ -160,9 +163,12 @@ void ArmDesc::link_poses(const double* q, std::vector<Eigen::Isometry3d>& T_root
 }
 
 urdf::ModelInterfaceSharedPtr parse_urdf(const std::string& path) {
-  urdf::ModelInterfaceSharedPtr model = urdf::parseURDFFile(path);
-  if (!model) throw SimError("URDF '" + path + "': cannot read or parse the file");
-  return model;
+  // The arm model's strict reading: what urdfdom only logs and unphysical inertials are errors.
+  try {
+    return rt::parse_urdf_file(path);
+  } catch (const rt::ModelError& e) {
+    throw SimError(e.what());
+  }
 }
 
 ArmDesc describe_arm(const urdf::ModelInterface& model, const ArmNames& names, const DefaultTool& default_tool) {

@@ -1,4 +1,4 @@
-# role both needs all four arms
+# role both runs a side as a pair: avatar_right without its operator arm (reported at arms:)
 arms:
   operator_left:
     urdf: ../../../config/urdf/operator_station.urdf

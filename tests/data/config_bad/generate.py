@@ -98,7 +98,10 @@ case("urdf_is_directory", arms(avatar_left=arm("avatar_left", urdf="../../../con
 case("urdf_name_too_long", arms(avatar_left=arm("avatar_left", urdf="x" * 300 + ".urdf")), "arms.avatar_left.urdf: expected an existing URDF file, found", "a file name longer than the system allows (found by fuzz_config: filesystem_error escaped)")
 case("scenario_missing", "scenario: nowhere.yaml\n", ":2:11: scenario: expected an existing scenario file, found", "no such scenario")
 case("required_key_missing", arms(avatar_right=arm("avatar_right", tip_link=None)), "arms.avatar_right.tip_link: expected a string, found nothing (required key missing)", "tip_link left out")
-case("arm_missing", arms(operator_right="skip"), "arms.operator_right: expected an arm", "role both needs all four arms")
+case("arm_missing", arms(operator_right="skip"), ":2:1: arms.operator_right: expected an arm (keys urdf, root_link, base_link, tip_link, q_initial) as the partner of arms.avatar_right (role 'both' runs each side as an operator/avatar pair; or leave out both arms of the right side), found nothing (arm missing)", "role both runs a side as a pair: avatar_right without its operator arm (reported at arms:)")
+case("arm_partner_missing", "seed: 2\n" + arms(avatar_left="skip"), ":3:1: arms.avatar_left: expected an arm (keys urdf, root_link, base_link, tip_link, q_initial) as the partner of arms.operator_left", "operator_left without avatar_left (reported at arms:, line 3)")
+case("arms_none", "seed: 2\narms: {}\n", ":3:1: arms: expected at least one pair of arms (operator_left with avatar_left, operator_right with avatar_right) for role 'both', found none", "nothing to run")
+case("arms_none_for_role", "role: operator\n" + arms(operator_left="skip", operator_right="skip"), ":3:1: arms: expected operator_left or operator_right (keys urdf, root_link, base_link, tip_link, q_initial) because role 'operator' runs them, found neither (arm missing)", "role operator with avatar arms only")
 case("side_mismatch", arms(operator_left=arm("operator_left", side="avatar")), "arms.operator_left.side: expected \"operator\" for arm operator_left, found \"avatar\"", "side must match the name")
 case("tip_link_unknown", arms(avatar_left=arm("avatar_left", tip_link="left_plam")), "arms.avatar_left.tip_link: expected an arm chain the URDF defines, found: URDF", "link not in the URDF (checked when the model loads)")
 case("ft_mass_without_com", arms(avatar_left=arm("avatar_left", ft_calibration="{mass_kg: 1.0}")), "arms.avatar_left.ft_calibration.com_m: expected mass_kg and com_m together", "load mass without centre of mass")
@@ -113,6 +116,24 @@ D = "../"  # tests/data/
 A6 = dict(urdf=D + "arm6.urdf", root_link="base_link", base_link="base_link", tip_link="tool", ft_link=None)
 case("arm6_q_initial_size", arms(avatar_left=arm("avatar_left", **A6)), "arms.avatar_left.q_initial: expected 6 values (the chain base_link -> tool of ", "7 values for the 6-joint arm of tests/data/arm6.urdf")
 case("arm6_dtau_size", arms(avatar_left=arm("avatar_left", **dict(A6, q_initial="[0, 0.3, 0.5, 0, 0.4, 0]", dtau_max_Nm_s="[500, 500, 500, 500, 500, 500, 500]"))), "arms.avatar_left.dtau_max_Nm_s: expected 6 values (the chain base_link -> tool of ", "a 7-joint torque-rate list on the 6-joint arm")
+# --- inputs that would kill or corrupt a run: URDF inertials (variants of arm6.urdf written to
+# urdf/), a scenario target beyond the workspace bound (scenarios/)
+URDF_VARIANTS = {
+  "arm6_mass_nan": ('<mass value="2"/>', '<mass value="nan"/>'),
+  "arm6_mass_zero": ('<mass value="2"/>', '<mass value="0"/>'),
+  "arm6_inertia_negative": ('ixx="0.02" ixy="0" ixz="0.001"', 'ixx="-0.02" ixy="0" ixz="0.001"'),
+  "arm6_inertia_triangle": ('ixx="0.002" ixy="0" ixz="0" iyy="0.002" iyz="0" izz="0.001"', 'ixx="0.002" ixy="0" ixz="0" iyy="0.002" iyz="0" izz="0.005"'),
+}
+A6Q = dict(A6, q_initial="[0, 0.3, 0.5, 0, 0.4, 0]")
+case("urdf_mass_nan", arms(avatar_left=arm("avatar_left", **dict(A6Q, urdf="urdf/arm6_mass_nan.urdf"))), "arm6_mass_nan.urdf': urdfdom could not read it: Inertial: mass [nan] is not a float; Could not parse inertial element for Link [link3]", "mass nan: urdfdom logs an error and reads 0")
+case("urdf_mass_zero", arms(avatar_left=arm("avatar_left", **dict(A6Q, urdf="urdf/arm6_mass_zero.urdf"))), "arm6_mass_zero.urdf': link 'link3' (moved by joint 'j3' of the arm chain): expected a finite mass > 0, found 0", "a massless link moved by a joint")
+case("urdf_inertia_negative", arms(avatar_left=arm("avatar_left", **dict(A6Q, urdf="urdf/arm6_inertia_negative.urdf"))), "arm6_inertia_negative.urdf': link 'link3': expected an inertia tensor with principal moments >= 0, found principal moments -0.0200399, 0.00503994, 0.02 kg m^2", "ixx -0.02: eigenvalues of the xz block -0.0075 -+ sqrt(0.0125^2 + 0.001^2), and iyy")
+case("urdf_inertia_triangle", arms(avatar_left=arm("avatar_left", **dict(A6Q, urdf="urdf/arm6_inertia_triangle.urdf"))), "arm6_inertia_triangle.urdf': link 'link4': expected principal moments of inertia satisfying the triangle inequality (I1 + I2 >= I3), found 0.002 + 0.002 < 0.005 kg m^2", "no rigid body has Izz > Ixx + Iyy")
+case("scenario_target_far", "scenario: scenarios/target_far.yaml\n" + A, "scenario: expected a scenario file the simulation can run (docs/scenarios.md), found: scenario ", "a keyframe target 1e308 m away (aborted ODE in dxNormalize4)")
+case("scenario_target_far_position", "scenario: scenarios/target_far.yaml\n" + A, "target_far.yaml:7:28: hands.right.keyframes[1].xyz_m[0]: expected a finite number in [-2, 2] (the scenario workspace), found 1e308", "the same: the scenario's own position and key")
+SCENARIOS = {
+  "target_far": "# a keyframe 1e308 m forward: beyond the workspace bound of docs/scenarios.md\nname: target_far\nhands:\n  right:\n    keyframes:\n      - {t_s: 0.0}\n      - {t_s: 1.0, xyz_m: [1e308, 0, 0]}\n",
+}
 case("plugin_missing", "backend:\n  plugin: nowhere_plugin\n" + A, ":3:11: backend.plugin: expected a loadable backend plugin, found: backend plugin 'nowhere_plugin' not found", "no such backend plugin (checked when it is opened)")
 # --- the other sections (link, calibration, hands)
 case("link_security_file_missing", "link:\n  security:\n    enabled: true\n    identity_ca: nowhere/identity_ca.pem\n", "link.security.identity_ca: expected an existing file (tools/dds/make_identities.sh creates them), found", "DDS Security on, its CA certificate missing")
@@ -148,6 +169,14 @@ for i in range(1, 9):
     bomb += "    a%d: &a%d [%s]\n" % (i, i, ", ".join(["*a%d" % (i - 1)] * 10))
 case("alias_bomb", bomb, "expected at most 1048576 nodes with aliases expanded, found more (refused before building the document)", "billion laughs: 10^9 nodes when expanded")
 
+os.makedirs("urdf", exist_ok=True)
+base = open("../arm6.urdf").read()
+for name, (old, new) in URDF_VARIANTS.items():
+    assert base.count(old) == 1, name
+    with open("urdf/%s.urdf" % name, "w") as f: f.write(base.replace(old, new))
+os.makedirs("scenarios", exist_ok=True)
+for name, text in SCENARIOS.items():
+    with open("scenarios/%s.yaml" % name, "w") as f: f.write(text)
 for name, (text, expect) in cases.items():
     with open(name + ".yaml", "w") as f: f.write("" if name == "empty_file" else text)
     with open(name + ".expect", "w") as f: f.write(expect + "\n")

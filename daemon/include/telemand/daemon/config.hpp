@@ -134,6 +134,10 @@ std::unique_ptr<rt::ArmModel> load_arm_model(const DaemonConfig& cfg, const ArmC
 /// have one value per joint; q_initial and q_null lie within the joint limits. Throws ConfigError
 /// citing the key's position in the file.
 void check_arm_against_model(const DaemonConfig& cfg, const ArmConfig& arm, const rt::ArmModel& model);
+/// Reads the scenario file (when one is set) as the simulation will: a ScenarioError (syntax, a
+/// keyframe beyond the workspace bound, ...) becomes a ConfigError citing the `scenario` key (or
+/// --scenario) followed by the scenario's own file:line:col: key.
+void check_scenario(const DaemonConfig& cfg);
 /// True when the arm runs in this process (present and its side selected by the role).
 bool arm_selected(const DaemonConfig& cfg, std::uint32_t arm_index);
 

@@ -24,6 +24,15 @@ class ScenarioError : public std::runtime_error {
 /// Files are read into memory up to this size before parsing; larger files are refused.
 inline constexpr std::size_t kMaxScenarioBytes = 1 << 20;
 
+/// Workspace bound of keyframe positions (docs/scenarios.md): each coordinate of `xyz_m` lies in
+/// [-2, 2] m, in both frames. A Panda reaches 0.855 m from its base and a human hand about as far
+/// from the shoulder, so every reachable palm pose lies within about 1.2 m of the common frame and
+/// within 1.8 m of the start pose; targets far beyond (e.g. 1e308 m, which overflows the virtual
+/// human's spring force) are refused by the parser.
+inline constexpr double kScenarioWorkspace_m = 2.0;
+/// Bound of each `rpy_rad` angle: 2 pi (every orientation has angles in [-pi, pi]).
+inline constexpr double kScenarioAngleBound_rad = 6.283185307179586;
+
 enum class ScenarioSide : int { kLeft = 0, kRight = 1 };
 
 enum class ScenarioFrame {

@@ -1,0 +1,3 @@
+# nothing to run
+seed: 2
+arms: {}
