@@ -267,6 +267,9 @@ void Runtime::Impl::build() {
     const std::uint32_t avatar = i + 2;
     if (i < 2 && cfg.operator_params.predictive.enabled && cfg.arms[avatar].present) {
       predict_models[i] = rt::ArmModel::load(cfg.arms[avatar].model);
+    } else if (i < 2 && cfg.operator_params.predictive.enabled) {
+      log("warning", a.name + ": operator.predictive_model is enabled, but arms." + cfg.arms[avatar].name +
+                         " is not configured: this arm runs without the predictive model");
     }
   }
   // 2. Scenario: the backend plays the virtual operator, the daemon the link events.

@@ -142,14 +142,15 @@ TEST(Scenario, InvalidValuesAreExplained) {
        "hands.left.keyframes[0].xyz_m: expected a sequence of 3 numbers, found a sequence of 2"},
       {"name: a\nhands:\n  left:\n    keyframes: [{t_s: 0, xyz_m: [0, x, 1]}]\n",
        "hands.left.keyframes[0].xyz_m[1]: expected a finite number in [-2, 2] (the scenario workspace), found x"},
-      // The workspace bound (docs/scenarios.md): each coordinate in [-2, 2] m, each angle in [-2 pi, 2 pi].
+      // The workspace bound (docs/scenarios.md): each coordinate in [-2, 2] m, each angle in [-2 pi, 2 pi];
+      // each file is valid but for the value out of bounds.
       {"name: a\nhands:\n  left:\n    keyframes: [{t_s: 0}, {t_s: 1, xyz_m: [1e308, 0, 0]}]\n",
        ":4:44: hands.left.keyframes[1].xyz_m[0]: expected a finite number in [-2, 2] (the scenario workspace), found 1e308"},
-      {"name: a\nhands:\n  right:\n    frame: common\n    keyframes: [{t_s: 0, xyz_m: [0.4, -2.001, 0], rpy_rad: [0, 0, 0]}]\n",
+      {"name: a\nhands:\n  right:\n    frame: common\n    keyframes: [{t_s: 0, xyz_m: [0.4, -2.001, 0], rpy_rad: [0, 0, 0]}, {t_s: 1}]\n",
        "hands.right.keyframes[0].xyz_m[1]: expected a finite number in [-2, 2] (the scenario workspace), found -2.001"},
-      {"name: a\nhands:\n  left:\n    keyframes: [{t_s: 0, rpy_rad: [0, 6.3, 0]}]\n",
+      {"name: a\nhands:\n  left:\n    keyframes: [{t_s: 0, rpy_rad: [0, 6.3, 0]}, {t_s: 1}]\n",
        "hands.left.keyframes[0].rpy_rad[1]: expected a finite number in [-6.28319, 6.28319] (rpy angles), found 6.3"},
-      {"name: a\ntrackers:\n  left:\n    keyframes: [{t_s: 0, xyz_m: [0, 0, -1e9]}]\n",
+      {"name: a\ntrackers:\n  left:\n    keyframes: [{t_s: 0, xyz_m: [0, 0, -1e9]}, {t_s: 1}]\n",
        "trackers.left.keyframes[0].xyz_m[2]: expected a finite number in [-2, 2] (the scenario workspace), found -1e9"},
       {"name: a\nhands:\n  left:\n    keyframes: []\n",
        "hands.left.keyframes: expected a non-empty sequence of keyframes, found a sequence of 0"},
