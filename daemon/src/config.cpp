@@ -353,6 +353,10 @@ DaemonConfig load_config_text(const std::string& text, const std::string& path, 
 std::unique_ptr<rt::ArmModel> load_arm_model(const DaemonConfig& cfg, const ArmConfig& a) {
   try {
     return rt::ArmModel::load(a.model);
+  } catch (const rt::UrdfValueError& e) {
+    throw ConfigError(cfg.where("arms." + a.name + ".urdf") +
+                      ": expected a URDF whose values urdfdom reads and whose inertials are physical (docs/config.md "
+                      "\"URDF inertials\"), found: " + e.what());
   } catch (const rt::ModelError& e) {
     // Cite the key the model names first: "tip_link 'x' not found" -> arms.<arm>.tip_link.
     const std::string msg = e.what();

@@ -253,7 +253,7 @@ std::unique_ptr<ArmModel> ArmModel::load(const ArmModelSpec& spec) {
     const std::string why = link && link->inertial ? inertial_problem(*link->inertial, true)
                                                    : "expected an <inertial> with mass > 0, found none";
     if (!why.empty()) {
-      throw ModelError("URDF '" + file + "': link '" + s.getName() + "' (moved by joint '" + s.getJoint().getName() +
+      throw UrdfValueError("URDF '" + file + "': link '" + s.getName() + "' (moved by joint '" + s.getJoint().getName() +
                        "' of the arm chain): " + why);
     }
   }

@@ -161,14 +161,14 @@ urdf::ModelInterfaceSharedPtr parse_urdf_file(const std::string& urdf_path) {
                      (parser_messages.empty() ? std::string() : ": " + parser_messages));
   }
   if (!parser_errors.empty()) {
-    throw ModelError("URDF '" + urdf_path + "': urdfdom could not read it: " + parser_errors);
+    throw UrdfValueError("URDF '" + urdf_path + "': urdfdom could not read it: " + parser_errors);
   }
   std::vector<urdf::LinkSharedPtr> links;
   model->getLinks(links);
   for (const auto& link : links) {
     if (!link->inertial) continue;
     const std::string why = inertial_problem(*link->inertial, false);
-    if (!why.empty()) throw ModelError("URDF '" + urdf_path + "': link '" + link->name + "': " + why);
+    if (!why.empty()) throw UrdfValueError("URDF '" + urdf_path + "': link '" + link->name + "': " + why);
   }
   return model;
 }

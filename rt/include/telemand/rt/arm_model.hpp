@@ -31,6 +31,13 @@ class ModelError : public std::runtime_error {
   using std::runtime_error::runtime_error;
 };
 
+/// A value of the URDF that urdfdom could not read, or an inertial that is not physical
+/// (rt/include/telemand/rt/urdf_parse.hpp); the file's links and joints may be fine.
+class UrdfValueError : public ModelError {
+ public:
+  using ModelError::ModelError;
+};
+
 /// Which part of which URDF is the arm. Mirrors config keys arms.<arm>.{urdf,root_link,...}.
 struct ArmModelSpec {
   std::string urdf_path;

@@ -4,12 +4,15 @@
 #pragma once
 
 #include <urdf_model/model.h>
+#include <urdf_world/types.h>
 
 #include <string>
 
+#include "telemand/rt/arm_model.hpp"
+
 namespace telemand::rt {
 
-/// Parses a URDF file with urdfdom. Refuses (ModelError) what urdfdom reports through
+/// Parses a URDF file with urdfdom (ModelError when it cannot). Refuses (UrdfValueError) what urdfdom reports through
 /// console_bridge as an error but still returns a model for (a value it cannot read, e.g. a mass
 /// "nan" or "1e400", which it replaces by 0), and every link whose <inertial> fails
 /// inertial_problem().
