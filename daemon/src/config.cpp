@@ -1,13 +1,13 @@
 #include "telemand/daemon/config.hpp"
 
-#include "telemand/rt/scenario.hpp"
-
 #include <Eigen/Eigenvalues>
 #include <cmath>
 #include <cctype>
 #include <filesystem>
 #include <sstream>
 #include <tuple>
+
+#include "telemand/rt/scenario.hpp"
 
 namespace telemand::daemon {
 

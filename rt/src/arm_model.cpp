@@ -253,8 +253,8 @@ std::unique_ptr<ArmModel> ArmModel::load(const ArmModelSpec& spec) {
     const std::string why = link && link->inertial ? inertial_problem(*link->inertial, true)
                                                    : "expected an <inertial> with mass > 0, found none";
     if (!why.empty()) {
-      throw UrdfValueError("URDF '" + file + "': link '" + s.getName() + "' (moved by joint '" + s.getJoint().getName() +
-                       "' of the arm chain): " + why);
+      throw UrdfValueError("URDF '" + file + "': link '" + s.getName() + "' (moved by joint '" +
+                           s.getJoint().getName() + "' of the arm chain): " + why);
     }
   }
   // The link the last joint moves: tip, hand frame and F/T sensor must all be rigid to it.

@@ -62,16 +62,14 @@ ArmSpec arm_from(const std::string& urdf) {
 TEST(SimOdeInput, UrdfMassNanIsRefused) {
   // urdfdom cannot read "nan", logs an error and reads 0; the plugin simulated that link with 1 g.
   const std::string urdf = urdf_variant("mass_nan", R"(<mass value="1.0"/>)", R"(<mass value="nan"/>)");
-  const std::string e =
-      load_error(SimConfig({arm_from(urdf)}, kNoTable));
+  const std::string e = load_error(SimConfig({arm_from(urdf)}, kNoTable));
   EXPECT_NE(e.find("arm 'one'"), std::string::npos) << e;
   EXPECT_NE(e.find("urdfdom could not read it: Inertial: mass [nan] is not a float"), std::string::npos) << e;
 }
 
 TEST(SimOdeInput, UrdfMassZeroOnAMovingLinkIsRefused) {
   const std::string urdf = urdf_variant("mass_zero", R"(<mass value="1.0"/>)", R"(<mass value="0"/>)");
-  const std::string e =
-      load_error(SimConfig({arm_from(urdf)}, kNoTable));
+  const std::string e = load_error(SimConfig({arm_from(urdf)}, kNoTable));
   EXPECT_NE(e.find("link 'l3' (moved by joint 'j3' of the arm chain): expected a finite mass > 0, found 0"),
             std::string::npos)
       << e;
@@ -80,9 +78,9 @@ TEST(SimOdeInput, UrdfMassZeroOnAMovingLinkIsRefused) {
 TEST(SimOdeInput, UrdfNegativeInertiaIsRefused) {
   // l2: diag(-0.013, 0.013, 0.002) with ixy 0.001: the xy block has eigenvalues
   // +-sqrt(0.013^2 + 0.001^2) = +-0.0130384, izz 0.002.
-  const std::string urdf = urdf_variant("inertia_negative", R"(ixx="0.013" ixy="0.001")", R"(ixx="-0.013" ixy="0.001")");
-  const std::string e =
-      load_error(SimConfig({arm_from(urdf)}, kNoTable));
+  const std::string urdf =
+      urdf_variant("inertia_negative", R"(ixx="0.013" ixy="0.001")", R"(ixx="-0.013" ixy="0.001")");
+  const std::string e = load_error(SimConfig({arm_from(urdf)}, kNoTable));
   EXPECT_NE(e.find("link 'l2': expected an inertia tensor with principal moments >= 0, found principal moments "
                    "-0.0130384, 0.002, 0.0130384 kg m^2"),
             std::string::npos)
@@ -92,8 +90,7 @@ TEST(SimOdeInput, UrdfNegativeInertiaIsRefused) {
 TEST(SimOdeInput, UrdfFixedLinkWithNegativeMassIsRefused) {
   // A link outside the chain still enters the simulation (the station's static geometry).
   const std::string urdf = urdf_variant("base_negative", R"(<mass value="3.0"/>)", R"(<mass value="-3.0"/>)");
-  const std::string e =
-      load_error(SimConfig({arm_from(urdf)}, kNoTable));
+  const std::string e = load_error(SimConfig({arm_from(urdf)}, kNoTable));
   EXPECT_NE(e.find("link 'base': expected a finite mass >= 0, found -3"), std::string::npos) << e;
 }
 

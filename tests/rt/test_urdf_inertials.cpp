@@ -45,7 +45,8 @@ TEST(UrdfInertials, MasslessFrameAllowedOnlyWhereNoJointMovesIt) {
 TEST(UrdfInertials, ThinRodIsSemidefiniteButCannotBeMoved) {
   // Rod along x: principal moments 0, I, I (triangle equality 0 + I = I holds).
   EXPECT_EQ(inertial_problem(inertial(1.0, 0.0, 0.01, 0.01), false), "");
-  EXPECT_NE(inertial_problem(inertial(1.0, 0.0, 0.01, 0.01), true).find("principal moments > 0, found principal moments 0, 0.01, 0.01"),
+  EXPECT_NE(inertial_problem(inertial(1.0, 0.0, 0.01, 0.01), true)
+                .find("principal moments > 0, found principal moments 0, 0.01, 0.01"),
             std::string::npos);
 }
 
@@ -63,7 +64,8 @@ TEST(UrdfInertials, NonFiniteAndNegativeValuesAreNamed) {
 TEST(UrdfInertials, TriangleInequality) {
   // diag(1, 1, 2.5): 1 + 1 < 2.5, no rigid body; diag(1, 1, 2) is the flat-disc limit (holds).
   EXPECT_EQ(inertial_problem(inertial(1.0, 1, 1, 2.5), false),
-            "expected principal moments of inertia satisfying the triangle inequality (I1 + I2 >= I3), found 1 + 1 < 2.5 kg m^2");
+            "expected principal moments of inertia satisfying the triangle inequality (I1 + I2 >= I3), found 1 + 1 < "
+            "2.5 kg m^2");
   EXPECT_EQ(inertial_problem(inertial(1.0, 1, 1, 2), false), "");
 }
 
@@ -79,7 +81,8 @@ TEST(UrdfInertials, ValueUrdfdomCannotReadIsAnError) {
     (void)parse_urdf_file(path);
     FAIL() << "accepted";
   } catch (const UrdfValueError& e) {
-    EXPECT_NE(std::string(e.what()).find("urdfdom could not read it: Inertial: mass [inf] is not a float"), std::string::npos)
+    EXPECT_NE(std::string(e.what()).find("urdfdom could not read it: Inertial: mass [inf] is not a float"),
+              std::string::npos)
         << e.what();
   }
   std::filesystem::remove(path);

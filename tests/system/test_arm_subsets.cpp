@@ -122,7 +122,8 @@ daemon::DaemonConfig split_role_config(const std::vector<std::string>& without, 
 
 TEST(ArmSubsets, RoleOperatorRunsItsArmAlone) {
   // operator_right only (no avatar arm configured: no predictive model); no feedback arrives.
-  LockstepRun run(split_role_config({"operator_left", "avatar_left", "avatar_right"}, "op_alone", daemon::Role::kOperator));
+  LockstepRun run(
+      split_role_config({"operator_left", "avatar_left", "avatar_right"}, "op_alone", daemon::Role::kOperator));
   EXPECT_EQ(run.run_daemon([](double) {}), 0);
   const Recording& rec = run.rec();
   for (const std::size_t i : {kOpLeft, kAvLeft, kAvRight}) EXPECT_TRUE(rec.samples[i].empty()) << i;
@@ -136,7 +137,8 @@ TEST(ArmSubsets, RoleOperatorRunsItsArmAlone) {
 
 TEST(ArmSubsets, RoleAvatarRunsItsArmAlone) {
   // avatar_right only: no command arrives, the arm stays where it started.
-  LockstepRun run(split_role_config({"operator_left", "operator_right", "avatar_left"}, "av_alone", daemon::Role::kAvatar));
+  LockstepRun run(
+      split_role_config({"operator_left", "operator_right", "avatar_left"}, "av_alone", daemon::Role::kAvatar));
   EXPECT_EQ(run.run_daemon([](double) {}), 0);
   const Recording& rec = run.rec();
   for (const std::size_t i : {kOpLeft, kOpRight, kAvLeft}) EXPECT_TRUE(rec.samples[i].empty()) << i;

@@ -1,6 +1,6 @@
 // Strict URDF reading shared by the arm model (rt/src/urdf_to_kdl.cpp) and the simulation backend:
 // what urdfdom only logs is an error here, and every link inertial must be physical. Setup code:
-// allocates, throws ModelError naming the file and the link at fault.
+// allocates, throws ModelError (UrdfValueError for values) naming the file and the link.
 #pragma once
 
 #include <urdf_model/model.h>
@@ -12,10 +12,10 @@
 
 namespace telemand::rt {
 
-/// Parses a URDF file with urdfdom (ModelError when it cannot). Refuses (UrdfValueError) what urdfdom reports through
-/// console_bridge as an error but still returns a model for (a value it cannot read, e.g. a mass
-/// "nan" or "1e400", which it replaces by 0), and every link whose <inertial> fails
-/// inertial_problem().
+/// Parses a URDF file with urdfdom (ModelError when it cannot). Refuses (UrdfValueError) what
+/// urdfdom reports through console_bridge as an error but still returns a model for (a value it
+/// cannot read, e.g. a mass "nan" or "1e400", which it replaces by 0), and every link whose
+/// <inertial> fails inertial_problem().
 urdf::ModelInterfaceSharedPtr parse_urdf_file(const std::string& urdf_path);
 
 /// Why a link's <inertial> is not physical, or "" when it is (docs/config.md "URDF inertials"):
