@@ -357,6 +357,9 @@ void Runtime::Impl::build() {
     const std::uint32_t avatar = i + 2;
     if (i < 2 && cfg.operator_params.predictive.enabled && cfg.arms[avatar].present) {
       predict_models[i] = rt::ArmModel::load(cfg.arms[avatar].model);
+    } else if (i < 2 && cfg.operator_params.predictive.enabled) {
+      log("warning", a.name + ": operator.predictive_model is enabled, but arms." + cfg.arms[avatar].name +
+                         " is not configured: this arm runs without the predictive model");
     }
   }
   // 2. Scenario: the backend plays the virtual operator, the daemon the link events.
@@ -889,7 +892,7 @@ void check_config(const DaemonConfig& cfg) {
     const auto model = load_arm_model(cfg, cfg.arms[i]);
     check_arm_against_model(cfg, cfg.arms[i], *model);
   }
-  if (!cfg.scenario_path.empty()) (void)rt::load_scenario(cfg.scenario_path);
+  check_scenario(cfg);
   check_link_config(cfg);
   std::vector<std::string> dirs = cfg.backend.search_path;
   for (const auto& d : plugins::default_search_dirs()) dirs.push_back(d);
