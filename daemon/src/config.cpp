@@ -264,8 +264,8 @@ DaemonConfig load_from_node(DaemonConfig cfg, const YAML::Node& root_node, const
     d.stale_timeout_s = r.number("stale_timeout_s", d.stale_timeout_s, 0.002, 1.0);
     d.degraded_timeout_s = r.number("degraded_timeout_s", d.degraded_timeout_s, 0.001, 60.0);
     d.joint_margin_rad = r.number("joint_margin_rad", d.joint_margin_rad, 0.0, 1.0);
-    d.velocity_factor = r.number("velocity_factor", d.velocity_factor, 1.0, 10.0);
-    d.torque_factor = r.number("torque_factor", d.torque_factor, 1.0, 10.0);
+    d.velocity_factor = r.number("velocity_factor", d.velocity_factor, 1.0, 100.0);
+    d.torque_factor = r.number("torque_factor", d.torque_factor, 1.0, 100.0);
     d.force_max_N = r.number("force_max_N", d.force_max_N, 1.0, 1e5);
     d.torque_max_Nm = r.number("torque_max_Nm", d.torque_max_Nm, 0.1, 1e4);
     d.fault_recover_s = r.number("fault_recover_s", d.fault_recover_s, 0.0, 3600.0);

@@ -45,10 +45,10 @@ bool wrench_in_range(const double* w, const DeviceLimits& lim, DeviceSlot slot, 
   if (!all_finite(w, 6, slot, field, out)) return false;
   for (std::uint32_t i = 0; i < 3; ++i) {
     if (std::abs(w[i]) > lim.force_max_N) {
-      return out.fail(slot, "%s %s[%u] = %.4g N (expected |F| <= %g N)", device_slot_name(slot), field, i, w[i], lim.force_max_N);
+      return out.fail(slot, "%s %s[%u] = %.6g N (expected |F| <= %g N)", device_slot_name(slot), field, i, w[i], lim.force_max_N);
     }
     if (std::abs(w[i + 3]) > lim.torque_max_Nm) {
-      return out.fail(slot, "%s %s[%u] = %.4g Nm (expected |T| <= %g Nm)", device_slot_name(slot), field, i + 3, w[i + 3],
+      return out.fail(slot, "%s %s[%u] = %.6g Nm (expected |T| <= %g Nm)", device_slot_name(slot), field, i + 3, w[i + 3],
                       lim.torque_max_Nm);
     }
   }
@@ -106,19 +106,19 @@ bool DeviceChecker::check_arm(tm_status status, const tm_arm_state& s, DeviceVer
     const auto k = static_cast<Eigen::Index>(i);
     const double m = limits_.joint_margin_rad;
     if (s.q_rad[i] < lim.q_min_rad[k] - m || s.q_rad[i] > lim.q_max_rad[k] + m) {
-      return v.fail(kSlot, "arm q[%u] = %.4g rad (expected within [%.3f, %.3f] +- %g)", i, s.q_rad[i], lim.q_min_rad[k],
+      return v.fail(kSlot, "arm q[%u] = %.6g rad (expected within [%.3f, %.3f] +- %g)", i, s.q_rad[i], lim.q_min_rad[k],
                     lim.q_max_rad[k], m);
     }
     const double dq_max = limits_.velocity_factor * lim.dq_max_rad_s[k];
     if (std::abs(s.dq_rad_s[i]) > dq_max) {
-      return v.fail(kSlot, "arm dq[%u] = %.4g rad/s (expected |dq| <= %.3f)", i, s.dq_rad_s[i], dq_max);
+      return v.fail(kSlot, "arm dq[%u] = %.6g rad/s (expected |dq| <= %.3f)", i, s.dq_rad_s[i], dq_max);
     }
     const double tau_max = limits_.torque_factor * lim.tau_max_Nm[k];
     if (std::abs(s.tau_measured_Nm[i]) > tau_max) {
-      return v.fail(kSlot, "arm tau_measured[%u] = %.4g Nm (expected |tau| <= %.1f)", i, s.tau_measured_Nm[i], tau_max);
+      return v.fail(kSlot, "arm tau_measured[%u] = %.6g Nm (expected |tau| <= %.1f)", i, s.tau_measured_Nm[i], tau_max);
     }
     if (std::abs(s.tau_ext_Nm[i]) > tau_max) {
-      return v.fail(kSlot, "arm tau_ext[%u] = %.4g Nm (expected |tau| <= %.1f)", i, s.tau_ext_Nm[i], tau_max);
+      return v.fail(kSlot, "arm tau_ext[%u] = %.6g Nm (expected |tau| <= %.1f)", i, s.tau_ext_Nm[i], tau_max);
     }
   }
   if (!wrench_in_range(s.F_ext_root, limits_, kSlot, "F_ext_root", v)) return false;

@@ -31,13 +31,6 @@ struct ArmTasksFixture {
   std::vector<std::unique_ptr<daemon::ArmTask>> tasks;
   std::string options;  // the backend's options as handed to it
 
-  /// A YAML document re-emitted in flow style (one line), to nest it in another flow map.
-  static std::string to_flow(const std::string& yaml) {
-    YAML::Emitter e;
-    e << YAML::Flow << YAML::Load(yaml);
-    return e.c_str();
-  }
-
   /// backend: a plugin of plugin_dir; faults: when not empty, the backend is wrapped by
   /// fault_inject with this YAML list of faults (docs/safety.md "Fault injection").
   ArmTasksFixture(const std::string& source_dir, const std::string& plugin_dir, const std::string& tag,
@@ -57,9 +50,14 @@ struct ArmTasksFixture {
     bc.arm_count = static_cast<std::uint32_t>(descs.size());
     bc.arms = descs.data();
     if (!faults.empty()) {
-      options = "{inner: " + plugin_dir + "/libtelemand_sim_ode.so, inner_options: " +
-                (cfg.backend.options_yaml.empty() ? std::string("{}") : to_flow(cfg.backend.options_yaml)) +
-                ", faults: " + faults + "}";
+      YAML::Node opt(YAML::NodeType::Map);
+      opt["inner"] = plugin_dir + "/libtelemand_sim_ode.so";
+      opt["inner_options"] =
+          cfg.backend.options_yaml.empty() ? YAML::Node(YAML::NodeType::Map) : YAML::Load(cfg.backend.options_yaml);
+      opt["faults"] = YAML::Load(faults);
+      YAML::Emitter e;
+      e << opt;
+      options = e.c_str();
     } else {
       options = cfg.backend.options_yaml;
     }

@@ -1,7 +1,7 @@
 // The boundary checks of daemon/src/device_checks.cpp on hand-made device values, with the Panda's
 // published joint limits (Franka datasheet: joint 1 position ±2.8973 rad, velocity 2.1750 rad/s,
-// effort 87 Nm) and the default devices: limits (margin 0.1 rad, velocity ×2, torque ×3,
-// wrench 2000 N / 200 Nm, stale after 50 cycles of 1 ms, degraded fault after 500 cycles).
+// effort 87 Nm) and the default devices: limits (margin 0.1 rad, velocity ×3, torque ×10,
+// wrench 10000 N / 1000 Nm, stale after 50 cycles of 1 ms, degraded fault after 500 cycles).
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -46,23 +46,23 @@ TEST(DeviceChecks, PandaLimitsAreTheDatasheetsAndTheBoundsFollowThem) {
   s = k.good();
   s.q_rad[0] = 2.8973 + 0.101;
   EXPECT_FALSE(k.c.check_arm(TM_OK, s, v));
-  EXPECT_TRUE(has(v, "arm q[0] = 2.998 rad (expected within [-2.897, 2.897] +- 0.1)")) << v.text;
+  EXPECT_TRUE(has(v, "arm q[0] = 2.9983 rad (expected within [-2.897, 2.897] +- 0.1)")) << v.text;
   s = k.good();
-  s.dq_rad_s[0] = -2.0 * 2.1750 + 0.001;
+  s.dq_rad_s[0] = -3.0 * 2.1750 + 0.001;
   v = {};
   EXPECT_TRUE(k.c.check_arm(TM_OK, s, v)) << v.text;
   s = k.good();
-  s.dq_rad_s[0] = -2.0 * 2.1750 - 0.001;
+  s.dq_rad_s[0] = -3.0 * 2.1750 - 0.001;
   EXPECT_FALSE(k.c.check_arm(TM_OK, s, v));
-  EXPECT_TRUE(has(v, "arm dq[0] = -4.351 rad/s (expected |dq| <= 4.350)")) << v.text;
+  EXPECT_TRUE(has(v, "arm dq[0] = -6.526 rad/s (expected |dq| <= 6.525)")) << v.text;
   s = k.good();
-  s.tau_ext_Nm[0] = 3 * 87.0 + 0.5;
+  s.tau_ext_Nm[0] = 10 * 87.0 + 0.5;
   EXPECT_FALSE(k.c.check_arm(TM_OK, s, v));
-  EXPECT_TRUE(has(v, "arm tau_ext[0] = 261.5 Nm (expected |tau| <= 261.0)")) << v.text;
+  EXPECT_TRUE(has(v, "arm tau_ext[0] = 870.5 Nm (expected |tau| <= 870.0)")) << v.text;
   s = k.good();
-  s.F_ext_root[2] = -2001.0;
+  s.F_ext_root[2] = -10010.0;
   EXPECT_FALSE(k.c.check_arm(TM_OK, s, v));
-  EXPECT_TRUE(has(v, "arm F_ext_root[2] = -2001 N (expected |F| <= 2000 N)")) << v.text;
+  EXPECT_TRUE(has(v, "arm F_ext_root[2] = -10010 N (expected |F| <= 10000 N)")) << v.text;
 }
 
 TEST(DeviceChecks, NonFiniteSizeAndStatus) {

@@ -285,7 +285,7 @@ TEST(FaultInjection, WrongSizeAndOutOfRangeValues) {
   {
     FaultRun r(fault_config("fi_range", "[{arm: operator_left, slot: arm, kind: value, field: dq, index: 0, value: 100, start_s: 4.0}]"));
     r.run.step(4300);
-    expect_latched_safe_fault(r.rec(), r.cfg, kOpLeft, kWindow, "arm dq[0] = 100 rad/s");
+    expect_latched_safe_fault(r.rec(), r.cfg, kOpLeft, kWindow, "arm dq[0] = 100 rad/s (expected |dq| <= 6.525)");
     // The operator arm in fault: its avatar arm is told and holds after command_timeout_s (0.1 s).
     const auto& av = r.rec().samples[idx(kAvLeft)];
     EXPECT_NE(find_event(r.rec(), kAvLeft, daemon::kEventPartnerFault), nullptr);
