@@ -1,5 +1,7 @@
 #include "telemand/rt/control_common.hpp"
 
+#include <Eigen/Cholesky>
+#include <Eigen/Eigenvalues>
 #include <algorithm>
 
 namespace telemand::rt {
@@ -76,6 +78,47 @@ Matrix6 damped_gram_inverse(const Jacobian& J, double lambda) noexcept {
 void project_null_space(const Jacobian& J, const JointVec& tau0, double lambda, JointVec& tau_null) noexcept {
   const Vector6 x = damped_gram_inverse(J, lambda) * (J * tau0);
   tau_null = tau0 - J.transpose() * x;
+}
+
+void null_space_projector(const Jacobian& J, double lambda, JointMat& P) noexcept {
+  const Eigen::Index n = J.cols();
+  P = JointMat::Identity(n, n) - J.transpose() * damped_gram_inverse(J, lambda) * J;
+}
+
+bool bound_cartesian_damping(const Matrix6& D, const Jacobian& J, const JointMat& M, double dt_s, double per_cycle,
+                             Matrix6& D_out) noexcept {
+  D_out = D;
+  const Eigen::LLT<JointMat> llt_M(M);
+  const Eigen::LLT<Matrix6> llt_D(D);
+  if (llt_M.info() != Eigen::Success || llt_D.info() != Eigen::Success || !(dt_s > 0.0)) return false;
+  const Eigen::Matrix<double, Eigen::Dynamic, 6, Eigen::ColMajor, kMaxJoints, 6> Minv_JT = llt_M.solve(J.transpose());
+  const Matrix6 A = J * Minv_JT;
+  const Matrix6 L = llt_D.matrixL();
+  const Matrix6 A_D = L.transpose() * A * L;
+  const Eigen::SelfAdjointEigenSolver<Matrix6> es(0.5 * (A_D + A_D.transpose()));
+  if (es.info() != Eigen::Success) return false;
+  const double nu_max = per_cycle / dt_s;
+  const Vector6& nu = es.eigenvalues();
+  if (!(nu.maxCoeff() > nu_max)) return false;
+  Vector6 c;
+  for (int i = 0; i < 6; ++i) c[i] = nu[i] > nu_max ? nu_max / nu[i] : 1.0;
+  const Matrix6 LU = L * es.eigenvectors();
+  D_out = LU * c.asDiagonal() * LU.transpose();
+  return true;
+}
+
+bool bound_joint_damping(JointMat& B, const JointMat& M, double dt_s, double per_cycle) noexcept {
+  if (!(dt_s > 0.0) || B.rows() != M.rows()) return false;
+  const Eigen::GeneralizedSelfAdjointEigenSolver<JointMat> es(B, M, Eigen::ComputeEigenvectors | Eigen::Ax_lBx);
+  if (es.info() != Eigen::Success) return false;
+  const double lambda_max = per_cycle / dt_s;
+  const JointVec& lambda = es.eigenvalues();
+  if (!(lambda.maxCoeff() > lambda_max)) return false;
+  JointVec excess(lambda.size());
+  for (Eigen::Index i = 0; i < lambda.size(); ++i) excess[i] = std::max(0.0, lambda[i] - lambda_max);
+  const JointMat MV = M * es.eigenvectors();
+  B -= MV * excess.asDiagonal() * MV.transpose();
+  return true;
 }
 
 Vector6 wrench_from_torque(const Jacobian& J, const JointVec& tau, double lambda) noexcept {

@@ -69,10 +69,19 @@ double age_s(std::uint64_t now_ns, std::uint64_t then_ns) noexcept {
 }
 
 // tau_no / tau_na: spring-damper toward q_null, then projected into the Jacobian's null space.
+// Its damping -d P dq is bounded by the arm's inertia M (bound_joint_damping, kNullDampingShareMax;
+// P and B are scratch).
 void null_space_term(const NullSpaceParams& p, const Jacobian& J, const JointVec& q, const JointVec& dq,
-                     JointVec& tau) noexcept {
+                     const JointMat& M, double dt_s, JointMat& P, JointMat& B, JointVec& tau) noexcept {
   JointVec tau0 = p.stiffness_Nm_rad * (p.q_null_rad - q) - p.damping_Nms_rad * dq;
   project_null_space(J, tau0, p.lambda, tau);
+  if (!(p.damping_Nms_rad > 0.0)) return;
+  null_space_projector(J, p.lambda, P);
+  B = p.damping_Nms_rad * P;
+  if (!bound_joint_damping(B, M, dt_s, kNullDampingShareMax)) return;
+  const JointVec spring = p.stiffness_Nm_rad * (p.q_null_rad - q);
+  project_null_space(J, spring, p.lambda, tau);
+  tau.noalias() -= B * dq;
 }
 
 }  // namespace
@@ -109,6 +118,9 @@ void OperatorController::configure(const ArmModel& model, const ArmModel* avatar
   tau_prev_.setZero(n);
   J_hand_.setZero(6, n);
   J_root_.setZero(6, n);
+  M_.setZero(n, n);
+  P_.setZero(n, n);
+  B_.setZero(n, n);
   const int na = avatar_model != nullptr ? avatar_model->n_joints() : 0;
   J_avatar_hand_.setZero(6, na);
   q_model_prev_.setZero(na);
@@ -188,6 +200,7 @@ void OperatorController::update(const OperatorInput& in, ControllerOutput& out) 
 
   measure_hand(m, in.q_rad, in.dq_rad_s, in.F_sensor_raw, params_.ft, J_root_, out);
   m.jacobian_hand(in.q_rad, J_hand_);
+  m.mass(in.q_rad, M_);  // the damping bounds
   out.T_common_goal = out.T_common_hand;
   out.avatar_stopped = in.avatar_state == ArmState::kStopped;
 
@@ -229,7 +242,10 @@ void OperatorController::update(const OperatorInput& in, ControllerOutput& out) 
     out.state = ArmState::kHolding;
     out.alpha.setOnes(n);
     out.beta = 1.0;
-    tau = -params_.hold_damping_Nms_rad * in.dq_rad_s;
+    // Joint damping, bounded per mode by the arm's inertia (a light wrist would chatter).
+    B_ = params_.hold_damping_Nms_rad * JointMat::Identity(n, n);
+    bound_joint_damping(B_, M_, dt_s_, kDampingShareMax);
+    tau.noalias() = -B_ * in.dq_rad_s;
     out.terms[shm::kTermNull] = tau;
     out.ik_status = 3;
   } else {
@@ -242,7 +258,7 @@ void OperatorController::update(const OperatorInput& in, ControllerOutput& out) 
     out.terms[shm::kTermDiff] = J_hand_.topRows<3>().transpose() * (k_feedback * out.F_diff_hand);
     out.terms[shm::kTermLimitOp] = limit_op_.tau_Nm;
     if (avatar_model_ != nullptr) predictive_term(in, out);
-    null_space_term(params_.null_space, J_hand_, in.q_rad, in.dq_rad_s, out.terms[shm::kTermNull]);
+    null_space_term(params_.null_space, J_hand_, in.q_rad, in.dq_rad_s, M_, dt_s_, P_, B_, out.terms[shm::kTermNull]);
     m.coriolis(in.q_rad, in.dq_rad_s, out.terms[shm::kTermCoriolis]);
     tau = out.alpha.cwiseProduct(out.terms[shm::kTermCmd]) +
           out.beta * (out.terms[shm::kTermFeedback] + out.terms[shm::kTermDiff]) + out.terms[shm::kTermLimitOp] +
@@ -264,6 +280,9 @@ void AvatarController::configure(const ArmModel& model, const AvatarParams& para
   const int n = model.n_joints();
   tau_prev_.setZero(n);
   J_root_.setZero(6, n);
+  M_.setZero(n, n);
+  P_.setZero(n, n);
+  B_.setZero(n, n);
 }
 
 void AvatarController::set_params(const AvatarParams& params, double ramp_s) noexcept {
@@ -483,9 +502,13 @@ void AvatarController::update(const AvatarInput& in, ControllerOutput& out) noex
   feedforward_gate_ = std::clamp(ff_target, feedforward_gate_ - dt_s_ / kFeedforwardDropS,
                                  feedforward_gate_ + dt_s_ / kFeedforwardRestoreS);
   out.feedforward_gate = feedforward_gate_;
-  const Vector6 F = F_spring - params_.damping * (out.V_common_hand - feedforward_gate_ * V_goal);
+  // The damping, bounded by the arm's inertia at the hand (docs/control.md "Damping and the control
+  // period"): D itself for the Panda, less in the directions of a light wrist.
+  m.mass(in.q_rad, M_);
+  bound_cartesian_damping(params_.damping, J_root_, M_, dt_s_, kDampingShareMax, D_);
+  const Vector6 F = F_spring - D_ * (out.V_common_hand - feedforward_gate_ * V_goal);
   out.terms[term] = J_root_.transpose() * F;
-  null_space_term(params_.null_space, J_root_, in.q_rad, in.dq_rad_s, out.terms[shm::kTermNull]);
+  null_space_term(params_.null_space, J_root_, in.q_rad, in.dq_rad_s, M_, dt_s_, P_, B_, out.terms[shm::kTermNull]);
   m.coriolis(in.q_rad, in.dq_rad_s, out.terms[shm::kTermCoriolis]);
 
   JointVec tau = out.terms[shm::kTermCmd] + out.terms[shm::kTermInit] + out.terms[shm::kTermNull] +

@@ -421,7 +421,9 @@ TEST(AvatarController, FeedforwardFadesOutInContactAndBack) {
   Eigen::Isometry3d T0;
   m->fk(q, T0);
   AvatarParams p = avatar_params(*m);
-  p.damping = Matrix6::Identity() * 10.0;
+  // (Rotational damping 1 Nms/rad: within the Panda wrist's bound, docs/control.md "Damping and
+  // the control period", so D is used as given.)
+  p.damping = Vector6(10, 10, 10, 1, 1, 1).asDiagonal();
   p.velocity_feedforward = 1.0;
   p.feedforward_fade_start_N = 2.0;
   p.feedforward_fade_end_N = 6.0;

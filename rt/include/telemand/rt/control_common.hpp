@@ -78,6 +78,39 @@ class LowPass {
 /// J^{T#} = (J J^T + lambda^2 I)^-1 J. Keeps tau0 from producing a hand wrench.
 void project_null_space(const Jacobian& J, const JointVec& tau0, double lambda, JointVec& tau_null) noexcept;
 
+/// Null-space projector P = I - J^T (J J^T + lambda^2 I)^-1 J (symmetric, 0 <= P <= I).
+void null_space_projector(const Jacobian& J, double lambda, JointMat& P) noexcept;
+
+/// Damping and the control period (docs/control.md "Damping and the control period"): a damper B
+/// computed from the measured velocity and held for one period dt removes the share dt·lambda of
+/// a mode's velocity per cycle, lambda an eigenvalue of M^-1 B (M the joint-space inertia). Over 1
+/// the velocity reverses every cycle, over 2 it grows: a gain made for the Panda's wrist chatters
+/// on a lighter one. The bounds below keep each damping law's share at or under `per_cycle`.
+/// Realtime context.
+
+/// Largest shares, so that an arm's damping laws together never remove more than a mode's whole
+/// velocity in one cycle (no mode reverses from one cycle to the next; 2 would be unstable): the
+/// main law (avatar: the Cartesian damping; operator: the safe hold) 0.9 - above the Panda's wrist
+/// with the shipped gains (0.59-0.82 at the start poses), so its law stays as configured - and the
+/// null-space damping beside it 0.1 (Panda: 0.02-0.03).
+inline constexpr double kDampingShareMax = 0.9;
+inline constexpr double kNullDampingShareMax = 0.1;
+
+/// Cartesian damping D (symmetric positive definite) limited to the arm's inertia at the hand:
+/// with A = J M^-1 J^T (the inverse operational-space inertia) and D = L L^T, the eigenvalues nu_i
+/// of L^T A L (= those of A D) above per_cycle/dt are lowered to it, D' = L U diag(c) U^T L^T,
+/// c_i = min(1, per_cycle / (dt nu_i)): D' <= D, and dt lambda_max(M^-1 J^T D' J) <= per_cycle.
+/// Returns false and leaves D_out = D when D is within the bound already (or the inputs are not
+/// positive definite).
+bool bound_cartesian_damping(const Matrix6& D, const Jacobian& J, const JointMat& M, double dt_s, double per_cycle,
+                             Matrix6& D_out) noexcept;
+
+/// Joint damping matrix B (symmetric positive semi-definite) limited per mode: in the generalised
+/// eigenbasis B v = lambda M v (v^T M v = 1) every lambda above per_cycle/dt is lowered to it,
+/// B' = B - M V diag(max(0, lambda - per_cycle/dt)) V^T M. Returns false (B unchanged) when every
+/// mode is within the bound.
+bool bound_joint_damping(JointMat& B, const JointMat& M, double dt_s, double per_cycle) noexcept;
+
 /// Damped least-squares solution x of J^T x = tau (x = (J J^T + lambda^2 I)^-1 J tau): the wrench
 /// that best explains a joint torque.
 Vector6 wrench_from_torque(const Jacobian& J, const JointVec& tau, double lambda) noexcept;

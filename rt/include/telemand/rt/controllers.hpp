@@ -151,6 +151,7 @@ class OperatorController {
   bool hold_requested_ = false;
   JointVec tau_prev_;
   Jacobian J_hand_, J_root_, J_avatar_hand_;
+  JointMat M_, P_, B_;  // inertia and scratch of the damping bounds
   LimitAvoidanceOutput limit_op_, limit_model_;
   OscillationObserver observer_;
   LowPass<3> lp_f_panda_, lp_f_sensor_;
@@ -268,6 +269,8 @@ class AvatarController {
   double feedforward_gate_ = 1.0;                                   // contact gate of the feedforward
   JointVec tau_prev_;
   Jacobian J_root_;
+  JointMat M_, P_, B_;  // inertia and scratch of the damping bounds
+  Matrix6 D_ = Matrix6::Identity();  // Cartesian damping in use (bound_cartesian_damping)
 };
 
 /// Hot reload (rt/src/controller_params.cpp): the ramp's interpolation of a whole parameter set
