@@ -469,6 +469,10 @@ void AvatarController::update(const AvatarInput& in, ControllerOutput& out) noex
           T_init_from_.linear() = R_from;
         }
         V_goal = (1.0 - s) * V_from + s * params_.velocity_feedforward * in.V_common_goal;
+      } else {
+        // The goal velocity blends in with the fade (the goal's own velocity is s V plus the
+        // fade's drift), so the damping force does not step by D V when tracking begins.
+        V_goal = s * params_.velocity_feedforward * in.V_common_goal;
       }
       T_goal = interpolate_pose(T_init_from_, in.T_common_goal, s);
       term = shm::kTermInit;
