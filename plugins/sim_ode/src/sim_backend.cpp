@@ -712,6 +712,11 @@ void SimBackend::pre_step(SimArm& arm, std::uint64_t t_ns) noexcept {
   }
 }
 
+namespace {
+// Largest share of a mode's velocity the virtual human's damping takes per step (rt::bound_cartesian_damping).
+constexpr double kHumanDampingShare = 0.5;
+}  // namespace
+
 void SimBackend::apply_human(SimArm& arm, std::uint64_t t_ns) noexcept {
   const Eigen::Isometry3d& T_wr = arm.world->T_world_root();
   if (scenario_) {
@@ -731,9 +736,22 @@ void SimBackend::apply_human(SimArm& arm, std::uint64_t t_ns) noexcept {
   const Eigen::Vector3d w = from_ode(dBodyGetAngularVel(arm.tool));
 
   // The human hand pulls the handle towards the scripted pose: a 6-D spring-damper at the palm.
+  // Its damping is applied explicitly over one step, so it is bounded by the arm's inertia at the
+  // palm (rt::bound_cartesian_damping, docs/sim_ode.md): a human's damping cannot destabilise a
+  // light wrist, but D_r held over 1 ms on the 6-joint test arm's last link removed 3 times its
+  // velocity per step. The Panda's handle is within the bound (the damping as configured).
   const HumanOptions& o = options_.human;
-  Eigen::Vector3d F = o.K_t_N_m * (p_t - p) + o.D_t_Ns_m * (v_t - v);
-  Eigen::Vector3d T = o.K_r_Nm_rad * rotation_vector(R_t * R.transpose()) + o.D_r_Nms_rad * (w_t - w);
+  const rt::Matrix6 D_human =
+      rt::Vector6(o.D_t_Ns_m, o.D_t_Ns_m, o.D_t_Ns_m, o.D_r_Nms_rad, o.D_r_Nms_rad, o.D_r_Nms_rad).asDiagonal();
+  arm.model->jacobian_root(arm.q, arm.J_human);
+  arm.model->mass(arm.q, arm.M_human);
+  rt::bound_cartesian_damping(D_human, arm.J_human, arm.M_human, options_.world.step_s, kHumanDampingShare, arm.D_human);
+  const Eigen::Matrix3d& R_wr = T_wr.linear();
+  rt::Vector6 dV_root;
+  dV_root << R_wr.transpose() * (v_t - v), R_wr.transpose() * (w_t - w);
+  const rt::Vector6 F_damp_root = arm.D_human * dV_root;
+  Eigen::Vector3d F = o.K_t_N_m * (p_t - p) + R_wr * F_damp_root.head<3>();
+  Eigen::Vector3d T = o.K_r_Nm_rad * rotation_vector(R_t * R.transpose()) + R_wr * F_damp_root.tail<3>();
   limit_norm(F, o.force_limit_N);
   limit_norm(T, o.torque_limit_Nm);
   dBodyAddForceAtPos(arm.tool, F.x(), F.y(), F.z(), p.x(), p.y(), p.z());

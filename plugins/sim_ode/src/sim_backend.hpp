@@ -22,6 +22,7 @@
 #include "sim_hand.hpp"
 #include "telemand/plugins/backend_abi.h"
 #include "telemand/rt/arm_model.hpp"
+#include "telemand/rt/control_common.hpp"
 #include "telemand/rt/scenario.hpp"
 #include "triple_buffer.hpp"
 #include "urdf_arm.hpp"
@@ -96,6 +97,9 @@ struct SimArm {
   Eigen::Matrix3d R_world_ft = Eigen::Matrix3d::Identity();
   Eigen::Vector3d p_ft_w = Eigen::Vector3d::Zero(), c_tool_w = Eigen::Vector3d::Zero();
   Vector6 F_human_w = Vector6::Zero();       // force, torque (at the palm), world frame
+  rt::Jacobian J_human;                      // apply_human: the damping's bound (root frame)
+  rt::JointMat M_human;
+  rt::Matrix6 D_human = rt::Matrix6::Zero();
   Vector6 F_contact_w = Vector6::Zero();     // about the palm, world frame
   rt::HandSample target;                     // common frame
   bool fault_seen = false;
