@@ -13,12 +13,15 @@
 #include <cmath>
 #include <cstdio>
 
+#include "common/alloc_guard.hpp"
 #include "telemand/rt/arm_model.hpp"
 #include "telemand/rt/control_common.hpp"
 #include "telemand/rt/controllers.hpp"
 
 using namespace telemand::rt;
 using telemand::shm::ArmState;
+
+TELEMAND_DEFINE_ALLOC_GUARD();
 
 namespace {
 
@@ -119,12 +122,15 @@ TEST(SafeStateLightWrist, Arm6AvatarStopIsStable) {
   m->fk(q_arm6(), in.T_common_goal);
   ControllerOutput out;
   int not_stopped = 0;
+  std::uint64_t allocations = 0;
   const Stability st = run_closed_loop(*m, q_arm6(), dq0, 1000, [&](int k, const JointVec& q, const JointVec& dq) {
     in.now_ns = static_cast<std::uint64_t>(k) * 1'000'000;
     in.command_rx_ns = in.now_ns;
     in.q_rad = q;
     in.dq_rad_s = dq;
-    c.update(in, out);
+    const telemand::test::AllocGuard guard;
+    c.update(in, out);  // with the damping bounds lowering D and the null damping
+    allocations += guard.allocations();
     if (k >= 1 && out.state != ArmState::kStopped) ++not_stopped;
     return out.tau_Nm;
   });
@@ -132,6 +138,9 @@ TEST(SafeStateLightWrist, Arm6AvatarStopIsStable) {
               "%d cycles with a velocity reversed twice in a row; largest torque step %.3f Nm\n",
               st.ke0, st.ke_max, st.ke_end, st.double_flips, st.max_dtau_Nm);
   EXPECT_EQ(not_stopped, 0);
+  if (telemand::test::AllocGuard::kActive) {
+    EXPECT_EQ(allocations, 0u) << "realtime context";
+  }
   EXPECT_EQ(st.double_flips, 0);
   EXPECT_LE(st.ke_max, 1.01 * st.ke0);
   EXPECT_LT(st.ke_end, 1e-3 * st.ke0);
@@ -156,6 +165,7 @@ TEST(SafeStateLightWrist, Arm6OperatorHoldIsStable) {
   ControllerOutput out;
   double ke_prev = kinetic_energy(*m, q_arm6(), dq0);
   int ke_rises = 0;
+  std::uint64_t allocations = 0;
   const Stability st = run_closed_loop(*m, q_arm6(), dq0, 2000, [&](int k, const JointVec& q, const JointVec& dq) {
     in.now_ns = static_cast<std::uint64_t>(k) * 1'000'000;
     in.q_rad = q;
@@ -163,13 +173,18 @@ TEST(SafeStateLightWrist, Arm6OperatorHoldIsStable) {
     const double ke = kinetic_energy(*m, q, dq);
     if (ke > ke_prev * (1.0 + 1e-6) + 1e-15) ++ke_rises;
     ke_prev = ke;
-    c.update(in, out);
+    const telemand::test::AllocGuard guard;
+    c.update(in, out);  // with the hold's bound lowering its damping
+    allocations += guard.allocations();
     return out.tau_Nm;
   });
   std::printf("arm6 operator hold: kinetic energy %.3g J, peak %.3g J, after 2 s %.3g J; %d rises; "
               "%d double reversals; largest torque step %.3f Nm\n",
               st.ke0, st.ke_max, st.ke_end, ke_rises, st.double_flips, st.max_dtau_Nm);
   EXPECT_EQ(out.state, ArmState::kHolding);
+  if (telemand::test::AllocGuard::kActive) {
+    EXPECT_EQ(allocations, 0u) << "realtime context";
+  }
   EXPECT_EQ(st.double_flips, 0);
   EXPECT_EQ(ke_rises, 0);
   EXPECT_LE(st.ke_max, st.ke0);
