@@ -85,9 +85,10 @@ TEST(AvatarTrackStart, GoalVelocityBlendsInWithTheFade) {
     }
     F_prev = F;
   }
-  std::printf("tracking from cycle %d: wrench step there %.4f N, largest per cycle %.4f N (bound %.4f N; "
-              "without the blend %.3f N); largest |F - s D V| %.3g N\n",
-              k_tracking, step_at_start, max_step, step_bound, DV.norm(), max_dev);
+  std::printf(
+      "tracking from cycle %d: wrench step there %.4f N, largest per cycle %.4f N (bound %.4f N; "
+      "without the blend %.3f N); largest |F - s D V| %.3g N\n",
+      k_tracking, step_at_start, max_step, step_bound, DV.norm(), max_dev);
   EXPECT_EQ(k_tracking, 3000);
   EXPECT_LT(max_dev, 1e-9) << "F = s D V in every cycle";
   EXPECT_LE(step_at_start, step_bound * (1.0 + 1e-6));

@@ -50,4 +50,3 @@ TEST(DampingBound, JointPerModeByHand) {
   JointMat B2 = 0.1 * JointMat::Identity(2, 2);  // 0.1/2e-4 · dt = 0.5: on the bound, unchanged
   EXPECT_FALSE(bound_joint_damping(B2, M, kDt, 0.5 + 1e-9));
 }
-

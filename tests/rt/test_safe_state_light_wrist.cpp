@@ -134,9 +134,10 @@ TEST(SafeStateLightWrist, Arm6AvatarStopIsStable) {
     if (k >= 1 && out.state != ArmState::kStopped) ++not_stopped;
     return out.tau_Nm;
   });
-  std::printf("arm6 avatar stop: kinetic energy %.3g J at the stop, peak %.3g J, after 1 s %.3g J; "
-              "%d cycles with a velocity reversed twice in a row; largest torque step %.3f Nm\n",
-              st.ke0, st.ke_max, st.ke_end, st.double_flips, st.max_dtau_Nm);
+  std::printf(
+      "arm6 avatar stop: kinetic energy %.3g J at the stop, peak %.3g J, after 1 s %.3g J; "
+      "%d cycles with a velocity reversed twice in a row; largest torque step %.3f Nm\n",
+      st.ke0, st.ke_max, st.ke_end, st.double_flips, st.max_dtau_Nm);
   EXPECT_EQ(not_stopped, 0);
   if (telemand::test::AllocGuard::kActive) {
     EXPECT_EQ(allocations, 0u) << "realtime context";
@@ -178,9 +179,10 @@ TEST(SafeStateLightWrist, Arm6OperatorHoldIsStable) {
     allocations += guard.allocations();
     return out.tau_Nm;
   });
-  std::printf("arm6 operator hold: kinetic energy %.3g J, peak %.3g J, after 2 s %.3g J; %d rises; "
-              "%d double reversals; largest torque step %.3f Nm\n",
-              st.ke0, st.ke_max, st.ke_end, ke_rises, st.double_flips, st.max_dtau_Nm);
+  std::printf(
+      "arm6 operator hold: kinetic energy %.3g J, peak %.3g J, after 2 s %.3g J; %d rises; "
+      "%d double reversals; largest torque step %.3f Nm\n",
+      st.ke0, st.ke_max, st.ke_end, ke_rises, st.double_flips, st.max_dtau_Nm);
   EXPECT_EQ(out.state, ArmState::kHolding);
   if (telemand::test::AllocGuard::kActive) {
     EXPECT_EQ(allocations, 0u) << "realtime context";

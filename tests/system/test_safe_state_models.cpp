@@ -116,8 +116,11 @@ daemon::DaemonConfig swapped_config(const SwapArm& arm, const std::string& role_
   const std::string side = role_arm == "avatar_left" ? "avatar" : "operator";
   std::string block = "  " + role_arm + ":\n    side: " + side + "\n    urdf: " + systest::source_path(arm.urdf) +
                       "\n    root_link: base_link\n    base_link: base_link\n    tip_link: tool\n"
-                      "    hand_rpy: [0, " + std::to_string(arm.hand_pitch_rad) + ", 0]\n"
-                      "    q_initial: " + list(q0) + "\n    q_null: " + list(q0) +
+                      "    hand_rpy: [0, " +
+                      std::to_string(arm.hand_pitch_rad) +
+                      ", 0]\n"
+                      "    q_initial: " +
+                      list(q0) + "\n    q_null: " + list(q0) +
                       "\n    dtau_max_Nm_s: " + list(rt::JointVec::Constant(arm.n, 1000.0)) +
                       "\n    ft_calibration: {bias_force_N: [1.2, -0.8, 2.5], bias_torque_Nm: [0.04, -0.03, 0.015], "
                       "mass_kg: 0.3, com_m: [0, 0, 0.03]}\n";
@@ -193,11 +196,11 @@ void check_start(const SwapArm& arm, const std::string& tag) {
   for (const auto id : {shm::ArmId::kAvatarLeft, shm::ArmId::kAvatarRight}) {
     const auto& s = run.rec().samples[static_cast<std::size_t>(id)];
     const shm::Event* e = stop_event(run.rec(), id);
-    std::printf("%s %s (%u joints): %s; largest joint speed %.3f rad/s in the first 1 s, %.3f rad/s over 6 s; "
-                "%d double reversals; largest torque step %.3f Nm\n",
-                tag.c_str(), shm::arm_name(id), s[0].n_joints, e != nullptr ? e->text : "no stop",
-                max_speed(s, 0, 1000), max_speed(s, 0, s.size()), double_reversals(s, 0, s.size()),
-                max_torque_step(s, 1, s.size()));
+    std::printf(
+        "%s %s (%u joints): %s; largest joint speed %.3f rad/s in the first 1 s, %.3f rad/s over 6 s; "
+        "%d double reversals; largest torque step %.3f Nm\n",
+        tag.c_str(), shm::arm_name(id), s[0].n_joints, e != nullptr ? e->text : "no stop", max_speed(s, 0, 1000),
+        max_speed(s, 0, s.size()), double_reversals(s, 0, s.size()), max_torque_step(s, 1, s.size()));
     EXPECT_EQ(e, nullptr) << shm::arm_name(id) << ": " << (e != nullptr ? e->text : "");
     EXPECT_EQ(systest::state_of(s.back()), shm::ArmState::kTracking) << shm::arm_name(id);
     EXPECT_LT(max_speed(s, 0, 1000), 0.05) << shm::arm_name(id) << ": the start is at rest";
@@ -215,7 +218,8 @@ void check_stop(const SwapArm& arm, const std::string& tag) {
   const std::array<shm::ArmId, 2> ids{shm::ArmId::kAvatarLeft, shm::ArmId::kAvatarRight};
   for (std::size_t a = 0; a < 2; ++a) {
     const auto& s = run.rec().samples[static_cast<std::size_t>(ids[a])];
-    for (k_stop[a] = 0; k_stop[a] < s.size() && systest::state_of(s[k_stop[a]]) != shm::ArmState::kStopped;) ++k_stop[a];
+    k_stop[a] = 0;
+    while (k_stop[a] < s.size() && systest::state_of(s[k_stop[a]]) != shm::ArmState::kStopped) ++k_stop[a];
     ASSERT_LT(k_stop[a], s.size()) << shm::arm_name(ids[a]) << ": no stop";
   }
   const std::size_t k_end = std::max(k_stop[0], k_stop[1]) + 2001;
@@ -234,11 +238,12 @@ void check_stop(const SwapArm& arm, const std::string& tag) {
     const double ke_end = kinetic_energy(*model, s[k1 - 1]);
     const int flips = double_reversals(s, k0, k1);
     const double dtau = max_torque_step(s, k0 + 100, k1);
-    std::printf("%s %s (%u joints): stop at %.3f s (%s); kinetic energy %.3g J at the stop, peak %.3g J, %.3g J "
-                "after 2 s; largest joint speed in the stop %.3f rad/s; %d double reversals; largest torque step "
-                "from 100 ms on %.4f Nm\n",
-                tag.c_str(), shm::arm_name(id), s[k0].n_joints, static_cast<double>(k0) * 1e-3,
-                stop_event(run.rec(), id)->text, ke0, ke_max, ke_end, max_speed(s, k0, k1), flips, dtau);
+    std::printf(
+        "%s %s (%u joints): stop at %.3f s (%s); kinetic energy %.3g J at the stop, peak %.3g J, %.3g J "
+        "after 2 s; largest joint speed in the stop %.3f rad/s; %d double reversals; largest torque step "
+        "from 100 ms on %.4f Nm\n",
+        tag.c_str(), shm::arm_name(id), s[k0].n_joints, static_cast<double>(k0) * 1e-3, stop_event(run.rec(), id)->text,
+        ke0, ke_max, ke_end, max_speed(s, k0, k1), flips, dtau);
     EXPECT_LE(ke_max, ke0 * 1.02 + 1e-6) << shm::arm_name(id);
     EXPECT_LT(ke_end, 0.01 * ke0 + 1e-7) << shm::arm_name(id);
     EXPECT_EQ(flips, 0) << shm::arm_name(id);
@@ -248,10 +253,18 @@ void check_stop(const SwapArm& arm, const std::string& tag) {
 
 }  // namespace
 
-TEST(SafeStateModels, Arm6AvatarStartsWithoutFalseStop) { check_start(kArm6, "arm6_start"); }
-TEST(SafeStateModels, Arm6AndPandaStopsAreStable) { check_stop(kArm6, "arm6_stop"); }
-TEST(SafeStateModels, Arm8AvatarStartsWithoutFalseStop) { check_start(kArm8, "arm8_start"); }
-TEST(SafeStateModels, Arm8AndPandaStopsAreStable) { check_stop(kArm8, "arm8_stop"); }
+TEST(SafeStateModels, Arm6AvatarStartsWithoutFalseStop) {
+  check_start(kArm6, "arm6_start");
+}
+TEST(SafeStateModels, Arm6AndPandaStopsAreStable) {
+  check_stop(kArm6, "arm6_stop");
+}
+TEST(SafeStateModels, Arm8AvatarStartsWithoutFalseStop) {
+  check_start(kArm8, "arm8_start");
+}
+TEST(SafeStateModels, Arm8AndPandaStopsAreStable) {
+  check_stop(kArm8, "arm8_stop");
+}
 
 // arm6 as operator_left: tracking the virtual human for 6 s, then (Runtime::run's end) the safe
 // hold for 300 ms. Tracking: every joint under 0.95 of its velocity limit (what would trip the
@@ -276,11 +289,12 @@ TEST(SafeStateModels, Arm6OperatorTracksAndHoldsStably) {
   }
   const int flips = double_reversals(s, k_hold, s.size());
   const double dtau = max_torque_step(s, k_hold + 100, s.size());
-  std::printf("arm6 operator: hold from %.3f s; tracking: largest joint speed %.3f rad/s, %.3f of its limit, %d "
-              "double reversals; hold: %d double reversals, largest torque step from 100 ms on %.4f Nm, largest "
-              "joint speed %.3f rad/s\n",
-              static_cast<double>(k_hold) * 1e-3, max_speed(s, 0, k_hold), speed_share, double_reversals(s, 0, k_hold),
-              flips, dtau, max_speed(s, k_hold, s.size()));
+  std::printf(
+      "arm6 operator: hold from %.3f s; tracking: largest joint speed %.3f rad/s, %.3f of its limit, %d "
+      "double reversals; hold: %d double reversals, largest torque step from 100 ms on %.4f Nm, largest "
+      "joint speed %.3f rad/s\n",
+      static_cast<double>(k_hold) * 1e-3, max_speed(s, 0, k_hold), speed_share, double_reversals(s, 0, k_hold), flips,
+      dtau, max_speed(s, k_hold, s.size()));
   EXPECT_LT(speed_share, 0.95);
   EXPECT_EQ(flips, 0);
   EXPECT_LT(dtau, 0.1);

@@ -745,7 +745,8 @@ void SimBackend::apply_human(SimArm& arm, std::uint64_t t_ns) noexcept {
       rt::Vector6(o.D_t_Ns_m, o.D_t_Ns_m, o.D_t_Ns_m, o.D_r_Nms_rad, o.D_r_Nms_rad, o.D_r_Nms_rad).asDiagonal();
   arm.model->jacobian_root(arm.q, arm.J_human);
   arm.model->mass(arm.q, arm.M_human);
-  rt::bound_cartesian_damping(D_human, arm.J_human, arm.M_human, options_.world.step_s, kHumanDampingShare, arm.D_human);
+  rt::bound_cartesian_damping(D_human, arm.J_human, arm.M_human, options_.world.step_s, kHumanDampingShare,
+                              arm.D_human);
   const Eigen::Matrix3d& R_wr = T_wr.linear();
   rt::Vector6 dV_root;
   dV_root << R_wr.transpose() * (v_t - v), R_wr.transpose() * (w_t - w);

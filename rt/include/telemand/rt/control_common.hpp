@@ -91,7 +91,7 @@ void null_space_projector(const Jacobian& J, double lambda, JointMat& P) noexcep
 /// Largest shares, so that an arm's damping laws together never remove more than a mode's whole
 /// velocity in one cycle (no mode reverses from one cycle to the next; 2 would be unstable): the
 /// main law (avatar: the Cartesian damping; operator: the safe hold) 0.9 - above the Panda's wrist
-/// with the shipped gains (0.59-0.82 at the start poses), so its law stays as configured - and the
+/// with the shipped gains (0.59-0.69 at the avatar start poses), so its law stays as configured - and the
 /// null-space damping beside it 0.1 (Panda: 0.02-0.03).
 inline constexpr double kDampingShareMax = 0.9;
 inline constexpr double kNullDampingShareMax = 0.1;

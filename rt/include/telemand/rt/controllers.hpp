@@ -269,7 +269,7 @@ class AvatarController {
   double feedforward_gate_ = 1.0;                                   // contact gate of the feedforward
   JointVec tau_prev_;
   Jacobian J_root_;
-  JointMat M_, P_, B_;  // inertia and scratch of the damping bounds
+  JointMat M_, P_, B_;               // inertia and scratch of the damping bounds
   Matrix6 D_ = Matrix6::Identity();  // Cartesian damping in use (bound_cartesian_damping)
 };
 
