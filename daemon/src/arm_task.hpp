@@ -219,7 +219,7 @@ class ArmTask {
   std::uint32_t fault_code_ = 0;
   char fault_text_[96] = {};
   std::uint64_t fault_healthy_since_ns_ = 0;
-  std::uint64_t stall_timeout_ns_ = 100'000'000ull;
+  std::uint64_t stall_timeout_ns_ = 200'000'000ull;
   std::uint64_t prev_cycle_ns_ = 0;
   rt::JointVec tau_sent_, tau_safe_;  // the torque written last cycle; the fault ramp's
   struct SlotReport {

@@ -245,7 +245,7 @@ DaemonConfig load_from_node(DaemonConfig cfg, const YAML::Node& root_node, const
     cfg.period_ns = static_cast<std::uint64_t>(r.number("period_us", 1000.0, 100.0, 100000.0) * 1e3);
     cfg.require_rt = r.boolean("require_rt", false);
     cfg.lock_memory = r.boolean("lock_memory", true);
-    cfg.stall_timeout_s = r.number("stall_timeout_s", 0.1, 0.005, 10.0);
+    cfg.stall_timeout_s = r.number("stall_timeout_s", 0.2, 0.005, 10.0);
     rt::RtConfig sim_defaults;
     sim_defaults.priority = 85;
     sim_defaults.period_ns = cfg.period_ns;

@@ -81,7 +81,10 @@ std::string bad_reals(const char* field, const double* v, std::size_t n) {
   return "";
 }
 
+// The pose and twist are looked at only when the command carries a pose (flags bit 0): an operator
+// arm in fault sends commands without one (flags bit 5, docs/safety.md).
 std::string check_command(const CmdMsg& m) {
+  if ((m.flags & 1u) == 0) return (m.flags & 2u) != 0 ? bad_reals("glove_q_rad", m.glove_q_rad, shm::kGloveJoints) : "";
   std::string why = bad_reals("p_common_hand", m.p_common_hand, 3);
   if (why.empty()) why = bad_reals("quat_common_hand", m.quat_common_hand, 4);
   if (why.empty()) {

@@ -120,6 +120,8 @@ struct Runtime::Impl {
   void poll_calibrations();
   void make_calibrations();
   void publish_arm_event(std::uint32_t arm, std::uint32_t code, shm::EventSeverity sev, const std::string& text);
+  /// An Event stamped with the run's clock, its text cut to fit (copy_text).
+  shm::Event make_event(std::uint32_t arm, std::uint32_t code, shm::EventSeverity sev, const std::string& text) const;
   std::uint64_t run_clock_ns() const { return cfg.clock == ClockMode::kLockstep ? sim_ns : rt::monotonic_ns(); }
   void handle_mode(const shm::Request& r);
   void supervise();
@@ -159,13 +161,18 @@ void Runtime::Impl::publish_event(std::uint32_t code, shm::EventSeverity sev, co
 // Answers to requests go to their own ring, so a request flood cannot evict the events.
 void Runtime::Impl::publish_reply(std::uint32_t arm, std::uint32_t code, shm::EventSeverity sev,
                                   const std::string& text) {
+  replies.publish(make_event(arm, code, sev, text));
+}
+
+shm::Event Runtime::Impl::make_event(std::uint32_t arm, std::uint32_t code, shm::EventSeverity sev,
+                                     const std::string& text) const {
   shm::Event e{};
   e.stamp_ns = run_clock_ns();
   e.arm = arm;
   e.severity = static_cast<std::uint32_t>(sev);
   e.code = code;
   copy_text(e.text, text);
-  replies.publish(e);
+  return e;
 }
 
 // The service notifier's view (service.hpp): each arm's completed cycles tell whether its thread
@@ -482,13 +489,7 @@ void Runtime::Impl::apply_params(const DaemonConfig& next, std::uint64_t generat
 
 void Runtime::Impl::publish_arm_event(std::uint32_t arm, std::uint32_t code, shm::EventSeverity sev,
                                       const std::string& text) {
-  shm::Event e{};
-  e.stamp_ns = run_clock_ns();
-  e.arm = arm;
-  e.severity = static_cast<std::uint32_t>(sev);
-  e.code = code;
-  copy_text(e.text, text);
-  events.publish(e);
+  events.publish(make_event(arm, code, sev, text));
 }
 
 void Runtime::Impl::start_calibration(const shm::Request& r) {
@@ -568,9 +569,9 @@ void Runtime::Impl::watch_arms(std::uint64_t now) {
     }
     const std::uint64_t overruns = st.overruns.load(std::memory_order_relaxed);
     if (overruns > watch_overruns[i] && now - watch_overrun_ns[i] >= 1'000'000'000ull) {
-      const std::string text = name + ": " + std::to_string(overruns - watch_overruns[i]) + " missed deadlines (" +
+      const std::string text = std::to_string(overruns - watch_overruns[i]) + " missed deadlines (" +
                                std::to_string(overruns) + " in total)";
-      log("warning", text);
+      log("warning", name + ": " + text);
       publish_arm_event(i, kEventOverruns, shm::EventSeverity::kWarning, text);
       watch_overruns[i] = overruns;
       watch_overrun_ns[i] = now;

@@ -58,7 +58,7 @@ TEST(CycleAlloc, FaultPathsAllocateNothing) {
   EXPECT_EQ(frees, 0u);
   // Worked out from the script: in fault from the first bad cycle through the ack cycle 6000
   // (the arm leaves it at the next): avatar_left 4000..6000, operator_right 4200..6000,
-  // avatar_right 5550..6000 (stale after 50 cycles): 2001 + 1801 + 451 cycles.
-  EXPECT_EQ(fault_cycles, 2001u + 1801u + 451u);
+  // avatar_right 5700..6000 (stale after 200 cycles): 2001 + 1801 + 301 cycles.
+  EXPECT_EQ(fault_cycles, 2001u + 1801u + 301u);
   for (auto& t : f.tasks) EXPECT_EQ(t->state(), shm::ArmState::kTracking) << shm::arm_name(t->id());
 }

@@ -1,7 +1,7 @@
 // The boundary checks of daemon/src/device_checks.cpp on hand-made device values, with the Panda's
 // published joint limits (Franka datasheet: joint 1 position ±2.8973 rad, velocity 2.1750 rad/s,
 // effort 87 Nm) and the default devices: limits (margin 0.1 rad, velocity ×3, torque ×10,
-// wrench 10000 N / 1000 Nm, stale after 50 cycles of 1 ms, degraded fault after 500 cycles).
+// wrench 10000 N / 1000 Nm, stale after 200 cycles of 1 ms, degraded fault after 500 cycles).
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -96,27 +96,27 @@ TEST(DeviceChecks, StaleAfterFiftyUnchangedStampsAndBackwardsAtOnce) {
   DeviceVerdict v;
   tm_arm_state s = k.good();
   ASSERT_TRUE(k.c.check_arm(TM_OK, s, v));
-  // 49 repeats pass, the 50th (stale_timeout_s 0.05 s / 1 ms) fails.
-  for (int i = 1; i < 50; ++i) ASSERT_TRUE(k.c.check_arm(TM_OK, s, v)) << i;
+  // 199 repeats pass, the 200th (stale_timeout_s 0.2 s / 1 ms) fails.
+  for (int i = 1; i < 200; ++i) ASSERT_TRUE(k.c.check_arm(TM_OK, s, v)) << i;
   EXPECT_FALSE(k.c.check_arm(TM_OK, s, v));
-  EXPECT_STREQ(v.text, "arm state stale: stamp unchanged for 50 cycles (expected new data within 0.05 s)");
+  EXPECT_STREQ(v.text, "arm state stale: stamp unchanged for 200 cycles (expected new data within 0.2 s)");
   Checker b;
   tm_arm_state t = b.good();
   ASSERT_TRUE(b.c.check_arm(TM_OK, t, v));
   t.stamp_ns -= 250;
   EXPECT_FALSE(b.c.check_arm(TM_OK, t, v));
   EXPECT_STREQ(v.text, "arm stamp_ns went back by 250 ns (expected increasing)");
-  // The F/T sequence: 500 Hz samples read at 1 kHz repeat once, never 50 times.
+  // The F/T sequence: 500 Hz samples read at 1 kHz repeat once, never 200 times.
   DeviceChecker& c = b.c;
   tm_ft_sample f{};
   for (int i = 0; i < 200; ++i) {
     f.seq = static_cast<std::uint64_t>(i / 2);
     ASSERT_TRUE(c.check_ft(TM_OK, f, v)) << i;
   }
-  // seq 99 came at i = 198 and again at i = 199 (1 repeat): 48 more repeats pass, the 50th fails.
-  for (int i = 2; i < 50; ++i) ASSERT_TRUE(c.check_ft(TM_OK, f, v)) << i;
+  // seq 99 came at i = 198 and again at i = 199 (1 repeat): 198 more repeats pass, the 200th fails.
+  for (int i = 2; i < 200; ++i) ASSERT_TRUE(c.check_ft(TM_OK, f, v)) << i;
   EXPECT_FALSE(c.check_ft(TM_OK, f, v));
-  EXPECT_STREQ(v.text, "ft_sensor stale: seq 99 unchanged for 50 cycles (expected new samples within 0.05 s)");
+  EXPECT_STREQ(v.text, "ft_sensor stale: seq 99 unchanged for 200 cycles (expected new samples within 0.2 s)");
 }
 
 TEST(DeviceChecks, DegradedIsCountedAndAFaultAfterItsTimeout) {

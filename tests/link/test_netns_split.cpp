@@ -502,7 +502,7 @@ TEST_F(NetnsSplit, TwoSecondCutHoldsFadesAndReturns) {
   EXPECT_LT(hold_ms, 600.0);  // 100 ms command timeout; generous for a loaded VM
   EXPECT_TRUE(op_down);
   EXPECT_LT(min_gain, 0.05);  // force feedback faded out
-  EXPECT_TRUE(tracking_again);
+  EXPECT_TRUE(tracking_again) << logs();
   EXPECT_TRUE(saw_init);  // the return goes through the 3 s fade, no goal jump
   EXPECT_FALSE(stopped);
   // The gain only moves along its ramps (fall 0.5 s, rise 2 s): read every ~2 ms from a record

@@ -224,8 +224,8 @@ double case_arm_tasks_faults(int /*iterations*/) {
     if (f.backend->step((k + 1) * period, period) == TM_FAULT) return std::nan("");
     ++k;
   }
-  if (fault_cycles != 2001u + 1801u + 451u || f.tasks[2]->state() != telemand::shm::ArmState::kTracking) {
-    std::fprintf(stderr, "rtsan_cycles: fault workout: %llu fault cycles (expected 4253 = 2001 + 1801 + 451), avatar_left %s\n",
+  if (fault_cycles != 2001u + 1801u + 301u || f.tasks[2]->state() != telemand::shm::ArmState::kTracking) {
+    std::fprintf(stderr, "rtsan_cycles: fault workout: %llu fault cycles (expected 4103 = 2001 + 1801 + 301), avatar_left %s\n",
                  static_cast<unsigned long long>(fault_cycles), telemand::shm::arm_state_name(f.tasks[2]->state()));
     return std::nan("");
   }

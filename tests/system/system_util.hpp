@@ -24,6 +24,7 @@
 #include "telemand/daemon/events.hpp"
 #include "telemand/daemon/runtime.hpp"
 #include "telemand/rt/arm_model.hpp"
+#include "telemand/rt/periodic.hpp"
 #include "telemand/shm/segment.hpp"
 
 namespace telemand::systest {
@@ -140,6 +141,18 @@ class LockstepRun {
   shm::RingReader<shm::Event> replies_;
   Recording rec_;
 };
+
+/// What `telemandctl ack <arm>` sends (tools/telemandctl/src/requests.cpp).
+inline void send_ack(const std::string& instance, shm::ArmId arm) {
+  shm::RequestChannel channel = shm::RequestChannel::attach(instance);
+  shm::Request req{};
+  req.type = static_cast<std::uint32_t>(shm::RequestType::kAck);
+  req.arm = static_cast<std::uint32_t>(arm);
+  req.sender_pid = static_cast<std::uint32_t>(getpid());
+  req.id = (std::uint64_t{req.sender_pid} << 32) | 1u;
+  req.stamp_ns = rt::monotonic_ns();
+  ASSERT_TRUE(channel.send(req));
+}
 
 /// The arm models of the configuration (URDF limits: ArmModel::limits()).
 inline std::unique_ptr<rt::ArmModel> arm_model(const daemon::DaemonConfig& cfg, shm::ArmId id) {

@@ -117,6 +117,7 @@ daemon::DaemonConfig split_role_config(const std::vector<std::string>& without, 
   daemon::DaemonConfig cfg =
       daemon::load_config_text(shipped_without(without), source_path("config/telemand_subset.yaml"), ov);
   cfg.link.topic_prefix = "rt/telemand_test_" + tag + "_" + std::to_string(getpid());
+  cfg.link.allow_insecure = true;  // a plain link on loopback, no peer (docs/link.md "Security")
   return cfg;
 }
 

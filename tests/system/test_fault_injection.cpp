@@ -5,7 +5,7 @@
 //
 // What every case checks against values worked out by hand from the configuration:
 //   - the first cycle in `fault` is the cycle the window opens (or, for stale and degraded data,
-//     the cycle the configured timeout expires: 4000 + 50 for devices.stale_timeout_s 0.05 s,
+//     the cycle the configured timeout expires: 4000 + 200 for devices.stale_timeout_s 0.2 s,
 //     4000 + 499 for devices.degraded_timeout_s 0.5 s, counted from the first bad cycle);
 //   - from then on the arm's torque falls to zero at exactly the torque-rate limit
 //     (arms.*.dtau_max_Nm_s, 1000 Nm/s: 1 Nm per cycle) and stays zero; no arm's torque ever
@@ -48,18 +48,6 @@ daemon::DaemonConfig fault_config(const std::string& tag, const std::string& fau
   cfg.backend.plugin = "fault_inject";
   cfg.backend.options_yaml = e.c_str();
   return cfg;
-}
-
-// What `telemandctl ack <arm>` sends (tools/telemandctl/src/requests.cpp).
-void send_ack(const std::string& instance, shm::ArmId arm) {
-  shm::RequestChannel channel = shm::RequestChannel::attach(instance);
-  shm::Request req{};
-  req.type = static_cast<std::uint32_t>(shm::RequestType::kAck);
-  req.arm = static_cast<std::uint32_t>(arm);
-  req.sender_pid = static_cast<std::uint32_t>(getpid());
-  req.id = (std::uint64_t{req.sender_pid} << 32) | 7u;
-  req.stamp_ns = rt::monotonic_ns();
-  ASSERT_TRUE(channel.send(req));
 }
 
 std::size_t first_in_state(const std::vector<shm::ArmSample>& s, shm::ArmState st, std::size_t from = 0) {
@@ -193,7 +181,7 @@ TEST(FaultInjection, NanWristSensorLatchesFault) {
 TEST(FaultInjection, NanThenGoodDataStaysFaultedUntilAckThenFadesIn) {
   FaultRun r(fault_config("fi_nan_ack", "[{arm: avatar_left, slot: arm, kind: nan, field: q, start_s: 4.0, duration_s: 1.0}]"));
   r.run.step(6000);
-  send_ack(r.cfg.instance, kAvLeft);
+  systest::send_ack(r.cfg.instance, kAvLeft);
   r.run.runtime().service();
   r.run.step(4500);
   const systest::Recording& rec = r.rec();
@@ -257,11 +245,11 @@ TEST(FaultInjection, AutoRecoveryAfterConfiguredHealthyTime) {
   expect_no_jump_no_nan(r.rec(), r.cfg);
 }
 
-// Stale data: the arm's stamp frozen from cycle 4000; devices.stale_timeout_s 0.05 s = 50 cycles.
+// Stale data: the arm's stamp frozen from cycle 4000; devices.stale_timeout_s 0.2 s = 200 cycles.
 TEST(FaultInjection, StaleArmStateFaultsAfterTimeout) {
-  FaultRun r(fault_config("fi_stale", "[{arm: avatar_left, slot: arm, kind: stale, start_s: 4.0, duration_s: 0.2}]"));
-  r.run.step(4500);
-  expect_latched_safe_fault(r.rec(), r.cfg, kAvLeft, kWindow + 50, "stale");
+  FaultRun r(fault_config("fi_stale", "[{arm: avatar_left, slot: arm, kind: stale, start_s: 4.0, duration_s: 0.3}]"));
+  r.run.step(4600);
+  expect_latched_safe_fault(r.rec(), r.cfg, kAvLeft, kWindow + 200, "stale");
 }
 
 // TM_DEGRADED for ever used to pass silently: counted, reported, a fault after 0.5 s.

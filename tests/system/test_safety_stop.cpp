@@ -46,18 +46,6 @@ daemon::DaemonConfig high_five_config(const std::string& tag, bool with_block) {
   return cfg;
 }
 
-// What `telemandctl ack <arm>` sends (tools/telemandctl/src/requests.cpp).
-void send_ack(const std::string& instance, shm::ArmId arm) {
-  shm::RequestChannel channel = shm::RequestChannel::attach(instance);
-  shm::Request req{};
-  req.type = static_cast<std::uint32_t>(shm::RequestType::kAck);
-  req.arm = static_cast<std::uint32_t>(arm);
-  req.sender_pid = static_cast<std::uint32_t>(getpid());
-  req.id = (std::uint64_t{req.sender_pid} << 32) | 1u;
-  req.stamp_ns = rt::monotonic_ns();
-  ASSERT_TRUE(channel.send(req));
-}
-
 std::size_t first_in_state(const std::vector<shm::ArmSample>& s, shm::ArmState st, std::size_t from) {
   for (std::size_t k = from; k < s.size(); ++k) {
     if (systest::state_of(s[k]) == st) return k;
@@ -199,7 +187,7 @@ TEST(SafetyStop, HighFiveStopsTheArmAndAnAckRestartsIt) {
   bool sent = false;
   const int rc = run.run_daemon([&](double sim_time_s) {
     if (!sent && sim_time_s >= 7.9 - 1e-9) {
-      send_ack(cfg.instance, kAvatar);  // telemandctl ack avatar_right
+      systest::send_ack(cfg.instance, kAvatar);  // telemandctl ack avatar_right
       sent = true;
     }
   });

@@ -98,7 +98,7 @@ struct DaemonConfig {
   std::uint64_t period_ns = 1'000'000;
   bool require_rt = false;
   bool lock_memory = true;
-  double stall_timeout_s = 0.1;  // supervisor: an arm thread without a cycle this long is stalled
+  double stall_timeout_s = 0.2;  // supervisor: an arm thread without a cycle this long is stalled
   rt::RtConfig sim_rt;         // the simulation thread in realtime mode
   BackendConfig backend;
   std::array<ArmConfig, shm::kNumArms> arms;

@@ -16,7 +16,7 @@ namespace telemand::daemon {
 
 /// `devices:` (docs/config.md): what a device value may be before it counts as a fault.
 struct DeviceLimits {
-  double stale_timeout_s = 0.05;     // arm stamp / F/T sequence unchanged this long: stale
+  double stale_timeout_s = 0.2;      // arm stamp / F/T sequence unchanged this long: stale
   double degraded_timeout_s = 0.5;   // TM_DEGRADED without a break this long: fault
   double joint_margin_rad = 0.1;     // q beyond the URDF limits by more: invalid
   double velocity_factor = 3.0;      // |dq| over this multiple of the URDF velocity limit: invalid
