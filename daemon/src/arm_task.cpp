@@ -307,18 +307,7 @@ void ArmTask::cycle(const rt::CycleInfo& info) noexcept {
     tracking_error_.record((out_.T_common_hand.translation() - av_in_.T_common_goal.translation()).norm() * 1e3);
   }
   publish_sample(now, info, t_start);
-
-  if (has_probe_ring_ && be.read_probe(setup_.backend_index, probe_) != TM_FAULT) {
-    shm::SimProbe p{};
-    p.stamp_ns = now;
-    p.arm = static_cast<std::uint32_t>(setup_.id);
-    std::memcpy(p.F_human_common, probe_.F_human_common, sizeof(p.F_human_common));
-    std::memcpy(p.p_common_target, probe_.p_common_target, sizeof(p.p_common_target));
-    std::memcpy(p.quat_common_target, probe_.quat_common_target, sizeof(p.quat_common_target));
-    std::memcpy(p.F_contact_common, probe_.F_contact_common, sizeof(p.F_contact_common));
-    std::memcpy(p.F_sensor_true_hand, probe_.F_sensor_true_hand, sizeof(p.F_sensor_true_hand));
-    probe_w_.publish(p);
-  }
+  publish_probe(now);
   // A torque the controller could not compute is a fault from the next cycle on (this one sent
   // the previous command).
   if (out_.torque_was_nonfinite) enter_fault(kEventNonFiniteTorque, "controller torque non-finite");
@@ -375,6 +364,19 @@ void ArmTask::publish_sample(std::uint64_t now, const rt::CycleInfo& info, std::
   sample_w_.publish(s);
 }
 
+void ArmTask::publish_probe(std::uint64_t now) noexcept {
+  if (!has_probe_ring_ || setup_.backend->read_probe(setup_.backend_index, probe_) == TM_FAULT) return;
+  shm::SimProbe p{};
+  p.stamp_ns = now;
+  p.arm = static_cast<std::uint32_t>(setup_.id);
+  std::memcpy(p.F_human_common, probe_.F_human_common, sizeof(p.F_human_common));
+  std::memcpy(p.p_common_target, probe_.p_common_target, sizeof(p.p_common_target));
+  std::memcpy(p.quat_common_target, probe_.quat_common_target, sizeof(p.quat_common_target));
+  std::memcpy(p.F_contact_common, probe_.F_contact_common, sizeof(p.F_contact_common));
+  std::memcpy(p.F_sensor_true_hand, probe_.F_sensor_true_hand, sizeof(p.F_sensor_true_hand));
+  probe_w_.publish(p);
+}
+
 void ArmTask::configure_devices(const DeviceLimits& limits, double stall_timeout_s) {
   checks_.configure(*setup_.model, limits, setup_.dt_s);
   stall_timeout_ns_ = static_cast<std::uint64_t>(stall_timeout_s * 1e9);
@@ -411,6 +413,7 @@ void ArmTask::cycle_fault(std::uint64_t now, shm::ArmState prev_state, bool heal
   for (Eigen::Index i = 0; i < n; ++i) cmd.tau_Nm[i] = tau_safe_[i];
   be.write_arm(setup_.backend_index, cmd);
   tau_sent_ = tau_safe_;
+  tau_sent_prev_ = tau_safe_;  // the tracker hold's rate limit starts from what was sent
   if (is_operator_ && hands_on_) {
     for (double& b : glove_cmd_.brake) b = 0.0;  // brakes released: the operator's fingers are free
     brakes_.reset();
@@ -453,6 +456,7 @@ void ArmTask::cycle_fault(std::uint64_t now, shm::ArmState prev_state, bool heal
   out_.fresh = false;
   out_.F_feedback_hand.setZero();
   publish_sample(now, info, t_start);
+  publish_probe(now);  // the simulation's ground truth goes on: how the arm moves in its fault
 
   if (healthy) {
     if (fault_healthy_since_ns_ == 0) fault_healthy_since_ns_ = now;

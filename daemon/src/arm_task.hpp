@@ -171,6 +171,8 @@ class ArmTask {
                      shm::ArmState to, const char* text) noexcept;
   /// The ArmSample of this cycle from out_ and the controller input in use.
   void publish_sample(std::uint64_t now_ns, const rt::CycleInfo& info, std::uint64_t t_start_ns) noexcept;
+  /// The simulation's ground truth of this cycle (when the backend has a probe and the segment its ring).
+  void publish_probe(std::uint64_t now_ns) noexcept;
   // Faults (docs/safety.md). Realtime context.
   void enter_fault(std::uint32_t code, const char* text) noexcept;
   void cycle_fault(std::uint64_t now_ns, shm::ArmState prev_state, bool healthy, bool ack, const rt::CycleInfo& info,

@@ -222,6 +222,7 @@ TEST(FaultInjection, DeviceFaultIsLatchedAndPublishedEveryCycle) {
   expect_latched_safe_fault(rec, r.cfg, kAvLeft, kWindow, "arm reported TM_FAULT");
   // A sample every cycle (status's rate): 6000 cycles, 6000 samples.
   EXPECT_EQ(rec.samples[idx(kAvLeft)].size(), 6000u);
+  EXPECT_EQ(rec.probes[idx(kAvLeft)].size(), 6000u) << "the simulation's ground truth goes on in the fault";
   EXPECT_NE(find_event(rec, kOpLeft, daemon::kEventPartnerFault), nullptr);
   EXPECT_NE(find_event(rec, kAvLeft, daemon::kEventBackendFault), nullptr);
   expect_no_jump_no_nan(rec, r.cfg);
