@@ -55,6 +55,13 @@ bool wrench_in_range(const double* w, const DeviceLimits& lim, DeviceSlot slot, 
   return true;
 }
 
+/// |q| within 1e-3 of 1 (q finite).
+bool unit_quaternion(const double* q, DeviceSlot slot, const char* what, DeviceVerdict& out) noexcept {
+  const double norm = std::sqrt(q[0] * q[0] + q[1] * q[1] + q[2] * q[2] + q[3] * q[3]);
+  if (std::abs(norm - 1.0) > 1e-3) return out.fail(slot, "%s |quat| = %.6g (expected 1 +- 1e-3)", what, norm);
+  return true;
+}
+
 bool status_usable(tm_status status, DeviceSlot slot, DeviceVerdict& v) noexcept {
   if (status == TM_OK || status == TM_DEGRADED) return true;
   if (status == TM_FAULT) return v.fail(slot, "%s reported TM_FAULT", device_slot_name(slot));
@@ -74,8 +81,7 @@ void DeviceChecker::configure(const rt::ArmModel& model, const DeviceLimits& lim
 }
 
 void DeviceChecker::reset() noexcept {
-  arm_stamp_seen_ = ft_seq_seen_ = false;
-  arm_same_ = ft_same_ = 0;
+  arm_stamp_ = ft_seq_ = Repeats{};
   arm_degraded_run_ = ft_degraded_run_ = 0;
 }
 
@@ -122,20 +128,14 @@ bool DeviceChecker::check_arm(tm_status status, const tm_arm_state& s, DeviceVer
     }
   }
   if (!wrench_in_range(s.F_ext_root, limits_, kSlot, "F_ext_root", v)) return false;
-  if (arm_stamp_seen_ && s.stamp_ns < arm_stamp_) {
+  if (arm_stamp_.seen && s.stamp_ns < arm_stamp_.last) {
     return v.fail(kSlot, "arm stamp_ns went back by %llu ns (expected increasing)",
-                  static_cast<unsigned long long>(arm_stamp_ - s.stamp_ns));
+                  static_cast<unsigned long long>(arm_stamp_.last - s.stamp_ns));
   }
-  if (arm_stamp_seen_ && s.stamp_ns == arm_stamp_) {
-    if (++arm_same_ >= stale_cycles_) {
-      return v.fail(kSlot, "arm state stale: stamp unchanged for %u cycles (expected new data within %g s)", arm_same_,
-                    limits_.stale_timeout_s);
-    }
-  } else {
-    arm_same_ = 0;
+  if (const std::uint32_t run = arm_stamp_.update(s.stamp_ns); run >= stale_cycles_) {
+    return v.fail(kSlot, "arm state stale: stamp unchanged for %u cycles (expected new data within %g s)", run,
+                  limits_.stale_timeout_s);
   }
-  arm_stamp_ = s.stamp_ns;
-  arm_stamp_seen_ = true;
   return true;
 }
 
@@ -143,16 +143,10 @@ bool DeviceChecker::check_ft(tm_status status, const tm_ft_sample& s, DeviceVerd
   constexpr DeviceSlot kSlot = DeviceSlot::kFtSensor;
   if (!status_usable(status, kSlot, v) || !degraded(status, kSlot, ft_degraded_run_, v)) return false;
   if (!wrench_in_range(s.F_sensor, limits_, kSlot, "F", v)) return false;
-  if (ft_seq_seen_ && s.seq == ft_seq_) {
-    if (++ft_same_ >= stale_cycles_) {
-      return v.fail(kSlot, "ft_sensor stale: seq %llu unchanged for %u cycles (expected new samples within %g s)",
-                    static_cast<unsigned long long>(s.seq), ft_same_, limits_.stale_timeout_s);
-    }
-  } else {
-    ft_same_ = 0;
+  if (const std::uint32_t run = ft_seq_.update(s.seq); run >= stale_cycles_) {
+    return v.fail(kSlot, "ft_sensor stale: seq %llu unchanged for %u cycles (expected new samples within %g s)",
+                  static_cast<unsigned long long>(s.seq), run, limits_.stale_timeout_s);
   }
-  ft_seq_ = s.seq;
-  ft_seq_seen_ = true;
   return true;
 }
 
@@ -172,10 +166,7 @@ bool DeviceChecker::check_tracker(tm_status status, const tm_tracker_state& s, D
   if (!status_usable(status, kSlot, v)) return false;
   if (s.valid == 0) return true;  // tracking lost is the device's own, documented state
   if (!all_finite(s.p_common_hand, 3, kSlot, "p", v) || !all_finite(s.quat_common_hand, 4, kSlot, "quat", v)) return false;
-  const double* q = s.quat_common_hand;
-  const double norm = std::sqrt(q[0] * q[0] + q[1] * q[1] + q[2] * q[2] + q[3] * q[3]);
-  if (std::abs(norm - 1.0) > 1e-3) return v.fail(kSlot, "tracker |quat| = %.6g (expected 1 +- 1e-3)", norm);
-  return true;
+  return unit_quaternion(s.quat_common_hand, kSlot, "tracker", v);
 }
 
 bool check_command_record(const shm::TeleopCommand& c, DeviceVerdict& v) noexcept {
@@ -185,9 +176,7 @@ bool check_command_record(const shm::TeleopCommand& c, DeviceVerdict& v) noexcep
         !all_finite(c.V_common_hand, 6, kSlot, "command V", v)) {
       return false;
     }
-    const double* q = c.quat_common_hand;
-    const double norm = std::sqrt(q[0] * q[0] + q[1] * q[1] + q[2] * q[2] + q[3] * q[3]);
-    if (std::abs(norm - 1.0) > 1e-3) return v.fail(kSlot, "ring command |quat| = %.6g (expected 1 +- 1e-3)", norm);
+    if (!unit_quaternion(c.quat_common_hand, kSlot, "ring command", v)) return false;
   }
   if ((c.flags & 2u) != 0 && !all_finite(c.glove_q_rad, static_cast<std::uint32_t>(shm::kGloveJoints), kSlot, "command glove_q", v)) return false;
   return true;

@@ -73,6 +73,14 @@ int field_id(const char* const (&names)[N], const std::string& f, const std::str
   throw std::invalid_argument(where + ".field: expected " + known + ", found '" + f + "'");
 }
 
+/// Stale data: the window's first reading, repeated for as long as the window is open.
+template <class State>
+void freeze(Fault& f, State& out, State& copy) noexcept {
+  if (!f.frozen) copy = out;
+  f.frozen = true;
+  out = copy;
+}
+
 std::uint64_t wall_ns() noexcept {
   timespec ts{};
   clock_gettime(CLOCK_MONOTONIC, &ts);
@@ -134,9 +142,7 @@ class FaultInject {
       if (!active(f)) continue;
       st = apply_status(f, st);
       if (f.kind == Kind::kStale) {
-        if (!f.frozen) f.arm_copy = out;
-        f.frozen = true;
-        out = f.arm_copy;
+        freeze(f, out, f.arm_copy);
       } else if (f.kind == Kind::kWrongSize) {
         out.n_joints = f.value != 0.0 ? static_cast<std::uint32_t>(f.value) : out.n_joints + 1;
       } else if (f.kind == Kind::kNan || f.kind == Kind::kValue) {
@@ -162,9 +168,7 @@ class FaultInject {
       if (f.arm != arm || f.slot != TM_SLOT_FT_SENSOR || !active(f)) continue;
       st = apply_status(f, st);
       if (f.kind == Kind::kStale) {
-        if (!f.frozen) f.ft_copy = out;
-        f.frozen = true;
-        out = f.ft_copy;
+        freeze(f, out, f.ft_copy);
       } else if (f.kind == Kind::kNan || f.kind == Kind::kValue) {
         const double v = f.kind == Kind::kNan ? std::nan("") : f.value;
         if (f.field_id == 0 && f.index < 6) out.F_sensor[f.index] = v;
@@ -180,9 +184,7 @@ class FaultInject {
       if (f.arm != arm || f.slot != TM_SLOT_HAND || !active(f)) continue;
       st = apply_status(f, st);
       if (f.kind == Kind::kStale) {
-        if (!f.frozen) f.hand_copy = out;
-        f.frozen = true;
-        out = f.hand_copy;
+        freeze(f, out, f.hand_copy);
       } else if (f.kind == Kind::kWrongSize) {
         out.n_channels = f.value != 0.0 ? static_cast<std::uint32_t>(f.value) : out.n_channels + 1;
       } else if ((f.kind == Kind::kNan || f.kind == Kind::kValue) && f.index < TM_MAX_HAND_CHANNELS) {
@@ -199,9 +201,7 @@ class FaultInject {
       if (f.arm != arm || f.slot != TM_SLOT_GLOVE || !active(f)) continue;
       st = apply_status(f, st);
       if (f.kind == Kind::kStale) {
-        if (!f.frozen) f.glove_copy = out;
-        f.frozen = true;
-        out = f.glove_copy;
+        freeze(f, out, f.glove_copy);
       } else if ((f.kind == Kind::kNan || f.kind == Kind::kValue) && f.index < TM_GLOVE_JOINTS) {
         out.q_rad[f.index] = f.kind == Kind::kNan ? std::nan("") : f.value;
       }
@@ -215,9 +215,7 @@ class FaultInject {
       if (f.arm != arm || f.slot != TM_SLOT_TRACKER || !active(f)) continue;
       st = apply_status(f, st);
       if (f.kind == Kind::kStale) {
-        if (!f.frozen) f.tracker_copy = out;
-        f.frozen = true;
-        out = f.tracker_copy;
+        freeze(f, out, f.tracker_copy);
       } else if (f.kind == Kind::kNan || f.kind == Kind::kValue) {
         const double v = f.kind == Kind::kNan ? std::nan("") : f.value;
         if (f.field_id == 0 && f.index < 3) out.p_common_hand[f.index] = v;

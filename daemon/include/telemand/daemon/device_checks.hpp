@@ -73,9 +73,19 @@ class DeviceChecker {
   DeviceLimits limits_;
   double dt_s_ = 1e-3;
   std::uint32_t stale_cycles_ = 50, degraded_limit_cycles_ = 500;
-  std::uint64_t arm_stamp_ = 0, ft_seq_ = 0;
-  bool arm_stamp_seen_ = false, ft_seq_seen_ = false;
-  std::uint32_t arm_same_ = 0, ft_same_ = 0;
+  /// A value that should move every sample: how many readings in a row repeated the last one.
+  struct Repeats {
+    std::uint64_t last = 0;
+    bool seen = false;
+    std::uint32_t run = 0;
+    std::uint32_t update(std::uint64_t v) noexcept {
+      run = seen && v == last ? run + 1 : 0;
+      last = v;
+      seen = true;
+      return run;
+    }
+  };
+  Repeats arm_stamp_, ft_seq_;  // arm_state stamp_ns, F/T seq
   std::uint32_t arm_degraded_run_ = 0, ft_degraded_run_ = 0;
   std::uint64_t degraded_cycles_ = 0;
 };
