@@ -397,7 +397,7 @@ void ArmTask::enter_fault(std::uint32_t code, const char* text) noexcept {
 // A latched fault (docs/safety.md): safe state first — the torque of the last command falls to
 // zero at the arm's torque-rate limit, so the arm's own gravity compensation holds it without a
 // step — then the report; the arm publishes its sample (state fault) and tells its partner
-// (avatar: feedback with state fault and no forces; operator: a command with kCmdOperatorFault and
+// (avatar: feedback with state fault and no forces; operator: a command with shm::kCmdOperatorFault and
 // no pose). The fault clears on acknowledge() or after devices.fault_recover_s, and only while
 // every device of the arm is valid.
 void ArmTask::cycle_fault(std::uint64_t now, shm::ArmState prev_state, bool healthy, bool ack,
@@ -436,7 +436,7 @@ void ArmTask::cycle_fault(std::uint64_t now, shm::ArmState prev_state, bool heal
     c = shm::TeleopCommand{};
     c.stamp_ns = now;
     c.seq = ++tx_seq_;
-    c.flags = kCmdOperatorFault;
+    c.flags = shm::kCmdOperatorFault;
     cmd_w_.publish(c);
   } else {
     shm::AvatarFeedback& f = fb_;
@@ -628,12 +628,12 @@ void ArmTask::cycle_operator(std::uint64_t now, bool drop_cmd) noexcept {
     shm::TeleopCommand& c = cmd_;
     c.stamp_ns = now;
     c.seq = ++tx_seq_;
-    c.flags = 1u;
+    c.flags = shm::kCmdPoseValid;
     if (tracker_goal) {
       // The clutch's goal; the hand's open/closed pose is the avatar's (configured there).
       store_pose(clutch_.goal(), c.p_common_hand, c.quat_common_hand);
       for (double& v : c.V_common_hand) v = 0.0;
-      c.flags |= kCmdGoalFromTracker | kCmdHandPose | (clutch_.hand_closed() ? kCmdHandClosed : 0u);
+      c.flags |= shm::kCmdGoalFromTracker | shm::kCmdHandPose | (clutch_.hand_closed() ? shm::kCmdHandClosed : 0u);
       cmd_w_.publish(c);
       return;
     }
@@ -643,7 +643,7 @@ void ArmTask::cycle_operator(std::uint64_t now, bool drop_cmd) noexcept {
       glove_ok_ = DeviceChecker::check_glove(setup_.backend->read_glove(setup_.backend_index, glove_), glove_, slot_verdict_);
       if (glove_ok_) {
         std::memcpy(c.glove_q_rad, glove_.q_rad, sizeof(c.glove_q_rad));
-        c.flags |= 2u;
+        c.flags |= shm::kCmdGloveValid;
       } else {
         report_slot(now, slot_verdict_);  // no hand command this cycle; the brakes release
       }
@@ -667,7 +667,7 @@ void ArmTask::cycle_avatar(std::uint64_t now, bool drop_fb) noexcept {
   }
   // The operator arm in fault sends commands without a pose (the avatar holds after its command
   // timeout); stalled, it sends none.
-  if (got) partner_faulted_ = (cmd_.flags & kCmdOperatorFault) != 0;
+  if (got) partner_faulted_ = (cmd_.flags & shm::kCmdOperatorFault) != 0;
   const bool partner_stalled = partner_stalled_.load(std::memory_order_relaxed);
   report_partner(now, partner_faulted_ || partner_stalled,
                  partner_stalled ? "operator arm of this side stalled: holding after command_timeout_s"
@@ -677,19 +677,19 @@ void ArmTask::cycle_avatar(std::uint64_t now, bool drop_fb) noexcept {
     if (got) cmd_delay_.push(cmd_);
     got = cmd_delay_.pop_due(now, setup_.command_delay_ns, cmd_);
   }
-  if (got && (cmd_.flags & 1u) != 0) {
+  if (got && (cmd_.flags & shm::kCmdPoseValid) != 0) {
     in.command_valid = true;
     in.command_rx_ns = now;
     in.T_common_goal = load_pose(cmd_.p_common_hand, cmd_.quat_common_hand);
     for (int i = 0; i < 6; ++i) in.V_common_goal[i] = std::isfinite(cmd_.V_common_hand[i]) ? cmd_.V_common_hand[i] : 0.0;
     // Control mode (docs/modes.md): a new goal source (into or out of tracker mode) fades in over
     // the initialisation time instead of stepping the goal.
-    const bool from_tracker = (cmd_.flags & kCmdGoalFromTracker) != 0;
+    const bool from_tracker = (cmd_.flags & shm::kCmdGoalFromTracker) != 0;
     if (cmd_source_known_ && from_tracker != goal_from_tracker_) av_.request_reinitialise();
     cmd_source_known_ = true;
     goal_from_tracker_ = from_tracker;
-    const bool pose_mode = (cmd_.flags & kCmdHandPose) != 0;
-    hand_pose_closed_ = (cmd_.flags & kCmdHandClosed) != 0;
+    const bool pose_mode = (cmd_.flags & shm::kCmdHandPose) != 0;
+    hand_pose_closed_ = (cmd_.flags & shm::kCmdHandClosed) != 0;
     if (pose_mode != hand_pose_mode_) {
       // Back to the glove map: its rate limit starts where the pose command left the fingers.
       if (!pose_mode && hand_pose_primed_) {
@@ -707,7 +707,7 @@ void ArmTask::cycle_avatar(std::uint64_t now, bool drop_fb) noexcept {
   if (hand_pose_mode_ && tracker_poses_) {
     cycle_hand_pose_avatar(hand_allowed);
   } else {
-    cycle_hand_avatar(got && (cmd_.flags & 2u) != 0, hand_allowed);
+    cycle_hand_avatar(got && (cmd_.flags & shm::kCmdGloveValid) != 0, hand_allowed);
   }
 
   if (!drop_fb) {

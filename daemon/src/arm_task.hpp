@@ -121,12 +121,6 @@ class ArmTask {
   static constexpr double kModeFadeS = 0.5;
   /// Tracker mode's operator hold: joint velocities decay with this time constant.
   static constexpr double kTrackerHoldTimeS = 0.1;
-  /// TeleopCommand::flags beyond bit 0 (pose valid) and bit 1 (glove angles valid), docs/modes.md:
-  /// the goal comes from the tracker (a change makes the avatar re-initialise), the hand command is
-  /// tracker mode's open/closed pose, and which.
-  static constexpr std::uint32_t kCmdGoalFromTracker = 1u << 2;
-  static constexpr std::uint32_t kCmdHandPose = 1u << 3;
-  static constexpr std::uint32_t kCmdHandClosed = 1u << 4;
   /// Setup: the boundary checks of this arm's devices and the cycle gap that counts as a stall
   /// (docs/safety.md).
   void configure_devices(const DeviceLimits& limits, double stall_timeout_s);
@@ -135,9 +129,6 @@ class ArmTask {
   /// initialisation fade, the operator's feedback fade and torque-rate limit); otherwise
   /// acknowledges an avatar arm's safety stop. Any thread.
   void acknowledge() noexcept { ack_requested_.store(true, std::memory_order_relaxed); }
-  /// TeleopCommand::flags bit 5: the operator arm of this side is in fault (no pose; the avatar
-  /// holds after its command timeout and reports it).
-  static constexpr std::uint32_t kCmdOperatorFault = 1u << 5;
   /// The supervisor's word that the other arm of this side made no cycle for the stall timeout
   /// (true) or cycles again (false): the arm reports it and takes its partner-fault behaviour.
   /// Any thread.

@@ -171,14 +171,14 @@ bool DeviceChecker::check_tracker(tm_status status, const tm_tracker_state& s, D
 
 bool check_command_record(const shm::TeleopCommand& c, DeviceVerdict& v) noexcept {
   constexpr DeviceSlot kSlot = DeviceSlot::kRing;
-  if ((c.flags & 1u) != 0) {
+  if ((c.flags & shm::kCmdPoseValid) != 0) {
     if (!all_finite(c.p_common_hand, 3, kSlot, "command p", v) || !all_finite(c.quat_common_hand, 4, kSlot, "command quat", v) ||
         !all_finite(c.V_common_hand, 6, kSlot, "command V", v)) {
       return false;
     }
     if (!unit_quaternion(c.quat_common_hand, kSlot, "ring command", v)) return false;
   }
-  if ((c.flags & 2u) != 0 && !all_finite(c.glove_q_rad, static_cast<std::uint32_t>(shm::kGloveJoints), kSlot, "command glove_q", v)) return false;
+  if ((c.flags & shm::kCmdGloveValid) != 0 && !all_finite(c.glove_q_rad, static_cast<std::uint32_t>(shm::kGloveJoints), kSlot, "command glove_q", v)) return false;
   return true;
 }
 

@@ -17,6 +17,7 @@
 #include <random>
 #include <thread>
 
+#include "telemand/shm/clock.hpp"
 #include "telemand/shm/segment.hpp"
 #include "telemand_msgs.h"
 
@@ -51,12 +52,6 @@ constexpr std::uint64_t kRetryNs = 50'000;
 constexpr std::uint64_t kAlignedForNs = 10'000'000;
 constexpr std::uint64_t kMinCycleNs = 200'000, kMaxCycleNs = 10'000'000;
 
-std::uint64_t mono_ns() noexcept {
-  timespec ts{};
-  clock_gettime(CLOCK_MONOTONIC, &ts);
-  return static_cast<std::uint64_t>(ts.tv_sec) * 1'000'000'000ull + static_cast<std::uint64_t>(ts.tv_nsec);
-}
-
 dds_duration_t ms_to_dds(double ms) {
   return static_cast<dds_duration_t>(ms * 1e6);
 }
@@ -84,7 +79,7 @@ std::string bad_reals(const char* field, const double* v, std::size_t n) {
 // The pose and twist are looked at only when the command carries a pose (flags bit 0): an operator
 // arm in fault sends commands without one (flags bit 5, docs/safety.md).
 std::string check_command(const CmdMsg& m) {
-  if ((m.flags & 1u) == 0) return (m.flags & 2u) != 0 ? bad_reals("glove_q_rad", m.glove_q_rad, shm::kGloveJoints) : "";
+  if ((m.flags & shm::kCmdPoseValid) == 0) return (m.flags & shm::kCmdGloveValid) != 0 ? bad_reals("glove_q_rad", m.glove_q_rad, shm::kGloveJoints) : "";
   std::string why = bad_reals("p_common_hand", m.p_common_hand, 3);
   if (why.empty()) why = bad_reals("quat_common_hand", m.quat_common_hand, 4);
   if (why.empty()) {
@@ -267,7 +262,7 @@ void Link::Impl::on_dds_log(void* self, const char* message, std::uint32_t prior
                        text.find("not allowed") != std::string::npos;
   if (!problem && !refusal) return;
   if (refusal) m->security_log_count.fetch_add(1, std::memory_order_relaxed);
-  const std::uint64_t now = mono_ns();
+  const std::uint64_t now = shm::monotonic_ns();
   const std::uint64_t last = m->last_security_log_ns.load(std::memory_order_relaxed);
   if (refusal && last != 0 && now - last < 1'000'000'000ull) return;  // at most one line a second
   if (refusal) m->last_security_log_ns.store(now, std::memory_order_relaxed);
@@ -303,7 +298,7 @@ void Link::Impl::flush_invalid(std::size_t s, std::uint64_t now) {
 void Link::Impl::event(std::uint32_t code, shm::EventSeverity sev, const std::string& text) {
   if (!has_event_ring) return;
   shm::Event e{};
-  e.stamp_ns = mono_ns();
+  e.stamp_ns = shm::monotonic_ns();
   e.arm = 0xFFFFFFFFu;
   e.severity = static_cast<std::uint32_t>(sev);
   e.code = code;
@@ -468,7 +463,7 @@ void Link::Impl::drain_commands(std::size_t s) {
   for (;;) {
     const dds_return_t n = dds_take(in_reader[s], ptrs.data(), infos.data(), kTakeBatch, kTakeBatch);
     if (n <= 0) return;
-    const std::uint64_t now = mono_ns();
+    const std::uint64_t now = shm::monotonic_ns();
     for (dds_return_t i = 0; i < n; ++i) {
       if (!infos[static_cast<std::size_t>(i)].valid_data) continue;
       const CmdMsg& m = cmd_buf[static_cast<std::size_t>(i)];
@@ -497,7 +492,7 @@ void Link::Impl::drain_commands(std::size_t s) {
         // operator can also time the round trip from its command ring (its polling included).
         shm::AvatarFeedback f = last_fb[s];
         f.stamp_ns = m.source_stamp_ns;
-        publish_feedback(s, f, mono_ns());
+        publish_feedback(s, f, shm::monotonic_ns());
       }
     }
     if (static_cast<std::size_t>(n) < kTakeBatch) return;
@@ -509,7 +504,7 @@ void Link::Impl::drain_feedback(std::size_t s) {
   for (;;) {
     const dds_return_t n = dds_take(in_reader[s], ptrs.data(), infos.data(), kTakeBatch, kTakeBatch);
     if (n <= 0) return;
-    const std::uint64_t now = mono_ns();
+    const std::uint64_t now = shm::monotonic_ns();
     for (dds_return_t i = 0; i < n; ++i) {
       if (!infos[static_cast<std::size_t>(i)].valid_data) continue;
       const FbMsg& m = fb_buf[static_cast<std::size_t>(i)];
@@ -556,7 +551,7 @@ void Link::Impl::drain_status() {
   for (;;) {
     const dds_return_t n = dds_take(status_reader, ptrs.data(), infos.data(), kTakeBatch, kTakeBatch);
     if (n <= 0) return;
-    const std::uint64_t now = mono_ns();
+    const std::uint64_t now = shm::monotonic_ns();
     for (dds_return_t i = 0; i < n; ++i) {
       if (!infos[static_cast<std::size_t>(i)].valid_data) continue;
       const StatusMsg& m = status_buf[static_cast<std::size_t>(i)];
@@ -630,7 +625,7 @@ void Link::Impl::publish_feedback(std::size_t s, const shm::AvatarFeedback& f, s
   std::memcpy(m.q_avatar_rad, f.q_avatar_rad, sizeof(m.q_avatar_rad));
   std::memcpy(m.finger_current_ma, f.finger_current_mA, sizeof(m.finger_current_ma));
   m.n_hand_channels = f.n_hand_channels;
-  m.send_time_ns = mono_ns();
+  m.send_time_ns = shm::monotonic_ns();
   m.echo_hold_ns = echo_rx_ns[s] != 0 && m.send_time_ns > echo_rx_ns[s] ? m.send_time_ns - echo_rx_ns[s] : 0;
   (void)now;
   dds_write(out_writer[s], &m);
@@ -710,7 +705,7 @@ std::uint32_t Link::Impl::forward_outgoing(std::uint64_t now) {
       std::memcpy(m.quat_common_hand, c.quat_common_hand, sizeof(m.quat_common_hand));
       std::memcpy(m.twist_common_hand, c.V_common_hand, sizeof(m.twist_common_hand));
       std::memcpy(m.glove_q_rad, c.glove_q_rad, sizeof(m.glove_q_rad));
-      m.send_time_ns = mono_ns();
+      m.send_time_ns = shm::monotonic_ns();
       dds_write(out_writer[s], &m);
     } else {
       shm::AvatarFeedback f{};
@@ -754,7 +749,7 @@ void Link::Impl::publish_status(std::uint64_t now) {
   m.rx_jitter_ms = n ? jit / n : 0.0;
   m.rx_loss_ratio = loss;
   (void)now;
-  m.send_time_ns = mono_ns();
+  m.send_time_ns = shm::monotonic_ns();
   dds_write(status_writer, &m);
 }
 
@@ -883,7 +878,7 @@ void Link::Impl::run_receive() {
     dds_waitset_wait(waitset, nullptr, 0, DDS_MSECS(100));
     if (stop_flag.load(std::memory_order_relaxed)) break;
     std::lock_guard<std::mutex> lock(state_mutex);
-    drain(mono_ns());
+    drain(shm::monotonic_ns());
   }
 }
 
@@ -897,20 +892,20 @@ void Link::Impl::run_poll() {
   const auto poll_ns = static_cast<std::uint64_t>(cfg.poll_period_us) * 1000u;
   const auto status_ns = static_cast<std::uint64_t>(1e9 / cfg.status_rate_hz);
   const auto window_ns = static_cast<std::uint64_t>(cfg.window_s * 1e9);
-  std::uint64_t now = mono_ns();
+  std::uint64_t now = shm::monotonic_ns();
   std::uint64_t next_poll = now, next_status = now, next_window = now + window_ns, next_snapshot = now;
   while (!stop_flag.load(std::memory_order_relaxed)) {
     timespec ts{};
     ts.tv_sec = static_cast<time_t>(next_poll / 1'000'000'000ull);
     ts.tv_nsec = static_cast<long>(next_poll % 1'000'000'000ull);
     clock_nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME, &ts, nullptr);
-    now = mono_ns();
+    now = shm::monotonic_ns();
     std::lock_guard<std::mutex> lock(state_mutex);
     const std::array<std::uint64_t, 2> due = {outgoing_due(0), outgoing_due(1)};
     adapt_outgoing_lag(forward_outgoing(now), now, due);
     update_state(now);
     update_gain(now);
-    next_poll = cfg.poll_aligned ? next_outgoing_poll(mono_ns(), poll_ns) : now + poll_ns;
+    next_poll = cfg.poll_aligned ? next_outgoing_poll(shm::monotonic_ns(), poll_ns) : now + poll_ns;
     bool window_closed = false;
     if (now >= next_window) {
       for (auto& r : rx) r.close_window(now);
@@ -953,7 +948,7 @@ Link::Link(const LinkConfig& config, const Options& options, const shm::Segment&
     std::erase_if(hub.clients, [&](const auto& c) { return c.first == &m; });
     throw;
   }
-  m.snapshot(mono_ns(), false);
+  m.snapshot(shm::monotonic_ns(), false);
 }
 
 Link::~Link() {

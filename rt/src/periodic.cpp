@@ -116,12 +116,6 @@ std::uint64_t first_index_not_before(std::uint64_t base_ns, std::uint64_t period
 
 }  // namespace
 
-std::uint64_t monotonic_ns() noexcept TELEMAND_NONBLOCKING {
-  timespec ts{};
-  clock_gettime(CLOCK_MONOTONIC, &ts);
-  return static_cast<std::uint64_t>(ts.tv_sec) * kNsPerS + static_cast<std::uint64_t>(ts.tv_nsec);
-}
-
 // ---------------------------------------------------------------------------------------------
 // LatencyHistogram
 //

@@ -1,19 +1,8 @@
 // telemandctl -> daemon request queue in its own group-writable segment (docs/shm.md "Requests").
-#include <time.h>
-
+#include "telemand/shm/clock.hpp"
 #include "telemand/shm/segment.hpp"
 
 namespace telemand::shm {
-namespace {
-
-std::uint64_t monotonic_now_ns() noexcept {
-  timespec ts{};
-  clock_gettime(CLOCK_MONOTONIC, &ts);
-  return static_cast<std::uint64_t>(ts.tv_sec) * 1'000'000'000ULL + static_cast<std::uint64_t>(ts.tv_nsec);
-}
-
-}  // namespace
-
 RequestChannel::RequestChannel(Segment segment) : segment_(std::move(segment)) {
   ring_ = segment_.ring(kRequestsRing, record_fingerprint<Request>());
 }
@@ -48,7 +37,7 @@ bool RequestChannel::try_pop(Request& out, std::uint64_t stall_timeout_ns) noexc
   if (next >= taken) return false;
   // A sender took ticket `next` but has not completed it (killed or stopped mid-send). Give it
   // stall_timeout_ns, then skip it so one dead telemandctl cannot block all later requests.
-  const std::uint64_t now = monotonic_now_ns();
+  const std::uint64_t now = monotonic_ns();
   if (stalled_ticket_ != next) {
     stalled_ticket_ = next;
     stalled_since_ns_ = now;

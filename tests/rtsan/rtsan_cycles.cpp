@@ -36,7 +36,7 @@
 #include "telemand/rt/limit_avoidance.hpp"
 #include "telemand/rt/observer.hpp"
 #include "telemand/rt/periodic.hpp"
-#include "telemand/rt/realtime.hpp"
+#include "telemand/shm/realtime.hpp"
 
 #if !defined(TELEMAND_HAS_RTSAN)
 #error "rtsan_cycles must be compiled with clang -fsanitize=realtime (tests/rtsan/project)"

@@ -27,6 +27,8 @@
 #include <string>
 #include <vector>
 
+#include "telemand/shm/clock.hpp"
+
 namespace {
 
 volatile std::sig_atomic_t g_stop = 0;
@@ -40,12 +42,6 @@ void on_cut(int) {
 }
 void on_uncut(int) {
   g_cut = 0;
-}
-
-std::uint64_t mono_ns() {
-  timespec ts{};
-  clock_gettime(CLOCK_MONOTONIC, &ts);
-  return static_cast<std::uint64_t>(ts.tv_sec) * 1'000'000'000ull + static_cast<std::uint64_t>(ts.tv_nsec);
 }
 
 [[noreturn]] void usage(const std::string& why) {
@@ -173,13 +169,13 @@ int main(int argc, char** argv) {
   std::priority_queue<Packet, std::vector<Packet>, std::greater<>> queue;
   std::uint64_t order = 0;
   std::uint64_t n_in = 0, n_out = 0, n_lost = 0, n_cut = 0, n_dup = 0, n_reordered = 0, n_err = 0;
-  const std::uint64_t start = mono_ns();
+  const std::uint64_t start = telemand::shm::monotonic_ns();
   std::vector<pollfd> pfds(maps.size());
   for (std::size_t i = 0; i < maps.size(); ++i) pfds[i] = {maps[i].fd, POLLIN, 0};
   std::vector<unsigned char> buf(65536);
 
   while (g_stop == 0) {
-    std::uint64_t now = mono_ns();
+    std::uint64_t now = telemand::shm::monotonic_ns();
     int timeout_ms = 100;
     if (!queue.empty()) {
       const std::uint64_t due = queue.top().release_ns;
@@ -188,7 +184,7 @@ int main(int argc, char** argv) {
     // poll() has ms resolution; the last millisecond is spun with a zero timeout.
     if (!queue.empty() && queue.top().release_ns - now < 1'000'000) timeout_ms = 0;
     const int r = poll(pfds.data(), pfds.size(), timeout_ms);
-    now = mono_ns();
+    now = telemand::shm::monotonic_ns();
     const double t_s = static_cast<double>(now - start) * 1e-9;
     const bool cut = g_cut != 0 || (cut_at_s >= 0 && t_s >= cut_at_s && t_s < cut_at_s + cut_for_s);
     if (r > 0) {
@@ -226,7 +222,7 @@ int main(int argc, char** argv) {
         }
       }
     }
-    now = mono_ns();
+    now = telemand::shm::monotonic_ns();
     while (!queue.empty() && queue.top().release_ns <= now) {
       const Packet& p = queue.top();
       const Map& m = maps[p.map];

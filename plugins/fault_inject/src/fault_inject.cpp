@@ -30,6 +30,7 @@
 
 #include "telemand/plugins/backend_abi.h"
 #include "telemand/plugins/loader.hpp"
+#include "telemand/shm/clock.hpp"
 
 namespace {
 
@@ -79,12 +80,6 @@ void freeze(Fault& f, State& out, State& copy) noexcept {
   if (!f.frozen) copy = out;
   f.frozen = true;
   out = copy;
-}
-
-std::uint64_t wall_ns() noexcept {
-  timespec ts{};
-  clock_gettime(CLOCK_MONOTONIC, &ts);
-  return static_cast<std::uint64_t>(ts.tv_sec) * 1'000'000'000ull + static_cast<std::uint64_t>(ts.tv_nsec);
 }
 
 class FaultInject {
@@ -312,9 +307,9 @@ class FaultInject {
     if (in && f.kind == Kind::kStall && !f.stalled) {
       f.stalled = true;
       // The device call that never returns (duration 0) or returns late.
-      const std::uint64_t until = f.duration_s > 0.0 ? wall_ns() + static_cast<std::uint64_t>(f.duration_s * 1e9)
+      const std::uint64_t until = f.duration_s > 0.0 ? telemand::shm::monotonic_ns() + static_cast<std::uint64_t>(f.duration_s * 1e9)
                                                       : std::numeric_limits<std::uint64_t>::max();
-      while (wall_ns() < until) {
+      while (telemand::shm::monotonic_ns() < until) {
         const timespec ts{0, 1'000'000};
         nanosleep(&ts, nullptr);
       }

@@ -8,7 +8,7 @@ cmake_minimum_required(VERSION 3.25)
 project(telemand_rtsan LANGUAGES CXX)
 
 set(TELEMAND_SOURCE_DIR "" CACHE PATH "Root of the telemand source tree")
-if(NOT EXISTS "${TELEMAND_SOURCE_DIR}/rt/include/telemand/rt/realtime.hpp")
+if(NOT EXISTS "${TELEMAND_SOURCE_DIR}/shm/include/telemand/shm/realtime.hpp")
   message(FATAL_ERROR "TELEMAND_SOURCE_DIR='${TELEMAND_SOURCE_DIR}' is not the telemand source tree")
 endif()
 if(NOT CMAKE_CXX_COMPILER_ID STREQUAL "Clang" OR CMAKE_CXX_COMPILER_VERSION VERSION_LESS 20)

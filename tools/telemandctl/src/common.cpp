@@ -327,12 +327,6 @@ void write_stdout(const std::string& text, const std::string& command) {
   throw CtlError(kExitFailure, command + ": cannot write to standard output: " + std::strerror(err));
 }
 
-std::uint64_t monotonic_ns() {
-  timespec ts{};
-  ::clock_gettime(CLOCK_MONOTONIC, &ts);
-  return static_cast<std::uint64_t>(ts.tv_sec) * 1'000'000'000ull + static_cast<std::uint64_t>(ts.tv_nsec);
-}
-
 void sleep_s(double seconds) {
   if (seconds <= 0.0) return;
   timespec ts{};

@@ -8,6 +8,8 @@
 #include <string_view>
 #include <vector>
 
+#include "telemand/shm/clock.hpp"
+
 #include "telemand/shm/records.hpp"
 #include "telemand/shm/segment.hpp"
 
@@ -119,7 +121,8 @@ void write_stdout(const std::string& text, const std::string& command);
 /// Flushes stdout; false (with errno set) when any earlier write to it failed.
 bool stdout_ok();
 
-std::uint64_t monotonic_ns();
+/// The segment's time base (shm/clock.hpp).
+using telemand::shm::monotonic_ns;
 /// Sleeps; a stop signal ends the sleep early.
 void sleep_s(double seconds);
 

@@ -12,12 +12,13 @@
 #include <thread>
 #include <vector>
 
-#include "telemand/rt/realtime.hpp"
+#include "telemand/shm/clock.hpp"
+#include "telemand/shm/realtime.hpp"
 
 namespace telemand::rt {
 
-/// Monotonic clock (CLOCK_MONOTONIC) in ns. The one system call the cycle may make.
-std::uint64_t monotonic_ns() noexcept TELEMAND_NONBLOCKING;
+/// The monotonic clock (shm/clock.hpp: the time base of every stamp).
+using shm::monotonic_ns;
 
 /// Fixed-size log-linear histogram of durations (ns), single writer, lock-free readers.
 /// Buckets: 1 µs wide up to 1.024 ms, then 8 sub-buckets per power of two for 16 octaves, up to

@@ -69,7 +69,8 @@ struct TeleopCommand {
   std::uint64_t seq;              // per-ring sequence, starts at 1
   std::uint32_t flags;            // bit 0: valid pose; bit 1: hand command valid; tracker mode
                                   // (docs/modes.md): bit 2 goal from the tracker, bit 3 hand pose
-                                  // command (no glove angles), bit 4 that pose is the closed one
+                                  // command (no glove angles), bit 4 that pose is the closed one;
+                                  // bit 5 operator in fault (kCmd* below)
   std::uint32_t reserved0;
   double p_common_hand[3];        // goal hand position in the common frame, m
   double quat_common_hand[4];     // goal hand orientation (w, x, y, z)
@@ -77,6 +78,14 @@ struct TeleopCommand {
   double glove_q_rad[kGloveJoints];  // operator glove joint angles (proximal..distal per finger)
 };
 static_assert(sizeof(TeleopCommand) == 288);
+
+/// TeleopCommand::flags bits (docs/shm.md "TeleopCommand", docs/modes.md).
+inline constexpr std::uint32_t kCmdPoseValid = 1u << 0;        // p/quat/V_common_hand hold a goal
+inline constexpr std::uint32_t kCmdGloveValid = 1u << 1;       // glove_q_rad holds the glove angles
+inline constexpr std::uint32_t kCmdGoalFromTracker = 1u << 2;  // tracker mode: the goal comes from the tracker
+inline constexpr std::uint32_t kCmdHandPose = 1u << 3;         // tracker mode: hand pose command, no glove angles
+inline constexpr std::uint32_t kCmdHandClosed = 1u << 4;       // with kCmdHandPose: the closed pose
+inline constexpr std::uint32_t kCmdOperatorFault = 1u << 5;    // the operator arm is in fault (no pose)
 
 /// Avatar -> operator, one ring per side ("fb.left", "fb.right"). Every cycle.
 struct AvatarFeedback {
