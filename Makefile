@@ -7,9 +7,9 @@ CMAKE_FLAGS ?=
 # Every Debian package the build, the tests and the tools need.
 DEB_PACKAGES := build-essential cmake pkg-config libeigen3-dev liborocos-kdl-dev liburdfdom-dev \
   libode-dev libyaml-cpp-dev libgtest-dev libgmock-dev libbenchmark-dev libsystemd-dev \
-  clang-22 libclang-rt-22-dev gnuplot-nox python3 cyclonedds-dev cyclonedds-tools openssl iproute2 nftables
+  clang-22 libclang-rt-22-dev clang-format-22 clang-tidy-22 gnuplot-nox python3 cyclonedds-dev cyclonedds-tools openssl iproute2 nftables
 
-.PHONY: all deps build run test bench install clean
+.PHONY: all deps build run test lint bench install clean
 all: build
 
 deps:
@@ -32,6 +32,12 @@ build: deps $(BUILD)/CMakeCache.txt
 
 run: build
 	$(BUILD)/daemon/telemand --config $(CONFIG)
+
+# The code checks (docs/style.md): the format of every non-test source, clang-tidy on every
+# non-test translation unit of the build's compile_commands.json.
+lint: deps $(BUILD)/CMakeCache.txt
+	tools/lint/lint.sh format
+	JOBS=$(JOBS) tools/lint/lint.sh tidy $(BUILD)
 
 test: deps
 	cmake -S . -B $(BUILD) -DCMAKE_BUILD_TYPE=RelWithDebInfo -DTELEMAND_WERROR=ON $(CMAKE_FLAGS)
