@@ -28,3 +28,9 @@ add_subdirectory(bench)
 add_subdirectory(rtsan)
 add_subdirectory(link)
 add_subdirectory(fuzz)
+
+# The code checks' configuration (docs/style.md): tools/lint/lint.sh format and .clang-tidy flag
+# and allow what the document says. The checks themselves run from `make test` before ctest.
+add_test(NAME lint_config COMMAND ${CMAKE_SOURCE_DIR}/tests/lint/test_lint_config.sh
+  ${CMAKE_SOURCE_DIR} ${CMAKE_BINARY_DIR}/lint_config_test)
+set_tests_properties(lint_config PROPERTIES LABELS "lint" TIMEOUT 120)

@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
 # The code checks `make test` runs before the test suite (docs/style.md):
-#   tools/lint/lint.sh format          clang-format-22 --dry-run -Werror on every non-test source
+#   tools/lint/lint.sh format [FILE..] clang-format-22 --dry-run -Werror on every non-test source
+#                                      (or on the files given)
 #   tools/lint/lint.sh tidy BUILD_DIR  clang-tidy-22 (.clang-tidy) on every non-test translation
 #                                      unit of BUILD_DIR/compile_commands.json; warnings are errors
 #   tools/lint/lint.sh fix-format      rewrites the same files in place
@@ -28,7 +29,8 @@ sources() {
 case "${1:-}" in
   format)
     need "$CLANG_FORMAT"
-    mapfile -t files < <(sources)
+    shift
+    if [ "$#" -gt 0 ]; then files=("$@"); else mapfile -t files < <(sources); fi
     if ! "$CLANG_FORMAT" --dry-run -Werror "${files[@]}"; then
       echo "lint: format: the files above differ from .clang-format; fix with: tools/lint/lint.sh fix-format" >&2
       exit 1
