@@ -31,7 +31,7 @@ case "${1:-}" in
     need "$CLANG_FORMAT"
     shift
     if [ "$#" -gt 0 ]; then files=("$@"); else mapfile -t files < <(sources); fi
-    if ! "$CLANG_FORMAT" --dry-run -Werror "${files[@]}"; then
+    if ! "$CLANG_FORMAT" --style="file:$(pwd -P)/.clang-format" --dry-run -Werror "${files[@]}"; then
       echo "lint: format: the files above differ from .clang-format; fix with: tools/lint/lint.sh fix-format" >&2
       exit 1
     fi
@@ -40,7 +40,7 @@ case "${1:-}" in
   fix-format)
     need "$CLANG_FORMAT"
     mapfile -t files < <(sources)
-    "$CLANG_FORMAT" -i "${files[@]}"
+    "$CLANG_FORMAT" --style="file:$(pwd -P)/.clang-format" -i "${files[@]}"
     ;;
   tidy)
     build=${2:?usage: tools/lint/lint.sh tidy BUILD_DIR}
