@@ -3,7 +3,7 @@
 // avatar model with its DLS IK, the three-axis oscillation observer, null space, Coriolis; avatar:
 // impedance, null space, Coriolis, safety checks), against a baseline measured in the same run:
 // the bare model calls one controller needs (KDL FK + Jacobian + Coriolis of one Panda).
-// Issue 3 targets on this machine: operator median <= 20 us, avatar <= 10 us, p99.9 < 100 us.
+// Targets on this machine (docs/BENCHMARKS.md): operator median <= 20 us, avatar <= 10 us, p99.9 < 100 us.
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
@@ -147,6 +147,6 @@ int main() {
     av_t.push_back(static_cast<double>(rt::monotonic_ns() - t0) / 1e3);
   }
   print("avatar update (all terms)", figures(av_t), b.median);
-  std::printf("targets (issue 3): operator median <= 20 us, avatar median <= 10 us, p99.9 < 100 us\n");
+  std::printf("targets: operator median <= 20 us, avatar median <= 10 us, p99.9 < 100 us\n");
   return 0;
 }

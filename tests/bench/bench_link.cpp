@@ -1,4 +1,4 @@
-// Link round trip (issue 6): an operator link publishes TeleopCommand at 1 kHz, an avatar link in
+// Link round trip (docs/link.md): an operator link publishes TeleopCommand at 1 kHz, an avatar link in
 // echo mode answers each with an AvatarFeedback at once; the round trip runs from the command's
 // DDS write to the feedback's arrival (the receive thread's take). Measured over loopback and over
 // a veth pair between two network namespaces (root only), each beside `ddsperf ping/pong` (best

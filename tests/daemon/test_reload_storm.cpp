@@ -1,4 +1,4 @@
-// Reload storm (issue 5): 100 reloads per simulated second for 10 s while a lockstep daemon runs
+// Reload storm (docs/config.md "Hot reload"): 100 reloads per simulated second for 10 s while a lockstep daemon runs
 // (a free-motion scenario), valid and invalid files mixed; the valid ones switch the avatar's
 // stiffness and damping, the operator's feedback gain and null-space stiffness between two sets
 // every second (and change one more gain a little in every file, so each valid reload hands a new

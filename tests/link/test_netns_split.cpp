@@ -1,4 +1,4 @@
-// Split deployment end to end (issue 6.5): an operator daemon and an avatar daemon in two network
+// Split deployment end to end (docs/link.md): an operator daemon and an avatar daemon in two network
 // namespaces, every DDS datagram between them through udp_impair in a third namespace:
 //   ns op: 169.254.10.1 -- veth -- 169.254.10.2 (ns mid, udp_impair) 169.254.20.2 -- veth -- 169.254.20.1: ns av
 // Each side advertises the proxy's address on the far side as its own (Cyclone

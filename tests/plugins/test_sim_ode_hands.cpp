@@ -1,4 +1,4 @@
-// Simulated hands and gloves (issue 4): the SVH (right avatar arm, 9 channels) and SIH (left, 5)
+// Simulated hands and gloves (docs/hands.md): the SVH (right avatar arm, 9 channels) and SIH (left, 5)
 // hands through read_hand/write_hand; channel ranges and speeds from HARDWARE.md; a finger closing
 // on the bar draws its current limit while the free fingers stay at their friction current; the
 // stalled finger's torque equals the contact wrench about its knuckle (computed here from the

@@ -1,4 +1,4 @@
-// Scenario support in the avatar world (issue 3): static obstacles (a rigid wall for the
+// Scenario support in the avatar world (docs/scenarios.md): static obstacles (a rigid wall for the
 // "high-five" safety stop) and an object held rigidly by an avatar hand (the "vase placed
 // harshly"). The arms are driven by a Cartesian spring-damper written here (tau = J^T F; the
 // backend adds gravity compensation for the URDF arm and hand only). Expected values come from

@@ -1,4 +1,4 @@
-// Allocation count of the two full controllers (issue 3 item 6): 10,000 cycles of the scripted
+// Allocation count of the two full controllers (docs/control.md): 10,000 cycles of the scripted
 // workout of tests/common/controller_workout.hpp, every branch of the cycle code reached (the
 // coverage counters prove it), zero heap allocations and frees counted on the cycle thread. The
 // same workout runs under RealtimeSanitizer in rtsan_cycles (case controllers_workout).

@@ -1,4 +1,4 @@
-// The full controllers of issue 3, term by term, against values computed independently of the
+// The full force-feedback controllers (docs/control.md), term by term, against values computed independently of the
 // controller code: the paper's formulas evaluated by hand, finite differences of the forward
 // kinematics for Jacobian transposes, an SVD pseudo-inverse for the avatar-model mapping, the
 // analytic DFT amplitude of a sinusoid for the observer, the safety thresholds by hand.

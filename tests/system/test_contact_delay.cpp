@@ -1,4 +1,4 @@
-// Contact under link delay, whole daemon in lockstep time (issue 6: "30 ms each way ... tracking
+// Contact under link delay, whole daemon in lockstep time (docs/link.md: "30 ms each way ... tracking
 // stays stable (no oscillation, no safety stop)"; paper: "successfully tested with artificial delay
 // of up to 30 ms in both directions"). config/scenarios/demo.yaml as shipped, 17 s: reach, sweep,
 // back, then both hands go 15 cm down so that the avatar hands press onto the table (contact from

@@ -253,7 +253,7 @@ TEST(FaultInjection, StaleArmStateFaultsAfterTimeout) {
   expect_latched_safe_fault(r.rec(), r.cfg, kAvLeft, kWindow + 200, "stale");
 }
 
-// TM_DEGRADED for ever used to pass silently: counted, reported, a fault after 0.5 s.
+// TM_DEGRADED for ever: counted, reported, a fault after 0.5 s.
 TEST(FaultInjection, DegradedForEverIsCountedThenFaults) {
   FaultRun r(fault_config("fi_degraded", "[{arm: avatar_left, slot: ft_sensor, kind: degraded, start_s: 4.0}]"));
   r.run.step(5000);

@@ -1,4 +1,4 @@
-// Hand control end to end in lockstep time (issue 4, "a lockstep grasp scenario"): the virtual
+// Hand control end to end in lockstep time (docs/hands.md, a lockstep grasp scenario): the virtual
 // operator's right hand closes (config/scenarios/grasp_bar.yaml), the simulated glove reports the
 // grip, the operator arm thread sends the 20 glove angles in its TeleopCommand, the avatar arm
 // thread maps them onto the SVH hand's 9 channels and reports the motor currents in its

@@ -1,4 +1,4 @@
-// Limit avoidance, whole daemon in lockstep time (issue 3 item 5; paper, "Predictive Limit
+// Limit avoidance, whole daemon in lockstep time (docs/control.md; paper, "Predictive Limit
 // Avoidance"). config/scenarios/limit_push.yaml: the virtual human twists the left operator handle
 // 86 deg about the palm's approach axis, far beyond the 31 deg operator joint 7 has to its upper
 // URDF limit (the avatar's joint 7, teleoperated, has 33 deg), holds the twist, releases it, and then

@@ -1,4 +1,4 @@
-// telemandctl mode during motion, in lockstep time (issue 4 item 4, "a mode switch during motion
+// telemandctl mode during motion, in lockstep time (docs/modes.md, "a mode switch during motion
 // with no torque jump beyond a stated bound"): config/scenarios/reach_press.yaml, the right
 // operator arm while its avatar presses on the table (large displayed force). exo-noff at 12.6 s,
 // exo-ff again at 14.0 s. The same run without a switch (same seed) is the reference.

@@ -1,4 +1,4 @@
-// Oscillation observer, whole daemon in lockstep time (issue 3 item 5; paper, "Oscillation
+// Oscillation observer, whole daemon in lockstep time (docs/observer.md; paper, "Oscillation
 // Observer"). config/scenarios/vase_place.yaml: the left avatar hand holds a vase (sim_ode
 // avatar_world.held_object, enabled here) and the operator puts it down hard on the table and keeps
 // pressing. Set-up (everything else as shipped, k_f = 2, avatar 1000 N/m):

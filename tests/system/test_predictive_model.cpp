@@ -1,4 +1,4 @@
-// Predictive avatar model under a motion-execution delay, whole daemon in lockstep time (issue 3
+// Predictive avatar model under a motion-execution delay, whole daemon in lockstep time (docs/control.md
 // item 5; paper, "Predictive Limit Avoidance": the operator side predicts the avatar arm's joint
 // configuration from the operator's own hand pose, so it meets the avatar's limits before the
 // delayed avatar gets there). config/scenarios/predictive_delay.yaml with

@@ -1,4 +1,4 @@
-// Safety stop, whole daemon in lockstep time (issue 3 item 5; paper: the Panda's own reflexes
+// Safety stop, whole daemon in lockstep time (docs/control.md; paper: the Panda's own reflexes
 // stop the avatar arm; SPEC.md "Safety stop"). config/scenarios/high_five.yaml: the right hand
 // slaps down onto a rigid block (sim_ode avatar_world.obstacles, added here) and the contact force
 // exceeds avatar.safety.force_N; the stop is acknowledged exactly as `telemandctl ack avatar_right`

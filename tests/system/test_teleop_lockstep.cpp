@@ -1,7 +1,7 @@
 // End-to-end in lockstep time: the whole daemon (config, models, shm rings, sim_ode backend,
 // virtual operator, both controllers) runs config/scenarios/reach_press.yaml. The virtual operator
 // reaches 20 cm forward, moves sideways and back, then presses down onto the avatar's table.
-// Checks (issue #2): after initialisation the avatar hand follows with a mean translation error
+// Checks: after initialisation the avatar hand follows with a mean translation error
 // under 10 mm; pressing on the table produces a felt force at the virtual operator's hand that
 // points up and is within 20 % of the avatar's measured contact force.
 #include <gtest/gtest.h>

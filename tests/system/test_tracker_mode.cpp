@@ -1,4 +1,4 @@
-// Tracker mode in lockstep time (issue 4 item 4, docs/modes.md).
+// Tracker mode in lockstep time (docs/modes.md).
 //
 // 1. TrackerModeSystem.ClutchFollowsHoldsAndRegripsAndTheButtonTogglesTheHand: the daemon's four arm
 //    tasks on sim_ode exactly as the runtime wires them (stepped here, so that the simulated hand's
