@@ -37,6 +37,7 @@ run: build
 # non-test translation unit of the build's compile_commands.json.
 lint: deps $(BUILD)/CMakeCache.txt
 	tools/lint/lint.sh format
+	tools/lint/lint.sh includes
 	JOBS=$(JOBS) tools/lint/lint.sh tidy $(BUILD)
 
 test: deps

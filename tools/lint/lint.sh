@@ -5,6 +5,9 @@
 #   tools/lint/lint.sh tidy BUILD_DIR  clang-tidy-22 (.clang-tidy) on every non-test translation
 #                                      unit of BUILD_DIR/compile_commands.json; warnings are errors
 #   tools/lint/lint.sh fix-format      rewrites the same files in place
+#   tools/lint/lint.sh includes        tests include public headers only: no tests/ file includes
+#                                      a header that lives in a src/ folder of a component, and no
+#                                      tests/ CMakeLists.txt adds a src/ folder to a search path
 # Non-test sources: C/C++ files under daemon/ rt/ shm/ plugins/ tools/ (tests/ and generated
 # files in the build tree are not checked). Exit 0 clean, 1 findings, 2 usage or missing tool.
 set -euo pipefail
@@ -73,8 +76,48 @@ PY
     fi
     echo "lint: tidy: ${#units[@]} translation units clean"
     ;;
+  includes)
+    python3 - "${SOURCE_DIRS[@]}" <<'PY'
+import os, re, sys
+dirs = sys.argv[1:]
+private = {}  # header file name -> its path, for headers that live in a src/ folder
+public = set()
+for d in dirs:
+    for root, _, files in os.walk(d):
+        for f in files:
+            if f.endswith((".h", ".hpp")):
+                path = os.path.join(root, f)
+                if re.search(r"(^|/)src(/|$)", root):
+                    private.setdefault(f, path)
+                else:
+                    public.add(f)
+tests_headers = {f for _, _, fs in os.walk("tests") for f in fs if f.endswith((".h", ".hpp"))}
+findings = []
+for root, _, files in os.walk("tests"):
+    for f in files:
+        path = os.path.join(root, f)
+        if f.endswith((".cpp", ".hpp", ".h", ".c")):
+            for n, line in enumerate(open(path, errors="replace"), 1):
+                m = re.match(r'\s*#\s*include\s+"([^"]+)"', line)
+                if not m:
+                    continue
+                name = os.path.basename(m.group(1))
+                if name in private and name not in public and name not in tests_headers:
+                    findings.append(f"{path}:{n}: includes {m.group(1)}, a private header ({private[name]})")
+        elif f == "CMakeLists.txt":
+            for n, line in enumerate(open(path, errors="replace"), 1):
+                if "include_directories" in line and re.search(r"/src\b|_SRC\}", line):
+                    findings.append(f"{path}:{n}: adds a src/ folder to a test's include path")
+for x in findings:
+    print(x, file=sys.stderr)
+if findings:
+    print(f"lint: includes: {len(findings)} findings (tests include public headers only, docs/style.md)", file=sys.stderr)
+    sys.exit(1)
+print("lint: includes: tests include public headers only")
+PY
+    ;;
   *)
-    sed -n '2,8p' "$0" >&2
+    sed -n '2,11p' "$0" >&2
     exit 2
     ;;
 esac
