@@ -11,9 +11,11 @@
 #include <span>
 
 #include "telemand/daemon/config.hpp"
-#include "telemand/daemon/events.hpp"
+#include "telemand/shm/events.hpp"
 
 namespace telemand::daemon {
+
+using namespace shm::events;  // the kEvent* codes (shm/events.hpp)
 
 namespace {
 

@@ -8,7 +8,7 @@
 #include <sstream>
 
 #include "config_writer.hpp"
-#include "telemand/daemon/events.hpp"
+#include "telemand/shm/events.hpp"
 
 namespace telemand::daemon {
 
@@ -240,7 +240,7 @@ FtCalibrationSequencer::FtCalibrationSequencer(Setup setup) : s_(std::move(setup
 FtCalibrationSequencer::~FtCalibrationSequencer() = default;
 
 void FtCalibrationSequencer::progress(const std::string& text) {
-  if (s_.event) s_.event(kEventCalibration, 0, text);
+  if (s_.event) s_.event(shm::kEventCalibration, 0, text);
   if (s_.log) s_.log("info", "calibrate ft " + s_.arm_name + ": " + text);
 }
 
@@ -260,7 +260,7 @@ void FtCalibrationSequencer::send(CalibrationCommand::Kind kind, const rt::Joint
 
 bool FtCalibrationSequencer::start(std::uint64_t now_ns) {
   auto refuse = [&](const std::string& why) {
-    if (s_.event) s_.event(kEventCalibrationFailed, 1, "refused: " + why);
+    if (s_.event) s_.event(shm::kEventCalibrationFailed, 1, "refused: " + why);
     if (s_.log) s_.log("warning", "calibrate ft " + s_.arm_name + ": refused: " + why);
     return false;
   };
@@ -293,7 +293,7 @@ void FtCalibrationSequencer::finish(std::uint64_t) {
   auto failed = [&](const std::string& why) {
     report_.success = false;
     report_.reason = why;
-    if (s_.event) s_.event(kEventCalibrationFailed, 2, why.substr(0, 95));
+    if (s_.event) s_.event(shm::kEventCalibrationFailed, 2, why.substr(0, 95));
     if (s_.log) s_.log("error", "calibrate ft " + s_.arm_name + ": " + why);
   };
   if (failing_) return failed(fail_reason_);

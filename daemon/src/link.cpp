@@ -23,6 +23,8 @@
 
 namespace telemand::daemon {
 
+using namespace shm::events;  // the kEvent* codes (shm/events.hpp)
+
 std::string link_command_topic(const std::string& prefix, const char* side) {
   return prefix + "/" + side + "/teleop_command";
 }
@@ -353,7 +355,7 @@ void Link::Impl::create_entities(const shm::Segment& segment) {
   }
   if (has_event_ring)
     event_w = shm::RingWriter<shm::Event>(segment.ring(shm::kEventsRing, shm::record_fingerprint<shm::Event>()));
-  if (has_quality_ring) quality_w = shm::RingWriter<LinkQuality>(segment.ring(kLinkRing, link_quality_fingerprint()));
+  if (has_quality_ring) quality_w = shm::RingWriter<LinkQuality>(segment.ring(kLinkRing, shm::record_fingerprint<LinkQuality>()));
   for (std::size_t s = 0; s < 2; ++s) {
     if (!side_on(s)) continue;
     const std::string side = kSides[s];

@@ -6,7 +6,7 @@
 namespace telemand::daemon {
 
 shm::RingSpec link_ring_spec() {
-  return shm::RingSpec{kLinkRing, sizeof(LinkQuality), 16, link_quality_fingerprint(), false};
+  return shm::RingSpec{kLinkRing, sizeof(LinkQuality), 16, shm::record_fingerprint<LinkQuality>(), false};
 }
 
 namespace {

@@ -14,10 +14,10 @@
 #include <set>
 #include <sstream>
 
-#include "telemand/daemon/events.hpp"
 #include "telemand/daemon/yaml_reader.hpp"
 #include "telemand/plugins/loader.hpp"
 #include "telemand/rt/scenario.hpp"
+#include "telemand/shm/events.hpp"
 
 namespace telemand::daemon {
 
@@ -344,18 +344,18 @@ void Reloader::report(const ReloadOutcome& o) {
   switch (o.result) {
     case ReloadOutcome::Result::kRejected:
       log("error", "reload (" + o.trigger + ") rejected, still running on parameter set " + gen + ": " + o.error);
-      event(kEventReloadRejected, shm::EventSeverity::kError, "rejected: " + short_error(o.error, file));
+      event(shm::kEventReloadRejected, shm::EventSeverity::kError, "rejected: " + short_error(o.error, file));
       return;
     case ReloadOutcome::Result::kUnchanged:
       log("info", "reload (" + o.trigger + "): " + base + " has no change to apply; parameter set " + gen + " stays");
-      event(kEventReloadAccepted, sev,
+      event(shm::kEventReloadAccepted, sev,
             vanished ? fit_keys("set " + gen + " unchanged; gone from file: ", o.vanished)
                      : "set " + gen + " unchanged (" + o.trigger + ")");
       break;
     case ReloadOutcome::Result::kAccepted:
       log("info", "reload (" + o.trigger + ") accepted: parameter set " + gen + ", ramping over " +
                       format_seconds(o.ramp_s) + " s: " + join(o.applied));
-      event(kEventReloadAccepted, sev,
+      event(shm::kEventReloadAccepted, sev,
             vanished ? fit_keys("set " + gen + ": " + std::to_string(o.applied.size()) + " keys; gone from file: ",
                                 o.vanished)
                      : "set " + gen + ": " + std::to_string(o.applied.size()) + " keys: " + join(o.applied));
@@ -363,7 +363,7 @@ void Reloader::report(const ReloadOutcome& o) {
   }
   if (!o.needs_restart.empty()) {
     log("warning", "reload (" + o.trigger + "): needs restart, not applied: " + join(o.needs_restart));
-    event(kEventReloadNeedsRestart, shm::EventSeverity::kWarning,
+    event(shm::kEventReloadNeedsRestart, shm::EventSeverity::kWarning,
           "needs restart, not applied: " + join(o.needs_restart));
   }
 }

@@ -8,7 +8,7 @@
 #include <thread>
 
 #include "arm_task.hpp"
-#include "telemand/daemon/events.hpp"
+#include "telemand/shm/events.hpp"
 #include "telemand/daemon/json.hpp"
 #include "telemand/daemon/link_runtime.hpp"
 #include "telemand/daemon/request_limiter.hpp"
@@ -18,6 +18,8 @@
 #include "telemand/shm/segment.hpp"
 
 namespace telemand::daemon {
+
+using namespace shm::events;  // the kEvent* codes (shm/events.hpp)
 
 void log_stderr(const char* level, const std::string& message) {
   std::fprintf(stderr, "telemand: %s: %s\n", level, message.c_str());

@@ -16,15 +16,14 @@ constexpr ArmId kArms[kNumArms] = {ArmId::kOperatorLeft, ArmId::kOperatorRight, 
 
 }  // namespace
 
-std::string sample_ring_name(ArmId arm) { return std::string("sample.") + arm_name(arm); }
-std::string sim_ring_name(ArmId arm) { return std::string("sim.") + arm_name(arm); }
-
 std::vector<RingSpec> daemon_ring_specs(bool with_sim) {
   std::vector<RingSpec> specs;
-  specs.push_back(RingSpec::of<TeleopCommand>("cmd.left", kCommandCapacity));
-  specs.push_back(RingSpec::of<TeleopCommand>("cmd.right", kCommandCapacity));
-  specs.push_back(RingSpec::of<AvatarFeedback>("fb.left", kFeedbackCapacity));
-  specs.push_back(RingSpec::of<AvatarFeedback>("fb.right", kFeedbackCapacity));
+  for (std::uint32_t side = 0; side < 2; ++side) {
+    specs.push_back(RingSpec::of<TeleopCommand>(command_ring_name(side), kCommandCapacity));
+  }
+  for (std::uint32_t side = 0; side < 2; ++side) {
+    specs.push_back(RingSpec::of<AvatarFeedback>(feedback_ring_name(side), kFeedbackCapacity));
+  }
   for (ArmId arm : kArms) specs.push_back(RingSpec::of<ArmSample>(sample_ring_name(arm), kSampleCapacity));
   if (with_sim) {
     for (ArmId arm : kArms) specs.push_back(RingSpec::of<SimProbe>(sim_ring_name(arm), kSimCapacity));

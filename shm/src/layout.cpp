@@ -23,6 +23,7 @@ constexpr std::uint32_t elem_size_c(ElemType type) {
     case ElemType::kI32:
       return 4;
     case ElemType::kU64:
+    case ElemType::kI64:
     case ElemType::kF64:
       return 8;
     case ElemType::kStruct:
@@ -43,6 +44,8 @@ constexpr const char* elem_name_c(ElemType type) {
       return "i32";
     case ElemType::kU64:
       return "u64";
+    case ElemType::kI64:
+      return "i64";
     case ElemType::kF64:
       return "f64";
     case ElemType::kStruct:
@@ -235,6 +238,51 @@ constexpr std::array kRequestFields = {
 };
 static_assert(tiles(kRequestFields, sizeof(Request)), "Request field table out of date");
 
+constexpr std::array kLinkRxFiguresFields = {
+    TELEMAND_FIELD(LinkRxFigures, received, "u64", kU64),
+    TELEMAND_FIELD(LinkRxFigures, lost, "u64", kU64),
+    TELEMAND_FIELD(LinkRxFigures, out_of_order, "u64", kU64),
+    TELEMAND_FIELD(LinkRxFigures, duplicates, "u64", kU64),
+    TELEMAND_FIELD(LinkRxFigures, stale, "u64", kU64),
+    TELEMAND_FIELD(LinkRxFigures, foreign, "u64", kU64),
+    TELEMAND_FIELD(LinkRxFigures, invalid, "u64", kU64),
+    TELEMAND_FIELD(LinkRxFigures, latency_mean_ms, "f64", kF64),
+    TELEMAND_FIELD(LinkRxFigures, latency_p50_ms, "f64", kF64),
+    TELEMAND_FIELD(LinkRxFigures, latency_p99_ms, "f64", kF64),
+    TELEMAND_FIELD(LinkRxFigures, latency_max_ms, "f64", kF64),
+    TELEMAND_FIELD(LinkRxFigures, jitter_ms, "f64", kF64),
+    TELEMAND_FIELD(LinkRxFigures, loss_ratio, "f64", kF64),
+    TELEMAND_FIELD(LinkRxFigures, age_ms, "f64", kF64),
+    TELEMAND_FIELD(LinkRxFigures, window_samples, "u64", kU64),
+};
+static_assert(tiles(kLinkRxFiguresFields, sizeof(LinkRxFigures)), "LinkRxFigures field table out of date");
+constexpr RecordLayout kLinkRxFiguresLayout = {"LinkRxFigures", sizeof(LinkRxFigures), kLinkRxFiguresFields};
+
+constexpr std::array kLinkQualityFields = {
+    TELEMAND_FIELD(LinkQuality, stamp_ns, "u64", kU64),
+    TELEMAND_FIELD(LinkQuality, role, "u32", kU32),
+    TELEMAND_FIELD(LinkQuality, state, "u32", kU32),
+    TELEMAND_FIELD(LinkQuality, flags, "u32", kU32),
+    TELEMAND_FIELD(LinkQuality, peer_alive, "u32", kU32),
+    TELEMAND_FIELD(LinkQuality, session, "u64", kU64),
+    TELEMAND_FIELD(LinkQuality, peer_session, "u64", kU64),
+    TELEMAND_FIELD(LinkQuality, clock_offset_ns, "i64", kI64),
+    TELEMAND_FIELD(LinkQuality, status_rtt_ns, "u64", kU64),
+    TELEMAND_FIELD(LinkQuality, cmd_rtt_ms, "f64", kF64),
+    TELEMAND_FIELD(LinkQuality, round_trip_ms, "f64", kF64),
+    TELEMAND_FIELD(LinkQuality, ff_gain, "f64[2]", kF64),
+    TELEMAND_FIELD(LinkQuality, peer_rx_latency_ms, "f64", kF64),
+    TELEMAND_FIELD(LinkQuality, peer_rx_jitter_ms, "f64", kF64),
+    TELEMAND_FIELD(LinkQuality, peer_rx_loss_ratio, "f64", kF64),
+    TELEMAND_FIELD(LinkQuality, tx, "u64[2]", kU64),
+    TELEMAND_FIELD(LinkQuality, link_downs, "u64", kU64),
+    TELEMAND_FIELD(LinkQuality, deadline_missed, "u64", kU64),
+    TELEMAND_FIELD(LinkQuality, liveliness_lost, "u64", kU64),
+    TELEMAND_FIELD(LinkQuality, last_down_ns, "u64", kU64),
+    TELEMAND_STRUCT_FIELD(LinkQuality, rx, "LinkRxFigures[2]", kLinkRxFiguresLayout),
+};
+static_assert(tiles(kLinkQualityFields, sizeof(LinkQuality)), "LinkQuality field table out of date");
+
 // ---- segment.hpp (control structures; atomics are plain u64/u32 in memory) ------------------
 
 constexpr std::array kSegmentHeaderFields = {
@@ -284,7 +332,7 @@ static_assert(tiles(kRingHeaderFields, sizeof(RingHeader)), "RingHeader field ta
 #undef TELEMAND_STRUCT_FIELD
 #undef TELEMAND_PAD
 
-constexpr std::array<RecordLayout, 8> kRecordLayouts = {{
+constexpr std::array<RecordLayout, 10> kRecordLayouts = {{
     {"TeleopCommand", sizeof(TeleopCommand), kTeleopCommandFields},
     {"AvatarFeedback", sizeof(AvatarFeedback), kAvatarFeedbackFields},
     {"ArmSample", sizeof(ArmSample), kArmSampleFields},
@@ -293,6 +341,8 @@ constexpr std::array<RecordLayout, 8> kRecordLayouts = {{
     {"DaemonStatus", sizeof(DaemonStatus), kDaemonStatusFields},
     {"Event", sizeof(Event), kEventFields},
     {"Request", sizeof(Request), kRequestFields},
+    kLinkRxFiguresLayout,
+    {"LinkQuality", sizeof(LinkQuality), kLinkQualityFields},
 }};
 
 constexpr std::array<RecordLayout, 3> kControlLayouts = {{
@@ -394,6 +444,10 @@ template <>
 struct RecordIndex<Event> : std::integral_constant<std::size_t, 6> {};
 template <>
 struct RecordIndex<Request> : std::integral_constant<std::size_t, 7> {};
+template <>
+struct RecordIndex<LinkRxFigures> : std::integral_constant<std::size_t, 8> {};
+template <>
+struct RecordIndex<LinkQuality> : std::integral_constant<std::size_t, 9> {};
 
 }  // namespace
 
@@ -449,5 +503,7 @@ template std::uint64_t record_fingerprint<ArmThreadStatus>() noexcept;
 template std::uint64_t record_fingerprint<DaemonStatus>() noexcept;
 template std::uint64_t record_fingerprint<Event>() noexcept;
 template std::uint64_t record_fingerprint<Request>() noexcept;
+template std::uint64_t record_fingerprint<LinkRxFigures>() noexcept;
+template std::uint64_t record_fingerprint<LinkQuality>() noexcept;
 
 }  // namespace telemand::shm

@@ -61,7 +61,7 @@ std::string run_capture(const std::string& cmd) {
 int child(const std::string& role, std::uint32_t domain, const std::string& uri, double seconds) {
   auto rings = shm::daemon_ring_specs(false);
   rings.push_back(
-      shm::RingSpec{daemon::kLinkRing, sizeof(daemon::LinkQuality), 16, daemon::link_quality_fingerprint(), false});
+      shm::RingSpec{daemon::kLinkRing, sizeof(daemon::LinkQuality), 16, shm::record_fingerprint<shm::LinkQuality>(), false});
   shm::Segment seg = shm::Segment::create("bench_link_" + role + "_" + std::to_string(getpid()), rings);
   daemon::LinkConfig cfg;  // the daemon's defaults (poll period 500 us, deadline, lease, no security)
   cfg.domain_id = domain;

@@ -15,7 +15,7 @@
 #include "common/alloc_guard.hpp"
 #include "telemand/daemon/calibration.hpp"
 #include "telemand/daemon/config.hpp"
-#include "telemand/daemon/events.hpp"
+#include "telemand/shm/events.hpp"
 
 TELEMAND_DEFINE_ALLOC_GUARD();
 
@@ -182,7 +182,7 @@ TEST(FtCalibrationProcedure, CalibratesTheToyArmAndWritesTheConfig) {
 
   // Events: started, 20 poses, bias, done - all code 20, the last one starting "done".
   ASSERT_EQ(rig.events.size(), 23u);
-  for (const Event& e : rig.events) EXPECT_EQ(e.code, daemon::kEventCalibration) << e.text;
+  for (const Event& e : rig.events) EXPECT_EQ(e.code, shm::kEventCalibration) << e.text;
   EXPECT_EQ(rig.events.front().text.rfind("started: 20 poses x 100 samples", 0), 0u) << rig.events.front().text;
   for (int i = 0; i < 20; ++i) {
     EXPECT_EQ(rig.events[static_cast<std::size_t>(1 + i)].text.rfind("pose " + std::to_string(i + 1) + "/20: ", 0), 0u);
@@ -225,14 +225,14 @@ TEST(FtCalibrationProcedure, RefusesOperatorArmsAndASecondStart) {
     Rig rig(daemon::CalibrationConfig{}, "", true);
     EXPECT_FALSE(rig.seq->start(0));
     ASSERT_EQ(rig.events.size(), 1u);
-    EXPECT_EQ(rig.events[0].code, daemon::kEventCalibrationFailed);
+    EXPECT_EQ(rig.events[0].code, shm::kEventCalibrationFailed);
     EXPECT_NE(rig.events[0].text.find("operator arms carry the operator's hand"), std::string::npos);
     EXPECT_FALSE(rig.seq->running());
   }
   Rig rig(daemon::CalibrationConfig{}, "");
   EXPECT_TRUE(rig.seq->start(0));
   EXPECT_FALSE(rig.seq->start(0));
-  EXPECT_EQ(rig.events.back().code, daemon::kEventCalibrationFailed);
+  EXPECT_EQ(rig.events.back().code, shm::kEventCalibrationFailed);
   EXPECT_NE(rig.events.back().text.find("already running"), std::string::npos);
 }
 
@@ -245,7 +245,7 @@ TEST(FtCalibrationProcedure, ArmThatNeverComesToRestIsAbandoned) {
   rig.run();
   ASSERT_TRUE(rig.seq->report().finished);
   EXPECT_FALSE(rig.seq->report().success);
-  EXPECT_EQ(rig.events.back().code, daemon::kEventCalibrationFailed);
+  EXPECT_EQ(rig.events.back().code, shm::kEventCalibrationFailed);
   EXPECT_NE(rig.events.back().text.find("pose 1/20: the arm did not come to rest"), std::string::npos)
       << rig.events.back().text;
   EXPECT_EQ(rig.released, 1);
@@ -275,7 +275,7 @@ TEST(FtCalibrationProcedure, InconsistentDataIsRefusedAndNothingWritten) {
   EXPECT_FALSE(rep.success);
   EXPECT_EQ(rep.result.status, rt::FtSolveStatus::kResidualTooLarge);
   EXPECT_EQ(rep.result.worst_pose, 6);
-  EXPECT_EQ(rig.events.back().code, daemon::kEventCalibrationFailed);
+  EXPECT_EQ(rig.events.back().code, shm::kEventCalibrationFailed);
   EXPECT_EQ(rig.events.back().text.rfind("refused: residual RMS", 0), 0u) << rig.events.back().text;
   EXPECT_FALSE(rep.config_written);
   EXPECT_EQ(read(c.file), before);

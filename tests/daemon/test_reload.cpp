@@ -16,7 +16,7 @@
 #include <thread>
 
 #include "telemand/daemon/config.hpp"
-#include "telemand/daemon/events.hpp"
+#include "telemand/shm/events.hpp"
 #include "telemand/daemon/reload.hpp"
 
 using namespace telemand;
@@ -181,7 +181,7 @@ TEST_F(ReloadTest, UnchangedFileIsNoChange) {
   EXPECT_EQ(o.result, ReloadOutcome::Result::kUnchanged) << o.error;
   EXPECT_EQ(applied_count(), 0u);
   ASSERT_EQ(events_.size(), 1u);
-  EXPECT_EQ(events_[0].first, kEventReloadAccepted);
+  EXPECT_EQ(events_[0].first, shm::kEventReloadAccepted);
 }
 
 TEST_F(ReloadTest, HotKeysAppliedWithTheirNames) {
@@ -202,7 +202,7 @@ TEST_F(ReloadTest, HotKeysAppliedWithTheirNames) {
   EXPECT_EQ(applied_[0].second, 1u);
   EXPECT_DOUBLE_EQ(reloader().running().operator_params.feedback_gain, 1.5);
   ASSERT_EQ(events_.size(), 1u);
-  EXPECT_EQ(events_[0].first, kEventReloadAccepted);
+  EXPECT_EQ(events_[0].first, shm::kEventReloadAccepted);
   EXPECT_EQ(events_[0].second, "set 1: 3 keys: avatar.stiffness, operator.feedback_gain, reload.ramp_s");
   EXPECT_NE(log_.find("accepted: parameter set 1, ramping over 0.5 s"), std::string::npos) << log_;
   // The same file again: nothing more to apply.
@@ -230,7 +230,7 @@ TEST_F(ReloadTest, RestartKeysReportedAndNotApplied) {
   EXPECT_EQ(merged.period_ns, 1'000'000u);
   EXPECT_DOUBLE_EQ(merged.operator_params.feedback_gain, 1.0);
   ASSERT_EQ(events_.size(), 2u);
-  EXPECT_EQ(events_[1].first, kEventReloadNeedsRestart);
+  EXPECT_EQ(events_[1].first, shm::kEventReloadNeedsRestart);
   EXPECT_EQ(events_[1].second.rfind("needs restart, not applied: arms.avatar_left.rt.phase_us, ", 0), 0u) << events_[1].second;
   // Still differing from what runs: reported again by the next reload, nothing applied.
   const ReloadOutcome again = reloader().reload("again");
@@ -249,7 +249,7 @@ TEST_F(ReloadTest, RejectedFileChangesNothing) {
   EXPECT_EQ(reloader().generation(), 0u);
   EXPECT_EQ(changed_keys(reloader().running().keys, start_.keys).size(), 0u);
   ASSERT_EQ(events_.size(), 1u);
-  EXPECT_EQ(events_[0].first, kEventReloadRejected);
+  EXPECT_EQ(events_[0].first, shm::kEventReloadRejected);
   EXPECT_TRUE(std::regex_search(events_[0].second, std::regex(R"(^rejected: telemand\.yaml:\d+:\d+: avatar\.damping)")))
       << events_[0].second;
   EXPECT_LE(events_[0].second.size() + 1, sizeof(shm::Event::text) + 200);  // truncated by the ring, not here
@@ -439,7 +439,7 @@ TEST_F(ReloadTest, KeysThatVanishedFromTheFileAreNamed) {
                                                  "arms.avatar_right.ft_calibration.com_m",
                                                  "arms.avatar_right.ft_calibration.mass_kg", "operator.feedback_gain"}));
   ASSERT_EQ(events_.size(), 1u);
-  EXPECT_EQ(events_[0].first, kEventReloadAccepted);
+  EXPECT_EQ(events_[0].first, shm::kEventReloadAccepted);
   EXPECT_EQ(severities_[0], shm::EventSeverity::kWarning);
   // 31 + 45 characters and " +2 more": the second name (47) would not fit in 95.
   EXPECT_EQ(events_[0].second, "set 1: 5 keys; gone from file: arms.avatar_right.ft_calibration.bias_force_N +2 more");

@@ -14,7 +14,7 @@
 #include <vector>
 
 #include "telemand/daemon/config.hpp"
-#include "telemand/daemon/events.hpp"
+#include "telemand/shm/events.hpp"
 #include "telemand/daemon/runtime.hpp"
 #include "telemand/shm/segment.hpp"
 
@@ -97,13 +97,13 @@ TEST(ReloadCorpus, EveryBadFileRejectedWhileTheDaemonRunsOnItsLastGoodSet) {
     shm::Event e{}, last{};
     bool seen = false;
     while (events.try_read(e) == shm::RingReader<shm::Event>::Result::kOk) {
-      if (e.code == kEventReloadAccepted || e.code == kEventReloadRejected || e.code == kEventReloadNeedsRestart) {
+      if (e.code == shm::kEventReloadAccepted || e.code == shm::kEventReloadRejected || e.code == shm::kEventReloadNeedsRestart) {
         last = e;
         seen = true;
       }
     }
     ASSERT_TRUE(seen) << c.name;
-    EXPECT_EQ(last.code, kEventReloadRejected) << c.name << ": " << last.text;
+    EXPECT_EQ(last.code, shm::kEventReloadRejected) << c.name << ": " << last.text;
     EXPECT_EQ(std::string(last.text).rfind("rejected: telemand.yaml:", 0), 0u) << c.name << ": " << last.text;
     // Still running on the start set: nothing reached any arm.
     runtime.step_lockstep(20);

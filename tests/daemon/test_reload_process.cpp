@@ -22,7 +22,7 @@
 #include <thread>
 #include <vector>
 
-#include "telemand/daemon/events.hpp"
+#include "telemand/shm/events.hpp"
 #include "telemand/shm/segment.hpp"
 
 using namespace telemand;
@@ -92,8 +92,8 @@ class ReloadProcess : public ::testing::Test {
     shm::Event e{};
     while (std::chrono::steady_clock::now() < end) {
       while (events_->try_read(e) == shm::RingReader<shm::Event>::Result::kOk) {
-        if (e.code == daemon::kEventReloadNeedsRestart) needs_restart_ = e;
-        if (e.code == daemon::kEventReloadAccepted || e.code == daemon::kEventReloadRejected) return e;
+        if (e.code == shm::kEventReloadNeedsRestart) needs_restart_ = e;
+        if (e.code == shm::kEventReloadAccepted || e.code == shm::kEventReloadRejected) return e;
       }
       std::this_thread::sleep_for(std::chrono::milliseconds(5));
     }
@@ -102,7 +102,7 @@ class ReloadProcess : public ::testing::Test {
   // The newest cycle published by an arm (its sample ring).
   std::uint64_t cycle_of(std::uint32_t arm) {
     shm::RingReader<shm::ArmSample> r(
-        segment_->ring(std::string("sample.") + shm::arm_name(static_cast<shm::ArmId>(arm))));
+        segment_->ring(shm::sample_ring_name(static_cast<shm::ArmId>(arm))));
     shm::ArmSample s{};
     return r.read_latest(s) ? s.cycle : 0;
   }
@@ -112,7 +112,7 @@ class ReloadProcess : public ::testing::Test {
     shm::Event e{};
     while (!needs_restart_ && std::chrono::steady_clock::now() < end) {
       while (events_->try_read(e) == shm::RingReader<shm::Event>::Result::kOk) {
-        if (e.code == daemon::kEventReloadNeedsRestart) needs_restart_ = e;
+        if (e.code == shm::kEventReloadNeedsRestart) needs_restart_ = e;
       }
       std::this_thread::sleep_for(std::chrono::milliseconds(5));
     }
@@ -156,14 +156,14 @@ TEST_F(ReloadProcess, FileRenameInPlaceWriteSighupAndRequest) {
   fs::rename(dir_ + "/.telemand.yaml.new", file_);
   auto e = next_outcome();
   ASSERT_TRUE(e) << slurp(log);
-  EXPECT_EQ(e->code, daemon::kEventReloadAccepted);
+  EXPECT_EQ(e->code, shm::kEventReloadAccepted);
   EXPECT_STREQ(e->text, "set 1: 1 keys: operator.feedback_gain");
 
   // 2. A bad file written in place: rejected, the daemon keeps set 1.
   std::ofstream(file_, std::ios::trunc) << replace(base_, "init_duration_s: 3.0", "init_duration_s: .nan");
   e = next_outcome();
   ASSERT_TRUE(e) << slurp(log);
-  EXPECT_EQ(e->code, daemon::kEventReloadRejected);
+  EXPECT_EQ(e->code, shm::kEventReloadRejected);
   EXPECT_EQ(std::string(e->text).rfind("rejected: telemand.yaml:", 0), 0u) << e->text;
   EXPECT_NE(std::string(e->text).find("avatar.init_duration_s: expected a finite number"), std::string::npos)
       << e->text;
@@ -204,7 +204,7 @@ TEST_F(ReloadProcess, FileRenameInPlaceWriteSighupAndRequest) {
   ASSERT_EQ(kill(pid_, SIGHUP), 0);
   e = next_outcome();
   ASSERT_TRUE(e) << slurp(log);
-  EXPECT_EQ(e->code, daemon::kEventReloadAccepted);
+  EXPECT_EQ(e->code, shm::kEventReloadAccepted);
   EXPECT_EQ(std::string(e->text).rfind("set 4 unchanged (SIGHUP", 0), 0u) << e->text;
 
   // 5. `telemandctl reload`: a kReload request in the request segment.

@@ -21,7 +21,7 @@
 #include <vector>
 
 #include "telemand/daemon/config.hpp"
-#include "telemand/daemon/events.hpp"
+#include "telemand/shm/events.hpp"
 #include "telemand/daemon/log.hpp"
 #include "telemand/daemon/request_limiter.hpp"
 #include "telemand/daemon/runtime.hpp"
@@ -165,15 +165,15 @@ TEST(RequestFlood, EventsKeptEveryRequestAccountedLogBounded) {
               static_cast<unsigned long long>(events_lost));
   EXPECT_EQ(events_lost, 0u);
   EXPECT_LT(events.size(), 1024u);
-  EXPECT_EQ(events.front().code, kEventDaemonStart);
-  EXPECT_EQ(events.back().code, kEventDaemonStop);
+  EXPECT_EQ(events.front().code, shm::kEventDaemonStart);
+  EXPECT_EQ(events.back().code, shm::kEventDaemonStop);
   int to_tracking[shm::kNumArms] = {};
   for (const shm::Event& e : events) {
-    EXPECT_NE(e.code, kEventAckAccepted) << e.text;
-    EXPECT_NE(e.code, kEventModeChanged) << e.text;
-    EXPECT_NE(e.code, kEventRequestRejected) << e.text;
-    EXPECT_NE(e.code, kEventRequestsDropped) << e.text;
-    if (e.code == kEventStateChange && e.arm < shm::kNumArms &&
+    EXPECT_NE(e.code, shm::kEventAckAccepted) << e.text;
+    EXPECT_NE(e.code, shm::kEventModeChanged) << e.text;
+    EXPECT_NE(e.code, shm::kEventRequestRejected) << e.text;
+    EXPECT_NE(e.code, shm::kEventRequestsDropped) << e.text;
+    if (e.code == shm::kEventStateChange && e.arm < shm::kNumArms &&
         e.to_state == static_cast<std::uint32_t>(shm::ArmState::kTracking)) {
       ++to_tracking[e.arm];
     }
@@ -188,9 +188,9 @@ TEST(RequestFlood, EventsKeptEveryRequestAccountedLogBounded) {
   std::uint64_t answered = 0, acks = 0, modes = 0, dropped = 0, reports = 0;
   std::uint64_t last_report_ns = 0;
   for (const shm::Event& e : replies) {
-    if (e.code == kEventAckAccepted) ++acks;
-    if (e.code == kEventModeChanged) ++modes;
-    if (e.code == kEventRequestsDropped) {
+    if (e.code == shm::kEventAckAccepted) ++acks;
+    if (e.code == shm::kEventModeChanged) ++modes;
+    if (e.code == shm::kEventRequestsDropped) {
       unsigned long long n = 0, limited = 0, ring = 0, total = 0;
       ASSERT_EQ(std::sscanf(e.text, "dropped %llu requests: %llu over the rate limit, %llu ring full; %llu since start",
                             &n, &limited, &ring, &total),
@@ -206,7 +206,7 @@ TEST(RequestFlood, EventsKeptEveryRequestAccountedLogBounded) {
       last_report_ns = e.stamp_ns;
       ++reports;
     } else {
-      EXPECT_EQ(e.code == kEventAckAccepted || e.code == kEventModeChanged, true) << e.code << " " << e.text;
+      EXPECT_EQ(e.code == shm::kEventAckAccepted || e.code == shm::kEventModeChanged, true) << e.code << " " << e.text;
       ++answered;
     }
   }
@@ -268,7 +268,7 @@ TEST(RequestText, ControlCharactersAreEscapedInLogAndReply) {
   const std::vector<shm::Event> replies = read_all(runtime.segment(), shm::kRepliesRing);
   ASSERT_EQ(replies.size(), 1u);
   const std::string text = replies[0].text;
-  EXPECT_EQ(replies[0].code, kEventRequestRejected);
+  EXPECT_EQ(replies[0].code, shm::kEventRequestRejected);
   EXPECT_EQ(text.rfind("mode '" + escaped + "' from pid ", 0), 0u) << text;
   EXPECT_FALSE(has_control_byte(text)) << text;
 }
@@ -283,13 +283,13 @@ TEST(RequestText, ModeSwitchIsAnsweredWithModeChanged) {
   runtime.service();
   const std::vector<shm::Event> replies = read_all(runtime.segment(), shm::kRepliesRing);
   ASSERT_EQ(replies.size(), 2u);
-  EXPECT_EQ(replies[0].code, kEventModeChanged);
+  EXPECT_EQ(replies[0].code, shm::kEventModeChanged);
   EXPECT_EQ(std::string(replies[0].text), "mode 'exo-noff' from pid " + std::to_string(getpid()) + ": applied");
-  EXPECT_STREQ(event_code_name(replies[0].code), "mode_changed");
-  EXPECT_EQ(replies[1].code, kEventAckAccepted);
+  EXPECT_STREQ(shm::event_code_name(replies[0].code), "mode_changed");
+  EXPECT_EQ(replies[1].code, shm::kEventAckAccepted);
   for (const shm::Event& e : read_all(runtime.segment(), shm::kEventsRing)) {
-    EXPECT_NE(e.code, kEventModeChanged);
-    EXPECT_NE(e.code, kEventAckAccepted);
+    EXPECT_NE(e.code, shm::kEventModeChanged);
+    EXPECT_NE(e.code, shm::kEventAckAccepted);
   }
   take_log();
 }

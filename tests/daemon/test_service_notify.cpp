@@ -11,7 +11,7 @@
 #include <cstring>
 #include <string>
 
-#include "telemand/daemon/events.hpp"
+#include "telemand/shm/events.hpp"
 #include "telemand/shm/records.hpp"
 #include "telemand/shm/segment.hpp"
 #include "test_service_support.hpp"
@@ -48,11 +48,11 @@ TEST(ServiceProtocol, ReadyWatchdogStatusThenStoppingAndSafeHoldOnSigterm) {
   EXPECT_TRUE(svctest::contains(d.log(), "systemd notify socket found, watchdog 300 ms")) << d.log();
   // READY means every arm thread has run: their sample rings have records.
   shm::Segment seg = shm::Segment::attach(instance);
-  shm::RingReader<shm::Event> events(seg.ring("events"), true);
+  shm::RingReader<shm::Event> events(seg.ring(shm::kEventsRing), true);
   std::array<shm::RingReader<shm::ArmSample>, shm::kNumArms> samples;
   for (std::uint32_t i = 0; i < shm::kNumArms; ++i) {
     samples[i] =
-        shm::RingReader<shm::ArmSample>(seg.ring(std::string("sample.") + shm::arm_name(static_cast<shm::ArmId>(i))));
+        shm::RingReader<shm::ArmSample>(seg.ring(shm::sample_ring_name(static_cast<shm::ArmId>(i))));
     shm::ArmSample s{};
     EXPECT_TRUE(samples[i].read_latest(s)) << shm::arm_name(static_cast<shm::ArmId>(i));
   }
@@ -122,7 +122,7 @@ TEST(ServiceProtocol, ReadyWatchdogStatusThenStoppingAndSafeHoldOnSigterm) {
   std::array<std::optional<shm::Event>, shm::kNumArms> last_change;
   shm::Event e{};
   while (events.try_read(e) == shm::RingReader<shm::Event>::Result::kOk) {
-    if (e.code == telemand::daemon::kEventStateChange && e.arm < shm::kNumArms) last_change[e.arm] = e;
+    if (e.code == telemand::shm::kEventStateChange && e.arm < shm::kNumArms) last_change[e.arm] = e;
   }
   for (std::uint32_t i = 0; i < shm::kNumArms; ++i) {
     const char* arm = shm::arm_name(static_cast<shm::ArmId>(i));
@@ -158,7 +158,7 @@ TEST(ServiceProtocol, SighupIsAReloadRequestNotTheEndOfTheDaemon) {
            {"NOTIFY_SOCKET=" + sock.path()}, dir.file("telemand.log"));
   ASSERT_TRUE(sock.wait_for(30.0, [](const Notification& n) { return n.has("READY=1"); }).has_value()) << d.log();
   shm::Segment seg = shm::Segment::attach(instance);
-  shm::RingReader<shm::Event> events(seg.ring("events"));
+  shm::RingReader<shm::Event> events(seg.ring(shm::kEventsRing));
   d.signal(SIGHUP);  // systemctl reload (ExecReload=/bin/kill -HUP $MAINPID)
   // The reload path answers in the event ring with a reload outcome (codes 30-32); the shipped
   // file is unchanged, so: "set 0 unchanged (SIGHUP (pid N))".
@@ -169,7 +169,7 @@ TEST(ServiceProtocol, SighupIsAReloadRequestNotTheEndOfTheDaemon) {
     while (events.try_read(e) == shm::RingReader<shm::Event>::Result::kOk) {
       const std::string text(e.text, ::strnlen(e.text, sizeof e.text));
       seen += std::to_string(e.code) + " " + text + "\n";
-      answered = answered || (e.code == telemand::daemon::kEventReloadAccepted &&
+      answered = answered || (e.code == telemand::shm::kEventReloadAccepted &&
                               text.rfind("set 0 unchanged (SIGHUP (pid ", 0) == 0);
     }
     std::this_thread::sleep_for(std::chrono::milliseconds(20));

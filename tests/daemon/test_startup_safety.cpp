@@ -27,7 +27,7 @@
 #include <thread>
 #include <vector>
 
-#include "telemand/daemon/events.hpp"
+#include "telemand/shm/events.hpp"
 #include "telemand/shm/segment.hpp"
 
 namespace {
@@ -188,7 +188,7 @@ TEST(StartupSafety, RefusedMemoryLockIsAWarningAndAnEvent) {
   const std::string instance = unique_instance("memlock");
   const std::string log = "/tmp/" + instance + ".log";
   const pid_t pid = spawn({"--config", kConfig, "--instance", instance, "--duration", "4"}, log, true);
-  const auto text = wait_for_event(instance, pid, daemon::kEventMemoryLock);
+  const auto text = wait_for_event(instance, pid, shm::kEventMemoryLock);
   const int code = wait_exit(pid);
   const std::string out = slurp(log);
   ASSERT_NE(code, 125) << "could not drop CAP_IPC_LOCK / set RLIMIT_MEMLOCK";
@@ -199,7 +199,7 @@ TEST(StartupSafety, RefusedMemoryLockIsAWarningAndAnEvent) {
   EXPECT_NE(out.find("Raise RLIMIT_MEMLOCK (LimitMEMLOCK=infinity in systemd) or grant CAP_IPC_LOCK."),
             std::string::npos)
       << out;
-  EXPECT_STREQ(daemon::event_code_name(daemon::kEventMemoryLock), "memory_lock");
+  EXPECT_STREQ(shm::event_code_name(shm::kEventMemoryLock), "memory_lock");
   std::remove(log.c_str());
 }
 
@@ -254,7 +254,7 @@ TEST(StartupSafety, AllowedInsecureSplitRoleWarnsInTheLogAndAnEvent) {
   const std::string log = "/tmp/" + instance + ".log";
   const pid_t pid =
       spawn({"--config", config.path(), "--role", "avatar", "--instance", instance, "--duration", "2"}, log, false);
-  const auto text = wait_for_event(instance, pid, daemon::kEventLinkInsecure);
+  const auto text = wait_for_event(instance, pid, shm::kEventLinkInsecure);
   const int code = wait_exit(pid);
   const std::string out = slurp(log);
   EXPECT_EQ(code, 0) << out;

@@ -19,7 +19,7 @@ inline std::uint64_t mono_ns() {
 
 inline shm::Segment make_segment(const std::string& name) {
   auto rings = shm::daemon_ring_specs(false);
-  rings.push_back(shm::RingSpec{daemon::kLinkRing, sizeof(daemon::LinkQuality), 16, daemon::link_quality_fingerprint(),
+  rings.push_back(shm::RingSpec{daemon::kLinkRing, sizeof(daemon::LinkQuality), 16, shm::record_fingerprint<shm::LinkQuality>(),
                                 false});
   return shm::Segment::create(name, rings);
 }

@@ -18,7 +18,7 @@
 #include "arm_task.hpp"
 #include "common/alloc_guard.hpp"
 #include "telemand/daemon/config.hpp"
-#include "telemand/daemon/events.hpp"
+#include "telemand/shm/events.hpp"
 #include "telemand/daemon/link_runtime.hpp"
 #include "telemand/daemon/reload.hpp"
 #include "telemand/plugins/loader.hpp"
@@ -153,18 +153,18 @@ TEST(LinkConfig, SplitRoleWithoutSecurityIsRefusedUnlessExplicitlyAllowed) {
   const std::string w = daemon::insecure_link_warning(shipped_config_with("link:\n  allow_insecure: true\n", ov));
   EXPECT_NE(w.find("WITHOUT DDS Security (link.allow_insecure: true)"), std::string::npos) << w;
   EXPECT_NE(w.find("anyone reaching DDS domain 0 can command this daemon's arms"), std::string::npos) << w;
-  EXPECT_EQ(daemon::kEventLinkInsecure, 45u);
-  EXPECT_STREQ(daemon::event_code_name(45), "link_insecure");
+  EXPECT_EQ(shm::kEventLinkInsecure, 45u);
+  EXPECT_STREQ(shm::event_code_name(45), "link_insecure");
 }
 
 TEST(LinkEvents, CodesHaveNames) {
-  EXPECT_STREQ(daemon::event_code_name(40), "link_up");
-  EXPECT_STREQ(daemon::event_code_name(41), "link_down");
-  EXPECT_STREQ(daemon::event_code_name(42), "link_peer");
-  EXPECT_STREQ(daemon::event_code_name(43), "link_security");
-  EXPECT_EQ(daemon::kEventLinkSecurity, 43u);
-  EXPECT_STREQ(daemon::event_code_name(44), "link_invalid");
-  EXPECT_EQ(daemon::kEventLinkInvalid, 44u);
+  EXPECT_STREQ(shm::event_code_name(40), "link_up");
+  EXPECT_STREQ(shm::event_code_name(41), "link_down");
+  EXPECT_STREQ(shm::event_code_name(42), "link_peer");
+  EXPECT_STREQ(shm::event_code_name(43), "link_security");
+  EXPECT_EQ(shm::kEventLinkSecurity, 43u);
+  EXPECT_STREQ(shm::event_code_name(44), "link_invalid");
+  EXPECT_EQ(shm::kEventLinkInvalid, 44u);
 }
 
 namespace {
@@ -226,7 +226,7 @@ struct OperatorArms {
           segment->ring(shm::sample_ring_name(static_cast<shm::ArmId>(i)), shm::record_fingerprint<shm::ArmSample>()));
     }
     if (with_link_ring)
-      link_w = shm::RingWriter<LinkQuality>(segment->ring(daemon::kLinkRing, daemon::link_quality_fingerprint()));
+      link_w = shm::RingWriter<LinkQuality>(segment->ring(daemon::kLinkRing, shm::record_fingerprint<shm::LinkQuality>()));
     // The avatar's wrist wrench in its hand frame, constant: 3-4-12 N (|f| = 13 N) and a torque.
     const double F[6] = {3.0, -4.0, 12.0, 0.1, 0.2, -0.3};
     for (int k = 0; k < 6; ++k) fb.F_hand[k] = F[k];
@@ -365,7 +365,7 @@ TEST(LinkCtl, StatusAndTopShowTheLinkRing) {
   shm::Segment seg = shm::Segment::create(inst, rings);
   seg.header().state.store(1, std::memory_order_release);
   seg.heartbeat(rt::monotonic_ns());
-  shm::RingWriter<LinkQuality> w(seg.ring(daemon::kLinkRing, daemon::link_quality_fingerprint()));
+  shm::RingWriter<LinkQuality> w(seg.ring(daemon::kLinkRing, shm::record_fingerprint<shm::LinkQuality>()));
 
   // Before the first record: the ring is there, the figures are not.
   CtlRun r = telemandctl("--instance " + inst + " --json status");
@@ -443,7 +443,7 @@ TEST(LinkCtl, StatusAndTopSayWhenTheLinkIsInsecure) {
   shm::Segment seg = shm::Segment::create(inst, rings);
   seg.header().state.store(1, std::memory_order_release);
   seg.heartbeat(rt::monotonic_ns());
-  shm::RingWriter<LinkQuality> w(seg.ring(daemon::kLinkRing, daemon::link_quality_fingerprint()));
+  shm::RingWriter<LinkQuality> w(seg.ring(daemon::kLinkRing, shm::record_fingerprint<shm::LinkQuality>()));
   LinkQuality q{};
   q.stamp_ns = rt::monotonic_ns();
   q.role = 2;  // avatar

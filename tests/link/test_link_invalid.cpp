@@ -17,7 +17,7 @@
 #include <vector>
 
 #include "link/link_test_util.hpp"
-#include "telemand/daemon/events.hpp"
+#include "telemand/shm/events.hpp"
 #include "telemand_msgs.h"
 
 using namespace telemand;
@@ -154,7 +154,7 @@ TEST(LinkInvalid, BrokenCommandsAreDroppedCountedAndReported) {
   std::this_thread::sleep_for(std::chrono::milliseconds(300));  // a snapshot (10 Hz) flushes the reports
   drain();
   const LinkQuality q = av.quality();
-  const auto ev = events_with_code(ev_r, daemon::kEventLinkInvalid);
+  const auto ev = events_with_code(ev_r, shm::kEventLinkInvalid);
   std::printf("sent %d (%d broken); ring got %llu, broken among them %llu; rx received %llu invalid %llu lost %llu; "
               "%zu warnings, %zu events 44\n",
               kSamples, sent_bad, static_cast<unsigned long long>(got), static_cast<unsigned long long>(got_bad),
@@ -233,7 +233,7 @@ TEST(LinkInvalid, BrokenFeedbackIsDroppedCountedAndReported) {
   std::this_thread::sleep_for(std::chrono::milliseconds(300));
   drain();
   const LinkQuality q = op.quality();
-  const auto ev = events_with_code(ev_r, daemon::kEventLinkInvalid);
+  const auto ev = events_with_code(ev_r, shm::kEventLinkInvalid);
   std::printf("sent %d (%d broken); ring got %llu, broken among them %llu; rx received %llu invalid %llu\n", kSamples,
               sent_bad, static_cast<unsigned long long>(got), static_cast<unsigned long long>(got_bad),
               static_cast<unsigned long long>(q.rx[0].received), static_cast<unsigned long long>(q.rx[0].invalid));

@@ -118,7 +118,7 @@ TEST(LinkSecurity, OnlyTheOperatorIdentityMovesTheAvatar) {
     }
   }
   ASSERT_TRUE(av_seg) << "avatar child did not create its segment";
-  shm::RingReader<LinkQuality> av_quality_r(av_seg->ring(daemon::kLinkRing, daemon::link_quality_fingerprint()));
+  shm::RingReader<LinkQuality> av_quality_r(av_seg->ring(daemon::kLinkRing, shm::record_fingerprint<shm::LinkQuality>()));
   auto av_quality = [&] {
     LinkQuality q{};
     av_quality_r.read_latest(q);

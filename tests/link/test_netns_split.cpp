@@ -264,7 +264,7 @@ class NetnsSplit : public ::testing::Test {
           seg.reset();
           return false;
         }
-        link = shm::RingReader<LinkQuality>(seg->ring(daemon::kLinkRing, daemon::link_quality_fingerprint()));
+        link = shm::RingReader<LinkQuality>(seg->ring(daemon::kLinkRing, shm::record_fingerprint<shm::LinkQuality>()));
         sample = shm::RingReader<shm::ArmSample>(
             seg->ring(shm::sample_ring_name(arm), shm::record_fingerprint<shm::ArmSample>()));
         events = shm::RingReader<shm::Event>(seg->ring(shm::kEventsRing, shm::record_fingerprint<shm::Event>()), true);

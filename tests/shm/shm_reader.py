@@ -75,7 +75,7 @@ EVENT_FIELDS = [
 ARM_NAMES = {0: "operator_left", 1: "operator_right", 2: "avatar_left", 3: "avatar_right"}
 STATE_NAMES = {0: "idle", 1: "initialising", 2: "tracking", 3: "holding", 4: "stopped", 5: "fault", 6: "stalled"}
 SEVERITY_NAMES = {0: "info", 1: "warning", 2: "error"}
-SCALAR = {"u8": "B", "char": "c", "u32": "I", "i32": "i", "u64": "Q", "f64": "d"}
+SCALAR = {"u8": "B", "char": "c", "u32": "I", "i32": "i", "u64": "Q", "i64": "q", "f64": "d"}
 FNV_OFFSET = 0xCBF29CE484222325
 FNV_PRIME = 0x100000001B3
 
@@ -117,7 +117,8 @@ def doc_tables(doc_path):
 def layout_fingerprint_from_doc(doc_path):
     tables = doc_tables(doc_path)
     order = ["SegmentHeader", "RingDirectoryEntry", "RingHeader", "TeleopCommand", "AvatarFeedback",
-             "ArmSample", "SimProbe", "ArmThreadStatus", "DaemonStatus", "Event", "Request"]
+             "ArmSample", "SimProbe", "ArmThreadStatus", "DaemonStatus", "Event", "Request", "LinkRxFigures",
+             "LinkQuality"]
     text = b"telemand layout %d\n" % LAYOUT_VERSION
     for name in order:
         size, fields = tables[name]

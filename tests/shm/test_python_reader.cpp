@@ -74,8 +74,8 @@ TEST(PythonReader, ReadsTheDaemonSegmentFromTheDocumentAlone) {
   Segment seg = Segment::create(inst, daemon_ring_specs(true));
   seg.set_state(SegmentState::kRunning);
   seg.heartbeat(777);
-  RingWriter<ArmSample> left(seg.ring("sample.avatar_left"));
-  RingWriter<ArmSample> right(seg.ring("sample.avatar_right"));
+  RingWriter<ArmSample> left(seg.ring(sample_ring_name(ArmId::kAvatarLeft)));
+  RingWriter<ArmSample> right(seg.ring(sample_ring_name(ArmId::kAvatarRight)));
   for (std::uint64_t i = 0; i < 5; ++i) {
     left.publish(known_sample(i));
     right.publish(test::numbered_sample(i));  // decoys in the neighbouring ring
@@ -102,7 +102,7 @@ TEST(PythonReader, ReadsTheDaemonSegmentFromTheDocumentAlone) {
 TEST(PythonReader, FollowsTicketsAcrossTheWrap) {
   if (!have_python()) GTEST_SKIP() << "python3 not available";
   const std::string inst = test::unique_instance("pywrap");
-  Segment seg = Segment::create(inst, {RingSpec::of<Event>("events", 4, true), RingSpec::of<ArmSample>("s", 8)});
+  Segment seg = Segment::create(inst, {RingSpec::of<Event>(kEventsRing, 4, true), RingSpec::of<ArmSample>("s", 8)});
   RingWriter<ArmSample> w(seg.ring("s"));
   for (std::uint64_t i = 0; i < 21; ++i) w.publish(known_sample(i));
   const ReaderRun run = run_reader("--instance " + inst + " --ring s");
@@ -118,7 +118,7 @@ TEST(PythonReader, ReportsMissingSegmentAndWrongRingType) {
   if (!have_python()) GTEST_SKIP() << "python3 not available";
   const std::string inst = test::unique_instance("pymiss");
   EXPECT_EQ(run_reader("--instance " + inst).exit_code, 2);
-  Segment seg = Segment::create(inst, {RingSpec::of<SimProbe>("sim.avatar_left", 4)});
+  Segment seg = Segment::create(inst, {RingSpec::of<SimProbe>(sim_ring_name(ArmId::kAvatarLeft), 4)});
   const ReaderRun run = run_reader("--instance " + inst + " --ring sim.avatar_left");
   EXPECT_EQ(run.exit_code, 4);
   EXPECT_EQ(run_reader("--instance " + inst + " --ring nope").exit_code, 4);

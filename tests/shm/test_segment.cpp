@@ -24,7 +24,7 @@ using test::numbered_sample;
 using test::unique_instance;
 
 std::vector<RingSpec> small_rings() {
-  return {RingSpec::of<ArmSample>("sample.test", 100), RingSpec::of<Event>("events", 16, true)};
+  return {RingSpec::of<ArmSample>("sample.test", 100), RingSpec::of<Event>(kEventsRing, 16, true)};
 }
 
 bool object_exists(const std::string& instance, const char* suffix = "") {
@@ -103,7 +103,7 @@ TEST(Segment, CreateWritesTheDocumentedHeader) {
     EXPECT_EQ(dir[0].slot_stride, 1408u);
     EXPECT_EQ(dir[0].flags, 0u);
     EXPECT_EQ(dir[0].type_fingerprint, record_fingerprint<ArmSample>());
-    EXPECT_STREQ(dir[1].name, "events");
+    EXPECT_STREQ(dir[1].name, kEventsRing);
     EXPECT_EQ(dir[1].offset, 180672u);
     EXPECT_EQ(dir[1].capacity, 16u);
     EXPECT_EQ(dir[1].flags, kRingMultiWriter);
@@ -402,9 +402,9 @@ TEST(Segment, RingLookupErrors) {
   std::string what;
   EXPECT_EQ(error_code([&] { seg.ring("nope"); }, &what), ShmError::Code::kNoSuchRing);
   EXPECT_NE(what.find("rings: sample.test, events"), std::string::npos) << what;
-  EXPECT_EQ(error_code([&] { seg.ring("events", record_fingerprint<ArmSample>()); }),
+  EXPECT_EQ(error_code([&] { seg.ring(kEventsRing, record_fingerprint<ArmSample>()); }),
             ShmError::Code::kFingerprintMismatch);
-  EXPECT_EQ(error_code([&] { RingWriter<ArmSample>{seg.ring("events")}; }), ShmError::Code::kFingerprintMismatch);
+  EXPECT_EQ(error_code([&] { RingWriter<ArmSample>{seg.ring(kEventsRing)}; }), ShmError::Code::kFingerprintMismatch);
 }
 
 TEST(Segment, InvalidRingSpecsAreRejected) {

@@ -21,7 +21,7 @@
 #include <vector>
 
 #include "telemand/daemon/config.hpp"
-#include "telemand/daemon/events.hpp"
+#include "telemand/shm/events.hpp"
 #include "telemand/daemon/runtime.hpp"
 #include "telemand/rt/arm_model.hpp"
 #include "telemand/rt/periodic.hpp"

@@ -35,7 +35,7 @@ namespace {
 
 constexpr std::size_t kCycles = 17000;
 constexpr double kDt = 1e-3;
-constexpr std::uint32_t kSafetyStopCode = 4;  // daemon/events.hpp EventCode::kSafetyStop
+constexpr std::uint32_t kSafetyStopCode = 4;  // shm::kEventSafetyStop (shm/events.hpp)
 
 struct PressRun {
   systest::Recording rec;

@@ -110,7 +110,7 @@ std::size_t expect_latched_safe_fault(const systest::Recording& rec, const daemo
     if (e.arm == static_cast<std::uint32_t>(arm) && std::string(e.text).find(text) != std::string::npos) ev = &e;
   }
   EXPECT_NE(ev, nullptr) << "no event of " << shm::arm_name(arm) << " with \"" << text << "\"";
-  if (ev) std::printf("  event %u (%s): \"%s\"\n", ev->code, daemon::event_code_name(ev->code), ev->text);
+  if (ev) std::printf("  event %u (%s): \"%s\"\n", ev->code, shm::event_code_name(ev->code), ev->text);
   return k;
 }
 
@@ -152,7 +152,7 @@ TEST(FaultInjection, NanJointPositionLatchesFaultAndRampsTorqueToZero) {
   expect_latched_safe_fault(rec, r.cfg, kAvLeft, kPress, "arm q[2] = nan");
   expect_no_jump_no_nan(rec, r.cfg);
   // The partner: told, its displayed force fades out (feedback_timeout_s 0.1 + fade 0.3 s).
-  const shm::Event* pe = find_event(rec, kOpLeft, daemon::kEventPartnerFault);
+  const shm::Event* pe = find_event(rec, kOpLeft, shm::kEventPartnerFault);
   ASSERT_NE(pe, nullptr);
   std::printf("partner event at %.3f s: \"%s\"\n", static_cast<double>(pe->stamp_ns) * 1e-9, pe->text);
   const auto& op = rec.samples[idx(kOpLeft)];
@@ -210,7 +210,7 @@ TEST(FaultInjection, NanThenGoodDataStaysFaultedUntilAckThenFadesIn) {
   double moved = 0.0;
   for (std::size_t c = k_track; c + 1 < op.size(); ++c) moved = std::max(moved, std::abs(op[c + 1].tau_Nm[0] - op[c].tau_Nm[0]));
   EXPECT_GT(moved, 0.0);
-  ASSERT_NE(find_event(rec, kAvLeft, daemon::kEventFaultAck), nullptr);
+  ASSERT_NE(find_event(rec, kAvLeft, shm::kEventFaultAck), nullptr);
 }
 
 // Defect: TM_FAULT for 300 ms cleared itself (fault -> tracking, 0 -> 1.4 Nm step), the partner
@@ -223,8 +223,8 @@ TEST(FaultInjection, DeviceFaultIsLatchedAndPublishedEveryCycle) {
   // A sample every cycle (status's rate): 6000 cycles, 6000 samples.
   EXPECT_EQ(rec.samples[idx(kAvLeft)].size(), 6000u);
   EXPECT_EQ(rec.probes[idx(kAvLeft)].size(), 6000u) << "the simulation's ground truth goes on in the fault";
-  EXPECT_NE(find_event(rec, kOpLeft, daemon::kEventPartnerFault), nullptr);
-  EXPECT_NE(find_event(rec, kAvLeft, daemon::kEventBackendFault), nullptr);
+  EXPECT_NE(find_event(rec, kOpLeft, shm::kEventPartnerFault), nullptr);
+  EXPECT_NE(find_event(rec, kAvLeft, shm::kEventBackendFault), nullptr);
   expect_no_jump_no_nan(rec, r.cfg);
 }
 
@@ -258,7 +258,7 @@ TEST(FaultInjection, DegradedForEverIsCountedThenFaults) {
   FaultRun r(fault_config("fi_degraded", "[{arm: avatar_left, slot: ft_sensor, kind: degraded, start_s: 4.0}]"));
   r.run.step(5000);
   expect_latched_safe_fault(r.rec(), r.cfg, kAvLeft, kWindow + 499, "TM_DEGRADED for 0.500 s");
-  const shm::Event* d = find_event(r.rec(), kAvLeft, daemon::kEventDeviceDegraded);
+  const shm::Event* d = find_event(r.rec(), kAvLeft, shm::kEventDeviceDegraded);
   ASSERT_NE(d, nullptr);
   EXPECT_EQ(d->stamp_ns, 4'000'000'000ull);
   std::printf("degraded event: \"%s\"\n", d->text);
@@ -277,7 +277,7 @@ TEST(FaultInjection, WrongSizeAndOutOfRangeValues) {
     expect_latched_safe_fault(r.rec(), r.cfg, kOpLeft, kWindow, "arm dq[0] = 100 rad/s (expected |dq| <= 6.525)");
     // The operator arm in fault: its avatar arm is told and holds after command_timeout_s (0.1 s).
     const auto& av = r.rec().samples[idx(kAvLeft)];
-    EXPECT_NE(find_event(r.rec(), kAvLeft, daemon::kEventPartnerFault), nullptr);
+    EXPECT_NE(find_event(r.rec(), kAvLeft, shm::kEventPartnerFault), nullptr);
     EXPECT_EQ(systest::state_of(av[kWindow + 150]), shm::ArmState::kHolding);
   }
 }
@@ -293,8 +293,8 @@ TEST(FaultInjection, InvalidGloveAndHandValuesAreReportedNotUsed) {
   bool glove = false, hand = false;
   for (const shm::Event& e : rec.events) {
     const std::string t = e.text;
-    if (e.code == daemon::kEventDeviceInvalid && e.arm == idx(kOpLeft) && t.find("glove q[3] = nan") != std::string::npos) glove = true;
-    if (e.code == daemon::kEventDeviceInvalid && e.arm == idx(kAvRight) && t.find("hand current_mA[0] = nan") != std::string::npos) hand = true;
+    if (e.code == shm::kEventDeviceInvalid && e.arm == idx(kOpLeft) && t.find("glove q[3] = nan") != std::string::npos) glove = true;
+    if (e.code == shm::kEventDeviceInvalid && e.arm == idx(kAvRight) && t.find("hand current_mA[0] = nan") != std::string::npos) hand = true;
   }
   EXPECT_TRUE(glove);
   EXPECT_TRUE(hand);

@@ -16,7 +16,7 @@
 
 #include "telemand/daemon/calibration.hpp"
 #include "telemand/daemon/config.hpp"
-#include "telemand/daemon/events.hpp"
+#include "telemand/shm/events.hpp"
 #include "telemand/daemon/runtime.hpp"
 #include "telemand/rt/arm_model.hpp"
 #include "telemand/shm/segment.hpp"
@@ -100,8 +100,8 @@ TEST(FtCalibrationSystem, AvatarRightRecoversTheSimulatedBiasAndTheUrdfLoad) {
     while (events.try_read(e) == shm::RingReader<shm::Event>::Result::kOk) {
       if (e.arm != static_cast<std::uint32_t>(arm)) continue;
       ev.push_back(e);
-      if (e.code == daemon::kEventCalibration && std::string(e.text).rfind("done", 0) == 0) done = true;
-      if (e.code == daemon::kEventCalibrationFailed) failed = true;
+      if (e.code == shm::kEventCalibration && std::string(e.text).rfind("done", 0) == 0) done = true;
+      if (e.code == shm::kEventCalibrationFailed) failed = true;
     }
   }
   for (const auto& e : ev) std::printf("  event %u: %s\n", e.code, e.text);
@@ -203,7 +203,7 @@ TEST(FtCalibrationSystem, OperatorArmIsRefusedWithTheReason) {
   shm::Event e;
   bool refused = false;
   while (events.try_read(e) == shm::RingReader<shm::Event>::Result::kOk) {
-    if (e.code == daemon::kEventCalibrationFailed && e.arm == req.arm) {
+    if (e.code == shm::kEventCalibrationFailed && e.arm == req.arm) {
       refused = true;
       EXPECT_NE(std::string(e.text).find("operator arms carry the operator's hand"), std::string::npos) << e.text;
     }

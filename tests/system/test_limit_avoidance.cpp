@@ -86,7 +86,7 @@ TEST(LimitAvoidance, TwistIntoTheWristLimitAndWaveFast) {
   }
   // The avoidance keeps the limits, not the safety stop: the avatar arms track throughout.
   for (const shm::Event& e : rec.events) {
-    EXPECT_NE(e.code, daemon::kEventSafetyStop) << "at " << e.stamp_ns * 1e-9 << " s: " << e.text;
+    EXPECT_NE(e.code, shm::kEventSafetyStop) << "at " << e.stamp_ns * 1e-9 << " s: " << e.text;
   }
   for (std::uint32_t i = 2; i < shm::kNumArms; ++i) {
     for (std::size_t k = 3000; k < 13000; ++k)

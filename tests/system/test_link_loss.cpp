@@ -15,7 +15,7 @@
 #include <vector>
 
 #include "telemand/daemon/config.hpp"
-#include "telemand/daemon/events.hpp"
+#include "telemand/shm/events.hpp"
 #include "telemand/daemon/runtime.hpp"
 #include "telemand/shm/segment.hpp"
 
@@ -100,7 +100,7 @@ TEST(LinkLoss, AvatarHoldsThenReinitialisesWithoutAJump) {
   // Events: holding with its reason, then initialising again.
   bool saw_hold = false, saw_reinit = false;
   for (const auto& e : ev) {
-    if (e.arm != static_cast<std::uint32_t>(shm::ArmId::kAvatarLeft) || e.code != daemon::kEventStateChange) continue;
+    if (e.arm != static_cast<std::uint32_t>(shm::ArmId::kAvatarLeft) || e.code != shm::kEventStateChange) continue;
     if (e.to_state == static_cast<std::uint32_t>(shm::ArmState::kHolding) && e.stamp_ns == 5'100'000'000ull) {
       saw_hold = std::strstr(e.text, "100 ms") != nullptr;
     }

@@ -183,7 +183,7 @@ double max_speed(const std::vector<shm::ArmSample>& s, std::size_t from, std::si
 
 const shm::Event* stop_event(const systest::Recording& rec, shm::ArmId arm) {
   for (const shm::Event& e : rec.events) {
-    if (e.arm == static_cast<std::uint32_t>(arm) && e.code == daemon::kEventSafetyStop) return &e;
+    if (e.arm == static_cast<std::uint32_t>(arm) && e.code == shm::kEventSafetyStop) return &e;
   }
   return nullptr;
 }

@@ -66,7 +66,7 @@ std::size_t check_stop(const daemon::DaemonConfig& cfg, const systest::Recording
   const std::size_t k_stop = first_in_state(as, shm::ArmState::kStopped, 0);
   EXPECT_LT(k_stop, as.size()) << "no safety stop";
   if (k_stop >= as.size()) return k_stop;
-  const shm::Event* e = find_event(rec, kAvatar, daemon::kEventSafetyStop);
+  const shm::Event* e = find_event(rec, kAvatar, shm::kEventSafetyStop);
   EXPECT_NE(e, nullptr);
   if (e == nullptr) return k_stop;
   EXPECT_EQ(e->stamp_ns, as[k_stop].stamp_ns);
@@ -91,7 +91,7 @@ std::size_t check_stop(const daemon::DaemonConfig& cfg, const systest::Recording
   const auto& os = rec.samples[kOp];
   EXPECT_EQ(os[k_stop].flags & 2u, 0u);
   EXPECT_EQ(os[k_stop + 1].flags & 2u, 2u);
-  const shm::Event* op_event = find_event(rec, kOperator, daemon::kEventAvatarStopped);
+  const shm::Event* op_event = find_event(rec, kOperator, shm::kEventAvatarStopped);
   EXPECT_NE(op_event, nullptr);
   if (op_event != nullptr) {
     EXPECT_EQ(op_event->stamp_ns, os[k_stop + 1].stamp_ns);
@@ -127,13 +127,13 @@ void check_restart(const daemon::DaemonConfig& cfg, const systest::Recording& re
   EXPECT_EQ(os[k_restart + 2].flags & 2u, 0u) << "the operator sees the avatar running again";
   bool saw_reason = false;
   for (const shm::Event& e : rec.events) {
-    if (e.arm == kAv && e.code == daemon::kEventStateChange && e.stamp_ns == as[k_restart].stamp_ns) {
+    if (e.arm == kAv && e.code == shm::kEventStateChange && e.stamp_ns == as[k_restart].stamp_ns) {
       saw_reason =
           e.from_state == static_cast<std::uint32_t>(shm::ArmState::kStopped) && std::strstr(e.text, reason) != nullptr;
     }
   }
   EXPECT_TRUE(saw_reason) << "stopped -> holding event with \"" << reason << "\"";
-  EXPECT_NE(find_event(rec, kOperator, daemon::kEventAvatarStopped, 1), nullptr) << "operator told: runs again";
+  EXPECT_NE(find_event(rec, kOperator, shm::kEventAvatarStopped, 1), nullptr) << "operator told: runs again";
 
   // No jump: the fade starts at the pose held; goal and hand move smoothly.
   EXPECT_LT((systest::vec3(as[k_restart + 1].p_common_goal) - systest::vec3(as[k_restart].p_common_hand)).norm(),
@@ -161,7 +161,7 @@ void check_restart(const daemon::DaemonConfig& cfg, const systest::Recording& re
   ASSERT_GT(n, 3000u);
   std::printf("tracking again: mean error %.2f mm over %zu cycles\n", sum / static_cast<double>(n) * 1e3, n);
   EXPECT_LT(sum / static_cast<double>(n), 0.010);
-  EXPECT_EQ(find_event(rec, kAvatar, daemon::kEventSafetyStop, 1), nullptr) << "no second stop";
+  EXPECT_EQ(find_event(rec, kAvatar, shm::kEventSafetyStop, 1), nullptr) << "no second stop";
 }
 
 }  // namespace
@@ -169,7 +169,7 @@ void check_restart(const daemon::DaemonConfig& cfg, const systest::Recording& re
 TEST(SafetyStop, TheSlapAloneDoesNotStopTheArm) {
   systest::LockstepRun run(high_five_config("safety_free", false));
   run.step(8000);
-  EXPECT_EQ(find_event(run.rec(), kAvatar, daemon::kEventSafetyStop), nullptr);
+  EXPECT_EQ(find_event(run.rec(), kAvatar, shm::kEventSafetyStop), nullptr);
   double peak_speed = 0.0;
   for (const shm::ArmSample& s : run.rec().samples[kAv]) EXPECT_NE(systest::state_of(s), shm::ArmState::kStopped);
   const auto& as = run.rec().samples[kAv];
@@ -199,7 +199,7 @@ TEST(SafetyStop, HighFiveStopsTheArmAndAnAckRestartsIt) {
   const std::size_t k_stop = check_stop(cfg, rec);
   ASSERT_LT(k_stop, 7900u);
   // Handled at the next loop iteration, 8.0 s; the arm leaves the stop in that cycle.
-  const shm::Event* ack = find_event(rec, static_cast<shm::ArmId>(0xFFFFFFFFu), daemon::kEventAckAccepted);
+  const shm::Event* ack = find_event(rec, static_cast<shm::ArmId>(0xFFFFFFFFu), shm::kEventAckAccepted);
   ASSERT_NE(ack, nullptr);
   std::printf("ack event at %.3f s: \"%s\"\n", static_cast<double>(ack->stamp_ns) * 1e-9, ack->text);
   EXPECT_NE(std::strstr(ack->text, "avatar_right"), nullptr);

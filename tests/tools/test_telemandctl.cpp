@@ -105,9 +105,9 @@ shm::Event make_event(std::uint32_t arm, shm::EventSeverity severity, std::uint3
 std::vector<shm::RingSpec> specs_with_status(bool with_sim) {
   std::vector<shm::RingSpec> specs = shm::daemon_ring_specs(with_sim);
   for (const auto& s : specs) {
-    if (s.name == "status") return specs;
+    if (s.name == shm::kStatusRing) return specs;
   }
-  specs.push_back(shm::RingSpec::of<shm::DaemonStatus>("status", 16));
+  specs.push_back(shm::RingSpec::of<shm::DaemonStatus>(shm::kStatusRing, 16));
   return specs;
 }
 
@@ -130,9 +130,9 @@ struct FakeDaemon {
   explicit FakeDaemon(const std::string& instance, const std::vector<shm::RingSpec>& specs)
       : cleanup(instance), seg(shm::Segment::create(instance, specs)) {
     for (std::uint32_t i = 0; i < shm::kNumArms; ++i) {
-      samples[i] = shm::RingWriter<shm::ArmSample>(seg.ring(std::string("sample.") + kArmNames[i]));
+      samples[i] = shm::RingWriter<shm::ArmSample>(seg.ring(shm::sample_ring_name(static_cast<shm::ArmId>(i))));
     }
-    events = shm::RingWriter<shm::Event>(seg.ring("events"));
+    events = shm::RingWriter<shm::Event>(seg.ring(shm::kEventsRing));
     for (const auto& e : seg.directory()) {
       if (std::string(e.name) == "status") status.emplace(seg.ring("status"));
     }
@@ -820,7 +820,7 @@ TEST(TelemandctlRecord, RecordsEventsGenerically) {
                                            "code_name", "from_state", "to_state", "text"};
   ASSERT_EQ(rows.size(), 3u) << read_file(csv);
   EXPECT_EQ(rows[0], header);
-  // Code 1 is kEventStateChange (daemon/events.hpp); 99 is no known code.
+  // Code 1 is kEventStateChange (shm/events.hpp); 99 is no known code.
   EXPECT_EQ(rows[1], (std::vector<std::string>{"events", "1500000000", "avatar_right", "warning", "1", "state_change",
                                                "tracking", "stopped", "force 52 N > 50 N, \"stop\""}));
   EXPECT_EQ(rows[2], (std::vector<std::string>{"events", "1600000000", "daemon", "info", "99", "code#99", "idle",
@@ -937,7 +937,7 @@ TEST(TelemandctlEvents, PrintsFromTheOldestTextAndJson) {
   ASSERT_NE(second, std::string::npos) << r.out;
   EXPECT_LT(first, second);
   EXPECT_TRUE(contains(r.out, "2.000000  avatar_left")) << r.out;
-  // Codes 1 and 10 are kEventStateChange and kEventDaemonStart (daemon/events.hpp).
+  // Codes 1 and 10 are kEventStateChange and kEventDaemonStart (shm/events.hpp).
   EXPECT_TRUE(contains(r.out, "warning  1   state_change     tracking -> stopped  force 52 N > 50 N\n")) << r.out;
   EXPECT_TRUE(contains(r.out, "info     10  daemon_start      reload: gains \"soft\"\n")) << r.out;
 

@@ -63,8 +63,8 @@ std::string record_two_arms(const std::string& tag, std::uint64_t cycles) {
   const std::string csv = temp_path(tag + ".csv");
   ShmCleanup cleanup(inst);
   shm::Segment seg = shm::Segment::create(inst, shm::daemon_ring_specs(false));
-  shm::RingWriter<shm::ArmSample> w0(seg.ring("sample.operator_left"));
-  shm::RingWriter<shm::ArmSample> w2(seg.ring("sample.avatar_left"));
+  shm::RingWriter<shm::ArmSample> w0(seg.ring(shm::sample_ring_name(shm::ArmId::kOperatorLeft)));
+  shm::RingWriter<shm::ArmSample> w2(seg.ring(shm::sample_ring_name(shm::ArmId::kAvatarLeft)));
   seg.set_state(shm::SegmentState::kRunning);
   seg.heartbeat(now_ns());
   CtlProcess rec({"--instance", inst, "record", "--rings", "sample.operator_left,sample.avatar_left", "--out", csv});

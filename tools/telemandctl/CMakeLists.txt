@@ -1,14 +1,7 @@
 # telemandctl: the inspector that attaches read-only to a running telemand's shared memory
-# (docs/telemandctl.md). No dependencies beyond telemand_shm.
+# (docs/telemandctl.md). It builds against telemand_shm alone: every type and name that crosses
+# the process boundary (records, event codes, ring names, the JSON writer) lives in shm.
 file(GLOB TELEMANDCTL_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/*.cpp)
 add_executable(telemandctl ${TELEMANDCTL_SOURCES})
 target_link_libraries(telemandctl PRIVATE telemand_shm Threads::Threads)
-# Event code names (shm::Event::code) come from the daemon's table; it is self-contained, so it
-# is compiled in directly rather than linking the whole daemon library.
-set(TELEMANDCTL_EVENT_NAMES ${CMAKE_CURRENT_SOURCE_DIR}/../../daemon/src/events.cpp)
-if(EXISTS ${TELEMANDCTL_EVENT_NAMES})
-  target_sources(telemandctl PRIVATE ${TELEMANDCTL_EVENT_NAMES})
-  target_include_directories(telemandctl PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/../../daemon/include)
-  target_compile_definitions(telemandctl PRIVATE TELEMANDCTL_HAVE_EVENT_NAMES=1)
-endif()
 install(TARGETS telemandctl RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR} COMPONENT telemand)

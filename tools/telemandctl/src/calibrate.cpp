@@ -1,7 +1,7 @@
 // telemandctl calibrate ft <arm>: asks the daemon to calibrate the arm's wrist F/T sensor (bias,
 // tool mass and centre of mass) and follows the event ring until the result. The request goes
 // through the request segment like ack/mode/reload; the daemon reports progress and the outcome
-// as events (daemon/include/telemand/daemon/events.hpp), a refusal in the replies ring:
+// as events (shm/events.hpp), a refusal in the replies ring:
 //   kEventCalibration (20)       progress for the arm; the text of the final one starts "done"
 //   kEventCalibrationFailed (21) refused or failed for the arm
 //   kEventRequestRejected (13)   a daemon without calibration support ("... from pid <ours> ...")
@@ -16,12 +16,9 @@
 #include "common.hpp"
 #include "fields.hpp"
 #include "format.hpp"
-#include "json.hpp"
+#include "telemand/shm/json_writer.hpp"
+#include "telemand/shm/events.hpp"
 #include "visitors.hpp"
-
-#ifdef TELEMANDCTL_HAVE_EVENT_NAMES
-#include "telemand/daemon/events.hpp"
-#endif
 
 namespace telemandctl {
 
@@ -29,16 +26,7 @@ namespace shm = telemand::shm;
 
 namespace {
 
-constexpr std::uint32_t kCodeRequestRejected = 13;
-constexpr std::uint32_t kCodeCalibration = 20;
-constexpr std::uint32_t kCodeCalibrationFailed = 21;
 constexpr double kPollS = 0.02;
-#ifdef TELEMANDCTL_HAVE_EVENT_NAMES
-static_assert(kCodeRequestRejected == telemand::daemon::kEventRequestRejected &&
-                  kCodeCalibration == telemand::daemon::kEventCalibration &&
-                  kCodeCalibrationFailed == telemand::daemon::kEventCalibrationFailed,
-              "event codes as in daemon/include/telemand/daemon/events.hpp");
-#endif
 
 std::string event_line(const shm::Event& e, bool json) {
   std::string out;
@@ -86,7 +74,7 @@ int cmd_calibrate(const Options& opt) {
 
   const Attached a = attach_daemon(opt.instance, true);
   const auto dir = a.segment.directory();
-  const auto* entry = find_entry(dir, "events");
+  const auto* entry = find_entry(dir, shm::kEventsRing);
   if (entry == nullptr || !carries<shm::Event>(*entry)) {
     throw CtlError(kExitIncompatible, "calibrate: instance '" + a.instance +
                                           "' has no events ring this telemandctl can read, so the result "
@@ -95,7 +83,7 @@ int cmd_calibrate(const Options& opt) {
   // The readers start at the next record: only events after the request are considered. A
   // refusal is an answer to the request (replies ring); progress and the result are events.
   std::vector<shm::RingReader<shm::Event>> readers;
-  readers.emplace_back(a.segment.ring("events"));
+  readers.emplace_back(a.segment.ring(shm::kEventsRing));
   if (const auto* replies = find_entry(dir, shm::kRepliesRing); replies != nullptr && carries<shm::Event>(*replies)) {
     readers.emplace_back(a.segment.ring(shm::kRepliesRing));
   }
@@ -124,12 +112,12 @@ int cmd_calibrate(const Options& opt) {
     for (auto& events : readers) {
       while (events.try_read(e) == shm::RingReader<shm::Event>::Result::kOk) {
         const std::string text = bounded_string(e.text, sizeof e.text);
-        const bool ours_rejected = e.code == kCodeRequestRejected && text.find(our_pid) != std::string::npos &&
+        const bool ours_rejected = e.code == shm::kEventRequestRejected && text.find(our_pid) != std::string::npos &&
                                    (e.arm == arm || e.arm == 0xFFFFFFFFu);
-        const bool for_arm = e.arm == arm && (e.code == kCodeCalibration || e.code == kCodeCalibrationFailed);
+        const bool for_arm = e.arm == arm && (e.code == shm::kEventCalibration || e.code == shm::kEventCalibrationFailed);
         if (!ours_rejected && !for_arm) continue;
         write_stdout(event_line(e, opt.json), "calibrate");
-        if (ours_rejected || e.code == kCodeCalibrationFailed) {
+        if (ours_rejected || e.code == shm::kEventCalibrationFailed) {
           std::fprintf(stderr, "telemandctl: calibrate ft %s: the daemon refused or aborted the calibration: %s\n",
                        arm_text.c_str(), text.c_str());
           return kExitRejected;

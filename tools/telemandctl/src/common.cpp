@@ -1,9 +1,5 @@
 #include "common.hpp"
 
-#ifdef TELEMANDCTL_HAVE_EVENT_NAMES
-#include "telemand/daemon/events.hpp"
-#endif
-
 #include <fcntl.h>
 #include <signal.h>
 #include <sys/stat.h>
@@ -18,6 +14,8 @@
 #include <cstdio>
 #include <cstring>
 #include <ctime>
+
+#include "telemand/shm/events.hpp"
 
 namespace telemandctl {
 
@@ -274,10 +272,8 @@ std::string severity_label(std::uint32_t severity) {
 }
 
 std::string event_code_label(std::uint32_t code) {
-#ifdef TELEMANDCTL_HAVE_EVENT_NAMES
-  const std::string name = telemand::daemon::event_code_name(code);
+  const std::string name = shm::event_code_name(code);
   if (name != "unknown") return name;
-#endif
   return "code#" + std::to_string(code);
 }
 
@@ -303,10 +299,6 @@ const char* role_label(std::uint32_t role) {
     default:
       return "unknown";
   }
-}
-
-std::string sample_ring_name(std::uint32_t arm) {
-  return "sample." + arm_label(arm);
 }
 
 std::string bounded_string(const char* p, std::size_t capacity) {

@@ -9,7 +9,7 @@
 #include <vector>
 
 #include "telemand/shm/clock.hpp"
-
+#include "telemand/shm/json_writer.hpp"
 #include "telemand/shm/records.hpp"
 #include "telemand/shm/segment.hpp"
 
@@ -106,12 +106,14 @@ bool carries(const telemand::shm::RingDirectoryEntry& e) {
 std::string arm_label(std::uint32_t arm);
 std::string state_label(std::uint32_t state);
 std::string severity_label(std::uint32_t severity);
-/// Name of an Event code ("state_change", ...; daemon/events.hpp), "code#N" when unknown.
+/// Name of an Event code ("state_change", ...; shm/events.hpp), "code#N" when unknown.
 std::string event_code_label(std::uint32_t code);
 const char* clock_mode_label(std::uint32_t mode);
 const char* role_label(std::uint32_t role);
-/// Ring name of an arm's samples: "sample.operator_left".
-std::string sample_ring_name(std::uint32_t arm);
+/// Ring name of an arm's samples: "sample.operator_left" (arm < kNumArms).
+inline std::string sample_ring_name(std::uint32_t arm) {
+  return telemand::shm::sample_ring_name(static_cast<telemand::shm::ArmId>(arm));
+}
 /// Bounded copy of a NUL-terminated char array from shared memory.
 std::string bounded_string(const char* p, std::size_t capacity);
 
@@ -123,6 +125,8 @@ bool stdout_ok();
 
 /// The segment's time base (shm/clock.hpp).
 using telemand::shm::monotonic_ns;
+/// The --json writer (shm/json_writer.hpp, compact style).
+using telemand::shm::JsonWriter;
 /// Sleeps; a stop signal ends the sleep early.
 void sleep_s(double seconds);
 

@@ -10,7 +10,7 @@
 #include "common.hpp"
 #include "fields.hpp"
 #include "format.hpp"
-#include "json.hpp"
+#include "telemand/shm/json_writer.hpp"
 #include "visitors.hpp"
 
 namespace telemandctl {
@@ -66,18 +66,18 @@ int cmd_events(const Options& opt) {
   // A dead daemon's events are still worth reading (post mortem): print them, then report.
   const Attached a = attach_daemon(opt.instance, false);
   const auto dir = a.segment.directory();
-  const auto* entry = find_entry(dir, "events");
+  const auto* entry = find_entry(dir, shm::kEventsRing);
   if (entry == nullptr) throw CtlError(kExitFailure, "events: instance '" + a.instance + "' has no events ring");
   const auto* replies = find_entry(dir, shm::kRepliesRing);
   if (!carries<shm::Event>(*entry) || (replies != nullptr && !carries<shm::Event>(*replies))) {
     throw CtlError(kExitIncompatible, std::string("events: the ") +
-                                          (carries<shm::Event>(*entry) ? "replies" : "events") +
+                                          (carries<shm::Event>(*entry) ? shm::kRepliesRing : shm::kEventsRing) +
                                           " ring carries a record type this telemandctl does not know; use the "
                                           "telemandctl of that telemand build");
   }
   // Answers to requests have their own ring (a daemon before it had none): both, merged by time.
   std::vector<EventSource> sources;
-  sources.push_back({"events", shm::RingReader<shm::Event>(a.segment.ring("events"), true), 0, {}});
+  sources.push_back({shm::kEventsRing, shm::RingReader<shm::Event>(a.segment.ring(shm::kEventsRing), true), 0, {}});
   if (replies != nullptr) {
     sources.push_back({shm::kRepliesRing, shm::RingReader<shm::Event>(a.segment.ring(shm::kRepliesRing), true), 0, {}});
   }

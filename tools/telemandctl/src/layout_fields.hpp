@@ -80,13 +80,18 @@ void visit_extras(const void* record, const std::vector<const shm::FieldInfo*>& 
       }
       case shm::ElemType::kU32:
       case shm::ElemType::kI32:
-      case shm::ElemType::kU64: {
-        const std::uint32_t size = f->elem == shm::ElemType::kU64 ? 8 : 4;
+      case shm::ElemType::kU64:
+      case shm::ElemType::kI64: {
+        const std::uint32_t size = shm::elem_size(f->elem);
         for (std::uint32_t i = 0; i < f->count; ++i) {
           const std::string name =
               f->count == 1 ? std::string(f->name) : std::string(f->name) + "_" + std::to_string(i);
           if (f->elem == shm::ElemType::kU64) {
             std::uint64_t x = 0;
+            std::memcpy(&x, p + i * size, size);
+            v.integer(name, x);
+          } else if (f->elem == shm::ElemType::kI64) {
+            std::int64_t x = 0;
             std::memcpy(&x, p + i * size, size);
             v.integer(name, x);
           } else if (f->elem == shm::ElemType::kU32) {

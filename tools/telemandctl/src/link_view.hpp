@@ -1,6 +1,5 @@
 // The split-deployment link's figures for `status` and `top`: the newest LinkQuality of the ring
-// "link" (roles operator and avatar only; docs/link.md "Link quality"). Header-only: the record
-// and its fingerprint come from telemand/daemon/link_quality.hpp, nothing is linked.
+// "link" (roles operator and avatar only; docs/link.md "Link quality", docs/shm.md "LinkQuality").
 #pragma once
 
 #include <optional>
@@ -9,20 +8,21 @@
 
 #include "common.hpp"
 #include "format.hpp"
-#include "json.hpp"
-#include "telemand/daemon/link_quality.hpp"
+#include "telemand/shm/json_writer.hpp"
+#include "telemand/shm/records.hpp"
+#include "telemand/shm/ring_names.hpp"
 
 namespace telemandctl {
 
-using telemand::daemon::LinkQuality;
+using telemand::shm::LinkQuality;
 
 /// Reader of the segment's "link" ring; none when the segment has no such ring of LinkQuality
 /// records (role both, or a daemon without the link).
 inline std::optional<telemand::shm::RingReader<LinkQuality>> open_link_ring(const Attached& a) {
   const auto dir = a.segment.directory();
-  const auto* e = find_entry(dir, telemand::daemon::kLinkRing);
+  const auto* e = find_entry(dir, telemand::shm::kLinkRing);
   if (e == nullptr || !carries<LinkQuality>(*e)) return std::nullopt;
-  return telemand::shm::RingReader<LinkQuality>(a.segment.ring(telemand::daemon::kLinkRing));
+  return telemand::shm::RingReader<LinkQuality>(a.segment.ring(telemand::shm::kLinkRing));
 }
 
 namespace link_view {
@@ -31,7 +31,7 @@ inline bool is_operator(const LinkQuality& q) {
   return q.role == 1;
 }
 inline bool side_bridged(const LinkQuality& q, int side) {
-  return (q.flags & (side == 0 ? telemand::daemon::kLinkFlagSideLeft : telemand::daemon::kLinkFlagSideRight)) != 0;
+  return (q.flags & (side == 0 ? telemand::shm::kLinkFlagSideLeft : telemand::shm::kLinkFlagSideRight)) != 0;
 }
 /// The direction this side receives (its rx figures) and the one the peer receives.
 inline const char* rx_direction(const LinkQuality& q) {
@@ -55,9 +55,9 @@ inline double record_age_ms(const LinkQuality& q) {
 inline std::string link_summary_text(const LinkQuality& q) {
   using namespace link_view;
   std::string s = strf("%s, %s%s, peer writers alive %u", role_label(q.role), q.state == 1 ? "up" : "DOWN",
-                       (q.flags & telemand::daemon::kLinkFlagSecure) != 0 ? ", secure" : ", INSECURE (no DDS Security)",
+                       (q.flags & telemand::shm::kLinkFlagSecure) != 0 ? ", secure" : ", INSECURE (no DDS Security)",
                        q.peer_alive);
-  if ((q.flags & telemand::daemon::kLinkFlagOffsetValid) != 0) {
+  if ((q.flags & telemand::shm::kLinkFlagOffsetValid) != 0) {
     s += strf(", clock offset %+.3f ms (ping %.2f ms)", static_cast<double>(q.clock_offset_ns) / 1e6,
               static_cast<double>(q.status_rtt_ns) / 1e6);
   } else {
@@ -111,10 +111,10 @@ inline void link_json(JsonWriter& w, bool ring_present, const std::optional<Link
     const LinkQuality& q = *latest;
     w.field("role", role_label(q.role));
     w.field("state", q.state == 1 ? "up" : "down");
-    w.field("secure", (q.flags & telemand::daemon::kLinkFlagSecure) != 0);
+    w.field("secure", (q.flags & telemand::shm::kLinkFlagSecure) != 0);
     w.field("peer_alive", q.peer_alive);
     w.field("record_age_ms", record_age_ms(q));
-    w.field("clock_offset_valid", (q.flags & telemand::daemon::kLinkFlagOffsetValid) != 0);
+    w.field("clock_offset_valid", (q.flags & telemand::shm::kLinkFlagOffsetValid) != 0);
     w.field("clock_offset_ms", static_cast<double>(q.clock_offset_ns) / 1e6);
     w.field("status_rtt_ms", static_cast<double>(q.status_rtt_ns) / 1e6);
     w.field("cmd_rtt_ms", q.cmd_rtt_ms);

@@ -10,7 +10,7 @@
 
 #include "common.hpp"
 #include "format.hpp"
-#include "json.hpp"
+#include "telemand/shm/json_writer.hpp"
 
 namespace telemandctl {
 

@@ -4,7 +4,7 @@
 
 #include "common.hpp"
 #include "format.hpp"
-#include "json.hpp"
+#include "telemand/shm/json_writer.hpp"
 #include "record_types.hpp"
 
 namespace telemandctl {

@@ -7,7 +7,7 @@
 
 #include "common.hpp"
 #include "format.hpp"
-#include "json.hpp"
+#include "telemand/shm/json_writer.hpp"
 #include "link_view.hpp"
 
 namespace telemandctl {
@@ -74,12 +74,12 @@ StatusView collect(const Attached& a) {
   const auto dir = a.segment.directory();
 
   std::optional<shm::RingReader<shm::DaemonStatus>> status_reader;
-  if (const auto* e = find_entry(dir, "status"); e == nullptr) {
+  if (const auto* e = find_entry(dir, shm::kStatusRing); e == nullptr) {
     v.status_note = "no status ring in this segment";
   } else if (!carries<shm::DaemonStatus>(*e)) {
     v.status_note = "the status ring carries a record type this telemandctl does not know";
   } else {
-    status_reader.emplace(a.segment.ring("status"));
+    status_reader.emplace(a.segment.ring(shm::kStatusRing));
   }
 
   struct Probe {

@@ -13,7 +13,7 @@
 #include "common.hpp"
 #include "fields.hpp"
 #include "format.hpp"
-#include "json.hpp"
+#include "telemand/shm/json_writer.hpp"
 #include "link_view.hpp"
 #include "visitors.hpp"
 
@@ -178,8 +178,8 @@ class Top {
  public:
   explicit Top(const Attached& a) : a_(a) {
     const auto dir = a.segment.directory();
-    if (const auto* e = find_entry(dir, "status"); e != nullptr && carries<shm::DaemonStatus>(*e)) {
-      status_reader_.emplace(a.segment.ring("status"));
+    if (const auto* e = find_entry(dir, shm::kStatusRing); e != nullptr && carries<shm::DaemonStatus>(*e)) {
+      status_reader_.emplace(a.segment.ring(shm::kStatusRing));
     }
     for (std::uint32_t i = 0; i < shm::kNumArms; ++i) {
       const auto* e = find_entry(dir, sample_ring_name(i));

@@ -7,7 +7,7 @@
 #include <string>
 #include <string_view>
 
-#include "json.hpp"
+#include "telemand/shm/json_writer.hpp"
 
 namespace telemandctl {
 

@@ -15,7 +15,7 @@
 #include <string>
 #include <vector>
 
-#include "telemand/daemon/events.hpp"  // kEventLink* codes the link publishes
+#include "telemand/shm/events.hpp"  // kEventLink* codes the link publishes
 #include "telemand/daemon/link_config.hpp"
 #include "telemand/daemon/link_quality.hpp"
 

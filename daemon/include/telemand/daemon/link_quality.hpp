@@ -2,116 +2,28 @@
 // (NTP-style, from the LinkStatus ping/pong), per-topic receive tracking (sequence, session,
 // one-way latency, RFC 3550 jitter, loss, reordering, staleness) and the force-feedback gain curve.
 // Pure code without DDS or threads, driven with explicit timestamps so it is testable by hand.
+// The figures go into shm::LinkQuality records (shm/records.hpp, docs/shm.md "LinkQuality").
 #pragma once
 
 #include <array>
 #include <cstddef>
 #include <cstdint>
-#include <type_traits>
 
 #include "telemand/daemon/link_config.hpp"
+#include "telemand/shm/records.hpp"
 #include "telemand/shm/segment.hpp"
 
 namespace telemand::daemon {
 
-/// Link state in LinkQuality::state.
-enum class LinkState : std::uint32_t { kDown = 0, kUp = 1 };
-
-/// Receive-side figures of one topic (one side's commands or feedback), in LinkQuality.
-struct LinkRxFigures {
-  std::uint64_t received;      // samples accepted (applied to the shm ring)
-  std::uint64_t lost;          // sequence numbers never accepted (gaps)
-  std::uint64_t out_of_order;  // dropped: older than the newest accepted (reordered)
-  std::uint64_t duplicates;    // dropped: same sequence as the newest accepted
-  std::uint64_t stale;         // dropped: one-way age above link.stale_ms
-  std::uint64_t foreign;       // dropped: another session while the current one is alive
-  std::uint64_t invalid;       // dropped: content failed validation (non-finite value, quaternion
-                               // not unit, a count over its array, unknown state); also not applied,
-                               // so it counts in loss_ratio
-  double latency_mean_ms;      // one-way latency over the last window (clock-offset corrected)
-  double latency_p50_ms;
-  double latency_p99_ms;
-  double latency_max_ms;
-  double jitter_ms;   // RFC 3550 interarrival jitter (offset-free)
-  double loss_ratio;  // (lost + stale) / (accepted + lost + stale) over the last window
-  double age_ms;      // time since the last accepted sample (at stamp_ns)
-  std::uint64_t window_samples;
-};
-static_assert(sizeof(LinkRxFigures) == 120);
-
-/// Published by the link thread about 10 times a second into the shm ring "link" (single writer).
-/// Operator side: rx = avatar feedback, ff_gain = force-feedback gain factor per side for the
-/// operator controller (multiply tau_f, next to beta). Avatar side: rx = teleop commands.
-struct LinkQuality {
-  std::uint64_t stamp_ns;        // CLOCK_MONOTONIC
-  std::uint32_t role;            // Role: 1 operator, 2 avatar
-  std::uint32_t state;           // LinkState
-  std::uint32_t flags;           // kLinkFlag*
-  std::uint32_t peer_alive;      // DDS liveliness: alive remote writers of the peer's topics
-  std::uint64_t session;         // this link's session id
-  std::uint64_t peer_session;    // the peer's (0: none seen)
-  std::int64_t clock_offset_ns;  // peer clock - own clock (valid with kLinkFlagOffsetValid)
-  std::uint64_t status_rtt_ns;   // round trip of the LinkStatus ping/pong used for the offset
-  double cmd_rtt_ms;             // operator: command -> feedback echo round trip, network only
-  double round_trip_ms;          // delay used by the gain curve (one-way rx + the peer's one-way)
-  double ff_gain[2];             // operator: force-feedback gain factor [left, right], 0..1
-  double peer_rx_latency_ms;     // the peer's receive direction, from its LinkStatus
-  double peer_rx_jitter_ms;
-  double peer_rx_loss_ratio;
-  std::uint64_t tx[2];            // samples published per side
-  std::uint64_t link_downs;       // transitions up -> down
-  std::uint64_t deadline_missed;  // DDS requested-deadline-missed total
-  std::uint64_t liveliness_lost;  // DDS liveliness alive -> not alive transitions
-  std::uint64_t last_down_ns;     // stamp of the last up -> down transition (0: never)
-  LinkRxFigures rx[2];            // per side (left, right)
-};
-static_assert(sizeof(LinkQuality) == 400);
-static_assert(std::is_trivially_copyable_v<LinkQuality>);
-
-inline constexpr std::uint32_t kLinkFlagSecure = 1u << 0;       // DDS Security enabled
-inline constexpr std::uint32_t kLinkFlagOffsetValid = 1u << 1;  // clock_offset_ns estimated
-inline constexpr std::uint32_t kLinkFlagSideLeft = 1u << 2;     // left side bridged
-inline constexpr std::uint32_t kLinkFlagSideRight = 1u << 3;    // right side bridged
-inline constexpr char kLinkRing[] = "link";
-/// Fingerprint of LinkQuality for its shm ring (changes with the layout above). Inline, so readers
-/// of the ring (arm tasks, telemandctl) need only this header.
-inline std::uint64_t link_quality_fingerprint() noexcept {
-  // FNV-1a over the record name, its size and the offsets of its fields: a layout change (or an
-  // added field) changes the value and a reader of the old layout refuses the ring.
-  constexpr std::size_t kOffsets[] = {offsetof(LinkQuality, stamp_ns),
-                                      offsetof(LinkQuality, role),
-                                      offsetof(LinkQuality, state),
-                                      offsetof(LinkQuality, flags),
-                                      offsetof(LinkQuality, peer_alive),
-                                      offsetof(LinkQuality, session),
-                                      offsetof(LinkQuality, peer_session),
-                                      offsetof(LinkQuality, clock_offset_ns),
-                                      offsetof(LinkQuality, status_rtt_ns),
-                                      offsetof(LinkQuality, cmd_rtt_ms),
-                                      offsetof(LinkQuality, round_trip_ms),
-                                      offsetof(LinkQuality, ff_gain),
-                                      offsetof(LinkQuality, peer_rx_latency_ms),
-                                      offsetof(LinkQuality, peer_rx_jitter_ms),
-                                      offsetof(LinkQuality, peer_rx_loss_ratio),
-                                      offsetof(LinkQuality, tx),
-                                      offsetof(LinkQuality, link_downs),
-                                      offsetof(LinkQuality, deadline_missed),
-                                      offsetof(LinkQuality, liveliness_lost),
-                                      offsetof(LinkQuality, last_down_ns),
-                                      offsetof(LinkQuality, rx),
-                                      sizeof(LinkRxFigures),
-                                      sizeof(LinkQuality)};
-  std::uint64_t h = 1469598103934665603ull;
-  auto mix = [&h](std::uint64_t v) {
-    for (int i = 0; i < 8; ++i) {
-      h ^= (v >> (8 * i)) & 0xFFu;
-      h *= 1099511628211ull;
-    }
-  };
-  for (const char* c = "LinkQuality"; *c != '\0'; ++c) mix(static_cast<unsigned char>(*c));
-  for (std::size_t o : kOffsets) mix(o);
-  return h;
-}
+// The record these classes fill (shm/records.hpp), named here for the link code.
+using shm::kLinkFlagOffsetValid;
+using shm::kLinkFlagSecure;
+using shm::kLinkFlagSideLeft;
+using shm::kLinkFlagSideRight;
+using shm::kLinkRing;
+using shm::LinkQuality;
+using shm::LinkRxFigures;
+using shm::LinkState;
 
 /// NTP-style clock offset: t1 own send, t2 peer receive, t3 peer send, t4 own receive;
 /// offset = ((t2 - t1) + (t3 - t4)) / 2 (peer - own), delay = (t4 - t1) - (t3 - t2). Of the last
@@ -184,11 +96,3 @@ double ff_gain_target(const FfGainCurve& curve, double round_trip_ms, double los
 double ff_gain_step(const FfGainCurve& curve, double gain, double target, double dt_s) noexcept;
 
 }  // namespace telemand::daemon
-
-namespace telemand::shm {
-/// The "link" ring's record type check (RingWriter/RingReader<LinkQuality>).
-template <>
-inline std::uint64_t record_fingerprint<daemon::LinkQuality>() noexcept {
-  return daemon::link_quality_fingerprint();
-}
-}  // namespace telemand::shm

@@ -13,7 +13,7 @@ namespace telemand::shm {
 
 /// Element type of a field: little-endian integers, IEEE-754 doubles, raw bytes, or a nested
 /// record (FieldInfo::nested, e.g. DaemonStatus::arms).
-enum class ElemType : std::uint8_t { kU8, kChar, kU32, kI32, kU64, kF64, kStruct };
+enum class ElemType : std::uint8_t { kU8, kChar, kU32, kI32, kU64, kI64, kF64, kStruct };
 
 struct RecordLayout;
 
@@ -21,7 +21,7 @@ struct FieldInfo {
   const char* name;      // C++ member name; padding is "_pad<offset>"
   std::uint32_t offset;  // bytes from the start of the structure
   std::uint32_t size;    // bytes
-  const char* type;      // "u64", "f64[8]", "f64[7][8]", "char[96]", "u8[56]", "ArmThreadStatus[4]"
+  const char* type;      // "u64", "i64", "f64[8]", "f64[7][8]", "char[96]", "u8[56]", "ArmThreadStatus[4]"
   ElemType elem;
   std::uint32_t count;   // number of elements (product of the array dimensions)
   const RecordLayout* nested = nullptr;  // layout of one element when elem == kStruct
@@ -34,7 +34,7 @@ struct RecordLayout {
 };
 
 /// Every struct of records.hpp, in declaration order: the ring record types plus
-/// ArmThreadStatus, which is nested in DaemonStatus.
+/// ArmThreadStatus (nested in DaemonStatus) and LinkRxFigures (nested in LinkQuality).
 std::span<const RecordLayout> record_layouts() noexcept;
 /// SegmentHeader, RingDirectoryEntry, RingHeader (segment.hpp), in that order.
 std::span<const RecordLayout> control_layouts() noexcept;

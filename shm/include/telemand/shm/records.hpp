@@ -193,7 +193,7 @@ struct Event {
   std::uint64_t stamp_ns;
   std::uint32_t arm;         // ArmId, or 0xFFFFFFFF for the daemon
   std::uint32_t severity;    // EventSeverity
-  std::uint32_t code;        // EventCode (daemon/events.hpp)
+  std::uint32_t code;        // kEvent* (shm/events.hpp)
   std::uint32_t from_state;  // ArmState for state changes
   std::uint32_t to_state;
   std::uint32_t reserved0;
@@ -217,10 +217,71 @@ struct Request {
 };
 static_assert(sizeof(Request) == 128);
 
+/// Link state in LinkQuality::state.
+enum class LinkState : std::uint32_t { kDown = 0, kUp = 1 };
+
+/// Receive-side figures of one topic of the split-deployment link (one side's commands or
+/// feedback), nested in LinkQuality.
+struct LinkRxFigures {
+  std::uint64_t received;      // samples accepted (applied to the shm ring)
+  std::uint64_t lost;          // sequence numbers never accepted (gaps)
+  std::uint64_t out_of_order;  // dropped: older than the newest accepted (reordered)
+  std::uint64_t duplicates;    // dropped: same sequence as the newest accepted
+  std::uint64_t stale;         // dropped: one-way age above link.stale_ms
+  std::uint64_t foreign;       // dropped: another session while the current one is alive
+  std::uint64_t invalid;       // dropped: content failed validation (non-finite value, quaternion
+                               // not unit, a count over its array, unknown state); also not applied,
+                               // so it counts in loss_ratio
+  double latency_mean_ms;      // one-way latency over the last window (clock-offset corrected)
+  double latency_p50_ms;
+  double latency_p99_ms;
+  double latency_max_ms;
+  double jitter_ms;   // RFC 3550 interarrival jitter (offset-free)
+  double loss_ratio;  // (lost + stale + invalid) / (accepted + lost + stale + invalid) over the last window
+  double age_ms;      // time since the last accepted sample (at stamp_ns)
+  std::uint64_t window_samples;
+};
+static_assert(sizeof(LinkRxFigures) == 120);
+
+/// Link quality of the split-deployment link (docs/link.md), published by the link thread about
+/// 10 times a second into the ring "link" (kLinkRing, single writer; roles operator and avatar
+/// only). Operator side: rx = avatar feedback, ff_gain = force-feedback gain factor per side for
+/// the operator controller (multiply tau_f, next to beta). Avatar side: rx = teleop commands.
+struct LinkQuality {
+  std::uint64_t stamp_ns;        // CLOCK_MONOTONIC
+  std::uint32_t role;            // 1 operator, 2 avatar (as DaemonStatus::role)
+  std::uint32_t state;           // LinkState
+  std::uint32_t flags;           // kLinkFlag*
+  std::uint32_t peer_alive;      // DDS liveliness: alive remote writers of the peer's topics
+  std::uint64_t session;         // this link's session id
+  std::uint64_t peer_session;    // the peer's (0: none seen)
+  std::int64_t clock_offset_ns;  // peer clock - own clock (valid with kLinkFlagOffsetValid)
+  std::uint64_t status_rtt_ns;   // round trip of the LinkStatus ping/pong used for the offset
+  double cmd_rtt_ms;             // operator: command -> feedback echo round trip, network only
+  double round_trip_ms;          // delay used by the gain curve (one-way rx + the peer's one-way)
+  double ff_gain[2];             // operator: force-feedback gain factor [left, right], 0..1
+  double peer_rx_latency_ms;     // the peer's receive direction, from its LinkStatus
+  double peer_rx_jitter_ms;
+  double peer_rx_loss_ratio;
+  std::uint64_t tx[2];            // samples published per side
+  std::uint64_t link_downs;       // transitions up -> down
+  std::uint64_t deadline_missed;  // DDS requested-deadline-missed total
+  std::uint64_t liveliness_lost;  // DDS liveliness alive -> not alive transitions
+  std::uint64_t last_down_ns;     // stamp of the last up -> down transition (0: never)
+  LinkRxFigures rx[2];            // per side (left, right)
+};
+static_assert(sizeof(LinkQuality) == 400);
+
+/// LinkQuality::flags bits (docs/shm.md "LinkQuality").
+inline constexpr std::uint32_t kLinkFlagSecure = 1u << 0;       // DDS Security enabled
+inline constexpr std::uint32_t kLinkFlagOffsetValid = 1u << 1;  // clock_offset_ns estimated
+inline constexpr std::uint32_t kLinkFlagSideLeft = 1u << 2;     // left side bridged
+inline constexpr std::uint32_t kLinkFlagSideRight = 1u << 3;    // right side bridged
+
 static_assert(std::is_trivially_copyable_v<TeleopCommand> && std::is_trivially_copyable_v<AvatarFeedback> &&
               std::is_trivially_copyable_v<ArmSample> && std::is_trivially_copyable_v<SimProbe> &&
               std::is_trivially_copyable_v<Event> && std::is_trivially_copyable_v<Request> &&
-              std::is_trivially_copyable_v<DaemonStatus>);
+              std::is_trivially_copyable_v<DaemonStatus> && std::is_trivially_copyable_v<LinkQuality>);
 
 const char* arm_name(ArmId id) noexcept;        // "operator_left", ...
 const char* arm_state_name(ArmState s) noexcept;  // "idle", ...

@@ -13,6 +13,7 @@
 #include <vector>
 
 #include "telemand/shm/records.hpp"
+#include "telemand/shm/ring_names.hpp"
 
 namespace telemand::shm {
 
@@ -208,17 +209,10 @@ class RingReader {
 };
 
 /// The rings the daemon creates in its segment (docs/shm.md "Rings of the daemon"), in order:
-/// cmd.left, cmd.right, fb.left, fb.right, sample.<arm> x4, [sim.<arm> x4], events, replies.
-/// (The daemon appends its own "status" ring of DaemonStatus.)
+/// cmd.left, cmd.right, fb.left, fb.right, sample.<arm> x4, [sim.<arm> x4], events, replies
+/// (names: ring_names.hpp). The daemon appends its own "status" ring of DaemonStatus, and in the
+/// roles operator and avatar the "link" ring of LinkQuality.
 std::vector<RingSpec> daemon_ring_specs(bool with_sim);
-/// "sample.operator_left", ...; "sim.avatar_right", ...; side: "left"/"right" for cmd./fb.
-std::string sample_ring_name(ArmId arm);
-std::string sim_ring_name(ArmId arm);
-inline constexpr const char* kEventsRing = "events";
-/// Event records answering requests (accepted, applied, rejected, dropped), apart from "events".
-inline constexpr const char* kRepliesRing = "replies";
-inline constexpr const char* kStatusRing = "status";
-inline constexpr const char* kRequestsRing = "requests";
 inline constexpr std::uint32_t kRequestsCapacity = 64;
 
 /// telemandctl -> daemon requests: the separate segment "/telemand.<instance>.req" (mode 0660,

@@ -1,9 +1,17 @@
-// Codes of the records in the "events" ring (shm::Event::code). docs/shm.md lists them.
+// Codes of the Event records in the "events" and "replies" rings (Event::code) and their names.
+// docs/shm.md "Event codes" lists every code; tests/shm/test_event_doc.cpp compares that table
+// with event_codes() in both directions.
 #pragma once
 
 #include <cstdint>
+#include <span>
 
-namespace telemand::daemon {
+namespace telemand::shm {
+
+/// The codes and event_code_name() live in an inline namespace of their own: code that publishes
+/// many of them can name them unqualified with `using namespace shm::events;`, which brings in
+/// nothing else of shm.
+inline namespace events {
 
 inline constexpr std::uint32_t kEventStateChange = 1;      // arm state machine transition (from/to set)
 inline constexpr std::uint32_t kEventBackendFault = 2;     // backend returned TM_FAULT for the arm or its sensor
@@ -36,10 +44,21 @@ inline constexpr std::uint32_t kEventLinkPeer = 42;      // new peer session ado
 inline constexpr std::uint32_t kEventLinkSecurity = 43;  // DDS Security refused a participant or endpoint
 inline constexpr std::uint32_t kEventLinkInvalid = 44;   // received samples dropped: content invalid (count, reason)
 inline constexpr std::uint32_t kEventLinkInsecure = 45;  // split role running without DDS Security (link.allow_insecure)
-
 // Supervision of the arm threads (realtime clock), published by the supervision loop.
 inline constexpr std::uint32_t kEventOverruns = 50;      // an arm thread missed deadlines (text: count in the last second)
 
+/// Name of an event code ("state_change", ...); "unknown" for a code not in event_codes().
 const char* event_code_name(std::uint32_t code) noexcept;
 
-}  // namespace telemand::daemon
+}  // namespace events
+
+/// One event code and its name.
+struct EventCodeInfo {
+  std::uint32_t code;
+  const char* name;
+};
+
+/// Every event code, in increasing code order.
+std::span<const EventCodeInfo> event_codes() noexcept;
+
+}  // namespace telemand::shm
