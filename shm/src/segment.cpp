@@ -15,6 +15,7 @@
 #include <cerrno>
 #include <cinttypes>
 #include <cstdio>
+#include <cstring>
 #include <new>
 #include <set>
 #include <utility>
@@ -89,6 +90,32 @@ int read_owner_pid(int fd) {
 }
 
 bool process_alive(int pid) { return pid > 0 && (kill(pid, 0) == 0 || errno == EPERM); }
+
+// State letter of a process from /proc/<pid>/stat ("pid (comm) S ..."; comm may hold spaces and
+// parentheses, so the state follows the last ')'). 0 when unreadable.
+char process_state(int pid) {
+  char path[32];
+  std::snprintf(path, sizeof path, "/proc/%d/stat", pid);
+  const int fd = open(path, O_RDONLY | O_CLOEXEC);
+  if (fd < 0) return 0;
+  char buf[512];
+  const ssize_t n = read(fd, buf, sizeof buf - 1);
+  close(fd);
+  if (n <= 0) return 0;
+  buf[n] = '\0';
+  const char* close_paren = std::strrchr(buf, ')');
+  if (close_paren == nullptr || close_paren[1] != ' ') return 0;
+  return close_paren[2];
+}
+
+// The owner as an inspector judges it (docs/shm.md "Liveness"): kill(pid, 0) succeeds (or is
+// refused with EPERM) and the process is not a zombie ('Z') or dead ('X'). A killed daemon stays
+// a zombie until its parent reaps it; kill(pid, 0) succeeds on a zombie.
+bool process_running(int pid) {
+  if (!process_alive(pid)) return false;
+  const char state = process_state(pid);
+  return state != 'Z' && state != 'X';
+}
 
 // "nobody (uid 65534)", or "uid 1234" for a uid without a passwd entry.
 std::string user_text(uid_t uid) {
@@ -491,7 +518,7 @@ RawRing Segment::ring(std::string_view name, std::uint64_t expected_fingerprint)
 
 bool Segment::owner_alive() const noexcept {
   if (impl_->owner) return true;
-  return process_alive(header().owner_pid);
+  return process_running(header().owner_pid);
 }
 
 void Segment::heartbeat(std::uint64_t now_ns) noexcept {

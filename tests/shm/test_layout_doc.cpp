@@ -112,7 +112,8 @@ std::map<std::string, std::uint64_t> expected_fingerprints() {
           {"SimProbe", record_fingerprint<SimProbe>()},
           {"DaemonStatus", record_fingerprint<DaemonStatus>()},
           {"Event", record_fingerprint<Event>()},
-          {"Request", record_fingerprint<Request>()}};
+          {"Request", record_fingerprint<Request>()},
+          {"LinkQuality", record_fingerprint<LinkQuality>()}};
 }
 
 TEST(LayoutDoc, TablesMatchTheCode) {

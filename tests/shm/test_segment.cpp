@@ -187,6 +187,33 @@ TEST(Segment, BusyAcrossProcesses) {
   EXPECT_EQ(WEXITSTATUS(status), 0);
 }
 
+// A killed daemon is a zombie until its parent reaps it, and kill(pid, 0) succeeds on a zombie:
+// owner_alive() reads the process state, so a zombie owner is not alive (docs/shm.md "Liveness").
+TEST(Segment, ZombieOwnerIsNotAlive) {
+  const std::string inst = unique_instance("zombie");
+  const pid_t child = fork();
+  ASSERT_GE(child, 0);
+  if (child == 0) {
+    auto* leaked = new Segment(Segment::create(inst, small_rings()));
+    leaked->set_state(SegmentState::kRunning);
+    _exit(0);
+  }
+  siginfo_t info{};
+  // WNOWAIT: wait until the child has exited but leave it unreaped (a zombie).
+  ASSERT_EQ(waitid(P_PID, static_cast<id_t>(child), &info, WEXITED | WNOWAIT), 0);
+  EXPECT_EQ(kill(child, 0), 0) << "a zombie still takes signals";
+  {
+    Segment view = Segment::attach(inst);
+    EXPECT_EQ(view.header().owner_pid, child);
+    EXPECT_EQ(view.header().state.load(), static_cast<std::uint32_t>(SegmentState::kRunning));
+    EXPECT_FALSE(view.owner_alive());
+  }
+  int status = 0;
+  ASSERT_EQ(waitpid(child, &status, 0), child);
+  EXPECT_FALSE(Segment::attach(inst).owner_alive());
+  shm_unlink(Segment::object_name(inst).c_str());
+}
+
 TEST(Segment, StaleSegmentOfADeadOwnerIsReplaced) {
   const std::string inst = unique_instance("stale");
   const pid_t child = fork();

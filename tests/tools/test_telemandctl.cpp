@@ -360,6 +360,45 @@ TEST(TelemandctlErrors, StaleSegmentIsReportedWithThePidOfTheDeadOwner) {
   EXPECT_TRUE(contains(ev.err, stale)) << ev.err;
 }
 
+// docs/shm.md "Liveness": a killed daemon stays a zombie until its parent reaps it, kill(pid, 0)
+// succeeds on it and its header still says running; telemandctl reads /proc/<pid>/stat and
+// reports it not running with the stale-segment message and exit 3.
+TEST(TelemandctlErrors, ZombieOwnerIsReportedNotRunning) {
+  const std::string inst = unique_instance("zombie");
+  ShmCleanup cleanup(inst);
+  const pid_t child = ::fork();
+  ASSERT_GE(child, 0);
+  if (child == 0) {
+    try {
+      shm::Segment seg = shm::Segment::create(inst, specs_with_status(false));
+      seg.set_state(shm::SegmentState::kRunning);
+      seg.heartbeat(now_ns());
+      ::_exit(0);  // no destructor: the segment stays, its header says running
+    } catch (...) {
+      ::_exit(1);
+    }
+  }
+  siginfo_t info{};
+  // WNOWAIT: the child has exited but stays unreaped, a zombie, while telemandctl runs.
+  ASSERT_EQ(::waitid(P_PID, static_cast<id_t>(child), &info, WEXITED | WNOWAIT), 0);
+  ASSERT_EQ(info.si_code, CLD_EXITED);
+  ASSERT_EQ(info.si_status, 0);
+  ASSERT_EQ(::kill(child, 0), 0) << "kill(pid, 0) succeeds on a zombie";
+
+  const std::string not_running = "telemandctl: daemon pid " + std::to_string(child) +
+                                  " is not running (stale segment /dev/shm/telemand." + inst + ")";
+  const RunResult st = run_ctl({"--instance", inst, "status"});
+  EXPECT_EQ(st.exit_code, 3);
+  EXPECT_TRUE(contains(st.err, not_running)) << st.err;
+  EXPECT_EQ(st.out, "");
+  const RunResult js = run_ctl({"--instance", inst, "--json", "status"});
+  EXPECT_EQ(js.exit_code, 3);
+  EXPECT_TRUE(contains(js.err, not_running)) << js.err;
+
+  int status = 0;
+  ASSERT_EQ(::waitpid(child, &status, 0), child);
+}
+
 TEST(TelemandctlErrors, LayoutVersionAndFingerprintMismatchExitFour) {
   const std::string inst = unique_instance("version");
   FakeDaemon d(inst);

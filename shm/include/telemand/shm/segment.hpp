@@ -132,7 +132,8 @@ class Segment {
   /// Ring by name; throws ShmError kNoSuchRing. Checks the record fingerprint when given.
   RawRing ring(std::string_view name, std::uint64_t expected_fingerprint = 0) const;
   std::vector<RingDirectoryEntry> directory() const;
-  /// True when the owner process is alive (kill(pid, 0)) — for inspectors.
+  /// True when the owner process runs: kill(owner_pid, 0) succeeds and /proc/<pid>/stat does
+  /// not show a zombie ('Z') or dead ('X') process — for inspectors (docs/shm.md "Liveness").
   bool owner_alive() const noexcept;
   /// Owner: stores CLOCK_MONOTONIC ns in header.heartbeat_ns; call at >= 10 Hz. noexcept, no syscall.
   void heartbeat(std::uint64_t now_ns) noexcept;
