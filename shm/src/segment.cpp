@@ -486,7 +486,7 @@ Segment& Segment::operator=(Segment&& other) noexcept {
 
 Segment::~Segment() { delete impl_; }
 
-SegmentHeader& Segment::header() const noexcept { return *reinterpret_cast<SegmentHeader*>(impl_->base); }
+SegmentHeader& Segment::header() const noexcept TELEMAND_NONBLOCKING { return *reinterpret_cast<SegmentHeader*>(impl_->base); }
 
 std::vector<RingDirectoryEntry> Segment::directory() const {
   const SegmentHeader& h = header();
@@ -521,12 +521,12 @@ bool Segment::owner_alive() const noexcept {
   return process_running(header().owner_pid);
 }
 
-void Segment::heartbeat(std::uint64_t now_ns) noexcept {
+void Segment::heartbeat(std::uint64_t now_ns) noexcept TELEMAND_NONBLOCKING {
   // relaxed: a standalone timestamp; no other data is published through it
   header().heartbeat_ns.store(now_ns, std::memory_order_relaxed);
 }
 
-void Segment::set_state(SegmentState state) noexcept {
+void Segment::set_state(SegmentState state) noexcept TELEMAND_NONBLOCKING {
   // release: an inspector reading "running"/"stopped" (acquire) sees the records written before
   header().state.store(static_cast<std::uint32_t>(state), std::memory_order_release);
 }

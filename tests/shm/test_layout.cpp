@@ -67,7 +67,7 @@ TEST(Layout, HandComputedOffsets) {
 TEST(Layout, TablesTileEveryStruct) {
   std::vector<RecordLayout> all(record_layouts().begin(), record_layouts().end());
   all.insert(all.end(), control_layouts().begin(), control_layouts().end());
-  EXPECT_EQ(record_layouts().size(), 8u);
+  EXPECT_EQ(record_layouts().size(), 10u);  // records.hpp: 8 ring records and the 2 nested ones
   for (const RecordLayout& l : all) {
     std::uint32_t at = 0;
     std::set<std::string> names;
@@ -105,6 +105,9 @@ TEST(Layout, RecordFingerprintsAreHashesOfTheirDescriptions) {
   EXPECT_EQ(record_fingerprint<DaemonStatus>(),
             fnv1a64(layout_description(*find_layout("DaemonStatus")) +
                     layout_description(*find_layout("ArmThreadStatus"))));
+  EXPECT_EQ(record_fingerprint<LinkQuality>(),
+            fnv1a64(layout_description(*find_layout("LinkQuality")) +
+                    layout_description(*find_layout("LinkRxFigures"))));
   std::set<std::uint64_t> distinct = {record_fingerprint<TeleopCommand>(), record_fingerprint<AvatarFeedback>(),
                                       record_fingerprint<ArmSample>(),     record_fingerprint<SimProbe>(),
                                       record_fingerprint<DaemonStatus>(),  record_fingerprint<Event>(),

@@ -54,7 +54,6 @@ add_library(rtsan_daemon STATIC
   ${TELEMAND_SOURCE_DIR}/plugins/src/loader.cpp
   ${TELEMAND_SOURCE_DIR}/daemon/src/arm_task.cpp
   ${TELEMAND_SOURCE_DIR}/daemon/src/device_checks.cpp
-  ${TELEMAND_SOURCE_DIR}/daemon/src/events.cpp
   ${TELEMAND_SOURCE_DIR}/daemon/src/config.cpp
   ${TELEMAND_SOURCE_DIR}/daemon/src/link_config.cpp
   ${TELEMAND_SOURCE_DIR}/daemon/src/config_control.cpp

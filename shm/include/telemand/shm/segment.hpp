@@ -1,6 +1,7 @@
 // POSIX shared-memory segment of one daemon instance and the broadcast rings inside it.
 // Byte layout: docs/shm.md. Setup functions throw ShmError (message says what and why);
-// ring publish/read are noexcept, lock-free, allocation-free and make no system call.
+// ring publish/read are noexcept, lock-free, allocation-free and make no system call. What the
+// 1 kHz cycle calls is marked `noexcept TELEMAND_NONBLOCKING` (shm/realtime.hpp).
 #pragma once
 
 #include <atomic>
@@ -12,6 +13,7 @@
 #include <string_view>
 #include <vector>
 
+#include "telemand/shm/realtime.hpp"
 #include "telemand/shm/records.hpp"
 #include "telemand/shm/ring_names.hpp"
 
@@ -100,9 +102,9 @@ class RawRing {
  public:
   RawRing() = default;
   RawRing(RingHeader* header, std::byte* slots) noexcept : header_(header), slots_(slots) {}
-  bool valid() const noexcept { return header_ != nullptr; }
-  RingHeader* header() const noexcept { return header_; }
-  std::byte* slots() const noexcept { return slots_; }
+  bool valid() const noexcept TELEMAND_NONBLOCKING { return header_ != nullptr; }
+  RingHeader* header() const noexcept TELEMAND_NONBLOCKING { return header_; }
+  std::byte* slots() const noexcept TELEMAND_NONBLOCKING { return slots_; }
 
  private:
   RingHeader* header_ = nullptr;
@@ -128,7 +130,7 @@ class Segment {
   Segment& operator=(const Segment&) = delete;
   ~Segment();  // unmaps; the owner also unlinks
 
-  SegmentHeader& header() const noexcept;
+  SegmentHeader& header() const noexcept TELEMAND_NONBLOCKING;
   /// Ring by name; throws ShmError kNoSuchRing. Checks the record fingerprint when given.
   RawRing ring(std::string_view name, std::uint64_t expected_fingerprint = 0) const;
   std::vector<RingDirectoryEntry> directory() const;
@@ -136,10 +138,10 @@ class Segment {
   /// not show a zombie ('Z') or dead ('X') process — for inspectors (docs/shm.md "Liveness").
   bool owner_alive() const noexcept;
   /// Owner: stores CLOCK_MONOTONIC ns in header.heartbeat_ns; call at >= 10 Hz. noexcept, no syscall.
-  void heartbeat(std::uint64_t now_ns) noexcept;
+  void heartbeat(std::uint64_t now_ns) noexcept TELEMAND_NONBLOCKING;
 
   /// Owner: publishes the life-cycle state (header.state). noexcept, no syscall.
-  void set_state(SegmentState state) noexcept;
+  void set_state(SegmentState state) noexcept TELEMAND_NONBLOCKING;
   /// Creator: pid of the dead owner whose stale segment create() unlinked and replaced; 0 when
   /// nothing was replaced, -1 when the stale object had no readable header.
   int replaced_stale_pid() const noexcept;
@@ -172,8 +174,8 @@ class RingWriter {
   /// Publishes one record; overwrites the oldest when readers lag. On a multi-writer ring a
   /// record is dropped (never interleaved) if another writer still occupies its slot a full lap
   /// later. Realtime context: noexcept, lock-free, no allocation, no syscall.
-  void publish(const T& record) noexcept;
-  std::uint64_t published() const noexcept;
+  void publish(const T& record) noexcept TELEMAND_NONBLOCKING;
+  std::uint64_t published() const noexcept TELEMAND_NONBLOCKING;
 
  private:
   RawRing ring_;
@@ -191,17 +193,17 @@ class RingReader {
   /// Copies the next record into out. Records overwritten before they were read are skipped and
   /// counted in lost() (exactly, for a single writer). A record whose writer is mid-publish is
   /// waited for (kEmpty), not skipped. Realtime context: noexcept, no allocation, no syscall.
-  Result try_read(T& out) noexcept;
+  Result try_read(T& out) noexcept TELEMAND_NONBLOCKING;
   /// Copies the newest record (skipping, without counting as lost). False when none yet.
   /// Realtime context.
-  bool read_latest(T& out) noexcept;
+  bool read_latest(T& out) noexcept TELEMAND_NONBLOCKING;
   /// Skips the next record when the writer of its ticket has not completed it although its
   /// ticket was taken (a writer that died or was stopped mid-publish, or a multi-writer record
   /// dropped on a slot collision, see docs/shm.md). Counts it as lost. Returns true when skipped.
   /// Use after the writers are known to be done, or after a timeout. noexcept, no syscall.
-  bool skip_stalled() noexcept;
-  std::uint64_t lost() const noexcept { return lost_; }
-  std::uint64_t next_index() const noexcept { return next_; }
+  bool skip_stalled() noexcept TELEMAND_NONBLOCKING;
+  std::uint64_t lost() const noexcept TELEMAND_NONBLOCKING { return lost_; }
+  std::uint64_t next_index() const noexcept TELEMAND_NONBLOCKING { return next_; }
 
  private:
   RawRing ring_;

@@ -13,6 +13,8 @@
 #include <cstring>
 #include <type_traits>
 
+#include "telemand/shm/realtime.hpp"
+
 namespace telemand::shm {
 namespace detail {
 
@@ -23,16 +25,16 @@ inline constexpr std::uint64_t kLatestMaxProbe = 8;     // read_latest: in-progr
 
 /// Bytes per slot: seq word + payload rounded up to a multiple of 64, so that no two slots
 /// share a cache line (a writer on slot k never invalidates the line a reader copies from k-1).
-constexpr std::uint32_t slot_stride_for(std::uint32_t record_size) noexcept {
+constexpr std::uint32_t slot_stride_for(std::uint32_t record_size) noexcept TELEMAND_NONBLOCKING {
   return (kSlotSeqBytes + record_size + kSlotAlign - 1) / kSlotAlign * kSlotAlign;
 }
 
-inline std::atomic_ref<std::uint64_t> slot_seq(std::byte* slot) noexcept {
+inline std::atomic_ref<std::uint64_t> slot_seq(std::byte* slot) noexcept TELEMAND_NONBLOCKING {
   return std::atomic_ref<std::uint64_t>(*reinterpret_cast<std::uint64_t*>(slot));
 }
 
 template <class T>
-inline void store_payload(std::byte* slot, const T& record) noexcept {
+inline void store_payload(std::byte* slot, const T& record) noexcept TELEMAND_NONBLOCKING {
   const auto* src = reinterpret_cast<const unsigned char*>(&record);
   auto* dst = reinterpret_cast<std::uint64_t*>(slot + kSlotSeqBytes);
   for (std::size_t i = 0; i < sizeof(T) / 8; ++i) {
@@ -44,7 +46,7 @@ inline void store_payload(std::byte* slot, const T& record) noexcept {
 }
 
 template <class T>
-inline void load_payload(std::byte* slot, T& record) noexcept {
+inline void load_payload(std::byte* slot, T& record) noexcept TELEMAND_NONBLOCKING {
   auto* dst = reinterpret_cast<unsigned char*>(&record);
   auto* src = reinterpret_cast<std::uint64_t*>(slot + kSlotSeqBytes);
   for (std::size_t i = 0; i < sizeof(T) / 8; ++i) {
@@ -68,7 +70,7 @@ void check_ring_type(const RawRing& ring, std::uint32_t record_size, std::uint64
 /// Reads ticket n if it is complete and intact. Returns 0: ok, 1: not yet written, 2: lapped
 /// (the slot holds a newer ticket or was overwritten while being copied).
 template <class T>
-inline int read_ticket(std::byte* slot, std::uint64_t n, T& out) noexcept {
+inline int read_ticket(std::byte* slot, std::uint64_t n, T& out) noexcept TELEMAND_NONBLOCKING {
   const std::uint64_t want = 2 * n + 2;
   // acquire: pairs with the writer's release store of 2n+2, so its payload stores are visible
   const std::uint64_t s1 = slot_seq(slot).load(std::memory_order_acquire);
@@ -92,7 +94,7 @@ RingWriter<T>::RingWriter(RawRing ring) : ring_(ring) {
 }
 
 template <class T>
-void RingWriter<T>::publish(const T& record) noexcept {
+void RingWriter<T>::publish(const T& record) noexcept TELEMAND_NONBLOCKING {
   RingHeader* h = ring_.header();
   if (h == nullptr) return;
   // relaxed: the RMW alone makes tickets unique; publication is ordered by the slot's seq
@@ -122,7 +124,7 @@ void RingWriter<T>::publish(const T& record) noexcept {
 }
 
 template <class T>
-std::uint64_t RingWriter<T>::published() const noexcept {
+std::uint64_t RingWriter<T>::published() const noexcept TELEMAND_NONBLOCKING {
   RingHeader* h = ring_.header();
   // relaxed: a counter snapshot, no data is read on its strength
   return h == nullptr ? 0 : h->write_index.load(std::memory_order_relaxed);
@@ -140,7 +142,7 @@ RingReader<T>::RingReader(RawRing ring, bool from_oldest) : ring_(ring) {
 }
 
 template <class T>
-typename RingReader<T>::Result RingReader<T>::try_read(T& out) noexcept {
+typename RingReader<T>::Result RingReader<T>::try_read(T& out) noexcept TELEMAND_NONBLOCKING {
   RingHeader* h = ring_.header();
   if (h == nullptr) return Result::kEmpty;
   const std::uint64_t cap = h->capacity;
@@ -171,7 +173,7 @@ typename RingReader<T>::Result RingReader<T>::try_read(T& out) noexcept {
 }
 
 template <class T>
-bool RingReader<T>::read_latest(T& out) noexcept {
+bool RingReader<T>::read_latest(T& out) noexcept TELEMAND_NONBLOCKING {
   RingHeader* h = ring_.header();
   if (h == nullptr) return false;
   const std::uint64_t cap = h->capacity;
@@ -198,7 +200,7 @@ bool RingReader<T>::read_latest(T& out) noexcept {
 }
 
 template <class T>
-bool RingReader<T>::skip_stalled() noexcept {
+bool RingReader<T>::skip_stalled() noexcept TELEMAND_NONBLOCKING {
   RingHeader* h = ring_.header();
   if (h == nullptr) return false;
   // acquire: as in try_read
