@@ -51,7 +51,9 @@ static_assert(strictly_increasing(), "kEventCodes: one entry per code, in increa
 
 }  // namespace
 
-std::span<const EventCodeInfo> event_codes() noexcept { return kEventCodes; }
+std::span<const EventCodeInfo> event_codes() noexcept {
+  return kEventCodes;
+}
 
 inline namespace events {
 

@@ -3,10 +3,20 @@
 
 namespace telemand::shm {
 
-const char* side_name(std::uint32_t side) noexcept { return side == 0 ? "left" : "right"; }
-const char* command_ring_name(std::uint32_t side) noexcept { return side == 0 ? "cmd.left" : "cmd.right"; }
-const char* feedback_ring_name(std::uint32_t side) noexcept { return side == 0 ? "fb.left" : "fb.right"; }
-std::string sample_ring_name(ArmId arm) { return std::string(kSampleRingPrefix) + arm_name(arm); }
-std::string sim_ring_name(ArmId arm) { return std::string(kSimRingPrefix) + arm_name(arm); }
+const char* side_name(std::uint32_t side) noexcept {
+  return side == 0 ? "left" : "right";
+}
+const char* command_ring_name(std::uint32_t side) noexcept {
+  return side == 0 ? "cmd.left" : "cmd.right";
+}
+const char* feedback_ring_name(std::uint32_t side) noexcept {
+  return side == 0 ? "fb.left" : "fb.right";
+}
+std::string sample_ring_name(ArmId arm) {
+  return std::string(kSampleRingPrefix) + arm_name(arm);
+}
+std::string sim_ring_name(ArmId arm) {
+  return std::string(kSimRingPrefix) + arm_name(arm);
+}
 
 }  // namespace telemand::shm

@@ -486,7 +486,9 @@ Segment& Segment::operator=(Segment&& other) noexcept {
 
 Segment::~Segment() { delete impl_; }
 
-SegmentHeader& Segment::header() const noexcept TELEMAND_NONBLOCKING { return *reinterpret_cast<SegmentHeader*>(impl_->base); }
+SegmentHeader& Segment::header() const noexcept TELEMAND_NONBLOCKING {
+  return *reinterpret_cast<SegmentHeader*>(impl_->base);
+}
 
 std::vector<RingDirectoryEntry> Segment::directory() const {
   const SegmentHeader& h = header();

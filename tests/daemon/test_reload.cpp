@@ -16,8 +16,8 @@
 #include <thread>
 
 #include "telemand/daemon/config.hpp"
-#include "telemand/shm/events.hpp"
 #include "telemand/daemon/reload.hpp"
+#include "telemand/shm/events.hpp"
 
 using namespace telemand;
 using namespace telemand::daemon;

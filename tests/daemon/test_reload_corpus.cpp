@@ -14,8 +14,8 @@
 #include <vector>
 
 #include "telemand/daemon/config.hpp"
-#include "telemand/shm/events.hpp"
 #include "telemand/daemon/runtime.hpp"
+#include "telemand/shm/events.hpp"
 #include "telemand/shm/segment.hpp"
 
 using namespace telemand;
@@ -97,7 +97,8 @@ TEST(ReloadCorpus, EveryBadFileRejectedWhileTheDaemonRunsOnItsLastGoodSet) {
     shm::Event e{}, last{};
     bool seen = false;
     while (events.try_read(e) == shm::RingReader<shm::Event>::Result::kOk) {
-      if (e.code == shm::kEventReloadAccepted || e.code == shm::kEventReloadRejected || e.code == shm::kEventReloadNeedsRestart) {
+      if (e.code == shm::kEventReloadAccepted || e.code == shm::kEventReloadRejected ||
+          e.code == shm::kEventReloadNeedsRestart) {
         last = e;
         seen = true;
       }

@@ -101,8 +101,7 @@ class ReloadProcess : public ::testing::Test {
   }
   // The newest cycle published by an arm (its sample ring).
   std::uint64_t cycle_of(std::uint32_t arm) {
-    shm::RingReader<shm::ArmSample> r(
-        segment_->ring(shm::sample_ring_name(static_cast<shm::ArmId>(arm))));
+    shm::RingReader<shm::ArmSample> r(segment_->ring(shm::sample_ring_name(static_cast<shm::ArmId>(arm))));
     shm::ArmSample s{};
     return r.read_latest(s) ? s.cycle : 0;
   }

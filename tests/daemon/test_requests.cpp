@@ -21,10 +21,10 @@
 #include <vector>
 
 #include "telemand/daemon/config.hpp"
-#include "telemand/shm/events.hpp"
 #include "telemand/daemon/log.hpp"
 #include "telemand/daemon/request_limiter.hpp"
 #include "telemand/daemon/runtime.hpp"
+#include "telemand/shm/events.hpp"
 #include "telemand/shm/segment.hpp"
 
 using namespace telemand;

@@ -51,8 +51,7 @@ TEST(ServiceProtocol, ReadyWatchdogStatusThenStoppingAndSafeHoldOnSigterm) {
   shm::RingReader<shm::Event> events(seg.ring(shm::kEventsRing), true);
   std::array<shm::RingReader<shm::ArmSample>, shm::kNumArms> samples;
   for (std::uint32_t i = 0; i < shm::kNumArms; ++i) {
-    samples[i] =
-        shm::RingReader<shm::ArmSample>(seg.ring(shm::sample_ring_name(static_cast<shm::ArmId>(i))));
+    samples[i] = shm::RingReader<shm::ArmSample>(seg.ring(shm::sample_ring_name(static_cast<shm::ArmId>(i))));
     shm::ArmSample s{};
     EXPECT_TRUE(samples[i].read_latest(s)) << shm::arm_name(static_cast<shm::ArmId>(i));
   }
@@ -169,8 +168,8 @@ TEST(ServiceProtocol, SighupIsAReloadRequestNotTheEndOfTheDaemon) {
     while (events.try_read(e) == shm::RingReader<shm::Event>::Result::kOk) {
       const std::string text(e.text, ::strnlen(e.text, sizeof e.text));
       seen += std::to_string(e.code) + " " + text + "\n";
-      answered = answered || (e.code == telemand::shm::kEventReloadAccepted &&
-                              text.rfind("set 0 unchanged (SIGHUP (pid ", 0) == 0);
+      answered = answered ||
+                 (e.code == telemand::shm::kEventReloadAccepted && text.rfind("set 0 unchanged (SIGHUP (pid ", 0) == 0);
     }
     std::this_thread::sleep_for(std::chrono::milliseconds(20));
   }

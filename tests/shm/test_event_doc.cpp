@@ -32,7 +32,9 @@ std::vector<std::string> cells(const std::string& line) {
   return out;
 }
 
-bool is_number(const std::string& s) { return !s.empty() && s.find_first_not_of("0123456789") == std::string::npos; }
+bool is_number(const std::string& s) {
+  return !s.empty() && s.find_first_not_of("0123456789") == std::string::npos;
+}
 
 // code -> name from the table under "### Event codes" (up to the next heading).
 std::map<std::uint32_t, std::string> doc_event_codes(const std::string& text, int& duplicates) {
@@ -70,8 +72,8 @@ TEST(EventDoc, TableListsExactlyTheCodesOfTheCode) {
     EXPECT_EQ(it->second, e.name) << "code " << e.code;
   }
   for (const auto& [code, name] : doc) {
-    EXPECT_STRNE(event_code_name(code), "unknown") << "docs/shm.md lists code " << code << " (" << name
-                                                   << ") that shm/events.hpp does not have";
+    EXPECT_STRNE(event_code_name(code), "unknown")
+        << "docs/shm.md lists code " << code << " (" << name << ") that shm/events.hpp does not have";
   }
   EXPECT_EQ(doc.size(), event_codes().size());
 }

@@ -105,9 +105,8 @@ TEST(Layout, RecordFingerprintsAreHashesOfTheirDescriptions) {
   EXPECT_EQ(record_fingerprint<DaemonStatus>(),
             fnv1a64(layout_description(*find_layout("DaemonStatus")) +
                     layout_description(*find_layout("ArmThreadStatus"))));
-  EXPECT_EQ(record_fingerprint<LinkQuality>(),
-            fnv1a64(layout_description(*find_layout("LinkQuality")) +
-                    layout_description(*find_layout("LinkRxFigures"))));
+  EXPECT_EQ(record_fingerprint<LinkQuality>(), fnv1a64(layout_description(*find_layout("LinkQuality")) +
+                                                       layout_description(*find_layout("LinkRxFigures"))));
   std::set<std::uint64_t> distinct = {record_fingerprint<TeleopCommand>(), record_fingerprint<AvatarFeedback>(),
                                       record_fingerprint<ArmSample>(),     record_fingerprint<SimProbe>(),
                                       record_fingerprint<DaemonStatus>(),  record_fingerprint<Event>(),

@@ -21,10 +21,10 @@
 #include <vector>
 
 #include "telemand/daemon/config.hpp"
-#include "telemand/shm/events.hpp"
 #include "telemand/daemon/runtime.hpp"
 #include "telemand/rt/arm_model.hpp"
 #include "telemand/rt/periodic.hpp"
+#include "telemand/shm/events.hpp"
 #include "telemand/shm/segment.hpp"
 
 namespace telemand::systest {

@@ -293,8 +293,11 @@ TEST(FaultInjection, InvalidGloveAndHandValuesAreReportedNotUsed) {
   bool glove = false, hand = false;
   for (const shm::Event& e : rec.events) {
     const std::string t = e.text;
-    if (e.code == shm::kEventDeviceInvalid && e.arm == idx(kOpLeft) && t.find("glove q[3] = nan") != std::string::npos) glove = true;
-    if (e.code == shm::kEventDeviceInvalid && e.arm == idx(kAvRight) && t.find("hand current_mA[0] = nan") != std::string::npos) hand = true;
+    if (e.code == shm::kEventDeviceInvalid && e.arm == idx(kOpLeft) && t.find("glove q[3] = nan") != std::string::npos)
+      glove = true;
+    if (e.code == shm::kEventDeviceInvalid && e.arm == idx(kAvRight) &&
+        t.find("hand current_mA[0] = nan") != std::string::npos)
+      hand = true;
   }
   EXPECT_TRUE(glove);
   EXPECT_TRUE(hand);

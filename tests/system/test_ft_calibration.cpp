@@ -16,9 +16,9 @@
 
 #include "telemand/daemon/calibration.hpp"
 #include "telemand/daemon/config.hpp"
-#include "telemand/shm/events.hpp"
 #include "telemand/daemon/runtime.hpp"
 #include "telemand/rt/arm_model.hpp"
+#include "telemand/shm/events.hpp"
 #include "telemand/shm/segment.hpp"
 
 namespace telemand::daemon {

@@ -15,8 +15,8 @@
 #include <vector>
 
 #include "telemand/daemon/config.hpp"
-#include "telemand/shm/events.hpp"
 #include "telemand/daemon/runtime.hpp"
+#include "telemand/shm/events.hpp"
 #include "telemand/shm/segment.hpp"
 
 using namespace telemand;

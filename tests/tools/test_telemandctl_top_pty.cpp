@@ -46,8 +46,7 @@ class FakeDaemon {
   explicit FakeDaemon(const std::string& instance)
       : cleanup_(instance), seg_(shm::Segment::create(instance, shm::daemon_ring_specs(false))) {
     for (std::uint32_t i = 0; i < shm::kNumArms; ++i) {
-      samples_[i] = shm::RingWriter<shm::ArmSample>(
-          seg_.ring(shm::sample_ring_name(static_cast<shm::ArmId>(i))));
+      samples_[i] = shm::RingWriter<shm::ArmSample>(seg_.ring(shm::sample_ring_name(static_cast<shm::ArmId>(i))));
     }
     seg_.set_state(shm::SegmentState::kRunning);
     seg_.heartbeat(now_ns());

@@ -16,8 +16,8 @@
 #include "common.hpp"
 #include "fields.hpp"
 #include "format.hpp"
-#include "telemand/shm/json_writer.hpp"
 #include "telemand/shm/events.hpp"
+#include "telemand/shm/json_writer.hpp"
 #include "visitors.hpp"
 
 namespace telemandctl {
@@ -114,7 +114,8 @@ int cmd_calibrate(const Options& opt) {
         const std::string text = bounded_string(e.text, sizeof e.text);
         const bool ours_rejected = e.code == shm::kEventRequestRejected && text.find(our_pid) != std::string::npos &&
                                    (e.arm == arm || e.arm == 0xFFFFFFFFu);
-        const bool for_arm = e.arm == arm && (e.code == shm::kEventCalibration || e.code == shm::kEventCalibrationFailed);
+        const bool for_arm =
+            e.arm == arm && (e.code == shm::kEventCalibration || e.code == shm::kEventCalibrationFailed);
         if (!ours_rejected && !for_arm) continue;
         write_stdout(event_line(e, opt.json), "calibrate");
         if (ours_rejected || e.code == shm::kEventCalibrationFailed) {

@@ -54,9 +54,9 @@ inline double record_age_ms(const LinkQuality& q) {
 /// A link without DDS Security (link.allow_insecure) says so in capitals.
 inline std::string link_summary_text(const LinkQuality& q) {
   using namespace link_view;
-  std::string s = strf("%s, %s%s, peer writers alive %u", role_label(q.role), q.state == 1 ? "up" : "DOWN",
-                       (q.flags & telemand::shm::kLinkFlagSecure) != 0 ? ", secure" : ", INSECURE (no DDS Security)",
-                       q.peer_alive);
+  std::string s =
+      strf("%s, %s%s, peer writers alive %u", role_label(q.role), q.state == 1 ? "up" : "DOWN",
+           (q.flags & telemand::shm::kLinkFlagSecure) != 0 ? ", secure" : ", INSECURE (no DDS Security)", q.peer_alive);
   if ((q.flags & telemand::shm::kLinkFlagOffsetValid) != 0) {
     s += strf(", clock offset %+.3f ms (ping %.2f ms)", static_cast<double>(q.clock_offset_ns) / 1e6,
               static_cast<double>(q.status_rtt_ns) / 1e6);

@@ -184,7 +184,8 @@ int cmd_record(const Options& opt) {
   if (r.rings.empty()) {
     for (const auto& e : dir) {
       const std::string name = entry_name(e);
-      if (name.rfind(shm::kSampleRingPrefix, 0) == 0 && carries<shm::ArmSample>(e)) chosen.push_back({name, record_type_of(e)});
+      if (name.rfind(shm::kSampleRingPrefix, 0) == 0 && carries<shm::ArmSample>(e))
+        chosen.push_back({name, record_type_of(e)});
     }
     if (chosen.empty()) {
       throw CtlError(kExitFailure,

@@ -4,8 +4,8 @@
 
 #include "common.hpp"
 #include "format.hpp"
-#include "telemand/shm/json_writer.hpp"
 #include "record_types.hpp"
+#include "telemand/shm/json_writer.hpp"
 
 namespace telemandctl {
 

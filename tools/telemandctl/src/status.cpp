@@ -7,8 +7,8 @@
 
 #include "common.hpp"
 #include "format.hpp"
-#include "telemand/shm/json_writer.hpp"
 #include "link_view.hpp"
+#include "telemand/shm/json_writer.hpp"
 
 namespace telemandctl {
 

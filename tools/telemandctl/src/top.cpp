@@ -13,8 +13,8 @@
 #include "common.hpp"
 #include "fields.hpp"
 #include "format.hpp"
-#include "telemand/shm/json_writer.hpp"
 #include "link_view.hpp"
+#include "telemand/shm/json_writer.hpp"
 #include "visitors.hpp"
 
 namespace telemandctl {

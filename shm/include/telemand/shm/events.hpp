@@ -13,39 +13,72 @@ namespace telemand::shm {
 /// nothing else of shm.
 inline namespace events {
 
-inline constexpr std::uint32_t kEventStateChange = 1;      // arm state machine transition (from/to set)
-inline constexpr std::uint32_t kEventBackendFault = 2;     // backend returned TM_FAULT for the arm or its sensor
-inline constexpr std::uint32_t kEventNonFiniteTorque = 3;  // controller produced NaN/inf; previous torque kept
-inline constexpr std::uint32_t kEventSafetyStop = 4;       // avatar arm entered its safety stop (text: reason, value)
-inline constexpr std::uint32_t kEventAvatarStopped = 5;    // operator arm: its avatar arm stopped / runs again
-inline constexpr std::uint32_t kEventAckAccepted = 6;      // telemandctl ack delivered to an avatar arm
-inline constexpr std::uint32_t kEventDeviceInvalid = 7;    // a device value failed its boundary check (arm, device, field, value)
-inline constexpr std::uint32_t kEventPartnerFault = 8;     // the other arm of this side faulted or stalled / is back
-inline constexpr std::uint32_t kEventDeviceDegraded = 9;   // a device reported TM_DEGRADED (count, device)
-inline constexpr std::uint32_t kEventDaemonStart = 10;     // daemon running (text: clock, role, config)
-inline constexpr std::uint32_t kEventDaemonStop = 11;      // shutdown requested (text: reason)
-inline constexpr std::uint32_t kEventRtFallback = 12;      // SCHED_FIFO refused, running SCHED_OTHER
-inline constexpr std::uint32_t kEventRequestRejected = 13; // a telemandctl request this version does not handle
-inline constexpr std::uint32_t kEventModeChanged = 14;     // telemandctl mode applied (text: mode, sender)
-inline constexpr std::uint32_t kEventRequestsDropped = 15; // requests over the rate limit dropped (text: count)
-inline constexpr std::uint32_t kEventMemoryLock = 16;      // mlockall refused (text: reason); fatal with require_rt
-inline constexpr std::uint32_t kEventArmStalled = 17;      // supervisor: an arm thread made no cycle for stall_timeout (arm set)
-inline constexpr std::uint32_t kEventArmResumed = 18;      // supervisor: a stalled arm thread cycles again
-inline constexpr std::uint32_t kEventFaultAck = 19;        // a latched fault acknowledged (telemandctl ack / auto recovery)
-inline constexpr std::uint32_t kEventCalibration = 20;       // F/T calibration progress / result for the arm (text: step, figures)
-inline constexpr std::uint32_t kEventCalibrationFailed = 21; // F/T calibration refused or failed for the arm (text: why)
-inline constexpr std::uint32_t kEventReloadAccepted = 30;     // hot reload applied (text: set number, changed keys) or no change
-inline constexpr std::uint32_t kEventReloadRejected = 31;     // hot reload refused, last good set kept (text: first error)
-inline constexpr std::uint32_t kEventReloadNeedsRestart = 32; // changed keys a reload does not apply (text: the keys)
+/// Arm state machine transition (from/to set).
+inline constexpr std::uint32_t kEventStateChange = 1;
+/// Backend returned TM_FAULT for the arm or its sensor.
+inline constexpr std::uint32_t kEventBackendFault = 2;
+/// Controller produced NaN/inf; previous torque kept.
+inline constexpr std::uint32_t kEventNonFiniteTorque = 3;
+/// Avatar arm entered its safety stop (text: reason, value).
+inline constexpr std::uint32_t kEventSafetyStop = 4;
+/// Operator arm: its avatar arm stopped / runs again.
+inline constexpr std::uint32_t kEventAvatarStopped = 5;
+/// Reply to a telemandctl ack: the arms that took it (text).
+inline constexpr std::uint32_t kEventAckAccepted = 6;
+/// A device value failed its boundary check (arm, device, field, value).
+inline constexpr std::uint32_t kEventDeviceInvalid = 7;
+/// The other arm of this side faulted or stalled / is back.
+inline constexpr std::uint32_t kEventPartnerFault = 8;
+/// A device reported TM_DEGRADED (count, device).
+inline constexpr std::uint32_t kEventDeviceDegraded = 9;
+/// Daemon running (text: clock, role, config).
+inline constexpr std::uint32_t kEventDaemonStart = 10;
+/// Shutdown requested (text: reason).
+inline constexpr std::uint32_t kEventDaemonStop = 11;
+/// SCHED_FIFO refused, running SCHED_OTHER.
+inline constexpr std::uint32_t kEventRtFallback = 12;
+/// Reply: a telemandctl request refused, or of a type this version does not handle (text: why).
+inline constexpr std::uint32_t kEventRequestRejected = 13;
+/// Reply to a telemandctl mode request that was applied (text: mode, sender).
+inline constexpr std::uint32_t kEventModeChanged = 14;
+/// Reply: requests dropped by the rate limit or a full request ring (text: counts).
+inline constexpr std::uint32_t kEventRequestsDropped = 15;
+/// Mlockall refused (text: reason); fatal with require_rt.
+inline constexpr std::uint32_t kEventMemoryLock = 16;
+/// Supervisor: an arm thread made no cycle for stall_timeout (arm set).
+inline constexpr std::uint32_t kEventArmStalled = 17;
+/// Supervisor: a stalled arm thread cycles again.
+inline constexpr std::uint32_t kEventArmResumed = 18;
+/// A latched fault acknowledged (telemandctl ack / auto recovery).
+inline constexpr std::uint32_t kEventFaultAck = 19;
+/// F/T calibration progress / result for the arm (text: step, figures).
+inline constexpr std::uint32_t kEventCalibration = 20;
+/// F/T calibration refused or failed for the arm (text: why).
+inline constexpr std::uint32_t kEventCalibrationFailed = 21;
+/// Hot reload applied (text: set number, changed keys) or no change.
+inline constexpr std::uint32_t kEventReloadAccepted = 30;
+/// Hot reload refused, last good set kept (text: first error).
+inline constexpr std::uint32_t kEventReloadRejected = 31;
+/// Changed keys a reload does not apply (text: the keys).
+inline constexpr std::uint32_t kEventReloadNeedsRestart = 32;
+
 // Split-deployment link (docs/link.md), published by the link thread (arm: none).
-inline constexpr std::uint32_t kEventLinkUp = 40;        // peer alive and samples fresh
-inline constexpr std::uint32_t kEventLinkDown = 41;      // liveliness lost or no sample (reason in text)
-inline constexpr std::uint32_t kEventLinkPeer = 42;      // new peer session adopted / peer restarted
-inline constexpr std::uint32_t kEventLinkSecurity = 43;  // DDS Security refused a participant or endpoint
-inline constexpr std::uint32_t kEventLinkInvalid = 44;   // received samples dropped: content invalid (count, reason)
-inline constexpr std::uint32_t kEventLinkInsecure = 45;  // split role running without DDS Security (link.allow_insecure)
+/// Peer alive and samples fresh.
+inline constexpr std::uint32_t kEventLinkUp = 40;
+/// Liveliness lost or no sample (reason in text).
+inline constexpr std::uint32_t kEventLinkDown = 41;
+/// New peer session adopted / peer restarted.
+inline constexpr std::uint32_t kEventLinkPeer = 42;
+/// DDS Security refused a participant or endpoint.
+inline constexpr std::uint32_t kEventLinkSecurity = 43;
+/// Received samples dropped: content invalid (count, reason).
+inline constexpr std::uint32_t kEventLinkInvalid = 44;
+/// Split role running without DDS Security (link.allow_insecure).
+inline constexpr std::uint32_t kEventLinkInsecure = 45;
+
 // Supervision of the arm threads (realtime clock), published by the supervision loop.
-inline constexpr std::uint32_t kEventOverruns = 50;      // an arm thread missed deadlines (text: count in the last second)
+/// An arm thread missed deadlines (text: count in the last second).
+inline constexpr std::uint32_t kEventOverruns = 50;
 
 /// Name of an event code ("state_change", ...); "unknown" for a code not in event_codes().
 const char* event_code_name(std::uint32_t code) noexcept;

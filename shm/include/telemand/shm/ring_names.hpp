@@ -25,7 +25,9 @@ inline constexpr const char* kSampleRingPrefix = "sample.";
 inline constexpr const char* kSimRingPrefix = "sim.";
 
 /// Side of an arm pair: 0 left (operator_left, avatar_left), 1 right.
-constexpr std::uint32_t side_of(ArmId arm) noexcept { return static_cast<std::uint32_t>(arm) % 2; }
+constexpr std::uint32_t side_of(ArmId arm) noexcept {
+  return static_cast<std::uint32_t>(arm) % 2;
+}
 /// "left" for side 0, "right" otherwise.
 const char* side_name(std::uint32_t side) noexcept;
 /// TeleopCommand ring of a side: "cmd.left", "cmd.right".
