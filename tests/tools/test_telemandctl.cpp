@@ -867,6 +867,94 @@ TEST(TelemandctlRecord, RecordsEventsGenerically) {
   EXPECT_TRUE(contains(r.err, "recorded 2 records (per ring: events 2), lost 0")) << r.err;
 }
 
+// The "link" ring's LinkQuality records are decoded from the shm layout table alone
+// (docs/telemandctl.md "CSV columns"): every field, the nested per-side figures as rx_0_*, rx_1_*.
+TEST(TelemandctlRecord, RecordsLinkQualityFromTheLayoutTable) {
+  const std::string inst = unique_instance("record_link");
+  const std::string csv = temp_path("link.csv");
+  std::vector<shm::RingSpec> specs = specs_with_status(false);
+  specs.push_back(shm::RingSpec::of<shm::LinkQuality>(shm::kLinkRing, 16));
+  FakeDaemon d(inst, specs);
+  shm::RingWriter<shm::LinkQuality> link(d.seg.ring(shm::kLinkRing));
+
+  const RunResult rings = run_ctl({"--instance", inst, "rings"});
+  ASSERT_EQ(rings.exit_code, 0) << rings.err;
+  EXPECT_TRUE(contains(rings.out, "link                     LinkQuality")) << rings.out;
+
+  CtlProcess p({"--instance", inst, "record", "--duration", "0.5", "--rings", "link", "--out", csv});
+  wait_for_file(csv);
+  shm::LinkQuality q{};
+  q.stamp_ns = 1'234'000'000;
+  q.role = 1;
+  q.state = static_cast<std::uint32_t>(shm::LinkState::kUp);
+  q.flags = shm::kLinkFlagSecure | shm::kLinkFlagOffsetValid | shm::kLinkFlagSideLeft;
+  q.peer_alive = 2;
+  q.session = 77;
+  q.peer_session = 88;
+  q.clock_offset_ns = -5000;
+  q.status_rtt_ns = 300000;
+  q.cmd_rtt_ms = 1.5;
+  q.round_trip_ms = 2.25;
+  q.ff_gain[0] = 0.75;
+  q.ff_gain[1] = 1.0;
+  q.peer_rx_latency_ms = 0.5;
+  q.peer_rx_jitter_ms = 0.125;
+  q.peer_rx_loss_ratio = 0.0625;
+  q.tx[0] = 1000;
+  q.tx[1] = 0;
+  q.link_downs = 3;
+  q.deadline_missed = 4;
+  q.liveliness_lost = 5;
+  q.last_down_ns = 999;
+  q.rx[0].received = 990;
+  q.rx[0].lost = 10;
+  q.rx[0].latency_mean_ms = 0.25;
+  q.rx[0].window_samples = 100;
+  q.rx[1].invalid = 7;
+  link.publish(q);
+  const RunResult r = p.wait();
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  const auto rows = parse_csv(read_file(csv));
+  ::unlink(csv.c_str());
+  ASSERT_EQ(rows.size(), 2u);
+
+  std::vector<std::string> header = {"ring", "stamp_ns", "role", "state", "flags", "peer_alive", "session",
+                                     "peer_session", "clock_offset_ns", "status_rtt_ns", "cmd_rtt_ms",
+                                     "round_trip_ms", "ff_gain_0", "ff_gain_1", "peer_rx_latency_ms",
+                                     "peer_rx_jitter_ms", "peer_rx_loss_ratio", "tx_0", "tx_1", "link_downs",
+                                     "deadline_missed", "liveliness_lost", "last_down_ns"};
+  const char* const rx_fields[] = {"received",       "lost",           "out_of_order",   "duplicates",
+                                   "stale",          "foreign",        "invalid",        "latency_mean_ms",
+                                   "latency_p50_ms", "latency_p99_ms", "latency_max_ms", "jitter_ms",
+                                   "loss_ratio",     "age_ms",         "window_samples"};
+  for (int side = 0; side < 2; ++side) {
+    for (const char* f : rx_fields) header.push_back("rx_" + std::to_string(side) + "_" + f);
+  }
+  EXPECT_EQ(rows[0], header);
+  ASSERT_EQ(rows[1].size(), header.size());
+  std::map<std::string, std::string> row;
+  for (std::size_t i = 0; i < header.size(); ++i) row[header[i]] = rows[1][i];
+  EXPECT_EQ(row["ring"], "link");
+  EXPECT_EQ(row["stamp_ns"], "1234000000");
+  EXPECT_EQ(row["role"], "1");
+  EXPECT_EQ(row["state"], "1");
+  EXPECT_EQ(row["flags"], "7");
+  EXPECT_EQ(row["clock_offset_ns"], "-5000");
+  EXPECT_EQ(row["cmd_rtt_ms"], "1.5");
+  EXPECT_EQ(row["ff_gain_0"], "0.75");
+  EXPECT_EQ(row["ff_gain_1"], "1");
+  EXPECT_EQ(row["peer_rx_loss_ratio"], "0.0625");
+  EXPECT_EQ(row["tx_0"], "1000");
+  EXPECT_EQ(row["last_down_ns"], "999");
+  EXPECT_EQ(row["rx_0_received"], "990");
+  EXPECT_EQ(row["rx_0_lost"], "10");
+  EXPECT_EQ(row["rx_0_latency_mean_ms"], "0.25");
+  EXPECT_EQ(row["rx_0_window_samples"], "100");
+  EXPECT_EQ(row["rx_1_invalid"], "7");
+  EXPECT_EQ(row["rx_1_received"], "0");
+  EXPECT_TRUE(contains(r.err, "recorded 1 records (per ring: link 1), lost 0")) << r.err;
+}
+
 // ---------------------------------------------------------------------------------------------
 
 TEST(TelemandctlTop, OnceFrameShowsEveryArm) {

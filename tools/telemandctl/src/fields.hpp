@@ -58,6 +58,10 @@ template <>
 struct RecordName<shm::Event> {
   static constexpr const char* kName = "Event";
 };
+template <>
+struct RecordName<shm::LinkQuality> {
+  static constexpr const char* kName = "LinkQuality";
+};
 
 /// The ArmSample fields this build names (docs/telemandctl.md "CSV columns").
 template <class V>
@@ -181,6 +185,14 @@ void visit(const shm::Event& e, V& v) {
   v.label("from_state", state_label(e.from_state));
   v.label("to_state", state_label(e.to_state));
   v.text("text", bounded_string(e.text, sizeof e.text));
+}
+
+/// LinkQuality: every field from its layout table alone (layout_fields.hpp visit_layout), the
+/// per-side receive figures as rx_0_* (left) and rx_1_* (right).
+template <class V>
+void visit(const shm::LinkQuality& q, V& v) {
+  static const shm::RecordLayout* const layout = shm::find_layout(RecordName<shm::LinkQuality>::kName);
+  if (layout != nullptr) visit_layout(&q, *layout, std::string(), v);
 }
 
 }  // namespace telemandctl::fields

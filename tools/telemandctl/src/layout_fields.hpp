@@ -59,60 +59,83 @@ inline const char* const* suffixes_for(const shm::FieldInfo& f) {
   return nullptr;
 }
 
+/// Visits one scalar or scalar-array field whose bytes start at p, under the column stem `name`.
+/// Nested records and padding are not visited.
+template <class V>
+void visit_field(const unsigned char* p, const shm::FieldInfo& f, const std::string& name, V& v) {
+  switch (f.elem) {
+    case shm::ElemType::kF64: {
+      constexpr std::uint32_t kMaxValues = 64;
+      double values[kMaxValues];
+      const std::uint32_t n = f.count < kMaxValues ? f.count : kMaxValues;
+      std::memcpy(values, p, n * sizeof(double));
+      if (f.count == 1) {
+        v.real(name, values[0]);
+      } else {
+        v.reals(name, values, n, suffixes_for(f));
+      }
+      break;
+    }
+    case shm::ElemType::kU32:
+    case shm::ElemType::kI32:
+    case shm::ElemType::kU64:
+    case shm::ElemType::kI64: {
+      const std::uint32_t size = shm::elem_size(f.elem);
+      for (std::uint32_t i = 0; i < f.count; ++i) {
+        const std::string column = f.count == 1 ? name : name + "_" + std::to_string(i);
+        if (f.elem == shm::ElemType::kU64) {
+          std::uint64_t x = 0;
+          std::memcpy(&x, p + i * size, size);
+          v.integer(column, x);
+        } else if (f.elem == shm::ElemType::kI64) {
+          std::int64_t x = 0;
+          std::memcpy(&x, p + i * size, size);
+          v.integer(column, x);
+        } else if (f.elem == shm::ElemType::kU32) {
+          std::uint32_t x = 0;
+          std::memcpy(&x, p + i * size, size);
+          v.integer(column, x);
+        } else {
+          std::int32_t x = 0;
+          std::memcpy(&x, p + i * size, size);
+          v.integer(column, x);
+        }
+      }
+      break;
+    }
+    case shm::ElemType::kChar:
+      v.text(name, std::string(reinterpret_cast<const char*>(p), ::strnlen(reinterpret_cast<const char*>(p), f.size)));
+      break;
+    default:
+      break;
+  }
+}
+
 /// Visits the extra fields of one record (the raw bytes of a record of that layout).
 template <class V>
 void visit_extras(const void* record, const std::vector<const shm::FieldInfo*>& extras, V& v) {
   const auto* base = static_cast<const unsigned char*>(record);
-  for (const shm::FieldInfo* f : extras) {
-    const unsigned char* p = base + f->offset;
-    switch (f->elem) {
-      case shm::ElemType::kF64: {
-        constexpr std::uint32_t kMaxValues = 64;
-        double values[kMaxValues];
-        const std::uint32_t n = f->count < kMaxValues ? f->count : kMaxValues;
-        std::memcpy(values, p, n * sizeof(double));
-        if (f->count == 1) {
-          v.real(f->name, values[0]);
-        } else {
-          v.reals(f->name, values, n, suffixes_for(*f));
-        }
-        break;
+  for (const shm::FieldInfo* f : extras) visit_field(base + f->offset, *f, f->name, v);
+}
+
+/// Visits every field of a record of `layout` from the layout table alone (reserved and padding
+/// fields left out). An array of nested records is visited element by element, each element's
+/// columns prefixed "<name>_<i>_" (LinkQuality::rx: rx_0_received, ..., rx_1_window_samples).
+template <class V>
+void visit_layout(const void* record, const shm::RecordLayout& layout, const std::string& prefix, V& v) {
+  const auto* base = static_cast<const unsigned char*>(record);
+  for (const shm::FieldInfo& f : layout.fields) {
+    const std::string_view name(f.name);
+    if (name.rfind("reserved", 0) == 0 || name.rfind("_pad", 0) == 0 || f.elem == shm::ElemType::kU8) continue;
+    if (f.elem == shm::ElemType::kStruct) {
+      if (f.nested == nullptr) continue;
+      for (std::uint32_t i = 0; i < f.count; ++i) {
+        visit_layout(base + f.offset + i * f.nested->size, *f.nested, prefix + f.name + "_" + std::to_string(i) + "_",
+                     v);
       }
-      case shm::ElemType::kU32:
-      case shm::ElemType::kI32:
-      case shm::ElemType::kU64:
-      case shm::ElemType::kI64: {
-        const std::uint32_t size = shm::elem_size(f->elem);
-        for (std::uint32_t i = 0; i < f->count; ++i) {
-          const std::string name =
-              f->count == 1 ? std::string(f->name) : std::string(f->name) + "_" + std::to_string(i);
-          if (f->elem == shm::ElemType::kU64) {
-            std::uint64_t x = 0;
-            std::memcpy(&x, p + i * size, size);
-            v.integer(name, x);
-          } else if (f->elem == shm::ElemType::kI64) {
-            std::int64_t x = 0;
-            std::memcpy(&x, p + i * size, size);
-            v.integer(name, x);
-          } else if (f->elem == shm::ElemType::kU32) {
-            std::uint32_t x = 0;
-            std::memcpy(&x, p + i * size, size);
-            v.integer(name, x);
-          } else {
-            std::int32_t x = 0;
-            std::memcpy(&x, p + i * size, size);
-            v.integer(name, x);
-          }
-        }
-        break;
-      }
-      case shm::ElemType::kChar:
-        v.text(f->name,
-               std::string(reinterpret_cast<const char*>(p), ::strnlen(reinterpret_cast<const char*>(p), f->size)));
-        break;
-      default:
-        break;
+      continue;
     }
+    visit_field(base + f.offset, f, prefix + f.name, v);
   }
 }
 

@@ -57,6 +57,7 @@ const std::vector<RecordType>& known_record_types() {
     t.push_back(make_type<shm::SimProbe>());
     t.push_back(make_type<shm::DaemonStatus>());
     t.push_back(make_type<shm::Event>());
+    t.push_back(make_type<shm::LinkQuality>());
     return t;
   }();
   return types;

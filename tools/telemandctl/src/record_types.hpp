@@ -35,7 +35,7 @@ struct RecordType {
   std::unique_ptr<CsvSource> (*make_source)(telemand::shm::RawRing ring, std::string ring_name);
 };
 
-/// ArmSample, TeleopCommand, AvatarFeedback, SimProbe, DaemonStatus, Event.
+/// ArmSample, TeleopCommand, AvatarFeedback, SimProbe, DaemonStatus, Event, LinkQuality.
 const std::vector<RecordType>& known_record_types();
 /// The known type whose fingerprint and size match the ring's, or nullptr.
 const RecordType* record_type_of(const telemand::shm::RingDirectoryEntry& entry);
