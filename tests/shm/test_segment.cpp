@@ -24,7 +24,7 @@ using test::numbered_sample;
 using test::unique_instance;
 
 std::vector<RingSpec> small_rings() {
-  return {RingSpec::of<ArmSample>("sample.test", 100), RingSpec::of<Event>("events", 16, true)};
+  return {RingSpec::of<ArmSample>("sample.test", 100), RingSpec::of<Event>(kEventsRing, 16, true)};
 }
 
 bool object_exists(const std::string& instance, const char* suffix = "") {
@@ -103,7 +103,7 @@ TEST(Segment, CreateWritesTheDocumentedHeader) {
     EXPECT_EQ(dir[0].slot_stride, 1408u);
     EXPECT_EQ(dir[0].flags, 0u);
     EXPECT_EQ(dir[0].type_fingerprint, record_fingerprint<ArmSample>());
-    EXPECT_STREQ(dir[1].name, "events");
+    EXPECT_STREQ(dir[1].name, kEventsRing);
     EXPECT_EQ(dir[1].offset, 180672u);
     EXPECT_EQ(dir[1].capacity, 16u);
     EXPECT_EQ(dir[1].flags, kRingMultiWriter);
@@ -185,6 +185,33 @@ TEST(Segment, BusyAcrossProcesses) {
   ASSERT_EQ(waitpid(child, &status, 0), child);
   ASSERT_TRUE(WIFEXITED(status));
   EXPECT_EQ(WEXITSTATUS(status), 0);
+}
+
+// A killed daemon is a zombie until its parent reaps it, and kill(pid, 0) succeeds on a zombie:
+// owner_alive() reads the process state, so a zombie owner is not alive (docs/shm.md "Liveness").
+TEST(Segment, ZombieOwnerIsNotAlive) {
+  const std::string inst = unique_instance("zombie");
+  const pid_t child = fork();
+  ASSERT_GE(child, 0);
+  if (child == 0) {
+    auto* leaked = new Segment(Segment::create(inst, small_rings()));
+    leaked->set_state(SegmentState::kRunning);
+    _exit(0);
+  }
+  siginfo_t info{};
+  // WNOWAIT: wait until the child has exited but leave it unreaped (a zombie).
+  ASSERT_EQ(waitid(P_PID, static_cast<id_t>(child), &info, WEXITED | WNOWAIT), 0);
+  EXPECT_EQ(kill(child, 0), 0) << "a zombie still takes signals";
+  {
+    Segment view = Segment::attach(inst);
+    EXPECT_EQ(view.header().owner_pid, child);
+    EXPECT_EQ(view.header().state.load(), static_cast<std::uint32_t>(SegmentState::kRunning));
+    EXPECT_FALSE(view.owner_alive());
+  }
+  int status = 0;
+  ASSERT_EQ(waitpid(child, &status, 0), child);
+  EXPECT_FALSE(Segment::attach(inst).owner_alive());
+  shm_unlink(Segment::object_name(inst).c_str());
 }
 
 TEST(Segment, StaleSegmentOfADeadOwnerIsReplaced) {
@@ -402,9 +429,9 @@ TEST(Segment, RingLookupErrors) {
   std::string what;
   EXPECT_EQ(error_code([&] { seg.ring("nope"); }, &what), ShmError::Code::kNoSuchRing);
   EXPECT_NE(what.find("rings: sample.test, events"), std::string::npos) << what;
-  EXPECT_EQ(error_code([&] { seg.ring("events", record_fingerprint<ArmSample>()); }),
+  EXPECT_EQ(error_code([&] { seg.ring(kEventsRing, record_fingerprint<ArmSample>()); }),
             ShmError::Code::kFingerprintMismatch);
-  EXPECT_EQ(error_code([&] { RingWriter<ArmSample>{seg.ring("events")}; }), ShmError::Code::kFingerprintMismatch);
+  EXPECT_EQ(error_code([&] { RingWriter<ArmSample>{seg.ring(kEventsRing)}; }), ShmError::Code::kFingerprintMismatch);
 }
 
 TEST(Segment, InvalidRingSpecsAreRejected) {

@@ -105,9 +105,9 @@ shm::Event make_event(std::uint32_t arm, shm::EventSeverity severity, std::uint3
 std::vector<shm::RingSpec> specs_with_status(bool with_sim) {
   std::vector<shm::RingSpec> specs = shm::daemon_ring_specs(with_sim);
   for (const auto& s : specs) {
-    if (s.name == "status") return specs;
+    if (s.name == shm::kStatusRing) return specs;
   }
-  specs.push_back(shm::RingSpec::of<shm::DaemonStatus>("status", 16));
+  specs.push_back(shm::RingSpec::of<shm::DaemonStatus>(shm::kStatusRing, 16));
   return specs;
 }
 
@@ -130,9 +130,9 @@ struct FakeDaemon {
   explicit FakeDaemon(const std::string& instance, const std::vector<shm::RingSpec>& specs)
       : cleanup(instance), seg(shm::Segment::create(instance, specs)) {
     for (std::uint32_t i = 0; i < shm::kNumArms; ++i) {
-      samples[i] = shm::RingWriter<shm::ArmSample>(seg.ring(std::string("sample.") + kArmNames[i]));
+      samples[i] = shm::RingWriter<shm::ArmSample>(seg.ring(shm::sample_ring_name(static_cast<shm::ArmId>(i))));
     }
-    events = shm::RingWriter<shm::Event>(seg.ring("events"));
+    events = shm::RingWriter<shm::Event>(seg.ring(shm::kEventsRing));
     for (const auto& e : seg.directory()) {
       if (std::string(e.name) == "status") status.emplace(seg.ring("status"));
     }
@@ -358,6 +358,45 @@ TEST(TelemandctlErrors, StaleSegmentIsReportedWithThePidOfTheDeadOwner) {
   EXPECT_TRUE(contains(ev.out, "last words")) << ev.out;
   EXPECT_TRUE(contains(ev.out, "tracking -> fault")) << ev.out;
   EXPECT_TRUE(contains(ev.err, stale)) << ev.err;
+}
+
+// docs/shm.md "Liveness": a killed daemon stays a zombie until its parent reaps it, kill(pid, 0)
+// succeeds on it and its header still says running; telemandctl reads /proc/<pid>/stat and
+// reports it not running with the stale-segment message and exit 3.
+TEST(TelemandctlErrors, ZombieOwnerIsReportedNotRunning) {
+  const std::string inst = unique_instance("zombie");
+  ShmCleanup cleanup(inst);
+  const pid_t child = ::fork();
+  ASSERT_GE(child, 0);
+  if (child == 0) {
+    try {
+      shm::Segment seg = shm::Segment::create(inst, specs_with_status(false));
+      seg.set_state(shm::SegmentState::kRunning);
+      seg.heartbeat(now_ns());
+      ::_exit(0);  // no destructor: the segment stays, its header says running
+    } catch (...) {
+      ::_exit(1);
+    }
+  }
+  siginfo_t info{};
+  // WNOWAIT: the child has exited but stays unreaped, a zombie, while telemandctl runs.
+  ASSERT_EQ(::waitid(P_PID, static_cast<id_t>(child), &info, WEXITED | WNOWAIT), 0);
+  ASSERT_EQ(info.si_code, CLD_EXITED);
+  ASSERT_EQ(info.si_status, 0);
+  ASSERT_EQ(::kill(child, 0), 0) << "kill(pid, 0) succeeds on a zombie";
+
+  const std::string not_running = "telemandctl: daemon pid " + std::to_string(child) +
+                                  " is not running (stale segment /dev/shm/telemand." + inst + ")";
+  const RunResult st = run_ctl({"--instance", inst, "status"});
+  EXPECT_EQ(st.exit_code, 3);
+  EXPECT_TRUE(contains(st.err, not_running)) << st.err;
+  EXPECT_EQ(st.out, "");
+  const RunResult js = run_ctl({"--instance", inst, "--json", "status"});
+  EXPECT_EQ(js.exit_code, 3);
+  EXPECT_TRUE(contains(js.err, not_running)) << js.err;
+
+  int status = 0;
+  ASSERT_EQ(::waitpid(child, &status, 0), child);
 }
 
 TEST(TelemandctlErrors, LayoutVersionAndFingerprintMismatchExitFour) {
@@ -820,12 +859,100 @@ TEST(TelemandctlRecord, RecordsEventsGenerically) {
                                            "code_name", "from_state", "to_state", "text"};
   ASSERT_EQ(rows.size(), 3u) << read_file(csv);
   EXPECT_EQ(rows[0], header);
-  // Code 1 is kEventStateChange (daemon/events.hpp); 99 is no known code.
+  // Code 1 is kEventStateChange (shm/events.hpp); 99 is no known code.
   EXPECT_EQ(rows[1], (std::vector<std::string>{"events", "1500000000", "avatar_right", "warning", "1", "state_change",
                                                "tracking", "stopped", "force 52 N > 50 N, \"stop\""}));
   EXPECT_EQ(rows[2], (std::vector<std::string>{"events", "1600000000", "daemon", "info", "99", "code#99", "idle",
                                                "idle", "config reloaded"}));
   EXPECT_TRUE(contains(r.err, "recorded 2 records (per ring: events 2), lost 0")) << r.err;
+}
+
+// The "link" ring's LinkQuality records are decoded from the shm layout table alone
+// (docs/telemandctl.md "CSV columns"): every field, the nested per-side figures as rx_0_*, rx_1_*.
+TEST(TelemandctlRecord, RecordsLinkQualityFromTheLayoutTable) {
+  const std::string inst = unique_instance("record_link");
+  const std::string csv = temp_path("link.csv");
+  std::vector<shm::RingSpec> specs = specs_with_status(false);
+  specs.push_back(shm::RingSpec::of<shm::LinkQuality>(shm::kLinkRing, 16));
+  FakeDaemon d(inst, specs);
+  shm::RingWriter<shm::LinkQuality> link(d.seg.ring(shm::kLinkRing));
+
+  const RunResult rings = run_ctl({"--instance", inst, "rings"});
+  ASSERT_EQ(rings.exit_code, 0) << rings.err;
+  EXPECT_TRUE(contains(rings.out, "link                     LinkQuality")) << rings.out;
+
+  CtlProcess p({"--instance", inst, "record", "--duration", "0.5", "--rings", "link", "--out", csv});
+  wait_for_file(csv);
+  shm::LinkQuality q{};
+  q.stamp_ns = 1'234'000'000;
+  q.role = 1;
+  q.state = static_cast<std::uint32_t>(shm::LinkState::kUp);
+  q.flags = shm::kLinkFlagSecure | shm::kLinkFlagOffsetValid | shm::kLinkFlagSideLeft;
+  q.peer_alive = 2;
+  q.session = 77;
+  q.peer_session = 88;
+  q.clock_offset_ns = -5000;
+  q.status_rtt_ns = 300000;
+  q.cmd_rtt_ms = 1.5;
+  q.round_trip_ms = 2.25;
+  q.ff_gain[0] = 0.75;
+  q.ff_gain[1] = 1.0;
+  q.peer_rx_latency_ms = 0.5;
+  q.peer_rx_jitter_ms = 0.125;
+  q.peer_rx_loss_ratio = 0.0625;
+  q.tx[0] = 1000;
+  q.tx[1] = 0;
+  q.link_downs = 3;
+  q.deadline_missed = 4;
+  q.liveliness_lost = 5;
+  q.last_down_ns = 999;
+  q.rx[0].received = 990;
+  q.rx[0].lost = 10;
+  q.rx[0].latency_mean_ms = 0.25;
+  q.rx[0].window_samples = 100;
+  q.rx[1].invalid = 7;
+  link.publish(q);
+  const RunResult r = p.wait();
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  const auto rows = parse_csv(read_file(csv));
+  ::unlink(csv.c_str());
+  ASSERT_EQ(rows.size(), 2u);
+
+  std::vector<std::string> header = {"ring", "stamp_ns", "role", "state", "flags", "peer_alive", "session",
+                                     "peer_session", "clock_offset_ns", "status_rtt_ns", "cmd_rtt_ms",
+                                     "round_trip_ms", "ff_gain_0", "ff_gain_1", "peer_rx_latency_ms",
+                                     "peer_rx_jitter_ms", "peer_rx_loss_ratio", "tx_0", "tx_1", "link_downs",
+                                     "deadline_missed", "liveliness_lost", "last_down_ns"};
+  const char* const rx_fields[] = {"received",       "lost",           "out_of_order",   "duplicates",
+                                   "stale",          "foreign",        "invalid",        "latency_mean_ms",
+                                   "latency_p50_ms", "latency_p99_ms", "latency_max_ms", "jitter_ms",
+                                   "loss_ratio",     "age_ms",         "window_samples"};
+  for (int side = 0; side < 2; ++side) {
+    for (const char* f : rx_fields) header.push_back("rx_" + std::to_string(side) + "_" + f);
+  }
+  EXPECT_EQ(rows[0], header);
+  ASSERT_EQ(rows[1].size(), header.size());
+  std::map<std::string, std::string> row;
+  for (std::size_t i = 0; i < header.size(); ++i) row[header[i]] = rows[1][i];
+  EXPECT_EQ(row["ring"], "link");
+  EXPECT_EQ(row["stamp_ns"], "1234000000");
+  EXPECT_EQ(row["role"], "1");
+  EXPECT_EQ(row["state"], "1");
+  EXPECT_EQ(row["flags"], "7");
+  EXPECT_EQ(row["clock_offset_ns"], "-5000");
+  EXPECT_EQ(row["cmd_rtt_ms"], "1.5");
+  EXPECT_EQ(row["ff_gain_0"], "0.75");
+  EXPECT_EQ(row["ff_gain_1"], "1");
+  EXPECT_EQ(row["peer_rx_loss_ratio"], "0.0625");
+  EXPECT_EQ(row["tx_0"], "1000");
+  EXPECT_EQ(row["last_down_ns"], "999");
+  EXPECT_EQ(row["rx_0_received"], "990");
+  EXPECT_EQ(row["rx_0_lost"], "10");
+  EXPECT_EQ(row["rx_0_latency_mean_ms"], "0.25");
+  EXPECT_EQ(row["rx_0_window_samples"], "100");
+  EXPECT_EQ(row["rx_1_invalid"], "7");
+  EXPECT_EQ(row["rx_1_received"], "0");
+  EXPECT_TRUE(contains(r.err, "recorded 1 records (per ring: link 1), lost 0")) << r.err;
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -937,7 +1064,7 @@ TEST(TelemandctlEvents, PrintsFromTheOldestTextAndJson) {
   ASSERT_NE(second, std::string::npos) << r.out;
   EXPECT_LT(first, second);
   EXPECT_TRUE(contains(r.out, "2.000000  avatar_left")) << r.out;
-  // Codes 1 and 10 are kEventStateChange and kEventDaemonStart (daemon/events.hpp).
+  // Codes 1 and 10 are kEventStateChange and kEventDaemonStart (shm/events.hpp).
   EXPECT_TRUE(contains(r.out, "warning  1   state_change     tracking -> stopped  force 52 N > 50 N\n")) << r.out;
   EXPECT_TRUE(contains(r.out, "info     10  daemon_start      reload: gains \"soft\"\n")) << r.out;
 

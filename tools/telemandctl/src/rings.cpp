@@ -4,8 +4,8 @@
 
 #include "common.hpp"
 #include "format.hpp"
-#include "json.hpp"
 #include "record_types.hpp"
+#include "telemand/shm/json_writer.hpp"
 
 namespace telemandctl {
 
