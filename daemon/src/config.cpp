@@ -32,16 +32,6 @@ std::string regular_file_problem(const std::string& path) {
 }
 
 const char* clock_name(ClockMode c) noexcept { return c == ClockMode::kLockstep ? "lockstep" : "realtime"; }
-const char* role_name(Role r) noexcept {
-  switch (r) {
-    case Role::kOperator:
-      return "operator";
-    case Role::kAvatar:
-      return "avatar";
-    default:
-      return "both";
-  }
-}
 
 std::string DaemonConfig::where(const std::string& key_path) const {
   const auto it = keys.find(key_path);

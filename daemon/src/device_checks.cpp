@@ -5,6 +5,8 @@
 #include <cstdarg>
 #include <cstdio>
 
+#include "telemand/shm/record_checks.hpp"
+
 namespace telemand::daemon {
 
 const char* device_slot_name(DeviceSlot s) noexcept {
@@ -169,31 +171,25 @@ bool DeviceChecker::check_tracker(tm_status status, const tm_tracker_state& s, D
   return unit_quaternion(s.quat_common_hand, kSlot, "tracker", v);
 }
 
+namespace {
+
+/// The shared content rules (shm/record_checks.hpp), worded for the ring records.
+bool record_verdict(const shm::RecordCheck& r, DeviceVerdict& v) noexcept {
+  if (r.ok()) return true;
+  v.bad = true;
+  v.slot = DeviceSlot::kRing;
+  shm::describe(r, shm::RecordWording::kRing, v.text, sizeof v.text);
+  return false;
+}
+
+}  // namespace
+
 bool check_command_record(const shm::TeleopCommand& c, DeviceVerdict& v) noexcept {
-  constexpr DeviceSlot kSlot = DeviceSlot::kRing;
-  if ((c.flags & shm::kCmdPoseValid) != 0) {
-    if (!all_finite(c.p_common_hand, 3, kSlot, "command p", v) || !all_finite(c.quat_common_hand, 4, kSlot, "command quat", v) ||
-        !all_finite(c.V_common_hand, 6, kSlot, "command V", v)) {
-      return false;
-    }
-    if (!unit_quaternion(c.quat_common_hand, kSlot, "ring command", v)) return false;
-  }
-  if ((c.flags & shm::kCmdGloveValid) != 0 && !all_finite(c.glove_q_rad, static_cast<std::uint32_t>(shm::kGloveJoints), kSlot, "command glove_q", v)) return false;
-  return true;
+  return record_verdict(shm::check_command(c), v);
 }
 
 bool check_feedback_record(const shm::AvatarFeedback& f, DeviceVerdict& v) noexcept {
-  constexpr DeviceSlot kSlot = DeviceSlot::kRing;
-  if (f.state > static_cast<std::uint32_t>(shm::ArmState::kFault)) {
-    return v.fail(kSlot, "ring feedback state = %u (expected an ArmState 0..5)", f.state);
-  }
-  if (f.n_joints > shm::kMaxJoints) return v.fail(kSlot, "ring feedback n_joints = %u (expected <= %u)", f.n_joints, static_cast<unsigned>(shm::kMaxJoints));
-  if (f.n_hand_channels > shm::kMaxHandChannels) {
-    return v.fail(kSlot, "ring feedback n_hand_channels = %u (expected <= %u)", f.n_hand_channels, static_cast<unsigned>(shm::kMaxHandChannels));
-  }
-  return all_finite(f.F_hand, 6, kSlot, "feedback F_hand", v) && all_finite(f.F_ext_hand, 6, kSlot, "feedback F_ext_hand", v) &&
-         all_finite(f.q_avatar_rad, f.n_joints, kSlot, "feedback q", v) &&
-         all_finite(f.finger_current_mA, f.n_hand_channels, kSlot, "feedback current_mA", v);
+  return record_verdict(shm::check_feedback(f), v);
 }
 
 }  // namespace telemand::daemon

@@ -1,4 +1,5 @@
 #include "common.hpp"
+#include "telemand/shm/role.hpp"
 
 #ifdef TELEMANDCTL_HAVE_EVENT_NAMES
 #include "telemand/daemon/events.hpp"
@@ -293,16 +294,7 @@ const char* clock_mode_label(std::uint32_t mode) {
 }
 
 const char* role_label(std::uint32_t role) {
-  switch (role) {
-    case 0:
-      return "both";
-    case 1:
-      return "operator";
-    case 2:
-      return "avatar";
-    default:
-      return "unknown";
-  }
+  return telemand::shm::role_name(role);
 }
 
 std::string sample_ring_name(std::uint32_t arm) {

@@ -11,6 +11,7 @@
 #include "format.hpp"
 #include "json.hpp"
 #include "telemand/daemon/link_quality.hpp"
+#include "telemand/shm/role.hpp"
 
 namespace telemandctl {
 
@@ -28,7 +29,7 @@ inline std::optional<telemand::shm::RingReader<LinkQuality>> open_link_ring(cons
 namespace link_view {
 
 inline bool is_operator(const LinkQuality& q) {
-  return q.role == 1;
+  return q.role == static_cast<std::uint32_t>(telemand::shm::Role::kOperator);
 }
 inline bool side_bridged(const LinkQuality& q, int side) {
   return (q.flags & (side == 0 ? telemand::daemon::kLinkFlagSideLeft : telemand::daemon::kLinkFlagSideRight)) != 0;

@@ -19,11 +19,13 @@
 #include "telemand/rt/controllers.hpp"
 #include "telemand/rt/periodic.hpp"
 #include "telemand/shm/records.hpp"
+#include "telemand/shm/role.hpp"
 
 namespace telemand::daemon {
 
 enum class ClockMode { kRealtime, kLockstep };
-enum class Role { kBoth, kOperator, kAvatar };
+/// The deployment role (config key `role`): shm::Role, the type the segment and the link carry.
+using shm::Role;
 
 struct ArmConfig {
   bool present = false;
@@ -158,6 +160,6 @@ std::string resolve_path(const std::string& base_dir, const std::string& path);
 std::string regular_file_problem(const std::string& path);
 
 const char* clock_name(ClockMode c) noexcept;
-const char* role_name(Role r) noexcept;
+using shm::role_name;
 
 }  // namespace telemand::daemon
