@@ -10,7 +10,7 @@
 #include <string>
 #include <vector>
 
-#include "telemand/daemon/link_quality.hpp"
+#include "telemand/link/link_quality.hpp"
 #include "telemand/daemon/calibration.hpp"
 #include "telemand/daemon/device_checks.hpp"
 #include "telemand/plugins/loader.hpp"

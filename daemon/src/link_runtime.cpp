@@ -46,7 +46,7 @@ std::unique_ptr<Link> make_daemon_link(const DaemonConfig& cfg, const shm::Segme
   check_link_config(cfg);
   if (cfg.role == Role::kBoth) return nullptr;
   Link::Options o;
-  o.role = cfg.role == Role::kOperator ? LinkRole::kOperator : LinkRole::kAvatar;
+  o.role = cfg.role;
   const auto left =
       static_cast<std::size_t>(cfg.role == Role::kOperator ? shm::ArmId::kOperatorLeft : shm::ArmId::kAvatarLeft);
   const auto right =

@@ -28,12 +28,13 @@
 #include <cstdlib>
 #include <cstring>
 #include <memory>
+#include <mutex>
 #include <sstream>
 #include <string>
 #include <thread>
 #include <vector>
 
-#include "telemand/daemon/link.hpp"
+#include "telemand/link/link.hpp"
 #include "telemand/shm/segment.hpp"
 
 using namespace telemand;
@@ -58,6 +59,38 @@ std::string run_capture(const std::string& cmd) {
   return out;
 }
 
+// Both ends of the measured link: the avatar answers every command at once with a feedback whose
+// source stamp is the command's shm stamp (no arm in the loop); the operator keeps every command
+// -> feedback round trip, from the command's DDS write to the echoing feedback's arrival (avatar
+// processing included), and from the command record's shm stamp (with the operator's ring
+// polling).
+class EchoTap : public daemon::LinkTap {
+ public:
+  bool on_command(std::size_t, const shm::TeleopCommand& c, std::uint64_t, shm::AvatarFeedback& reply) override {
+    reply = shm::AvatarFeedback{};
+    reply.stamp_ns = c.stamp_ns;
+    return true;
+  }
+  void on_echo(std::size_t, std::uint64_t echo_send_ns, std::uint64_t source_stamp_ns, std::uint64_t rx_ns) override {
+    std::lock_guard<std::mutex> lock(mutex_);
+    if (rtt_.size() < kMaxSamples) rtt_.push_back(rx_ns - echo_send_ns);
+    if (source_stamp_ns != 0 && source_stamp_ns <= rx_ns && ring_rtt_.size() < kMaxSamples)
+      ring_rtt_.push_back(rx_ns - source_stamp_ns);
+  }
+  /// The round trips kept so far (from_ring: from the shm stamp), ns; clears them.
+  std::vector<std::uint64_t> take(bool from_ring) {
+    std::lock_guard<std::mutex> lock(mutex_);
+    std::vector<std::uint64_t> out;
+    out.swap(from_ring ? ring_rtt_ : rtt_);
+    return out;
+  }
+
+ private:
+  static constexpr std::size_t kMaxSamples = 1'000'000;
+  std::mutex mutex_;
+  std::vector<std::uint64_t> rtt_, ring_rtt_;
+};
+
 int child(const std::string& role, std::uint32_t domain, const std::string& uri, double seconds) {
   auto rings = shm::daemon_ring_specs(false);
   rings.push_back(
@@ -69,12 +102,11 @@ int child(const std::string& role, std::uint32_t domain, const std::string& uri,
   if (const char* e = std::getenv("BENCH_POLL_US")) cfg.poll_period_us = static_cast<std::uint32_t>(std::atoi(e));
   if (const char* e = std::getenv("BENCH_ALIGN")) cfg.poll_aligned = std::atoi(e) != 0;
   const bool op = role == "operator";
+  EchoTap tap;
   daemon::Link::Options o;
-  o.role = op ? daemon::LinkRole::kOperator : daemon::LinkRole::kAvatar;
+  o.role = op ? shm::Role::kOperator : shm::Role::kAvatar;
   o.side_mask = 1;
-  o.echo = !op;
-  o.record_rtt = op;
-  o.echo_stamp = op;
+  o.tap = &tap;
   daemon::Link link(cfg, o, seg, [](const char*, const std::string&) {});
   link.start();
   const std::uint64_t t0 = mono_ns();
@@ -85,16 +117,9 @@ int child(const std::string& role, std::uint32_t domain, const std::string& uri,
     clock_nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME, &ts, nullptr);
   };
   if (!op) {
-    // As the avatar arm does in the daemon: a feedback record every 1 ms (the echo answers each
-    // command at once; these records only give the poll thread the daemon's rhythm).
-    shm::RingWriter<shm::AvatarFeedback> fw(seg.ring("fb.left", shm::record_fingerprint<shm::AvatarFeedback>()));
-    while (static_cast<double>(mono_ns() - t0) * 1e-9 < seconds + 3.0) {
-      sleep_cycle();
-      shm::AvatarFeedback f{};
-      f.seq = ++k;
-      f.stamp_ns = mono_ns();
-      fw.publish(f);
-    }
+    // The echo answers each command at once (EchoTap::on_command); no arm writes feedback records,
+    // so the avatar's poll thread wakes every poll period and publishes nothing else.
+    while (static_cast<double>(mono_ns() - t0) * 1e-9 < seconds + 3.0) sleep_cycle();
     return 0;
   }
   shm::RingWriter<shm::TeleopCommand> w(seg.ring("cmd.left", shm::record_fingerprint<shm::TeleopCommand>()));
@@ -112,11 +137,11 @@ int child(const std::string& role, std::uint32_t domain, const std::string& uri,
     }
   };
   pump_until(1.5);
-  (void)link.take_rtt_samples();
-  (void)link.take_ring_rtt_samples();
+  (void)tap.take(false);
+  (void)tap.take(true);
   pump_until(1.5 + seconds);
-  const std::vector<std::uint64_t> rtt = link.take_rtt_samples();
-  const std::vector<std::uint64_t> ring = link.take_ring_rtt_samples();
+  const std::vector<std::uint64_t> rtt = tap.take(false);
+  const std::vector<std::uint64_t> ring = tap.take(true);
   link.stop();
   for (std::uint64_t v : rtt) std::printf("R %llu\n", static_cast<unsigned long long>(v));
   for (std::uint64_t v : ring) std::printf("G %llu\n", static_cast<unsigned long long>(v));

@@ -6,7 +6,7 @@
 #include <cstdint>
 #include <string>
 
-#include "telemand/daemon/link.hpp"
+#include "telemand/link/link.hpp"
 #include "telemand/shm/segment.hpp"
 
 namespace telemand::linktest {

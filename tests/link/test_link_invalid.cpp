@@ -24,7 +24,7 @@ using namespace telemand;
 using daemon::Link;
 using daemon::LinkConfig;
 using daemon::LinkQuality;
-using daemon::LinkRole;
+using shm::Role;
 using linktest::make_segment;
 using linktest::mono_ns;
 
@@ -105,7 +105,7 @@ TEST(LinkInvalid, BrokenCommandsAreDroppedCountedAndReported) {
   shm::RingReader<shm::TeleopCommand> cmd_r(seg.ring("cmd.left", shm::record_fingerprint<shm::TeleopCommand>()));
   shm::RingReader<shm::Event> ev_r(seg.ring(shm::kEventsRing, shm::record_fingerprint<shm::Event>()), true);
   Logs logs;
-  Link av(cfg, Link::Options{LinkRole::kAvatar, 1, false, false}, seg, logs.fn());
+  Link av(cfg, Link::Options{Role::kAvatar, 1}, seg, logs.fn());
   av.start();
   RawWriter raw(cfg, &telemand_msgs_msg_dds__TeleopCommand__desc,
                 daemon::link_command_topic(cfg.topic_prefix, "left"));
@@ -189,7 +189,7 @@ TEST(LinkInvalid, BrokenFeedbackIsDroppedCountedAndReported) {
   shm::RingReader<shm::AvatarFeedback> fb_r(seg.ring("fb.left", shm::record_fingerprint<shm::AvatarFeedback>()));
   shm::RingReader<shm::Event> ev_r(seg.ring(shm::kEventsRing, shm::record_fingerprint<shm::Event>()), true);
   Logs logs;
-  Link op(cfg, Link::Options{LinkRole::kOperator, 1, false, false}, seg, logs.fn());
+  Link op(cfg, Link::Options{Role::kOperator, 1}, seg, logs.fn());
   op.start();
   RawWriter raw(cfg, &telemand_msgs_msg_dds__AvatarFeedback__desc,
                 daemon::link_feedback_topic(cfg.topic_prefix, "left"));

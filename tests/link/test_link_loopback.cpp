@@ -18,7 +18,7 @@ using namespace telemand;
 using daemon::Link;
 using daemon::LinkConfig;
 using daemon::LinkQuality;
-using daemon::LinkRole;
+using shm::Role;
 using linktest::make_segment;
 using linktest::mono_ns;
 
@@ -50,8 +50,8 @@ TEST(LinkLoopback, CommandsAndFeedbackCrossWithFigures) {
   shm::Segment op_seg = make_segment("lnk_op_" + tag);
   shm::Segment av_seg = make_segment("lnk_av_" + tag);
   const LinkConfig cfg = test_config();
-  Link op(cfg, Link::Options{LinkRole::kOperator, 3, false, true}, op_seg, quiet_log);
-  auto av = std::make_unique<Link>(cfg, Link::Options{LinkRole::kAvatar, 3, false, false}, av_seg, quiet_log);
+  Link op(cfg, Link::Options{Role::kOperator, 3}, op_seg, quiet_log);
+  auto av = std::make_unique<Link>(cfg, Link::Options{Role::kAvatar, 3}, av_seg, quiet_log);
   op.start();
   av->start();
 

@@ -10,7 +10,7 @@
 #include <string>
 #include <vector>
 
-#include "telemand/daemon/link.hpp"
+#include "telemand/link/link.hpp"
 
 namespace {
 
@@ -70,7 +70,7 @@ std::vector<Field> idl_fields(const std::string& idl, const std::string& type) {
 
 TEST(LinkMsgs, RosMsgFilesMatchTheIdl) {
   const std::string src = TELEMAND_SOURCE_DIR;
-  const std::string idl = read(src + "/daemon/idl/telemand_msgs.idl");
+  const std::string idl = read(src + "/daemon/link/idl/telemand_msgs.idl");
   // ROS 2 DDS naming: package telemand_msgs, modules msg::dds_, struct <Name>_.
   EXPECT_NE(idl.find("module telemand_msgs {"), std::string::npos);
   EXPECT_NE(idl.find("module msg {"), std::string::npos);

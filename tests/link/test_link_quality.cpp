@@ -4,7 +4,7 @@
 
 #include <cstdint>
 
-#include "telemand/daemon/link_quality.hpp"
+#include "telemand/link/link_quality.hpp"
 
 using telemand::daemon::ClockOffsetEstimator;
 using telemand::daemon::FfGainCurve;

@@ -22,7 +22,7 @@ using namespace telemand;
 using daemon::Link;
 using daemon::LinkConfig;
 using daemon::LinkQuality;
-using daemon::LinkRole;
+using shm::Role;
 using linktest::make_segment;
 using linktest::mono_ns;
 
@@ -84,7 +84,7 @@ TEST(LinkSecurity, OnlyTheOperatorIdentityMovesTheAvatar) {
     int rc = 0;
     try {
       shm::Segment seg = make_segment(av_name);
-      Link av(secure_config(tmp + "/ids", "avatar", domain), Link::Options{LinkRole::kAvatar, 1, false, false}, seg,
+      Link av(secure_config(tmp + "/ids", "avatar", domain), Link::Options{Role::kAvatar, 1}, seg,
               capture_log);
       av.start();
       shm::RingWriter<shm::AvatarFeedback> fb_w(seg.ring("fb.left", shm::record_fingerprint<shm::AvatarFeedback>()));
@@ -125,7 +125,7 @@ TEST(LinkSecurity, OnlyTheOperatorIdentityMovesTheAvatar) {
     return q;
   };
   shm::Segment op_seg = make_segment("lnk_sop_" + std::to_string(getpid()));
-  Link op(secure_config(tmp + "/ids", "operator", domain), Link::Options{LinkRole::kOperator, 1, false, false}, op_seg,
+  Link op(secure_config(tmp + "/ids", "operator", domain), Link::Options{Role::kOperator, 1}, op_seg,
           capture_log);
   op.start();
   shm::RingWriter<shm::TeleopCommand> cmd_w(op_seg.ring("cmd.left", shm::record_fingerprint<shm::TeleopCommand>()));

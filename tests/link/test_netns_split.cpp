@@ -31,7 +31,7 @@
 #include <thread>
 #include <vector>
 
-#include "telemand/daemon/link.hpp"
+#include "telemand/link/link.hpp"
 #include "telemand/shm/segment.hpp"
 
 namespace fs = std::filesystem;

@@ -10,7 +10,6 @@
 
 #include "ft_sensor_model.hpp"
 #include "options.hpp"
-#include "triple_buffer.hpp"
 
 namespace telemand::sim_ode {
 namespace {
@@ -141,35 +140,6 @@ TEST(FtSensorModel, BiasOffsetIsDrawnPerStartFromTheSeed) {
   for (int i = 0; i < 6; ++i) nominal(i) = o.bias_nominal[static_cast<std::size_t>(i)];
   EXPECT_GT((a.bias() - nominal).head<3>().norm(), 1e-3);
   EXPECT_LT((a.bias() - nominal).head<3>().norm(), 6.0 * o.bias_offset_std[0]);
-}
-
-TEST(TripleBuffer, ReaderGetsTheLatestValue) {
-  struct Odd {
-    double a[3];
-    std::uint32_t b;
-  };
-  TripleBuffer<Odd> s;
-  Odd out{};
-  ASSERT_TRUE(s.load(out));
-  EXPECT_EQ(out.b, 0u);
-  EXPECT_EQ(s.stores(), 0u);
-  s.store(Odd{{1, 2, 3}, 7});
-  s.store(Odd{{4, 5, 6}, 8});
-  ASSERT_TRUE(s.load(out));
-  EXPECT_EQ(out.a[2], 6.0);
-  EXPECT_EQ(out.b, 8u);
-  ASSERT_TRUE(s.load(out));  // nothing new: the same value again
-  EXPECT_EQ(out.b, 8u);
-  for (std::uint32_t i = 10; i < 20; ++i) {
-    s.store(Odd{{0, 0, 0}, i});
-    if (i % 3 == 0) {
-      s.load(out);
-      EXPECT_EQ(out.b, i);
-    }
-  }
-  s.load(out);
-  EXPECT_EQ(out.b, 19u);
-  EXPECT_EQ(s.stores(), 12u);
 }
 
 std::string option_error(const std::string& yaml) {

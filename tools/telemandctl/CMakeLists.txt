@@ -3,6 +3,8 @@
 file(GLOB TELEMANDCTL_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/*.cpp)
 add_executable(telemandctl ${TELEMANDCTL_SOURCES})
 target_link_libraries(telemandctl PRIVATE telemand_shm Threads::Threads)
+# The "link" ring's record (telemand/link/link_quality.hpp, header-only for its readers).
+target_include_directories(telemandctl PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/../../daemon/link/include)
 # Event code names (shm::Event::code) come from the daemon's table; it is self-contained, so it
 # is compiled in directly rather than linking the whole daemon library.
 set(TELEMANDCTL_EVENT_NAMES ${CMAKE_CURRENT_SOURCE_DIR}/../../daemon/src/events.cpp)

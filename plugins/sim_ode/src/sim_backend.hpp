@@ -24,12 +24,13 @@
 #include "telemand/rt/arm_model.hpp"
 #include "telemand/rt/control_common.hpp"
 #include "telemand/rt/scenario.hpp"
-#include "triple_buffer.hpp"
+#include "telemand/rt/triple_buffer.hpp"
 #include "urdf_arm.hpp"
 
 namespace telemand::sim_ode {
 
 using rt::JointVec;
+using rt::TripleBuffer;
 
 enum class FrictionModel { kNone, kGaz, kViscous };
 

@@ -1,6 +1,6 @@
 // The split-deployment link's figures for `status` and `top`: the newest LinkQuality of the ring
 // "link" (roles operator and avatar only; docs/link.md "Link quality"). Header-only: the record
-// and its fingerprint come from telemand/daemon/link_quality.hpp, nothing is linked.
+// and its fingerprint come from telemand/link/link_quality.hpp, nothing is linked.
 #pragma once
 
 #include <optional>
@@ -10,7 +10,7 @@
 #include "common.hpp"
 #include "format.hpp"
 #include "json.hpp"
-#include "telemand/daemon/link_quality.hpp"
+#include "telemand/link/link_quality.hpp"
 #include "telemand/shm/role.hpp"
 
 namespace telemandctl {

@@ -10,7 +10,7 @@
 #include <string>
 
 #include "telemand/daemon/config.hpp"
-#include "telemand/daemon/link.hpp"
+#include "telemand/link/link.hpp"
 #include "telemand/shm/segment.hpp"
 
 namespace telemand::daemon {

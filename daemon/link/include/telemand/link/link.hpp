@@ -1,23 +1,26 @@
-// The split-deployment link thread (issue 6, docs/link.md): a non-realtime thread that bridges the
-// shm rings and Eclipse Cyclone DDS in each direction. The arm threads never touch DDS; they see
-// the same rings as in role `both`.
+// The split-deployment link (docs/link.md): a non-realtime component that bridges the shm rings
+// and Eclipse Cyclone DDS in each direction. The arm threads never touch DDS; they see the same
+// rings as in role `both`.
 //   operator: cmd.<side> ring -> rt/telemand/<side>/teleop_command;  avatar_feedback -> fb.<side>
 //   avatar:   fb.<side> ring  -> rt/telemand/<side>/avatar_feedback; teleop_command  -> cmd.<side>
 // Both publish rt/telemand/link_status (clock ping/pong, figures) and write LinkQuality into the
 // ring "link" (when the segment has it). Stale, out-of-order, duplicate and other-session samples
-// are dropped, never written to a ring.
+// are dropped, never written to a ring; so are samples whose content fails the record checks
+// (telemand/shm/record_checks.hpp).
 #pragma once
 
+#include <cstddef>
 #include <cstdint>
 #include <functional>
 #include <memory>
 #include <stdexcept>
 #include <string>
-#include <vector>
 
 #include "telemand/daemon/events.hpp"  // kEventLink* codes the link publishes
-#include "telemand/daemon/link_config.hpp"
-#include "telemand/daemon/link_quality.hpp"
+#include "telemand/link/link_config.hpp"
+#include "telemand/link/link_quality.hpp"
+#include "telemand/shm/records.hpp"
+#include "telemand/shm/role.hpp"
 
 namespace telemand::shm {
 class Segment;
@@ -30,23 +33,35 @@ class LinkError : public std::runtime_error {
   using std::runtime_error::runtime_error;
 };
 
-enum class LinkRole : std::uint32_t { kOperator = 1, kAvatar = 2 };
+/// Sees the samples the receive thread accepts, on that thread (with the link's state lock held:
+/// keep it short). For measurement tools (tests/bench/bench_link.cpp); the daemon sets none.
+class LinkTap {
+ public:
+  virtual ~LinkTap() = default;
+  /// Avatar: command `c` was accepted at `rx_ns` and written to side `side`'s ring. Returning
+  /// true with `reply` filled publishes that feedback at once on the side's feedback topic (it
+  /// echoes this command like every feedback does).
+  virtual bool on_command(std::size_t side, const shm::TeleopCommand& c, std::uint64_t rx_ns,
+                          shm::AvatarFeedback& reply) {
+    (void)side, (void)c, (void)rx_ns, (void)reply;
+    return false;
+  }
+  /// Operator: a feedback that echoes a command arrived at `rx_ns` (before its content checks):
+  /// `echo_send_ns` is the echoed command's DDS write time (our clock), `source_stamp_ns` the
+  /// feedback's source stamp.
+  virtual void on_echo(std::size_t side, std::uint64_t echo_send_ns, std::uint64_t source_stamp_ns,
+                       std::uint64_t rx_ns) {
+    (void)side, (void)echo_send_ns, (void)source_stamp_ns, (void)rx_ns;
+  }
+};
 
 class Link {
  public:
   using LogFn = std::function<void(const char* level, const std::string& message)>;
   struct Options {
-    LinkRole role = LinkRole::kOperator;
-    std::uint32_t side_mask = 3;  // bit 0 left, bit 1 right: the sides whose arms run
-    /// Benchmark: the avatar answers every command at once with a feedback (no arm in the loop).
-    bool echo = false;
-    /// Keep every command -> feedback round trip (ns, from the command's DDS write to the echoing
-    /// feedback's arrival, avatar processing included) for take_rtt_samples() (benchmark, tests).
-    bool record_rtt = false;
-    /// With record_rtt on the operator, against an avatar in echo mode: also keep the round trip
-    /// from the command record's shm stamp (TeleopCommand::stamp_ns, CLOCK_MONOTONIC) to the
-    /// echo's arrival, i.e. with the operator's ring polling (take_ring_rtt_samples()).
-    bool echo_stamp = false;
+    shm::Role role = shm::Role::kOperator;  // kOperator or kAvatar
+    std::uint32_t side_mask = 3;            // bit 0 left, bit 1 right: the sides whose arms run
+    LinkTap* tap = nullptr;                 // not owned; outlives the link
   };
 
   /// Creates the DDS participant (with DDS Security when configured), topics, readers and writers
@@ -60,10 +75,6 @@ class Link {
   void stop();
   /// Latest figures (as also published into the "link" ring).
   LinkQuality quality() const;
-  /// Round trips recorded so far (Options::record_rtt), ns; clears them.
-  std::vector<std::uint64_t> take_rtt_samples();
-  /// Round trips from the command's shm stamp (Options::echo_stamp), ns; clears them.
-  std::vector<std::uint64_t> take_ring_rtt_samples();
   /// Cyclone DDS log lines the link saw about refused participants/endpoints (security).
   std::uint64_t security_rejections() const;
 

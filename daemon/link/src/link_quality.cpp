@@ -1,4 +1,4 @@
-#include "telemand/daemon/link_quality.hpp"
+#include "telemand/link/link_quality.hpp"
 
 #include <algorithm>
 #include <cmath>

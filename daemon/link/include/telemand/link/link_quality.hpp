@@ -9,7 +9,7 @@
 #include <cstdint>
 #include <type_traits>
 
-#include "telemand/daemon/link_config.hpp"
+#include "telemand/link/link_config.hpp"
 #include "telemand/shm/segment.hpp"
 
 namespace telemand::daemon {
