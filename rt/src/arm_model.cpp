@@ -19,38 +19,13 @@
 #include <vector>
 
 #include "model_urdf.hpp"
+#include "telemand/rt/inertia.hpp"
 #include "telemand/rt/urdf_parse.hpp"
 
 namespace telemand::rt {
 namespace {
 
-// ---- inertia bookkeeping in Eigen (mass, CoM, inertia about the CoM), to fold fixed joints ----
-struct BodyInertia {
-  double m_kg = 0.0;
-  Eigen::Vector3d c = Eigen::Vector3d::Zero();     // CoM in the frame of expression
-  Eigen::Matrix3d I_c = Eigen::Matrix3d::Zero();   // about the CoM, axes of that frame
-};
-
-BodyInertia from_kdl(const KDL::RigidBodyInertia& I) {
-  BodyInertia b;
-  b.m_kg = I.getMass();
-  const KDL::Vector c = I.getCOG();
-  b.c = Eigen::Vector3d(c.x(), c.y(), c.z());
-  // KDL keeps the rotational inertia about the segment origin; move it to the CoM.
-  const KDL::RotationalInertia I_o = I.getRotationalInertia();
-  Eigen::Matrix3d I_origin;
-  for (int r = 0; r < 3; ++r) {
-    for (int col = 0; col < 3; ++col) I_origin(r, col) = I_o.data[r * 3 + col];
-  }
-  b.I_c = I_origin - b.m_kg * (b.c.squaredNorm() * Eigen::Matrix3d::Identity() - b.c * b.c.transpose());
-  return b;
-}
-
-KDL::RigidBodyInertia to_kdl(const BodyInertia& b) {
-  const Eigen::Matrix3d& I = b.I_c;
-  return KDL::RigidBodyInertia(b.m_kg, KDL::Vector(b.c.x(), b.c.y(), b.c.z()),
-                               KDL::RotationalInertia(I(0, 0), I(1, 1), I(2, 2), I(0, 1), I(0, 2), I(1, 2)));
-}
+// Inertia bookkeeping in Eigen (telemand/rt/inertia.hpp), to fold fixed joints.
 
 Eigen::Isometry3d to_eigen(const KDL::Frame& F) {
   Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
@@ -59,31 +34,6 @@ Eigen::Isometry3d to_eigen(const KDL::Frame& F) {
     T.translation()(r) = F.p(r);
   }
   return T;
-}
-
-// Expresses b (given in frame "old") in frame "new", with T_new_old.
-BodyInertia transformed(const BodyInertia& b, const Eigen::Isometry3d& T_new_old) {
-  BodyInertia out;
-  out.m_kg = b.m_kg;
-  out.c = T_new_old * b.c;
-  out.I_c = T_new_old.linear() * b.I_c * T_new_old.linear().transpose();
-  return out;
-}
-
-BodyInertia combined(const BodyInertia& a, const BodyInertia& b) {
-  BodyInertia out;
-  out.m_kg = a.m_kg + b.m_kg;
-  if (out.m_kg <= 0.0) {
-    out.I_c = a.I_c + b.I_c;
-    return out;
-  }
-  out.c = (a.m_kg * a.c + b.m_kg * b.c) / out.m_kg;
-  const auto shift = [&](const BodyInertia& x) {
-    const Eigen::Vector3d d = x.c - out.c;
-    return Eigen::Matrix3d(x.I_c + x.m_kg * (d.squaredNorm() * Eigen::Matrix3d::Identity() - d * d.transpose()));
-  };
-  out.I_c = shift(a) + shift(b);
-  return out;
 }
 
 bool is_moving(const KDL::Segment& s) { return s.getJoint().getType() != KDL::Joint::Fixed; }
@@ -103,9 +53,9 @@ KDL::Chain fold_fixed(const std::vector<KDL::Segment>& raw) {
       }
       const KDL::Segment& last = out.back();
       const KDL::Frame F = seg.pose(0.0);  // new tip in the old tip frame
-      const BodyInertia merged =
-          combined(transformed(from_kdl(last.getInertia()), to_eigen(F.Inverse())), from_kdl(seg.getInertia()));
-      out.back() = KDL::Segment(last.getName(), last.getJoint(), last.pose(0.0) * F, to_kdl(merged));
+      const Inertia merged =
+          combined(transformed(inertia_from_kdl(last.getInertia()), to_eigen(F.Inverse())), inertia_from_kdl(seg.getInertia()));
+      out.back() = KDL::Segment(last.getName(), last.getJoint(), last.pose(0.0) * F, kdl_inertia(merged));
       continue;
     }
     if (out.empty()) {
@@ -297,10 +247,10 @@ std::unique_ptr<ArmModel> ArmModel::load(const ArmModelSpec& spec) {
     // The last folded segment's frame is the hand frame.
     const unsigned last = m.chain.getNrOfSegments() - 1;
     KDL::Segment& seg = m.chain.segments[last];
-    BodyInertia load;
+    Inertia load;
     load.m_kg = spec.load_mass_kg;
     load.c = m.T_hand_tip * spec.load_com_tip;
-    seg = KDL::Segment(seg.getName(), seg.getJoint(), seg.pose(0.0), to_kdl(combined(from_kdl(seg.getInertia()), load)));
+    seg = KDL::Segment(seg.getName(), seg.getJoint(), seg.pose(0.0), kdl_inertia(combined(inertia_from_kdl(seg.getInertia()), load)));
   }
 
   // Joint names and limits, in chain order.

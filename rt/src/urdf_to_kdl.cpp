@@ -16,6 +16,7 @@
 
 #include "model_urdf.hpp"
 #include "telemand/rt/arm_model.hpp"
+#include "telemand/rt/inertia.hpp"
 #include "telemand/rt/urdf_parse.hpp"
 
 namespace telemand::rt {
@@ -56,21 +57,11 @@ KDL::Frame to_kdl(const urdf::Pose& p) {
   return KDL::Frame(KDL::Rotation::Quaternion(x, y, z, w), KDL::Vector(p.position.x, p.position.y, p.position.z));
 }
 
-// URDF: inertia about the CoM in the axes of the <inertial><origin> frame, which may be rotated
-// by its rpy. KDL::RigidBodyInertia(m, c, Ic) wants Ic about the CoM in the link (segment) axes,
-// so rotate: Ic_link = R Ic_inertial R^T.
+// KDL::RigidBodyInertia(m, c, Ic) wants Ic about the CoM in the link (segment) axes: the URDF
+// inertia rotated out of its <inertial><origin> axes (urdf_inertia).
 // parse_urdf_file() has checked the values (inertial_problem).
 KDL::RigidBodyInertia to_kdl(const urdf::Inertial& in) {
-  Eigen::Matrix3d I_inertial;
-  I_inertial << in.ixx, in.ixy, in.ixz, in.ixy, in.iyy, in.iyz, in.ixz, in.iyz, in.izz;
-  double x = 0, y = 0, z = 0, w = 1;
-  in.origin.rotation.getQuaternion(x, y, z, w);
-  const Eigen::Matrix3d R_link_inertial = Eigen::Quaterniond(w, x, y, z).normalized().toRotationMatrix();
-  const Eigen::Matrix3d I_link = R_link_inertial * I_inertial * R_link_inertial.transpose();
-  const KDL::RotationalInertia Ic(I_link(0, 0), I_link(1, 1), I_link(2, 2), I_link(0, 1), I_link(0, 2),
-                                  I_link(1, 2));
-  const KDL::Vector c(in.origin.position.x, in.origin.position.y, in.origin.position.z);
-  return KDL::RigidBodyInertia(in.mass, c, Ic);
+  return kdl_inertia(urdf_inertia(in));
 }
 
 KDL::Joint to_kdl(const urdf::Joint& j, const KDL::Frame& T_parent_joint, const std::string& file) {

@@ -8,7 +8,7 @@ namespace telemand::shm {
 namespace {
 
 /// Every value of v[0..n) finite; else r names field[index].
-bool all_finite(const double* v, std::uint32_t n, RecordField field, RecordCheck& r) noexcept {
+bool all_finite(const double* v, std::uint32_t n, RecordField field, RecordCheck& r) noexcept TELEMAND_NONBLOCKING {
   for (std::uint32_t i = 0; i < n; ++i) {
     if (!std::isfinite(v[i])) {
       r = RecordCheck{RecordFault::kNotFinite, field, i, v[i], 0};
@@ -18,7 +18,7 @@ bool all_finite(const double* v, std::uint32_t n, RecordField field, RecordCheck
   return true;
 }
 
-bool in_range(std::uint32_t found, std::uint32_t max, RecordField field, RecordCheck& r) noexcept {
+bool in_range(std::uint32_t found, std::uint32_t max, RecordField field, RecordCheck& r) noexcept TELEMAND_NONBLOCKING {
   if (found <= max) return true;
   r = RecordCheck{RecordFault::kOutOfRange, field, 0, 0.0, found};
   return false;
@@ -29,37 +29,53 @@ struct FieldNames {
   const char* ring;  // the ring record's, as the device verdict names it
 };
 
-FieldNames names(RecordField f) noexcept {
+FieldNames names(RecordField f) noexcept TELEMAND_NONBLOCKING {
   switch (f) {
-    case RecordField::kCommandPosition: return {"p_common_hand", "command p"};
-    case RecordField::kCommandQuaternion: return {"quat_common_hand", "command quat"};
-    case RecordField::kCommandTwist: return {"twist_common_hand", "command V"};
-    case RecordField::kCommandGlove: return {"glove_q_rad", "command glove_q"};
-    case RecordField::kFeedbackState: return {"state", "feedback state"};
-    case RecordField::kFeedbackJoints: return {"n_joints", "feedback n_joints"};
-    case RecordField::kFeedbackHandChannels: return {"n_hand_channels", "feedback n_hand_channels"};
-    case RecordField::kFeedbackWrench: return {"wrench_hand", "feedback F_hand"};
-    case RecordField::kFeedbackWrenchExt: return {"wrench_ext_hand", "feedback F_ext_hand"};
-    case RecordField::kFeedbackJointPositions: return {"q_avatar_rad", "feedback q"};
-    case RecordField::kFeedbackFingerCurrents: return {"finger_current_ma", "feedback current_mA"};
-    case RecordField::kNone: break;
+    case RecordField::kCommandPosition:
+      return {"p_common_hand", "command p"};
+    case RecordField::kCommandQuaternion:
+      return {"quat_common_hand", "command quat"};
+    case RecordField::kCommandTwist:
+      return {"twist_common_hand", "command V"};
+    case RecordField::kCommandGlove:
+      return {"glove_q_rad", "command glove_q"};
+    case RecordField::kFeedbackState:
+      return {"state", "feedback state"};
+    case RecordField::kFeedbackJoints:
+      return {"n_joints", "feedback n_joints"};
+    case RecordField::kFeedbackHandChannels:
+      return {"n_hand_channels", "feedback n_hand_channels"};
+    case RecordField::kFeedbackWrench:
+      return {"wrench_hand", "feedback F_hand"};
+    case RecordField::kFeedbackWrenchExt:
+      return {"wrench_ext_hand", "feedback F_ext_hand"};
+    case RecordField::kFeedbackJointPositions:
+      return {"q_avatar_rad", "feedback q"};
+    case RecordField::kFeedbackFingerCurrents:
+      return {"finger_current_ma", "feedback current_mA"};
+    case RecordField::kNone:
+      break;
   }
   return {"record", "record"};
 }
 
 /// The largest value a kOutOfRange field may hold.
-std::uint32_t range_max(RecordField f) noexcept {
+std::uint32_t range_max(RecordField f) noexcept TELEMAND_NONBLOCKING {
   switch (f) {
-    case RecordField::kFeedbackState: return static_cast<std::uint32_t>(ArmState::kFault);
-    case RecordField::kFeedbackJoints: return kMaxJoints;
-    case RecordField::kFeedbackHandChannels: return kMaxHandChannels;
-    default: return 0;
+    case RecordField::kFeedbackState:
+      return static_cast<std::uint32_t>(ArmState::kFault);
+    case RecordField::kFeedbackJoints:
+      return kMaxJoints;
+    case RecordField::kFeedbackHandChannels:
+      return kMaxHandChannels;
+    default:
+      return 0;
   }
 }
 
 }  // namespace
 
-RecordCheck check_command(const TeleopCommand& c) noexcept {
+RecordCheck check_command(const TeleopCommand& c) noexcept TELEMAND_NONBLOCKING {
   RecordCheck r;
   if ((c.flags & kCmdPoseValid) == 0) {
     if ((c.flags & kCmdGloveValid) != 0) all_finite(c.glove_q_rad, kGloveJoints, RecordField::kCommandGlove, r);
@@ -81,7 +97,7 @@ RecordCheck check_command(const TeleopCommand& c) noexcept {
   return r;
 }
 
-RecordCheck check_feedback(const AvatarFeedback& f) noexcept {
+RecordCheck check_feedback(const AvatarFeedback& f) noexcept TELEMAND_NONBLOCKING {
   RecordCheck r;
   if (in_range(f.state, range_max(RecordField::kFeedbackState), RecordField::kFeedbackState, r) &&
       in_range(f.n_joints, kMaxJoints, RecordField::kFeedbackJoints, r) &&
@@ -94,7 +110,7 @@ RecordCheck check_feedback(const AvatarFeedback& f) noexcept {
   return r;
 }
 
-void describe(const RecordCheck& r, RecordWording wording, char* out, std::size_t n) noexcept {
+void describe(const RecordCheck& r, RecordWording wording, char* out, std::size_t n) noexcept TELEMAND_NONBLOCKING {
   if (n == 0) return;
   const FieldNames fn = names(r.field);
   const bool wire = wording == RecordWording::kWire;

@@ -66,8 +66,13 @@ std::string run_capture(const std::string& cmd) {
 // polling).
 class EchoTap : public daemon::LinkTap {
  public:
+  bool forward_feedback(std::size_t, const shm::AvatarFeedback& f) override {
+    last_fb_ = f;
+    return false;
+  }
+  // The echo: the last feedback record with the command's shm stamp as its source stamp.
   bool on_command(std::size_t, const shm::TeleopCommand& c, std::uint64_t, shm::AvatarFeedback& reply) override {
-    reply = shm::AvatarFeedback{};
+    reply = last_fb_;
     reply.stamp_ns = c.stamp_ns;
     return true;
   }
@@ -87,6 +92,7 @@ class EchoTap : public daemon::LinkTap {
 
  private:
   static constexpr std::size_t kMaxSamples = 1'000'000;
+  shm::AvatarFeedback last_fb_{};  // link threads only (under the link's state lock)
   std::mutex mutex_;
   std::vector<std::uint64_t> rtt_, ring_rtt_;
 };
@@ -117,9 +123,17 @@ int child(const std::string& role, std::uint32_t domain, const std::string& uri,
     clock_nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME, &ts, nullptr);
   };
   if (!op) {
-    // The echo answers each command at once (EchoTap::on_command); no arm writes feedback records,
-    // so the avatar's poll thread wakes every poll period and publishes nothing else.
-    while (static_cast<double>(mono_ns() - t0) * 1e-9 < seconds + 3.0) sleep_cycle();
+    // As the avatar arm does in the daemon: a feedback record every 1 ms (the echo answers each
+    // command at once; these records only give the poll thread the daemon's rhythm and are kept
+    // back, EchoTap::forward_feedback).
+    shm::RingWriter<shm::AvatarFeedback> fw(seg.ring("fb.left", shm::record_fingerprint<shm::AvatarFeedback>()));
+    while (static_cast<double>(mono_ns() - t0) * 1e-9 < seconds + 3.0) {
+      sleep_cycle();
+      shm::AvatarFeedback f{};
+      f.seq = ++k;
+      f.stamp_ns = mono_ns();
+      fw.publish(f);
+    }
     return 0;
   }
   shm::RingWriter<shm::TeleopCommand> w(seg.ring("cmd.left", shm::record_fingerprint<shm::TeleopCommand>()));
@@ -209,8 +223,9 @@ void add_ddsperf(WeightedSums& sums, const std::string& out) {
 // this one.
 void add_per_second(WeightedSums& sums, const std::vector<double>& samples_us) {
   for (std::size_t b = 0; b < samples_us.size(); b += 1000) {
-    const std::vector<double> sec(samples_us.begin() + static_cast<std::ptrdiff_t>(b),
-                                  samples_us.begin() + static_cast<std::ptrdiff_t>(std::min(b + 1000, samples_us.size())));
+    const std::vector<double> sec(
+        samples_us.begin() + static_cast<std::ptrdiff_t>(b),
+        samples_us.begin() + static_cast<std::ptrdiff_t>(std::min(b + 1000, samples_us.size())));
     if (sec.size() < 100) continue;  // a last partial second too short for a p99
     const Quantiles q = quantiles(sec);
     sums.add(q.median_us, q.p99_us, q.max_us, static_cast<double>(sec.size()));
@@ -308,8 +323,10 @@ void print(const char* path, const Result& r, std::uint32_t poll_us) {
   const double ratio_pooled = r.ddsperf.median_us > 0 ? r.link.median_us / r.ddsperf.median_us : 0;
   const double ratio = r.ddsperf.median_us > 0 ? r.link_per_second.median_us / r.ddsperf.median_us : 0;
   const double ratio99 = r.ddsperf.p99_us > 0 ? r.link_per_second.p99_us / r.ddsperf.p99_us : 0;
-  std::printf(" us\n  ratio link / ddsperf (both as per-second quantiles): median %.2f%s, p99 %.2f; pooled link median / ddsperf %.2f\n",
-              ratio, ratio > 0 && ratio <= 1.2 ? " (within 1.2x)" : " (target 1.2x missed)", ratio99, ratio_pooled);
+  std::printf(
+      " us\n  ratio link / ddsperf (both as per-second quantiles): median %.2f%s, p99 %.2f; pooled link median / "
+      "ddsperf %.2f\n",
+      ratio, ratio > 0 && ratio <= 1.2 ? " (within 1.2x)" : " (target 1.2x missed)", ratio99, ratio_pooled);
 }
 
 }  // namespace

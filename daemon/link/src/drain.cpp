@@ -38,11 +38,19 @@ shm::AvatarFeedback to_record(const FbMsg& m) {
   return f;
 }
 
-shm::RecordCheck check_content(const shm::TeleopCommand& c) { return shm::check_command(c); }
-shm::RecordCheck check_content(const shm::AvatarFeedback& f) { return shm::check_feedback(f); }
+shm::RecordCheck check_content(const shm::TeleopCommand& c) {
+  return shm::check_command(c);
+}
+shm::RecordCheck check_content(const shm::AvatarFeedback& f) {
+  return shm::check_feedback(f);
+}
 
-const char* type_name(const CmdMsg&) { return "TeleopCommand"; }
-const char* type_name(const FbMsg&) { return "AvatarFeedback"; }
+const char* type_name(const CmdMsg&) {
+  return "TeleopCommand";
+}
+const char* type_name(const FbMsg&) {
+  return "AvatarFeedback";
+}
 
 }  // namespace
 

@@ -80,7 +80,7 @@ std::uint32_t Link::Impl::forward_outgoing() {
       if (!fb_out_r[s].read_latest(f) || f.seq == last_out_source_seq[s]) continue;
       note_outgoing(s, f.seq, f.stamp_ns);
       forwarded |= 1u << s;
-      publish_feedback(s, f);
+      if (opt.tap == nullptr || opt.tap->forward_feedback(s, f)) publish_feedback(s, f);
     }
   }
   return forwarded;

@@ -27,16 +27,7 @@ const char* joint_type_name(int type) {
 }
 
 Inertia link_inertia(const urdf::Link& link) {
-  Inertia in;
-  if (!link.inertial) return in;
-  const urdf::Inertial& u = *link.inertial;
-  in.m_kg = u.mass;
-  Eigen::Matrix3d I;
-  I << u.ixx, u.ixy, u.ixz, u.ixy, u.iyy, u.iyz, u.ixz, u.iyz, u.izz;
-  const Eigen::Isometry3d T = to_isometry(u.origin);
-  in.c = T.translation();
-  in.I_c = T.linear() * I * T.linear().transpose();  // URDF gives I in the <inertial> frame's axes
-  return in;
+  return link.inertial ? rt::urdf_inertia(*link.inertial) : Inertia{};
 }
 
 // Adds `link`'s inertia and collision primitives, expressed in the body frame via T_body_link.
@@ -129,27 +120,6 @@ Eigen::Isometry3d to_isometry(const urdf::Pose& pose) {
   T.linear() = Eigen::Quaterniond(w, x, y, z).normalized().toRotationMatrix();
   T.translation() = Eigen::Vector3d(pose.position.x, pose.position.y, pose.position.z);
   return T;
-}
-
-Inertia transformed(const Inertia& in, const Eigen::Isometry3d& T_new_old) {
-  Inertia out;
-  out.m_kg = in.m_kg;
-  out.c = T_new_old * in.c;
-  out.I_c = T_new_old.linear() * in.I_c * T_new_old.linear().transpose();
-  return out;
-}
-
-Inertia combined(const Inertia& a, const Inertia& b) {
-  Inertia out;
-  out.m_kg = a.m_kg + b.m_kg;
-  if (out.m_kg <= 0.0) return out;
-  out.c = (a.m_kg * a.c + b.m_kg * b.c) / out.m_kg;
-  const auto shifted = [&](const Inertia& x) {
-    const Eigen::Vector3d d = x.c - out.c;
-    return Eigen::Matrix3d(x.I_c + x.m_kg * (d.squaredNorm() * Eigen::Matrix3d::Identity() - d * d.transpose()));
-  };
-  out.I_c = shifted(a) + shifted(b);
-  return out;
 }
 
 void ArmDesc::link_poses(const double* q, std::vector<Eigen::Isometry3d>& T_root_link) const {

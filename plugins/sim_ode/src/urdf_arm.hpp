@@ -16,6 +16,8 @@
 #include <string>
 #include <vector>
 
+#include "telemand/rt/inertia.hpp"
+
 namespace telemand::sim_ode {
 
 class SimError : public std::runtime_error {
@@ -23,16 +25,11 @@ class SimError : public std::runtime_error {
   using std::runtime_error::runtime_error;
 };
 
-/// Mass properties: CoM and inertia about the CoM, both in the axes/origin of one frame.
-struct Inertia {
-  double m_kg = 0.0;
-  Eigen::Vector3d c = Eigen::Vector3d::Zero();
-  Eigen::Matrix3d I_c = Eigen::Matrix3d::Zero();
-};
-/// `in` expressed in frame "old" -> expressed in frame "new".
-Inertia transformed(const Inertia& in, const Eigen::Isometry3d& T_new_old);
-/// Two bodies in the same frame, lumped (parallel-axis theorem).
-Inertia combined(const Inertia& a, const Inertia& b);
+/// Mass properties (CoM and inertia about the CoM in one frame) and their transform and lumping:
+/// the URDF tools' (telemand/rt/inertia.hpp).
+using rt::combined;
+using rt::Inertia;
+using rt::transformed;
 
 enum class GeomType { kBox, kCylinder, kSphere, kCapsule };
 

@@ -1,5 +1,5 @@
 # Avatar -> operator feedback, one topic per side (rt/telemand/<side>/avatar_feedback in DDS).
-# Mirrors daemon/idl/telemand_msgs.idl field by field.
+# Mirrors daemon/link/idl/telemand_msgs.idl field by field.
 uint64 session
 uint64 seq
 uint64 send_time_ns       # sender CLOCK_MONOTONIC at write, ns

@@ -1,5 +1,5 @@
 # Link status, both directions, 10 Hz (rt/telemand/link_status in DDS). NTP-style clock-offset
-# ping/pong plus the sender's receive-side link figures. Mirrors daemon/idl/telemand_msgs.idl.
+# ping/pong plus the sender's receive-side link figures. Mirrors daemon/link/idl/telemand_msgs.idl.
 uint64 session
 uint64 seq
 uint64 send_time_ns

@@ -1,5 +1,5 @@
 # Operator -> avatar hand command, one topic per side (rt/telemand/<side>/teleop_command in DDS,
-# /telemand/<side>/teleop_command in ROS 2). Mirrors daemon/idl/telemand_msgs.idl field by field.
+# /telemand/<side>/teleop_command in ROS 2). Mirrors daemon/link/idl/telemand_msgs.idl field by field.
 uint64 session            # random id of the sender's link run
 uint64 seq                # per-topic sequence, starts at 1
 uint64 send_time_ns       # sender CLOCK_MONOTONIC at write, ns

@@ -22,15 +22,15 @@ inline constexpr double kUnitQuatTolerance = 1e-3;
 /// The record field a check found wrong.
 enum class RecordField : std::uint8_t {
   kNone,
-  kCommandPosition,      // TeleopCommand::p_common_hand
-  kCommandQuaternion,    // TeleopCommand::quat_common_hand
-  kCommandTwist,         // TeleopCommand::V_common_hand
-  kCommandGlove,         // TeleopCommand::glove_q_rad
-  kFeedbackState,        // AvatarFeedback::state
-  kFeedbackJoints,       // AvatarFeedback::n_joints
-  kFeedbackHandChannels, // AvatarFeedback::n_hand_channels
-  kFeedbackWrench,       // AvatarFeedback::F_hand
-  kFeedbackWrenchExt,    // AvatarFeedback::F_ext_hand
+  kCommandPosition,         // TeleopCommand::p_common_hand
+  kCommandQuaternion,       // TeleopCommand::quat_common_hand
+  kCommandTwist,            // TeleopCommand::V_common_hand
+  kCommandGlove,            // TeleopCommand::glove_q_rad
+  kFeedbackState,           // AvatarFeedback::state
+  kFeedbackJoints,          // AvatarFeedback::n_joints
+  kFeedbackHandChannels,    // AvatarFeedback::n_hand_channels
+  kFeedbackWrench,          // AvatarFeedback::F_hand
+  kFeedbackWrenchExt,       // AvatarFeedback::F_ext_hand
   kFeedbackJointPositions,  // AvatarFeedback::q_avatar_rad (the first n_joints)
   kFeedbackFingerCurrents,  // AvatarFeedback::finger_current_mA (the first n_hand_channels)
 };

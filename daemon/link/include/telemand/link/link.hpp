@@ -33,11 +33,18 @@ class LinkError : public std::runtime_error {
   using std::runtime_error::runtime_error;
 };
 
-/// Sees the samples the receive thread accepts, on that thread (with the link's state lock held:
-/// keep it short). For measurement tools (tests/bench/bench_link.cpp); the daemon sets none.
+/// Sees the samples the link accepts and the records it forwards, on the link's threads (with its
+/// state lock held: keep it short). For measurement tools (tests/bench/bench_link.cpp); the daemon
+/// sets none.
 class LinkTap {
  public:
   virtual ~LinkTap() = default;
+  /// Avatar, poll thread: feedback record `f` of side `side`'s ring is due for publication;
+  /// false keeps it back (the record still paces the phase-aligned polling).
+  virtual bool forward_feedback(std::size_t side, const shm::AvatarFeedback& f) {
+    (void)side, (void)f;
+    return true;
+  }
   /// Avatar: command `c` was accepted at `rx_ns` and written to side `side`'s ring. Returning
   /// true with `reply` filled publishes that feedback at once on the side's feedback topic (it
   /// echoes this command like every feedback does).
