@@ -1,5 +1,6 @@
 #include "telemand/link/link.hpp"
 
+#include <dds/ddsrt/log.h>
 #include <sys/prctl.h>
 
 #include <cstdio>
