@@ -64,7 +64,7 @@ add_library(rtsan_daemon STATIC
   ${TELEMAND_SOURCE_DIR}/daemon/src/config_writer.cpp
   ${TELEMAND_SOURCE_DIR}/daemon/src/yaml_reader.cpp)
 target_include_directories(rtsan_daemon PUBLIC ${TELEMAND_SOURCE_DIR}/plugins/include
-  ${TELEMAND_SOURCE_DIR}/daemon/include ${TELEMAND_SOURCE_DIR}/daemon/src)
+  ${TELEMAND_SOURCE_DIR}/daemon/include ${TELEMAND_SOURCE_DIR}/daemon/link/include ${TELEMAND_SOURCE_DIR}/daemon/src)
 target_link_libraries(rtsan_daemon PUBLIC rtsan_rt PkgConfig::YAMLCPP ${CMAKE_DL_LIBS})
 
 add_executable(rtsan_cycles ${TELEMAND_SOURCE_DIR}/tests/rtsan/rtsan_cycles.cpp)
