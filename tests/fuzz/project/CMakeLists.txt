@@ -52,7 +52,8 @@ foreach(f yaml_reader.cpp config.cpp config_control.cpp link_config.cpp config_h
   endif()
 endforeach()
 add_library(fuzz_daemon STATIC ${FUZZ_DAEMON_SOURCES})
-target_include_directories(fuzz_daemon PUBLIC ${TELEMAND_SOURCE_DIR}/daemon/include ${TELEMAND_SOURCE_DIR}/plugins/include
+target_include_directories(fuzz_daemon PUBLIC ${TELEMAND_SOURCE_DIR}/daemon/include
+  ${TELEMAND_SOURCE_DIR}/daemon/link/include ${TELEMAND_SOURCE_DIR}/plugins/include
   PRIVATE ${TELEMAND_SOURCE_DIR}/daemon/src)
 target_link_libraries(fuzz_daemon PUBLIC fuzz_rt PkgConfig::YAMLCPP)
 
