@@ -28,12 +28,13 @@
 #include <cstdlib>
 #include <cstring>
 #include <memory>
+#include <mutex>
 #include <sstream>
 #include <string>
 #include <thread>
 #include <vector>
 
-#include "telemand/daemon/link.hpp"
+#include "telemand/link/link.hpp"
 #include "telemand/shm/segment.hpp"
 
 using namespace telemand;
@@ -58,6 +59,44 @@ std::string run_capture(const std::string& cmd) {
   return out;
 }
 
+// Both ends of the measured link: the avatar answers every command at once with a feedback whose
+// source stamp is the command's shm stamp (no arm in the loop); the operator keeps every command
+// -> feedback round trip, from the command's DDS write to the echoing feedback's arrival (avatar
+// processing included), and from the command record's shm stamp (with the operator's ring
+// polling).
+class EchoTap : public daemon::LinkTap {
+ public:
+  bool forward_feedback(std::size_t, const shm::AvatarFeedback& f) override {
+    last_fb_ = f;
+    return false;
+  }
+  // The echo: the last feedback record with the command's shm stamp as its source stamp.
+  bool on_command(std::size_t, const shm::TeleopCommand& c, std::uint64_t, shm::AvatarFeedback& reply) override {
+    reply = last_fb_;
+    reply.stamp_ns = c.stamp_ns;
+    return true;
+  }
+  void on_echo(std::size_t, std::uint64_t echo_send_ns, std::uint64_t source_stamp_ns, std::uint64_t rx_ns) override {
+    std::lock_guard<std::mutex> lock(mutex_);
+    if (rtt_.size() < kMaxSamples) rtt_.push_back(rx_ns - echo_send_ns);
+    if (source_stamp_ns != 0 && source_stamp_ns <= rx_ns && ring_rtt_.size() < kMaxSamples)
+      ring_rtt_.push_back(rx_ns - source_stamp_ns);
+  }
+  /// The round trips kept so far (from_ring: from the shm stamp), ns; clears them.
+  std::vector<std::uint64_t> take(bool from_ring) {
+    std::lock_guard<std::mutex> lock(mutex_);
+    std::vector<std::uint64_t> out;
+    out.swap(from_ring ? ring_rtt_ : rtt_);
+    return out;
+  }
+
+ private:
+  static constexpr std::size_t kMaxSamples = 1'000'000;
+  shm::AvatarFeedback last_fb_{};  // link threads only (under the link's state lock)
+  std::mutex mutex_;
+  std::vector<std::uint64_t> rtt_, ring_rtt_;
+};
+
 int child(const std::string& role, std::uint32_t domain, const std::string& uri, double seconds) {
   auto rings = shm::daemon_ring_specs(false);
   rings.push_back(
@@ -69,12 +108,11 @@ int child(const std::string& role, std::uint32_t domain, const std::string& uri,
   if (const char* e = std::getenv("BENCH_POLL_US")) cfg.poll_period_us = static_cast<std::uint32_t>(std::atoi(e));
   if (const char* e = std::getenv("BENCH_ALIGN")) cfg.poll_aligned = std::atoi(e) != 0;
   const bool op = role == "operator";
+  EchoTap tap;
   daemon::Link::Options o;
-  o.role = op ? daemon::LinkRole::kOperator : daemon::LinkRole::kAvatar;
+  o.role = op ? shm::Role::kOperator : shm::Role::kAvatar;
   o.side_mask = 1;
-  o.echo = !op;
-  o.record_rtt = op;
-  o.echo_stamp = op;
+  o.tap = &tap;
   daemon::Link link(cfg, o, seg, [](const char*, const std::string&) {});
   link.start();
   const std::uint64_t t0 = mono_ns();
@@ -86,7 +124,8 @@ int child(const std::string& role, std::uint32_t domain, const std::string& uri,
   };
   if (!op) {
     // As the avatar arm does in the daemon: a feedback record every 1 ms (the echo answers each
-    // command at once; these records only give the poll thread the daemon's rhythm).
+    // command at once; these records only give the poll thread the daemon's rhythm and are kept
+    // back, EchoTap::forward_feedback).
     shm::RingWriter<shm::AvatarFeedback> fw(seg.ring("fb.left", shm::record_fingerprint<shm::AvatarFeedback>()));
     while (static_cast<double>(mono_ns() - t0) * 1e-9 < seconds + 3.0) {
       sleep_cycle();
@@ -112,11 +151,11 @@ int child(const std::string& role, std::uint32_t domain, const std::string& uri,
     }
   };
   pump_until(1.5);
-  (void)link.take_rtt_samples();
-  (void)link.take_ring_rtt_samples();
+  (void)tap.take(false);
+  (void)tap.take(true);
   pump_until(1.5 + seconds);
-  const std::vector<std::uint64_t> rtt = link.take_rtt_samples();
-  const std::vector<std::uint64_t> ring = link.take_ring_rtt_samples();
+  const std::vector<std::uint64_t> rtt = tap.take(false);
+  const std::vector<std::uint64_t> ring = tap.take(true);
   link.stop();
   for (std::uint64_t v : rtt) std::printf("R %llu\n", static_cast<unsigned long long>(v));
   for (std::uint64_t v : ring) std::printf("G %llu\n", static_cast<unsigned long long>(v));
@@ -184,8 +223,9 @@ void add_ddsperf(WeightedSums& sums, const std::string& out) {
 // this one.
 void add_per_second(WeightedSums& sums, const std::vector<double>& samples_us) {
   for (std::size_t b = 0; b < samples_us.size(); b += 1000) {
-    const std::vector<double> sec(samples_us.begin() + static_cast<std::ptrdiff_t>(b),
-                                  samples_us.begin() + static_cast<std::ptrdiff_t>(std::min(b + 1000, samples_us.size())));
+    const std::vector<double> sec(
+        samples_us.begin() + static_cast<std::ptrdiff_t>(b),
+        samples_us.begin() + static_cast<std::ptrdiff_t>(std::min(b + 1000, samples_us.size())));
     if (sec.size() < 100) continue;  // a last partial second too short for a p99
     const Quantiles q = quantiles(sec);
     sums.add(q.median_us, q.p99_us, q.max_us, static_cast<double>(sec.size()));
@@ -283,8 +323,10 @@ void print(const char* path, const Result& r, std::uint32_t poll_us) {
   const double ratio_pooled = r.ddsperf.median_us > 0 ? r.link.median_us / r.ddsperf.median_us : 0;
   const double ratio = r.ddsperf.median_us > 0 ? r.link_per_second.median_us / r.ddsperf.median_us : 0;
   const double ratio99 = r.ddsperf.p99_us > 0 ? r.link_per_second.p99_us / r.ddsperf.p99_us : 0;
-  std::printf(" us\n  ratio link / ddsperf (both as per-second quantiles): median %.2f%s, p99 %.2f; pooled link median / ddsperf %.2f\n",
-              ratio, ratio > 0 && ratio <= 1.2 ? " (within 1.2x)" : " (target 1.2x missed)", ratio99, ratio_pooled);
+  std::printf(
+      " us\n  ratio link / ddsperf (both as per-second quantiles): median %.2f%s, p99 %.2f; pooled link median / "
+      "ddsperf %.2f\n",
+      ratio, ratio > 0 && ratio <= 1.2 ? " (within 1.2x)" : " (target 1.2x missed)", ratio99, ratio_pooled);
 }
 
 }  // namespace

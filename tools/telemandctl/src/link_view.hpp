@@ -11,6 +11,7 @@
 #include "telemand/shm/json_writer.hpp"
 #include "telemand/shm/records.hpp"
 #include "telemand/shm/ring_names.hpp"
+#include "telemand/shm/role.hpp"
 
 namespace telemandctl {
 
@@ -28,7 +29,7 @@ inline std::optional<telemand::shm::RingReader<LinkQuality>> open_link_ring(cons
 namespace link_view {
 
 inline bool is_operator(const LinkQuality& q) {
-  return q.role == 1;
+  return q.role == static_cast<std::uint32_t>(telemand::shm::Role::kOperator);
 }
 inline bool side_bridged(const LinkQuality& q, int side) {
   return (q.flags & (side == 0 ? telemand::shm::kLinkFlagSideLeft : telemand::shm::kLinkFlagSideRight)) != 0;

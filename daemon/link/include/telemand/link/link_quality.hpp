@@ -9,7 +9,7 @@
 #include <cstddef>
 #include <cstdint>
 
-#include "telemand/daemon/link_config.hpp"
+#include "telemand/link/link_config.hpp"
 #include "telemand/shm/records.hpp"
 #include "telemand/shm/segment.hpp"
 
