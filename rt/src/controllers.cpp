@@ -20,7 +20,7 @@ void zero_terms(ControllerOutput& out, Eigen::Index n) noexcept {
   out.q_model_rad.setZero(0);
   out.dq_model_rad_s.setZero(0);
   out.ik_iterations = 0;
-  out.ik_status = 3;
+  out.ik_status = static_cast<std::uint32_t>(IkStatus::kNotRun);
   out.F_diff_hand.setZero();
   out.observer_amplitude.setZero();
   out.observer_v = 0.0;
@@ -164,7 +164,7 @@ void OperatorController::predictive_term(const OperatorInput& in, ControllerOutp
   out.dq_model_rad_s.setZero(na);
   if (!params_.predictive.enabled || !in.avatar_q_valid || in.q_avatar_rad.size() != na) {
     model_primed_ = false;
-    out.ik_status = 3;
+    out.ik_status = static_cast<std::uint32_t>(IkStatus::kNotRun);
     return;
   }
   // The hand poses correspond one to one in the two common frames (docs/control.md).
@@ -247,7 +247,7 @@ void OperatorController::update(const OperatorInput& in, ControllerOutput& out) 
     bound_joint_damping(B_, M_, dt_s_, kDampingShareMax);
     tau.noalias() = -B_ * in.dq_rad_s;
     out.terms[shm::kTermNull] = tau;
-    out.ik_status = 3;
+    out.ik_status = static_cast<std::uint32_t>(IkStatus::kNotRun);
   } else {
     out.state = ArmState::kTracking;
     // tau_cmd = J^T F: the arm follows the operator's push ("weightless").

@@ -8,6 +8,8 @@
 // cap, so it runs in bounded time in the 1 kHz cycle.
 #pragma once
 
+#include <cstdint>
+
 #include <Eigen/Geometry>
 
 #include "telemand/rt/arm_model.hpp"
@@ -28,7 +30,9 @@ struct DlsIkParams {
   bool clamp_to_limits = true;  // clamp each iterate into [q_min, q_max]
 };
 
-enum class IkStatus { kConverged, kMaxIterations, kNonFinite };
+/// Outcome of solve_dls_ik, as ArmSample::ik_status carries it. kNotRun: the controller ran no IK
+/// this cycle (predictive model off or without avatar joints, or the arm holding).
+enum class IkStatus : std::uint32_t { kConverged = 0, kMaxIterations = 1, kNonFinite = 2, kNotRun = 3 };
 
 struct IkResult {
   IkStatus status = IkStatus::kNonFinite;
