@@ -7,7 +7,9 @@
 #include <sstream>
 #include <thread>
 
-#include "arm_task.hpp"
+#include "telemand/daemon/arm_cycle.hpp"
+#include "telemand/daemon/arm_setup.hpp"
+#include "telemand/daemon/avatar_arm.hpp"
 #include "telemand/daemon/events.hpp"
 #include "telemand/daemon/json.hpp"
 #include "telemand/daemon/link_runtime.hpp"
@@ -71,7 +73,7 @@ struct Runtime::Impl {
   std::unique_ptr<shm::RequestChannel> requests;
   std::unique_ptr<plugins::Backend> backend;
   std::vector<tm_arm_desc> descs;
-  std::array<std::unique_ptr<ArmTask>, shm::kNumArms> tasks;
+  std::array<std::unique_ptr<ArmCycle>, shm::kNumArms> tasks;
   shm::RingWriter<shm::Event> events;
   shm::RingWriter<shm::Event> replies;  // answers to requests (docs/shm.md "replies")
   RequestLimiter limiter;
@@ -443,7 +445,7 @@ void Runtime::Impl::build() {
   for (std::uint32_t i = 0; i < shm::kNumArms; ++i) {
     if (!models[i]) continue;
     const rt::ArmModel& m = *models[i];
-    ArmTask::Setup s;
+    ArmSetup s;
     s.id = static_cast<shm::ArmId>(i);
     s.backend_index = backend_index[i];
     s.backend = backend.get();
@@ -453,8 +455,8 @@ void Runtime::Impl::build() {
     s.avatar_model = predict_models[i].get();
     s.command_delay_ns = static_cast<std::uint64_t>(cfg.emulation.command_delay_s * 1e9);
     s.feedback_delay_ns = static_cast<std::uint64_t>(cfg.emulation.feedback_delay_s * 1e9);
-    tasks[i] = std::make_unique<ArmTask>(s, *segment);
-    configure_arm_task(*tasks[i], cfg, cfg.arms[i], m);
+    tasks[i] = std::make_unique<ArmCycle>(s, *segment);
+    configure_arm_cycle(*tasks[i], cfg, cfg.arms[i], m);
     start_ft[i] = cfg.arms[i].ft;
   }
   // 6. Hot reload (docs/config.md "Hot reload").
@@ -544,7 +546,7 @@ void Runtime::Impl::watch_arms(std::uint64_t now) {
   for (std::uint32_t i = 0; i < shm::kNumArms; ++i) {
     if (!tasks[i] || !threads[i]) continue;
     const std::string name = shm::arm_name(static_cast<shm::ArmId>(i));
-    ArmTask* partner = tasks[i < 2 ? i + 2 : i - 2].get();
+    ArmCycle* partner = tasks[i < 2 ? i + 2 : i - 2].get();
     const rt::CycleStats& st = threads[i]->stats();
     const std::uint64_t cycles = st.cycles.load(std::memory_order_relaxed);
     if (cycles != watch_cycles[i] || watch_change_ns[i] == 0) {
@@ -611,7 +613,7 @@ void Runtime::Impl::setup_lockstep() {
   std::size_t k = 0;
   for (std::uint32_t i = 0; i < shm::kNumArms; ++i) {
     if (!tasks[i]) continue;
-    ArmTask* t = tasks[i].get();
+    ArmCycle* t = tasks[i].get();
     lockstep->add(shm::arm_name(t->id()), [t](const rt::CycleInfo& ci) { t->cycle(ci); });
     t->set_overrun_source(&lockstep->stats(k++));
   }
@@ -673,7 +675,7 @@ void Runtime::Impl::run_realtime(const std::atomic<bool>& stop) {
   for (std::uint32_t i = 0; i < shm::kNumArms; ++i) {
     if (!tasks[i]) continue;
     threads[i] = std::make_unique<rt::PeriodicThread>();
-    ArmTask* t = tasks[i].get();
+    ArmCycle* t = tasks[i].get();
     t->set_overrun_source(&threads[i]->stats());
     const std::string name = std::string("tm-") + shm::arm_name(t->id());
     rt_status[i] = threads[i]->start(name.substr(0, 15), cfg.arms[i].rt, epoch, [t](const rt::CycleInfo& ci) { t->cycle(ci); });
@@ -844,7 +846,7 @@ std::string Runtime::report_json() const {
   j.key("arms").begin_object();
   for (std::uint32_t i = 0; i < shm::kNumArms; ++i) {
     if (!m.tasks[i]) continue;
-    const ArmTask& t = *m.tasks[i];
+    const ArmCycle& t = *m.tasks[i];
     j.key(shm::arm_name(t.id())).begin_object();
     j.key("state").value(shm::arm_state_name(t.state()));
     j.key("cycles").value(t.cycles());
@@ -865,7 +867,7 @@ std::string Runtime::report_json() const {
     hist("compute_ns", st ? &st->compute : nullptr);
     hist("wake_latency_ns", st ? &st->wake_latency : nullptr);
     if (!t.is_operator()) {
-      const ErrorStats& e = t.tracking_error();
+      const ErrorStats& e = t.avatar_arm()->tracking_error();
       j.key("translation_error_mm").begin_object();
       j.key("mean").value(e.mean_mm());
       j.key("p95").value(e.quantile_mm(0.95));

@@ -39,7 +39,7 @@ void FeedbackGate::configure(double fade_s, double dt_s, ControlMode initial) {
   gain_ = initial == ControlMode::kExoFf ? 1.0 : 0.0;
 }
 
-double FeedbackGate::update() noexcept {
+double FeedbackGate::update() noexcept TELEMAND_NONBLOCKING {
   const double target = mode_ == ControlMode::kExoFf ? 1.0 : 0.0;
   gain_ = target > gain_ ? std::min(target, gain_ + step_) : std::max(target, gain_ - step_);
   return gain_;

@@ -79,7 +79,7 @@ void HandMapper::configure(const HandMapConfig& c, double dt_s) {
   primed_ = false;
 }
 
-void HandMapper::reset(std::span<const double> q_hand_rad) noexcept {
+void HandMapper::reset(std::span<const double> q_hand_rad) noexcept TELEMAND_NONBLOCKING {
   q_prev_.setZero();
   for (int i = 0; i < c_.n_channels; ++i) {
     const double q = i < static_cast<int>(q_hand_rad.size()) && std::isfinite(q_hand_rad[static_cast<std::size_t>(i)])
@@ -90,13 +90,14 @@ void HandMapper::reset(std::span<const double> q_hand_rad) noexcept {
   primed_ = true;
 }
 
-HandVec HandMapper::unlimited(const GloveVec& q_glove_rad) const noexcept {
+HandVec HandMapper::unlimited(const GloveVec& q_glove_rad) const noexcept TELEMAND_NONBLOCKING {
   HandVec q = c_.map * q_glove_rad + c_.offset_rad;
   q.tail(kHandChannelsMax - c_.n_channels).setZero();
   return q;
 }
 
-bool HandMapper::update(std::span<const double, kGloveJointCount> q_glove_rad, std::span<double> q_cmd_rad) noexcept {
+bool HandMapper::update(std::span<const double, kGloveJointCount> q_glove_rad, std::span<double> q_cmd_rad) noexcept
+    TELEMAND_NONBLOCKING {
   const Eigen::Map<const GloveVec> g(q_glove_rad.data());
   const bool finite = g.allFinite();
   if (finite) {
@@ -125,12 +126,13 @@ void BrakeSwitch::configure(const HandMapConfig& c) {
   reset();
 }
 
-void BrakeSwitch::reset() noexcept {
+void BrakeSwitch::reset() noexcept TELEMAND_NONBLOCKING {
   mask_ = 0;
   finger_current_.fill(0.0);
 }
 
-std::uint32_t BrakeSwitch::update(std::span<const double> current_mA, std::span<double, kFingerCount> brake) noexcept {
+std::uint32_t BrakeSwitch::update(std::span<const double> current_mA, std::span<double, kFingerCount> brake) noexcept
+    TELEMAND_NONBLOCKING {
   const int n = std::min(c_.n_channels, static_cast<int>(current_mA.size()));
   for (int f = 0; f < kFingerCount; ++f) {
     double I = 0.0;
@@ -160,6 +162,34 @@ std::uint32_t BrakeSwitch::update(std::span<const double> current_mA, std::span<
   }
   for (int f = 0; f < kFingerCount; ++f) brake[static_cast<std::size_t>(f)] = on(f) ? c_.brake_level : 0.0;
   return mask_;
+}
+
+void HandPoseSlew::configure(const HandMapConfig& c, std::span<const double> open_rad,
+                             std::span<const double> closed_rad, double dt_s) {
+  n_ = c.n_channels;
+  dt_s_ = dt_s;
+  for (std::size_t i = 0; i < static_cast<std::size_t>(n_); ++i) {
+    const auto k = static_cast<Eigen::Index>(i);
+    open_[k] = std::clamp(open_rad[i], c.q_min_rad[k], c.q_max_rad[k]);
+    closed_[k] = std::clamp(closed_rad[i], c.q_min_rad[k], c.q_max_rad[k]);
+    rate_[k] = c.rate_max_rad_s[k];
+  }
+  started_ = false;
+}
+
+void HandPoseSlew::start(const HandVec& q_from_rad) noexcept TELEMAND_NONBLOCKING {
+  q_cmd_ = q_from_rad;
+  started_ = true;
+}
+
+void HandPoseSlew::update(bool closed, std::span<double> q_cmd_rad) noexcept TELEMAND_NONBLOCKING {
+  const HandVec& target = closed ? closed_ : open_;
+  for (std::size_t i = 0; i < static_cast<std::size_t>(n_); ++i) {
+    const auto k = static_cast<Eigen::Index>(i);
+    const double step = rate_[k] * dt_s_;
+    q_cmd_[k] += std::clamp(target[k] - q_cmd_[k], -step, step);
+    q_cmd_rad[i] = q_cmd_[k];
+  }
 }
 
 }  // namespace telemand::rt

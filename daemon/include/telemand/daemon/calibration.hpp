@@ -4,10 +4,11 @@
 // (rt/ft_calibration.hpp) is checked and written into the configuration file.
 //
 // Split between two threads:
-//   - CalibrationDriver, arm thread (realtime context): on command it takes the arm over from the
-//     arm's own controller, runs a minimum-jerk joint move toward a goal under a joint impedance
-//     (rt/joint_motion.hpp), reports when the arm has settled, and averages raw sensor samples into
-//     a fixed accumulator. Commands and status cross in two wait-free mailboxes.
+//   - rt::CalibrationDriver, arm thread (realtime context, rt/calibration_driver.hpp): on command it
+//     takes the arm over from the arm's own controller, runs a minimum-jerk joint move toward a goal
+//     under a joint impedance (rt/joint_motion.hpp), reports when the arm has settled, and averages
+//     raw sensor samples into a fixed accumulator. Commands and status cross in two wait-free
+//     mailboxes.
 //   - FtCalibrationSequencer, the daemon's supervision thread (non-realtime): generates the pose
 //     set, posts one command at a time and waits for its status, solves, reports events 20/21 and
 //     log lines, moves the arm back and hands it over, writes the config file.
@@ -22,9 +23,9 @@
 
 #include "telemand/daemon/yaml_reader.hpp"
 #include "telemand/rt/arm_model.hpp"
+#include "telemand/rt/calibration_driver.hpp"
 #include "telemand/rt/ft_calibration.hpp"
 #include "telemand/rt/joint_motion.hpp"
-#include "telemand/rt/param_mailbox.hpp"
 
 namespace telemand::daemon {
 
@@ -47,91 +48,11 @@ struct CalibrationConfig {
 /// `cfg.calibration = read_calibration_config(root);`.
 CalibrationConfig read_calibration_config(MapReader& root);
 
-/// Sequencer -> arm thread.
-struct CalibrationCommand {
-  enum Kind : std::uint32_t {
-    kNone = 0,
-    kBegin = 1,    // take the arm over where it is (reference = measured q, torque continues)
-    kMove = 2,     // minimum-jerk move to q_goal; done once settled
-    kMeasure = 3,  // average n_samples new sensor samples while holding; done with the mean
-    kEnd = 4,      // hand the arm back to its own controller (which restarts from the current pose)
-  };
-  std::uint64_t id = 0;  // increases with every command
-  Kind kind = kNone;
-  std::uint32_t n_samples = 0;
-  std::array<double, rt::kMaxJoints> q_goal_rad{};
-};
-
-/// Arm thread -> sequencer: the outcome of the command `id`.
-struct CalibrationStatus {
-  enum Result : std::uint32_t { kNone = 0, kDone = 1, kFailed = 2 };
-  enum Failure : std::uint32_t {
-    kNoFailure = 0,
-    kNotActive = 1,      // a move/measure without kBegin
-    kSettleTimeout = 2,  // not settled within move_timeout_s
-    kSensorStale = 3,    // no new sensor sample for 50 ms while measuring
-    kArmFault = 4,       // backend fault or non-finite torque during the calibration
-    kAborted = 5,        // the daemon is stopping (safe hold)
-  };
-  std::uint64_t id = 0;
-  Result result = kNone;
-  Failure failure = kNoFailure;
-  std::uint32_t n_joints = 0;
-  std::uint32_t samples = 0;
-  std::array<double, rt::kMaxJoints> q_rad{};  // measured (kBegin, kMove) or mean over the window (kMeasure)
-  std::array<double, 6> F_mean{};              // raw sensor frame
-  std::array<double, 6> F_std{};
-  std::uint64_t t_begin_ns = 0, t_end_ns = 0;  // measuring window (run clock)
-  double max_speed_rad_s = 0.0;                // largest |dq| seen while measuring
-};
-
-/// Arm-thread side. configure() is setup; cycle() realtime context; post()/take_status() are
-/// called by the sequencer's thread (wait-free).
-class CalibrationDriver {
- public:
-  /// Setup: the model must outlive the driver.
-  void configure(const rt::ArmModel& model, const rt::JointMotionParams& motion, double dt_s, double move_timeout_s);
-
-  enum class Cycle { kInactive, kActive, kReleased };
-  /// Every cycle before the arm's own controller. kActive: tau_Nm is this cycle's command (the arm
-  /// controller must not run); kReleased: the calibration just handed the arm back this cycle (the
-  /// arm controller restarts from q: reset, hold); kInactive: nothing to do. tau_prev is the last
-  /// command sent (the torque-rate limit continues from it). Realtime context.
-  Cycle cycle(std::uint64_t now_ns, const rt::JointVec& q, const rt::JointVec& dq, std::uint64_t ft_seq,
-              const rt::Vector6& F_sensor_raw, const rt::JointVec& tau_prev, rt::JointVec& tau_Nm) noexcept;
-  /// Realtime context: a fault of the arm or its sensor while active ends the calibration (the arm
-  /// goes to its safe state through the caller); the pending command fails with kArmFault.
-  void fault() noexcept { stop(CalibrationStatus::kArmFault); }
-  /// Realtime context: ends a running calibration at once (the daemon is stopping: safe hold); the
-  /// pending command fails with kAborted and the next cycle() returns kReleased.
-  void abort() noexcept { stop(CalibrationStatus::kAborted); }
-  bool active() const noexcept { return phase_ != Phase::kIdle; }
-
-  /// Sequencer side.
-  void post(const CalibrationCommand& c) { commands_.post(c); }
-  /// The newest status since the last call, if any.
-  bool take_status(CalibrationStatus& out);
-
- private:
-  enum class Phase { kIdle, kHolding, kMoving, kMeasuring };
-  void start(const CalibrationCommand& c, std::uint64_t now_ns, const rt::JointVec& q,
-             const rt::JointVec& tau_prev) noexcept;
-  void report(CalibrationStatus::Result r, CalibrationStatus::Failure f, const rt::JointVec& q) noexcept;
-  void stop(CalibrationStatus::Failure why) noexcept;
-
-  const rt::ArmModel* model_ = nullptr;
-  rt::JointMotionController motion_;
-  rt::FtSampleAccumulator acc_;
-  double move_timeout_s_ = 15.0;
-  Phase phase_ = Phase::kIdle;
-  bool release_pending_ = false;  // stopped from outside: the next cycle() reports kReleased
-  std::uint64_t command_id_ = 0;
-  std::uint64_t phase_since_ns_ = 0, last_sample_ns_ = 0, now_ns_ = 0;
-  double max_speed_ = 0.0;
-  CalibrationStatus status_{};
-  rt::ParamMailbox<CalibrationCommand> commands_;
-  rt::ParamMailbox<CalibrationStatus> statuses_;
-};
+// The arm-thread side and the records it exchanges with the sequencer (rt/calibration_driver.hpp),
+// named here as the sequencer uses them.
+using rt::CalibrationCommand;
+using rt::CalibrationDriver;
+using rt::CalibrationStatus;
 
 /// Everything one calibration run measured and concluded (events carry the summary, the log the
 /// details; tests read this).

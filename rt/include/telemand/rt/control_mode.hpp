@@ -14,9 +14,15 @@
 #include <cstdint>
 #include <string_view>
 
+#include "telemand/shm/realtime.hpp"
+
 namespace telemand::rt {
 
 enum class ControlMode : std::uint32_t { kExoFf = 0, kExoNoff = 1, kTracker = 2 };
+
+/// A mode switch's ramp time: the operator's force feedback (FeedbackGate) and tracker mode's hold
+/// blend (rt::TrackerHold) move over this time, never in a step.
+inline constexpr double kModeFadeS = 0.5;
 
 /// "exo-ff", "exo-noff", "tracker".
 const char* control_mode_name(ControlMode m) noexcept;
@@ -29,10 +35,10 @@ class FeedbackGate {
   /// at its full value (gain 1 for exo-ff, else 0).
   void configure(double fade_s, double dt_s, ControlMode initial);
   /// Realtime context.
-  void set_mode(ControlMode m) noexcept { mode_ = m; }
+  void set_mode(ControlMode m) noexcept TELEMAND_NONBLOCKING { mode_ = m; }
   /// One cycle: the force-feedback factor moves toward its target (1 in exo-ff, else 0) by at most
   /// dt_s / fade_s. Returns it. Realtime context.
-  double update() noexcept;
+  double update() noexcept TELEMAND_NONBLOCKING;
   double force_gain() const noexcept { return gain_; }
   /// Glove brakes may engage (exo-ff only; released at once on leaving it).
   bool brakes_allowed() const noexcept { return mode_ == ControlMode::kExoFf; }

@@ -6,7 +6,8 @@
 // switched on or off depending on a pre-defined current threshold").
 //
 // HandMapper runs in the avatar arm thread, BrakeSwitch in the operator arm thread of the same
-// side. configure() is setup (validates, throws std::invalid_argument naming the channel/finger);
+// side. HandPoseSlew is tracker mode's hand (docs/modes.md): instead of the glove map, the hand moves
+// to a configured open or closed pose, each channel at its rate limit, avatar arm thread. configure() is setup (validates, throws std::invalid_argument naming the channel/finger);
 // everything else is realtime context: fixed size, noexcept, no allocation.
 #pragma once
 
@@ -14,6 +15,8 @@
 #include <array>
 #include <cstdint>
 #include <span>
+
+#include "telemand/shm/realtime.hpp"
 
 namespace telemand::rt {
 
@@ -63,13 +66,14 @@ class HandMapper {
   void configure(const HandMapConfig& c, double dt_s);
   /// Starts the rate limit from these channel positions (the hand's measured ones), clamped into
   /// the limits. Realtime context.
-  void reset(std::span<const double> q_hand_rad) noexcept;
+  void reset(std::span<const double> q_hand_rad) noexcept TELEMAND_NONBLOCKING;
   /// q = clamp(map q_glove + offset, q_min, q_max), then |q - q_prev| <= rate_max * dt per call.
   /// Non-finite glove input: the previous targets are kept and false is returned. Writes
   /// n_channels() entries. Realtime context.
-  bool update(std::span<const double, kGloveJointCount> q_glove_rad, std::span<double> q_cmd_rad) noexcept;
+  bool update(std::span<const double, kGloveJointCount> q_glove_rad, std::span<double> q_cmd_rad) noexcept
+      TELEMAND_NONBLOCKING;
   /// The map alone (before limits). Realtime context.
-  HandVec unlimited(const GloveVec& q_glove_rad) const noexcept;
+  HandVec unlimited(const GloveVec& q_glove_rad) const noexcept TELEMAND_NONBLOCKING;
   int n_channels() const noexcept { return c_.n_channels; }
   const HandVec& q_cmd() const noexcept { return q_prev_; }
 
@@ -86,11 +90,12 @@ class BrakeSwitch {
   /// Setup.
   void configure(const HandMapConfig& c);
   /// All brakes off. Realtime context.
-  void reset() noexcept;
+  void reset() noexcept TELEMAND_NONBLOCKING;
   /// Updates each finger's state from the channel currents (n_channels() entries; a non-finite
   /// current leaves that finger's state unchanged) and writes the brake levels (brake_level or 0).
   /// Returns the on-mask (bit f: finger f braked). Realtime context.
-  std::uint32_t update(std::span<const double> current_mA, std::span<double, kFingerCount> brake) noexcept;
+  std::uint32_t update(std::span<const double> current_mA, std::span<double, kFingerCount> brake) noexcept
+      TELEMAND_NONBLOCKING;
   bool on(int finger) const noexcept { return (mask_ >> finger) & 1u; }
   std::uint32_t mask() const noexcept { return mask_; }
   /// The current that decided finger f's state in the last update.
@@ -100,6 +105,34 @@ class BrakeSwitch {
   HandMapConfig c_;
   std::uint32_t mask_ = 0;
   std::array<double, kFingerCount> finger_current_{};
+};
+
+/// Tracker mode's hand: an open and a closed pose, approached channel by channel at the channels'
+/// rate limits from where the pose command starts.
+class HandPoseSlew {
+ public:
+  /// Setup: c.n_channels values in each pose (the caller checks the count), clamped into the
+  /// channels' limits; the rates are c.rate_max_rad_s.
+  void configure(const HandMapConfig& c, std::span<const double> open_rad, std::span<const double> closed_rad,
+                 double dt_s);
+  /// The pose command starts at q_from_rad (the hand's last command: no jump). Realtime context.
+  void start(const HandVec& q_from_rad) noexcept TELEMAND_NONBLOCKING;
+  /// The next pose command starts afresh (start() again). Realtime context.
+  void stop() noexcept TELEMAND_NONBLOCKING { started_ = false; }
+  bool started() const noexcept { return started_; }
+  /// One cycle toward the closed (or open) pose: each channel moves by at most rate * dt_s. Writes
+  /// n_channels() entries. Realtime context.
+  void update(bool closed, std::span<double> q_cmd_rad) noexcept TELEMAND_NONBLOCKING;
+  int n_channels() const noexcept { return n_; }
+  const HandVec& q_cmd() const noexcept { return q_cmd_; }
+  const HandVec& open_rad() const noexcept { return open_; }
+  const HandVec& closed_rad() const noexcept { return closed_; }
+
+ private:
+  int n_ = 0;
+  double dt_s_ = 1e-3;
+  HandVec open_ = HandVec::Zero(), closed_ = HandVec::Zero(), rate_ = HandVec::Zero(), q_cmd_ = HandVec::Zero();
+  bool started_ = false;
 };
 
 }  // namespace telemand::rt

@@ -1,0 +1,487 @@
+#include "telemand/daemon/arm_cycle.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <cstring>
+#include <stdexcept>
+#include <string>
+
+#include "pose_record.hpp"
+#include "telemand/daemon/avatar_arm.hpp"
+#include "telemand/daemon/events.hpp"
+#include "telemand/daemon/operator_arm.hpp"
+
+namespace telemand::daemon {
+
+namespace {
+
+bool is_left(shm::ArmId id) { return id == shm::ArmId::kOperatorLeft || id == shm::ArmId::kAvatarLeft; }
+
+// Why an arm changed state, in words for the event ring (when the controller gave no reason).
+const char* transition_reason(shm::ArmState from, shm::ArmState to, bool hold_requested) noexcept TELEMAND_NONBLOCKING {
+  using S = shm::ArmState;
+  if (hold_requested && to == S::kHolding) return "shutdown: safe hold requested";
+  if (to == S::kInitialising) return from == S::kIdle ? "first command: 3 s initialisation fade" : "command again: 3 s initialisation fade";
+  if (to == S::kTracking) return from == S::kInitialising ? "initialisation complete" : "tracking";
+  if (to == S::kHolding) return "no command for 100 ms: holding the current pose";
+  if (to == S::kFault) return "backend fault: arm to safe state";
+  return "state change";
+}
+
+}  // namespace
+
+void copy_text(char* dst, std::size_t cap, const char* src) noexcept TELEMAND_NONBLOCKING {
+  std::size_t i = 0;
+  for (; src[i] != '\0' && i + 1 < cap; ++i) dst[i] = src[i];
+  dst[i] = '\0';
+}
+
+void check_hand_channel_count(shm::ArmId id, int n_channels) {
+  if (n_channels <= 0 || n_channels > static_cast<int>(shm::kMaxHandChannels)) {
+    throw std::invalid_argument(std::string("hands: ") + shm::arm_name(id) + ": " + std::to_string(n_channels) +
+                                " channels, expected 1.." + std::to_string(shm::kMaxHandChannels));
+  }
+}
+
+void LinkFaults::active(std::uint64_t now_ns, std::uint32_t side_bit, bool& drop_cmd, bool& drop_fb) const noexcept
+    TELEMAND_NONBLOCKING {
+  drop_cmd = drop_fb = false;
+  if (count == 0 || now_ns < start_ns) return;
+  std::uint64_t t = now_ns - start_ns;
+  if (period_ns > 0) t %= period_ns;
+  for (int i = 0; i < count; ++i) {
+    const Window& w = windows[static_cast<std::size_t>(i)];
+    if ((w.side_mask & side_bit) == 0 || t < w.start_ns || t >= w.end_ns) continue;
+    drop_cmd = drop_cmd || w.drop_commands;
+    drop_fb = drop_fb || w.drop_feedback;
+  }
+}
+
+std::uint64_t arm_params_checksum(const ArmParams& p) noexcept TELEMAND_NONBLOCKING {
+  std::uint64_t h = rt::param_checksum(p.op) * 1099511628211ull ^ rt::param_checksum(p.av);
+  h = (h ^ p.generation) * 1099511628211ull;
+  std::uint64_t ramp_bits = 0;
+  static_assert(sizeof ramp_bits == sizeof p.ramp_s);
+  std::memcpy(&ramp_bits, &p.ramp_s, sizeof ramp_bits);
+  return (h ^ ramp_bits) * 1099511628211ull;
+}
+
+// ------------------------------------------------------------------ shared state ----
+
+ArmContext::ArmContext(const ArmSetup& setup, const shm::Segment& segment) : setup_(setup), left_(is_left(setup.id)) {
+  if (setup.command_delay_ns > ArmSetup::kMaxDelayNs || setup.feedback_delay_ns > ArmSetup::kMaxDelayNs) {
+    throw std::invalid_argument("link emulation delay over 1 s");
+  }
+  event_w_ = shm::RingWriter<shm::Event>(segment.ring("events", shm::record_fingerprint<shm::Event>()));
+  const int n = setup.model->n_joints();
+  out_.tau_Nm.setZero(n);
+  for (auto& t : out_.terms) t.setZero(n);
+  out_.alpha.setOnes(n);
+}
+
+void ArmContext::read_measurement(rt::JointVec& q, rt::JointVec& dq, rt::Vector6& F_sensor_raw) const noexcept
+    TELEMAND_NONBLOCKING {
+  const auto n = static_cast<Eigen::Index>(setup_.model->n_joints());
+  for (Eigen::Index i = 0; i < n; ++i) {
+    q[i] = arm_state_.q_rad[i];
+    dq[i] = arm_state_.dq_rad_s[i];
+  }
+  for (int i = 0; i < 6; ++i) F_sensor_raw[i] = ft_.F_sensor[i];
+}
+
+void ArmContext::publish_event(std::uint64_t now_ns, shm::EventSeverity sev, std::uint32_t code, shm::ArmState from,
+                               shm::ArmState to, const char* text) noexcept TELEMAND_NONBLOCKING {
+  shm::Event e{};
+  e.stamp_ns = now_ns;
+  e.arm = static_cast<std::uint32_t>(setup_.id);
+  e.severity = static_cast<std::uint32_t>(sev);
+  e.code = code;
+  e.from_state = static_cast<std::uint32_t>(from);
+  e.to_state = static_cast<std::uint32_t>(to);
+  copy_text(e.text, sizeof(e.text), text);
+  event_w_.publish(e);
+}
+
+void ArmContext::report_slot(std::uint64_t now_ns, const DeviceVerdict& v) noexcept TELEMAND_NONBLOCKING {
+  SlotReport& r = slot_reports_[static_cast<std::size_t>(v.slot)];
+  ++r.unreported;
+  if (r.last_ns != 0 && now_ns - r.last_ns < 1'000'000'000ull) return;
+  char text[96];
+  if (r.unreported == 1) {
+    std::snprintf(text, sizeof text, "%s", v.text);
+  } else {
+    std::snprintf(text, sizeof text, "%u invalid in 1 s, latest: %.60s", r.unreported, v.text);
+  }
+  const shm::ArmState st = state();
+  publish_event(now_ns, shm::EventSeverity::kWarning, kEventDeviceInvalid, st, st, text);
+  r.last_ns = now_ns;
+  r.unreported = 0;
+}
+
+void ArmContext::report_partner(std::uint64_t now_ns, bool faulted, const char* text) noexcept TELEMAND_NONBLOCKING {
+  if (faulted == partner_reported_) return;
+  partner_reported_ = faulted;
+  const shm::ArmState st = state();
+  publish_event(now_ns, faulted ? shm::EventSeverity::kWarning : shm::EventSeverity::kInfo, kEventPartnerFault, st, st,
+                text);
+}
+
+// ------------------------------------------------------------------ the cycle ----
+
+ArmCycle::ArmCycle(const ArmSetup& setup, const shm::Segment& segment)
+    : ctx_(setup, segment), side_bit_(ctx_.left() ? 1u : 2u) {
+  const std::string name = shm::arm_name(setup.id);
+  sample_w_ = shm::RingWriter<shm::ArmSample>(segment.ring("sample." + name, shm::record_fingerprint<shm::ArmSample>()));
+  for (const auto& e : segment.directory()) {
+    if (std::string(e.name) == "sim." + name) has_probe_ring_ = setup.backend->has_probe();
+  }
+  if (has_probe_ring_) {
+    probe_w_ = shm::RingWriter<shm::SimProbe>(segment.ring("sim." + name, shm::record_fingerprint<shm::SimProbe>()));
+  }
+  if (setup.id == shm::ArmId::kOperatorLeft || setup.id == shm::ArmId::kOperatorRight) {
+    auto r = std::make_unique<OperatorArm>(ctx_, segment);
+    operator_ = r.get();
+    role_ = std::move(r);
+  } else {
+    auto r = std::make_unique<AvatarArm>(ctx_, segment);
+    avatar_ = r.get();
+    role_ = std::move(r);
+  }
+  const int n = setup.model->n_joints();
+  tau_sent_.setZero(n);
+  tau_safe_.setZero(n);
+  has_ft_ = setup.backend->has_device(setup.backend_index, TM_SLOT_FT_SENSOR);
+  checks_.configure(*setup.model, DeviceLimits{}, setup.dt_s);
+}
+
+ArmCycle::~ArmCycle() = default;
+
+void ArmCycle::reset(const rt::JointVec& q_initial) { role_->reset(q_initial); }
+
+void ArmCycle::request_mode(rt::ControlMode m) noexcept {
+  if (operator_ != nullptr) operator_->request_mode(m);
+}
+
+bool ArmCycle::tracker_available() const noexcept { return operator_ != nullptr && operator_->tracker_available(); }
+
+void ArmCycle::configure_devices(const DeviceLimits& limits, double stall_timeout_s) {
+  checks_.configure(ctx_.model(), limits, ctx_.dt_s());
+  stall_timeout_ns_ = static_cast<std::uint64_t>(stall_timeout_s * 1e9);
+}
+
+void ArmCycle::configure_calibration(const CalibrationConfig& c) {
+  const rt::ArmModel& m = ctx_.model();
+  const int n = m.n_joints();
+  rt::JointMotionParams p = rt::default_joint_motion_params(m);
+  p.stiffness_Nm_rad *= c.stiffness_scale;
+  p.damping_Nms_rad *= std::sqrt(c.stiffness_scale);  // same damping ratio
+  p.dq_peak_rad_s = m.limits().dq_max_rad_s.cwiseMin(rt::JointVec::Constant(n, 2.0)) * c.velocity_fraction;
+  p.ddq_peak_rad_s2 = rt::JointVec::Constant(n, c.acceleration_rad_s2);
+  const rt::TorqueLimits& lim = role_->limits();
+  if (lim.tau_max_Nm.size() == n) p.tau_max_Nm = lim.tau_max_Nm;
+  if (lim.dtau_max_Nm_s.size() == n) p.dtau_max_Nm_s = lim.dtau_max_Nm_s;
+  p.settle_s = c.settle_s;
+  p.settled_velocity_rad_s = c.settled_velocity_rad_s;
+  calib_.configure(m, p, ctx_.dt_s(), c.move_timeout_s);
+  tau_cal_.setZero(n);
+  J_cal_.setZero(6, n);
+}
+
+// Read the devices -> the role's input -> the control law -> the role's devices and partner
+// record -> the arm torque -> events and the sample. A latched fault replaces everything after the
+// device reads with the safe state (cycle_fault).
+void ArmCycle::cycle(const rt::CycleInfo& info) noexcept TELEMAND_NONBLOCKING {
+  const std::uint64_t t_start = rt::monotonic_ns();
+  const std::uint64_t now = info.now_ns;
+  const bool ack = take_requests();
+  const shm::ArmState prev_state = ctx_.state();
+  const bool healthy = read_devices(now);
+  if (fault_latched_) {
+    cycle_fault(now, prev_state, healthy, ack, info, t_start);
+    ++cycle_count_;
+    return;
+  }
+  bool drop_cmd = false, drop_fb = false;
+  if (ctx_.setup().faults != nullptr) ctx_.setup().faults->active(now, side_bit_, drop_cmd, drop_fb);
+
+  role_->read(now);
+  const bool calibrating = cycle_calibration(now) == rt::CalibrationDriver::Cycle::kActive;
+  role_->control(calibrating);
+  role_->write(now, is_operator() ? drop_cmd : drop_fb, calibrating);
+  write_arm(now, ctx_.out().tau_Nm);
+
+  report_transitions(now, prev_state);
+  publish_sample(now, info, t_start);
+  publish_probe(now);
+  // A torque the controller could not compute is a fault from the next cycle on (this one sent
+  // the previous command).
+  if (ctx_.out().torque_was_nonfinite) enter_fault(kEventNonFiniteTorque, "controller torque non-finite");
+  ++cycle_count_;
+}
+
+bool ArmCycle::take_requests() noexcept TELEMAND_NONBLOCKING {
+  // Hot reload: a whole new parameter set at the cycle boundary (docs/config.md "Hot reload").
+  if (const ArmParams* p = params_box_.take()) {
+    if (arm_params_checksum(*p) != p->checksum) {
+      params_refused_.fetch_add(1, std::memory_order_relaxed);
+    } else {
+      role_->set_params(*p);
+      params_generation_.store(p->generation, std::memory_order_relaxed);
+      params_taken_.fetch_add(1, std::memory_order_relaxed);
+    }
+  }
+  const bool ack = ack_requested_.exchange(false, std::memory_order_relaxed);
+  if (ack && !fault_latched_) role_->acknowledge();
+  if (hold_requested_.load(std::memory_order_relaxed) && !hold_applied_) {
+    role_->request_hold();
+    hold_applied_ = true;
+    calib_.abort();  // a running F/T calibration ends here: the controller holds where the arm is
+  }
+  return ack;
+}
+
+bool ArmCycle::read_devices(std::uint64_t now) noexcept TELEMAND_NONBLOCKING {
+  plugins::Backend& be = ctx_.backend();
+  const tm_status arm_status = be.read_arm(ctx_.backend_index(), ctx_.arm_state());
+  const tm_status ft_status = has_ft_ ? be.read_ft(ctx_.backend_index(), ctx_.ft()) : TM_OK;
+  // The boundary (docs/safety.md): no device value reaches a controller unchecked. A bad one
+  // latches the arm's fault: its torque ramps to zero, then it reports.
+  verdict_ = DeviceVerdict{};
+  const bool healthy = checks_.check_arm(arm_status, ctx_.arm_state(), verdict_) &&
+                       (!has_ft_ || checks_.check_ft(ft_status, ctx_.ft(), verdict_));
+  report_degraded(now, arm_status, ft_status);
+  if (!healthy) {
+    enter_fault(arm_status == TM_FAULT || (has_ft_ && ft_status == TM_FAULT) ? kEventBackendFault : kEventDeviceInvalid,
+                verdict_.text);
+  } else if (prev_cycle_ns_ != 0 && now > prev_cycle_ns_ && now - prev_cycle_ns_ > stall_timeout_ns_) {
+    // The thread came back from a stall (a device call that blocked): what it computed before is
+    // stale, and the partner was told it stalled.
+    DeviceVerdict v;
+    v.fail(DeviceSlot::kArm, "cycle stalled %.1f ms (expected at most %.1f ms)",
+           static_cast<double>(now - prev_cycle_ns_) * 1e-6, static_cast<double>(stall_timeout_ns_) * 1e-6);
+    enter_fault(kEventArmStalled, v.text);
+  }
+  prev_cycle_ns_ = now;
+  return healthy;
+}
+
+rt::CalibrationDriver::Cycle ArmCycle::cycle_calibration(std::uint64_t now) noexcept TELEMAND_NONBLOCKING {
+  rt::ControllerOutput& out = ctx_.out();
+  const rt::CalibrationDriver::Cycle c =
+      calib_.cycle(now, role_->q(), role_->dq(), ctx_.ft().seq, role_->F_sensor_raw(), out.tau_Nm, tau_cal_);
+  if (c == rt::CalibrationDriver::Cycle::kReleased) {
+    // The arm controller restarts from where the calibration left the arm: the avatar waits for a
+    // command (then the 3 s initialisation fade), the operator arm tracks again.
+    restart();
+  } else if (c == rt::CalibrationDriver::Cycle::kActive) {
+    rt::calibration_output(ctx_.model(), role_->ft_calibration(), role_->q(), role_->dq(), role_->F_sensor_raw(),
+                           tau_cal_, J_cal_, out);
+  }
+  return c;
+}
+
+void ArmCycle::restart() noexcept TELEMAND_NONBLOCKING {
+  role_->reset(role_->q());
+  if (hold_applied_) role_->request_hold();
+}
+
+void ArmCycle::write_arm(std::uint64_t now, const rt::JointVec& tau_Nm) noexcept TELEMAND_NONBLOCKING {
+  const auto n = static_cast<Eigen::Index>(ctx_.model().n_joints());
+  tm_arm_command cmd{};
+  cmd.stamp_ns = now;
+  cmd.n_joints = static_cast<std::uint32_t>(n);
+  for (Eigen::Index i = 0; i < n; ++i) cmd.tau_Nm[i] = tau_Nm[i];
+  ctx_.backend().write_arm(ctx_.backend_index(), cmd);
+  tau_sent_ = tau_Nm;
+}
+
+void ArmCycle::report_transitions(std::uint64_t now, shm::ArmState prev_state) noexcept TELEMAND_NONBLOCKING {
+  const rt::ControllerOutput& out = ctx_.out();
+  if (out.torque_was_nonfinite && !nonfinite_reported_) {
+    nonfinite_reported_ = true;
+    ctx_.publish_event(now, shm::EventSeverity::kError, kEventNonFiniteTorque, prev_state, out.state,
+                       "non-finite torque computed: previous command kept, fault latched");
+  }
+  if (out.state != prev_state) {
+    ctx_.set_state(out.state);
+    const bool stop = out.state == shm::ArmState::kStopped;
+    ctx_.publish_event(now, stop ? shm::EventSeverity::kError : shm::EventSeverity::kInfo,
+                       stop ? kEventSafetyStop : kEventStateChange, prev_state, out.state,
+                       out.reason[0] != '\0' ? out.reason : transition_reason(prev_state, out.state, hold_applied_));
+  }
+  // The operator is told when its avatar arm stops (and when it runs again).
+  if (is_operator() && out.avatar_stopped != avatar_stop_reported_) {
+    avatar_stop_reported_ = out.avatar_stopped;
+    ctx_.publish_event(now, out.avatar_stopped ? shm::EventSeverity::kWarning : shm::EventSeverity::kInfo,
+                       kEventAvatarStopped, out.state, out.state,
+                       out.avatar_stopped ? "avatar arm of this side is in a safety stop: telemandctl ack <arm>"
+                                          : "avatar arm of this side left its safety stop");
+  }
+}
+
+void ArmCycle::publish_sample(std::uint64_t now, const rt::CycleInfo& info, std::uint64_t t_start) noexcept
+    TELEMAND_NONBLOCKING {
+  const rt::ControllerOutput& out = ctx_.out();
+  const auto n = static_cast<Eigen::Index>(ctx_.model().n_joints());
+  shm::ArmSample& s = sample_;
+  s.stamp_ns = now;
+  s.cycle = cycle_count_;
+  s.arm = static_cast<std::uint32_t>(ctx_.id());
+  s.state = static_cast<std::uint32_t>(out.state);
+  s.n_joints = static_cast<std::uint32_t>(n);
+  s.flags = (out.fresh ? 1u : 0u) | (out.avatar_stopped ? 2u : 0u);
+  const rt::JointVec& q = role_->q();
+  const rt::JointVec& dq = role_->dq();
+  const rt::JointLimits& lim = ctx_.model().limits();
+  for (Eigen::Index i = 0; i < n; ++i) {
+    s.q_rad[i] = q[i];
+    s.dq_rad_s[i] = dq[i];
+    s.tau_Nm[i] = out.tau_Nm[i];
+    for (int t = 0; t < rt::kNumTerms; ++t) s.tau_terms_Nm[t][i] = out.terms[static_cast<std::size_t>(t)][i];
+    s.alpha[i] = out.alpha[i];
+    s.d_pos_rad[i] = std::min(q[i] - lim.q_min_rad[i], lim.q_max_rad[i] - q[i]);
+    s.d_vel_rad_s[i] = lim.dq_max_rad_s[i] - std::abs(dq[i]);
+  }
+  s.beta = out.beta;
+  for (std::size_t i = 0; i < shm::kMaxJoints; ++i) {
+    const auto k = static_cast<Eigen::Index>(i);
+    const bool valid = k < out.q_model_rad.size();
+    s.q_model_rad[i] = valid ? out.q_model_rad[k] : 0.0;
+    s.dq_model_rad_s[i] = valid && k < out.dq_model_rad_s.size() ? out.dq_model_rad_s[k] : 0.0;
+  }
+  for (int i = 0; i < 3; ++i) {
+    s.F_diff_hand[i] = out.F_diff_hand[i];
+    s.observer_amplitude[i] = out.observer_amplitude[i];
+  }
+  s.observer_v = out.observer_v;
+  s.push_budget_scale = out.push_budget_scale;
+  s.feedforward_gate = out.feedforward_gate;
+  s.ik_iterations = out.ik_iterations;
+  s.ik_status = out.ik_status;
+  s.stop_reason = static_cast<std::uint32_t>(out.stop_reason);
+  store_pose(out.T_common_hand, s.p_common_hand, s.quat_common_hand);
+  store_pose(out.T_common_goal, s.p_common_goal, s.quat_common_goal);
+  for (int i = 0; i < 6; ++i) {
+    s.F_hand[i] = out.F_hand[i];
+    s.F_feedback_hand[i] = out.F_feedback_hand[i];
+  }
+  s.wake_latency_ns = info.wake_latency_ns;
+  s.overruns = stats_ ? stats_->overruns.load(std::memory_order_relaxed) : 0;
+  s.compute_ns = rt::monotonic_ns() - t_start;
+  sample_w_.publish(s);
+}
+
+void ArmCycle::publish_probe(std::uint64_t now) noexcept TELEMAND_NONBLOCKING {
+  if (!has_probe_ring_ || ctx_.backend().read_probe(ctx_.backend_index(), probe_) == TM_FAULT) return;
+  shm::SimProbe p{};
+  p.stamp_ns = now;
+  p.arm = static_cast<std::uint32_t>(ctx_.id());
+  std::memcpy(p.F_human_common, probe_.F_human_common, sizeof(p.F_human_common));
+  std::memcpy(p.p_common_target, probe_.p_common_target, sizeof(p.p_common_target));
+  std::memcpy(p.quat_common_target, probe_.quat_common_target, sizeof(p.quat_common_target));
+  std::memcpy(p.F_contact_common, probe_.F_contact_common, sizeof(p.F_contact_common));
+  std::memcpy(p.F_sensor_true_hand, probe_.F_sensor_true_hand, sizeof(p.F_sensor_true_hand));
+  probe_w_.publish(p);
+}
+
+// ------------------------------------------------------------------ faults ----
+
+void ArmCycle::enter_fault(std::uint32_t code, const char* text) noexcept TELEMAND_NONBLOCKING {
+  if (fault_latched_) return;  // the first reason stands until the fault is cleared
+  fault_latched_ = true;
+  fault_report_pending_ = true;
+  fault_latched_flag_.store(true, std::memory_order_relaxed);
+  faulted_.store(true, std::memory_order_relaxed);
+  fault_code_ = code;
+  fault_healthy_since_ns_ = 0;
+  copy_text(fault_text_, sizeof fault_text_, text);
+  calib_.fault();
+}
+
+// A latched fault (docs/safety.md): safe state first — the torque of the last command falls to
+// zero at the arm's torque-rate limit, so the arm's own gravity compensation holds it without a
+// step — then the report; the arm publishes its sample (state fault) and tells its partner
+// (avatar: feedback with state fault and no forces; operator: a command with shm::kCmdOperatorFault
+// and no pose). The fault clears on acknowledge() or after devices.fault_recover_s, and only while
+// every device of the arm is valid.
+void ArmCycle::cycle_fault(std::uint64_t now, shm::ArmState prev_state, bool healthy, bool ack,
+                           const rt::CycleInfo& info, std::uint64_t t_start) noexcept TELEMAND_NONBLOCKING {
+  const auto n = static_cast<Eigen::Index>(ctx_.model().n_joints());
+  const rt::TorqueLimits& lim = role_->limits();
+  tau_safe_.setZero(n);
+  rt::limit_torque(tau_safe_, tau_sent_, lim.tau_max_Nm, lim.dtau_max_Nm_s, ctx_.dt_s());
+  write_arm(now, tau_safe_);
+  role_->write_fault_devices(tau_safe_);
+
+  if (fault_report_pending_) {
+    fault_report_pending_ = false;
+    ctx_.set_state(shm::ArmState::kFault);
+    ctx_.publish_event(now, shm::EventSeverity::kError, fault_code_, prev_state, shm::ArmState::kFault, fault_text_);
+    if (prev_state != shm::ArmState::kFault) {
+      ctx_.publish_event(now, shm::EventSeverity::kError, kEventStateChange, prev_state, shm::ArmState::kFault,
+                         "fault latched: torque ramps to zero; telemandctl ack <arm> when the device is valid");
+    }
+  }
+  role_->write_fault_record(now);
+
+  // The sample: state fault, the safe torque, the last valid measurement.
+  rt::ControllerOutput& out = ctx_.out();
+  out.state = shm::ArmState::kFault;
+  out.tau_Nm = tau_safe_;
+  for (auto& t : out.terms) t.setZero(n);
+  out.alpha.setOnes(n);
+  out.fresh = false;
+  out.F_feedback_hand.setZero();
+  publish_sample(now, info, t_start);
+  publish_probe(now);  // the simulation's ground truth goes on: how the arm moves in its fault
+
+  if (healthy) {
+    if (fault_healthy_since_ns_ == 0) fault_healthy_since_ns_ = now;
+  } else {
+    fault_healthy_since_ns_ = 0;
+  }
+  const double recover_s = checks_.limits().fault_recover_s;
+  const bool auto_recover = recover_s > 0.0 && fault_healthy_since_ns_ != 0 &&
+                            static_cast<double>(now - fault_healthy_since_ns_) * 1e-9 >= recover_s;
+  if (ack && !healthy) {
+    char text[96];
+    std::snprintf(text, sizeof text, "ack refused: %.80s", verdict_.text);
+    ctx_.publish_event(now, shm::EventSeverity::kWarning, kEventFaultAck, shm::ArmState::kFault,
+                       shm::ArmState::kFault, text);
+  } else if ((ack || auto_recover) && healthy) {
+    leave_fault(now, ack ? "fault acknowledged: re-engaging through the start fade"
+                         : "devices valid for devices.fault_recover_s: re-engaging through the start fade");
+  }
+}
+
+void ArmCycle::leave_fault(std::uint64_t now, const char* how) noexcept TELEMAND_NONBLOCKING {
+  fault_latched_ = false;
+  fault_latched_flag_.store(false, std::memory_order_relaxed);
+  nonfinite_reported_ = false;
+  // The controller starts again from the measured (checked) state: the avatar waits for a
+  // command, then fades in over init_duration_s; the operator's feedback fades in and its torque
+  // rises from zero at the rate limit.
+  role_->resume();
+  restart();
+  ctx_.publish_event(now, shm::EventSeverity::kInfo, kEventFaultAck, shm::ArmState::kFault, shm::ArmState::kFault, how);
+}
+
+void ArmCycle::report_degraded(std::uint64_t now, tm_status arm_status, tm_status ft_status) noexcept
+    TELEMAND_NONBLOCKING {
+  const bool arm = arm_status == TM_DEGRADED, ft = has_ft_ && ft_status == TM_DEGRADED;
+  if (!arm && !ft) return;
+  degraded_cycles_.fetch_add(1, std::memory_order_relaxed);
+  ++degraded_unreported_;
+  if (degraded_report_ns_ != 0 && now - degraded_report_ns_ < 1'000'000'000ull) return;
+  char text[96];
+  std::snprintf(text, sizeof text, "%s%s%s TM_DEGRADED: %llu cycles (%llu in total)", arm ? "arm" : "",
+                arm && ft ? " and " : "", ft ? "ft_sensor" : "", static_cast<unsigned long long>(degraded_unreported_),
+                static_cast<unsigned long long>(degraded_cycles_.load(std::memory_order_relaxed)));
+  const shm::ArmState st = ctx_.state();
+  ctx_.publish_event(now, shm::EventSeverity::kWarning, kEventDeviceDegraded, st, st, text);
+  degraded_report_ns_ = now;
+  degraded_unreported_ = 0;
+}
+
+}  // namespace telemand::daemon
