@@ -16,13 +16,16 @@ namespace telemand::daemon {
 
 namespace {
 
-bool is_left(shm::ArmId id) { return id == shm::ArmId::kOperatorLeft || id == shm::ArmId::kAvatarLeft; }
+bool is_left(shm::ArmId id) {
+  return id == shm::ArmId::kOperatorLeft || id == shm::ArmId::kAvatarLeft;
+}
 
 // Why an arm changed state, in words for the event ring (when the controller gave no reason).
 const char* transition_reason(shm::ArmState from, shm::ArmState to, bool hold_requested) noexcept TELEMAND_NONBLOCKING {
   using S = shm::ArmState;
   if (hold_requested && to == S::kHolding) return "shutdown: safe hold requested";
-  if (to == S::kInitialising) return from == S::kIdle ? "first command: 3 s initialisation fade" : "command again: 3 s initialisation fade";
+  if (to == S::kInitialising)
+    return from == S::kIdle ? "first command: 3 s initialisation fade" : "command again: 3 s initialisation fade";
   if (to == S::kTracking) return from == S::kInitialising ? "initialisation complete" : "tracking";
   if (to == S::kHolding) return "no command for 100 ms: holding the current pose";
   if (to == S::kFault) return "backend fault: arm to safe state";
@@ -44,8 +47,8 @@ void check_hand_channel_count(shm::ArmId id, int n_channels) {
   }
 }
 
-void LinkFaults::active(std::uint64_t now_ns, std::uint32_t side_bit, bool& drop_cmd, bool& drop_fb) const noexcept
-    TELEMAND_NONBLOCKING {
+void LinkFaults::active(std::uint64_t now_ns, std::uint32_t side_bit, bool& drop_cmd,
+                        bool& drop_fb) const noexcept TELEMAND_NONBLOCKING {
   drop_cmd = drop_fb = false;
   if (count == 0 || now_ns < start_ns) return;
   std::uint64_t t = now_ns - start_ns;
@@ -80,8 +83,8 @@ ArmContext::ArmContext(const ArmSetup& setup, const shm::Segment& segment) : set
   out_.alpha.setOnes(n);
 }
 
-void ArmContext::read_measurement(rt::JointVec& q, rt::JointVec& dq, rt::Vector6& F_sensor_raw) const noexcept
-    TELEMAND_NONBLOCKING {
+void ArmContext::read_measurement(rt::JointVec& q, rt::JointVec& dq,
+                                  rt::Vector6& F_sensor_raw) const noexcept TELEMAND_NONBLOCKING {
   const auto n = static_cast<Eigen::Index>(setup_.model->n_joints());
   for (Eigen::Index i = 0; i < n; ++i) {
     q[i] = arm_state_.q_rad[i];
@@ -132,7 +135,8 @@ void ArmContext::report_partner(std::uint64_t now_ns, bool faulted, const char* 
 ArmCycle::ArmCycle(const ArmSetup& setup, const shm::Segment& segment)
     : ctx_(setup, segment), side_bit_(ctx_.left() ? 1u : 2u) {
   const std::string name = shm::arm_name(setup.id);
-  sample_w_ = shm::RingWriter<shm::ArmSample>(segment.ring("sample." + name, shm::record_fingerprint<shm::ArmSample>()));
+  sample_w_ =
+      shm::RingWriter<shm::ArmSample>(segment.ring("sample." + name, shm::record_fingerprint<shm::ArmSample>()));
   for (const auto& e : segment.directory()) {
     if (std::string(e.name) == "sim." + name) has_probe_ring_ = setup.backend->has_probe();
   }
@@ -157,13 +161,17 @@ ArmCycle::ArmCycle(const ArmSetup& setup, const shm::Segment& segment)
 
 ArmCycle::~ArmCycle() = default;
 
-void ArmCycle::reset(const rt::JointVec& q_initial) { role_->reset(q_initial); }
+void ArmCycle::reset(const rt::JointVec& q_initial) {
+  role_->reset(q_initial);
+}
 
 void ArmCycle::request_mode(rt::ControlMode m) noexcept {
   if (operator_ != nullptr) operator_->request_mode(m);
 }
 
-bool ArmCycle::tracker_available() const noexcept { return operator_ != nullptr && operator_->tracker_available(); }
+bool ArmCycle::tracker_available() const noexcept {
+  return operator_ != nullptr && operator_->tracker_available();
+}
 
 void ArmCycle::configure_devices(const DeviceLimits& limits, double stall_timeout_s) {
   checks_.configure(ctx_.model(), limits, ctx_.dt_s());
@@ -320,8 +328,8 @@ void ArmCycle::report_transitions(std::uint64_t now, shm::ArmState prev_state) n
   }
 }
 
-void ArmCycle::publish_sample(std::uint64_t now, const rt::CycleInfo& info, std::uint64_t t_start) noexcept
-    TELEMAND_NONBLOCKING {
+void ArmCycle::publish_sample(std::uint64_t now, const rt::CycleInfo& info,
+                              std::uint64_t t_start) noexcept TELEMAND_NONBLOCKING {
   const rt::ControllerOutput& out = ctx_.out();
   const auto n = static_cast<Eigen::Index>(ctx_.model().n_joints());
   shm::ArmSample& s = sample_;
@@ -447,8 +455,8 @@ void ArmCycle::cycle_fault(std::uint64_t now, shm::ArmState prev_state, bool hea
   if (ack && !healthy) {
     char text[96];
     std::snprintf(text, sizeof text, "ack refused: %.80s", verdict_.text);
-    ctx_.publish_event(now, shm::EventSeverity::kWarning, kEventFaultAck, shm::ArmState::kFault,
-                       shm::ArmState::kFault, text);
+    ctx_.publish_event(now, shm::EventSeverity::kWarning, kEventFaultAck, shm::ArmState::kFault, shm::ArmState::kFault,
+                       text);
   } else if ((ack || auto_recover) && healthy) {
     leave_fault(now, ack ? "fault acknowledged: re-engaging through the start fade"
                          : "devices valid for devices.fault_recover_s: re-engaging through the start fade");
@@ -467,8 +475,8 @@ void ArmCycle::leave_fault(std::uint64_t now, const char* how) noexcept TELEMAND
   ctx_.publish_event(now, shm::EventSeverity::kInfo, kEventFaultAck, shm::ArmState::kFault, shm::ArmState::kFault, how);
 }
 
-void ArmCycle::report_degraded(std::uint64_t now, tm_status arm_status, tm_status ft_status) noexcept
-    TELEMAND_NONBLOCKING {
+void ArmCycle::report_degraded(std::uint64_t now, tm_status arm_status,
+                               tm_status ft_status) noexcept TELEMAND_NONBLOCKING {
   const bool arm = arm_status == TM_DEGRADED, ft = has_ft_ && ft_status == TM_DEGRADED;
   if (!arm && !ft) return;
   degraded_cycles_.fetch_add(1, std::memory_order_relaxed);

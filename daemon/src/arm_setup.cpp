@@ -72,8 +72,7 @@ namespace {
 // The side's parameter set completed with what each arm has of its own: torque limits from its
 // model, its F/T calibration and null-space posture (Params: rt::OperatorParams or AvatarParams).
 template <class Params>
-Params arm_params(Params p, const ArmConfig& a, const rt::ArmModel& m, double null_stiffness,
-                  double null_damping) {
+Params arm_params(Params p, const ArmConfig& a, const rt::ArmModel& m, double null_stiffness, double null_damping) {
   p.limits = rt::TorqueLimits{m.limits().tau_max_Nm, to_joint_vec(a.dtau_max_Nm_s, m.n_joints())};
   p.ft = a.ft;
   p.null_space.q_null_rad = to_joint_vec(a.q_null_rad, m.n_joints());
@@ -107,9 +106,10 @@ void configure_arm_cycle(ArmCycle& arm, const DaemonConfig& cfg, const ArmConfig
   const TrackerHandPoses& poses = left ? cfg.mode.left : cfg.mode.right;
   if (hand.present && !poses.open_rad.empty()) arm.configure_tracker_hand(hand.map, poses.open_rad, poses.closed_rad);
   if (arm.is_operator() && cfg.mode.initial == rt::ControlMode::kTracker && !arm.tracker_available()) {
-    throw std::invalid_argument(cfg.where("mode") + ": expected a tracker for every operator arm in tracker mode, found " +
-                                std::string(shm::arm_name(arm.id())) + " without one (backend " +
-                                cfg.backend.plugin + " has no TM_SLOT_TRACKER, or no predictive avatar model)");
+    throw std::invalid_argument(cfg.where("mode") +
+                                ": expected a tracker for every operator arm in tracker mode, found " +
+                                std::string(shm::arm_name(arm.id())) + " without one (backend " + cfg.backend.plugin +
+                                " has no TM_SLOT_TRACKER, or no predictive avatar model)");
   }
   arm.reset(to_joint_vec(a.q_initial_rad, m.n_joints()));
 }

@@ -33,14 +33,18 @@ double ErrorStats::quantile_mm(double q) const noexcept {
 AvatarArm::AvatarArm(ArmContext& arm, const shm::Segment& segment) : arm_(arm) {
   const ArmSetup& setup = arm.setup();
   const std::string side = arm.side();
-  fb_w_ = shm::RingWriter<shm::AvatarFeedback>(segment.ring("fb." + side, shm::record_fingerprint<shm::AvatarFeedback>()));
-  cmd_r_ = shm::RingReader<shm::TeleopCommand>(segment.ring("cmd." + side, shm::record_fingerprint<shm::TeleopCommand>()));
+  fb_w_ =
+      shm::RingWriter<shm::AvatarFeedback>(segment.ring("fb." + side, shm::record_fingerprint<shm::AvatarFeedback>()));
+  cmd_r_ =
+      shm::RingReader<shm::TeleopCommand>(segment.ring("cmd." + side, shm::record_fingerprint<shm::TeleopCommand>()));
   const int n = setup.model->n_joints();
   for (auto* v : {&in_.q_rad, &in_.dq_rad_s, &in_.tau_ext_Nm}) v->setZero(n);
   cmd_delay_.reserve(setup.command_delay_ns, static_cast<std::uint64_t>(setup.dt_s * 1e9));
 }
 
-void AvatarArm::configure(const rt::AvatarParams& p) { av_.configure(arm_.model(), p, arm_.dt_s()); }
+void AvatarArm::configure(const rt::AvatarParams& p) {
+  av_.configure(arm_.model(), p, arm_.dt_s());
+}
 
 void AvatarArm::configure_hands(const rt::HandMapConfig& c) {
   plugins::Backend& be = arm_.backend();
@@ -73,10 +77,18 @@ void AvatarArm::configure_tracker_hand(const rt::HandMapConfig& c, const std::ve
   tracker_poses_ = true;
 }
 
-void AvatarArm::set_params(const ArmParams& p) noexcept TELEMAND_NONBLOCKING { av_.set_params(p.av, p.ramp_s); }
-void AvatarArm::reset(const rt::JointVec& q) noexcept TELEMAND_NONBLOCKING { av_.reset(q); }
-void AvatarArm::request_hold() noexcept TELEMAND_NONBLOCKING { av_.request_hold(); }
-void AvatarArm::acknowledge() noexcept TELEMAND_NONBLOCKING { av_.acknowledge(); }
+void AvatarArm::set_params(const ArmParams& p) noexcept TELEMAND_NONBLOCKING {
+  av_.set_params(p.av, p.ramp_s);
+}
+void AvatarArm::reset(const rt::JointVec& q) noexcept TELEMAND_NONBLOCKING {
+  av_.reset(q);
+}
+void AvatarArm::request_hold() noexcept TELEMAND_NONBLOCKING {
+  av_.request_hold();
+}
+void AvatarArm::acknowledge() noexcept TELEMAND_NONBLOCKING {
+  av_.acknowledge();
+}
 
 void AvatarArm::read(std::uint64_t now) noexcept TELEMAND_NONBLOCKING {
   const auto n = static_cast<Eigen::Index>(arm_.model().n_joints());
@@ -93,8 +105,7 @@ void AvatarArm::control(bool calibrating) noexcept TELEMAND_NONBLOCKING {
 
 void AvatarArm::write(std::uint64_t now, bool drop, bool calibrating) noexcept TELEMAND_NONBLOCKING {
   const rt::ControllerOutput& out = arm_.out();
-  const bool hand_allowed =
-      !calibrating && out.state != shm::ArmState::kStopped && out.state != shm::ArmState::kFault;
+  const bool hand_allowed = !calibrating && out.state != shm::ArmState::kStopped && out.state != shm::ArmState::kFault;
   if (hand_pose_mode_ && tracker_poses_) {
     write_hand_pose(hand_allowed);
   } else {
@@ -134,7 +145,7 @@ void AvatarArm::read_command(std::uint64_t now) noexcept TELEMAND_NONBLOCKING {
   if (got) partner_faulted_ = (cmd_.flags & shm::kCmdOperatorFault) != 0;
   const bool partner_stalled = arm_.partner_stalled();
   arm_.report_partner(now, partner_faulted_ || partner_stalled,
-                      partner_stalled ? "operator arm of this side stalled: holding after command_timeout_s"
+                      partner_stalled    ? "operator arm of this side stalled: holding after command_timeout_s"
                       : partner_faulted_ ? "operator arm of this side in fault: holding after command_timeout_s"
                                          : "operator arm of this side is back from its fault or stall");
   const std::uint64_t delay_ns = arm_.setup().command_delay_ns;

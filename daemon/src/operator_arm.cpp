@@ -13,8 +13,10 @@ namespace telemand::daemon {
 OperatorArm::OperatorArm(ArmContext& arm, const shm::Segment& segment) : arm_(arm) {
   const ArmSetup& setup = arm.setup();
   const std::string side = arm.side();
-  cmd_w_ = shm::RingWriter<shm::TeleopCommand>(segment.ring("cmd." + side, shm::record_fingerprint<shm::TeleopCommand>()));
-  fb_r_ = shm::RingReader<shm::AvatarFeedback>(segment.ring("fb." + side, shm::record_fingerprint<shm::AvatarFeedback>()));
+  cmd_w_ =
+      shm::RingWriter<shm::TeleopCommand>(segment.ring("cmd." + side, shm::record_fingerprint<shm::TeleopCommand>()));
+  fb_r_ =
+      shm::RingReader<shm::AvatarFeedback>(segment.ring("fb." + side, shm::record_fingerprint<shm::AvatarFeedback>()));
   has_glove_ = setup.backend->has_device(setup.backend_index, TM_SLOT_GLOVE);
   has_tracker_ = setup.backend->has_device(setup.backend_index, TM_SLOT_TRACKER);
   for (const auto& e : segment.directory()) {
@@ -49,9 +51,15 @@ void OperatorArm::configure_hands(const rt::HandMapConfig& c) {
   hands_on_ = true;
 }
 
-void OperatorArm::set_params(const ArmParams& p) noexcept TELEMAND_NONBLOCKING { op_.set_params(p.op, p.ramp_s); }
-void OperatorArm::reset(const rt::JointVec& q) noexcept TELEMAND_NONBLOCKING { op_.reset(q); }
-void OperatorArm::request_hold() noexcept TELEMAND_NONBLOCKING { op_.request_hold(); }
+void OperatorArm::set_params(const ArmParams& p) noexcept TELEMAND_NONBLOCKING {
+  op_.set_params(p.op, p.ramp_s);
+}
+void OperatorArm::reset(const rt::JointVec& q) noexcept TELEMAND_NONBLOCKING {
+  op_.reset(q);
+}
+void OperatorArm::request_hold() noexcept TELEMAND_NONBLOCKING {
+  op_.request_hold();
+}
 
 void OperatorArm::read(std::uint64_t now) noexcept TELEMAND_NONBLOCKING {
   in_.now_ns = now;
@@ -137,10 +145,11 @@ void OperatorArm::read_feedback(std::uint64_t now) noexcept TELEMAND_NONBLOCKING
   // are released.
   if (got) partner_faulted_ = fb_.state == static_cast<std::uint32_t>(shm::ArmState::kFault);
   const bool partner_stalled = arm_.partner_stalled();
-  arm_.report_partner(now, partner_faulted_ || partner_stalled,
-                      partner_stalled ? "avatar arm of this side stalled: force feedback fades out, glove brakes released"
-                      : partner_faulted_ ? "avatar arm of this side in fault: force feedback fades out, glove brakes released"
-                                         : "avatar arm of this side is back from its fault or stall");
+  arm_.report_partner(
+      now, partner_faulted_ || partner_stalled,
+      partner_stalled    ? "avatar arm of this side stalled: force feedback fades out, glove brakes released"
+      : partner_faulted_ ? "avatar arm of this side in fault: force feedback fades out, glove brakes released"
+                         : "avatar arm of this side is back from its fault or stall");
   if (partner_faulted_ || partner_stalled) got = false;
   feedback_fresh_ = got;
   if (!got) return;

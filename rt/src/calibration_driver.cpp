@@ -71,7 +71,8 @@ void CalibrationDriver::start(const CalibrationCommand& c, std::uint64_t now_ns,
 
 CalibrationDriver::Cycle CalibrationDriver::cycle(std::uint64_t now_ns, const JointVec& q, const JointVec& dq,
                                                   std::uint64_t ft_seq, const Vector6& F_sensor_raw,
-                                                  const JointVec& tau_prev, JointVec& tau_Nm) noexcept TELEMAND_NONBLOCKING {
+                                                  const JointVec& tau_prev,
+                                                  JointVec& tau_Nm) noexcept TELEMAND_NONBLOCKING {
   now_ns_ = now_ns;
   if (release_pending_) {
     release_pending_ = false;

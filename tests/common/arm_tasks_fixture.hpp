@@ -1,6 +1,6 @@
 // The four arm tasks of the default configuration wired to the sim_ode backend and a fresh shm
 // segment, exactly as the daemon's runtime wires them, but stepped by the test: lets a test run
-// ArmTask::cycle() under an allocation guard or RealtimeSanitizer with the simulation step outside.
+// ArmCycle::cycle() under an allocation guard or RealtimeSanitizer with the simulation step outside.
 // With a fault list the simulation is wrapped by fault_inject: the fault paths run in the cycles.
 #pragma once
 
@@ -13,7 +13,8 @@
 
 #include <yaml-cpp/yaml.h>
 
-#include "arm_task.hpp"
+#include "telemand/daemon/arm_cycle.hpp"
+#include "telemand/daemon/arm_setup.hpp"
 #include "telemand/daemon/config.hpp"
 #include "telemand/plugins/loader.hpp"
 #include "telemand/shm/segment.hpp"
@@ -28,7 +29,7 @@ struct ArmTasksFixture {
   std::vector<tm_arm_desc> descs;
   std::string scenario;
   std::unique_ptr<plugins::Backend> backend;
-  std::vector<std::unique_ptr<daemon::ArmTask>> tasks;
+  std::vector<std::unique_ptr<daemon::ArmCycle>> tasks;
   std::string options;  // the backend's options as handed to it
 
   /// backend: a plugin of plugin_dir; faults: when not empty, the backend is wrapped by
@@ -68,7 +69,7 @@ struct ArmTasksFixture {
     backend = plugins::Backend::load(faults.empty() ? "sim_ode" : "fault_inject", {plugin_dir}, bc);
 
     for (std::uint32_t i = 0; i < shm::kNumArms; ++i) {
-      daemon::ArmTask::Setup s;
+      daemon::ArmSetup s;
       s.id = static_cast<shm::ArmId>(i);
       s.backend_index = i;
       s.backend = backend.get();
@@ -78,8 +79,8 @@ struct ArmTasksFixture {
         predict_models[i] = rt::ArmModel::load(cfg.arms[i + 2].model);
         s.avatar_model = predict_models[i].get();
       }
-      auto t = std::make_unique<daemon::ArmTask>(s, *segment);
-      daemon::configure_arm_task(*t, cfg, cfg.arms[i], *models[i]);
+      auto t = std::make_unique<daemon::ArmCycle>(s, *segment);
+      daemon::configure_arm_cycle(*t, cfg, cfg.arms[i], *models[i]);
       tasks.push_back(std::move(t));
     }
   }

@@ -12,3 +12,12 @@ foreach(src ${TELEMAND_TESTS_daemon})
     target_compile_definitions(daemon_${stem} PRIVATE TELEMAND_FAKE_DAEMON_PLUGIN="$<TARGET_FILE:telemand_fake_daemon>")
   endif()
 endforeach()
+
+# test_arm_roles: the roles on an in-test arm device (tests/daemon/fake), a shared library the test
+# links and the plugin loader opens by path (one device state for both).
+add_library(telemand_test_arm_device SHARED fake/arm_device.cpp)
+target_include_directories(telemand_test_arm_device PUBLIC ${CMAKE_SOURCE_DIR}/plugins/include)
+target_link_libraries(daemon_test_arm_roles PRIVATE telemand_test_arm_device)
+target_include_directories(daemon_test_arm_roles PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
+target_compile_definitions(daemon_test_arm_roles PRIVATE
+  TELEMAND_TEST_ARM_DEVICE="$<TARGET_FILE:telemand_test_arm_device>")

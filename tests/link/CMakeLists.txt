@@ -18,7 +18,6 @@ endforeach()
 # on sim_ode, allocation guard), telemandctl showing the link ring.
 if(TARGET link_test_link_daemon)
   target_link_libraries(link_test_link_daemon PRIVATE telemand_daemon_lib)
-  target_include_directories(link_test_link_daemon PRIVATE ${CMAKE_SOURCE_DIR}/daemon/src)
   target_compile_definitions(link_test_link_daemon PRIVATE TELEMANDCTL_EXE="$<TARGET_FILE:telemandctl>")
   add_dependencies(link_test_link_daemon telemandctl telemand_sim_ode)
 endif()

@@ -15,7 +15,8 @@
 #include <string>
 #include <vector>
 
-#include "arm_task.hpp"
+#include "telemand/daemon/arm_cycle.hpp"
+#include "telemand/daemon/arm_setup.hpp"
 #include "common/alloc_guard.hpp"
 #include "telemand/daemon/config.hpp"
 #include "telemand/daemon/events.hpp"
@@ -178,7 +179,7 @@ struct OperatorArms {
   std::array<std::unique_ptr<rt::ArmModel>, 2> models;
   std::vector<tm_arm_desc> descs;
   std::unique_ptr<plugins::Backend> backend;
-  std::array<std::unique_ptr<daemon::ArmTask>, 2> tasks;
+  std::array<std::unique_ptr<daemon::ArmCycle>, 2> tasks;
   std::array<shm::RingWriter<shm::AvatarFeedback>, 2> fb_w;
   std::array<shm::RingReader<shm::ArmSample>, 2> sample_r;
   shm::RingWriter<LinkQuality> link_w;
@@ -212,13 +213,13 @@ struct OperatorArms {
     bc.seed = 7;
     backend = plugins::Backend::load("sim_ode", {TELEMAND_PLUGIN_DIR}, bc);
     for (std::uint32_t i = 0; i < 2; ++i) {
-      daemon::ArmTask::Setup s;
+      daemon::ArmSetup s;
       s.id = static_cast<shm::ArmId>(i);
       s.backend_index = i;
       s.backend = backend.get();
       s.model = models[i].get();
-      tasks[i] = std::make_unique<daemon::ArmTask>(s, *segment);
-      daemon::configure_arm_task(*tasks[i], cfg, cfg.arms[i], *models[i]);
+      tasks[i] = std::make_unique<daemon::ArmCycle>(s, *segment);
+      daemon::configure_arm_cycle(*tasks[i], cfg, cfg.arms[i], *models[i]);
       const std::string side = i == 0 ? "left" : "right";
       fb_w[i] = shm::RingWriter<shm::AvatarFeedback>(
           segment->ring("fb." + side, shm::record_fingerprint<shm::AvatarFeedback>()));

@@ -24,10 +24,12 @@
 #include <cstdio>
 #include <vector>
 
-#include "arm_task.hpp"
 #include "common/alloc_guard.hpp"
 #include "system_util.hpp"
+#include "telemand/daemon/arm_cycle.hpp"
+#include "telemand/daemon/arm_setup.hpp"
 #include "telemand/plugins/loader.hpp"
+#include "telemand/rt/tracker_clutch.hpp"
 
 TELEMAND_DEFINE_ALLOC_GUARD();
 
@@ -47,7 +49,7 @@ struct Rig {
   std::array<std::unique_ptr<rt::ArmModel>, 2> predict_models;
   std::vector<tm_arm_desc> descs;
   std::unique_ptr<plugins::Backend> backend;
-  std::vector<std::unique_ptr<daemon::ArmTask>> tasks;
+  std::vector<std::unique_ptr<daemon::ArmCycle>> tasks;
   std::array<shm::RingReader<shm::ArmSample>, shm::kNumArms> readers;
   std::array<std::vector<shm::ArmSample>, shm::kNumArms> samples;
   std::uint64_t k = 0;
@@ -75,7 +77,7 @@ struct Rig {
     bc.seed = cfg.seed;
     backend = plugins::Backend::load("sim_ode", {TELEMAND_PLUGIN_DIR}, bc);
     for (std::uint32_t i = 0; i < shm::kNumArms; ++i) {
-      daemon::ArmTask::Setup s;
+      daemon::ArmSetup s;
       s.id = static_cast<shm::ArmId>(i);
       s.backend_index = i;
       s.backend = backend.get();
@@ -85,8 +87,8 @@ struct Rig {
         predict_models[i] = rt::ArmModel::load(cfg.arms[i + 2].model);
         s.avatar_model = predict_models[i].get();
       }
-      auto t = std::make_unique<daemon::ArmTask>(s, *segment);
-      daemon::configure_arm_task(*t, cfg, cfg.arms[i], *models[i]);
+      auto t = std::make_unique<daemon::ArmCycle>(s, *segment);
+      daemon::configure_arm_cycle(*t, cfg, cfg.arms[i], *models[i]);
       tasks.push_back(std::move(t));
       readers[i] = shm::RingReader<shm::ArmSample>(segment->ring(shm::sample_ring_name(s.id)));
     }
@@ -321,7 +323,7 @@ TEST(TrackerModeSystem, SwitchesDuringMotionFadeWithoutAJump) {
   auto blend_gap = [&](double t0) {
     double gap_tau = 0.0;
     rt::JointMat M;
-    for (double t = t0; t < t0 + daemon::ArmTask::kModeFadeS; t += 0.001) {
+    for (double t = t0; t < t0 + rt::kModeFadeS; t += 0.001) {
       const shm::ArmSample& s = sample_at(sw.op, t);
       const int n = static_cast<int>(s.n_joints);
       rt::JointVec q(n), dq(n);
@@ -330,7 +332,7 @@ TEST(TrackerModeSystem, SwitchesDuringMotionFadeWithoutAJump) {
         dq[i] = s.dq_rad_s[i];
       }
       model->mass(q, M);
-      const rt::JointVec hold = -(M * dq) / daemon::ArmTask::kTrackerHoldTimeS;
+      const rt::JointVec hold = -(M * dq) / rt::TrackerHold::kHoldTimeS;
       for (int i = 0; i < n; ++i) {
         const double exo = s.alpha[i] * s.tau_terms_Nm[shm::kTermCmd][i] +
                            s.beta * (s.tau_terms_Nm[shm::kTermFeedback][i] + s.tau_terms_Nm[shm::kTermDiff][i]) +

@@ -50,8 +50,8 @@ struct LinkFaults {
   std::uint64_t period_ns = 0;  // scenario length when looping, 0: no loop
   std::uint64_t start_ns = 0;   // run time at which the scenario started
   /// Realtime context.
-  void active(std::uint64_t now_ns, std::uint32_t side_bit, bool& drop_cmd, bool& drop_fb) const noexcept
-      TELEMAND_NONBLOCKING;
+  void active(std::uint64_t now_ns, std::uint32_t side_bit, bool& drop_cmd,
+              bool& drop_fb) const noexcept TELEMAND_NONBLOCKING;
 };
 
 class ArmCycle {
@@ -140,8 +140,8 @@ class ArmCycle {
   /// State changes, safety stops, non-finite torque and the avatar's stop, as events.
   void report_transitions(std::uint64_t now_ns, shm::ArmState prev_state) noexcept TELEMAND_NONBLOCKING;
   /// The ArmSample of this cycle from out() and the controller input in use.
-  void publish_sample(std::uint64_t now_ns, const rt::CycleInfo& info, std::uint64_t t_start_ns) noexcept
-      TELEMAND_NONBLOCKING;
+  void publish_sample(std::uint64_t now_ns, const rt::CycleInfo& info,
+                      std::uint64_t t_start_ns) noexcept TELEMAND_NONBLOCKING;
   /// The simulation's ground truth of this cycle (when the backend has a probe and the segment its ring).
   void publish_probe(std::uint64_t now_ns) noexcept TELEMAND_NONBLOCKING;
   // Faults (docs/safety.md).

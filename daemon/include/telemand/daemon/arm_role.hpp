@@ -82,8 +82,8 @@ class ArmContext {
   tm_arm_state& arm_state() noexcept { return arm_state_; }
   tm_ft_sample& ft() noexcept { return ft_; }
   /// Joint state and raw wrist reading of this cycle. Realtime context.
-  void read_measurement(rt::JointVec& q, rt::JointVec& dq, rt::Vector6& F_sensor_raw) const noexcept
-      TELEMAND_NONBLOCKING;
+  void read_measurement(rt::JointVec& q, rt::JointVec& dq,
+                        rt::Vector6& F_sensor_raw) const noexcept TELEMAND_NONBLOCKING;
 
   /// The controller output of this cycle: the torque written to the arm and the sample's content.
   rt::ControllerOutput& out() noexcept { return out_; }

@@ -93,8 +93,8 @@ class AvatarArm final : public ArmRole {
   shm::AvatarFeedback fb_{};
   DelayLine<shm::TeleopCommand> cmd_delay_;
   std::uint64_t last_rx_seq_ = 0, tx_seq_ = 0;
-  bool command_fresh_ = false;    // a command record was taken this cycle
-  bool partner_faulted_ = false;  // the operator's last record said fault
+  bool command_fresh_ = false;                                 // a command record was taken this cycle
+  bool partner_faulted_ = false;                               // the operator's last record said fault
   bool cmd_source_known_ = false, goal_from_tracker_ = false;  // the goal source of the latest command
 
   // The hand (docs/hands.md): the glove map, tracker mode's poses.

@@ -10,6 +10,7 @@
 
 #include "telemand/plugins/backend_abi.h"
 #include "telemand/rt/arm_model.hpp"
+#include "telemand/shm/realtime.hpp"
 #include "telemand/shm/records.hpp"
 
 namespace telemand::daemon {
@@ -28,7 +29,7 @@ struct DeviceLimits {
 
 /// Which device of an arm a value came from (event texts, docs/safety.md).
 enum class DeviceSlot : std::uint32_t { kArm = 0, kFtSensor = 1, kHand = 2, kGlove = 3, kTracker = 4, kRing = 5 };
-const char* device_slot_name(DeviceSlot s) noexcept;
+const char* device_slot_name(DeviceSlot s) noexcept TELEMAND_NONBLOCKING;
 
 /// The verdict of one check. ok() or a text such as
 ///   "arm q[3] = nan (expected a finite value)"
@@ -37,9 +38,9 @@ struct DeviceVerdict {
   bool bad = false;
   DeviceSlot slot = DeviceSlot::kArm;
   char text[96] = {};
-  bool ok() const noexcept { return !bad; }
+  bool ok() const noexcept TELEMAND_NONBLOCKING { return !bad; }
   /// Sets the verdict (printf-style text, truncated to the buffer). Returns false (bad).
-  bool fail(DeviceSlot s, const char* fmt, ...) noexcept __attribute__((format(printf, 3, 4)));
+  bool fail(DeviceSlot s, const char* fmt, ...) noexcept TELEMAND_NONBLOCKING __attribute__((format(printf, 3, 4)));
 };
 
 /// One arm's checks with the state they need across cycles (stamps, degraded time).
@@ -47,28 +48,30 @@ class DeviceChecker {
  public:
   /// Setup.
   void configure(const rt::ArmModel& model, const DeviceLimits& limits, double dt_s);
-  void reset() noexcept;
-  const DeviceLimits& limits() const noexcept { return limits_; }
+  void reset() noexcept TELEMAND_NONBLOCKING;
+  const DeviceLimits& limits() const noexcept TELEMAND_NONBLOCKING { return limits_; }
 
   /// Arm state: status (TM_FAULT is a fault, TM_DEGRADED is counted and a fault only after
   /// degraded_timeout_s), n_joints, finite values, joint positions within limits + margin,
   /// velocities and torques within their factor of the URDF limits, F_ext_root within the wrench
   /// bounds, stamp_ns increasing (unchanged for stale_timeout_s: stale; backwards: invalid).
-  bool check_arm(tm_status status, const tm_arm_state& s, DeviceVerdict& v) noexcept;
+  bool check_arm(tm_status status, const tm_arm_state& s, DeviceVerdict& v) noexcept TELEMAND_NONBLOCKING;
   /// Wrist F/T sample: status, finite, within the wrench bounds, seq moving (stale_timeout_s).
-  bool check_ft(tm_status status, const tm_ft_sample& s, DeviceVerdict& v) noexcept;
+  bool check_ft(tm_status status, const tm_ft_sample& s, DeviceVerdict& v) noexcept TELEMAND_NONBLOCKING;
   /// Hand state: status, channel count, finite positions and currents.
-  static bool check_hand(tm_status status, const tm_hand_state& s, std::uint32_t n_channels, DeviceVerdict& v) noexcept;
+  static bool check_hand(tm_status status, const tm_hand_state& s, std::uint32_t n_channels,
+                         DeviceVerdict& v) noexcept TELEMAND_NONBLOCKING;
   /// Glove state: status, finite joint angles.
-  static bool check_glove(tm_status status, const tm_glove_state& s, DeviceVerdict& v) noexcept;
+  static bool check_glove(tm_status status, const tm_glove_state& s, DeviceVerdict& v) noexcept TELEMAND_NONBLOCKING;
   /// Tracker state: status, finite pose, unit quaternion (within 1e-3).
-  static bool check_tracker(tm_status status, const tm_tracker_state& s, DeviceVerdict& v) noexcept;
+  static bool check_tracker(tm_status status, const tm_tracker_state& s,
+                            DeviceVerdict& v) noexcept TELEMAND_NONBLOCKING;
 
   /// Cycles with TM_DEGRADED from any slot since configure (counted, reported).
-  std::uint64_t degraded_cycles() const noexcept { return degraded_cycles_; }
+  std::uint64_t degraded_cycles() const noexcept TELEMAND_NONBLOCKING { return degraded_cycles_; }
 
  private:
-  bool degraded(tm_status status, DeviceSlot slot, std::uint32_t& run, DeviceVerdict& v) noexcept;
+  bool degraded(tm_status status, DeviceSlot slot, std::uint32_t& run, DeviceVerdict& v) noexcept TELEMAND_NONBLOCKING;
   const rt::ArmModel* model_ = nullptr;
   DeviceLimits limits_;
   double dt_s_ = 1e-3;
@@ -78,7 +81,7 @@ class DeviceChecker {
     std::uint64_t last = 0;
     bool seen = false;
     std::uint32_t run = 0;
-    std::uint32_t update(std::uint64_t v) noexcept {
+    std::uint32_t update(std::uint64_t v) noexcept TELEMAND_NONBLOCKING {
       run = seen && v == last ? run + 1 : 0;
       last = v;
       seen = true;
@@ -93,7 +96,7 @@ class DeviceChecker {
 /// Records from another arm's ring (role both) or from the link thread (split roles): the same
 /// content rules the link applies to DDS samples (docs/link.md), so nothing non-finite crosses
 /// from one side to the other.
-bool check_command_record(const shm::TeleopCommand& c, DeviceVerdict& v) noexcept;
-bool check_feedback_record(const shm::AvatarFeedback& f, DeviceVerdict& v) noexcept;
+bool check_command_record(const shm::TeleopCommand& c, DeviceVerdict& v) noexcept TELEMAND_NONBLOCKING;
+bool check_feedback_record(const shm::AvatarFeedback& f, DeviceVerdict& v) noexcept TELEMAND_NONBLOCKING;
 
 }  // namespace telemand::daemon

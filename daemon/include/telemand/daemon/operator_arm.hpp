@@ -83,7 +83,7 @@ class OperatorArm final : public ArmRole {
   ArmContext& arm_;
   rt::OperatorController op_;
   rt::OperatorInput in_;
-  std::atomic<std::uint32_t> mode_request_{0};  // rt::ControlMode
+  std::atomic<std::uint32_t> mode_request_{0};          // rt::ControlMode
   rt::ControlMode mode_now_ = rt::ControlMode::kExoFf;  // taken at this cycle's read()
   rt::FeedbackGate feedback_gate_;
 
@@ -101,7 +101,7 @@ class OperatorArm final : public ArmRole {
   bool has_link_ring_ = false;
   shm::RingReader<LinkQuality> link_r_;
   LinkQuality link_q_{};
-  std::uint64_t link_stamp_ns_ = 0;  // stamp of the newest record taken
+  std::uint64_t link_stamp_ns_ = 0;                                         // stamp of the newest record taken
   double link_gain_ = 1.0, link_gain_target_ = 1.0, link_gain_step_ = 0.0;  // step: per cycle
 
   // Glove and brakes (docs/hands.md).

@@ -10,6 +10,8 @@
 #include <stdexcept>
 #include <string>
 
+#include "telemand/shm/realtime.hpp"
+
 namespace KDL {
 class Chain;
 class Tree;
@@ -72,35 +74,35 @@ class ArmModel {
   ArmModel(const ArmModel&) = delete;
   ArmModel& operator=(const ArmModel&) = delete;
 
-  int n_joints() const noexcept;
-  const JointLimits& limits() const noexcept;
-  const std::array<std::string, kMaxJoints>& joint_names() const noexcept;
-  const ArmModelSpec& spec() const noexcept;
+  int n_joints() const noexcept TELEMAND_NONBLOCKING;
+  const JointLimits& limits() const noexcept TELEMAND_NONBLOCKING;
+  const std::array<std::string, kMaxJoints>& joint_names() const noexcept TELEMAND_NONBLOCKING;
+  const ArmModelSpec& spec() const noexcept TELEMAND_NONBLOCKING;
   /// root -> hand frame, fixed joints folded: one segment per moving joint, the last one ending
   /// at the hand frame (so KDL solvers on it, e.g. IK, work in root/hand frames directly).
-  const KDL::Chain& chain() const noexcept;
+  const KDL::Chain& chain() const noexcept TELEMAND_NONBLOCKING;
   /// Constant pose of the F/T sensor frame (ft_link) in the hand frame.
-  const Eigen::Isometry3d& T_hand_sensor() const noexcept;
+  const Eigen::Isometry3d& T_hand_sensor() const noexcept TELEMAND_NONBLOCKING;
   /// Constant pose of base_link (the arm's mounting) in the root frame.
-  const Eigen::Isometry3d& T_root_base() const noexcept;
+  const Eigen::Isometry3d& T_root_base() const noexcept TELEMAND_NONBLOCKING;
   /// Constant pose of tip_link in the hand frame (inverse of the hand_xyz/hand_rpy offset).
-  const Eigen::Isometry3d& T_hand_tip() const noexcept;
+  const Eigen::Isometry3d& T_hand_tip() const noexcept TELEMAND_NONBLOCKING;
 
   // ---- realtime context: noexcept, allocation-free; q/dq must have n_joints() rows ----
   /// Pose of the hand frame in the root frame.
-  void fk(const JointVec& q, Eigen::Isometry3d& T_root_hand) const noexcept;
+  void fk(const JointVec& q, Eigen::Isometry3d& T_root_hand) const noexcept TELEMAND_NONBLOCKING;
   /// Pose of tip_link (flange) in the root frame.
-  void fk_tip(const JointVec& q, Eigen::Isometry3d& T_root_tip) const noexcept;
+  void fk_tip(const JointVec& q, Eigen::Isometry3d& T_root_tip) const noexcept TELEMAND_NONBLOCKING;
   /// Geometric Jacobian: twist (v, w) of the hand frame origin, expressed in the root frame.
-  void jacobian_root(const JointVec& q, Jacobian& J_root) const noexcept;
+  void jacobian_root(const JointVec& q, Jacobian& J_root) const noexcept TELEMAND_NONBLOCKING;
   /// Body Jacobian: twist of the hand frame expressed in the hand frame.
-  void jacobian_hand(const JointVec& q, Jacobian& J_hand) const noexcept;
+  void jacobian_hand(const JointVec& q, Jacobian& J_hand) const noexcept TELEMAND_NONBLOCKING;
   /// Joint torque that holds the arm (plus the configured load) against gravity.
-  void gravity(const JointVec& q, JointVec& tau_g) const noexcept;
+  void gravity(const JointVec& q, JointVec& tau_g) const noexcept TELEMAND_NONBLOCKING;
   /// Coriolis/centrifugal torque C(q, dq) dq.
-  void coriolis(const JointVec& q, const JointVec& dq, JointVec& tau_c) const noexcept;
+  void coriolis(const JointVec& q, const JointVec& dq, JointVec& tau_c) const noexcept TELEMAND_NONBLOCKING;
   /// Joint-space inertia matrix M(q).
-  void mass(const JointVec& q, JointMat& M) const noexcept;
+  void mass(const JointVec& q, JointMat& M) const noexcept TELEMAND_NONBLOCKING;
 
  private:
   ArmModel();

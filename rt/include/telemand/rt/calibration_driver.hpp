@@ -55,7 +55,7 @@ struct CalibrationStatus {
   std::uint32_t n_joints = 0;
   std::uint32_t samples = 0;
   std::array<double, kMaxJoints> q_rad{};  // measured (kBegin, kMove) or mean over the window (kMeasure)
-  std::array<double, 6> F_mean{};              // raw sensor frame
+  std::array<double, 6> F_mean{};          // raw sensor frame
   std::array<double, 6> F_std{};
   std::uint64_t t_begin_ns = 0, t_end_ns = 0;  // measuring window (run clock)
   double max_speed_rad_s = 0.0;                // largest |dq| seen while measuring
@@ -92,7 +92,8 @@ class CalibrationDriver {
   enum class Phase { kIdle, kHolding, kMoving, kMeasuring };
   void start(const CalibrationCommand& c, std::uint64_t now_ns, const JointVec& q,
              const JointVec& tau_prev) noexcept TELEMAND_NONBLOCKING;
-  void report(CalibrationStatus::Result r, CalibrationStatus::Failure f, const JointVec& q) noexcept TELEMAND_NONBLOCKING;
+  void report(CalibrationStatus::Result r, CalibrationStatus::Failure f,
+              const JointVec& q) noexcept TELEMAND_NONBLOCKING;
   void stop(CalibrationStatus::Failure why) noexcept TELEMAND_NONBLOCKING;
 
   const ArmModel* model_ = nullptr;

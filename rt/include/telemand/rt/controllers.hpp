@@ -22,6 +22,7 @@
 #include "telemand/rt/limit_avoidance.hpp"
 #include "telemand/rt/observer.hpp"
 #include "telemand/rt/param_ramp.hpp"
+#include "telemand/shm/realtime.hpp"
 #include "telemand/shm/records.hpp"
 
 namespace telemand::rt {
@@ -129,18 +130,18 @@ class OperatorController {
   /// instance: the queries use scratch memory), nullptr disables the predictive model. Throws
   /// std::invalid_argument for invalid observer parameters.
   void configure(const ArmModel& model, const ArmModel* avatar_model, const OperatorParams& params, double dt_s);
-  void reset(const JointVec& q_rad) noexcept;
-  void request_hold() noexcept { hold_requested_ = true; }
+  void reset(const JointVec& q_rad) noexcept TELEMAND_NONBLOCKING;
+  void request_hold() noexcept TELEMAND_NONBLOCKING { hold_requested_ = true; }
   /// Realtime context.
-  void update(const OperatorInput& in, ControllerOutput& out) noexcept;
-  const OperatorParams& params() const noexcept { return params_; }
+  void update(const OperatorInput& in, ControllerOutput& out) noexcept TELEMAND_NONBLOCKING;
+  const OperatorParams& params() const noexcept TELEMAND_NONBLOCKING { return params_; }
   /// Hot reload: every numeric parameter moves linearly from its value in use to `params` over
   /// ramp_s, discrete ones switch now (docs/config.md "Hot reload"). The observer settings and the
   /// filter cut-offs keep their configured values (they need a restart). Realtime context.
-  void set_params(const OperatorParams& params, double ramp_s) noexcept;
+  void set_params(const OperatorParams& params, double ramp_s) noexcept TELEMAND_NONBLOCKING;
 
  private:
-  void predictive_term(const OperatorInput& in, ControllerOutput& out) noexcept;
+  void predictive_term(const OperatorInput& in, ControllerOutput& out) noexcept TELEMAND_NONBLOCKING;
 
   const ArmModel* model_ = nullptr;
   const ArmModel* avatar_model_ = nullptr;
@@ -215,35 +216,36 @@ struct AvatarInput {
 class AvatarController {
  public:
   void configure(const ArmModel& model, const AvatarParams& params, double dt_s);
-  void reset(const JointVec& q_rad) noexcept;
-  void request_hold() noexcept { hold_requested_ = true; }
+  void reset(const JointVec& q_rad) noexcept TELEMAND_NONBLOCKING;
+  void request_hold() noexcept TELEMAND_NONBLOCKING { hold_requested_ = true; }
   /// Acknowledges a safety stop (telemandctl ack): the next update() leaves kStopped for kHolding,
   /// then initialises when commands are fresh. No effect in other states. Realtime context.
-  void acknowledge() noexcept { ack_requested_ = true; }
+  void acknowledge() noexcept TELEMAND_NONBLOCKING { ack_requested_ = true; }
   /// The goal's source changed (a control-mode switch into or out of tracker mode, docs/modes.md):
   /// a tracking or initialising arm goes through the initialisation fade again at the next
   /// update(), from the goal it used in its last cycle to the new goal. The old goal coasts to rest
   /// over kReinitCoastS (its velocity falls linearly to zero) and the goal velocity blends with the
   /// fade, so the goal's pose and velocity — and with them the impedance torque — stay continuous.
   /// No effect in other states (they fade on the next command anyway). Realtime context.
-  void request_reinitialise() noexcept { reinit_requested_ = true; }
+  void request_reinitialise() noexcept TELEMAND_NONBLOCKING { reinit_requested_ = true; }
   static constexpr double kReinitCoastS = 0.2;
   /// AvatarParams::feedforward_fade_*: the gate's factor falls 1 -> 0 in at least this time, and
   /// rises 0 -> 1 in at least kFeedforwardRestoreS.
   static constexpr double kFeedforwardDropS = 0.02;
   static constexpr double kFeedforwardRestoreS = 0.2;
   /// Realtime context.
-  void update(const AvatarInput& in, ControllerOutput& out) noexcept;
-  ArmState state() const noexcept { return state_; }
-  const AvatarParams& params() const noexcept { return params_; }
+  void update(const AvatarInput& in, ControllerOutput& out) noexcept TELEMAND_NONBLOCKING;
+  ArmState state() const noexcept TELEMAND_NONBLOCKING { return state_; }
+  const AvatarParams& params() const noexcept TELEMAND_NONBLOCKING { return params_; }
   /// Hot reload, as OperatorController::set_params (safety.filter_hz keeps its configured value).
   /// Realtime context.
-  void set_params(const AvatarParams& params, double ramp_s) noexcept;
+  void set_params(const AvatarParams& params, double ramp_s) noexcept TELEMAND_NONBLOCKING;
 
  private:
-  void enter(ArmState s, std::uint64_t now_ns, const Eigen::Isometry3d& T_current, const char* reason) noexcept;
-  bool safety_check(const AvatarInput& in, const ControllerOutput& out) noexcept;
-  double push_budget_scale(const Vector6& F_spring) const noexcept;
+  void enter(ArmState s, std::uint64_t now_ns, const Eigen::Isometry3d& T_current,
+             const char* reason) noexcept TELEMAND_NONBLOCKING;
+  bool safety_check(const AvatarInput& in, const ControllerOutput& out) noexcept TELEMAND_NONBLOCKING;
+  double push_budget_scale(const Vector6& F_spring) const noexcept TELEMAND_NONBLOCKING;
   const ArmModel* model_ = nullptr;
   AvatarParams params_;
   ParamRamp<AvatarParams> ramp_;  // hot reload; ramp_.current() == params_
@@ -276,15 +278,18 @@ class AvatarController {
 /// Hot reload (rt/src/controller_params.cpp): the ramp's interpolation of a whole parameter set
 /// (numbers linear, booleans and integers take b) and a checksum over every field, which the arm
 /// verifies on a set handed over from the reload thread. Realtime context.
-void param_lerp(const OperatorParams& a, const OperatorParams& b, double s, OperatorParams& out) noexcept;
-void param_lerp(const AvatarParams& a, const AvatarParams& b, double s, AvatarParams& out) noexcept;
-std::uint64_t param_checksum(const OperatorParams& p) noexcept;
-std::uint64_t param_checksum(const AvatarParams& p) noexcept;
+void param_lerp(const OperatorParams& a, const OperatorParams& b, double s,
+                OperatorParams& out) noexcept TELEMAND_NONBLOCKING;
+void param_lerp(const AvatarParams& a, const AvatarParams& b, double s,
+                AvatarParams& out) noexcept TELEMAND_NONBLOCKING;
+std::uint64_t param_checksum(const OperatorParams& p) noexcept TELEMAND_NONBLOCKING;
+std::uint64_t param_checksum(const AvatarParams& p) noexcept TELEMAND_NONBLOCKING;
 /// Bytes of the fields the two functions above visit (tests: a field missing from the list).
 std::size_t listed_param_bytes(const OperatorParams& p) noexcept;
 std::size_t listed_param_bytes(const AvatarParams& p) noexcept;
 
 /// Sensor-frame gravity for the load correction: R_root_sensor^T g_root.
-Eigen::Vector3d gravity_in_sensor(const ArmModel& model, const Eigen::Isometry3d& T_root_hand) noexcept;
+Eigen::Vector3d gravity_in_sensor(const ArmModel& model,
+                                  const Eigen::Isometry3d& T_root_hand) noexcept TELEMAND_NONBLOCKING;
 
 }  // namespace telemand::rt

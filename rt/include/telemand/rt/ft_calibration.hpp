@@ -22,6 +22,7 @@
 
 #include "telemand/rt/arm_model.hpp"
 #include "telemand/rt/control_common.hpp"
+#include "telemand/shm/realtime.hpp"
 
 namespace telemand::rt {
 
@@ -75,7 +76,7 @@ struct FtSolveResult {
   double max_torque_residual_Nm = 0.0;
   int worst_pose = -1;             // index of the pose with the largest force residual
   std::array<char, 192> reason{};  // NUL-terminated; why it was refused, or a summary when ok
-  bool ok() const noexcept { return status == FtSolveStatus::kOk; }
+  bool ok() const noexcept TELEMAND_NONBLOCKING { return status == FtSolveStatus::kOk; }
 };
 
 /// Least-squares estimate of bias, mass and centre of mass from n >= 1 poses (n <= kFtMaxPoses;
@@ -95,16 +96,16 @@ Vector6 ft_residual(const FtPoseMeasurement& pose, const FtCalibration& cal) noe
 class FtSampleAccumulator {
  public:
   /// Starts a new window of n_samples (>= 1) new sensor samples.
-  void start(int n_samples, int n_joints) noexcept;
+  void start(int n_samples, int n_joints) noexcept TELEMAND_NONBLOCKING;
   /// Adds the reading if seq differs from the last one added; returns true once the window is full.
-  bool add(std::uint64_t seq, const Vector6& F_sensor_raw, const JointVec& q_rad) noexcept;
-  bool complete() const noexcept { return count_ >= target_ && target_ > 0; }
-  int count() const noexcept { return count_; }
-  Vector6 mean() const noexcept;
+  bool add(std::uint64_t seq, const Vector6& F_sensor_raw, const JointVec& q_rad) noexcept TELEMAND_NONBLOCKING;
+  bool complete() const noexcept TELEMAND_NONBLOCKING { return count_ >= target_ && target_ > 0; }
+  int count() const noexcept TELEMAND_NONBLOCKING { return count_; }
+  Vector6 mean() const noexcept TELEMAND_NONBLOCKING;
   /// Sample standard deviation per axis (0 for fewer than two samples): the sensor noise if the
   /// arm was at rest, larger if it moved.
-  Vector6 std_dev() const noexcept;
-  JointVec q_mean() const noexcept;
+  Vector6 std_dev() const noexcept TELEMAND_NONBLOCKING;
+  JointVec q_mean() const noexcept TELEMAND_NONBLOCKING;
 
  private:
   int target_ = 0, count_ = 0, n_joints_ = 0;
@@ -168,7 +169,7 @@ std::vector<Eigen::Vector3d> tool_check_points(const ArmModel& model);
 
 /// Gravity in the sensor frame at joint positions q (FK, then R_root_sensor^T g_root; the same as
 /// gravity_in_sensor(model, fk(q))). Realtime context.
-Eigen::Vector3d gravity_in_sensor_at(const ArmModel& model, const JointVec& q) noexcept;
+Eigen::Vector3d gravity_in_sensor_at(const ArmModel& model, const JointVec& q) noexcept TELEMAND_NONBLOCKING;
 
 const char* ft_solve_status_name(FtSolveStatus s) noexcept;
 

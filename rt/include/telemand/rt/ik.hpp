@@ -13,6 +13,7 @@
 #include <Eigen/Geometry>
 
 #include "telemand/rt/arm_model.hpp"
+#include "telemand/shm/realtime.hpp"
 
 namespace telemand::rt {
 
@@ -51,7 +52,7 @@ struct IkResult {
 /// Realtime context: noexcept, allocation-free, bounded time; uses the model's scratch (one model
 /// instance per thread).
 IkResult solve_dls_ik(const ArmModel& model, const Eigen::Isometry3d& T_root_hand_goal, const JointVec& q_seed,
-                      const DlsIkParams& params, JointVec& q_out) noexcept;
+                      const DlsIkParams& params, JointVec& q_out) noexcept TELEMAND_NONBLOCKING;
 
 /// tau_O = J_O^T (J_A^T)^+ tau_A (paper: tau_la = J_O^T (J_A^T)^+ tau_la_model).
 /// W = (J_A J_A^T + lambda^2 I)^-1 J_A tau_A is the hand wrench (force; torque about the hand-frame
@@ -63,6 +64,6 @@ IkResult solve_dls_ik(const ArmModel& model, const Eigen::Isometry3d& T_root_han
 /// root frames of the two sides differ.
 /// Realtime context: noexcept, allocation-free. tau_O is resized to J_O_hand.cols().
 void map_avatar_torque_to_operator(const Jacobian& J_O_hand, const Jacobian& J_A_hand, const JointVec& tau_A,
-                                   double lambda, JointVec& tau_O) noexcept;
+                                   double lambda, JointVec& tau_O) noexcept TELEMAND_NONBLOCKING;
 
 }  // namespace telemand::rt

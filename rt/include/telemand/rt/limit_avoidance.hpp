@@ -9,6 +9,7 @@
 #pragma once
 
 #include "telemand/rt/arm_model.hpp"
+#include "telemand/shm/realtime.hpp"
 
 namespace telemand::rt {
 
@@ -50,12 +51,13 @@ struct JointAvoidance {
 /// distance 0 and alpha 0 (tau_cmd suppressed): the output is never NaN.
 /// Realtime context: noexcept, allocation-free.
 JointAvoidance limit_avoidance_joint(double q_rad, double dq_rad_s, double q_min_rad, double q_max_rad,
-                                     double dq_max_rad_s, const LimitAvoidanceParams& params) noexcept;
+                                     double dq_max_rad_s,
+                                     const LimitAvoidanceParams& params) noexcept TELEMAND_NONBLOCKING;
 
 /// tau_lo and alpha for all joints of an arm; q and dq have limits.q_min_rad.size() rows, out is
 /// resized to that (max-size vectors: no allocation). Returns false if any input was non-finite.
 /// Realtime context: noexcept, allocation-free.
 bool limit_avoidance(const JointLimits& limits, const JointVec& q_rad, const JointVec& dq_rad_s,
-                     const LimitAvoidanceParams& params, LimitAvoidanceOutput& out) noexcept;
+                     const LimitAvoidanceParams& params, LimitAvoidanceOutput& out) noexcept TELEMAND_NONBLOCKING;
 
 }  // namespace telemand::rt

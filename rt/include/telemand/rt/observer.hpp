@@ -35,6 +35,8 @@
 #include <complex>
 #include <cstdint>
 
+#include "telemand/shm/realtime.hpp"
+
 namespace telemand::rt {
 
 /// Observer configuration; every constant of the paper's observer is here.
@@ -64,40 +66,40 @@ class OscillationObserver {
   void configure(const ObserverParams& params);
 
   /// Empties the window (all zero samples) and sets beta = 1. Realtime context.
-  void reset() noexcept;
+  void reset() noexcept TELEMAND_NONBLOCKING;
 
   /// Feeds one force sample (any frame; N, same units as the thresholds assume) and returns the
   /// new beta. Non-finite components are taken as 0 and counted (nonfinite_samples()).
   /// Realtime context: noexcept, no allocation, no syscall, constant time.
-  double update(const Eigen::Vector3d& f_N) noexcept;
+  double update(const Eigen::Vector3d& f_N) noexcept TELEMAND_NONBLOCKING;
 
   /// The second stage alone: maps v to the beta target and advances the rate-limited beta by
   /// one sample period. update() calls it; public for tests and replays. Realtime context.
-  double apply_v(double v) noexcept;
+  double apply_v(double v) noexcept TELEMAND_NONBLOCKING;
 
   /// Beta target for a given v (clamp and scale, no rate limit). Realtime context.
-  [[nodiscard]] double target_beta(double v) const noexcept;
+  [[nodiscard]] double target_beta(double v) const noexcept TELEMAND_NONBLOCKING;
 
   /// v of the last update() (amplitude_scale · Euclidean norm of the three bin magnitudes).
-  [[nodiscard]] double v() const noexcept { return v_; }
+  [[nodiscard]] double v() const noexcept TELEMAND_NONBLOCKING { return v_; }
   /// Current beta in [0, 1].
-  [[nodiscard]] double beta() const noexcept { return beta_; }
+  [[nodiscard]] double beta() const noexcept TELEMAND_NONBLOCKING { return beta_; }
   /// Per-axis |X_k| · amplitude_scale of the current window.
-  [[nodiscard]] Eigen::Vector3d amplitude() const noexcept;
+  [[nodiscard]] Eigen::Vector3d amplitude() const noexcept TELEMAND_NONBLOCKING;
   /// Raw complex windowed bin X_k of one axis (0 = x, 1 = y, 2 = z), convention above.
-  [[nodiscard]] std::complex<double> windowed_bin(int axis) const noexcept;
+  [[nodiscard]] std::complex<double> windowed_bin(int axis) const noexcept TELEMAND_NONBLOCKING;
   /// Frequency of the observed bin, k / (N · sample_period_s), in Hz.
-  [[nodiscard]] double bin_frequency_hz() const noexcept;
-  [[nodiscard]] const ObserverParams& params() const noexcept { return params_; }
+  [[nodiscard]] double bin_frequency_hz() const noexcept TELEMAND_NONBLOCKING;
+  [[nodiscard]] const ObserverParams& params() const noexcept TELEMAND_NONBLOCKING { return params_; }
   /// Number of update() calls (since reset) that carried a non-finite component.
-  [[nodiscard]] std::uint64_t nonfinite_samples() const noexcept { return nonfinite_samples_; }
+  [[nodiscard]] std::uint64_t nonfinite_samples() const noexcept TELEMAND_NONBLOCKING { return nonfinite_samples_; }
 
  private:
   using Complex = std::complex<double>;
   static constexpr int kAxes = 3;
   static constexpr int kBins = 3;  // k − 1, k, k + 1: the Hann window in the frequency domain
 
-  double amplitude_raw_norm() const noexcept;
+  double amplitude_raw_norm() const noexcept TELEMAND_NONBLOCKING;
 
   ObserverParams params_;
   int n_ = 512;

@@ -19,20 +19,24 @@
 #include <algorithm>
 #include <type_traits>
 
+#include "telemand/shm/realtime.hpp"
+
 namespace telemand::rt {
 
-inline void param_lerp(double a, double b, double s, double& out) noexcept { out = a + (b - a) * s; }
+inline void param_lerp(double a, double b, double s, double& out) noexcept TELEMAND_NONBLOCKING {
+  out = a + (b - a) * s;
+}
 
 /// Discrete values switch as soon as the ramp starts.
 template <class T, std::enable_if_t<std::is_integral_v<T> || std::is_enum_v<T>, int> = 0>
-void param_lerp(const T& /*a*/, const T& b, double /*s*/, T& out) noexcept {
+void param_lerp(const T& /*a*/, const T& b, double /*s*/, T& out) noexcept TELEMAND_NONBLOCKING {
   out = b;
 }
 
 /// Element-wise; sizes follow b (a dynamically sized vector of another size switches to b).
 template <class Derived>
 void param_lerp(const Eigen::MatrixBase<Derived>& a, const Eigen::MatrixBase<Derived>& b, double s,
-                Eigen::MatrixBase<Derived>& out) noexcept {
+                Eigen::MatrixBase<Derived>& out) noexcept TELEMAND_NONBLOCKING {
   if (a.rows() != b.rows() || a.cols() != b.cols()) {
     out.derived() = b;
     return;
@@ -53,7 +57,7 @@ class ParamRamp {
   }
   /// Ramps from the value in use now to `target` over duration_s (<= 0: at once).
   /// Realtime context for allocation-free P.
-  void start(const P& target, double duration_s) noexcept {
+  void start(const P& target, double duration_s) noexcept TELEMAND_NONBLOCKING {
     from_ = current_;
     to_ = target;
     duration_s_ = duration_s > 0.0 ? duration_s : 0.0;
@@ -63,23 +67,23 @@ class ParamRamp {
   }
   /// Advances the ramp by dt_s and updates current(). Returns true while still ramping.
   /// Realtime context.
-  bool step(double dt_s) noexcept {
+  bool step(double dt_s) noexcept TELEMAND_NONBLOCKING {
     if (!active_) return false;
     elapsed_s_ += dt_s;
     const double s = duration_s_ > 0.0 ? std::clamp(elapsed_s_ / duration_s_, 0.0, 1.0) : 1.0;
     apply(s);
     return active_;
   }
-  const P& current() const noexcept { return current_; }
-  const P& target() const noexcept { return to_; }
-  bool active() const noexcept { return active_; }
+  const P& current() const noexcept TELEMAND_NONBLOCKING { return current_; }
+  const P& target() const noexcept TELEMAND_NONBLOCKING { return to_; }
+  bool active() const noexcept TELEMAND_NONBLOCKING { return active_; }
   /// 0 at the start, 1 when done.
-  double progress() const noexcept {
+  double progress() const noexcept TELEMAND_NONBLOCKING {
     return !active_ ? 1.0 : duration_s_ > 0.0 ? std::clamp(elapsed_s_ / duration_s_, 0.0, 1.0) : 1.0;
   }
 
  private:
-  void apply(double s) noexcept {
+  void apply(double s) noexcept TELEMAND_NONBLOCKING {
     if (s >= 1.0) {
       current_ = to_;
       active_ = false;
