@@ -1,9 +1,14 @@
 // TrackerClutch on hand-worked poses: the goal follows the tracker's displacement and rotation
-// increment only while the clutch is held, from where the avatar hand was at the press.
+// increment only while the clutch is held, from where the avatar hand was at the press. TrackerHold
+// (tracker mode's operator hold) on a one-joint arm worked by hand.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
+#include <memory>
+#include <string>
 
+#include "telemand/rt/arm_model.hpp"
 #include "telemand/rt/tracker_clutch.hpp"
 
 using telemand::rt::TrackerClutch;
@@ -91,4 +96,74 @@ TEST(TrackerClutch, ButtonTogglesOnRisingEdgesAndBadTrackerHolds) {
   // Valid again: a new press from the hand's measured pose (0.1, 0, 0) at tracker (1, 0, 0).
   expect_pos(c.update(pose(1.0, 0, 0), true, false, hand0), 0.1, 0.0, 0.0);
   expect_pos(c.update(pose(1.05, 0, 0), true, false, hand0), 0.15, 0.0, 0.0);
+}
+
+// ---- TrackerHold on a one-joint arm worked by hand ----
+//
+// tests/data/one_joint.urdf: one revolute joint about z carrying a link of 2 kg whose centre of mass
+// is 0.5 m out along x, inertia izz 0.1 kg m^2 about it: M = 0.1 + 2 * 0.5^2 = 0.6 kg m^2. At
+// dq = 1 rad/s the hold is -M dq / 0.1 s = -6 Nm. Fade 0.5 s at dt 1 ms: the blend moves 0.002 per
+// cycle.
+
+namespace {
+
+std::unique_ptr<telemand::rt::ArmModel> one_joint_model() {
+  telemand::rt::ArmModelSpec s;
+  s.urdf_path = std::string(TELEMAND_SOURCE_DIR) + "/tests/data/one_joint.urdf";
+  s.root_link = "base";
+  s.base_link = "base";
+  s.tip_link = "arm";
+  return telemand::rt::ArmModel::load(s);
+}
+
+}  // namespace
+
+TEST(TrackerHold, BlendsTowardTheInertiaWeightedDampingHold) {
+  using telemand::rt::JointVec;
+  const auto model = one_joint_model();
+  ASSERT_EQ(model->n_joints(), 1);
+  telemand::rt::TrackerHold hold;
+  hold.configure(*model, 0.5, 1e-3, false);
+  const JointVec q = JointVec::Constant(1, 0.3), dq = JointVec::Constant(1, 1.0);
+  const JointVec tau_max = JointVec::Constant(1, 100.0), dtau_max = JointVec::Constant(1, 1e4);  // 10 Nm/cycle
+  JointVec tau = JointVec::Constant(1, 4.0);
+  hold.update(true, true, q, dq, tau_max, dtau_max, tau);
+  EXPECT_NEAR(hold.blend(), 0.002, 1e-15);
+  EXPECT_NEAR(tau[0], 0.998 * 4.0 + 0.002 * -6.0, 1e-12);  // 3.98
+  // 499 more cycles: blend 1, the hold alone.
+  for (int k = 1; k < 500; ++k) {
+    tau = JointVec::Constant(1, 4.0);
+    hold.update(true, true, q, dq, tau_max, dtau_max, tau);
+  }
+  EXPECT_NEAR(hold.blend(), 1.0, 1e-12);
+  tau = JointVec::Constant(1, 4.0);
+  hold.update(true, true, q, dq, tau_max, dtau_max, tau);
+  EXPECT_EQ(hold.blend(), 1.0);
+  EXPECT_NEAR(tau[0], -6.0, 1e-12);
+  // Not tracking: the torque passes unchanged, the blend still moves (here down, hold off).
+  tau = JointVec::Constant(1, 4.0);
+  hold.update(false, false, q, dq, tau_max, dtau_max, tau);
+  EXPECT_EQ(tau[0], 4.0);
+  EXPECT_NEAR(hold.blend(), 0.998, 1e-12);
+}
+
+TEST(TrackerHold, StartsHeldAndRateLimitsFromTheTorqueSent) {
+  using telemand::rt::JointVec;
+  const auto model = one_joint_model();
+  telemand::rt::TrackerHold hold;
+  hold.configure(*model, 0.5, 1e-3, true);
+  EXPECT_EQ(hold.blend(), 1.0);
+  const JointVec q = JointVec::Constant(1, 0.0), dq = JointVec::Constant(1, 1.0);
+  const JointVec tau_max = JointVec::Constant(1, 5.0), dtau_max = JointVec::Constant(1, 1000.0);  // 1 Nm/cycle
+  // From 0: -1, -2, ..., -5 (the torque limit), never -6.
+  for (int k = 1; k <= 7; ++k) {
+    JointVec tau = JointVec::Constant(1, 4.0);
+    hold.update(true, true, q, dq, tau_max, dtau_max, tau);
+    EXPECT_NEAR(tau[0], -std::min(k, 5), 1e-12) << "cycle " << k;
+  }
+  // A fault sent 0 Nm: the next limit starts there.
+  hold.sent(JointVec::Zero(1));
+  JointVec tau = JointVec::Constant(1, 4.0);
+  hold.update(true, true, q, dq, tau_max, dtau_max, tau);
+  EXPECT_NEAR(tau[0], -1.0, 1e-12);
 }
