@@ -4,40 +4,11 @@
 #include <string>
 #include <vector>
 
-#include <kdl/tree.hpp>
-
 #include "telemand/daemon/avatar_arm.hpp"
 #include "telemand/daemon/config.hpp"
 #include "telemand/daemon/operator_arm.hpp"
 
 namespace telemand::daemon {
-
-// Mass and centre of mass (in the ft_link frame) of everything rigidly attached beyond the sensor:
-// the load the wrist sensor carries. Used when the config gives no ft_calibration mass/com.
-void tool_load_from_urdf(const std::string& urdf, const std::string& ft_link, rt::FtCalibration& ft) {
-  const KDL::Tree tree = rt::urdf_to_kdl_tree(urdf);
-  auto it = tree.getSegments().find(ft_link);
-  if (it == tree.getSegments().end()) return;
-  KDL::RigidBodyInertia I = KDL::RigidBodyInertia::Zero();
-  // Walk the subtree below ft_link accumulating inertias expressed in the ft_link frame.
-  struct Item {
-    KDL::SegmentMap::const_iterator seg;
-    KDL::Frame T_ft_parent;
-  };
-  std::vector<Item> stack;
-  for (auto child : GetTreeElementChildren(it->second)) stack.push_back({child, KDL::Frame::Identity()});
-  while (!stack.empty()) {
-    Item item = stack.back();
-    stack.pop_back();
-    const KDL::Segment& s = GetTreeElementSegment(item.seg->second);
-    const KDL::Frame T_ft_seg = item.T_ft_parent * s.pose(0.0);
-    I = I + T_ft_seg * s.getInertia();
-    for (auto child : GetTreeElementChildren(item.seg->second)) stack.push_back({child, T_ft_seg});
-  }
-  ft.load_mass_kg = I.getMass();
-  const KDL::Vector c = I.getCOG();
-  ft.load_com_sensor_m = Eigen::Vector3d(c.x(), c.y(), c.z());
-}
 
 namespace {
 

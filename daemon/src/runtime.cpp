@@ -361,7 +361,7 @@ void Runtime::Impl::build() {
     ArmConfig& a = cfg.arms[i];
     models[i] = load_arm_model(cfg, a);
     check_arm_against_model(cfg, a, *models[i]);
-    if (a.ft_from_urdf) tool_load_from_urdf(a.model.urdf_path, a.model.ft_link.empty() ? a.model.tip_link : a.model.ft_link, a.ft);
+    if (a.ft_from_urdf) rt::tool_load_from_urdf(a.model.urdf_path, a.model.ft_link.empty() ? a.model.tip_link : a.model.ft_link, a.ft);
     // The predictive avatar model needs this side's avatar arm (configured even in role operator).
     const std::uint32_t avatar = i + 2;
     if (i < 2 && cfg.operator_params.predictive.enabled && cfg.arms[avatar].present) {

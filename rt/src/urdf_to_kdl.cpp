@@ -16,6 +16,7 @@
 
 #include "model_urdf.hpp"
 #include "telemand/rt/arm_model.hpp"
+#include "telemand/rt/control_common.hpp"
 #include "telemand/rt/urdf_parse.hpp"
 
 namespace telemand::rt {
@@ -220,5 +221,30 @@ ParsedUrdf parse_urdf_to_kdl(const std::string& urdf_path) {
 }
 
 KDL::Tree urdf_to_kdl_tree(const std::string& urdf_path) { return parse_urdf_to_kdl(urdf_path).tree; }
+
+void tool_load_from_urdf(const std::string& urdf_path, const std::string& ft_link, FtCalibration& ft) {
+  const KDL::Tree tree = urdf_to_kdl_tree(urdf_path);
+  auto it = tree.getSegments().find(ft_link);
+  if (it == tree.getSegments().end()) return;
+  KDL::RigidBodyInertia I = KDL::RigidBodyInertia::Zero();
+  // Walk the subtree below ft_link accumulating inertias expressed in the ft_link frame.
+  struct Item {
+    KDL::SegmentMap::const_iterator seg;
+    KDL::Frame T_ft_parent;
+  };
+  std::vector<Item> stack;
+  for (auto child : GetTreeElementChildren(it->second)) stack.push_back({child, KDL::Frame::Identity()});
+  while (!stack.empty()) {
+    Item item = stack.back();
+    stack.pop_back();
+    const KDL::Segment& s = GetTreeElementSegment(item.seg->second);
+    const KDL::Frame T_ft_seg = item.T_ft_parent * s.pose(0.0);
+    I = I + T_ft_seg * s.getInertia();
+    for (auto child : GetTreeElementChildren(item.seg->second)) stack.push_back({child, T_ft_seg});
+  }
+  ft.load_mass_kg = I.getMass();
+  const KDL::Vector c = I.getCOG();
+  ft.load_com_sensor_m = Eigen::Vector3d(c.x(), c.y(), c.z());
+}
 
 }  // namespace telemand::rt

@@ -1,6 +1,8 @@
-// The four arm tasks of the default configuration wired to the sim_ode backend and a fresh shm
-// segment, exactly as the daemon's runtime wires them, but stepped by the test: lets a test run
-// ArmCycle::cycle() under an allocation guard or RealtimeSanitizer with the simulation step outside.
+// The four arm cycles of the default configuration (config/telemand.yaml) wired to the sim_ode
+// backend and a fresh shm segment, exactly as the daemon's runtime wires them, but stepped by the
+// test: lets a test run ArmCycle::cycle() under an allocation guard with the simulation step outside
+// (the RealtimeSanitizer build sets the same arms up without the configuration parser:
+// tests/rtsan/rtsan_arms.hpp).
 // With a fault list the simulation is wrapped by fault_inject: the fault paths run in the cycles.
 #pragma once
 
@@ -42,7 +44,7 @@ struct ArmTasksFixture {
     for (std::uint32_t i = 0; i < shm::kNumArms; ++i) {
       auto& a = cfg.arms[i];
       models[i] = rt::ArmModel::load(a.model);
-      if (a.ft_from_urdf) daemon::tool_load_from_urdf(a.model.urdf_path, a.model.ft_link.empty() ? a.model.tip_link : a.model.ft_link, a.ft);
+      if (a.ft_from_urdf) rt::tool_load_from_urdf(a.model.urdf_path, a.model.ft_link.empty() ? a.model.tip_link : a.model.ft_link, a.ft);
       descs.push_back(daemon::arm_desc(a, models[i]->n_joints()));
     }
     scenario = source_dir + "/config/scenarios/reach_press.yaml";

@@ -1,4 +1,4 @@
-// The 1 kHz arm cycle allocates nothing: ArmTask::cycle (backend reads/writes, wrench correction,
+// The 1 kHz arm cycle allocates nothing: ArmCycle::cycle (backend reads/writes, wrench correction,
 // controller, ring exchange, ArmSample) of all four arms under the allocation-counting guard, for
 // 10,000 cycles of the reach/press scenario with the ODE backend. The simulation step runs outside
 // the guard (it is the plant, not the controller).

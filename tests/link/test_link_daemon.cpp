@@ -199,7 +199,7 @@ struct OperatorArms {
       auto& a = cfg.arms[i];
       models[i] = rt::ArmModel::load(a.model);
       if (a.ft_from_urdf) {
-        daemon::tool_load_from_urdf(a.model.urdf_path, a.model.ft_link.empty() ? a.model.tip_link : a.model.ft_link,
+        rt::tool_load_from_urdf(a.model.urdf_path, a.model.ft_link.empty() ? a.model.tip_link : a.model.ft_link,
                                     a.ft);
       }
       descs.push_back(daemon::arm_desc(a, models[i]->n_joints()));

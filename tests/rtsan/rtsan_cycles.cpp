@@ -27,9 +27,9 @@
 #include <memory>
 #include <string>
 
-#include "common/arm_tasks_fixture.hpp"
-#include "common/fault_workout.hpp"
 #include "common/controller_workout.hpp"
+#include "common/fault_workout.hpp"
+#include "rtsan/rtsan_arms.hpp"
 #include "telemand/rt/arm_model.hpp"
 #include "telemand/rt/controllers.hpp"
 #include "telemand/rt/ik.hpp"
@@ -170,13 +170,13 @@ double case_arm_model_avatar_left(int iterations) {
   return arm_model_queries(spec, iterations);
 }
 
-// The whole arm cycle of the daemon: the four ArmTask::cycle() calls of the default configuration
+// The whole arm cycle of the daemon: the four ArmCycle::cycle() calls of the default configuration
 // (backend reads and writes into the gcc-built sim_ode plugin, wrench correction, operator and avatar
 // controllers, TeleopCommand/AvatarFeedback/ArmSample/SimProbe rings). RTSan's interceptors see
 // every malloc, lock or blocking call, also those made inside the plugin. The simulation step (the
 // plant) runs outside the nonblocking region.
 double case_arm_tasks_sim_ode(int iterations) {
-  telemand::test::ArmTasksFixture f(kSourceDir, TELEMAND_PLUGIN_DIR, "rtsan_cycles");
+  telemand::test::RtsanArms f(kSourceDir, TELEMAND_PLUGIN_DIR, "rtsan_cycles");
   const std::uint64_t period = 1'000'000;
   double checksum = 0.0;
   std::uint64_t k = 0;
@@ -200,13 +200,13 @@ double case_arm_tasks_sim_ode(int iterations) {
   return checksum;
 }
 
-// The four arm tasks on fault_inject over sim_ode through every fault path of the cycle
+// The four arm cycles on fault_inject over sim_ode through every fault path of the cycle
 // (tests/common/fault_workout.hpp): failing boundary checks, latched faults and their torque ramp,
 // partner records and reports, slot-level reports, acknowledgement and re-engagement. iterations is
 // ignored: the script has its own length.
 double case_arm_tasks_faults(int /*iterations*/) {
   const auto iterations = static_cast<int>(telemand::test::kFaultWorkoutCycles);
-  telemand::test::ArmTasksFixture f(kSourceDir, TELEMAND_PLUGIN_DIR, "rtsan_faults", telemand::test::kFaultWorkout);
+  telemand::test::RtsanArms f(kSourceDir, TELEMAND_PLUGIN_DIR, "rtsan_faults", telemand::test::kFaultWorkout);
   const std::uint64_t period = 1'000'000;
   double checksum = 0.0;
   std::uint64_t k = 0, fault_cycles = 0;
@@ -233,11 +233,11 @@ double case_arm_tasks_faults(int /*iterations*/) {
   return checksum;
 }
 
-// The same four arm tasks switched to tracker mode (docs/modes.md) at 4 s and back to exo-ff at 7 s:
+// The same four arm cycles switched to tracker mode (docs/modes.md) at 4 s and back to exo-ff at 7 s:
 // the operator's hold blend (inertia matrix, torque limits), the avatar FK and TrackerClutch, the
 // tracker reads, the avatar's re-initialisation and tracker hand poses, all inside the region.
 double case_arm_tasks_tracker_mode(int iterations) {
-  telemand::test::ArmTasksFixture f(kSourceDir, TELEMAND_PLUGIN_DIR, "rtsan_tracker");
+  telemand::test::RtsanArms f(kSourceDir, TELEMAND_PLUGIN_DIR, "rtsan_tracker");
   const std::uint64_t period = 1'000'000;
   double checksum = 0.0;
   std::uint64_t k = 0;

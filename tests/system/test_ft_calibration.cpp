@@ -6,7 +6,7 @@
 //     (SimProbe F_sensor_true_hand, moved back from the hand to the sensor frame): bias + noise
 //     mean at that time; the estimate is compared with its mean over the poses;
 //   - mass and centre of mass: the URDF's inertia of everything beyond ft_link
-//     (tool_load_from_urdf, what the sim's tool body is made of).
+//     (rt::tool_load_from_urdf, what the sim's tool body is made of).
 #include <gtest/gtest.h>
 #include <unistd.h>
 
@@ -20,10 +20,6 @@
 #include "telemand/daemon/runtime.hpp"
 #include "telemand/rt/arm_model.hpp"
 #include "telemand/shm/segment.hpp"
-
-namespace telemand::daemon {
-void tool_load_from_urdf(const std::string& urdf, const std::string& ft_link, rt::FtCalibration& ft);
-}
 
 using namespace telemand;
 namespace fs = std::filesystem;
@@ -121,7 +117,7 @@ TEST(FtCalibrationSystem, AvatarRightRecoversTheSimulatedBiasAndTheUrdfLoad) {
   rt::Vector6 bias_mean = rt::Vector6::Zero();
   double max_true_vs_urdf_N = 0.0;
   rt::FtCalibration load;
-  daemon::tool_load_from_urdf(a.model.urdf_path, a.model.ft_link, load);
+  rt::tool_load_from_urdf(a.model.urdf_path, a.model.ft_link, load);
   for (std::size_t i = 0; i < 20; ++i) {
     const daemon::CalibrationStatus& w = rep->windows[i];
     rt::Vector6 true_hand = rt::Vector6::Zero();

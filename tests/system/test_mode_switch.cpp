@@ -6,7 +6,7 @@
 // Asserted:
 // - the force-feedback gain k (displayed wrench F_feedback_hand = k F_avatar, with F_avatar the
 //   avatar's wrist wrench of the previous cycle, as the operator received it) moves by at most
-//   feedback_gain / 500 = 0.004 per cycle (ArmTask::kModeFadeS = 0.5 s), from 2 to 0 and back;
+//   feedback_gain / 500 = 0.004 per cycle (rt::kModeFadeS = 0.5 s), from 2 to 0 and back;
 // - tau_f + tau_diff changes per cycle by at most what the gain's ramp and the avatar wrench's own
 //   change can cause: |tau_f + tau_diff|max / 500 (the ramp at the full-gain torque) + k_max (r_max
 //   |df| + |dm|)max (the wrench's own largest per-cycle change in the same run, displayed at the

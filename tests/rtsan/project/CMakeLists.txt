@@ -47,24 +47,20 @@ target_link_libraries(rtsan_rt
   PUBLIC rtsan_shm Eigen3::Eigen PkgConfig::KDL
   PRIVATE PkgConfig::URDFDOM PkgConfig::YAMLCPP Threads::Threads)
 
-# The daemon's arm task and the plugin loader; the backend itself is the main build's gcc-built
-# libtelemand_sim_ode.so, loaded at run time from TELEMAND_PLUGIN_DIR.
+# The daemon's arm cycle (role-neutral cycle, operator and avatar roles, device checks) and the
+# plugin loader, no configuration parser or writer: tests/rtsan/rtsan_arms.hpp sets the arms up in
+# code. The backend itself is the main build's gcc-built libtelemand_sim_ode.so, loaded at run time
+# from TELEMAND_PLUGIN_DIR.
 set(TELEMAND_PLUGIN_DIR "" CACHE PATH "Directory of the main build's backend plugins")
 add_library(rtsan_daemon STATIC
   ${TELEMAND_SOURCE_DIR}/plugins/src/loader.cpp
-  ${TELEMAND_SOURCE_DIR}/daemon/src/arm_task.cpp
+  ${TELEMAND_SOURCE_DIR}/daemon/src/arm_cycle.cpp
+  ${TELEMAND_SOURCE_DIR}/daemon/src/operator_arm.cpp
+  ${TELEMAND_SOURCE_DIR}/daemon/src/avatar_arm.cpp
   ${TELEMAND_SOURCE_DIR}/daemon/src/device_checks.cpp
-  ${TELEMAND_SOURCE_DIR}/daemon/src/events.cpp
-  ${TELEMAND_SOURCE_DIR}/daemon/src/config.cpp
-  ${TELEMAND_SOURCE_DIR}/daemon/src/link_config.cpp
-  ${TELEMAND_SOURCE_DIR}/daemon/src/config_control.cpp
-  ${TELEMAND_SOURCE_DIR}/daemon/src/config_hands.cpp
-  ${TELEMAND_SOURCE_DIR}/daemon/src/config_mode.cpp
-  ${TELEMAND_SOURCE_DIR}/daemon/src/calibration.cpp
-  ${TELEMAND_SOURCE_DIR}/daemon/src/config_writer.cpp
-  ${TELEMAND_SOURCE_DIR}/daemon/src/yaml_reader.cpp)
+  ${TELEMAND_SOURCE_DIR}/daemon/src/events.cpp)
 target_include_directories(rtsan_daemon PUBLIC ${TELEMAND_SOURCE_DIR}/plugins/include
-  ${TELEMAND_SOURCE_DIR}/daemon/include ${TELEMAND_SOURCE_DIR}/daemon/src)
+  ${TELEMAND_SOURCE_DIR}/daemon/include)
 target_link_libraries(rtsan_daemon PUBLIC rtsan_rt PkgConfig::YAMLCPP ${CMAKE_DL_LIBS})
 
 add_executable(rtsan_cycles ${TELEMAND_SOURCE_DIR}/tests/rtsan/rtsan_cycles.cpp)

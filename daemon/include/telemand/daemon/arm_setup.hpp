@@ -26,7 +26,5 @@ rt::AvatarParams avatar_params_for(const DaemonConfig& cfg, const ArmConfig& a, 
 /// motion, the device checks, this side's hand map and tracker hand poses; then reset to
 /// q_initial. Throws std::invalid_argument for a start in tracker mode without a tracker.
 void configure_arm_cycle(ArmCycle& arm, const DaemonConfig& cfg, const ArmConfig& a, const rt::ArmModel& m);
-/// Load beyond the sensor from the URDF (mass, centre of mass in the ft_link frame).
-void tool_load_from_urdf(const std::string& urdf, const std::string& ft_link, rt::FtCalibration& ft);
 
 }  // namespace telemand::daemon

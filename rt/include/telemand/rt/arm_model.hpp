@@ -114,4 +114,10 @@ class ArmModel {
 /// Exposed for tests and for the simulation backend, which builds its bodies from the same file.
 KDL::Tree urdf_to_kdl_tree(const std::string& urdf_path);
 
+struct FtCalibration;
+/// The load a wrist sensor carries, from the URDF: mass and centre of mass (in the ft_link frame)
+/// of everything rigidly attached beyond ft_link, into ft.load_mass_kg and ft.load_com_sensor_m (a
+/// link the URDF does not have leaves ft unchanged). Setup; throws ModelError for an unreadable URDF.
+void tool_load_from_urdf(const std::string& urdf_path, const std::string& ft_link, FtCalibration& ft);
+
 }  // namespace telemand::rt
