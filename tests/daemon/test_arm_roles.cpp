@@ -110,8 +110,8 @@ std::vector<shm::Event> drain_events(shm::RingReader<shm::Event>& r) {
 TEST(ArmRoles, OperatorHoldThenFaultRampsTheTorqueToZeroAtTheRateLimit) {
   RolesRig rig("test_roles_op");
   rt::JointVec dq = rt::JointVec::Zero(6);
-  dq[0] = 0.03;
-  dq[2] = -0.02;
+  dq[0] = 0.15;
+  dq[2] = -0.1;
   test::FakeArmDevice& dev = rig.device(0, dq);
   dev.has_tracker = true;
   daemon::ArmCycle arm(rig.setup(shm::ArmId::kOperatorLeft, 0), *rig.segment);

@@ -91,7 +91,7 @@ TEST(CalibrationOutput, TheCommandAsTheCmdTermAndTheMeasuredHandAsGoal) {
   calibration_output(*model, ft, q, dq, F_raw, tau, J, out);
   EXPECT_EQ(out.tau_Nm[0], 1.5);
   for (int t = 0; t < kNumTerms; ++t) {
-    EXPECT_EQ(out.terms[static_cast<std::size_t>(t)][0], t == shm::kTermCmd ? 1.5 : 0.0) << "term " << t;
+    EXPECT_EQ(out.terms[static_cast<std::size_t>(t)][0], t == telemand::shm::kTermCmd ? 1.5 : 0.0) << "term " << t;
   }
   EXPECT_EQ(out.alpha[0], 1.0);
   EXPECT_EQ(out.beta, 1.0);
@@ -109,6 +109,6 @@ TEST(CalibrationOutput, TheCommandAsTheCmdTermAndTheMeasuredHandAsGoal) {
   }
   EXPECT_FALSE(out.fresh);
   EXPECT_FALSE(out.torque_was_nonfinite);
-  EXPECT_EQ(out.state, shm::ArmState::kHolding);
+  EXPECT_EQ(out.state, telemand::shm::ArmState::kHolding);
   EXPECT_STREQ(out.reason, "F/T calibration: the arm visits the calibration poses, teleoperation paused");
 }

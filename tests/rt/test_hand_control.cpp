@@ -207,7 +207,8 @@ TEST(HandMapConfig, ValidationNamesTheFault) {
 // Tracker mode's hand poses on the three-channel hand at dt 10 ms: steps 0.02, 0.005 and 0.1 rad
 // per cycle. The closed pose (0.9, 1.5, -0.5) is clamped into the limits to (0.9, 0.8, 0); from
 // (0.5, 0.1, 0.3) channel 2 arrives after 3 cycles, channel 0 after 20 (0.5 + 20 x 0.02), channel 1
-// is then at 0.1 + 20 x 0.005 = 0.2; one cycle toward the open pose (0, 0, 0) gives (0.88, 0.195, 0).
+// is then at 0.1 + 20 x 0.005 = 0.2, after a 21st cycle at 0.205; one cycle toward the open pose
+// (0, 0, 0) then gives (0.88, 0.2, 0).
 TEST(HandPoseSlew, MovesToTheClampedPoseAtTheRateLimits) {
   const HandMapConfig c = three_channel_hand();
   HandPoseSlew slew;
@@ -235,9 +236,10 @@ TEST(HandPoseSlew, MovesToTheClampedPoseAtTheRateLimits) {
   EXPECT_NEAR(q[2], 0.0, 1e-12);
   slew.update(true, q);
   EXPECT_NEAR(q[0], 0.9, 1e-12);  // arrived: stays
+  EXPECT_NEAR(q[1], 0.205, 1e-12);
   slew.update(false, q);
   EXPECT_NEAR(q[0], 0.88, 1e-12);
-  EXPECT_NEAR(q[1], 0.195, 1e-12);
+  EXPECT_NEAR(q[1], 0.2, 1e-12);
   EXPECT_NEAR(q[2], 0.0, 1e-12);
   for (int i = 0; i < 3; ++i) EXPECT_EQ(slew.q_cmd()[i], q[static_cast<std::size_t>(i)]);
   slew.stop();
