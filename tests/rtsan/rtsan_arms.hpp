@@ -38,13 +38,29 @@ struct RtsanArm {
 
 // config/telemand.yaml `arms:` (q_null = q_initial).
 inline const std::array<RtsanArm, shm::kNumArms> kRtsanArms = {{
-    {"operator_left", "operator", "operator_station.urdf", "operator_station", "left",
+    {"operator_left",
+     "operator",
+     "operator_station.urdf",
+     "operator_station",
+     "left",
      {1.372384, -0.702932, 0.223330, -2.301129, -2.158516, 1.747331, 2.354847}},
-    {"operator_right", "operator", "operator_station.urdf", "operator_station", "right",
+    {"operator_right",
+     "operator",
+     "operator_station.urdf",
+     "operator_station",
+     "right",
      {-0.918537, -0.811334, -0.470785, -2.272879, 2.002303, 2.001933, -0.906146}},
-    {"avatar_left", "avatar", "avatar.urdf", "avatar_torso", "left",
+    {"avatar_left",
+     "avatar",
+     "avatar.urdf",
+     "avatar_torso",
+     "left",
      {1.142086, -0.511067, 0.077323, -2.700917, -2.293203, 1.828640, 2.321242}},
-    {"avatar_right", "avatar", "avatar.urdf", "avatar_torso", "right",
+    {"avatar_right",
+     "avatar",
+     "avatar.urdf",
+     "avatar_torso",
+     "right",
      {-1.703111, -0.590478, 0.428922, -2.762773, 2.411194, 1.614012, -0.588355}},
 }};
 
