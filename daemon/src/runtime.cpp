@@ -7,7 +7,9 @@
 #include <sstream>
 #include <thread>
 
-#include "arm_task.hpp"
+#include "telemand/daemon/arm_cycle.hpp"
+#include "telemand/daemon/arm_setup.hpp"
+#include "telemand/daemon/avatar_arm.hpp"
 #include "telemand/shm/events.hpp"
 #include "telemand/daemon/json.hpp"
 #include "telemand/daemon/link_runtime.hpp"
@@ -18,8 +20,6 @@
 #include "telemand/shm/segment.hpp"
 
 namespace telemand::daemon {
-
-using namespace shm::events;  // the kEvent* codes (shm/events.hpp)
 
 void log_stderr(const char* level, const std::string& message) {
   std::fprintf(stderr, "telemand: %s: %s\n", level, message.c_str());
@@ -73,7 +73,7 @@ struct Runtime::Impl {
   std::unique_ptr<shm::RequestChannel> requests;
   std::unique_ptr<plugins::Backend> backend;
   std::vector<tm_arm_desc> descs;
-  std::array<std::unique_ptr<ArmTask>, shm::kNumArms> tasks;
+  std::array<std::unique_ptr<ArmCycle>, shm::kNumArms> tasks;
   shm::RingWriter<shm::Event> events;
   shm::RingWriter<shm::Event> replies;  // answers to requests (docs/shm.md "replies")
   RequestLimiter limiter;
@@ -263,7 +263,7 @@ void Runtime::Impl::report_dropped(std::uint64_t now_ns, bool now_or_never) {
   line << "requests: " << text.str() << " (limit requests.rate_per_s " << cfg.requests.rate_per_s << ", requests.burst "
        << cfg.requests.burst << "; handled " << requests_handled << ")";
   log("warning", line.str());
-  publish_reply(kNoArm, kEventRequestsDropped, shm::EventSeverity::kWarning, text.str());
+  publish_reply(kNoArm, shm::kEventRequestsDropped, shm::EventSeverity::kWarning, text.str());
   limited_reported = requests_limited;
   lost_reported = lost;
   last_drop_report_ns = now_ns;
@@ -297,7 +297,7 @@ void Runtime::Impl::handle_request(const shm::Request& r) {
   const std::string text = "request '" + what + (arg.empty() ? std::string() : " " + arg) + "' from pid " +
                            std::to_string(r.sender_pid) + ": not supported by this version";
   log("warning", text);
-  publish_reply(kNoArm, kEventRequestRejected, shm::EventSeverity::kWarning, text);
+  publish_reply(kNoArm, shm::kEventRequestRejected, shm::EventSeverity::kWarning, text);
 }
 
 // telemandctl mode <exo-ff|exo-noff|tracker>: every arm task takes the mode at its next cycle (the
@@ -320,11 +320,11 @@ void Runtime::Impl::handle_mode(const shm::Request& r) {
     }
     text += ": applied";
     log("info", text);
-    publish_reply(kNoArm, kEventModeChanged, shm::EventSeverity::kInfo, text);
+    publish_reply(kNoArm, shm::kEventModeChanged, shm::EventSeverity::kInfo, text);
     return;
   }
   log("warning", text);
-  publish_reply(kNoArm, kEventRequestRejected, shm::EventSeverity::kWarning, text);
+  publish_reply(kNoArm, shm::kEventRequestRejected, shm::EventSeverity::kWarning, text);
 }
 
 // telemandctl ack <arm|all>: taken by the arm at its next cycle: a latched fault of that arm is
@@ -346,12 +346,12 @@ void Runtime::Impl::handle_ack(const shm::Request& r) {
   if (acked.empty()) {
     const std::string text = "ack from pid " + std::to_string(r.sender_pid) + ": no arm of that name with a fault or a safety stop to acknowledge runs here";
     log("warning", text);
-    publish_reply(kNoArm, kEventRequestRejected, shm::EventSeverity::kWarning, text);
+    publish_reply(kNoArm, shm::kEventRequestRejected, shm::EventSeverity::kWarning, text);
     return;
   }
   const std::string text = "ack from pid " + std::to_string(r.sender_pid) + ": " + acked;
   log("info", text);
-  publish_reply(kNoArm, kEventAckAccepted, shm::EventSeverity::kInfo, text);
+  publish_reply(kNoArm, shm::kEventAckAccepted, shm::EventSeverity::kInfo, text);
 }
 
 void Runtime::Impl::build() {
@@ -361,7 +361,7 @@ void Runtime::Impl::build() {
     ArmConfig& a = cfg.arms[i];
     models[i] = load_arm_model(cfg, a);
     check_arm_against_model(cfg, a, *models[i]);
-    if (a.ft_from_urdf) tool_load_from_urdf(a.model.urdf_path, a.model.ft_link.empty() ? a.model.tip_link : a.model.ft_link, a.ft);
+    if (a.ft_from_urdf) rt::tool_load_from_urdf(a.model.urdf_path, a.model.ft_link.empty() ? a.model.tip_link : a.model.ft_link, a.ft);
     // The predictive avatar model needs this side's avatar arm (configured even in role operator).
     const std::uint32_t avatar = i + 2;
     if (i < 2 && cfg.operator_params.predictive.enabled && cfg.arms[avatar].present) {
@@ -407,14 +407,14 @@ void Runtime::Impl::build() {
     if (!lock.locked) {
       if (cfg.require_rt) throw std::runtime_error("realtime.require_rt is set: " + lock.message);
       log("warning", lock.message);
-      publish_event(kEventMemoryLock, shm::EventSeverity::kWarning,
+      publish_event(shm::kEventMemoryLock, shm::EventSeverity::kWarning,
                     std::string("mlockall refused (") + std::strerror(lock.error) + "): memory not locked");
     }
   }
   link = make_daemon_link(cfg, *segment, log);
   if (const std::string insecure = insecure_link_warning(cfg); link && !insecure.empty()) {
     log("warning", insecure);
-    publish_event(kEventLinkInsecure, shm::EventSeverity::kWarning,
+    publish_event(shm::kEventLinkInsecure, shm::EventSeverity::kWarning,
                   "link WITHOUT DDS Security (link.allow_insecure): domain " + std::to_string(cfg.link.domain_id) +
                       " is open to anyone");
   }
@@ -445,7 +445,7 @@ void Runtime::Impl::build() {
   for (std::uint32_t i = 0; i < shm::kNumArms; ++i) {
     if (!models[i]) continue;
     const rt::ArmModel& m = *models[i];
-    ArmTask::Setup s;
+    ArmSetup s;
     s.id = static_cast<shm::ArmId>(i);
     s.backend_index = backend_index[i];
     s.backend = backend.get();
@@ -455,8 +455,8 @@ void Runtime::Impl::build() {
     s.avatar_model = predict_models[i].get();
     s.command_delay_ns = static_cast<std::uint64_t>(cfg.emulation.command_delay_s * 1e9);
     s.feedback_delay_ns = static_cast<std::uint64_t>(cfg.emulation.feedback_delay_s * 1e9);
-    tasks[i] = std::make_unique<ArmTask>(s, *segment);
-    configure_arm_task(*tasks[i], cfg, cfg.arms[i], m);
+    tasks[i] = std::make_unique<ArmCycle>(s, *segment);
+    configure_arm_cycle(*tasks[i], cfg, cfg.arms[i], m);
     start_ft[i] = cfg.arms[i].ft;
   }
   // 6. Hot reload (docs/config.md "Hot reload").
@@ -503,7 +503,7 @@ void Runtime::Impl::start_calibration(const shm::Request& r) {
   const std::string text = "refused: arm " + arm + " does not run in this process (request from pid " +
                            std::to_string(r.sender_pid) + ")";
   log("warning", "calibrate ft: " + text);
-  publish_reply(r.arm, kEventCalibrationFailed, shm::EventSeverity::kWarning, text);
+  publish_reply(r.arm, shm::kEventCalibrationFailed, shm::EventSeverity::kWarning, text);
 }
 
 // One F/T calibration sequencer per arm task, with its own model instance (the arm threads keep
@@ -520,7 +520,7 @@ void Runtime::Impl::make_calibrations() {
     s.driver = &tasks[i]->calibration();
     s.event = [this, i](std::uint32_t code, std::uint32_t sev, const std::string& text) {
       // Refusing a request is its answer; progress and results are the arm's events.
-      if (answering_request && code == kEventCalibrationFailed) {
+      if (answering_request && code == shm::kEventCalibrationFailed) {
         publish_reply(i, code, static_cast<shm::EventSeverity>(sev), text);
       } else {
         publish_arm_event(i, code, static_cast<shm::EventSeverity>(sev), text);
@@ -546,7 +546,7 @@ void Runtime::Impl::watch_arms(std::uint64_t now) {
   for (std::uint32_t i = 0; i < shm::kNumArms; ++i) {
     if (!tasks[i] || !threads[i]) continue;
     const std::string name = shm::arm_name(static_cast<shm::ArmId>(i));
-    ArmTask* partner = tasks[i < 2 ? i + 2 : i - 2].get();
+    ArmCycle* partner = tasks[i < 2 ? i + 2 : i - 2].get();
     const rt::CycleStats& st = threads[i]->stats();
     const std::uint64_t cycles = st.cycles.load(std::memory_order_relaxed);
     if (cycles != watch_cycles[i] || watch_change_ns[i] == 0) {
@@ -556,7 +556,7 @@ void Runtime::Impl::watch_arms(std::uint64_t now) {
         stalled[i] = false;
         const std::string text = name + " cycles again after a stall (its fault is latched: telemandctl ack " + name + ")";
         log("warning", text);
-        publish_arm_event(i, kEventArmResumed, shm::EventSeverity::kWarning, text);
+        publish_arm_event(i, shm::kEventArmResumed, shm::EventSeverity::kWarning, text);
         if (partner) partner->set_partner_stalled(false);
       }
     } else if (!stalled[i] && now - watch_change_ns[i] > stall_ns) {
@@ -566,7 +566,7 @@ void Runtime::Impl::watch_arms(std::uint64_t now) {
       const std::string text = "arm thread " + name + " made no cycle for " + ms +
                                " ms (realtime.stall_timeout_s): stalled, partner arm told";
       log("error", text);
-      publish_arm_event(i, kEventArmStalled, shm::EventSeverity::kError, text);
+      publish_arm_event(i, shm::kEventArmStalled, shm::EventSeverity::kError, text);
       if (partner) partner->set_partner_stalled(true);
     }
     const std::uint64_t overruns = st.overruns.load(std::memory_order_relaxed);
@@ -574,7 +574,7 @@ void Runtime::Impl::watch_arms(std::uint64_t now) {
       const std::string text = std::to_string(overruns - watch_overruns[i]) + " missed deadlines (" +
                                std::to_string(overruns) + " in total)";
       log("warning", name + ": " + text);
-      publish_arm_event(i, kEventOverruns, shm::EventSeverity::kWarning, text);
+      publish_arm_event(i, shm::kEventOverruns, shm::EventSeverity::kWarning, text);
       watch_overruns[i] = overruns;
       watch_overrun_ns[i] = now;
     }
@@ -613,7 +613,7 @@ void Runtime::Impl::setup_lockstep() {
   std::size_t k = 0;
   for (std::uint32_t i = 0; i < shm::kNumArms; ++i) {
     if (!tasks[i]) continue;
-    ArmTask* t = tasks[i].get();
+    ArmCycle* t = tasks[i].get();
     lockstep->add(shm::arm_name(t->id()), [t](const rt::CycleInfo& ci) { t->cycle(ci); });
     t->set_overrun_source(&lockstep->stats(k++));
   }
@@ -675,13 +675,13 @@ void Runtime::Impl::run_realtime(const std::atomic<bool>& stop) {
   for (std::uint32_t i = 0; i < shm::kNumArms; ++i) {
     if (!tasks[i]) continue;
     threads[i] = std::make_unique<rt::PeriodicThread>();
-    ArmTask* t = tasks[i].get();
+    ArmCycle* t = tasks[i].get();
     t->set_overrun_source(&threads[i]->stats());
     const std::string name = std::string("tm-") + shm::arm_name(t->id());
     rt_status[i] = threads[i]->start(name.substr(0, 15), cfg.arms[i].rt, epoch, [t](const rt::CycleInfo& ci) { t->cycle(ci); });
     if (!rt_status[i].fifo) {
       if (cfg.require_rt) throw std::runtime_error("realtime.require_rt is set: " + rt_status[i].message);
-      if (!warned) publish_event(kEventRtFallback, shm::EventSeverity::kWarning, "SCHED_FIFO refused: arm threads run SCHED_OTHER");
+      if (!warned) publish_event(shm::kEventRtFallback, shm::EventSeverity::kWarning, "SCHED_FIFO refused: arm threads run SCHED_OTHER");
       warned = true;
     }
   }
@@ -757,7 +757,7 @@ int Runtime::run(const std::atomic<bool>& stop) {
   std::ostringstream start;
   start << "running: clock " << clock_name(m.cfg.clock) << ", role " << role_name(m.cfg.role) << ", backend "
         << m.backend->name();
-  m.publish_event(kEventDaemonStart, shm::EventSeverity::kInfo, start.str());
+  m.publish_event(shm::kEventDaemonStart, shm::EventSeverity::kInfo, start.str());
   m.segment->header().state.store(1, std::memory_order_release);
   m.reloader->start(nullptr);  // file watch + queued reload requests
   if (m.cfg.clock == ClockMode::kLockstep) {
@@ -774,7 +774,7 @@ int Runtime::run(const std::atomic<bool>& stop) {
   m.log_arm_events();
   m.report_dropped(m.run_clock_ns(), true);
   m.end_mono_ns = rt::monotonic_ns();
-  m.publish_event(kEventDaemonStop, shm::EventSeverity::kInfo, "stopped: " + m.stop_reason);
+  m.publish_event(shm::kEventDaemonStop, shm::EventSeverity::kInfo, "stopped: " + m.stop_reason);
   m.segment->header().state.store(3, std::memory_order_release);
   bool fault = m.sim_fault.load() || !m.abandoned.empty();
   for (const auto& t : m.tasks) fault = fault || (t && t->faulted());
@@ -846,7 +846,7 @@ std::string Runtime::report_json() const {
   j.key("arms").begin_object();
   for (std::uint32_t i = 0; i < shm::kNumArms; ++i) {
     if (!m.tasks[i]) continue;
-    const ArmTask& t = *m.tasks[i];
+    const ArmCycle& t = *m.tasks[i];
     j.key(shm::arm_name(t.id())).begin_object();
     j.key("state").value(shm::arm_state_name(t.state()));
     j.key("cycles").value(t.cycles());
@@ -867,7 +867,7 @@ std::string Runtime::report_json() const {
     hist("compute_ns", st ? &st->compute : nullptr);
     hist("wake_latency_ns", st ? &st->wake_latency : nullptr);
     if (!t.is_operator()) {
-      const ErrorStats& e = t.tracking_error();
+      const ErrorStats& e = t.avatar_arm()->tracking_error();
       j.key("translation_error_mm").begin_object();
       j.key("mean").value(e.mean_mm());
       j.key("p95").value(e.quantile_mm(0.95));
