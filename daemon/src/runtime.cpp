@@ -593,7 +593,7 @@ void Runtime::Impl::log_arm_events() {
     const char* level = e.severity == static_cast<std::uint32_t>(shm::EventSeverity::kError)     ? "error"
                         : e.severity == static_cast<std::uint32_t>(shm::EventSeverity::kWarning) ? "warning"
                                                                                                 : "info";
-    log(level, std::string(shm::arm_name(static_cast<shm::ArmId>(e.arm))) + ": " + event_code_name(e.code) + ": " + e.text);
+    log(level, std::string(shm::arm_name(static_cast<shm::ArmId>(e.arm))) + ": " + shm::event_code_name(e.code) + ": " + e.text);
   }
   if (event_log.lost() > lost_before) {
     log("warning", "event log: " + std::to_string(event_log.lost() - lost_before) + " events overwritten before they were logged");
