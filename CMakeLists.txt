@@ -34,6 +34,7 @@ set(TELEMAND_BUILD_PLUGIN_DIR "${CMAKE_BINARY_DIR}/plugins")
 set(TELEMAND_SOURCE_CONFIG_DIR "${CMAKE_SOURCE_DIR}/config")
 
 add_subdirectory(shm)
+add_subdirectory(config)
 add_subdirectory(rt)
 add_subdirectory(plugins)
 add_subdirectory(daemon)

@@ -1,11 +1,12 @@
 # telemand_daemon_lib: process life cycle (config, runtime, arm tasks); telemand: the executable.
 add_library(telemand_daemon_lib STATIC
-  src/yaml_reader.cpp src/config.cpp src/config_control.cpp src/events.cpp src/arm_task.cpp src/device_checks.cpp src/runtime.cpp src/link_config.cpp src/reload.cpp)
+  src/config.cpp src/config_control.cpp src/events.cpp src/arm_task.cpp src/device_checks.cpp src/runtime.cpp src/link_config.cpp src/reload.cpp)
 # F/T calibration sequencer, config writer, hands config (docs/calibration.md, docs/hands.md).
 target_sources(telemand_daemon_lib PRIVATE src/config_writer.cpp src/config_hands.cpp src/calibration.cpp src/config_mode.cpp)
 target_include_directories(telemand_daemon_lib PUBLIC $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>
   PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src)
-target_link_libraries(telemand_daemon_lib PUBLIC telemand_rt telemand_shm telemand_plugins PkgConfig::YAMLCPP PkgConfig::KDL)
+target_link_libraries(telemand_daemon_lib PUBLIC telemand_config_reader telemand_scenario_file telemand_rt telemand_shm
+  telemand_plugins PkgConfig::YAMLCPP PkgConfig::KDL)
 # systemd service protocol (sd_notify) and journal-aware log lines (docs/service.md).
 pkg_check_modules(SYSTEMD REQUIRED IMPORTED_TARGET libsystemd)
 target_sources(telemand_daemon_lib PRIVATE src/log.cpp src/service.cpp)

@@ -7,7 +7,8 @@
 #include <sstream>
 #include <tuple>
 
-#include "telemand/rt/scenario.hpp"
+#include "telemand/config/scenario_file.hpp"
+#include "telemand/plugins/loader.hpp"
 
 namespace telemand::daemon {
 
@@ -360,14 +361,15 @@ DaemonConfig load_from_node(DaemonConfig cfg, const YAML::Node& root_node, const
 
 DaemonConfig load_config(const std::string& path, const Overrides& ov) {
   DaemonConfig cfg = config_named(path);
-  const YAML::Node root = load_yaml_file(cfg.file);
-  return load_from_node(std::move(cfg), root, ov);
+  return load_config_text(read_config_file(cfg.file), path, ov);
 }
 
 DaemonConfig load_config_text(const std::string& text, const std::string& path, const Overrides& ov) {
   DaemonConfig cfg = config_named(path);
   const YAML::Node root = load_yaml_text(text, cfg.file);
-  return load_from_node(std::move(cfg), root, ov);
+  cfg = load_from_node(std::move(cfg), root, ov);
+  cfg.backend.source_text = text;
+  return cfg;
 }
 
 std::unique_ptr<rt::ArmModel> load_arm_model(const DaemonConfig& cfg, const ArmConfig& a) {
@@ -398,12 +400,38 @@ std::unique_ptr<rt::ArmModel> load_arm_model(const DaemonConfig& cfg, const ArmC
 void check_scenario(const DaemonConfig& cfg) {
   if (cfg.scenario_path.empty()) return;
   try {
-    (void)rt::load_scenario(cfg.scenario_path);
-  } catch (const rt::ScenarioError& e) {
+    (void)config::load_scenario(cfg.scenario_path);
+  } catch (const config::ScenarioError& e) {
     // Named like every other configuration error: the key (or option) that chose the file.
     throw ConfigError((cfg.overrides.scenario_path ? std::string("--scenario") : cfg.where("scenario")) +
                       ": expected a scenario file the simulation can run (docs/scenarios.md), found: " + e.what());
   }
+}
+
+void check_backend_options(const DaemonConfig& cfg) {
+  std::vector<std::string> dirs = cfg.backend.search_path;
+  for (const auto& d : plugins::default_search_dirs()) dirs.push_back(d);
+  std::shared_ptr<plugins::BackendLibrary> library;
+  try {
+    library = plugins::BackendLibrary::open(cfg.backend.plugin, dirs);
+  } catch (const plugins::PluginError& e) {
+    // Named like every other configuration error: the key that chose the plugin.
+    throw ConfigError(cfg.where("backend.plugin") + ": expected a loadable backend plugin, found: " + e.what());
+  }
+  tm_backend_config bc{};
+  bc.struct_size = sizeof(bc);
+  bc.backend_yaml = cfg.backend.options_yaml.c_str();
+  bc.config_dir = cfg.dir.c_str();
+  bc.loop_scenario = cfg.loop_scenario ? 1 : 0;
+  bc.seed = cfg.seed;
+  bc.options_source_text = cfg.backend.source_text.empty() ? nullptr : cfg.backend.source_text.c_str();
+  bc.options_source_name = cfg.file.c_str();
+  bc.options_key_path = "backend.options";
+  std::string why = library->check_options(bc);
+  if (why.empty()) return;
+  // A backend that does not cite the file: the options key stands for its position.
+  if (why.rfind(cfg.file + ":", 0) != 0) why = cfg.where("backend.options") + ": " + why;
+  throw ConfigError(why);
 }
 
 void check_arm_against_model(const DaemonConfig& cfg, const ArmConfig& a, const rt::ArmModel& m) {

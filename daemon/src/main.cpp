@@ -23,7 +23,7 @@
 #include "telemand/daemon/service.hpp"
 #include "telemand/plugins/loader.hpp"
 #include "telemand/rt/periodic.hpp"
-#include "telemand/rt/scenario.hpp"
+#include "telemand/config/scenario_file.hpp"
 #include "telemand/shm/segment.hpp"
 
 namespace {
@@ -265,7 +265,7 @@ int main(int argc, char** argv) {
   } catch (const rt::ModelError& e) {
     log(LogLevel::kError, std::string("model: ") + e.what());
     return 2;
-  } catch (const rt::ScenarioError& e) {
+  } catch (const config::ScenarioError& e) {
     log(LogLevel::kError, e.what());
     return 2;
   } catch (const plugins::PluginError& e) {

@@ -13,7 +13,9 @@
 #include "telemand/daemon/link_runtime.hpp"
 #include "telemand/daemon/request_limiter.hpp"
 #include "telemand/daemon/yaml_reader.hpp"
+#include "telemand/config/scenario_file.hpp"
 #include "telemand/plugins/loader.hpp"
+#include "telemand/plugins/scenario_abi.hpp"
 #include "telemand/rt/scenario.hpp"
 #include "telemand/shm/segment.hpp"
 
@@ -369,9 +371,10 @@ void Runtime::Impl::build() {
                          " is not configured: this arm runs without the predictive model");
     }
   }
-  // 2. Scenario: the backend plays the virtual operator, the daemon the link events.
+  // 2. Scenario, read once here: the backend plays the virtual operator (handed over as
+  // tm_scenario), the daemon the link events.
   if (!cfg.scenario_path.empty()) {
-    scenario = std::make_unique<rt::Scenario>(rt::load_scenario(cfg.scenario_path));
+    scenario = std::make_unique<rt::Scenario>(config::load_scenario(cfg.scenario_path));
     for (const auto& e : scenario->events) {
       if (faults.count >= LinkFaults::kMaxWindows) break;
       LinkFaults::Window& w = faults.windows[static_cast<std::size_t>(faults.count++)];
@@ -434,6 +437,12 @@ void Runtime::Impl::build() {
   bc.scenario_path = cfg.scenario_path.empty() ? nullptr : cfg.scenario_path.c_str();
   bc.loop_scenario = cfg.loop_scenario ? 1 : 0;
   bc.seed = cfg.seed;
+  const std::unique_ptr<plugins::ScenarioView> scenario_view =
+      scenario ? std::make_unique<plugins::ScenarioView>(*scenario) : nullptr;
+  bc.scenario = scenario_view ? scenario_view->view() : nullptr;
+  bc.options_source_text = cfg.backend.source_text.empty() ? nullptr : cfg.backend.source_text.c_str();
+  bc.options_source_name = cfg.file.c_str();
+  bc.options_key_path = "backend.options";
   std::vector<std::string> dirs = cfg.backend.search_path;
   for (const auto& d : plugins::default_search_dirs()) dirs.push_back(d);
   backend = plugins::Backend::load(cfg.backend.plugin, dirs, bc);
@@ -895,14 +904,7 @@ void check_config(const DaemonConfig& cfg) {
   }
   check_scenario(cfg);
   check_link_config(cfg);
-  std::vector<std::string> dirs = cfg.backend.search_path;
-  for (const auto& d : plugins::default_search_dirs()) dirs.push_back(d);
-  try {
-    (void)plugins::BackendLibrary::open(cfg.backend.plugin, dirs);
-  } catch (const plugins::PluginError& e) {
-    // Named like every other configuration error: the key that chose the plugin.
-    throw ConfigError(cfg.where("backend.plugin") + ": expected a loadable backend plugin, found: " + e.what());
-  }
+  check_backend_options(cfg);
 }
 
 }  // namespace telemand::daemon

@@ -8,6 +8,6 @@ set_target_properties(telemand_fault_inject PROPERTIES
   CXX_VISIBILITY_PRESET hidden
   VISIBILITY_INLINES_HIDDEN ON)
 target_link_options(telemand_fault_inject PRIVATE "LINKER:--exclude-libs,ALL" "LINKER:--no-undefined")
-target_link_libraries(telemand_fault_inject PRIVATE telemand_plugins telemand_shm PkgConfig::YAMLCPP)
+target_link_libraries(telemand_fault_inject PRIVATE telemand_config_reader telemand_plugins telemand_shm PkgConfig::YAMLCPP)
 add_dependencies(telemand_fault_inject telemand_sim_ode)
 install(TARGETS telemand_fault_inject LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR}/telemand/plugins COMPONENT telemand)

@@ -10,9 +10,9 @@ set_target_properties(telemand_sim_ode PROPERTIES
   VISIBILITY_INLINES_HIDDEN ON)
 target_include_directories(telemand_sim_ode PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src
   ${CMAKE_SOURCE_DIR}/plugins/include)
-# Only telemand_backend_entry is exported; the statically linked telemand_rt stays private so it
-# cannot clash with the host's own copy.
+# Only telemand_backend_entry is exported; the statically linked telemand_rt and the reader
+# (config/reader) stay private so they cannot clash with the host's own copies.
 target_link_options(telemand_sim_ode PRIVATE "LINKER:--exclude-libs,ALL" "LINKER:--no-undefined")
-target_link_libraries(telemand_sim_ode PRIVATE telemand_rt PkgConfig::ODE PkgConfig::URDFDOM PkgConfig::YAMLCPP
+target_link_libraries(telemand_sim_ode PRIVATE telemand_scenario_file telemand_config_reader telemand_rt PkgConfig::ODE PkgConfig::URDFDOM PkgConfig::YAMLCPP
   Eigen3::Eigen)
 install(TARGETS telemand_sim_ode LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR}/telemand/plugins COMPONENT telemand)

@@ -141,6 +141,14 @@ std::shared_ptr<BackendLibrary> BackendLibrary::open(const std::string& name_or_
   return lib;
 }
 
+std::string BackendLibrary::check_options(const tm_backend_config& config) const {
+  if (api_->check_options == nullptr) return "";
+  char err[1024] = {0};
+  if (api_->check_options(&config, err, sizeof(err)) == 0) return "";
+  err[sizeof(err) - 1] = '\0';
+  return err[0] != '\0' ? std::string(err) : std::string("backend " + name_ + ": invalid options (no message)");
+}
+
 BackendLibrary::~BackendLibrary() {
   if (handle_ != nullptr) dlclose(handle_);
 }

@@ -11,6 +11,13 @@ foreach(t rt_test_urdf_to_kdl rt_test_arm_model)
   endif()
 endforeach()
 
+# Scenario files are read by config/reader (telemand_scenario_file).
+foreach(t rt_test_scenario rt_test_scenario_tracker)
+  if(TARGET ${t})
+    target_link_libraries(${t} PRIVATE telemand_scenario_file)
+  endif()
+endforeach()
+
 # ThreadSanitizer build of the parameter mailbox stress (header-only template; plain main(), as
 # shm_test_ring_tsan: the system gtest is not TSan-instrumented).
 add_executable(rt_test_param_mailbox_tsan param_mailbox_tsan.cpp)

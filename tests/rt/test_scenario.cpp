@@ -11,12 +11,18 @@
 #include <unistd.h>
 
 #include "common/alloc_guard.hpp"
+#include "telemand/config/scenario_file.hpp"
 #include "telemand/rt/scenario.hpp"
 
 TELEMAND_DEFINE_ALLOC_GUARD();
 
 namespace telemand::rt {
 namespace {
+
+using config::kMaxScenarioBytes;
+using config::load_scenario;
+using config::parse_scenario;
+using config::ScenarioError;
 
 constexpr double kPi = 3.14159265358979323846;
 

@@ -5,9 +5,11 @@
 #include <cmath>
 #include <string>
 
+#include "telemand/config/scenario_file.hpp"
 #include "telemand/rt/scenario.hpp"
 
 using namespace telemand::rt;
+using namespace telemand::config;
 
 namespace {
 

@@ -28,6 +28,7 @@
 
 #include <yaml-cpp/yaml.h>
 
+#include "telemand/config/yaml_reader.hpp"
 #include "telemand/plugins/backend_abi.h"
 #include "telemand/plugins/loader.hpp"
 #include "telemand/shm/clock.hpp"
@@ -85,9 +86,7 @@ void freeze(Fault& f, State& out, State& copy) noexcept {
 class FaultInject {
  public:
   explicit FaultInject(const tm_backend_config& config) {
-    const YAML::Node opt = config.backend_yaml != nullptr && config.backend_yaml[0] != '\0'
-                               ? YAML::Load(config.backend_yaml)
-                               : YAML::Node(YAML::NodeType::Map);
+    const YAML::Node opt = read_options(config);
     if (!opt.IsMap()) throw std::invalid_argument("fault_inject options: expected a map");
     for (const auto& kv : opt) {
       const std::string k = kv.first.as<std::string>();
@@ -109,6 +108,9 @@ class FaultInject {
     }
     tm_backend_config inner_config = config;
     inner_config.backend_yaml = inner_yaml.c_str();
+    // The inner backend reads its options where they are in the same source.
+    const std::string inner_key = has_source(config) ? std::string(config.options_key_path) + ".inner_options" : "";
+    if (has_source(config)) inner_config.options_key_path = inner_key.c_str();
     std::vector<std::string> dirs = telemand::plugins::default_search_dirs();
     inner_ = Backend::load(inner, dirs, inner_config);
     if (!inner_->is_simulation()) {
@@ -227,6 +229,31 @@ class FaultInject {
   bool has_probe() const noexcept { return inner_->has_probe(); }
 
  private:
+  // ABI 1.2: the options' source (the configuration file's text, name and key path) is given.
+  static bool has_source(const tm_backend_config& config) {
+    return config.struct_size >= sizeof(tm_backend_config) && config.options_source_text != nullptr &&
+           config.options_source_name != nullptr && config.options_key_path != nullptr;
+  }
+
+  // The options node through the strict reader (telemand/config/yaml_reader.hpp): from the
+  // options' source when given, else from backend_yaml; no options: an empty map.
+  static YAML::Node read_options(const tm_backend_config& config) {
+    YAML::Node opt;
+    try {
+      if (has_source(config)) {
+        opt = telemand::config::node_at_path(
+            telemand::config::parse_yaml_text(config.options_source_text, config.options_source_name),
+            config.options_key_path);
+      } else if (config.backend_yaml != nullptr) {
+        opt = telemand::config::parse_yaml_text(config.backend_yaml, "fault_inject options");
+      }
+    } catch (const telemand::config::ConfigError& e) {
+      throw std::invalid_argument(e.what());
+    }
+    if (!opt.IsDefined() || opt.IsNull()) return YAML::Node(YAML::NodeType::Map);
+    return opt;
+  }
+
   static Fault parse_fault(const YAML::Node& n, std::size_t i, const tm_backend_config& config) {
     const std::string where = "fault_inject options.faults[" + std::to_string(i) + "]";
     if (!n.IsMap()) throw std::invalid_argument(where + ": expected a map");
@@ -368,6 +395,7 @@ const tm_backend_api kSimApi = {
     TM_BACKEND_ABI_VERSION, sizeof(tm_backend_api), "fault_inject", "0.1.0", fi_create, fi_destroy, fi_has_device, fi_step,
     fi_read_arm, fi_write_arm, fi_read_ft, fi_read_hand, fi_write_hand, fi_read_glove, fi_write_glove, fi_read_probe,
     fi_read_tracker,
+    nullptr,  // check_options: the wrapped backend's options are checked when it is created
 };
 
 }  // namespace

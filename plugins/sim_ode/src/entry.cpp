@@ -4,6 +4,7 @@
 #include <cstdio>
 #include <exception>
 
+#include "options.hpp"
 #include "sim_backend.hpp"
 #include "telemand/plugins/backend_abi.h"
 
@@ -21,6 +22,24 @@ tm_backend* sim_create(const tm_backend_config* config, char* err, std::size_t e
   if (config == nullptr) return fail("no configuration");
   try {
     return reinterpret_cast<tm_backend*>(new SimBackend(*config));
+  } catch (const std::exception& e) {
+    return fail(e.what());
+  } catch (...) {
+    return fail("unknown error");
+  }
+}
+
+// The options alone (docs/sim_ode.md), as create() reads them; nothing is built.
+int sim_check_options(const tm_backend_config* config, char* err, std::size_t err_len) {
+  const auto fail = [&](const char* msg) {
+    if (err != nullptr && err_len > 0) std::snprintf(err, err_len, "%s", msg);
+    return 1;
+  };
+  if (config == nullptr) return fail("no configuration");
+  if (config->struct_size < TM_BACKEND_CONFIG_SIZE_1_1) return fail("tm_backend_config too small");
+  try {
+    (void)telemand::sim_ode::parse_options(*config);
+    return 0;
   } catch (const std::exception& e) {
     return fail(e.what());
   } catch (...) {
@@ -80,6 +99,7 @@ const tm_backend_api kApi = {
     sim_write_glove,
     sim_read_probe,
     sim_read_tracker,
+    sim_check_options,
 };
 
 }  // namespace

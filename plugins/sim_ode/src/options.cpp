@@ -1,4 +1,5 @@
-// Strict parsing of the sim_ode options: every key is known, every value checked.
+// Strict parsing of the sim_ode options: every key is known, every value checked. The YAML is read
+// by the shared strict reader (telemand/config/yaml_reader.hpp).
 #include "options.hpp"
 
 #include <yaml-cpp/yaml.h>
@@ -7,6 +8,8 @@
 #include <initializer_list>
 #include <sstream>
 #include <vector>
+
+#include "telemand/config/yaml_reader.hpp"
 
 namespace telemand::sim_ode {
 namespace {
@@ -18,11 +21,19 @@ std::string describe(const YAML::Node& node) {
   return "a map";
 }
 
-std::string where(const YAML::Mark& mark) {
-  std::string s = "sim_ode options";
-  if (mark.line >= 0) s += ":" + std::to_string(mark.line + 1) + ":" + std::to_string(mark.column + 1);
-  return s;
-}
+// Where the options are: "sim_ode options" with key paths from the options' top (options given
+// as text of their own), or the configuration file with key paths from its top
+// ("backend.options.contact.mu").
+struct Source {
+  std::string name = "sim_ode options";
+  std::string prefix;  // key path of the options node ("" for options of their own)
+  std::string key(const std::string& path) const { return prefix.empty() ? path : prefix + "." + path; }
+  std::string where(const YAML::Mark& mark) const {
+    std::string s = name;
+    if (mark.line >= 0) s += ":" + std::to_string(mark.line + 1) + ":" + std::to_string(mark.column + 1);
+    return s;
+  }
+};
 
 std::string num(double v) {
   std::ostringstream os;
@@ -33,13 +44,14 @@ std::string num(double v) {
 // A map of the options with its dotted path; reading a key records it, finish() rejects the rest.
 class Section {
  public:
-  Section(YAML::Node node, std::string path) : node_(std::move(node)), path_(std::move(path)) {}
+  Section(const Source& src, YAML::Node node, std::string path)
+      : src_(src), node_(std::move(node)), path_(std::move(path)) {}
 
   std::string key_path(const std::string& key) const { return path_.empty() ? key : path_ + "." + key; }
 
   [[noreturn]] void fail(const std::string& key, const std::string& expected) const {
     const YAML::Node n = at(key);
-    throw OptionError(where(n.IsDefined() ? n.Mark() : node_.Mark()) + ": " + key_path(key) + ": expected " +
+    throw OptionError(src_.where(n.IsDefined() ? n.Mark() : node_.Mark()) + ": " + key_path(key) + ": expected " +
                       expected + ", found " + describe(n));
   }
 
@@ -130,7 +142,7 @@ class Section {
     known_.push_back(key);
     const YAML::Node n = node_.IsMap() ? at(key) : YAML::Node();
     if (n.IsDefined() && !n.IsNull() && !n.IsMap()) fail(key, "a map");
-    return Section(n.IsDefined() && !n.IsNull() ? n : YAML::Node(YAML::NodeType::Map), key_path(key));
+    return Section(src_, n.IsDefined() && !n.IsNull() ? n : YAML::Node(YAML::NodeType::Map), key_path(key));
   }
   /// The raw map (for free-form keys such as arm names); marks the key known.
   YAML::Node raw_map(const std::string& key) {
@@ -150,7 +162,7 @@ class Section {
       if (!ok) {
         std::string list;
         for (const auto& k : known_) list += (list.empty() ? "" : ", ") + k;
-        throw OptionError(where(it->first.Mark()) + ": " + key_path(key) + ": unknown key; expected one of: " + list);
+        throw OptionError(src_.where(it->first.Mark()) + ": " + key_path(key) + ": unknown key; expected one of: " + list);
       }
     }
   }
@@ -165,7 +177,7 @@ class Section {
     for (std::size_t i = 0; i < n_values; ++i) {
       double v = 0.0;
       if (!n[i].IsScalar() || !YAML::convert<double>::decode(n[i], v) || !std::isfinite(v) || v < min || v > max) {
-        throw OptionError(where(n[i].Mark()) + ": " + key_path(key) + "[" + std::to_string(i) + "]: expected " +
+        throw OptionError(src_.where(n[i].Mark()) + ": " + key_path(key) + "[" + std::to_string(i) + "]: expected " +
                           "a number in [" + num(min) + ", " + num(max) + "], found " + describe(n[i]));
       }
       out[i] = v;
@@ -178,6 +190,7 @@ class Section {
     return n[key];
   }
 
+  const Source& src_;
   YAML::Node node_;
   std::string path_;
   std::vector<std::string> known_;
@@ -197,9 +210,8 @@ void read_object(Section s, ObjectOptions& o, const char* size_key, double size_
   s.finish();
 }
 
-}  // namespace
-
-SimOptions parse_options(const std::string& yaml_text) {
+// The options under `root` (a null node: all defaults).
+SimOptions parse_root(const YAML::Node& root, const Source& src) {
   SimOptions o;
   o.avatar_world.vase.mass_kg = 0.4;
   o.avatar_world.vase.size_m = Eigen::Vector3d(0.045, 0.20, 0.0);
@@ -208,15 +220,12 @@ SimOptions parse_options(const std::string& yaml_text) {
   o.avatar_world.hole_part.mass_kg = 0.5;
   o.avatar_world.hole_part.size_m = Eigen::Vector3d(0.12, 0.04, 0.04);
 
-  YAML::Node root;
-  try {
-    root = YAML::Load(yaml_text);
-  } catch (const YAML::Exception& e) {
-    throw OptionError(where(e.mark) + ": invalid YAML: " + e.msg);
-  }
   if (!root.IsDefined() || root.IsNull()) return o;
-  if (!root.IsMap()) throw OptionError(where(root.Mark()) + ": expected a map of options, found " + describe(root));
-  Section top(root, "");
+  if (!root.IsMap()) {
+    throw OptionError(src.where(root.Mark()) + ": " + (src.prefix.empty() ? "" : src.prefix + ": ") +
+                      "expected a map of options, found " + describe(root));
+  }
+  Section top(src, root, src.prefix);
 
   {
     Section s = top.section("world");
@@ -262,7 +271,7 @@ SimOptions parse_options(const std::string& yaml_text) {
     s.numbers("resolution", o.ft.resolution, 0.0, 10.0);
     s.finish();
     if (o.ft.lowpass_hz >= 0.5 * o.ft.rate_hz) {
-      throw OptionError(where(root.Mark()) + ": ft_sensor.lowpass_hz: expected a number below half of ft_sensor.rate_hz (" +
+      throw OptionError(src.where(root.Mark()) + ": " + src.key("ft_sensor.lowpass_hz") + ": expected a number below half of " + src.key("ft_sensor.rate_hz") + " (" +
                         num(0.5 * o.ft.rate_hz) + "), found " + num(o.ft.lowpass_hz));
     }
   }
@@ -289,12 +298,12 @@ SimOptions parse_options(const std::string& yaml_text) {
     read_object(s.section("hole_part"), o.avatar_world.hole_part, "size_m", 2.0);
     const YAML::Node obstacles = s.raw_sequence("obstacles");
     for (std::size_t i = 0; i < obstacles.size(); ++i) {
-      const std::string path = "avatar_world.obstacles[" + std::to_string(i) + "]";
+      const std::string path = src.key("avatar_world.obstacles[" + std::to_string(i) + "]");
       if (!obstacles[i].IsMap()) {
-        throw OptionError(where(obstacles[i].Mark()) + ": " + path +
+        throw OptionError(src.where(obstacles[i].Mark()) + ": " + path +
                           ": expected a map {name, size_m, xyz_m, rpy_rad, mu}, found " + describe(obstacles[i]));
       }
-      Section b(obstacles[i], path);
+      Section b(src, obstacles[i], path);
       ObstacleOptions ob;
       ob.name = "obstacle " + std::to_string(i);
       b.text("name", ob.name);
@@ -321,7 +330,7 @@ SimOptions parse_options(const std::string& yaml_text) {
       const bool cylinder = ho.shape == "cylinder";
       const Eigen::Vector3d& sz = ho.size_m;
       if (sz.x() < 1e-3 || sz.y() < 1e-3 || (!cylinder && sz.z() < 1e-3)) {
-        throw OptionError(where(root.Mark()) + ": avatar_world.held_object.size_m: expected " +
+        throw OptionError(src.where(root.Mark()) + ": " + src.key("avatar_world.held_object.size_m") + ": expected " +
                           (cylinder ? std::string("[radius, height, -] with radius and height >= 0.001 m")
                                     : std::string("[x, y, z] box edges >= 0.001 m")) +
                           ", found [" + num(sz.x()) + ", " + num(sz.y()) + ", " + num(sz.z()) + "]");
@@ -330,8 +339,8 @@ SimOptions parse_options(const std::string& yaml_text) {
     s.finish();
     const Eigen::Vector3d& hp = o.avatar_world.hole_part.size_m;
     if (hp.y() >= hp.x()) {
-      throw OptionError(where(root.Mark()) + ": avatar_world.hole_part.size_m: expected [outer side, hole side, height] "
-                        "with hole side < outer side, found hole " + num(hp.y()) + " >= outer " + num(hp.x()));
+      throw OptionError(src.where(root.Mark()) + ": " + src.key("avatar_world.hole_part.size_m") +
+                        ": expected [outer side, hole side, height] with hole side < outer side, found hole " + num(hp.y()) + " >= outer " + num(hp.x()));
     }
   }
   {
@@ -346,7 +355,7 @@ SimOptions parse_options(const std::string& yaml_text) {
     for (auto it = hands.begin(); it != hands.end(); ++it) {
       const std::string v = it->second.IsScalar() ? it->second.Scalar() : "";
       if (v != "left" && v != "right") {
-        throw OptionError(where(it->second.Mark()) + ": virtual_human.hands." + it->first.Scalar() +
+        throw OptionError(src.where(it->second.Mark()) + ": " + src.key("virtual_human.hands." + it->first.Scalar()) +
                           ": expected left or right, found " + describe(it->second));
       }
       o.human.hand_of[it->first.Scalar()] = v;
@@ -371,7 +380,7 @@ SimOptions parse_options(const std::string& yaml_text) {
     for (auto it = types.begin(); it != types.end(); ++it) {
       const std::string v = it->second.IsScalar() ? it->second.Scalar() : "";
       if (v != "svh" && v != "sih" && v != "none") {
-        throw OptionError(where(it->second.Mark()) + ": hands.types." + it->first.Scalar() +
+        throw OptionError(src.where(it->second.Mark()) + ": " + src.key("hands.types." + it->first.Scalar()) +
                           ": expected svh, sih or none, found " + describe(it->second));
       }
       o.hands.type_of[it->first.Scalar()] = v;
@@ -380,6 +389,44 @@ SimOptions parse_options(const std::string& yaml_text) {
   }
   top.finish();
   return o;
+}
+
+}  // namespace
+
+SimOptions parse_options(const std::string& yaml_text) {
+  const Source src;
+  YAML::Node root;
+  try {
+    root = telemand::config::parse_yaml_text(yaml_text, src.name);
+  } catch (const telemand::config::YamlSyntaxError& e) {
+    throw OptionError(src.where(e.mark()) + ": invalid YAML: " + e.detail());
+  } catch (const telemand::config::ConfigError& e) {
+    throw OptionError(e.what());
+  }
+  return parse_root(root, src);
+}
+
+SimOptions parse_options_in(const std::string& file_text, const std::string& file_name, const std::string& key_path) {
+  Source src;
+  src.name = file_name;
+  src.prefix = key_path;
+  YAML::Node root;
+  try {
+    root = telemand::config::parse_yaml_text(file_text, file_name);
+  } catch (const telemand::config::YamlSyntaxError& e) {
+    throw OptionError(src.where(e.mark()) + ": invalid YAML: " + e.detail());
+  } catch (const telemand::config::ConfigError& e) {
+    throw OptionError(e.what());
+  }
+  return parse_root(telemand::config::node_at_path(root, key_path), src);
+}
+
+SimOptions parse_options(const tm_backend_config& config) {
+  if (config.struct_size > TM_BACKEND_CONFIG_SIZE_1_1 && config.options_source_text != nullptr &&
+      config.options_source_name != nullptr && config.options_key_path != nullptr) {
+    return parse_options_in(config.options_source_text, config.options_source_name, config.options_key_path);
+  }
+  return parse_options(config.backend_yaml != nullptr ? config.backend_yaml : "");
 }
 
 }  // namespace telemand::sim_ode

@@ -1,4 +1,5 @@
-// sim_ode options (tm_backend_config.backend_yaml), documented key by key in docs/sim_ode.md.
+// sim_ode options (tm_backend_config: the options' source or backend_yaml), documented key by key
+// in docs/sim_ode.md.
 // Parsing is setup code: unknown keys and bad values throw OptionError naming the key.
 #pragma once
 
@@ -9,6 +10,8 @@
 #include <stdexcept>
 #include <string>
 #include <vector>
+
+#include "telemand/plugins/backend_abi.h"
 
 namespace telemand::sim_ode {
 
@@ -146,5 +149,14 @@ struct SimOptions {
 /// Parses the option YAML (empty text: all defaults). Throws OptionError
 /// "sim_ode options:<line>:<col>: <key>: expected ..., found ..." / "...: unknown key; ...".
 SimOptions parse_options(const std::string& yaml_text);
+
+/// Parses the options at `key_path` ("backend.options") of a whole configuration file's text
+/// (absent or empty: all defaults). Throws OptionError
+/// "<file_name>:<line>:<col>: <key_path>.<key>: expected ..., found ..." at the file's own positions.
+SimOptions parse_options_in(const std::string& file_text, const std::string& file_name, const std::string& key_path);
+
+/// The options of a backend configuration: from the options' source (the configuration file's
+/// text, name and key path, ABI 1.2) when the host gives it, else from backend_yaml.
+SimOptions parse_options(const tm_backend_config& config);
 
 }  // namespace telemand::sim_ode

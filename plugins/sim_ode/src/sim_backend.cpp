@@ -7,6 +7,9 @@
 #include <mutex>
 #include <numbers>
 
+#include "telemand/config/scenario_file.hpp"
+#include "telemand/plugins/scenario_abi.hpp"
+
 namespace telemand::sim_ode {
 namespace {
 
@@ -130,11 +133,14 @@ struct OdeLibrary {
 
 SimBackend::SimBackend(const tm_backend_config& config) {
   static_assert(sizeof(tm_backend_config) >= 8);
-  if (config.struct_size < sizeof(tm_backend_config)) {
-    throw SimError("tm_backend_config of " + std::to_string(config.struct_size) + " bytes, expected " +
-                   std::to_string(sizeof(tm_backend_config)));
+  // ABI 1.1 hosts pass the smaller configuration: the scenario and the options' source are then
+  // absent (scenario_path and backend_yaml give them).
+  if (config.struct_size < TM_BACKEND_CONFIG_SIZE_1_1) {
+    throw SimError("tm_backend_config of " + std::to_string(config.struct_size) + " bytes, expected at least " +
+                   std::to_string(TM_BACKEND_CONFIG_SIZE_1_1));
   }
-  options_ = parse_options(config.backend_yaml != nullptr ? config.backend_yaml : "");
+  const bool abi_1_2 = config.struct_size >= sizeof(tm_backend_config);
+  options_ = parse_options(config);
   step_ns_ = static_cast<std::uint64_t>(std::llround(options_.world.step_s * 1e9));
   loop_scenario_ = config.loop_scenario != 0;
   if (config.arm_count > static_cast<std::uint32_t>(kMaxArms) || (config.arm_count > 0 && config.arms == nullptr)) {
@@ -175,8 +181,11 @@ SimBackend::SimBackend(const tm_backend_config& config) {
     if (held.arm.empty())
       notes_.push_back("avatar_world.held_object: held by arm '" + held_arm_ + "' (the first avatar arm)");
   }
-  if (any_operator && config.scenario_path != nullptr && config.scenario_path[0] != '\0') {
-    scenario_ = rt::load_scenario(config.scenario_path);
+  // The scenario the host read (ABI 1.2), else the file (a host that passes only its path).
+  if (any_operator && abi_1_2 && config.scenario != nullptr) {
+    scenario_ = plugins::scenario_from_abi(*config.scenario);
+  } else if (any_operator && config.scenario_path != nullptr && config.scenario_path[0] != '\0') {
+    scenario_ = telemand::config::load_scenario(config.scenario_path);
   }
 
   for (std::uint32_t i = 0; i < config.arm_count; ++i) {

@@ -123,7 +123,7 @@ struct OdeLibrary;  // ODE's process-wide init/close, reference counted
 
 class SimBackend {
  public:
-  /// Builds everything; throws (OptionError, SimError, rt::ModelError, rt::ScenarioError) with
+  /// Builds everything; throws (OptionError, SimError, rt::ModelError, config::ScenarioError) with
   /// a message naming the option, file, arm or link at fault.
   explicit SimBackend(const tm_backend_config& config);
   ~SimBackend();

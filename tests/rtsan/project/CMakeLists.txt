@@ -45,9 +45,9 @@ add_library(rtsan_rt STATIC ${RTSAN_RT_SOURCES})
 target_include_directories(rtsan_rt PUBLIC ${TELEMAND_SOURCE_DIR}/rt/include)
 target_link_libraries(rtsan_rt
   PUBLIC rtsan_shm Eigen3::Eigen PkgConfig::KDL
-  PRIVATE PkgConfig::URDFDOM PkgConfig::YAMLCPP Threads::Threads)
+  PRIVATE PkgConfig::URDFDOM Threads::Threads)
 
-# The daemon's arm task and the plugin loader; the backend itself is the main build's gcc-built
+# The daemon's arm task, its configuration with the YAML reader (config/reader) and the plugin loader; the backend itself is the main build's gcc-built
 # libtelemand_sim_ode.so, loaded at run time from TELEMAND_PLUGIN_DIR.
 set(TELEMAND_PLUGIN_DIR "" CACHE PATH "Directory of the main build's backend plugins")
 add_library(rtsan_daemon STATIC
@@ -62,9 +62,10 @@ add_library(rtsan_daemon STATIC
   ${TELEMAND_SOURCE_DIR}/daemon/src/config_mode.cpp
   ${TELEMAND_SOURCE_DIR}/daemon/src/calibration.cpp
   ${TELEMAND_SOURCE_DIR}/daemon/src/config_writer.cpp
-  ${TELEMAND_SOURCE_DIR}/daemon/src/yaml_reader.cpp)
+  ${TELEMAND_SOURCE_DIR}/config/reader/src/yaml_reader.cpp
+  ${TELEMAND_SOURCE_DIR}/config/reader/src/scenario_file.cpp)
 target_include_directories(rtsan_daemon PUBLIC ${TELEMAND_SOURCE_DIR}/plugins/include
-  ${TELEMAND_SOURCE_DIR}/daemon/include ${TELEMAND_SOURCE_DIR}/daemon/src)
+  ${TELEMAND_SOURCE_DIR}/daemon/include ${TELEMAND_SOURCE_DIR}/daemon/src ${TELEMAND_SOURCE_DIR}/config/reader/include)
 target_link_libraries(rtsan_daemon PUBLIC rtsan_rt PkgConfig::YAMLCPP ${CMAKE_DL_LIBS})
 
 add_executable(rtsan_cycles ${TELEMAND_SOURCE_DIR}/tests/rtsan/rtsan_cycles.cpp)

@@ -42,6 +42,8 @@ struct BackendConfig {
   std::string plugin = "sim_ode";
   std::vector<std::string> search_path;  // extra plugin directories (absolute)
   std::string options_yaml;              // backend.options as YAML text
+  std::string source_text;               // the configuration file's text as read: the backend reads
+                                         // its options from it at the user's lines (backend_abi.h)
 };
 
 /// `requests:` the rate limit of telemandctl requests (docs/config.md; RequestLimiter).
@@ -148,6 +150,11 @@ void check_arm_against_model(const DaemonConfig& cfg, const ArmConfig& arm, cons
 /// keyframe beyond the workspace bound, ...) becomes a ConfigError citing the `scenario` key (or
 /// --scenario) followed by the scenario's own file:line:col: key.
 void check_scenario(const DaemonConfig& cfg);
+/// Opens the backend plugin and has it check backend.options (ABI check_options) as create()
+/// will read them: a refusal is a ConfigError "file:line:col: backend.options.KEY: expected ...,
+/// found ..." at the user's position (the backend reads the file's text). A plugin that cannot be
+/// loaded is a ConfigError citing backend.plugin.
+void check_backend_options(const DaemonConfig& cfg);
 /// True when the arm runs in this process (present and its side selected by the role).
 bool arm_selected(const DaemonConfig& cfg, std::uint32_t arm_index);
 

@@ -5,9 +5,13 @@
 #include <cstdint>
 #include <string>
 
+namespace telemand::config {
+class MapReader;
+}  // namespace telemand::config
+
 namespace telemand::daemon {
 
-class MapReader;
+using config::MapReader;
 
 /// DDS Security files (config keys link.security.*). All paths absolute after parsing.
 struct LinkSecurityConfig {

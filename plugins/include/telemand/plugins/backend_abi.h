@@ -11,6 +11,13 @@
  * NULL (absent). History:
  *   1.0  arm, F/T sensor, hand, glove, probe.
  *   1.1  TM_SLOT_TRACKER and read_tracker (tracker mode's hand-pose input device, docs/modes.md).
+ *   1.2  check_options; tm_backend_config gains `scenario` (the scenario the host read, as plain
+ *        data) and the options' source (the configuration file's text, name and key path).
+ *
+ * tm_backend_config grows the same way: fields are appended, and a backend reads a field only
+ * when config->struct_size covers it (TM_BACKEND_CONFIG_SIZE_1_1 is the 1.1 layout), so a host
+ * built against an older minor version passes a smaller structure and the backend falls back
+ * (reads scenario_path itself, reads backend_yaml).
  *
  * Threading: create/destroy/start/stop are called from the host's setup thread. step() is called
  * either by the lockstep clock (between arm cycles, same thread) or by the host's simulation
@@ -35,7 +42,7 @@ extern "C" {
 #endif
 
 #define TM_BACKEND_ABI_VERSION 1u       /* major */
-#define TM_BACKEND_ABI_VERSION_MINOR 1u /* functions up to read_tracker */
+#define TM_BACKEND_ABI_VERSION_MINOR 2u /* functions up to check_options */
 #define TM_MAX_JOINTS 8
 #define TM_GLOVE_JOINTS 20
 #define TM_MAX_HAND_CHANNELS 12
@@ -72,6 +79,45 @@ typedef struct tm_arm_desc {
   uint32_t reserved0;
 } tm_arm_desc;
 
+/* A scenario as the host read it (ABI 1.2; format of the file in docs/scenarios.md), plain data
+ * valid during create() (a backend copies what it keeps). The host reads and validates the file
+ * once, with the reader that reads its configuration; the backend plays it without parsing. */
+typedef struct tm_scenario_keyframe {
+  double t_s;
+  double xyz_m[3];
+  double rpy_rad[3];
+  double quat[4]; /* (w, x, y, z) of rpy_rad, sign-aligned with the previous keyframe */
+  double grip;    /* hands: 0 open .. 1 closed */
+  uint32_t clutch; /* trackers: levels held from this keyframe on */
+  uint32_t button;
+} tm_scenario_keyframe;
+
+typedef struct tm_scenario_track {
+  uint32_t scripted;       /* 0: the side is absent from the file (holds its start pose) */
+  uint32_t frame;          /* 0: offsets from the start pose ("start"), 1: absolute ("common") */
+  uint32_t keyframe_count; /* >= 1 */
+  uint32_t reserved0;
+  const tm_scenario_keyframe* keyframes;
+} tm_scenario_track;
+
+typedef struct tm_scenario_event {
+  uint32_t type;  /* 0: link_drop, 1: feedback_drop */
+  uint32_t sides; /* bit 0: left, bit 1: right */
+  double start_s;
+  double duration_s;
+} tm_scenario_event;
+
+typedef struct tm_scenario {
+  uint32_t struct_size; /* sizeof(tm_scenario) */
+  uint32_t event_count;
+  const char* name;
+  const char* source; /* the file as named in messages */
+  double duration_s;
+  tm_scenario_track hands[2];    /* left, right */
+  tm_scenario_track trackers[2]; /* tracker mode's scripted trackers, left, right */
+  const tm_scenario_event* events;
+} tm_scenario;
+
 typedef struct tm_backend_config {
   uint32_t struct_size;
   uint32_t arm_count;
@@ -82,7 +128,27 @@ typedef struct tm_backend_config {
   uint32_t loop_scenario;    /* restart the scenario when it ends */
   uint32_t reserved0;
   uint64_t seed;             /* seeds every random source of a simulation */
+  /* ---- ABI 1.2 ---- */
+  /* The scenario read by the host from scenario_path, or NULL. When set, the backend plays it
+   * and does not read scenario_path (which then only names the file). */
+  const tm_scenario* scenario;
+  /* Where the options come from, or NULL (then backend_yaml alone gives them): the whole
+   * configuration file's text as the host read and validated it, the file's name as the host's
+   * messages give it, and the dotted key path of the options node in it ("backend.options").
+   * A backend reading its options from this text (the host's reader, telemand/config/
+   * yaml_reader.hpp) reports "FILE:LINE:COL: backend.options.KEY: expected ..., found ..." at
+   * the user's own line and column. The whole text rather than the node's re-emitted YAML: a
+   * re-emitted node has lines of its own (not the user's) and an alias in it may name an anchor
+   * set elsewhere in the file; the text rather than the file's path: no second read that could
+   * see another version of the file than the one the host validated (an edit during a reload).
+   * backend_yaml stays the same options as text for backends that do not read these. */
+  const char* options_source_text;
+  const char* options_source_name;
+  const char* options_key_path;
 } tm_backend_config;
+
+/* Size of the ABI 1.1 configuration (everything before `scenario`). */
+#define TM_BACKEND_CONFIG_SIZE_1_1 (offsetof(tm_backend_config, scenario))
 
 typedef struct tm_arm_state {
   uint64_t stamp_ns;
@@ -190,11 +256,20 @@ typedef struct tm_backend_api {
   /* ---- ABI 1.1 ---- */
   /* Optional (NULL): the tracker of operator arm `arm` (TM_SLOT_TRACKER). Realtime context. */
   tm_status (*read_tracker)(tm_backend* backend, uint32_t arm, tm_tracker_state* out);
+  /* ---- ABI 1.2 ---- */
+  /* Optional (NULL: nothing to check): validates the options of `config` (its arms may be
+   * absent: arm_count 0) without creating anything, for `telemand --check-config` and a hot
+   * reload that changes them. Returns 0 when they are valid, else nonzero with a NUL-terminated
+   * message in err ("FILE:LINE:COL: backend.options.KEY: expected ..., found ..." when the
+   * options' source is given). Non-realtime. */
+  int (*check_options)(const tm_backend_config* config, char* err, size_t err_len);
 } tm_backend_api;
 
 /* Size of the ABI 1.0 function table (everything before read_tracker): the smallest table the
  * host accepts. */
 #define TM_BACKEND_API_SIZE_1_0 (offsetof(tm_backend_api, read_tracker))
+/* Size of the ABI 1.1 function table (everything before check_options). */
+#define TM_BACKEND_API_SIZE_1_1 (offsetof(tm_backend_api, check_options))
 
 typedef const tm_backend_api* (*tm_backend_entry_fn)(void);
 #define TM_BACKEND_ENTRY_SYMBOL "telemand_backend_entry"

@@ -51,6 +51,10 @@ class BackendLibrary {
   const std::string& version() const noexcept { return version_; }
   const tm_backend_api& api() const noexcept { return *api_; }
   bool is_simulation() const noexcept { return api_->step != nullptr; }
+  /// The backend's check of the options in `config` without creating it (ABI 1.2
+  /// check_options; a backend without one has nothing to check). Returns its message, or ""
+  /// when the options are valid. Setup code.
+  std::string check_options(const tm_backend_config& config) const;
 
  private:
   BackendLibrary() = default;

@@ -1,37 +1,19 @@
 // Scripted scenarios (config/scenarios/*.yaml, format in docs/scenarios.md): per side a virtual
 // human hand moving through keyframes with minimum-jerk blends, optionally a scripted tracker
 // (tracker mode), plus timed link events.
-// Shared by the simulation backend (virtual operator) and the daemon (link events).
-// Loading is setup code (allocates, throws ScenarioError naming file:line:column and key);
-// sampling is realtime context: noexcept, allocation-free.
+// Shared by the simulation backend (virtual operator) and the daemon (link events). Files are
+// read by config/reader (telemand/config/scenario_file.hpp: setup code, throws ScenarioError
+// naming file:line:column and key); sampling is realtime context: noexcept, allocation-free.
 #pragma once
 
 #include <Eigen/Core>
 #include <Eigen/Geometry>
 #include <array>
 #include <cstddef>
-#include <stdexcept>
 #include <string>
 #include <vector>
 
 namespace telemand::rt {
-
-class ScenarioError : public std::runtime_error {
- public:
-  using std::runtime_error::runtime_error;
-};
-
-/// Files are read into memory up to this size before parsing; larger files are refused.
-inline constexpr std::size_t kMaxScenarioBytes = 1 << 20;
-
-/// Workspace bound of keyframe positions (docs/scenarios.md): each coordinate of `xyz_m` lies in
-/// [-2, 2] m, in both frames. A Panda reaches 0.855 m from its base and a human hand about as far
-/// from the shoulder, so every reachable palm pose lies within about 1.2 m of the common frame and
-/// within 1.8 m of the start pose; targets far beyond (e.g. 1e308 m, which overflows the virtual
-/// human's spring force) are refused by the parser.
-inline constexpr double kScenarioWorkspace_m = 2.0;
-/// Bound of each `rpy_rad` angle: 2 pi (every orientation has angles in [-pi, pi]).
-inline constexpr double kScenarioAngleBound_rad = 6.283185307179586;
 
 enum class ScenarioSide : int { kLeft = 0, kRight = 1 };
 
@@ -113,13 +95,6 @@ struct Scenario {
   /// Realtime context.
   bool event_active(ScenarioEventType type, ScenarioSide side, double t_s) const noexcept;
 };
-
-/// Reads and validates a scenario file (see docs/scenarios.md). Throws ScenarioError
-/// "scenario <file>:<line>:<col>: <key>: expected ..., found ...".
-Scenario load_scenario(const std::string& path);
-
-/// Same, from text already in memory; `source` names it in messages.
-Scenario parse_scenario(const std::string& yaml_text, const std::string& source);
 
 /// URDF rpy (fixed axes X, Y, Z) to a rotation matrix.
 Eigen::Matrix3d rpy_to_matrix(const Eigen::Vector3d& rpy_rad) noexcept;

@@ -1,4 +1,4 @@
-#include "telemand/daemon/yaml_reader.hpp"
+#include "telemand/config/yaml_reader.hpp"
 
 #include <yaml-cpp/eventhandler.h>
 #include <yaml-cpp/parser.h>
@@ -15,7 +15,7 @@
 #include <sstream>
 #include <unordered_map>
 
-namespace telemand::daemon {
+namespace telemand::config {
 
 std::string location(const std::string& file, const YAML::Mark& mark) {
   const int line = mark.line >= 0 ? mark.line + 1 : 1;
@@ -118,9 +118,14 @@ class PrePass : public YAML::EventHandler {
   }
   void OnDocumentEnd() override {}
   void OnNull(const YAML::Mark& mark, YAML::anchor_t anchor) override { leaf(mark, anchor, "an empty key", ""); }
+  // An alias counts as the node it names, expanded (its size was recorded when the anchored
+  // node closed), and is a value like any other: the map expects a key after it, the list its
+  // next entry.
   void OnAlias(const YAML::Mark& mark, YAML::anchor_t anchor) override {
+    const bool as_key = !stack_.empty() && stack_.back().is_map && stack_.back().expect_key;
     const auto it = anchor_sizes_.find(anchor);
     node(mark, it == anchor_sizes_.end() ? 1 : it->second, /*is_key_ok=*/false, "an alias", "");
+    if (!as_key) after_value();
   }
   void OnScalar(const YAML::Mark& mark, const std::string&, YAML::anchor_t anchor, const std::string& value) override {
     leaf(mark, anchor, "", value);
@@ -233,7 +238,10 @@ class PrePass : public YAML::EventHandler {
 
 }  // namespace
 
-YAML::Node load_yaml_text(const std::string& text, const std::string& file, std::size_t max_bytes) {
+namespace {
+
+// The pre-pass, then YAML::Load; `documents` receives how many documents the text holds (0 or 1).
+YAML::Node parse_checked(const std::string& text, const std::string& file, std::size_t max_bytes, int& documents) {
   if (text.size() > max_bytes) {
     throw ConfigError(file + ":1:1: (file): expected at most " + std::to_string(max_bytes) + " bytes, found " +
                       std::to_string(text.size()) + "; the file is larger than the " + std::to_string(max_bytes) +
@@ -246,19 +254,56 @@ YAML::Node load_yaml_text(const std::string& text, const std::string& file, std:
     while (parser.HandleNextDocument(pre)) {
     }
   } catch (const YAML::ParserException& e) {
-    throw ConfigError(location(file, e.mark) + ": " + pre.current_path() + ": expected valid YAML, found a syntax error: " +
-                      e.msg);
+    throw YamlSyntaxError(location(file, e.mark) + ": " + pre.current_path() +
+                              ": expected valid YAML, found a syntax error: " + e.msg,
+                          e.mark, e.msg);
   } catch (const YAML::Exception& e) {
     throw ConfigError(location(file, e.mark) + ": " + pre.current_path() + ": YAML error: " + e.msg);
   }
-  if (pre.documents() == 0) {
-    throw ConfigError(file + ":1:1: (top level): expected a map of configuration keys, found an empty document");
-  }
+  documents = pre.documents();
+  if (documents == 0) return YAML::Node();
   try {
     return YAML::Load(text);
   } catch (const YAML::Exception& e) {
     throw ConfigError(location(file, e.mark) + ": (top level): YAML error: " + e.msg);
   }
+}
+
+}  // namespace
+
+YAML::Node load_yaml_text(const std::string& text, const std::string& file, std::size_t max_bytes) {
+  int documents = 0;
+  YAML::Node root = parse_checked(text, file, max_bytes, documents);
+  if (documents == 0) {
+    throw ConfigError(file + ":1:1: (top level): expected a map of configuration keys, found an empty document");
+  }
+  return root;
+}
+
+YAML::Node parse_yaml_text(const std::string& text, const std::string& file, std::size_t max_bytes) {
+  int documents = 0;
+  return parse_checked(text, file, max_bytes, documents);
+}
+
+YAML::Node node_at_path(const YAML::Node& root, const std::string& key_path) {
+  YAML::Node n(root);
+  std::size_t start = 0;
+  while (start < key_path.size()) {
+    const std::size_t dot = key_path.find('.', start);
+    const std::string key = key_path.substr(start, dot == std::string::npos ? std::string::npos : dot - start);
+    if (!n.IsMap()) return YAML::Node(YAML::NodeType::Undefined);
+    bool found = false;
+    for (auto it = n.begin(); it != n.end() && !found; ++it) {
+      if (it->first.IsScalar() && it->first.Scalar() == key) {
+        n.reset(it->second);  // reset(), not operator= (which would overwrite the node in the tree)
+        found = true;
+      }
+    }
+    if (!found) return YAML::Node(YAML::NodeType::Undefined);
+    if (dot == std::string::npos) break;
+    start = dot + 1;
+  }
+  return n;
 }
 
 std::string read_config_file(const std::string& path, std::size_t max_bytes) {
@@ -594,4 +639,4 @@ void MapReader::finish() const {
   }
 }
 
-}  // namespace telemand::daemon
+}  // namespace telemand::config
