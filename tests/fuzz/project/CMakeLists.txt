@@ -42,19 +42,23 @@ target_include_directories(fuzz_shm PUBLIC ${TELEMAND_SOURCE_DIR}/shm/include)
 target_link_libraries(fuzz_shm PUBLIC Threads::Threads rt)
 add_library(fuzz_rt STATIC ${FUZZ_RT_SOURCES})
 target_include_directories(fuzz_rt PUBLIC ${TELEMAND_SOURCE_DIR}/rt/include)
-target_link_libraries(fuzz_rt PUBLIC fuzz_shm Eigen3::Eigen PkgConfig::KDL PRIVATE PkgConfig::URDFDOM PkgConfig::YAMLCPP)
+target_link_libraries(fuzz_rt PUBLIC fuzz_shm Eigen3::Eigen PkgConfig::KDL PRIVATE PkgConfig::URDFDOM)
 
 # The loader: every daemon source that reads configuration keys (those that exist in this tree).
 set(FUZZ_DAEMON_SOURCES)
-foreach(f yaml_reader.cpp config.cpp config_control.cpp link_config.cpp config_hands.cpp config_mode.cpp calibration.cpp config_writer.cpp events.cpp)
+foreach(f config.cpp config_control.cpp link_config.cpp config_hands.cpp config_mode.cpp calibration.cpp config_writer.cpp events.cpp)
   if(EXISTS ${TELEMAND_SOURCE_DIR}/daemon/src/${f})
     list(APPEND FUZZ_DAEMON_SOURCES ${TELEMAND_SOURCE_DIR}/daemon/src/${f})
   endif()
 endforeach()
+# The YAML reader and the scenario files (config/reader), and the plugin loader (the backend's
+# options check of config.cpp).
+file(GLOB FUZZ_READER_SOURCES CONFIGURE_DEPENDS ${TELEMAND_SOURCE_DIR}/config/reader/src/*.cpp)
+list(APPEND FUZZ_DAEMON_SOURCES ${FUZZ_READER_SOURCES} ${TELEMAND_SOURCE_DIR}/plugins/src/loader.cpp)
 add_library(fuzz_daemon STATIC ${FUZZ_DAEMON_SOURCES})
 target_include_directories(fuzz_daemon PUBLIC ${TELEMAND_SOURCE_DIR}/daemon/include ${TELEMAND_SOURCE_DIR}/plugins/include
-  PRIVATE ${TELEMAND_SOURCE_DIR}/daemon/src)
-target_link_libraries(fuzz_daemon PUBLIC fuzz_rt PkgConfig::YAMLCPP)
+  ${TELEMAND_SOURCE_DIR}/config/reader/include PRIVATE ${TELEMAND_SOURCE_DIR}/daemon/src)
+target_link_libraries(fuzz_daemon PUBLIC fuzz_rt PkgConfig::YAMLCPP ${CMAKE_DL_LIBS})
 
 add_executable(fuzz_config ${TELEMAND_SOURCE_DIR}/tests/fuzz/fuzz_config.cpp)
 target_compile_definitions(fuzz_config PRIVATE TELEMAND_FUZZ_FILE="${TELEMAND_FUZZ_FILE}")
