@@ -1,0 +1,223 @@
+// Documents as a standard dumper writes them (tests/data/pyyaml, written by PyYAML from
+// config/telemand.yaml and config/scenarios/reach_press.yaml with anchors and aliases; see
+// generate.py there) read as their expanded form: the same configuration, `telemand
+// --check-config` accepts it, the same scenario, sim_ode options behind an alias checked at the
+// file's own positions. The reader's limits hold with aliases: an alias bomb is refused where the
+// expansion passes the limit, a duplicate key after an alias is still one.
+#include <gtest/gtest.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <array>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+#include <string>
+
+#include "telemand/config/scenario_file.hpp"
+#include "telemand/config/yaml_reader.hpp"
+#include "telemand/daemon/config.hpp"
+#include "telemand/daemon/runtime.hpp"
+
+using namespace telemand;
+using namespace telemand::daemon;
+namespace fs = std::filesystem;
+
+namespace {
+
+const std::string kSrc = TELEMAND_SOURCE_DIR;
+const std::string kData = kSrc + "/tests/data/pyyaml";
+
+std::string slurp(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  std::stringstream s;
+  s << in.rdbuf();
+  return s.str();
+}
+
+// A directory holding the generated files beside urdf/ and scenarios/ of config/: their relative
+// paths resolve as config/telemand.yaml's do.
+class FixtureDir {
+ public:
+  FixtureDir() : dir_("/tmp/telemand_test_pyyaml_" + std::to_string(::getpid())) {
+    fs::remove_all(dir_);
+    fs::create_directories(dir_);
+    fs::create_directory_symlink(kSrc + "/config/urdf", dir_ + "/urdf");
+    fs::create_directory_symlink(kSrc + "/config/scenarios", dir_ + "/scenarios");
+    for (const char* f : {"telemand.yaml", "telemand_expanded.yaml"}) fs::copy_file(kData + "/" + f, dir_ + "/" + f);
+  }
+  ~FixtureDir() {
+    std::error_code ec;
+    fs::remove_all(dir_, ec);
+  }
+  std::string path(const std::string& name) const { return dir_ + "/" + name; }
+
+ private:
+  std::string dir_;
+};
+
+bool same_node(const YAML::Node& a, const YAML::Node& b) {
+  if (a.Type() != b.Type()) return false;
+  switch (a.Type()) {
+    case YAML::NodeType::Scalar:
+      return a.Scalar() == b.Scalar();
+    case YAML::NodeType::Sequence:
+      if (a.size() != b.size()) return false;
+      for (std::size_t i = 0; i < a.size(); ++i) {
+        if (!same_node(a[i], b[i])) return false;
+      }
+      return true;
+    case YAML::NodeType::Map:
+      if (a.size() != b.size()) return false;
+      for (auto it = a.begin(); it != a.end(); ++it) {
+        const YAML::Node other = b[it->first.Scalar()];
+        if (!other.IsDefined() || !same_node(it->second, other)) return false;
+      }
+      return true;
+    default:
+      return true;
+  }
+}
+
+// Every key read with its effective value and whether the file gives it (positions differ).
+void expect_same_keys(const KeyTable& a, const KeyTable& b, const std::string& skip) {
+  EXPECT_EQ(a.size(), b.size());
+  for (const auto& [key, info] : a) {
+    if (key == skip) continue;
+    const auto it = b.find(key);
+    ASSERT_NE(it, b.end()) << key;
+    EXPECT_EQ(info.value, it->second.value) << key;
+    EXPECT_EQ(info.in_file, it->second.in_file) << key;
+  }
+}
+
+int run_check_config(const std::string& path, std::string& output) {
+  const std::string cmd = std::string(TELEMAND_EXE) + " --check-config '" + path + "' 2>&1";
+  FILE* p = popen(cmd.c_str(), "r");
+  if (!p) return -1;
+  std::array<char, 4096> buf{};
+  std::size_t n;
+  while ((n = fread(buf.data(), 1, buf.size(), p)) > 0) output.append(buf.data(), n);
+  const int status = pclose(p);
+  return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+}
+
+std::string config_error(const std::string& path) {
+  try {
+    const DaemonConfig cfg = load_config(path);
+    check_config(cfg);
+  } catch (const ConfigError& e) {
+    return e.what();
+  }
+  return "(no error)";
+}
+
+}  // namespace
+
+TEST(ConfigPyyaml, TheFixturesHoldAnchorsAndAliases) {
+  for (const char* f : {"telemand.yaml", "reach_press.yaml"}) {
+    const std::string text = slurp(kData + "/" + f);
+    EXPECT_NE(text.find("&id001"), std::string::npos) << f;
+    EXPECT_NE(text.find("*id001"), std::string::npos) << f;
+  }
+  EXPECT_EQ(slurp(kData + "/telemand_expanded.yaml").find("*id"), std::string::npos);
+}
+
+TEST(ConfigPyyaml, ReEmittedConfigurationReadsAsTheOriginal) {
+  const FixtureDir dir;
+  const DaemonConfig original = load_config(kSrc + "/config/telemand.yaml");
+  const DaemonConfig aliased = load_config(dir.path("telemand.yaml"));
+  const DaemonConfig expanded = load_config(dir.path("telemand_expanded.yaml"));
+  // backend.options holds two sim options more (sim_ode's defaults, behind one alias): compared
+  // with the expanded file's below.
+  expect_same_keys(original.keys, aliased.keys, "backend.options");
+  expect_same_keys(expanded.keys, aliased.keys, "backend.options");
+  EXPECT_TRUE(same_node(YAML::Load(aliased.backend.options_yaml), YAML::Load(expanded.backend.options_yaml)))
+      << aliased.backend.options_yaml << "\n---\n" << expanded.backend.options_yaml;
+  for (std::size_t i = 0; i < original.arms.size(); ++i) {
+    EXPECT_EQ(original.arms[i].q_initial_rad, aliased.arms[i].q_initial_rad) << i;
+    EXPECT_EQ(original.arms[i].q_null_rad, aliased.arms[i].q_null_rad) << i;
+    EXPECT_EQ(original.arms[i].model.urdf_path, aliased.arms[i].model.urdf_path) << i;
+  }
+  // The models, the scenario and the backend's own check of its options (behind the alias).
+  EXPECT_NO_THROW(check_config(aliased));
+}
+
+TEST(ConfigPyyaml, CheckConfigAcceptsTheReEmittedFile) {
+  const FixtureDir dir;
+  std::string out;
+  EXPECT_EQ(run_check_config(dir.path("telemand.yaml"), out), 0) << out;
+  EXPECT_NE(out.find("is valid (4 arms"), std::string::npos) << out;
+}
+
+TEST(ConfigPyyaml, SimOptionsBehindAnAliasAreCheckedAtTheFilesPositions) {
+  const FixtureDir dir;
+  std::string text = slurp(dir.path("telemand.yaml"));
+  const std::string from = "root_xyz_m: [0.0, 0.0, 1.1]";
+  const std::size_t at = text.find(from);
+  ASSERT_NE(at, std::string::npos);
+  text.replace(at, from.size(), "root_xyz_m: [0.0, 0.0, 500]");
+  std::ofstream(dir.path("telemand.yaml"), std::ios::trunc) << text;
+  // The anchored node is the operator side's; the avatar side's alias names the same list.
+  std::size_t line = 1;
+  for (std::size_t i = 0; i < at; ++i) line += text[i] == '\n' ? 1 : 0;
+  const std::string msg = config_error(dir.path("telemand.yaml"));
+  EXPECT_EQ(msg.rfind(dir.path("telemand.yaml") + ":" + std::to_string(line) + ":", 0), 0u) << msg;
+  EXPECT_NE(msg.find(": backend.options.operator_world.root_xyz_m[2]: expected a number in [-100, 100], found 500"),
+            std::string::npos)
+      << msg;
+}
+
+TEST(ConfigPyyaml, ReEmittedScenarioReadsAsTheOriginal) {
+  const rt::Scenario original = config::load_scenario(kSrc + "/config/scenarios/reach_press.yaml");
+  for (const char* f : {"reach_press.yaml", "reach_press_expanded.yaml"}) {
+    const rt::Scenario s = config::load_scenario(kData + "/" + f);
+    EXPECT_EQ(s.name, original.name) << f;
+    EXPECT_EQ(s.duration_s, original.duration_s) << f;
+    for (std::size_t side = 0; side < 2; ++side) {
+      for (const auto* tracks : {&s.hands, &s.trackers}) {
+        const rt::HandTrack& a = (*tracks)[side];
+        const rt::HandTrack& b = (tracks == &s.hands ? original.hands : original.trackers)[side];
+        EXPECT_EQ(a.scripted, b.scripted) << f;
+        EXPECT_EQ(a.frame, b.frame) << f;
+        ASSERT_EQ(a.keyframes.size(), b.keyframes.size()) << f;
+        for (std::size_t k = 0; k < a.keyframes.size(); ++k) {
+          EXPECT_EQ(a.keyframes[k].t_s, b.keyframes[k].t_s) << f << " " << k;
+          EXPECT_EQ(a.keyframes[k].xyz_m, b.keyframes[k].xyz_m) << f << " " << k;
+          EXPECT_EQ(a.keyframes[k].rpy_rad, b.keyframes[k].rpy_rad) << f << " " << k;
+          EXPECT_EQ(a.keyframes[k].quat.coeffs(), b.keyframes[k].quat.coeffs()) << f << " " << k;
+          EXPECT_EQ(a.keyframes[k].grip, b.keyframes[k].grip) << f << " " << k;
+        }
+      }
+    }
+    EXPECT_EQ(s.events.size(), original.events.size()) << f;
+  }
+}
+
+TEST(ConfigPyyaml, AnAliasIsOneValueOfItsMapOrList) {
+  const YAML::Node root = config::load_yaml_text("a: &x [1, 2]\nb: *x\nc: 3\nd: [*x, 4]\n", "t.yaml");
+  config::MapReader r("t.yaml", root, "");
+  EXPECT_EQ(r.numbers("a", 2), (std::vector<double>{1, 2}));
+  EXPECT_EQ(r.numbers("b", 2), (std::vector<double>{1, 2}));
+  EXPECT_EQ(r.number("c"), 3.0);
+  EXPECT_EQ(r.raw("d").size(), 2u);
+  EXPECT_NO_THROW(r.finish());
+  try {
+    (void)config::load_yaml_text("a: &x [1]\nb: *x\nb: 2\n", "t.yaml");
+    FAIL() << "duplicate key accepted";
+  } catch (const config::ConfigError& e) {
+    EXPECT_NE(std::string(e.what()).find("t.yaml:3:1: b: expected each key once in a map, found it again (first at line 2)"),
+              std::string::npos)
+        << e.what();
+  }
+}
+
+TEST(ConfigPyyaml, AliasBombRefusedWhereTheExpansionPassesTheLimit) {
+  const std::string path = kSrc + "/tests/data/config_bad/alias_bomb.yaml";
+  const std::string msg = config_error(path);
+  // a0..a4 expand to 123 455 nodes, each alias of a4 to 111 111: the ninth entry of a5 passes 2^20.
+  EXPECT_NE(msg.find(path + ":9:54: backend.options.a5[8]: expected at most 1048576 nodes with aliases expanded"),
+            std::string::npos)
+      << msg;
+}
