@@ -137,7 +137,7 @@ case("scenario_target_far_position", "scenario: scenarios/target_far.yaml\n" + A
 SCENARIOS = {
   "target_far": "# a keyframe 1e308 m forward: beyond the workspace bound of docs/scenarios.md\nname: target_far\nhands:\n  right:\n    keyframes:\n      - {t_s: 0.0}\n      - {t_s: 1.0, xyz_m: [1e308, 0, 0]}\n",
 }
-case("sim_option_range", "backend:\n  options:\n    contact: {mu: 50}\n" + A, "sim_option_range.yaml:4:19: backend.options.contact.mu: expected a number in [0, 10], found 50", "a sim_ode option out of its range: the backend checks it at the file's own line and column")
+case("sim_option_range", "backend:\n  options:\n    contact: {mu: 50}\n" + A, ":4:19: backend.options.contact.mu: expected a number in [0, 10], found 50", "a sim_ode option out of its range: the backend checks it at the file's own line and column")
 case("plugin_missing", "backend:\n  plugin: nowhere_plugin\n" + A, ":3:11: backend.plugin: expected a loadable backend plugin, found: backend plugin 'nowhere_plugin' not found", "no such backend plugin (checked when it is opened)")
 # --- the other sections (link, calibration, hands)
 case("link_security_file_missing", "link:\n  security:\n    enabled: true\n    identity_ca: nowhere/identity_ca.pem\n", "link.security.identity_ca: expected an existing file (tools/dds/make_identities.sh creates them), found", "DDS Security on, its CA certificate missing")
