@@ -16,6 +16,7 @@
 #include <string>
 #include <thread>
 
+#include "telemand/config/scenario_file.hpp"
 #include "telemand/daemon/config.hpp"
 #include "telemand/daemon/link_runtime.hpp"
 #include "telemand/daemon/log.hpp"
@@ -23,7 +24,6 @@
 #include "telemand/daemon/service.hpp"
 #include "telemand/plugins/loader.hpp"
 #include "telemand/rt/periodic.hpp"
-#include "telemand/config/scenario_file.hpp"
 #include "telemand/shm/segment.hpp"
 
 namespace {

@@ -279,7 +279,8 @@ ReloadOutcome Reloader::evaluate_locked(const std::string& trigger, std::set<std
         throw ConfigError(next.where("backend.plugin") + ": expected a loadable backend plugin, found: " + e.what());
       }
     }
-    if (value_of(running_.keys, "backend.options") != value_of(next.keys, "backend.options")) check_backend_options(next);
+    if (value_of(running_.keys, "backend.options") != value_of(next.keys, "backend.options"))
+      check_backend_options(next);
     std::set<std::string> model_changed_arms;
     for (const auto& k : changed) {
       const auto c = split(k);

@@ -8,12 +8,12 @@
 #include <thread>
 
 #include "arm_task.hpp"
+#include "telemand/config/scenario_file.hpp"
 #include "telemand/daemon/events.hpp"
 #include "telemand/daemon/json.hpp"
 #include "telemand/daemon/link_runtime.hpp"
 #include "telemand/daemon/request_limiter.hpp"
 #include "telemand/daemon/yaml_reader.hpp"
-#include "telemand/config/scenario_file.hpp"
 #include "telemand/plugins/loader.hpp"
 #include "telemand/plugins/scenario_abi.hpp"
 #include "telemand/rt/scenario.hpp"

@@ -134,11 +134,13 @@ TEST(ConfigPyyaml, ReEmittedConfigurationReadsAsTheOriginal) {
   expect_same_keys(original.keys, aliased.keys, "backend.options");
   expect_same_keys(expanded.keys, aliased.keys, "backend.options");
   EXPECT_TRUE(same_node(YAML::Load(aliased.backend.options_yaml), YAML::Load(expanded.backend.options_yaml)))
-      << aliased.backend.options_yaml << "\n---\n" << expanded.backend.options_yaml;
+      << aliased.backend.options_yaml << "\n---\n"
+      << expanded.backend.options_yaml;
   for (std::size_t i = 0; i < original.arms.size(); ++i) {
     EXPECT_EQ(original.arms[i].q_initial_rad, aliased.arms[i].q_initial_rad) << i;
     EXPECT_EQ(original.arms[i].q_null_rad, aliased.arms[i].q_null_rad) << i;
-    EXPECT_EQ(original.arms[i].model.urdf_path, aliased.arms[i].model.urdf_path) << i;
+    // The same file through the fixture directory's urdf/ link.
+    EXPECT_EQ(fs::canonical(original.arms[i].model.urdf_path), fs::canonical(aliased.arms[i].model.urdf_path)) << i;
   }
   // The models, the scenario and the backend's own check of its options (behind the alias).
   EXPECT_NO_THROW(check_config(aliased));
@@ -207,8 +209,9 @@ TEST(ConfigPyyaml, AnAliasIsOneValueOfItsMapOrList) {
     (void)config::load_yaml_text("a: &x [1]\nb: *x\nb: 2\n", "t.yaml");
     FAIL() << "duplicate key accepted";
   } catch (const config::ConfigError& e) {
-    EXPECT_NE(std::string(e.what()).find("t.yaml:3:1: b: expected each key once in a map, found it again (first at line 2)"),
-              std::string::npos)
+    EXPECT_NE(
+        std::string(e.what()).find("t.yaml:3:1: b: expected each key once in a map, found it again (first at line 2)"),
+        std::string::npos)
         << e.what();
   }
 }

@@ -391,11 +391,11 @@ tm_status fi_read_tracker(tm_backend* b, uint32_t arm, tm_tracker_state* out) {
 }
 
 // The wrapped backend is a simulation (create() refuses others): step and read_probe forwarded.
+// No check_options: the wrapped backend's options are checked when it is created.
 const tm_backend_api kSimApi = {
     TM_BACKEND_ABI_VERSION, sizeof(tm_backend_api), "fault_inject", "0.1.0", fi_create, fi_destroy, fi_has_device, fi_step,
     fi_read_arm, fi_write_arm, fi_read_ft, fi_read_hand, fi_write_hand, fi_read_glove, fi_write_glove, fi_read_probe,
-    fi_read_tracker,
-    nullptr,  // check_options: the wrapped backend's options are checked when it is created
+    fi_read_tracker, nullptr,
 };
 
 }  // namespace

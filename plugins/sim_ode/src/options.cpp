@@ -162,7 +162,8 @@ class Section {
       if (!ok) {
         std::string list;
         for (const auto& k : known_) list += (list.empty() ? "" : ", ") + k;
-        throw OptionError(src_.where(it->first.Mark()) + ": " + key_path(key) + ": unknown key; expected one of: " + list);
+        throw OptionError(src_.where(it->first.Mark()) + ": " + key_path(key) +
+                          ": unknown key; expected one of: " + list);
       }
     }
   }
@@ -271,7 +272,8 @@ SimOptions parse_root(const YAML::Node& root, const Source& src) {
     s.numbers("resolution", o.ft.resolution, 0.0, 10.0);
     s.finish();
     if (o.ft.lowpass_hz >= 0.5 * o.ft.rate_hz) {
-      throw OptionError(src.where(root.Mark()) + ": " + src.key("ft_sensor.lowpass_hz") + ": expected a number below half of " + src.key("ft_sensor.rate_hz") + " (" +
+      throw OptionError(src.where(root.Mark()) + ": " + src.key("ft_sensor.lowpass_hz") +
+                        ": expected a number below half of " + src.key("ft_sensor.rate_hz") + " (" +
                         num(0.5 * o.ft.rate_hz) + "), found " + num(o.ft.lowpass_hz));
     }
   }
@@ -340,7 +342,8 @@ SimOptions parse_root(const YAML::Node& root, const Source& src) {
     const Eigen::Vector3d& hp = o.avatar_world.hole_part.size_m;
     if (hp.y() >= hp.x()) {
       throw OptionError(src.where(root.Mark()) + ": " + src.key("avatar_world.hole_part.size_m") +
-                        ": expected [outer side, hole side, height] with hole side < outer side, found hole " + num(hp.y()) + " >= outer " + num(hp.x()));
+                        ": expected [outer side, hole side, height] with hole side < outer side, found hole " +
+                        num(hp.y()) + " >= outer " + num(hp.x()));
     }
   }
   {
