@@ -163,5 +163,25 @@ TEST(Loader, SimOdeCreateErrorNamesTheOption) {
   }
 }
 
+// ABI 1.2 check_options: sim_ode checks its options without creating anything, within the
+// options' own text or, given the configuration file's text, at the file's positions; a backend
+// without the function (the fake, an ABI 1.0 table) has nothing to check.
+TEST(Loader, CheckOptionsCitesTheOptionsWhereTheyAre) {
+  const auto sim = BackendLibrary::open("sim_ode", default_search_dirs());
+  tm_backend_config c = empty_config();
+  EXPECT_EQ(sim->check_options(c), "");
+  c.backend_yaml = "contact:\n  mu: 50\n";
+  EXPECT_EQ(sim->check_options(c), "sim_ode options:2:7: contact.mu: expected a number in [0, 10], found 50");
+  const std::string text = "seed: 1\nbackend:\n  options:\n    contact: &c {mu: 50}\n    glove: {rate_hz: 100}\n";
+  c.options_source_text = text.c_str();
+  c.options_source_name = "my.yaml";
+  c.options_key_path = "backend.options";
+  EXPECT_EQ(sim->check_options(c), "my.yaml:4:22: backend.options.contact.mu: expected a number in [0, 10], found 50");
+  const std::string good = "backend:\n  options:\n    contact: {mu: 0.5}\n";
+  c.options_source_text = good.c_str();
+  EXPECT_EQ(sim->check_options(c), "");
+  EXPECT_EQ(BackendLibrary::open("fake_ok", {kFakeDir})->check_options(c), "");
+}
+
 }  // namespace
 }  // namespace telemand::plugins
