@@ -70,14 +70,14 @@ TEST(ScenarioTracker, LevelsHoldFromTheirKeyframeAndThePoseBlendsAsAHand) {
 
 TEST(ScenarioTracker, ErrorsNameTheKey) {
   const std::string g = error_of("name: t\ntrackers:\n  right:\n    keyframes:\n      - {t_s: 0, grip: 0.5}\n");
-  EXPECT_NE(g.find("s.yaml:5:18: trackers.right.keyframes[0].grip: unknown key; expected one of: t_s, xyz_m, "
-                   "rpy_rad, clutch, button"),
+  EXPECT_NE(g.find("s.yaml:5:18: trackers.right.keyframes[0].grip: unknown key (expected one of: button, clutch, "
+                   "rpy_rad, t_s, xyz_m)"),
             std::string::npos)
       << g;
   const std::string e = error_of("name: t\ntrackers:\n  right:\n    keyframes:\n      - {t_s: 0, clutch: maybe}\n");
-  EXPECT_NE(e.find("trackers.right.keyframes[0].clutch: expected true or false, found maybe"), std::string::npos) << e;
+  EXPECT_NE(e.find("trackers.right.keyframes[0].clutch: expected true or false, found \"maybe\""), std::string::npos) << e;
   const std::string h = error_of("name: t\nhands:\n  right:\n    keyframes:\n      - {t_s: 0, clutch: true}\n");
   EXPECT_NE(h.find("hands.right.keyframes[0].clutch: unknown key"), std::string::npos) << h;
   const std::string m = error_of("name: t\ntrackers:\n  middle: {}\n");
-  EXPECT_NE(m.find("trackers.middle: unknown key; expected one of: left, right"), std::string::npos) << m;
+  EXPECT_NE(m.find("trackers.middle: unknown key (expected one of: left, right)"), std::string::npos) << m;
 }

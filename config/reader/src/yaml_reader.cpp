@@ -448,10 +448,11 @@ std::string canonical(const std::vector<double>& v) {
 
 }  // namespace
 
-double MapReader::number(const std::string& key, std::optional<double> fallback, double min, double max) {
+double MapReader::number(const std::string& key, std::optional<double> fallback, double min, double max,
+                         const std::string& note) {
   known_.push_back(key);
   YAML::Node n = get(key);
-  const std::string expected = "a finite number" + range_text(min, max);
+  const std::string expected = "a finite number" + range_text(min, max) + (note.empty() ? "" : " (" + note + ")");
   double v = 0.0;
   if (!n.IsDefined()) {
     if (!fallback) fail(key, expected, "nothing (required key missing)");
@@ -535,11 +536,13 @@ std::string MapReader::choice(const std::string& key, const std::vector<std::str
 }
 
 std::vector<double> MapReader::numbers(const std::string& key, std::size_t size,
-                                       std::optional<std::vector<double>> fallback, double min, double max) {
+                                       std::optional<std::vector<double>> fallback, double min, double max,
+                                       const std::string& note) {
   known_.push_back(key);
   YAML::Node n = get(key);
+  const std::string suffix = note.empty() ? std::string() : " (" + note + ")";
   const std::string expected = (size ? "a list of " + std::to_string(size) : std::string("a non-empty list of")) +
-                               " finite numbers" + range_text(min, max);
+                               " finite numbers" + range_text(min, max) + suffix;
   std::vector<double> out;
   if (!n.IsDefined()) {
     if (!fallback) fail(key, expected, "nothing (required key missing)");
@@ -551,7 +554,7 @@ std::vector<double> MapReader::numbers(const std::string& key, std::size_t size,
       const YAML::Node e = n[i];
       if (!e.IsScalar() || quoted(e) || !parse_double(e.Scalar(), v) || !std::isfinite(v) || v < min || v > max) {
         throw ConfigError(location(file_, e.Mark()) + ": " + key_path(key) + "[" + std::to_string(i) +
-                          "]: expected a finite number" + range_text(min, max) + ", found " + describe(e));
+                          "]: expected a finite number" + range_text(min, max) + suffix + ", found " + describe(e));
       }
       out.push_back(v);
     }
@@ -589,6 +592,34 @@ MapReader MapReader::map(const std::string& key) {
   MapReader sub(file_, get(key), key_path(key), table_);
   if (!sub.node_.IsDefined()) sub.mark_ = mark_;
   return sub;
+}
+
+std::vector<MapReader> MapReader::maps(const std::string& key, std::size_t min_entries) {
+  known_.push_back(key);
+  const YAML::Node n = get(key);
+  const std::string expected = min_entries > 1   ? "a list of at least " + std::to_string(min_entries) + " maps"
+                               : min_entries == 1 ? std::string("a non-empty list of maps")
+                                                  : std::string("a list of maps");
+  std::vector<MapReader> out;
+  if (!n.IsDefined()) {
+    if (min_entries > 0) fail(key, expected, "nothing (required key missing)");
+    return out;
+  }
+  if (!n.IsSequence() || n.size() < min_entries) fail(key, expected, describe(n));
+  for (std::size_t i = 0; i < n.size(); ++i) {
+    const YAML::Node e = n[i];
+    const std::string path = key_path(printable(key)) + "[" + std::to_string(i) + "]";
+    if (!e.IsMap()) {
+      throw ConfigError(location(file_, e.Mark()) + ": " + path + ": expected a map of keys, found " + describe(e));
+    }
+    out.emplace_back(file_, e, path, table_);
+  }
+  return out;
+}
+
+std::string MapReader::found(const std::string& key) const {
+  const YAML::Node n = get(key);
+  return n.IsDefined() ? describe(n) : std::string("nothing (required key missing)");
 }
 
 YAML::Node MapReader::raw(const std::string& key) {

@@ -103,21 +103,28 @@ class MapReader {
   MapReader(std::string file, YAML::Node node, std::string path, KeyTable* table = nullptr);
 
   bool has(const std::string& key) const;
+  /// A plain decimal number within [min, max]; `note` follows the expected range in messages
+  /// ("a finite number in [-2, 2] (the scenario workspace)").
   double number(const std::string& key, std::optional<double> fallback = std::nullopt, double min = -1e300,
-                double max = 1e300);
+                double max = 1e300, const std::string& note = "");
   long integer(const std::string& key, std::optional<long> fallback = std::nullopt, long min = -(1L << 62),
                long max = 1L << 62);
   bool boolean(const std::string& key, std::optional<bool> fallback = std::nullopt);
   std::string string(const std::string& key, std::optional<std::string> fallback = std::nullopt);
   std::string choice(const std::string& key, const std::vector<std::string>& choices,
                      std::optional<std::string> fallback = std::nullopt);
-  /// A sequence of numbers of exactly `size` entries (size 0: any length >= 1).
+  /// A sequence of numbers of exactly `size` entries (size 0: any length >= 1); an entry out of
+  /// [min, max] is cited as "key[i]"; `note` as for number().
   std::vector<double> numbers(const std::string& key, std::size_t size,
                               std::optional<std::vector<double>> fallback = std::nullopt, double min = -1e300,
-                              double max = 1e300);
+                              double max = 1e300, const std::string& note = "");
   std::vector<std::string> strings(const std::string& key, std::optional<std::vector<std::string>> fallback);
   /// Sub-map (must be a map when present; an absent key gives an empty map).
   MapReader map(const std::string& key);
+  /// A list of maps, one reader per entry with the key path "key[i]" (each entry must be a map;
+  /// finish() each). An absent key gives no entries unless min_entries > 0, which makes the key
+  /// required and refuses shorter lists.
+  std::vector<MapReader> maps(const std::string& key, std::size_t min_entries = 0);
   /// The raw node (marks the key known without checking its content).
   YAML::Node raw(const std::string& key);
   /// Keys of this map in file order.
@@ -126,6 +133,9 @@ class MapReader {
   void finish() const;
 
   [[noreturn]] void fail(const std::string& key, const std::string& expected, const std::string& found) const;
+  /// What the key holds, as "found ..." words it (describe(); "nothing (required key missing)"
+  /// when absent), for checks a caller makes after reading (fail(key, expected, found(key))).
+  std::string found(const std::string& key) const;
   std::string where(const std::string& key) const;  // "file:line:col: path.key"
   /// "file:line:col" of the key's value (of this map when the key is absent).
   std::string location_of(const std::string& key) const;
