@@ -171,12 +171,12 @@ TEST(Loader, CheckOptionsCitesTheOptionsWhereTheyAre) {
   tm_backend_config c = empty_config();
   EXPECT_EQ(sim->check_options(c), "");
   c.backend_yaml = "contact:\n  mu: 50\n";
-  EXPECT_EQ(sim->check_options(c), "sim_ode options:2:7: contact.mu: expected a number in [0, 10], found 50");
+  EXPECT_EQ(sim->check_options(c), "sim_ode options:2:7: contact.mu: expected a finite number in [0, 10], found \"50\"");
   const std::string text = "seed: 1\nbackend:\n  options:\n    contact: &c {mu: 50}\n    glove: {rate_hz: 100}\n";
   c.options_source_text = text.c_str();
   c.options_source_name = "my.yaml";
   c.options_key_path = "backend.options";
-  EXPECT_EQ(sim->check_options(c), "my.yaml:4:22: backend.options.contact.mu: expected a number in [0, 10], found 50");
+  EXPECT_EQ(sim->check_options(c), "my.yaml:4:22: backend.options.contact.mu: expected a finite number in [0, 10], found \"50\"");
   const std::string good = "backend:\n  options:\n    contact: {mu: 0.5}\n";
   c.options_source_text = good.c_str();
   EXPECT_EQ(sim->check_options(c), "");
