@@ -20,6 +20,7 @@
 #include <cstdio>
 #include <cstring>
 #include <exception>
+#include <iterator>
 #include <limits>
 #include <memory>
 #include <stdexcept>
@@ -66,13 +67,10 @@ constexpr const char* kGloveFields[] = {"q"};
 constexpr const char* kTrackerFields[] = {"p", "quat"};
 
 template <std::size_t N>
-int field_id(const char* const (&names)[N], const std::string& f, const std::string& where) {
-  std::string known;
-  for (std::size_t i = 0; i < N; ++i) {
-    if (f == names[i]) return static_cast<int>(i);
-    known += std::string(i ? " | " : "") + names[i];
-  }
-  throw std::invalid_argument(where + ".field: expected " + known + ", found '" + f + "'");
+int field_id(telemand::config::MapReader& m, const char* const (&names)[N], const char* fallback) {
+  const std::vector<std::string> choices(std::begin(names), std::end(names));
+  const std::string f = m.choice("field", choices, std::string(fallback));
+  return static_cast<int>(std::find(choices.begin(), choices.end(), f) - choices.begin());
 }
 
 /// Stale data: the window's first reading, repeated for as long as the window is open.
@@ -86,26 +84,22 @@ void freeze(Fault& f, State& out, State& copy) noexcept {
 class FaultInject {
  public:
   explicit FaultInject(const tm_backend_config& config) {
-    const YAML::Node opt = read_options(config);
-    if (!opt.IsMap()) throw std::invalid_argument("fault_inject options: expected a map");
-    for (const auto& kv : opt) {
-      const std::string k = kv.first.as<std::string>();
-      if (k != "inner" && k != "inner_options" && k != "faults") {
-        throw std::invalid_argument("fault_inject options." + k + ": unknown key (expected inner, inner_options, faults)");
-      }
-    }
-    const std::string inner = opt["inner"] ? opt["inner"].as<std::string>() : std::string("sim_ode");
-    if (inner == "fault_inject") throw std::invalid_argument("fault_inject options.inner: expected another backend, found itself");
+    // Errors are the reader's ConfigError: "file:line:col: key.path: expected ..., found ...".
+    const YAML::Node root = read_options(config);
+    telemand::config::MapReader opt(has_source(config) ? config.options_source_name : kOwnText, root,
+                                    has_source(config) ? config.options_key_path : "");
+    for (const char* k : {"inner", "inner_options", "faults"}) opt.allow(k);
+    opt.finish();
+    const std::string inner = opt.string("inner", std::string("sim_ode"));
+    if (inner == "fault_inject") opt.fail("inner", "another backend", "\"fault_inject\" (itself)");
     std::string inner_yaml;
-    if (opt["inner_options"]) {
+    if (const YAML::Node n = opt.raw("inner_options"); n.IsDefined()) {
       YAML::Emitter e;
-      e << opt["inner_options"];
+      e << n;
       inner_yaml = e.c_str();
     }
-    if (opt["faults"]) {
-      if (!opt["faults"].IsSequence()) throw std::invalid_argument("fault_inject options.faults: expected a list");
-      for (std::size_t i = 0; i < opt["faults"].size(); ++i) faults_.push_back(parse_fault(opt["faults"][i], i, config));
-    }
+    std::vector<telemand::config::MapReader> faults = opt.maps("faults");
+    for (telemand::config::MapReader& f : faults) faults_.push_back(parse_fault(f, config));
     tm_backend_config inner_config = config;
     inner_config.backend_yaml = inner_yaml.c_str();
     // The inner backend reads its options where they are in the same source.
@@ -114,8 +108,7 @@ class FaultInject {
     std::vector<std::string> dirs = telemand::plugins::default_search_dirs();
     inner_ = Backend::load(inner, dirs, inner_config);
     if (!inner_->is_simulation()) {
-      throw std::invalid_argument("fault_inject options.inner: expected a simulation backend (one with step), found '" +
-                                  inner_->name() + "'");
+      opt.fail("inner", "a simulation backend (one with step)", "'" + inner_->name() + "'");
     }
   }
 
@@ -235,38 +228,25 @@ class FaultInject {
            config.options_source_name != nullptr && config.options_key_path != nullptr;
   }
 
+  static constexpr const char* kOwnText = "fault_inject options";  // the file name of backend_yaml
+
   // The options node through the strict reader (telemand/config/yaml_reader.hpp): from the
-  // options' source when given, else from backend_yaml; no options: an empty map.
+  // options' source when given, else from backend_yaml (no options: a null node, read as an
+  // empty map).
   static YAML::Node read_options(const tm_backend_config& config) {
-    YAML::Node opt;
-    try {
-      if (has_source(config)) {
-        opt = telemand::config::node_at_path(
-            telemand::config::parse_yaml_text(config.options_source_text, config.options_source_name),
-            config.options_key_path);
-      } else if (config.backend_yaml != nullptr) {
-        opt = telemand::config::parse_yaml_text(config.backend_yaml, "fault_inject options");
-      }
-    } catch (const telemand::config::ConfigError& e) {
-      throw std::invalid_argument(e.what());
+    if (has_source(config)) {
+      return telemand::config::node_at_path(
+          telemand::config::parse_yaml_text(config.options_source_text, config.options_source_name),
+          config.options_key_path);
     }
-    if (!opt.IsDefined() || opt.IsNull()) return YAML::Node(YAML::NodeType::Map);
-    return opt;
+    return telemand::config::parse_yaml_text(config.backend_yaml != nullptr ? config.backend_yaml : "", kOwnText);
   }
 
-  static Fault parse_fault(const YAML::Node& n, std::size_t i, const tm_backend_config& config) {
-    const std::string where = "fault_inject options.faults[" + std::to_string(i) + "]";
-    if (!n.IsMap()) throw std::invalid_argument(where + ": expected a map");
+  static Fault parse_fault(telemand::config::MapReader& n, const tm_backend_config& config) {
+    for (const char* k : {"arm", "slot", "kind", "field", "index", "value", "start_s", "duration_s"}) n.allow(k);
+    n.finish();
     Fault f;
-    for (const auto& kv : n) {
-      const std::string k = kv.first.as<std::string>();
-      if (k != "arm" && k != "slot" && k != "kind" && k != "field" && k != "index" && k != "value" && k != "start_s" &&
-          k != "duration_s") {
-        throw std::invalid_argument(where + "." + k +
-                                    ": unknown key (expected arm, slot, kind, field, index, value, start_s, duration_s)");
-      }
-    }
-    const std::string arm = n["arm"] ? n["arm"].as<std::string>() : std::string();
+    const std::string arm = n.string("arm", std::string());
     bool found = false;
     for (std::uint32_t a = 0; a < config.arm_count; ++a) {
       if (arm == config.arms[a].name) {
@@ -274,27 +254,24 @@ class FaultInject {
         found = true;
       }
     }
-    if (!found) throw std::invalid_argument(where + ".arm: expected an arm this process runs, found '" + arm + "'");
-    const std::string slot = n["slot"] ? n["slot"].as<std::string>() : std::string("arm");
-    const std::string kind = n["kind"] ? n["kind"].as<std::string>() : std::string();
-    f.field = n["field"] ? n["field"].as<std::string>() : std::string();
+    if (!found) n.fail("arm", "an arm this process runs", n.found("arm"));
+    const std::string slot = n.choice("slot", {"arm", "ft_sensor", "hand", "glove", "tracker"}, std::string("arm"));
+    const std::string kind = n.choice("kind", {"fault", "degraded", "nan", "value", "stale", "stall", "wrong_size"});
     if (slot == "arm") {
       f.slot = TM_SLOT_ARM;
-      f.field_id = field_id(kArmFields, f.field.empty() ? "q" : f.field, where);
+      f.field_id = field_id(n, kArmFields, "q");
     } else if (slot == "ft_sensor") {
       f.slot = TM_SLOT_FT_SENSOR;
-      f.field_id = field_id(kFtFields, f.field.empty() ? "F" : f.field, where);
+      f.field_id = field_id(n, kFtFields, "F");
     } else if (slot == "hand") {
       f.slot = TM_SLOT_HAND;
-      f.field_id = field_id(kHandFields, f.field.empty() ? "q" : f.field, where);
+      f.field_id = field_id(n, kHandFields, "q");
     } else if (slot == "glove") {
       f.slot = TM_SLOT_GLOVE;
-      f.field_id = field_id(kGloveFields, f.field.empty() ? "q" : f.field, where);
-    } else if (slot == "tracker") {
-      f.slot = TM_SLOT_TRACKER;
-      f.field_id = field_id(kTrackerFields, f.field.empty() ? "p" : f.field, where);
+      f.field_id = field_id(n, kGloveFields, "q");
     } else {
-      throw std::invalid_argument(where + ".slot: expected arm | ft_sensor | hand | glove | tracker, found '" + slot + "'");
+      f.slot = TM_SLOT_TRACKER;
+      f.field_id = field_id(n, kTrackerFields, "p");
     }
     if (kind == "fault") f.kind = Kind::kFault;
     else if (kind == "degraded") f.kind = Kind::kDegraded;
@@ -302,18 +279,14 @@ class FaultInject {
     else if (kind == "value") f.kind = Kind::kValue;
     else if (kind == "stale") f.kind = Kind::kStale;
     else if (kind == "stall") f.kind = Kind::kStall;
-    else if (kind == "wrong_size") f.kind = Kind::kWrongSize;
-    else {
-      throw std::invalid_argument(where + ".kind: expected fault | degraded | nan | value | stale | stall | wrong_size, found '" +
-                                  kind + "'");
-    }
-    f.index = n["index"] ? n["index"].as<std::uint32_t>() : 0u;
-    f.value = n["value"] ? n["value"].as<double>() : 0.0;
-    const double start = n["start_s"] ? n["start_s"].as<double>() : 0.0;
-    f.duration_s = n["duration_s"] ? n["duration_s"].as<double>() : 0.0;
-    if (!(start >= 0.0 && start < 1e6) || !(f.duration_s >= 0.0 && f.duration_s < 1e6)) {
-      throw std::invalid_argument(where + ": expected start_s and duration_s in [0, 1e6) s");
-    }
+    else f.kind = Kind::kWrongSize;
+    f.index = static_cast<std::uint32_t>(n.integer("index", 0L, 0L, 4294967295L));
+    f.value = n.number("value", 0.0);
+    // Windows within [0, 1e6) s.
+    const double start = n.number("start_s", 0.0, 0.0, 1e6);
+    if (start >= 1e6) n.fail("start_s", "a finite number in [0, 1e6) s", n.found("start_s"));
+    f.duration_s = n.number("duration_s", 0.0, 0.0, 1e6);
+    if (f.duration_s >= 1e6) n.fail("duration_s", "a finite number in [0, 1e6) s", n.found("duration_s"));
     f.start_ns = static_cast<std::uint64_t>(start * 1e9);
     // A stall's duration is the time it blocks; its window is the first call at or after start_s.
     if (f.kind != Kind::kStall && f.duration_s > 0.0) f.end_ns = f.start_ns + static_cast<std::uint64_t>(f.duration_s * 1e9);
