@@ -102,7 +102,7 @@ TEST(SimOdeInput, ScenarioTargetBeyondTheWorkspaceIsRefused) {
                              "      - {t_s: 0.5, xyz_m: [1e308, 0, 0]}\n";
   const std::string e = load_error(SimConfig({test_arm("operator_right", "operator", kQ)}, "", scenario));
   EXPECT_NE(e.find("far.yaml:6:28: hands.right.keyframes[1].xyz_m[0]: expected a finite number in [-2, 2] (the "
-                   "scenario workspace), found 1e308"),
+                   "scenario workspace), found \"1e308\""),
             std::string::npos)
       << e;
 }
