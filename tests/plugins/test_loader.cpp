@@ -183,5 +183,37 @@ TEST(Loader, CheckOptionsCitesTheOptionsWhereTheyAre) {
   EXPECT_EQ(BackendLibrary::open("fake_ok", {kFakeDir})->check_options(c), "");
 }
 
+// fault_inject reads its options with the configuration's reader: every error names the file
+// (its own text: "fault_inject options"), line, column and key path; from the options' source,
+// the user's file and the full key path.
+TEST(Loader, FaultInjectOptionErrorsCiteFileLineColumnAndKey) {
+  test::SimConfig cfg({test::test_arm("one", "avatar", {0, 0.3, 0.5, 0, 0.4, 0})});
+  const auto error = [](const tm_backend_config& c) {
+    try {
+      Backend::load("fault_inject", {TELEMAND_PLUGIN_DIR}, c);
+    } catch (const PluginError& e) {
+      return std::string(e.what());
+    }
+    return std::string("(no error)");
+  };
+  tm_backend_config c = cfg.config();
+  c.backend_yaml = "faults:\n  - {arm: one, kind: nan, feild: q}\n";
+  EXPECT_EQ(error(c), "backend fault_inject failed to start: fault_inject options:2:27: faults[0].feild: unknown key; "
+                      "did you mean 'field'?");
+  c.backend_yaml = "faults:\n  - {arm: two, kind: nan}\n";
+  EXPECT_EQ(error(c), "backend fault_inject failed to start: fault_inject options:2:11: faults[0].arm: expected an arm "
+                      "this process runs, found \"two\"");
+  c.backend_yaml = "inner: fault_inject\n";
+  EXPECT_EQ(error(c), "backend fault_inject failed to start: fault_inject options:1:8: inner: expected another "
+                      "backend, found \"fault_inject\" (itself)");
+  const std::string text = "seed: 1\nbackend:\n  options:\n    faults: [{arm: one, kind: melt, start_s: 1}]\n";
+  c.backend_yaml = "";
+  c.options_source_text = text.c_str();
+  c.options_source_name = "my.yaml";
+  c.options_key_path = "backend.options";
+  EXPECT_EQ(error(c), "backend fault_inject failed to start: my.yaml:4:31: backend.options.faults[0].kind: expected "
+                      "one of fault, degraded, nan, value, stale, stall, wrong_size, found \"melt\"");
+}
+
 }  // namespace
 }  // namespace telemand::plugins
