@@ -176,9 +176,14 @@ TEST(Loader, CheckOptionsCitesTheOptionsWhereTheyAre) {
   c.options_source_text = text.c_str();
   c.options_source_name = "my.yaml";
   c.options_key_path = "backend.options";
+  // backend_yaml holds other options than the file (changed after it was read): they are checked.
+  EXPECT_EQ(sim->check_options(c), "sim_ode options:2:7: contact.mu: expected a finite number in [0, 10], found \"50\"");
+  c.backend_yaml = "glove:\n  rate_hz: 100\ncontact:\n  mu: 50\n";  // the file's options, as the host emits them
   EXPECT_EQ(sim->check_options(c), "my.yaml:4:22: backend.options.contact.mu: expected a finite number in [0, 10], found \"50\"");
   const std::string good = "backend:\n  options:\n    contact: {mu: 0.5}\n";
   c.options_source_text = good.c_str();
+  EXPECT_EQ(sim->check_options(c), "sim_ode options:4:7: contact.mu: expected a finite number in [0, 10], found \"50\"");
+  c.backend_yaml = "contact: {mu: 0.5}\n";
   EXPECT_EQ(sim->check_options(c), "");
   EXPECT_EQ(BackendLibrary::open("fake_ok", {kFakeDir})->check_options(c), "");
 }
@@ -207,7 +212,7 @@ TEST(Loader, FaultInjectOptionErrorsCiteFileLineColumnAndKey) {
   EXPECT_EQ(error(c), "backend fault_inject failed to start: fault_inject options:1:8: inner: expected another "
                       "backend, found \"fault_inject\" (itself)");
   const std::string text = "seed: 1\nbackend:\n  options:\n    faults: [{arm: one, kind: melt, start_s: 1}]\n";
-  c.backend_yaml = "";
+  c.backend_yaml = "faults: [{arm: one, kind: melt, start_s: 1}]\n";
   c.options_source_text = text.c_str();
   c.options_source_name = "my.yaml";
   c.options_key_path = "backend.options";

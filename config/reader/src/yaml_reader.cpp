@@ -285,6 +285,18 @@ YAML::Node parse_yaml_text(const std::string& text, const std::string& file, std
   return parse_checked(text, file, max_bytes, documents);
 }
 
+namespace {
+
+// The value of `key` in map `map` (undefined when absent), without yaml-cpp's operator[].
+YAML::Node node_at_path_key(const YAML::Node& map, const std::string& key) {
+  for (auto it = map.begin(); it != map.end(); ++it) {
+    if (it->first.IsScalar() && it->first.Scalar() == key) return it->second;
+  }
+  return YAML::Node(YAML::NodeType::Undefined);
+}
+
+}  // namespace
+
 YAML::Node node_at_path(const YAML::Node& root, const std::string& key_path) {
   YAML::Node n(root);
   std::size_t start = 0;
@@ -304,6 +316,40 @@ YAML::Node node_at_path(const YAML::Node& root, const std::string& key_path) {
     start = dot + 1;
   }
   return n;
+}
+
+bool same_content(const YAML::Node& a, const YAML::Node& b) {
+  const bool a_empty = !a.IsDefined() || a.IsNull(), b_empty = !b.IsDefined() || b.IsNull();
+  if (a_empty || b_empty) return a_empty == b_empty;
+  if (a.Type() != b.Type()) return false;
+  switch (a.Type()) {
+    case YAML::NodeType::Scalar:
+      return a.Scalar() == b.Scalar();
+    case YAML::NodeType::Sequence:
+      if (a.size() != b.size()) return false;
+      for (std::size_t i = 0; i < a.size(); ++i) {
+        if (!same_content(a[i], b[i])) return false;
+      }
+      return true;
+    case YAML::NodeType::Map:
+      if (a.size() != b.size()) return false;
+      for (auto it = a.begin(); it != a.end(); ++it) {
+        if (!it->first.IsScalar()) return false;
+        const YAML::Node other = node_at_path_key(b, it->first.Scalar());
+        if (!other.IsDefined() || !same_content(it->second, other)) return false;
+      }
+      return true;
+    default:
+      return false;
+  }
+}
+
+OptionsNode read_options_node(const char* source_text, const char* source_name, const char* key_path,
+                              const char* options_text, const std::string& own_name) {
+  OptionsNode own{parse_yaml_text(options_text != nullptr ? options_text : "", own_name), own_name, "", false};
+  if (source_text == nullptr || source_name == nullptr || key_path == nullptr) return own;
+  OptionsNode in_file{node_at_path(parse_yaml_text(source_text, source_name), key_path), source_name, key_path, true};
+  return options_text == nullptr || same_content(in_file.node, own.node) ? in_file : own;
 }
 
 std::string read_config_file(const std::string& path, std::size_t max_bytes) {

@@ -85,9 +85,8 @@ class FaultInject {
  public:
   explicit FaultInject(const tm_backend_config& config) {
     // Errors are the reader's ConfigError: "file:line:col: key.path: expected ..., found ...".
-    const YAML::Node root = read_options(config);
-    telemand::config::MapReader opt(has_source(config) ? config.options_source_name : kOwnText, root,
-                                    has_source(config) ? config.options_key_path : "");
+    const telemand::config::OptionsNode source = read_options(config);
+    telemand::config::MapReader opt(source.file, source.node, source.path);
     for (const char* k : {"inner", "inner_options", "faults"}) opt.allow(k);
     opt.finish();
     const std::string inner = opt.string("inner", std::string("sim_ode"));
@@ -102,9 +101,16 @@ class FaultInject {
     for (telemand::config::MapReader& f : faults) faults_.push_back(parse_fault(f, config));
     tm_backend_config inner_config = config;
     inner_config.backend_yaml = inner_yaml.c_str();
-    // The inner backend reads its options where they are in the same source.
-    const std::string inner_key = has_source(config) ? std::string(config.options_key_path) + ".inner_options" : "";
-    if (has_source(config)) inner_config.options_key_path = inner_key.c_str();
+    // The inner backend reads its options where they are in the same source (when they came from
+    // it; else from the text alone).
+    const std::string inner_key = source.in_source ? source.path + ".inner_options" : "";
+    if (source.in_source) {
+      inner_config.options_key_path = inner_key.c_str();
+    } else if (has_source(config)) {
+      inner_config.options_source_text = nullptr;
+      inner_config.options_source_name = nullptr;
+      inner_config.options_key_path = nullptr;
+    }
     std::vector<std::string> dirs = telemand::plugins::default_search_dirs();
     inner_ = Backend::load(inner, dirs, inner_config);
     if (!inner_->is_simulation()) {
@@ -231,15 +237,14 @@ class FaultInject {
   static constexpr const char* kOwnText = "fault_inject options";  // the file name of backend_yaml
 
   // The options node through the strict reader (telemand/config/yaml_reader.hpp): from the
-  // options' source when given, else from backend_yaml (no options: a null node, read as an
-  // empty map).
-  static YAML::Node read_options(const tm_backend_config& config) {
-    if (has_source(config)) {
-      return telemand::config::node_at_path(
-          telemand::config::parse_yaml_text(config.options_source_text, config.options_source_name),
-          config.options_key_path);
-    }
-    return telemand::config::parse_yaml_text(config.backend_yaml != nullptr ? config.backend_yaml : "", kOwnText);
+  // options' source when given and it holds what backend_yaml holds, else from backend_yaml (no
+  // options: a null node, read as an empty map).
+  static telemand::config::OptionsNode read_options(const tm_backend_config& config) {
+    const bool source = has_source(config);
+    return telemand::config::read_options_node(source ? config.options_source_text : nullptr,
+                                               source ? config.options_source_name : nullptr,
+                                               source ? config.options_key_path : nullptr, config.backend_yaml,
+                                               kOwnText);
   }
 
   static Fault parse_fault(telemand::config::MapReader& n, const tm_backend_config& config) {

@@ -263,11 +263,15 @@ SimOptions parse_options_in(const std::string& file_text, const std::string& fil
 }
 
 SimOptions parse_options(const tm_backend_config& config) {
-  if (config.struct_size > TM_BACKEND_CONFIG_SIZE_1_1 && config.options_source_text != nullptr &&
-      config.options_source_name != nullptr && config.options_key_path != nullptr) {
-    return parse_options_in(config.options_source_text, config.options_source_name, config.options_key_path);
+  const bool v1_2 = config.struct_size > TM_BACKEND_CONFIG_SIZE_1_1;
+  try {
+    const telemand::config::OptionsNode opt = telemand::config::read_options_node(
+        v1_2 ? config.options_source_text : nullptr, v1_2 ? config.options_source_name : nullptr,
+        v1_2 ? config.options_key_path : nullptr, config.backend_yaml, kOwnText);
+    return parse_root(opt.node, opt.file, opt.path);
+  } catch (const telemand::config::ConfigError& e) {
+    throw OptionError(e.what());
   }
-  return parse_options(config.backend_yaml != nullptr ? config.backend_yaml : "");
 }
 
 }  // namespace telemand::sim_ode

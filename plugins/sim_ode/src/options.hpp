@@ -156,7 +156,8 @@ SimOptions parse_options(const std::string& yaml_text);
 SimOptions parse_options_in(const std::string& file_text, const std::string& file_name, const std::string& key_path);
 
 /// The options of a backend configuration: from the options' source (the configuration file's
-/// text, name and key path, ABI 1.2) when the host gives it, else from backend_yaml.
+/// text, name and key path, ABI 1.2) when the host gives it and it holds what backend_yaml holds,
+/// else from backend_yaml (config::read_options_node()).
 SimOptions parse_options(const tm_backend_config& config);
 
 }  // namespace telemand::sim_ode

@@ -79,6 +79,27 @@ YAML::Node parse_yaml_text(const std::string& text, const std::string& file, std
 /// when a key on the way is missing or not a map.
 YAML::Node node_at_path(const YAML::Node& root, const std::string& key_path);
 
+/// Whether two nodes hold the same content: the same scalars (tags and quoting aside), lists
+/// entry by entry, maps key by key in any order; undefined and null count as empty.
+bool same_content(const YAML::Node& a, const YAML::Node& b);
+
+/// The options a backend reads, and where they are for its messages.
+struct OptionsNode {
+  YAML::Node node;   // null or undefined: no options
+  std::string file;  // "file" of its messages
+  std::string path;  // key path of `node` ("" for options of their own)
+  bool in_source = false;  // read from the source text (else from the options' own text)
+};
+
+/// The options of a backend (backend ABI 1.2, backend_abi.h): the node at `key_path` of
+/// `source_text` (the configuration file), cited as `source_name` with the full key path, when
+/// all three are given and that node holds the same content as `options_text` (the host's
+/// options as YAML text); else `options_text` itself, cited as `own_name` (a host before 1.2, or
+/// options changed after the file was read: the text is what the host runs). Null pointers mean
+/// "not given". Throws ConfigError.
+OptionsNode read_options_node(const char* source_text, const char* source_name, const char* key_path,
+                              const char* options_text, const std::string& own_name);
+
 /// Levenshtein distance, for "did you mean" suggestions.
 std::size_t edit_distance(const std::string& a, const std::string& b);
 
