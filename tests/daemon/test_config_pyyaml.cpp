@@ -166,8 +166,10 @@ TEST(ConfigPyyaml, SimOptionsBehindAnAliasAreCheckedAtTheFilesPositions) {
   for (std::size_t i = 0; i < at; ++i) line += text[i] == '\n' ? 1 : 0;
   const std::string msg = config_error(dir.path("telemand.yaml"));
   EXPECT_EQ(msg.rfind(dir.path("telemand.yaml") + ":" + std::to_string(line) + ":", 0), 0u) << msg;
-  EXPECT_NE(msg.find(": backend.options.operator_world.root_xyz_m[2]: expected a finite number in [-100, 100], found \"500\""),
-            std::string::npos)
+  EXPECT_NE(
+      msg.find(
+          ": backend.options.operator_world.root_xyz_m[2]: expected a finite number in [-100, 100], found \"500\""),
+      std::string::npos)
       << msg;
 }
 

@@ -171,18 +171,22 @@ TEST(Loader, CheckOptionsCitesTheOptionsWhereTheyAre) {
   tm_backend_config c = empty_config();
   EXPECT_EQ(sim->check_options(c), "");
   c.backend_yaml = "contact:\n  mu: 50\n";
-  EXPECT_EQ(sim->check_options(c), "sim_ode options:2:7: contact.mu: expected a finite number in [0, 10], found \"50\"");
+  EXPECT_EQ(sim->check_options(c),
+            "sim_ode options:2:7: contact.mu: expected a finite number in [0, 10], found \"50\"");
   const std::string text = "seed: 1\nbackend:\n  options:\n    contact: &c {mu: 50}\n    glove: {rate_hz: 100}\n";
   c.options_source_text = text.c_str();
   c.options_source_name = "my.yaml";
   c.options_key_path = "backend.options";
   // backend_yaml holds other options than the file (changed after it was read): they are checked.
-  EXPECT_EQ(sim->check_options(c), "sim_ode options:2:7: contact.mu: expected a finite number in [0, 10], found \"50\"");
+  EXPECT_EQ(sim->check_options(c),
+            "sim_ode options:2:7: contact.mu: expected a finite number in [0, 10], found \"50\"");
   c.backend_yaml = "glove:\n  rate_hz: 100\ncontact:\n  mu: 50\n";  // the file's options, as the host emits them
-  EXPECT_EQ(sim->check_options(c), "my.yaml:4:22: backend.options.contact.mu: expected a finite number in [0, 10], found \"50\"");
+  EXPECT_EQ(sim->check_options(c),
+            "my.yaml:4:22: backend.options.contact.mu: expected a finite number in [0, 10], found \"50\"");
   const std::string good = "backend:\n  options:\n    contact: {mu: 0.5}\n";
   c.options_source_text = good.c_str();
-  EXPECT_EQ(sim->check_options(c), "sim_ode options:4:7: contact.mu: expected a finite number in [0, 10], found \"50\"");
+  EXPECT_EQ(sim->check_options(c),
+            "sim_ode options:4:7: contact.mu: expected a finite number in [0, 10], found \"50\"");
   c.backend_yaml = "contact: {mu: 0.5}\n";
   EXPECT_EQ(sim->check_options(c), "");
   EXPECT_EQ(BackendLibrary::open("fake_ok", {kFakeDir})->check_options(c), "");
@@ -203,21 +207,25 @@ TEST(Loader, FaultInjectOptionErrorsCiteFileLineColumnAndKey) {
   };
   tm_backend_config c = cfg.config();
   c.backend_yaml = "faults:\n  - {arm: one, kind: nan, feild: q}\n";
-  EXPECT_EQ(error(c), "backend fault_inject failed to start: fault_inject options:2:27: faults[0].feild: unknown key; "
-                      "did you mean 'field'?");
+  EXPECT_EQ(error(c),
+            "backend fault_inject failed to start: fault_inject options:2:27: faults[0].feild: unknown key; "
+            "did you mean 'field'?");
   c.backend_yaml = "faults:\n  - {arm: two, kind: nan}\n";
-  EXPECT_EQ(error(c), "backend fault_inject failed to start: fault_inject options:2:11: faults[0].arm: expected an arm "
-                      "this process runs, found \"two\"");
+  EXPECT_EQ(error(c),
+            "backend fault_inject failed to start: fault_inject options:2:11: faults[0].arm: expected an arm "
+            "this process runs, found \"two\"");
   c.backend_yaml = "inner: fault_inject\n";
-  EXPECT_EQ(error(c), "backend fault_inject failed to start: fault_inject options:1:8: inner: expected another "
-                      "backend, found \"fault_inject\" (itself)");
+  EXPECT_EQ(error(c),
+            "backend fault_inject failed to start: fault_inject options:1:8: inner: expected another "
+            "backend, found \"fault_inject\" (itself)");
   const std::string text = "seed: 1\nbackend:\n  options:\n    faults: [{arm: one, kind: melt, start_s: 1}]\n";
   c.backend_yaml = "faults: [{arm: one, kind: melt, start_s: 1}]\n";
   c.options_source_text = text.c_str();
   c.options_source_name = "my.yaml";
   c.options_key_path = "backend.options";
-  EXPECT_EQ(error(c), "backend fault_inject failed to start: my.yaml:4:31: backend.options.faults[0].kind: expected "
-                      "one of fault, degraded, nan, value, stale, stall, wrong_size, found \"melt\"");
+  EXPECT_EQ(error(c),
+            "backend fault_inject failed to start: my.yaml:4:31: backend.options.faults[0].kind: expected "
+            "one of fault, degraded, nan, value, stale, stall, wrong_size, found \"melt\"");
 }
 
 }  // namespace

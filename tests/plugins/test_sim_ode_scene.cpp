@@ -344,15 +344,16 @@ TEST(SimOdeScene, OptionErrors) {
           .find(
               "avatar_world.held_object.arm: expected the name of an avatar arm (avatar_left), found 'operator_left'"),
       std::string::npos);
-  EXPECT_NE(
-      error("avatar_world: {held_object: {shape: sphere}}").find("held_object.shape: expected one of cylinder, box, found \"sphere\""),
-      std::string::npos);
+  EXPECT_NE(error("avatar_world: {held_object: {shape: sphere}}")
+                .find("held_object.shape: expected one of cylinder, box, found \"sphere\""),
+            std::string::npos);
   EXPECT_NE(error("avatar_world: {obstacles: [{name: wall, xyz_m: [1, 0, 0]}]}").find("obstacles[0].size_m: expected"),
             std::string::npos);
   EXPECT_NE(error("avatar_world: {obstacles: [{name: w, size_m: [1, 1, 1], xyz_m: [1, 0, 0], colour: red}]}")
                 .find("obstacles[0].colour: unknown key"),
             std::string::npos);
-  EXPECT_NE(error("avatar_world: {obstacles: {name: w}}").find("avatar_world.obstacles: expected a list of maps, found a map"),
+  EXPECT_NE(error("avatar_world: {obstacles: {name: w}}")
+                .find("avatar_world.obstacles: expected a list of maps, found a map"),
             std::string::npos);
 }
 

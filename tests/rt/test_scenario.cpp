@@ -114,14 +114,13 @@ hands:
       - {t_s: 1.0}
 )",
                                      &path);
-  EXPECT_EQ(msg, path + ":7:15: hands.left.keyframes[2].t_s: expected a number > 1.5 (times must increase), found \"1.0\"");
+  EXPECT_EQ(msg,
+            path + ":7:15: hands.left.keyframes[2].t_s: expected a number > 1.5 (times must increase), found \"1.0\"");
 }
 
 TEST(Scenario, UnknownKeysAreErrors) {
   const std::string m1 = load_error("name: a\nduraton_s: 3\n");
-  EXPECT_NE(m1.find(":2:1: duraton_s: unknown key; did you mean 'duration_s'?"),
-            std::string::npos)
-      << m1;
+  EXPECT_NE(m1.find(":2:1: duraton_s: unknown key; did you mean 'duration_s'?"), std::string::npos) << m1;
   const std::string m2 = load_error("name: a\nhands:\n  left:\n    frme: start\n    keyframes: [{t_s: 0}]\n");
   EXPECT_NE(m2.find(":4:5: hands.left.frme: unknown key"), std::string::npos) << m2;
   const std::string m3 = load_error("name: a\nhands:\n  middle: {keyframes: [{t_s: 0}]}\n");
@@ -140,30 +139,39 @@ TEST(Scenario, InvalidValuesAreExplained) {
       {"name: a\nhands:\n  left:\n    frame: tool\n    keyframes: [{t_s: 0}]\n",
        ":4:12: hands.left.frame: expected one of start, common, found \"tool\""},
       {"name: a\nhands:\n  left:\n    keyframes: [{t_s: 0.5}]\n",
-       "hands.left.keyframes[0].t_s: expected a finite number in [0, 0] (the first keyframe starts the scenario), found \"0.5\""},
+       "hands.left.keyframes[0].t_s: expected a finite number in [0, 0] (the first keyframe starts the scenario), "
+       "found \"0.5\""},
       {"name: a\nhands:\n  left:\n    keyframes: [{t_s: 0, grip: 1.5}]\n",
        "hands.left.keyframes[0].grip: expected a finite number in [0, 1], found \"1.5\""},
       {"name: a\nhands:\n  left:\n    keyframes: [{t_s: 0, xyz_m: [0, 1]}]\n",
-       "hands.left.keyframes[0].xyz_m: expected a list of 3 finite numbers in [-2, 2] (the scenario workspace), found a list of 2 entries"},
+       "hands.left.keyframes[0].xyz_m: expected a list of 3 finite numbers in [-2, 2] (the scenario workspace), found "
+       "a list of 2 entries"},
       {"name: a\nhands:\n  left:\n    keyframes: [{t_s: 0, xyz_m: [0, x, 1]}]\n",
        "hands.left.keyframes[0].xyz_m[1]: expected a finite number in [-2, 2] (the scenario workspace), found \"x\""},
       // The workspace bound (docs/scenarios.md): each coordinate in [-2, 2] m, each angle in [-2 pi, 2 pi];
       // each file is valid but for the value out of bounds.
       {"name: a\nhands:\n  left:\n    keyframes: [{t_s: 0}, {t_s: 1, xyz_m: [1e308, 0, 0]}]\n",
-       ":4:44: hands.left.keyframes[1].xyz_m[0]: expected a finite number in [-2, 2] (the scenario workspace), found \"1e308\""},
-      {"name: a\nhands:\n  right:\n    frame: common\n    keyframes: [{t_s: 0, xyz_m: [0.4, -2.001, 0], rpy_rad: [0, 0, 0]}, {t_s: 1}]\n",
-       "hands.right.keyframes[0].xyz_m[1]: expected a finite number in [-2, 2] (the scenario workspace), found \"-2.001\""},
+       ":4:44: hands.left.keyframes[1].xyz_m[0]: expected a finite number in [-2, 2] (the scenario workspace), found "
+       "\"1e308\""},
+      {"name: a\nhands:\n  right:\n    frame: common\n    keyframes: [{t_s: 0, xyz_m: [0.4, -2.001, 0], rpy_rad: [0, "
+       "0, 0]}, {t_s: 1}]\n",
+       "hands.right.keyframes[0].xyz_m[1]: expected a finite number in [-2, 2] (the scenario workspace), found "
+       "\"-2.001\""},
       {"name: a\nhands:\n  left:\n    keyframes: [{t_s: 0, rpy_rad: [0, 6.3, 0]}, {t_s: 1}]\n",
-       "hands.left.keyframes[0].rpy_rad[1]: expected a finite number in [-6.28319, 6.28319] (rpy angles), found \"6.3\""},
+       "hands.left.keyframes[0].rpy_rad[1]: expected a finite number in [-6.28319, 6.28319] (rpy angles), found "
+       "\"6.3\""},
       {"name: a\ntrackers:\n  left:\n    keyframes: [{t_s: 0, xyz_m: [0, 0, -1e9]}, {t_s: 1}]\n",
-       "trackers.left.keyframes[0].xyz_m[2]: expected a finite number in [-2, 2] (the scenario workspace), found \"-1e9\""},
+       "trackers.left.keyframes[0].xyz_m[2]: expected a finite number in [-2, 2] (the scenario workspace), found "
+       "\"-1e9\""},
       {"name: a\nhands:\n  left:\n    keyframes: []\n",
        "hands.left.keyframes: expected a non-empty list of maps, found a list of 0 entries"},
       {"name: a\nhands:\n  left:\n    frame: common\n    keyframes: [{t_s: 0, xyz_m: [0, 0, 0]}]\n",
-       "hands.left.keyframes[0].rpy_rad: expected a list of 3 finite numbers (frame \"common\" needs an absolute start), found nothing (required key missing)"},
+       "hands.left.keyframes[0].rpy_rad: expected a list of 3 finite numbers (frame \"common\" needs an absolute "
+       "start), found nothing (required key missing)"},
       {"name: a\nduration_s: 2\nhands:\n  left:\n    keyframes: [{t_s: 0}, {t_s: 3}]\n",
        ":2:13: duration_s: expected a finite number in [3, 1e+06] (not before the last keyframe), found \"2\""},
-      {"name: a\n", "duration_s: expected a number > 0 (no keyframe gives the length), found nothing (required key missing)"},
+      {"name: a\n",
+       "duration_s: expected a number > 0 (no keyframe gives the length), found nothing (required key missing)"},
       {"name: a\nduration_s: 2\nevents:\n  - {type: link_lost, start_s: 1, duration_s: 1}\n",
        ":4:12: events[0].type: expected one of link_drop, feedback_drop, found \"link_lost\""},
       {"name: a\nduration_s: 2\nevents:\n  - {type: link_drop, start_s: 1, duration_s: 0}\n",

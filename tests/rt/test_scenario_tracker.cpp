@@ -75,7 +75,8 @@ TEST(ScenarioTracker, ErrorsNameTheKey) {
             std::string::npos)
       << g;
   const std::string e = error_of("name: t\ntrackers:\n  right:\n    keyframes:\n      - {t_s: 0, clutch: maybe}\n");
-  EXPECT_NE(e.find("trackers.right.keyframes[0].clutch: expected true or false, found \"maybe\""), std::string::npos) << e;
+  EXPECT_NE(e.find("trackers.right.keyframes[0].clutch: expected true or false, found \"maybe\""), std::string::npos)
+      << e;
   const std::string h = error_of("name: t\nhands:\n  right:\n    keyframes:\n      - {t_s: 0, clutch: true}\n");
   EXPECT_NE(h.find("hands.right.keyframes[0].clutch: unknown key"), std::string::npos) << h;
   const std::string m = error_of("name: t\ntrackers:\n  middle: {}\n");

@@ -99,7 +99,7 @@ ScenarioEvent parse_event(MapReader& e) {
   only(e, {"type", "start_s", "duration_s", "side"});
   ScenarioEvent ev;
   ev.type = e.choice("type", {"link_drop", "feedback_drop"}) == "link_drop" ? ScenarioEventType::kLinkDrop
-                                                                             : ScenarioEventType::kFeedbackDrop;
+                                                                            : ScenarioEventType::kFeedbackDrop;
   ev.start_s = e.number("start_s", std::nullopt, 0.0, 1e6);
   ev.duration_s = e.number("duration_s", std::nullopt, 0.0, 1e6);
   if (ev.duration_s < 1e-9) e.fail("duration_s", "a finite number > 0", e.found("duration_s"));
@@ -147,7 +147,9 @@ Scenario parse_root(const YAML::Node& root, const std::string& source) {
     const double min = std::max(last_keyframe_s, 1e-3);
     s.duration_s = top.number("duration_s", std::nullopt, min, 1e6, "not before the last keyframe");
   } else {
-    if (last_keyframe_s <= 0.0) top.fail("duration_s", "a number > 0 (no keyframe gives the length)", top.found("duration_s"));
+    if (last_keyframe_s <= 0.0) {
+      top.fail("duration_s", "a number > 0 (no keyframe gives the length)", top.found("duration_s"));
+    }
     s.duration_s = last_keyframe_s;
   }
 

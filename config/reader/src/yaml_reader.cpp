@@ -643,7 +643,7 @@ MapReader MapReader::map(const std::string& key) {
 std::vector<MapReader> MapReader::maps(const std::string& key, std::size_t min_entries) {
   known_.push_back(key);
   const YAML::Node n = get(key);
-  const std::string expected = min_entries > 1   ? "a list of at least " + std::to_string(min_entries) + " maps"
+  const std::string expected = min_entries > 1    ? "a list of at least " + std::to_string(min_entries) + " maps"
                                : min_entries == 1 ? std::string("a non-empty list of maps")
                                                   : std::string("a list of maps");
   std::vector<MapReader> out;

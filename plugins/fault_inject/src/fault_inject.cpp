@@ -241,10 +241,9 @@ class FaultInject {
   // options: a null node, read as an empty map).
   static telemand::config::OptionsNode read_options(const tm_backend_config& config) {
     const bool source = has_source(config);
-    return telemand::config::read_options_node(source ? config.options_source_text : nullptr,
-                                               source ? config.options_source_name : nullptr,
-                                               source ? config.options_key_path : nullptr, config.backend_yaml,
-                                               kOwnText);
+    return telemand::config::read_options_node(
+        source ? config.options_source_text : nullptr, source ? config.options_source_name : nullptr,
+        source ? config.options_key_path : nullptr, config.backend_yaml, kOwnText);
   }
 
   static Fault parse_fault(telemand::config::MapReader& n, const tm_backend_config& config) {
@@ -278,13 +277,13 @@ class FaultInject {
       f.slot = TM_SLOT_TRACKER;
       f.field_id = field_id(n, kTrackerFields, "p");
     }
-    if (kind == "fault") f.kind = Kind::kFault;
-    else if (kind == "degraded") f.kind = Kind::kDegraded;
-    else if (kind == "nan") f.kind = Kind::kNan;
-    else if (kind == "value") f.kind = Kind::kValue;
-    else if (kind == "stale") f.kind = Kind::kStale;
-    else if (kind == "stall") f.kind = Kind::kStall;
-    else f.kind = Kind::kWrongSize;
+    f.kind = kind == "fault"      ? Kind::kFault
+             : kind == "degraded" ? Kind::kDegraded
+             : kind == "nan"      ? Kind::kNan
+             : kind == "value"    ? Kind::kValue
+             : kind == "stale"    ? Kind::kStale
+             : kind == "stall"    ? Kind::kStall
+                                  : Kind::kWrongSize;
     f.index = static_cast<std::uint32_t>(n.integer("index", 0L, 0L, 4294967295L));
     f.value = n.number("value", 0.0);
     // Windows within [0, 1e6) s.

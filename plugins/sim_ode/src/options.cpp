@@ -32,7 +32,9 @@ void optional_number(MapReader& m, const std::string& key, std::optional<double>
 void integer(MapReader& m, const std::string& key, int& value, int min, int max) {
   value = static_cast<int>(m.integer(key, value, min, max));
 }
-void boolean(MapReader& m, const std::string& key, bool& value) { value = m.boolean(key, value); }
+void boolean(MapReader& m, const std::string& key, bool& value) {
+  value = m.boolean(key, value);
+}
 void choice(MapReader& m, const std::string& key, std::string& value, const std::vector<std::string>& choices) {
   value = m.choice(key, choices, value);
 }
@@ -51,8 +53,7 @@ void numbers(MapReader& m, const std::string& key, std::array<double, N>& value,
 template <int N>
 void vector(MapReader& m, const std::string& key, Eigen::Matrix<double, N, 1>& value, double min, double max,
             const std::string& note = "") {
-  const std::vector<double> v =
-      m.numbers(key, N, std::vector<double>(value.data(), value.data() + N), min, max, note);
+  const std::vector<double> v = m.numbers(key, N, std::vector<double>(value.data(), value.data() + N), min, max, note);
   for (int i = 0; i < N; ++i) value(i) = v[static_cast<std::size_t>(i)];
 }
 template <int N>

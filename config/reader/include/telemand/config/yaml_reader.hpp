@@ -85,9 +85,9 @@ bool same_content(const YAML::Node& a, const YAML::Node& b);
 
 /// The options a backend reads, and where they are for its messages.
 struct OptionsNode {
-  YAML::Node node;   // null or undefined: no options
-  std::string file;  // "file" of its messages
-  std::string path;  // key path of `node` ("" for options of their own)
+  YAML::Node node;         // null or undefined: no options
+  std::string file;        // "file" of its messages
+  std::string path;        // key path of `node` ("" for options of their own)
   bool in_source = false;  // read from the source text (else from the options' own text)
 };
 
