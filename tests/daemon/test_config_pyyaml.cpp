@@ -226,3 +226,49 @@ TEST(ConfigPyyaml, AliasBombRefusedWhereTheExpansionPassesTheLimit) {
             std::string::npos)
       << msg;
 }
+
+// The reader's list of maps (scenario keyframes and events, sim_ode obstacles, fault_inject
+// faults): each entry a map read at "key[i]"; a required list refuses an empty or missing one.
+TEST(ConfigReader, ListsOfMapsNameEachEntry) {
+  const YAML::Node root = config::load_yaml_text("a: [{x: 1}, 3]\nb: []\n", "t.yaml");
+  config::MapReader r("t.yaml", root, "top");
+  try {
+    (void)r.maps("a");
+    FAIL() << "no error";
+  } catch (const config::ConfigError& e) {
+    EXPECT_STREQ(e.what(), "t.yaml:1:13: top.a[1]: expected a map of keys, found \"3\"");
+  }
+  try {
+    (void)r.maps("b", 1);
+    FAIL() << "no error";
+  } catch (const config::ConfigError& e) {
+    EXPECT_STREQ(e.what(), "t.yaml:2:4: top.b: expected a non-empty list of maps, found a list of 0 entries");
+  }
+  EXPECT_TRUE(r.maps("c").empty());
+  std::vector<config::MapReader> one =
+      config::MapReader("t.yaml", config::load_yaml_text("a: [{x: 1}]\n", "t.yaml"), "").maps("a");
+  ASSERT_EQ(one.size(), 1u);
+  EXPECT_DOUBLE_EQ(one[0].number("x"), 1.0);
+  EXPECT_EQ(one[0].key_path("x"), "a[0].x");
+}
+
+// A backend reads the options' source (the configuration file) only when its node holds what the
+// host's options text holds (aliases expanded, keys in any order); else the text.
+TEST(ConfigReader, OptionsSourceIsReadWhenItHoldsTheHostsOptions) {
+  const char* text = "seed: 1\nbackend:\n  options:\n    a: &l [1, 2]\n    b: {c: *l, d: x}\n";
+  const config::OptionsNode same =
+      config::read_options_node(text, "f.yaml", "backend.options", "b: {d: x, c: [1, 2]}\na: [1, 2]\n", "own");
+  EXPECT_TRUE(same.in_source);
+  EXPECT_EQ(same.file, "f.yaml");
+  EXPECT_EQ(same.path, "backend.options");
+  EXPECT_EQ(same.node["b"]["c"].Mark().line, 3);  // the anchored list's line in the file (0-based)
+  const config::OptionsNode changed =
+      config::read_options_node(text, "f.yaml", "backend.options", "a: [1, 2]\nb: {c: [1, 3], d: x}\n", "own");
+  EXPECT_FALSE(changed.in_source);
+  EXPECT_EQ(changed.file, "own");
+  EXPECT_EQ(changed.path, "");
+  EXPECT_TRUE(config::read_options_node(text, "f.yaml", "backend.options", nullptr, "own").in_source);
+  EXPECT_FALSE(config::read_options_node(nullptr, nullptr, nullptr, "a: 1\n", "own").in_source);
+  // No options in either: the same (nothing).
+  EXPECT_TRUE(config::read_options_node("seed: 1\n", "f.yaml", "backend.options", "", "own").in_source);
+}

@@ -1,6 +1,7 @@
 // sim_ode options (tm_backend_config: the options' source or backend_yaml), documented key by key
 // in docs/sim_ode.md.
-// Parsing is setup code: unknown keys and bad values throw OptionError naming the key.
+// Parsing is setup code, through config::MapReader (telemand/config/yaml_reader.hpp): unknown
+// keys and bad values throw OptionError with the reader's message (file:line:col, key path).
 #pragma once
 
 #include <Eigen/Core>

@@ -13,6 +13,7 @@
 
 namespace telemand::config {
 
+/// A scenario file that cannot be read; its message is the reader's (ConfigError's) message.
 class ScenarioError : public std::runtime_error {
  public:
   using std::runtime_error::runtime_error;
@@ -30,8 +31,9 @@ inline constexpr double kScenarioWorkspace_m = 2.0;
 /// Bound of each `rpy_rad` angle: 2 pi (every orientation has angles in [-pi, pi]).
 inline constexpr double kScenarioAngleBound_rad = 6.283185307179586;
 
-/// Reads and validates a scenario file (see docs/scenarios.md). Throws ScenarioError
-/// "scenario <file>:<line>:<col>: <key>: expected ..., found ...".
+/// Reads and validates a scenario file (see docs/scenarios.md) with config::MapReader. Throws
+/// ScenarioError with the reader's message: "<file>:<line>:<col>: <key>: expected ..., found ..."
+/// or "...: <key>: unknown key; did you mean '...'?".
 rt::Scenario load_scenario(const std::string& path);
 
 /// Same, from text already in memory; `source` names it in messages.
