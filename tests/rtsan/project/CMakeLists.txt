@@ -45,7 +45,7 @@ add_library(rtsan_rt STATIC ${RTSAN_RT_SOURCES})
 target_include_directories(rtsan_rt PUBLIC ${TELEMAND_SOURCE_DIR}/rt/include)
 target_link_libraries(rtsan_rt
   PUBLIC rtsan_shm Eigen3::Eigen PkgConfig::KDL
-  PRIVATE PkgConfig::URDFDOM PkgConfig::YAMLCPP Threads::Threads)
+  PRIVATE PkgConfig::URDFDOM Threads::Threads)
 
 # The daemon's arm cycle (role-neutral cycle, operator and avatar roles, device checks) and the
 # plugin loader, no configuration parser or writer: tests/rtsan/rtsan_arms.hpp sets the arms up in
@@ -60,7 +60,7 @@ add_library(rtsan_daemon STATIC
   ${TELEMAND_SOURCE_DIR}/daemon/src/device_checks.cpp)
 target_include_directories(rtsan_daemon PUBLIC ${TELEMAND_SOURCE_DIR}/plugins/include
   ${TELEMAND_SOURCE_DIR}/daemon/include ${TELEMAND_SOURCE_DIR}/daemon/link/include)
-target_link_libraries(rtsan_daemon PUBLIC rtsan_rt PkgConfig::YAMLCPP ${CMAKE_DL_LIBS})
+target_link_libraries(rtsan_daemon PUBLIC rtsan_rt ${CMAKE_DL_LIBS})
 
 add_executable(rtsan_cycles ${TELEMAND_SOURCE_DIR}/tests/rtsan/rtsan_cycles.cpp)
 target_include_directories(rtsan_cycles PRIVATE ${TELEMAND_SOURCE_DIR}/tests)

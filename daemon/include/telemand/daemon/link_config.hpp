@@ -6,9 +6,13 @@
 
 #include "telemand/link/link_config.hpp"
 
+namespace telemand::config {
+class MapReader;
+}  // namespace telemand::config
+
 namespace telemand::daemon {
 
-class MapReader;
+using config::MapReader;
 
 /// Reads the `link` map (absent keys keep the defaults of LinkConfig); paths relative to base_dir.
 /// Throws ConfigError naming file, line, key, expected and found.

@@ -1,4 +1,4 @@
-#include "telemand/daemon/yaml_reader.hpp"
+#include "telemand/config/yaml_reader.hpp"
 
 #include <yaml-cpp/eventhandler.h>
 #include <yaml-cpp/parser.h>
@@ -15,7 +15,7 @@
 #include <sstream>
 #include <unordered_map>
 
-namespace telemand::daemon {
+namespace telemand::config {
 
 std::string location(const std::string& file, const YAML::Mark& mark) {
   const int line = mark.line >= 0 ? mark.line + 1 : 1;
@@ -118,9 +118,14 @@ class PrePass : public YAML::EventHandler {
   }
   void OnDocumentEnd() override {}
   void OnNull(const YAML::Mark& mark, YAML::anchor_t anchor) override { leaf(mark, anchor, "an empty key", ""); }
+  // An alias counts as the node it names, expanded (its size was recorded when the anchored
+  // node closed), and is a value like any other: the map expects a key after it, the list its
+  // next entry.
   void OnAlias(const YAML::Mark& mark, YAML::anchor_t anchor) override {
+    const bool as_key = !stack_.empty() && stack_.back().is_map && stack_.back().expect_key;
     const auto it = anchor_sizes_.find(anchor);
     node(mark, it == anchor_sizes_.end() ? 1 : it->second, /*is_key_ok=*/false, "an alias", "");
+    if (!as_key) after_value();
   }
   void OnScalar(const YAML::Mark& mark, const std::string&, YAML::anchor_t anchor, const std::string& value) override {
     leaf(mark, anchor, "", value);
@@ -233,7 +238,10 @@ class PrePass : public YAML::EventHandler {
 
 }  // namespace
 
-YAML::Node load_yaml_text(const std::string& text, const std::string& file, std::size_t max_bytes) {
+namespace {
+
+// The pre-pass, then YAML::Load; `documents` receives how many documents the text holds (0 or 1).
+YAML::Node parse_checked(const std::string& text, const std::string& file, std::size_t max_bytes, int& documents) {
   if (text.size() > max_bytes) {
     throw ConfigError(file + ":1:1: (file): expected at most " + std::to_string(max_bytes) + " bytes, found " +
                       std::to_string(text.size()) + "; the file is larger than the " + std::to_string(max_bytes) +
@@ -246,19 +254,102 @@ YAML::Node load_yaml_text(const std::string& text, const std::string& file, std:
     while (parser.HandleNextDocument(pre)) {
     }
   } catch (const YAML::ParserException& e) {
-    throw ConfigError(location(file, e.mark) + ": " + pre.current_path() + ": expected valid YAML, found a syntax error: " +
-                      e.msg);
+    throw YamlSyntaxError(location(file, e.mark) + ": " + pre.current_path() +
+                              ": expected valid YAML, found a syntax error: " + e.msg,
+                          e.mark, e.msg);
   } catch (const YAML::Exception& e) {
     throw ConfigError(location(file, e.mark) + ": " + pre.current_path() + ": YAML error: " + e.msg);
   }
-  if (pre.documents() == 0) {
-    throw ConfigError(file + ":1:1: (top level): expected a map of configuration keys, found an empty document");
-  }
+  documents = pre.documents();
+  if (documents == 0) return YAML::Node();
   try {
     return YAML::Load(text);
   } catch (const YAML::Exception& e) {
     throw ConfigError(location(file, e.mark) + ": (top level): YAML error: " + e.msg);
   }
+}
+
+}  // namespace
+
+YAML::Node load_yaml_text(const std::string& text, const std::string& file, std::size_t max_bytes) {
+  int documents = 0;
+  YAML::Node root = parse_checked(text, file, max_bytes, documents);
+  if (documents == 0) {
+    throw ConfigError(file + ":1:1: (top level): expected a map of configuration keys, found an empty document");
+  }
+  return root;
+}
+
+YAML::Node parse_yaml_text(const std::string& text, const std::string& file, std::size_t max_bytes) {
+  int documents = 0;
+  return parse_checked(text, file, max_bytes, documents);
+}
+
+namespace {
+
+// The value of `key` in map `map` (undefined when absent), without yaml-cpp's operator[].
+YAML::Node node_at_path_key(const YAML::Node& map, const std::string& key) {
+  for (auto it = map.begin(); it != map.end(); ++it) {
+    if (it->first.IsScalar() && it->first.Scalar() == key) return it->second;
+  }
+  return YAML::Node(YAML::NodeType::Undefined);
+}
+
+}  // namespace
+
+YAML::Node node_at_path(const YAML::Node& root, const std::string& key_path) {
+  YAML::Node n(root);
+  std::size_t start = 0;
+  while (start < key_path.size()) {
+    const std::size_t dot = key_path.find('.', start);
+    const std::string key = key_path.substr(start, dot == std::string::npos ? std::string::npos : dot - start);
+    if (!n.IsMap()) return YAML::Node(YAML::NodeType::Undefined);
+    bool found = false;
+    for (auto it = n.begin(); it != n.end() && !found; ++it) {
+      if (it->first.IsScalar() && it->first.Scalar() == key) {
+        n.reset(it->second);  // reset(), not operator= (which would overwrite the node in the tree)
+        found = true;
+      }
+    }
+    if (!found) return YAML::Node(YAML::NodeType::Undefined);
+    if (dot == std::string::npos) break;
+    start = dot + 1;
+  }
+  return n;
+}
+
+bool same_content(const YAML::Node& a, const YAML::Node& b) {
+  const bool a_empty = !a.IsDefined() || a.IsNull(), b_empty = !b.IsDefined() || b.IsNull();
+  if (a_empty || b_empty) return a_empty == b_empty;
+  if (a.Type() != b.Type()) return false;
+  switch (a.Type()) {
+    case YAML::NodeType::Scalar:
+      return a.Scalar() == b.Scalar();
+    case YAML::NodeType::Sequence:
+      if (a.size() != b.size()) return false;
+      for (std::size_t i = 0; i < a.size(); ++i) {
+        if (!same_content(a[i], b[i])) return false;
+      }
+      return true;
+    case YAML::NodeType::Map:
+      if (a.size() != b.size()) return false;
+      for (auto it = a.begin(); it != a.end(); ++it) {
+        if (!it->first.IsScalar()) return false;
+        const YAML::Node other = node_at_path_key(b, it->first.Scalar());
+        if (!other.IsDefined() || !same_content(it->second, other)) return false;
+      }
+      return true;
+    default:
+      return false;
+  }
+}
+
+OptionsNode read_options_node(const char* source_text, const char* source_name, const char* key_path,
+                              const char* options_text, const std::string& own_name) {
+  OptionsNode own{parse_yaml_text(options_text != nullptr ? options_text : "", own_name), own_name, "", false};
+  if (source_text == nullptr || source_name == nullptr || key_path == nullptr) return own;
+  OptionsNode in_file{node_at_path(parse_yaml_text(source_text, source_name), key_path), source_name, key_path, true};
+  return options_text == nullptr || same_content(in_file.node, own.node) ? in_file : own;
 }
 
 std::string read_config_file(const std::string& path, std::size_t max_bytes) {
@@ -403,10 +494,11 @@ std::string canonical(const std::vector<double>& v) {
 
 }  // namespace
 
-double MapReader::number(const std::string& key, std::optional<double> fallback, double min, double max) {
+double MapReader::number(const std::string& key, std::optional<double> fallback, double min, double max,
+                         const std::string& note) {
   known_.push_back(key);
   YAML::Node n = get(key);
-  const std::string expected = "a finite number" + range_text(min, max);
+  const std::string expected = "a finite number" + range_text(min, max) + (note.empty() ? "" : " (" + note + ")");
   double v = 0.0;
   if (!n.IsDefined()) {
     if (!fallback) fail(key, expected, "nothing (required key missing)");
@@ -490,11 +582,13 @@ std::string MapReader::choice(const std::string& key, const std::vector<std::str
 }
 
 std::vector<double> MapReader::numbers(const std::string& key, std::size_t size,
-                                       std::optional<std::vector<double>> fallback, double min, double max) {
+                                       std::optional<std::vector<double>> fallback, double min, double max,
+                                       const std::string& note) {
   known_.push_back(key);
   YAML::Node n = get(key);
+  const std::string suffix = note.empty() ? std::string() : " (" + note + ")";
   const std::string expected = (size ? "a list of " + std::to_string(size) : std::string("a non-empty list of")) +
-                               " finite numbers" + range_text(min, max);
+                               " finite numbers" + range_text(min, max) + suffix;
   std::vector<double> out;
   if (!n.IsDefined()) {
     if (!fallback) fail(key, expected, "nothing (required key missing)");
@@ -506,7 +600,7 @@ std::vector<double> MapReader::numbers(const std::string& key, std::size_t size,
       const YAML::Node e = n[i];
       if (!e.IsScalar() || quoted(e) || !parse_double(e.Scalar(), v) || !std::isfinite(v) || v < min || v > max) {
         throw ConfigError(location(file_, e.Mark()) + ": " + key_path(key) + "[" + std::to_string(i) +
-                          "]: expected a finite number" + range_text(min, max) + ", found " + describe(e));
+                          "]: expected a finite number" + range_text(min, max) + suffix + ", found " + describe(e));
       }
       out.push_back(v);
     }
@@ -544,6 +638,34 @@ MapReader MapReader::map(const std::string& key) {
   MapReader sub(file_, get(key), key_path(key), table_);
   if (!sub.node_.IsDefined()) sub.mark_ = mark_;
   return sub;
+}
+
+std::vector<MapReader> MapReader::maps(const std::string& key, std::size_t min_entries) {
+  known_.push_back(key);
+  const YAML::Node n = get(key);
+  const std::string expected = min_entries > 1    ? "a list of at least " + std::to_string(min_entries) + " maps"
+                               : min_entries == 1 ? std::string("a non-empty list of maps")
+                                                  : std::string("a list of maps");
+  std::vector<MapReader> out;
+  if (!n.IsDefined()) {
+    if (min_entries > 0) fail(key, expected, "nothing (required key missing)");
+    return out;
+  }
+  if (!n.IsSequence() || n.size() < min_entries) fail(key, expected, describe(n));
+  for (std::size_t i = 0; i < n.size(); ++i) {
+    const YAML::Node e = n[i];
+    const std::string path = key_path(printable(key)) + "[" + std::to_string(i) + "]";
+    if (!e.IsMap()) {
+      throw ConfigError(location(file_, e.Mark()) + ": " + path + ": expected a map of keys, found " + describe(e));
+    }
+    out.emplace_back(file_, e, path, table_);
+  }
+  return out;
+}
+
+std::string MapReader::found(const std::string& key) const {
+  const YAML::Node n = get(key);
+  return n.IsDefined() ? describe(n) : std::string("nothing (required key missing)");
 }
 
 YAML::Node MapReader::raw(const std::string& key) {
@@ -594,4 +716,4 @@ void MapReader::finish() const {
   }
 }
 
-}  // namespace telemand::daemon
+}  // namespace telemand::config

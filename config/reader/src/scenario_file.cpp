@@ -1,0 +1,185 @@
+// Scenario files: the schema of docs/scenarios.md read through the strict YAML reader.
+#include "telemand/config/scenario_file.hpp"
+
+#include <yaml-cpp/yaml.h>
+
+#include <algorithm>
+#include <cmath>
+#include <initializer_list>
+#include <optional>
+#include <sstream>
+#include <vector>
+
+#include "telemand/config/yaml_reader.hpp"
+
+namespace telemand::config {
+namespace {
+
+using rt::HandKeyframe;
+using rt::HandTrack;
+using rt::Scenario;
+using rt::ScenarioEvent;
+using rt::ScenarioEventType;
+using rt::ScenarioFrame;
+using rt::ScenarioSide;
+
+std::string format_number(double v) {
+  std::ostringstream os;
+  os << v;
+  return os.str();
+}
+
+// Refuses every key of `m` but `keys` before any value is read (a misspelt key is the error to
+// report, not the required key it leaves missing).
+void only(MapReader& m, std::initializer_list<const char*> keys) {
+  for (const char* k : keys) m.allow(k);
+  m.finish();
+}
+
+Eigen::Vector3d vector3(MapReader& m, const std::string& key, double bound, const std::string& note) {
+  const std::vector<double> v = m.numbers(key, 3, std::nullopt, -bound, bound, note);
+  return Eigen::Vector3d(v[0], v[1], v[2]);
+}
+
+ScenarioSide side_of(int i) { return i == 0 ? ScenarioSide::kLeft : ScenarioSide::kRight; }
+const char* side_name(ScenarioSide s) { return s == ScenarioSide::kLeft ? "left" : "right"; }
+
+// A hand track (section "hands") or a tracker track (section "trackers": clutch/button instead of grip).
+HandTrack parse_hand(MapReader& h, bool tracker) {
+  only(h, {"frame", "keyframes"});
+  HandTrack track;
+  track.scripted = true;
+  if (h.has("frame")) {
+    track.frame = h.choice("frame", {"start", "common"}) == "start" ? ScenarioFrame::kStart : ScenarioFrame::kCommon;
+  }
+  std::vector<MapReader> keyframes = h.maps("keyframes", 1);
+  for (std::size_t i = 0; i < keyframes.size(); ++i) {
+    MapReader& k = keyframes[i];
+    if (tracker) {
+      only(k, {"t_s", "xyz_m", "rpy_rad", "clutch", "button"});
+    } else {
+      only(k, {"t_s", "xyz_m", "rpy_rad", "grip"});
+    }
+    HandKeyframe kf;
+    if (i == 0) {
+      kf.t_s = k.number("t_s", std::nullopt, 0.0, 0.0, "the first keyframe starts the scenario");
+      if (track.frame == ScenarioFrame::kCommon) {
+        for (const char* key : {"xyz_m", "rpy_rad"}) {
+          if (!k.has(key)) {
+            k.fail(key, "a list of 3 finite numbers (frame \"common\" needs an absolute start)", k.found(key));
+          }
+        }
+      }
+    } else {
+      const HandKeyframe& prev = track.keyframes.back();
+      kf = prev;  // omitted fields keep the previous keyframe's value
+      const std::string expected = "a number > " + format_number(prev.t_s) + " (times must increase)";
+      if (!k.has("t_s")) k.fail("t_s", expected, k.found("t_s"));
+      const double t = k.number("t_s", std::nullopt, -1e300, 1e6);
+      if (!(t > prev.t_s)) k.fail("t_s", expected, k.found("t_s"));
+      kf.t_s = t;
+    }
+    if (k.has("xyz_m")) kf.xyz_m = vector3(k, "xyz_m", kScenarioWorkspace_m, "the scenario workspace");
+    if (k.has("rpy_rad")) kf.rpy_rad = vector3(k, "rpy_rad", kScenarioAngleBound_rad, "rpy angles");
+    if (!tracker) kf.grip = k.number("grip", kf.grip, 0.0, 1.0);
+    if (tracker) {
+      kf.clutch = k.boolean("clutch", kf.clutch);
+      kf.button = k.boolean("button", kf.button);
+    }
+    kf.quat = Eigen::Quaterniond(rt::rpy_to_matrix(kf.rpy_rad));
+    if (!track.keyframes.empty() && track.keyframes.back().quat.dot(kf.quat) < 0.0) {
+      kf.quat.coeffs() = -kf.quat.coeffs();  // same rotation; makes slerp take the short way
+    }
+    track.keyframes.push_back(kf);
+  }
+  return track;
+}
+
+ScenarioEvent parse_event(MapReader& e) {
+  only(e, {"type", "start_s", "duration_s", "side"});
+  ScenarioEvent ev;
+  ev.type = e.choice("type", {"link_drop", "feedback_drop"}) == "link_drop" ? ScenarioEventType::kLinkDrop
+                                                                            : ScenarioEventType::kFeedbackDrop;
+  ev.start_s = e.number("start_s", std::nullopt, 0.0, 1e6);
+  ev.duration_s = e.number("duration_s", std::nullopt, 0.0, 1e6);
+  if (ev.duration_s < 1e-9) e.fail("duration_s", "a finite number > 0", e.found("duration_s"));
+  if (e.has("side")) {
+    if (e.choice("side", {"left", "right"}) == "left") {
+      ev.right = false;
+    } else {
+      ev.left = false;
+    }
+  }
+  return ev;
+}
+
+Scenario parse_root(const YAML::Node& root, const std::string& source) {
+  MapReader top(source, root, "");
+  only(top, {"name", "duration_s", "hands", "trackers", "events"});
+
+  Scenario s;
+  s.source = source;
+  s.name = top.string("name");
+  if (s.name.empty()) top.fail("name", "a non-empty string", top.found("name"));
+
+  double last_keyframe_s = 0.0;
+  for (const bool tracker : {false, true}) {
+    const char* section = tracker ? "trackers" : "hands";
+    if (!top.has(section)) continue;
+    MapReader sides = top.map(section);
+    only(sides, {"left", "right"});
+    auto& tracks = tracker ? s.trackers : s.hands;
+    for (int i = 0; i < 2; ++i) {
+      const std::string side = side_name(side_of(i));
+      if (!sides.has(side)) continue;
+      MapReader h = sides.map(side);
+      tracks[static_cast<std::size_t>(i)] = parse_hand(h, tracker);
+      last_keyframe_s = std::max(last_keyframe_s, tracks[static_cast<std::size_t>(i)].keyframes.back().t_s);
+    }
+  }
+  for (auto* tracks : {&s.hands, &s.trackers}) {
+    for (auto& h : *tracks) {
+      if (!h.scripted) h.keyframes.assign(1, HandKeyframe{});  // hold the start pose
+    }
+  }
+
+  if (top.has("duration_s")) {
+    const double min = std::max(last_keyframe_s, 1e-3);
+    s.duration_s = top.number("duration_s", std::nullopt, min, 1e6, "not before the last keyframe");
+  } else {
+    if (last_keyframe_s <= 0.0) {
+      top.fail("duration_s", "a number > 0 (no keyframe gives the length)", top.found("duration_s"));
+    }
+    s.duration_s = last_keyframe_s;
+  }
+
+  for (MapReader& e : top.maps("events")) s.events.push_back(parse_event(e));
+  return s;
+}
+
+}  // namespace
+
+// ------------------------------------------------------------------------------- parsing ------
+
+Scenario parse_scenario(const std::string& yaml_text, const std::string& source) {
+  // Every error is the reader's ConfigError ("file:line:col: key: expected ..., found ..."),
+  // syntax and the reader's limits (nesting, alias expansion, duplicate or non-scalar keys, a
+  // second document) included.
+  try {
+    return parse_root(parse_yaml_text(yaml_text, source, kMaxScenarioBytes), source);
+  } catch (const ConfigError& e) {
+    throw ScenarioError(e.what());
+  }
+}
+
+Scenario load_scenario(const std::string& path) {
+  std::string text;
+  try {
+    text = read_config_file(path, kMaxScenarioBytes);
+  } catch (const ConfigError& e) {
+    throw ScenarioError(e.what());
+  }
+  return parse_scenario(text, path);
+}
+
+}  // namespace telemand::config
