@@ -9,6 +9,7 @@
 
 #include "pose_record.hpp"
 #include "telemand/daemon/avatar_arm.hpp"
+#include "telemand/shm/ring_names.hpp"
 #include "telemand/shm/events.hpp"
 #include "telemand/daemon/operator_arm.hpp"
 
@@ -76,7 +77,7 @@ ArmContext::ArmContext(const ArmSetup& setup, const shm::Segment& segment) : set
   if (setup.command_delay_ns > ArmSetup::kMaxDelayNs || setup.feedback_delay_ns > ArmSetup::kMaxDelayNs) {
     throw std::invalid_argument("link emulation delay over 1 s");
   }
-  event_w_ = shm::RingWriter<shm::Event>(segment.ring("events", shm::record_fingerprint<shm::Event>()));
+  event_w_ = shm::RingWriter<shm::Event>(segment.ring(shm::kEventsRing, shm::record_fingerprint<shm::Event>()));
   const int n = setup.model->n_joints();
   out_.tau_Nm.setZero(n);
   for (auto& t : out_.terms) t.setZero(n);
@@ -134,14 +135,14 @@ void ArmContext::report_partner(std::uint64_t now_ns, bool faulted, const char* 
 
 ArmCycle::ArmCycle(const ArmSetup& setup, const shm::Segment& segment)
     : ctx_(setup, segment), side_bit_(ctx_.left() ? 1u : 2u) {
-  const std::string name = shm::arm_name(setup.id);
-  sample_w_ =
-      shm::RingWriter<shm::ArmSample>(segment.ring("sample." + name, shm::record_fingerprint<shm::ArmSample>()));
+  const std::string sim_ring = shm::sim_ring_name(setup.id);
+  sample_w_ = shm::RingWriter<shm::ArmSample>(
+      segment.ring(shm::sample_ring_name(setup.id), shm::record_fingerprint<shm::ArmSample>()));
   for (const auto& e : segment.directory()) {
-    if (std::string(e.name) == "sim." + name) has_probe_ring_ = setup.backend->has_probe();
+    if (std::string(e.name) == sim_ring) has_probe_ring_ = setup.backend->has_probe();
   }
   if (has_probe_ring_) {
-    probe_w_ = shm::RingWriter<shm::SimProbe>(segment.ring("sim." + name, shm::record_fingerprint<shm::SimProbe>()));
+    probe_w_ = shm::RingWriter<shm::SimProbe>(segment.ring(sim_ring, shm::record_fingerprint<shm::SimProbe>()));
   }
   if (setup.id == shm::ArmId::kOperatorLeft || setup.id == shm::ArmId::kOperatorRight) {
     auto r = std::make_unique<OperatorArm>(ctx_, segment);

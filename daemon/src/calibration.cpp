@@ -7,7 +7,7 @@
 #include <ctime>
 #include <sstream>
 
-#include "config_writer.hpp"
+#include "telemand/daemon/config_writer.hpp"
 #include "telemand/shm/events.hpp"
 
 namespace telemand::daemon {

@@ -1,4 +1,4 @@
-#include "config_writer.hpp"
+#include "telemand/daemon/config_writer.hpp"
 
 #include <fcntl.h>
 #include <sys/stat.h>

@@ -12,6 +12,7 @@
 #include "telemand/daemon/arm_setup.hpp"
 #include "telemand/daemon/avatar_arm.hpp"
 #include "telemand/shm/events.hpp"
+#include "telemand/shm/ring_names.hpp"
 #include "telemand/daemon/json.hpp"
 #include "telemand/daemon/link_runtime.hpp"
 #include "telemand/daemon/request_limiter.hpp"
@@ -391,7 +392,7 @@ void Runtime::Impl::build() {
   }
   // 3. Shared memory.
   std::vector<shm::RingSpec> rings = shm::daemon_ring_specs(true);
-  rings.push_back(shm::RingSpec::of<shm::DaemonStatus>("status", 16));
+  rings.push_back(shm::RingSpec::of<shm::DaemonStatus>(shm::kStatusRing, 16));
   // Only a split role has a link: without the ring the operator arms apply no link gain (1).
   if (cfg.role != Role::kBoth) rings.push_back(link_ring_spec());
   segment = std::make_unique<shm::Segment>(shm::Segment::create(cfg.instance, rings));
@@ -400,7 +401,7 @@ void Runtime::Impl::build() {
   events = shm::RingWriter<shm::Event>(segment->ring(shm::kEventsRing, shm::record_fingerprint<shm::Event>()));
   replies = shm::RingWriter<shm::Event>(segment->ring(shm::kRepliesRing, shm::record_fingerprint<shm::Event>()));
   limiter = RequestLimiter(cfg.requests.rate_per_s, cfg.requests.burst);
-  status = shm::RingWriter<shm::DaemonStatus>(segment->ring("status", shm::record_fingerprint<shm::DaemonStatus>()));
+  status = shm::RingWriter<shm::DaemonStatus>(segment->ring(shm::kStatusRing, shm::record_fingerprint<shm::DaemonStatus>()));
   event_log = shm::RingReader<shm::Event>(segment->ring(shm::kEventsRing, shm::record_fingerprint<shm::Event>()), true);
   // Memory is locked once for the process, before the backend and the threads exist (MCL_FUTURE
   // covers what they allocate): a refusal is fatal with require_rt, else a warning in the log and

@@ -8,7 +8,9 @@ set_target_properties(telemand_sim_ode PROPERTIES
   LIBRARY_OUTPUT_DIRECTORY ${TELEMAND_BUILD_PLUGIN_DIR}
   CXX_VISIBILITY_PRESET hidden
   VISIBILITY_INLINES_HIDDEN ON)
-target_include_directories(telemand_sim_ode PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src
+# include/telemand/sim_ode: the options, the F/T sensor model and the seeded generator, which the
+# unit tests (tests/plugins/test_sim_ode_units.cpp) exercise directly; src/: the rest.
+target_include_directories(telemand_sim_ode PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/include ${CMAKE_CURRENT_SOURCE_DIR}/src
   ${CMAKE_SOURCE_DIR}/plugins/include)
 # Only telemand_backend_entry is exported; the statically linked telemand_rt and the reader
 # (config/reader) stay private so they cannot clash with the host's own copies.

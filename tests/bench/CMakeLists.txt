@@ -20,7 +20,6 @@ foreach(src ${TELEMAND_BENCH_SOURCES})
   string(FIND "${bench_text}" "telemand/daemon/" uses_daemon)
   if(NOT uses_daemon EQUAL -1 AND NOT stem STREQUAL "bench_link")  # whole-cycle benchmarks run the daemon runtime and its plugins
     target_link_libraries(${stem} PRIVATE telemand_daemon_lib)
-    target_include_directories(${stem} PRIVATE ${CMAKE_SOURCE_DIR}/daemon/src)
     if(TARGET telemand_sim_ode)
       add_dependencies(${stem} telemand_sim_ode)
     endif()

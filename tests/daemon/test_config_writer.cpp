@@ -9,7 +9,7 @@
 #include <fstream>
 #include <sstream>
 
-#include "config_writer.hpp"
+#include "telemand/daemon/config_writer.hpp"
 #include "telemand/daemon/config.hpp"
 
 using namespace telemand;

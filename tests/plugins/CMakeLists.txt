@@ -31,6 +31,7 @@ endforeach()
 # The sensor model and option parser, compiled into their unit test.
 if(TARGET plugins_test_sim_ode_units)
   target_sources(plugins_test_sim_ode_units PRIVATE ${SIM_ODE_SRC}/ft_sensor_model.cpp ${SIM_ODE_SRC}/options.cpp)
-  target_include_directories(plugins_test_sim_ode_units PRIVATE ${SIM_ODE_SRC} ${CMAKE_SOURCE_DIR}/plugins/include)
+  target_include_directories(plugins_test_sim_ode_units PRIVATE ${CMAKE_SOURCE_DIR}/plugins/sim_ode/include
+    ${CMAKE_SOURCE_DIR}/plugins/include)
   target_link_libraries(plugins_test_sim_ode_units PRIVATE telemand_config_reader PkgConfig::YAMLCPP)
 endif()

@@ -8,8 +8,8 @@
 #include <numbers>
 #include <string>
 
-#include "ft_sensor_model.hpp"
-#include "options.hpp"
+#include "telemand/sim_ode/ft_sensor_model.hpp"
+#include "telemand/sim_ode/options.hpp"
 
 namespace telemand::sim_ode {
 namespace {

@@ -20,6 +20,7 @@
 
 #include "telemand/link/link.hpp"
 #include "telemand/shm/segment.hpp"
+#include "telemand/shm/ring_names.hpp"
 #include "telemand_msgs.h"
 
 namespace telemand::daemon {

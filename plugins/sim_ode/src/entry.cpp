@@ -4,7 +4,7 @@
 #include <cstdio>
 #include <exception>
 
-#include "options.hpp"
+#include "telemand/sim_ode/options.hpp"
 #include "sim_backend.hpp"
 #include "telemand/plugins/backend_abi.h"
 

@@ -1,4 +1,4 @@
-#include "ft_sensor_model.hpp"
+#include "telemand/sim_ode/ft_sensor_model.hpp"
 
 #include <cmath>
 #include <numbers>

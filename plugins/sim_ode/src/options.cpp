@@ -1,6 +1,6 @@
 // Strict parsing of the sim_ode options: every key is known, every value checked. The YAML is read
 // by the shared strict reader (telemand/config/yaml_reader.hpp).
-#include "options.hpp"
+#include "telemand/sim_ode/options.hpp"
 
 #include <yaml-cpp/yaml.h>
 

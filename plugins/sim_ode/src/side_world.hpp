@@ -14,7 +14,7 @@
 #include <string>
 #include <vector>
 
-#include "options.hpp"
+#include "telemand/sim_ode/options.hpp"
 #include "urdf_arm.hpp"
 
 namespace telemand::sim_ode {

@@ -15,9 +15,9 @@
 #include <string>
 #include <vector>
 
-#include "ft_sensor_model.hpp"
-#include "options.hpp"
-#include "rng.hpp"
+#include "telemand/sim_ode/ft_sensor_model.hpp"
+#include "telemand/sim_ode/options.hpp"
+#include "telemand/sim_ode/rng.hpp"
 #include "side_world.hpp"
 #include "sim_hand.hpp"
 #include "telemand/plugins/backend_abi.h"

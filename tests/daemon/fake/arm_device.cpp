@@ -77,6 +77,7 @@ const tm_backend_api kApi = {
     nullptr,  // write_glove
     nullptr,  // read_probe
     fake_read_tracker,
+    nullptr,  // check_options: no options
 };
 
 }  // namespace

@@ -11,8 +11,8 @@
 #include <Eigen/Core>
 #include <cstdint>
 
-#include "options.hpp"
-#include "rng.hpp"
+#include "telemand/sim_ode/options.hpp"
+#include "telemand/sim_ode/rng.hpp"
 #include "telemand/plugins/backend_abi.h"
 
 namespace telemand::sim_ode {
