@@ -1,4 +1,4 @@
-// Controller keys of the full force-feedback controllers (issue 3): operator limit avoidance,
+// Controller keys of the full force-feedback controllers (docs/control.md): operator limit avoidance,
 // predictive avatar model, oscillation observer, force difference; avatar safety stop; link
 // emulation. Every key is documented in docs/config.md; angles are given in degrees in the file
 // (as the paper states them) and converted here.

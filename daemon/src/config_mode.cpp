@@ -1,4 +1,4 @@
-// Control-mode keys (issue 4 item 4, docs/modes.md): `mode:` — the mode the daemon starts in
+// Control-mode keys (docs/modes.md): `mode:` — the mode the daemon starts in
 // (telemandctl mode switches it at runtime) — and `tracker:` — tracker mode's open and closed hand
 // poses per avatar hand, one value per channel of that hand's model (hands.<arm>.channels), each
 // within the channel's limits. Both need a restart (not in reload.cpp's hot list): a running mode

@@ -110,7 +110,7 @@ struct DaemonConfig {
   rt::AvatarParams avatar_params;
   double operator_null_stiffness = 0, operator_null_damping = 0;
   double avatar_null_stiffness = 0, avatar_null_damping = 0;
-  EmulationConfig emulation;  // (lead, issue 3: keep) link emulation delays
+  EmulationConfig emulation;  // `emulation:`: link delays emulated in role both (docs/config.md)
   ReloadConfig reload;
   DeviceLimits devices;  // `devices:`: the boundary checks of every device value (docs/safety.md)
   LinkConfig link;  // split deployment (roles operator/avatar): the Cyclone DDS link, docs/link.md
@@ -129,8 +129,7 @@ struct DaemonConfig {
 
 DaemonConfig load_config(const std::string& path, const Overrides& overrides = {});
 
-/// (lead, issue 3: keep) The controller keys of the `operator:` and `avatar:` sections beyond the
-/// skeleton's (limit avoidance, predictive model, observer, force difference, safety stop) and
+/// The controller keys of the `operator:` and `avatar:` sections beyond the gains (limit avoidance, predictive model, observer, force difference, safety stop) and
 /// `emulation:`. daemon/src/config_control.cpp; docs/config.md lists them.
 void read_operator_control(MapReader& r, rt::OperatorParams& p);
 void read_avatar_control(MapReader& r, rt::AvatarParams& p);

@@ -1,4 +1,4 @@
-// The user study's three control modes (issue 4 item 4): exoskeleton with force feedback (exo-ff),
+// The user study's three control modes (docs/modes.md): exoskeleton with force feedback (exo-ff),
 // exoskeleton without force or haptic feedback (exo-noff), and tracker mode (a hand-pose input
 // device with a clutch, rt/tracker_clutch.hpp). FeedbackGate is the operator arm's share of a mode
 // switch: the displayed avatar force (feedback gain and tau_diff together, one factor multiplying

@@ -1,4 +1,4 @@
-// Tracker mode (issue 4 item 4, the user study's third control mode): a hand-pose input device
+// Tracker mode (docs/modes.md, the user study's third control mode): a hand-pose input device
 // (tracker) with a clutch and a button replaces the exoskeleton as the source of the avatar's goal.
 // The avatar follows the tracker's motion only while the clutch is held, relative to where the
 // avatar hand was when the clutch was pressed (a "clutched" teleoperation: the operator may

@@ -28,7 +28,7 @@ enum class ArmId : std::uint32_t {
 };
 inline constexpr std::uint32_t kNumArms = 4;
 
-/// Per-arm controller state (state machine of issue 3; the skeleton uses a subset).
+/// Per-arm controller state (docs/control.md "State machine (avatar)"; docs/safety.md for kFault).
 enum class ArmState : std::uint32_t {
   kIdle = 0,          // not started
   kInitialising = 1,  // avatar: 3 s fade to a new goal
