@@ -9,9 +9,9 @@
 
 #include "pose_record.hpp"
 #include "telemand/daemon/avatar_arm.hpp"
-#include "telemand/shm/ring_names.hpp"
-#include "telemand/shm/events.hpp"
 #include "telemand/daemon/operator_arm.hpp"
+#include "telemand/shm/events.hpp"
+#include "telemand/shm/ring_names.hpp"
 
 namespace telemand::daemon {
 
@@ -127,8 +127,8 @@ void ArmContext::report_partner(std::uint64_t now_ns, bool faulted, const char* 
   if (faulted == partner_reported_) return;
   partner_reported_ = faulted;
   const shm::ArmState st = state();
-  publish_event(now_ns, faulted ? shm::EventSeverity::kWarning : shm::EventSeverity::kInfo, shm::kEventPartnerFault, st, st,
-                text);
+  publish_event(now_ns, faulted ? shm::EventSeverity::kWarning : shm::EventSeverity::kInfo, shm::kEventPartnerFault, st,
+                st, text);
 }
 
 // ------------------------------------------------------------------ the cycle ----
@@ -261,7 +261,8 @@ bool ArmCycle::read_devices(std::uint64_t now) noexcept TELEMAND_NONBLOCKING {
                        (!has_ft_ || checks_.check_ft(ft_status, ctx_.ft(), verdict_));
   report_degraded(now, arm_status, ft_status);
   if (!healthy) {
-    enter_fault(arm_status == TM_FAULT || (has_ft_ && ft_status == TM_FAULT) ? shm::kEventBackendFault : shm::kEventDeviceInvalid,
+    enter_fault(arm_status == TM_FAULT || (has_ft_ && ft_status == TM_FAULT) ? shm::kEventBackendFault
+                                                                             : shm::kEventDeviceInvalid,
                 verdict_.text);
   } else if (prev_cycle_ns_ != 0 && now > prev_cycle_ns_ && now - prev_cycle_ns_ > stall_timeout_ns_) {
     // The thread came back from a stall (a device call that blocked): what it computed before is
@@ -456,8 +457,8 @@ void ArmCycle::cycle_fault(std::uint64_t now, shm::ArmState prev_state, bool hea
   if (ack && !healthy) {
     char text[96];
     std::snprintf(text, sizeof text, "ack refused: %.80s", verdict_.text);
-    ctx_.publish_event(now, shm::EventSeverity::kWarning, shm::kEventFaultAck, shm::ArmState::kFault, shm::ArmState::kFault,
-                       text);
+    ctx_.publish_event(now, shm::EventSeverity::kWarning, shm::kEventFaultAck, shm::ArmState::kFault,
+                       shm::ArmState::kFault, text);
   } else if ((ack || auto_recover) && healthy) {
     leave_fault(now, ack ? "fault acknowledged: re-engaging through the start fade"
                          : "devices valid for devices.fault_recover_s: re-engaging through the start fade");
@@ -473,7 +474,8 @@ void ArmCycle::leave_fault(std::uint64_t now, const char* how) noexcept TELEMAND
   // rises from zero at the rate limit.
   role_->resume();
   restart();
-  ctx_.publish_event(now, shm::EventSeverity::kInfo, shm::kEventFaultAck, shm::ArmState::kFault, shm::ArmState::kFault, how);
+  ctx_.publish_event(now, shm::EventSeverity::kInfo, shm::kEventFaultAck, shm::ArmState::kFault, shm::ArmState::kFault,
+                     how);
 }
 
 void ArmCycle::report_degraded(std::uint64_t now, tm_status arm_status,

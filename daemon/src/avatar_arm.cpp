@@ -34,10 +34,10 @@ double ErrorStats::quantile_mm(double q) const noexcept {
 AvatarArm::AvatarArm(ArmContext& arm, const shm::Segment& segment) : arm_(arm) {
   const ArmSetup& setup = arm.setup();
   const std::uint32_t side = shm::side_of(setup.id);
-  fb_w_ =
-      shm::RingWriter<shm::AvatarFeedback>(segment.ring(shm::feedback_ring_name(side), shm::record_fingerprint<shm::AvatarFeedback>()));
-  cmd_r_ =
-      shm::RingReader<shm::TeleopCommand>(segment.ring(shm::command_ring_name(side), shm::record_fingerprint<shm::TeleopCommand>()));
+  fb_w_ = shm::RingWriter<shm::AvatarFeedback>(
+      segment.ring(shm::feedback_ring_name(side), shm::record_fingerprint<shm::AvatarFeedback>()));
+  cmd_r_ = shm::RingReader<shm::TeleopCommand>(
+      segment.ring(shm::command_ring_name(side), shm::record_fingerprint<shm::TeleopCommand>()));
   const int n = setup.model->n_joints();
   for (auto* v : {&in_.q_rad, &in_.dq_rad_s, &in_.tau_ext_Nm}) v->setZero(n);
   cmd_delay_.reserve(setup.command_delay_ns, static_cast<std::uint64_t>(setup.dt_s * 1e9));

@@ -1,8 +1,8 @@
 #include "telemand/daemon/config.hpp"
 
 #include <Eigen/Eigenvalues>
-#include <cmath>
 #include <cctype>
+#include <cmath>
 #include <filesystem>
 #include <sstream>
 #include <tuple>
@@ -32,7 +32,9 @@ std::string regular_file_problem(const std::string& path) {
   return "";
 }
 
-const char* clock_name(ClockMode c) noexcept { return c == ClockMode::kLockstep ? "lockstep" : "realtime"; }
+const char* clock_name(ClockMode c) noexcept {
+  return c == ClockMode::kLockstep ? "lockstep" : "realtime";
+}
 
 std::string DaemonConfig::where(const std::string& key_path) const {
   const auto it = keys.find(key_path);
@@ -47,7 +49,9 @@ bool arm_selected(const DaemonConfig& cfg, std::uint32_t i) {
 
 namespace {
 
-Eigen::Vector3d vec3(const std::vector<double>& v) { return Eigen::Vector3d(v[0], v[1], v[2]); }
+Eigen::Vector3d vec3(const std::vector<double>& v) {
+  return Eigen::Vector3d(v[0], v[1], v[2]);
+}
 
 rt::Matrix6 matrix6(MapReader& r, const std::string& key, const std::vector<double>& fallback_diag) {
   std::vector<double> v;
@@ -89,7 +93,8 @@ rt::RtConfig read_rt(MapReader r, const rt::RtConfig& defaults) {
   rt::RtConfig c = defaults;
   c.priority = static_cast<int>(r.integer("priority", defaults.priority, 1, 99));
   c.cpu = static_cast<int>(r.integer("cpu", defaults.cpu, -1, 1023));
-  c.phase_ns = static_cast<std::uint64_t>(r.number("phase_us", static_cast<double>(defaults.phase_ns) / 1e3, 0, 1e6) * 1e3);
+  c.phase_ns =
+      static_cast<std::uint64_t>(r.number("phase_us", static_cast<double>(defaults.phase_ns) / 1e3, 0, 1e6) * 1e3);
   r.finish();
   return c;
 }
@@ -99,7 +104,8 @@ void read_arm(MapReader r, ArmConfig& a, const std::string& config_dir, const Da
   a.present = true;
   const std::string expected_side = a.name.rfind("operator", 0) == 0 ? "operator" : "avatar";
   a.side = r.choice("side", {"operator", "avatar"}, expected_side);
-  if (a.side != expected_side) r.fail("side", "\"" + expected_side + "\" for arm " + a.name, "\"" + printable(a.side) + "\"");
+  if (a.side != expected_side)
+    r.fail("side", "\"" + expected_side + "\" for arm " + a.name, "\"" + printable(a.side) + "\"");
   a.model.urdf_path = resolve_path(config_dir, r.string("urdf"));
   if (const std::string why = regular_file_problem(a.model.urdf_path); !why.empty()) {
     r.fail("urdf", "an existing URDF file", "\"" + a.model.urdf_path + "\" (" + why + ")");
@@ -181,14 +187,19 @@ void check_arm_set(const DaemonConfig& cfg, const YAML::Node& root_node) {
         const shm::ArmId partner = present(op) ? op : av;
         throw ConfigError(where + ": arms." + name(missing) +
                           ": expected an arm (keys urdf, root_link, base_link, tip_link, q_initial) as the partner of "
-                          "arms." + name(partner) + " (" + role + " runs each side as an operator/avatar pair; or "
-                          "leave out both arms of the " + side + " side), found nothing (arm missing)");
+                          "arms." +
+                          name(partner) + " (" + role +
+                          " runs each side as an operator/avatar pair; or "
+                          "leave out both arms of the " +
+                          side + " side), found nothing (arm missing)");
       }
       any = any || present(op);
     }
     if (!any) {
-      throw ConfigError(where + ": arms: expected at least one pair of arms (operator_left with avatar_left, "
-                        "operator_right with avatar_right) for " + role + ", found none");
+      throw ConfigError(where +
+                        ": arms: expected at least one pair of arms (operator_left with avatar_left, "
+                        "operator_right with avatar_right) for " +
+                        role + ", found none");
     }
     return;
   }
@@ -196,8 +207,10 @@ void check_arm_set(const DaemonConfig& cfg, const YAML::Node& root_node) {
   const shm::ArmId left = op ? shm::ArmId::kOperatorLeft : shm::ArmId::kAvatarLeft;
   const shm::ArmId right = op ? shm::ArmId::kOperatorRight : shm::ArmId::kAvatarRight;
   if (!present(left) && !present(right)) {
-    throw ConfigError(where + ": arms: expected " + name(left) + " or " + name(right) + " (keys urdf, root_link, "
-                      "base_link, tip_link, q_initial) because " + role + " runs them, found neither (arm missing)");
+    throw ConfigError(where + ": arms: expected " + name(left) + " or " + name(right) +
+                      " (keys urdf, root_link, "
+                      "base_link, tip_link, q_initial) because " +
+                      role + " runs them, found neither (arm missing)");
   }
 }
 
@@ -213,8 +226,9 @@ DaemonConfig load_from_node(DaemonConfig cfg, const YAML::Node& root_node, const
   if (!valid_instance(cfg.instance)) {
     root.fail("instance", "1 to 48 characters from A-Z a-z 0-9 _ -", "\"" + printable(cfg.instance) + "\"");
   }
-  cfg.clock = root.choice("clock", {"realtime", "lockstep"}, std::string("realtime")) == "lockstep" ? ClockMode::kLockstep
-                                                                                                  : ClockMode::kRealtime;
+  cfg.clock = root.choice("clock", {"realtime", "lockstep"}, std::string("realtime")) == "lockstep"
+                  ? ClockMode::kLockstep
+                  : ClockMode::kRealtime;
   const std::string role = root.choice("role", {"both", "operator", "avatar"}, std::string("both"));
   cfg.role = role == "operator" ? Role::kOperator : role == "avatar" ? Role::kAvatar : Role::kBoth;
   {
@@ -368,7 +382,8 @@ std::unique_ptr<rt::ArmModel> load_arm_model(const DaemonConfig& cfg, const ArmC
   } catch (const rt::UrdfValueError& e) {
     throw ConfigError(cfg.where("arms." + a.name + ".urdf") +
                       ": expected a URDF whose values urdfdom reads and whose inertials are physical (docs/config.md "
-                      "\"URDF inertials\"), found: " + e.what());
+                      "\"URDF inertials\"), found: " +
+                      e.what());
   } catch (const rt::ModelError& e) {
     // Cite the key the model names first: "tip_link 'x' not found" -> arms.<arm>.tip_link.
     const std::string msg = e.what();
@@ -382,8 +397,8 @@ std::unique_ptr<rt::ArmModel> load_arm_model(const DaemonConfig& cfg, const ArmC
       }
     }
     if (key == "ft_link" && !cfg.keys.count("arms." + a.name + ".ft_link")) key = "tip_link";
-    throw ConfigError(cfg.where("arms." + a.name + "." + key) + ": expected an arm chain the URDF defines, found: " +
-                      msg);
+    throw ConfigError(cfg.where("arms." + a.name + "." + key) +
+                      ": expected an arm chain the URDF defines, found: " + msg);
   }
 }
 
@@ -443,8 +458,8 @@ void check_arm_against_model(const DaemonConfig& cfg, const ArmConfig& a, const 
       const double v = q[static_cast<std::size_t>(i)];
       if (v < lim.q_min_rad[i] - 1e-9 || v > lim.q_max_rad[i] + 1e-9) {
         std::ostringstream o;
-        o << "a joint position within the limits [" << lim.q_min_rad[i] << ", " << lim.q_max_rad[i] << "] rad of joint '"
-          << m.joint_names()[static_cast<std::size_t>(i)] << "'";
+        o << "a joint position within the limits [" << lim.q_min_rad[i] << ", " << lim.q_max_rad[i]
+          << "] rad of joint '" << m.joint_names()[static_cast<std::size_t>(i)] << "'";
         std::ostringstream f;
         f << v;
         throw ConfigError(cfg.where("arms." + a.name + "." + key) + "[" + std::to_string(i) + "]: expected " + o.str() +

@@ -71,7 +71,8 @@ void read_operator_control(MapReader& r, rt::OperatorParams& p) {
     MapReader o = r.map("observer");
     auto& b = p.observer;
     b.enabled = o.boolean("enabled", true);
-    b.window_length = static_cast<int>(o.integer("window_length", b.window_length, 4, rt::OscillationObserver::kMaxWindowLength));
+    b.window_length =
+        static_cast<int>(o.integer("window_length", b.window_length, 4, rt::OscillationObserver::kMaxWindowLength));
     b.bin = static_cast<int>(o.integer("bin", b.bin, 1, b.window_length / 2 - 1));
     b.v_min = o.number("v_min", b.v_min, 0.0, 1e9);
     b.v_max = o.number("v_max", b.v_max, 0.0, 1e9);

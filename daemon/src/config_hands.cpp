@@ -125,7 +125,8 @@ HandConfig read_hand(MapReader r, const std::string& arm) {
     std::uint8_t mask = 0;
     for (const std::string& f : ch.strings("fingers", std::vector<std::string>{})) {
       const int fi = finger_index(f);
-      if (fi < 0) ch.fail("fingers", "finger names among thumb, index, middle, ring, little", "\"" + printable(f) + "\"");
+      if (fi < 0)
+        ch.fail("fingers", "finger names among thumb, index, middle, ring, little", "\"" + printable(f) + "\"");
       mask = static_cast<std::uint8_t>(mask | (1u << fi));
     }
     c.finger_mask[static_cast<std::size_t>(i)] = mask;
@@ -134,7 +135,8 @@ HandConfig read_hand(MapReader r, const std::string& arm) {
 
   MapReader fingers = r.map("fingers");
   for (const std::string& f : fingers.keys()) {
-    if (finger_index(f) < 0) fingers.fail(f, "a finger among thumb, index, middle, ring, little", "\"" + printable(f) + "\"");
+    if (finger_index(f) < 0)
+      fingers.fail(f, "a finger among thumb, index, middle, ring, little", "\"" + printable(f) + "\"");
   }
   for (int f = 0; f < rt::kFingerCount; ++f) {
     const std::string name = rt::finger_name(f);
@@ -153,11 +155,10 @@ HandConfig read_hand(MapReader r, const std::string& arm) {
     MapReader fr = fingers.map(name);
     const double on = fr.number("on_mA", std::nullopt, 0.0, 1e6);
     const double hyst = fr.number("hysteresis_mA", 0.0, 0.0, 1e6);
-    if (!(on > hyst))
-      fr.fail("hysteresis_mA", "a value below on_mA (" + text(on) + ")", text(hyst));
+    if (!(on > hyst)) fr.fail("hysteresis_mA", "a value below on_mA (" + text(on) + ")", text(hyst));
     if (used && !(on < limit)) {
-      fr.fail("on_mA",
-              "a threshold below the current limit of the finger's channels (" + text(limit) + " mA)", text(on));
+      fr.fail("on_mA", "a threshold below the current limit of the finger's channels (" + text(limit) + " mA)",
+              text(on));
     }
     c.current_on_mA[static_cast<std::size_t>(f)] = on;
     c.hysteresis_mA[static_cast<std::size_t>(f)] = hyst;

@@ -343,7 +343,7 @@ void replace_file_atomically(const std::string& path, const std::string& content
   std::array<char, PATH_MAX> resolved{};
   if (::realpath(path.c_str(), resolved.data()) == nullptr) throw ConfigWriteError(errno_text("resolve", path));
   const std::string target(resolved.data());
-  struct stat st {};
+  struct stat st{};
   if (::stat(target.c_str(), &st) != 0) throw ConfigWriteError(errno_text("stat", target));
   const std::size_t slash = target.rfind('/');
   const std::string dir = slash == 0 ? "/" : target.substr(0, slash);

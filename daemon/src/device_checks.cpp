@@ -11,12 +11,18 @@ namespace telemand::daemon {
 
 const char* device_slot_name(DeviceSlot s) noexcept {
   switch (s) {
-    case DeviceSlot::kArm: return "arm";
-    case DeviceSlot::kFtSensor: return "ft_sensor";
-    case DeviceSlot::kHand: return "hand";
-    case DeviceSlot::kGlove: return "glove";
-    case DeviceSlot::kTracker: return "tracker";
-    case DeviceSlot::kRing: return "ring";
+    case DeviceSlot::kArm:
+      return "arm";
+    case DeviceSlot::kFtSensor:
+      return "ft_sensor";
+    case DeviceSlot::kHand:
+      return "hand";
+    case DeviceSlot::kGlove:
+      return "glove";
+    case DeviceSlot::kTracker:
+      return "tracker";
+    case DeviceSlot::kRing:
+      return "ring";
   }
   return "device";
 }
@@ -36,7 +42,8 @@ namespace {
 /// Every value of v[0..n) finite; else the verdict names field[index].
 bool all_finite(const double* v, std::uint32_t n, DeviceSlot slot, const char* field, DeviceVerdict& out) noexcept {
   for (std::uint32_t i = 0; i < n; ++i) {
-    if (!std::isfinite(v[i])) return out.fail(slot, "%s %s[%u] = %g (expected a finite value)", device_slot_name(slot), field, i, v[i]);
+    if (!std::isfinite(v[i]))
+      return out.fail(slot, "%s %s[%u] = %g (expected a finite value)", device_slot_name(slot), field, i, v[i]);
   }
   return true;
 }
@@ -47,11 +54,12 @@ bool wrench_in_range(const double* w, const DeviceLimits& lim, DeviceSlot slot, 
   if (!all_finite(w, 6, slot, field, out)) return false;
   for (std::uint32_t i = 0; i < 3; ++i) {
     if (std::abs(w[i]) > lim.force_max_N) {
-      return out.fail(slot, "%s %s[%u] = %.6g N (expected |F| <= %g N)", device_slot_name(slot), field, i, w[i], lim.force_max_N);
+      return out.fail(slot, "%s %s[%u] = %.6g N (expected |F| <= %g N)", device_slot_name(slot), field, i, w[i],
+                      lim.force_max_N);
     }
     if (std::abs(w[i + 3]) > lim.torque_max_Nm) {
-      return out.fail(slot, "%s %s[%u] = %.6g Nm (expected |T| <= %g Nm)", device_slot_name(slot), field, i + 3, w[i + 3],
-                      lim.torque_max_Nm);
+      return out.fail(slot, "%s %s[%u] = %.6g Nm (expected |T| <= %g Nm)", device_slot_name(slot), field, i + 3,
+                      w[i + 3], lim.torque_max_Nm);
     }
   }
   return true;
@@ -106,7 +114,8 @@ bool DeviceChecker::check_arm(tm_status status, const tm_arm_state& s, DeviceVer
   const auto n = static_cast<std::uint32_t>(model_->n_joints());
   if (s.n_joints != n) return v.fail(kSlot, "arm n_joints = %u (expected %u, the model's)", s.n_joints, n);
   if (!all_finite(s.q_rad, n, kSlot, "q", v) || !all_finite(s.dq_rad_s, n, kSlot, "dq", v) ||
-      !all_finite(s.tau_measured_Nm, n, kSlot, "tau_measured", v) || !all_finite(s.tau_ext_Nm, n, kSlot, "tau_ext", v)) {
+      !all_finite(s.tau_measured_Nm, n, kSlot, "tau_measured", v) ||
+      !all_finite(s.tau_ext_Nm, n, kSlot, "tau_ext", v)) {
     return false;
   }
   const rt::JointLimits& lim = model_->limits();
@@ -152,7 +161,8 @@ bool DeviceChecker::check_ft(tm_status status, const tm_ft_sample& s, DeviceVerd
   return true;
 }
 
-bool DeviceChecker::check_hand(tm_status status, const tm_hand_state& s, std::uint32_t n_channels, DeviceVerdict& v) noexcept {
+bool DeviceChecker::check_hand(tm_status status, const tm_hand_state& s, std::uint32_t n_channels,
+                               DeviceVerdict& v) noexcept {
   constexpr DeviceSlot kSlot = DeviceSlot::kHand;
   if (!status_usable(status, kSlot, v)) return false;
   if (s.n_channels != n_channels) return v.fail(kSlot, "hand n_channels = %u (expected %u)", s.n_channels, n_channels);
@@ -160,14 +170,16 @@ bool DeviceChecker::check_hand(tm_status status, const tm_hand_state& s, std::ui
 }
 
 bool DeviceChecker::check_glove(tm_status status, const tm_glove_state& s, DeviceVerdict& v) noexcept {
-  return status_usable(status, DeviceSlot::kGlove, v) && all_finite(s.q_rad, TM_GLOVE_JOINTS, DeviceSlot::kGlove, "q", v);
+  return status_usable(status, DeviceSlot::kGlove, v) &&
+         all_finite(s.q_rad, TM_GLOVE_JOINTS, DeviceSlot::kGlove, "q", v);
 }
 
 bool DeviceChecker::check_tracker(tm_status status, const tm_tracker_state& s, DeviceVerdict& v) noexcept {
   constexpr DeviceSlot kSlot = DeviceSlot::kTracker;
   if (!status_usable(status, kSlot, v)) return false;
   if (s.valid == 0) return true;  // tracking lost is the device's own, documented state
-  if (!all_finite(s.p_common_hand, 3, kSlot, "p", v) || !all_finite(s.quat_common_hand, 4, kSlot, "quat", v)) return false;
+  if (!all_finite(s.p_common_hand, 3, kSlot, "p", v) || !all_finite(s.quat_common_hand, 4, kSlot, "quat", v))
+    return false;
   return unit_quaternion(s.quat_common_hand, kSlot, "tracker", v);
 }
 

@@ -35,9 +35,11 @@ void check_link_config(const DaemonConfig& cfg) {
 
 std::string insecure_link_warning(const DaemonConfig& cfg) {
   if (cfg.role == Role::kBoth || cfg.link.security.enabled) return {};
-  return role_origin(cfg) + ": the link runs WITHOUT DDS Security (link.allow_insecure: true): no authentication, "
-         "no encryption; anyone reaching DDS domain " + std::to_string(cfg.link.domain_id) +
-         " can " + (cfg.role == Role::kAvatar ? "command this daemon's arms" : "feed this daemon's operator arms") +
+  return role_origin(cfg) +
+         ": the link runs WITHOUT DDS Security (link.allow_insecure: true): no authentication, "
+         "no encryption; anyone reaching DDS domain " +
+         std::to_string(cfg.link.domain_id) + " can " +
+         (cfg.role == Role::kAvatar ? "command this daemon's arms" : "feed this daemon's operator arms") +
          " (docs/link.md \"Security\")";
 }
 

@@ -43,7 +43,7 @@ bool stderr_is_journal() noexcept {
   std::uintmax_t dev = 0, ino = 0;
   char tail = 0;
   if (std::sscanf(env, "%ju:%ju%c", &dev, &ino, &tail) != 2) return false;
-  struct stat st {};
+  struct stat st{};
   if (::fstat(STDERR_FILENO, &st) != 0) return false;
   return static_cast<std::uintmax_t>(st.st_dev) == dev && static_cast<std::uintmax_t>(st.st_ino) == ino;
 }

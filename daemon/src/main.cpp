@@ -59,7 +59,7 @@ void install_signal_handlers() {
       telemand::daemon::stderr_is_journal());
   g_second_signal_len = std::min(line.size(), sizeof g_second_signal_line);
   std::memcpy(g_second_signal_line, line.data(), g_second_signal_len);
-  struct sigaction sa {};
+  struct sigaction sa{};
   sigemptyset(&sa.sa_mask);
   sa.sa_flags = SA_RESTART;
   sa.sa_handler = on_stop_signal;

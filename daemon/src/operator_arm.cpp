@@ -14,10 +14,10 @@ namespace telemand::daemon {
 OperatorArm::OperatorArm(ArmContext& arm, const shm::Segment& segment) : arm_(arm) {
   const ArmSetup& setup = arm.setup();
   const std::uint32_t side = shm::side_of(setup.id);
-  cmd_w_ =
-      shm::RingWriter<shm::TeleopCommand>(segment.ring(shm::command_ring_name(side), shm::record_fingerprint<shm::TeleopCommand>()));
-  fb_r_ =
-      shm::RingReader<shm::AvatarFeedback>(segment.ring(shm::feedback_ring_name(side), shm::record_fingerprint<shm::AvatarFeedback>()));
+  cmd_w_ = shm::RingWriter<shm::TeleopCommand>(
+      segment.ring(shm::command_ring_name(side), shm::record_fingerprint<shm::TeleopCommand>()));
+  fb_r_ = shm::RingReader<shm::AvatarFeedback>(
+      segment.ring(shm::feedback_ring_name(side), shm::record_fingerprint<shm::AvatarFeedback>()));
   has_glove_ = setup.backend->has_device(setup.backend_index, TM_SLOT_GLOVE);
   has_tracker_ = setup.backend->has_device(setup.backend_index, TM_SLOT_TRACKER);
   for (const auto& e : segment.directory()) {

@@ -70,7 +70,8 @@ constexpr const char* kHot[] = {
     "operator.**", "avatar.**", "arms.*.q_null", "arms.*.dtau_max_Nm_s", "arms.*.ft_calibration.**", "reload.**",
 };
 // An arm whose model keys change gets a new model at the next start: all its keys wait for it.
-constexpr const char* kModelKeys[] = {"urdf", "root_link", "base_link", "tip_link", "ft_link", "hand_xyz", "hand_rpy", "side"};
+constexpr const char* kModelKeys[] = {"urdf",    "root_link", "base_link", "tip_link",
+                                      "ft_link", "hand_xyz",  "hand_rpy",  "side"};
 
 std::string format_seconds(double s) {
   std::ostringstream o;
@@ -92,7 +93,8 @@ std::string fit_keys(const std::string& prefix, const std::vector<std::string>& 
     const std::string item = (i ? ", " : "") + keys[i];
     const std::size_t after = keys.size() - i - 1;
     const std::string tail = after ? " +" + std::to_string(after) + " more" : "";
-    if (out.size() + item.size() + tail.size() > kCapacity) return out + " +" + std::to_string(keys.size() - i) + " more";
+    if (out.size() + item.size() + tail.size() > kCapacity)
+      return out + " +" + std::to_string(keys.size() - i) + " more";
     out += item;
   }
   return out;
@@ -284,7 +286,8 @@ ReloadOutcome Reloader::evaluate_locked(const std::string& trigger, std::set<std
     std::set<std::string> model_changed_arms;
     for (const auto& k : changed) {
       const auto c = split(k);
-      if (c.size() == 3 && c[0] == "arms" && std::find(std::begin(kModelKeys), std::end(kModelKeys), c[2]) != std::end(kModelKeys)) {
+      if (c.size() == 3 && c[0] == "arms" &&
+          std::find(std::begin(kModelKeys), std::end(kModelKeys), c[2]) != std::end(kModelKeys)) {
         model_changed_arms.insert(c[1]);
       }
     }
@@ -392,7 +395,8 @@ void Reloader::start(std::atomic<bool>* signal_flag) {
   if (cfg.reload.watch) {
     const std::string dir = fs::path(cfg.file).parent_path().string();
     in_fd = ::inotify_init1(IN_CLOEXEC | IN_NONBLOCK);
-    if (in_fd < 0 || ::inotify_add_watch(in_fd, dir.c_str(), IN_CLOSE_WRITE | IN_MOVED_TO | IN_CREATE | IN_MODIFY) < 0) {
+    if (in_fd < 0 ||
+        ::inotify_add_watch(in_fd, dir.c_str(), IN_CLOSE_WRITE | IN_MOVED_TO | IN_CREATE | IN_MODIFY) < 0) {
       if (setup_.log) {
         setup_.log("warning", "reload: cannot watch " + dir + " (" + std::strerror(errno) +
                                   "); reload with SIGHUP or telemandctl reload");

@@ -11,8 +11,6 @@
 #include "telemand/daemon/arm_cycle.hpp"
 #include "telemand/daemon/arm_setup.hpp"
 #include "telemand/daemon/avatar_arm.hpp"
-#include "telemand/shm/events.hpp"
-#include "telemand/shm/ring_names.hpp"
 #include "telemand/daemon/json.hpp"
 #include "telemand/daemon/link_runtime.hpp"
 #include "telemand/daemon/request_limiter.hpp"
@@ -20,6 +18,8 @@
 #include "telemand/plugins/loader.hpp"
 #include "telemand/plugins/scenario_abi.hpp"
 #include "telemand/rt/scenario.hpp"
+#include "telemand/shm/events.hpp"
+#include "telemand/shm/ring_names.hpp"
 #include "telemand/shm/segment.hpp"
 
 namespace telemand::daemon {
@@ -60,8 +60,6 @@ bool arm_runs(const DaemonConfig& cfg, std::uint32_t i) {
   return cfg.arms[i].present && (cfg.role == Role::kBoth || (cfg.role == Role::kOperator) == op);
 }
 
-
-
 }  // namespace
 
 struct Runtime::Impl {
@@ -94,7 +92,7 @@ struct Runtime::Impl {
   std::array<rt::RtSetupStatus, shm::kNumArms> rt_status;
   std::uint64_t start_mono_ns = 0;
   std::uint64_t end_mono_ns = 0;
-  std::uint64_t sim_ns = 0;        // lockstep time since start
+  std::uint64_t sim_ns = 0;                    // lockstep time since start
   std::atomic<std::uint64_t> sim_clock_ns{0};  // sim_ns for other threads (event stamps)
   std::unique_ptr<Reloader> reloader;
   std::array<rt::FtCalibration, shm::kNumArms> start_ft{};  // as built (URDF load resolved)
@@ -105,7 +103,7 @@ struct Runtime::Impl {
   // Stall supervision of the arm threads (realtime clock, docs/safety.md).
   std::array<std::uint64_t, shm::kNumArms> watch_cycles{}, watch_change_ns{}, watch_overruns{}, watch_overrun_ns{};
   std::array<bool, shm::kNumArms> stalled{};
-  std::vector<std::string> abandoned;  // arm threads that did not end at shutdown
+  std::vector<std::string> abandoned;                // arm threads that did not end at shutdown
   std::uint64_t join_timeout_ns = 5'000'000'000ull;  // shutdown: the longest wait for the threads
   void watch_arms(std::uint64_t now);
   // The arm threads' events mirrored into the log (journal), read back from the events ring.
@@ -344,10 +342,13 @@ void Runtime::Impl::handle_ack(const shm::Request& r) {
     const bool stopped = tasks[i]->state() == shm::ArmState::kStopped;
     tasks[i]->acknowledge();
     acked += std::string(acked.empty() ? "" : ", ") + shm::arm_name(static_cast<shm::ArmId>(i)) +
-             (fault ? " (fault)" : stopped ? "" : " (not stopped)");
+             (fault     ? " (fault)"
+              : stopped ? ""
+                        : " (not stopped)");
   }
   if (acked.empty()) {
-    const std::string text = "ack from pid " + std::to_string(r.sender_pid) + ": no arm of that name with a fault or a safety stop to acknowledge runs here";
+    const std::string text = "ack from pid " + std::to_string(r.sender_pid) +
+                             ": no arm of that name with a fault or a safety stop to acknowledge runs here";
     log("warning", text);
     publish_reply(kNoArm, shm::kEventRequestRejected, shm::EventSeverity::kWarning, text);
     return;
@@ -364,7 +365,8 @@ void Runtime::Impl::build() {
     ArmConfig& a = cfg.arms[i];
     models[i] = load_arm_model(cfg, a);
     check_arm_against_model(cfg, a, *models[i]);
-    if (a.ft_from_urdf) rt::tool_load_from_urdf(a.model.urdf_path, a.model.ft_link.empty() ? a.model.tip_link : a.model.ft_link, a.ft);
+    if (a.ft_from_urdf)
+      rt::tool_load_from_urdf(a.model.urdf_path, a.model.ft_link.empty() ? a.model.tip_link : a.model.ft_link, a.ft);
     // The predictive avatar model needs this side's avatar arm (configured even in role operator).
     const std::uint32_t avatar = i + 2;
     if (i < 2 && cfg.operator_params.predictive.enabled && cfg.arms[avatar].present) {
@@ -401,7 +403,8 @@ void Runtime::Impl::build() {
   events = shm::RingWriter<shm::Event>(segment->ring(shm::kEventsRing, shm::record_fingerprint<shm::Event>()));
   replies = shm::RingWriter<shm::Event>(segment->ring(shm::kRepliesRing, shm::record_fingerprint<shm::Event>()));
   limiter = RequestLimiter(cfg.requests.rate_per_s, cfg.requests.burst);
-  status = shm::RingWriter<shm::DaemonStatus>(segment->ring(shm::kStatusRing, shm::record_fingerprint<shm::DaemonStatus>()));
+  status =
+      shm::RingWriter<shm::DaemonStatus>(segment->ring(shm::kStatusRing, shm::record_fingerprint<shm::DaemonStatus>()));
   event_log = shm::RingReader<shm::Event>(segment->ring(shm::kEventsRing, shm::record_fingerprint<shm::Event>()), true);
   // Memory is locked once for the process, before the backend and the threads exist (MCL_FUTURE
   // covers what they allocate): a refusal is fatal with require_rt, else a warning in the log and
@@ -474,7 +477,9 @@ void Runtime::Impl::build() {
   rs.running = cfg;
   for (std::uint32_t i = 0; i < shm::kNumArms; ++i) rs.models[i] = models[i].get();
   rs.log = [this](const char* level, const std::string& m) { log(level, m); };
-  rs.event = [this](std::uint32_t code, shm::EventSeverity sev, const std::string& text) { publish_event(code, sev, text); };
+  rs.event = [this](std::uint32_t code, shm::EventSeverity sev, const std::string& text) {
+    publish_event(code, sev, text);
+  };
   rs.apply = [this](const DaemonConfig& next, std::uint64_t generation) { apply_params(next, generation); };
   reloader = std::make_unique<Reloader>(std::move(rs));
 }
@@ -510,8 +515,8 @@ void Runtime::Impl::start_calibration(const shm::Request& r) {
     return;
   }
   const std::string arm = r.arm < shm::kNumArms ? shm::arm_name(static_cast<shm::ArmId>(r.arm)) : std::to_string(r.arm);
-  const std::string text = "refused: arm " + arm + " does not run in this process (request from pid " +
-                           std::to_string(r.sender_pid) + ")";
+  const std::string text =
+      "refused: arm " + arm + " does not run in this process (request from pid " + std::to_string(r.sender_pid) + ")";
   log("warning", "calibrate ft: " + text);
   publish_reply(r.arm, shm::kEventCalibrationFailed, shm::EventSeverity::kWarning, text);
 }
@@ -564,7 +569,8 @@ void Runtime::Impl::watch_arms(std::uint64_t now) {
       watch_change_ns[i] = now;
       if (stalled[i]) {
         stalled[i] = false;
-        const std::string text = name + " cycles again after a stall (its fault is latched: telemandctl ack " + name + ")";
+        const std::string text =
+            name + " cycles again after a stall (its fault is latched: telemandctl ack " + name + ")";
         log("warning", text);
         publish_arm_event(i, shm::kEventArmResumed, shm::EventSeverity::kWarning, text);
         if (partner) partner->set_partner_stalled(false);
@@ -602,11 +608,13 @@ void Runtime::Impl::log_arm_events() {
     e.text[sizeof(e.text) - 1] = '\0';
     const char* level = e.severity == static_cast<std::uint32_t>(shm::EventSeverity::kError)     ? "error"
                         : e.severity == static_cast<std::uint32_t>(shm::EventSeverity::kWarning) ? "warning"
-                                                                                                : "info";
-    log(level, std::string(shm::arm_name(static_cast<shm::ArmId>(e.arm))) + ": " + shm::event_code_name(e.code) + ": " + e.text);
+                                                                                                 : "info";
+    log(level, std::string(shm::arm_name(static_cast<shm::ArmId>(e.arm))) + ": " + shm::event_code_name(e.code) + ": " +
+                   e.text);
   }
   if (event_log.lost() > lost_before) {
-    log("warning", "event log: " + std::to_string(event_log.lost() - lost_before) + " events overwritten before they were logged");
+    log("warning",
+        "event log: " + std::to_string(event_log.lost() - lost_before) + " events overwritten before they were logged");
   }
 }
 
@@ -639,11 +647,12 @@ void Runtime::Impl::setup_lockstep() {
 
 void Runtime::Impl::run_lockstep(const std::atomic<bool>& stop) {
   if (!lockstep) setup_lockstep();
-  const std::uint64_t total = cfg.duration_s > 0.0
-                                  ? static_cast<std::uint64_t>(std::llround(cfg.duration_s * 1e9 / static_cast<double>(cfg.period_ns)))
-                                  : (scenario && !cfg.loop_scenario
-                                         ? static_cast<std::uint64_t>(std::llround(scenario->duration_s * 1e9 / static_cast<double>(cfg.period_ns)))
-                                         : ~std::uint64_t{0});
+  const std::uint64_t total =
+      cfg.duration_s > 0.0
+          ? static_cast<std::uint64_t>(std::llround(cfg.duration_s * 1e9 / static_cast<double>(cfg.period_ns)))
+          : (scenario && !cfg.loop_scenario ? static_cast<std::uint64_t>(std::llround(
+                                                  scenario->duration_s * 1e9 / static_cast<double>(cfg.period_ns)))
+                                            : ~std::uint64_t{0});
   constexpr std::uint64_t kChunk = 100;  // status + heartbeat every 100 simulated ms
   std::uint64_t done = 0;
   while (done < total && !stop.load(std::memory_order_relaxed) && !sim_fault.load(std::memory_order_relaxed)) {
@@ -676,9 +685,10 @@ void Runtime::Impl::run_realtime(const std::atomic<bool>& stop) {
     plugins::Backend* b = backend.get();
     const std::uint64_t period = cfg.period_ns;
     std::atomic<bool>* fault = &sim_fault;
-    const rt::RtSetupStatus st = sim_thread->start("tm-sim", cfg.sim_rt, epoch, [b, period, fault](const rt::CycleInfo& ci) {
-      if (b->step(ci.deadline_ns, period) == TM_FAULT) fault->store(true, std::memory_order_relaxed);
-    });
+    const rt::RtSetupStatus st =
+        sim_thread->start("tm-sim", cfg.sim_rt, epoch, [b, period, fault](const rt::CycleInfo& ci) {
+          if (b->step(ci.deadline_ns, period) == TM_FAULT) fault->store(true, std::memory_order_relaxed);
+        });
     if (!st.fifo && cfg.require_rt) throw std::runtime_error("realtime.require_rt: " + st.message);
   }
   bool warned = false;
@@ -688,17 +698,22 @@ void Runtime::Impl::run_realtime(const std::atomic<bool>& stop) {
     ArmCycle* t = tasks[i].get();
     t->set_overrun_source(&threads[i]->stats());
     const std::string name = std::string("tm-") + shm::arm_name(t->id());
-    rt_status[i] = threads[i]->start(name.substr(0, 15), cfg.arms[i].rt, epoch, [t](const rt::CycleInfo& ci) { t->cycle(ci); });
+    rt_status[i] =
+        threads[i]->start(name.substr(0, 15), cfg.arms[i].rt, epoch, [t](const rt::CycleInfo& ci) { t->cycle(ci); });
     if (!rt_status[i].fifo) {
       if (cfg.require_rt) throw std::runtime_error("realtime.require_rt is set: " + rt_status[i].message);
-      if (!warned) publish_event(shm::kEventRtFallback, shm::EventSeverity::kWarning, "SCHED_FIFO refused: arm threads run SCHED_OTHER");
+      if (!warned)
+        publish_event(shm::kEventRtFallback, shm::EventSeverity::kWarning,
+                      "SCHED_FIFO refused: arm threads run SCHED_OTHER");
       warned = true;
     }
   }
   if (link) link->start();
-  const std::uint64_t end = cfg.duration_s > 0.0 ? epoch + static_cast<std::uint64_t>(cfg.duration_s * 1e9) : ~std::uint64_t{0};
+  const std::uint64_t end =
+      cfg.duration_s > 0.0 ? epoch + static_cast<std::uint64_t>(cfg.duration_s * 1e9) : ~std::uint64_t{0};
   std::uint64_t next_status = 0;
-  while (!stop.load(std::memory_order_relaxed) && !sim_fault.load(std::memory_order_relaxed) && rt::monotonic_ns() < end) {
+  while (!stop.load(std::memory_order_relaxed) && !sim_fault.load(std::memory_order_relaxed) &&
+         rt::monotonic_ns() < end) {
     std::this_thread::sleep_for(std::chrono::milliseconds(10));
     const std::uint64_t now = rt::monotonic_ns();
     segment->heartbeat(now);
@@ -791,13 +806,17 @@ int Runtime::run(const std::atomic<bool>& stop) {
   return fault ? 1 : 0;
 }
 
-bool Runtime::threads_abandoned() const noexcept { return !impl_->abandoned.empty(); }
+bool Runtime::threads_abandoned() const noexcept {
+  return !impl_->abandoned.empty();
+}
 
 void Runtime::set_stop_timeout(double seconds) noexcept {
   impl_->join_timeout_ns = static_cast<std::uint64_t>(std::clamp(seconds, 0.0, 1e6) * 1e9);
 }
 
-void Runtime::set_supervision_hook(SupervisionHook hook) { impl_->supervision_hook = std::move(hook); }
+void Runtime::set_supervision_hook(SupervisionHook hook) {
+  impl_->supervision_hook = std::move(hook);
+}
 
 void Runtime::service() {
   impl_->handle_requests();
@@ -821,7 +840,9 @@ void Runtime::step_lockstep(std::uint64_t n) {
   m.sim_clock_ns.store(m.sim_ns, std::memory_order_relaxed);
 }
 
-ReloadOutcome Runtime::reload(const std::string& trigger) { return impl_->reloader->reload(trigger); }
+ReloadOutcome Runtime::reload(const std::string& trigger) {
+  return impl_->reloader->reload(trigger);
+}
 
 Runtime::ParamStats Runtime::param_stats(std::uint32_t arm) const noexcept {
   ParamStats s;
@@ -833,9 +854,15 @@ Runtime::ParamStats Runtime::param_stats(std::uint32_t arm) const noexcept {
   return s;
 }
 
-double Runtime::elapsed_s() const noexcept { return impl_->elapsed_s(); }
-const DaemonConfig& Runtime::config() const noexcept { return impl_->cfg; }
-const shm::Segment& Runtime::segment() const noexcept { return *impl_->segment; }
+double Runtime::elapsed_s() const noexcept {
+  return impl_->elapsed_s();
+}
+const DaemonConfig& Runtime::config() const noexcept {
+  return impl_->cfg;
+}
+const shm::Segment& Runtime::segment() const noexcept {
+  return *impl_->segment;
+}
 
 std::string Runtime::report_json() const {
   const Impl& m = *impl_;
@@ -847,7 +874,10 @@ std::string Runtime::report_json() const {
   j.key("clock").value(clock_name(m.cfg.clock));
   j.key("role").value(role_name(m.cfg.role));
   j.key("backend").value(m.backend ? m.backend->name() : std::string());
-  const double wall = m.start_mono_ns ? static_cast<double>((m.end_mono_ns ? m.end_mono_ns : rt::monotonic_ns()) - m.start_mono_ns) * 1e-9 : 0.0;
+  const double wall =
+      m.start_mono_ns
+          ? static_cast<double>((m.end_mono_ns ? m.end_mono_ns : rt::monotonic_ns()) - m.start_mono_ns) * 1e-9
+          : 0.0;
   const double sim = m.cfg.clock == ClockMode::kLockstep ? static_cast<double>(m.sim_ns) * 1e-9 : wall;
   j.key("sim_time_s").value(sim);
   j.key("wall_time_s").value(wall);

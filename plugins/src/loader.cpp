@@ -48,7 +48,9 @@ std::string stem_name(const std::string& path) {
 
 }  // namespace
 
-std::string plugin_file_name(const std::string& backend_name) { return "libtelemand_" + backend_name + ".so"; }
+std::string plugin_file_name(const std::string& backend_name) {
+  return "libtelemand_" + backend_name + ".so";
+}
 
 std::string resolve_plugin(const std::string& name_or_path, const std::vector<std::string>& search_dirs) {
   if (name_or_path.empty()) throw PluginError("backend plugin name is empty");
@@ -161,8 +163,8 @@ std::unique_ptr<Backend> Backend::create(std::shared_ptr<const BackendLibrary> l
   tm_backend* instance = api.create(&config, err, sizeof(err));
   if (instance == nullptr) {
     err[sizeof(err) - 1] = '\0';
-    throw PluginError("backend " + library->name() + " failed to start: " +
-                      (err[0] != '\0' ? std::string(err) : std::string("(no message)")));
+    throw PluginError("backend " + library->name() +
+                      " failed to start: " + (err[0] != '\0' ? std::string(err) : std::string("(no message)")));
   }
   std::unique_ptr<Backend> backend(new Backend());
   backend->api_ = &api;

@@ -36,7 +36,9 @@ Eigen::Isometry3d to_eigen(const KDL::Frame& F) {
   return T;
 }
 
-bool is_moving(const KDL::Segment& s) { return s.getJoint().getType() != KDL::Joint::Fixed; }
+bool is_moving(const KDL::Segment& s) {
+  return s.getJoint().getType() != KDL::Joint::Fixed;
+}
 
 // Folds fixed segments into their moving neighbours: the result has one segment per moving
 // joint, with the same kinematics and dynamics, so the solvers do not iterate over frames that
@@ -53,8 +55,8 @@ KDL::Chain fold_fixed(const std::vector<KDL::Segment>& raw) {
       }
       const KDL::Segment& last = out.back();
       const KDL::Frame F = seg.pose(0.0);  // new tip in the old tip frame
-      const Inertia merged =
-          combined(transformed(inertia_from_kdl(last.getInertia()), to_eigen(F.Inverse())), inertia_from_kdl(seg.getInertia()));
+      const Inertia merged = combined(transformed(inertia_from_kdl(last.getInertia()), to_eigen(F.Inverse())),
+                                      inertia_from_kdl(seg.getInertia()));
       out.back() = KDL::Segment(last.getName(), last.getJoint(), last.pose(0.0) * F, kdl_inertia(merged));
       continue;
     }
@@ -82,8 +84,7 @@ std::string link_list(const KDL::Tree& tree) {
 
 void require_link(const KDL::Tree& tree, const std::string& file, const std::string& key, const std::string& link) {
   if (tree.getSegments().count(link) == 0) {
-    throw ModelError("URDF '" + file + "': " + key + " '" + link + "' not found; available links: " +
-                     link_list(tree));
+    throw ModelError("URDF '" + file + "': " + key + " '" + link + "' not found; available links: " + link_list(tree));
   }
 }
 
@@ -155,15 +156,15 @@ std::unique_ptr<ArmModel> ArmModel::load(const ArmModelSpec& spec) {
 
   std::vector<KDL::Segment> raw;
   if (!path_from(tree, spec.root_link, spec.tip_link, raw)) {
-    throw ModelError("URDF '" + file + "': tip_link '" + spec.tip_link + "' is not below root_link '" +
-                     spec.root_link + "' in the link tree");
+    throw ModelError("URDF '" + file + "': tip_link '" + spec.tip_link + "' is not below root_link '" + spec.root_link +
+                     "' in the link tree");
   }
 
   // base_link: on the path, and rigidly attached to the root (the arm base does not move).
   std::vector<KDL::Segment> to_base;
   if (spec.base_link != spec.root_link) {
-    const auto on_path = std::find_if(raw.begin(), raw.end(),
-                                      [&](const KDL::Segment& s) { return s.getName() == spec.base_link; });
+    const auto on_path =
+        std::find_if(raw.begin(), raw.end(), [&](const KDL::Segment& s) { return s.getName() == spec.base_link; });
     if (on_path == raw.end()) {
       throw ModelError("URDF '" + file + "': base_link '" + spec.base_link + "' does not lie between root_link '" +
                        spec.root_link + "' and tip_link '" + spec.tip_link + "'");
@@ -187,13 +188,13 @@ std::unique_ptr<ArmModel> ArmModel::load(const ArmModelSpec& spec) {
     }
   }
   if (n_moving == 0) {
-    throw ModelError("URDF '" + file + "': no moving joint between root_link '" + spec.root_link +
-                     "' and tip_link '" + spec.tip_link + "'");
+    throw ModelError("URDF '" + file + "': no moving joint between root_link '" + spec.root_link + "' and tip_link '" +
+                     spec.tip_link + "'");
   }
   if (n_moving > kMaxJoints) {
     throw ModelError("URDF '" + file + "': " + std::to_string(n_moving) + " moving joints between root_link '" +
-                     spec.root_link + "' and tip_link '" + spec.tip_link + "'; at most " +
-                     std::to_string(kMaxJoints) + " supported");
+                     spec.root_link + "' and tip_link '" + spec.tip_link + "'; at most " + std::to_string(kMaxJoints) +
+                     " supported");
   }
   // Every link a joint of the chain moves must be a body the dynamics (mass matrix) and the
   // simulation (ODE's mass check) can accelerate: mass > 0, principal moments > 0.
@@ -217,8 +218,7 @@ std::unique_ptr<ArmModel> ArmModel::load(const ArmModelSpec& spec) {
     if (!path_from(tree, last_link, ft_link, to_ft) ||
         std::any_of(to_ft.begin(), to_ft.end(), [](const KDL::Segment& s) { return is_moving(s); })) {
       throw ModelError("URDF '" + file + "': ft_link '" + ft_link + "' is not rigidly attached to '" + last_link +
-                       "' (the link moved by the chain's last joint '" +
-                       raw[last_moving].getJoint().getName() + "')");
+                       "' (the link moved by the chain's last joint '" + raw[last_moving].getJoint().getName() + "')");
     }
     T_last_ft = pose_at_zero(to_ft);
   }
@@ -250,7 +250,8 @@ std::unique_ptr<ArmModel> ArmModel::load(const ArmModelSpec& spec) {
     Inertia load;
     load.m_kg = spec.load_mass_kg;
     load.c = m.T_hand_tip * spec.load_com_tip;
-    seg = KDL::Segment(seg.getName(), seg.getJoint(), seg.pose(0.0), kdl_inertia(combined(inertia_from_kdl(seg.getInertia()), load)));
+    seg = KDL::Segment(seg.getName(), seg.getJoint(), seg.pose(0.0),
+                       kdl_inertia(combined(inertia_from_kdl(seg.getInertia()), load)));
   }
 
   // Joint names and limits, in chain order.
@@ -286,14 +287,30 @@ std::unique_ptr<ArmModel> ArmModel::load(const ArmModelSpec& spec) {
   return model;
 }
 
-int ArmModel::n_joints() const noexcept { return impl_->n; }
-const JointLimits& ArmModel::limits() const noexcept { return impl_->limits; }
-const std::array<std::string, kMaxJoints>& ArmModel::joint_names() const noexcept { return impl_->joint_names; }
-const ArmModelSpec& ArmModel::spec() const noexcept { return impl_->spec; }
-const KDL::Chain& ArmModel::chain() const noexcept { return impl_->chain; }
-const Eigen::Isometry3d& ArmModel::T_hand_sensor() const noexcept { return impl_->T_hand_sensor; }
-const Eigen::Isometry3d& ArmModel::T_root_base() const noexcept { return impl_->T_root_base; }
-const Eigen::Isometry3d& ArmModel::T_hand_tip() const noexcept { return impl_->T_hand_tip; }
+int ArmModel::n_joints() const noexcept {
+  return impl_->n;
+}
+const JointLimits& ArmModel::limits() const noexcept {
+  return impl_->limits;
+}
+const std::array<std::string, kMaxJoints>& ArmModel::joint_names() const noexcept {
+  return impl_->joint_names;
+}
+const ArmModelSpec& ArmModel::spec() const noexcept {
+  return impl_->spec;
+}
+const KDL::Chain& ArmModel::chain() const noexcept {
+  return impl_->chain;
+}
+const Eigen::Isometry3d& ArmModel::T_hand_sensor() const noexcept {
+  return impl_->T_hand_sensor;
+}
+const Eigen::Isometry3d& ArmModel::T_root_base() const noexcept {
+  return impl_->T_root_base;
+}
+const Eigen::Isometry3d& ArmModel::T_hand_tip() const noexcept {
+  return impl_->T_hand_tip;
+}
 
 void ArmModel::fk(const JointVec& q, Eigen::Isometry3d& T_root_hand) const noexcept {
   const Impl& m = *impl_;

@@ -21,8 +21,7 @@ Vector6 pose_error(const Eigen::Isometry3d& T_current, const Eigen::Isometry3d& 
   return e;
 }
 
-Eigen::Isometry3d interpolate_pose(const Eigen::Isometry3d& T_from, const Eigen::Isometry3d& T_to,
-                                   double s) noexcept {
+Eigen::Isometry3d interpolate_pose(const Eigen::Isometry3d& T_from, const Eigen::Isometry3d& T_to, double s) noexcept {
   s = std::clamp(s, 0.0, 1.0);
   const Eigen::Quaterniond q_from(T_from.linear());
   const Eigen::Quaterniond q_to(T_to.linear());

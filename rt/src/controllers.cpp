@@ -221,7 +221,8 @@ void OperatorController::update(const OperatorInput& in, ControllerOutput& out) 
 
   // f_diff: what the avatar arm feels (f_panda) but its wrist sensor does not (lower-arm contact).
   if (params_.force_difference.enabled) {
-    out.F_diff_hand = lp_f_panda_.update(in.F_ext_avatar_hand.head<3>()) - lp_f_sensor_.update(in.F_avatar_hand.head<3>());
+    out.F_diff_hand =
+        lp_f_panda_.update(in.F_ext_avatar_hand.head<3>()) - lp_f_sensor_.update(in.F_avatar_hand.head<3>());
   }
 
   // tau_lo and alpha on the operator's own joints.
@@ -353,11 +354,13 @@ bool AvatarController::safety_check(const AvatarInput& in, const ControllerOutpu
   // Filtered estimates (finite inputs only; a non-finite sample leaves the filter as it was).
   const bool tau_ok = in.tau_ext_Nm.size() == n && in.tau_ext_Nm.allFinite();
   if (!safety_primed_) {
-    f_ext_filtered_ = in.F_ext_root.head<3>().allFinite() ? Eigen::Vector3d(in.F_ext_root.head<3>()) : Eigen::Vector3d::Zero();
+    f_ext_filtered_ =
+        in.F_ext_root.head<3>().allFinite() ? Eigen::Vector3d(in.F_ext_root.head<3>()) : Eigen::Vector3d::Zero();
     tau_ext_filtered_ = tau_ok ? in.tau_ext_Nm : JointVec::Zero(n);
     safety_primed_ = true;
   } else {
-    if (in.F_ext_root.head<3>().allFinite()) f_ext_filtered_ += safety_alpha_ * (in.F_ext_root.head<3>() - f_ext_filtered_);
+    if (in.F_ext_root.head<3>().allFinite())
+      f_ext_filtered_ += safety_alpha_ * (in.F_ext_root.head<3>() - f_ext_filtered_);
     if (tau_ok) tau_ext_filtered_ += safety_alpha_ * (in.tau_ext_Nm - tau_ext_filtered_);
   }
   const double f_ext = f_ext_filtered_.norm();
@@ -380,7 +383,8 @@ bool AvatarController::safety_check(const AvatarInput& in, const ControllerOutpu
     if (!torque && !(dq > dq_limit)) continue;
     stop_reason_ = torque ? shm::StopReason::kTorque : shm::StopReason::kVelocity;
     const char digit[2] = {static_cast<char>('1' + i), '\0'};
-    append(stop_text_, sizeof(stop_text_), pos, torque ? "safety stop: external torque joint " : "safety stop: velocity joint ");
+    append(stop_text_, sizeof(stop_text_), pos,
+           torque ? "safety stop: external torque joint " : "safety stop: velocity joint ");
     append(stop_text_, sizeof(stop_text_), pos, digit);
     append(stop_text_, sizeof(stop_text_), pos, " ");
     append_number(stop_text_, sizeof(stop_text_), pos, torque ? tau_ext : dq);
@@ -413,9 +417,11 @@ void AvatarController::update(const AvatarInput& in, ControllerOutput& out) noex
   // restart) -> initialising; shutdown -> holding for good.
   out.fresh = in.command_valid && age_s(in.now_ns, in.command_rx_ns) <= params_.command_timeout_s;
   if (hold_requested_) {
-    if (state_ != ArmState::kHolding) enter(ArmState::kHolding, in.now_ns, out.T_common_hand, "shutdown: safe hold requested");
+    if (state_ != ArmState::kHolding)
+      enter(ArmState::kHolding, in.now_ns, out.T_common_hand, "shutdown: safe hold requested");
   } else if (state_ == ArmState::kStopped) {
-    const bool auto_restart = params_.safety.auto_restart_s > 0.0 && age_s(in.now_ns, state_since_ns_) >= params_.safety.auto_restart_s;
+    const bool auto_restart =
+        params_.safety.auto_restart_s > 0.0 && age_s(in.now_ns, state_since_ns_) >= params_.safety.auto_restart_s;
     if (ack_requested_ || auto_restart) {
       enter(ArmState::kHolding, in.now_ns, out.T_common_hand,
             ack_requested_ ? "safety stop acknowledged" : "safety stop: automatic restart");
@@ -515,8 +521,8 @@ void AvatarController::update(const AvatarInput& in, ControllerOutput& out) noex
   null_space_term(params_.null_space, J_root_, in.q_rad, in.dq_rad_s, M_, dt_s_, P_, B_, out.terms[shm::kTermNull]);
   m.coriolis(in.q_rad, in.dq_rad_s, out.terms[shm::kTermCoriolis]);
 
-  JointVec tau = out.terms[shm::kTermCmd] + out.terms[shm::kTermInit] + out.terms[shm::kTermNull] +
-                 out.terms[shm::kTermCoriolis];
+  JointVec tau =
+      out.terms[shm::kTermCmd] + out.terms[shm::kTermInit] + out.terms[shm::kTermNull] + out.terms[shm::kTermCoriolis];
   out.torque_was_nonfinite =
       !limit_torque(tau, tau_prev_, params_.limits.tau_max_Nm, params_.limits.dtau_max_Nm_s, dt_s_);
   tau_prev_ = tau;

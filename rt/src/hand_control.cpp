@@ -96,8 +96,8 @@ HandVec HandMapper::unlimited(const GloveVec& q_glove_rad) const noexcept TELEMA
   return q;
 }
 
-bool HandMapper::update(std::span<const double, kGloveJointCount> q_glove_rad, std::span<double> q_cmd_rad) noexcept
-    TELEMAND_NONBLOCKING {
+bool HandMapper::update(std::span<const double, kGloveJointCount> q_glove_rad,
+                        std::span<double> q_cmd_rad) noexcept TELEMAND_NONBLOCKING {
   const Eigen::Map<const GloveVec> g(q_glove_rad.data());
   const bool finite = g.allFinite();
   if (finite) {
@@ -131,8 +131,8 @@ void BrakeSwitch::reset() noexcept TELEMAND_NONBLOCKING {
   finger_current_.fill(0.0);
 }
 
-std::uint32_t BrakeSwitch::update(std::span<const double> current_mA, std::span<double, kFingerCount> brake) noexcept
-    TELEMAND_NONBLOCKING {
+std::uint32_t BrakeSwitch::update(std::span<const double> current_mA,
+                                  std::span<double, kFingerCount> brake) noexcept TELEMAND_NONBLOCKING {
   const int n = std::min(c_.n_channels, static_cast<int>(current_mA.size()));
   for (int f = 0; f < kFingerCount; ++f) {
     double I = 0.0;

@@ -78,9 +78,7 @@ std::size_t clamp_to_stack(std::size_t bytes) noexcept {
 // mlockall is process-wide: the first thread that asks does it; everyone sees its result.
 // Returns 0 or the errno of the failed call.
 int lock_process_memory_once() noexcept {
-  static const int result = [] {
-    return mlockall(MCL_CURRENT | MCL_FUTURE) == 0 ? 0 : errno;
-  }();
+  static const int result = [] { return mlockall(MCL_CURRENT | MCL_FUTURE) == 0 ? 0 : errno; }();
   return result;
 }
 
@@ -106,8 +104,7 @@ void append(std::string& message, const std::string& part) {
 }
 
 // First deadline index whose deadline is not before now_ns.
-std::uint64_t first_index_not_before(std::uint64_t base_ns, std::uint64_t period_ns,
-                                     std::uint64_t now_ns) noexcept {
+std::uint64_t first_index_not_before(std::uint64_t base_ns, std::uint64_t period_ns, std::uint64_t now_ns) noexcept {
   if (now_ns <= base_ns) {
     return 0;
   }
@@ -281,8 +278,8 @@ RtSetupStatus apply_rt_settings(const RtConfig& config) noexcept {
       if (err == 0) {
         status.affinity = true;
       } else {
-        append(status.message, "pinning to CPU " + std::to_string(config.cpu) + " failed (" +
-                                   error_text(err) + "); running unpinned.");
+        append(status.message,
+               "pinning to CPU " + std::to_string(config.cpu) + " failed (" + error_text(err) + "); running unpinned.");
       }
     }
   }
@@ -304,8 +301,8 @@ RtSetupStatus apply_rt_settings(const RtConfig& config) noexcept {
     sched_param other{};
     other.sched_priority = 0;
     pthread_setschedparam(pthread_self(), SCHED_OTHER, &other);
-    const std::string text = "SCHED_FIFO priority " + std::to_string(config.priority) +
-                             " refused (" + error_text(err) + ")";
+    const std::string text =
+        "SCHED_FIFO priority " + std::to_string(config.priority) + " refused (" + error_text(err) + ")";
     append(status.message, text + ". " + fifo_advice(err, config.priority));
     // With require_rt the caller fails instead of running; a "running as SCHED_OTHER" warning
     // would then be false. Otherwise: once per process, loud, with what to do about it.
@@ -329,14 +326,12 @@ PeriodicThread::~PeriodicThread() {
   join();
 }
 
-RtSetupStatus PeriodicThread::start(std::string name, const RtConfig& config,
-                                    std::uint64_t start_ns, CycleFn fn) {
+RtSetupStatus PeriodicThread::start(std::string name, const RtConfig& config, std::uint64_t start_ns, CycleFn fn) {
   if (thread_.joinable()) {
     throw std::logic_error("PeriodicThread::start('" + name + "'): already started; join() first");
   }
   if (config.period_ns == 0) {
-    throw std::invalid_argument("PeriodicThread::start('" + name +
-                                "'): period_ns must be > 0, got 0");
+    throw std::invalid_argument("PeriodicThread::start('" + name + "'): period_ns must be > 0, got 0");
   }
   if (!fn) {
     throw std::invalid_argument("PeriodicThread::start('" + name + "'): empty cycle callback");
@@ -347,8 +342,7 @@ RtSetupStatus PeriodicThread::start(std::string name, const RtConfig& config,
   std::promise<RtSetupStatus> ready;
   std::future<RtSetupStatus> status = ready.get_future();
   try {
-    thread_ = std::thread(&PeriodicThread::run, this, std::move(name), config, start_ns,
-                          std::move(ready));
+    thread_ = std::thread(&PeriodicThread::run, this, std::move(name), config, start_ns, std::move(ready));
   } catch (...) {
     running_.store(false, std::memory_order_relaxed);
     throw;
@@ -385,8 +379,7 @@ bool PeriodicThread::running() const noexcept {
   return running_.load(std::memory_order_acquire);
 }
 
-void PeriodicThread::run(std::string name, RtConfig config, std::uint64_t start_ns,
-                         std::promise<RtSetupStatus> ready) {
+void PeriodicThread::run(std::string name, RtConfig config, std::uint64_t start_ns, std::promise<RtSetupStatus> ready) {
   // The kernel limits thread names to 15 characters plus NUL.
   pthread_setname_np(pthread_self(), name.substr(0, 15).c_str());
   ready.set_value(apply_rt_settings(config));
@@ -456,8 +449,7 @@ void LockstepClock::step() noexcept {
   ++cycle_;
 }
 
-void LockstepClock::run(std::uint64_t n_periods, double speed_factor,
-                        const std::atomic<bool>* stop) {
+void LockstepClock::run(std::uint64_t n_periods, double speed_factor, const std::atomic<bool>* stop) {
   const bool paced = speed_factor > 0.0 && std::isfinite(speed_factor);
   const double real_period_ns = paced ? static_cast<double>(period_ns_) / speed_factor : 0.0;
   std::uint64_t pace_start_ns = monotonic_ns();
@@ -470,8 +462,7 @@ void LockstepClock::run(std::uint64_t n_periods, double speed_factor,
     if (paced) {
       // Deadlines from the pace origin, not accumulated, so rounding never drifts.
       std::uint64_t deadline_ns =
-          pace_start_ns + static_cast<std::uint64_t>(std::llround(static_cast<double>(pace_index) *
-                                                                  real_period_ns));
+          pace_start_ns + static_cast<std::uint64_t>(std::llround(static_cast<double>(pace_index) * real_period_ns));
       const std::uint64_t now_ns = monotonic_ns();
       if (now_ns > deadline_ns + static_cast<std::uint64_t>(real_period_ns)) {
         pace_start_ns = now_ns;

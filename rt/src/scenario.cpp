@@ -51,8 +51,8 @@ void sample_track(const HandTrack& track, double t_s, const Eigen::Isometry3d& T
   out.clutch = out.button = false;
   if (!kf.empty()) {
     // Segment [k, k+1] holding t; before the first / after the last keyframe: hold.
-    const auto after = std::upper_bound(kf.begin(), kf.end(), t_s,
-                                        [](double t, const HandKeyframe& k) { return t < k.t_s; });
+    const auto after =
+        std::upper_bound(kf.begin(), kf.end(), t_s, [](double t, const HandKeyframe& k) { return t < k.t_s; });
     if (after == kf.begin() || after == kf.end()) {
       const HandKeyframe& k = after == kf.begin() ? kf.front() : kf.back();
       p = k.xyz_m;

@@ -28,8 +28,7 @@ namespace {
 // Errors are kept apart: urdfdom logs some (a mass "nan" it reads as 0) and still returns a model.
 class CapturingOutputHandler final : public console_bridge::OutputHandler {
  public:
-  void log(const std::string& text, console_bridge::LogLevel level, const char* /*filename*/,
-           int /*line*/) override {
+  void log(const std::string& text, console_bridge::LogLevel level, const char* /*filename*/, int /*line*/) override {
     if (level >= console_bridge::CONSOLE_BRIDGE_LOG_WARN) {
       if (!messages_.empty()) messages_ += "; ";
       messages_ += text;
@@ -91,8 +90,7 @@ KDL::Joint to_kdl(const urdf::Joint& j, const KDL::Frame& T_parent_joint, const 
                               : j.type == urdf::Joint::PLANAR ? "planar"
                                                               : "unknown";
       throw ModelError("URDF '" + file + "': joint '" + j.name + "' (child link '" + j.child_link_name +
-                       "') is of type '" + type_name +
-                       "'; supported: revolute, continuous, prismatic, fixed");
+                       "') is of type '" + type_name + "'; supported: revolute, continuous, prismatic, fixed");
     }
   }
 }
@@ -104,8 +102,7 @@ void add_children(const urdf::Link& parent, KDL::Tree& tree, const std::string& 
       throw ModelError("URDF '" + file + "': link '" + child->name + "' has no parent joint");
     }
     const KDL::Frame T_parent_child = to_kdl(joint->parent_to_joint_origin_transform);
-    const KDL::RigidBodyInertia I =
-        child->inertial ? to_kdl(*child->inertial) : KDL::RigidBodyInertia::Zero();
+    const KDL::RigidBodyInertia I = child->inertial ? to_kdl(*child->inertial) : KDL::RigidBodyInertia::Zero();
     // Segment(f_tip) is the child frame at q = 0 in the parent frame; KDL stores it relative to
     // the joint pose so that pose(q) = joint.pose(q) * f_tip.
     const KDL::Segment segment(child->name, to_kdl(*joint, T_parent_child, file), T_parent_child, I);
@@ -168,8 +165,7 @@ urdf::ModelInterfaceSharedPtr parse_urdf_file(const std::string& urdf_path) {
 std::string inertial_problem(const urdf::Inertial& in, bool moving) {
   std::ostringstream o;
   if (!std::isfinite(in.mass) || in.mass < 0.0 || (moving && !(in.mass > 0.0))) {
-    o << "expected a finite mass " << (moving ? "> 0" : ">= 0")
-      << ", found " << in.mass;
+    o << "expected a finite mass " << (moving ? "> 0" : ">= 0") << ", found " << in.mass;
     return o.str();
   }
   const double v[6] = {in.ixx, in.iyy, in.izz, in.ixy, in.ixz, in.iyz};
@@ -191,8 +187,8 @@ std::string inertial_problem(const urdf::Inertial& in, bool moving) {
   }
   // Ascending order: I1 + I2 >= I3 is the only one of the three inequalities that can fail.
   if (l(0) + l(1) < l(2) - tol) {
-    o << "expected principal moments of inertia satisfying the triangle inequality (I1 + I2 >= I3), found "
-      << l(0) << " + " << l(1) << " < " << l(2) << " kg m^2";
+    o << "expected principal moments of inertia satisfying the triangle inequality (I1 + I2 >= I3), found " << l(0)
+      << " + " << l(1) << " < " << l(2) << " kg m^2";
     return o.str();
   }
   return "";
@@ -211,7 +207,9 @@ ParsedUrdf parse_urdf_to_kdl(const std::string& urdf_path) {
   return parsed;
 }
 
-KDL::Tree urdf_to_kdl_tree(const std::string& urdf_path) { return parse_urdf_to_kdl(urdf_path).tree; }
+KDL::Tree urdf_to_kdl_tree(const std::string& urdf_path) {
+  return parse_urdf_to_kdl(urdf_path).tree;
+}
 
 void tool_load_from_urdf(const std::string& urdf_path, const std::string& ft_link, FtCalibration& ft) {
   const KDL::Tree tree = urdf_to_kdl_tree(urdf_path);

@@ -91,18 +91,20 @@ constexpr bool tiles(const std::array<FieldInfo, N>& fields, std::size_t size) {
   return at == size;
 }
 
-#define TELEMAND_FIELD(S, member, type_string, elem)                                             \
-  FieldInfo {                                                                                    \
-    #member, static_cast<std::uint32_t>(offsetof(S, member)), sizeof(S::member), type_string,  \
-        ElemType::elem, static_cast<std::uint32_t>(sizeof(S::member) / elem_size_c(ElemType::elem)) \
+#define TELEMAND_FIELD(S, member, type_string, elem)                                                          \
+  FieldInfo {                                                                                                 \
+    #member, static_cast<std::uint32_t>(offsetof(S, member)), sizeof(S::member), type_string, ElemType::elem, \
+        static_cast<std::uint32_t>(sizeof(S::member) / elem_size_c(ElemType::elem))                           \
   }
-#define TELEMAND_STRUCT_FIELD(S, member, type_string, layout)                                       \
-  FieldInfo {                                                                                    \
-    #member, static_cast<std::uint32_t>(offsetof(S, member)), sizeof(S::member), type_string,  \
-        ElemType::kStruct, static_cast<std::uint32_t>(sizeof(S::member) / (layout).size), &(layout) \
+#define TELEMAND_STRUCT_FIELD(S, member, type_string, layout)                                                    \
+  FieldInfo {                                                                                                    \
+    #member, static_cast<std::uint32_t>(offsetof(S, member)), sizeof(S::member), type_string, ElemType::kStruct, \
+        static_cast<std::uint32_t>(sizeof(S::member) / (layout).size), &(layout)                                 \
   }
-#define TELEMAND_PAD(name, offset, bytes, type_string) \
-  FieldInfo { name, offset, bytes, type_string, ElemType::kU8, bytes }
+#define TELEMAND_PAD(name, offset, bytes, type_string)     \
+  FieldInfo {                                              \
+    name, offset, bytes, type_string, ElemType::kU8, bytes \
+  }
 
 // ---- records.hpp --------------------------------------------------------------------------
 
@@ -216,24 +218,17 @@ constexpr std::array kDaemonStatusFields = {
 static_assert(tiles(kDaemonStatusFields, sizeof(DaemonStatus)), "DaemonStatus field table out of date");
 
 constexpr std::array kEventFields = {
-    TELEMAND_FIELD(Event, stamp_ns, "u64", kU64),
-    TELEMAND_FIELD(Event, arm, "u32", kU32),
-    TELEMAND_FIELD(Event, severity, "u32", kU32),
-    TELEMAND_FIELD(Event, code, "u32", kU32),
-    TELEMAND_FIELD(Event, from_state, "u32", kU32),
-    TELEMAND_FIELD(Event, to_state, "u32", kU32),
-    TELEMAND_FIELD(Event, reserved0, "u32", kU32),
-    TELEMAND_FIELD(Event, text, "char[96]", kChar),
+    TELEMAND_FIELD(Event, stamp_ns, "u64", kU64),   TELEMAND_FIELD(Event, arm, "u32", kU32),
+    TELEMAND_FIELD(Event, severity, "u32", kU32),   TELEMAND_FIELD(Event, code, "u32", kU32),
+    TELEMAND_FIELD(Event, from_state, "u32", kU32), TELEMAND_FIELD(Event, to_state, "u32", kU32),
+    TELEMAND_FIELD(Event, reserved0, "u32", kU32),  TELEMAND_FIELD(Event, text, "char[96]", kChar),
 };
 static_assert(tiles(kEventFields, sizeof(Event)), "Event field table out of date");
 
 constexpr std::array kRequestFields = {
-    TELEMAND_FIELD(Request, stamp_ns, "u64", kU64),
-    TELEMAND_FIELD(Request, id, "u64", kU64),
-    TELEMAND_FIELD(Request, type, "u32", kU32),
-    TELEMAND_FIELD(Request, arm, "u32", kU32),
-    TELEMAND_FIELD(Request, sender_pid, "u32", kU32),
-    TELEMAND_FIELD(Request, reserved0, "u32", kU32),
+    TELEMAND_FIELD(Request, stamp_ns, "u64", kU64),   TELEMAND_FIELD(Request, id, "u64", kU64),
+    TELEMAND_FIELD(Request, type, "u32", kU32),       TELEMAND_FIELD(Request, arm, "u32", kU32),
+    TELEMAND_FIELD(Request, sender_pid, "u32", kU32), TELEMAND_FIELD(Request, reserved0, "u32", kU32),
     TELEMAND_FIELD(Request, arg, "char[96]", kChar),
 };
 static_assert(tiles(kRequestFields, sizeof(Request)), "Request field table out of date");
@@ -317,14 +312,10 @@ static_assert(tiles(kRingDirectoryEntryFields, sizeof(RingDirectoryEntry)),
               "RingDirectoryEntry field table out of date");
 
 constexpr std::array kRingHeaderFields = {
-    TELEMAND_FIELD(RingHeader, record_size, "u32", kU32),
-    TELEMAND_FIELD(RingHeader, capacity, "u32", kU32),
-    TELEMAND_FIELD(RingHeader, slot_stride, "u32", kU32),
-    TELEMAND_FIELD(RingHeader, flags, "u32", kU32),
-    TELEMAND_FIELD(RingHeader, type_fingerprint, "u64", kU64),
-    TELEMAND_PAD("_pad24", 24, 40, "u8[40]"),
-    TELEMAND_FIELD(RingHeader, write_index, "u64", kU64),
-    TELEMAND_PAD("_pad72", 72, 56, "u8[56]"),
+    TELEMAND_FIELD(RingHeader, record_size, "u32", kU32),      TELEMAND_FIELD(RingHeader, capacity, "u32", kU32),
+    TELEMAND_FIELD(RingHeader, slot_stride, "u32", kU32),      TELEMAND_FIELD(RingHeader, flags, "u32", kU32),
+    TELEMAND_FIELD(RingHeader, type_fingerprint, "u64", kU64), TELEMAND_PAD("_pad24", 24, 40, "u8[40]"),
+    TELEMAND_FIELD(RingHeader, write_index, "u64", kU64),      TELEMAND_PAD("_pad72", 72, 56, "u8[56]"),
 };
 static_assert(tiles(kRingHeaderFields, sizeof(RingHeader)), "RingHeader field table out of date");
 
@@ -451,8 +442,12 @@ struct RecordIndex<LinkQuality> : std::integral_constant<std::size_t, 9> {};
 
 }  // namespace
 
-std::span<const RecordLayout> record_layouts() noexcept { return kRecordLayouts; }
-std::span<const RecordLayout> control_layouts() noexcept { return kControlLayouts; }
+std::span<const RecordLayout> record_layouts() noexcept {
+  return kRecordLayouts;
+}
+std::span<const RecordLayout> control_layouts() noexcept {
+  return kControlLayouts;
+}
 
 const RecordLayout* find_layout(std::string_view name) noexcept {
   for (const RecordLayout& l : kRecordLayouts) {
@@ -484,9 +479,13 @@ std::uint64_t fingerprint_of(const RecordLayout& layout) noexcept {
   return h.value();
 }
 
-std::uint32_t elem_size(ElemType type) noexcept { return elem_size_c(type); }
+std::uint32_t elem_size(ElemType type) noexcept {
+  return elem_size_c(type);
+}
 
-std::uint64_t layout_fingerprint() noexcept { return kLayoutFingerprintValue; }
+std::uint64_t layout_fingerprint() noexcept {
+  return kLayoutFingerprintValue;
+}
 
 template <class T>
 std::uint64_t record_fingerprint() noexcept {

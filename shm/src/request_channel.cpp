@@ -12,8 +12,7 @@ std::string RequestChannel::object_name(const std::string& instance) {
 }
 
 RequestChannel RequestChannel::create(const std::string& instance, unsigned mode) {
-  const std::vector<RingSpec> rings = {
-      RingSpec::of<Request>(kRequestsRing, kRequestsCapacity, /*multi_writer=*/true)};
+  const std::vector<RingSpec> rings = {RingSpec::of<Request>(kRequestsRing, kRequestsCapacity, /*multi_writer=*/true)};
   RequestChannel channel(Segment::create_object(object_name(instance), instance, rings, mode));
   channel.reader_ = RingReader<Request>(channel.ring_, /*from_oldest=*/false);
   return channel;

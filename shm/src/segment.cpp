@@ -38,7 +38,9 @@ static_assert(sizeof(RingHeader) == 128 && offsetof(RingHeader, write_index) == 
 static_assert(std::atomic<std::uint64_t>::is_always_lock_free && std::atomic<std::uint32_t>::is_always_lock_free,
               "shm header atomics must be lock-free to work across processes");
 
-std::size_t align_up(std::size_t v, std::size_t a) { return (v + a - 1) / a * a; }
+std::size_t align_up(std::size_t v, std::size_t a) {
+  return (v + a - 1) / a * a;
+}
 
 std::string errno_text(int err) {
   char buf[128];
@@ -53,8 +55,8 @@ std::string errno_text(int err) {
 void validate_instance(const std::string& instance) {
   bool ok = !instance.empty() && instance.size() <= kMaxInstanceLen;
   for (char c : instance) {
-    const bool allowed = (c >= 'A' && c <= 'Z') || (c >= 'a' && c <= 'z') || (c >= '0' && c <= '9') || c == '_' ||
-                         c == '-';
+    const bool allowed =
+        (c >= 'A' && c <= 'Z') || (c >= 'a' && c <= 'z') || (c >= '0' && c <= '9') || c == '_' || c == '-';
     ok = ok && allowed;
   }
   if (!ok) {
@@ -63,7 +65,9 @@ void validate_instance(const std::string& instance) {
   }
 }
 
-std::string dev_shm_path(const std::string& object) { return "/dev/shm" + object; }
+std::string dev_shm_path(const std::string& object) {
+  return "/dev/shm" + object;
+}
 
 std::string hex64(std::uint64_t v) {
   char buf[24];
@@ -73,8 +77,8 @@ std::string hex64(std::uint64_t v) {
 
 // True when the object name still refers to the file open as fd (nobody unlinked/replaced it).
 bool still_linked(int fd, const std::string& object) {
-  struct stat by_fd {};
-  struct stat by_path {};
+  struct stat by_fd{};
+  struct stat by_path{};
   if (fstat(fd, &by_fd) != 0 || stat(dev_shm_path(object).c_str(), &by_path) != 0) return false;
   return by_fd.st_dev == by_path.st_dev && by_fd.st_ino == by_path.st_ino;
 }
@@ -89,7 +93,9 @@ int read_owner_pid(int fd) {
   return pid > 0 ? pid : -1;
 }
 
-bool process_alive(int pid) { return pid > 0 && (kill(pid, 0) == 0 || errno == EPERM); }
+bool process_alive(int pid) {
+  return pid > 0 && (kill(pid, 0) == 0 || errno == EPERM);
+}
 
 // State letter of a process from /proc/<pid>/stat ("pid (comm) S ..."; comm may hold spaces and
 // parentheses, so the state follows the last ')'). 0 when unreadable.
@@ -142,8 +148,8 @@ void refuse_unless_ours(const struct stat& st, const std::string& path, const st
   if (st.st_uid != self) {
     throw ShmError(ShmError::Code::kBusy,
                    path + " belongs to user " + user_text(st.st_uid) + ", not to this daemon's user " +
-                       user_text(self) + ": refusing to use or remove another user's object for instance '" +
-                       instance + "'; remove it (after checking what created it) or use --instance to start another");
+                       user_text(self) + ": refusing to use or remove another user's object for instance '" + instance +
+                       "'; remove it (after checking what created it) or use --instance to start another");
   }
 }
 
@@ -181,9 +187,9 @@ Plan plan_layout(const std::vector<RingSpec>& specs) {
       throw ShmError(ShmError::Code::kInvalidArgument, where + "duplicate ring name");
     }
     if (s.record_size == 0 || s.record_size % 8 != 0 || s.record_size > kMaxRecordSize) {
-      throw ShmError(ShmError::Code::kInvalidArgument,
-                     where + "record_size " + std::to_string(s.record_size) +
-                         " must be a non-zero multiple of 8 up to " + std::to_string(kMaxRecordSize));
+      throw ShmError(ShmError::Code::kInvalidArgument, where + "record_size " + std::to_string(s.record_size) +
+                                                           " must be a non-zero multiple of 8 up to " +
+                                                           std::to_string(kMaxRecordSize));
     }
     if (s.capacity == 0 || s.capacity > kMaxCapacity) {
       throw ShmError(ShmError::Code::kInvalidArgument, where + "capacity " + std::to_string(s.capacity) +
@@ -331,11 +337,11 @@ Segment Segment::create_object(const std::string& object, const std::string& ins
     if (fd < 0) {
       const int err = errno;
       if (err == ENOENT) continue;  // removed between our two opens: try creating again
-      struct stat by_path {};
+      struct stat by_path{};
       if (err == EACCES && lstat(path.c_str(), &by_path) == 0) refuse_unless_ours(by_path, path, instance);
       throw_system("cannot open existing " + path + " to check whether its owner is alive", err);
     }
-    struct stat existing {};
+    struct stat existing{};
     if (fstat(fd, &existing) != 0) {
       const int err = errno;
       close(fd);
@@ -353,10 +359,9 @@ Segment Segment::create_object(const std::string& object, const std::string& ins
       close(fd);
       if (err != EWOULDBLOCK) throw_system("flock " + path, err);
       if (process_alive(pid) || attempt + 1 == kMaxCreateAttempts) {
-        throw ShmError(ShmError::Code::kBusy,
-                       "instance '" + instance + "' is already running (pid " +
-                           (pid > 0 ? std::to_string(pid) : std::string("unknown")) +
-                           "); use --instance to start another");
+        throw ShmError(ShmError::Code::kBusy, "instance '" + instance + "' is already running (pid " +
+                                                  (pid > 0 ? std::to_string(pid) : std::string("unknown")) +
+                                                  "); use --instance to start another");
       }
       // Locked by a process that is not a live owner: a peer initialising or replacing it.
       const timespec pause{0, kBusyRetrySleepNs};
@@ -371,8 +376,7 @@ Segment Segment::create_object(const std::string& object, const std::string& ins
     }
     close(fd);
   }
-  throw ShmError(ShmError::Code::kSystem, "could not create " + path + " after " +
-                                              std::to_string(kMaxCreateAttempts) +
+  throw ShmError(ShmError::Code::kSystem, "could not create " + path + " after " + std::to_string(kMaxCreateAttempts) +
                                               " attempts: other processes keep creating and removing it");
 }
 
@@ -383,11 +387,10 @@ Segment Segment::attach_object(const std::string& object, const std::string& ins
   if (fd < 0) {
     const int err = errno;
     if (err == ENOENT) {
-      throw ShmError(ShmError::Code::kNoDaemon,
-                     "no telemand instance '" + instance + "' is running (no " + path + ")");
+      throw ShmError(ShmError::Code::kNoDaemon, "no telemand instance '" + instance + "' is running (no " + path + ")");
     }
     if (err == EACCES) {
-      struct stat st {};
+      struct stat st{};
       std::string detail;
       if (stat(path.c_str(), &st) == 0) {
         char buf[96];
@@ -395,8 +398,8 @@ Segment Segment::attach_object(const std::string& object, const std::string& ins
                       static_cast<unsigned>(st.st_gid), static_cast<unsigned>(st.st_mode & 07777));
         detail = buf;
       }
-      throw ShmError(ShmError::Code::kSystem, "permission denied opening " + path + detail +
-                                                  " for " + (writable ? "writing" : "reading") +
+      throw ShmError(ShmError::Code::kSystem, "permission denied opening " + path + detail + " for " +
+                                                  (writable ? "writing" : "reading") +
                                                   ": run as the daemon's user or a member of its group");
     }
     throw_system("cannot open " + path, err);
@@ -409,14 +412,14 @@ Segment Segment::attach_object(const std::string& object, const std::string& ins
   m.object = object;
   m.instance = instance;
 
-  struct stat st {};
+  struct stat st{};
   if (fstat(fd, &st) != 0) throw_system("fstat " + path, errno);
   const auto size = static_cast<std::size_t>(st.st_size);
   if (size < sizeof(SegmentHeader)) {
-    throw ShmError(ShmError::Code::kBadMagic,
-                   path + " is " + std::to_string(size) + " bytes, smaller than a segment header (" +
-                       std::to_string(sizeof(SegmentHeader)) +
-                       "): not a telemand segment, or its daemon is still starting");
+    throw ShmError(ShmError::Code::kBadMagic, path + " is " + std::to_string(size) +
+                                                  " bytes, smaller than a segment header (" +
+                                                  std::to_string(sizeof(SegmentHeader)) +
+                                                  "): not a telemand segment, or its daemon is still starting");
   }
   void* p = mmap(nullptr, size, PROT_READ | (writable ? PROT_WRITE : 0), MAP_SHARED, fd, 0);
   if (p == MAP_FAILED) throw_system("mmap " + path, errno);
@@ -428,22 +431,21 @@ Segment Segment::attach_object(const std::string& object, const std::string& ins
   const auto* h = reinterpret_cast<const SegmentHeader*>(m.base);
   if (std::memcmp(h->magic, kMagic, sizeof kMagic) != 0) {
     const bool zero = std::all_of(h->magic, h->magic + sizeof h->magic, [](char c) { return c == 0; });
-    throw ShmError(ShmError::Code::kBadMagic,
-                   path + (zero ? " is not initialised yet (daemon still starting?)"
-                                : " is not a telemand segment (magic is not \"TELEMAND\")"));
+    throw ShmError(ShmError::Code::kBadMagic, path + (zero ? " is not initialised yet (daemon still starting?)"
+                                                           : " is not a telemand segment (magic is not \"TELEMAND\")"));
   }
   // acquire fence: pairs with the creator's release fence before it wrote the magic
   std::atomic_thread_fence(std::memory_order_acquire);
   if (h->layout_version != kLayoutVersion) {
-    throw ShmError(ShmError::Code::kVersionMismatch,
-                   path + ": segment layout version " + std::to_string(h->layout_version) +
-                       ", this tool understands " + std::to_string(kLayoutVersion));
+    throw ShmError(ShmError::Code::kVersionMismatch, path + ": segment layout version " +
+                                                         std::to_string(h->layout_version) +
+                                                         ", this tool understands " + std::to_string(kLayoutVersion));
   }
   if (h->header_size != sizeof(SegmentHeader) || h->layout_fingerprint != layout_fingerprint()) {
     throw ShmError(ShmError::Code::kFingerprintMismatch,
                    path + ": segment layout fingerprint " + hex64(h->layout_fingerprint) + " (header " +
-                       std::to_string(h->header_size) + " bytes), this tool expects " +
-                       hex64(layout_fingerprint()) + " (header " + std::to_string(sizeof(SegmentHeader)) +
+                       std::to_string(h->header_size) + " bytes), this tool expects " + hex64(layout_fingerprint()) +
+                       " (header " + std::to_string(sizeof(SegmentHeader)) +
                        " bytes): daemon and tool were built from different record layouts; rebuild both");
   }
   const auto corrupt = [&](const std::string& why) {
@@ -484,7 +486,9 @@ Segment& Segment::operator=(Segment&& other) noexcept {
   return *this;
 }
 
-Segment::~Segment() { delete impl_; }
+Segment::~Segment() {
+  delete impl_;
+}
 
 SegmentHeader& Segment::header() const noexcept TELEMAND_NONBLOCKING {
   return *reinterpret_cast<SegmentHeader*>(impl_->base);
@@ -533,12 +537,24 @@ void Segment::set_state(SegmentState state) noexcept TELEMAND_NONBLOCKING {
   header().state.store(static_cast<std::uint32_t>(state), std::memory_order_release);
 }
 
-int Segment::replaced_stale_pid() const noexcept { return impl_->replaced_stale_pid; }
-const std::string& Segment::notice() const noexcept { return impl_->notice; }
-bool Segment::is_owner() const noexcept { return impl_->owner; }
-bool Segment::writable() const noexcept { return impl_->writable; }
-const std::string& Segment::name() const noexcept { return impl_->object; }
-std::size_t Segment::size_bytes() const noexcept { return impl_->size; }
+int Segment::replaced_stale_pid() const noexcept {
+  return impl_->replaced_stale_pid;
+}
+const std::string& Segment::notice() const noexcept {
+  return impl_->notice;
+}
+bool Segment::is_owner() const noexcept {
+  return impl_->owner;
+}
+bool Segment::writable() const noexcept {
+  return impl_->writable;
+}
+const std::string& Segment::name() const noexcept {
+  return impl_->object;
+}
+std::size_t Segment::size_bytes() const noexcept {
+  return impl_->size;
+}
 
 namespace detail {
 
@@ -550,8 +566,8 @@ void check_ring_type(const RawRing& ring, std::uint32_t record_size, std::uint64
   if (h.record_size != record_size || h.type_fingerprint != fingerprint) {
     throw ShmError(ShmError::Code::kFingerprintMismatch,
                    std::string("ring ") + role + " type mismatch: ring holds " + std::to_string(h.record_size) +
-                       "-byte records with fingerprint " + hex64(h.type_fingerprint) + ", this " + role +
-                       " expects " + std::to_string(record_size) + " bytes, " + hex64(fingerprint));
+                       "-byte records with fingerprint " + hex64(h.type_fingerprint) + ", this " + role + " expects " +
+                       std::to_string(record_size) + " bytes, " + hex64(fingerprint));
   }
 }
 

@@ -155,7 +155,7 @@ int main(int argc, char** argv) {
       return 1;
     }
   }
-  struct sigaction sa {};
+  struct sigaction sa{};
   sa.sa_handler = on_stop;
   sigaction(SIGTERM, &sa, nullptr);
   sigaction(SIGINT, &sa, nullptr);

@@ -107,19 +107,20 @@ void Link::Impl::create_entities(const shm::Segment& segment) {
   }
   if (has_event_ring)
     event_w = shm::RingWriter<shm::Event>(segment.ring(shm::kEventsRing, shm::record_fingerprint<shm::Event>()));
-  if (has_quality_ring) quality_w = shm::RingWriter<LinkQuality>(segment.ring(kLinkRing, shm::record_fingerprint<LinkQuality>()));
+  if (has_quality_ring)
+    quality_w = shm::RingWriter<LinkQuality>(segment.ring(kLinkRing, shm::record_fingerprint<LinkQuality>()));
   for (std::size_t s = 0; s < 2; ++s) {
     if (!side_on(s)) continue;
     if (is_operator) {
-      cmd_out_r[s] = shm::RingReader<shm::TeleopCommand>(
-          segment.ring(shm::command_ring_name(static_cast<std::uint32_t>(s)), shm::record_fingerprint<shm::TeleopCommand>()));
-      fb_in_w[s] = shm::RingWriter<shm::AvatarFeedback>(
-          segment.ring(shm::feedback_ring_name(static_cast<std::uint32_t>(s)), shm::record_fingerprint<shm::AvatarFeedback>()));
+      cmd_out_r[s] = shm::RingReader<shm::TeleopCommand>(segment.ring(
+          shm::command_ring_name(static_cast<std::uint32_t>(s)), shm::record_fingerprint<shm::TeleopCommand>()));
+      fb_in_w[s] = shm::RingWriter<shm::AvatarFeedback>(segment.ring(
+          shm::feedback_ring_name(static_cast<std::uint32_t>(s)), shm::record_fingerprint<shm::AvatarFeedback>()));
     } else {
-      fb_out_r[s] = shm::RingReader<shm::AvatarFeedback>(
-          segment.ring(shm::feedback_ring_name(static_cast<std::uint32_t>(s)), shm::record_fingerprint<shm::AvatarFeedback>()));
-      cmd_in_w[s] = shm::RingWriter<shm::TeleopCommand>(
-          segment.ring(shm::command_ring_name(static_cast<std::uint32_t>(s)), shm::record_fingerprint<shm::TeleopCommand>()));
+      fb_out_r[s] = shm::RingReader<shm::AvatarFeedback>(segment.ring(
+          shm::feedback_ring_name(static_cast<std::uint32_t>(s)), shm::record_fingerprint<shm::AvatarFeedback>()));
+      cmd_in_w[s] = shm::RingWriter<shm::TeleopCommand>(segment.ring(
+          shm::command_ring_name(static_cast<std::uint32_t>(s)), shm::record_fingerprint<shm::TeleopCommand>()));
     }
   }
 

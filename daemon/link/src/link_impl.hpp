@@ -19,8 +19,8 @@
 #include <vector>
 
 #include "telemand/link/link.hpp"
-#include "telemand/shm/segment.hpp"
 #include "telemand/shm/ring_names.hpp"
+#include "telemand/shm/segment.hpp"
 #include "telemand_msgs.h"
 
 namespace telemand::daemon {

@@ -108,7 +108,8 @@ void RxTracker::close_window(std::uint64_t now_ns) noexcept {
   // duplicate arrivals are not in `expected`: a reordered sample's sequence number was already
   // counted as a gap (lost) when the newer one overtook it.
   fig_.loss_ratio =
-      expected ? static_cast<double>(window_lost_ + window_stale_ + window_invalid_) / static_cast<double>(expected) : 0.0;
+      expected ? static_cast<double>(window_lost_ + window_stale_ + window_invalid_) / static_cast<double>(expected)
+               : 0.0;
   fig_.window_samples = window_accepted_;
   if (window_n_ > 0) {
     double* b = window_latency_ms_.data();

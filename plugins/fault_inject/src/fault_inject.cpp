@@ -51,8 +51,8 @@ struct Fault {
   std::uint64_t start_ns = 0, end_ns = std::numeric_limits<std::uint64_t>::max();
   double duration_s = 0.0;
   // Realtime state (one arm thread reads each slot).
-  bool stalled = false;   // this window's stall is done
-  bool frozen = false;    // stale: the copy below holds
+  bool stalled = false;  // this window's stall is done
+  bool frozen = false;   // stale: the copy below holds
   tm_arm_state arm_copy{};
   tm_ft_sample ft_copy{};
   tm_hand_state hand_copy{};
@@ -145,13 +145,26 @@ class FaultInject {
         const double v = f.kind == Kind::kNan ? std::nan("") : f.value;
         const std::uint32_t k = f.index;
         switch (f.field_id) {
-          case 0: if (k < TM_MAX_JOINTS) out.q_rad[k] = v; break;
-          case 1: if (k < TM_MAX_JOINTS) out.dq_rad_s[k] = v; break;
-          case 2: if (k < TM_MAX_JOINTS) out.tau_measured_Nm[k] = v; break;
-          case 3: if (k < TM_MAX_JOINTS) out.tau_ext_Nm[k] = v; break;
-          case 4: if (k < 6) out.F_ext_root[k] = v; break;
-          case 5: out.stamp_ns = static_cast<std::uint64_t>(std::max(0.0, v)); break;
-          default: break;
+          case 0:
+            if (k < TM_MAX_JOINTS) out.q_rad[k] = v;
+            break;
+          case 1:
+            if (k < TM_MAX_JOINTS) out.dq_rad_s[k] = v;
+            break;
+          case 2:
+            if (k < TM_MAX_JOINTS) out.tau_measured_Nm[k] = v;
+            break;
+          case 3:
+            if (k < TM_MAX_JOINTS) out.tau_ext_Nm[k] = v;
+            break;
+          case 4:
+            if (k < 6) out.F_ext_root[k] = v;
+            break;
+          case 5:
+            out.stamp_ns = static_cast<std::uint64_t>(std::max(0.0, v));
+            break;
+          default:
+            break;
         }
       }
     }
@@ -293,7 +306,8 @@ class FaultInject {
     if (f.duration_s >= 1e6) n.fail("duration_s", "a finite number in [0, 1e6) s", n.found("duration_s"));
     f.start_ns = static_cast<std::uint64_t>(start * 1e9);
     // A stall's duration is the time it blocks; its window is the first call at or after start_s.
-    if (f.kind != Kind::kStall && f.duration_s > 0.0) f.end_ns = f.start_ns + static_cast<std::uint64_t>(f.duration_s * 1e9);
+    if (f.kind != Kind::kStall && f.duration_s > 0.0)
+      f.end_ns = f.start_ns + static_cast<std::uint64_t>(f.duration_s * 1e9);
     return f;
   }
 
@@ -311,8 +325,9 @@ class FaultInject {
     if (in && f.kind == Kind::kStall && !f.stalled) {
       f.stalled = true;
       // The device call that never returns (duration 0) or returns late.
-      const std::uint64_t until = f.duration_s > 0.0 ? telemand::shm::monotonic_ns() + static_cast<std::uint64_t>(f.duration_s * 1e9)
-                                                      : std::numeric_limits<std::uint64_t>::max();
+      const std::uint64_t until = f.duration_s > 0.0
+                                      ? telemand::shm::monotonic_ns() + static_cast<std::uint64_t>(f.duration_s * 1e9)
+                                      : std::numeric_limits<std::uint64_t>::max();
       while (telemand::shm::monotonic_ns() < until) {
         const timespec ts{0, 1'000'000};
         nanosleep(&ts, nullptr);
@@ -333,7 +348,9 @@ class FaultInject {
   std::atomic<std::uint64_t> t0_ns_{0}, now_ns_{0};
 };
 
-FaultInject* self(tm_backend* b) noexcept { return reinterpret_cast<FaultInject*>(b); }
+FaultInject* self(tm_backend* b) noexcept {
+  return reinterpret_cast<FaultInject*>(b);
+}
 
 tm_backend* fi_create(const tm_backend_config* config, char* err, std::size_t err_len) {
   const auto fail = [&](const char* msg) -> tm_backend* {
@@ -350,19 +367,39 @@ tm_backend* fi_create(const tm_backend_config* config, char* err, std::size_t er
   }
 }
 
-void fi_destroy(tm_backend* b) { delete self(b); }
-int fi_has_device(tm_backend* b, uint32_t arm, tm_slot_kind kind) { return self(b)->has_device(arm, kind); }
-tm_status fi_step(tm_backend* b, uint64_t now_ns, uint64_t dt_ns) { return self(b)->step(now_ns, dt_ns); }
-tm_status fi_read_arm(tm_backend* b, uint32_t arm, tm_arm_state* out) { return out ? self(b)->read_arm(arm, *out) : TM_FAULT; }
-tm_status fi_write_arm(tm_backend* b, uint32_t arm, const tm_arm_command* c) { return c ? self(b)->write_arm(arm, *c) : TM_FAULT; }
-tm_status fi_read_ft(tm_backend* b, uint32_t arm, tm_ft_sample* out) { return out ? self(b)->read_ft(arm, *out) : TM_FAULT; }
-tm_status fi_read_hand(tm_backend* b, uint32_t arm, tm_hand_state* out) { return out ? self(b)->read_hand(arm, *out) : TM_FAULT; }
-tm_status fi_write_hand(tm_backend* b, uint32_t arm, const tm_hand_command* c) { return c ? self(b)->write_hand(arm, *c) : TM_FAULT; }
-tm_status fi_read_glove(tm_backend* b, uint32_t arm, tm_glove_state* out) { return out ? self(b)->read_glove(arm, *out) : TM_FAULT; }
+void fi_destroy(tm_backend* b) {
+  delete self(b);
+}
+int fi_has_device(tm_backend* b, uint32_t arm, tm_slot_kind kind) {
+  return self(b)->has_device(arm, kind);
+}
+tm_status fi_step(tm_backend* b, uint64_t now_ns, uint64_t dt_ns) {
+  return self(b)->step(now_ns, dt_ns);
+}
+tm_status fi_read_arm(tm_backend* b, uint32_t arm, tm_arm_state* out) {
+  return out ? self(b)->read_arm(arm, *out) : TM_FAULT;
+}
+tm_status fi_write_arm(tm_backend* b, uint32_t arm, const tm_arm_command* c) {
+  return c ? self(b)->write_arm(arm, *c) : TM_FAULT;
+}
+tm_status fi_read_ft(tm_backend* b, uint32_t arm, tm_ft_sample* out) {
+  return out ? self(b)->read_ft(arm, *out) : TM_FAULT;
+}
+tm_status fi_read_hand(tm_backend* b, uint32_t arm, tm_hand_state* out) {
+  return out ? self(b)->read_hand(arm, *out) : TM_FAULT;
+}
+tm_status fi_write_hand(tm_backend* b, uint32_t arm, const tm_hand_command* c) {
+  return c ? self(b)->write_hand(arm, *c) : TM_FAULT;
+}
+tm_status fi_read_glove(tm_backend* b, uint32_t arm, tm_glove_state* out) {
+  return out ? self(b)->read_glove(arm, *out) : TM_FAULT;
+}
 tm_status fi_write_glove(tm_backend* b, uint32_t arm, const tm_glove_command* c) {
   return c ? self(b)->write_glove(arm, *c) : TM_FAULT;
 }
-tm_status fi_read_probe(tm_backend* b, uint32_t arm, tm_sim_probe* out) { return out ? self(b)->read_probe(arm, *out) : TM_FAULT; }
+tm_status fi_read_probe(tm_backend* b, uint32_t arm, tm_sim_probe* out) {
+  return out ? self(b)->read_probe(arm, *out) : TM_FAULT;
+}
 tm_status fi_read_tracker(tm_backend* b, uint32_t arm, tm_tracker_state* out) {
   return out ? self(b)->read_tracker(arm, *out) : TM_FAULT;
 }
@@ -370,11 +407,28 @@ tm_status fi_read_tracker(tm_backend* b, uint32_t arm, tm_tracker_state* out) {
 // The wrapped backend is a simulation (create() refuses others): step and read_probe forwarded.
 // No check_options: the wrapped backend's options are checked when it is created.
 const tm_backend_api kSimApi = {
-    TM_BACKEND_ABI_VERSION, sizeof(tm_backend_api), "fault_inject", "0.1.0", fi_create, fi_destroy, fi_has_device, fi_step,
-    fi_read_arm, fi_write_arm, fi_read_ft, fi_read_hand, fi_write_hand, fi_read_glove, fi_write_glove, fi_read_probe,
-    fi_read_tracker, nullptr,
+    TM_BACKEND_ABI_VERSION,
+    sizeof(tm_backend_api),
+    "fault_inject",
+    "0.1.0",
+    fi_create,
+    fi_destroy,
+    fi_has_device,
+    fi_step,
+    fi_read_arm,
+    fi_write_arm,
+    fi_read_ft,
+    fi_read_hand,
+    fi_write_hand,
+    fi_read_glove,
+    fi_write_glove,
+    fi_read_probe,
+    fi_read_tracker,
+    nullptr,
 };
 
 }  // namespace
 
-extern "C" __attribute__((visibility("default"))) const tm_backend_api* telemand_backend_entry(void) { return &kSimApi; }
+extern "C" __attribute__((visibility("default"))) const tm_backend_api* telemand_backend_entry(void) {
+  return &kSimApi;
+}

@@ -4,15 +4,17 @@
 #include <cstdio>
 #include <exception>
 
-#include "telemand/sim_ode/options.hpp"
 #include "sim_backend.hpp"
 #include "telemand/plugins/backend_abi.h"
+#include "telemand/sim_ode/options.hpp"
 
 namespace {
 
 using telemand::sim_ode::SimBackend;
 
-SimBackend* self(tm_backend* b) noexcept { return reinterpret_cast<SimBackend*>(b); }
+SimBackend* self(tm_backend* b) noexcept {
+  return reinterpret_cast<SimBackend*>(b);
+}
 
 tm_backend* sim_create(const tm_backend_config* config, char* err, std::size_t err_len) {
   const auto fail = [&](const char* msg) -> tm_backend* {
@@ -47,11 +49,17 @@ int sim_check_options(const tm_backend_config* config, char* err, std::size_t er
   }
 }
 
-void sim_destroy(tm_backend* b) { delete self(b); }
+void sim_destroy(tm_backend* b) {
+  delete self(b);
+}
 
-int sim_has_device(tm_backend* b, uint32_t arm, tm_slot_kind kind) { return self(b)->has_device(arm, kind); }
+int sim_has_device(tm_backend* b, uint32_t arm, tm_slot_kind kind) {
+  return self(b)->has_device(arm, kind);
+}
 
-tm_status sim_step(tm_backend* b, uint64_t now_ns, uint64_t dt_ns) { return self(b)->step(now_ns, dt_ns); }
+tm_status sim_step(tm_backend* b, uint64_t now_ns, uint64_t dt_ns) {
+  return self(b)->step(now_ns, dt_ns);
+}
 
 tm_status sim_read_arm(tm_backend* b, uint32_t arm, tm_arm_state* out) {
   return out ? self(b)->read_arm(arm, *out) : TM_FAULT;
@@ -104,4 +112,6 @@ const tm_backend_api kApi = {
 
 }  // namespace
 
-extern "C" __attribute__((visibility("default"))) const tm_backend_api* telemand_backend_entry(void) { return &kApi; }
+extern "C" __attribute__((visibility("default"))) const tm_backend_api* telemand_backend_entry(void) {
+  return &kApi;
+}

@@ -89,9 +89,15 @@ dGeomID SideWorld::add_geom(const GeomDesc& g, dBodyID body, const Eigen::Isomet
   if (space == nullptr) space = space_;
   dGeomID geom = nullptr;
   switch (g.type) {
-    case GeomType::kBox: geom = dCreateBox(space, g.size.x(), g.size.y(), g.size.z()); break;
-    case GeomType::kCylinder: geom = dCreateCylinder(space, g.size.x(), g.size.y()); break;
-    case GeomType::kSphere: geom = dCreateSphere(space, g.size.x()); break;
+    case GeomType::kBox:
+      geom = dCreateBox(space, g.size.x(), g.size.y(), g.size.z());
+      break;
+    case GeomType::kCylinder:
+      geom = dCreateCylinder(space, g.size.x(), g.size.y());
+      break;
+    case GeomType::kSphere:
+      geom = dCreateSphere(space, g.size.x());
+      break;
     case GeomType::kCapsule:
       geom = dCreateCapsule(space, g.size.x(), g.size.y());
       break;
@@ -184,8 +190,10 @@ void SideWorld::build_environment(const AvatarWorldOptions& o, const std::vector
       if (lo.z() < low_z && hi.x() > near_x && hi.y() > y_lo && lo.y() < y_hi) near_x = hi.x() + 0.02;
     }
     if (!palms.empty() && near_x > palm_min.x() - 0.03) {
-      notes.push_back("avatar_world.table: arm links reach below the table top at the start pose; table near edge "
-                      "moved to x = " + std::to_string(near_x) + " m (common frame), in front of a palm");
+      notes.push_back(
+          "avatar_world.table: arm links reach below the table top at the start pose; table near edge "
+          "moved to x = " +
+          std::to_string(near_x) + " m (common frame), in front of a palm");
     }
     center = Eigen::Vector2d(near_x + 0.5 * size.x(), palm_mean.y());
   }
@@ -229,10 +237,8 @@ void SideWorld::build_environment(const AvatarWorldOptions& o, const std::vector
     struct Wall {
       Eigen::Vector3d size, pos;
     };
-    const Wall walls[4] = {{{a, w, h}, {0, off, 0}},
-                           {{a, w, h}, {0, -off, 0}},
-                           {{w, hole, h}, {off, 0, 0}},
-                           {{w, hole, h}, {-off, 0, 0}}};
+    const Wall walls[4] = {
+        {{a, w, h}, {0, off, 0}}, {{a, w, h}, {0, -off, 0}}, {{w, hole, h}, {off, 0, 0}}, {{w, hole, h}, {-off, 0, 0}}};
     const double volume = 2 * a * w * h + 2 * w * hole * h;
     dMass total;
     dMassSetZero(&total);

@@ -43,12 +43,14 @@ struct ContactRecord {
   dGeomID geom1 = nullptr, geom2 = nullptr;  // geom1 belongs to body1
   Eigen::Vector3d p_world = Eigen::Vector3d::Zero();
   Eigen::Vector3d normal = Eigen::Vector3d::Zero();  // unit, world frame
-  dJointFeedback* feedback = nullptr;  // force/torque on body1/body2 after the step (world frame)
+  dJointFeedback* feedback = nullptr;                // force/torque on body1/body2 after the step (world frame)
 };
 
 void to_ode(const Eigen::Matrix3d& R, dMatrix3 out) noexcept;
 Eigen::Matrix3d from_ode_rotation(const dReal* R) noexcept;
-inline Eigen::Vector3d from_ode(const dReal* v) noexcept { return Eigen::Vector3d(v[0], v[1], v[2]); }
+inline Eigen::Vector3d from_ode(const dReal* v) noexcept {
+  return Eigen::Vector3d(v[0], v[1], v[2]);
+}
 
 class SideWorld {
  public:

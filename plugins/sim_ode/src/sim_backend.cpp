@@ -293,7 +293,8 @@ void SimBackend::build_arm(SimArm& arm, const tm_arm_desc& d, const tm_backend_c
   try {
     rt::ArmModel::load(spec);  // validates the names with ArmModel's messages first
     const auto urdf = parse_urdf(names.urdf_path);
-    arm.desc = describe_arm(*urdf, names, DefaultTool{options_.arm.default_tool_mass_kg, options_.arm.default_tool_radius_m});
+    arm.desc =
+        describe_arm(*urdf, names, DefaultTool{options_.arm.default_tool_mass_kg, options_.arm.default_tool_radius_m});
     spec.load_mass_kg = arm.desc.load_mass_kg;
     spec.load_com_tip = arm.desc.load_com_tip;
     arm.model = rt::ArmModel::load(spec);
@@ -384,7 +385,8 @@ void SimBackend::build_arm(SimArm& arm, const tm_arm_desc& d, const tm_backend_c
     Eigen::Isometry3d T_body_ref = Eigen::Isometry3d::Identity();
     T_body_ref.translation() = -in.c;
     for (const GeomDesc& g : bd.geoms) {
-      arm.link_geoms.push_back(w.add_geom(g, arm.bodies[kk], T_body_ref * g.T_frame_geom, 0, 0, w.arm_space(arm.index)));
+      arm.link_geoms.push_back(
+          w.add_geom(g, arm.bodies[kk], T_body_ref * g.T_frame_geom, 0, 0, w.arm_space(arm.index)));
     }
   }
   for (int k = 0; k < n; ++k) {
@@ -502,7 +504,8 @@ void SimBackend::build_arm(SimArm& arm, const tm_arm_desc& d, const tm_backend_c
     } else if (arm.name.find("right") != std::string::npos) {
       arm.hand_side = rt::ScenarioSide::kRight;
     } else {
-      arm.hand_side = arm.T_common_hand_start.translation().y() >= 0 ? rt::ScenarioSide::kLeft : rt::ScenarioSide::kRight;
+      arm.hand_side =
+          arm.T_common_hand_start.translation().y() >= 0 ? rt::ScenarioSide::kLeft : rt::ScenarioSide::kRight;
     }
     arm.glove_period_ns = static_cast<std::uint64_t>(std::llround(1e9 / options_.glove.rate_hz));
     arm.target.p_m = arm.T_common_hand_start.translation();
@@ -619,11 +622,14 @@ int SimBackend::has_device(std::uint32_t arm, tm_slot_kind kind) const noexcept 
   const SimArm& a = *arms_[arm];
   switch (kind) {
     case TM_SLOT_ARM:
-    case TM_SLOT_FT_SENSOR: return 1;
-    case TM_SLOT_GLOVE: return a.avatar ? 0 : 1;
+    case TM_SLOT_FT_SENSOR:
+      return 1;
+    case TM_SLOT_GLOVE:
+      return a.avatar ? 0 : 1;
     case TM_SLOT_HAND:
       return a.hand ? 1 : 0;
-    case TM_SLOT_TRACKER: return a.avatar ? 0 : 1;
+    case TM_SLOT_TRACKER:
+      return a.avatar ? 0 : 1;
   }
   return 0;
 }
@@ -704,9 +710,14 @@ void SimBackend::pre_step(SimArm& arm, std::uint64_t t_ns) noexcept {
     const double motor = std::clamp(cmd + tau_g(i), -arm.effort_Nm[k], arm.effort_Nm[k]);
     double f = 0.0;
     switch (arm.friction) {
-      case FrictionModel::kGaz: f = arm.friction_scale * gaz_friction(i, arm.dq(i)); break;
-      case FrictionModel::kViscous: f = arm.friction_scale * arm.viscous_Nms_rad * arm.dq(i); break;
-      case FrictionModel::kNone: break;
+      case FrictionModel::kGaz:
+        f = arm.friction_scale * gaz_friction(i, arm.dq(i));
+        break;
+      case FrictionModel::kViscous:
+        f = arm.friction_scale * arm.viscous_Nms_rad * arm.dq(i);
+        break;
+      case FrictionModel::kNone:
+        break;
     }
     arm.tau_motor(i) = motor;
     arm.tau_friction(i) = f;
@@ -784,8 +795,8 @@ void SimBackend::apply_human(SimArm& arm, std::uint64_t t_ns) noexcept {
   arm.F_human_w << F, T;
 }
 
-void SimBackend::add_external_force(SimArm& arm, int body_index, const Eigen::Vector3d& p_w,
-                                    const Eigen::Vector3d& f_w, const Eigen::Vector3d& torque_w) noexcept {
+void SimBackend::add_external_force(SimArm& arm, int body_index, const Eigen::Vector3d& p_w, const Eigen::Vector3d& f_w,
+                                    const Eigen::Vector3d& torque_w) noexcept {
   // tau_i = axis_i . ((p - anchor_i) x f) + axis_i . t, for the joints upstream of the body.
   const int last = std::min(body_index, arm.n - 1);
   for (int i = 0; i <= last; ++i) {

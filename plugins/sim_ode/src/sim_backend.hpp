@@ -15,9 +15,6 @@
 #include <string>
 #include <vector>
 
-#include "telemand/sim_ode/ft_sensor_model.hpp"
-#include "telemand/sim_ode/options.hpp"
-#include "telemand/sim_ode/rng.hpp"
 #include "side_world.hpp"
 #include "sim_hand.hpp"
 #include "telemand/plugins/backend_abi.h"
@@ -25,6 +22,9 @@
 #include "telemand/rt/control_common.hpp"
 #include "telemand/rt/scenario.hpp"
 #include "telemand/rt/triple_buffer.hpp"
+#include "telemand/sim_ode/ft_sensor_model.hpp"
+#include "telemand/sim_ode/options.hpp"
+#include "telemand/sim_ode/rng.hpp"
 #include "urdf_arm.hpp"
 
 namespace telemand::sim_ode {
@@ -97,26 +97,26 @@ struct SimArm {
   Eigen::Vector3d p_hand_w = Eigen::Vector3d::Zero();
   Eigen::Matrix3d R_world_ft = Eigen::Matrix3d::Identity();
   Eigen::Vector3d p_ft_w = Eigen::Vector3d::Zero(), c_tool_w = Eigen::Vector3d::Zero();
-  Vector6 F_human_w = Vector6::Zero();       // force, torque (at the palm), world frame
-  rt::Jacobian J_human;                      // apply_human: the damping's bound (root frame)
+  Vector6 F_human_w = Vector6::Zero();  // force, torque (at the palm), world frame
+  rt::Jacobian J_human;                 // apply_human: the damping's bound (root frame)
   rt::JointMat M_human;
   rt::Matrix6 D_human = rt::Matrix6::Zero();
-  Vector6 F_contact_w = Vector6::Zero();     // about the palm, world frame
-  rt::HandSample target;                     // common frame
+  Vector6 F_contact_w = Vector6::Zero();  // about the palm, world frame
+  rt::HandSample target;                  // common frame
   bool fault_seen = false;
   std::array<bool, TM_FINGERS> brake_on{};                // glove brake engaged
   std::array<double, TM_GLOVE_JOINTS> glove_block_rad{};  // glove angles at engagement
   std::array<double, TM_GLOVE_JOINTS> glove_raw_rad{};    // the virtual operator's finger angles
 
   // ---- shared with the arm thread: one writer and one reader each ----
-  TripleBuffer<StoredCommand> command;            // arm thread -> simulation
-  TripleBuffer<tm_glove_command> glove_command;   // arm thread -> simulation
-  TripleBuffer<tm_arm_state> state;               // simulation -> arm thread
+  TripleBuffer<StoredCommand> command;           // arm thread -> simulation
+  TripleBuffer<tm_glove_command> glove_command;  // arm thread -> simulation
+  TripleBuffer<tm_arm_state> state;              // simulation -> arm thread
   TripleBuffer<tm_ft_sample> ft_sample;
   TripleBuffer<tm_sim_probe> probe;
   TripleBuffer<tm_glove_state> glove_state;
-  TripleBuffer<tm_hand_command> hand_command;  // arm thread -> simulation
-  TripleBuffer<tm_hand_state> hand_state;      // simulation -> arm thread
+  TripleBuffer<tm_hand_command> hand_command;    // arm thread -> simulation
+  TripleBuffer<tm_hand_state> hand_state;        // simulation -> arm thread
   TripleBuffer<tm_tracker_state> tracker_state;  // simulation -> arm thread (operator arms)
 };
 

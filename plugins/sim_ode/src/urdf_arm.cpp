@@ -12,17 +12,26 @@
 namespace telemand::sim_ode {
 namespace {
 
-bool is_movable(const urdf::Joint& j) { return j.type != urdf::Joint::FIXED; }
+bool is_movable(const urdf::Joint& j) {
+  return j.type != urdf::Joint::FIXED;
+}
 
 const char* joint_type_name(int type) {
   switch (type) {
-    case urdf::Joint::REVOLUTE: return "revolute";
-    case urdf::Joint::CONTINUOUS: return "continuous";
-    case urdf::Joint::PRISMATIC: return "prismatic";
-    case urdf::Joint::FLOATING: return "floating";
-    case urdf::Joint::PLANAR: return "planar";
-    case urdf::Joint::FIXED: return "fixed";
-    default: return "unknown";
+    case urdf::Joint::REVOLUTE:
+      return "revolute";
+    case urdf::Joint::CONTINUOUS:
+      return "continuous";
+    case urdf::Joint::PRISMATIC:
+      return "prismatic";
+    case urdf::Joint::FLOATING:
+      return "floating";
+    case urdf::Joint::PLANAR:
+      return "planar";
+    case urdf::Joint::FIXED:
+      return "fixed";
+    default:
+      return "unknown";
   }
 }
 
@@ -159,8 +168,8 @@ ArmDesc describe_arm(const urdf::ModelInterface& model, const ArmNames& names, c
   std::vector<urdf::JointConstSharedPtr> path;
   for (urdf::LinkConstSharedPtr l = ft; l->name != names.base_link;) {
     if (!l->parent_joint) {
-      throw SimError("URDF '" + file + "': ft_link '" + names.ft_link + "' is not below base_link '" +
-                     names.base_link + "'");
+      throw SimError("URDF '" + file + "': ft_link '" + names.ft_link + "' is not below base_link '" + names.base_link +
+                     "'");
     }
     path.push_back(l->parent_joint);
     l = model.getLink(l->parent_joint->parent_link_name);
@@ -177,8 +186,8 @@ ArmDesc describe_arm(const urdf::ModelInterface& model, const ArmNames& names, c
     moving.push_back(j);
   }
   if (moving.empty()) {
-    throw SimError("URDF '" + file + "': no revolute joint between base_link '" + names.base_link +
-                   "' and ft_link '" + names.ft_link + "'");
+    throw SimError("URDF '" + file + "': no revolute joint between base_link '" + names.base_link + "' and ft_link '" +
+                   names.ft_link + "'");
   }
 
   // Joint frames: joint 0 relative to the root, joint k relative to the child link of joint k-1.
@@ -220,8 +229,8 @@ ArmDesc describe_arm(const urdf::ModelInterface& model, const ArmNames& names, c
   }
   const BodyDesc& last = arm.links.back();
   if (std::find(last.links.begin(), last.links.end(), names.ft_link) == last.links.end()) {
-    throw SimError("URDF '" + file + "': ft_link '" + names.ft_link + "' is not rigidly attached after the last joint '" +
-                   moving.back()->name + "'");
+    throw SimError("URDF '" + file + "': ft_link '" + names.ft_link +
+                   "' is not rigidly attached after the last joint '" + moving.back()->name + "'");
   }
   if (!fixed_pose(model, last.name, names.ft_link, arm.T_last_ft)) {
     throw SimError("URDF '" + file + "': ft_link '" + names.ft_link + "' is not fixed to '" + last.name + "'");
@@ -230,7 +239,8 @@ ArmDesc describe_arm(const urdf::ModelInterface& model, const ArmNames& names, c
   arm.tool.name = names.ft_link;
   for (const auto& j : ft->child_joints) {
     if (is_movable(*j)) {
-      arm.notes.push_back("URDF '" + file + "': joint '" + j->name + "' below ft_link is frozen at 0 (the tool is one body)");
+      arm.notes.push_back("URDF '" + file + "': joint '" + j->name +
+                          "' below ft_link is frozen at 0 (the tool is one body)");
     }
     const urdf::LinkConstSharedPtr child = model.getLink(j->child_link_name);
     lump_subtree(
@@ -263,8 +273,8 @@ ArmDesc describe_arm(const urdf::ModelInterface& model, const ArmNames& names, c
   } else if (fixed_pose(model, last.name, names.tip_link, T_last_tip)) {
     arm.T_ft_tip = arm.T_last_ft.inverse() * T_last_tip;
   } else {
-    throw SimError("URDF '" + file + "': tip_link '" + names.tip_link + "' is not rigidly attached after the last joint '" +
-                   moving.back()->name + "'");
+    throw SimError("URDF '" + file + "': tip_link '" + names.tip_link +
+                   "' is not rigidly attached after the last joint '" + moving.back()->name + "'");
   }
 
   // Load for gravity compensation: what hangs below tip_link, which ArmModel's root->tip chain

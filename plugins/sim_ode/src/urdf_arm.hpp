@@ -49,8 +49,9 @@ struct BodyDesc {
 
 struct JointDesc {
   std::string name;
-  Eigen::Isometry3d T_parent_joint = Eigen::Isometry3d::Identity();  // joint frame at q = 0 in the
-                                   // parent body's reference frame (the root frame for joint 0)
+  Eigen::Isometry3d T_parent_joint =
+      Eigen::Isometry3d::Identity();                // joint frame at q = 0 in the
+                                                    // parent body's reference frame (the root frame for joint 0)
   Eigen::Vector3d axis = Eigen::Vector3d::UnitZ();  // unit, in the joint frame
   bool limited = true;
   double lower_rad = 0.0, upper_rad = 0.0, effort_Nm = 0.0;

@@ -111,7 +111,7 @@ bool read_raw_header(const std::string& path, std::uint32_t& version, std::uint6
 bool starting_up(const std::string& path) {
   const int fd = ::open(path.c_str(), O_RDONLY | O_CLOEXEC);
   if (fd < 0) return false;
-  struct stat st {};
+  struct stat st{};
   char magic[sizeof shm::kMagic] = {};
   bool starting = false;
   if (::fstat(fd, &st) == 0) {
@@ -141,7 +141,7 @@ Attached attach_daemon(const std::string& instance, bool require_alive) {
   validate_instance(instance);
   const std::string path = "/dev/shm" + shm::Segment::object_name(instance);
   const std::string no_daemon = "no telemand instance '" + instance + "' is running (no " + path + ")";
-  struct stat st {};
+  struct stat st{};
   if (::stat(path.c_str(), &st) != 0 && errno == ENOENT) throw CtlError(kExitNoDaemon, no_daemon);
 
   std::optional<shm::Segment> segment;
@@ -328,7 +328,7 @@ extern "C" void on_stop_signal(int) {
 }  // namespace
 
 void install_stop_signals() {
-  struct sigaction sa {};
+  struct sigaction sa{};
   sa.sa_handler = on_stop_signal;
   sigemptyset(&sa.sa_mask);
   sa.sa_flags = 0;

@@ -46,8 +46,7 @@ struct Options {
 /// Parses "--name VALUE" / "--name=VALUE" style options of one command.
 class ArgCursor {
  public:
-  ArgCursor(std::string command, const std::vector<std::string>& args)
-      : command_(std::move(command)), args_(args) {}
+  ArgCursor(std::string command, const std::vector<std::string>& args) : command_(std::move(command)), args_(args) {}
   bool done() const { return pos_ >= args_.size(); }
   const std::string& peek() const { return args_[pos_]; }
   /// True (and consumes it) when the next argument is the flag `name`.
@@ -66,8 +65,7 @@ class ArgCursor {
 };
 
 double parse_seconds(const std::string& command, std::string_view option, const std::string& text);
-long parse_long(const std::string& command, std::string_view option, const std::string& text, long min,
-                long max);
+long parse_long(const std::string& command, std::string_view option, const std::string& text, long min, long max);
 
 /// The daemon's segment, mapped read-only, with its identity.
 struct Attached {
@@ -84,7 +82,7 @@ std::string stale_message(const Attached& a);
 /// Liveness of the daemon as seen by an inspector.
 struct Liveness {
   bool owner_alive = false;
-  std::uint32_t state = 0;             // SegmentHeader::state
+  std::uint32_t state = 0;                // SegmentHeader::state
   std::optional<double> heartbeat_age_s;  // none when the daemon never beat
 };
 Liveness liveness(const Attached& a);

@@ -37,6 +37,8 @@ inline std::uint64_t percentile(std::vector<std::uint64_t>& v, unsigned percent)
 }
 
 /// Nanoseconds as microseconds with one decimal.
-inline std::string us(std::uint64_t ns) { return strf("%.1f", static_cast<double>(ns) / 1000.0); }
+inline std::string us(std::uint64_t ns) {
+  return strf("%.1f", static_cast<double>(ns) / 1000.0);
+}
 
 }  // namespace telemandctl

@@ -394,7 +394,7 @@ int cmd_plot(const Options& opt) {
     throw CtlError(kExitFailure, strf("plot: gnuplot (%s) failed with status %d: %s", gnuplot->c_str(), status,
                                       output.empty() ? "no message" : output.c_str()));
   }
-  struct stat st {};
+  struct stat st{};
   if (::stat(p.out.c_str(), &st) != 0 || st.st_size == 0) {
     throw CtlError(kExitFailure, "plot: gnuplot wrote no image to '" + p.out + "'" +
                                      (output.empty() ? std::string() : ": " + output));

@@ -22,7 +22,7 @@ constexpr double kRateWindowS = 0.2;
 struct Timing {
   std::uint64_t wake_p50 = 0, wake_p99 = 0, wake_max = 0;
   std::uint64_t compute_p50 = 0, compute_p99 = 0, compute_max = 0;
-  std::string source;  // "status" or "samples"
+  std::string source;      // "status" or "samples"
   std::size_t window = 0;  // samples behind the figures (source "samples")
 };
 
@@ -40,11 +40,11 @@ struct ArmView {
 
 struct StatusView {
   std::optional<shm::DaemonStatus> status;
-  std::string status_note;  // why there is no status record, when there is none
+  std::string status_note;             // why there is no status record, when there is none
   std::optional<double> rtf_estimate;  // from the sample stamps, without a status record
   std::vector<ArmView> arms;
-  bool link_ring = false;              // roles operator/avatar: the "link" ring exists
-  std::optional<LinkQuality> link;     // its newest record
+  bool link_ring = false;           // roles operator/avatar: the "link" ring exists
+  std::optional<LinkQuality> link;  // its newest record
 };
 
 Timing timing_from_history(shm::RawRing ring) {
@@ -193,7 +193,8 @@ void print_text(const Attached& a, const Liveness& l, const StatusView& v) {
     out += strf("scenario   %s\n", bounded_string(d.scenario, sizeof d.scenario).c_str());
   } else {
     out += strf("status     %s; figures derived from the arm samples\n", v.status_note.c_str());
-    if (v.rtf_estimate) out += strf("clock      real-time factor %.3f (estimated from sample stamps)\n", *v.rtf_estimate);
+    if (v.rtf_estimate)
+      out += strf("clock      real-time factor %.3f (estimated from sample stamps)\n", *v.rtf_estimate);
   }
   if (v.link) {
     out += "link       " + link_summary_text(*v.link) + "\n";
@@ -216,8 +217,7 @@ void print_text(const Attached& a, const Liveness& l, const StatusView& v) {
                 static_cast<unsigned long long>(arm.overruns));
     if (arm.timing) {
       const Timing& t = *arm.timing;
-      const std::string where =
-          t.source == "status" ? std::string() : strf(" (last %zu cycles)", t.window);
+      const std::string where = t.source == "status" ? std::string() : strf(" (last %zu cycles)", t.window);
       out += strf("  wake-up   p50 %s us, p99 %s us, max %s us%s\n", us(t.wake_p50).c_str(), us(t.wake_p99).c_str(),
                   us(t.wake_max).c_str(), where.c_str());
       out += strf("  compute   p50 %s us, p99 %s us, max %s us%s\n", us(t.compute_p50).c_str(),

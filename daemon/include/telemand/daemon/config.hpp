@@ -29,14 +29,14 @@ using shm::Role;
 
 struct ArmConfig {
   bool present = false;
-  std::string name;        // "operator_left", ...
-  std::string side;        // "operator" | "avatar"
+  std::string name;  // "operator_left", ...
+  std::string side;  // "operator" | "avatar"
   rt::ArmModelSpec model;
   std::vector<double> q_initial_rad;
   std::vector<double> q_null_rad;
   std::vector<double> dtau_max_Nm_s;  // torque-rate limit per joint
   rt::FtCalibration ft;
-  bool ft_from_urdf = true;           // no ft_calibration.mass_kg/com_m: load = links beyond ft_link
+  bool ft_from_urdf = true;  // no ft_calibration.mass_kg/com_m: load = links beyond ft_link
   rt::RtConfig rt;
 };
 
@@ -65,9 +65,9 @@ struct Overrides {
 
 /// Hot reload (docs/config.md "Hot reload").
 struct ReloadConfig {
-  double ramp_s = 1.0;        // gains move to their new values over this time
-  bool watch = true;          // inotify on the file's directory
-  double debounce_ms = 500.0; // quiet time after the writer closed or renamed the file before it is read
+  double ramp_s = 1.0;         // gains move to their new values over this time
+  bool watch = true;           // inotify on the file's directory
+  double debounce_ms = 500.0;  // quiet time after the writer closed or renamed the file before it is read
 };
 
 /// Link emulation inside one process (role both; tests and demonstrations): delays added between
@@ -89,31 +89,31 @@ struct ModeConfig {
 };
 
 struct DaemonConfig {
-  std::string file;        // absolute path of the config file
-  std::string dir;         // its directory
+  std::string file;  // absolute path of the config file
+  std::string dir;   // its directory
   std::string instance = "default";
   ClockMode clock = ClockMode::kRealtime;
   Role role = Role::kBoth;
-  double duration_s = 0.0;     // 0: until a signal (realtime) / one scenario length (lockstep, no loop)
-  double speed_factor = 0.0;   // lockstep pacing: 0 as fast as possible
+  double duration_s = 0.0;    // 0: until a signal (realtime) / one scenario length (lockstep, no loop)
+  double speed_factor = 0.0;  // lockstep pacing: 0 as fast as possible
   std::uint64_t seed = 1;
-  std::string scenario_path;   // absolute, or empty
+  std::string scenario_path;  // absolute, or empty
   bool loop_scenario = true;
   std::uint64_t period_ns = 1'000'000;
   bool require_rt = false;
   bool lock_memory = true;
   double stall_timeout_s = 0.2;  // supervisor: an arm thread without a cycle this long is stalled
-  rt::RtConfig sim_rt;         // the simulation thread in realtime mode
+  rt::RtConfig sim_rt;           // the simulation thread in realtime mode
   BackendConfig backend;
   std::array<ArmConfig, shm::kNumArms> arms;
-  rt::OperatorParams operator_params;   // shared by both operator arms (limits/ft/null per arm added later)
+  rt::OperatorParams operator_params;  // shared by both operator arms (limits/ft/null per arm added later)
   rt::AvatarParams avatar_params;
   double operator_null_stiffness = 0, operator_null_damping = 0;
   double avatar_null_stiffness = 0, avatar_null_damping = 0;
   EmulationConfig emulation;  // `emulation:`: link delays emulated in role both (docs/config.md)
   ReloadConfig reload;
-  DeviceLimits devices;  // `devices:`: the boundary checks of every device value (docs/safety.md)
-  LinkConfig link;  // split deployment (roles operator/avatar): the Cyclone DDS link, docs/link.md
+  DeviceLimits devices;           // `devices:`: the boundary checks of every device value (docs/safety.md)
+  LinkConfig link;                // split deployment (roles operator/avatar): the Cyclone DDS link, docs/link.md
   CalibrationConfig calibration;  // `calibration:`, docs/calibration.md
   HandsConfig hands;              // `hands:`, docs/hands.md
   ModeConfig mode;                // `mode:` and `tracker:`, docs/modes.md
@@ -129,8 +129,8 @@ struct DaemonConfig {
 
 DaemonConfig load_config(const std::string& path, const Overrides& overrides = {});
 
-/// The controller keys of the `operator:` and `avatar:` sections beyond the gains (limit avoidance, predictive model, observer, force difference, safety stop) and
-/// `emulation:`. daemon/src/config_control.cpp; docs/config.md lists them.
+/// The controller keys of the `operator:` and `avatar:` sections beyond the gains (limit avoidance, predictive model,
+/// observer, force difference, safety stop) and `emulation:`. daemon/src/config_control.cpp; docs/config.md lists them.
 void read_operator_control(MapReader& r, rt::OperatorParams& p);
 void read_avatar_control(MapReader& r, rt::AvatarParams& p);
 void read_emulation(MapReader r, EmulationConfig& e);

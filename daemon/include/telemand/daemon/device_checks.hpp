@@ -17,14 +17,14 @@ namespace telemand::daemon {
 
 /// `devices:` (docs/config.md): what a device value may be before it counts as a fault.
 struct DeviceLimits {
-  double stale_timeout_s = 0.2;      // arm stamp / F/T sequence unchanged this long: stale
-  double degraded_timeout_s = 0.5;   // TM_DEGRADED without a break this long: fault
-  double joint_margin_rad = 0.1;     // q beyond the URDF limits by more: invalid
-  double velocity_factor = 3.0;      // |dq| over this multiple of the URDF velocity limit: invalid
-  double torque_factor = 10.0;       // |tau_measured|, |tau_ext| over this multiple of the effort limit
-  double force_max_N = 10000.0;      // |F| of any axis of a wrist wrench (sensor or arm estimate)
-  double torque_max_Nm = 1000.0;     // |T| of any axis of a wrist wrench
-  double fault_recover_s = 0.0;      // > 0: a latched fault clears by itself after this long healthy
+  double stale_timeout_s = 0.2;     // arm stamp / F/T sequence unchanged this long: stale
+  double degraded_timeout_s = 0.5;  // TM_DEGRADED without a break this long: fault
+  double joint_margin_rad = 0.1;    // q beyond the URDF limits by more: invalid
+  double velocity_factor = 3.0;     // |dq| over this multiple of the URDF velocity limit: invalid
+  double torque_factor = 10.0;      // |tau_measured|, |tau_ext| over this multiple of the effort limit
+  double force_max_N = 10000.0;     // |F| of any axis of a wrist wrench (sensor or arm estimate)
+  double torque_max_Nm = 1000.0;    // |T| of any axis of a wrist wrench
+  double fault_recover_s = 0.0;     // > 0: a latched fault clears by itself after this long healthy
 };
 
 /// Which device of an arm a value came from (event texts, docs/safety.md).

@@ -71,11 +71,11 @@ typedef struct tm_arm_desc {
   const char* root_link; /* common frame of the side */
   const char* base_link;
   const char* tip_link;
-  const char* ft_link;   /* F/T sensor frame link (== tip_link when the config names none) */
-  double hand_xyz[3];    /* hand (palm-centre) frame relative to tip_link */
+  const char* ft_link; /* F/T sensor frame link (== tip_link when the config names none) */
+  double hand_xyz[3];  /* hand (palm-centre) frame relative to tip_link */
   double hand_rpy[3];
   double q_initial_rad[TM_MAX_JOINTS]; /* start configuration */
-  uint32_t n_joints;     /* as found by the host in the URDF chain */
+  uint32_t n_joints;                   /* as found by the host in the URDF chain */
   uint32_t reserved0;
 } tm_arm_desc;
 
@@ -86,8 +86,8 @@ typedef struct tm_scenario_keyframe {
   double t_s;
   double xyz_m[3];
   double rpy_rad[3];
-  double quat[4]; /* (w, x, y, z) of rpy_rad, sign-aligned with the previous keyframe */
-  double grip;    /* hands: 0 open .. 1 closed */
+  double quat[4];  /* (w, x, y, z) of rpy_rad, sign-aligned with the previous keyframe */
+  double grip;     /* hands: 0 open .. 1 closed */
   uint32_t clutch; /* trackers: levels held from this keyframe on */
   uint32_t button;
 } tm_scenario_keyframe;
@@ -127,7 +127,7 @@ typedef struct tm_backend_config {
   const char* scenario_path; /* absolute path of the scenario YAML, or NULL */
   uint32_t loop_scenario;    /* restart the scenario when it ends */
   uint32_t reserved0;
-  uint64_t seed;             /* seeds every random source of a simulation */
+  uint64_t seed; /* seeds every random source of a simulation */
   /* ---- ABI 1.2 ---- */
   /* The scenario read by the host from scenario_path, or NULL. When set, the backend plays it
    * and does not read scenario_path (which then only names the file). */

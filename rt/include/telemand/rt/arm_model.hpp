@@ -43,14 +43,14 @@ class UrdfValueError : public ModelError {
 /// Which part of which URDF is the arm. Mirrors config keys arms.<arm>.{urdf,root_link,...}.
 struct ArmModelSpec {
   std::string urdf_path;
-  std::string root_link;   // common frame of this side (e.g. "avatar_torso"); chain starts here
-  std::string base_link;   // arm base (e.g. "left_panda_link0"); must lie between root and tip
-  std::string tip_link;    // last link of the arm chain (e.g. "left_palm" or "left_panda_link8")
-  std::string ft_link;     // wrist F/T sensor frame link; "" = tip_link. Rigidly attached after
-                           // the last joint (between it and the hand frame, or beyond the tip)
+  std::string root_link;  // common frame of this side (e.g. "avatar_torso"); chain starts here
+  std::string base_link;  // arm base (e.g. "left_panda_link0"); must lie between root and tip
+  std::string tip_link;   // last link of the arm chain (e.g. "left_palm" or "left_panda_link8")
+  std::string ft_link;    // wrist F/T sensor frame link; "" = tip_link. Rigidly attached after
+                          // the last joint (between it and the hand frame, or beyond the tip)
   Eigen::Vector3d hand_xyz = Eigen::Vector3d::Zero();  // hand frame relative to tip_link
   Eigen::Vector3d hand_rpy = Eigen::Vector3d::Zero();  // URDF convention (fixed-axis X, Y, Z)
-  Eigen::Vector3d gravity_root{0.0, 0.0, -9.81};        // in root_link frame
+  Eigen::Vector3d gravity_root{0.0, 0.0, -9.81};       // in root_link frame
   // End-effector load beyond tip_link (hand + sensor), used by gravity(); CoM in tip_link frame.
   double load_mass_kg = 0.0;
   Eigen::Vector3d load_com_tip = Eigen::Vector3d::Zero();

@@ -48,28 +48,28 @@ struct NullSpaceParams {
 /// Everything an arm controller publishes per cycle (mapped 1:1 onto shm::ArmSample).
 struct ControllerOutput {
   ArmState state = ArmState::kIdle;
-  JointVec tau_Nm;                          // total, after limits
-  std::array<JointVec, kNumTerms> terms;    // index shm::TorqueTerm
+  JointVec tau_Nm;                        // total, after limits
+  std::array<JointVec, kNumTerms> terms;  // index shm::TorqueTerm
   JointVec alpha;
   double beta = 1.0;
   Eigen::Isometry3d T_common_hand = Eigen::Isometry3d::Identity();  // measured
   Eigen::Isometry3d T_common_goal = Eigen::Isometry3d::Identity();  // in use
-  Vector6 V_common_hand = Vector6::Zero();  // measured hand twist
-  Vector6 F_hand = Vector6::Zero();         // own wrist wrench, corrected, hand frame
+  Vector6 V_common_hand = Vector6::Zero();                          // measured hand twist
+  Vector6 F_hand = Vector6::Zero();                                 // own wrist wrench, corrected, hand frame
   Vector6 F_feedback_hand = Vector6::Zero();  // operator: applied feedback; avatar: F_ext in hand frame
-  bool fresh = false;                       // operator: feedback fresh; avatar: command fresh
+  bool fresh = false;                         // operator: feedback fresh; avatar: command fresh
   bool torque_was_nonfinite = false;
-  double push_budget_scale = 1.0;           // avatar: push budget's factor on the spring wrench (1: none)
-  double feedforward_gate = 1.0;            // avatar: contact gate's factor on the goal-velocity feedforward
+  double push_budget_scale = 1.0;  // avatar: push budget's factor on the spring wrench (1: none)
+  double feedforward_gate = 1.0;   // avatar: contact gate's factor on the goal-velocity feedforward
   // Operator only (zero / defaults on the avatar):
-  JointVec d_p_rad, d_v_rad_s;              // distances to the position / velocity limits
-  JointVec q_model_rad, dq_model_rad_s;     // predicted avatar joints and filtered velocities
+  JointVec d_p_rad, d_v_rad_s;           // distances to the position / velocity limits
+  JointVec q_model_rad, dq_model_rad_s;  // predicted avatar joints and filtered velocities
   std::uint32_t ik_iterations = 0;
-  std::uint32_t ik_status = 3;              // shm ArmSample.ik_status: 3 = not run
+  std::uint32_t ik_status = 3;  // shm ArmSample.ik_status: 3 = not run
   Eigen::Vector3d F_diff_hand = Eigen::Vector3d::Zero();
   Eigen::Vector3d observer_amplitude = Eigen::Vector3d::Zero();
   double observer_v = 0.0;
-  bool avatar_stopped = false;              // the avatar arm of this side reports its safety stop
+  bool avatar_stopped = false;  // the avatar arm of this side reports its safety stop
   // Avatar: latest safety stop.
   shm::StopReason stop_reason = shm::StopReason::kNone;
   /// Why the state changed in this cycle (static text or the controller's own buffer; valid until
@@ -103,21 +103,21 @@ struct OperatorParams {
   bool limit_avoidance_enabled = true;
   LimitAvoidanceParams limit_avoidance;  // tau_lo and alpha on the operator's own joints
   PredictiveModelParams predictive;
-  ObserverParams observer;               // sample_period_s is set from the cycle period
+  ObserverParams observer;  // sample_period_s is set from the cycle period
   ForceDifferenceParams force_difference;
 };
 
 struct OperatorInput {
   std::uint64_t now_ns = 0;
   JointVec q_rad, dq_rad_s;
-  Vector6 F_sensor_raw = Vector6::Zero();   // raw wrist reading, sensor frame
-  bool feedback_valid = false;              // a feedback record has ever been received
-  std::uint64_t feedback_rx_ns = 0;         // when the latest one arrived (local clock)
-  Vector6 F_avatar_hand = Vector6::Zero();  // avatar wrist wrench, hand frame (corrected)
+  Vector6 F_sensor_raw = Vector6::Zero();       // raw wrist reading, sensor frame
+  bool feedback_valid = false;                  // a feedback record has ever been received
+  std::uint64_t feedback_rx_ns = 0;             // when the latest one arrived (local clock)
+  Vector6 F_avatar_hand = Vector6::Zero();      // avatar wrist wrench, hand frame (corrected)
   Vector6 F_ext_avatar_hand = Vector6::Zero();  // avatar f_panda (external wrench estimate), hand frame
-  bool avatar_q_valid = false;              // q_avatar_rad holds a received avatar configuration
-  JointVec q_avatar_rad;                    // latest received avatar joint positions (IK seed)
-  ArmState avatar_state = ArmState::kIdle;  // latest received avatar state
+  bool avatar_q_valid = false;                  // q_avatar_rad holds a received avatar configuration
+  JointVec q_avatar_rad;                        // latest received avatar joint positions (IK seed)
+  ArmState avatar_state = ArmState::kIdle;      // latest received avatar state
   /// Force-feedback factor of the split-deployment link from measured delay and loss (beyond the
   /// paper, docs/link.md): multiplies k_f next to beta and the stale-feedback fade; clamped to
   /// [0, 1], non-finite counts as 0. 1 without a link (role both).
@@ -193,8 +193,8 @@ struct AvatarParams {
   // and back in over kFeedforwardRestoreS when the contact ends. end <= start switches the gate off.
   double feedforward_fade_start_N = 3.0;
   double feedforward_fade_end_N = 8.0;
-  double command_timeout_s = 0.1;           // paper: hold after 100 ms without command
-  double init_duration_s = 3.0;             // paper: linear fade to a new goal over about 3 s
+  double command_timeout_s = 0.1;  // paper: hold after 100 ms without command
+  double init_duration_s = 3.0;    // paper: linear fade to a new goal over about 3 s
   NullSpaceParams null_space;
   TorqueLimits limits;
   FtCalibration ft;
@@ -205,10 +205,10 @@ struct AvatarInput {
   std::uint64_t now_ns = 0;
   JointVec q_rad, dq_rad_s;
   Vector6 F_sensor_raw = Vector6::Zero();
-  Vector6 F_ext_root = Vector6::Zero();     // arm-estimated external wrench at the hand, root frame
-  JointVec tau_ext_Nm;                      // arm-estimated external joint torque
-  bool command_valid = false;               // a command has ever been received
-  std::uint64_t command_rx_ns = 0;          // arrival time of the latest command (local clock)
+  Vector6 F_ext_root = Vector6::Zero();  // arm-estimated external wrench at the hand, root frame
+  JointVec tau_ext_Nm;                   // arm-estimated external joint torque
+  bool command_valid = false;            // a command has ever been received
+  std::uint64_t command_rx_ns = 0;       // arrival time of the latest command (local clock)
   Eigen::Isometry3d T_common_goal = Eigen::Isometry3d::Identity();
   Vector6 V_common_goal = Vector6::Zero();
 };
@@ -265,10 +265,10 @@ class AvatarController {
   Eigen::Isometry3d T_hold_ = Eigen::Isometry3d::Identity();       // pose held while holding
   Eigen::Isometry3d T_init_from_ = Eigen::Isometry3d::Identity();  // fade start
   Eigen::Isometry3d T_goal_prev_ = Eigen::Isometry3d::Identity();  // goal in use last cycle (re-initialise)
-  Vector6 V_goal_prev_ = Vector6::Zero();                           // its velocity
-  Vector6 V_coast_ = Vector6::Zero();                               // re-initialise: old goal's velocity
-  bool coast_ = false;                                              // this fade is a re-initialisation
-  double feedforward_gate_ = 1.0;                                   // contact gate of the feedforward
+  Vector6 V_goal_prev_ = Vector6::Zero();                          // its velocity
+  Vector6 V_coast_ = Vector6::Zero();                              // re-initialise: old goal's velocity
+  bool coast_ = false;                                             // this fade is a re-initialisation
+  double feedforward_gate_ = 1.0;                                  // contact gate of the feedforward
   JointVec tau_prev_;
   Jacobian J_root_;
   JointMat M_, P_, B_;               // inertia and scratch of the damping bounds

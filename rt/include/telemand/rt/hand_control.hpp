@@ -7,8 +7,9 @@
 //
 // HandMapper runs in the avatar arm thread, BrakeSwitch in the operator arm thread of the same
 // side. HandPoseSlew is tracker mode's hand (docs/modes.md): instead of the glove map, the hand moves
-// to a configured open or closed pose, each channel at its rate limit, avatar arm thread. configure() is setup (validates, throws std::invalid_argument naming the channel/finger);
-// everything else is realtime context: fixed size, noexcept, no allocation.
+// to a configured open or closed pose, each channel at its rate limit, avatar arm thread. configure() is setup
+// (validates, throws std::invalid_argument naming the channel/finger); everything else is realtime context: fixed size,
+// noexcept, no allocation.
 #pragma once
 
 #include <Eigen/Core>
@@ -70,8 +71,8 @@ class HandMapper {
   /// q = clamp(map q_glove + offset, q_min, q_max), then |q - q_prev| <= rate_max * dt per call.
   /// Non-finite glove input: the previous targets are kept and false is returned. Writes
   /// n_channels() entries. Realtime context.
-  bool update(std::span<const double, kGloveJointCount> q_glove_rad, std::span<double> q_cmd_rad) noexcept
-      TELEMAND_NONBLOCKING;
+  bool update(std::span<const double, kGloveJointCount> q_glove_rad,
+              std::span<double> q_cmd_rad) noexcept TELEMAND_NONBLOCKING;
   /// The map alone (before limits). Realtime context.
   HandVec unlimited(const GloveVec& q_glove_rad) const noexcept TELEMAND_NONBLOCKING;
   int n_channels() const noexcept { return c_.n_channels; }
@@ -94,8 +95,8 @@ class BrakeSwitch {
   /// Updates each finger's state from the channel currents (n_channels() entries; a non-finite
   /// current leaves that finger's state unchanged) and writes the brake levels (brake_level or 0).
   /// Returns the on-mask (bit f: finger f braked). Realtime context.
-  std::uint32_t update(std::span<const double> current_mA, std::span<double, kFingerCount> brake) noexcept
-      TELEMAND_NONBLOCKING;
+  std::uint32_t update(std::span<const double> current_mA,
+                       std::span<double, kFingerCount> brake) noexcept TELEMAND_NONBLOCKING;
   bool on(int finger) const noexcept { return (mask_ >> finger) & 1u; }
   std::uint32_t mask() const noexcept { return mask_; }
   /// The current that decided finger f's state in the last update.

@@ -57,38 +57,38 @@ struct CycleStats {
 
 /// What one cycle callback is told.
 struct CycleInfo {
-  std::uint64_t cycle;           // deadline index k: 0, 1, 2, ...; skips the missed ones after an overrun
-  std::uint64_t deadline_ns;     // the scheduled time of this cycle (clock of the run)
-  std::uint64_t now_ns;          // when the callback started
-  std::uint64_t wake_latency_ns; // now - deadline (0 in lockstep)
+  std::uint64_t cycle;            // deadline index k: 0, 1, 2, ...; skips the missed ones after an overrun
+  std::uint64_t deadline_ns;      // the scheduled time of this cycle (clock of the run)
+  std::uint64_t now_ns;           // when the callback started
+  std::uint64_t wake_latency_ns;  // now - deadline (0 in lockstep)
   std::uint64_t period_ns;
 };
 
 using CycleFn = std::function<void(const CycleInfo&)>;
 
 struct RtConfig {
-  int priority = 80;            // SCHED_FIFO priority 1..99
-  int cpu = -1;                 // CPU to pin to, -1: no affinity
+  int priority = 80;  // SCHED_FIFO priority 1..99
+  int cpu = -1;       // CPU to pin to, -1: no affinity
   std::uint64_t period_ns = 1'000'000;
-  std::uint64_t phase_ns = 0;   // offset of this thread's deadlines within the period
-  bool lock_memory = true;      // mlockall(MCL_CURRENT | MCL_FUTURE)
+  std::uint64_t phase_ns = 0;  // offset of this thread's deadlines within the period
+  bool lock_memory = true;     // mlockall(MCL_CURRENT | MCL_FUTURE)
   std::size_t prefault_stack_bytes = 256 * 1024;
-  bool require_rt = false;      // true: fail when SCHED_FIFO is refused; false: warn once
+  bool require_rt = false;  // true: fail when SCHED_FIFO is refused; false: warn once
 };
 
 /// Outcome of the RT set-up of one thread; the policy (require_rt) decides enforce vs warn.
 struct RtSetupStatus {
-  bool fifo = false;            // SCHED_FIFO in effect
+  bool fifo = false;  // SCHED_FIFO in effect
   bool affinity = false;
   bool memory_locked = false;
-  std::string message;          // empty when all requested settings took effect
+  std::string message;  // empty when all requested settings took effect
 };
 
 /// Outcome of locking the process's memory (process-wide, so separate from a thread's set-up).
 struct MemoryLockStatus {
   bool locked = false;
-  int error = 0;         // errno of the failed mlockall, 0 when locked
-  std::string message;   // empty when locked; else what failed and what to do about it
+  int error = 0;        // errno of the failed mlockall, 0 when locked
+  std::string message;  // empty when locked; else what failed and what to do about it
 };
 
 /// mlockall(MCL_CURRENT | MCL_FUTURE), done once per process: every later call (and every
@@ -126,8 +126,7 @@ class PeriodicThread {
   const CycleStats& stats() const noexcept { return stats_; }
 
  private:
-  void run(std::string name, RtConfig config, std::uint64_t start_ns,
-           std::promise<RtSetupStatus> ready);
+  void run(std::string name, RtConfig config, std::uint64_t start_ns, std::promise<RtSetupStatus> ready);
   CycleFn fn_;
   CycleStats stats_;
   std::atomic<bool> stop_{false};
@@ -147,8 +146,7 @@ class LockstepClock {
   /// Runs n periods; speed_factor > 0 paces to that multiple of real time, 0 = as fast as possible.
   /// The stop flag is read before each period. When pacing falls behind by more than a period
   /// the pace is re-based (no catch-up burst); simulated time is unaffected either way.
-  void run(std::uint64_t n_periods, double speed_factor = 0.0,
-           const std::atomic<bool>* stop = nullptr);
+  void run(std::uint64_t n_periods, double speed_factor = 0.0, const std::atomic<bool>* stop = nullptr);
   std::uint64_t now_ns() const noexcept { return now_ns_; }
   std::uint64_t cycle() const noexcept { return cycle_; }
   /// Compute time per registered step.

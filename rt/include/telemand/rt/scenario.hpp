@@ -25,10 +25,10 @@ enum class ScenarioFrame {
 struct HandKeyframe {
   double t_s = 0.0;
   Eigen::Vector3d xyz_m = Eigen::Vector3d::Zero();
-  Eigen::Vector3d rpy_rad = Eigen::Vector3d::Zero();  // URDF convention: R = Rz(y) Ry(p) Rx(r)
+  Eigen::Vector3d rpy_rad = Eigen::Vector3d::Zero();         // URDF convention: R = Rz(y) Ry(p) Rx(r)
   Eigen::Quaterniond quat = Eigen::Quaterniond::Identity();  // from rpy_rad, sign-aligned with
                                                              // the previous keyframe (shortest slerp)
-  double grip = 0.0;  // 0 open .. 1 closed
+  double grip = 0.0;                                         // 0 open .. 1 closed
   // Trackers only (tracker mode, docs/modes.md): levels held from this keyframe's time on.
   bool clutch = false;
   bool button = false;
@@ -83,8 +83,7 @@ struct Scenario {
   /// Samples the hand of `side` at scenario time t_s (held before 0 and after the last
   /// keyframe). For frame "start", the pose is composed with T_common_start (the hand's start
   /// pose): p = p_start + xyz, R = R(rpy) R_start. Realtime context.
-  void sample(ScenarioSide side, double t_s, const Eigen::Isometry3d& T_common_start,
-              HandSample& out) const noexcept;
+  void sample(ScenarioSide side, double t_s, const Eigen::Isometry3d& T_common_start, HandSample& out) const noexcept;
 
   /// Samples the tracker of `side` as sample() does a hand (grip 0), plus its clutch and button
   /// levels. Realtime context.

@@ -23,13 +23,13 @@ struct FieldInfo {
   std::uint32_t size;    // bytes
   const char* type;      // "u64", "i64", "f64[8]", "f64[7][8]", "char[96]", "u8[56]", "ArmThreadStatus[4]"
   ElemType elem;
-  std::uint32_t count;   // number of elements (product of the array dimensions)
+  std::uint32_t count;                   // number of elements (product of the array dimensions)
   const RecordLayout* nested = nullptr;  // layout of one element when elem == kStruct
 };
 
 struct RecordLayout {
-  const char* name;      // C++ type name, e.g. "ArmSample"
-  std::uint32_t size;    // sizeof
+  const char* name;                   // C++ type name, e.g. "ArmSample"
+  std::uint32_t size;                 // sizeof
   std::span<const FieldInfo> fields;  // in offset order, tiling [0, size) without gaps
 };
 

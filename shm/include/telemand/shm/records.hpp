@@ -65,16 +65,16 @@ enum class StopReason : std::uint32_t {
 /// Operator -> avatar, one ring per side ("cmd.left", "cmd.right"). Written by the operator
 /// arm thread every cycle while it is tracking.
 struct TeleopCommand {
-  std::uint64_t stamp_ns;         // sender's clock (CLOCK_MONOTONIC or lockstep time), ns
-  std::uint64_t seq;              // per-ring sequence, starts at 1
-  std::uint32_t flags;            // bit 0: valid pose; bit 1: hand command valid; tracker mode
-                                  // (docs/modes.md): bit 2 goal from the tracker, bit 3 hand pose
-                                  // command (no glove angles), bit 4 that pose is the closed one;
-                                  // bit 5 operator in fault (kCmd* below)
+  std::uint64_t stamp_ns;  // sender's clock (CLOCK_MONOTONIC or lockstep time), ns
+  std::uint64_t seq;       // per-ring sequence, starts at 1
+  std::uint32_t flags;     // bit 0: valid pose; bit 1: hand command valid; tracker mode
+                           // (docs/modes.md): bit 2 goal from the tracker, bit 3 hand pose
+                           // command (no glove angles), bit 4 that pose is the closed one;
+                           // bit 5 operator in fault (kCmd* below)
   std::uint32_t reserved0;
-  double p_common_hand[3];        // goal hand position in the common frame, m
-  double quat_common_hand[4];     // goal hand orientation (w, x, y, z)
-  double V_common_hand[6];        // operator hand twist (v m/s, w rad/s), common frame
+  double p_common_hand[3];           // goal hand position in the common frame, m
+  double quat_common_hand[4];        // goal hand orientation (w, x, y, z)
+  double V_common_hand[6];           // operator hand twist (v m/s, w rad/s), common frame
   double glove_q_rad[kGloveJoints];  // operator glove joint angles (proximal..distal per finger)
 };
 static_assert(sizeof(TeleopCommand) == 288);
@@ -91,56 +91,56 @@ inline constexpr std::uint32_t kCmdOperatorFault = 1u << 5;    // the operator a
 struct AvatarFeedback {
   std::uint64_t stamp_ns;
   std::uint64_t seq;
-  std::uint32_t state;            // ArmState of the avatar arm
-  std::uint32_t n_joints;         // valid entries of q_avatar_rad
-  double F_hand[6];               // avatar wrist wrench, bias/load corrected, hand frame
-  double F_ext_hand[6];           // arm-estimated external wrench (f_panda), hand frame
-  double q_avatar_rad[kMaxJoints];   // avatar arm joint positions
+  std::uint32_t state;              // ArmState of the avatar arm
+  std::uint32_t n_joints;           // valid entries of q_avatar_rad
+  double F_hand[6];                 // avatar wrist wrench, bias/load corrected, hand frame
+  double F_ext_hand[6];             // arm-estimated external wrench (f_panda), hand frame
+  double q_avatar_rad[kMaxJoints];  // avatar arm joint positions
   double finger_current_mA[kMaxHandChannels];
   std::uint32_t n_hand_channels;
-  std::uint32_t stop_reason;      // StopReason of the avatar arm's latest safety stop (0 none)
+  std::uint32_t stop_reason;  // StopReason of the avatar arm's latest safety stop (0 none)
 };
 static_assert(sizeof(AvatarFeedback) == 288);
 
 /// Published by every arm thread every cycle ("sample.<arm>").
 struct ArmSample {
-  std::uint64_t stamp_ns;          // cycle time (clock of the run), ns
-  std::uint64_t cycle;             // cycle counter, starts at 0
-  std::uint32_t arm;               // ArmId
-  std::uint32_t state;             // ArmState
+  std::uint64_t stamp_ns;  // cycle time (clock of the run), ns
+  std::uint64_t cycle;     // cycle counter, starts at 0
+  std::uint32_t arm;       // ArmId
+  std::uint32_t state;     // ArmState
   std::uint32_t n_joints;
-  std::uint32_t flags;             // bit 0: command fresh (avatar) / feedback fresh (operator);
-                                   // bit 1 (operator): the avatar arm of this side is stopped
+  std::uint32_t flags;  // bit 0: command fresh (avatar) / feedback fresh (operator);
+                        // bit 1 (operator): the avatar arm of this side is stopped
   double q_rad[kMaxJoints];
   double dq_rad_s[kMaxJoints];
-  double tau_Nm[kMaxJoints];                          // total commanded torque sent to the arm
-  double tau_terms_Nm[kNumTorqueTerms][kMaxJoints];   // each component, index TorqueTerm
-  double alpha[kMaxJoints];                           // operator tau_cmd scaling (1 on avatar)
-  double beta;                                        // operator feedback scaling (1 on avatar)
-  double d_pos_rad[kMaxJoints];    // distance to the nearer position limit
-  double d_vel_rad_s[kMaxJoints];  // distance to the velocity limit
-  double p_common_hand[3];         // measured hand pose, common frame
+  double tau_Nm[kMaxJoints];                         // total commanded torque sent to the arm
+  double tau_terms_Nm[kNumTorqueTerms][kMaxJoints];  // each component, index TorqueTerm
+  double alpha[kMaxJoints];                          // operator tau_cmd scaling (1 on avatar)
+  double beta;                                       // operator feedback scaling (1 on avatar)
+  double d_pos_rad[kMaxJoints];                      // distance to the nearer position limit
+  double d_vel_rad_s[kMaxJoints];                    // distance to the velocity limit
+  double p_common_hand[3];                           // measured hand pose, common frame
   double quat_common_hand[4];
-  double p_common_goal[3];         // avatar: goal in use (after fade); operator: = measured
+  double p_common_goal[3];  // avatar: goal in use (after fade); operator: = measured
   double quat_common_goal[4];
-  double F_hand[6];                // own wrist wrench, corrected, hand frame
-  double F_feedback_hand[6];       // operator: avatar wrench received; avatar: F_ext_hand
-  double q_model_rad[kMaxJoints];  // operator: predicted avatar joints (IK of the hand pose); avatar: 0
+  double F_hand[6];                   // own wrist wrench, corrected, hand frame
+  double F_feedback_hand[6];          // operator: avatar wrench received; avatar: F_ext_hand
+  double q_model_rad[kMaxJoints];     // operator: predicted avatar joints (IK of the hand pose); avatar: 0
   double dq_model_rad_s[kMaxJoints];  // operator: their low-pass filtered velocities
-  double F_diff_hand[3];           // operator: f_diff = lp(f_panda) - lp(f_sensor), hand frame, N
-  double observer_amplitude[3];    // operator: per-axis observer bin magnitude (x, y, z)
-  double observer_v;               // operator: observer v (norm of the three)
-  std::uint32_t ik_iterations;     // operator: iterations of this cycle's IK
-  std::uint32_t ik_status;         // operator: 0 converged, 1 iteration cap, 2 non-finite, 3 not run
-  std::uint32_t stop_reason;       // avatar: StopReason of the latest safety stop (0 none)
+  double F_diff_hand[3];              // operator: f_diff = lp(f_panda) - lp(f_sensor), hand frame, N
+  double observer_amplitude[3];       // operator: per-axis observer bin magnitude (x, y, z)
+  double observer_v;                  // operator: observer v (norm of the three)
+  std::uint32_t ik_iterations;        // operator: iterations of this cycle's IK
+  std::uint32_t ik_status;            // operator: 0 converged, 1 iteration cap, 2 non-finite, 3 not run
+  std::uint32_t stop_reason;          // avatar: StopReason of the latest safety stop (0 none)
   std::uint32_t reserved1;
-  std::uint64_t wake_latency_ns;   // this cycle's wake-up latency (0 in lockstep)
-  std::uint64_t compute_ns;        // this cycle's compute time
-  std::uint64_t overruns;          // total so far
+  std::uint64_t wake_latency_ns;  // this cycle's wake-up latency (0 in lockstep)
+  std::uint64_t compute_ns;       // this cycle's compute time
+  std::uint64_t overruns;         // total so far
   std::uint64_t reserved0;
   // Layout 3 (docs/control.md "Contact under delay", "Push budget"); 1 on the operator arms:
-  double push_budget_scale;        // avatar: factor of the impedance spring wrench (1: within budget)
-  double feedforward_gate;         // avatar: factor of the goal-velocity feedforward (0 in contact)
+  double push_budget_scale;  // avatar: factor of the impedance spring wrench (1: within budget)
+  double feedforward_gate;   // avatar: factor of the goal-velocity feedforward (0 in contact)
 };
 static_assert(sizeof(ArmSample) == 1392);
 
@@ -149,20 +149,20 @@ struct SimProbe {
   std::uint64_t stamp_ns;
   std::uint32_t arm;
   std::uint32_t reserved0;
-  double F_human_common[6];        // operator: wrench the virtual human applies to the handle
-  double p_common_target[3];       // operator: scripted human hand position
+  double F_human_common[6];   // operator: wrench the virtual human applies to the handle
+  double p_common_target[3];  // operator: scripted human hand position
   double quat_common_target[4];
-  double F_contact_common[6];      // avatar: true total contact wrench on the hand, at the hand frame
-  double F_sensor_true_hand[6];    // true wrist wrench before noise/bias/filter, hand frame
+  double F_contact_common[6];    // avatar: true total contact wrench on the hand, at the hand frame
+  double F_sensor_true_hand[6];  // true wrist wrench before noise/bias/filter, hand frame
 };
 static_assert(sizeof(SimProbe) == 216);
 
 /// Per-arm thread figures inside DaemonStatus.
 struct ArmThreadStatus {
-  std::uint32_t state;          // ArmState
-  std::uint32_t sched_fifo;     // 1: SCHED_FIFO in effect, 0: SCHED_OTHER (or lockstep)
+  std::uint32_t state;       // ArmState
+  std::uint32_t sched_fifo;  // 1: SCHED_FIFO in effect, 0: SCHED_OTHER (or lockstep)
   std::int32_t priority;
-  std::int32_t cpu;             // -1: no affinity
+  std::int32_t cpu;  // -1: no affinity
   std::uint64_t cycles;
   std::uint64_t overruns;
   std::uint64_t wake_p50_ns, wake_p99_ns, wake_max_ns;
@@ -173,12 +173,12 @@ static_assert(sizeof(ArmThreadStatus) == 80);
 /// Daemon-wide status ("status"), published about 10 times a second by the daemon.
 struct DaemonStatus {
   std::uint64_t stamp_ns;
-  std::uint32_t clock_mode;     // 0 realtime, 1 lockstep
-  std::uint32_t role;           // 0 both, 1 operator, 2 avatar
-  std::uint64_t sim_time_ns;    // time of the run's clock since start
-  std::uint64_t wall_time_ns;   // CLOCK_MONOTONIC since start
-  double real_time_factor;      // sim_time / wall_time
-  std::uint32_t arm_mask;       // bit i: arm i runs in this process
+  std::uint32_t clock_mode;    // 0 realtime, 1 lockstep
+  std::uint32_t role;          // 0 both, 1 operator, 2 avatar
+  std::uint64_t sim_time_ns;   // time of the run's clock since start
+  std::uint64_t wall_time_ns;  // CLOCK_MONOTONIC since start
+  double real_time_factor;     // sim_time / wall_time
+  std::uint32_t arm_mask;      // bit i: arm i runs in this process
   std::uint32_t reserved0;
   ArmThreadStatus arms[kNumArms];
   char config_path[128];
@@ -197,23 +197,28 @@ struct Event {
   std::uint32_t from_state;  // ArmState for state changes
   std::uint32_t to_state;
   std::uint32_t reserved0;
-  char text[96];             // NUL-terminated, reason in words
+  char text[96];  // NUL-terminated, reason in words
 };
 static_assert(sizeof(Event) == 128);
 
 enum class RequestType : std::uint32_t {
-  kNone = 0, kAck = 1, kMode = 2, kReload = 3, kCalibrateFt = 4, kStop = 5,
+  kNone = 0,
+  kAck = 1,
+  kMode = 2,
+  kReload = 3,
+  kCalibrateFt = 4,
+  kStop = 5,
 };
 
 /// Requests from telemandctl ("requests", in the separate group-writable request segment).
 struct Request {
   std::uint64_t stamp_ns;
-  std::uint64_t id;          // chosen by the sender (pid << 32 | counter)
-  std::uint32_t type;        // RequestType
-  std::uint32_t arm;         // ArmId or 0xFFFFFFFF
+  std::uint64_t id;    // chosen by the sender (pid << 32 | counter)
+  std::uint32_t type;  // RequestType
+  std::uint32_t arm;   // ArmId or 0xFFFFFFFF
   std::uint32_t sender_pid;
   std::uint32_t reserved0;
-  char arg[96];              // NUL-terminated argument (e.g. mode name)
+  char arg[96];  // NUL-terminated argument (e.g. mode name)
 };
 static_assert(sizeof(Request) == 128);
 
@@ -283,7 +288,7 @@ static_assert(std::is_trivially_copyable_v<TeleopCommand> && std::is_trivially_c
               std::is_trivially_copyable_v<Event> && std::is_trivially_copyable_v<Request> &&
               std::is_trivially_copyable_v<DaemonStatus> && std::is_trivially_copyable_v<LinkQuality>);
 
-const char* arm_name(ArmId id) noexcept;        // "operator_left", ...
+const char* arm_name(ArmId id) noexcept;          // "operator_left", ...
 const char* arm_state_name(ArmState s) noexcept;  // "idle", ...
 
 }  // namespace telemand::shm

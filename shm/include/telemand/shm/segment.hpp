@@ -32,7 +32,13 @@ std::uint64_t record_fingerprint() noexcept;
 class ShmError : public std::runtime_error {
  public:
   enum class Code {
-    kNoDaemon, kBusy, kBadMagic, kVersionMismatch, kFingerprintMismatch, kNoSuchRing, kSystem,
+    kNoDaemon,
+    kBusy,
+    kBadMagic,
+    kVersionMismatch,
+    kFingerprintMismatch,
+    kNoSuchRing,
+    kSystem,
     kInvalidArgument,  // bad instance name ([A-Za-z0-9_-]{1,48}) or ring spec
   };
   ShmError(Code code, const std::string& what) : std::runtime_error(what), code_(code) {}
@@ -46,16 +52,16 @@ class ShmError : public std::runtime_error {
 struct alignas(64) SegmentHeader {
   char magic[8];
   std::uint32_t layout_version;
-  std::uint32_t header_size;         // sizeof(SegmentHeader)
+  std::uint32_t header_size;  // sizeof(SegmentHeader)
   std::uint64_t layout_fingerprint;
-  std::uint64_t total_size;          // bytes of the whole segment
+  std::uint64_t total_size;  // bytes of the whole segment
   std::int32_t owner_pid;
   std::uint32_t ring_count;
-  std::uint64_t directory_offset;    // from segment start
-  std::uint64_t start_realtime_ns;   // CLOCK_REALTIME at creation
+  std::uint64_t directory_offset;   // from segment start
+  std::uint64_t start_realtime_ns;  // CLOCK_REALTIME at creation
   char instance[64];
   alignas(64) std::atomic<std::uint64_t> heartbeat_ns;  // CLOCK_MONOTONIC of owner, updated >= 10 Hz
-  std::atomic<std::uint32_t> state;  // 0 starting, 1 running, 2 stopping, 3 stopped
+  std::atomic<std::uint32_t> state;                     // 0 starting, 1 running, 2 stopping, 3 stopped
   std::uint32_t reserved0;
 };
 
@@ -67,12 +73,12 @@ inline constexpr std::uint32_t kRingMultiWriter = 1u << 0;
 
 struct RingDirectoryEntry {
   char name[kRingNameLen];
-  std::uint64_t offset;              // of the RingHeader, from segment start
+  std::uint64_t offset;  // of the RingHeader, from segment start
   std::uint64_t type_fingerprint;
   std::uint32_t record_size;
-  std::uint32_t capacity;            // power of two
-  std::uint32_t slot_stride;         // bytes per slot
-  std::uint32_t flags;               // bit 0: multi-writer
+  std::uint32_t capacity;     // power of two
+  std::uint32_t slot_stride;  // bytes per slot
+  std::uint32_t flags;        // bit 0: multi-writer
 };
 
 /// Ring header; slots follow at offset + sizeof(RingHeader).
@@ -117,8 +123,7 @@ class Segment {
   /// Creates "/telemand.<instance>" (mode 0640) holding the given rings. Refuses (ShmError kBusy,
   /// naming the owner pid) while another live process owns it; replaces a dead owner's segment.
   /// The owner holds an advisory lock on the segment for its whole life.
-  static Segment create(const std::string& instance, const std::vector<RingSpec>& rings,
-                        unsigned mode = 0640);
+  static Segment create(const std::string& instance, const std::vector<RingSpec>& rings, unsigned mode = 0640);
   /// Maps an existing segment; checks magic, layout version and fingerprint.
   static Segment attach(const std::string& instance, bool writable = false);
   /// "/telemand.<instance>"

@@ -16,9 +16,9 @@
 #include <stdexcept>
 #include <string>
 
-#include "telemand/shm/events.hpp"  // shm::kEventLink* codes the link publishes
 #include "telemand/link/link_config.hpp"
 #include "telemand/link/link_quality.hpp"
+#include "telemand/shm/events.hpp"  // shm::kEventLink* codes the link publishes
 #include "telemand/shm/records.hpp"
 #include "telemand/shm/role.hpp"
 

@@ -11,9 +11,9 @@
 #include <Eigen/Core>
 #include <cstdint>
 
+#include "telemand/plugins/backend_abi.h"
 #include "telemand/sim_ode/options.hpp"
 #include "telemand/sim_ode/rng.hpp"
-#include "telemand/plugins/backend_abi.h"
 
 namespace telemand::sim_ode {
 

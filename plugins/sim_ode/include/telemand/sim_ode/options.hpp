@@ -22,18 +22,18 @@ class OptionError : public std::runtime_error {
 };
 
 struct WorldOptions {
-  double step_s = 0.001;   // ODE step; host steps of other lengths are split/accumulated
-  double erp = 0.2;        // joint error reduction
-  double cfm = 1e-10;      // joint constraint force mixing (stiff joints)
-  int max_substeps = 20;   // per step() call; more pending time is dropped (TM_DEGRADED)
+  double step_s = 0.001;  // ODE step; host steps of other lengths are split/accumulated
+  double erp = 0.2;       // joint error reduction
+  double cfm = 1e-10;     // joint constraint force mixing (stiff joints)
+  int max_substeps = 20;  // per step() call; more pending time is dropped (TM_DEGRADED)
 };
 
 struct ContactOptions {
   double stiffness_N_m = 2.0e5;  // per contact point
   double damping_Ns_m = 2.0e3;
-  double mu = 0.8;               // Coulomb friction (friction pyramid, dContactApprox1)
+  double mu = 0.8;  // Coulomb friction (friction pyramid, dContactApprox1)
   int max_per_pair = 4;
-  int max_contacts = 256;        // per world and step (feedback pool size)
+  int max_contacts = 256;  // per world and step (feedback pool size)
 };
 
 struct ArmOptions {
@@ -42,11 +42,11 @@ struct ArmOptions {
   double viscous_Nms_rad = 0.1;
   double tau_measured_noise_Nm = 0.0;
   double tau_ext_noise_Nm = 0.02;
-  double F_ext_damping = 0.01;       // lambda of the damped pseudo-inverse
-  double default_tool_mass_kg = 0.3; // tool body created when nothing with mass hangs below ft_link
+  double F_ext_damping = 0.01;        // lambda of the damped pseudo-inverse
+  double default_tool_mass_kg = 0.3;  // tool body created when nothing with mass hangs below ft_link
   double default_tool_radius_m = 0.03;
-  bool static_collision = false;     // arms vs their own URDF's fixed parts (torso, station)
-  bool arm_arm_collision = true;     // between different arms of one world
+  bool static_collision = false;  // arms vs their own URDF's fixed parts (torso, station)
+  bool arm_arm_collision = true;  // between different arms of one world
 };
 
 struct FtOptions {
@@ -56,9 +56,9 @@ struct FtOptions {
   double noise_scale = 1.0;
   bool bias = true;
   std::array<double, 6> bias_nominal{1.2, -0.8, 2.5, 0.04, -0.03, 0.015};
-  std::array<double, 2> bias_offset_std{1.0, 0.02};      // N, Nm per axis, drawn per start
-  std::array<double, 2> bias_drift_std{0.005, 0.0001};   // N/sqrt(s), Nm/sqrt(s) random walk
-  std::array<double, 2> resolution{1e-4, 1e-5};          // N, Nm; 0 = no quantisation
+  std::array<double, 2> bias_offset_std{1.0, 0.02};     // N, Nm per axis, drawn per start
+  std::array<double, 2> bias_drift_std{0.005, 0.0001};  // N/sqrt(s), Nm/sqrt(s) random walk
+  std::array<double, 2> resolution{1e-4, 1e-5};         // N, Nm; 0 = no quantisation
 };
 
 struct SideWorldOptions {
@@ -68,8 +68,8 @@ struct SideWorldOptions {
 
 struct TableOptions {
   bool enabled = true;
-  std::optional<double> top_z_m;          // common frame; default: palms' start - clearance
-  double clearance_m = 0.11;              // default palm height above the table top
+  std::optional<double> top_z_m;               // common frame; default: palms' start - clearance
+  double clearance_m = 0.11;                   // default palm height above the table top
   std::optional<Eigen::Vector2d> center_xy_m;  // common frame; default from the palms
   Eigen::Vector2d size_xy_m{0.8, 1.4};
 };

@@ -18,10 +18,10 @@
 namespace telemand::shm {
 namespace detail {
 
-inline constexpr std::uint32_t kSlotSeqBytes = 8;       // payload starts at this slot offset
-inline constexpr std::uint32_t kSlotAlign = 64;         // slots start on cache lines
-inline constexpr int kReaderMaxAttempts = 8;            // try_read: lap recoveries per call
-inline constexpr std::uint64_t kLatestMaxProbe = 8;     // read_latest: in-progress tickets skipped
+inline constexpr std::uint32_t kSlotSeqBytes = 8;    // payload starts at this slot offset
+inline constexpr std::uint32_t kSlotAlign = 64;      // slots start on cache lines
+inline constexpr int kReaderMaxAttempts = 8;         // try_read: lap recoveries per call
+inline constexpr std::uint64_t kLatestMaxProbe = 8;  // read_latest: in-progress tickets skipped
 
 /// Bytes per slot: seq word + payload rounded up to a multiple of 64, so that no two slots
 /// share a cache line (a writer on slot k never invalidates the line a reader copies from k-1).
@@ -64,8 +64,7 @@ constexpr void check_record_type() noexcept {
 }
 
 /// Throws ShmError when the ring is missing or holds another record type (setup only).
-void check_ring_type(const RawRing& ring, std::uint32_t record_size, std::uint64_t fingerprint,
-                     const char* type_name);
+void check_ring_type(const RawRing& ring, std::uint32_t record_size, std::uint64_t fingerprint, const char* type_name);
 
 /// Reads ticket n if it is complete and intact. Returns 0: ok, 1: not yet written, 2: lapped
 /// (the slot holds a newer ticket or was overwritten while being copied).
