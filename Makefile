@@ -34,8 +34,8 @@ run: build
 	$(BUILD)/daemon/telemand --config $(CONFIG)
 
 # The code checks (docs/style.md): the format of every non-test source, clang-tidy on every
-# non-test translation unit of the build's compile_commands.json.
-lint: deps $(BUILD)/CMakeCache.txt
+# non-test translation unit of the build's compile_commands.json (needs the build: generated headers).
+lint: build
 	tools/lint/lint.sh format
 	tools/lint/lint.sh includes
 	JOBS=$(JOBS) tools/lint/lint.sh tidy $(BUILD)
@@ -43,6 +43,9 @@ lint: deps $(BUILD)/CMakeCache.txt
 test: deps
 	cmake -S . -B $(BUILD) -DCMAKE_BUILD_TYPE=RelWithDebInfo -DTELEMAND_WERROR=ON $(CMAKE_FLAGS)
 	cmake --build $(BUILD) -j $(JOBS)
+	tools/lint/lint.sh format
+	tools/lint/lint.sh includes
+	JOBS=$(JOBS) tools/lint/lint.sh tidy $(BUILD)
 	cd $(BUILD) && ctest --output-on-failure -j $(JOBS) --timeout 900
 
 bench: build

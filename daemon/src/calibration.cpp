@@ -8,6 +8,7 @@
 #include <sstream>
 
 #include "telemand/daemon/config_writer.hpp"
+#include "telemand/daemon/yaml_reader.hpp"
 #include "telemand/shm/events.hpp"
 
 namespace telemand::daemon {

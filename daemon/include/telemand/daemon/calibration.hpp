@@ -21,13 +21,18 @@
 #include <string>
 #include <vector>
 
-#include "telemand/daemon/yaml_reader.hpp"
 #include "telemand/rt/arm_model.hpp"
 #include "telemand/rt/calibration_driver.hpp"
 #include "telemand/rt/ft_calibration.hpp"
 #include "telemand/rt/joint_motion.hpp"
 
+namespace telemand::config {
+class MapReader;
+}  // namespace telemand::config
+
 namespace telemand::daemon {
+
+using config::MapReader;
 
 /// Config `calibration:` (docs/calibration.md). Defaults are the paper's 20 poses x 100 samples.
 struct CalibrationConfig {
