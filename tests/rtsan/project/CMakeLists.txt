@@ -66,4 +66,5 @@ add_executable(rtsan_cycles ${TELEMAND_SOURCE_DIR}/tests/rtsan/rtsan_cycles.cpp)
 target_include_directories(rtsan_cycles PRIVATE ${TELEMAND_SOURCE_DIR}/tests)
 target_compile_definitions(rtsan_cycles PRIVATE TELEMAND_SOURCE_DIR="${TELEMAND_SOURCE_DIR}"
   TELEMAND_PLUGIN_DIR="${TELEMAND_PLUGIN_DIR}")
-target_link_libraries(rtsan_cycles PRIVATE rtsan_daemon rtsan_rt)
+# yaml-cpp: the harness writes the backend options it hands the plugin (tests/rtsan/rtsan_arms.hpp).
+target_link_libraries(rtsan_cycles PRIVATE rtsan_daemon rtsan_rt PkgConfig::YAMLCPP)
