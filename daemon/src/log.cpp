@@ -40,9 +40,14 @@ bool stderr_is_journal() noexcept {
   // systemd.exec(5) JOURNAL_STREAM: "<device>:<inode>" of the stream, both decimal.
   const char* env = std::getenv("JOURNAL_STREAM");
   if (env == nullptr) return false;
-  std::uintmax_t dev = 0, ino = 0;
-  char tail = 0;
-  if (std::sscanf(env, "%ju:%ju%c", &dev, &ino, &tail) != 2) return false;
+  // "DEV:INO", both decimal, nothing after.
+  char* end = nullptr;
+  errno = 0;
+  const std::uintmax_t dev = std::strtoumax(env, &end, 10);
+  if (errno != 0 || end == env || *end != ':') return false;
+  const char* ino_text = end + 1;
+  const std::uintmax_t ino = std::strtoumax(ino_text, &end, 10);
+  if (errno != 0 || end == ino_text || *end != '\0') return false;
   struct stat st{};
   if (::fstat(STDERR_FILENO, &st) != 0) return false;
   return static_cast<std::uintmax_t>(st.st_dev) == dev && static_cast<std::uintmax_t>(st.st_ino) == ino;

@@ -114,7 +114,7 @@ std::string value_of(const KeyTable& t, const std::string& key) {
 }
 
 // Sets (value given) or removes (nullopt) the node at a dotted path, creating maps on the way.
-void substitute(YAML::Node root, const std::string& key, const std::optional<std::string>& value) {
+void substitute(const YAML::Node& root, const std::string& key, const std::optional<std::string>& value) {
   const auto comps = split(key);
   YAML::Node cur = root;
   for (std::size_t i = 0; i + 1 < comps.size(); ++i) {

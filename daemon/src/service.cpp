@@ -29,7 +29,7 @@ std::string ServiceNotifier::status_line(const Supervision& s, std::uint32_t sta
   char head[96];
   const double rtf = s.wall_time_s > 0.0 ? s.sim_time_s / s.wall_time_s : 0.0;
   int n = 0;
-  for (std::uint32_t i = 0; i < shm::kNumArms; ++i) n += (s.arm_mask >> i) & 1u;
+  for (std::uint32_t i = 0; i < shm::kNumArms; ++i) n += static_cast<int>((s.arm_mask >> i) & 1u);
   std::snprintf(head, sizeof head, "%s, t %.1f s, rtf %.2f, %d arm%s", clock_name(s.clock), s.sim_time_s, rtf, n,
                 n == 1 ? "" : "s");
   std::string line = head;

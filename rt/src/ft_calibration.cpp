@@ -559,6 +559,7 @@ FtPoseSet generate_ft_poses(const ArmModel& model, const JointVec& q_start, cons
 
   // Quality of the set as the solver will see it (unit load, no bias: only the geometry matters).
   std::vector<FtPoseMeasurement> m;
+  m.reserve(chosen.size());
   for (int idx : chosen)
     m.push_back({gravity_in_sensor_at(model, cands[static_cast<std::size_t>(idx)].q), Vector6::Zero()});
   FtSolveLimits any;

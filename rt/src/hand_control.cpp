@@ -152,12 +152,11 @@ std::uint32_t BrakeSwitch::update(std::span<const double> current_mA,
     const std::uint32_t bit = 1u << f;
     if (!finite) continue;  // keep the state: a broken reading must not release or engage a brake
     finger_current_[fi] = any ? I : 0.0;
-    if (!any) {
+    // Released without contact or below the hysteresis band, engaged above the threshold.
+    if (!any || I < c_.current_on_mA[fi] - c_.hysteresis_mA[fi]) {
       mask_ &= ~bit;
     } else if (I > c_.current_on_mA[fi]) {
       mask_ |= bit;
-    } else if (I < c_.current_on_mA[fi] - c_.hysteresis_mA[fi]) {
-      mask_ &= ~bit;
     }
   }
   for (int f = 0; f < kFingerCount; ++f) brake[static_cast<std::size_t>(f)] = on(f) ? c_.brake_level : 0.0;

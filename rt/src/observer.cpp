@@ -37,7 +37,7 @@ OscillationObserver::OscillationObserver() noexcept {
   // The defaults are valid, so configure() cannot throw here.
   try {
     configure(ObserverParams{});
-  } catch (...) {
+  } catch (...) {  // NOLINT(bugprone-empty-catch): unreachable, the defaults pass every check
   }
 }
 

@@ -250,7 +250,7 @@ MemoryLockStatus lock_process_memory() noexcept {
       status.message = std::string("mlockall(MCL_CURRENT|MCL_FUTURE) failed (") + error_text(status.error) +
                        "): page faults may stall the cycle. Raise RLIMIT_MEMLOCK "
                        "(LimitMEMLOCK=infinity in systemd) or grant CAP_IPC_LOCK.";
-    } catch (...) {  // out of memory for the text: the flags still tell
+    } catch (...) {  // NOLINT(bugprone-empty-catch): out of memory for the text; the flags still tell
     }
   }
   return status;
@@ -379,7 +379,8 @@ bool PeriodicThread::running() const noexcept {
   return running_.load(std::memory_order_acquire);
 }
 
-void PeriodicThread::run(std::string name, RtConfig config, std::uint64_t start_ns, std::promise<RtSetupStatus> ready) {
+void PeriodicThread::run(const std::string& name, RtConfig config, std::uint64_t start_ns,
+                         std::promise<RtSetupStatus> ready) {
   // The kernel limits thread names to 15 characters plus NUL.
   pthread_setname_np(pthread_self(), name.substr(0, 15).c_str());
   ready.set_value(apply_rt_settings(config));

@@ -18,6 +18,7 @@ constexpr ArmId kArms[kNumArms] = {ArmId::kOperatorLeft, ArmId::kOperatorRight, 
 
 std::vector<RingSpec> daemon_ring_specs(bool with_sim) {
   std::vector<RingSpec> specs;
+  specs.reserve(16);
   for (std::uint32_t side = 0; side < 2; ++side) {
     specs.push_back(RingSpec::of<TeleopCommand>(command_ring_name(side), kCommandCapacity));
   }

@@ -128,7 +128,7 @@ std::string user_text(uid_t uid) {
   passwd pw{};
   passwd* found = nullptr;
   char buf[1024];
-  const std::string id = "uid " + std::to_string(uid);
+  std::string id = "uid " + std::to_string(uid);
   if (getpwuid_r(uid, &pw, buf, sizeof buf, &found) == 0 && found != nullptr && found->pw_name != nullptr) {
     return std::string(found->pw_name) + " (" + id + ")";
   }

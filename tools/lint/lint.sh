@@ -68,6 +68,7 @@ PY
     trap 'rm -f "$log"' EXIT
     status=0
     printf '%s\n' "${units[@]}" | xargs -P "$JOBS" -n 1 "$CLANG_TIDY" -p "$build" --quiet --warnings-as-errors='*' \
+      --extra-arg=-Wno-unknown-warning-option \
       >"$log" 2>&1 || status=1
     if [ "$status" -ne 0 ]; then
       grep -E 'warning:|error:' -A3 "$log" >&2 || cat "$log" >&2

@@ -119,7 +119,7 @@ HandDesc make_hand(HandType type, const Eigen::Vector3d& lo, const Eigen::Vector
   {
     const double lm = 0.30 * L, lp = 0.28 * L, ld = 0.22 * L;
     const Eigen::Vector3d zl = Eigen::Vector3d(0, 0.5 * s, 1.0).normalized();
-    const Eigen::Vector3d xl = X;
+    const Eigen::Vector3d& xl = X;
     const Eigen::Vector3d yl = zl.cross(xl);
     Eigen::Matrix3d R;
     R << xl, yl, zl;

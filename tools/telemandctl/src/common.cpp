@@ -273,7 +273,7 @@ std::string severity_label(std::uint32_t severity) {
 }
 
 std::string event_code_label(std::uint32_t code) {
-  const std::string name = shm::event_code_name(code);
+  std::string name = shm::event_code_name(code);
   if (name != "unknown") return name;
   return "code#" + std::to_string(code);
 }

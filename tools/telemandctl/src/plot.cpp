@@ -137,7 +137,7 @@ std::optional<std::string> find_on_path(const std::string& name) {
          }
          return dirs;
        }()) {
-    const std::string candidate = (dir.empty() ? std::string(".") : dir) + "/" + name;
+    std::string candidate = (dir.empty() ? std::string(".") : dir) + "/" + name;
     if (::access(candidate.c_str(), X_OK) == 0) return candidate;
   }
   return std::nullopt;
@@ -149,8 +149,9 @@ int run_with_input(const std::vector<std::string>& argv_s, const std::string& in
   if (::pipe2(in_pipe, O_CLOEXEC) != 0 || ::pipe2(out_pipe, O_CLOEXEC) != 0) {
     throw CtlError(kExitFailure, std::string("plot: pipe: ") + std::strerror(errno));
   }
-  std::vector<char*> argv;
   std::vector<std::string> copy = argv_s;
+  std::vector<char*> argv;
+  argv.reserve(copy.size() + 1);
   for (auto& a : copy) argv.push_back(a.data());
   argv.push_back(nullptr);
   const pid_t pid = ::fork();
@@ -291,6 +292,7 @@ int cmd_plot(const Options& opt) {
     }
   }
   std::vector<std::size_t> y_cols;
+  y_cols.reserve(columns.size());
   for (const auto& c : columns) y_cols.push_back(need(c, "column"));
 
   // One series per (ring, column).
@@ -314,7 +316,7 @@ int cmd_plot(const Options& opt) {
     if (!xv)
       throw CtlError(kExitUsage, strf("plot: %s:%zu: x column '%s' is not a number ('%s')", p.csv.c_str(), line_no,
                                       p.x.c_str(), cells[x_col].c_str()));
-    if (!x0) x0 = *xv;
+    if (!x0) x0 = xv;
     const double x = p.x == "stamp_ns" ? (*xv - *x0) * 1e-9 : *xv;
     ++rows;
     for (std::size_t k = 0; k < y_cols.size(); ++k) {

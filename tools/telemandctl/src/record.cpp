@@ -220,6 +220,7 @@ int cmd_record(const Options& opt) {
 
   // Readers start at the next record, so the file holds exactly what is published from now on.
   std::vector<std::unique_ptr<CsvSource>> sources;
+  sources.reserve(chosen.size());
   for (const Chosen& c : chosen) sources.push_back(c.type->make_source(a.segment.ring(c.name), c.name));
   const std::uint64_t start_ns = monotonic_ns();
 

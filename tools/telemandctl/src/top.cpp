@@ -193,7 +193,7 @@ class Top {
         t.prev_cycle = s.cycle;
         t.prev_ns = monotonic_ns();
       }
-      arms_.push_back(std::move(t));
+      arms_.push_back(t);
     }
     link_reader_ = open_link_ring(a);
     start_ns_ = monotonic_ns();

@@ -37,6 +37,9 @@
 #include <stddef.h>
 #include <stdint.h>
 
+/* A C interface: C names (tm_*, TM_*), not the C++ naming rules of the rest of the tree. */
+/* NOLINTBEGIN(readability-identifier-naming) */
+
 #ifdef __cplusplus
 extern "C" {
 #endif
@@ -273,6 +276,7 @@ typedef struct tm_backend_api {
 
 typedef const tm_backend_api* (*tm_backend_entry_fn)(void);
 #define TM_BACKEND_ENTRY_SYMBOL "telemand_backend_entry"
+/* NOLINTEND(readability-identifier-naming) */
 
 #ifdef __cplusplus
 }

@@ -12,7 +12,7 @@
 
 #include "telemand/shm/realtime.hpp"
 
-namespace KDL {
+namespace KDL {  // NOLINT(readability-identifier-naming): orocos KDL's own namespace
 class Chain;
 class Tree;
 }  // namespace KDL

@@ -72,7 +72,7 @@ struct RtConfig {
   std::uint64_t period_ns = 1'000'000;
   std::uint64_t phase_ns = 0;  // offset of this thread's deadlines within the period
   bool lock_memory = true;     // mlockall(MCL_CURRENT | MCL_FUTURE)
-  std::size_t prefault_stack_bytes = 256 * 1024;
+  std::size_t prefault_stack_bytes = std::size_t{256} * 1024;
   bool require_rt = false;  // true: fail when SCHED_FIFO is refused; false: warn once
 };
 
@@ -126,7 +126,7 @@ class PeriodicThread {
   const CycleStats& stats() const noexcept { return stats_; }
 
  private:
-  void run(std::string name, RtConfig config, std::uint64_t start_ns, std::promise<RtSetupStatus> ready);
+  void run(const std::string& name, RtConfig config, std::uint64_t start_ns, std::promise<RtSetupStatus> ready);
   CycleFn fn_;
   CycleStats stats_;
   std::atomic<bool> stop_{false};
