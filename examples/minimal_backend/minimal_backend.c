@@ -327,6 +327,9 @@ static const tm_backend_api kMinimalApi = {
     minimal_device_info,
     minimal_fault_reason,
     minimal_set_load,
+    NULL, /* clocks_cycle (ABI 2.1): the host's timer clocks the cycle */
+    NULL, /* wait_arm */
+    NULL, /* clock_stats */
 };
 
 MINIMAL_EXPORT const tm_backend_api* telemand_backend_entry(void) {

@@ -588,6 +588,9 @@ const tm_backend_api kSimApi = {
     fi_device_info,
     fi_fault_reason,
     fi_set_load,
+    nullptr,  // clocks_cycle: the host's timer clocks the cycle
+    nullptr,  // wait_arm
+    nullptr,  // clock_stats
 };
 
 }  // namespace

@@ -694,6 +694,9 @@ const tm_backend_api kApi = {
     rdt_device_info,
     rdt_fault_reason,
     nullptr,  // set_load
+    nullptr,  // clocks_cycle: the host's timer clocks the cycle
+    nullptr,  // wait_arm
+    nullptr,  // clock_stats
 };
 
 }  // namespace

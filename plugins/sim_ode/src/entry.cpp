@@ -132,6 +132,9 @@ const tm_backend_api kApi = {
     sim_device_info,
     sim_fault_reason,
     sim_set_load,
+    nullptr,  // clocks_cycle: the host's timer clocks the cycle
+    nullptr,  // wait_arm
+    nullptr,  // clock_stats
 };
 
 }  // namespace

@@ -139,6 +139,9 @@ const tm_backend_api kApi = {
     nullptr,  // device_info
     nullptr,  // fault_reason
     fake_set_load,
+    nullptr,  // clocks_cycle: the host's timer clocks the cycle
+    nullptr,  // wait_arm
+    nullptr,  // clock_stats
 };
 
 }  // namespace

@@ -166,7 +166,7 @@ static const tm_backend_api kApi = {
 #endif
     "fake", "9.9", fake_create, fake_destroy, fake_has_device, fake_step, fake_read_arm,
     FAKE_WRITE_ARM, FAKE_READ_FT, NULL, NULL, NULL, NULL, NULL, NULL, NULL,
-    NULL, NULL, NULL, NULL, NULL, NULL};
+    NULL, NULL, NULL, NULL, NULL, NULL, NULL, NULL, NULL};
 
 __attribute__((visibility("default"))) const tm_backend_api* telemand_backend_entry(void) { return &kApi; }
 #else

@@ -1,4 +1,4 @@
-/* telemand hardware backend ABI 2.0 (C, so a backend can be built with any compiler).
+/* telemand hardware backend ABI 2.1 (C, so a backend can be built with any compiler).
  * How to write a backend: docs/backends.md. This header is installed (make install) as
  * <prefix>/include/telemand/plugins/backend_abi.h; find_package(telemand) gives the interface
  * target telemand::backend_abi, pkg-config the package telemand-backend.
@@ -21,6 +21,8 @@
  *        fault_reason (why a slot faulted, realtime-safe); set_load (the end-effector load for the
  *        arm's own gravity compensation, libfranka's setLoad); F_ext_root/tau_ext sign defined;
  *        device_fault scenario events. ABI 1.x plugins are refused.
+ *   2.1  device-clocked cycles: clocks_cycle, wait_arm (the cycle's one permitted blocking call),
+ *        clock_stats (the exchange's counters, the device's command success rate).
  *
  * Lifecycle of an instance (host calls, in order):
  *   check_options   (optional) validate options, nothing created   [setup thread]
@@ -61,7 +63,7 @@ extern "C" {
 #endif
 
 #define TM_BACKEND_ABI_VERSION 2u       /* major */
-#define TM_BACKEND_ABI_VERSION_MINOR 0u /* functions up to set_load */
+#define TM_BACKEND_ABI_VERSION_MINOR 1u /* functions up to clock_stats */
 #define TM_MAX_JOINTS 8
 #define TM_GLOVE_JOINTS 20
 #define TM_MAX_HAND_CHANNELS 12
@@ -316,6 +318,28 @@ typedef struct tm_sim_probe {
                                  the ft_link origin. Feeds an F/T sensor emulator. */
 } tm_sim_probe;
 
+/* Counters of a device-clocked arm's exchange (ABI 2.1), as Franka's FCI counts them: the device
+ * sends its state every period by its own clock and takes a command only when it arrives before
+ * its next tick; a late or lost command is dropped and the last torque reused (a miss); after a
+ * configured number of consecutive misses the device stops until recover(). "device_*" are the
+ * device's own counts (reported back to the host), the others the host side's. All counts since
+ * create(); 0 where unknown. */
+typedef struct tm_clock_stats {
+  uint64_t states;                  /* states received by the host */
+  uint64_t states_lost;             /* gaps in the device's state sequence numbers */
+  uint64_t commands;                /* commands sent by the host */
+  uint64_t device_ticks;            /* the device's ticks (states sent) */
+  uint64_t device_taken;            /* commands the device took in time */
+  uint64_t device_missed;           /* ticks without a command in time (last torque reused) */
+  uint64_t device_longest_miss_run; /* longest run of consecutive misses */
+  uint64_t device_stops;            /* stops after too many consecutive misses */
+  double success_rate;              /* device_taken / (device_taken + device_missed), 1 when none */
+  double recent_success_rate;       /* the same over the device's last 100 ticks (libfranka's
+                                       control_command_success_rate) */
+  uint32_t stopped;                 /* 1 while the device is stopped (needs recover()) */
+  uint32_t reserved0;
+} tm_clock_stats;
+
 typedef struct tm_backend tm_backend; /* opaque */
 
 typedef struct tm_backend_api {
@@ -390,10 +414,36 @@ typedef struct tm_backend_api {
    * device needs a blocking call for it (libfranka's setLoad) hands it to a thread of its own.
    * Returns TM_OK when taken; TM_FAULT: refused (the host reports it and keeps the old load). */
   tm_status (*set_load)(tm_backend* backend, uint32_t arm, const tm_load* load);
+  /* ---- ABI 2.1 ---- */
+  /* Optional (NULL: the host's timer clocks every arm): nonzero when the arm device of arm `arm`
+   * sets the beat of that arm's cycle: it delivers a new state every period by its own clock and
+   * wants the reply before its next tick (Franka's FCI). The host then runs that arm's cycle on
+   * wait_arm() instead of its timer; its timer becomes the watchdog (devices.clock_watchdog_ms).
+   * Non-realtime, after create. */
+  int (*clocks_cycle)(tm_backend* backend, uint32_t arm);
+  /* Required when clocks_cycle() answers nonzero: waits until the arm device's next state has
+   * arrived (read_arm then returns it) or the host clock (CLOCK_MONOTONIC) reaches deadline_ns.
+   * TM_OK: a new state is there, *ready_ns = the host-clock time it became available (the
+   * datagram's arrival as best known; the device's tick when the device shares the host's clock),
+   * which is the reference of the cycle's deadline (reply by *ready_ns + period). TM_DEGRADED: the
+   * deadline passed without a new state. TM_FAULT: the device is in a fault (stopped); the host
+   * runs its fault cycle by its timer.
+   * The arm thread calls it before each cycle, outside the cycle's realtime section: it is the
+   * cycle's one permitted blocking call besides the clock (one bounded wait: poll/recv/futex with
+   * the deadline as timeout). No allocation, no lock held by another thread, no other system call.
+   * Returns early (TM_DEGRADED) when the deadline is already past. */
+  tm_status (*wait_arm)(tm_backend* backend, uint32_t arm, uint64_t deadline_ns, uint64_t* ready_ns);
+  /* Optional: the exchange's counters of a device-clocked arm; returns 0 when it filled *out.
+   * Non-realtime (the host's control thread, concurrently with the arm thread: read what the arm
+   * thread counts, lock-free). */
+  int (*clock_stats)(tm_backend* backend, uint32_t arm, tm_clock_stats* out);
 } tm_backend_api;
 
-/* Size of the ABI 2.0 function table: the smallest table the host accepts. */
+/* Size of the ABI 2.0 function table: the smallest table the host accepts (a 2.0 table's
+ * functions of 2.1 are NULL). */
 #define TM_BACKEND_API_SIZE_2_0 (offsetof(tm_backend_api, set_load) + sizeof(void*))
+/* Size of the ABI 2.1 function table. */
+#define TM_BACKEND_API_SIZE_2_1 (offsetof(tm_backend_api, clock_stats) + sizeof(void*))
 
 typedef const tm_backend_api* (*tm_backend_entry_fn)(void);
 #define TM_BACKEND_ENTRY_SYMBOL "telemand_backend_entry"

@@ -140,6 +140,25 @@ class Backend {
   }
   bool has_set_load() const noexcept { return api_->set_load != nullptr; }
 
+  // ---- ABI 2.1: device-clocked cycles ----
+  /// Whether the arm device of `arm` sets its cycle's beat (clocks_cycle nonzero and wait_arm
+  /// present). Non-realtime.
+  bool clocks_cycle(std::uint32_t arm) const noexcept {
+    return api_->clocks_cycle != nullptr && api_->wait_arm != nullptr && api_->clocks_cycle(backend_, arm) != 0;
+  }
+  /// The cycle's one bounded wait (backend_abi.h wait_arm): TM_OK with ready_ns set, TM_DEGRADED
+  /// at the deadline, TM_FAULT when the device is stopped or has no wait_arm. Called outside the
+  /// cycle's realtime section.
+  tm_status wait_arm(std::uint32_t arm, std::uint64_t deadline_ns, std::uint64_t& ready_ns) noexcept {
+    ready_ns = 0;
+    return api_->wait_arm ? api_->wait_arm(backend_, arm, deadline_ns, &ready_ns) : TM_FAULT;
+  }
+  /// The exchange's counters; false when the backend gives none. Non-realtime.
+  bool clock_stats(std::uint32_t arm, tm_clock_stats& out) const noexcept {
+    out = tm_clock_stats{};
+    return api_->clock_stats != nullptr && api_->clock_stats(backend_, arm, &out) == 0;
+  }
+
   // ---- lifecycle (ABI 2.0), non-realtime: each throws PluginError with the backend's message ----
   /// After create, before the first realtime call. A backend without activate() is active at once.
   void activate();

@@ -62,9 +62,23 @@ struct CycleInfo {
   std::uint64_t now_ns;           // when the callback started
   std::uint64_t wake_latency_ns;  // now - deadline (0 in lockstep)
   std::uint64_t period_ns;
+  // Device-clocked cycles (backend ABI 2.1 wait_arm); a timer-clocked cycle leaves them at 0/false.
+  std::uint64_t wait_ns = 0;    // time spent in the wait before this cycle (timer sleep or device wait)
+  bool device_clocked = false;  // deadline_ns is the device state's ready time, not a timer deadline
+  bool device_timeout = false;  // the watchdog fired: no device state by deadline_ns + watchdog
 };
 
 using CycleFn = std::function<void(const CycleInfo&)>;
+
+/// Outcome of a device-clocked thread's wait for its device (backend ABI 2.1 wait_arm).
+enum class DeviceWait {
+  kReady,    // a new state is there; ready_ns set
+  kTimeout,  // the deadline passed without one
+  kFault,    // the device is stopped or faulted: the thread runs its cycles by its timer
+};
+/// Sends the reply the last cycle queued, then waits until the device's next state or deadline_ns
+/// (CLOCK_MONOTONIC). The one blocking call of a device-clocked cycle; not realtime-annotated.
+using DeviceWaitFn = std::function<DeviceWait(std::uint64_t deadline_ns, std::uint64_t& ready_ns)>;
 
 struct RtConfig {
   int priority = 80;  // SCHED_FIFO priority 1..99
@@ -116,6 +130,15 @@ class PeriodicThread {
   /// Returns the RT status seen by the thread once it has applied its settings.
   /// Throws std::invalid_argument (period 0, no callback) or std::logic_error (already started).
   RtSetupStatus start(std::string name, const RtConfig& config, std::uint64_t start_ns, CycleFn fn);
+  /// Starts a device-clocked thread (docs/realtime.md "Device-clocked cycles"): each cycle runs
+  /// when wait() reports a new device state (CycleInfo.device_clocked, deadline_ns = ready_ns).
+  /// The timer is the watchdog: no state within watchdog_ns of the last one (of start_ns for the
+  /// first) runs one cycle with CycleInfo.device_timeout set, and from then on cycles run at the
+  /// timer's period (each still waiting on the device until its deadline, so a returning device
+  /// clocks the cycle again at once). kFault from wait() sleeps to the timer deadline instead.
+  /// Overruns: a cycle ending after ready_ns + period. Throws like start().
+  RtSetupStatus start_device_clocked(std::string name, const RtConfig& config, std::uint64_t start_ns,
+                                     std::uint64_t watchdog_ns, DeviceWaitFn wait, CycleFn fn);
   void request_stop() noexcept;
   void join();
   /// Waits up to timeout_ns for the thread to end (after request_stop) and joins it. A thread
@@ -127,7 +150,10 @@ class PeriodicThread {
 
  private:
   void run(const std::string& name, RtConfig config, std::uint64_t start_ns, std::promise<RtSetupStatus> ready);
+  void run_device_clocked(std::uint64_t start_ns, std::uint64_t period_ns);
   CycleFn fn_;
+  DeviceWaitFn wait_;
+  std::uint64_t watchdog_ns_ = 0;
   CycleStats stats_;
   std::atomic<bool> stop_{false};
   std::atomic<bool> running_{false};
