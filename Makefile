@@ -7,9 +7,10 @@ CMAKE_FLAGS ?=
 # Every Debian package the build, the tests and the tools need.
 DEB_PACKAGES := build-essential cmake pkg-config libeigen3-dev liborocos-kdl-dev liburdfdom-dev \
   libode-dev libyaml-cpp-dev libgtest-dev libgmock-dev libbenchmark-dev libsystemd-dev \
-  clang-22 libclang-rt-22-dev clang-format-22 clang-tidy-22 gnuplot-nox python3 cyclonedds-dev cyclonedds-tools openssl iproute2 nftables
+  clang-22 libclang-rt-22-dev clang-format-22 clang-tidy-22 gnuplot-nox python3 cyclonedds-dev cyclonedds-tools openssl iproute2 nftables \
+  nodejs
 
-.PHONY: all deps build run test lint bench install clean
+.PHONY: all deps npm-deps build run test lint bench install clean
 all: build
 
 deps:
@@ -24,10 +25,24 @@ deps:
 	  fi; \
 	fi
 
+# The formats' reference implementations from the npm registry (tests/npm/package.json, pinned by
+# the committed lockfile): installed here, by make, never during a build. Skipped when the
+# installed tree already matches the lockfile.
+NPM_DIR := tests/npm
+npm-deps: deps
+	@if ! command -v npm >/dev/null; then \
+	  if [ "$$(id -u)" = 0 ]; then DEBIAN_FRONTEND=noninteractive apt-get install -y --no-install-recommends npm; \
+	  else echo "npm missing. Run as root:"; echo "  sudo apt-get install -y --no-install-recommends npm"; exit 1; fi; \
+	fi
+	@if [ ! -f $(NPM_DIR)/node_modules/.package-lock.json ] || ! cmp -s $(NPM_DIR)/package-lock.json $(NPM_DIR)/.installed-lock; then \
+	  echo "npm ci in $(NPM_DIR) (package-lock.json)"; \
+	  (cd $(NPM_DIR) && npm ci --no-audit --no-fund --ignore-scripts) && cp $(NPM_DIR)/package-lock.json $(NPM_DIR)/.installed-lock; \
+	fi
+
 $(BUILD)/CMakeCache.txt:
 	cmake -S . -B $(BUILD) -DCMAKE_BUILD_TYPE=RelWithDebInfo $(CMAKE_FLAGS)
 
-build: deps $(BUILD)/CMakeCache.txt
+build: deps npm-deps $(BUILD)/CMakeCache.txt
 	cmake --build $(BUILD) -j $(JOBS)
 
 run: build
@@ -40,7 +55,7 @@ lint: build
 	tools/lint/lint.sh includes
 	JOBS=$(JOBS) tools/lint/lint.sh tidy $(BUILD)
 
-test: deps
+test: deps npm-deps
 	cmake -S . -B $(BUILD) -DCMAKE_BUILD_TYPE=RelWithDebInfo -DTELEMAND_WERROR=ON $(CMAKE_FLAGS)
 	cmake --build $(BUILD) -j $(JOBS)
 	tools/lint/lint.sh format
