@@ -219,6 +219,7 @@ void ArmCycle::configure_devices(const DeviceLimits& limits, double stall_timeou
   ctx_.set_call_budget(limits.call_budget_ms);
   ctx_.set_stale(checks_.stale_cycles(), limits.stale_timeout_s);
   stall_timeout_ns_ = static_cast<std::uint64_t>(stall_timeout_s * 1e9);
+  watchdog_ns_ = static_cast<std::uint64_t>(limits.clock_watchdog_ms * 1e6);
 }
 
 void ArmCycle::configure_calibration(const CalibrationConfig& c) {
@@ -247,7 +248,7 @@ void ArmCycle::cycle(const rt::CycleInfo& info) noexcept TELEMAND_NONBLOCKING {
   const std::uint64_t now = info.now_ns;
   const bool ack = take_requests();
   const shm::ArmState prev_state = ctx_.state();
-  const bool healthy = read_devices(now);
+  const bool healthy = read_devices(now, info.device_timeout);
   update_policy(now);
   if (fault_latched_) {
     cycle_fault(now, prev_state, healthy, ack, info, t_start);
@@ -325,9 +326,30 @@ bool ArmCycle::take_requests() noexcept TELEMAND_NONBLOCKING {
   return ack;
 }
 
-bool ArmCycle::read_devices(std::uint64_t now) noexcept TELEMAND_NONBLOCKING {
+bool ArmCycle::device_clocked() const noexcept {
+  const SlotDevice& arm = ctx_.device(TM_SLOT_ARM);
+  return arm.present() && arm.backend->clocks_cycle(arm.index);
+}
+
+rt::DeviceWait ArmCycle::wait_device(std::uint64_t deadline_ns, std::uint64_t& ready_ns) noexcept {
+  const SlotDevice& arm = ctx_.device(TM_SLOT_ARM);
+  const tm_status s = arm.backend->wait_arm(arm.index, deadline_ns, ready_ns);
+  return s == TM_OK ? rt::DeviceWait::kReady : s == TM_DEGRADED ? rt::DeviceWait::kTimeout : rt::DeviceWait::kFault;
+}
+
+bool ArmCycle::read_devices(std::uint64_t now, bool device_timeout) noexcept TELEMAND_NONBLOCKING {
   const SlotDevice& arm = ctx_.device(TM_SLOT_ARM);
   const SlotDevice& ft = ctx_.device(TM_SLOT_FT_SENSOR);
+  if (device_timeout) {
+    // The watchdog of a device-clocked arm (docs/safety.md "Device-clocked cycles"): the device
+    // sent no state for devices.clock_watchdog_ms; the arm goes to its safe state.
+    DeviceVerdict v;
+    v.fail(DeviceSlot::kArm, "arm no state from the device for %.1f ms (devices.clock_watchdog_ms)",
+           static_cast<double>(watchdog_ns_) * 1e-6);
+    char text[96];
+    ctx_.device_text(v, text, sizeof text);
+    enter_fault(shm::kEventBackendFault, text);
+  }
   // The boundary (docs/safety.md): no device value reaches a controller unchecked, and no call
   // may take longer than devices.call_budget_ms (monotonic clock, also in lockstep time). A bad
   // arm reading latches the arm's fault (its torque ramps to zero); a bad wrist reading the F/T

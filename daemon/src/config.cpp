@@ -431,6 +431,7 @@ DaemonConfig load_from_node(DaemonConfig cfg, const YAML::Node& root_node, const
     const std::string policy = r.choice("fault_policy", {"arm", "side", "all"}, std::string("arm"));
     d.fault_policy = policy == "side" ? FaultPolicy::kSide : policy == "all" ? FaultPolicy::kAll : FaultPolicy::kArm;
     d.recover_timeout_s = r.number("recover_timeout_s", d.recover_timeout_s, 0.1, 600.0);
+    d.clock_watchdog_ms = r.number("clock_watchdog_ms", d.clock_watchdog_ms, 2.0, 1000.0);
     r.finish();
   }
   {

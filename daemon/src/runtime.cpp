@@ -804,8 +804,22 @@ void Runtime::Impl::run_realtime(const std::atomic<bool>& stop) {
     ArmCycle* t = tasks[i].get();
     t->set_overrun_source(&threads[i]->stats());
     const std::string name = std::string("tm-") + shm::arm_name(t->id());
-    rt_status[i] =
-        threads[i]->start(name.substr(0, 15), cfg.arms[i].rt, epoch, [t](const rt::CycleInfo& ci) { t->cycle(ci); });
+    // An arm whose device clocks the cycle (backend ABI 2.1) runs on its states; the timer is the
+    // watchdog (docs/safety.md "Device-clocked cycles").
+    const auto cycle = [t](const rt::CycleInfo& ci) { t->cycle(ci); };
+    if (t->device_clocked()) {
+      const auto watchdog_ns = static_cast<std::uint64_t>(cfg.devices.clock_watchdog_ms * 1e6);
+      rt_status[i] = threads[i]->start_device_clocked(
+          name.substr(0, 15), cfg.arms[i].rt, epoch, watchdog_ns,
+          [t](std::uint64_t deadline_ns, std::uint64_t& ready_ns) { return t->wait_device(deadline_ns, ready_ns); },
+          cycle);
+      char text[96];
+      std::snprintf(text, sizeof text, "%s: clocked by its arm device (devices.clock_watchdog_ms %g)",
+                    shm::arm_name(t->id()), cfg.devices.clock_watchdog_ms);
+      log("info", text);
+    } else {
+      rt_status[i] = threads[i]->start(name.substr(0, 15), cfg.arms[i].rt, epoch, cycle);
+    }
     if (!rt_status[i].fifo) {
       if (cfg.require_rt) throw std::runtime_error("realtime.require_rt is set: " + rt_status[i].message);
       if (!warned)

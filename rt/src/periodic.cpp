@@ -330,6 +330,14 @@ RtSetupStatus PeriodicThread::start(std::string name, const RtConfig& config, st
   if (thread_.joinable()) {
     throw std::logic_error("PeriodicThread::start('" + name + "'): already started; join() first");
   }
+  wait_ = nullptr;  // timer-clocked
+  return launch(std::move(name), config, start_ns, std::move(fn));
+}
+
+RtSetupStatus PeriodicThread::launch(std::string name, const RtConfig& config, std::uint64_t start_ns, CycleFn fn) {
+  if (thread_.joinable()) {
+    throw std::logic_error("PeriodicThread::start('" + name + "'): already started; join() first");
+  }
   if (config.period_ns == 0) {
     throw std::invalid_argument("PeriodicThread::start('" + name + "'): period_ns must be > 0, got 0");
   }
@@ -387,18 +395,26 @@ void PeriodicThread::run(const std::string& name, RtConfig config, std::uint64_t
 
   const std::uint64_t period_ns = config.period_ns;
   const std::uint64_t base_ns = start_ns + config.phase_ns;
+  if (wait_) {
+    run_device_clocked(base_ns, period_ns);
+    running_.store(false, std::memory_order_release);
+    return;
+  }
   std::uint64_t k = first_index_not_before(base_ns, period_ns, monotonic_ns());
 
   // Realtime context from here on: no allocation, no lock; the callback obeys the same rules.
   while (!stop_.load(std::memory_order_acquire)) {
     const std::uint64_t deadline_ns = base_ns + k * period_ns;
+    const std::uint64_t sleep_ns = monotonic_ns();
     sleep_until_ns(deadline_ns);
     if (stop_.load(std::memory_order_acquire)) {
       break;
     }
     const std::uint64_t now_ns = monotonic_ns();
     const std::uint64_t latency_ns = now_ns > deadline_ns ? now_ns - deadline_ns : 0;
-    fn_(CycleInfo{k, deadline_ns, now_ns, latency_ns, period_ns});
+    CycleInfo info{k, deadline_ns, now_ns, latency_ns, period_ns};
+    info.wait_ns = now_ns - sleep_ns;
+    fn_(info);
     const std::uint64_t end_ns = monotonic_ns();
 
     stats_.wake_latency.record(latency_ns);
@@ -417,6 +433,79 @@ void PeriodicThread::run(const std::string& name, RtConfig config, std::uint64_t
     k = next;
   }
   running_.store(false, std::memory_order_release);
+}
+
+RtSetupStatus PeriodicThread::start_device_clocked(std::string name, const RtConfig& config, std::uint64_t start_ns,
+                                                   std::uint64_t watchdog_ns, DeviceWaitFn wait, CycleFn fn) {
+  if (!wait) {
+    throw std::invalid_argument("PeriodicThread::start_device_clocked('" + name + "'): empty device wait");
+  }
+  if (watchdog_ns <= config.period_ns) {
+    throw std::invalid_argument("PeriodicThread::start_device_clocked('" + name + "'): watchdog " +
+                                std::to_string(watchdog_ns) + " ns must exceed the period " +
+                                std::to_string(config.period_ns) + " ns");
+  }
+  if (thread_.joinable()) {
+    throw std::logic_error("PeriodicThread::start_device_clocked('" + name + "'): already started; join() first");
+  }
+  wait_ = std::move(wait);
+  watchdog_ns_ = watchdog_ns;
+  return launch(std::move(name), config, start_ns, std::move(fn));
+}
+
+// A device-clocked loop (periodic.hpp start_device_clocked). Each pass waits for the device with
+// one deadline: while states arrive, the last state's ready time + the watchdog; once the watchdog
+// fired (or the device reports a fault), the timer's next deadline, so the fault cycles run at the
+// period and a returning device clocks the cycle again at once.
+void PeriodicThread::run_device_clocked(std::uint64_t base_ns, std::uint64_t period_ns) {
+  std::uint64_t k = 0;
+  std::uint64_t last_ready_ns = 0;  // ready time of the last device state, 0 before the first
+  std::uint64_t timer_next_ns = 0;  // != 0: the timer clocks the cycles (no device state)
+  while (!stop_.load(std::memory_order_acquire)) {
+    const std::uint64_t deadline_ns = timer_next_ns != 0   ? timer_next_ns
+                                      : last_ready_ns != 0 ? last_ready_ns + watchdog_ns_
+                                                           : base_ns + watchdog_ns_;
+    const std::uint64_t wait_start_ns = monotonic_ns();
+    std::uint64_t ready_ns = 0;
+    const DeviceWait r = wait_(deadline_ns, ready_ns);
+    if (stop_.load(std::memory_order_acquire)) {
+      break;
+    }
+    std::uint64_t now_ns = monotonic_ns();
+    if (r == DeviceWait::kFault && now_ns < deadline_ns) {
+      sleep_until_ns(deadline_ns);  // a stopped device answers at once: never spin on it
+      now_ns = monotonic_ns();
+    }
+    CycleInfo info{k, deadline_ns, now_ns, 0, period_ns};
+    info.wait_ns = now_ns - wait_start_ns;
+    if (r == DeviceWait::kReady) {
+      if (ready_ns == 0 || ready_ns > now_ns) ready_ns = now_ns;
+      info.deadline_ns = ready_ns;
+      info.device_clocked = true;
+      last_ready_ns = ready_ns;
+      timer_next_ns = 0;
+    } else {
+      // The first pass without a state after states (or since the start) is the watchdog firing.
+      info.device_timeout = timer_next_ns == 0 && r == DeviceWait::kTimeout;
+      timer_next_ns = deadline_ns + period_ns;
+    }
+    info.wake_latency_ns = now_ns > info.deadline_ns ? now_ns - info.deadline_ns : 0;
+    fn_(info);
+    const std::uint64_t end_ns = monotonic_ns();
+    stats_.wake_latency.record(info.wake_latency_ns);
+    stats_.compute.record(end_ns - now_ns);
+    stats_.cycles.fetch_add(1, std::memory_order_relaxed);
+    // Overrun: the reply left after the device's next tick (device-clocked), or the cycle ended
+    // past the next timer deadline (then the timer resumes at the first deadline still ahead).
+    if (info.device_clocked) {
+      if (end_ns > info.deadline_ns + period_ns) stats_.overruns.fetch_add(1, std::memory_order_relaxed);
+    } else if (end_ns > timer_next_ns) {
+      const std::uint64_t skipped = (end_ns - timer_next_ns) / period_ns + 1;
+      stats_.overruns.fetch_add(skipped, std::memory_order_relaxed);
+      timer_next_ns += skipped * period_ns;
+    }
+    ++k;
+  }
 }
 
 // ---------------------------------------------------------------------------------------------

@@ -224,3 +224,43 @@ TEST(ArmRoles, AvatarReportsThePartnerFaultAndSendsItsOwn) {
   EXPECT_EQ(ev[0].code, shm::kEventBackendFault);
   EXPECT_EQ(ev[1].code, shm::kEventStateChange);
 }
+
+// A device-clocked arm whose device falls silent (backend ABI 2.1): the cycle the watchdog runs
+// (CycleInfo.device_timeout) latches the arm's fault with the configured watchdog time in the
+// event; later cycles with valid readings keep it latched until acknowledged.
+TEST(ArmRoles, DeviceClockWatchdogLatchesTheArmFault) {
+  RolesRig rig("test_roles_wd");
+  rig.device(2, rt::JointVec::Zero(6));
+  daemon::ArmCycle arm(rig.setup(shm::ArmId::kAvatarLeft, 2), *rig.segment);
+  rt::AvatarParams p;
+  p.limits = rig.limits();
+  arm.avatar_arm()->configure(p);
+  daemon::DeviceLimits limits;
+  limits.clock_watchdog_ms = 7.0;
+  arm.configure_devices(limits, 0.2);
+  arm.reset(rig.q0);
+  EXPECT_FALSE(arm.device_clocked()) << "the fake device does not clock its cycle";
+  shm::RingReader<shm::Event> events(rig.segment->ring("events"), true);
+  drain_events(events);
+
+  arm.cycle(cycle_info(0));
+  EXPECT_FALSE(arm.fault_latched());
+  rt::CycleInfo silent = cycle_info(1);
+  silent.device_timeout = true;
+  arm.cycle(silent);
+  EXPECT_TRUE(arm.fault_latched());
+  EXPECT_EQ(arm.state(), shm::ArmState::kFault);
+  std::vector<shm::Event> ev = drain_events(events);
+  ASSERT_GE(ev.size(), 1u);
+  EXPECT_EQ(ev[0].code, shm::kEventBackendFault);
+  const std::string text = ev[0].text;
+  EXPECT_EQ(text.rfind("arm (", 0), 0u) << text;
+  EXPECT_NE(text.find("): no state from the device for 7.0 ms (devices.clock_watchdog_ms)"), std::string::npos)
+      << text;
+
+  for (std::uint64_t k = 2; k < 20; ++k) arm.cycle(cycle_info(k));
+  EXPECT_TRUE(arm.fault_latched()) << "valid readings alone do not clear the watchdog's fault";
+  arm.acknowledge();
+  arm.cycle(cycle_info(20));
+  EXPECT_FALSE(arm.fault_latched());
+}

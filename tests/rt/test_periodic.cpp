@@ -10,9 +10,12 @@
 #include <sys/resource.h>
 #include <sys/syscall.h>
 #include <sys/wait.h>
+#include <time.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <array>
+#include <cerrno>
 #include <atomic>
 #include <chrono>
 #include <cstdio>
@@ -538,3 +541,116 @@ TEST(RtSettingsDeathTest, MemoryLockIsReportedTruthfully) {
 }
 
 }  // namespace
+
+// ---- device-clocked cycles (backend ABI 2.1 wait_arm; periodic.hpp start_device_clocked) ----
+
+namespace device_clocked {
+
+using telemand::rt::DeviceWait;
+
+void sleep_until(std::uint64_t t_ns) {
+  timespec ts{};
+  ts.tv_sec = static_cast<time_t>(t_ns / 1'000'000'000ull);
+  ts.tv_nsec = static_cast<long>(t_ns % 1'000'000'000ull);
+  while (clock_nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME, &ts, nullptr) == EINTR) {
+  }
+}
+
+// What the scripted device answers at its i-th wait.
+DeviceWait script(int i) {
+  if (i < 10) return DeviceWait::kReady;     // streaming
+  if (i < 16) return DeviceWait::kTimeout;   // silent: the watchdog fires at 10, timer cycles after
+  if (i == 16) return DeviceWait::kFault;    // stopped: answers at once
+  return DeviceWait::kReady;                 // streaming again
+}
+
+}  // namespace device_clocked
+
+TEST(PeriodicThread, DeviceClockedCyclesRunOnStatesAndTheWatchdogTakesOver) {
+  using device_clocked::script;
+  using telemand::rt::DeviceWait;
+  constexpr int kN = 24;
+  constexpr std::uint64_t kWatchdog = 5 * kPeriod;
+  std::array<std::uint64_t, kN + 8> wait_deadline{};
+  std::array<std::uint64_t, kN + 8> ready{};
+  std::array<Record, kN> rec{};
+  std::atomic<int> waits{0}, n{0};
+  PeriodicThread thread;
+  const std::uint64_t epoch = monotonic_ns() + 5 * kPeriod;
+  std::uint64_t last_ready = epoch;
+  thread.start_device_clocked(
+      "test_device", test_config(), epoch, kWatchdog,
+      [&](std::uint64_t deadline_ns, std::uint64_t& ready_ns) {
+        const int i = waits.load(std::memory_order_relaxed);
+        const auto k = static_cast<std::size_t>(std::min(i, kN + 7));
+        wait_deadline[k] = deadline_ns;
+        waits.store(i + 1, std::memory_order_release);
+        const DeviceWait r = script(i);
+        if (r == DeviceWait::kReady) {  // a state every period of the device's own clock
+          last_ready += kPeriod;
+          device_clocked::sleep_until(last_ready);
+          ready_ns = ready[k] = last_ready;
+        } else if (r == DeviceWait::kTimeout) {
+          device_clocked::sleep_until(deadline_ns);
+        }
+        return r;
+      },
+      [&](const CycleInfo& info) {
+        const int i = n.load(std::memory_order_relaxed);
+        if (i < kN) {
+          rec[static_cast<std::size_t>(i)] = {info, thread.stats().overruns.load(), monotonic_ns()};
+          n.store(i + 1, std::memory_order_release);
+        }
+      });
+  ASSERT_TRUE(wait_for(n, kN));
+  thread.request_stop();
+  thread.join();
+
+  // The first wait's deadline: the start plus the watchdog.
+  EXPECT_EQ(wait_deadline[0], epoch + kWatchdog);
+  for (int i = 0; i < kN; ++i) {
+    const auto k = static_cast<std::size_t>(i);
+    const CycleInfo& c = rec[k].info;
+    EXPECT_EQ(c.cycle, static_cast<std::uint64_t>(i));
+    EXPECT_EQ(c.period_ns, kPeriod);
+    EXPECT_GE(c.now_ns, c.deadline_ns) << i;
+    EXPECT_EQ(c.wake_latency_ns, c.now_ns - c.deadline_ns) << i;
+    const DeviceWait r = script(i);
+    EXPECT_EQ(c.device_clocked, r == DeviceWait::kReady) << i;
+    // Only the first pass without a state after states is the watchdog firing.
+    EXPECT_EQ(c.device_timeout, i == 10) << i;
+    if (r == DeviceWait::kReady) {
+      EXPECT_EQ(c.deadline_ns, ready[k]) << i;  // the state's ready time is the cycle's reference
+      // While states arrive, each wait may last until the last state + the watchdog.
+      if (i > 0 && script(i - 1) == DeviceWait::kReady) {
+        EXPECT_EQ(wait_deadline[k], ready[k - 1] + kWatchdog) << i;
+      }
+    } else {
+      EXPECT_EQ(c.deadline_ns, wait_deadline[k]) << i;
+    }
+  }
+  // The watchdog: the silent device's first wait ends at the last state + the watchdog; then the
+  // timer clocks: deadlines advance by whole periods (more than one only when a late cycle was
+  // counted as an overrun).
+  EXPECT_EQ(wait_deadline[10], ready[9] + kWatchdog);
+  for (int i = 11; i <= 17; ++i) {
+    const auto k = static_cast<std::size_t>(i);
+    const std::uint64_t step = wait_deadline[k] - wait_deadline[k - 1];
+    EXPECT_GT(step, 0u) << i;
+    EXPECT_EQ(step % kPeriod, 0u) << i;
+  }
+  // A stopped device answers at once: the thread slept to the timer deadline instead of spinning.
+  EXPECT_GE(rec[16].info.now_ns, wait_deadline[16]);
+  EXPECT_EQ(thread.stats().cycles.load() >= static_cast<std::uint64_t>(kN), true);
+}
+
+TEST(PeriodicThread, DeviceClockedRejectsAWatchdogNotAboveThePeriod) {
+  PeriodicThread thread;
+  const auto wait = [](std::uint64_t, std::uint64_t&) { return telemand::rt::DeviceWait::kTimeout; };
+  EXPECT_THROW(thread.start_device_clocked("t", test_config(), monotonic_ns(), kPeriod, wait, [](const CycleInfo&) {}),
+               std::invalid_argument);
+  EXPECT_THROW(thread.start_device_clocked("t", test_config(), monotonic_ns(), 2 * kPeriod, nullptr,
+                                           [](const CycleInfo&) {}),
+               std::invalid_argument);
+  EXPECT_FALSE(thread.running());
+}

@@ -3,9 +3,9 @@
 // chosen time windows — TM_FAULT, TM_DEGRADED, NaN, an out-of-range value, stale data, a call that
 // blocks, a slow call, a wrong size (docs/safety.md "Fault injection"). Everything else is
 // forwarded unchanged, the ABI 2.0 lifecycle too (activate, deactivate, recover, device_info,
-// fault_reason, set_load); fault_reason names the injected fault while one is active, and
-// recover() ends the injected faults of that slot early. Faults come from the options and from
-// the scenario's device_fault events (tm_scenario_event type 2). Its options (backend.options):
+// fault_reason, set_load) and ABI 2.1's device clocking (clocks_cycle, wait_arm, clock_stats); fault_reason names the
+// injected fault while one is active, and recover() ends the injected faults of that slot early. Faults come from the
+// options and from the scenario's device_fault events (tm_scenario_event type 2). Its options (backend.options):
 //
 //   inner: sim_ode            # the wrapped backend (name or path), default sim_ode
 //   inner_options: {...}      # that backend's options
@@ -200,6 +200,12 @@ class FaultInject {
     return inner_->fault_reason(arm, kind, buf, cap);
   }
   tm_status set_load(std::uint32_t arm, const tm_load& load) noexcept { return inner_->set_load(arm, load); }
+  // ABI 2.1: a device-clocked inner backend keeps clocking its arms through the wrapper.
+  bool clocks_cycle(std::uint32_t arm) const noexcept { return inner_->clocks_cycle(arm); }
+  tm_status wait_arm(std::uint32_t arm, std::uint64_t deadline_ns, std::uint64_t& ready_ns) noexcept {
+    return inner_->wait_arm(arm, deadline_ns, ready_ns);
+  }
+  bool clock_stats(std::uint32_t arm, tm_clock_stats& out) const noexcept { return inner_->clock_stats(arm, out); }
 
   int has_device(std::uint32_t arm, tm_slot_kind kind) const noexcept { return inner_->has_device(arm, kind) ? 1 : 0; }
 
@@ -559,6 +565,18 @@ std::size_t fi_fault_reason(tm_backend* b, uint32_t arm, tm_slot_kind kind, char
 tm_status fi_set_load(tm_backend* b, uint32_t arm, const tm_load* load) {
   return load != nullptr ? self(b)->set_load(arm, *load) : TM_FAULT;
 }
+int fi_clocks_cycle(tm_backend* b, uint32_t arm) {
+  return self(b)->clocks_cycle(arm) ? 1 : 0;
+}
+tm_status fi_wait_arm(tm_backend* b, uint32_t arm, uint64_t deadline_ns, uint64_t* ready_ns) {
+  std::uint64_t ready = 0;
+  const tm_status s = self(b)->wait_arm(arm, deadline_ns, ready);
+  if (ready_ns != nullptr) *ready_ns = ready;
+  return s;
+}
+int fi_clock_stats(tm_backend* b, uint32_t arm, tm_clock_stats* out) {
+  return out != nullptr && self(b)->clock_stats(arm, *out) ? 0 : 1;
+}
 
 // step is always there (it keeps the run time; forwarded when the inner backend is a simulation);
 // read_probe answers TM_FAULT when the inner backend has none. No check_options: the wrapped
@@ -588,9 +606,9 @@ const tm_backend_api kSimApi = {
     fi_device_info,
     fi_fault_reason,
     fi_set_load,
-    nullptr,  // clocks_cycle: the host's timer clocks the cycle
-    nullptr,  // wait_arm
-    nullptr,  // clock_stats
+    fi_clocks_cycle,
+    fi_wait_arm,
+    fi_clock_stats,
 };
 
 }  // namespace

@@ -88,6 +88,12 @@ class ArmCycle {
 
   /// Realtime context.
   void cycle(const rt::CycleInfo& info) noexcept TELEMAND_NONBLOCKING;
+  /// Whether this arm's arm device clocks its cycle (backend ABI 2.1 clocks_cycle). Setup.
+  bool device_clocked() const noexcept;
+  /// A device-clocked arm thread's wait (rt::DeviceWaitFn): the arm device's wait_arm, which sends
+  /// the reply the last cycle queued and waits for the next state. Not realtime-annotated: the
+  /// cycle's one permitted blocking call, outside cycle().
+  rt::DeviceWait wait_device(std::uint64_t deadline_ns, std::uint64_t& ready_ns) noexcept;
 
   void request_hold() noexcept { hold_requested_.store(true, std::memory_order_relaxed); }
   /// Control mode (telemandctl mode, docs/modes.md): taken by an operator arm at its next cycle
@@ -160,7 +166,7 @@ class ArmCycle {
   bool take_requests() noexcept TELEMAND_NONBLOCKING;
   /// Reads and checks the arm and its F/T sensor (docs/safety.md); a bad value or a stall latches
   /// the fault. Returns whether every device is valid.
-  bool read_devices(std::uint64_t now_ns) noexcept TELEMAND_NONBLOCKING;
+  bool read_devices(std::uint64_t now_ns, bool device_timeout) noexcept TELEMAND_NONBLOCKING;
   /// The F/T calibration's share of the cycle: kActive fills out() (the arm controller must not
   /// run), kReleased restarts the arm controller from q.
   rt::CalibrationDriver::Cycle cycle_calibration(std::uint64_t now_ns) noexcept TELEMAND_NONBLOCKING;
@@ -228,6 +234,7 @@ class ArmCycle {
   std::atomic<std::uint32_t> faulted_slots_{0};
   std::array<std::atomic<std::uint64_t>, TM_SLOT_COUNT> slot_fault_count_{};
   std::uint64_t stall_timeout_ns_ = 200'000'000ull;
+  std::uint64_t watchdog_ns_ = 10'000'000ull;  // devices.clock_watchdog_ms (device-clocked arms)
   std::uint64_t prev_cycle_ns_ = 0;
   rt::JointVec tau_sent_, tau_safe_;  // the torque written last cycle; the fault ramp's
   std::atomic<std::uint64_t> degraded_cycles_{0};

@@ -37,6 +37,8 @@ struct DeviceLimits {
   double call_budget_ms = 10.0;                  // a device call longer than this (monotonic clock): fault
   FaultPolicy fault_policy = FaultPolicy::kArm;  // what the other arms do while one is in fault
   double recover_timeout_s = 5.0;                // telemandctl recover gives up waiting for Backend::recover
+  // Issue 11 (docs/safety.md "Device-clocked cycles"): devices.clock_watchdog_ms.
+  double clock_watchdog_ms = 10.0;  // a device-clocked arm without a new state this long: fault
 };
 
 /// The arms' latched faults as one word the arm cycles share (bit shm::ArmId: that arm has a

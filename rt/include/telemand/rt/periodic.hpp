@@ -150,7 +150,8 @@ class PeriodicThread {
 
  private:
   void run(const std::string& name, RtConfig config, std::uint64_t start_ns, std::promise<RtSetupStatus> ready);
-  void run_device_clocked(std::uint64_t start_ns, std::uint64_t period_ns);
+  RtSetupStatus launch(std::string name, const RtConfig& config, std::uint64_t start_ns, CycleFn fn);
+  void run_device_clocked(std::uint64_t base_ns, std::uint64_t period_ns);
   CycleFn fn_;
   DeviceWaitFn wait_;
   std::uint64_t watchdog_ns_ = 0;
