@@ -244,12 +244,14 @@ void ArmCycle::configure_calibration(const CalibrationConfig& c) {
 // device reads with the safe state (cycle_fault).
 void ArmCycle::cycle(const rt::CycleInfo& info) noexcept TELEMAND_NONBLOCKING {
   const std::uint64_t t_start = rt::monotonic_ns();
+  stages_.begin(info, t_start);
   const std::uint64_t now = info.now_ns;
   const bool ack = take_requests();
   const shm::ArmState prev_state = ctx_.state();
   const bool healthy = read_devices(now);
   update_policy(now);
   if (fault_latched_) {
+    stages_.end(CycleStage::kRead, rt::monotonic_ns());
     cycle_fault(now, prev_state, healthy, ack, info, t_start);
     ++cycle_count_;
     return;
@@ -257,6 +259,7 @@ void ArmCycle::cycle(const rt::CycleInfo& info) noexcept TELEMAND_NONBLOCKING {
   if (ft_hold_) cycle_ft_hold(now, prev_state, ack);
   bool drop_cmd = false, drop_fb = false;
   if (ctx_.setup().faults != nullptr) ctx_.setup().faults->active(now, side_bit_, drop_cmd, drop_fb);
+  stages_.end(CycleStage::kRead, rt::monotonic_ns());
 
   role_->read(now);
   const bool calibrating = cycle_calibration(now) == rt::CalibrationDriver::Cycle::kActive;
@@ -267,16 +270,27 @@ void ArmCycle::cycle(const rt::CycleInfo& info) noexcept TELEMAND_NONBLOCKING {
   if (lim.dtau_max_Nm_s.size() == tau_sent_.size() && lim.tau_max_Nm.size() == tau_sent_.size()) {
     rt::limit_torque(ctx_.out().tau_Nm, tau_sent_, lim.tau_max_Nm, lim.dtau_max_Nm_s, ctx_.dt_s());
   }
+  stages_.end(CycleStage::kControl, rt::monotonic_ns());
   role_->write(now, is_operator() ? drop_cmd : drop_fb, calibrating);
   write_arm(now, ctx_.out().tau_Nm);
+  stages_.end(CycleStage::kWrite, rt::monotonic_ns());
 
+  report_deadline(now);
   report_transitions(now, prev_state);
   publish_sample(now, info, t_start);
   publish_probe(now);
   // A torque the controller could not compute is a fault from the next cycle on (this one sent
   // the previous command).
   if (ctx_.out().torque_was_nonfinite) enter_fault(shm::kEventNonFiniteTorque, "controller torque non-finite");
+  stages_.end(CycleStage::kPublish, rt::monotonic_ns());
   ++cycle_count_;
+}
+
+void ArmCycle::report_deadline(std::uint64_t now) noexcept TELEMAND_NONBLOCKING {
+  char text[96];
+  if (!stages_.check_deadline(text, sizeof text)) return;
+  const shm::ArmState st = ctx_.state();
+  ctx_.publish_event(now, shm::EventSeverity::kWarning, shm::kEventDeadlineMiss, st, st, text);
 }
 
 void ArmCycle::set_device_load(double mass_kg, const Eigen::Vector3d& com_ft_m) noexcept {
@@ -334,6 +348,7 @@ bool ArmCycle::read_devices(std::uint64_t now) noexcept TELEMAND_NONBLOCKING {
   // hold (the arm holds on its last good reading, the force feedback fades out).
   std::uint64_t t0 = rt::monotonic_ns();
   const tm_status arm_status = arm.backend->read_arm(arm.index, ctx_.arm_state());
+  stages_.device_call(CycleStage::kRead, "read_arm", rt::monotonic_ns() - t0);
   verdict_ = DeviceVerdict{};
   const bool arm_ok = checks_.check_arm(arm_status, ctx_.arm_state(), verdict_) &&
                       ctx_.within_budget(DeviceSlot::kArm, "read_arm", t0, verdict_);
@@ -347,6 +362,7 @@ bool ArmCycle::read_devices(std::uint64_t now) noexcept TELEMAND_NONBLOCKING {
   if (has_ft_) {
     t0 = rt::monotonic_ns();
     ft_status = ft.backend->read_ft(ft.index, ctx_.ft());
+    stages_.device_call(CycleStage::kRead, "read_ft", rt::monotonic_ns() - t0);
     DeviceVerdict fv;
     ft_ok_ = checks_.check_ft(ft_status, ctx_.ft(), fv) && ctx_.within_budget(DeviceSlot::kFtSensor, "read_ft", t0, fv);
     if (ft_ok_) {
@@ -404,6 +420,7 @@ void ArmCycle::write_arm(std::uint64_t now, const rt::JointVec& tau_Nm) noexcept
   const SlotDevice& arm = ctx_.device(TM_SLOT_ARM);
   const std::uint64_t t0 = rt::monotonic_ns();
   arm.backend->write_arm(arm.index, cmd);
+  stages_.device_call(CycleStage::kWrite, "write_arm", rt::monotonic_ns() - t0);
   tau_sent_ = tau_Nm;
   DeviceVerdict v;
   if (!fault_latched_ && !ctx_.within_budget(DeviceSlot::kArm, "write_arm", t0, v)) {
@@ -535,8 +552,11 @@ void ArmCycle::cycle_fault(std::uint64_t now, shm::ArmState prev_state, bool hea
   const rt::TorqueLimits& lim = role_->limits();
   tau_safe_.setZero(n);
   rt::limit_torque(tau_safe_, tau_sent_, lim.tau_max_Nm, lim.dtau_max_Nm_s, ctx_.dt_s());
+  stages_.end(CycleStage::kControl, rt::monotonic_ns());
   write_arm(now, tau_safe_);
   role_->write_fault_devices(tau_safe_);
+  stages_.end(CycleStage::kWrite, rt::monotonic_ns());
+  report_deadline(now);
 
   if (fault_report_pending_) {
     fault_report_pending_ = false;
@@ -577,6 +597,7 @@ void ArmCycle::cycle_fault(std::uint64_t now, shm::ArmState prev_state, bool hea
     leave_fault(now, ack ? "fault acknowledged: re-engaging through the start fade"
                          : "devices valid for devices.fault_recover_s: re-engaging through the start fade");
   }
+  stages_.end(CycleStage::kPublish, rt::monotonic_ns());
 }
 
 void ArmCycle::leave_fault(std::uint64_t now, const char* how) noexcept TELEMAND_NONBLOCKING {

@@ -255,6 +255,14 @@ void Runtime::Impl::publish_status() {
       a.compute_p99_ns = st->compute.quantile_ns(0.99);
       a.compute_max_ns = st->compute.max_ns();
     }
+    const CycleStages& cs = tasks[i]->stages();
+    a.deadline_misses = cs.deadline_misses();
+    for (std::size_t k = 0; k < shm::kNumCycleStages; ++k) {
+      const rt::LatencyHistogram& h = cs.histogram(static_cast<CycleStage>(k));
+      a.stage_p50_ns[k] = h.quantile_ns(0.5);
+      a.stage_p99_ns[k] = h.quantile_ns(0.99);
+      a.stage_max_ns[k] = h.max_ns();
+    }
   }
   std::snprintf(s.config_path, sizeof(s.config_path), "%s", cfg.file.c_str());
   std::snprintf(s.scenario, sizeof(s.scenario), "%s", scenario ? scenario->name.c_str() : "");
@@ -558,6 +566,8 @@ void Runtime::Impl::build() {
     tasks[i] = std::make_unique<ArmCycle>(s, *segment);
     configure_arm_cycle(*tasks[i], cfg, cfg.arms[i], m);
     tasks[i]->set_device_load(cfg.arms[i].ft.load_mass_kg, cfg.arms[i].ft.load_com_sensor_m);
+    // Deadline misses (docs/ARCHITECTURE.md "The cycle's stages"): only the realtime clock has deadlines.
+    tasks[i]->set_deadline_check(cfg.clock != ClockMode::kLockstep);
     start_ft[i] = cfg.arms[i].ft;
   }
   // Every instance goes live (activate) before any arm thread starts; a refusal ends the start.
@@ -1026,6 +1036,20 @@ std::string Runtime::report_json() const {
     };
     hist("compute_ns", st ? &st->compute : nullptr);
     hist("wake_latency_ns", st ? &st->wake_latency : nullptr);
+    // Where the time went (docs/ARCHITECTURE.md "The cycle's stages").
+    j.key("deadline_misses").value(t.stages().deadline_misses());
+    j.key("stages").begin_object();
+    for (std::size_t k = 0; k < shm::kNumCycleStages; ++k) {
+      const rt::LatencyHistogram& h = t.stages().histogram(static_cast<CycleStage>(k));
+      j.key(shm::kCycleStageNames[k]).begin_object();
+      j.key("p50_ns").value(h.quantile_ns(0.5));
+      j.key("p99_ns").value(h.quantile_ns(0.99));
+      j.key("p999_ns").value(h.quantile_ns(0.999));
+      j.key("max_ns").value(h.max_ns());
+      j.key("mean_ns").value(h.mean_ns());
+      j.end_object();
+    }
+    j.end_object();
     if (!t.is_operator()) {
       const ErrorStats& e = t.avatar_arm()->tracking_error();
       j.key("translation_error_mm").begin_object();

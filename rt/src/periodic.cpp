@@ -392,13 +392,14 @@ void PeriodicThread::run(const std::string& name, RtConfig config, std::uint64_t
   // Realtime context from here on: no allocation, no lock; the callback obeys the same rules.
   while (!stop_.load(std::memory_order_acquire)) {
     const std::uint64_t deadline_ns = base_ns + k * period_ns;
+    const std::uint64_t sleep_from_ns = monotonic_ns();  // CycleInfo::wait_ns: the timer sleep
     sleep_until_ns(deadline_ns);
     if (stop_.load(std::memory_order_acquire)) {
       break;
     }
     const std::uint64_t now_ns = monotonic_ns();
     const std::uint64_t latency_ns = now_ns > deadline_ns ? now_ns - deadline_ns : 0;
-    fn_(CycleInfo{k, deadline_ns, now_ns, latency_ns, period_ns});
+    fn_(CycleInfo{k, deadline_ns, now_ns, latency_ns, period_ns, now_ns - sleep_from_ns});
     const std::uint64_t end_ns = monotonic_ns();
 
     stats_.wake_latency.record(latency_ns);

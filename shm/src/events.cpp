@@ -39,6 +39,7 @@ constexpr std::array kEventCodes = {
     EventCodeInfo{kEventLinkInvalid, "link_invalid"},
     EventCodeInfo{kEventLinkInsecure, "link_insecure"},
     EventCodeInfo{kEventOverruns, "overruns"},
+    EventCodeInfo{kEventDeadlineMiss, "deadline_miss"},
 };
 
 constexpr bool strictly_increasing() {

@@ -199,6 +199,10 @@ constexpr std::array kArmThreadStatusFields = {
     TELEMAND_FIELD(ArmThreadStatus, compute_p50_ns, "u64", kU64),
     TELEMAND_FIELD(ArmThreadStatus, compute_p99_ns, "u64", kU64),
     TELEMAND_FIELD(ArmThreadStatus, compute_max_ns, "u64", kU64),
+    TELEMAND_FIELD(ArmThreadStatus, deadline_misses, "u64", kU64),
+    TELEMAND_FIELD(ArmThreadStatus, stage_p50_ns, "u64[5]", kU64),
+    TELEMAND_FIELD(ArmThreadStatus, stage_p99_ns, "u64[5]", kU64),
+    TELEMAND_FIELD(ArmThreadStatus, stage_max_ns, "u64[5]", kU64),
 };
 static_assert(tiles(kArmThreadStatusFields, sizeof(ArmThreadStatus)), "ArmThreadStatus field table out of date");
 constexpr RecordLayout kArmThreadStatusLayout = {"ArmThreadStatus", sizeof(ArmThreadStatus), kArmThreadStatusFields};

@@ -26,3 +26,9 @@ target_link_libraries(daemon_test_backend_instances PRIVATE telemand_test_arm_de
 target_include_directories(daemon_test_backend_instances PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
 target_compile_definitions(daemon_test_backend_instances PRIVATE
   TELEMAND_TEST_ARM_DEVICE="$<TARGET_FILE:telemand_test_arm_device>")
+
+# test_cycle_stages: the stage stamps and deadline misses on the in-test arm device (its read_arm stalls).
+target_link_libraries(daemon_test_cycle_stages PRIVATE telemand_test_arm_device)
+target_include_directories(daemon_test_cycle_stages PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
+target_compile_definitions(daemon_test_cycle_stages PRIVATE
+  TELEMAND_TEST_ARM_DEVICE="$<TARGET_FILE:telemand_test_arm_device>")

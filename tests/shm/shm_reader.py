@@ -16,7 +16,7 @@ import re
 import struct
 import sys
 
-LAYOUT_VERSION = 4
+LAYOUT_VERSION = 5
 HEADER_SIZE = 192
 DIR_ENTRY_SIZE = 64
 RING_HEADER_SIZE = 128

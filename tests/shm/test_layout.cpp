@@ -55,8 +55,16 @@ TEST(Layout, HandComputedOffsets) {
   EXPECT_EQ(field("ArmSample", "feedforward_gate").offset, 1384u);
   EXPECT_EQ(field("TeleopCommand", "glove_q_rad").offset, 128u);  // 24 + 3*8+4*8+6*8 = 128
   EXPECT_EQ(field("AvatarFeedback", "n_hand_channels").offset, 280u);
+  // ArmThreadStatus: 4 u32/i32 (16) + 8 u64 (64) = 80, deadline_misses at 80, then three u64[5]
+  // (40 bytes each) at 88, 128, 168: size 208.
+  EXPECT_EQ(field("ArmThreadStatus", "deadline_misses").offset, 80u);
+  EXPECT_EQ(field("ArmThreadStatus", "stage_p50_ns").offset, 88u);
+  EXPECT_EQ(field("ArmThreadStatus", "stage_p99_ns").offset, 128u);
+  EXPECT_EQ(field("ArmThreadStatus", "stage_max_ns").offset, 168u);
+  EXPECT_EQ(field("ArmThreadStatus", "stage_max_ns").size, 40u);
+  EXPECT_EQ(find_layout("ArmThreadStatus")->size, 208u);
   EXPECT_EQ(field("DaemonStatus", "arms").offset, 48u);
-  EXPECT_EQ(field("DaemonStatus", "config_path").offset, 368u);  // 48 + 4*80
+  EXPECT_EQ(field("DaemonStatus", "config_path").offset, 880u);  // 48 + 4*208
   EXPECT_EQ(field("SegmentHeader", "instance").offset, 56u);
   EXPECT_EQ(field("SegmentHeader", "heartbeat_ns").offset, 128u);
   EXPECT_EQ(field("SegmentHeader", "state").offset, 136u);

@@ -196,6 +196,14 @@ shm::DaemonStatus make_status() {
     a.compute_p50_ns = 30'100 + 100 * i;
     a.compute_p99_ns = 60'200 + 100 * i;
     a.compute_max_ns = 90'300 + 100 * i;
+    // Stage k (wait, read, control, write, publish): p50 (k+1) us, p99 10 (k+1) us, max 100 (k+1) us,
+    // each + 0.1 i us; 7 + i deadline misses.
+    a.deadline_misses = 7 + i;
+    for (std::size_t k = 0; k < shm::kNumCycleStages; ++k) {
+      a.stage_p50_ns[k] = 1'000 * (k + 1) + 100 * i;
+      a.stage_p99_ns[k] = 10'000 * (k + 1) + 100 * i;
+      a.stage_max_ns[k] = 100'000 * (k + 1) + 100 * i;
+    }
   }
   std::snprintf(d.config_path, sizeof d.config_path, "%s", "/etc/telemand/test.yaml");
   std::snprintf(d.scenario, sizeof d.scenario, "%s", "peg \"hole\" \\ test");
@@ -563,6 +571,49 @@ TEST(TelemandctlStatus, TextShowsThePublishedValues) {
         << block;
     EXPECT_EQ(contains(block, "tracking  error 5.00 mm"), i >= 2) << block;
   }
+}
+
+// The per-stage table (docs/telemandctl.md "status"): a header with the five stage names, rows p50,
+// p99 and max in µs (9 wide, one decimal), then the deadline misses.
+TEST(TelemandctlStatus, TextShowsTheStageTable) {
+  const std::string inst = unique_instance("status_stages");
+  FakeDaemon d(inst);
+  ASSERT_TRUE(d.status.has_value());
+  d.status->publish(make_status());
+  Publisher pub(d);
+  pub.wait_for_cycles(10);
+  const RunResult r = run_ctl({"--instance", inst, "status"});
+  pub.stop();
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  const std::string& o = r.out;
+  const std::size_t at0 = o.find("\noperator_left");
+  const std::size_t at1 = o.find("\noperator_right");
+  ASSERT_NE(at0, std::string::npos) << o;
+  ASSERT_NE(at1, std::string::npos) << o;
+  const std::string left = o.substr(at0, at1 - at0);
+  EXPECT_TRUE(contains(left,
+                       "  stages         wait      read   control     write   publish\n"
+                       "    p50 us        1.0       2.0       3.0       4.0       5.0\n"
+                       "    p99 us       10.0      20.0      30.0      40.0      50.0\n"
+                       "    max us      100.0     200.0     300.0     400.0     500.0\n"
+                       "  deadline misses 7\n"))
+      << left;
+  const std::string right = o.substr(at1, o.find("\navatar_left") - at1);
+  EXPECT_TRUE(contains(right,
+                       "    p99 us       10.1      20.1      30.1      40.1      50.1\n"
+                       "    max us      100.1     200.1     300.1     400.1     500.1\n"
+                       "  deadline misses 8\n"))
+      << right;
+  EXPECT_TRUE(contains(o, "  deadline misses 10\n")) << o;  // avatar_right, i = 3
+  // JSON: the same figures in ns, per stage by name.
+  const RunResult j = run_ctl({"--json", "--instance", inst, "status"});
+  ASSERT_EQ(j.exit_code, 0) << j.err;
+  const Json doc = parse_json(j.out);
+  const Json& a2 = doc["arms"][2];
+  EXPECT_EQ(a2["deadline_misses"].num, 9.0);
+  EXPECT_EQ(a2["stages"]["wait"]["p50_ns"].num, 1'200.0);
+  EXPECT_EQ(a2["stages"]["read"]["p99_ns"].num, 20'200.0);
+  EXPECT_EQ(a2["stages"]["publish"]["max_ns"].num, 500'200.0);
 }
 
 TEST(TelemandctlStatus, JsonCarriesThePublishedValues) {
@@ -997,6 +1048,12 @@ TEST(TelemandctlTop, OnceFrameShowsEveryArm) {
   EXPECT_TRUE(contains(r.out, "  hist wake us  <5:0 <10:0 <20:")) << r.out;
   EXPECT_TRUE(contains(r.out, "  hist comp us  <5:0 <10:0 <20:0 <50:")) << r.out;
   EXPECT_TRUE(contains(r.out, "lockstep")) << r.out;
+  // The stage block from the status record: stage names, p99 (with the deadline misses) and max in µs.
+  EXPECT_TRUE(contains(r.out,
+                       "  stages us          wait      read   control     write   publish   deadline misses\n"
+                       "    p99              10.0      20.0      30.0      40.0      50.0   7\n"
+                       "    max             100.0     200.0     300.0     400.0     500.0\n"))
+      << r.out;
 
   // --terms: one row per torque term with its per-joint values.
   const RunResult t = run_ctl({"--instance", inst, "top", "--once", "--terms"});
@@ -1041,6 +1098,8 @@ TEST(TelemandctlTop, OnceFrameShowsEveryArm) {
     } else {
       EXPECT_FALSE(a.has("tracking_error_mm"));
     }
+    EXPECT_EQ(a["deadline_misses"].num, 7.0 + i);
+    EXPECT_EQ(a["stages"]["control"]["p99_ns"].num, 30'000.0 + 100 * i);
   }
 
   ASSERT_EQ(live.exit_code, 0) << live.err;

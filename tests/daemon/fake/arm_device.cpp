@@ -1,6 +1,9 @@
 #include "arm_device.hpp"
 
+#include <time.h>
+
 #include <array>
+#include <cstdint>
 #include <cstring>
 #include <string>
 
@@ -98,6 +101,16 @@ tm_status fake_read_arm(tm_backend*, uint32_t arm, tm_arm_state* out) {
   telemand::test::note_read();
   FakeArmDevice& d = telemand::test::fake_arm_device(arm);
   ++d.arm_reads;
+  if (d.read_stall_ns > 0) {
+    const auto mono = [] {
+      timespec ts{};
+      clock_gettime(CLOCK_MONOTONIC, &ts);
+      return static_cast<std::uint64_t>(ts.tv_sec) * 1'000'000'000ull + static_cast<std::uint64_t>(ts.tv_nsec);
+    };
+    const std::uint64_t until = mono() + d.read_stall_ns;
+    while (mono() < until) {
+    }
+  }
   d.state.stamp_ns += 1'000'000;
   *out = d.state;
   return d.arm_status;

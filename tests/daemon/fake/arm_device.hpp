@@ -20,6 +20,8 @@ struct FakeArmDevice {
   tm_arm_state state{};
   // What it was sent: every write_arm() command, in order.
   std::vector<tm_arm_command> commands;
+  // read_arm() takes at least this long: it spins on CLOCK_MONOTONIC (a stall in the read stage).
+  std::uint64_t read_stall_ns = 0;
   // ABI 2.0: an F/T sensor (read_ft answers a zero wrench, seq + 1 each read), counted reads.
   bool has_ft = false;
   std::uint64_t ft_reads = 0, arm_reads = 0;

@@ -175,6 +175,13 @@ void visit(const shm::DaemonStatus& d, V& v) {
     v.integer(p + "compute_p50_ns", a.compute_p50_ns);
     v.integer(p + "compute_p99_ns", a.compute_p99_ns);
     v.integer(p + "compute_max_ns", a.compute_max_ns);
+    v.integer(p + "deadline_misses", a.deadline_misses);
+    for (std::size_t k = 0; k < shm::kNumCycleStages; ++k) {
+      const std::string sp = p + "stage_" + shm::kCycleStageNames[k] + "_";
+      v.integer(sp + "p50_ns", a.stage_p50_ns[k]);
+      v.integer(sp + "p99_ns", a.stage_p99_ns[k]);
+      v.integer(sp + "max_ns", a.stage_max_ns[k]);
+    }
   }
   v.text("config_path", bounded_string(d.config_path, sizeof d.config_path));
   v.text("scenario", bounded_string(d.scenario, sizeof d.scenario));

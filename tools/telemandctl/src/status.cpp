@@ -225,6 +225,24 @@ StatusView collect(const Attached& a) {
   return v;
 }
 
+// Where the cycles' time went (docs/telemandctl.md "status"): one column per stage, rows p50,
+// p99, max in µs, then the deadline misses.
+std::string stage_table(const shm::ArmThreadStatus& t) {
+  std::string out = "  stages   ";
+  for (const char* name : shm::kCycleStageNames) out += strf(" %9s", name);
+  out += "\n";
+  auto line = [&out](const char* label, const std::uint64_t (&ns)[shm::kNumCycleStages]) {
+    out += strf("    %-6s ", label);
+    for (std::uint64_t v : ns) out += strf(" %9s", us(v).c_str());
+    out += "\n";
+  };
+  line("p50 us", t.stage_p50_ns);
+  line("p99 us", t.stage_p99_ns);
+  line("max us", t.stage_max_ns);
+  out += strf("  deadline misses %llu\n", static_cast<unsigned long long>(t.deadline_misses));
+  return out;
+}
+
 void print_text(const Attached& a, const Liveness& l, const StatusView& v) {
   const shm::SegmentHeader& h = a.segment.header();
   std::string out;
@@ -298,6 +316,7 @@ void print_text(const Attached& a, const Liveness& l, const StatusView& v) {
       out += strf("  compute   p50 %s us, p99 %s us, max %s us%s\n", us(t.compute_p50).c_str(),
                   us(t.compute_p99).c_str(), us(t.compute_max).c_str(), where.c_str());
     }
+    if (arm.thread) out += stage_table(*arm.thread);
     if (!arm.ring_present) {
       out += "  samples   no sample ring\n";
     } else if (arm.latest) {
@@ -402,6 +421,23 @@ void print_json(const Attached& a, const Liveness& l, const StatusView& v) {
       w.field("compute_p50_ns", t.compute_p50);
       w.field("compute_p99_ns", t.compute_p99);
       w.field("compute_max_ns", t.compute_max);
+    }
+    if (arm.thread) {
+      w.field("deadline_misses", arm.thread->deadline_misses);
+      w.key("stages");
+      w.begin_object();
+      for (std::size_t k = 0; k < shm::kNumCycleStages; ++k) {
+        w.key(shm::kCycleStageNames[k]);
+        w.begin_object();
+        w.field("p50_ns", arm.thread->stage_p50_ns[k]);
+        w.field("p99_ns", arm.thread->stage_p99_ns[k]);
+        w.field("max_ns", arm.thread->stage_max_ns[k]);
+        w.end_object();
+      }
+      w.end_object();
+    } else {
+      w.null_field("deadline_misses");
+      w.null_field("stages");
     }
     if (arm.latest) {
       const auto& s = *arm.latest;

@@ -310,6 +310,19 @@ class Top {
                            t.frame_cycles, static_cast<unsigned long long>(t.reader->lost())));
       lines.push_back("  hist wake us " + t.wake_hist.text());
       lines.push_back("  hist comp us " + t.compute_hist.text());
+      if (status_ && (status_->arm_mask & (1u << t.arm)) != 0) {
+        // Where the cycles' time went, from the status record (since start; docs/telemandctl.md "top").
+        const shm::ArmThreadStatus& a = status_->arms[t.arm];
+        std::string head = "  stages us    ", p99 = "    p99        ", mx = "    max        ";
+        for (std::size_t k = 0; k < shm::kNumCycleStages; ++k) {
+          head += strf(" %9s", shm::kCycleStageNames[k]);
+          p99 += strf(" %9s", us(a.stage_p99_ns[k]).c_str());
+          mx += strf(" %9s", us(a.stage_max_ns[k]).c_str());
+        }
+        lines.push_back(head + "   deadline misses");
+        lines.push_back(p99 + strf("   %llu", static_cast<unsigned long long>(a.deadline_misses)));
+        lines.push_back(mx);
+      }
     }
     return lines;
   }
@@ -374,6 +387,21 @@ class Top {
         w.field("lost", t.reader->lost());
         t.wake_hist.json(w, "wake_hist");
         t.compute_hist.json(w, "compute_hist");
+        if (status_ && (status_->arm_mask & (1u << t.arm)) != 0) {
+          const shm::ArmThreadStatus& a = status_->arms[t.arm];
+          w.field("deadline_misses", a.deadline_misses);
+          w.key("stages");
+          w.begin_object();
+          for (std::size_t k = 0; k < shm::kNumCycleStages; ++k) {
+            w.key(shm::kCycleStageNames[k]);
+            w.begin_object();
+            w.field("p50_ns", a.stage_p50_ns[k]);
+            w.field("p99_ns", a.stage_p99_ns[k]);
+            w.field("max_ns", a.stage_max_ns[k]);
+            w.end_object();
+          }
+          w.end_object();
+        }
         // Fields of a newer record layout, under their layout names.
         JsonVisitor extras{w};
         fields::visit_extras(&s, fields::arm_sample_extras(), extras);

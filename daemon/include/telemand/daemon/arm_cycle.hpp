@@ -22,6 +22,7 @@
 
 #include "telemand/daemon/arm_role.hpp"
 #include "telemand/daemon/calibration.hpp"
+#include "telemand/daemon/cycle_stages.hpp"
 #include "telemand/daemon/device_checks.hpp"
 #include "telemand/rt/calibration_driver.hpp"
 #include "telemand/rt/control_mode.hpp"
@@ -154,6 +155,11 @@ class ArmCycle {
   std::uint64_t loads_refused() const noexcept { return loads_refused_.load(std::memory_order_relaxed); }
   /// Overruns as counted by whoever runs the cycle (set by the runtime before publishing).
   void set_overrun_source(const rt::CycleStats* stats) noexcept { stats_ = stats; }
+  /// Where the cycles' time went: per-stage histograms and deadline misses (cycle_stages.hpp).
+  /// Readable from any thread.
+  const CycleStages& stages() const noexcept { return stages_; }
+  /// Setup: check each cycle against its deadline (the realtime clock; off in lockstep).
+  void set_deadline_check(bool on) noexcept { stages_.set_deadline_check(on); }
 
  private:
   /// Hot reload, ack and hold requests of other threads, taken at the cycle boundary.
@@ -186,6 +192,8 @@ class ArmCycle {
   void update_policy(std::uint64_t now_ns) noexcept TELEMAND_NONBLOCKING;
   void set_faulted_slot(tm_slot_kind k, bool on) noexcept TELEMAND_NONBLOCKING;
   void report_degraded(std::uint64_t now_ns, tm_status arm_status, tm_status ft_status) noexcept TELEMAND_NONBLOCKING;
+  /// After the write: a deadline miss is counted and, rate-limited, reported (kEventDeadlineMiss).
+  void report_deadline(std::uint64_t now_ns) noexcept TELEMAND_NONBLOCKING;
 
   ArmContext ctx_;
   std::unique_ptr<ArmRole> role_;
@@ -205,6 +213,7 @@ class ArmCycle {
   bool nonfinite_reported_ = false;
   const rt::CycleStats* stats_ = nullptr;
   std::uint64_t cycle_count_ = 0;
+  CycleStages stages_;
 
   // Boundary checks and latched faults (docs/safety.md).
   DeviceChecker checks_;

@@ -79,6 +79,10 @@ inline constexpr std::uint32_t kEventLinkInsecure = 45;
 // Supervision of the arm threads (realtime clock), published by the supervision loop.
 /// An arm thread missed deadlines (text: count in the last second).
 inline constexpr std::uint32_t kEventOverruns = 50;
+/// An arm cycle ended its write past its deadline (realtime clock), published by the arm thread
+/// (text: how late, the stage with the largest share and its time; rate-limited to 1/s with the
+/// count since the last report; docs/ARCHITECTURE.md "The cycle's stages").
+inline constexpr std::uint32_t kEventDeadlineMiss = 51;
 
 /// Name of an event code ("state_change", ...); "unknown" for a code not in event_codes().
 const char* event_code_name(std::uint32_t code) noexcept;

@@ -161,6 +161,14 @@ struct SimProbe {
 };
 static_assert(sizeof(SimProbe) == 264);
 
+/// The stages of one arm cycle (docs/ARCHITECTURE.md "The cycle's stages"), the index of
+/// ArmThreadStatus::stage_*_ns: wait (the timer sleep or the device wait before the cycle), read
+/// (requests, device reads and checks), control (the role's input, calibration, control law,
+/// torque limit), write (the role's devices and partner record, write_arm), publish (events,
+/// ArmSample, SimProbe).
+inline constexpr std::size_t kNumCycleStages = 5;
+inline constexpr const char* kCycleStageNames[kNumCycleStages] = {"wait", "read", "control", "write", "publish"};
+
 /// Per-arm thread figures inside DaemonStatus.
 struct ArmThreadStatus {
   std::uint32_t state;       // ArmState
@@ -171,8 +179,12 @@ struct ArmThreadStatus {
   std::uint64_t overruns;
   std::uint64_t wake_p50_ns, wake_p99_ns, wake_max_ns;
   std::uint64_t compute_p50_ns, compute_p99_ns, compute_max_ns;
+  std::uint64_t deadline_misses;  // cycles whose write ended past their deadline (realtime clock only)
+  std::uint64_t stage_p50_ns[kNumCycleStages];  // per stage (kCycleStageNames), since start
+  std::uint64_t stage_p99_ns[kNumCycleStages];
+  std::uint64_t stage_max_ns[kNumCycleStages];
 };
-static_assert(sizeof(ArmThreadStatus) == 80);
+static_assert(sizeof(ArmThreadStatus) == 208);
 
 /// Daemon-wide status ("status"), published about 10 times a second by the daemon.
 struct DaemonStatus {
@@ -188,7 +200,7 @@ struct DaemonStatus {
   char config_path[128];
   char scenario[64];
 };
-static_assert(sizeof(DaemonStatus) == 560);
+static_assert(sizeof(DaemonStatus) == 1072);
 
 enum class EventSeverity : std::uint32_t { kInfo = 0, kWarning = 1, kError = 2 };
 
