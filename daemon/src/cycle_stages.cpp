@@ -65,8 +65,8 @@ bool CycleStages::check_deadline(char* text, std::size_t cap) noexcept TELEMAND_
   if (stage == CycleStage::kWait) {
     std::snprintf(what, sizeof what, "late by %.2f ms: wait %.2f ms (the cycle started late)", ms(late), ms(share));
   } else if (call_[k] != nullptr) {
-    std::snprintf(what, sizeof what, "late by %.2f ms: %s %.2f ms (device %s %.2f ms)", ms(late), cycle_stage_name(stage),
-                  ms(share), call_[k], ms(call_ns_[k]));
+    std::snprintf(what, sizeof what, "late by %.2f ms: %s %.2f ms (device %s %.2f ms)", ms(late),
+                  cycle_stage_name(stage), ms(share), call_[k], ms(call_ns_[k]));
   } else {
     std::snprintf(what, sizeof what, "late by %.2f ms: %s %.2f ms", ms(late), cycle_stage_name(stage), ms(share));
   }

@@ -7,6 +7,7 @@
 #include "common/alloc_guard.hpp"
 #include "common/arm_tasks_fixture.hpp"
 #include "common/fault_workout.hpp"
+#include "telemand/shm/events.hpp"
 
 TELEMAND_DEFINE_ALLOC_GUARD();
 
@@ -96,4 +97,41 @@ TEST(CycleAlloc, SlowCallPathAllocatesNothing) {
   EXPECT_TRUE(f.tasks[2]->ft_hold());
   EXPECT_EQ(f.tasks[2]->faulted_slots(), TM_SLOT_BIT(TM_SLOT_ARM) | TM_SLOT_BIT(TM_SLOT_FT_SENSOR));
   EXPECT_FALSE(f.tasks[3]->fault_latched()) << "the other arms are not touched";
+}
+
+// Deadline misses (docs/ARCHITECTURE.md "The cycle's stages"): every cycle of every arm starts 2 ms
+// after its deadline with a 1 ms period, so each is a miss whatever its own time (its write ends
+// at now + its duration >= now > deadline + period); the stage stamps, the miss count and the
+// rate-limited event (one per 1000 cycles of run clock: cycles 0, 1000, 2000, its text formatted
+// in the cycle) allocate nothing.
+TEST(CycleAlloc, DeadlineMissPathAllocatesNothing) {
+  test::ArmTasksFixture f(TELEMAND_SOURCE_DIR, TELEMAND_PLUGIN_DIR, "test_alloc_miss");
+  for (auto& t : f.tasks) t->set_deadline_check(true);
+  shm::RingReader<shm::Event> events(f.segment->ring("events"));
+  std::uint64_t allocations = 0;
+  const std::uint64_t period = 1'000'000, late = 2'000'000, base = 10'000'000;
+  constexpr std::uint64_t kCycles = 2100;
+  for (std::uint64_t k = 0; k < kCycles; ++k) {
+    const std::uint64_t now = base + k * period;
+    rt::CycleInfo ci{k, now - late, now, late, period};
+    ci.wait_ns = 500'000;
+    {
+      test::AllocGuard guard;
+      for (auto& t : f.tasks) t->cycle(ci);
+      allocations += guard.allocations() + guard.deallocations();
+    }
+    ASSERT_NE(f.backend->step((k + 1) * period, period), TM_FAULT);
+  }
+  EXPECT_EQ(allocations, 0u);
+  for (auto& t : f.tasks) {
+    EXPECT_EQ(t->stages().deadline_misses(), kCycles);
+    EXPECT_EQ(t->stages().histogram(daemon::CycleStage::kWait).max_ns(), 500'000u);
+    EXPECT_EQ(t->stages().histogram(daemon::CycleStage::kPublish).count(), kCycles);
+  }
+  std::uint64_t reports = 0;
+  shm::Event e{};
+  while (events.try_read(e) == shm::RingReader<shm::Event>::Result::kOk) {
+    if (e.code == shm::kEventDeadlineMiss) ++reports;
+  }
+  EXPECT_EQ(reports, 3u * f.tasks.size());  // at 0, 1 s and 2 s of run clock, per arm
 }

@@ -270,6 +270,36 @@ double case_arm_tasks_slow_calls(int iterations) {
   return checksum;
 }
 
+// Deadline misses (docs/ARCHITECTURE.md "The cycle's stages"): the four arm cycles with the check
+// on, each starting 2 ms after its deadline (period 1 ms), so every cycle is a miss; the stage
+// stamps, the count and the rate-limited deadline_miss event (its text formatted in the region, once
+// per 1000 cycles of run clock) run inside the nonblocking region.
+double case_arm_tasks_deadline_miss(int iterations) {
+  telemand::test::RtsanArms f(kSourceDir, TELEMAND_PLUGIN_DIR, "rtsan_miss");
+  for (auto& t : f.tasks) t->set_deadline_check(true);
+  const std::uint64_t period = 1'000'000, late = 2'000'000, base = 10'000'000;
+  double checksum = 0.0;
+  std::uint64_t k = 0;
+  auto body = [&](int) noexcept TELEMAND_NONBLOCKING {
+    const std::uint64_t now = base + k * period;
+    CycleInfo ci{k, now - late, now, late, period};
+    ci.wait_ns = 500'000;
+    for (auto& t : f.tasks) t->cycle(ci);
+    checksum += static_cast<double>(f.tasks[2]->stages().deadline_misses());
+  };
+  for (int i = 0; i < iterations; ++i) {
+    body(i);
+    if (f.backend->step((k + 1) * period, period) == TM_FAULT) return std::nan("");
+    ++k;
+  }
+  if (f.tasks[2]->stages().deadline_misses() != static_cast<std::uint64_t>(iterations)) {
+    std::fprintf(stderr, "rtsan_cycles: deadline miss: not every cycle counted as a miss\n");
+    return std::nan("");
+  }
+  escape(&checksum);
+  return checksum;
+}
+
 // The same four arm cycles switched to tracker mode (docs/modes.md) at 4 s and back to exo-ff at 7 s:
 // the operator's hold blend (inertia matrix, torque limits), the avatar FK and TrackerClutch, the
 // tracker reads, the avatar's re-initialisation and tracker hand poses, all inside the region.
@@ -508,6 +538,7 @@ constexpr std::array kCases{
     CycleCase{"arm_tasks_tracker_mode", case_arm_tasks_tracker_mode},
     CycleCase{"arm_tasks_faults", case_arm_tasks_faults},
     CycleCase{"arm_tasks_slow_calls", case_arm_tasks_slow_calls},
+    CycleCase{"arm_tasks_deadline_miss", case_arm_tasks_deadline_miss},
     CycleCase{"limit_avoidance", case_limit_avoidance},
     CycleCase{"dls_ik", case_dls_ik},
     CycleCase{"oscillation_observer", case_oscillation_observer},

@@ -55,6 +55,7 @@ set(TELEMAND_PLUGIN_DIR "" CACHE PATH "Directory of the main build's backend plu
 add_library(rtsan_daemon STATIC
   ${TELEMAND_SOURCE_DIR}/plugins/src/loader.cpp
   ${TELEMAND_SOURCE_DIR}/daemon/src/arm_cycle.cpp
+  ${TELEMAND_SOURCE_DIR}/daemon/src/cycle_stages.cpp
   ${TELEMAND_SOURCE_DIR}/daemon/src/operator_arm.cpp
   ${TELEMAND_SOURCE_DIR}/daemon/src/avatar_arm.cpp
   ${TELEMAND_SOURCE_DIR}/daemon/src/device_checks.cpp)

@@ -52,9 +52,7 @@ class CycleStages {
   bool check_deadline(char* text, std::size_t cap) noexcept TELEMAND_NONBLOCKING;
 
   /// Any thread: the histogram of stage s (durations in ns since start).
-  const rt::LatencyHistogram& histogram(CycleStage s) const noexcept {
-    return hist_[static_cast<std::size_t>(s)];
-  }
+  const rt::LatencyHistogram& histogram(CycleStage s) const noexcept { return hist_[static_cast<std::size_t>(s)]; }
   /// Any thread: cycles whose write ended past their deadline.
   std::uint64_t deadline_misses() const noexcept { return misses_.load(std::memory_order_relaxed); }
   /// Arm thread (tests): stage s's duration in the last cycle, ns.

@@ -179,7 +179,7 @@ struct ArmThreadStatus {
   std::uint64_t overruns;
   std::uint64_t wake_p50_ns, wake_p99_ns, wake_max_ns;
   std::uint64_t compute_p50_ns, compute_p99_ns, compute_max_ns;
-  std::uint64_t deadline_misses;  // cycles whose write ended past their deadline (realtime clock only)
+  std::uint64_t deadline_misses;                // cycles whose write ended past their deadline (realtime clock only)
   std::uint64_t stage_p50_ns[kNumCycleStages];  // per stage (kCycleStageNames), since start
   std::uint64_t stage_p99_ns[kNumCycleStages];
   std::uint64_t stage_max_ns[kNumCycleStages];
