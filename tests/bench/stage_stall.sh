@@ -6,7 +6,7 @@
 # the stall lasts, prints `telemandctl status` (the stage table of every arm) and the deadline_miss
 # events; after the run, the report's per-stage figures of every arm.
 #
-#   tests/bench/stage_stall.sh [BUILD_DIR] [SLOW_MS] [STALL_S]     (defaults: build 1.5 3)
+#   tests/bench/stage_stall.sh [BUILD_DIR] [SLOW_MS] [STALL_S]     (defaults: build 1.5 6; STALL_S whole seconds)
 #
 # SLOW_MS must stay under devices.call_budget_ms (10 ms): a longer call is a device fault, not a
 # slow stage. Not a ctest test (realtime, wall-clock): a command to run and read.
@@ -14,14 +14,14 @@ set -euo pipefail
 src="$(cd "$(dirname "$0")/../.." && pwd)"
 build="${1:-$src/build}"
 slow_ms="${2:-1.5}"
-stall_s="${3:-3}"
+stall_s="${3:-6}"
 telemand="$build/daemon/telemand"
 ctl="$build/tools/telemandctl/telemandctl"
 for f in "$telemand" "$ctl"; do
   [[ -x "$f" ]] || { echo "stage_stall.sh: $f not built (cmake --build $build)" >&2; exit 2; }
 done
 dir="$(mktemp -d /tmp/telemand_stage_stall.XXXXXX)"
-trap 'rm -rf "$dir"' EXIT
+trap '[[ -n "${KEEP:-}" ]] || rm -rf "$dir"' EXIT
 ln -s "$src/config/urdf" "$dir/urdf"
 ln -s "$src/config/scenarios" "$dir/scenarios"
 # The shipped configuration, its backend section replaced by fault_inject around sim_ode.
@@ -38,16 +38,24 @@ if not m:
 open(sys.argv[2], "w").write(text[:m.start()] + m.group(1) + backend + text[m.end():])
 EOF
 instance="stage_stall_$$"
-duration=$(python3 -c "print(int(2 + float('$stall_s') + 3))")
+duration=$((2 + stall_s + 4))
 echo "== telemand --clock realtime --duration $duration: avatar_left read_arm takes $slow_ms ms from 2 s for $stall_s s"
 "$telemand" --config "$dir/telemand.yaml" --instance "$instance" --clock realtime --duration "$duration" \
   --report "$dir/report.json" >"$dir/telemand.log" 2>&1 &
 pid=$!
-sleep "$(python3 -c "print(2 + float('$stall_s') - 0.5)")"
+# The run's clock starts when the daemon runs (its segment appears); the stall starts 2 s later.
+for _ in $(seq 600); do
+  "$ctl" --instance "$instance" --json status 2>/dev/null | grep -q '"state":"running"' && break
+  kill -0 "$pid" 2>/dev/null || break
+  sleep 0.1
+done
+sleep $((2 + stall_s / 2))  # the middle of the stall (a loaded machine starts processes slowly)
 echo "== telemandctl status (during the stall)"
 "$ctl" --instance "$instance" status || true
 echo "== deadline_miss events"
 "$ctl" --instance "$instance" events | grep deadline_miss || echo "(none)"
+echo "== other warnings and errors of avatar_left"
+"$ctl" --instance "$instance" events | grep avatar_left | grep -v "deadline_miss\|  info  " || echo "(none)"
 if ! wait "$pid"; then
   echo "telemand exited with an error; its log:"
   tail -20 "$dir/telemand.log"

@@ -13,6 +13,21 @@ TELEMAND_DEFINE_ALLOC_GUARD();
 
 using namespace telemand;
 
+namespace {
+// The warnings and errors still in the events ring, for a failure message.
+std::string warnings(const test::ArmTasksFixture& f) {
+  shm::RingReader<shm::Event> r(f.segment->ring("events"), true);
+  std::string out;
+  shm::Event e{};
+  while (r.try_read(e) == shm::RingReader<shm::Event>::Result::kOk) {
+    if (e.severity != static_cast<std::uint32_t>(shm::EventSeverity::kInfo)) {
+      out += std::string(shm::arm_name(static_cast<shm::ArmId>(e.arm))) + ": " + e.text + "\n";
+    }
+  }
+  return out;
+}
+}  // namespace
+
 TEST(CycleAlloc, FourArmCyclesAllocateNothing) {
   if (!test::AllocGuard::kActive) GTEST_SKIP() << "allocation guard inactive under sanitizers";
   test::ArmTasksFixture f(TELEMAND_SOURCE_DIR, TELEMAND_PLUGIN_DIR, "test_alloc");
@@ -31,8 +46,8 @@ TEST(CycleAlloc, FourArmCyclesAllocateNothing) {
   EXPECT_EQ(allocations, 0u);
   EXPECT_EQ(frees, 0u);
   // The cycles did real work: the avatar arms went through initialisation into tracking.
-  EXPECT_EQ(f.tasks[2]->state(), shm::ArmState::kTracking);
-  EXPECT_EQ(f.tasks[3]->state(), shm::ArmState::kTracking);
+  EXPECT_EQ(f.tasks[2]->state(), shm::ArmState::kTracking) << warnings(f);
+  EXPECT_EQ(f.tasks[3]->state(), shm::ArmState::kTracking) << warnings(f);
 }
 
 // The fault paths (tests/common/fault_workout.hpp): boundary checks failing, latched faults with
@@ -71,7 +86,7 @@ TEST(CycleAlloc, FaultPathsAllocateNothing) {
   // (the arm leaves it at the next): avatar_left 4000..6000, operator_right 4200..6000,
   // avatar_right 5700..6000 (stale after 200 cycles): 2001 + 1801 + 301 cycles.
   EXPECT_EQ(fault_cycles, 2001u + 1801u + 301u);
-  for (auto& t : f.tasks) EXPECT_EQ(t->state(), shm::ArmState::kTracking) << shm::arm_name(t->id());
+  for (auto& t : f.tasks) EXPECT_EQ(t->state(), shm::ArmState::kTracking) << shm::arm_name(t->id()) << "\n" << warnings(f);
 }
 
 // A device call over devices.call_budget_ms (here a budget no call can meet: 1 ns): the arm's read

@@ -142,6 +142,10 @@ TEST(CycleStages, StalledReadIsTheStageNamedByTheMissEvent) {
   EXPECT_EQ(ev[0].stamp_ns, kRunStart + 5 * kMs);
   double late = 0, share = 0;
   std::string stage;
+  std::printf("read max %.3f ms, control %.3f ms, write %.3f ms; event: \"%s\"\n",
+              static_cast<double>(st.histogram(daemon::CycleStage::kRead).max_ns()) * 1e-6,
+              static_cast<double>(st.last_ns(daemon::CycleStage::kControl)) * 1e-6,
+              static_cast<double>(st.last_ns(daemon::CycleStage::kWrite)) * 1e-6, ev[0].text);
   ASSERT_TRUE(parse_miss(ev[0].text, late, stage, share)) << ev[0].text;
   EXPECT_EQ(std::string(ev[0].text).rfind("late by ", 0), 0u) << ev[0].text;  // the first: no count
   EXPECT_EQ(stage, "read") << ev[0].text;
@@ -168,6 +172,7 @@ TEST(CycleStages, MissReportsAreRateLimitedWithTheirCount) {
   ev = rig.misses();
   ASSERT_EQ(ev.size(), 1u);
   EXPECT_EQ(ev[0].stamp_ns, kRunStart + 1'000 * kMs);
+  std::printf("second report: \"%s\"\n", ev[0].text);
   EXPECT_EQ(std::string(ev[0].text).rfind("4 misses, latest: late by ", 0), 0u) << ev[0].text;
   double late = 0, share = 0;
   std::string stage;
@@ -190,6 +195,7 @@ TEST(CycleStages, WaitIsRecordedAndALateStartIsNamed) {
   double late = 0, share = 0;
   std::string stage;
   ASSERT_TRUE(parse_miss(ev[0].text, late, stage, share)) << ev[0].text;
+  std::printf("late start: \"%s\"\n", ev[0].text);
   EXPECT_EQ(stage, "wait") << ev[0].text;
   EXPECT_DOUBLE_EQ(share, 50.0) << ev[0].text;
   EXPECT_GE(late, 49.0) << ev[0].text;  // 50 ms late start - 1 ms budget + the cycle's own time
