@@ -402,7 +402,7 @@ TEST(Segment, VersionMismatchIsAClearError) {
   }
   std::string what;
   EXPECT_EQ(error_code([&] { Segment::attach(inst); }, &what), ShmError::Code::kVersionMismatch);
-  EXPECT_NE(what.find("segment layout version 7, this tool understands 4"), std::string::npos) << what;
+  EXPECT_NE(what.find("segment layout version 7, this tool understands 5"), std::string::npos) << what;
 }
 
 TEST(Segment, FingerprintMismatchIsAClearError) {
