@@ -8,6 +8,7 @@
 #include <vector>
 
 #include "common.hpp"
+#include "serve.hpp"
 #include "telemand/shm/segment.hpp"
 
 namespace {
@@ -43,6 +44,9 @@ constexpr const char* kUsage =
     "  plot FILE.csv --out FILE.png [--columns C1,C2,...] [--rings R1,...] [--x COLUMN]\n"
     "       [--title T] [--size WxH] [--max-points N]\n"
     "                              time series of a recorded CSV drawn with gnuplot (no daemon needed)\n"
+    "  serve [--port N] [--bind ADDR] [--queue-kib N] [--queue-messages N] [--poll-ms N]\n"
+    "                              the rings live over the Foxglove WebSocket protocol (read-only;\n"
+    "                              default 127.0.0.1:8765; docs/telemandctl.md \"serve\")\n"
     "  help                        this text\n"
     "\n"
     "exit codes: 0 ok, 1 failure (I/O, permission, record --strict lost records, no gnuplot,\n"
@@ -94,6 +98,7 @@ int run(int argc, char** argv) {
   if (opt.command == "calibrate") return cmd_calibrate(opt);
   if (opt.command == "recover") return cmd_recover(opt);
   if (opt.command == "plot") return cmd_plot(opt);
+  if (opt.command == "serve") return cmd_serve(opt);
   throw CtlError(kExitUsage, "unknown command '" + opt.command + "' (telemandctl help lists the commands)");
 }
 
