@@ -11,3 +11,16 @@ foreach(src ${TELEMAND_TESTS_tools})
 endforeach()
 # The device table test runs the shipped configuration with fault_inject wrapping sim_ode.
 add_dependencies(tools_test_telemandctl_devices telemand_fault_inject)
+
+# telemandctl serve (the Foxglove WebSocket live view): a lockstep daemon paced at real time,
+# serve, and node scripts with the protocol's reference client (@foxglove/ws-protocol over ws from
+# tests/npm/node_modules, which `make npm-deps` installs; the test fails naming it when missing).
+# basic: serverInfo, channels and schemas, CDR decoding, subscribe/unsubscribe, --bind;
+# hostile: malformed input, oversized and fragmented frames, 10,000 subscribes, many clients, a
+# client that never reads.
+foreach(mode basic hostile)
+  add_test(NAME tools_serve_${mode}
+    COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/serve_test.sh $<TARGET_FILE:telemand> $<TARGET_FILE:telemandctl>
+      ${CMAKE_SOURCE_DIR} ${CMAKE_SOURCE_DIR}/tests/npm/node_modules ${mode})
+  set_tests_properties(tools_serve_${mode} PROPERTIES LABELS tools TIMEOUT 300)
+endforeach()

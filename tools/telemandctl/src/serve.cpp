@@ -51,6 +51,7 @@ struct ServeOptions {
   long poll_ms = 1;
   std::size_t queue_bytes = kDefaultQueueBytes;
   std::size_t queue_messages = kDefaultQueueMessages;
+  channels::Encoding encoding = channels::Encoding::kCdr;
 };
 
 ServeOptions parse(const Options& opt) {
@@ -63,10 +64,14 @@ ServeOptions parse(const Options& opt) {
       in6_addr a6{};
       in_addr a4{};
       if (inet_pton(AF_INET, b->c_str(), &a4) != 1 && inet_pton(AF_INET6, b->c_str(), &a6) != 1) {
-        throw CtlError(kExitUsage, "serve: --bind expects a numeric IPv4 or IPv6 address (e.g. 127.0.0.1, 0.0.0.0), "
-                                   "found '" + *b + "'");
+        throw CtlError(kExitUsage,
+                       "serve: --bind expects a numeric IPv4 or IPv6 address (e.g. 127.0.0.1, 0.0.0.0), "
+                       "found '" +
+                           *b + "'");
       }
       s.bind = *b;
+    } else if (auto e = args.option("--encoding")) {
+      s.encoding = channels::parse_encoding(*e, "serve: --encoding");
     } else if (auto q = args.option("--poll-ms")) {
       s.poll_ms = parse_long("serve", "--poll-ms", *q, 1, 1000);
     } else if (auto qb = args.option("--queue-kib")) {
@@ -80,7 +85,9 @@ ServeOptions parse(const Options& opt) {
   return s;
 }
 
-bool is_loopback(const std::string& addr) { return addr.rfind("127.", 0) == 0 || addr == "::1"; }
+bool is_loopback(const std::string& addr) {
+  return addr.rfind("127.", 0) == 0 || addr == "::1";
+}
 
 /// A frame ready for lws_write: LWS_PRE bytes of headroom, then the payload.
 struct Frame {
@@ -224,8 +231,9 @@ void Server::on_closed(Session* session) {
 }
 
 void Server::log_client_end(const Client& c) const {
-  std::fprintf(stderr, "serve: client %llu (%s) closed: sent %llu messages, dropped %llu messages (%llu bytes) "
-                       "with its send queue full\n",
+  std::fprintf(stderr,
+               "serve: client %llu (%s) closed: sent %llu messages, dropped %llu messages (%llu bytes) "
+               "with its send queue full\n",
                static_cast<unsigned long long>(c.number), c.peer.c_str(), static_cast<unsigned long long>(c.sent),
                static_cast<unsigned long long>(c.dropped), static_cast<unsigned long long>(c.dropped_bytes));
 }
@@ -281,7 +289,8 @@ int Server::on_receive(lws* wsi, Client& c, const char* in, std::size_t len) {
   if (lws_is_final_fragment(wsi) == 0 || lws_remaining_packet_payload(wsi) != 0 || c.rx_overflow) return 0;
   std::lock_guard<std::mutex> lock(mutex_);
   if (c.rx_binary) {
-    send_status(c, kError, "binary client messages are not supported (read-only server: no clientPublish, no services)");
+    send_status(c, kError,
+                "binary client messages are not supported (read-only server: no clientPublish, no services)");
   } else {
     handle_text(c, c.rx);
   }
@@ -312,8 +321,10 @@ void Server::handle_text(Client& c, const std::string& text) {
   } else if (op->string == "unsubscribe") {
     handle_unsubscribe(c, msg);
   } else if (op->string == "advertise" || op->string == "unadvertise") {
-    send_status(c, kError, "op \"" + op->string + "\" needs the clientPublish capability, which this read-only server "
-                           "does not have");
+    send_status(c, kError,
+                "op \"" + op->string +
+                    "\" needs the clientPublish capability, which this read-only server "
+                    "does not have");
   } else {
     std::string shown = op->string.substr(0, 64);
     send_status(c, kError, "unknown or unsupported op \"" + shown + "\" (this server supports subscribe, unsubscribe)");
@@ -327,8 +338,9 @@ void Server::handle_subscribe(Client& c, const serve_json::Value& msg) {
     return;
   }
   if (subs->array.size() > kMaxSubscriptionsPerMessage) {
-    send_status(c, kError, strf("subscribe: %zu subscriptions in one message, at most %zu", subs->array.size(),
-                                kMaxSubscriptionsPerMessage));
+    send_status(c, kError,
+                strf("subscribe: %zu subscriptions in one message, at most %zu", subs->array.size(),
+                     kMaxSubscriptionsPerMessage));
     return;
   }
   std::string problems;
@@ -519,7 +531,8 @@ int Server::run() {
   info.protocols = kProtocols;
   info.user = this;
   info.options = LWS_SERVER_OPTION_VALIDATE_UTF8 | LWS_SERVER_OPTION_DISABLE_IPV6;
-  if (opt_.bind.find(':') != std::string::npos) info.options &= ~static_cast<std::uint64_t>(LWS_SERVER_OPTION_DISABLE_IPV6);
+  if (opt_.bind.find(':') != std::string::npos)
+    info.options &= ~static_cast<std::uint64_t>(LWS_SERVER_OPTION_DISABLE_IPV6);
   info.timeout_secs = 10;
   context_ = lws_create_context(&info);
   if (context_ == nullptr) {
@@ -532,8 +545,8 @@ int Server::run() {
     std::fprintf(stderr, "serving UNAUTHENTICATED telemetry on %s:%d (anyone who can reach it can read it)\n",
                  opt_.bind.c_str(), port);
   }
-  std::fprintf(stderr, "serve: instance '%s', %zu channels, ws://%s:%d (subprotocol %s)\n",
-               attached_.instance.c_str(), channels_.channels.size(), opt_.bind.c_str(), port, kSubprotocol);
+  std::fprintf(stderr, "serve: instance '%s', %zu channels, ws://%s:%d (subprotocol %s)\n", attached_.instance.c_str(),
+               channels_.channels.size(), opt_.bind.c_str(), port, kSubprotocol);
   std::fflush(stderr);
 
   std::thread reader([this] { reader_loop(); });
@@ -553,8 +566,9 @@ int Server::run() {
   for (std::size_t i = 0; i < channels_.sources.size(); ++i) {
     const std::uint64_t l = channels_.sources[i]->lost();
     lost += l;
-    if (l != 0) per_ring += strf("%s%s %llu", per_ring.empty() ? "" : ", ", channels_.channels[i].ring.c_str(),
-                                 static_cast<unsigned long long>(l));
+    if (l != 0)
+      per_ring += strf("%s%s %llu", per_ring.empty() ? "" : ", ", channels_.channels[i].ring.c_str(),
+                       static_cast<unsigned long long>(l));
   }
   if (!stop_message_.empty()) std::fprintf(stderr, "%s\n", stop_message_.c_str());
   std::fprintf(stderr, "serve: stopped; records lost in the rings (overwritten before read): %llu%s%s%s\n",
@@ -568,8 +582,9 @@ int Server::run() {
 int cmd_serve(const Options& opt) {
   const ServeOptions s = parse(opt);
   const Attached a = attach_daemon(opt.instance, true);
-  ServeChannels channels = open_serve_channels(a);
-  if (channels.channels.empty()) throw CtlError(kExitFailure, "serve: instance '" + a.instance + "' has no known rings");
+  ServeChannels channels = open_serve_channels(a, s.encoding);
+  if (channels.channels.empty())
+    throw CtlError(kExitFailure, "serve: instance '" + a.instance + "' has no known rings");
   install_stop_signals();
   Server server(a, std::move(channels), s);
   return server.run();

@@ -1,6 +1,7 @@
 // The channels `telemandctl serve` offers: one per ring of the attached segment whose record
 // type this build knows, with the topic, schema and message encoding of the MCAP recording
-// (channels.hpp), and a reader per ring that turns new records into message payloads.
+// (channels.hpp: the same topics, schemas and message bytes), and a reader per ring that turns
+// new records into message payloads.
 #pragma once
 
 #include <cstddef>
@@ -9,6 +10,7 @@
 #include <string>
 #include <vector>
 
+#include "channels.hpp"
 #include "common.hpp"
 
 namespace telemandctl {
@@ -52,7 +54,8 @@ struct ServeChannels {
   std::vector<std::unique_ptr<ServeSource>> sources;  // sources[i] feeds channels[i]
 };
 
-/// Every known ring of the segment; readers start at the next record published.
-ServeChannels open_serve_channels(const Attached& a);
+/// Every known ring of the segment (channels::channels_of, directory order), in `encoding`;
+/// readers start at the next record published.
+ServeChannels open_serve_channels(const Attached& a, channels::Encoding encoding);
 
 }  // namespace telemandctl
