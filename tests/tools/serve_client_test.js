@@ -15,6 +15,38 @@ const url = process.argv[2];
 const wanted = Number(process.argv[3] || 2000);
 const SAMPLE_RINGS = ["operator_left", "operator_right", "avatar_left", "avatar_right"];
 
+// docs/foxglove/telemand.json: every message path names an advertised topic and a field of its
+// schema (an index within the fixed array's length). The link ring exists only in the split
+// roles (operator / avatar), not in this role-both run: its paths are listed, not checked.
+function checkLayout(channels) {
+  const file = require("path").join(__dirname, "..", "..", "docs", "foxglove", "telemand.json");
+  const layout = JSON.parse(require("fs").readFileSync(file, "utf8"));
+  const byTopic = new Map(channels.map((c) => [c.topic, c]));
+  let checked = 0;
+  const skipped = new Set();
+  for (const [panel, cfg] of Object.entries(layout.configById)) {
+    const paths = (cfg.paths || []).map((p) => p.value).concat(cfg.topicPath ? [cfg.topicPath] : []);
+    for (const value of paths) {
+      const m = /^(\/[A-Za-z0-9_/]+)(?:\.([A-Za-z0-9_]+)(?:\[(\d+)\])?)?$/.exec(value);
+      check(m, `${panel}: cannot read the message path '${value}'`);
+      const [, topic, field, index] = m;
+      if (topic === "/telemand/link") {
+        skipped.add(topic);
+        continue;
+      }
+      const ch = byTopic.get(topic);
+      check(ch, `${panel}: topic ${topic} is not advertised`);
+      if (field !== undefined) {
+        const f = lib.parseRos2msg(ch.schemaName, ch.schema).root.find((x) => x.name === field);
+        check(f, `${panel}: ${ch.schemaName} has no field '${field}' (path ${value})`);
+        if (index !== undefined) check(f.array > Number(index), `${panel}: ${value}: ${field} has ${f.array} elements`);
+      }
+      checked++;
+    }
+  }
+  console.log(`layout docs/foxglove/telemand.json: ${checked} message paths checked; not in this run: ${[...skipped]}`);
+}
+
 async function main() {
   const ws = new WebSocket(url, [FoxgloveClient.SUPPORTED_SUBPROTOCOL]);
   const client = new FoxgloveClient({ ws });
@@ -53,6 +85,7 @@ async function main() {
     byId.set(ch.id, { ch, decode: lib.channelDecoder(ch), count: 0, subId: null });
     console.log(`  channel ${ch.id} ${ch.topic} ${ch.encoding} ${ch.schemaName} (${ch.schema.length} bytes of schema)`);
   }
+  checkLayout(channels);
   const sampleChannels = SAMPLE_RINGS.map((arm) => {
     const found = channels.filter((c) => c.topic.includes("sample") && c.topic.includes(arm));
     check(found.length === 1, `exactly one sample channel for ${arm}, found ${found.map((c) => c.topic)}`);

@@ -35,8 +35,8 @@ namespace telemandctl {
 namespace {
 
 constexpr const char* kSubprotocol = "foxglove.websocket.v1";
-constexpr std::size_t kMaxIncomingMessage = 64u * 1024u;  // a client message (all its fragments)
-constexpr std::size_t kDefaultQueueBytes = 8u << 20;
+constexpr std::size_t kMaxIncomingMessage = std::size_t{64} * 1024;  // a client message (all its fragments)
+constexpr std::size_t kDefaultQueueBytes = std::size_t{8} << 20;
 constexpr std::size_t kDefaultQueueMessages = 16384;
 constexpr std::size_t kMaxClients = 32;
 constexpr std::size_t kMaxSubscriptionsPerMessage = 1024;
