@@ -178,6 +178,14 @@ async function main() {
   check(f.closeCode === 1009, `close code ${f.closeCode} after 80 KiB in fragments (expected 1009)`);
   console.log("  oversized: close code 1009 for one 100 KiB frame and for 20 fragments of 4 KiB");
 
+  // Text that is not UTF-8: libwebsockets closes with 1007 (RFC 6455 7.4.1: inconsistent data).
+  const u = rawClient();
+  await until(() => u.open, "utf-8 client open");
+  u.ws.send(Buffer.from([0x7b, 0xff, 0xfe, 0x7d]), { binary: false });
+  await until(() => u.closeCode !== null, "close after invalid UTF-8");
+  check(u.closeCode === 1007, `close code ${u.closeCode} after invalid UTF-8 (expected 1007)`);
+  console.log("  invalid UTF-8 text: close code 1007");
+
   // Many clients at once: the first ones up to the cap (32 clients) connect and receive.
   const many = [];
   for (let i = 0; i < 40; ++i) many.push(rawClient());

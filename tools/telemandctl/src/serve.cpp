@@ -105,7 +105,8 @@ struct Client {
   std::size_t queued_bytes = 0;
   std::vector<std::int64_t> sub_of_channel;  // subscription id per channel, -1 when not subscribed
   std::uint64_t sent = 0, dropped = 0, dropped_bytes = 0;
-  bool close_after_flush = false;
+  bool close_after_flush = false;  // set: no new messages; close once the queue is on the wire
+  bool close_armed = false;        // the queue was empty at a writable callback: close at the next
   // Service thread only: the client message being received (fragments joined).
   std::string rx;
   bool rx_binary = false;
@@ -258,6 +259,10 @@ int Server::on_writeable(lws* wsi, Client& c) {
   std::lock_guard<std::mutex> lock(mutex_);
   if (!c.queue.empty()) {
     lws_callback_on_writable(wsi);
+  } else if (c.close_after_flush && !c.close_armed) {
+    // lws calls back writable only once what it buffered from the last write is sent: close then.
+    c.close_armed = true;
+    lws_callback_on_writable(wsi);
   } else if (c.close_after_flush) {
     static const char kReason[] = "message too large";
     lws_close_reason(wsi, LWS_CLOSE_STATUS_MESSAGE_TOO_LARGE,
@@ -268,6 +273,7 @@ int Server::on_writeable(lws* wsi, Client& c) {
 }
 
 int Server::on_receive(lws* wsi, Client& c, const char* in, std::size_t len) {
+  if (c.close_after_flush) return 0;  // closing: nothing more is read
   if (lws_is_first_fragment(wsi) != 0) {
     c.rx.clear();
     c.rx_binary = lws_frame_is_binary(wsi) != 0;
@@ -462,6 +468,7 @@ std::string Server::advertise_json() const {
 void Server::publish(const ServeBatch& batch) {
   std::lock_guard<std::mutex> lock(mutex_);
   for (Client& c : clients_) {
+    if (c.close_after_flush) continue;
     for (const ServeBatch::Entry& e : batch.entries) {
       const std::int64_t sub = c.sub_of_channel[e.channel];
       if (sub < 0) continue;
