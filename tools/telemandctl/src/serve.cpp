@@ -19,6 +19,7 @@
 #include <cstring>
 #include <deque>
 #include <list>
+#include <memory>
 #include <mutex>
 #include <string>
 #include <thread>
@@ -41,6 +42,7 @@ constexpr std::size_t kDefaultQueueMessages = 16384;
 constexpr std::size_t kMaxClients = 32;
 constexpr std::size_t kMaxSubscriptionsPerMessage = 1024;
 constexpr std::size_t kMaxRecordsPerDrain = 1024;
+constexpr std::size_t kWriteBatch = std::size_t{64} * 1024;  // bytes framed into one write
 constexpr double kLivenessPeriodS = 0.1;
 
 enum StatusLevel { kInfo = 0, kWarning = 1, kError = 2 };
@@ -89,12 +91,27 @@ bool is_loopback(const std::string& addr) {
   return addr.rfind("127.", 0) == 0 || addr == "::1";
 }
 
-/// A frame ready for lws_write: LWS_PRE bytes of headroom, then the payload.
+/// One queued WebSocket message (its payload; the frame header is added when it is written).
 struct Frame {
   std::string data;
   bool binary = false;
-  std::size_t size() const { return data.size() - LWS_PRE; }
+  std::size_t size() const { return data.size(); }
 };
+
+/// RFC 6455 5.2 frame header of a server message (FIN, not masked, no extensions in use).
+void append_frame_header(std::string& out, bool binary, std::size_t n) {
+  out += static_cast<char>(0x80 | (binary ? 0x2 : 0x1));
+  if (n < 126) {
+    out += static_cast<char>(n);
+  } else if (n <= 0xFFFF) {
+    out += static_cast<char>(126);
+    out += static_cast<char>(n >> 8);
+    out += static_cast<char>(n & 0xFF);
+  } else {
+    out += static_cast<char>(127);
+    for (int i = 7; i >= 0; --i) out += static_cast<char>((static_cast<std::uint64_t>(n) >> (8 * i)) & 0xFF);
+  }
+}
 
 struct Client {
   std::uint64_t number = 0;  // 1, 2, ... in connection order (log lines)
@@ -126,7 +143,12 @@ void append_json_string(std::string& out, std::string_view s) {
 class Server {
  public:
   Server(const Attached& a, ServeChannels channels, const ServeOptions& opt)
-      : attached_(a), channels_(std::move(channels)), opt_(opt) {}
+      : attached_(a),
+        channels_(std::move(channels)),
+        opt_(opt),
+        subscribers_(channels_.channels.size(), 0),
+        lost_closed_(channels_.channels.size(), 0),
+        sources_(channels_.channels.size()) {}
 
   int run();
 
@@ -163,6 +185,12 @@ class Server {
   std::uint64_t next_client_ = 1;
   std::atomic<bool> stop_{false};
   std::string stop_message_;  // set by the reader thread before stop_ (daemon gone)
+  std::string wbuf_;          // service thread: the frames of one write
+  // Clients subscribed per channel (guarded by mutex_); the reader reads a ring only while its
+  // channel has a subscriber, so unwatched channels cost nothing.
+  std::vector<int> subscribers_;
+  std::vector<std::uint64_t> lost_closed_;             // reader thread: lost counts of readers since closed
+  std::vector<std::unique_ptr<ServeSource>> sources_;  // reader thread: per channel, null unwatched
 };
 
 int Server::callback(lws* wsi, lws_callback_reasons reason, void* user, void* in, std::size_t len) {
@@ -212,8 +240,8 @@ void Server::on_established(lws* wsi, Session* session) {
   c.wsi = wsi;
   c.sub_of_channel.assign(channels_.channels.size(), -1);
   session->client = &c;
-  enqueue_locked(c, Frame{std::string(LWS_PRE, '\0') + server_info_json(), false});
-  enqueue_locked(c, Frame{std::string(LWS_PRE, '\0') + advertise_json(), false});
+  enqueue_locked(c, Frame{server_info_json(), false});
+  enqueue_locked(c, Frame{advertise_json(), false});
   std::fprintf(stderr, "serve: client %llu connected from %s\n", static_cast<unsigned long long>(c.number), peer);
   lws_callback_on_writable(wsi);
 }
@@ -223,6 +251,9 @@ void Server::on_closed(Session* session) {
   std::lock_guard<std::mutex> lock(mutex_);
   for (auto it = clients_.begin(); it != clients_.end(); ++it) {
     if (&*it == session->client) {
+      for (std::size_t ch = 0; ch < it->sub_of_channel.size(); ++ch) {
+        if (it->sub_of_channel[ch] >= 0) --subscribers_[ch];
+      }
       log_client_end(*it);
       clients_.erase(it);
       break;
@@ -240,21 +271,25 @@ void Server::log_client_end(const Client& c) const {
 }
 
 int Server::on_writeable(lws* wsi, Client& c) {
-  // Write until the socket would block (lws then keeps the remainder and calls again).
-  for (int n = 0; n < 256; ++n) {
-    Frame f;
-    {
-      std::lock_guard<std::mutex> lock(mutex_);
-      if (c.queue.empty()) break;
-      f = std::move(c.queue.front());
-      c.queue.pop_front();
+  // The queued messages go out framed together in one write (one system call for up to
+  // kWriteBatch bytes instead of one per message); lws keeps what the socket does not take and
+  // calls back writable once it is sent.
+  wbuf_.assign(LWS_PRE, '\0');
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    while (!c.queue.empty() && wbuf_.size() < LWS_PRE + kWriteBatch) {
+      Frame& f = c.queue.front();
+      append_frame_header(wbuf_, f.binary, f.size());
+      wbuf_ += f.data;
       c.queued_bytes -= f.size();
       ++c.sent;
+      c.queue.pop_front();
     }
-    const std::size_t size = f.size();
-    auto* p = reinterpret_cast<unsigned char*>(f.data.data()) + LWS_PRE;
-    if (lws_write(wsi, p, size, f.binary ? LWS_WRITE_BINARY : LWS_WRITE_TEXT) < static_cast<int>(size)) return -1;
-    if (lws_send_pipe_choked(wsi) != 0) break;
+  }
+  const std::size_t size = wbuf_.size() - LWS_PRE;
+  if (size > 0) {
+    auto* p = reinterpret_cast<unsigned char*>(wbuf_.data()) + LWS_PRE;
+    if (lws_write(wsi, p, size, LWS_WRITE_RAW) < static_cast<int>(size)) return -1;
   }
   std::lock_guard<std::mutex> lock(mutex_);
   if (!c.queue.empty()) {
@@ -371,6 +406,7 @@ void Server::handle_subscribe(Client& c, const serve_json::Value& msg) {
                        static_cast<long long>(c.sub_of_channel[ch]));
       } else {
         c.sub_of_channel[ch] = sid;
+        ++subscribers_[ch];
       }
     }
     if (!problem.empty()) {
@@ -394,9 +430,10 @@ void Server::handle_unsubscribe(Client& c, const serve_json::Value& msg) {
   for (const serve_json::Value& id : ids->array) {
     bool found = false;
     if (id.is_uint32()) {
-      for (std::int64_t& s : c.sub_of_channel) {
-        if (s == static_cast<std::int64_t>(id.number)) {
-          s = -1;
+      for (std::size_t ch = 0; ch < c.sub_of_channel.size(); ++ch) {
+        if (c.sub_of_channel[ch] == static_cast<std::int64_t>(id.number)) {
+          c.sub_of_channel[ch] = -1;
+          --subscribers_[ch];
           found = true;
         }
       }
@@ -421,7 +458,7 @@ void Server::send_status(Client& c, StatusLevel level, const std::string& messag
   std::string json = strf("{\"op\":\"status\",\"level\":%d,\"message\":", static_cast<int>(level));
   append_json_string(json, message);
   json += '}';
-  enqueue_locked(c, Frame{std::string(LWS_PRE, '\0') + json, false});
+  enqueue_locked(c, Frame{std::move(json), false});
 }
 
 std::string Server::server_info_json() const {
@@ -481,8 +518,8 @@ void Server::publish(const ServeBatch& batch) {
       // Message Data (opcode 0x01): uint32 subscription id, uint64 timestamp, payload; little-endian.
       Frame f;
       f.binary = true;
-      f.data.resize(LWS_PRE + size);
-      auto* p = reinterpret_cast<unsigned char*>(f.data.data()) + LWS_PRE;
+      f.data.resize(size);
+      auto* p = reinterpret_cast<unsigned char*>(f.data.data());
       p[0] = 0x01;
       const auto sid = static_cast<std::uint32_t>(sub);
       for (int i = 0; i < 4; ++i) p[1 + i] = static_cast<unsigned char>(sid >> (8 * i));
@@ -498,10 +535,22 @@ void Server::reader_loop() {
   ServeBatch batch;
   const double poll_s = static_cast<double>(opt_.poll_ms) * 1e-3;
   std::uint64_t next_liveness_ns = monotonic_ns();
+  std::vector<int> watched(channels_.channels.size(), 0);
   while (!stop_.load()) {
+    {
+      std::lock_guard<std::mutex> lock(mutex_);
+      watched = subscribers_;
+    }
     batch.clear();
-    for (auto& s : channels_.sources) {
-      while (s->drain(batch, kMaxRecordsPerDrain) == kMaxRecordsPerDrain) {
+    for (std::size_t i = 0; i < sources_.size(); ++i) {
+      if (watched[i] > 0 && sources_[i] == nullptr) {
+        sources_[i] = channels_.open(i);  // from the next record on
+      } else if (watched[i] == 0 && sources_[i] != nullptr) {
+        lost_closed_[i] += sources_[i]->lost();
+        sources_[i].reset();
+      }
+      if (sources_[i] == nullptr) continue;
+      while (sources_[i]->drain(batch, kMaxRecordsPerDrain) == kMaxRecordsPerDrain) {
       }
     }
     if (!batch.entries.empty()) publish(batch);
@@ -570,8 +619,8 @@ int Server::run() {
   context_ = nullptr;
   std::uint64_t lost = 0;
   std::string per_ring;
-  for (std::size_t i = 0; i < channels_.sources.size(); ++i) {
-    const std::uint64_t l = channels_.sources[i]->lost();
+  for (std::size_t i = 0; i < sources_.size(); ++i) {
+    const std::uint64_t l = lost_closed_[i] + (sources_[i] != nullptr ? sources_[i]->lost() : 0);
     lost += l;
     if (l != 0)
       per_ring += strf("%s%s %llu", per_ring.empty() ? "" : ", ", channels_.channels[i].ring.c_str(),
@@ -589,7 +638,7 @@ int Server::run() {
 int cmd_serve(const Options& opt) {
   const ServeOptions s = parse(opt);
   const Attached a = attach_daemon(opt.instance, true);
-  ServeChannels channels = open_serve_channels(a, s.encoding);
+  ServeChannels channels = serve_channels_of(a, s.encoding);
   if (channels.channels.empty())
     throw CtlError(kExitFailure, "serve: instance '" + a.instance + "' has no known rings");
   install_stop_signals();

@@ -31,9 +31,15 @@ class ChannelSource final : public ServeSource {
 
 }  // namespace
 
-ServeChannels open_serve_channels(const Attached& a, channels::Encoding encoding) {
+std::unique_ptr<ServeSource> ServeChannels::open(std::size_t i) const {
+  return std::make_unique<ChannelSource>(defs[i].open(*segment), channels[i].id);
+}
+
+ServeChannels serve_channels_of(const Attached& a, channels::Encoding encoding) {
   ServeChannels out;
-  for (const channels::Channel& ch : channels::channels_of(a.segment.directory(), encoding)) {
+  out.segment = &a.segment;
+  out.defs = channels::channels_of(a.segment.directory(), encoding);
+  for (const channels::Channel& ch : out.defs) {
     ServeChannel c;
     c.id = static_cast<std::uint32_t>(out.channels.size());
     c.ring = ch.ring;
@@ -42,7 +48,6 @@ ServeChannels open_serve_channels(const Attached& a, channels::Encoding encoding
     c.schema_name = ch.schema->name;
     c.schema_encoding = ch.schema->encoding;
     c.schema = ch.schema->data;
-    out.sources.push_back(std::make_unique<ChannelSource>(ch.open(a.segment), c.id));
     out.channels.push_back(std::move(c));
   }
   return out;

@@ -51,11 +51,13 @@ class ServeSource {
 
 struct ServeChannels {
   std::vector<ServeChannel> channels;
-  std::vector<std::unique_ptr<ServeSource>> sources;  // sources[i] feeds channels[i]
+  std::vector<channels::Channel> defs;  // defs[i] describes channels[i]
+  const telemand::shm::Segment* segment = nullptr;
+  /// A reader of channel i's ring from the next record published on.
+  std::unique_ptr<ServeSource> open(std::size_t i) const;
 };
 
-/// Every known ring of the segment (channels::channels_of, directory order), in `encoding`;
-/// readers start at the next record published.
-ServeChannels open_serve_channels(const Attached& a, channels::Encoding encoding);
+/// Every known ring of the segment (channels::channels_of, directory order), in `encoding`.
+ServeChannels serve_channels_of(const Attached& a, channels::Encoding encoding);
 
 }  // namespace telemandctl
