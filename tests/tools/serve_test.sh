@@ -74,6 +74,10 @@ basic)
   stop_serve >/dev/null
   start_serve
   grep -q UNAUTHENTICATED "$TMP/serve.err" && fail "the unauthenticated warning on loopback"
+  # A second serve on the same port: exit 1 naming the address.
+  out=$("$CTL" --instance "$INST" serve --port "$PORT" 2>&1); rc=$?
+  [ "$rc" = 1 ] && [[ "$out" == *"serve: cannot listen on 127.0.0.1:$PORT (address in use or not available?)"* ]] ||
+    fail "second serve on port $PORT: rc $rc: $out"
   node "$HERE/serve_client_test.js" "ws://127.0.0.1:$PORT" 2000 || { cat "$TMP/serve.err" >&2; fail "client test"; }
   stop_serve
   ;;
