@@ -8,7 +8,7 @@ CMAKE_FLAGS ?=
 DEB_PACKAGES := build-essential cmake pkg-config libeigen3-dev liborocos-kdl-dev liburdfdom-dev \
   libode-dev libyaml-cpp-dev libgtest-dev libgmock-dev libbenchmark-dev libsystemd-dev \
   clang-22 libclang-rt-22-dev clang-format-22 clang-tidy-22 gnuplot-nox python3 cyclonedds-dev cyclonedds-tools openssl iproute2 nftables \
-  nodejs
+  nodejs libzstd-dev
 
 .PHONY: all deps npm-deps build run test lint bench install clean
 all: build

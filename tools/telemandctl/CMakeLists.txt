@@ -1,7 +1,10 @@
 # telemandctl: the inspector that attaches read-only to a running telemand's shared memory
 # (docs/telemandctl.md). It builds against telemand_shm alone: every type and name that crosses
-# the process boundary (records, event codes, ring names, the JSON writer) lives in shm.
+# the process boundary (records, event codes, ring names, the JSON writer) lives in shm. MCAP
+# chunks are compressed with Debian's libzstd (libzstd-dev).
+pkg_check_modules(ZSTD REQUIRED IMPORTED_TARGET libzstd)
 file(GLOB TELEMANDCTL_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/*.cpp)
 add_executable(telemandctl ${TELEMANDCTL_SOURCES})
-target_link_libraries(telemandctl PRIVATE telemand_shm Threads::Threads)
+target_link_libraries(telemandctl PRIVATE telemand_shm Threads::Threads PkgConfig::ZSTD)
+target_compile_definitions(telemandctl PRIVATE TELEMAND_VERSION_STRING="${PROJECT_VERSION}")
 install(TARGETS telemandctl RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR} COMPONENT telemand)

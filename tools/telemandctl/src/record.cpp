@@ -1,4 +1,5 @@
-// telemandctl record: every record of the chosen rings to one CSV file, lossless while the
+// telemandctl record: every record of the chosen rings to one CSV file (one record type) or one
+// MCAP file (every ring, a channel each: channels.hpp, mcap_writer.hpp), lossless while the
 // poll loop keeps up (ring capacity 4096 = 4 s of headroom at 1 kHz); the file is written by a
 // thread of its own so that a stalling disk does not stop the reading.
 #include <cerrno>
@@ -13,8 +14,10 @@
 #include <thread>
 #include <vector>
 
+#include "channels.hpp"
 #include "common.hpp"
 #include "format.hpp"
+#include "mcap_writer.hpp"
 #include "record_types.hpp"
 
 namespace telemandctl {
@@ -27,8 +30,13 @@ constexpr std::size_t kFlushBytes = 1u << 20;      // write in 1 MiB chunks
 constexpr std::size_t kMaxRecordsPerDrain = 1024;  // bound the buffer between flushes
 constexpr double kLivenessPeriodS = 0.1;
 
+enum class FileFormat { kCsv, kMcap };
+
 struct RecordOptions {
   std::optional<double> duration_s;
+  std::optional<FileFormat> format;  // default: by the --out extension (.mcap), else CSV
+  channels::Encoding encoding = channels::Encoding::kCdr;
+  mcap::Compression compression = mcap::Compression::kZstd;
   std::string out;
   std::vector<std::string> rings;
   bool strict = false;
@@ -41,6 +49,18 @@ RecordOptions parse(const Options& opt) {
   while (!args.done()) {
     if (auto v = args.option("--duration")) {
       r.duration_s = parse_seconds("record", "--duration", *v);
+    } else if (auto f = args.option("--format")) {
+      if (*f == "csv") {
+        r.format = FileFormat::kCsv;
+      } else if (*f == "mcap") {
+        r.format = FileFormat::kMcap;
+      } else {
+        throw CtlError(kExitUsage, "record: --format expects csv or mcap, got '" + *f + "'");
+      }
+    } else if (auto e = args.option("--encoding")) {
+      r.encoding = channels::parse_encoding(*e, "record: --encoding");
+    } else if (auto c = args.option("--compression")) {
+      r.compression = mcap::parse_compression(*c, "record: --compression");
     } else if (auto o = args.option("--out")) {
       r.out = *o;
     } else if (auto l = args.option("--rings")) {
@@ -62,6 +82,10 @@ RecordOptions parse(const Options& opt) {
     }
   }
   if (r.out.empty()) throw CtlError(kExitUsage, "record: --out FILE.csv is required (--out - for stdout)");
+  if (!r.format) {
+    const bool mcap_ext = r.out.size() >= 5 && r.out.compare(r.out.size() - 5, 5, ".mcap") == 0;
+    r.format = mcap_ext ? FileFormat::kMcap : FileFormat::kCsv;
+  }
   return r;
 }
 
@@ -168,13 +192,124 @@ class Output {
   std::thread writer_;
 };
 
+/// Polls until --duration, a stop signal or the daemon going away, calling drain_all each
+/// poll and once more at the end; returns the "went away" message (empty otherwise).
+template <class Drain>
+std::string poll_loop(const Attached& a, const RecordOptions& r, std::uint64_t start_ns, Drain&& drain_all) {
+  const double poll_s = static_cast<double>(r.poll_ms) * 1e-3;
+  const std::uint64_t end_ns = r.duration_s ? start_ns + static_cast<std::uint64_t>(*r.duration_s * 1e9) : UINT64_MAX;
+  std::uint64_t next_liveness_ns = start_ns;
+  std::string gone_message;
+  for (;;) {
+    drain_all();
+    const std::uint64_t now = monotonic_ns();
+    if (now >= end_ns || stop_requested()) break;
+    if (now >= next_liveness_ns) {
+      next_liveness_ns = now + static_cast<std::uint64_t>(kLivenessPeriodS * 1e9);
+      if (daemon_gone(liveness(a))) {
+        gone_message = strf(
+            "record: daemon pid %d of instance '%s' went away after %.1f s of recording; the file "
+            "holds everything it published until then",
+            a.segment.header().owner_pid, a.instance.c_str(), static_cast<double>(now - start_ns) * 1e-9);
+        break;
+      }
+    }
+    sleep_s(poll_s);
+  }
+  drain_all();  // what was published up to the stop moment
+  return gone_message;
+}
+
+/// The closing report: "recorded N records (per ring: R n, ...), lost L"; returns L.
+template <class Sources>
+std::uint64_t report(const Sources& sources) {
+  std::uint64_t total = 0, lost = 0;
+  std::string per_ring;
+  for (const auto& [name, s] : sources) {
+    total += s->count();
+    lost += s->lost();
+    if (!per_ring.empty()) per_ring += ", ";
+    per_ring += name + " " + std::to_string(s->count());
+    if (s->lost() != 0) per_ring += " (lost " + std::to_string(s->lost()) + ")";
+  }
+  std::fprintf(stderr, "recorded %llu records (per ring: %s), lost %llu\n", static_cast<unsigned long long>(total),
+               per_ring.c_str(), static_cast<unsigned long long>(lost));
+  return lost;
+}
+
+/// record --format mcap: every known ring (or --rings) as one channel each of one MCAP file.
+int record_mcap(const RecordOptions& r, const Attached& a) {
+  const auto dir = a.segment.directory();
+  std::vector<channels::Channel> chans;
+  try {
+    chans = channels::channels_of(dir, r.encoding, r.rings);
+  } catch (const CtlError& e) {
+    throw CtlError(e.exit_code(), "record: " + std::string(e.what()) + " in instance '" + a.instance + "'");
+  }
+  if (chans.empty()) {
+    throw CtlError(kExitFailure, "record: instance '" + a.instance +
+                                     "' has no ring of a record type this telemandctl knows (rings: " + ring_list(dir) +
+                                     ")");
+  }
+  // Readers start at the next record, so the file holds exactly what is published from now on.
+  std::vector<std::pair<std::string, std::unique_ptr<channels::ChannelReader>>> readers;
+  readers.reserve(chans.size());
+  for (const auto& c : chans) readers.emplace_back(c.ring, c.open(a.segment));
+  const std::uint64_t start_ns = monotonic_ns();
+
+  install_stop_signals();
+  Output out(r.out);
+  mcap::WriterOptions wo;
+  wo.profile = "";
+  wo.library = std::string("telemand ") + TELEMAND_VERSION_STRING;
+  wo.compression = r.compression;
+  mcap::Writer writer(
+      [&out](std::string_view bytes) {
+        out.buffer().append(bytes);
+        out.flush_if_full();
+      },
+      wo);
+  std::vector<std::pair<const channels::Schema*, std::uint16_t>> schema_ids;
+  std::vector<std::uint16_t> channel_ids;
+  std::vector<std::uint32_t> sequence(chans.size(), 0);
+  for (const auto& c : chans) {
+    std::uint16_t sid = 0;
+    for (const auto& [schema, id] : schema_ids) {
+      if (schema == c.schema) sid = id;
+    }
+    if (sid == 0) {
+      sid = writer.add_schema(c.schema->name, c.schema->encoding, c.schema->data);
+      schema_ids.emplace_back(c.schema, sid);
+    }
+    channel_ids.push_back(writer.add_channel(sid, c.topic, c.message_encoding));
+  }
+
+  std::string message;
+  message.reserve(std::size_t{16} << 10);
+  auto drain_all = [&] {
+    for (std::size_t i = 0; i < readers.size(); ++i) {
+      std::uint64_t stamp = 0;
+      for (std::size_t n = 0; n < kMaxRecordsPerDrain && readers[i].second->next(message, stamp); ++n) {
+        writer.add_message(channel_ids[i], ++sequence[i], stamp, stamp, message);
+      }
+    }
+  };
+  const std::string gone_message = poll_loop(a, r, start_ns, drain_all);
+  writer.finish();
+  out.close();
+
+  if (!gone_message.empty()) std::fprintf(stderr, "telemandctl: %s\n", gone_message.c_str());
+  const std::uint64_t lost = report(readers);
+  return r.strict && lost > 0 ? kExitFailure : kExitOk;
+}
+
 }  // namespace
 
 int cmd_record(const Options& opt) {
   const RecordOptions r = parse(opt);
   const Attached a = attach_daemon(opt.instance, true);
+  if (r.format == FileFormat::kMcap) return record_mcap(r, a);
   const auto dir = a.segment.directory();
-
   // Resolve the rings and their record type; one CSV holds one record type.
   struct Chosen {
     std::string name;
@@ -229,49 +364,19 @@ int cmd_record(const Options& opt) {
   out.buffer() += chosen.front().type->csv_header;
   out.buffer() += '\n';
 
-  const double poll_s = static_cast<double>(r.poll_ms) * 1e-3;
-  const std::uint64_t end_ns = r.duration_s ? start_ns + static_cast<std::uint64_t>(*r.duration_s * 1e9) : UINT64_MAX;
-  std::uint64_t next_liveness_ns = start_ns;
-  std::string gone_message;
-
   auto drain_all = [&] {
     for (auto& s : sources) {
       while (s->drain(out.buffer(), kMaxRecordsPerDrain) == kMaxRecordsPerDrain) out.flush_if_full();
       out.flush_if_full();
     }
   };
-
-  for (;;) {
-    drain_all();
-    const std::uint64_t now = monotonic_ns();
-    if (now >= end_ns || stop_requested()) break;
-    if (now >= next_liveness_ns) {
-      next_liveness_ns = now + static_cast<std::uint64_t>(kLivenessPeriodS * 1e9);
-      if (daemon_gone(liveness(a))) {
-        gone_message = strf(
-            "record: daemon pid %d of instance '%s' went away after %.1f s of recording; the file "
-            "holds everything it published until then",
-            a.segment.header().owner_pid, a.instance.c_str(), static_cast<double>(now - start_ns) * 1e-9);
-        break;
-      }
-    }
-    sleep_s(poll_s);
-  }
-  drain_all();  // what was published up to the stop moment
+  const std::string gone_message = poll_loop(a, r, start_ns, drain_all);
   out.close();
 
   if (!gone_message.empty()) std::fprintf(stderr, "telemandctl: %s\n", gone_message.c_str());
-  std::uint64_t total = 0, lost = 0;
-  std::string per_ring;
-  for (const auto& s : sources) {
-    total += s->count();
-    lost += s->lost();
-    if (!per_ring.empty()) per_ring += ", ";
-    per_ring += s->ring_name() + " " + std::to_string(s->count());
-    if (s->lost() != 0) per_ring += " (lost " + std::to_string(s->lost()) + ")";
-  }
-  std::fprintf(stderr, "recorded %llu records (per ring: %s), lost %llu\n", static_cast<unsigned long long>(total),
-               per_ring.c_str(), static_cast<unsigned long long>(lost));
+  std::vector<std::pair<std::string, const CsvSource*>> named;
+  for (const auto& s : sources) named.emplace_back(s->ring_name(), s.get());
+  const std::uint64_t lost = report(named);
   return r.strict && lost > 0 ? kExitFailure : kExitOk;
 }
 
