@@ -197,4 +197,88 @@ TEST(TelemandctlMcap, RecordMatchesCsvThroughTheReferenceReader) {
   for (const auto& c : csvs) ::unlink(c.c_str());
 }
 
+/// Records a short fast lockstep run (speed_factor 0) to an MCAP file; returns its path.
+std::string record_short_run(const std::string& tag) {
+  const std::string instance = unique_instance(tag);
+  ShmCleanup cleanup(instance);
+  ConfigDir cfg("speed_factor: 0");
+  Daemon daemon(cfg.path(), instance);
+  EXPECT_TRUE(wait_sim_time(instance, daemon, 0.2)) << daemon.output();
+  const std::string mcap = tmp_path(tag + ".mcap");
+  CtlProcess rec({"--instance", instance, "record", "--out", mcap});
+  const double t0 = sim_time_s(instance);
+  EXPECT_TRUE(wait_sim_time(instance, daemon, t0 + 2.0)) << daemon.output();
+  daemon.stop();
+  const RunResult r = rec.wait();
+  EXPECT_EQ(r.exit_code, 0) << r.err;
+  return mcap;
+}
+
+void write_bytes(const std::string& path, const std::string& bytes) {
+  std::ofstream(path, std::ios::binary).write(bytes.data(), static_cast<std::streamsize>(bytes.size()));
+}
+
+// plot reads the MCAP back (its own reader): the default choice is every q_rad_* field of the
+// sample channels that is not all zero; named fields work across channels.
+TEST(TelemandctlMcap, PlotReadsTheRecording) {
+  std::string out;
+  if (run_shell("command -v gnuplot", out) != 0) GTEST_SKIP() << "gnuplot not installed (gnuplot-nox)";
+  const std::string mcap = record_short_run("plot");
+  const std::string png = tmp_path("plot.png");
+  const RunResult r = run_ctl({"plot", mcap, "--out", png, "--columns", "beta,F_hand_fz", "--rings",
+                               "sample.avatar_left,fb.left"});
+  EXPECT_EQ(r.exit_code, 0) << r.err;
+  // beta and F_hand_fz of sample.avatar_left, F_hand_fz of fb.left (AvatarFeedback has no beta).
+  EXPECT_NE(r.err.find("plotted 3 series"), std::string::npos) << r.err;
+  EXPECT_GT(file_size(png), 1000);
+  const RunResult bad = run_ctl({"plot", mcap, "--out", png, "--columns", "no_such_field"});
+  EXPECT_EQ(bad.exit_code, 2) << bad.err;
+  EXPECT_NE(bad.err.find("column 'no_such_field' is not a field of any channel"), std::string::npos) << bad.err;
+  ::unlink(png.c_str());
+  ::unlink(mcap.c_str());
+}
+
+// Malformed MCAP input to plot: a clear error naming the offset, exit 2, never a crash. The
+// offsets are worked out from the file layout (docs/recording.md): magic 8 bytes, the Header
+// record 9 + 4 + 0 (profile "") + 4 + 14 ("telemand 0.1.0") = 31 bytes, so the first Chunk
+// record starts at offset 39; its content starts with 8 + 8 + 8 + 4 + (4 + 4 "zstd") + 8 = 44
+// bytes of fields before the compressed records.
+TEST(TelemandctlMcap, PlotRefusesTruncatedAndCorruptFiles) {
+  const std::string mcap = record_short_run("bad");
+  const std::string good = read_file(mcap);
+  ASSERT_GT(good.size(), 10000u);
+  ASSERT_EQ(good.substr(39, 1), std::string(1, '\x06')) << "the first Chunk is not at offset 39";
+  const std::string path = tmp_path("bad.mcap"), png = tmp_path("bad.png");
+  struct Case {
+    const char* what;
+    std::string bytes;
+    std::string message;
+  };
+  std::string corrupt = good;
+  corrupt[39 + 9 + 44 + 100] = static_cast<char>(corrupt[39 + 9 + 44 + 100] ^ 0x5A);
+  std::string huge = good;
+  huge[39 + 8] = '\x7f';  // the chunk's length: top byte 0x7f
+  const std::vector<Case> cases = {
+      {"truncated in the first chunk", good.substr(0, 39 + 9 + 500),
+       "offset 39: record opcode 0x06 claims"},
+      {"only the magic", good.substr(0, 8), "offset 8: the file ends without a DataEnd record"},
+      {"not an MCAP file", "ring,stamp_ns\n", "offset 0: not an MCAP file"},
+      {"corrupt chunk data", corrupt, "offset 39: "},
+      {"impossible record length", huge, "offset 39: record opcode 0x06 claims"},
+  };
+  for (const Case& c : cases) {
+    write_bytes(path, c.bytes);
+    const RunResult r = run_ctl({"plot", path, "--out", png});
+    EXPECT_EQ(r.exit_code, 2) << c.what << ": " << r.err;
+    EXPECT_NE(r.err.find("telemandctl: plot: " + path + ": " + c.message), std::string::npos) << c.what << ": " << r.err;
+  }
+  // The corrupt chunk: zstd refuses it or its CRC32 does not match; either names the chunk.
+  write_bytes(path, corrupt);
+  const RunResult r = run_ctl({"plot", path, "--out", png});
+  EXPECT_TRUE(r.err.find("chunk") != std::string::npos) << r.err;
+  ::unlink(path.c_str());
+  ::unlink(png.c_str());
+  ::unlink(mcap.c_str());
+}
+
 }  // namespace

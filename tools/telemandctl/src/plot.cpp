@@ -1,7 +1,8 @@
-// telemandctl plot: time series of a recorded CSV (telemandctl record) drawn by gnuplot into a
-// PNG. No daemon needed. The CSV is streamed once; only the chosen columns are kept, long series
-// are reduced to a min/max envelope per bucket so spikes survive, and gnuplot reads the points
-// from a temporary file with a generated script on its stdin.
+// telemandctl plot: time series of a recorded CSV or MCAP file (telemandctl record) drawn by
+// gnuplot into a PNG. No daemon needed. An MCAP file is read linearly (mcap_reader.hpp) and its
+// cdr messages decoded per their ros2msg schema. The CSV is streamed once; only the chosen columns are kept, long
+// series are reduced to a min/max envelope per bucket so spikes survive, and gnuplot reads the points from a temporary
+// file with a generated script on its stdin.
 #include <fcntl.h>
 #include <sys/stat.h>
 #include <sys/wait.h>
@@ -20,8 +21,12 @@
 #include <string>
 #include <vector>
 
+#include "channels.hpp"
 #include "common.hpp"
 #include "format.hpp"
+#include "mcap_reader.hpp"
+#include "mcap_writer.hpp"
+#include "record_types.hpp"
 
 namespace telemandctl {
 
@@ -243,6 +248,216 @@ bool is_time_or_counter(const std::string& name) {
   return name == "stamp_ns" || name == "cycle" || name == "seq" || name == "sim_time_ns" || name == "wall_time_ns";
 }
 
+/// Draws the series into p.out with gnuplot and reports on stderr.
+int draw(const PlotOptions& p, const std::string& gnuplot_path, std::vector<Series>& drawn, std::size_t rows,
+         const char* rows_word) {
+  const std::optional<std::string> gnuplot = gnuplot_path;
+  // Points: one block per series, separated by two blank lines (gnuplot's `index`).
+  TempFile data;
+  {
+    std::string text;
+    for (auto& s : drawn) {
+      decimate(s.points, p.max_points);
+      for (const auto& [x, y] : s.points) {
+        char buf[80];
+        auto r = std::to_chars(buf, buf + 38, x);
+        *r.ptr++ = ' ';
+        r = std::to_chars(r.ptr, buf + sizeof buf - 1, y);
+        *r.ptr++ = '\n';
+        text.append(buf, r.ptr);
+      }
+      text += "\n\n";
+    }
+    std::ofstream f(data.path);
+    f << text;
+    if (!f) throw CtlError(kExitFailure, "plot: cannot write the temporary data file " + data.path);
+  }
+
+  // pngcairo (anti-aliased) when this gnuplot has it, else the libgd png terminal.
+  std::string terminals;
+  (void)run_with_input({*gnuplot, "-e", "set terminal"}, "", terminals);
+  const std::string terminal = terminals.find("pngcairo") != std::string::npos ? "pngcairo" : "png";
+  std::string script;
+  script += strf("set terminal %s size %ld,%ld\n", terminal.c_str(), p.width, p.height);
+  script += "set output " + gp_quote(p.out) + "\n";
+  script += "set title " + gp_quote(p.title.empty() ? p.csv : p.title) + " noenhanced\n";
+  script += "set xlabel " + gp_quote(p.x == "stamp_ns" ? "t (s, from the first row)" : p.x) + " noenhanced\n";
+  script += "set grid\nset key outside right top noenhanced\n";
+  script += "plot ";
+  for (std::size_t i = 0; i < drawn.size(); ++i) {
+    script += strf("%s%s index %zu using 1:2 with lines title %s", i ? ", \\\n     " : "", gp_quote(data.path).c_str(),
+                   i, gp_quote(drawn[i].title).c_str());
+  }
+  script += "\nset output\n";
+  std::string output;
+  const int status = run_with_input({*gnuplot}, script, output);
+  if (status != 0) {
+    throw CtlError(kExitFailure, strf("plot: gnuplot (%s) failed with status %d: %s", gnuplot->c_str(), status,
+                                      output.empty() ? "no message" : output.c_str()));
+  }
+  struct stat st{};
+  if (::stat(p.out.c_str(), &st) != 0 || st.st_size == 0) {
+    throw CtlError(kExitFailure, "plot: gnuplot wrote no image to '" + p.out + "'" +
+                                     (output.empty() ? std::string() : ": " + output));
+  }
+  std::size_t points = 0;
+  for (const auto& s : drawn) points += s.points.size();
+  std::fprintf(stderr, "plotted %zu series (%zu points) from %zu %s of %s into %s (gnuplot %s terminal)\n",
+               drawn.size(), points, rows, rows_word, p.csv.c_str(), p.out.c_str(), terminal.c_str());
+  return kExitOk;
+}
+
+/// True when the file is named *.mcap or starts with the MCAP magic.
+bool is_mcap_file(const std::string& path) {
+  if (path.size() >= 5 && path.compare(path.size() - 5, 5, ".mcap") == 0) return true;
+  std::ifstream f(path, std::ios::binary);
+  char head[sizeof mcap::kMagic] = {};
+  f.read(head, sizeof head);
+  return f.gcount() == static_cast<std::streamsize>(sizeof head) && std::memcmp(head, mcap::kMagic, sizeof head) == 0;
+}
+
+/// Column names of one flat ros2msg schema: the CSV columns of that record type when the schema
+/// is the one this build writes (telemand_shm/msg/<Type>), else <name> and <name>_<i> for arrays.
+std::vector<std::string> mcap_columns(const mcap::ReadSchema& schema, const std::vector<mcap::MsgField>& fields) {
+  std::size_t values = 0;
+  for (const auto& f : fields) values += f.count == 0 ? 1 : f.count;
+  const std::string prefix = "telemand_shm/msg/";
+  if (schema.name.rfind(prefix, 0) == 0) {
+    const std::string type = schema.name.substr(prefix.size());
+    const channels::Schema* ours = channels::schema_of(type, channels::Encoding::kCdr);
+    if (ours != nullptr && ours->data == schema.data) {
+      for (const RecordType& t : known_record_types()) {
+        if (type != t.name) continue;
+        std::vector<std::string> cols = split_list(t.csv_header);
+        if (!cols.empty()) cols.erase(cols.begin());  // "ring"
+        if (cols.size() == values) return cols;
+      }
+    }
+  }
+  std::vector<std::string> cols;
+  for (const auto& f : fields) {
+    if (f.count == 0) {
+      cols.push_back(f.name);
+    } else {
+      for (std::uint32_t i = 0; i < f.count; ++i) cols.push_back(f.name + "_" + std::to_string(i));
+    }
+  }
+  return cols;
+}
+
+/// plot of an MCAP file (record --format mcap): ring = the topic without "/telemand/", '/' as '.'.
+int plot_mcap(const PlotOptions& p, const std::string& gnuplot) {
+  struct Plan {
+    bool skip = false;
+    std::string ring;
+    std::vector<mcap::MsgField> fields;
+    std::size_t x = 0;
+    std::vector<std::pair<std::size_t, std::size_t>> ys;  // (value index, series index)
+  };
+  const bool default_columns = p.columns.empty();
+  std::map<std::uint16_t, Plan> plans;
+  std::vector<Series> series;
+  std::vector<bool> nonzero;
+  std::map<std::string, bool> found;  // requested column -> seen in a plotted channel
+  std::vector<std::string> topics, not_cdr;
+  std::vector<mcap::Value> values;
+  std::optional<double> x0;
+  std::size_t rows = 0;
+  mcap::read_messages(p.csv, "plot", [&](const auto& schemas, const auto& chans, const mcap::ReadMessage& m) {
+    auto it = plans.find(m.channel_id);
+    if (it == plans.end()) {
+      Plan plan;
+      const mcap::ReadChannel& ch = chans.at(m.channel_id);
+      topics.push_back(ch.topic);
+      plan.ring = ch.topic;
+      const std::string root = "/telemand/";
+      if (plan.ring.rfind(root, 0) == 0) {
+        plan.ring = plan.ring.substr(root.size());
+        std::replace(plan.ring.begin(), plan.ring.end(), '/', '.');
+      }
+      const auto sc = schemas.find(ch.schema_id);
+      if (!p.rings.empty() && std::find(p.rings.begin(), p.rings.end(), plan.ring) == p.rings.end()) {
+        plan.skip = true;
+      } else if (ch.message_encoding != "cdr" || sc == schemas.end() || sc->second.encoding != "ros2msg") {
+        plan.skip = true;
+        not_cdr.push_back(ch.topic);
+      } else {
+        plan.fields = mcap::parse_ros2msg(sc->second.data, "plot: " + p.csv + ": schema " + sc->second.name);
+        const std::vector<std::string> cols = mcap_columns(sc->second, plan.fields);
+        std::map<std::string, std::size_t> col;
+        for (std::size_t i = 0; i < cols.size(); ++i) col.emplace(cols[i], i);
+        const auto xi = col.find(p.x);
+        std::vector<std::string> wanted;
+        if (default_columns) {
+          for (const auto& c : cols) {
+            if (c.rfind("q_rad_", 0) == 0) wanted.push_back(c);
+          }
+        } else {
+          wanted = p.columns;
+        }
+        if (xi == col.end()) {
+          plan.skip = true;
+        } else {
+          plan.x = xi->second;
+          for (const auto& w : wanted) {
+            const auto ci = col.find(w);
+            if (ci == col.end()) continue;
+            found[w] = true;
+            plan.ys.emplace_back(ci->second, series.size());
+            series.push_back({plan.ring + " " + w, {}});
+            nonzero.push_back(false);
+          }
+          plan.skip = plan.ys.empty();
+        }
+      }
+      it = plans.emplace(m.channel_id, std::move(plan)).first;
+    }
+    Plan& plan = it->second;
+    if (plan.skip) return;
+    mcap::decode_cdr(plan.fields, m.data, values,
+                     strf("plot: %s: message %u of %s", p.csv.c_str(), m.sequence, plan.ring.c_str()));
+    if (!values[plan.x].numeric) {
+      throw CtlError(kExitUsage, "plot: " + p.csv + ": x column '" + p.x + "' of " + plan.ring + " is not a number");
+    }
+    const double xv = values[plan.x].number;
+    if (!x0) x0 = xv;
+    const double x = p.x == "stamp_ns" ? (xv - *x0) * 1e-9 : xv;
+    ++rows;
+    for (const auto& [vi, si] : plan.ys) {
+      if (!values[vi].numeric) {
+        throw CtlError(kExitUsage, "plot: " + p.csv + ": column '" + series[si].title.substr(plan.ring.size() + 1) +
+                                       "' of " + plan.ring + " is not numeric ('" + values[vi].text + "')");
+      }
+      nonzero[si] = nonzero[si] || values[vi].number != 0.0;
+      series[si].points.emplace_back(x, values[vi].number);
+    }
+  });
+  std::string topic_list;
+  for (const auto& t : topics) topic_list += (topic_list.empty() ? "" : ", ") + t;
+  if (!default_columns) {
+    for (const auto& c : p.columns) {
+      if (!found[c]) {
+        throw CtlError(kExitUsage, "plot: column '" + c + "' is not a field of any channel of '" + p.csv +
+                                       "' that has the x column '" + p.x + "' (channels: " + topic_list + ")");
+      }
+    }
+  }
+  if (rows == 0) {
+    throw CtlError(kExitUsage, "plot: '" + p.csv + "' has no messages to draw" +
+                                   (default_columns ? std::string(" (default: the q_rad_* fields of sample channels; "
+                                                                  "name others with --columns)")
+                                                    : std::string()) +
+                                   (not_cdr.empty() ? std::string() : "; channels not in cdr/ros2msg are not read"));
+  }
+  std::vector<Series> drawn;
+  for (std::size_t i = 0; i < series.size(); ++i) {
+    if (default_columns && !nonzero[i]) continue;
+    drawn.push_back(std::move(series[i]));
+  }
+  if (drawn.empty()) throw CtlError(kExitUsage, "plot: nothing to draw (every chosen column is empty or zero)");
+  return draw(p, gnuplot, drawn, rows, "messages");
+}
+
 }  // namespace
 
 int cmd_plot(const Options& opt) {
@@ -254,6 +469,7 @@ int cmd_plot(const Options& opt) {
     throw CtlError(kExitFailure,
                    "plot: gnuplot not found on PATH; install it (Debian: apt-get install gnuplot-nox) and try again");
   }
+  if (is_mcap_file(p.csv)) return plot_mcap(p, *gnuplot);
 
   std::ifstream in(p.csv);
   if (!in) throw CtlError(kExitFailure, "plot: cannot read '" + p.csv + "': " + std::strerror(errno));
@@ -353,59 +569,7 @@ int cmd_plot(const Options& opt) {
   }
   if (drawn.empty()) throw CtlError(kExitUsage, "plot: nothing to draw (every chosen column is empty or zero)");
 
-  // Points: one block per series, separated by two blank lines (gnuplot's `index`).
-  TempFile data;
-  {
-    std::string text;
-    for (auto& s : drawn) {
-      decimate(s.points, p.max_points);
-      for (const auto& [x, y] : s.points) {
-        char buf[80];
-        auto r = std::to_chars(buf, buf + 38, x);
-        *r.ptr++ = ' ';
-        r = std::to_chars(r.ptr, buf + sizeof buf - 1, y);
-        *r.ptr++ = '\n';
-        text.append(buf, r.ptr);
-      }
-      text += "\n\n";
-    }
-    std::ofstream f(data.path);
-    f << text;
-    if (!f) throw CtlError(kExitFailure, "plot: cannot write the temporary data file " + data.path);
-  }
-
-  // pngcairo (anti-aliased) when this gnuplot has it, else the libgd png terminal.
-  std::string terminals;
-  (void)run_with_input({*gnuplot, "-e", "set terminal"}, "", terminals);
-  const std::string terminal = terminals.find("pngcairo") != std::string::npos ? "pngcairo" : "png";
-  std::string script;
-  script += strf("set terminal %s size %ld,%ld\n", terminal.c_str(), p.width, p.height);
-  script += "set output " + gp_quote(p.out) + "\n";
-  script += "set title " + gp_quote(p.title.empty() ? p.csv : p.title) + " noenhanced\n";
-  script += "set xlabel " + gp_quote(p.x == "stamp_ns" ? "t (s, from the first row)" : p.x) + " noenhanced\n";
-  script += "set grid\nset key outside right top noenhanced\n";
-  script += "plot ";
-  for (std::size_t i = 0; i < drawn.size(); ++i) {
-    script += strf("%s%s index %zu using 1:2 with lines title %s", i ? ", \\\n     " : "", gp_quote(data.path).c_str(),
-                   i, gp_quote(drawn[i].title).c_str());
-  }
-  script += "\nset output\n";
-  std::string output;
-  const int status = run_with_input({*gnuplot}, script, output);
-  if (status != 0) {
-    throw CtlError(kExitFailure, strf("plot: gnuplot (%s) failed with status %d: %s", gnuplot->c_str(), status,
-                                      output.empty() ? "no message" : output.c_str()));
-  }
-  struct stat st{};
-  if (::stat(p.out.c_str(), &st) != 0 || st.st_size == 0) {
-    throw CtlError(kExitFailure, "plot: gnuplot wrote no image to '" + p.out + "'" +
-                                     (output.empty() ? std::string() : ": " + output));
-  }
-  std::size_t points = 0;
-  for (const auto& s : drawn) points += s.points.size();
-  std::fprintf(stderr, "plotted %zu series (%zu points) from %zu rows of %s into %s (gnuplot %s terminal)\n",
-               drawn.size(), points, rows, p.csv.c_str(), p.out.c_str(), terminal.c_str());
-  return kExitOk;
+  return draw(p, *gnuplot, drawn, rows, "rows");
 }
 
 }  // namespace telemandctl
