@@ -1,10 +1,13 @@
 # telemandctl: the inspector that attaches read-only to a running telemand's shared memory
 # (docs/telemandctl.md). It builds against telemand_shm alone: every type and name that crosses
-# the process boundary (records, event codes, ring names, the JSON writer) lives in shm.
-# `serve` (the Foxglove WebSocket live view) uses Debian's libwebsockets (libwebsockets-dev).
+# the process boundary (records, event codes, ring names, the JSON writer) lives in shm. MCAP
+# chunks are compressed with Debian's libzstd (libzstd-dev); `serve` (the Foxglove WebSocket live
+# view) uses Debian's libwebsockets (libwebsockets-dev).
 find_package(PkgConfig REQUIRED)
+pkg_check_modules(ZSTD REQUIRED IMPORTED_TARGET libzstd)
 pkg_check_modules(LIBWEBSOCKETS REQUIRED IMPORTED_TARGET libwebsockets)
 file(GLOB TELEMANDCTL_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/*.cpp)
 add_executable(telemandctl ${TELEMANDCTL_SOURCES})
-target_link_libraries(telemandctl PRIVATE telemand_shm Threads::Threads PkgConfig::LIBWEBSOCKETS)
+target_link_libraries(telemandctl PRIVATE telemand_shm Threads::Threads PkgConfig::ZSTD PkgConfig::LIBWEBSOCKETS)
+target_compile_definitions(telemandctl PRIVATE TELEMAND_VERSION_STRING="${PROJECT_VERSION}")
 install(TARGETS telemandctl RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR} COMPONENT telemand)
