@@ -13,11 +13,11 @@
 #include <arpa/inet.h>
 #include <libwebsockets.h>
 
+#include <algorithm>
 #include <atomic>
 #include <cstdint>
 #include <cstdio>
 #include <cstring>
-#include <deque>
 #include <list>
 #include <memory>
 #include <mutex>
@@ -37,6 +37,7 @@ namespace {
 
 constexpr const char* kSubprotocol = "foxglove.websocket.v1";
 constexpr std::size_t kMaxIncomingMessage = std::size_t{64} * 1024;  // a client message (all its fragments)
+constexpr std::size_t kMaxDiscarded = std::size_t{16} << 20;         // an oversized message read to its end
 constexpr std::size_t kDefaultQueueBytes = std::size_t{8} << 20;
 constexpr std::size_t kDefaultQueueMessages = 16384;
 constexpr std::size_t kMaxClients = 32;
@@ -91,13 +92,6 @@ bool is_loopback(const std::string& addr) {
   return addr.rfind("127.", 0) == 0 || addr == "::1";
 }
 
-/// One queued WebSocket message (its payload; the frame header is added when it is written).
-struct Frame {
-  std::string data;
-  bool binary = false;
-  std::size_t size() const { return data.size(); }
-};
-
 /// RFC 6455 5.2 frame header of a server message (FIN, not masked, no extensions in use).
 void append_frame_header(std::string& out, bool binary, std::size_t n) {
   out += static_cast<char>(0x80 | (binary ? 0x2 : 0x1));
@@ -118,16 +112,23 @@ struct Client {
   std::string peer;
   lws* wsi = nullptr;  // used by the service thread only
   // Guarded by Server::mutex_:
-  std::deque<Frame> queue;
-  std::size_t queued_bytes = 0;
+  // The send queue: messages framed (RFC 6455) back to back after LWS_PRE bytes of headroom, and
+  // the part of the previous queue still being written (in flight, counted against the limits).
+  std::string pending;
+  std::size_t pending_messages = 0;
+  std::size_t inflight_bytes = 0, inflight_messages = 0;
   std::vector<std::int64_t> sub_of_channel;  // subscription id per channel, -1 when not subscribed
   std::uint64_t sent = 0, dropped = 0, dropped_bytes = 0;
   bool close_after_flush = false;  // set: no new messages; close once the queue is on the wire
   bool close_armed = false;        // the queue was empty at a writable callback: close at the next
+  // Service thread only: the queue being written (taken from pending), and how far.
+  std::string writing;
+  std::size_t written = 0;
   // Service thread only: the client message being received (fragments joined).
   std::string rx;
   bool rx_binary = false;
   bool rx_overflow = false;
+  std::size_t rx_discarded = 0;  // bytes of an oversized message read and dropped
 };
 
 /// lws' per-session storage holds a pointer to the client.
@@ -166,7 +167,8 @@ class Server {
   void handle_unsubscribe(Client& c, const serve_json::Value& msg);
 
   // Call with mutex_ held. False (and counted as dropped) when the queue is full.
-  bool enqueue_locked(Client& c, Frame&& f);
+  bool has_room_locked(Client& c, std::size_t size) const;
+  bool enqueue_text_locked(Client& c, const std::string& json);
   void send_status(Client& c, StatusLevel level, const std::string& message);
   std::string server_info_json() const;
   std::string advertise_json() const;
@@ -185,7 +187,6 @@ class Server {
   std::uint64_t next_client_ = 1;
   std::atomic<bool> stop_{false};
   std::string stop_message_;  // set by the reader thread before stop_ (daemon gone)
-  std::string wbuf_;          // service thread: the frames of one write
   // Clients subscribed per channel (guarded by mutex_); the reader reads a ring only while its
   // channel has a subscriber, so unwatched channels cost nothing.
   std::vector<int> subscribers_;
@@ -221,7 +222,7 @@ int Server::on_event(lws* wsi, lws_callback_reasons reason, Session* session, vo
       // The reader queued messages (or asks to stop): ask for a write on every client with data.
       std::lock_guard<std::mutex> lock(mutex_);
       for (Client& c : clients_) {
-        if (c.wsi != nullptr && !c.queue.empty()) lws_callback_on_writable(c.wsi);
+        if (c.wsi != nullptr && !c.pending.empty()) lws_callback_on_writable(c.wsi);
       }
       return 0;
     }
@@ -240,8 +241,8 @@ void Server::on_established(lws* wsi, Session* session) {
   c.wsi = wsi;
   c.sub_of_channel.assign(channels_.channels.size(), -1);
   session->client = &c;
-  enqueue_locked(c, Frame{server_info_json(), false});
-  enqueue_locked(c, Frame{advertise_json(), false});
+  enqueue_text_locked(c, server_info_json());
+  enqueue_text_locked(c, advertise_json());
   std::fprintf(stderr, "serve: client %llu connected from %s\n", static_cast<unsigned long long>(c.number), peer);
   lws_callback_on_writable(wsi);
 }
@@ -271,28 +272,31 @@ void Server::log_client_end(const Client& c) const {
 }
 
 int Server::on_writeable(lws* wsi, Client& c) {
-  // The queued messages go out framed together in one write (one system call for up to
-  // kWriteBatch bytes instead of one per message); lws keeps what the socket does not take and
-  // calls back writable once it is sent.
-  wbuf_.assign(LWS_PRE, '\0');
-  {
+  // The queue is written kWriteBatch bytes per call (one system call for many messages); lws
+  // keeps what the socket does not take and calls back writable once it is sent. When the queue
+  // being written is done, the pending one is taken (swapped: both buffers are reused).
+  if (c.written >= c.writing.size()) {
     std::lock_guard<std::mutex> lock(mutex_);
-    while (!c.queue.empty() && wbuf_.size() < LWS_PRE + kWriteBatch) {
-      Frame& f = c.queue.front();
-      append_frame_header(wbuf_, f.binary, f.size());
-      wbuf_ += f.data;
-      c.queued_bytes -= f.size();
-      ++c.sent;
-      c.queue.pop_front();
-    }
+    c.writing.clear();
+    std::swap(c.writing, c.pending);
+    c.written = c.writing.empty() ? 0 : LWS_PRE;
+    c.sent += c.pending_messages;
+    c.inflight_messages = c.pending_messages;
+    c.pending_messages = 0;
+    c.inflight_bytes = c.writing.size() - c.written;
   }
-  const std::size_t size = wbuf_.size() - LWS_PRE;
-  if (size > 0) {
-    auto* p = reinterpret_cast<unsigned char*>(wbuf_.data()) + LWS_PRE;
-    if (lws_write(wsi, p, size, LWS_WRITE_RAW) < static_cast<int>(size)) return -1;
+  if (c.written < c.writing.size()) {
+    const std::size_t n = std::min(kWriteBatch, c.writing.size() - c.written);
+    // The LWS_PRE bytes before p are headroom or bytes already written: lws may use them.
+    auto* p = reinterpret_cast<unsigned char*>(c.writing.data()) + c.written;
+    if (lws_write(wsi, p, n, LWS_WRITE_RAW) < static_cast<int>(n)) return -1;
+    c.written += n;
+    std::lock_guard<std::mutex> lock(mutex_);
+    c.inflight_bytes -= n;
+    if (c.written >= c.writing.size()) c.inflight_messages = 0;
   }
   std::lock_guard<std::mutex> lock(mutex_);
-  if (!c.queue.empty()) {
+  if (c.written < c.writing.size() || !c.pending.empty()) {
     lws_callback_on_writable(wsi);
   } else if (c.close_after_flush && !c.close_armed) {
     // lws calls back writable only once what it buffered from the last write is sent: close then.
@@ -313,21 +317,29 @@ int Server::on_receive(lws* wsi, Client& c, const char* in, std::size_t len) {
     c.rx.clear();
     c.rx_binary = lws_frame_is_binary(wsi) != 0;
     c.rx_overflow = false;
+    c.rx_discarded = 0;
   }
-  if (!c.rx_overflow) {
+  if (c.rx_overflow) {
+    c.rx_discarded += len;
+    if (c.rx_discarded > kMaxDiscarded) return -1;  // an endless message: closed without an answer
+  } else {
     if (c.rx.size() + len + lws_remaining_packet_payload(wsi) > kMaxIncomingMessage) {
-      c.rx_overflow = true;
+      c.rx_overflow = true;  // the rest of this message is read and discarded
       c.rx.clear();
       c.rx.shrink_to_fit();
-      std::lock_guard<std::mutex> lock(mutex_);
-      send_status(c, kError, strf("message larger than %zu bytes; closing the connection", kMaxIncomingMessage));
-      c.close_after_flush = true;
-      lws_callback_on_writable(wsi);
-      return 0;
+    } else {
+      c.rx.append(in, len);
     }
-    c.rx.append(in, len);
   }
-  if (lws_is_final_fragment(wsi) == 0 || lws_remaining_packet_payload(wsi) != 0 || c.rx_overflow) return 0;
+  if (lws_is_final_fragment(wsi) == 0 || lws_remaining_packet_payload(wsi) != 0) return 0;
+  if (c.rx_overflow) {
+    // Answered once the whole message is read, so that no unread input makes the close a reset.
+    std::lock_guard<std::mutex> lock(mutex_);
+    send_status(c, kError, strf("message larger than %zu bytes; closing the connection", kMaxIncomingMessage));
+    c.close_after_flush = true;
+    lws_callback_on_writable(wsi);
+    return 0;
+  }
   std::lock_guard<std::mutex> lock(mutex_);
   if (c.rx_binary) {
     send_status(c, kError,
@@ -336,7 +348,7 @@ int Server::on_receive(lws* wsi, Client& c, const char* in, std::size_t len) {
     handle_text(c, c.rx);
   }
   c.rx.clear();
-  if (!c.queue.empty()) lws_callback_on_writable(wsi);
+  if (!c.pending.empty()) lws_callback_on_writable(wsi);
   return 0;
 }
 
@@ -443,14 +455,22 @@ void Server::handle_unsubscribe(Client& c, const serve_json::Value& msg) {
   if (unknown > 0) send_status(c, kWarning, strf("unsubscribe: %zu subscription id(s) not subscribed", unknown));
 }
 
-bool Server::enqueue_locked(Client& c, Frame&& f) {
-  if (c.queue.size() >= opt_.queue_messages || c.queued_bytes + f.size() > opt_.queue_bytes) {
+bool Server::has_room_locked(Client& c, std::size_t size) const {
+  const std::size_t queued = (c.pending.empty() ? 0 : c.pending.size() - LWS_PRE) + c.inflight_bytes;
+  if (c.pending_messages + c.inflight_messages >= opt_.queue_messages || queued + size > opt_.queue_bytes) {
     ++c.dropped;
-    c.dropped_bytes += f.size();
+    c.dropped_bytes += size;
     return false;
   }
-  c.queued_bytes += f.size();
-  c.queue.push_back(std::move(f));
+  if (c.pending.empty()) c.pending.assign(LWS_PRE, '\0');
+  ++c.pending_messages;
+  return true;
+}
+
+bool Server::enqueue_text_locked(Client& c, const std::string& json) {
+  if (!has_room_locked(c, json.size())) return false;
+  append_frame_header(c.pending, false, json.size());
+  c.pending += json;
   return true;
 }
 
@@ -458,7 +478,7 @@ void Server::send_status(Client& c, StatusLevel level, const std::string& messag
   std::string json = strf("{\"op\":\"status\",\"level\":%d,\"message\":", static_cast<int>(level));
   append_json_string(json, message);
   json += '}';
-  enqueue_locked(c, Frame{std::move(json), false});
+  enqueue_text_locked(c, json);
 }
 
 std::string Server::server_info_json() const {
@@ -510,23 +530,16 @@ void Server::publish(const ServeBatch& batch) {
       const std::int64_t sub = c.sub_of_channel[e.channel];
       if (sub < 0) continue;
       const std::size_t size = 1 + 4 + 8 + e.size;
-      if (c.queue.size() >= opt_.queue_messages || c.queued_bytes + size > opt_.queue_bytes) {
-        ++c.dropped;
-        c.dropped_bytes += size;
-        continue;
-      }
+      if (!has_room_locked(c, size)) continue;
       // Message Data (opcode 0x01): uint32 subscription id, uint64 timestamp, payload; little-endian.
-      Frame f;
-      f.binary = true;
-      f.data.resize(size);
-      auto* p = reinterpret_cast<unsigned char*>(f.data.data());
-      p[0] = 0x01;
+      append_frame_header(c.pending, true, size);
+      char head[13];
+      head[0] = 0x01;
       const auto sid = static_cast<std::uint32_t>(sub);
-      for (int i = 0; i < 4; ++i) p[1 + i] = static_cast<unsigned char>(sid >> (8 * i));
-      for (int i = 0; i < 8; ++i) p[5 + i] = static_cast<unsigned char>(e.stamp_ns >> (8 * i));
-      std::memcpy(p + 13, batch.bytes.data() + e.offset, e.size);
-      c.queued_bytes += size;
-      c.queue.push_back(std::move(f));
+      for (int i = 0; i < 4; ++i) head[1 + i] = static_cast<char>((sid >> (8 * i)) & 0xFF);
+      for (int i = 0; i < 8; ++i) head[5 + i] = static_cast<char>((e.stamp_ns >> (8 * i)) & 0xFF);
+      c.pending.append(head, sizeof head);
+      c.pending.append(batch.bytes, e.offset, e.size);
     }
   }
 }
