@@ -37,9 +37,15 @@ function checkLayout(channels) {
       const ch = byTopic.get(topic);
       check(ch, `${panel}: topic ${topic} is not advertised`);
       if (field !== undefined) {
-        const f = lib.parseRos2msg(ch.schemaName, ch.schema).root.find((x) => x.name === field);
-        check(f, `${panel}: ${ch.schemaName} has no field '${field}' (path ${value})`);
-        if (index !== undefined) check(f.array > Number(index), `${panel}: ${value}: ${field} has ${f.array} elements`);
+        if (ch.encoding === "cdr") {
+          const f = lib.parseRos2msg(ch.schemaName, ch.schema).root.find((x) => x.name === field);
+          check(f, `${panel}: ${ch.schemaName} has no field '${field}' (path ${value})`);
+          if (index !== undefined) check(f.array > Number(index), `${panel}: ${value}: ${field} has ${f.array} elements`);
+        } else {
+          const prop = (JSON.parse(ch.schema).properties || {})[field];
+          check(prop, `${panel}: ${ch.schemaName} has no property '${field}' (path ${value})`);
+          if (index !== undefined) check(prop.type === "array", `${panel}: ${value}: ${field} is not an array`);
+        }
       }
       checked++;
     }

@@ -80,6 +80,10 @@ basic)
     fail "second serve on port $PORT: rc $rc: $out"
   node "$HERE/serve_client_test.js" "ws://127.0.0.1:$PORT" 2000 || { cat "$TMP/serve.err" >&2; fail "client test"; }
   stop_serve
+  # The JSON encoding (JSON schema + JSON messages) through the same checks.
+  start_serve --encoding json
+  node "$HERE/serve_client_test.js" "ws://127.0.0.1:$PORT" 500 || { cat "$TMP/serve.err" >&2; fail "client test (json)"; }
+  stop_serve
   ;;
 hostile)
   # Small queues (256 KiB, 512 messages) so that the client that never reads fills its queue soon.
