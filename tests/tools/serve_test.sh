@@ -84,6 +84,14 @@ basic)
   start_serve --encoding json
   node "$HERE/serve_client_test.js" "ws://127.0.0.1:$PORT" 500 || { cat "$TMP/serve.err" >&2; fail "client test (json)"; }
   stop_serve
+  # The daemon stops while serve runs: serve ends by itself (exit 0) and says why.
+  start_serve
+  kill -TERM "$DAEMON_PID"; wait "$DAEMON_PID"; DAEMON_PID=
+  wait "$SERVE_PID"; rc=$?; SERVE_PID=
+  grep -q "^serve: daemon pid [0-9]* of instance '$INST' went away$" "$TMP/serve.err" && [ "$rc" = 0 ] ||
+    { cat "$TMP/serve.err" >&2; fail "serve after the daemon stopped: rc $rc"; }
+  echo "PASS (basic)"
+  exit 0
   ;;
 hostile)
   # Small queues (256 KiB, 512 messages) so that the client that never reads fills its queue soon.
