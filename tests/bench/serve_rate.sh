@@ -5,7 +5,8 @@
 # subscribed to the four sample channels. Per phase: each client's rate per sample channel
 # (messages / wall seconds; the goal 1,000 +- 10 Hz) and the cycles it spanned, and the daemon's
 # wake-up and compute p99 per arm from the samples' own wake_latency_ns / compute_ns, read by a
-# `telemandctl record` that runs in every phase alike.
+# `telemandctl record --format mcap` that runs in every phase alike (decoded afterwards by
+# serve_rate_p99.js with @mcap/core).
 # usage: tests/bench/serve_rate.sh [BUILD_DIR] [WINDOW_S]     (defaults: build, 30)
 set -u
 SRC=$(cd "$(dirname "$0")/../.." && pwd)
@@ -56,9 +57,8 @@ for n in 0 1 4; do
     CLIENTS+=($!)
   done
   sleep 1.5  # the clients' own one-second warm-up, so the record window and theirs coincide
-  "$CTL" --instance "$INST" record --out - --duration "$WINDOW" --poll-ms 20 2>"$TMP/record_$n.err" |
-    awk -F, 'NR == 1 { for (i = 1; i <= NF; ++i) { if ($i == "wake_latency_ns") w = i; if ($i == "compute_ns") c = i; if ($i == "arm") a = i } next }
-             { print $a, $w, $c }' >"$TMP/phase_$n.txt"
+  "$CTL" --instance "$INST" record --format mcap --out "$TMP/phase_$n.mcap" --duration "$WINDOW" \
+    --rings sample.operator_left,sample.operator_right,sample.avatar_left,sample.avatar_right 2>"$TMP/record_$n.err"
   for p in "${CLIENTS[@]}"; do wait "$p"; done
   rates=""
   for i in $(seq "$n"); do
@@ -69,14 +69,12 @@ for n in 0 1 4; do
     ' "$TMP/client_${n}_${i}.json" 2>/dev/null || cat "$TMP/client_${n}_${i}.json")
     rates+="; "
   done
-  for arm in operator_left operator_right avatar_left avatar_right; do
-    # p99: the value at rank ceil(0.99 n) of the sorted column (ns -> us).
-    p99() { awk -v arm="$arm" -v col="$1" '$1 == arm { print $col }' "$TMP/phase_$n.txt" | sort -n |
-      awk '{ v[NR] = $1 } END { if (NR == 0) { print "-"; exit } k = int(0.99 * NR + 0.999999); printf "%.1f", v[k] / 1000 }'; }
-    records=$(awk -v arm="$arm" '$1 == arm' "$TMP/phase_$n.txt" | wc -l)
-    printf "%-8s %-16s %10s %12s %14s   %s\n" "$n" "$arm" "$records" "$(p99 2)" "$(p99 3)" \
-      "$([ "$arm" = operator_left ] && echo "${rates:--}")"
-  done
+  node "$SRC/tests/bench/serve_rate_p99.js" "$TMP/phase_$n.mcap" >"$TMP/p99_$n.txt" || fail "reading $TMP/phase_$n.mcap"
+  first=1
+  while read -r arm records wake compute; do
+    printf "%-8s %-16s %10s %12s %14s   %s\n" "$n" "$arm" "$records" "$wake" "$compute" "$([ "$first" = 1 ] && echo "${rates:--}")"
+    first=0
+  done <"$TMP/p99_$n.txt"
   grep -h "recorded" "$TMP/record_$n.err" | sed 's/^/         record: /'
 done
 "$CTL" --instance "$INST" status | grep -E "wake-up|compute|overruns" | sed 's/^/status: /'
