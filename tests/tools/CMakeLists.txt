@@ -11,10 +11,3 @@ foreach(src ${TELEMAND_TESTS_tools})
 endforeach()
 # The device table test runs the shipped configuration with fault_inject wrapping sim_ode.
 add_dependencies(tools_test_telemandctl_devices telemand_fault_inject)
-# The encoding measurement of docs/recording.md (not a test): telemandctl's channel module on real
-# ArmSample records of a running instance, CDR against JSON.
-add_executable(bench_mcap_encoding bench_mcap_encoding.cpp ${CMAKE_SOURCE_DIR}/tools/telemandctl/src/channels.cpp
-  ${CMAKE_SOURCE_DIR}/tools/telemandctl/src/common.cpp ${CMAKE_SOURCE_DIR}/tools/telemandctl/src/record_types.cpp)
-target_include_directories(bench_mcap_encoding PRIVATE ${CMAKE_SOURCE_DIR}/tools/telemandctl/src)
-pkg_check_modules(BENCH_ZSTD REQUIRED IMPORTED_TARGET libzstd)
-target_link_libraries(bench_mcap_encoding PRIVATE telemand_shm PkgConfig::BENCH_ZSTD)

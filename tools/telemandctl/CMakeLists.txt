@@ -8,3 +8,8 @@ add_executable(telemandctl ${TELEMANDCTL_SOURCES})
 target_link_libraries(telemandctl PRIVATE telemand_shm Threads::Threads PkgConfig::ZSTD)
 target_compile_definitions(telemandctl PRIVATE TELEMAND_VERSION_STRING="${PROJECT_VERSION}")
 install(TARGETS telemandctl RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR} COMPONENT telemand)
+# The encoding measurement of docs/recording.md (not a test, not installed): the channel module on
+# real ArmSample records of a running instance, CDR against JSON.
+add_executable(bench_mcap_encoding bench/bench_mcap_encoding.cpp src/channels.cpp src/common.cpp src/record_types.cpp)
+target_include_directories(bench_mcap_encoding PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src)
+target_link_libraries(bench_mcap_encoding PRIVATE telemand_shm PkgConfig::ZSTD)

@@ -375,6 +375,7 @@ int cmd_record(const Options& opt) {
 
   if (!gone_message.empty()) std::fprintf(stderr, "telemandctl: %s\n", gone_message.c_str());
   std::vector<std::pair<std::string, const CsvSource*>> named;
+  named.reserve(sources.size());
   for (const auto& s : sources) named.emplace_back(s->ring_name(), s.get());
   const std::uint64_t lost = report(named);
   return r.strict && lost > 0 ? kExitFailure : kExitOk;

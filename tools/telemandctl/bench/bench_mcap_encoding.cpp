@@ -50,6 +50,7 @@ int main(int argc, char** argv) {
       std::this_thread::sleep_for(std::chrono::milliseconds(1));
     }
   }
+  const auto nd = static_cast<double>(n);
   for (const ch::Encoding enc : {ch::Encoding::kCdr, ch::Encoding::kJson}) {
     std::string msg, stream;
     double best = 1e30;
@@ -64,8 +65,8 @@ int main(int argc, char** argv) {
       best = std::min(best, s);
     }
     std::printf("%s: %zu ArmSample records, %.1f bytes/record, %.2f us/record (best of 5), zstd-3 %.1f bytes/record\n",
-                enc == ch::Encoding::kCdr ? "cdr " : "json", n, static_cast<double>(stream.size()) / n, best * 1e6 / n,
-                static_cast<double>(zstd_size(stream)) / n);
+                enc == ch::Encoding::kCdr ? "cdr " : "json", n, static_cast<double>(stream.size()) / nd,
+                best * 1e6 / nd, static_cast<double>(zstd_size(stream)) / nd);
   }
   return 0;
 }
