@@ -11,3 +11,5 @@ foreach(src ${TELEMAND_TESTS_tools})
 endforeach()
 # The device table test runs the shipped configuration with fault_inject wrapping sim_ode.
 add_dependencies(tools_test_telemandctl_devices telemand_fault_inject)
+# Three lockstep runs, one paced at real time, and node reading every message back.
+set_tests_properties(tools_test_telemandctl_mcap PROPERTIES TIMEOUT 300)

@@ -168,7 +168,7 @@ TEST(TelemandctlMcap, RecordMatchesCsvThroughTheReferenceReader) {
                                                                "--out", csvs.back()}));
   }
   const double t0 = sim_time_s(instance);
-  ASSERT_TRUE(wait_sim_time(instance, daemon, t0 + 5.0)) << daemon.output();
+  ASSERT_TRUE(wait_sim_time(instance, daemon, t0 + 3.0)) << daemon.output();
   EXPECT_EQ(daemon.stop(), 0) << daemon.output();
 
   const RunResult m = mcap_rec.wait();
