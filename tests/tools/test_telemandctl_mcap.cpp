@@ -193,6 +193,27 @@ TEST(TelemandctlMcap, RecordMatchesCsvThroughTheReferenceReader) {
   std::printf("MCAP %ld bytes, CSV of the same rings %ld bytes (%.1f x)\n", file_size(mcap), csv_bytes,
               static_cast<double>(csv_bytes) / static_cast<double>(file_size(mcap)));
 
+  // The checker fails on a difference: the same files, one ArmSample stamp_ns of the last CSV row
+  // changed by one in its last digit.
+  std::string tampered_cmd = "node '" + kSrc + "/tests/tools/mcap_reference_check.js' '" + node_modules() + "' '" + mcap + "'";
+  const std::string tampered = tmp_path("tampered.csv");
+  for (const auto& c : csvs) {
+    if (c.find("ArmSample") == std::string::npos) {
+      tampered_cmd += " '" + c + "'";
+      continue;
+    }
+    std::string text = read_file(c);
+    const std::size_t last = text.rfind('\n', text.size() - 2) + 1;  // start of the last row
+    const std::size_t stamp_end = text.find(',', text.find(',', last) + 1);  // after ring, stamp_ns
+    char& digit = text[stamp_end - 1];
+    digit = digit == '9' ? '0' : static_cast<char>(digit + 1);
+    std::ofstream(tampered) << text;
+    tampered_cmd += " '" + tampered + "'";
+  }
+  EXPECT_EQ(run_shell(tampered_cmd, out), 1) << out;
+  EXPECT_NE(out.find("column stamp_ns: message "), std::string::npos) << out;
+
+  ::unlink(tampered.c_str());
   ::unlink(mcap.c_str());
   for (const auto& c : csvs) ::unlink(c.c_str());
 }
