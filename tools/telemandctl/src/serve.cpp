@@ -2,10 +2,11 @@
 // docs/telemandctl.md "serve"), on Debian's libwebsockets. Read-only: it attaches to the
 // segment like `record` and never sends a request to the daemon.
 //
-// Two threads. The reader thread polls the rings (one reader per ring, from the next record on;
-// records overwritten before they were read count as lost, as in `record`), and copies each new
-// message into the send queue of every client subscribed to its channel. The queues are bounded
-// (kMaxQueueBytes, kMaxQueueMessages per client): a message that does not fit is dropped for that
+// Two threads. The reader thread polls the rings of the channels someone subscribed to (one
+// reader per ring, from the next record on; records overwritten before they were read count as
+// lost, as in `record`), and appends each new message, framed, to the send queue of every client
+// subscribed to its channel. The queues are bounded (--queue-kib, --queue-messages; defaults
+// kDefaultQueueBytes, kDefaultQueueMessages per client): a message that does not fit is dropped for that
 // client and counted, so a client that does not read costs at most its queue and never slows the
 // reader or the other clients. The service thread (main) runs libwebsockets: handshakes, client
 // messages, and writing the queues out as each socket becomes writable. One mutex guards the
