@@ -224,14 +224,26 @@ async function main() {
     schemas.set(id, parseSchema(new TextDecoder().decode(schema.data)));
   }
   const byChannel = new Map();
+  const statusOffsets = new Set([0n]), devicesOffsets = [];
   let total = 0, minTime = null, maxTime = null;
   for await (const m of reader.readMessages({ validateCrcs: true })) {
     const fields = schemas.get(m.channelId);
     if (!fields) fail(`message on unknown channel ${m.channelId}`);
     const values = decodeCdr(fields, m.data);
-    const stamp = values.find((v) => v.name === "stamp_ns");
-    if (!stamp || stamp.value !== m.logTime || m.publishTime !== m.logTime) {
-      fail(`message log_time ${m.logTime} / publish_time ${m.publishTime} is not its stamp_ns`);
+    const field = (name) => { const v = values.find((x) => x.name === name); return v && v.value; };
+    const stamp = field("stamp_ns");
+    if (stamp === undefined || m.publishTime !== stamp) fail(`message publish_time ${m.publishTime} is not its stamp_ns`);
+    // log_time: the run clock (docs/recording.md). A lockstep run's status records are stamped
+    // with CLOCK_MONOTONIC: their log_time is sim_time_ns; a devices record's is its stamp moved
+    // by a status record's (stamp_ns - sim_time_ns), checked below once every status is known.
+    const topic = reader.channelsById.get(m.channelId).topic;
+    if (topic === "/telemand/status" && field("clock_mode") === "lockstep") {
+      if (m.logTime !== field("sim_time_ns")) fail(`status log_time ${m.logTime} is not its sim_time_ns`);
+      statusOffsets.add(stamp - m.logTime);
+    } else if (topic === "/telemand/devices") {
+      devicesOffsets.push(stamp - m.logTime);
+    } else if (m.logTime !== stamp) {
+      fail(`${topic}: log_time ${m.logTime} is not its stamp_ns ${stamp}`);
     }
     if (!byChannel.has(m.channelId)) byChannel.set(m.channelId, []);
     const list = byChannel.get(m.channelId);
@@ -240,6 +252,12 @@ async function main() {
     ++total;
     if (minTime === null || m.logTime < minTime) minTime = m.logTime;
     if (maxTime === null || m.logTime > maxTime) maxTime = m.logTime;
+  }
+  if (devicesOffsets.filter((d) => d === 0n).length > 1 && statusOffsets.size > 1) {
+    fail("devices records keep their CLOCK_MONOTONIC stamp as log_time in a lockstep run");
+  }
+  for (const d of devicesOffsets) {
+    if (!statusOffsets.has(d)) fail(`a devices record's log_time is off its stamp by ${d}, no status record's offset`);
   }
   if (BigInt(total) !== stats.messageCount) fail(`read ${total} messages, statistics say ${stats.messageCount}`);
   if (streamMessages !== total) fail(`stream reader saw ${streamMessages} messages, indexed reader ${total}`);

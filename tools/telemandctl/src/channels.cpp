@@ -145,6 +145,13 @@ class TypedChannelReader final : public ChannelReader {
     return true;
   }
   std::uint64_t lost() const override { return reader_.lost(); }
+  std::uint64_t run_time_ns() const override {
+    if constexpr (std::is_same_v<T, shm::DaemonStatus>) {
+      constexpr std::uint32_t kLockstep = 1;  // DaemonStatus::clock_mode
+      if (record_->clock_mode == kLockstep) return record_->sim_time_ns;
+    }
+    return stamp_typed(*record_);
+  }
 
  private:
   shm::RingReader<T> reader_;

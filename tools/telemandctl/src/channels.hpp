@@ -20,6 +20,7 @@
 //                                 reused: no allocation once its capacity suffices) and gives
 //                                 the record's stamp_ns; false when no new record
 //   ChannelReader::lost()         records overwritten before they were read (RingReader::lost)
+//   ChannelReader::run_time_ns()  the last record's time on the run clock (see there)
 //   serialize(type_name, enc, raw, out)
 //                                 one raw record (record_size bytes) of that type to message bytes
 //
@@ -56,6 +57,10 @@ class ChannelReader {
   virtual bool next(std::string& out, std::uint64_t& stamp_ns) = 0;
   /// Records overwritten before they were read.
   virtual std::uint64_t lost() const = 0;
+  /// The run-clock time of the record next() returned last: its stamp_ns, except for a
+  /// DaemonStatus of a lockstep run (clock_mode 1), whose stamp_ns is CLOCK_MONOTONIC while the
+  /// run clock is simulated time: its sim_time_ns (docs/shm.md "Time base of stamp_ns").
+  virtual std::uint64_t run_time_ns() const = 0;
   /// Records returned by next().
   std::uint64_t count() const { return count_; }
 

@@ -286,11 +286,25 @@ int record_mcap(const RecordOptions& r, const Attached& a) {
 
   std::string message;
   message.reserve(std::size_t{16} << 10);
+  // log_time is the run clock (docs/recording.md): stamp_ns, except in lockstep runs for the
+  // status and devices records, which are stamped with CLOCK_MONOTONIC: a status record gives
+  // its sim_time_ns, a devices record (published with each status record) its stamp moved by the
+  // latest status record's CLOCK_MONOTONIC - run clock difference.
+  std::int64_t monotonic_minus_run = 0;
   auto drain_all = [&] {
     for (std::size_t i = 0; i < readers.size(); ++i) {
+      channels::ChannelReader& reader = *readers[i].second;
+      const std::string& type = chans[i].record_type;
       std::uint64_t stamp = 0;
-      for (std::size_t n = 0; n < kMaxRecordsPerDrain && readers[i].second->next(message, stamp); ++n) {
-        writer.add_message(channel_ids[i], ++sequence[i], stamp, stamp, message);
+      for (std::size_t n = 0; n < kMaxRecordsPerDrain && reader.next(message, stamp); ++n) {
+        std::uint64_t log_time = stamp;
+        if (type == "DaemonStatus") {
+          log_time = reader.run_time_ns();
+          monotonic_minus_run = static_cast<std::int64_t>(stamp - log_time);
+        } else if (type == "DeviceTable") {
+          log_time = stamp - static_cast<std::uint64_t>(monotonic_minus_run);
+        }
+        writer.add_message(channel_ids[i], ++sequence[i], log_time, stamp, message);
       }
     }
   };
