@@ -2,6 +2,7 @@
 // rings (the CSV writer is an independent path through telemandctl).
 //
 //   node mcap_reference_check.js NODE_MODULES FILE.mcap FILE1.csv [FILE2.csv ...]
+//   node mcap_reference_check.js NODE_MODULES FILE.mcap -     (every check but the CSV comparison)
 //
 // The MCAP is read with the format's reference reader (@mcap/core McapIndexedReader through the
 // summary section, with @mcap/support's decompressors, and McapStreamReader for a linear pass
@@ -288,7 +289,8 @@ async function main() {
   const seenTopics = new Set();
   let compared = 0, rowsTotal = 0, values = 0;
   const perRing = [];
-  for (const csvPath of csvPaths) {
+  const compareCsv = !(csvPaths.length === 1 && csvPaths[0] === "-");
+  for (const csvPath of compareCsv ? csvPaths : []) {
     const rows = parseCsv(fs.readFileSync(csvPath, "utf8"));
     const header = rows.shift();
     if (!header || header[0] !== "ring") fail(`${csvPath}: no header starting with 'ring'`);
@@ -327,12 +329,13 @@ async function main() {
     }
   }
   for (const [id, ch] of reader.channelsById) {
-    if (!seenTopics.has(ch.topic) && (byChannel.get(id) || []).length > 0) {
+    if (compareCsv && !seenTopics.has(ch.topic) && (byChannel.get(id) || []).length > 0) {
       fail(`channel ${ch.topic} has messages but no CSV rows to compare with`);
     }
   }
+  const compressions = [...new Set(reader.chunkIndexes.map((c) => c.compression || "none"))].join("/");
   console.log(`mcap-check ok: ${total} messages on ${reader.channelsById.size} channels in ` +
-              `${reader.chunkIndexes.length} chunks (${fileBytes.length} bytes), ${compared} of them equal to ` +
+              `${reader.chunkIndexes.length} ${compressions} chunks (${fileBytes.length} bytes), ${compared} of them equal to ` +
               `${rowsTotal} CSV rows (${values} values); rows/messages per ring: ${perRing.join(", ")}`);
 }
 

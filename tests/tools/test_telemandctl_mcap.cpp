@@ -219,14 +219,16 @@ TEST(TelemandctlMcap, RecordMatchesCsvThroughTheReferenceReader) {
 }
 
 /// Records a short fast lockstep run (speed_factor 0) to an MCAP file; returns its path.
-std::string record_short_run(const std::string& tag) {
+std::string record_short_run(const std::string& tag, const std::vector<std::string>& extra = {}) {
   const std::string instance = unique_instance(tag);
   ShmCleanup cleanup(instance);
   ConfigDir cfg("speed_factor: 0");
   Daemon daemon(cfg.path(), instance);
   EXPECT_TRUE(wait_sim_time(instance, daemon, 0.2)) << daemon.output();
   const std::string mcap = tmp_path(tag + ".mcap");
-  CtlProcess rec({"--instance", instance, "record", "--out", mcap});
+  std::vector<std::string> args = {"--instance", instance, "record", "--out", mcap};
+  args.insert(args.end(), extra.begin(), extra.end());
+  CtlProcess rec(args);
   const double t0 = sim_time_s(instance);
   EXPECT_TRUE(wait_sim_time(instance, daemon, t0 + 2.0)) << daemon.output();
   daemon.stop();
@@ -237,6 +239,21 @@ std::string record_short_run(const std::string& tag) {
 
 void write_bytes(const std::string& path, const std::string& bytes) {
   std::ofstream(path, std::ios::binary).write(bytes.data(), static_cast<std::streamsize>(bytes.size()));
+}
+
+// --compression none: uncompressed chunks, read back by the reference reader (every check of
+// mcap_reference_check.js but the CSV comparison).
+TEST(TelemandctlMcap, UncompressedChunksPassTheReferenceReader) {
+  std::string out;
+  ASSERT_EQ(run_shell("command -v node", out), 0) << "node not found on PATH (Debian package nodejs; make deps)";
+  const std::string mcap = record_short_run("none", {"--compression", "none"});
+  const int rc = run_shell("node '" + kSrc + "/tests/tools/mcap_reference_check.js' '" + node_modules() + "' '" +
+                               mcap + "' -",
+                           out);
+  EXPECT_EQ(rc, 0) << out;
+  EXPECT_NE(out.find(" none chunks ("), std::string::npos) << out;
+  std::printf("%s", out.c_str());
+  ::unlink(mcap.c_str());
 }
 
 // plot reads the MCAP back (its own reader): the default choice is every q_rad_* field of the
