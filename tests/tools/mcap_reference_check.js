@@ -2,6 +2,7 @@
 // rings (the CSV writer is an independent path through telemandctl).
 //
 //   node mcap_reference_check.js NODE_MODULES FILE.mcap FILE1.csv [FILE2.csv ...]
+//   node mcap_reference_check.js NODE_MODULES FILE.mcap -     (every check but the CSV comparison)
 //
 // The MCAP is read with the format's reference reader (@mcap/core McapIndexedReader through the
 // summary section, with @mcap/support's decompressors, and McapStreamReader for a linear pass
@@ -224,14 +225,26 @@ async function main() {
     schemas.set(id, parseSchema(new TextDecoder().decode(schema.data)));
   }
   const byChannel = new Map();
+  const statusOffsets = new Set([0n]), devicesOffsets = [];
   let total = 0, minTime = null, maxTime = null;
   for await (const m of reader.readMessages({ validateCrcs: true })) {
     const fields = schemas.get(m.channelId);
     if (!fields) fail(`message on unknown channel ${m.channelId}`);
     const values = decodeCdr(fields, m.data);
-    const stamp = values.find((v) => v.name === "stamp_ns");
-    if (!stamp || stamp.value !== m.logTime || m.publishTime !== m.logTime) {
-      fail(`message log_time ${m.logTime} / publish_time ${m.publishTime} is not its stamp_ns`);
+    const field = (name) => { const v = values.find((x) => x.name === name); return v && v.value; };
+    const stamp = field("stamp_ns");
+    if (stamp === undefined || m.publishTime !== stamp) fail(`message publish_time ${m.publishTime} is not its stamp_ns`);
+    // log_time: the run clock (docs/recording.md). A lockstep run's status records are stamped
+    // with CLOCK_MONOTONIC: their log_time is sim_time_ns; a devices record's is its stamp moved
+    // by a status record's (stamp_ns - sim_time_ns), checked below once every status is known.
+    const topic = reader.channelsById.get(m.channelId).topic;
+    if (topic === "/telemand/status" && field("clock_mode") === "lockstep") {
+      if (m.logTime !== field("sim_time_ns")) fail(`status log_time ${m.logTime} is not its sim_time_ns`);
+      statusOffsets.add(stamp - m.logTime);
+    } else if (topic === "/telemand/devices") {
+      devicesOffsets.push(stamp - m.logTime);
+    } else if (m.logTime !== stamp) {
+      fail(`${topic}: log_time ${m.logTime} is not its stamp_ns ${stamp}`);
     }
     if (!byChannel.has(m.channelId)) byChannel.set(m.channelId, []);
     const list = byChannel.get(m.channelId);
@@ -240,6 +253,12 @@ async function main() {
     ++total;
     if (minTime === null || m.logTime < minTime) minTime = m.logTime;
     if (maxTime === null || m.logTime > maxTime) maxTime = m.logTime;
+  }
+  if (devicesOffsets.filter((d) => d === 0n).length > 1 && statusOffsets.size > 1) {
+    fail("devices records keep their CLOCK_MONOTONIC stamp as log_time in a lockstep run");
+  }
+  for (const d of devicesOffsets) {
+    if (!statusOffsets.has(d)) fail(`a devices record's log_time is off its stamp by ${d}, no status record's offset`);
   }
   if (BigInt(total) !== stats.messageCount) fail(`read ${total} messages, statistics say ${stats.messageCount}`);
   if (streamMessages !== total) fail(`stream reader saw ${streamMessages} messages, indexed reader ${total}`);
@@ -270,7 +289,8 @@ async function main() {
   const seenTopics = new Set();
   let compared = 0, rowsTotal = 0, values = 0;
   const perRing = [];
-  for (const csvPath of csvPaths) {
+  const compareCsv = !(csvPaths.length === 1 && csvPaths[0] === "-");
+  for (const csvPath of compareCsv ? csvPaths : []) {
     const rows = parseCsv(fs.readFileSync(csvPath, "utf8"));
     const header = rows.shift();
     if (!header || header[0] !== "ring") fail(`${csvPath}: no header starting with 'ring'`);
@@ -309,12 +329,13 @@ async function main() {
     }
   }
   for (const [id, ch] of reader.channelsById) {
-    if (!seenTopics.has(ch.topic) && (byChannel.get(id) || []).length > 0) {
+    if (compareCsv && !seenTopics.has(ch.topic) && (byChannel.get(id) || []).length > 0) {
       fail(`channel ${ch.topic} has messages but no CSV rows to compare with`);
     }
   }
+  const compressions = [...new Set(reader.chunkIndexes.map((c) => c.compression || "none"))].join("/");
   console.log(`mcap-check ok: ${total} messages on ${reader.channelsById.size} channels in ` +
-              `${reader.chunkIndexes.length} chunks (${fileBytes.length} bytes), ${compared} of them equal to ` +
+              `${reader.chunkIndexes.length} ${compressions} chunks (${fileBytes.length} bytes), ${compared} of them equal to ` +
               `${rowsTotal} CSV rows (${values} values); rows/messages per ring: ${perRing.join(", ")}`);
 }
 
