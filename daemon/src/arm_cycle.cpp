@@ -345,6 +345,12 @@ bool ArmCycle::device_clocked() const noexcept {
   return arm.present() && arm.backend->clocks_cycle(arm.index);
 }
 
+bool ArmCycle::clock_stats(tm_clock_stats& out) const noexcept {
+  const SlotDevice& arm = ctx_.device(TM_SLOT_ARM);
+  out = tm_clock_stats{};
+  return arm.present() && arm.backend->clock_stats(arm.index, out);
+}
+
 rt::DeviceWait ArmCycle::wait_device(std::uint64_t deadline_ns, std::uint64_t& ready_ns) noexcept {
   const SlotDevice& arm = ctx_.device(TM_SLOT_ARM);
   const tm_status s = arm.backend->wait_arm(arm.index, deadline_ns, ready_ns);

@@ -1064,6 +1064,26 @@ std::string Runtime::report_json() const {
       j.end_object();
     }
     j.end_object();
+    // Who clocks the cycle (docs/safety.md "Device-clocked cycles"), and a device-clocked arm's
+    // exchange as both sides counted it (backend ABI 2.1 clock_stats).
+    const bool device_clock = m.cfg.clock == ClockMode::kRealtime && t.device_clocked();
+    j.key("clock").value(m.cfg.clock == ClockMode::kLockstep ? "lockstep" : device_clock ? "device" : "timer");
+    tm_clock_stats cs{};
+    if (device_clock && t.clock_stats(cs)) {
+      j.key("device_exchange").begin_object();
+      j.key("states").value(cs.states);
+      j.key("states_lost").value(cs.states_lost);
+      j.key("commands").value(cs.commands);
+      j.key("device_ticks").value(cs.device_ticks);
+      j.key("device_taken").value(cs.device_taken);
+      j.key("device_missed").value(cs.device_missed);
+      j.key("device_longest_miss_run").value(cs.device_longest_miss_run);
+      j.key("device_stops").value(cs.device_stops);
+      j.key("success_rate").value(cs.success_rate);
+      j.key("recent_success_rate").value(cs.recent_success_rate);
+      j.key("stopped").value(cs.stopped != 0);
+      j.end_object();
+    }
     if (!t.is_operator()) {
       const ErrorStats& e = t.avatar_arm()->tracking_error();
       j.key("translation_error_mm").begin_object();

@@ -95,6 +95,9 @@ class ArmCycle {
   /// the reply the last cycle queued and waits for the next state. Not realtime-annotated: the
   /// cycle's one permitted blocking call, outside cycle().
   rt::DeviceWait wait_device(std::uint64_t deadline_ns, std::uint64_t& ready_ns) noexcept;
+  /// A device-clocked arm's exchange counters (backend ABI 2.1 clock_stats); false when the arm
+  /// device gives none. Any thread.
+  bool clock_stats(tm_clock_stats& out) const noexcept;
 
   void request_hold() noexcept { hold_requested_.store(true, std::memory_order_relaxed); }
   /// Control mode (telemandctl mode, docs/modes.md): taken by an operator arm at its next cycle
