@@ -3,12 +3,14 @@ BUILD       ?= build
 JOBS        ?= $(shell nproc)
 CONFIG      ?= config/telemand.yaml
 CMAKE_FLAGS ?=
+# make bench RT_FLOOR_ARGS='--rounds 3 --seconds 60': the cyclictest ratio run (tests/bench/rt_floor.py --help)
+RT_FLOOR_ARGS ?=
 
 # Every Debian package the build, the tests and the tools need.
 DEB_PACKAGES := build-essential cmake pkg-config libeigen3-dev liborocos-kdl-dev liburdfdom-dev \
   libode-dev libyaml-cpp-dev libgtest-dev libgmock-dev libbenchmark-dev libsystemd-dev \
   clang-22 libclang-rt-22-dev clang-format-22 clang-tidy-22 gnuplot-nox python3 cyclonedds-dev cyclonedds-tools openssl iproute2 nftables \
-  nodejs
+  nodejs rt-tests
 
 .PHONY: all deps npm-deps build run test lint bench install clean
 all: build
@@ -66,6 +68,7 @@ test: deps npm-deps
 bench: build
 	cmake --build $(BUILD) -j $(JOBS) --target benchmarks
 	@for b in $(BUILD)/tests/bench/bench_*; do [ -x "$$b" ] && "$$b"; done
+	python3 tests/bench/rt_floor.py --build $(BUILD) --config $(CONFIG) $(RT_FLOOR_ARGS)
 
 install: build
 	cmake --install $(BUILD) $(if $(PREFIX),--prefix $(PREFIX),)

@@ -34,3 +34,10 @@ foreach(src ${TELEMAND_BENCH_SOURCES})
     TELEMAND_PLUGIN_DIR="${TELEMAND_BUILD_PLUGIN_DIR}")
   add_dependencies(benchmarks ${stem})
 endforeach()
+
+# tests/bench/rt_floor.py (wake-up latency against cyclictest, run by `make bench`): its parser,
+# quantiles and ratio table against canned inputs worked out by hand (test_rt_floor.py), and a
+# rewritten variant of the shipped config checked by the daemon. No cyclictest, no timing.
+add_test(NAME bench_rt_floor_parse COMMAND python3 ${CMAKE_CURRENT_SOURCE_DIR}/test_rt_floor.py)
+set_tests_properties(bench_rt_floor_parse PROPERTIES LABELS bench TIMEOUT 120
+  ENVIRONMENT "TELEMAND_SOURCE_DIR=${CMAKE_SOURCE_DIR};TELEMAND_EXE=$<TARGET_FILE:telemand>")
