@@ -11,3 +11,7 @@ foreach(src ${TELEMAND_TESTS_tools})
 endforeach()
 # The device table test runs the shipped configuration with fault_inject wrapping sim_ode.
 add_dependencies(tools_test_telemandctl_devices telemand_fault_inject)
+# udp_impair: the header-only model on fake time, and the binary's two-way relay on loopback.
+target_link_libraries(tools_test_udp_impair PRIVATE udp_impair_model)
+target_compile_definitions(tools_test_udp_impair PRIVATE TELEMAND_UDP_IMPAIR_EXE="$<TARGET_FILE:udp_impair>")
+add_dependencies(tools_test_udp_impair udp_impair)

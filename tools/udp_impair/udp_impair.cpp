@@ -1,35 +1,52 @@
-// udp_impair: a userspace UDP impairment proxy (this kernel has no netem). Every --map listens on
-// one address:port and forwards each datagram to another address:port after the configured
-// impairment, the same in every mapping (so "30 ms each way" is one --delay-ms 30):
-//   delay     --delay-ms D plus a uniform extra in [0, --jitter-ms J]; order is kept (a queue)
+// udp_impair: a userspace UDP impairment proxy (this kernel has no netem). Two kinds of flow, any
+// number of each; the impairment is the same for every flow (so "30 ms each way" is one
+// --delay-ms 30), each flow with its own generator (model.hpp: flow_seed(--seed, flow index)):
+//   --map LISTEN=DEST    one way: datagrams to LISTEN are forwarded to DEST (the DDS link tests)
+//   --relay LISTEN=DEST  both ways, for a client/server protocol (the robot process): datagrams
+//                        from a client to LISTEN go to DEST from an ephemeral port of the proxy;
+//                        DEST's answers to that port go back to the client (the last address that
+//                        sent to LISTEN) from LISTEN. Two flows: forward, then back.
+// Flows are numbered in command-line order (a --relay takes two numbers).
+// Impairment (tools/udp_impair/include/telemand/udp_impair/model.hpp):
+//   delay     --delay-ms D plus a uniform extra in [0, --jitter-ms J); order is kept (a queue)
 //   reorder   with probability --reorder P a datagram is held back a further --reorder-ms R so the
 //             next ones overtake it
 //   loss      with probability --loss P a datagram is dropped
 //   duplicate with probability --duplicate P a datagram is sent twice (the copy 0.1 ms later)
 //   cut       SIGUSR1 drops everything until SIGUSR2 (or --cut-at S --cut-for S, from start)
-// Randomness from --seed. SIGTERM/SIGINT: prints the counts and exits 0. Used by tests/link.
+// Release times are kept to the nanosecond: ppoll() with a nanosecond timeout to the next release,
+// timer slack 1 ns; --rt-priority N runs the proxy SCHED_FIFO (sub-millisecond delays on a busy
+// machine). SIGTERM/SIGINT: prints the counts (all flows, then each flow, then how late the
+// releases were) and exits 0. Used by tests/link and tests/bench/robot_impaired.sh.
 #include <arpa/inet.h>
 #include <netinet/in.h>
 #include <poll.h>
+#include <sched.h>
+#include <sys/mman.h>
+#include <sys/prctl.h>
 #include <sys/socket.h>
 #include <unistd.h>
 
 #include <algorithm>
 #include <cerrno>
+#include <cmath>
 #include <csignal>
 #include <cstdint>
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
 #include <ctime>
-#include <queue>
-#include <random>
 #include <string>
 #include <vector>
 
 #include "telemand/shm/clock.hpp"
+#include "telemand/udp_impair/model.hpp"
 
 namespace {
+
+using telemand::udp_impair::Direction;
+using telemand::udp_impair::Params;
+using telemand::udp_impair::ReleaseQueue;
 
 volatile std::sig_atomic_t g_stop = 0;
 volatile std::sig_atomic_t g_cut = 0;
@@ -47,9 +64,9 @@ void on_uncut(int) {
 [[noreturn]] void usage(const std::string& why) {
   std::fprintf(stderr,
                "udp_impair: %s\n"
-               "usage: udp_impair --map LISTEN_IP:PORT=DEST_IP:PORT [--map ...] [--delay-ms D] [--jitter-ms J]\n"
+               "usage: udp_impair {--map|--relay} LISTEN_IP:PORT=DEST_IP:PORT [...] [--delay-ms D] [--jitter-ms J]\n"
                "                  [--loss P] [--reorder P] [--reorder-ms R] [--duplicate P] [--seed N]\n"
-               "                  [--cut-at S --cut-for S] [--quiet]\n",
+               "                  [--cut-at S --cut-for S] [--rt-priority N] [--quiet]\n",
                why.c_str());
   std::exit(2);
 }
@@ -66,30 +83,97 @@ sockaddr_in parse_addr(const std::string& s) {
   return a;
 }
 
-struct Map {
+std::string addr_text(const sockaddr_in& a) {
+  char ip[INET_ADDRSTRLEN];
+  inet_ntop(AF_INET, &a.sin_addr, ip, sizeof(ip));
+  return std::string(ip) + ":" + std::to_string(ntohs(a.sin_port));
+}
+
+bool same_addr(const sockaddr_in& a, const sockaddr_in& b) {
+  return a.sin_addr.s_addr == b.sin_addr.s_addr && a.sin_port == b.sin_port;
+}
+
+struct Spec {
+  bool relay = false;
   sockaddr_in listen{}, dest{};
-  int fd = -1;       // bound to listen
-  int send_fd = -1;  // unbound: the kernel picks the source address of the route to dest
-  std::uint64_t last_release_ns = 0;
 };
 
-struct Packet {
-  std::uint64_t release_ns;
-  std::uint64_t order;  // tie-break: FIFO among equal release times
-  std::size_t map;
-  std::vector<unsigned char> data;
-  bool operator>(const Packet& o) const {
-    return release_ns != o.release_ns ? release_ns > o.release_ns : order > o.order;
-  }
+// One direction of traffic: what arrives on in_fd leaves on out_fd to dest (a --relay's way back:
+// to the client last seen on the forward flow).
+struct Flow {
+  std::string name;
+  int in_fd = -1;
+  int out_fd = -1;
+  sockaddr_in dest{};
+  bool dest_known = true;
+  int peer_of = -1;             // the way back of a relay: index of its forward flow (whose client is dest)
+  bool from_dest_only = false;  // the way back accepts datagrams from the forward flow's DEST only
+  sockaddr_in source{};         // that DEST
+  Direction dir;
+  std::uint64_t n_in = 0, n_out = 0, n_lost = 0, n_cut = 0, n_dup = 0, n_reordered = 0, n_err = 0, n_no_peer = 0;
+  Flow(const Params& p, std::uint64_t seed) : dir(p, seed) {}
 };
+
+struct Datagram {
+  std::size_t flow;
+  sockaddr_in dest;
+  std::vector<unsigned char> data;
+};
+
+// How late the releases were (send time - release time): 1 µs buckets to 10 ms, then one bucket.
+class Lateness {
+ public:
+  void record(std::uint64_t ns) {
+    const std::uint64_t us = ns / 1000;
+    ++counts_[std::min<std::uint64_t>(us, kBuckets - 1)];
+    max_ns_ = std::max(max_ns_, ns);
+    ++n_;
+  }
+  // Upper edge (µs) of the bucket holding the sample of rank ceil(q n).
+  double quantile_us(double q) const {
+    if (n_ == 0) return 0;
+    const auto rank = std::max<std::uint64_t>(1, static_cast<std::uint64_t>(std::ceil(q * static_cast<double>(n_))));
+    std::uint64_t cum = 0;
+    for (std::size_t b = 0; b < kBuckets; ++b) {
+      cum += counts_[b];
+      if (cum >= rank) return b == kBuckets - 1 ? static_cast<double>(max_ns_) / 1e3 : static_cast<double>(b + 1);
+    }
+    return static_cast<double>(max_ns_) / 1e3;
+  }
+  double max_us() const { return static_cast<double>(max_ns_) / 1e3; }
+
+ private:
+  static constexpr std::size_t kBuckets = 10'001;
+  std::vector<std::uint64_t> counts_ = std::vector<std::uint64_t>(kBuckets, 0);
+  std::uint64_t max_ns_ = 0, n_ = 0;
+};
+
+int udp_socket(const sockaddr_in* bind_to) {
+  const int fd = socket(AF_INET, SOCK_DGRAM | SOCK_NONBLOCK, 0);
+  if (fd < 0) {
+    std::fprintf(stderr, "udp_impair: socket: %s\n", std::strerror(errno));
+    std::exit(1);
+  }
+  const int one = 1;
+  setsockopt(fd, SOL_SOCKET, SO_REUSEADDR, &one, sizeof(one));
+  const int buf = 4 << 20;
+  setsockopt(fd, SOL_SOCKET, SO_RCVBUF, &buf, sizeof(buf));
+  setsockopt(fd, SOL_SOCKET, SO_SNDBUF, &buf, sizeof(buf));
+  if (bind_to != nullptr && bind(fd, reinterpret_cast<const sockaddr*>(bind_to), sizeof(*bind_to)) != 0) {
+    std::fprintf(stderr, "udp_impair: bind %s: %s\n", addr_text(*bind_to).c_str(), std::strerror(errno));
+    std::exit(1);
+  }
+  return fd;
+}
 
 }  // namespace
 
 int main(int argc, char** argv) {
-  std::vector<Map> maps;
-  double delay_ms = 0, jitter_ms = 0, loss = 0, reorder = 0, reorder_ms = 2.0, duplicate = 0;
+  std::vector<Spec> specs;
+  Params params;
   double cut_at_s = -1, cut_for_s = 0;
   std::uint64_t seed = 1;
+  int rt_priority = 0;
   bool quiet = false;
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
@@ -104,56 +188,83 @@ int main(int argc, char** argv) {
       if (end == v.c_str() || *end != '\0' || d < 0) usage(a + ": expected a non-negative number, found \"" + v + "\"");
       return d;
     };
-    if (a == "--map") {
+    if (a == "--map" || a == "--relay") {
       const std::string v = next();
       const auto eq = v.find('=');
-      if (eq == std::string::npos) usage("--map: expected LISTEN_IP:PORT=DEST_IP:PORT, found \"" + v + "\"");
-      Map m;
-      m.listen = parse_addr(v.substr(0, eq));
-      m.dest = parse_addr(v.substr(eq + 1));
-      maps.push_back(m);
+      if (eq == std::string::npos) usage(a + ": expected LISTEN_IP:PORT=DEST_IP:PORT, found \"" + v + "\"");
+      specs.push_back(Spec{a == "--relay", parse_addr(v.substr(0, eq)), parse_addr(v.substr(eq + 1))});
     } else if (a == "--delay-ms") {
-      delay_ms = num();
+      params.delay_ms = num();
     } else if (a == "--jitter-ms") {
-      jitter_ms = num();
+      params.jitter_ms = num();
     } else if (a == "--loss") {
-      loss = num();
+      params.loss = num();
     } else if (a == "--reorder") {
-      reorder = num();
+      params.reorder = num();
     } else if (a == "--reorder-ms") {
-      reorder_ms = num();
+      params.reorder_ms = num();
     } else if (a == "--duplicate") {
-      duplicate = num();
+      params.duplicate = num();
     } else if (a == "--seed") {
       seed = static_cast<std::uint64_t>(num());
     } else if (a == "--cut-at") {
       cut_at_s = num();
     } else if (a == "--cut-for") {
       cut_for_s = num();
+    } else if (a == "--rt-priority") {
+      rt_priority = static_cast<int>(num());
+      if (rt_priority < 1 || rt_priority > 99) usage("--rt-priority: expected 1..99");
     } else if (a == "--quiet") {
       quiet = true;
     } else {
       usage("unknown argument \"" + a + "\"");
     }
   }
-  if (maps.empty()) usage("no --map given");
-  if (loss > 1 || reorder > 1 || duplicate > 1) usage("probabilities must be in [0, 1]");
+  if (specs.empty()) usage("no --map or --relay given");
+  if (params.loss > 1 || params.reorder > 1 || params.duplicate > 1) usage("probabilities must be in [0, 1]");
 
-  for (auto& m : maps) {
-    m.fd = socket(AF_INET, SOCK_DGRAM | SOCK_NONBLOCK, 0);
-    const int one = 1;
-    setsockopt(m.fd, SOL_SOCKET, SO_REUSEADDR, &one, sizeof(one));
-    const int buf = 4 << 20;
-    setsockopt(m.fd, SOL_SOCKET, SO_RCVBUF, &buf, sizeof(buf));
-    setsockopt(m.fd, SOL_SOCKET, SO_SNDBUF, &buf, sizeof(buf));
-    m.send_fd = socket(AF_INET, SOCK_DGRAM, 0);
-    setsockopt(m.send_fd, SOL_SOCKET, SO_SNDBUF, &buf, sizeof(buf));
-    if (bind(m.fd, reinterpret_cast<sockaddr*>(&m.listen), sizeof(m.listen)) != 0) {
-      char ip[INET_ADDRSTRLEN];
-      inet_ntop(AF_INET, &m.listen.sin_addr, ip, sizeof(ip));
-      std::fprintf(stderr, "udp_impair: bind %s:%d: %s\n", ip, ntohs(m.listen.sin_port), std::strerror(errno));
-      return 1;
+  // Release times to the nanosecond: no timer slack on the ppoll() timeouts.
+  prctl(PR_SET_TIMERSLACK, 1UL, 0UL, 0UL, 0UL);
+  if (rt_priority > 0) {
+    mlockall(MCL_CURRENT | MCL_FUTURE);
+    sched_param sp{};
+    sp.sched_priority = rt_priority;
+    if (sched_setscheduler(0, SCHED_FIFO, &sp) != 0) {
+      std::fprintf(stderr, "udp_impair: SCHED_FIFO %d refused (%s): running SCHED_OTHER\n", rt_priority,
+                   std::strerror(errno));
     }
+  }
+
+  std::vector<Flow> flows;
+  for (const Spec& s : specs) {
+    if (!s.relay) {
+      Flow f(params, telemand::udp_impair::flow_seed(seed, flows.size()));
+      f.name = addr_text(s.listen) + "->" + addr_text(s.dest);
+      f.in_fd = udp_socket(&s.listen);
+      f.out_fd = udp_socket(nullptr);  // unbound: the kernel picks the source address of the route to dest
+      f.dest = s.dest;
+      flows.push_back(std::move(f));
+      continue;
+    }
+    const int listen_fd = udp_socket(&s.listen);
+    sockaddr_in any{};  // an ephemeral port of its own, so DEST's answers can be told from the rest
+    any.sin_family = AF_INET;
+    const int upstream_fd = udp_socket(&any);
+    Flow fwd(params, telemand::udp_impair::flow_seed(seed, flows.size()));
+    fwd.name = "relay " + addr_text(s.listen) + "->" + addr_text(s.dest);
+    fwd.in_fd = listen_fd;
+    fwd.out_fd = upstream_fd;
+    fwd.dest = s.dest;
+    flows.push_back(std::move(fwd));
+    Flow back(params, telemand::udp_impair::flow_seed(seed, flows.size()));
+    back.name = "relay " + addr_text(s.dest) + "->client of " + addr_text(s.listen);
+    back.in_fd = upstream_fd;
+    back.out_fd = listen_fd;
+    back.dest_known = false;
+    back.peer_of = static_cast<int>(flows.size()) - 1;
+    back.from_dest_only = true;
+    back.source = s.dest;
+    flows.push_back(std::move(back));
   }
   struct sigaction sa{};
   sa.sa_handler = on_stop;
@@ -164,88 +275,115 @@ int main(int argc, char** argv) {
   sa.sa_handler = on_uncut;
   sigaction(SIGUSR2, &sa, nullptr);
 
-  std::mt19937_64 rng(seed);
-  std::uniform_real_distribution<double> u01(0.0, 1.0);
-  std::priority_queue<Packet, std::vector<Packet>, std::greater<>> queue;
-  std::uint64_t order = 0;
-  std::uint64_t n_in = 0, n_out = 0, n_lost = 0, n_cut = 0, n_dup = 0, n_reordered = 0, n_err = 0;
+  ReleaseQueue<Datagram> queue;
+  Lateness lateness;
   const std::uint64_t start = telemand::shm::monotonic_ns();
-  std::vector<pollfd> pfds(maps.size());
-  for (std::size_t i = 0; i < maps.size(); ++i) pfds[i] = {maps[i].fd, POLLIN, 0};
+  std::vector<pollfd> pfds(flows.size());
+  for (std::size_t i = 0; i < flows.size(); ++i) pfds[i] = {flows[i].in_fd, POLLIN, 0};
   std::vector<unsigned char> buf(65536);
+  constexpr std::uint64_t kIdleNs = 100'000'000;
 
   while (g_stop == 0) {
     std::uint64_t now = telemand::shm::monotonic_ns();
-    int timeout_ms = 100;
+    std::uint64_t wait_ns = kIdleNs;
     if (!queue.empty()) {
-      const std::uint64_t due = queue.top().release_ns;
-      timeout_ms = due <= now ? 0 : static_cast<int>(std::min<std::uint64_t>((due - now + 999'999) / 1'000'000, 100));
+      const std::uint64_t due = queue.next_release_ns();
+      wait_ns = due <= now ? 0 : std::min(due - now, kIdleNs);
     }
-    // poll() has ms resolution; the last millisecond is spun with a zero timeout.
-    if (!queue.empty() && queue.top().release_ns - now < 1'000'000) timeout_ms = 0;
-    const int r = poll(pfds.data(), pfds.size(), timeout_ms);
+    timespec timeout{};
+    timeout.tv_sec = static_cast<time_t>(wait_ns / 1'000'000'000);
+    timeout.tv_nsec = static_cast<long>(wait_ns % 1'000'000'000);
+    const int r = ppoll(pfds.data(), pfds.size(), &timeout, nullptr);
     now = telemand::shm::monotonic_ns();
     const double t_s = static_cast<double>(now - start) * 1e-9;
     const bool cut = g_cut != 0 || (cut_at_s >= 0 && t_s >= cut_at_s && t_s < cut_at_s + cut_for_s);
     if (r > 0) {
-      for (std::size_t i = 0; i < maps.size(); ++i) {
+      for (std::size_t i = 0; i < flows.size(); ++i) {
         if ((pfds[i].revents & POLLIN) == 0) continue;
+        Flow& f = flows[i];
         for (;;) {
-          const ssize_t n = recv(maps[i].fd, buf.data(), buf.size(), 0);
+          sockaddr_in from{};
+          socklen_t from_len = sizeof(from);
+          const ssize_t n = recvfrom(f.in_fd, buf.data(), buf.size(), 0, reinterpret_cast<sockaddr*>(&from), &from_len);
           if (n < 0) break;
-          ++n_in;
+          if (f.from_dest_only && !same_addr(from, f.source)) continue;  // not from the relay's DEST
+          ++f.n_in;
+          // A relay's forward flow: the sender is the client the answers go back to.
+          for (Flow& b : flows) {
+            if (b.peer_of == static_cast<int>(i)) {
+              b.dest = from;
+              b.dest_known = true;
+            }
+          }
+          const telemand::udp_impair::Verdict v = f.dir.admit(now);  // always: fates depend on k only
           if (cut) {
-            ++n_cut;
+            ++f.n_cut;
             continue;
           }
-          if (loss > 0 && u01(rng) < loss) {
-            ++n_lost;
+          if (!f.dest_known) {
+            ++f.n_no_peer;
             continue;
           }
-          Map& m = maps[i];
-          auto d_ns = static_cast<std::uint64_t>((delay_ms + jitter_ms * u01(rng)) * 1e6);
-          std::uint64_t release = std::max(now + d_ns, m.last_release_ns);  // a queue keeps order
-          m.last_release_ns = release;
-          if (reorder > 0 && u01(rng) < reorder) {
-            release += static_cast<std::uint64_t>(reorder_ms * 1e6);  // overtaken by the next ones
-            ++n_reordered;
+          if (v.lost) {
+            ++f.n_lost;
+            continue;
           }
-          Packet p{release, order++, i, std::vector<unsigned char>(buf.begin(), buf.begin() + n)};
-          if (duplicate > 0 && u01(rng) < duplicate) {
-            Packet c = p;
-            c.release_ns += 100'000;
-            c.order = order++;
-            queue.push(std::move(c));
-            ++n_dup;
+          if (v.reordered) ++f.n_reordered;
+          if (v.copies == 2) ++f.n_dup;
+          for (int c = 0; c < v.copies; ++c) {
+            queue.push(v.release_ns[c], Datagram{i, f.dest, std::vector<unsigned char>(buf.begin(), buf.begin() + n)});
           }
-          queue.push(std::move(p));
         }
       }
     }
     now = telemand::shm::monotonic_ns();
-    while (!queue.empty() && queue.top().release_ns <= now) {
-      const Packet& p = queue.top();
-      const Map& m = maps[p.map];
-      if (sendto(m.send_fd, p.data.data(), p.data.size(), 0, reinterpret_cast<const sockaddr*>(&m.dest),
-                 sizeof(m.dest)) < 0) {
-        ++n_err;
+    queue.pop_due(now, [&](std::uint64_t release_ns, const Datagram& d) {
+      Flow& f = flows[d.flow];
+      if (sendto(f.out_fd, d.data.data(), d.data.size(), 0, reinterpret_cast<const sockaddr*>(&d.dest),
+                 sizeof(d.dest)) < 0) {
+        ++f.n_err;
       } else {
-        ++n_out;
+        ++f.n_out;
       }
-      queue.pop();
-    }
+      lateness.record(telemand::shm::monotonic_ns() - release_ns);
+    });
   }
   if (!quiet) {
-    std::fprintf(stderr,
-                 "udp_impair: in %llu out %llu lost %llu cut %llu duplicated %llu reordered %llu send_errors %llu\n",
-                 static_cast<unsigned long long>(n_in), static_cast<unsigned long long>(n_out),
-                 static_cast<unsigned long long>(n_lost), static_cast<unsigned long long>(n_cut),
-                 static_cast<unsigned long long>(n_dup), static_cast<unsigned long long>(n_reordered),
-                 static_cast<unsigned long long>(n_err));
+    Flow total(params, 0);
+    for (const Flow& f : flows) {
+      total.n_in += f.n_in;
+      total.n_out += f.n_out;
+      total.n_lost += f.n_lost;
+      total.n_cut += f.n_cut;
+      total.n_dup += f.n_dup;
+      total.n_reordered += f.n_reordered;
+      total.n_err += f.n_err;
+      total.n_no_peer += f.n_no_peer;
+    }
+    auto line = [](const char* head, const Flow& f) {
+      std::fprintf(stderr,
+                   "%s in %llu out %llu lost %llu cut %llu duplicated %llu reordered %llu send_errors %llu no_peer "
+                   "%llu\n",
+                   head, static_cast<unsigned long long>(f.n_in), static_cast<unsigned long long>(f.n_out),
+                   static_cast<unsigned long long>(f.n_lost), static_cast<unsigned long long>(f.n_cut),
+                   static_cast<unsigned long long>(f.n_dup), static_cast<unsigned long long>(f.n_reordered),
+                   static_cast<unsigned long long>(f.n_err), static_cast<unsigned long long>(f.n_no_peer));
+    };
+    for (std::size_t i = 0; i < flows.size(); ++i) {
+      const std::string head = "udp_impair: flow " + std::to_string(i) + " " + flows[i].name + ":";
+      line(head.c_str(), flows[i]);
+    }
+    std::fprintf(stderr, "udp_impair: release late by p50 %.0f us, p99 %.0f us, p99.9 %.0f us, max %.0f us\n",
+                 lateness.quantile_us(0.5), lateness.quantile_us(0.99), lateness.quantile_us(0.999), lateness.max_us());
+    line("udp_impair:", total);  // last: tests/link read the last "udp_impair: in " line
   }
-  for (auto& m : maps) {
-    close(m.fd);
-    close(m.send_fd);
+  std::vector<int> fds;
+  for (const Flow& f : flows) {
+    fds.push_back(f.in_fd);
+    fds.push_back(f.out_fd);
   }
+  std::sort(fds.begin(), fds.end());
+  fds.erase(std::unique(fds.begin(), fds.end()), fds.end());
+  for (const int fd : fds) close(fd);
   return 0;
 }
