@@ -357,6 +357,25 @@ def write_variant(config_path: str, tmpdir: str, name: str, sim: dict | None, ar
     return path
 
 
+def robot_config_text(text: str, source: str, host: str, port: int) -> str:
+    """docs/robot_udp.md "One configuration file for both processes": the config's `backend:`
+    block becomes the instance `sim` (the robot process's simulation, telemand-robot --backend sim)
+    beside the instance `robot` (plugin robot_udp at host:port), the daemon's default_backend."""
+    m = re.search(r"^backend:\n((?:[ ].*\n)*)", text, re.M)
+    if not m:
+        raise SystemExit(f"{source}: expected a top-level 'backend:' block to rewrite, found none")
+    sim_block = "".join("  " + line + "\n" for line in m.group(1).splitlines())
+    new = ("backends:\n  sim:\n" + sim_block + "  robot:\n    plugin: robot_udp\n"
+           f"    options: {{host: {host}, base_port: {port}}}\n" + "default_backend: robot\n")
+    return text[:m.start()] + new + text[m.end():]
+
+
+def write_robot_config(config_path: str, dst: str, host: str, port: int) -> str:
+    with open(dst, "w", encoding="utf-8") as f:
+        f.write(robot_config_text(slurp(config_path), config_path, host, port))
+    return dst
+
+
 def variants(period_us: float) -> dict[str, dict]:
     """The placement/priority variants measured for docs/BENCHMARKS.md (None: keep the config's)."""
     def arms_with(f):
@@ -431,6 +450,13 @@ def main(argv: list[str]) -> int:
                     "(adds a device-clocked daemon run to every round)")
     ap.add_argument("--robot-cmd", help="command started before each device-clocked run and stopped after it "
                     "(the robot process serving --device-config's arms)")
+    ap.add_argument("--device-clocked", action="store_true",
+                    help="add a device-clocked daemon run to every round: the arms on the robot process "
+                    "(telemand-robot on loopback, docs/robot_udp.md) with the config's realtime settings")
+    ap.add_argument("--robot-port", type=int, default=47700, help="the robot process's base port (--device-clocked)")
+    ap.add_argument("--write-robot-config", nargs=2, metavar=("CONFIG", "OUT"),
+                    help="no run: write CONFIG rewritten for the robot process (both instances) to OUT")
+    ap.add_argument("--robot-host", default="127.0.0.1", help="robot_udp host in --write-robot-config")
     ap.add_argument("--json", help="write every figure here")
     ap.add_argument("--keep", action="store_true", help="keep the work directory (raw outputs)")
     ap.add_argument("--table-from", nargs="+", metavar="FILE",
@@ -438,6 +464,9 @@ def main(argv: list[str]) -> int:
                     "against two cyclictest outputs (all arms compared with the given cyclictest files)")
     args = ap.parse_args(argv)
 
+    if args.write_robot_config:
+        write_robot_config(args.write_robot_config[0], args.write_robot_config[1], args.robot_host, args.robot_port)
+        return 0
     if args.table_from:
         if len(args.table_from) != 3:
             ap.error("--table-from: expected CT_BEFORE.txt CT_AFTER.txt REPORT.json")
@@ -475,7 +504,21 @@ def main(argv: list[str]) -> int:
             configs[n] = args.config if not v else write_variant(
                 args.config, workdir, n, v.get("sim"), v.get("arms"), v.get("lock_memory"))
         kinds = [("timer", n, configs[n]) for n in names]
-        if args.device_config:
+        robot_cmd = args.robot_cmd
+        if args.device_clocked:
+            robot = os.path.join(args.build, "tools", "robot", "telemand-robot")
+            if not os.access(robot, os.X_OK):
+                print(f"rt_floor: {robot} not found: build first (make build)", file=sys.stderr)
+                return 2
+            base = configs[names[0]]
+            if base == args.config:  # a copy of the directory, so the config's relative paths hold
+                base = write_variant(args.config, workdir, "robot", None, None, None)
+            cfg = write_robot_config(base, os.path.join(os.path.dirname(base), "robot.yaml"), "127.0.0.1",
+                                     args.robot_port)
+            kinds.append(("device", "device-clocked", cfg))
+            robot_cmd = (f"exec {robot} --config {cfg} --backend sim --bind 127.0.0.1 --port {args.robot_port} "
+                         f"--report {workdir}/robot_$ROUND.json")
+        elif args.device_config:
             kinds.append(("device", "device-clocked", args.device_config))
         # The cyclictest groups: the union over every configuration run (distinct priorities,
         # the largest thread count seen at each).
@@ -500,8 +543,8 @@ def main(argv: list[str]) -> int:
             daemon_runs = []
             for kind, n, cfg in kinds:
                 robot = None
-                if kind == "device" and args.robot_cmd:
-                    robot = subprocess.Popen(args.robot_cmd, shell=True, start_new_session=True,
+                if kind == "device" and robot_cmd:
+                    robot = subprocess.Popen(robot_cmd.replace("$ROUND", str(r)), shell=True, start_new_session=True,
                                              stdout=open(os.path.join(workdir, f"r{r}_robot.log"), "w"),
                                              stderr=subprocess.STDOUT)
                     time.sleep(1.0)

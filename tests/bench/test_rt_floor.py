@@ -157,6 +157,17 @@ class Variants(unittest.TestCase):
                 r = subprocess.run([TELEMAND, "--config", path, "--check-config"], capture_output=True, text=True)
                 self.assertEqual(r.returncode, 0, r.stdout + r.stderr)
 
+    def test_robot_config(self):
+        # docs/robot_udp.md: the backend block becomes instance sim, beside instance robot.
+        text = "instance: x\nbackend:\n  plugin: sim_ode   # comment\n  options:\n    contact: {mu: 0.5}\n\noperator:\n  a: 1\n"
+        out = rf.robot_config_text(text, "t.yaml", "169.254.41.2", 47600)
+        self.assertEqual(out, "instance: x\nbackends:\n  sim:\n    plugin: sim_ode   # comment\n    options:\n"
+                              "      contact: {mu: 0.5}\n  robot:\n    plugin: robot_udp\n"
+                              "    options: {host: 169.254.41.2, base_port: 47600}\ndefault_backend: robot\n"
+                              "\noperator:\n  a: 1\n")
+        with self.assertRaisesRegex(SystemExit, "t.yaml: expected a top-level 'backend:' block"):
+            rf.robot_config_text("backends:\n  a: {}\n", "t.yaml", "h", 1)
+
 
 if __name__ == "__main__":
     unittest.main(verbosity=2)
