@@ -6,14 +6,15 @@ latency against cyclictest"):
 
     cyclictest | daemon timer-clocked | [daemon device-clocked] | cyclictest | ... | cyclictest
 
---rounds R gives R daemon runs of each kind and R + 1 cyclictest runs, so every daemon run has a
-cyclictest run just before and just after it. cyclictest mirrors the daemon's realtime threads:
+--rounds R gives R daemon runs of each configuration and R + 1 cyclictest runs, so every daemon
+run has a cyclictest run before and after it. cyclictest mirrors the daemon's realtime threads:
 one cyclictest process per distinct SCHED_FIFO priority among the simulation thread and the four
 arm threads, with as many threads as the daemon has at that priority, all at the daemon's period
 (-i), memory locked (-m), clock_nanosleep(TIMER_ABSTIME) on CLOCK_MONOTONIC (cyclictest's default,
-as rt::PeriodicThread), unpinned (the same floor for every placement variant). Each arm thread is
-compared with the pooled histogram of the cyclictest threads at its own priority from the two
-adjacent cyclictest runs.
+as rt::PeriodicThread), unpinned (the same floor for every placement variant). Configurations with
+the same priorities share their cyclictest runs (per round: cyclictest, then their daemon runs).
+Each arm thread is compared with the pooled histogram of the cyclictest threads at its own
+priority from the cyclictest run just before its daemon run and the next one of the same kind.
 
 Quantiles are taken the way the daemon takes them (rt::LatencyHistogram::quantile_ns): the sample
 of rank ceil(q * n), reported as the upper edge of its bucket in the daemon's bucket scheme (1 µs
@@ -520,52 +521,68 @@ def main(argv: list[str]) -> int:
                          f"--report {workdir}/robot_$ROUND.json")
         elif args.device_config:
             kinds.append(("device", "device-clocked", args.device_config))
-        # The cyclictest groups: the union over every configuration run (distinct priorities,
-        # the largest thread count seen at each).
-        groups: dict[int, int] = {}
+        # cyclictest mirrors each configuration's threads: one group (priority, thread count) per
+        # distinct priority. Configurations with the same groups share their cyclictest runs: per
+        # round, for each distinct set of groups, cyclictest and then those configurations' daemon
+        # runs; a last cyclictest run per set ends the run. A daemon run of round r is compared with
+        # its set's cyclictest runs of rounds r and r + 1 (just before it, and the next one).
         rt_of = {}
+        structure_of = {}
+        structures: list[tuple] = []
         for _, n, cfg in kinds:
             _, sim, arms_rt = read_rt_settings(slurp(cfg))
             rt_of[n] = arms_rt
             count: dict[int, int] = {}
             for p in [sim["priority"]] + [a["priority"] for a in arms_rt.values()]:
                 count[p] = count.get(p, 0) + 1
-            for p, c in count.items():
-                groups[p] = max(groups.get(p, 0), c)
-        group_list = sorted(groups.items(), reverse=True)
+            st = tuple(sorted(count.items(), reverse=True))
+            structure_of[n] = st
+            if st not in structures:
+                structures.append(st)
+
+        def label(st):
+            return ", ".join(f"{p}x{c}" for p, c in st)
+
         print(f"rt_floor: {args.rounds} rounds of {args.seconds:g} s; cyclictest groups (priority x threads): "
-              + ", ".join(f"{p}x{c}" for p, c in group_list) + f"; load {os.getloadavg()[0]:.1f}", flush=True)
-        cts = []
+              + "; ".join(label(st) for st in structures) + f"; load {os.getloadavg()[0]:.1f}", flush=True)
+        cts: dict[tuple, list] = {st: [] for st in structures}
         tables: dict[str, list[list[dict]]] = {n: [] for _, n, _ in kinds}
         raw = {n: [] for _, n, _ in kinds}
-        cts.append(run_cyclictest(group_list, args.seconds, period_us, args.histogram_us, workdir, "ct0"))
-        for r in range(args.rounds):
-            daemon_runs = []
-            for kind, n, cfg in kinds:
-                robot = None
-                if kind == "device" and robot_cmd:
-                    robot = subprocess.Popen(robot_cmd.replace("$ROUND", str(r)), shell=True, start_new_session=True,
-                                             stdout=open(os.path.join(workdir, f"r{r}_robot.log"), "w"),
-                                             stderr=subprocess.STDOUT)
-                    time.sleep(1.0)
-                try:
-                    daemon_runs.append((n, run_daemon(telemand, cfg, args.seconds, workdir, f"r{r}_{n}")))
-                finally:
-                    if robot is not None:
-                        os.killpg(robot.pid, signal.SIGTERM)
-                        robot.wait()
-            cts.append(run_cyclictest(group_list, args.seconds, period_us, args.histogram_us, workdir, f"ct{r + 1}"))
-            for n, d in daemon_runs:
-                rows = ratio_rows(d, floors_for(rt_of[n], cts[r], cts[r + 1]))
-                tables[n].append(rows)
-                raw[n].append(rows)
-                print_table(f"round {r + 1}, {n} (load {os.getloadavg()[0]:.1f}): daemon µs (cyclictest µs) ratio",
-                            rows)
-                sys.stdout.flush()
+        pending = []
+        for r in range(args.rounds + 1):
+            for si, st in enumerate(structures):
+                cts[st].append(run_cyclictest(list(st), args.seconds, period_us, args.histogram_us, workdir,
+                                              f"ct{r}_{si}"))
+                for n, d, rr in [x for x in pending if structure_of[x[0]] == st]:
+                    rows = ratio_rows(d, floors_for(rt_of[n], cts[st][rr], cts[st][rr + 1]))
+                    tables[n].append(rows)
+                    raw[n].append(rows)
+                    print_table(f"round {rr + 1}, {n} (load {os.getloadavg()[0]:.1f}): daemon µs (cyclictest µs) "
+                                "ratio", rows)
+                    sys.stdout.flush()
+                pending = [x for x in pending if structure_of[x[0]] != st]
+                if r == args.rounds:
+                    continue
+                for kind, n, cfg in kinds:
+                    if structure_of[n] != st:
+                        continue
+                    robot = None
+                    if kind == "device" and robot_cmd:
+                        log = open(os.path.join(workdir, f"r{r}_robot.log"), "w")
+                        robot = subprocess.Popen(robot_cmd.replace("$ROUND", str(r)), shell=True,
+                                                 start_new_session=True, stdout=log, stderr=subprocess.STDOUT)
+                        log.close()
+                        time.sleep(1.0)
+                    try:
+                        pending.append((n, run_daemon(telemand, cfg, args.seconds, workdir, f"r{r}_{n}"), r))
+                    finally:
+                        if robot is not None:
+                            os.killpg(robot.pid, signal.SIGTERM)
+                            robot.wait()
         for n, rounds in tables.items():
             print(f"\n== {n} ==")
             results["variants"][n] = {"summary": summarize(rounds), "rounds": raw[n]}
-        results["cyclictest_groups"] = group_list
+        results["cyclictest_groups"] = {n: list(st) for n, st in structure_of.items()}
         if args.json:
             with open(args.json, "w") as f:
                 json.dump(results, f, indent=1)
