@@ -8,13 +8,14 @@ latency against cyclictest"):
 
 --rounds R gives R daemon runs of each configuration and R + 1 cyclictest runs, so every daemon
 run has a cyclictest run before and after it. cyclictest mirrors the daemon's realtime threads:
-one cyclictest process per distinct SCHED_FIFO priority among the simulation thread and the four
-arm threads, with as many threads as the daemon has at that priority, all at the daemon's period
-(-i), memory locked (-m), clock_nanosleep(TIMER_ABSTIME) on CLOCK_MONOTONIC (cyclictest's default,
-as rt::PeriodicThread), unpinned (the same floor for every placement variant). Configurations with
-the same priorities share their cyclictest runs (per round: cyclictest, then their daemon runs).
-Each arm thread is compared with the pooled histogram of the cyclictest threads at its own
-priority from the cyclictest run just before its daemon run and the next one of the same kind.
+one single-thread cyclictest process per daemon thread (the simulation thread and the four arm
+threads), at that thread's SCHED_FIFO priority and phase within the period (--secaligned=PHASE:
+a common full-second origin, so the relative phases are the daemon's), at the daemon's period
+(-i), memory locked (-m), clock_nanosleep(TIMER_ABSTIME) on CLOCK_MONOTONIC (cyclictest's
+default, as rt::PeriodicThread), unpinned (the same floor for every placement variant).
+Configurations with the same priorities and phases share their cyclictest runs (per round:
+cyclictest, then their daemon runs). Each arm thread is compared with its cyclictest twin (same
+priority, same phase) from the cyclictest run just before its daemon run and the next one.
 
 Quantiles are taken the way the daemon takes them (rt::LatencyHistogram::quantile_ns): the sample
 of rank ceil(q * n), reported as the upper edge of its bucket in the daemon's bucket scheme (1 µs
@@ -399,24 +400,33 @@ def variants(period_us: float) -> dict[str, dict]:
 # Running
 
 
-def run_cyclictest(groups: list[tuple[int, int]], seconds: float, period_us: float, hist_us: int,
-                   workdir: str, tag: str) -> dict[int, list[CtThread]]:
-    """One cyclictest process per (priority, thread count), all at once; returns threads by priority."""
+def run_cyclictest(threads: list[tuple[int, float]], seconds: float, period_us: float, hist_us: int,
+                   workdir: str, tag: str) -> list[CtThread]:
+    """One single-thread cyclictest process per daemon thread (priority, phase_us), all at once,
+    each woken at its phase within the period (--secaligned: the same full-second origin for
+    all, so the relative phases are the daemon's); returns their histograms in that order."""
     procs = []
-    for prio, n in groups:
-        out = open(os.path.join(workdir, f"{tag}_p{prio}.txt"), "w")
-        cmd = ["cyclictest", "-q", "-m", "-t", str(n), "-p", str(prio), "-i", str(int(period_us)),
-               "-D", f"{int(seconds)}", "-h", str(hist_us)]
-        procs.append((prio, cmd, out, subprocess.Popen(cmd, stdout=out, stderr=subprocess.STDOUT)))
-    result = {}
-    for prio, cmd, out, p in procs:
+    for i, (prio, phase_us) in enumerate(threads):
+        out = open(os.path.join(workdir, f"{tag}_t{i}.txt"), "w")
+        cmd = ["cyclictest", "-q", "-m", "-t", "1", "-p", str(prio), "-i", str(int(period_us)),
+               "-D", f"{int(seconds)}", "-h", str(hist_us), f"--secaligned={int(round(phase_us))}"]
+        procs.append((cmd, out, subprocess.Popen(cmd, stdout=out, stderr=subprocess.STDOUT)))
+    result = []
+    for cmd, out, p in procs:
         rc = p.wait()
         out.close()
         text = slurp(out.name)
         if rc != 0:
             raise SystemExit(f"{' '.join(cmd)} exited {rc}:\n{text[-2000:]}")
-        result[prio] = parse_cyclictest(text)
+        result.append(parse_cyclictest(text)[0])
     return result
+
+
+def mirror_threads(sim: dict, arms_rt: dict[str, dict]) -> tuple:
+    """The daemon's realtime threads as cyclictest twins: (priority, phase_us), the simulation
+    thread first, then the arms in ARMS order."""
+    return tuple([(sim["priority"], float(sim["phase_us"]))] +
+                 [(arms_rt[a]["priority"], float(arms_rt[a]["phase_us"])) for a in ARMS])
 
 
 def run_daemon(telemand: str, config: str, seconds: float, workdir: str, tag: str,
@@ -433,8 +443,9 @@ def run_daemon(telemand: str, config: str, seconds: float, workdir: str, tag: st
     return parse_report(slurp(report), report)
 
 
-def floors_for(arms_rt: dict[str, dict], before: dict[int, list[CtThread]], after: dict[int, list[CtThread]]):
-    return {arm: pooled(before[rt["priority"]] + after[rt["priority"]]) for arm, rt in arms_rt.items()}
+def floors_for(before: list[CtThread], after: list[CtThread]) -> dict[str, CtThread]:
+    """Each arm's floor: its cyclictest twin (same priority and phase) of the runs before and after."""
+    return {arm: before[1 + i].merged(after[1 + i]) for i, arm in enumerate(ARMS)}
 
 
 def main(argv: list[str]) -> int:
@@ -521,29 +532,25 @@ def main(argv: list[str]) -> int:
                          f"--report {workdir}/robot_$ROUND.json")
         elif args.device_config:
             kinds.append(("device", "device-clocked", args.device_config))
-        # cyclictest mirrors each configuration's threads: one group (priority, thread count) per
-        # distinct priority. Configurations with the same groups share their cyclictest runs: per
-        # round, for each distinct set of groups, cyclictest and then those configurations' daemon
-        # runs; a last cyclictest run per set ends the run. A daemon run of round r is compared with
-        # its set's cyclictest runs of rounds r and r + 1 (just before it, and the next one).
-        rt_of = {}
+        # cyclictest mirrors each configuration's threads (priority and phase of each). Configurations
+        # with the same threads share their cyclictest runs: per round, for each distinct set,
+        # cyclictest and then those configurations' daemon runs; a last cyclictest run per set ends
+        # the run. A daemon run of round r is compared with its set's cyclictest runs of rounds r
+        # and r + 1 (just before it, and the next one).
         structure_of = {}
         structures: list[tuple] = []
         for _, n, cfg in kinds:
             _, sim, arms_rt = read_rt_settings(slurp(cfg))
-            rt_of[n] = arms_rt
-            count: dict[int, int] = {}
-            for p in [sim["priority"]] + [a["priority"] for a in arms_rt.values()]:
-                count[p] = count.get(p, 0) + 1
-            st = tuple(sorted(count.items(), reverse=True))
+            st = mirror_threads(sim, arms_rt)
             structure_of[n] = st
             if st not in structures:
                 structures.append(st)
 
         def label(st):
-            return ", ".join(f"{p}x{c}" for p, c in st)
+            return " ".join(f"{p}@{ph:g}" for p, ph in st)
 
-        print(f"rt_floor: {args.rounds} rounds of {args.seconds:g} s; cyclictest groups (priority x threads): "
+        print(f"rt_floor: {args.rounds} rounds of {args.seconds:g} s; cyclictest threads (priority@phase µs: sim, "
+              "then the arms): "
               + "; ".join(label(st) for st in structures) + f"; load {os.getloadavg()[0]:.1f}", flush=True)
         cts: dict[tuple, list] = {st: [] for st in structures}
         tables: dict[str, list[list[dict]]] = {n: [] for _, n, _ in kinds}
@@ -554,7 +561,7 @@ def main(argv: list[str]) -> int:
                 cts[st].append(run_cyclictest(list(st), args.seconds, period_us, args.histogram_us, workdir,
                                               f"ct{r}_{si}"))
                 for n, d, rr in [x for x in pending if structure_of[x[0]] == st]:
-                    rows = ratio_rows(d, floors_for(rt_of[n], cts[st][rr], cts[st][rr + 1]))
+                    rows = ratio_rows(d, floors_for(cts[st][rr], cts[st][rr + 1]))
                     tables[n].append(rows)
                     raw[n].append(rows)
                     print_table(f"round {rr + 1}, {n} (load {os.getloadavg()[0]:.1f}): daemon µs (cyclictest µs) "
@@ -582,7 +589,7 @@ def main(argv: list[str]) -> int:
         for n, rounds in tables.items():
             print(f"\n== {n} ==")
             results["variants"][n] = {"summary": summarize(rounds), "rounds": raw[n]}
-        results["cyclictest_groups"] = {n: list(st) for n, st in structure_of.items()}
+        results["cyclictest_threads"] = {n: list(st) for n, st in structure_of.items()}
         if args.json:
             with open(args.json, "w") as f:
                 json.dump(results, f, indent=1)

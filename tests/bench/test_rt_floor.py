@@ -157,6 +157,22 @@ class Variants(unittest.TestCase):
                 r = subprocess.run([TELEMAND, "--config", path, "--check-config"], capture_output=True, text=True)
                 self.assertEqual(r.returncode, 0, r.stdout + r.stderr)
 
+    def test_cyclictest_twins_of_the_shipped_config(self):
+        # daemon/src/config.cpp: arms at priority 80, phases period * (i + 1) / 5; the simulation
+        # thread at realtime.sim (config/telemand.yaml: priority 85, phase 0).
+        with open(os.path.join(SOURCE_DIR, "config", "telemand.yaml"), encoding="utf-8") as f:
+            _, sim, arms = rf.read_rt_settings(f.read())
+        self.assertEqual(rf.mirror_threads(sim, arms),
+                         ((85, 0.0), (80, 200.0), (80, 400.0), (80, 600.0), (80, 800.0)))
+        before = [rf.CtThread() for _ in range(5)]
+        after = [rf.CtThread() for _ in range(5)]
+        for i in range(5):
+            before[i].hist, before[i].total, before[i].max_us = {10 * i: 1}, 1, 10 * i
+            after[i].hist, after[i].total, after[i].max_us = {10 * i + 1: 1}, 1, 10 * i + 1
+        floors = rf.floors_for(before, after)  # each arm: its twin (index 1 + arm), both runs
+        self.assertEqual(floors["avatar_left"].hist, {30: 1, 31: 1})
+        self.assertEqual(floors["operator_left"].max_us, 11)
+
     def test_robot_config(self):
         # docs/robot_udp.md: the backend block becomes instance sim, beside instance robot.
         text = "instance: x\nbackend:\n  plugin: sim_ode   # comment\n  options:\n    contact: {mu: 0.5}\n\noperator:\n  a: 1\n"
