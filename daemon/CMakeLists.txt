@@ -1,6 +1,6 @@
 # telemand_daemon_lib: process life cycle (config, runtime, arm cycles); telemand: the executable.
 add_library(telemand_daemon_lib STATIC
-  src/config.cpp src/config_control.cpp src/arm_cycle.cpp src/device_checks.cpp src/device_supervisor.cpp src/device_table.cpp src/runtime.cpp src/link_config.cpp src/reload.cpp)
+  src/config.cpp src/config_control.cpp src/arm_cycle.cpp src/device_checks.cpp src/device_supervisor.cpp src/device_table.cpp src/runtime.cpp src/link_config.cpp src/reload.cpp src/backend_set.cpp)
 # The arm cycle's roles and their setup from the configuration (daemon/include/telemand/daemon/arm_cycle.hpp).
 target_sources(telemand_daemon_lib PRIVATE src/operator_arm.cpp src/avatar_arm.cpp src/arm_setup.cpp)
 # F/T calibration sequencer, config writer, hands config (docs/calibration.md, docs/hands.md).

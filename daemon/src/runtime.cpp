@@ -7,6 +7,7 @@
 #include <sstream>
 #include <thread>
 
+#include "backend_set.hpp"
 #include "device_supervisor.hpp"
 #include "device_table.hpp"
 #include "telemand/config/scenario_file.hpp"
@@ -75,32 +76,14 @@ struct Runtime::Impl {
   FaultBoard fault_board;  // devices.fault_policy (docs/safety.md "Fault policy")
   std::unique_ptr<shm::Segment> segment;
   std::unique_ptr<shm::RequestChannel> requests;
-  // Every backend instance (ABI 2.0), in declaration order; deactivated, then destroyed, in reverse
-  // order (after the arm tasks, which are destroyed first: declared later).
-  struct BackendSet {
-    std::vector<std::unique_ptr<plugins::Backend>> list;
-    std::vector<std::vector<tm_arm_desc>> descs;  // each instance's arm descriptions (valid until destroy)
-    BackendSet() = default;
-    BackendSet(const BackendSet&) = delete;
-    BackendSet& operator=(const BackendSet&) = delete;
-    void deactivate() noexcept {
-      for (auto it = list.rbegin(); it != list.rend(); ++it) (*it)->deactivate();
-    }
-    ~BackendSet() {
-      deactivate();
-      while (!list.empty()) list.pop_back();
-    }
-  };
+  // Every backend instance (ABI 2.0) serving a slot, in declaration order (backend_set.hpp);
+  // deactivated, then destroyed, in reverse order (after the arm tasks, which are destroyed first:
+  // declared later).
   BackendSet backends;
   plugins::Backend* backend = nullptr;                         // the default instance (cfg.backend)
   std::vector<plugins::Backend*> sims;                         // the simulation instances, stepped in this order
   std::array<plugins::Backend*, shm::kNumArms> arm_backend{};  // the instance of each arm's arm slot
-  plugins::Backend* instance_named(const std::string& name) const {
-    for (const auto& b : backends.list) {
-      if (b->instance() == name) return b.get();
-    }
-    return nullptr;
-  }
+  plugins::Backend* instance_named(const std::string& name) const { return backends.named(name); }
   std::array<std::unique_ptr<ArmCycle>, shm::kNumArms> tasks;
   shm::RingWriter<shm::Event> events;
   shm::RingWriter<shm::Event> replies;  // answers to requests (docs/shm.md "replies")
@@ -471,58 +454,17 @@ void Runtime::Impl::build() {
                       " is open to anyone");
   }
 
-  // 4. Backends: every instance of the configuration (declaration order) sees every arm at the
-  // same index, with the slots assigned to it (docs/config.md "Backends").
-  std::array<std::uint32_t, shm::kNumArms> backend_index{};
-  std::vector<tm_arm_desc> base_descs;
-  for (std::uint32_t i = 0; i < shm::kNumArms; ++i) {
-    if (!models[i]) continue;
-    tm_arm_desc d = arm_desc(cfg.arms[i], models[i]->n_joints());
-    // The end-effector load the arm device compensates at start: the F/T calibration's (or the
-    // URDF's beyond ft_link, resolved in 1.); inertia unknown (zero).
-    d.load.mass_kg = cfg.arms[i].ft.load_mass_kg;
-    for (int k = 0; k < 3; ++k) d.load.com_ft_m[k] = cfg.arms[i].ft.load_com_sensor_m[k];
-    backend_index[i] = static_cast<std::uint32_t>(base_descs.size());
-    base_descs.push_back(d);
-  }
-  const std::unique_ptr<plugins::ScenarioView> scenario_view =
-      scenario ? std::make_unique<plugins::ScenarioView>(*scenario) : nullptr;
-  const std::vector<const BackendConfig*> instances = backend_instances(cfg);
-  std::vector<std::string> key_paths;
-  key_paths.reserve(instances.size());
-  for (const BackendConfig* b : instances) {
-    std::vector<tm_arm_desc> descs = base_descs;
-    for (std::uint32_t i = 0; i < shm::kNumArms; ++i) {
-      if (!models[i]) continue;
-      tm_arm_desc& d = descs[backend_index[i]];
-      for (std::size_t k = 0; k < TM_SLOT_COUNT; ++k) {
-        const SlotAssignment& sa = cfg.arms[i].slots[k];
-        const bool mine = sa.named ? sa.instance == b->name : b == &cfg.backend;
-        if (mine) d.slots |= TM_SLOT_BIT(k);
-        if (mine && sa.named) d.required_slots |= TM_SLOT_BIT(k);
-      }
-    }
-    backends.descs.push_back(std::move(descs));
-    key_paths.push_back(b->options_key_path());
-    tm_backend_config bc{};
-    bc.struct_size = sizeof(bc);
-    bc.arm_count = static_cast<std::uint32_t>(base_descs.size());
-    bc.arms = backends.descs.back().data();
-    bc.backend_yaml = b->options_yaml.c_str();
-    bc.config_dir = cfg.dir.c_str();
-    bc.scenario_path = cfg.scenario_path.empty() ? nullptr : cfg.scenario_path.c_str();
-    bc.loop_scenario = cfg.loop_scenario ? 1 : 0;
-    bc.seed = cfg.seed;
-    bc.scenario = scenario_view ? scenario_view->view() : nullptr;
-    bc.options_source_text = b->source_text.empty() ? nullptr : b->source_text.c_str();
-    bc.options_source_name = cfg.file.c_str();
-    bc.options_key_path = key_paths.back().c_str();
-    bc.instance_name = b->name.c_str();
-    std::vector<std::string> dirs = b->search_path;
-    for (const auto& d : plugins::default_search_dirs()) dirs.push_back(d);
-    backends.list.push_back(plugins::Backend::load(b->plugin, dirs, bc));
-    if (backends.list.back()->is_simulation()) sims.push_back(backends.list.back().get());
-    if (b == &cfg.backend) backend = backends.list.back().get();
+  // 4. Backends: every instance of the configuration that serves a slot (declaration order) sees
+  // every arm at the same index, with the slots assigned to it (docs/config.md "Backends").
+  BackendSetOptions bso;
+  bso.log = [this](const char* level, const std::string& m) { log(level, m); };
+  create_backends(cfg, models, scenario.get(), bso, backends);
+  const std::array<std::uint32_t, shm::kNumArms>& backend_index = backends.index;
+  for (const BackendConfig* b : backend_instances(cfg)) {
+    plugins::Backend* created = backends.named(b->name);
+    if (created == nullptr) continue;
+    if (created->is_simulation()) sims.push_back(created);
+    if (b == &cfg.backend) backend = created;
   }
 
   // 5. Arm tasks: each slot's device from its instance (a default slot exists when the instance

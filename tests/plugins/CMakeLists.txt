@@ -46,3 +46,9 @@ if(TARGET plugins_test_rdt_ft)
     TELEMAND_RDT_FT_PLUGIN="$<TARGET_FILE:telemand_rdt_ft>"
     TELEMAND_FT_EMULATOR="$<TARGET_FILE:telemand-ft-emulator>")
 endif()
+# The robot UDP wire format and exchange rules against docs/robot_udp.md's tables and hand counts.
+foreach(t plugins_test_robot_udp_wire plugins_test_robot_exchange)
+  if(TARGET ${t})
+    target_link_libraries(${t} PRIVATE telemand_robot_udp_wire)
+  endif()
+endforeach()

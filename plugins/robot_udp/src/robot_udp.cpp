@@ -1,0 +1,1 @@
+// robot_udp backend (in progress)
