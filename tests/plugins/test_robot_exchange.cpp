@@ -136,6 +136,15 @@ TEST(RobotExchange, TwentyConsecutiveMissesStopUntilRecover) {
   EXPECT_EQ(ex.counters().taken, 11u);
   EXPECT_EQ(ex.counters().recovers, 1u);
   EXPECT_EQ(ex.counters().ticks, 36u);
+  // Ticks 1..35 counted from the first command (tick 1): taken 11 + missed 20 + stopped 4 = 35.
+  EXPECT_EQ(ex.counters().first_command_tick, 1);
+  EXPECT_EQ(ex.counters().idle_ticks_after_recover, 0u);
+  // After a second recover, two ticks without a command are idle, not missed.
+  ex.recover();
+  ex.tick(t);
+  ex.tick(t + kMs);
+  EXPECT_EQ(ex.counters().idle_ticks_after_recover, 2u);
+  EXPECT_EQ(ex.counters().missed, 20u);
 }
 
 TEST(RobotExchange, RecoverBeforeAnyCommandDoesNotCountMisses) {
@@ -144,6 +153,7 @@ TEST(RobotExchange, RecoverBeforeAnyCommandDoesNotCountMisses) {
   EXPECT_EQ(ex.counters().missed, 0u);
   EXPECT_FALSE(ex.stopped());
   EXPECT_EQ(ex.counters().ticks, 50u);
+  EXPECT_EQ(ex.counters().first_command_tick, -1);
 }
 
 // Recent success rate over the last 100 counted ticks: 150 counted ticks, the first 50 missed

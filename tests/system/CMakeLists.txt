@@ -12,3 +12,11 @@ endforeach()
 add_test(NAME system_test_rdt_end_to_end
   COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/test_rdt_end_to_end.sh ${CMAKE_BINARY_DIR} ${CMAKE_CURRENT_BINARY_DIR}/rdt_end_to_end)
 set_tests_properties(system_test_rdt_end_to_end PROPERTIES LABELS "system;e2e" TIMEOUT 300 SKIP_RETURN_CODE 77)
+
+# End to end over the robot process (docs/robot_udp.md): telemand-robot serves the four arms over
+# loopback UDP, the daemon runs them device-clocked through robot_udp; every arm tracking, the
+# robot's counters consistent; SIGKILL of the robot faults every arm (the device-clock watchdog),
+# a restarted robot and `telemandctl recover all` bring them back to tracking.
+add_test(NAME system_test_robot_end_to_end
+  COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/test_robot_end_to_end.sh ${CMAKE_BINARY_DIR} ${CMAKE_CURRENT_BINARY_DIR}/robot_end_to_end)
+set_tests_properties(system_test_robot_end_to_end PROPERTIES LABELS "system;e2e" TIMEOUT 400)

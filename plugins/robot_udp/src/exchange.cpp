@@ -51,6 +51,7 @@ TickResult Exchange::tick(std::uint64_t now_ns) noexcept TELEMAND_NONBLOCKING {
     if (stopped_) {
       ++c_.stopped_ticks;
     } else if (in_time) {
+      if (c_.first_command_tick < 0) c_.first_command_tick = static_cast<std::int64_t>(current_seq_ + 1);
       applied_ = pending_cmd_;
       armed_ = true;
       r.evaluated = r.taken = true;
@@ -70,6 +71,8 @@ TickResult Exchange::tick(std::uint64_t now_ns) noexcept TELEMAND_NONBLOCKING {
         applied_ = Command{};  // zero torque: the robot's own gravity compensation holds the arm
         write_reason(reason_, max_misses_);
       }
+    } else if (c_.first_command_tick >= 0) {
+      ++c_.idle_ticks_after_recover;
     }
     pending_ = false;
     ++current_seq_;

@@ -55,6 +55,11 @@ struct ExchangeCounters {
   std::uint64_t dropped_stopped = 0;
   std::uint64_t stopped_ticks = 0;  // ticks while stopped
   std::uint64_t recovers = 0;
+  /// The seq of the tick that took the first command since the start (-1: none yet); counted
+  /// ticks run from it: taken + missed + stopped_ticks = ticks - first_command_tick -
+  /// idle_ticks_after_recover.
+  std::int64_t first_command_tick = -1;
+  std::uint64_t idle_ticks_after_recover = 0;  // after a recover, before the next command taken
 };
 
 class Exchange {
