@@ -10,7 +10,7 @@
 #      |  veth
 #   ns daemon: telemand (realtime), every slot on the robot_udp backend at 169.254.41.2
 #
-# Runs --seconds N, asks `telemandctl status` half-way and at the end, then stops the robot and
+# Runs --seconds N, asks `telemandctl status` half-way and 2 s before the end, then stops the robot and
 # the proxy and prints per arm: the robot's command success rate, longest run of consecutive
 # misses and stops (telemand-robot --report JSON), the daemon's view (status and run report),
 # and the proxy's counts. Root needed (ip netns). Figures are printed, not asserted.
@@ -27,7 +27,7 @@ JITTER_MS=0.2
 LOSS=0.01
 SEED=1
 PORT_BASE=47600  # not the robot's default 47100: a robot_end_to_end test may run beside
-PROXY_PRIO=70
+PROXY_PRIO=90  # above the robot (85) and the arms (80): the proxy is the wire
 KEEP=0
 while [ $# -gt 0 ]; do
   case "$1" in
@@ -110,9 +110,13 @@ ip netns exec "$NS_D" "$TELEMAND" --config "$WORK/robot.yaml" --clock realtime -
 DAEMON_PID=$!
 PIDS+=($DAEMON_PID)
 half=$(python3 -c "print(max(1.0, $SECONDS_RUN / 2))")
+rest=$(python3 -c "print(max(0.0, $SECONDS_RUN / 2 - 2))")
 sleep "$half"
 echo; echo "== telemandctl status, half-way =="
 "$CTL" --instance "$INSTANCE" status 2>&1 | tee "$WORK/status_half.txt" || true
+sleep "$rest"
+echo; echo "== telemandctl status, 2 s before the end =="
+"$CTL" --instance "$INSTANCE" status 2>&1 | tee "$WORK/status_end.txt" || true
 wait "$DAEMON_PID" || echo "robot_impaired.sh: the daemon exited $? (log: $WORK/daemon.log)"
 kill -TERM "${PIDS[0]}" "$PROXY_PID" 2>/dev/null || true
 wait "${PIDS[0]}" 2>/dev/null || true
@@ -133,12 +137,15 @@ def load(p):
 robot, daemon = load(sys.argv[1]), load(sys.argv[2])
 rarms = robot.get("arms", {})
 darms = daemon.get("arms", {})
-print("| arm | robot: commands on time / states sent | success rate | longest miss run | stops | daemon: state, fault, cycles, overruns |")
-print("|---|---|---|---|---|---|")
+print("| arm | robot ticks | taken | missed | late | success rate | recent (100) | longest miss run | stops | "
+      "daemon: state, fault latched, cycles, overruns |")
+print("|---|---|---|---|---|---|---|---|---|---|")
 for arm in ["operator_left", "operator_right", "avatar_left", "avatar_right"]:
     r = rarms.get(arm, {})
     d = darms.get(arm, {})
-    print(f"| {arm} | {r.get('commands_on_time', '?')} / {r.get('states_sent', '?')} | {r.get('success_rate', '?')} | "
-          f"{r.get('longest_miss_run', '?')} | {r.get('stops', '?')} | {d.get('state', '?')}, "
+    def g(k, fmt="{}"):
+        return fmt.format(r[k]) if k in r else "?"
+    print(f"| {arm} | {g('ticks')} | {g('taken')} | {g('missed')} | {g('late')} | {g('success_rate', '{:.5f}')} | "
+          f"{g('recent_success_rate', '{:.3f}')} | {g('longest_miss_run')} | {g('stops')} | {d.get('state', '?')}, "
           f"{d.get('fault_latched', '?')}, {d.get('cycles', '?')}, {d.get('overruns', '?')} |")
 EOF

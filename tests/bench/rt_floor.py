@@ -362,13 +362,14 @@ def write_variant(config_path: str, tmpdir: str, name: str, sim: dict | None, ar
 def robot_config_text(text: str, source: str, host: str, port: int) -> str:
     """docs/robot_udp.md "One configuration file for both processes": the config's `backend:`
     block becomes the instance `sim` (the robot process's simulation, telemand-robot --backend sim)
-    beside the instance `robot` (plugin robot_udp at host:port), the daemon's default_backend."""
+    beside the instance `robot` (plugin robot_udp at host:port, connect and recover timeouts for a
+    busy machine), the daemon's default_backend."""
     m = re.search(r"^backend:\n((?:[ ].*\n)*)", text, re.M)
     if not m:
         raise SystemExit(f"{source}: expected a top-level 'backend:' block to rewrite, found none")
     sim_block = "".join("  " + line + "\n" for line in m.group(1).splitlines())
     new = ("backends:\n  sim:\n" + sim_block + "  robot:\n    plugin: robot_udp\n"
-           f"    options: {{host: {host}, base_port: {port}}}\n" + "default_backend: robot\n")
+           f"    options: {{host: {host}, base_port: {port}, connect_timeout_ms: 5000, recover_timeout_ms: 3000}}\n" + "default_backend: robot\n")
     return text[:m.start()] + new + text[m.end():]
 
 

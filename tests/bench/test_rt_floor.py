@@ -179,7 +179,8 @@ class Variants(unittest.TestCase):
         out = rf.robot_config_text(text, "t.yaml", "169.254.41.2", 47600)
         self.assertEqual(out, "instance: x\nbackends:\n  sim:\n    plugin: sim_ode   # comment\n    options:\n"
                               "      contact: {mu: 0.5}\n  robot:\n    plugin: robot_udp\n"
-                              "    options: {host: 169.254.41.2, base_port: 47600}\ndefault_backend: robot\n"
+                              "    options: {host: 169.254.41.2, base_port: 47600, connect_timeout_ms: 5000, recover_timeout_ms: 3000}\n"
+                              "default_backend: robot\n"
                               "\noperator:\n  a: 1\n")
         with self.assertRaisesRegex(SystemExit, "t.yaml: expected a top-level 'backend:' block"):
             rf.robot_config_text("backends:\n  a: {}\n", "t.yaml", "h", 1)
