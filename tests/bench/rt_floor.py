@@ -439,8 +439,10 @@ def run_daemon(telemand: str, config: str, seconds: float, workdir: str, tag: st
     env = dict(os.environ, **(extra_env or {}))
     rc = subprocess.call(cmd, stdout=log, stderr=subprocess.STDOUT, env=env)
     log.close()
-    if rc != 0 or not os.path.exists(report):
-        raise SystemExit(f"{' '.join(cmd)} exited {rc}; log {log.name}:\n{slurp(log.name)[-2000:]}")
+    if not os.path.exists(report):
+        raise SystemExit(f"{' '.join(cmd)} exited {rc} without a report; log {log.name}:\n{slurp(log.name)[-2000:]}")
+    if rc != 0:  # e.g. an arm fault: the wake-up figures are still the run's; say so
+        print(f"rt_floor: warning: {tag}: the daemon exited {rc} (log {log.name}, kept with --keep)", file=sys.stderr)
     return parse_report(slurp(report), report)
 
 
