@@ -201,10 +201,11 @@ TEST(UdpImpairModel, ReleaseQueueOrder) {
   EXPECT_EQ(q.pop_due(9, [&](std::uint64_t, int x) { out.push_back(x); }), 0U);
   EXPECT_EQ(q.pop_due(20, [&](std::uint64_t, int x) { out.push_back(x); }), 2U);
   EXPECT_EQ(out, (std::vector<int>{2, 4}));
-  EXPECT_EQ(q.pop_due(1000, [&](std::uint64_t t, int x) {
-    EXPECT_EQ(t, 30U);
-    out.push_back(x);
-  }),
+  EXPECT_EQ(q.pop_due(1000,
+                      [&](std::uint64_t t, int x) {
+                        EXPECT_EQ(t, 30U);
+                        out.push_back(x);
+                      }),
             2U);
   EXPECT_EQ(out, (std::vector<int>{2, 4, 1, 3}));
   EXPECT_TRUE(q.empty());
