@@ -45,7 +45,7 @@ namespace rt = telemand::rt;
 
 constexpr const char* kUsage =
     "usage: telemand-robot --config FILE --backend NAME [--scenario FILE] [--seed N] [--arms a,b]\n"
-    "                      [--bind ADDR] [--port BASE] [--peer ADDR] [--max-misses N]\n"
+    "                      [--bind ADDR] [--port BASE] [--peer ADDR[:BASE]] [--max-misses N]\n"
     "                      [--duration S] [--report FILE]\n"
     "Serves the arms of the configuration's simulation instance NAME over UDP (docs/robot_udp.md):\n"
     "arm i on port BASE + i (operator_left 0, operator_right 1, avatar_left 2, avatar_right 3).\n";
@@ -177,7 +177,8 @@ class Robot {
       switch (h.type) {
         case wire::MsgType::kHello: {
           wire::Hello m;
-          if ((e = wire::decode_hello(a.rx, len, m)) != wire::DecodeError::kOk) break;
+          e = wire::decode_hello(a.rx, len, m);
+          if (e != wire::DecodeError::kOk) break;
           ++a.hellos;
           set_peer(a, from);
           wire::HelloReply r;
@@ -192,14 +193,16 @@ class Robot {
         }
         case wire::MsgType::kCommand: {
           wire::Command c;
-          if ((e = wire::decode_command(a.rx, len, c)) != wire::DecodeError::kOk) break;
+          e = wire::decode_command(a.rx, len, c);
+          if (e != wire::DecodeError::kOk) break;
           set_peer(a, from);
           a.exchange.on_command(c, arrival);
           break;
         }
         case wire::MsgType::kRecover: {
           wire::Recover m;
-          if ((e = wire::decode_recover(a.rx, len, m)) != wire::DecodeError::kOk) break;
+          e = wire::decode_recover(a.rx, len, m);
+          if (e != wire::DecodeError::kOk) break;
           ++a.recovers;
           wire::RecoverReply r;
           r.request_id = m.request_id;
@@ -342,8 +345,17 @@ int run(const Args& args) {
                              ": expected a simulation instance (a plugin with step), found plugin " + sim.name());
   }
   std::vector<std::unique_ptr<RobotArm>> arms;
-  const std::optional<sockaddr_in> peer =
-      args.peer.empty() ? std::nullopt : std::optional<sockaddr_in>(ipv4("--peer", args.peer, 0));
+  // --peer ADDR[:BASE]: arm i's states go to ADDR:(BASE + i), BASE defaulting to --port.
+  std::optional<sockaddr_in> peer;
+  long peer_base = args.port;
+  if (!args.peer.empty()) {
+    std::string addr = args.peer;
+    if (const std::size_t colon = addr.find(':'); colon != std::string::npos) {
+      peer_base = to_long("--peer", addr.substr(colon + 1), 1, 65532);
+      addr = addr.substr(0, colon);
+    }
+    peer = ipv4("--peer", addr, 0);
+  }
   for (std::uint32_t i = 0; i < shm::kNumArms; ++i) {
     if (!models[i]) continue;
     auto a = std::make_unique<RobotArm>(static_cast<std::uint32_t>(args.max_misses));
@@ -367,7 +379,7 @@ int run(const Args& args) {
     if (peer) {
       a->fixed_peer = a->have_peer = true;
       a->peer = *peer;
-      a->peer.sin_port = htons(port);
+      a->peer.sin_port = htons(static_cast<std::uint16_t>(peer_base + static_cast<long>(i)));
     }
     std::fprintf(stderr, "telemand-robot: %s on %s:%u (%u joints, slots 0x%x)\n", a->name.c_str(), args.bind.c_str(),
                  static_cast<unsigned>(port), a->n_joints, a->presence);
