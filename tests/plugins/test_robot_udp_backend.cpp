@@ -18,6 +18,7 @@
 #include <thread>
 #include <vector>
 
+#include "common/alloc_guard.hpp"
 #include "telemand/plugins/backend_abi.h"
 #include "telemand/robot_udp/wire.hpp"
 #include "telemand/shm/clock.hpp"
@@ -292,7 +293,29 @@ TEST(RobotUdpBackend, WaitSendsTheQueuedCommandThenTakesTheNextState) {
   EXPECT_EQ(cmds[0].tau_Nm[0], 1.25);
   EXPECT_EQ(cmds[0].tau_Nm[6], -2.5);
   EXPECT_EQ(cmds[0].glove_brake[4], 0.75);
-  // No write this cycle: wait sends nothing; states 2, 3 lost, 4 arrives with an older 1 (stale)
+  // The realtime calls allocate nothing (wait_arm included: send, ppoll, recv and the decode).
+  {
+    robot.send_state(2, 0, 0.7);
+    telemand::test::AllocGuard guard;
+    std::uint64_t ready = 0;
+    tm_status w = TM_DEGRADED;
+    for (int i = 0; i < 100 && w != TM_OK; ++i) w = p.api().wait_arm(p.b(), 0, monotonic_ns() + 20'000'000ull, &ready);
+    tm_arm_state a{};
+    tm_hand_state hs{};
+    tm_tracker_state ts{};
+    char reason[TM_FAULT_REASON_MAX];
+    p.api().read_arm(p.b(), 0, &a);
+    p.api().read_ft(p.b(), 0, &ft);
+    p.api().read_hand(p.b(), 0, &hs);
+    p.api().read_tracker(p.b(), 0, &ts);
+    p.api().read_probe(p.b(), 0, &probe);
+    p.api().fault_reason(p.b(), 0, TM_SLOT_ARM, reason, sizeof reason);
+    p.api().write_arm(p.b(), 0, &c);
+    EXPECT_EQ(guard.allocations(), 0u);
+    EXPECT_EQ(w, TM_OK);
+    EXPECT_EQ(a.q_rad[0], 0.7);
+  }
+  // The next wait sends the guarded cycle's command; state 3 lost, 4 arrives with an older 1 (stale)
   // and garbage: the newest is kept, the gap counted.
   const std::uint8_t garbage[7] = {1, 2, 3, 4, 5, 6, 7};
   robot.send_raw(garbage, sizeof garbage);
@@ -305,9 +328,9 @@ TEST(RobotUdpBackend, WaitSendsTheQueuedCommandThenTakesTheNextState) {
   EXPECT_EQ(p.wait(5'000'000), TM_DEGRADED);
   tm_clock_stats st{};
   ASSERT_EQ(p.api().clock_stats(p.b(), 0, &st), 0);
-  EXPECT_EQ(st.states, 3u);       // 0, 1, 4
-  EXPECT_EQ(st.states_lost, 2u);  // 2, 3
-  EXPECT_EQ(st.commands, 1u);
+  EXPECT_EQ(st.states, 4u);       // 0, 1, 2, 4
+  EXPECT_EQ(st.states_lost, 1u);  // 3
+  EXPECT_EQ(st.commands, 2u);
   EXPECT_EQ(st.device_ticks, 5u);  // the last state's counters (seq 4: ticks 5, taken 4)
   EXPECT_EQ(st.device_taken, 4u);
   EXPECT_EQ(st.success_rate, 0.5);
