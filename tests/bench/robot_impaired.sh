@@ -148,4 +148,7 @@ for arm in ["operator_left", "operator_right", "avatar_left", "avatar_right"]:
     print(f"| {arm} | {g('ticks')} | {g('taken')} | {g('missed')} | {g('late')} | {g('success_rate', '{:.5f}')} | "
           f"{g('recent_success_rate', '{:.3f}')} | {g('longest_miss_run')} | {g('stops')} | {d.get('state', '?')}, "
           f"{d.get('fault_latched', '?')}, {d.get('cycles', '?')}, {d.get('overruns', '?')} |")
+if rarms and all(a.get("taken", 0) == 0 for a in rarms.values()):
+    print("robot_impaired.sh: the robot took no command at all: the daemon's arm threads did not run "
+          "device-clocked (wait_arm sends the commands), so the success rate says nothing here")
 EOF
