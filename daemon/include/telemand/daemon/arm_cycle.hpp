@@ -22,6 +22,7 @@
 
 #include "telemand/daemon/arm_role.hpp"
 #include "telemand/daemon/calibration.hpp"
+#include "telemand/daemon/cycle_stages.hpp"
 #include "telemand/daemon/device_checks.hpp"
 #include "telemand/rt/calibration_driver.hpp"
 #include "telemand/rt/control_mode.hpp"
@@ -88,6 +89,12 @@ class ArmCycle {
 
   /// Realtime context.
   void cycle(const rt::CycleInfo& info) noexcept TELEMAND_NONBLOCKING;
+  /// Whether this arm's arm device clocks its cycle (backend ABI 2.1 clocks_cycle). Setup.
+  bool device_clocked() const noexcept;
+  /// A device-clocked arm thread's wait (rt::DeviceWaitFn): the arm device's wait_arm, which sends
+  /// the reply the last cycle queued and waits for the next state. Not realtime-annotated: the
+  /// cycle's one permitted blocking call, outside cycle().
+  rt::DeviceWait wait_device(std::uint64_t deadline_ns, std::uint64_t& ready_ns) noexcept;
 
   void request_hold() noexcept { hold_requested_.store(true, std::memory_order_relaxed); }
   /// Control mode (telemandctl mode, docs/modes.md): taken by an operator arm at its next cycle
@@ -154,13 +161,18 @@ class ArmCycle {
   std::uint64_t loads_refused() const noexcept { return loads_refused_.load(std::memory_order_relaxed); }
   /// Overruns as counted by whoever runs the cycle (set by the runtime before publishing).
   void set_overrun_source(const rt::CycleStats* stats) noexcept { stats_ = stats; }
+  /// Where the cycles' time went: per-stage histograms and deadline misses (cycle_stages.hpp).
+  /// Readable from any thread.
+  const CycleStages& stages() const noexcept { return stages_; }
+  /// Setup: check each cycle against its deadline (the realtime clock; off in lockstep).
+  void set_deadline_check(bool on) noexcept { stages_.set_deadline_check(on); }
 
  private:
   /// Hot reload, ack and hold requests of other threads, taken at the cycle boundary.
   bool take_requests() noexcept TELEMAND_NONBLOCKING;
   /// Reads and checks the arm and its F/T sensor (docs/safety.md); a bad value or a stall latches
   /// the fault. Returns whether every device is valid.
-  bool read_devices(std::uint64_t now_ns) noexcept TELEMAND_NONBLOCKING;
+  bool read_devices(std::uint64_t now_ns, bool device_timeout) noexcept TELEMAND_NONBLOCKING;
   /// The F/T calibration's share of the cycle: kActive fills out() (the arm controller must not
   /// run), kReleased restarts the arm controller from q.
   rt::CalibrationDriver::Cycle cycle_calibration(std::uint64_t now_ns) noexcept TELEMAND_NONBLOCKING;
@@ -186,6 +198,8 @@ class ArmCycle {
   void update_policy(std::uint64_t now_ns) noexcept TELEMAND_NONBLOCKING;
   void set_faulted_slot(tm_slot_kind k, bool on) noexcept TELEMAND_NONBLOCKING;
   void report_degraded(std::uint64_t now_ns, tm_status arm_status, tm_status ft_status) noexcept TELEMAND_NONBLOCKING;
+  /// After the write: a deadline miss is counted and, rate-limited, reported (kEventDeadlineMiss).
+  void report_deadline(std::uint64_t now_ns) noexcept TELEMAND_NONBLOCKING;
 
   ArmContext ctx_;
   std::unique_ptr<ArmRole> role_;
@@ -205,6 +219,7 @@ class ArmCycle {
   bool nonfinite_reported_ = false;
   const rt::CycleStats* stats_ = nullptr;
   std::uint64_t cycle_count_ = 0;
+  CycleStages stages_;
 
   // Boundary checks and latched faults (docs/safety.md).
   DeviceChecker checks_;
@@ -228,6 +243,7 @@ class ArmCycle {
   std::atomic<std::uint32_t> faulted_slots_{0};
   std::array<std::atomic<std::uint64_t>, TM_SLOT_COUNT> slot_fault_count_{};
   std::uint64_t stall_timeout_ns_ = 200'000'000ull;
+  std::uint64_t watchdog_ns_ = 10'000'000ull;  // devices.clock_watchdog_ms (device-clocked arms)
   std::uint64_t prev_cycle_ns_ = 0;
   rt::JointVec tau_sent_, tau_safe_;  // the torque written last cycle; the fault ramp's
   std::atomic<std::uint64_t> degraded_cycles_{0};
