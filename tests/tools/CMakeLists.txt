@@ -26,3 +26,8 @@ foreach(mode basic hostile)
       ${CMAKE_SOURCE_DIR} ${CMAKE_SOURCE_DIR}/tests/npm/node_modules ${mode})
   set_tests_properties(tools_serve_${mode} PROPERTIES LABELS tools TIMEOUT 300)
 endforeach()
+
+# udp_impair: the header-only model on fake time, and the binary's two-way relay on loopback.
+target_link_libraries(tools_test_udp_impair PRIVATE udp_impair_model)
+target_compile_definitions(tools_test_udp_impair PRIVATE TELEMAND_UDP_IMPAIR_EXE="$<TARGET_FILE:udp_impair>")
+add_dependencies(tools_test_udp_impair udp_impair)
