@@ -40,6 +40,9 @@ struct ArmTasksFixture {
   ArmTasksFixture(const std::string& source_dir, const std::string& plugin_dir, const std::string& tag,
                   const std::string& faults = "") {
     cfg = daemon::load_config(source_dir + "/config/telemand.yaml");
+    // The test steps the cycles in its own (lockstep) time: no wall-clock call budget, as under
+    // clock: lockstep (a preempted device call on a loaded machine is not a device fault here).
+    cfg.devices.call_budget_ms = 0.0;
     segment = std::make_unique<shm::Segment>(
         shm::Segment::create(tag + "_" + std::to_string(getpid()), shm::daemon_ring_specs(true)));
     for (std::uint32_t i = 0; i < shm::kNumArms; ++i) {
