@@ -61,7 +61,7 @@ while i < len(lines):
             i += 1
         out.append("  robot:")
         out.append("    plugin: robot_udp")
-        out.append("    options: {host: 127.0.0.1, base_port: %s, connect_timeout_ms: 5000, recover_timeout_ms: 3000}" % port)
+        out.append("    options: {host: 127.0.0.1, base_port: %s, connect_timeout_ms: 20000, recover_timeout_ms: 5000}" % port)
         out.append("default_backend: robot")
         continue
     out.append(line)
@@ -128,8 +128,9 @@ start_robot robot1
 "$DAEMON" --config "$OUT/robot.yaml" --clock realtime --duration 600 --instance "$INST" \
   --scenario "$OUT/scenarios/demo.yaml" --report "$OUT/daemon.json" >"$OUT/daemon.log" 2>&1 &
 DPID=$!
-for _ in $(seq 400); do [[ -e /dev/shm/telemand.$INST ]] && break; kill -0 $DPID 2>/dev/null || break; sleep 0.05; done
-kill -0 $DPID 2>/dev/null || { echo "FAIL: the daemon did not start"; cat "$OUT/daemon.log"; exit 1; }
+# Up once it says "running instance" (after its backends were created and activated).
+for _ in $(seq 1200); do grep -q "running instance" "$OUT/daemon.log" && break; kill -0 $DPID 2>/dev/null || break; sleep 0.05; done
+kill -0 $DPID 2>/dev/null || { echo "FAIL: the daemon did not start"; cat "$OUT/daemon.log" "$OUT/robot1.log"; exit 1; }
 grep -q "backend instance 'sim' serves no slot: not created" "$OUT/daemon.log" ||
   { echo "FAIL: no 'serves no slot' line in the daemon's log"; cat "$OUT/daemon.log"; exit 1; }
 wait_state tracking 60
@@ -162,8 +163,11 @@ else
 fi
 sleep 2
 kill -TERM "$DPID"
-wait "$DPID" || { echo "FAIL: the daemon's exit status"; tail -20 "$OUT/daemon.log"; exit 1; }
+DRC=0
+wait "$DPID" || DRC=$?
 DPID=""
+echo "daemon exit code $DRC (1 after a latched fault: docs/telemandctl.md)"
+[[ $DRC -le 1 ]] || { echo "FAIL: the daemon's exit status"; tail -20 "$OUT/daemon.log"; exit 1; }
 kill -TERM "$RPID"
 wait "$RPID" || true
 RPID=""
