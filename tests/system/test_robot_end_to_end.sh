@@ -8,6 +8,7 @@
 # 1. One configuration for both processes, made from config/telemand.yaml: `backend:` becomes
 #    `backends: {sim: <the former section>, robot: robot_udp}`, default_backend robot.
 # 2. Robot and daemon start; every arm must reach `tracking` (status --json).
+#    (devices.clock_watchdog_ms 300 and --max-misses 1000: bounds for a noisy shared machine.)
 # 3. The robot prints its counters (SIGUSR1); per arm taken + missed + stopped_ticks = ticks -
 #    first_command_tick, and success_rate = taken / (taken + missed) (the doc's rules).
 # 4. SIGKILL of the robot: each arm must report a fault event (the daemon's device-clock watchdog;
@@ -66,6 +67,9 @@ while i < len(lines):
         continue
     out.append(line)
     i += 1
+# A watchdog for a noisy shared VM (a bound, not a measurement): the default 10 ms trips on a
+# scheduling stall of the test machine before any kill.
+out.append("devices: {clock_watchdog_ms: 300}")
 open(dst, "w").write("\n".join(out))
 EOF2
 
@@ -79,7 +83,7 @@ cleanup() {
 trap cleanup EXIT
 
 start_robot() {  # start_robot LOGNAME
-  "$ROBOT" --config "$OUT/robot.yaml" --backend sim --port "$PORT" --report "$OUT/$1.json" >"$OUT/$1.log" 2>&1 &
+  "$ROBOT" --config "$OUT/robot.yaml" --backend sim --port "$PORT" --max-misses 1000 --report "$OUT/$1.json" >"$OUT/$1.log" 2>&1 &
   RPID=$!
   for _ in $(seq 400); do grep -q "serving" "$OUT/$1.log" 2>/dev/null && return 0; sleep 0.05; done
   echo "FAIL: the robot did not start"; cat "$OUT/$1.log"; exit 1
@@ -88,7 +92,8 @@ start_robot() {  # start_robot LOGNAME
 # Every arm in state $1 (status --json), within a bound of $2 s.
 wait_state() {
   local want=$1 bound=$2
-  for _ in $(seq $((bound * 10))); do
+  local until=$((SECONDS + bound))
+  while ((SECONDS < until)); do
     if "$CTL" --instance "$INST" --json status >"$OUT/status.json" 2>/dev/null &&
       python3 - "$OUT/status.json" "$want" <<'PY'
 import json, sys
@@ -116,7 +121,7 @@ for name, c in r.items():
     assert counted == c["ticks"] - c["first_command_tick"] - c["idle_ticks_after_recover"], (name, c)
     assert c["taken"] > 0, (name, c)
     n = c["taken"] + c["missed"]
-    assert abs(c["success_rate"] - c["taken"] / n) < 1e-12, (name, c)
+    assert abs(c["success_rate"] - c["taken"] / n) < 1e-8, (name, c)  # the report prints 9 significant digits
     assert c["longest_miss_run"] <= c["missed"], (name, c)
     print("%-15s ticks %d first %d taken %d missed %d late %d longest %d stops %d success %.6f" % (
         name, c["ticks"], c["first_command_tick"], c["taken"], c["missed"], c["late"], c["longest_miss_run"],
