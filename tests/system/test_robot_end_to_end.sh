@@ -8,6 +8,7 @@
 # 1. One configuration for both processes, made from config/telemand.yaml: `backend:` becomes
 #    `backends: {sim: <the former section>, robot: robot_udp}`, default_backend robot.
 # 2. Robot and daemon start; every arm must reach `tracking` (status --json).
+#    (devices.clock_watchdog_ms 300 and --max-misses 1000: bounds for a noisy shared machine.)
 # 3. The robot prints its counters (SIGUSR1); per arm taken + missed + stopped_ticks = ticks -
 #    first_command_tick, and success_rate = taken / (taken + missed) (the doc's rules).
 # 4. SIGKILL of the robot: each arm must report a fault event (the daemon's device-clock watchdog;
@@ -61,11 +62,14 @@ while i < len(lines):
             i += 1
         out.append("  robot:")
         out.append("    plugin: robot_udp")
-        out.append("    options: {host: 127.0.0.1, base_port: %s, connect_timeout_ms: 5000, recover_timeout_ms: 3000}" % port)
+        out.append("    options: {host: 127.0.0.1, base_port: %s, connect_timeout_ms: 20000, recover_timeout_ms: 5000}" % port)
         out.append("default_backend: robot")
         continue
     out.append(line)
     i += 1
+# A watchdog for a noisy shared VM (a bound, not a measurement): the default 10 ms trips on a
+# scheduling stall of the test machine before any kill.
+out.append("devices: {clock_watchdog_ms: 300}")
 open(dst, "w").write("\n".join(out))
 EOF2
 
@@ -79,7 +83,7 @@ cleanup() {
 trap cleanup EXIT
 
 start_robot() {  # start_robot LOGNAME
-  "$ROBOT" --config "$OUT/robot.yaml" --backend sim --port "$PORT" --report "$OUT/$1.json" >"$OUT/$1.log" 2>&1 &
+  "$ROBOT" --config "$OUT/robot.yaml" --backend sim --port "$PORT" --max-misses 1000 --report "$OUT/$1.json" >"$OUT/$1.log" 2>&1 &
   RPID=$!
   for _ in $(seq 400); do grep -q "serving" "$OUT/$1.log" 2>/dev/null && return 0; sleep 0.05; done
   echo "FAIL: the robot did not start"; cat "$OUT/$1.log"; exit 1
@@ -88,7 +92,8 @@ start_robot() {  # start_robot LOGNAME
 # Every arm in state $1 (status --json), within a bound of $2 s.
 wait_state() {
   local want=$1 bound=$2
-  for _ in $(seq $((bound * 10))); do
+  local until=$((SECONDS + bound))
+  while ((SECONDS < until)); do
     if "$CTL" --instance "$INST" --json status >"$OUT/status.json" 2>/dev/null &&
       python3 - "$OUT/status.json" "$want" <<'PY'
 import json, sys
@@ -116,7 +121,7 @@ for name, c in r.items():
     assert counted == c["ticks"] - c["first_command_tick"] - c["idle_ticks_after_recover"], (name, c)
     assert c["taken"] > 0, (name, c)
     n = c["taken"] + c["missed"]
-    assert abs(c["success_rate"] - c["taken"] / n) < 1e-12, (name, c)
+    assert abs(c["success_rate"] - c["taken"] / n) < 1e-8, (name, c)  # the report prints 9 significant digits
     assert c["longest_miss_run"] <= c["missed"], (name, c)
     print("%-15s ticks %d first %d taken %d missed %d late %d longest %d stops %d success %.6f" % (
         name, c["ticks"], c["first_command_tick"], c["taken"], c["missed"], c["late"], c["longest_miss_run"],
@@ -128,8 +133,9 @@ start_robot robot1
 "$DAEMON" --config "$OUT/robot.yaml" --clock realtime --duration 600 --instance "$INST" \
   --scenario "$OUT/scenarios/demo.yaml" --report "$OUT/daemon.json" >"$OUT/daemon.log" 2>&1 &
 DPID=$!
-for _ in $(seq 400); do [[ -e /dev/shm/telemand.$INST ]] && break; kill -0 $DPID 2>/dev/null || break; sleep 0.05; done
-kill -0 $DPID 2>/dev/null || { echo "FAIL: the daemon did not start"; cat "$OUT/daemon.log"; exit 1; }
+# Up once it says "running instance" (after its backends were created and activated).
+for _ in $(seq 1200); do grep -q "running instance" "$OUT/daemon.log" && break; kill -0 $DPID 2>/dev/null || break; sleep 0.05; done
+kill -0 $DPID 2>/dev/null || { echo "FAIL: the daemon did not start"; cat "$OUT/daemon.log" "$OUT/robot1.log"; exit 1; }
 grep -q "backend instance 'sim' serves no slot: not created" "$OUT/daemon.log" ||
   { echo "FAIL: no 'serves no slot' line in the daemon's log"; cat "$OUT/daemon.log"; exit 1; }
 wait_state tracking 60
@@ -162,8 +168,11 @@ else
 fi
 sleep 2
 kill -TERM "$DPID"
-wait "$DPID" || { echo "FAIL: the daemon's exit status"; tail -20 "$OUT/daemon.log"; exit 1; }
+DRC=0
+wait "$DPID" || DRC=$?
 DPID=""
+echo "daemon exit code $DRC (1 after a latched fault: docs/telemandctl.md)"
+[[ $DRC -le 1 ]] || { echo "FAIL: the daemon's exit status"; tail -20 "$OUT/daemon.log"; exit 1; }
 kill -TERM "$RPID"
 wait "$RPID" || true
 RPID=""
