@@ -168,7 +168,7 @@ set +e
 out=$(env -u TELEMAND_PLUGIN_PATH "$prefix/bin/telemand" --config "$tmp/bad.yaml" --check-config 2>&1)
 code=$?
 set -e
-echo "$out" | grep -q "$tmp/bad.yaml:7:12: backend.options: expected no options (the minimal backend has none), found \"{damping: 3}\"" &&
+grep -q "$tmp/bad.yaml:7:12: backend.options: expected no options (the minimal backend has none), found \"{damping: 3}\"" <<<"$out" &&
   [ "$code" = 2 ] || { echo "exit $code: $out"; fail "--check-config with options for the example"; }
 echo "  $(echo "$out" | grep -m1 'expected no options')"
 pass "telemand --check-config runs the example's check_options: options refused at file:line:col"
@@ -177,7 +177,7 @@ pass "telemand --check-config runs the example's check_options: options refused 
 chk=$prefix/bin/telemand-backend-check
 out=$(env -u TELEMAND_PLUGIN_PATH "$chk" --config "$tmp/by_name.yaml" conformance 2>&1) || { echo "$out"; fail "conformance on the example"; }
 echo "$out" | grep -E "^(FAIL|OK)"
-echo "$out" | grep -q "avatar_right arm: 2000 calls, values valid" || { echo "$out"; fail "conformance: not 2000 arm calls (1000 reads, 1000 writes)"; }
+grep -q "avatar_right arm: 2000 calls, values valid" <<<"$out" || { echo "$out"; fail "conformance: not 2000 arm calls (1000 reads, 1000 writes)"; }
 pass "telemand-backend-check conformance passes the example"
 
 # Bad input: the configuration's error at file:line:col and key (the daemon's reader), a missing
@@ -187,9 +187,9 @@ set +e
 out=$("$chk" --config "$tmp/typo.yaml" conformance 2>&1); code=$?
 out2=$("$chk" --config "$tmp/by_name.yaml" sign 2>&1); code2=$?
 set -e
-[ "$code" = 2 ] && echo "$out" | grep -q "$tmp/typo.yaml:2:1: clokc: unknown key; did you mean 'clock'?" ||
+[ "$code" = 2 ] && grep -q "$tmp/typo.yaml:2:1: clokc: unknown key; did you mean 'clock'?" <<<"$out" ||
   { echo "exit $code: $out"; fail "telemand-backend-check on a misspelt key"; }
-[ "$code2" = 2 ] && echo "$out2" | grep -q "sign: --hang-kg M (the hanging mass in kg) is required" ||
+[ "$code2" = 2 ] && grep -q "sign: --hang-kg M (the hanging mass in kg) is required" <<<"$out2" ||
   { echo "exit $code2: $out2"; fail "telemand-backend-check sign without --hang-kg"; }
 pass "telemand-backend-check: a misspelt key at file:line:col, sign without --hang-kg: exit 2"
 
@@ -198,7 +198,7 @@ pass "telemand-backend-check: a misspelt key at file:line:col, sign without --ha
 out=$("$chk" --config "$src/config/telemand.yaml" conformance 2>&1) || { echo "$out"; fail "conformance on sim_ode"; }
 echo "$out" | grep -E "^(FAIL|OK)"
 for k in operator_left:arm operator_left:ft_sensor operator_left:glove operator_left:tracker avatar_right:hand; do
-  echo "$out" | grep -q "^PASS  ${k%%:*} ${k#*:}: [0-9]* calls, values valid" || { echo "$out"; fail "conformance on sim_ode: no $k"; }
+  grep -q "^PASS  ${k%%:*} ${k#*:}: [0-9]* calls, values valid" <<<"$out" || { echo "$out"; fail "conformance on sim_ode: no $k"; }
 done
 pass "telemand-backend-check conformance passes sim_ode (arm, ft_sensor, hand, glove, tracker)"
 for mode in wrong_size:"n_joints 8 (expected 7, the URDF chain's)" nan:"a value is not finite"; do
@@ -207,7 +207,7 @@ for mode in wrong_size:"n_joints 8 (expected 7, the URDF chain's)" nan:"a value 
   code=$?
   set -e
   [ "$code" = 1 ] || { echo "$out"; fail "conformance on a backend with ${mode%%:*} exited $code, expected 1"; }
-  echo "$out" | grep -q "^FAIL  avatar_left arm: 1000 calls, values valid -- 1000 bad, first: ${mode#*:}" ||
+  grep -q "^FAIL  avatar_left arm: 1000 calls, values valid -- 1000 bad, first: ${mode#*:}" <<<"$out" ||
     { echo "$out"; fail "conformance (${mode%%:*}): no FAIL line naming it"; }
   echo "$out" | grep -m1 "^FAIL  avatar_left arm"
 done
@@ -225,6 +225,6 @@ code=$?
 set -e
 echo "$out" | grep -E "measured:|FAIL"
 [ "$code" = 1 ] || { echo "$out"; fail "sign on the negating wrapper exited $code, expected 1"; }
-echo "$out" | grep -q "F_ext_root sign REVERSED" || { echo "$out"; fail "no REVERSED verdict"; }
+grep -q "F_ext_root sign REVERSED" <<<"$out" || { echo "$out"; fail "no REVERSED verdict"; }
 pass "telemand-backend-check sign fails the negated backend (exit 1, REVERSED)"
 echo "sdk test: all passed"
