@@ -334,10 +334,8 @@ RtSetupStatus PeriodicThread::start(std::string name, const RtConfig& config, st
   return launch(std::move(name), config, start_ns, std::move(fn));
 }
 
+// start() and start_device_clocked() have checked that no thread runs (before setting wait_).
 RtSetupStatus PeriodicThread::launch(std::string name, const RtConfig& config, std::uint64_t start_ns, CycleFn fn) {
-  if (thread_.joinable()) {
-    throw std::logic_error("PeriodicThread::start('" + name + "'): already started; join() first");
-  }
   if (config.period_ns == 0) {
     throw std::invalid_argument("PeriodicThread::start('" + name + "'): period_ns must be > 0, got 0");
   }

@@ -238,15 +238,6 @@ const Codec* codec_of(const shm::RingDirectoryEntry& e) {
   return nullptr;
 }
 
-std::string ring_list(const std::vector<shm::RingDirectoryEntry>& dir) {
-  std::string s;
-  for (const auto& e : dir) {
-    if (!s.empty()) s += ", ";
-    s += entry_name(e);
-  }
-  return s;
-}
-
 Channel make_channel(const shm::RingDirectoryEntry& e, const Codec& c, Encoding encoding) {
   Channel ch;
   ch.ring = entry_name(e);

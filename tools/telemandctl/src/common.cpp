@@ -246,6 +246,15 @@ std::string entry_name(const shm::RingDirectoryEntry& e) {
   return bounded_string(e.name, sizeof e.name);
 }
 
+std::string ring_list(const std::vector<shm::RingDirectoryEntry>& dir) {
+  std::string s;
+  for (const auto& e : dir) {
+    if (!s.empty()) s += ", ";
+    s += entry_name(e);
+  }
+  return s;
+}
+
 std::string arm_label(std::uint32_t arm) {
   if (arm == 0xFFFFFFFFu) return "daemon";
   if (arm < shm::kNumArms) return shm::arm_name(static_cast<shm::ArmId>(arm));

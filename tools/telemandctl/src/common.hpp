@@ -94,6 +94,8 @@ const char* segment_state_name(std::uint32_t state);
 const telemand::shm::RingDirectoryEntry* find_entry(const std::vector<telemand::shm::RingDirectoryEntry>& dir,
                                                     std::string_view name);
 std::string entry_name(const telemand::shm::RingDirectoryEntry& e);
+/// The ring names of a directory, ", "-separated (for messages naming what is there).
+std::string ring_list(const std::vector<telemand::shm::RingDirectoryEntry>& dir);
 /// True when the ring carries records of type T (fingerprint and size match).
 template <class T>
 bool carries(const telemand::shm::RingDirectoryEntry& e) {

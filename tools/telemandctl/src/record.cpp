@@ -89,15 +89,6 @@ RecordOptions parse(const Options& opt) {
   return r;
 }
 
-std::string ring_list(const std::vector<shm::RingDirectoryEntry>& dir) {
-  std::string s;
-  for (const auto& e : dir) {
-    if (!s.empty()) s += ", ";
-    s += entry_name(e);
-  }
-  return s;
-}
-
 /// The CSV file, written by a thread of its own: the drain loop only formats into 1 MiB chunks
 /// and hands them over, so a disk that stalls for a while (page-cache write-back, a slow
 /// medium) delays the file, not the reading of the rings (4 s of headroom at 1 kHz). Up to
