@@ -340,6 +340,17 @@ TEST(RobotUdpBackend, WaitSendsTheQueuedCommandThenTakesTheNextState) {
   EXPECT_EQ(p.wait(), TM_OK);
   ASSERT_EQ(p.api().read_arm(p.b(), 0, &s), TM_OK);
   EXPECT_EQ(s.q_rad[0], 0.2);
+  // The ready time is the state's arrival on this host (the kernel's receive stamp, docs/
+  // robot_udp.md), not when wait_arm took it: a state that waited 200 ms in the socket is taken
+  // with a ready time before the wait began. (Receive-time stamping would give ready >= wait_from.)
+  const std::uint64_t send_from = monotonic_ns();
+  robot.send_state(1, 0, 0.3, kSession + 1);
+  std::this_thread::sleep_for(std::chrono::milliseconds(200));
+  const std::uint64_t wait_from = monotonic_ns();
+  std::uint64_t ready = 0;
+  ASSERT_EQ(p.api().wait_arm(p.b(), 0, wait_from + 2'000'000'000ull, &ready), TM_OK);
+  EXPECT_LT(ready, wait_from);
+  EXPECT_GE(ready + 1'000'000ull, send_from);  // 1 ms for the realtime clock's slew
   p.api().deactivate(p.b());
 }
 

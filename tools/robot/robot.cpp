@@ -140,14 +140,28 @@ class Robot {
       : sim_(sim), arms_(arms), period_ns_(period_ns), session_(session) {}
 
   void tick(const rt::CycleInfo& ci) {
+    // The gap between two tick starts: a stall of the robot's own thread (its states are late or
+    // missing for the host's watchdog however the host behaves).
+    if (last_tick_start_ns_ != 0 && ci.now_ns > last_tick_start_ns_)
+      longest_gap_ns_ = std::max(longest_gap_ns_, ci.now_ns - last_tick_start_ns_);
+    last_tick_start_ns_ = ci.now_ns;
     for (auto& a : arms_) receive(*a);
     const std::uint64_t t = rt::monotonic_ns();  // the tick: what arrived until now is in time
-    for (auto& a : arms_) apply(*a, a->exchange.tick(t));
+    // As the FCI: the state of tick k (the simulation at t_k) leaves at the start of the tick, so
+    // the host has the whole period for its round trip and control; the command taken for state
+    // k-1 is applied over [t_k, t_k+1] by the step that follows.
+    for (auto& a : arms_) {
+      const wire::TickResult r = a->exchange.tick(t);
+      send_state(*a, ci.deadline_ns);
+      apply(*a, r);
+    }
     sim_.step(ci.deadline_ns, period_ns_);
-    for (auto& a : arms_) send_state(*a, ci.deadline_ns);
     // SIGUSR1: the counters, printed by the thread that owns them.
     if (g_print.exchange(false)) print_counters(arms_);
   }
+
+  /// The longest time between two tick starts (ns); read after the thread is joined.
+  std::uint64_t longest_gap_ns() const { return longest_gap_ns_; }
 
  private:
   void reply(RobotArm& a, const sockaddr_in& to, std::size_t n) {
@@ -280,9 +294,42 @@ class Robot {
   std::vector<std::unique_ptr<RobotArm>>& arms_;
   std::uint64_t period_ns_;
   std::uint64_t session_;
+  std::uint64_t last_tick_start_ns_ = 0, longest_gap_ns_ = 0;
 };
 
-void write_report(const std::string& path, const std::vector<std::unique_ptr<RobotArm>>& arms) {
+/// The robot's own tick thread: what a host cannot see but a stall of its states comes from.
+struct TickFigures {
+  std::uint64_t ticks = 0, overruns = 0, longest_gap_ns = 0;
+  std::uint64_t wake_p50_ns = 0, wake_p99_ns = 0, wake_max_ns = 0;
+  std::uint64_t compute_p50_ns = 0, compute_p99_ns = 0, compute_max_ns = 0;
+};
+
+TickFigures tick_figures(const rt::CycleStats& s, const Robot& robot) {
+  TickFigures f;
+  f.ticks = s.cycles.load();
+  f.overruns = s.overruns.load();
+  f.longest_gap_ns = robot.longest_gap_ns();
+  f.wake_p50_ns = s.wake_latency.quantile_ns(0.5);
+  f.wake_p99_ns = s.wake_latency.quantile_ns(0.99);
+  f.wake_max_ns = s.wake_latency.max_ns();
+  f.compute_p50_ns = s.compute.quantile_ns(0.5);
+  f.compute_p99_ns = s.compute.quantile_ns(0.99);
+  f.compute_max_ns = s.compute.max_ns();
+  return f;
+}
+
+void print_tick(const TickFigures& f) {
+  std::fprintf(stderr,
+               "telemand-robot: tick thread: %llu ticks, %llu overruns, longest gap %.3f ms; wake-up p50 %.1f "
+               "p99 %.1f max %.1f us; compute p50 %.1f p99 %.1f max %.1f us\n",
+               static_cast<unsigned long long>(f.ticks), static_cast<unsigned long long>(f.overruns),
+               static_cast<double>(f.longest_gap_ns) * 1e-6, static_cast<double>(f.wake_p50_ns) * 1e-3,
+               static_cast<double>(f.wake_p99_ns) * 1e-3, static_cast<double>(f.wake_max_ns) * 1e-3,
+               static_cast<double>(f.compute_p50_ns) * 1e-3, static_cast<double>(f.compute_p99_ns) * 1e-3,
+               static_cast<double>(f.compute_max_ns) * 1e-3);
+}
+
+void write_report(const std::string& path, const std::vector<std::unique_ptr<RobotArm>>& arms, const TickFigures& tf) {
   shm::JsonWriter j(shm::JsonStyle::kReport);
   j.begin_object().key("arms").begin_object();
   for (const auto& a : arms) {
@@ -296,7 +343,19 @@ void write_report(const std::string& path, const std::vector<std::unique_ptr<Rob
     j.field("stopped", a->exchange.stopped()).field("rejected", a->rejects.total());
     j.end_object();
   }
-  j.end_object().end_object();
+  j.end_object();
+  j.key("tick").begin_object();
+  j.field("ticks", tf.ticks)
+      .field("overruns", tf.overruns)
+      .field("longest_gap_ms", static_cast<double>(tf.longest_gap_ns) * 1e-6);
+  j.field("wake_p50_us", static_cast<double>(tf.wake_p50_ns) * 1e-3)
+      .field("wake_p99_us", static_cast<double>(tf.wake_p99_ns) * 1e-3);
+  j.field("wake_max_us", static_cast<double>(tf.wake_max_ns) * 1e-3);
+  j.field("compute_p50_us", static_cast<double>(tf.compute_p50_ns) * 1e-3)
+      .field("compute_p99_us", static_cast<double>(tf.compute_p99_ns) * 1e-3);
+  j.field("compute_max_us", static_cast<double>(tf.compute_max_ns) * 1e-3);
+  j.end_object();
+  j.end_object();
   std::ofstream out(path);
   out << j.str() << "\n";
   if (!out) throw std::runtime_error("--report: cannot write " + path);
@@ -412,7 +471,9 @@ int run(const Args& args) {
   thread.request_stop();
   thread.join();
   print_counters(arms);
-  if (!args.report.empty()) write_report(args.report, arms);
+  const TickFigures tf = tick_figures(thread.stats(), robot);
+  print_tick(tf);
+  if (!args.report.empty()) write_report(args.report, arms, tf);
   return 0;
 }
 

@@ -38,6 +38,13 @@ using telemand::config::MapReader;
 using telemand::shm::monotonic_ns;
 namespace wire = telemand::robot_udp;
 
+/// CLOCK_REALTIME in ns: the clock of SO_TIMESTAMPNS (vDSO, no system call).
+std::int64_t realtime_ns() noexcept {
+  timespec ts{};
+  ::clock_gettime(CLOCK_REALTIME, &ts);
+  return static_cast<std::int64_t>(ts.tv_sec) * 1'000'000'000 + ts.tv_nsec;
+}
+
 constexpr std::uint64_t kMs = 1'000'000;
 // The fixed arm order of the ports (docs/robot_udp.md "Transport").
 constexpr const char* kArmNames[4] = {"operator_left", "operator_right", "avatar_left", "avatar_right"};
@@ -148,6 +155,10 @@ class ArmLink {
   void open_and_hello() {
     fd_ = ::socket(AF_INET, SOCK_DGRAM | SOCK_CLOEXEC | SOCK_NONBLOCK, 0);
     if (fd_ < 0) throw std::runtime_error("robot_udp: " + name_ + ": socket: " + std::strerror(errno));
+    // The kernel's receive time of each datagram: a STATE's ready time is when it reached this
+    // host, so the cycle's wake-up latency counts the wait's wake-up (docs/robot_udp.md).
+    const int on = 1;
+    rx_stamps_ = ::setsockopt(fd_, SOL_SOCKET, SO_TIMESTAMPNS, &on, sizeof on) == 0;
     sockaddr_in remote{};
     remote.sin_family = AF_INET;
     remote.sin_port = htons(port_);
@@ -159,6 +170,13 @@ class ArmLink {
       throw std::runtime_error("robot_udp: no HELLO_REPLY from " + where_ + " within " +
                                std::to_string(static_cast<long>(o_.connect_timeout_ms)) +
                                " ms (connect_timeout_ms): is telemand-robot running?");
+    }
+    // The host configures a hand from its reading before activate (the channel count of its map):
+    // for a robot serving a hand, a first state must be in before create returns.
+    if ((info_.presence & wire::kHasHand) != 0 && !have_state_ && !wait_setup(false)) {
+      throw std::runtime_error("robot_udp: no STATE from " + where_ + " within " +
+                               std::to_string(static_cast<long>(o_.connect_timeout_ms)) +
+                               " ms (connect_timeout_ms) after its HELLO_REPLY");
     }
   }
 
@@ -190,7 +208,7 @@ class ArmLink {
       const bool fresh = drain();
       const std::uint64_t now = monotonic_ns();
       if (fresh) {
-        if (ready_ns != nullptr) *ready_ns = now;
+        if (ready_ns != nullptr) *ready_ns = ready_ns_ <= now ? ready_ns_ : now;
         return state().stopped != 0 ? TM_FAULT : TM_OK;
       }
       if (now >= deadline_ns) return have_state_ && state().stopped != 0 ? TM_FAULT : TM_DEGRADED;
@@ -334,11 +352,20 @@ class ArmLink {
     return st;
   }
 
-  /// Receives every queued datagram; true when a STATE newer than the last one was decoded.
+  /// Receives every queued datagram; true when a STATE newer than the last one was decoded
+  /// (ready_ns_ then holds its kernel receive time on CLOCK_MONOTONIC).
   bool drain() noexcept {
     bool fresh = false;
+    std::uint64_t mono_now = 0;
+    std::int64_t realtime_minus_mono = 0;
     for (;;) {
-      const ssize_t n = ::recv(fd_, rx_, sizeof rx_, MSG_DONTWAIT | MSG_TRUNC);
+      iovec iov{rx_, sizeof rx_};
+      msghdr m{};
+      m.msg_iov = &iov;
+      m.msg_iovlen = 1;
+      m.msg_control = ctrl_;
+      m.msg_controllen = sizeof ctrl_;
+      const ssize_t n = ::recvmsg(fd_, &m, MSG_DONTWAIT | MSG_TRUNC);
       if (n < 0) {
         if (errno == EAGAIN || errno == EWOULDBLOCK) break;
         continue;  // ECONNREFUSED (the robot's port closed: an earlier ICMP), EINTR: go on
@@ -355,7 +382,14 @@ class ArmLink {
         continue;
       }
       if (h.type == wire::MsgType::kState) {
-        fresh = take_state(h, len) || fresh;
+        if (take_state(h, len)) {
+          if (!fresh) {
+            mono_now = monotonic_ns();
+            realtime_minus_mono = realtime_ns() - static_cast<std::int64_t>(mono_now);
+          }
+          fresh = true;
+          ready_ns_ = kernel_arrival(m, mono_now, realtime_minus_mono);
+        }
       } else if (h.type == wire::MsgType::kRecoverReply) {
         wire::RecoverReply r;
         if (wire::decode_recover_reply(rx_, len, r) == wire::DecodeError::kOk) {
@@ -374,6 +408,25 @@ class ArmLink {
       }
     }
     return fresh;
+  }
+
+  /// The SO_TIMESTAMPNS receive time (CLOCK_REALTIME) of the datagram in m on CLOCK_MONOTONIC;
+  /// mono_now when there is none or it is not within the last second (a clock step).
+  std::uint64_t kernel_arrival(const msghdr& m, std::uint64_t mono_now,
+                               std::int64_t realtime_minus_mono) const noexcept {
+    if (!rx_stamps_) return mono_now;
+    for (const cmsghdr* c = CMSG_FIRSTHDR(&m); c != nullptr;
+         c = CMSG_NXTHDR(const_cast<msghdr*>(&m), const_cast<cmsghdr*>(c))) {
+      if (c->cmsg_level != SOL_SOCKET || c->cmsg_type != SCM_TIMESTAMPNS || c->cmsg_len < CMSG_LEN(sizeof(timespec)))
+        continue;
+      timespec ts{};
+      std::memcpy(&ts, CMSG_DATA(c), sizeof ts);
+      const std::int64_t rt = static_cast<std::int64_t>(ts.tv_sec) * 1'000'000'000 + ts.tv_nsec;
+      const std::int64_t mono = rt - realtime_minus_mono;
+      const auto now = static_cast<std::int64_t>(mono_now);
+      if (mono <= now && now - mono < 1'000'000'000) return static_cast<std::uint64_t>(mono);
+    }
+    return mono_now;
   }
 
   bool take_state(const wire::Header& h, std::size_t len) noexcept TELEMAND_NONBLOCKING {
@@ -467,6 +520,9 @@ class ArmLink {
   std::uint64_t session_ = 0;
   wire::Command queued_{};
   std::uint8_t rx_[wire::kMaxDatagram + 1] = {};
+  alignas(cmsghdr) char ctrl_[CMSG_SPACE(sizeof(timespec)) * 2] = {};
+  bool rx_stamps_ = false;
+  std::uint64_t ready_ns_ = 0;  // kernel receive time of the newest fresh STATE (CLOCK_MONOTONIC)
   std::uint8_t tx_[wire::kHeaderSize + wire::kCommandPayload] = {};
   char reason_[TM_FAULT_REASON_MAX] = "";
   wire::RejectCounts rejects_;
