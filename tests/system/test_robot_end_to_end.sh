@@ -130,6 +130,9 @@ PY
 }
 
 start_robot robot1
+# Its tick runs below the daemon's arm threads (the shipped arms are at SCHED_FIFO 80: 80 - 5).
+grep -q "tick priority 75)" "$OUT/robot1.log" ||
+  { echo "FAIL: the robot's tick priority is not 75 (the arms' 80 - 5):"; cat "$OUT/robot1.log"; exit 1; }
 "$DAEMON" --config "$OUT/robot.yaml" --clock realtime --duration 600 --instance "$INST" \
   --scenario "$OUT/scenarios/demo.yaml" --report "$OUT/daemon.json" >"$OUT/daemon.log" 2>&1 &
 DPID=$!

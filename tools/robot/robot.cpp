@@ -46,7 +46,7 @@ namespace rt = telemand::rt;
 constexpr const char* kUsage =
     "usage: telemand-robot --config FILE --backend NAME [--scenario FILE] [--seed N] [--arms a,b]\n"
     "                      [--bind ADDR] [--port BASE] [--peer ADDR[:BASE]] [--max-misses N]\n"
-    "                      [--duration S] [--report FILE]\n"
+    "                      [--duration S] [--priority P] [--report FILE]\n"
     "Serves the arms of the configuration's simulation instance NAME over UDP (docs/robot_udp.md):\n"
     "arm i on port BASE + i (operator_left 0, operator_right 1, avatar_left 2, avatar_right 3).\n";
 
@@ -72,6 +72,7 @@ struct Args {
   long port = wire::kDefaultBasePort;
   long max_misses = wire::kDefaultMaxConsecutiveMisses;
   double duration_s = 0.0;
+  long priority = -1;  // -1: the configuration's lowest arm priority - 5 (run.cpp)
 };
 
 long to_long(const std::string& key, const std::string& s, long lo, long hi) {
@@ -448,6 +449,12 @@ int run(const Args& args) {
   const std::uint64_t session = ((static_cast<std::uint64_t>(::getpid()) << 32) ^ rt::monotonic_ns()) | 1u;
   Robot robot(sim, arms, cfg.period_ns, session);
   rt::RtConfig rc = cfg.sim_rt;
+  // Below every arm thread of a daemon on the same machine: the states are out at the start of
+  // the tick, so the daemon's cycles that they wake preempt the simulation step (docs/robot_udp.md).
+  int lowest_arm = 99;
+  for (const tmd::ArmConfig& a : cfg.arms)
+    if (a.present) lowest_arm = std::min(lowest_arm, a.rt.priority);
+  rc.priority = args.priority > 0 ? static_cast<int>(args.priority) : std::max(1, lowest_arm - 5);
   rc.period_ns = cfg.period_ns;
   rc.lock_memory = cfg.lock_memory;
   rc.require_rt = cfg.require_rt;
@@ -460,8 +467,9 @@ int run(const Args& args) {
   const rt::RtSetupStatus st =
       thread.start("tm-robot", rc, epoch, [&robot](const rt::CycleInfo& ci) { robot.tick(ci); });
   if (!st.fifo) std::fprintf(stderr, "telemand-robot: warning: %s\n", st.message.c_str());
-  std::fprintf(stderr, "telemand-robot: serving %zu arm(s) at %.0f Hz (instance %s, plugin %s)\n", arms.size(),
-               1e9 / static_cast<double>(cfg.period_ns), args.backend.c_str(), sim.name().c_str());
+  std::fprintf(stderr, "telemand-robot: serving %zu arm(s) at %.0f Hz (instance %s, plugin %s, tick priority %d)\n",
+               arms.size(), 1e9 / static_cast<double>(cfg.period_ns), args.backend.c_str(), sim.name().c_str(),
+               rc.priority);
   std::fflush(stderr);
   const std::uint64_t end =
       args.duration_s > 0.0 ? epoch + static_cast<std::uint64_t>(args.duration_s * 1e9) : ~std::uint64_t{0};
@@ -511,6 +519,8 @@ int main(int argc, char** argv) {
       args.duration_s = std::strtod(d.c_str(), &end);
       if (d.empty() || *end != '\0' || !(args.duration_s >= 0.0) || args.duration_s > 1e7)
         usage_error("--duration: expected seconds >= 0, found \"" + d + "\"");
+    } else if (a == "--priority") {
+      args.priority = to_long("--priority", next("a SCHED_FIFO priority"), 1, 99);
     } else if (a == "--report") {
       args.report = next("a file");
     } else if (a == "--help" || a == "-h") {
