@@ -58,6 +58,8 @@ install(CODE "
   file(INSTALL DESTINATION \"\${CMAKE_INSTALL_PREFIX}/lib/systemd/system\" TYPE FILE
        FILES \"${CMAKE_BINARY_DIR}/install/telemand.service\")
 " COMPONENT telemand)
+# The Debian package of these components (`make deb`; cmake/deb.cmake, docs/packaging.md).
+include(cmake/deb.cmake)
 
 if(TELEMAND_BUILD_TESTS)
   enable_testing()

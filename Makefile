@@ -10,9 +10,9 @@ RT_FLOOR_ARGS ?=
 DEB_PACKAGES := build-essential cmake pkg-config libeigen3-dev liborocos-kdl-dev liburdfdom-dev \
   libode-dev libyaml-cpp-dev libgtest-dev libgmock-dev libbenchmark-dev libsystemd-dev \
   clang-22 libclang-rt-22-dev clang-format-22 clang-tidy-22 gnuplot-nox python3 cyclonedds-dev cyclonedds-tools openssl iproute2 nftables \
-  nodejs libzstd-dev libwebsockets-dev rt-tests
+  nodejs libzstd-dev libwebsockets-dev rt-tests file lintian
 
-.PHONY: all deps npm-deps build run test lint bench install clean
+.PHONY: all deps npm-deps build run test lint bench install deb clean
 all: build
 
 deps:
@@ -72,6 +72,13 @@ bench: build
 
 install: build
 	cmake --install $(BUILD) $(if $(PREFIX),--prefix $(PREFIX),)
+
+# The Debian package (docs/packaging.md): CPack's DEB generator on the build tree (cmake/deb.cmake),
+# Depends from dpkg-shlibdeps, then lintian on it. Writes $(BUILD)/deb/telemand_<version>_<arch>.deb.
+deb: build
+	rm -f $(BUILD)/deb/telemand_*.deb
+	cd $(BUILD) && cpack --config CPackConfig.cmake
+	lintian --info $(BUILD)/deb/telemand_*.deb || true
 
 clean:
 	rm -rf $(BUILD)

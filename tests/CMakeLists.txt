@@ -29,6 +29,7 @@ add_subdirectory(rtsan)
 add_subdirectory(link)
 add_subdirectory(fuzz)
 add_subdirectory(sdk)
+add_subdirectory(deb)
 
 # The code checks' configuration (docs/style.md): tools/lint/lint.sh format and .clang-tidy flag
 # and allow what the document says. The checks themselves run from `make test` before ctest.

@@ -15,7 +15,8 @@ add_dependencies(telemand_negate_ext telemand_sim_ode)
 add_test(NAME sdk_install_build_run
   COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/test_sdk.sh ${CMAKE_SOURCE_DIR} ${CMAKE_BINARY_DIR} ${CMAKE_COMMAND}
     $<TARGET_FILE:telemand_negate_ext>)
-set_tests_properties(sdk_install_build_run PROPERTIES LABELS "sdk" TIMEOUT 900)
+set_tests_properties(sdk_install_build_run PROPERTIES LABELS "sdk" TIMEOUT 900
+  RESOURCE_LOCK telemand_build_install)  # one cmake --install of the tree at a time (tests/tools)
 
 # The example built in-tree from the same source (C99), and the daemon's runtime driving it in
 # lockstep: every published sample against the closed-form step (test_minimal_runtime.cpp).

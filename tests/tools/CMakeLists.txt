@@ -9,6 +9,9 @@ foreach(src ${TELEMAND_TESTS_tools})
     TELEMAND_EXE="$<TARGET_FILE:telemand>" TELEMAND_CMAKE_COMMAND="${CMAKE_COMMAND}")
   add_dependencies(tools_${stem} telemandctl telemand telemand_sim_ode)
 endforeach()
+# cmake --install renders the unit and the .pc into the build tree (build/install, build/sdk)
+# before copying them: one installing test at a time (also sdk_install_build_run, deb_package).
+set_tests_properties(tools_test_install PROPERTIES RESOURCE_LOCK telemand_build_install)
 # The device table test runs the shipped configuration with fault_inject wrapping sim_ode.
 add_dependencies(tools_test_telemandctl_devices telemand_fault_inject)
 # Three lockstep runs, one paced at real time, and node reading every message back.
