@@ -23,6 +23,14 @@ install(CODE "
     file(CREATE_LINK \"\${CMAKE_INSTALL_PREFIX}/${CMAKE_INSTALL_DATADIR}/telemand/\${_d}\"
          \"\${_root}/etc/telemand/\${_d}\" SYMBOLIC)
   endforeach()
+  # The SDK's pkg-config file is architecture independent (a header-only SDK; the plugin
+  # directory /usr/lib/telemand/plugins has no multiarch part): /usr/share/pkgconfig, which the
+  # cross-compilation wrappers of pkg-config search too (lintian
+  # pkg-config-unavailable-for-cross-compilation for /usr/lib/pkgconfig).
+  file(MAKE_DIRECTORY \"\${_root}\${CMAKE_INSTALL_PREFIX}/share/pkgconfig\")
+  file(RENAME \"\${_root}\${CMAKE_INSTALL_PREFIX}/${CMAKE_INSTALL_LIBDIR}/pkgconfig/telemand-backend.pc\"
+       \"\${_root}\${CMAKE_INSTALL_PREFIX}/share/pkgconfig/telemand-backend.pc\")
+  file(REMOVE_RECURSE \"\${_root}\${CMAKE_INSTALL_PREFIX}/${CMAKE_INSTALL_LIBDIR}/pkgconfig\")
   # One configuration: the conffile. The telemand component's copy under /usr/share is dropped.
   file(REMOVE \"\${_root}\${CMAKE_INSTALL_PREFIX}/${CMAKE_INSTALL_DATADIR}/telemand/telemand.yaml\")
 

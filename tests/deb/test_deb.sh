@@ -91,7 +91,7 @@ for f in ./usr/bin/telemand ./usr/bin/telemandctl ./usr/bin/telemand-robot ./usr
   ./usr/lib/telemand/plugins/libtelemand_rdt_ft.so ./usr/lib/telemand/plugins/libtelemand_robot_udp.so \
   ./usr/include/telemand/plugins/backend_abi.h ./usr/lib/cmake/telemand/telemandConfig.cmake \
   ./usr/lib/cmake/telemand/telemandConfigVersion.cmake ./usr/lib/cmake/telemand/telemandTargets.cmake \
-  ./usr/lib/pkgconfig/telemand-backend.pc ./etc/telemand/telemand.yaml ./etc/telemand/urdf ./etc/telemand/scenarios \
+  ./usr/share/pkgconfig/telemand-backend.pc ./etc/telemand/telemand.yaml ./etc/telemand/urdf ./etc/telemand/scenarios \
   ./usr/share/telemand/urdf/avatar.urdf ./usr/share/telemand/urdf/operator_station.urdf \
   ./usr/share/telemand/scenarios/demo.yaml ./usr/share/telemand/scenarios/reach_press.yaml \
   ./usr/lib/systemd/system/telemand.service \
