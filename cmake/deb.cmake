@@ -10,7 +10,8 @@
 #             /etc/telemand/telemand.yaml (conffile) with the symlinks urdf/ and scenarios/ to
 #             /usr/share/telemand so that its relative paths resolve, the unit rendered again for
 #             the package (TELEMAND_CONFIG=/etc/telemand/telemand.yaml, Group=telemand), the man
-#             pages, copyright and changelog (gzip -9n: no time stamp in the header).
+#             pages, copyright and changelog (gzip -9n: no time stamp in the header), the lintian
+#             overrides (packaging/deb/lintian-overrides, each one explained there).
 # Maintainer scripts and the conffiles list: packaging/deb/. Depends come from dpkg-shlibdeps.
 
 set(TELEMAND_DEB_DIR "${CMAKE_SOURCE_DIR}/packaging/deb")
@@ -67,6 +68,8 @@ install(CODE "
   endforeach()
   file(INSTALL DESTINATION \"\${CMAKE_INSTALL_PREFIX}/share/doc/telemand\" TYPE FILE
        PERMISSIONS OWNER_READ OWNER_WRITE GROUP_READ WORLD_READ FILES \"${TELEMAND_DEB_DIR}/copyright\")
+  file(INSTALL DESTINATION \"\${CMAKE_INSTALL_PREFIX}/share/lintian/overrides\" TYPE FILE
+       RENAME telemand FILES \"${TELEMAND_DEB_DIR}/lintian-overrides\")
 " COMPONENT deb EXCLUDE_FROM_ALL)
 
 set(CPACK_GENERATOR DEB)
@@ -81,13 +84,16 @@ set(CPACK_INSTALL_CMAKE_PROJECTS
     "${CMAKE_BINARY_DIR};telemand;sdk;/"
     "${CMAKE_BINARY_DIR};telemand;deb;/")
 set(CPACK_STRIP_FILES ON)
-set(CPACK_DEBIAN_PACKAGE_MAINTAINER "telemand developers <dev@telemand.local>")
+set(TELEMAND_DEB_MAINTAINER "telemand developers <dev@telemand.local>" CACHE STRING
+    "Maintainer field of the Debian package (docs/packaging.md)")
+set(CPACK_DEBIAN_PACKAGE_MAINTAINER "${TELEMAND_DEB_MAINTAINER}")
 set(CPACK_DEBIAN_PACKAGE_SECTION science)
 set(CPACK_DEBIAN_PACKAGE_PRIORITY optional)
 set(CPACK_DEBIAN_COMPRESSION_TYPE xz)
 set(CPACK_DEBIAN_PACKAGE_SHLIBDEPS ON)
-# adduser: postinst creates the group; init-system-helpers: prerm's deb-systemd-invoke.
-set(CPACK_DEBIAN_PACKAGE_DEPENDS "adduser, init-system-helpers")
+# adduser: postinst creates the group (init-system-helpers, prerm's deb-systemd-invoke, is
+# essential in Debian 12: no Depends, lintian depends-on-essential-package-without-using-version).
+set(CPACK_DEBIAN_PACKAGE_DEPENDS "adduser")
 set(CPACK_DEBIAN_PACKAGE_RECOMMENDS "gnuplot-nox")
 set(CPACK_PACKAGE_DESCRIPTION_SUMMARY "real-time bimanual force-feedback telemanipulation daemon")
 # CPack puts the summary first and indents the rest (Debian policy 5.6.13).

@@ -73,7 +73,7 @@ field() { dpkg-deb -f "$deb" "$1"; }
 [ "$(field Architecture)" = "$arch" ] || fail "Architecture: $(field Architecture)"
 depends=$(field Depends)
 echo "Depends: $depends"
-for p in adduser init-system-helpers libc6; do
+for p in adduser libc6; do
   grep -Eq "(^|, )$p( |,|$)" <<< "$depends" || fail "Depends lacks $p"
 done
 dpkg-deb --ctrl-tarfile "$deb" | tar -x -C "$tmp" ./conffiles ./postinst ./prerm ./postrm
@@ -96,6 +96,7 @@ for f in ./usr/bin/telemand ./usr/bin/telemandctl ./usr/bin/telemand-robot ./usr
   ./usr/share/telemand/scenarios/demo.yaml ./usr/share/telemand/scenarios/reach_press.yaml \
   ./usr/lib/systemd/system/telemand.service \
   ./usr/share/doc/telemand/copyright ./usr/share/doc/telemand/changelog.Debian.gz \
+  ./usr/share/lintian/overrides/telemand \
   ./usr/share/doc/telemand/service.md ./usr/share/doc/telemand/packaging.md ./usr/share/doc/telemand/config.md; do
   grep -qxF "$f" "$tmp/paths" || fail "the package lacks $f"
 done
