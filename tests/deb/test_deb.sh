@@ -73,8 +73,10 @@ field() { dpkg-deb -f "$deb" "$1"; }
 [ "$(field Architecture)" = "$arch" ] || fail "Architecture: $(field Architecture)"
 depends=$(field Depends)
 echo "Depends: $depends"
+# The package names in Depends, one a line (versions and alternatives' bars dropped).
+sed 's/([^)]*)//g; s/[,|]/\n/g' <<< "$depends" | tr -d ' ' | grep -v '^$' > "$tmp/depends"
 for p in adduser libc6; do
-  grep -Eq "(^|, )$p( |,|$)" <<< "$depends" || fail "Depends lacks $p"
+  grep -qxF "$p" "$tmp/depends" || fail "Depends lacks $p"
 done
 dpkg-deb --ctrl-tarfile "$deb" | tar -x -C "$tmp" ./conffiles ./postinst ./prerm ./postrm
 [ "$(cat "$tmp/conffiles")" = /etc/telemand/telemand.yaml ] || fail "conffiles: $(cat "$tmp/conffiles")"
@@ -122,7 +124,7 @@ while read -r soname; do
   owner=$(dpkg -S "$(readlink -f "$lib")" 2>/dev/null | head -1 | cut -d: -f1) || true
   [ -n "$owner" ] || owner=$(dpkg -S "$lib" 2>/dev/null | head -1 | cut -d: -f1) || true
   [ -n "$owner" ] || fail "no package owns $lib ($soname)"
-  grep -Eq "(^|, )$owner( |,|$)" <<< "$depends" || fail "$soname is in $owner, which Depends does not name"
+  grep -qxF "$owner" "$tmp/depends" || fail "$soname is in $owner, which Depends does not name"
 done < <(find "$tmp/root/usr/bin" "$tmp/root/usr/lib/telemand/plugins" -type f -exec readelf -d {} + 2>/dev/null |
   sed -n 's/.*(NEEDED).*\[\(.*\)\]/\1/p' | sort -u)
 pass "ELF files stripped; every NEEDED library's package is in Depends"
