@@ -9,6 +9,11 @@ target_include_directories(telemand_daemon_lib PUBLIC $<BUILD_INTERFACE:${CMAKE_
   PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src)
 target_link_libraries(telemand_daemon_lib PUBLIC telemand_config_reader telemand_scenario_file telemand_rt telemand_shm
   telemand_plugins PkgConfig::YAMLCPP PkgConfig::KDL)
+# The flight recorder (docs/recording.md "Flight recorder"): the channels and the MCAP writer of
+# telemandctl (telemand_recording, tools/telemandctl/CMakeLists.txt), on threads of its own.
+target_sources(telemand_daemon_lib PRIVATE src/flight_recorder.cpp)
+target_link_libraries(telemand_daemon_lib PRIVATE telemand_recording)
+set_source_files_properties(src/flight_recorder.cpp PROPERTIES COMPILE_DEFINITIONS TELEMAND_VERSION_STRING="${PROJECT_VERSION}")
 # systemd service protocol (sd_notify) and journal-aware log lines (docs/service.md).
 pkg_check_modules(SYSTEMD REQUIRED IMPORTED_TARGET libsystemd)
 target_sources(telemand_daemon_lib PRIVATE src/log.cpp src/service.cpp)

@@ -381,6 +381,18 @@ DaemonConfig load_from_node(DaemonConfig cfg, const YAML::Node& root_node, const
     r.finish();
   }
   {
+    MapReader r = root.map("flight_recorder");
+    FlightRecorderConfig& f = cfg.flight_recorder;
+    f.enabled = r.boolean("enabled", false);
+    f.seconds = r.number("seconds", 30.0, 0.1, 600.0);
+    const std::string dir = r.string("directory", std::string("/var/lib/telemand/flight"));
+    if (dir.empty()) r.fail("directory", "a directory path", "an empty string");
+    f.directory = resolve_path(cfg.dir, dir);
+    f.disk_budget_mb = r.number("disk_budget_mb", 1024.0, 1.0, 1e7);
+    f.overrun_burst = static_cast<std::uint32_t>(r.integer("overrun_burst", 10, 0, 1000000));
+    r.finish();
+  }
+  {
     MapReader r = root.map("operator");
     auto& p = cfg.operator_params;
     p.feedback_gain = r.number("feedback_gain", 2.0, 0.0, 10.0);

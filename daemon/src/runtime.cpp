@@ -14,6 +14,7 @@
 #include "telemand/daemon/arm_cycle.hpp"
 #include "telemand/daemon/arm_setup.hpp"
 #include "telemand/daemon/avatar_arm.hpp"
+#include "telemand/daemon/flight_recorder.hpp"
 #include "telemand/daemon/json.hpp"
 #include "telemand/daemon/link_runtime.hpp"
 #include "telemand/daemon/request_limiter.hpp"
@@ -98,6 +99,9 @@ struct Runtime::Impl {
   shm::RingWriter<shm::DeviceTable> devices;  // with each status record (device_table.hpp)
   DeviceTableBuilder device_table;
   std::unique_ptr<Link> link;  // roles operator/avatar (declared after the segment: destroyed first)
+  // flight_recorder.enabled (docs/recording.md "Flight recorder"): reads the segment on threads
+  // of its own (realtime) or between lockstep chunks; declared after the segment (destroyed first).
+  std::unique_ptr<FlightRecorder> flight;
   std::unique_ptr<rt::LockstepClock> lockstep;
   std::array<std::unique_ptr<rt::PeriodicThread>, shm::kNumArms> threads;
   std::unique_ptr<rt::PeriodicThread> sim_thread;
@@ -326,6 +330,18 @@ void Runtime::Impl::handle_request(const shm::Request& r) {
                   ok ? shm::EventSeverity::kInfo : shm::EventSeverity::kWarning, text);
     return;
   }
+  if (type == shm::RequestType::kDump) {  // telemandctl dump (docs/recording.md "Flight recorder")
+    if (flight) {
+      log("info", "dump from pid " + std::to_string(r.sender_pid) + ": flight record requested");
+      flight->request_dump();
+      return;
+    }
+    const std::string text = "dump from pid " + std::to_string(r.sender_pid) +
+                             ": the flight recorder is off (flight_recorder.enabled: false)";
+    log("warning", text);
+    publish_reply(kNoArm, shm::kEventRequestRejected, shm::EventSeverity::kWarning, text);
+    return;
+  }
   const std::string what = type == shm::RequestType::kStop ? std::string("stop") : "type " + std::to_string(r.type);
   const std::string text = "request '" + what + (arg.empty() ? std::string() : " " + arg) + "' from pid " +
                            std::to_string(r.sender_pid) + ": not supported by this version";
@@ -442,6 +458,16 @@ void Runtime::Impl::build() {
   devices =
       shm::RingWriter<shm::DeviceTable>(segment->ring(shm::kDevicesRing, shm::record_fingerprint<shm::DeviceTable>()));
   event_log = shm::RingReader<shm::Event>(segment->ring(shm::kEventsRing, shm::record_fingerprint<shm::Event>()), true);
+  // The flight recorder's windows are allocated (and touched) now, before memory is locked and
+  // before the first record: its readers start at the rings' beginning.
+  if (cfg.flight_recorder.enabled) {
+    flight = std::make_unique<FlightRecorder>(
+        cfg, *segment,
+        [this](std::uint32_t code, shm::EventSeverity sev, const std::string& text) {
+          publish_event(code, sev, text);
+        },
+        log);
+  }
   // Memory is locked once for the process, before the backend and the threads exist (MCL_FUTURE
   // covers what they allocate): a refusal is fatal with require_rt, else a warning in the log and
   // the event ring, and the run goes on unlocked. Lockstep runs are not real-time.
@@ -719,6 +745,7 @@ void Runtime::Impl::run_lockstep(const std::atomic<bool>& stop) {
     sim_clock_ns.store(sim_ns, std::memory_order_relaxed);
     publish_status();
     handle_requests();
+    if (flight) flight->poll();
     poll_calibrations();
     log_arm_events();
     supervise();
@@ -862,6 +889,8 @@ int Runtime::run(const std::atomic<bool>& stop) {
   m.publish_event(shm::kEventDaemonStart, shm::EventSeverity::kInfo, start.str());
   m.segment->header().state.store(1, std::memory_order_release);
   m.reloader->start(nullptr);  // file watch + queued reload requests
+  // Realtime: a reader thread of its own; lockstep: polled by the lockstep loop.
+  if (m.flight) m.flight->start(m.cfg.clock == ClockMode::kRealtime);
   if (m.cfg.clock == ClockMode::kLockstep) {
     m.check_lockstep();
     m.run_lockstep(stop);
@@ -872,6 +901,8 @@ int Runtime::run(const std::atomic<bool>& stop) {
   // After the last realtime call (every arm thread ended; a thread left in a device call keeps
   // its backend as it is): the devices to their passive state, in reverse order.
   if (m.abandoned.empty()) m.backends.deactivate();
+  // The last records, and every trigger still pending, written before the stop is announced.
+  if (m.flight) m.flight->finish();
   m.log_arm_events();
   m.report_dropped(m.run_clock_ns(), true);
   m.end_mono_ns = rt::monotonic_ns();
@@ -937,6 +968,10 @@ double Runtime::elapsed_s() const noexcept {
 const DaemonConfig& Runtime::config() const noexcept {
   return impl_->cfg;
 }
+const FlightRecorder* Runtime::flight_recorder() const noexcept {
+  return impl_->flight.get();
+}
+
 const shm::Segment& Runtime::segment() const noexcept {
   return *impl_->segment;
 }

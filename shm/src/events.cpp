@@ -40,6 +40,8 @@ constexpr std::array kEventCodes = {
     EventCodeInfo{kEventLinkInsecure, "link_insecure"},
     EventCodeInfo{kEventOverruns, "overruns"},
     EventCodeInfo{kEventDeadlineMiss, "deadline_miss"},
+    EventCodeInfo{kEventFlightRecord, "flight_record"},
+    EventCodeInfo{kEventFlightRecordFailed, "flight_record_failed"},
 };
 
 constexpr bool strictly_increasing() {

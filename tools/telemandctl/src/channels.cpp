@@ -144,6 +144,13 @@ class TypedChannelReader final : public ChannelReader {
     ++count_;
     return true;
   }
+  bool next_raw(void* out, std::uint64_t& stamp_ns) override {
+    if (reader_.try_read(*record_) != shm::RingReader<T>::Result::kOk) return false;
+    std::memcpy(out, record_.get(), sizeof(T));
+    stamp_ns = stamp_typed(*record_);
+    ++count_;
+    return true;
+  }
   std::uint64_t lost() const override { return reader_.lost(); }
   std::uint64_t run_time_ns() const override {
     if constexpr (std::is_same_v<T, shm::DaemonStatus>) {

@@ -5,7 +5,7 @@
 // the CSV columns (fields.hpp, layout_fields.hpp: every field of the shm layout tables), so a new
 // record field reaches every format without new code. docs/recording.md describes the result.
 //
-// Stable interface (used by record and serve):
+// Stable interface (used by record, serve and the daemon's flight recorder):
 //   Encoding                      kCdr: schema "ros2msg", messages "cdr" (the default);
 //                                 kJson: schema "jsonschema", messages "json"
 //   topic_of(ring)                "/telemand/" + ring name with '.' replaced by '/':
@@ -19,6 +19,8 @@
 //                                 replaces out with the next record's message bytes (buffer
 //                                 reused: no allocation once its capacity suffices) and gives
 //                                 the record's stamp_ns; false when no new record
+//   ChannelReader::next_raw(out, stamp)
+//                                 the next record's bytes as in the ring (no serialization)
 //   ChannelReader::lost()         records overwritten before they were read (RingReader::lost)
 //   ChannelReader::run_time_ns()  the last record's time on the run clock (see there)
 //   serialize(type_name, enc, raw, out)
@@ -55,6 +57,10 @@ class ChannelReader {
   /// The next record's message bytes into out (out is replaced; its capacity is reused) and its
   /// stamp_ns; false when no new record is published.
   virtual bool next(std::string& out, std::uint64_t& stamp_ns) = 0;
+  /// The next record as it is in the ring (record_size bytes into out) and its stamp_ns, without
+  /// serializing it (the daemon's flight recorder serializes when it writes); false when no new
+  /// record is published. Allocates nothing.
+  virtual bool next_raw(void* out, std::uint64_t& stamp_ns) = 0;
   /// Records overwritten before they were read.
   virtual std::uint64_t lost() const = 0;
   /// The run-clock time of the record next() returned last: its stamp_ns, except for a

@@ -43,6 +43,9 @@ constexpr const char* kUsage =
     "  calibrate ft <arm> [--timeout S]\n"
     "                              calibrate the arm's wrist F/T sensor and wait for the result\n"
     "                              (default 120 s); prints the daemon's calibration events\n"
+    "  dump [--timeout S]          the daemon's flight recorder writes its window to an MCAP file\n"
+    "                              now; prints the file's name (in flight_recorder.directory) once\n"
+    "                              the daemon announces it (default wait 60 s)\n"
     "  plot FILE.csv|FILE.mcap --out FILE.png [--columns C1,...] [--rings R1,...] [--x COLUMN]\n"
     "       [--title T] [--size WxH] [--max-points N]\n"
     "                              time series of a recorded CSV drawn with gnuplot (no daemon needed)\n"
@@ -54,7 +57,7 @@ constexpr const char* kUsage =
     "\n"
     "exit codes: 0 ok, 1 failure (I/O, permission, record --strict lost records, no gnuplot,\n"
     "            calibrate timeout), 2 usage, 3 no daemon or stale segment, 4 incompatible segment\n"
-    "            (version/fingerprint), 5 request refused by the daemon (calibrate, recover)\n";
+    "            (version/fingerprint), 5 request refused by the daemon (calibrate, recover, dump)\n";
 
 telemandctl::Options parse_global(int argc, char** argv) {
   using telemandctl::CtlError;
@@ -101,6 +104,7 @@ int run(int argc, char** argv) {
   if (opt.command == "calibrate") return cmd_calibrate(opt);
   if (opt.command == "recover") return cmd_recover(opt);
   if (opt.command == "plot") return cmd_plot(opt);
+  if (opt.command == "dump") return cmd_dump(opt);
   if (opt.command == "serve") return cmd_serve(opt);
   throw CtlError(kExitUsage, "unknown command '" + opt.command + "' (telemandctl help lists the commands)");
 }

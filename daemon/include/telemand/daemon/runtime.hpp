@@ -20,6 +20,8 @@ class Segment;
 
 namespace telemand::daemon {
 
+class FlightRecorder;
+
 /// Log sink (stderr by default); level "info", "warning", "error".
 using LogFn = void (*)(const char* level, const std::string& message);
 void log_stderr(const char* level, const std::string& message);
@@ -82,6 +84,8 @@ class Runtime {
   std::string report_json() const;
   const DaemonConfig& config() const noexcept;
   const shm::Segment& segment() const noexcept;
+  /// The flight recorder (flight_recorder.enabled), or nullptr.
+  const FlightRecorder* flight_recorder() const noexcept;
 
  private:
   struct Impl;

@@ -84,6 +84,13 @@ inline constexpr std::uint32_t kEventOverruns = 50;
 /// count since the last report; docs/ARCHITECTURE.md "The cycle's stages").
 inline constexpr std::uint32_t kEventDeadlineMiss = 51;
 
+// The flight recorder (docs/recording.md "Flight recorder"), published by its writer thread.
+/// A flight record was written (text: the file name in flight_recorder.directory, then the
+/// trigger(s) in parentheses: "flight-<instance>-<UTC>-stop.mcap (stop)").
+inline constexpr std::uint32_t kEventFlightRecord = 60;
+/// A flight record could not be written (text: the trigger(s) or file name and the reason).
+inline constexpr std::uint32_t kEventFlightRecordFailed = 61;
+
 /// Name of an event code ("state_change", ...); "unknown" for a code not in event_codes().
 const char* event_code_name(std::uint32_t code) noexcept;
 

@@ -225,6 +225,7 @@ enum class RequestType : std::uint32_t {
   kCalibrateFt = 4,
   kStop = 5,
   kRecover = 6,  // telemandctl recover <arm|all>: Backend::recover of the latched slots, then ack
+  kDump = 7,     // telemandctl dump: the flight recorder writes its window (docs/recording.md)
 };
 
 /// Requests from telemandctl ("requests", in the separate group-writable request segment).
