@@ -117,6 +117,8 @@ constexpr std::array kTeleopCommandFields = {
     TELEMAND_FIELD(TeleopCommand, quat_common_hand, "f64[4]", kF64),
     TELEMAND_FIELD(TeleopCommand, V_common_hand, "f64[6]", kF64),
     TELEMAND_FIELD(TeleopCommand, glove_q_rad, "f64[20]", kF64),
+    TELEMAND_FIELD(TeleopCommand, energy_in_J, "f64[2]", kF64),
+    TELEMAND_FIELD(TeleopCommand, energy_out_J, "f64[2]", kF64),
 };
 static_assert(tiles(kTeleopCommandFields, sizeof(TeleopCommand)), "TeleopCommand field table out of date");
 
@@ -131,6 +133,8 @@ constexpr std::array kAvatarFeedbackFields = {
     TELEMAND_FIELD(AvatarFeedback, finger_current_mA, "f64[12]", kF64),
     TELEMAND_FIELD(AvatarFeedback, n_hand_channels, "u32", kU32),
     TELEMAND_FIELD(AvatarFeedback, stop_reason, "u32", kU32),
+    TELEMAND_FIELD(AvatarFeedback, energy_in_J, "f64[2]", kF64),
+    TELEMAND_FIELD(AvatarFeedback, energy_out_J, "f64[2]", kF64),
 };
 static_assert(tiles(kAvatarFeedbackFields, sizeof(AvatarFeedback)), "AvatarFeedback field table out of date");
 
@@ -170,6 +174,14 @@ constexpr std::array kArmSampleFields = {
     TELEMAND_FIELD(ArmSample, reserved0, "u64", kU64),
     TELEMAND_FIELD(ArmSample, push_budget_scale, "f64", kF64),
     TELEMAND_FIELD(ArmSample, feedforward_gate, "f64", kF64),
+    TELEMAND_FIELD(ArmSample, energy_in_J, "f64[2]", kF64),
+    TELEMAND_FIELD(ArmSample, energy_out_J, "f64[2]", kF64),
+    TELEMAND_FIELD(ArmSample, energy_remote_in_J, "f64[2]", kF64),
+    TELEMAND_FIELD(ArmSample, energy_remote_out_J, "f64[2]", kF64),
+    TELEMAND_FIELD(ArmSample, energy_observed_J, "f64[2]", kF64),
+    TELEMAND_FIELD(ArmSample, energy_dissipated_J, "f64[2]", kF64),
+    TELEMAND_FIELD(ArmSample, passivity_damping, "f64[2]", kF64),
+    TELEMAND_FIELD(ArmSample, drift, "f64[2]", kF64),
 };
 static_assert(tiles(kArmSampleFields, sizeof(ArmSample)), "ArmSample field table out of date");
 

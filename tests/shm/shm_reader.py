@@ -16,13 +16,13 @@ import re
 import struct
 import sys
 
-LAYOUT_VERSION = 5
+LAYOUT_VERSION = 6
 HEADER_SIZE = 192
 DIR_ENTRY_SIZE = 64
 RING_HEADER_SIZE = 128
 
-# ArmSample, as tabled in docs/shm.md "### ArmSample (1392 bytes)": (offset, size, type, name)
-ARM_SAMPLE_SIZE = 1392
+# ArmSample, as tabled in docs/shm.md "### ArmSample (1520 bytes)": (offset, size, type, name)
+ARM_SAMPLE_SIZE = 1520
 ARM_SAMPLE_FIELDS = [
     (0, 8, "u64", "stamp_ns"),
     (8, 8, "u64", "cycle"),
@@ -59,6 +59,14 @@ ARM_SAMPLE_FIELDS = [
     (1368, 8, "u64", "reserved0"),
     (1376, 8, "f64", "push_budget_scale"),
     (1384, 8, "f64", "feedforward_gate"),
+    (1392, 16, "f64[2]", "energy_in_J"),
+    (1408, 16, "f64[2]", "energy_out_J"),
+    (1424, 16, "f64[2]", "energy_remote_in_J"),
+    (1440, 16, "f64[2]", "energy_remote_out_J"),
+    (1456, 16, "f64[2]", "energy_observed_J"),
+    (1472, 16, "f64[2]", "energy_dissipated_J"),
+    (1488, 16, "f64[2]", "passivity_damping"),
+    (1504, 16, "f64[2]", "drift"),
 ]
 # Event, as tabled in docs/shm.md "### Event (128 bytes)"
 EVENT_SIZE = 128

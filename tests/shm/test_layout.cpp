@@ -37,7 +37,8 @@ TEST(Layout, HandComputedOffsets) {
   // quat 960, p_goal 992, quat_goal 1016, F_hand 1048, F_feedback 1096, q_model 1144,
   // dq_model 1208, F_diff 1272, observer_amplitude 1296, observer_v 1320, four u32 from 1328,
   // wake_latency 1344, compute 1352, overruns 1360, reserved0 1368, push_budget_scale 1376,
-  // feedforward_gate 1384, size 1392.
+  // feedforward_gate 1384, then eight f64[2] (16 each) of the passivity layer from 1392
+  // (energy_in_J .. drift at 1504), size 1520.
   EXPECT_EQ(field("ArmSample", "q_rad").offset, 32u);
   EXPECT_EQ(field("ArmSample", "tau_terms_Nm").offset, 224u);
   EXPECT_EQ(field("ArmSample", "tau_terms_Nm").size, 512u);
@@ -53,8 +54,16 @@ TEST(Layout, HandComputedOffsets) {
   EXPECT_EQ(field("ArmSample", "reserved0").offset, 1368u);
   EXPECT_EQ(field("ArmSample", "push_budget_scale").offset, 1376u);
   EXPECT_EQ(field("ArmSample", "feedforward_gate").offset, 1384u);
+  EXPECT_EQ(field("ArmSample", "energy_in_J").offset, 1392u);
+  EXPECT_EQ(field("ArmSample", "energy_observed_J").offset, 1456u);
+  EXPECT_EQ(field("ArmSample", "drift").offset, 1504u);
+  EXPECT_EQ(find_layout("ArmSample")->size, 1520u);
   EXPECT_EQ(field("TeleopCommand", "glove_q_rad").offset, 128u);  // 24 + 3*8+4*8+6*8 = 128
   EXPECT_EQ(field("AvatarFeedback", "n_hand_channels").offset, 280u);
+  EXPECT_EQ(field("TeleopCommand", "energy_in_J").offset, 288u);  // 128 + 20*8
+  EXPECT_EQ(field("TeleopCommand", "energy_out_J").offset, 304u);
+  EXPECT_EQ(field("AvatarFeedback", "energy_in_J").offset, 288u);  // after stop_reason at 284
+  EXPECT_EQ(field("AvatarFeedback", "energy_out_J").offset, 304u);
   // ArmThreadStatus: 4 u32/i32 (16) + 8 u64 (64) = 80, deadline_misses at 80, then three u64[5]
   // (40 bytes each) at 88, 128, 168: size 208.
   EXPECT_EQ(field("ArmThreadStatus", "deadline_misses").offset, 80u);

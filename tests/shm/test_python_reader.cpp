@@ -93,7 +93,7 @@ TEST(PythonReader, ReadsTheDaemonSegmentFromTheDocumentAlone) {
   std::snprintf(hex, sizeof hex, "fingerprint=0x%016llx", static_cast<unsigned long long>(layout_fingerprint()));
   EXPECT_TRUE(contains(run.lines[0], hex)) << run.lines[0];
   EXPECT_EQ(run.lines[1],
-            "ring name=sample.avatar_left capacity=4096 record_size=1392 stride=1408 flags=0 write_index=5 "
+            "ring name=sample.avatar_left capacity=4096 record_size=1520 stride=1536 flags=0 write_index=5 "
             "type_fingerprint_check=ok");
   for (std::uint64_t i = 0; i < 5; ++i) EXPECT_EQ(run.lines[2 + i], expected_line(i));
   EXPECT_EQ(run.lines[7], "summary read=5 lost=0");
@@ -109,7 +109,7 @@ TEST(PythonReader, FollowsTicketsAcrossTheWrap) {
   ASSERT_EQ(run.exit_code, 0) << (run.lines.empty() ? "" : run.lines.back());
   ASSERT_EQ(run.lines.size(), 11u);
   EXPECT_TRUE(contains(run.lines[0], "fingerprint_check=skipped"));
-  EXPECT_TRUE(contains(run.lines[1], "capacity=8 record_size=1392 stride=1408 flags=0 write_index=21"));
+  EXPECT_TRUE(contains(run.lines[1], "capacity=8 record_size=1520 stride=1536 flags=0 write_index=21"));
   for (std::uint64_t k = 0; k < 8; ++k) EXPECT_EQ(run.lines[2 + k], expected_line(13 + k));  // newest 8: 13..20
   EXPECT_EQ(run.lines[10], "summary read=8 lost=0");
 }

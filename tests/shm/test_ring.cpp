@@ -200,8 +200,8 @@ TEST(Ring, ReadOnlyMappingCanBeRead) {
 }
 
 TEST(Ring, SlotStrideIsPayloadPlusSeqRoundedToCacheLines) {
-  EXPECT_EQ(detail::slot_stride_for(sizeof(ArmSample)), 1408u);     // 8 + 1392 = 1400 -> 22 lines
-  EXPECT_EQ(detail::slot_stride_for(sizeof(TeleopCommand)), 320u);  // 8 + 288 = 296 -> 5 lines
+  EXPECT_EQ(detail::slot_stride_for(sizeof(ArmSample)), 1536u);     // 8 + 1520 = 1528 -> 24 lines
+  EXPECT_EQ(detail::slot_stride_for(sizeof(TeleopCommand)), 384u);  // 8 + 320 = 328 -> 6 lines
   EXPECT_EQ(detail::slot_stride_for(sizeof(Event)), 192u);          // 8 + 128 = 136 -> 3 lines
   EXPECT_EQ(detail::slot_stride_for(56), 64u);
 }

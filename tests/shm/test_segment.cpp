@@ -91,29 +91,29 @@ TEST(Segment, CreateWritesTheDocumentedHeader) {
     EXPECT_EQ(std::string(h.instance), inst);
     EXPECT_GE(h.start_realtime_ns, static_cast<std::uint64_t>(before.tv_sec) * 1'000'000'000ULL);
     EXPECT_EQ(h.state.load(), 0u);  // starting
-    // Hand layout (ArmSample 1392 B, stride 8 + 1392 = 1400 -> 22 cache lines = 1408):
-    // directory 192 + 2*64 = 320; ring 0 at 320: 128 + 128 slots * 1408 = 180352 -> ends at
-    // 180672; ring 1 at 180672: 128 + 16 * 192 = 3200 -> 183872; page-rounded 184320.
+    // Hand layout (ArmSample 1520 B, stride 8 + 1520 = 1528 -> 24 cache lines = 1536):
+    // directory 192 + 2*64 = 320; ring 0 at 320: 128 + 128 slots * 1536 = 196736 -> ends at
+    // 197056; ring 1 at 197056: 128 + 16 * 192 = 3200 -> 200256; page-rounded 200704.
     const auto dir = seg.directory();
     ASSERT_EQ(dir.size(), 2u);
     EXPECT_STREQ(dir[0].name, "sample.test");
     EXPECT_EQ(dir[0].offset, 320u);
     EXPECT_EQ(dir[0].capacity, 128u);  // 100 rounded up to a power of two
-    EXPECT_EQ(dir[0].record_size, 1392u);
-    EXPECT_EQ(dir[0].slot_stride, 1408u);
+    EXPECT_EQ(dir[0].record_size, 1520u);
+    EXPECT_EQ(dir[0].slot_stride, 1536u);
     EXPECT_EQ(dir[0].flags, 0u);
     EXPECT_EQ(dir[0].type_fingerprint, record_fingerprint<ArmSample>());
     EXPECT_STREQ(dir[1].name, kEventsRing);
-    EXPECT_EQ(dir[1].offset, 180672u);
+    EXPECT_EQ(dir[1].offset, 197056u);
     EXPECT_EQ(dir[1].capacity, 16u);
     EXPECT_EQ(dir[1].flags, kRingMultiWriter);
-    EXPECT_EQ(h.total_size, 184320u);
-    EXPECT_EQ(seg.size_bytes(), 184320u);
+    EXPECT_EQ(h.total_size, 200704u);
+    EXPECT_EQ(seg.size_bytes(), 200704u);
 
     struct stat st {};
     ASSERT_EQ(stat(("/dev/shm/telemand." + inst).c_str(), &st), 0);
     EXPECT_EQ(st.st_mode & 07777, 0640u);
-    EXPECT_EQ(static_cast<std::uint64_t>(st.st_size), 184320u);
+    EXPECT_EQ(static_cast<std::uint64_t>(st.st_size), 200704u);
     seg.set_state(SegmentState::kRunning);
     seg.heartbeat(12345);
 
@@ -398,11 +398,11 @@ TEST(Segment, VersionMismatchIsAClearError) {
   Segment seg = Segment::create(inst, small_rings());
   {
     Segment rw = Segment::attach(inst, /*writable=*/true);
-    rw.header().layout_version = 7;
+    rw.header().layout_version = 9;
   }
   std::string what;
   EXPECT_EQ(error_code([&] { Segment::attach(inst); }, &what), ShmError::Code::kVersionMismatch);
-  EXPECT_NE(what.find("segment layout version 7, this tool understands 5"), std::string::npos) << what;
+  EXPECT_NE(what.find("segment layout version 9, this tool understands 6"), std::string::npos) << what;
 }
 
 TEST(Segment, FingerprintMismatchIsAClearError) {

@@ -22,6 +22,8 @@ shm::TeleopCommand to_record(const CmdMsg& m) {
   std::memcpy(c.quat_common_hand, m.quat_common_hand, sizeof(c.quat_common_hand));
   std::memcpy(c.V_common_hand, m.twist_common_hand, sizeof(c.V_common_hand));
   std::memcpy(c.glove_q_rad, m.glove_q_rad, sizeof(c.glove_q_rad));
+  std::memcpy(c.energy_in_J, m.energy_in_j, sizeof(c.energy_in_J));
+  std::memcpy(c.energy_out_J, m.energy_out_j, sizeof(c.energy_out_J));
   return c;
 }
 
@@ -35,6 +37,8 @@ shm::AvatarFeedback to_record(const FbMsg& m) {
   std::memcpy(f.q_avatar_rad, m.q_avatar_rad, sizeof(f.q_avatar_rad));
   std::memcpy(f.finger_current_mA, m.finger_current_ma, sizeof(f.finger_current_mA));
   f.n_hand_channels = m.n_hand_channels;
+  std::memcpy(f.energy_in_J, m.energy_in_j, sizeof(f.energy_in_J));
+  std::memcpy(f.energy_out_J, m.energy_out_j, sizeof(f.energy_out_J));
   return f;
 }
 

@@ -97,6 +97,8 @@ void Link::Impl::publish_command(std::size_t s, const shm::TeleopCommand& c) {
   std::memcpy(m.quat_common_hand, c.quat_common_hand, sizeof(m.quat_common_hand));
   std::memcpy(m.twist_common_hand, c.V_common_hand, sizeof(m.twist_common_hand));
   std::memcpy(m.glove_q_rad, c.glove_q_rad, sizeof(m.glove_q_rad));
+  std::memcpy(m.energy_in_j, c.energy_in_J, sizeof(m.energy_in_j));
+  std::memcpy(m.energy_out_j, c.energy_out_J, sizeof(m.energy_out_j));
   m.send_time_ns = shm::monotonic_ns();
   dds_write(out_writer[s], &m);
 }
@@ -118,6 +120,8 @@ void Link::Impl::publish_feedback(std::size_t s, const shm::AvatarFeedback& f) {
   std::memcpy(m.q_avatar_rad, f.q_avatar_rad, sizeof(m.q_avatar_rad));
   std::memcpy(m.finger_current_ma, f.finger_current_mA, sizeof(m.finger_current_ma));
   m.n_hand_channels = f.n_hand_channels;
+  std::memcpy(m.energy_in_j, f.energy_in_J, sizeof(m.energy_in_j));
+  std::memcpy(m.energy_out_j, f.energy_out_J, sizeof(m.energy_out_j));
   m.send_time_ns = shm::monotonic_ns();
   m.echo_hold_ns = echo_rx_ns[s] != 0 && m.send_time_ns > echo_rx_ns[s] ? m.send_time_ns - echo_rx_ns[s] : 0;
   dds_write(out_writer[s], &m);

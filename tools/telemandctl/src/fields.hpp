@@ -124,6 +124,8 @@ void visit(const shm::TeleopCommand& c, V& v) {
   v.reals("quat_common_hand", c.quat_common_hand, 4, kWxyz);
   v.reals("V_common_hand", c.V_common_hand, 6, kTwist);
   v.reals("glove_q_rad", c.glove_q_rad, shm::kGloveJoints, nullptr);
+  v.reals("energy_in_J", c.energy_in_J, 2, nullptr);
+  v.reals("energy_out_J", c.energy_out_J, 2, nullptr);
 }
 
 template <class V>
@@ -137,6 +139,8 @@ void visit(const shm::AvatarFeedback& f, V& v) {
   v.reals("q_avatar_rad", f.q_avatar_rad, shm::kMaxJoints, nullptr);
   v.reals("finger_current_mA", f.finger_current_mA, shm::kMaxHandChannels, nullptr);
   v.integer("n_hand_channels", f.n_hand_channels);
+  v.reals("energy_in_J", f.energy_in_J, 2, nullptr);
+  v.reals("energy_out_J", f.energy_out_J, 2, nullptr);
 }
 
 template <class V>

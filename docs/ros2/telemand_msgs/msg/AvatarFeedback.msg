@@ -15,3 +15,5 @@ float64[6] wrench_ext_hand    # arm-estimated external wrench, hand frame
 float64[8] q_avatar_rad
 float64[12] finger_current_ma
 uint32 n_hand_channels
+float64[2] energy_in_j    # passivity: energy into the channel at the avatar port since its start (translational, rotational), J
+float64[2] energy_out_j   # passivity: energy out of the channel at the avatar port since its start, J

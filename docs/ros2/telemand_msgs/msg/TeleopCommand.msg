@@ -10,3 +10,5 @@ float64[3] p_common_hand  # goal hand position, common frame, m
 float64[4] quat_common_hand   # goal hand orientation (w, x, y, z)
 float64[6] twist_common_hand  # operator hand twist (v m/s, w rad/s), common frame
 float64[20] glove_q_rad   # glove joint angles, rad (4 per finger, thumb first)
+float64[2] energy_in_j    # passivity: energy into the channel at the operator port since its start (translational, rotational), J
+float64[2] energy_out_j   # passivity: energy out of the channel at the operator port since its start, J

@@ -76,8 +76,12 @@ struct TeleopCommand {
   double quat_common_hand[4];        // goal hand orientation (w, x, y, z)
   double V_common_hand[6];           // operator hand twist (v m/s, w rad/s), common frame
   double glove_q_rad[kGloveJoints];  // operator glove joint angles (proximal..distal per finger)
+  // Layout 6 (docs/control.md "Passivity"): running totals since the arm's start of the energy
+  // that entered / left the bilateral channel at the operator's port, [translational, rotational], J.
+  double energy_in_J[2];
+  double energy_out_J[2];
 };
-static_assert(sizeof(TeleopCommand) == 288);
+static_assert(sizeof(TeleopCommand) == 320);
 
 /// TeleopCommand::flags bits (docs/shm.md "TeleopCommand", docs/modes.md).
 inline constexpr std::uint32_t kCmdPoseValid = 1u << 0;        // p/quat/V_common_hand hold a goal
@@ -99,8 +103,12 @@ struct AvatarFeedback {
   double finger_current_mA[kMaxHandChannels];
   std::uint32_t n_hand_channels;
   std::uint32_t stop_reason;  // StopReason of the avatar arm's latest safety stop (0 none)
+  // Layout 6 (docs/control.md "Passivity"): running totals since the arm's start of the energy
+  // that entered / left the bilateral channel at the avatar's port, [translational, rotational], J.
+  double energy_in_J[2];
+  double energy_out_J[2];
 };
-static_assert(sizeof(AvatarFeedback) == 288);
+static_assert(sizeof(AvatarFeedback) == 320);
 
 /// Published by every arm thread every cycle ("sample.<arm>").
 struct ArmSample {
@@ -141,8 +149,18 @@ struct ArmSample {
   // Layout 3 (docs/control.md "Contact under delay", "Push budget"); 1 on the operator arms:
   double push_budget_scale;  // avatar: factor of the impedance spring wrench (1: within budget)
   double feedforward_gate;   // avatar: factor of the goal-velocity feedforward (0 in contact)
+  // Layout 6 (docs/control.md "Passivity"), each [translational, rotational], energies in J; zero
+  // while the passivity layer is off (the energies are observed whether it is on or not):
+  double energy_in_J[2];           // entered the channel at this arm's port (running total)
+  double energy_out_J[2];          // left the channel at this arm's port (running total)
+  double energy_remote_in_J[2];    // the partner's energy_in_J, latest received (largest)
+  double energy_remote_out_J[2];   // the partner's energy_out_J, latest received (largest)
+  double energy_observed_J[2];     // observed: energy_remote_in_J - energy_out_J (>= 0: passive)
+  double energy_dissipated_J[2];   // dissipated by the passivity controller (running total)
+  double passivity_damping[2];     // operator: alpha, Ns/m and Nms/rad; avatar: beta, m/(N s) and rad/(N m s)
+  double drift[2];                 // avatar: goal offset of the controller, m and rad; operator: 0
 };
-static_assert(sizeof(ArmSample) == 1392);
+static_assert(sizeof(ArmSample) == 1520);
 
 /// Simulation ground truth per arm ("sim.<arm>"), only published with a simulated backend.
 struct SimProbe {

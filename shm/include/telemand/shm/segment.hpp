@@ -20,7 +20,7 @@
 namespace telemand::shm {
 
 inline constexpr char kMagic[8] = {'T', 'E', 'L', 'E', 'M', 'A', 'N', 'D'};
-inline constexpr std::uint32_t kLayoutVersion = 5;
+inline constexpr std::uint32_t kLayoutVersion = 6;
 inline constexpr std::size_t kRingNameLen = 32;  // including NUL
 
 /// 64-bit fingerprint of all record layouts (sizes and field offsets of records.hpp).
