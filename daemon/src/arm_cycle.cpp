@@ -522,6 +522,17 @@ void ArmCycle::publish_sample(std::uint64_t now, const rt::CycleInfo& info,
   s.observer_v = out.observer_v;
   s.push_budget_scale = out.push_budget_scale;
   s.feedforward_gate = out.feedforward_gate;
+  for (int i = 0; i < 2; ++i) {
+    const rt::PortEnergies& e = out.passivity[i];
+    s.energy_in_J[i] = e.in_J;
+    s.energy_out_J[i] = e.out_J;
+    s.energy_remote_in_J[i] = e.remote_in_J;
+    s.energy_remote_out_J[i] = e.remote_out_J;
+    s.energy_observed_J[i] = e.observed_J();
+    s.energy_dissipated_J[i] = e.dissipated_J;
+    s.passivity_damping[i] = e.gain;
+    s.drift[i] = out.drift[i];
+  }
   s.ik_iterations = out.ik_iterations;
   s.ik_status = out.ik_status;
   s.stop_reason = static_cast<std::uint32_t>(out.stop_reason);

@@ -46,6 +46,7 @@ AvatarArm::AvatarArm(ArmContext& arm, const shm::Segment& segment) : arm_(arm) {
 
 void AvatarArm::configure(const rt::AvatarParams& p) {
   av_.configure(arm_.model(), p, arm_.dt_s());
+  passivity_.configure(p.passivity, arm_.dt_s());
 }
 
 void AvatarArm::configure_hands(const rt::HandMapConfig& c) {
@@ -102,7 +103,32 @@ void AvatarArm::read(std::uint64_t now) noexcept TELEMAND_NONBLOCKING {
 }
 
 void AvatarArm::control(bool calibrating) noexcept TELEMAND_NONBLOCKING {
-  if (!calibrating) av_.update(in_, arm_.out());
+  rt::ControllerOutput& out = arm_.out();
+  passivity_.set_params(av_.params().passivity);  // ramped by a reload with the controller's set
+  // The port (docs/control.md "Passivity") flows while the arm tracks the operator's commands:
+  // the PC's goal twist and the offset goal; otherwise the goal is the command's (the
+  // controller's own fade or hold takes it) and the offset is cleared.
+  const bool port = !calibrating && av_.state() == shm::ArmState::kTracking && in_.command_valid;
+  if (port) {
+    in_.V_common_goal = passivity_.avatar_goal_twist(V_cmd_goal_);
+    in_.T_common_goal = passivity_.offset_goal(T_cmd_goal_);
+  } else {
+    passivity_.avatar_idle();
+    in_.V_common_goal = V_cmd_goal_;
+    in_.T_common_goal = T_cmd_goal_;
+  }
+  if (!calibrating) av_.update(in_, out);
+  if (port && out.state == shm::ArmState::kTracking) {
+    // The measured wrist wrench into the common frame (torque about the palm either way).
+    const Eigen::Matrix3d R = out.T_common_hand.linear();
+    rt::Vector6 F;
+    F << R * out.F_hand.head<3>(), R * out.F_hand.tail<3>();
+    passivity_.avatar_update(F, V_cmd_goal_);
+  }
+  for (int i = 0; i < 2; ++i) {
+    out.passivity[i] = passivity_.part(i);
+    out.drift[i] = passivity_.drift(i).norm();
+  }
 }
 
 void AvatarArm::write(std::uint64_t now, bool drop, bool calibrating) noexcept TELEMAND_NONBLOCKING {
@@ -116,7 +142,7 @@ void AvatarArm::write(std::uint64_t now, bool drop, bool calibrating) noexcept T
   if (!drop) send_feedback(now, calibrating);
   // Tracking error between the operator's command and the avatar hand (report, paper's 6.6 mm).
   if (out.state == shm::ArmState::kTracking) {
-    tracking_error_.record((out.T_common_hand.translation() - in_.T_common_goal.translation()).norm() * 1e3);
+    tracking_error_.record((out.T_common_hand.translation() - T_cmd_goal_.translation()).norm() * 1e3);
   }
 }
 
@@ -159,8 +185,9 @@ void AvatarArm::read_command(std::uint64_t now) noexcept TELEMAND_NONBLOCKING {
   if (!got || (cmd_.flags & shm::kCmdPoseValid) == 0) return;
   in_.command_valid = true;
   in_.command_rx_ns = now;
-  in_.T_common_goal = load_pose(cmd_.p_common_hand, cmd_.quat_common_hand);
-  for (int i = 0; i < 6; ++i) in_.V_common_goal[i] = std::isfinite(cmd_.V_common_hand[i]) ? cmd_.V_common_hand[i] : 0.0;
+  T_cmd_goal_ = load_pose(cmd_.p_common_hand, cmd_.quat_common_hand);
+  for (int i = 0; i < 6; ++i) V_cmd_goal_[i] = std::isfinite(cmd_.V_common_hand[i]) ? cmd_.V_common_hand[i] : 0.0;
+  passivity_.receive(cmd_.energy_in_J, cmd_.energy_out_J);
   // Control mode (docs/modes.md): a new goal source (into or out of tracker mode) fades in over
   // the initialisation time instead of stepping the goal.
   const bool from_tracker = (cmd_.flags & shm::kCmdGoalFromTracker) != 0;
@@ -243,6 +270,10 @@ void AvatarArm::send_feedback(std::uint64_t now, bool calibrating) noexcept TELE
     f.F_ext_hand[i] = fb_fade_ * out.F_feedback_hand[i];
   }
   for (Eigen::Index i = 0; i < n; ++i) f.q_avatar_rad[i] = in_.q_rad[i];
+  for (int i = 0; i < 2; ++i) {
+    f.energy_in_J[i] = passivity_.part(i).in_J;
+    f.energy_out_J[i] = passivity_.part(i).out_J;
+  }
   if (hands_on_ && hand_state_valid_) {
     f.n_hand_channels = static_cast<std::uint32_t>(hand_channels_);
     for (int i = 0; i < hand_channels_; ++i) f.finger_current_mA[i] = hand_.current_mA[i];

@@ -406,6 +406,7 @@ DaemonConfig load_from_node(DaemonConfig cfg, const YAML::Node& root_node, const
     r.finish();
   }
   read_emulation(root.map("emulation"), cfg.emulation);
+  cfg.operator_params.passivity = cfg.avatar_params.passivity = read_passivity(root.map("passivity"));
   {
     MapReader r = root.map("reload");
     cfg.reload.ramp_s = r.number("ramp_s", 1.0, 0.0, 60.0);

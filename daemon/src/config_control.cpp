@@ -1,6 +1,6 @@
 // Controller keys of the full force-feedback controllers (docs/control.md): operator limit avoidance,
 // predictive avatar model, oscillation observer, force difference; avatar safety stop; link
-// emulation. Every key is documented in docs/config.md; angles are given in degrees in the file
+// emulation; the passivity layer. Every key is documented in docs/config.md; angles are given in degrees in the file
 // (as the paper states them) and converted here.
 #include <cmath>
 #include <sstream>
@@ -108,6 +108,22 @@ void read_avatar_control(MapReader& r, rt::AvatarParams& p) {
   q.filter_hz = s.number("filter_hz", q.filter_hz, 0.1, 1000.0);
   q.push_budget = s.number("push_budget", q.push_budget, 0.0, 1.0);
   s.finish();
+}
+
+rt::PassivityParams read_passivity(MapReader r) {
+  rt::PassivityParams p;
+  p.enabled = r.boolean("enabled", p.enabled);
+  p.damping_max_Ns_m = r.number("damping_max_Ns_m", p.damping_max_Ns_m, 0.0, 1e4);
+  p.damping_max_Nms_rad = r.number("damping_max_Nms_rad", p.damping_max_Nms_rad, 0.0, 1e3);
+  p.admittance_max_m_Ns = r.number("admittance_max_m_Ns", p.admittance_max_m_Ns, 0.0, 1.0);
+  p.admittance_max_rad_Nms = r.number("admittance_max_rad_Nms", p.admittance_max_rad_Nms, 0.0, 100.0);
+  p.ramp_s = r.number("ramp_s", p.ramp_s, 0.001, 10.0);
+  p.drift_rate_m_s = r.number("drift_rate_m_s", p.drift_rate_m_s, 0.0, 1.0);
+  p.drift_rate_rad_s = r.number("drift_rate_rad_s", p.drift_rate_rad_s, 0.0, 10.0);
+  p.drift_max_m = r.number("drift_max_m", p.drift_max_m, 0.0, 1.0);
+  p.drift_max_rad = r.number("drift_max_rad", p.drift_max_rad, 0.0, M_PI);
+  r.finish();
+  return p;
 }
 
 void read_emulation(MapReader r, EmulationConfig& e) {

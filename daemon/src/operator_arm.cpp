@@ -37,6 +37,7 @@ OperatorArm::OperatorArm(ArmContext& arm, const shm::Segment& segment) : arm_(ar
 
 void OperatorArm::configure(const rt::OperatorParams& p) {
   op_.configure(arm_.model(), arm_.setup().avatar_model, p, arm_.dt_s());
+  passivity_.configure(p.passivity, arm_.dt_s());
   feedback_gate_.configure(rt::kModeFadeS, arm_.dt_s(), mode());
   // A daemon started in tracker mode holds the operator arms from the first cycle.
   hold_.configure(arm_.model(), rt::kModeFadeS, arm_.dt_s(), mode() == rt::ControlMode::kTracker);
@@ -76,8 +77,21 @@ void OperatorArm::read(std::uint64_t now) noexcept TELEMAND_NONBLOCKING {
 }
 
 void OperatorArm::control(bool calibrating) noexcept TELEMAND_NONBLOCKING {
-  if (!calibrating) op_.update(in_, arm_.out());
+  rt::ControllerOutput& out = arm_.out();
+  passivity_.set_params(op_.params().passivity);  // ramped by a reload with the controller's set
+  in_.F_passivity_hand = passivity_.operator_damping();
+  if (!calibrating) op_.update(in_, out);
   control_tracker();
+  // The port (docs/control.md "Passivity"): the wrench felt at the hand is half the displayed
+  // feedback wrench, times beta; the PC's share of it is beta F_pc. The hand twist into the hand frame.
+  const bool displayed = !calibrating && out.state == shm::ArmState::kTracking;
+  const rt::Vector6 F_felt = displayed ? rt::Vector6(0.5 * out.beta * out.F_feedback_hand) : rt::Vector6::Zero();
+  const double pc_share = displayed ? out.beta : 0.0;
+  const Eigen::Matrix3d Rt = out.T_common_hand.linear().transpose();
+  rt::Vector6 V_hand;
+  V_hand << Rt * out.V_common_hand.head<3>(), Rt * out.V_common_hand.tail<3>();
+  passivity_.operator_update(F_felt, F_felt - pc_share * in_.F_passivity_hand, V_hand, pc_share);
+  for (int i = 0; i < 2; ++i) out.passivity[i] = passivity_.part(i);
 }
 
 void OperatorArm::write(std::uint64_t now, bool drop, bool /*calibrating*/) noexcept TELEMAND_NONBLOCKING {
@@ -162,6 +176,7 @@ void OperatorArm::read_feedback(std::uint64_t now) noexcept TELEMAND_NONBLOCKING
     in_.F_ext_avatar_hand[i] = fb_.F_ext_hand[i];
   }
   in_.avatar_state = static_cast<shm::ArmState>(fb_.state);
+  passivity_.receive(fb_.energy_in_J, fb_.energy_out_J);
   const auto na = static_cast<Eigen::Index>(fb_.n_joints);
   const rt::ArmModel* avatar_model = arm_.setup().avatar_model;
   if (avatar_model != nullptr && na == avatar_model->n_joints()) {
@@ -252,6 +267,10 @@ void OperatorArm::send_command(std::uint64_t now) noexcept TELEMAND_NONBLOCKING 
   c.stamp_ns = now;
   c.seq = ++tx_seq_;
   c.flags = shm::kCmdPoseValid;
+  for (int i = 0; i < 2; ++i) {
+    c.energy_in_J[i] = passivity_.part(i).in_J;
+    c.energy_out_J[i] = passivity_.part(i).out_J;
+  }
   if (mode_now_ == rt::ControlMode::kTracker) {
     // The clutch's goal; the hand's open/closed pose is the avatar's (configured there).
     store_pose(clutch_.goal(), c.p_common_hand, c.quat_common_hand);

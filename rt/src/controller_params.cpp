@@ -66,6 +66,20 @@ void observer_fields(F& f, P&... p) {
 }
 
 template <class F, class... P>
+void passivity_fields(F& f, P&... p) {
+  f(p.enabled...);
+  f(p.damping_max_Ns_m...);
+  f(p.damping_max_Nms_rad...);
+  f(p.admittance_max_m_Ns...);
+  f(p.admittance_max_rad_Nms...);
+  f(p.ramp_s...);
+  f(p.drift_rate_m_s...);
+  f(p.drift_rate_rad_s...);
+  f(p.drift_max_m...);
+  f(p.drift_max_rad...);
+}
+
+template <class F, class... P>
 void operator_fields(F& f, P&... p) {
   f(p.feedback_gain...);
   f(p.feedback_timeout_s...);
@@ -84,6 +98,7 @@ void operator_fields(F& f, P&... p) {
   observer_fields(f, p.observer...);
   f(p.force_difference.enabled...);
   f(p.force_difference.cutoff_hz...);
+  passivity_fields(f, p.passivity...);
 }
 
 template <class F, class... P>
@@ -105,6 +120,7 @@ void avatar_fields(F& f, P&... p) {
   f(p.safety.auto_restart_s...);
   f(p.safety.filter_hz...);
   f(p.safety.push_budget...);
+  passivity_fields(f, p.passivity...);
 }
 
 struct Lerp {

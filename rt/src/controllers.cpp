@@ -255,6 +255,7 @@ void OperatorController::update(const OperatorInput& in, ControllerOutput& out) 
     out.terms[shm::kTermCmd] = J_hand_.transpose() * out.F_hand;
     // tau_f = J^T F_avatar + tau_diff: what the avatar feels, displayed at the operator's hand.
     out.F_feedback_hand = k_feedback * in.F_avatar_hand;
+    if (in.F_passivity_hand.allFinite()) out.F_feedback_hand += 2.0 * in.F_passivity_hand;
     out.terms[shm::kTermFeedback] = J_hand_.transpose() * out.F_feedback_hand;
     out.terms[shm::kTermDiff] = J_hand_.topRows<3>().transpose() * (k_feedback * out.F_diff_hand);
     out.terms[shm::kTermLimitOp] = limit_op_.tau_Nm;

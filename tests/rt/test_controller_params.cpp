@@ -83,8 +83,8 @@ constexpr std::size_t field_count() {
 TEST(ControllerParams, FieldListsCoverTheStructs) {
   // rt/src/controller_params.cpp lists these many fields of each struct. A field added to one of
   // them changes its count here: add it to the list there (ramp and checksum), then here.
-  EXPECT_EQ(field_count<OperatorParams>(), 12u);
-  EXPECT_EQ(field_count<AvatarParams>(), 11u);
+  EXPECT_EQ(field_count<OperatorParams>(), 13u);
+  EXPECT_EQ(field_count<AvatarParams>(), 12u);
   EXPECT_EQ(field_count<NullSpaceParams>(), 4u);
   EXPECT_EQ(field_count<TorqueLimits>(), 2u);
   EXPECT_EQ(field_count<FtCalibration>(), 4u);
@@ -94,11 +94,14 @@ TEST(ControllerParams, FieldListsCoverTheStructs) {
   EXPECT_EQ(field_count<ObserverParams>(), 9u);
   EXPECT_EQ(field_count<ForceDifferenceParams>(), 2u);
   EXPECT_EQ(field_count<SafetyParams>(), 7u);
+  EXPECT_EQ(field_count<PassivityParams>(), 10u);
   // And the bytes the lists visit (sizeof minus padding, which depends on Eigen's alignment).
   const std::size_t jv = sizeof(JointVec);
   // S, D; velocity_feedforward, the two feedforward_fade forces, command_timeout, init_duration;
-  // null space; limits; ft; safety (enabled + force, torque, velocity, auto restart, filter, push budget).
-  EXPECT_EQ(listed_param_bytes(AvatarParams{}), 2 * 288 + 5 * 8 + (jv + 3 * 8) + 2 * jv + (3 * 24 + 8) + (1 + 6 * 8));
+  // null space; limits; ft; safety (enabled + force, torque, velocity, auto restart, filter, push
+  // budget); passivity (enabled + 9 numbers).
+  EXPECT_EQ(listed_param_bytes(AvatarParams{}),
+            2 * 288 + 5 * 8 + (jv + 3 * 8) + 2 * jv + (3 * 24 + 8) + (1 + 6 * 8) + (1 + 9 * 8));
 }
 
 TEST(ControllerParams, LerpIsLinearForNumbersAndSwitchesDiscreteValues) {

@@ -86,6 +86,9 @@ class AvatarArm final : public ArmRole {
   ArmContext& arm_;
   rt::AvatarController av_;
   rt::AvatarInput in_;
+  rt::PassivityLayer passivity_;  // the avatar port's observer and controller (docs/control.md "Passivity")
+  Eigen::Isometry3d T_cmd_goal_ = Eigen::Isometry3d::Identity();  // the command's goal (before the offset)
+  rt::Vector6 V_cmd_goal_ = rt::Vector6::Zero();                  // its twist (before the PC)
 
   // The operator's commands.
   shm::RingWriter<shm::AvatarFeedback> fb_w_;

@@ -155,6 +155,8 @@ DaemonConfig load_config(const std::string& path, const Overrides& overrides = {
 void read_operator_control(MapReader& r, rt::OperatorParams& p);
 void read_avatar_control(MapReader& r, rt::AvatarParams& p);
 void read_emulation(MapReader r, EmulationConfig& e);
+/// `passivity:` (docs/control.md "Passivity"), the same set for the operator and avatar arms.
+rt::PassivityParams read_passivity(MapReader r);
 /// `mode:` and `tracker:` (after `hands:`: the poses are checked against the hand channels).
 void read_mode_config(MapReader& root, const HandsConfig& hands, ModeConfig& out);
 /// The same from text in memory; `path` names the file (relative paths resolve against its

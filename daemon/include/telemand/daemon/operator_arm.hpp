@@ -84,6 +84,7 @@ class OperatorArm final : public ArmRole {
   ArmContext& arm_;
   rt::OperatorController op_;
   rt::OperatorInput in_;
+  rt::PassivityLayer passivity_;  // the operator port's observer and controller (docs/control.md "Passivity")
   std::atomic<std::uint32_t> mode_request_{0};          // rt::ControlMode
   rt::ControlMode mode_now_ = rt::ControlMode::kExoFf;  // taken at this cycle's read()
   rt::FeedbackGate feedback_gate_;

@@ -22,6 +22,7 @@
 #include "telemand/rt/limit_avoidance.hpp"
 #include "telemand/rt/observer.hpp"
 #include "telemand/rt/param_ramp.hpp"
+#include "telemand/rt/passivity.hpp"
 #include "telemand/shm/realtime.hpp"
 #include "telemand/shm/records.hpp"
 
@@ -72,6 +73,10 @@ struct ControllerOutput {
   bool avatar_stopped = false;  // the avatar arm of this side reports its safety stop
   // Avatar: latest safety stop.
   shm::StopReason stop_reason = shm::StopReason::kNone;
+  // Passivity layer (passivity.hpp, docs/control.md "Passivity"), [translational, rotational]:
+  // filled by the arm role after the control law; drift: the avatar's goal offset norm (m, rad).
+  PortEnergies passivity[2];
+  double drift[2] = {0.0, 0.0};
   /// Why the state changed in this cycle (static text or the controller's own buffer; valid until
   /// the next update()). Empty when the state did not change.
   const char* reason = "";
@@ -105,6 +110,7 @@ struct OperatorParams {
   PredictiveModelParams predictive;
   ObserverParams observer;  // sample_period_s is set from the cycle period
   ForceDifferenceParams force_difference;
+  PassivityParams passivity;  // config `passivity:` (the operator port's PC)
 };
 
 struct OperatorInput {
@@ -199,6 +205,7 @@ struct AvatarParams {
   TorqueLimits limits;
   FtCalibration ft;
   SafetyParams safety;
+  PassivityParams passivity;  // config `passivity:` (the avatar port's PC)
 };
 
 struct AvatarInput {
