@@ -36,10 +36,12 @@ struct ArmTasksFixture {
   std::string options;  // the backend's options as handed to it
 
   /// backend: a plugin of plugin_dir; faults: when not empty, the backend is wrapped by
-  /// fault_inject with this YAML list of faults (docs/safety.md "Fault injection").
+  /// fault_inject with this YAML list of faults (docs/safety.md "Fault injection"); delay_ns: the
+  /// link emulation's delay each way (config `emulation`); passivity: `passivity.enabled`.
   ArmTasksFixture(const std::string& source_dir, const std::string& plugin_dir, const std::string& tag,
-                  const std::string& faults = "") {
+                  const std::string& faults = "", std::uint64_t delay_ns = 0, bool passivity = false) {
     cfg = daemon::load_config(source_dir + "/config/telemand.yaml");
+    cfg.operator_params.passivity.enabled = cfg.avatar_params.passivity.enabled = passivity;
     // The test steps the cycles in its own (lockstep) time: no wall-clock call budget, as under
     // clock: lockstep (a preempted device call on a loaded machine is not a device fault here).
     cfg.devices.call_budget_ms = 0.0;
@@ -80,6 +82,7 @@ struct ArmTasksFixture {
       s.serve_all(backend.get(), i);
       s.model = models[i].get();
       s.fault_board = &board;
+      s.command_delay_ns = s.feedback_delay_ns = delay_ns;
       // Operator arms run the predictive model on an avatar model instance of their own.
       if (i < 2) {
         predict_models[i] = rt::ArmModel::load(cfg.arms[i + 2].model);

@@ -4,6 +4,8 @@
 // the guard (it is the plant, not the controller).
 #include <gtest/gtest.h>
 
+#include <algorithm>
+
 #include "common/alloc_guard.hpp"
 #include "common/arm_tasks_fixture.hpp"
 #include "common/fault_workout.hpp"
@@ -48,6 +50,43 @@ TEST(CycleAlloc, FourArmCyclesAllocateNothing) {
   // The cycles did real work: the avatar arms went through initialisation into tracking.
   EXPECT_EQ(f.tasks[2]->state(), shm::ArmState::kTracking) << warnings(f);
   EXPECT_EQ(f.tasks[3]->state(), shm::ArmState::kTracking) << warnings(f);
+}
+
+// The passivity layer on (docs/control.md "Passivity") with the link emulation's 30 ms each way:
+// the observers, the controllers (they act: some damping or admittance is published), the goal
+// offset and the energies in the records allocate nothing.
+TEST(CycleAlloc, PassivityAt30MsAllocatesNothing) {
+  if (!test::AllocGuard::kActive) GTEST_SKIP() << "allocation guard inactive under sanitizers";
+  test::ArmTasksFixture f(TELEMAND_SOURCE_DIR, TELEMAND_PLUGIN_DIR, "test_alloc_pc", "", 30'000'000, true);
+  shm::RingReader<shm::ArmSample> samples[2] = {shm::RingReader<shm::ArmSample>(f.segment->ring("sample.operator_left")),
+                                               shm::RingReader<shm::ArmSample>(f.segment->ring("sample.avatar_left"))};
+  std::uint64_t allocations = 0, frees = 0;
+  double gain_max[2] = {0.0, 0.0}, remote_max[2] = {0.0, 0.0};
+  const std::uint64_t period = 1'000'000;
+  for (std::uint64_t k = 0; k < 10'000; ++k) {
+    const rt::CycleInfo ci{k, k * period, k * period, 0, period};
+    {
+      test::AllocGuard guard;
+      for (auto& t : f.tasks) t->cycle(ci);
+      allocations += guard.allocations();
+      frees += guard.deallocations();
+    }
+    for (int i = 0; i < 2; ++i) {
+      shm::ArmSample s{};
+      if (samples[i].read_latest(s)) {
+        gain_max[i] = std::max({gain_max[i], s.passivity_damping[0], s.passivity_damping[1]});
+        remote_max[i] = std::max(remote_max[i], s.energy_remote_in_J[0] + s.energy_remote_out_J[0]);
+      }
+    }
+    ASSERT_NE(f.backend->step((k + 1) * period, period), TM_FAULT);
+  }
+  EXPECT_EQ(allocations, 0u);
+  EXPECT_EQ(frees, 0u);
+  EXPECT_EQ(f.tasks[2]->state(), shm::ArmState::kTracking) << warnings(f);
+  // The energies crossed in the records, and at least one side's controller acted.
+  EXPECT_GT(remote_max[0], 0.0);
+  EXPECT_GT(remote_max[1], 0.0);
+  EXPECT_GT(gain_max[0] + gain_max[1], 0.0);
 }
 
 // The fault paths (tests/common/fault_workout.hpp): boundary checks failing, latched faults with

@@ -42,6 +42,7 @@
 #include "telemand/rt/ik.hpp"
 #include "telemand/rt/limit_avoidance.hpp"
 #include "telemand/rt/observer.hpp"
+#include "telemand/rt/passivity.hpp"
 #include "telemand/rt/periodic.hpp"
 #include "telemand/shm/realtime.hpp"
 
@@ -352,6 +353,55 @@ double case_oscillation_observer(int iterations) {
   return checksum;
 }
 
+// The passivity layer (docs/control.md "Passivity") on both ports: an operator pressing a felt
+// spring and an avatar pushing one with the partner's totals 30 cycles late, so both controllers
+// act (bounded, ramped gains), the avatar's goal drifts and is corrected, and the goal offset and
+// the received totals are used every cycle.
+double case_passivity_layer(int iterations) {
+  PassivityParams p;
+  p.enabled = true;
+  PassivityLayer op, av;
+  op.configure(p, 1e-3);
+  av.configure(p, 1e-3);
+  constexpr int kDelay = 30;
+  double op_hist[kDelay] = {}, av_hist[kDelay] = {};
+  double x_op = 0.0, x_av = 0.0, checksum = 0.0, gains = 0.0;
+  Eigen::Isometry3d T_goal = Eigen::Isometry3d::Identity();
+  auto body = [&](int i) noexcept TELEMAND_NONBLOCKING {
+    const double v = 0.05 * std::sin(0.003 * i);  // back and forth: contact made and released
+    Vector6 V = Vector6::Zero(), F = Vector6::Zero();
+    V[0] = v;
+    V[5] = 0.5 * v;
+    const double zero[2] = {0.0, 0.0};
+    const double op_in[2] = {op_hist[i % kDelay], 0.0}, av_in[2] = {av_hist[i % kDelay], 0.0};
+    op.receive(av_in, zero);
+    av.receive(op_in, zero);
+    // Operator: the felt spring pushes back on the hand.
+    x_op += v * 1e-3;
+    F[0] = -2000.0 * std::max(0.0, x_op) + op.operator_damping()[0];
+    op.operator_update(F, F, V, 1.0);
+    // Avatar: the goal twist with the PC, the goal with its offset, the spring's wrench.
+    const Vector6 V_used = av.avatar_goal_twist(V);
+    x_av += V_used[0] * 1e-3;
+    const Eigen::Isometry3d T = av.offset_goal(T_goal);
+    Vector6 Fa = Vector6::Zero();
+    Fa[0] = -2000.0 * std::max(0.0, x_av);
+    Fa[5] = -5.0 * T.linear()(1, 0);
+    av.avatar_update(Fa, V);
+    op_hist[i % kDelay] = op.part(0).in_J;
+    av_hist[i % kDelay] = av.part(0).in_J;
+    gains += op.part(0).gain + av.part(0).gain;
+    checksum += op.part(0).observed_J() + av.part(0).observed_J() + av.drift(0).norm() + av.drift(1).norm();
+  };
+  repeat(iterations, body);
+  if (!(gains > 0.0)) {
+    std::fprintf(stderr, "rtsan_cycles: the passivity controllers never acted\n");
+    return std::nan("");
+  }
+  escape(&checksum);
+  return checksum;
+}
+
 // Operator limit avoidance (tau_lo, alpha) over the whole joint range, also at and beyond the
 // limits (wiggle at 1.2x the half-range) and near the velocity limits.
 double case_limit_avoidance(int iterations) {
@@ -542,6 +592,7 @@ constexpr std::array kCases{
     CycleCase{"limit_avoidance", case_limit_avoidance},
     CycleCase{"dls_ik", case_dls_ik},
     CycleCase{"oscillation_observer", case_oscillation_observer},
+    CycleCase{"passivity_layer", case_passivity_layer},
     CycleCase{"controllers_workout", case_controllers_workout},
     CycleCase{"rdt_ft_read", case_rdt_ft_read},
 };

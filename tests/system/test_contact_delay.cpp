@@ -47,6 +47,7 @@ struct Variant {
   bool gate = true;
   double feedback_gain = 2.0;
   double push_budget = 0.8;
+  bool passivity = false;  // passivity.enabled (docs/control.md "Passivity")
 };
 
 PressRun run_press(const std::string& tag, const Variant& v) {
@@ -56,6 +57,7 @@ PressRun run_press(const std::string& tag, const Variant& v) {
   if (!v.gate) cfg.avatar_params.feedforward_fade_end_N = 0.0;
   cfg.operator_params.feedback_gain = v.feedback_gain;
   cfg.avatar_params.safety.push_budget = v.push_budget;
+  cfg.operator_params.passivity.enabled = cfg.avatar_params.passivity.enabled = v.passivity;
   systest::LockstepRun run(cfg);
   run.step(kCycles);
   PressRun r;
@@ -262,4 +264,75 @@ TEST(ContactDelay, PushBudgetKeepsAHarderPressUnderTheStop) {
   }
   EXPECT_TRUE(budget.stops.empty());
   EXPECT_FALSE(none.stops.empty()) << "without the budget the harder press did not stop: the test sees nothing";
+}
+
+namespace {
+
+// The channel's energy of a side at cycle k from both arms' samples of that cycle (docs/control.md
+// "Passivity"): what entered at the two ports minus what left, per part; the smallest over the
+// run, and each side's smallest observed energy.
+struct ChannelEnergy {
+  double channel_J[2] = {0.0, 0.0};
+  double observed_op_J[2] = {0.0, 0.0};
+  double observed_av_J[2] = {0.0, 0.0};
+  double dissipated_J[2] = {0.0, 0.0};  // operator + avatar, at the end
+  double drift_max_m = 0.0;
+};
+
+ChannelEnergy channel_energy(const PressRun& r, std::uint32_t avatar) {
+  ChannelEnergy e;
+  const auto& op = r.rec.samples[avatar - 2];
+  const auto& av = r.rec.samples[avatar];
+  for (std::size_t k = 0; k < std::min(op.size(), av.size()); ++k) {
+    for (int i = 0; i < 2; ++i) {
+      const double c = op[k].energy_in_J[i] + av[k].energy_in_J[i] - op[k].energy_out_J[i] - av[k].energy_out_J[i];
+      e.channel_J[i] = std::min(e.channel_J[i], c);
+      e.observed_op_J[i] = std::min(e.observed_op_J[i], op[k].energy_observed_J[i]);
+      e.observed_av_J[i] = std::min(e.observed_av_J[i], av[k].energy_observed_J[i]);
+    }
+    e.drift_max_m = std::max(e.drift_max_m, av[k].drift[0]);
+  }
+  for (int i = 0; i < 2; ++i) e.dissipated_J[i] = op.back().energy_dissipated_J[i] + av.back().energy_dissipated_J[i];
+  return e;
+}
+
+void print(const char* what, const ChannelEnergy& e) {
+  std::printf("  %s: channel energy min %.4f J (trans) %.4f J (rot); observed min operator %.4f / %.4f J, avatar "
+              "%.4f / %.4f J; dissipated %.4f / %.4f J; largest goal offset %.1f mm\n",
+              what, e.channel_J[0], e.channel_J[1], e.observed_op_J[0], e.observed_op_J[1], e.observed_av_J[0],
+              e.observed_av_J[1], e.dissipated_J[0], e.dissipated_J[1], e.drift_max_m * 1e3);
+}
+
+}  // namespace
+
+// The passivity layer (docs/control.md "Passivity") on the demo's press with 30 ms each way, against
+// the same run with it off: the press holds (contact kept, no safety stop, every avatar arm
+// tracking), the channel never gives out more than it took in (channel energy >= -1 mJ over the
+// run, from the ArmSample energies of both sides), and free-motion tracking stays within 10 % of
+// the run without it. The run without it produces energy on the channel (the delay's share), so
+// the test sees what the controller removes.
+TEST(ContactDelay, PassivityHoldsThePressAtThirtyMsEachWay) {
+  const PressRun off = run_press("passivity_off_30", Variant{.delay_s = 0.03});
+  const PressRun on = run_press("passivity_on_30", Variant{.delay_s = 0.03, .passivity = true});
+  EXPECT_TRUE(on.stops.empty());
+  bool off_negative = false;
+  for (std::uint32_t avatar = 2; avatar < 4; ++avatar) {
+    const PressFigures f_off = figures(off, avatar, 0.03);
+    const PressFigures f_on = figures(on, avatar, 0.03);
+    print("30 ms each way, passivity off", off, avatar, f_off);
+    const ChannelEnergy e_off = channel_energy(off, avatar);
+    print("energy (off)", e_off);
+    print("30 ms each way, passivity on", on, avatar, f_on);
+    const ChannelEnergy e = channel_energy(on, avatar);
+    print("energy (on)", e);
+    off_negative = off_negative || e_off.channel_J[0] < -1e-3 || e_off.channel_J[1] < -1e-3;
+    ASSERT_LT(f_on.contact + 2300, kCycles) << "no contact with passivity on";
+    tracking_throughout(on, avatar, 3100);
+    EXPECT_EQ(f_on.contact_losses, 0);
+    EXPECT_GT(f_on.steady_N, 0.5 * f_off.steady_N) << "the press did not hold";
+    EXPECT_GE(e.channel_J[0], -1e-3);
+    EXPECT_GE(e.channel_J[1], -1e-3);
+    EXPECT_LE(f_on.free_error_mm, 1.10 * f_off.free_error_mm);
+  }
+  EXPECT_TRUE(off_negative) << "without the controller the channel produced no energy: the test sees nothing";
 }
