@@ -30,7 +30,9 @@ struct Figures {
 
 Figures figures(std::vector<double> v) {
   std::sort(v.begin(), v.end());
-  auto at = [&](double q) { return v[std::min(v.size() - 1, static_cast<std::size_t>(q * static_cast<double>(v.size())))]; };
+  auto at = [&](double q) {
+    return v[std::min(v.size() - 1, static_cast<std::size_t>(q * static_cast<double>(v.size())))];
+  };
   return {at(0.5), at(0.99), v.back()};
 }
 
@@ -44,7 +46,9 @@ rt::JointVec joints(const std::vector<double>& v) {
   return q;
 }
 
-double us_since(std::uint64_t t0) { return static_cast<double>(rt::monotonic_ns() - t0) / 1e3; }
+double us_since(std::uint64_t t0) {
+  return static_cast<double>(rt::monotonic_ns() - t0) / 1e3;
+}
 
 }  // namespace
 

@@ -50,7 +50,8 @@ struct ArmTasksFixture {
     for (std::uint32_t i = 0; i < shm::kNumArms; ++i) {
       auto& a = cfg.arms[i];
       models[i] = rt::ArmModel::load(a.model);
-      if (a.ft_from_urdf) rt::tool_load_from_urdf(a.model.urdf_path, a.model.ft_link.empty() ? a.model.tip_link : a.model.ft_link, a.ft);
+      if (a.ft_from_urdf)
+        rt::tool_load_from_urdf(a.model.urdf_path, a.model.ft_link.empty() ? a.model.tip_link : a.model.ft_link, a.ft);
       descs.push_back(daemon::arm_desc(a, models[i]->n_joints()));
     }
     scenario = source_dir + "/config/scenarios/reach_press.yaml";

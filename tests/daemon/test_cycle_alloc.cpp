@@ -58,8 +58,9 @@ TEST(CycleAlloc, FourArmCyclesAllocateNothing) {
 TEST(CycleAlloc, PassivityAt30MsAllocatesNothing) {
   if (!test::AllocGuard::kActive) GTEST_SKIP() << "allocation guard inactive under sanitizers";
   test::ArmTasksFixture f(TELEMAND_SOURCE_DIR, TELEMAND_PLUGIN_DIR, "test_alloc_pc", "", 30'000'000, true);
-  shm::RingReader<shm::ArmSample> samples[2] = {shm::RingReader<shm::ArmSample>(f.segment->ring("sample.operator_left")),
-                                               shm::RingReader<shm::ArmSample>(f.segment->ring("sample.avatar_left"))};
+  shm::RingReader<shm::ArmSample> samples[2] = {
+      shm::RingReader<shm::ArmSample>(f.segment->ring("sample.operator_left")),
+      shm::RingReader<shm::ArmSample>(f.segment->ring("sample.avatar_left"))};
   std::uint64_t allocations = 0, frees = 0;
   double gain_max[2] = {0.0, 0.0}, remote_max[2] = {0.0, 0.0};
   const std::uint64_t period = 1'000'000;
@@ -125,7 +126,8 @@ TEST(CycleAlloc, FaultPathsAllocateNothing) {
   // (the arm leaves it at the next): avatar_left 4000..6000, operator_right 4200..6000,
   // avatar_right 5700..6000 (stale after 200 cycles): 2001 + 1801 + 301 cycles.
   EXPECT_EQ(fault_cycles, 2001u + 1801u + 301u);
-  for (auto& t : f.tasks) EXPECT_EQ(t->state(), shm::ArmState::kTracking) << shm::arm_name(t->id()) << "\n" << warnings(f);
+  for (auto& t : f.tasks)
+    EXPECT_EQ(t->state(), shm::ArmState::kTracking) << shm::arm_name(t->id()) << "\n" << warnings(f);
 }
 
 // A device call over devices.call_budget_ms (here a budget no call can meet: 1 ns): the arm's read

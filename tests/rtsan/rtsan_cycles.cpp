@@ -18,8 +18,8 @@
 #include <netinet/in.h>
 #include <pthread.h>
 #include <sys/socket.h>
-#include <unistd.h>
 #include <time.h>
+#include <unistd.h>
 
 #include <Eigen/Geometry>
 #include <array>
@@ -96,12 +96,8 @@ double case_latency_histogram(int iterations) {
 double case_lockstep_step(int iterations) {
   LockstepClock clock(1'000'000);
   std::uint64_t sum = 0;
-  clock.add("first", [&sum](const CycleInfo& info) noexcept TELEMAND_NONBLOCKING {
-    sum += info.cycle;
-  });
-  clock.add("second", [&sum](const CycleInfo& info) noexcept TELEMAND_NONBLOCKING {
-    sum ^= info.now_ns;
-  });
+  clock.add("first", [&sum](const CycleInfo& info) noexcept TELEMAND_NONBLOCKING { sum += info.cycle; });
+  clock.add("second", [&sum](const CycleInfo& info) noexcept TELEMAND_NONBLOCKING { sum ^= info.now_ns; });
   // step() itself (dispatch, per-step compute statistics, clock_gettime) is the checked path.
   auto body = [&](int) noexcept TELEMAND_NONBLOCKING { clock.step(); };
   repeat(iterations, body);
@@ -116,11 +112,10 @@ double case_periodic_thread_callback(int) {
   RtConfig config;
   config.priority = 10;
   config.lock_memory = false;
-  thread.start("rtsan_cb", config, monotonic_ns(),
-               [&](const CycleInfo& info) noexcept TELEMAND_NONBLOCKING {
-                 sum += info.wake_latency_ns;
-                 n.fetch_add(1, std::memory_order_release);
-               });
+  thread.start("rtsan_cb", config, monotonic_ns(), [&](const CycleInfo& info) noexcept TELEMAND_NONBLOCKING {
+    sum += info.wake_latency_ns;
+    n.fetch_add(1, std::memory_order_release);
+  });
   while (n.load(std::memory_order_acquire) < 20) {
     const timespec ms{0, 1'000'000};
     nanosleep(&ms, nullptr);
@@ -148,8 +143,8 @@ double arm_model_queries(const ArmModelSpec& spec, int iterations) {
     model->gravity(q, tau_g);
     model->coriolis(q, dq, tau_c);
     model->mass(q, M);
-    checksum += T_root_hand.translation().x() + T_root_tip.translation().y() + J_root(0, 0) +
-                J_hand(5, n - 1) + tau_g[1] + tau_c[0] + M(0, 0);
+    checksum += T_root_hand.translation().x() + T_root_tip.translation().y() + J_root(0, 0) + J_hand(5, n - 1) +
+                tau_g[1] + tau_c[0] + M(0, 0);
   };
   repeat(iterations, body);
   escape(&checksum);
@@ -234,7 +229,8 @@ double case_arm_tasks_faults(int /*iterations*/) {
     ++k;
   }
   if (fault_cycles != 2001u + 1801u + 301u || f.tasks[2]->state() != telemand::shm::ArmState::kTracking) {
-    std::fprintf(stderr, "rtsan_cycles: fault workout: %llu fault cycles (expected 4103 = 2001 + 1801 + 301), avatar_left %s\n",
+    std::fprintf(stderr,
+                 "rtsan_cycles: fault workout: %llu fault cycles (expected 4103 = 2001 + 1801 + 301), avatar_left %s\n",
                  static_cast<unsigned long long>(fault_cycles), telemand::shm::arm_state_name(f.tasks[2]->state()));
     return std::nan("");
   }
@@ -318,7 +314,8 @@ double case_arm_tasks_tracker_mode(int iterations) {
   };
   for (int i = 0; i < iterations; ++i) {
     if (k == 4000 || k == 7000) {
-      for (auto& t : f.tasks) t->request_mode(k == 4000 ? telemand::rt::ControlMode::kTracker : telemand::rt::ControlMode::kExoFf);
+      for (auto& t : f.tasks)
+        t->request_mode(k == 4000 ? telemand::rt::ControlMode::kTracker : telemand::rt::ControlMode::kExoFf);
     }
     body(i);
     if (f.backend->step((k + 1) * period, period) == TM_FAULT) return std::nan("");
@@ -616,13 +613,11 @@ int violate(const std::string& what) {
     }
   };
   if (what != "malloc" && what != "lock" && what != "sleep") {
-    std::fprintf(stderr, "rtsan_cycles: --violate expects malloc, lock or sleep, got '%s'\n",
-                 what.c_str());
+    std::fprintf(stderr, "rtsan_cycles: --violate expects malloc, lock or sleep, got '%s'\n", what.c_str());
     return 2;
   }
   repeat(1, body);
-  std::printf("rtsan_cycles: NOT DETECTED: '%s' inside a nonblocking function went unreported\n",
-              what.c_str());
+  std::printf("rtsan_cycles: NOT DETECTED: '%s' inside a nonblocking function went unreported\n", what.c_str());
   return 3;
 }
 
@@ -658,8 +653,7 @@ int main(int argc, char** argv) {
       return 2;
     }
     if (!arg1.empty()) {
-      std::fprintf(stderr, "usage: %s [--list | --case NAME | --violate malloc|lock|sleep]\n",
-                   argv[0]);
+      std::fprintf(stderr, "usage: %s [--list | --case NAME | --violate malloc|lock|sleep]\n", argv[0]);
       return 2;
     }
     int failures = 0;

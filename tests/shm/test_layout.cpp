@@ -119,9 +119,8 @@ TEST(Layout, RecordFingerprintsAreHashesOfTheirDescriptions) {
   EXPECT_EQ(record_fingerprint<TeleopCommand>(), fnv1a64(layout_description(*find_layout("TeleopCommand"))));
   EXPECT_EQ(record_fingerprint<Event>(), fnv1a64(layout_description(*find_layout("Event"))));
   // A record with a nested record hashes the nested description after its own.
-  EXPECT_EQ(record_fingerprint<DaemonStatus>(),
-            fnv1a64(layout_description(*find_layout("DaemonStatus")) +
-                    layout_description(*find_layout("ArmThreadStatus"))));
+  EXPECT_EQ(record_fingerprint<DaemonStatus>(), fnv1a64(layout_description(*find_layout("DaemonStatus")) +
+                                                        layout_description(*find_layout("ArmThreadStatus"))));
   EXPECT_EQ(record_fingerprint<LinkQuality>(), fnv1a64(layout_description(*find_layout("LinkQuality")) +
                                                        layout_description(*find_layout("LinkRxFigures"))));
   EXPECT_EQ(record_fingerprint<DeviceTable>(), fnv1a64(layout_description(*find_layout("DeviceTable")) +

@@ -160,8 +160,7 @@ void print(const char* what, const PressRun& r, std::uint32_t avatar, const Pres
       "%s, arm %u: contact at %.3f s, lost %d times; oscillation %.2f N at %.2f Hz; steady press %.1f N, "
       "felt %.1f N; free-motion error %.2f mm; safety stops %zu\n",
       what, avatar, static_cast<double>(p.contact) * kDt, p.contact_losses, p.oscillation_N, p.oscillation_hz,
-      p.steady_N, p.felt_N,
-      p.free_error_mm, r.stops.size());
+      p.steady_N, p.felt_N, p.free_error_mm, r.stops.size());
   for (const auto& s : r.stops) std::printf("  %s\n", s.c_str());
 }
 
@@ -297,10 +296,11 @@ ChannelEnergy channel_energy(const PressRun& r, std::uint32_t avatar) {
 }
 
 void print(const char* what, const ChannelEnergy& e) {
-  std::printf("  %s: channel energy min %.4f J (trans) %.4f J (rot); observed min operator %.4f / %.4f J, avatar "
-              "%.4f / %.4f J; dissipated %.4f / %.4f J; largest goal offset %.1f mm\n",
-              what, e.channel_J[0], e.channel_J[1], e.observed_op_J[0], e.observed_op_J[1], e.observed_av_J[0],
-              e.observed_av_J[1], e.dissipated_J[0], e.dissipated_J[1], e.drift_max_m * 1e3);
+  std::printf(
+      "  %s: channel energy min %.4f J (trans) %.4f J (rot); observed min operator %.4f / %.4f J, avatar "
+      "%.4f / %.4f J; dissipated %.4f / %.4f J; largest goal offset %.1f mm\n",
+      what, e.channel_J[0], e.channel_J[1], e.observed_op_J[0], e.observed_op_J[1], e.observed_av_J[0],
+      e.observed_av_J[1], e.dissipated_J[0], e.dissipated_J[1], e.drift_max_m * 1e3);
 }
 
 }  // namespace

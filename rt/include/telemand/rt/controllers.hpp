@@ -128,6 +128,10 @@ struct OperatorInput {
   /// paper, docs/link.md): multiplies k_f next to beta and the stale-feedback fade; clamped to
   /// [0, 1], non-finite counts as 0. 1 without a link (role both).
   double link_gain = 1.0;
+  /// The passivity controller's damping wrench (docs/control.md "Passivity"), hand frame, to be
+  /// felt at the hand: applied as 2 F (the operator feels half the feedback wrench, "Feedback
+  /// gain"), next to k_f F_avatar and unlike it not scaled by the fade or the link gain.
+  Vector6 F_passivity_hand = Vector6::Zero();
 };
 
 class OperatorController {
