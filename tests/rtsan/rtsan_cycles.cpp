@@ -18,8 +18,8 @@
 #include <netinet/in.h>
 #include <pthread.h>
 #include <sys/socket.h>
-#include <unistd.h>
 #include <time.h>
+#include <unistd.h>
 
 #include <Eigen/Geometry>
 #include <array>
@@ -42,6 +42,7 @@
 #include "telemand/rt/ik.hpp"
 #include "telemand/rt/limit_avoidance.hpp"
 #include "telemand/rt/observer.hpp"
+#include "telemand/rt/passivity.hpp"
 #include "telemand/rt/periodic.hpp"
 #include "telemand/shm/realtime.hpp"
 
@@ -95,12 +96,8 @@ double case_latency_histogram(int iterations) {
 double case_lockstep_step(int iterations) {
   LockstepClock clock(1'000'000);
   std::uint64_t sum = 0;
-  clock.add("first", [&sum](const CycleInfo& info) noexcept TELEMAND_NONBLOCKING {
-    sum += info.cycle;
-  });
-  clock.add("second", [&sum](const CycleInfo& info) noexcept TELEMAND_NONBLOCKING {
-    sum ^= info.now_ns;
-  });
+  clock.add("first", [&sum](const CycleInfo& info) noexcept TELEMAND_NONBLOCKING { sum += info.cycle; });
+  clock.add("second", [&sum](const CycleInfo& info) noexcept TELEMAND_NONBLOCKING { sum ^= info.now_ns; });
   // step() itself (dispatch, per-step compute statistics, clock_gettime) is the checked path.
   auto body = [&](int) noexcept TELEMAND_NONBLOCKING { clock.step(); };
   repeat(iterations, body);
@@ -115,11 +112,10 @@ double case_periodic_thread_callback(int) {
   RtConfig config;
   config.priority = 10;
   config.lock_memory = false;
-  thread.start("rtsan_cb", config, monotonic_ns(),
-               [&](const CycleInfo& info) noexcept TELEMAND_NONBLOCKING {
-                 sum += info.wake_latency_ns;
-                 n.fetch_add(1, std::memory_order_release);
-               });
+  thread.start("rtsan_cb", config, monotonic_ns(), [&](const CycleInfo& info) noexcept TELEMAND_NONBLOCKING {
+    sum += info.wake_latency_ns;
+    n.fetch_add(1, std::memory_order_release);
+  });
   while (n.load(std::memory_order_acquire) < 20) {
     const timespec ms{0, 1'000'000};
     nanosleep(&ms, nullptr);
@@ -147,8 +143,8 @@ double arm_model_queries(const ArmModelSpec& spec, int iterations) {
     model->gravity(q, tau_g);
     model->coriolis(q, dq, tau_c);
     model->mass(q, M);
-    checksum += T_root_hand.translation().x() + T_root_tip.translation().y() + J_root(0, 0) +
-                J_hand(5, n - 1) + tau_g[1] + tau_c[0] + M(0, 0);
+    checksum += T_root_hand.translation().x() + T_root_tip.translation().y() + J_root(0, 0) + J_hand(5, n - 1) +
+                tau_g[1] + tau_c[0] + M(0, 0);
   };
   repeat(iterations, body);
   escape(&checksum);
@@ -233,7 +229,8 @@ double case_arm_tasks_faults(int /*iterations*/) {
     ++k;
   }
   if (fault_cycles != 2001u + 1801u + 301u || f.tasks[2]->state() != telemand::shm::ArmState::kTracking) {
-    std::fprintf(stderr, "rtsan_cycles: fault workout: %llu fault cycles (expected 4103 = 2001 + 1801 + 301), avatar_left %s\n",
+    std::fprintf(stderr,
+                 "rtsan_cycles: fault workout: %llu fault cycles (expected 4103 = 2001 + 1801 + 301), avatar_left %s\n",
                  static_cast<unsigned long long>(fault_cycles), telemand::shm::arm_state_name(f.tasks[2]->state()));
     return std::nan("");
   }
@@ -317,7 +314,8 @@ double case_arm_tasks_tracker_mode(int iterations) {
   };
   for (int i = 0; i < iterations; ++i) {
     if (k == 4000 || k == 7000) {
-      for (auto& t : f.tasks) t->request_mode(k == 4000 ? telemand::rt::ControlMode::kTracker : telemand::rt::ControlMode::kExoFf);
+      for (auto& t : f.tasks)
+        t->request_mode(k == 4000 ? telemand::rt::ControlMode::kTracker : telemand::rt::ControlMode::kExoFf);
     }
     body(i);
     if (f.backend->step((k + 1) * period, period) == TM_FAULT) return std::nan("");
@@ -346,6 +344,55 @@ double case_oscillation_observer(int iterations) {
   repeat(iterations, body);
   if (observer.beta() != 0.0) {
     std::fprintf(stderr, "rtsan_cycles: observer beta %g, expected 0 under oscillation\n", observer.beta());
+    return std::nan("");
+  }
+  escape(&checksum);
+  return checksum;
+}
+
+// The passivity layer (docs/control.md "Passivity") on both ports: an operator pressing a felt
+// spring and an avatar pushing one with the partner's totals 30 cycles late, so both controllers
+// act (bounded, ramped gains), the avatar's goal drifts and is corrected, and the goal offset and
+// the received totals are used every cycle.
+double case_passivity_layer(int iterations) {
+  PassivityParams p;
+  p.enabled = true;
+  PassivityLayer op, av;
+  op.configure(p, 1e-3);
+  av.configure(p, 1e-3);
+  constexpr int kDelay = 30;
+  double op_hist[kDelay] = {}, av_hist[kDelay] = {};
+  double x_op = 0.0, x_av = 0.0, checksum = 0.0, gains = 0.0;
+  Eigen::Isometry3d T_goal = Eigen::Isometry3d::Identity();
+  auto body = [&](int i) noexcept TELEMAND_NONBLOCKING {
+    const double v = 0.05 * std::sin(0.003 * i);  // back and forth: contact made and released
+    Vector6 V = Vector6::Zero(), F = Vector6::Zero();
+    V[0] = v;
+    V[5] = 0.5 * v;
+    const double zero[2] = {0.0, 0.0};
+    const double op_in[2] = {op_hist[i % kDelay], 0.0}, av_in[2] = {av_hist[i % kDelay], 0.0};
+    op.receive(av_in, zero);
+    av.receive(op_in, zero);
+    // Operator: the felt spring pushes back on the hand.
+    x_op += v * 1e-3;
+    F[0] = -2000.0 * std::max(0.0, x_op) + op.operator_damping()[0];
+    op.operator_update(F, F, V, 1.0);
+    // Avatar: the goal twist with the PC, the goal with its offset, the spring's wrench.
+    const Vector6 V_used = av.avatar_goal_twist(V);
+    x_av += V_used[0] * 1e-3;
+    const Eigen::Isometry3d T = av.offset_goal(T_goal);
+    Vector6 Fa = Vector6::Zero();
+    Fa[0] = -2000.0 * std::max(0.0, x_av);
+    Fa[5] = -5.0 * T.linear()(1, 0);
+    av.avatar_update(Fa, V);
+    op_hist[i % kDelay] = op.part(0).in_J;
+    av_hist[i % kDelay] = av.part(0).in_J;
+    gains += op.part(0).gain + av.part(0).gain;
+    checksum += op.part(0).observed_J() + av.part(0).observed_J() + av.drift(0).norm() + av.drift(1).norm();
+  };
+  repeat(iterations, body);
+  if (!(gains > 0.0)) {
+    std::fprintf(stderr, "rtsan_cycles: the passivity controllers never acted\n");
     return std::nan("");
   }
   escape(&checksum);
@@ -542,6 +589,7 @@ constexpr std::array kCases{
     CycleCase{"limit_avoidance", case_limit_avoidance},
     CycleCase{"dls_ik", case_dls_ik},
     CycleCase{"oscillation_observer", case_oscillation_observer},
+    CycleCase{"passivity_layer", case_passivity_layer},
     CycleCase{"controllers_workout", case_controllers_workout},
     CycleCase{"rdt_ft_read", case_rdt_ft_read},
 };
@@ -565,13 +613,11 @@ int violate(const std::string& what) {
     }
   };
   if (what != "malloc" && what != "lock" && what != "sleep") {
-    std::fprintf(stderr, "rtsan_cycles: --violate expects malloc, lock or sleep, got '%s'\n",
-                 what.c_str());
+    std::fprintf(stderr, "rtsan_cycles: --violate expects malloc, lock or sleep, got '%s'\n", what.c_str());
     return 2;
   }
   repeat(1, body);
-  std::printf("rtsan_cycles: NOT DETECTED: '%s' inside a nonblocking function went unreported\n",
-              what.c_str());
+  std::printf("rtsan_cycles: NOT DETECTED: '%s' inside a nonblocking function went unreported\n", what.c_str());
   return 3;
 }
 
@@ -607,8 +653,7 @@ int main(int argc, char** argv) {
       return 2;
     }
     if (!arg1.empty()) {
-      std::fprintf(stderr, "usage: %s [--list | --case NAME | --violate malloc|lock|sleep]\n",
-                   argv[0]);
+      std::fprintf(stderr, "usage: %s [--list | --case NAME | --violate malloc|lock|sleep]\n", argv[0]);
       return 2;
     }
     int failures = 0;
