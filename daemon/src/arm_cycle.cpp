@@ -82,8 +82,12 @@ void ArmSetup::serve_all(plugins::Backend* backend, std::uint32_t index) {
 }
 
 ArmContext::ArmContext(const ArmSetup& setup, const shm::Segment& segment) : setup_(setup), left_(is_left(setup.id)) {
-  if (setup.command_delay_ns > ArmSetup::kMaxDelayNs || setup.feedback_delay_ns > ArmSetup::kMaxDelayNs) {
-    throw std::invalid_argument("link emulation delay over 1 s");
+  for (const rt::LinkParams* p : {&setup.command_link, &setup.feedback_link}) {
+    const rt::LinkParams::Problem bad = p->check();
+    if (bad.key != nullptr) {
+      throw std::invalid_argument(std::string("link emulation: ") + bad.key + ": expected " + bad.expected +
+                                  ", found " + std::to_string(bad.found));
+    }
   }
   event_w_ = shm::RingWriter<shm::Event>(segment.ring(shm::kEventsRing, shm::record_fingerprint<shm::Event>()));
   const int n = setup.model->n_joints();

@@ -41,7 +41,8 @@ AvatarArm::AvatarArm(ArmContext& arm, const shm::Segment& segment) : arm_(arm) {
       segment.ring(shm::command_ring_name(side), shm::record_fingerprint<shm::TeleopCommand>()));
   const int n = setup.model->n_joints();
   for (auto* v : {&in_.q_rad, &in_.dq_rad_s, &in_.tau_ext_Nm}) v->setZero(n);
-  cmd_delay_.reserve(setup.command_delay_ns, static_cast<std::uint64_t>(setup.dt_s * 1e9));
+  cmd_link_.configure(setup.command_link, rt::flow_seed(setup.link_seed, 2 * std::uint64_t{side}),
+                      static_cast<std::uint64_t>(setup.dt_s * 1e9));
 }
 
 void AvatarArm::configure(const rt::AvatarParams& p) {
@@ -136,24 +137,26 @@ void AvatarArm::resume() noexcept TELEMAND_NONBLOCKING {
 }
 
 void AvatarArm::read_command(std::uint64_t now) noexcept TELEMAND_NONBLOCKING {
-  bool got = cmd_r_.read_latest(cmd_) && cmd_.seq != last_rx_seq_;
-  if (got) last_rx_seq_ = cmd_.seq;
-  if (got && !check_command_record(cmd_, arm_.slot_verdict())) {
+  bool got = cmd_r_.read_latest(rx_cmd_) && rx_cmd_.seq != last_rx_seq_;
+  if (got) last_rx_seq_ = rx_cmd_.seq;
+  if (got && !check_command_record(rx_cmd_, arm_.slot_verdict())) {
     arm_.report_slot(now, arm_.slot_verdict());  // dropped: as if it never came (the hold follows its timeout)
     got = false;
   }
   // The operator arm in fault sends commands without a pose (the avatar holds after its command
   // timeout); stalled, it sends none.
-  if (got) partner_faulted_ = (cmd_.flags & shm::kCmdOperatorFault) != 0;
+  if (got) partner_faulted_ = (rx_cmd_.flags & shm::kCmdOperatorFault) != 0;
   const bool partner_stalled = arm_.partner_stalled();
   arm_.report_partner(now, partner_faulted_ || partner_stalled,
                       partner_stalled    ? "operator arm of this side stalled: holding after command_timeout_s"
                       : partner_faulted_ ? "operator arm of this side in fault: holding after command_timeout_s"
                                          : "operator arm of this side is back from its fault or stall");
-  const std::uint64_t delay_ns = arm_.setup().command_delay_ns;
-  if (delay_ns > 0) {
-    if (got) cmd_delay_.push(cmd_);
-    got = cmd_delay_.pop_due(now, delay_ns, cmd_);
+  // The link emulation (config `emulation`): the newest command the link has delivered by now.
+  if (cmd_link_.active()) {
+    if (got) cmd_link_.push(rx_cmd_);
+    got = cmd_link_.pop(now, cmd_);
+  } else if (got) {
+    cmd_ = rx_cmd_;
   }
   command_fresh_ = got;
   if (!got || (cmd_.flags & shm::kCmdPoseValid) == 0) return;

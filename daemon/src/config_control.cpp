@@ -110,9 +110,51 @@ void read_avatar_control(MapReader& r, rt::AvatarParams& p) {
   s.finish();
 }
 
+rt::LinkParams read_link_direction(MapReader r, const rt::LinkParams& d) {
+  using P = rt::LinkParams;
+  rt::LinkParams p = d;
+  p.delay_ms = r.number("delay_ms", d.delay_ms, 0.0, P::kMaxDelayMs);
+  p.jitter_ms = r.number("jitter_ms", d.jitter_ms, 0.0, P::kMaxJitterMs);
+  p.loss = r.number("loss", d.loss, 0.0, 1.0, "(a probability)");
+  p.reorder = r.number("reorder", d.reorder, 0.0, 1.0, "(a probability)");
+  p.reorder_ms = r.number("reorder_ms", d.reorder_ms, 0.0, P::kMaxReorderMs);
+  p.duplicate = r.number("duplicate", d.duplicate, 0.0, 1.0, "(a probability)");
+  MapReader b = r.map("burst");
+  p.burst_mean_ms = b.number("mean_ms", d.burst_mean_ms, 0.0, P::kMaxBurstMeanMs);
+  p.burst_fraction = b.number("fraction", d.burst_fraction, 0.0, P::kMaxBurstFraction);
+  p.burst_loss = b.number("loss", d.burst_loss, 0.0, 1.0, "(a probability)");
+  if ((p.burst_mean_ms > 0) != (p.burst_fraction > 0)) {
+    const char* zero = p.burst_mean_ms > 0 ? "fraction" : "mean_ms";
+    b.fail(zero, "burst.mean_ms and burst.fraction both above 0 (bursts on) or both 0 (off)",
+           "mean_ms " + text(p.burst_mean_ms) + " and fraction " + text(p.burst_fraction));
+  }
+  b.finish();
+  MapReader o = r.map("outliers");
+  p.outlier_probability = o.number("probability", d.outlier_probability, 0.0, 1.0, "(a probability)");
+  p.outlier_min_ms = o.number("min_ms", d.outlier_min_ms, 0.0, P::kMaxOutlierMs);
+  p.outlier_max_ms = o.number("max_ms", d.outlier_max_ms, 0.0, P::kMaxOutlierMs);
+  if (p.outlier_min_ms > p.outlier_max_ms) {
+    o.fail("max_ms", "at least outliers.min_ms (" + text(p.outlier_min_ms) + ")", text(p.outlier_max_ms));
+  }
+  o.finish();
+  r.finish();
+  return p;
+}
+
 void read_emulation(MapReader r, EmulationConfig& e) {
-  e.command_delay_s = r.number("command_delay_ms", e.command_delay_s * 1e3, 0.0, 1000.0) * 1e-3;
-  e.feedback_delay_s = r.number("feedback_delay_ms", e.feedback_delay_s * 1e3, 0.0, 1000.0) * 1e-3;
+  e.seed = static_cast<std::uint64_t>(r.integer("seed", static_cast<long>(e.seed), 0, 1L << 62));
+  // The legacy keys: the constant part of each direction (either they or <direction>.delay_ms).
+  for (const char* dir : {"command", "feedback"}) {
+    const std::string legacy = std::string(dir) + "_delay_ms";
+    rt::LinkParams& p = dir[0] == 'c' ? e.command : e.feedback;
+    p.delay_ms = r.number(legacy, p.delay_ms, 0.0, 1000.0);
+    MapReader sub = r.map(dir);
+    if (r.has(legacy) && sub.has("delay_ms")) {
+      sub.fail("delay_ms", std::string("either emulation.") + legacy + " or emulation." + dir + ".delay_ms",
+               "both (" + legacy + " at " + r.location_of(legacy) + ")");
+    }
+    p = read_link_direction(sub, p);
+  }
   r.finish();
 }
 

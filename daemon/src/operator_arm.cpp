@@ -32,7 +32,8 @@ OperatorArm::OperatorArm(ArmContext& arm, const shm::Segment& segment) : arm_(ar
   in_.q_rad.setZero(n);
   in_.dq_rad_s.setZero(n);
   in_.q_avatar_rad.setZero(setup.avatar_model != nullptr ? setup.avatar_model->n_joints() : 0);
-  fb_delay_.reserve(setup.feedback_delay_ns, static_cast<std::uint64_t>(setup.dt_s * 1e9));
+  fb_link_.configure(setup.feedback_link, rt::flow_seed(setup.link_seed, 2 * std::uint64_t{side} + 1),
+                     static_cast<std::uint64_t>(setup.dt_s * 1e9));
 }
 
 void OperatorArm::configure(const rt::OperatorParams& p) {
@@ -131,16 +132,18 @@ void OperatorArm::update_link_gain() noexcept TELEMAND_NONBLOCKING {
 }
 
 void OperatorArm::read_feedback(std::uint64_t now) noexcept TELEMAND_NONBLOCKING {
-  bool got = fb_r_.read_latest(fb_) && fb_.seq != last_rx_seq_;
-  if (got) last_rx_seq_ = fb_.seq;
-  if (got && !check_feedback_record(fb_, arm_.slot_verdict())) {
+  bool got = fb_r_.read_latest(rx_fb_) && rx_fb_.seq != last_rx_seq_;
+  if (got) last_rx_seq_ = rx_fb_.seq;
+  if (got && !check_feedback_record(rx_fb_, arm_.slot_verdict())) {
     arm_.report_slot(now, arm_.slot_verdict());  // dropped: as if it never came
     got = false;
   }
-  const std::uint64_t delay_ns = arm_.setup().feedback_delay_ns;
-  if (delay_ns > 0) {
-    if (got) fb_delay_.push(fb_);
-    got = fb_delay_.pop_due(now, delay_ns, fb_);
+  // The link emulation (config `emulation`): the newest feedback the link has delivered by now.
+  if (fb_link_.active()) {
+    if (got) fb_link_.push(rx_fb_);
+    got = fb_link_.pop(now, fb_);
+  } else if (got) {
+    fb_ = rx_fb_;
   }
   // The avatar arm in fault (its record says so) or stalled (the supervisor says so): its
   // feedback is not displayed (the channel fades out as stale feedback does) and the glove brakes

@@ -503,8 +503,11 @@ void Runtime::Impl::build() {
     s.fault_board = &fault_board;
     s.dt_s = dt_s;
     s.avatar_model = predict_models[i].get();
-    s.command_delay_ns = static_cast<std::uint64_t>(cfg.emulation.command_delay_s * 1e9);
-    s.feedback_delay_ns = static_cast<std::uint64_t>(cfg.emulation.feedback_delay_s * 1e9);
+    // Link emulation (config `emulation`): the burst chain steps once per record, one per period.
+    s.command_link = cfg.emulation.command;
+    s.feedback_link = cfg.emulation.feedback;
+    s.command_link.record_interval_ms = s.feedback_link.record_interval_ms = dt_s * 1e3;
+    s.link_seed = cfg.emulation.seed;
     tasks[i] = std::make_unique<ArmCycle>(s, *segment);
     configure_arm_cycle(*tasks[i], cfg, cfg.arms[i], m);
     tasks[i]->set_device_load(cfg.arms[i].ft.load_mass_kg, cfg.arms[i].ft.load_com_sensor_m);
@@ -941,6 +944,70 @@ const shm::Segment& Runtime::segment() const noexcept {
   return *impl_->segment;
 }
 
+namespace {
+
+// Which link emulation ran (docs/report.md `emulation`): its parameters and, per direction, the
+// counts of the arms that receive it (avatar arms: commands; operator arms: feedback), summed.
+void write_emulation_report(Json& j, const EmulationConfig& e,
+                            const std::array<std::unique_ptr<ArmCycle>, shm::kNumArms>& tasks) {
+  j.key("emulation").begin_object();
+  j.key("active").value(e.command.active() || e.feedback.active());
+  j.key("seed").value(e.seed);
+  for (const bool command : {true, false}) {
+    const rt::LinkParams& p = command ? e.command : e.feedback;
+    rt::LinkCounts n;
+    for (const auto& t : tasks) {
+      if (!t || t->is_operator() == command) continue;
+      const rt::LinkCounts& c =
+          command ? t->avatar_arm()->command_link().counts() : t->operator_arm()->feedback_link().counts();
+      n.arrived += c.arrived;
+      n.delivered += c.delivered;
+      n.lost += c.lost;
+      n.burst_lost += c.burst_lost;
+      n.reordered += c.reordered;
+      n.outliers += c.outliers;
+      n.duplicated += c.duplicated;
+      n.queue_full += c.queue_full;
+      n.stale += c.stale;
+      n.superseded += c.superseded;
+    }
+    j.key(command ? "command" : "feedback").begin_object();
+    j.key("active").value(p.active());
+    j.key("delay_ms").value(p.delay_ms);
+    j.key("jitter_ms").value(p.jitter_ms);
+    j.key("loss").value(p.loss);
+    j.key("reorder").value(p.reorder);
+    j.key("reorder_ms").value(p.reorder_ms);
+    j.key("duplicate").value(p.duplicate);
+    j.key("burst").begin_object();
+    j.key("mean_ms").value(p.burst_mean_ms);
+    j.key("fraction").value(p.burst_fraction);
+    j.key("loss").value(p.burst_loss);
+    j.end_object();
+    j.key("outliers").begin_object();
+    j.key("probability").value(p.outlier_probability);
+    j.key("min_ms").value(p.outlier_min_ms);
+    j.key("max_ms").value(p.outlier_max_ms);
+    j.end_object();
+    j.key("counts").begin_object();
+    j.key("arrived").value(n.arrived);
+    j.key("delivered").value(n.delivered);
+    j.key("lost").value(n.lost);
+    j.key("burst_lost").value(n.burst_lost);
+    j.key("reordered").value(n.reordered);
+    j.key("outliers").value(n.outliers);
+    j.key("duplicated").value(n.duplicated);
+    j.key("queue_full").value(n.queue_full);
+    j.key("stale").value(n.stale);
+    j.key("superseded").value(n.superseded);
+    j.end_object();
+    j.end_object();
+  }
+  j.end_object();
+}
+
+}  // namespace
+
 std::string Runtime::report_json() const {
   const Impl& m = *impl_;
   Json j;
@@ -1044,6 +1111,7 @@ std::string Runtime::report_json() const {
   j.key("dropped_rate_limit").value(m.requests_limited);
   j.key("dropped_ring_full").value(m.requests ? m.requests->lost() : std::uint64_t{0});
   j.end_object();
+  write_emulation_report(j, m.cfg.emulation, m.tasks);
   write_link_report(j, m.link.get());
   j.end_object();
   return j.str();

@@ -36,10 +36,12 @@ struct ArmTasksFixture {
   std::string options;  // the backend's options as handed to it
 
   /// backend: a plugin of plugin_dir; faults: when not empty, the backend is wrapped by
-  /// fault_inject with this YAML list of faults (docs/safety.md "Fault injection").
+  /// fault_inject with this YAML list of faults (docs/safety.md "Fault injection"); emulation: the
+  /// link emulation between the arms (config `emulation`; default none).
   ArmTasksFixture(const std::string& source_dir, const std::string& plugin_dir, const std::string& tag,
-                  const std::string& faults = "") {
+                  const std::string& faults = "", const daemon::EmulationConfig& emulation = {}) {
     cfg = daemon::load_config(source_dir + "/config/telemand.yaml");
+    cfg.emulation = emulation;
     // The test steps the cycles in its own (lockstep) time: no wall-clock call budget, as under
     // clock: lockstep (a preempted device call on a loaded machine is not a device fault here).
     cfg.devices.call_budget_ms = 0.0;
@@ -80,6 +82,9 @@ struct ArmTasksFixture {
       s.serve_all(backend.get(), i);
       s.model = models[i].get();
       s.fault_board = &board;
+      s.command_link = cfg.emulation.command;
+      s.feedback_link = cfg.emulation.feedback;
+      s.link_seed = cfg.emulation.seed;
       // Operator arms run the predictive model on an avatar model instance of their own.
       if (i < 2) {
         predict_models[i] = rt::ArmModel::load(cfg.arms[i + 2].model);

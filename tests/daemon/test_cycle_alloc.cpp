@@ -7,6 +7,8 @@
 #include "common/alloc_guard.hpp"
 #include "common/arm_tasks_fixture.hpp"
 #include "common/fault_workout.hpp"
+#include "telemand/daemon/avatar_arm.hpp"
+#include "telemand/daemon/operator_arm.hpp"
 #include "telemand/shm/events.hpp"
 
 TELEMAND_DEFINE_ALLOC_GUARD();
@@ -52,6 +54,48 @@ TEST(CycleAlloc, FourArmCyclesAllocateNothing) {
 
 // The fault paths (tests/common/fault_workout.hpp): boundary checks failing, latched faults with
 // their torque ramp, partner records, slot reports, acknowledgement and re-engagement.
+// The same with the link emulation on both directions, every impairment at once (config
+// `emulation`): the release queues are allocated at setup, push and pop allocate nothing.
+TEST(CycleAlloc, LinkEmulationAllocatesNothing) {
+  if (!test::AllocGuard::kActive) GTEST_SKIP() << "allocation guard inactive under sanitizers";
+  daemon::EmulationConfig e;
+  e.seed = 3;
+  for (rt::LinkParams* p : {&e.command, &e.feedback}) {
+    p->delay_ms = 30;
+    p->jitter_ms = 10;
+    p->loss = 0.05;
+    p->reorder = 0.05;
+    p->duplicate = 0.05;
+    p->burst_mean_ms = 100;
+    p->burst_fraction = 0.02;
+    p->outlier_probability = 0.002;
+    p->outlier_max_ms = 500;
+  }
+  test::ArmTasksFixture f(TELEMAND_SOURCE_DIR, TELEMAND_PLUGIN_DIR, "test_alloc_emu", "", e);
+  std::uint64_t allocations = 0, frees = 0;
+  const std::uint64_t period = 1'000'000;
+  for (std::uint64_t k = 0; k < 10'000; ++k) {
+    const rt::CycleInfo ci{k, k * period, k * period, 0, period};
+    {
+      test::AllocGuard guard;
+      for (auto& t : f.tasks) t->cycle(ci);
+      allocations += guard.allocations();
+      frees += guard.deallocations();
+    }
+    ASSERT_NE(f.backend->step((k + 1) * period, period), TM_FAULT);
+  }
+  EXPECT_EQ(allocations, 0u);
+  EXPECT_EQ(frees, 0u);
+  // The emulation ran: records went through it and some were lost, reordered, delivered.
+  const rt::LinkCounts& c = f.tasks[2]->avatar_arm()->command_link().counts();
+  EXPECT_GT(c.arrived, 9000u);
+  EXPECT_GT(c.lost, 0u);
+  EXPECT_GT(c.reordered, 0u);
+  EXPECT_GT(c.delivered, 5000u);
+  EXPECT_GT(f.tasks[0]->operator_arm()->feedback_link().counts().delivered, 5000u);
+  EXPECT_EQ(f.tasks[2]->state(), shm::ArmState::kTracking) << warnings(f);
+}
+
 TEST(CycleAlloc, FaultPathsAllocateNothing) {
   test::ArmTasksFixture f(TELEMAND_SOURCE_DIR, TELEMAND_PLUGIN_DIR, "test_alloc_faults", test::kFaultWorkout);
   f.board.policy = daemon::FaultPolicy::kSide;  // the policy hold's paths too

@@ -51,8 +51,8 @@ struct Variant {
 
 PressRun run_press(const std::string& tag, const Variant& v) {
   daemon::DaemonConfig cfg = systest::load_scenario_config("demo.yaml", tag);
-  cfg.emulation.command_delay_s = v.delay_s;
-  cfg.emulation.feedback_delay_s = v.delay_s;
+  cfg.emulation.command.delay_ms = v.delay_s * 1e3;
+  cfg.emulation.feedback.delay_ms = v.delay_s * 1e3;
   if (!v.gate) cfg.avatar_params.feedforward_fade_end_N = 0.0;
   cfg.operator_params.feedback_gain = v.feedback_gain;
   cfg.avatar_params.safety.push_budget = v.push_budget;

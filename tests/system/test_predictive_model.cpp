@@ -58,7 +58,7 @@ Lag estimate_lag(const Signal& a, const Signal& b, std::size_t begin, std::size_
 
 TEST(PredictiveModel, PredictionLeadsTheDelayedAvatarByTheDelay) {
   daemon::DaemonConfig cfg = systest::load_scenario_config("predictive_delay.yaml", "predictive_model");
-  cfg.emulation.command_delay_s = kDelayS;
+  cfg.emulation.command.delay_ms = kDelayS * 1e3;
   ASSERT_TRUE(cfg.operator_params.predictive.enabled);
   systest::LockstepRun run(cfg);
   run.step(13000);

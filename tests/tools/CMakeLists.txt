@@ -27,7 +27,10 @@ foreach(mode basic hostile)
   set_tests_properties(tools_serve_${mode} PROPERTIES LABELS tools TIMEOUT 300)
 endforeach()
 
-# udp_impair: the header-only model on fake time, and the binary's two-way relay on loopback.
-target_link_libraries(tools_test_udp_impair PRIVATE udp_impair_model)
+# udp_impair: the binary's two-way relay on loopback; its command line against the daemon's
+# `emulation` reader (the link model itself: tests/rt/test_link_model).
 target_compile_definitions(tools_test_udp_impair PRIVATE TELEMAND_UDP_IMPAIR_EXE="$<TARGET_FILE:udp_impair>")
 add_dependencies(tools_test_udp_impair udp_impair)
+target_link_libraries(tools_test_udp_impair_options PRIVATE udp_impair_options telemand_daemon_lib)
+target_compile_definitions(tools_test_udp_impair_options PRIVATE TELEMAND_UDP_IMPAIR_EXE="$<TARGET_FILE:udp_impair>")
+add_dependencies(tools_test_udp_impair_options udp_impair)

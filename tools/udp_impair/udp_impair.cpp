@@ -1,17 +1,23 @@
 // udp_impair: a userspace UDP impairment proxy (this kernel has no netem). Two kinds of flow, any
 // number of each; the impairment is the same for every flow (so "30 ms each way" is one
-// --delay-ms 30), each flow with its own generator (model.hpp: flow_seed(--seed, flow index)):
+// --delay-ms 30), each flow with its own generator (rt::flow_seed(--seed, flow index)):
 //   --map LISTEN=DEST    one way: datagrams to LISTEN are forwarded to DEST (the DDS link tests)
 //   --relay LISTEN=DEST  both ways, for a client/server protocol (the robot process): datagrams
 //                        from a client to LISTEN go to DEST from an ephemeral port of the proxy;
 //                        DEST's answers to that port go back to the client (the last address that
 //                        sent to LISTEN) from LISTEN. Two flows: forward, then back.
 // Flows are numbered in command-line order (a --relay takes two numbers).
-// Impairment (tools/udp_impair/include/telemand/udp_impair/model.hpp):
+// Impairment: the link model (rt/include/telemand/rt/link_model.hpp, the one the daemon's
+// `emulation` uses), its parameters under the names of the `emulation.<direction>` keys
+// (options.hpp):
 //   delay     --delay-ms D plus a uniform extra in [0, --jitter-ms J); order is kept (a queue)
+//   outliers  with probability --outliers-probability P the delay grows by U[--outliers-min-ms,
+//             --outliers-max-ms] (the flow stalls behind it)
 //   reorder   with probability --reorder P a datagram is held back a further --reorder-ms R so the
 //             next ones overtake it
-//   loss      with probability --loss P a datagram is dropped
+//   loss      with probability --loss P a datagram is dropped; loss bursts: a Gilbert–Elliott
+//             chain with mean burst --burst-mean-ms M and share of time --burst-fraction F at
+//             --record-interval-ms T between datagrams, lost in a burst with --burst-loss P
 //   duplicate with probability --duplicate P a datagram is sent twice (the copy 0.1 ms later)
 //   cut       SIGUSR1 drops everything until SIGUSR2 (or --cut-at S --cut-for S, from start)
 // Release times are kept to the nanosecond: ppoll() with a nanosecond timeout to the next release,
@@ -36,17 +42,19 @@
 #include <cstdlib>
 #include <cstring>
 #include <ctime>
+#include <functional>
+#include <queue>
 #include <string>
 #include <vector>
 
+#include "telemand/rt/link_model.hpp"
 #include "telemand/shm/clock.hpp"
-#include "telemand/udp_impair/model.hpp"
+#include "telemand/udp_impair/options.hpp"
 
 namespace {
 
-using telemand::udp_impair::Direction;
-using telemand::udp_impair::Params;
-using telemand::udp_impair::ReleaseQueue;
+using telemand::rt::LinkDirection;
+using telemand::rt::LinkParams;
 
 volatile std::sig_atomic_t g_stop = 0;
 volatile std::sig_atomic_t g_cut = 0;
@@ -62,14 +70,41 @@ void on_uncut(int) {
 }
 
 [[noreturn]] void usage(const std::string& why) {
-  std::fprintf(stderr,
-               "udp_impair: %s\n"
-               "usage: udp_impair {--map|--relay} LISTEN_IP:PORT=DEST_IP:PORT [...] [--delay-ms D] [--jitter-ms J]\n"
-               "                  [--loss P] [--reorder P] [--reorder-ms R] [--duplicate P] [--seed N]\n"
-               "                  [--cut-at S --cut-for S] [--rt-priority N] [--quiet]\n",
-               why.c_str());
+  std::fprintf(stderr, "udp_impair: %s\n%s", why.c_str(), telemand::udp_impair::usage_text());
   std::exit(2);
 }
+
+// Datagrams waiting for their release time; equal release times leave in push order.
+template <typename Payload>
+class ReleaseQueue {
+ public:
+  void push(std::uint64_t release_ns, Payload payload) { heap_.push(Item{release_ns, order_++, std::move(payload)}); }
+  bool empty() const noexcept { return heap_.empty(); }
+  /// Release time of the next datagram (the queue must not be empty).
+  std::uint64_t next_release_ns() const { return heap_.top().release_ns; }
+  /// Calls fn(release_ns, payload) for every datagram due at now_ns, in release order.
+  template <typename Fn>
+  void pop_due(std::uint64_t now_ns, Fn&& fn) {
+    while (!heap_.empty() && heap_.top().release_ns <= now_ns) {
+      Item item =
+          std::move(const_cast<Item&>(heap_.top()));  // NOLINT(cppcoreguidelines-pro-type-const-cast): popped next
+      heap_.pop();
+      fn(item.release_ns, item.payload);
+    }
+  }
+
+ private:
+  struct Item {
+    std::uint64_t release_ns;
+    std::uint64_t order;
+    Payload payload;
+    bool operator>(const Item& o) const {
+      return release_ns != o.release_ns ? release_ns > o.release_ns : order > o.order;
+    }
+  };
+  std::priority_queue<Item, std::vector<Item>, std::greater<>> heap_;
+  std::uint64_t order_ = 0;
+};
 
 sockaddr_in parse_addr(const std::string& s) {
   const auto colon = s.rfind(':');
@@ -109,9 +144,10 @@ struct Flow {
   int peer_of = -1;             // the way back of a relay: index of its forward flow (whose client is dest)
   bool from_dest_only = false;  // the way back accepts datagrams from the forward flow's DEST only
   sockaddr_in source{};         // that DEST
-  Direction dir;
+  LinkDirection dir;
   std::uint64_t n_in = 0, n_out = 0, n_lost = 0, n_cut = 0, n_dup = 0, n_reordered = 0, n_err = 0, n_no_peer = 0;
-  Flow(const Params& p, std::uint64_t seed) : dir(p, seed) {}
+  std::uint64_t n_outliers = 0, n_burst_lost = 0;
+  Flow(const LinkParams& p, std::uint64_t seed) : dir(p, seed) {}
 };
 
 struct Datagram {
@@ -169,59 +205,19 @@ int udp_socket(const sockaddr_in* bind_to) {
 }  // namespace
 
 int main(int argc, char** argv) {
-  std::vector<Spec> specs;
-  Params params;
-  double cut_at_s = -1, cut_for_s = 0;
-  std::uint64_t seed = 1;
-  int rt_priority = 0;
-  bool quiet = false;
-  for (int i = 1; i < argc; ++i) {
-    const std::string a = argv[i];
-    auto next = [&]() -> std::string {
-      if (i + 1 >= argc) usage(a + ": missing value");
-      return argv[++i];
-    };
-    auto num = [&]() {
-      const std::string v = next();
-      char* end = nullptr;
-      const double d = std::strtod(v.c_str(), &end);
-      if (end == v.c_str() || *end != '\0' || d < 0) usage(a + ": expected a non-negative number, found \"" + v + "\"");
-      return d;
-    };
-    if (a == "--map" || a == "--relay") {
-      const std::string v = next();
-      const auto eq = v.find('=');
-      if (eq == std::string::npos) usage(a + ": expected LISTEN_IP:PORT=DEST_IP:PORT, found \"" + v + "\"");
-      specs.push_back(Spec{a == "--relay", parse_addr(v.substr(0, eq)), parse_addr(v.substr(eq + 1))});
-    } else if (a == "--delay-ms") {
-      params.delay_ms = num();
-    } else if (a == "--jitter-ms") {
-      params.jitter_ms = num();
-    } else if (a == "--loss") {
-      params.loss = num();
-    } else if (a == "--reorder") {
-      params.reorder = num();
-    } else if (a == "--reorder-ms") {
-      params.reorder_ms = num();
-    } else if (a == "--duplicate") {
-      params.duplicate = num();
-    } else if (a == "--seed") {
-      seed = static_cast<std::uint64_t>(num());
-    } else if (a == "--cut-at") {
-      cut_at_s = num();
-    } else if (a == "--cut-for") {
-      cut_for_s = num();
-    } else if (a == "--rt-priority") {
-      rt_priority = static_cast<int>(num());
-      if (rt_priority < 1 || rt_priority > 99) usage("--rt-priority: expected 1..99");
-    } else if (a == "--quiet") {
-      quiet = true;
-    } else {
-      usage("unknown argument \"" + a + "\"");
-    }
+  telemand::udp_impair::Options opt;
+  try {
+    opt = telemand::udp_impair::parse_options(std::vector<std::string>(argv + 1, argv + argc));
+  } catch (const telemand::udp_impair::UsageError& e) {
+    usage(e.what());
   }
-  if (specs.empty()) usage("no --map or --relay given");
-  if (params.loss > 1 || params.reorder > 1 || params.duplicate > 1) usage("probabilities must be in [0, 1]");
+  std::vector<Spec> specs;
+  for (const auto& f : opt.flows) specs.push_back(Spec{f.relay, parse_addr(f.listen), parse_addr(f.dest)});
+  const LinkParams& params = opt.params;
+  const double cut_at_s = opt.cut_at_s, cut_for_s = opt.cut_for_s;
+  const std::uint64_t seed = opt.seed;
+  const int rt_priority = opt.rt_priority;
+  const bool quiet = opt.quiet;
 
   // Release times to the nanosecond: no timer slack on the ppoll() timeouts.
   prctl(PR_SET_TIMERSLACK, 1UL, 0UL, 0UL, 0UL);
@@ -238,7 +234,7 @@ int main(int argc, char** argv) {
   std::vector<Flow> flows;
   for (const Spec& s : specs) {
     if (!s.relay) {
-      Flow f(params, telemand::udp_impair::flow_seed(seed, flows.size()));
+      Flow f(params, telemand::rt::flow_seed(seed, flows.size()));
       f.name = addr_text(s.listen) + "->" + addr_text(s.dest);
       f.in_fd = udp_socket(&s.listen);
       f.out_fd = udp_socket(nullptr);  // unbound: the kernel picks the source address of the route to dest
@@ -250,13 +246,13 @@ int main(int argc, char** argv) {
     sockaddr_in any{};  // an ephemeral port of its own, so DEST's answers can be told from the rest
     any.sin_family = AF_INET;
     const int upstream_fd = udp_socket(&any);
-    Flow fwd(params, telemand::udp_impair::flow_seed(seed, flows.size()));
+    Flow fwd(params, telemand::rt::flow_seed(seed, flows.size()));
     fwd.name = "relay " + addr_text(s.listen) + "->" + addr_text(s.dest);
     fwd.in_fd = listen_fd;
     fwd.out_fd = upstream_fd;
     fwd.dest = s.dest;
     flows.push_back(std::move(fwd));
-    Flow back(params, telemand::udp_impair::flow_seed(seed, flows.size()));
+    Flow back(params, telemand::rt::flow_seed(seed, flows.size()));
     back.name = "relay " + addr_text(s.dest) + "->client of " + addr_text(s.listen);
     back.in_fd = upstream_fd;
     back.out_fd = listen_fd;
@@ -315,7 +311,7 @@ int main(int argc, char** argv) {
               b.dest_known = true;
             }
           }
-          const telemand::udp_impair::Verdict v = f.dir.admit(now);  // always: fates depend on k only
+          const telemand::rt::LinkVerdict v = f.dir.admit(now);  // always: fates depend on k only
           if (cut) {
             ++f.n_cut;
             continue;
@@ -326,8 +322,10 @@ int main(int argc, char** argv) {
           }
           if (v.lost) {
             ++f.n_lost;
+            if (v.in_burst) ++f.n_burst_lost;
             continue;
           }
+          if (v.outlier) ++f.n_outliers;
           if (v.reordered) ++f.n_reordered;
           if (v.copies == 2) ++f.n_dup;
           for (int c = 0; c < v.copies; ++c) {
@@ -359,15 +357,18 @@ int main(int argc, char** argv) {
       total.n_reordered += f.n_reordered;
       total.n_err += f.n_err;
       total.n_no_peer += f.n_no_peer;
+      total.n_outliers += f.n_outliers;
+      total.n_burst_lost += f.n_burst_lost;
     }
     auto line = [](const char* head, const Flow& f) {
       std::fprintf(stderr,
                    "%s in %llu out %llu lost %llu cut %llu duplicated %llu reordered %llu send_errors %llu no_peer "
-                   "%llu\n",
+                   "%llu outliers %llu burst_lost %llu\n",
                    head, static_cast<unsigned long long>(f.n_in), static_cast<unsigned long long>(f.n_out),
                    static_cast<unsigned long long>(f.n_lost), static_cast<unsigned long long>(f.n_cut),
                    static_cast<unsigned long long>(f.n_dup), static_cast<unsigned long long>(f.n_reordered),
-                   static_cast<unsigned long long>(f.n_err), static_cast<unsigned long long>(f.n_no_peer));
+                   static_cast<unsigned long long>(f.n_err), static_cast<unsigned long long>(f.n_no_peer),
+                   static_cast<unsigned long long>(f.n_outliers), static_cast<unsigned long long>(f.n_burst_lost));
     };
     for (std::size_t i = 0; i < flows.size(); ++i) {
       const std::string head = "udp_impair: flow " + std::to_string(i) + " " + flows[i].name + ":";

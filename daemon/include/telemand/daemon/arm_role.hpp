@@ -19,6 +19,7 @@
 #include "telemand/rt/arm_model.hpp"
 #include "telemand/rt/controllers.hpp"
 #include "telemand/rt/hand_control.hpp"
+#include "telemand/rt/link_model.hpp"
 #include "telemand/shm/realtime.hpp"
 #include "telemand/shm/records.hpp"
 #include "telemand/shm/segment.hpp"
@@ -53,11 +54,13 @@ struct ArmSetup {
   /// Operator arms: this side's avatar arm model (an instance of its own, for the predictive
   /// model; nullptr disables it).
   const rt::ArmModel* avatar_model = nullptr;
-  /// Link emulation in the single process (config `emulation`): commands reach the avatar
-  /// (feedback reaches the operator) this much later. At most kMaxDelayNs.
-  std::uint64_t command_delay_ns = 0;
-  std::uint64_t feedback_delay_ns = 0;
-  static constexpr std::uint64_t kMaxDelayNs = 1'000'000'000ull;
+  /// Link emulation in the single process (config `emulation`, rt/link_model.hpp): the
+  /// operator -> avatar direction (applied by the avatar arm) and avatar -> operator (applied by
+  /// the operator arm); inactive parameters: no emulation. Each direction's generator is seeded
+  /// with rt::flow_seed(link_seed, 2 side + 0 | 1) (command | feedback).
+  rt::LinkParams command_link;
+  rt::LinkParams feedback_link;
+  std::uint64_t link_seed = 1;
 };
 
 /// One arm's controller parameters as a hot reload hands them over (docs/config.md "Hot reload").

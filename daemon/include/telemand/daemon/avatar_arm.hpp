@@ -10,7 +10,7 @@
 #include <vector>
 
 #include "telemand/daemon/arm_role.hpp"
-#include "telemand/daemon/delay_line.hpp"
+#include "telemand/daemon/link_emulator.hpp"
 #include "telemand/rt/controllers.hpp"
 #include "telemand/rt/hand_control.hpp"
 #include "telemand/shm/realtime.hpp"
@@ -43,6 +43,8 @@ class AvatarArm final : public ArmRole {
   /// Tracking error between the operator's command and the avatar hand, while tracking (report,
   /// paper's 6.6 mm).
   const ErrorStats& tracking_error() const noexcept { return tracking_error_; }
+  /// The link emulation's operator -> avatar direction of this side (inactive without `emulation`).
+  const LinkEmulator<shm::TeleopCommand>& command_link() const noexcept { return cmd_link_; }
 
   // ArmRole.
   /// The backend's hand of this arm (when it has one) maps the operator's glove and reports its
@@ -90,9 +92,10 @@ class AvatarArm final : public ArmRole {
   // The operator's commands.
   shm::RingWriter<shm::AvatarFeedback> fb_w_;
   shm::RingReader<shm::TeleopCommand> cmd_r_;
-  shm::TeleopCommand cmd_{};
+  shm::TeleopCommand rx_cmd_{};  // the ring's newest record
+  shm::TeleopCommand cmd_{};     // the newest delivered one (through the link emulation when it is on)
   shm::AvatarFeedback fb_{};
-  DelayLine<shm::TeleopCommand> cmd_delay_;
+  LinkEmulator<shm::TeleopCommand> cmd_link_;
   std::uint64_t last_rx_seq_ = 0, tx_seq_ = 0;
   bool command_fresh_ = false;                                 // a command record was taken this cycle
   bool partner_faulted_ = false;                               // the operator's last record said fault

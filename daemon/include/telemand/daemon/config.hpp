@@ -18,6 +18,7 @@
 #include "telemand/rt/arm_model.hpp"
 #include "telemand/rt/control_mode.hpp"
 #include "telemand/rt/controllers.hpp"
+#include "telemand/rt/link_model.hpp"
 #include "telemand/rt/periodic.hpp"
 #include "telemand/shm/records.hpp"
 #include "telemand/shm/role.hpp"
@@ -86,11 +87,13 @@ struct ReloadConfig {
   double debounce_ms = 500.0;  // quiet time after the writer closed or renamed the file before it is read
 };
 
-/// Link emulation inside one process (role both; tests and demonstrations): delays added between
-/// the operator and avatar arm threads.
+/// Link emulation inside one process (role both; tests and demonstrations): a seeded model of a
+/// real link per direction between the operator and avatar arms (rt/link_model.hpp). The legacy
+/// keys command_delay_ms / feedback_delay_ms set command.delay_ms / feedback.delay_ms.
 struct EmulationConfig {
-  double command_delay_s = 0.0;   // operator -> avatar (the paper's "motion-execution delay")
-  double feedback_delay_s = 0.0;  // avatar -> operator
+  std::uint64_t seed = 1;
+  rt::LinkParams command;   // operator -> avatar (the paper's "motion-execution delay")
+  rt::LinkParams feedback;  // avatar -> operator
 };
 
 /// Tracker mode's hand poses of one avatar hand (`tracker.<avatar arm>`), one value per channel.
@@ -155,6 +158,11 @@ DaemonConfig load_config(const std::string& path, const Overrides& overrides = {
 void read_operator_control(MapReader& r, rt::OperatorParams& p);
 void read_avatar_control(MapReader& r, rt::AvatarParams& p);
 void read_emulation(MapReader r, EmulationConfig& e);
+/// One direction of `emulation` (`emulation.command`, `emulation.feedback`: delay_ms, jitter_ms,
+/// loss, reorder, reorder_ms, duplicate, burst.{mean_ms, fraction, loss}, outliers.{probability,
+/// min_ms, max_ms}); absent keys keep d's values. Throws ConfigError (file:line:col, key,
+/// expected, found).
+rt::LinkParams read_link_direction(MapReader r, const rt::LinkParams& d);
 /// `mode:` and `tracker:` (after `hands:`: the poses are checked against the hand channels).
 void read_mode_config(MapReader& root, const HandsConfig& hands, ModeConfig& out);
 /// The same from text in memory; `path` names the file (relative paths resolve against its

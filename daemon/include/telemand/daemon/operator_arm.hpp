@@ -12,7 +12,7 @@
 #include <Eigen/Geometry>
 
 #include "telemand/daemon/arm_role.hpp"
-#include "telemand/daemon/delay_line.hpp"
+#include "telemand/daemon/link_emulator.hpp"
 #include "telemand/link/link_quality.hpp"
 #include "telemand/rt/control_mode.hpp"
 #include "telemand/rt/controllers.hpp"
@@ -47,6 +47,8 @@ class OperatorArm final : public ArmRole {
   /// The controller's parameters in use (the thread running the cycle only, or while it is stopped).
   const rt::OperatorParams& params() const noexcept { return op_.params(); }
   const rt::OperatorInput& input() const noexcept { return in_; }
+  /// The link emulation's avatar -> operator direction of this side (inactive without `emulation`).
+  const LinkEmulator<shm::AvatarFeedback>& feedback_link() const noexcept { return fb_link_; }
 
   // ArmRole.
   void configure_hands(const rt::HandMapConfig& c) override;
@@ -92,8 +94,9 @@ class OperatorArm final : public ArmRole {
   shm::RingWriter<shm::TeleopCommand> cmd_w_;
   shm::RingReader<shm::AvatarFeedback> fb_r_;
   shm::TeleopCommand cmd_{};
-  shm::AvatarFeedback fb_{};
-  DelayLine<shm::AvatarFeedback> fb_delay_;
+  shm::AvatarFeedback rx_fb_{};  // the ring's newest record
+  shm::AvatarFeedback fb_{};     // the newest delivered one (through the link emulation when it is on)
+  LinkEmulator<shm::AvatarFeedback> fb_link_;
   std::uint64_t last_rx_seq_ = 0, tx_seq_ = 0;
   bool feedback_fresh_ = false;   // a valid feedback record was taken this cycle
   bool partner_faulted_ = false;  // the avatar's last record said fault
