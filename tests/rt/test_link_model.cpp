@@ -34,6 +34,7 @@
 
 #include <algorithm>
 #include <cstdint>
+#include <cstdio>
 #include <set>
 #include <vector>
 
@@ -173,6 +174,8 @@ BurstFigures burst_run(double interval_ms, std::uint64_t n) {
 
 TEST(LinkModel, GilbertElliottStationaryLossAndMeanBurstMatchTheClosedForm) {
   const BurstFigures f = burst_run(1.0, 10'000'000);
+  std::printf("1 ms: loss fraction %.5f (closed form 0.05), mean burst %.2f records (200), %llu bursts\n",
+              f.loss_fraction, f.mean_run, static_cast<unsigned long long>(f.runs));
   EXPECT_NEAR(f.loss_fraction, 0.05, 0.0067) << "π_bad = p / (p + r)";
   EXPECT_NEAR(f.mean_run, 200.0, 20.0) << "mean burst 1/r records = 200 ms at 1 ms";
   EXPECT_EQ(f.burst_lost, f.lost);
@@ -180,6 +183,7 @@ TEST(LinkModel, GilbertElliottStationaryLossAndMeanBurstMatchTheClosedForm) {
   EXPECT_LT(f.runs, 3000U);
   // The same 200 ms at 2 ms between records: half as many records per burst.
   const BurstFigures g = burst_run(2.0, 5'000'000);
+  std::printf("2 ms: loss fraction %.5f (0.05), mean burst %.2f records (100)\n", g.loss_fraction, g.mean_run);
   EXPECT_NEAR(g.loss_fraction, 0.05, 0.0067);  // λ = 0.98947: the same sigma at 5·10^6 records
   EXPECT_NEAR(g.mean_run, 100.0, 10.0);
 }
@@ -320,8 +324,12 @@ TEST(LinkModel, ReorderedRecordIsOvertakenByTheNextTwo) {
     }
     ++reordered;
     EXPECT_EQ(release[k], static_cast<std::uint64_t>(k) * kMs + 2'500'000);
-    if (!pushed[k + 1]) EXPECT_GT(release[k], release[k + 1]);
-    if (!pushed[k + 2]) EXPECT_GT(release[k], release[k + 2]);
+    if (!pushed[k + 1]) {
+      EXPECT_GT(release[k], release[k + 1]);
+    }
+    if (!pushed[k + 2]) {
+      EXPECT_GT(release[k], release[k + 2]);
+    }
     EXPECT_LT(release[k], release[k + 3]);
   }
   EXPECT_GE(reordered, 1790);  // mean 2000, sigma 42: 5 sigma

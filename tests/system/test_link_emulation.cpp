@@ -13,6 +13,7 @@
 //   - determinism: two 4 s runs with the same seed give the same `emulation` section and the same
 //     avatar hand trajectories sample for sample; another seed gives other counts.
 #include <cstdio>
+#include <cstdlib>
 #include <cstring>
 #include <string>
 

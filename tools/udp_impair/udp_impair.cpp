@@ -45,6 +45,7 @@
 #include <functional>
 #include <queue>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "telemand/rt/link_model.hpp"
