@@ -16,6 +16,7 @@
 #include "telemand/daemon/avatar_arm.hpp"
 #include "telemand/daemon/json.hpp"
 #include "telemand/daemon/link_runtime.hpp"
+#include "telemand/daemon/operator_arm.hpp"
 #include "telemand/daemon/request_limiter.hpp"
 #include "telemand/daemon/yaml_reader.hpp"
 #include "telemand/plugins/loader.hpp"

@@ -33,16 +33,16 @@ struct Rec {
   std::uint64_t seq = 0;
 };
 
-struct Run {
+struct EmuRun {
   std::vector<Rec> delivered;       // the records handed over, in order
   std::vector<std::uint64_t> at_ns;  // the cycle time each was handed over at
   LinkCounts counts;
 };
 
-Run run(const LinkParams& p, std::uint64_t seed, std::uint64_t cycles, std::uint64_t drain_cycles) {
+EmuRun run(const LinkParams& p, std::uint64_t seed, std::uint64_t cycles, std::uint64_t drain_cycles) {
   LinkEmulator<Rec> e;
   e.configure(p, seed, kMs);
-  Run r;
+  EmuRun r;
   for (std::uint64_t k = 0; k < cycles + drain_cycles; ++k) {
     const std::uint64_t now = k * kMs;
     if (k < cycles) e.push(Rec{now, k + 1});
@@ -73,11 +73,13 @@ LinkParams lossy_reordering() {
 
 TEST(LinkEmulator, ReceiverKeepsTheNewestBySeqAndNothingComesEarly) {
   const LinkParams p = lossy_reordering();
-  const Run r = run(p, 5, 30000, 2000);
+  const EmuRun r = run(p, 5, 30000, 2000);
   ASSERT_GT(r.delivered.size(), 1000U);
   for (std::size_t i = 0; i < r.delivered.size(); ++i) {
     ASSERT_GE(r.at_ns[i], r.delivered[i].stamp_ns + 80 * kMs) << "record seq " << r.delivered[i].seq << " early";
-    if (i > 0) ASSERT_GT(r.delivered[i].seq, r.delivered[i - 1].seq) << "an older record after a newer one";
+    if (i > 0) {
+      ASSERT_GT(r.delivered[i].seq, r.delivered[i - 1].seq) << "an older record after a newer one";
+    }
   }
   EXPECT_GT(r.counts.stale, 0U) << "reordering 10 % by 15 ms at 1 ms spacing must bring older copies late";
   EXPECT_GT(r.counts.reordered, 0U);
@@ -91,12 +93,12 @@ TEST(LinkEmulator, WithoutReorderNoCopyComesLateButDuplicates) {
   LinkParams p = lossy_reordering();
   p.reorder = 0;
   p.duplicate = 0;
-  const Run r = run(p, 5, 30000, 2000);
+  const EmuRun r = run(p, 5, 30000, 2000);
   EXPECT_EQ(r.counts.stale, 0U) << "order kept: no older record is ever released after a newer one";
   // Every record twice, the copy 0.1 ms later: the first copy of each is handed over or
   // superseded (order kept), the second is always stale: stale = arrived − lost exactly.
   p.duplicate = 1.0;
-  const Run d = run(p, 5, 30000, 2000);
+  const EmuRun d = run(p, 5, 30000, 2000);
   EXPECT_EQ(d.counts.stale, d.counts.arrived - d.counts.lost);
   EXPECT_EQ(d.counts.delivered + d.counts.superseded, d.counts.arrived - d.counts.lost);
 }
@@ -132,7 +134,7 @@ TEST(LinkEmulator, ConstantDelayOnlyIsTheOldDelayLine) {
   // 30 ms, nothing else: every record is handed over exactly 30 cycles after it was sent.
   LinkParams p;
   p.delay_ms = 30;
-  const Run r = run(p, 1, 1000, 100);
+  const EmuRun r = run(p, 1, 1000, 100);
   ASSERT_EQ(r.delivered.size(), 1000U);
   for (std::size_t i = 0; i < r.delivered.size(); ++i) {
     EXPECT_EQ(r.at_ns[i], r.delivered[i].stamp_ns + 30 * kMs);
