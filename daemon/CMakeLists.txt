@@ -2,7 +2,8 @@
 add_library(telemand_daemon_lib STATIC
   src/config.cpp src/config_control.cpp src/arm_cycle.cpp src/cycle_stages.cpp src/device_checks.cpp src/device_supervisor.cpp src/device_table.cpp src/runtime.cpp src/link_config.cpp src/reload.cpp src/backend_set.cpp)
 # The arm cycle's roles and their setup from the configuration (daemon/include/telemand/daemon/arm_cycle.hpp).
-target_sources(telemand_daemon_lib PRIVATE src/operator_arm.cpp src/avatar_arm.cpp src/arm_setup.cpp)
+target_sources(telemand_daemon_lib PRIVATE src/operator_arm.cpp src/avatar_arm.cpp src/arm_setup.cpp
+  src/tracking_error.cpp)
 # F/T calibration sequencer, config writer, hands config (docs/calibration.md, docs/hands.md).
 target_sources(telemand_daemon_lib PRIVATE src/config_writer.cpp src/config_hands.cpp src/calibration.cpp src/config_mode.cpp)
 target_include_directories(telemand_daemon_lib PUBLIC $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>

@@ -1,3 +1,4 @@
+add_subdirectory(eval)
 add_subdirectory(telemandctl)
 add_subdirectory(udp_impair)
 add_subdirectory(backend_check)

@@ -12,27 +12,7 @@
 
 namespace telemand::daemon {
 
-void ErrorStats::record(double mm) noexcept TELEMAND_NONBLOCKING {
-  if (!std::isfinite(mm)) return;
-  const auto b = static_cast<std::size_t>(std::min(mm / kBucketMm, static_cast<double>(kBuckets)));
-  ++counts[b];
-  ++n;
-  sum_mm += mm;
-  max_mm = std::max(max_mm, mm);
-}
-
-double ErrorStats::quantile_mm(double q) const noexcept {
-  if (n == 0) return 0.0;
-  const auto target = static_cast<std::uint64_t>(std::ceil(std::clamp(q, 0.0, 1.0) * static_cast<double>(n)));
-  std::uint64_t acc = 0;
-  for (std::size_t b = 0; b < counts.size(); ++b) {
-    acc += counts[b];
-    if (acc >= std::max<std::uint64_t>(target, 1)) return std::min((static_cast<double>(b) + 1.0) * kBucketMm, max_mm);
-  }
-  return max_mm;
-}
-
-AvatarArm::AvatarArm(ArmContext& arm, const shm::Segment& segment) : arm_(arm) {
+AvatarArm::AvatarArm(ArmContext& arm, const shm::Segment& segment) : arm_(arm), tracking_error_(arm.setup().dt_s) {
   const ArmSetup& setup = arm.setup();
   const std::uint32_t side = shm::side_of(setup.id);
   fb_w_ = shm::RingWriter<shm::AvatarFeedback>(
@@ -114,10 +94,16 @@ void AvatarArm::write(std::uint64_t now, bool drop, bool calibrating) noexcept T
     write_hand_map(command_fresh_ && (cmd_.flags & shm::kCmdGloveValid) != 0, hand_allowed);
   }
   if (!drop) send_feedback(now, calibrating);
-  // Tracking error between the operator's command and the avatar hand (report, paper's 6.6 mm).
-  if (out.state == shm::ArmState::kTracking) {
-    tracking_error_.record((out.T_common_hand.translation() - in_.T_common_goal.translation()).norm() * 1e3);
+  // Tracking error between the operator's command and the avatar hand (report, paper's 6.6 mm),
+  // split by the corrected wrist force into free motion and contact (docs/report.md).
+  const bool tracking = out.state == shm::ArmState::kTracking;
+  double e_mm = 0.0, e_deg = 0.0;
+  if (tracking) {
+    e_mm = (out.T_common_hand.translation() - in_.T_common_goal.translation()).norm() * 1e3;
+    const Eigen::Quaterniond q_rel(in_.T_common_goal.linear().transpose() * out.T_common_hand.linear());
+    e_deg = 2.0 * std::atan2(q_rel.vec().norm(), std::abs(q_rel.w())) * 180.0 / M_PI;
   }
+  tracking_error_.record(tracking, e_mm, e_deg, out.F_hand.head<3>().norm());
 }
 
 void AvatarArm::write_fault_record(std::uint64_t now) noexcept TELEMAND_NONBLOCKING {

@@ -1027,13 +1027,29 @@ std::string Runtime::report_json() const {
       j.end_object();
     }
     if (!t.is_operator()) {
-      const ErrorStats& e = t.avatar_arm()->tracking_error();
-      j.key("translation_error_mm").begin_object();
-      j.key("mean").value(e.mean_mm());
-      j.key("p95").value(e.quantile_mm(0.95));
-      j.key("max").value(e.max_mm);
-      j.key("samples").value(e.n);
-      j.end_object();
+      // Whole run first, then free motion and contact (docs/report.md "Free motion and contact").
+      const TrackingErrorSplit::Totals e = t.avatar_arm()->tracking_error().totals();
+      auto stats = [&j](const ErrorStats& s) {
+        j.key("mean").value(s.mean());
+        j.key("p95").value(s.quantile(0.95));
+        j.key("max").value(s.max);
+        j.key("samples").value(s.n);
+      };
+      auto split = [&](const char* name, ErrorStats PoseErrorStats::* member) {
+        j.key(name).begin_object();
+        stats(e.all.*member);
+        j.key("free").begin_object();
+        stats(e.free.*member);
+        j.end_object();
+        j.key("contact").begin_object();
+        stats(e.contact.*member);
+        j.end_object();
+        j.end_object();
+      };
+      split("translation_error_mm", &PoseErrorStats::translation_mm);
+      split("rotation_error_deg", &PoseErrorStats::rotation_deg);
+      j.key("contact_force_N").value(TrackingErrorSplit::kContactForceN);
+      j.key("contact_hold_off_s").value(TrackingErrorSplit::kHoldOffS);
     }
     j.end_object();
   }

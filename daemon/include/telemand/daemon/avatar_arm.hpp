@@ -11,24 +11,13 @@
 
 #include "telemand/daemon/arm_role.hpp"
 #include "telemand/daemon/delay_line.hpp"
+#include "telemand/daemon/tracking_error.hpp"
 #include "telemand/rt/controllers.hpp"
 #include "telemand/rt/hand_control.hpp"
 #include "telemand/shm/realtime.hpp"
 #include "telemand/shm/records.hpp"
 
 namespace telemand::daemon {
-
-/// Tracking error distribution (avatar arms): 10 µm buckets up to 200 mm, exact mean and max.
-struct ErrorStats {
-  static constexpr int kBuckets = 20000;
-  static constexpr double kBucketMm = 0.01;
-  std::array<std::uint32_t, kBuckets + 1> counts{};
-  std::uint64_t n = 0;
-  double sum_mm = 0.0, max_mm = 0.0;
-  void record(double mm) noexcept TELEMAND_NONBLOCKING;
-  double quantile_mm(double q) const noexcept;
-  double mean_mm() const noexcept { return n ? sum_mm / static_cast<double>(n) : 0.0; }
-};
 
 class AvatarArm final : public ArmRole {
  public:
@@ -40,9 +29,9 @@ class AvatarArm final : public ArmRole {
   /// The controller's parameters in use (the thread running the cycle only, or while it is stopped).
   const rt::AvatarParams& params() const noexcept { return av_.params(); }
   const rt::AvatarInput& input() const noexcept { return in_; }
-  /// Tracking error between the operator's command and the avatar hand, while tracking (report,
-  /// paper's 6.6 mm).
-  const ErrorStats& tracking_error() const noexcept { return tracking_error_; }
+  /// Tracking error between the operator's command and the avatar hand, while tracking, whole-run
+  /// and split into free motion and contact (report, paper's 6.6 mm; docs/report.md).
+  const TrackingErrorSplit& tracking_error() const noexcept { return tracking_error_; }
 
   // ArmRole.
   /// The backend's hand of this arm (when it has one) maps the operator's glove and reports its
@@ -112,7 +101,7 @@ class AvatarArm final : public ArmRole {
   bool hand_pose_mode_ = false, hand_pose_closed_ = false;
   rt::HandPoseSlew hand_pose_;
 
-  ErrorStats tracking_error_;
+  TrackingErrorSplit tracking_error_;
 };
 
 }  // namespace telemand::daemon
