@@ -50,10 +50,10 @@ operator:
     map_lambda: 0.05
     ik: {max_iterations: 10, lambda: 0.01}
     limit_avoidance: {t_p_deg: 10.0, t_v_deg_s: 40.0, gamma_p_Nm_rad: 2.0, gamma_v_Nm_rad_s: 2.0, tau_max_Nm: 20.0}
-  observer:                # beta (paper: N 512, bin 4, v 163..500, 0.8 s / 1.7 s)
+  observer:                # beta (paper: N 512, "4th frequency (ca. 5.7 Hz)", v 163..500, 0.8 s / 1.7 s)
     enabled: true
     window_length: 512
-    bin: 4
+    frequency_hz: 5.7      # bin round(5.7 * 512 * 1 ms) = 3: 5.86 Hz
     v_min: 163
     v_max: 500
     removal_time_s: 0.8

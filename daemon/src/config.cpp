@@ -389,7 +389,7 @@ DaemonConfig load_from_node(DaemonConfig cfg, const YAML::Node& root_node, const
     p.hold_damping_Nms_rad = r.number("hold_damping_Nms_rad", 8.0, 0.0, 1000.0);
     cfg.operator_null_stiffness = r.number("null_stiffness_Nm_rad", 2.0, 0.0, 1000.0);
     cfg.operator_null_damping = r.number("null_damping_Nms_rad", 0.5, 0.0, 1000.0);
-    read_operator_control(r, p);
+    read_operator_control(r, p, static_cast<double>(cfg.period_ns) * 1e-9);
     r.finish();
   }
   {

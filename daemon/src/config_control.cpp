@@ -42,7 +42,7 @@ rt::LimitAvoidanceParams read_limit_avoidance(MapReader r, const rt::LimitAvoida
 
 }  // namespace
 
-void read_operator_control(MapReader& r, rt::OperatorParams& p) {
+void read_operator_control(MapReader& r, rt::OperatorParams& p, double period_s) {
   {
     MapReader la = r.map("limit_avoidance");
     p.limit_avoidance_enabled = la.boolean("enabled", true);
@@ -73,7 +73,30 @@ void read_operator_control(MapReader& r, rt::OperatorParams& p) {
     b.enabled = o.boolean("enabled", true);
     b.window_length =
         static_cast<int>(o.integer("window_length", b.window_length, 4, rt::OscillationObserver::kMaxWindowLength));
-    b.bin = static_cast<int>(o.integer("bin", b.bin, 1, b.window_length / 2 - 1));
+    // The observed frequency (docs/control.md "observer"): frequency_hz picks the bin
+    // k = round(f · N · period), the paper's "4th frequency (ca. 5.7 Hz)" by default (k = 3 of 512
+    // at 1 kHz: 5.86 Hz); the older key bin gives k directly. Not both.
+    const double bin_hz = 1.0 / (b.window_length * period_s);  // bin spacing
+    const int k_max = b.window_length / 2 - 1;
+    o.allow("bin");
+    o.allow("frequency_hz");
+    if (o.has("bin") && o.has("frequency_hz")) {
+      o.fail("frequency_hz", "either frequency_hz or bin (frequency_hz picks the bin)", o.found("frequency_hz"));
+    }
+    if (o.has("bin")) {
+      b.bin = static_cast<int>(o.integer("bin", std::nullopt, 1, k_max));
+    } else {
+      const double f = o.number("frequency_hz", kObserverDefaultHz, 0.0, 1e6, "Hz");
+      const long k = rt::OscillationObserver::bin_for_frequency(f, b.window_length, period_s);
+      if (k < 1 || k > k_max) {
+        o.fail("frequency_hz",
+               "a frequency whose bin round(f · N · period) lies in [1, " + std::to_string(k_max) + "] (" +
+                   text(0.5 * bin_hz) + " to " + text((k_max + 0.5) * bin_hz) + " Hz at N " +
+                   std::to_string(b.window_length) + ", period " + text(period_s * 1e3) + " ms)",
+               o.found("frequency_hz"));
+      }
+      b.bin = static_cast<int>(k);
+    }
     b.v_min = o.number("v_min", b.v_min, 0.0, 1e9);
     b.v_max = o.number("v_max", b.v_max, 0.0, 1e9);
     if (!(b.v_max > b.v_min)) o.fail("v_max", "a value greater than v_min (" + text(b.v_min) + ")", text(b.v_max));

@@ -4,6 +4,7 @@
 #include <cmath>
 #include <cstdio>
 #include <cstring>
+#include <iomanip>
 #include <sstream>
 #include <thread>
 
@@ -407,6 +408,16 @@ void Runtime::Impl::build() {
       log("warning", a.name + ": operator.predictive_model is enabled, but arms." + cfg.arms[avatar].name +
                          " is not configured: this arm runs without the predictive model");
     }
+  }
+  // The frequency the oscillation observer watches (docs/control.md "observer").
+  if (arm_runs(cfg, 0) || arm_runs(cfg, 1)) {
+    const rt::ObserverParams& ob = cfg.operator_params.observer;
+    const double period_s = static_cast<double>(cfg.period_ns) * 1e-9;
+    std::ostringstream text;
+    text << "oscillation observer: bin " << ob.bin << " of a " << ob.window_length << "-sample window at "
+         << period_s * 1e3 << " ms = " << std::fixed << std::setprecision(2)
+         << ob.bin / (ob.window_length * period_s) << " Hz" << (ob.enabled ? "" : " (observe only: enabled false)");
+    log("info", text.str());
   }
   // 2. Scenario, read once here: the backend plays the virtual operator (handed over as
   // tm_scenario), the daemon the link events.
@@ -1024,6 +1035,15 @@ std::string Runtime::report_json() const {
       j.key("success_rate").value(cs.success_rate);
       j.key("recent_success_rate").value(cs.recent_success_rate);
       j.key("stopped").value(cs.stopped != 0);
+      j.end_object();
+    }
+    if (t.is_operator()) {
+      // The observed bin and its frequency (docs/control.md "observer").
+      const rt::ObserverParams& ob = m.cfg.operator_params.observer;
+      j.key("observer").begin_object();
+      j.key("bin").value(ob.bin);
+      j.key("window_length").value(ob.window_length);
+      j.key("frequency_hz").value(ob.bin / (ob.window_length * static_cast<double>(m.cfg.period_ns) * 1e-9));
       j.end_object();
     }
     if (!t.is_operator()) {

@@ -158,6 +158,10 @@ Eigen::Vector3d OscillationObserver::amplitude() const noexcept {
   return out;
 }
 
+long OscillationObserver::bin_for_frequency(double f_hz, int n, double period_s) noexcept {
+  return std::lround(f_hz * n * period_s);
+}
+
 std::complex<double> OscillationObserver::windowed_bin(int axis) const noexcept {
   // Hann in the frequency domain: w[n] = 0.5 − 0.25·e^{j2πn/N} − 0.25·e^{−j2πn/N}, so
   // X_k = 0.5·S_k − 0.25·(S_{k−1} + S_{k+1}) with n = 0 the oldest sample.

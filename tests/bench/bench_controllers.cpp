@@ -74,7 +74,7 @@ int main() {
   print("baseline (fk + J + C, one Panda)", b, b.median);
 
   // Operator: the hand moves on a 5 cm circle-like joint path at 0.5 Hz; the avatar joints received
-  // lag behind (seeded IK has work each cycle); a 7.8 Hz force oscillation feeds the observer.
+  // lag behind (seeded IK has work each cycle); a 5.86 Hz force oscillation (the default bin) feeds the observer.
   rt::OperatorParams op_p = cfg.operator_params;
   op_p.limits = {op_model->limits().tau_max_Nm, joints(op_cfg.dtau_max_Nm_s)};
   op_p.ft = op_cfg.ft;
@@ -103,7 +103,7 @@ int main() {
     if (k % 200 == 0 && k > 0) oin.q_avatar_rad = oout.q_model_rad;  // a stale seed, 200 ms old at worst
     oin.now_ns = static_cast<std::uint64_t>(k) * 1'000'000;
     oin.feedback_rx_ns = oin.now_ns;
-    oin.F_avatar_hand[2] = 3.0 * std::sin(2.0 * M_PI * 7.8125 * t);
+    oin.F_avatar_hand[2] = 3.0 * std::sin(2.0 * M_PI * 5.859375 * t);
     oin.F_ext_avatar_hand[2] = oin.F_avatar_hand[2] + 1.0;
     const std::uint64_t t0 = rt::monotonic_ns();
     op.update(oin, oout);

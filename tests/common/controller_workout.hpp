@@ -125,8 +125,8 @@ class ControllerWorkout {
     if (feedback_arrives) {
       op_in_.feedback_valid = true;
       op_in_.feedback_rx_ns = now_ns;
-      // An oscillation at the observer's bin during 0.5-4 s drives beta down; steady force else.
-      const double osc = (t > 0.5 && t < 4.0) ? 15.0 * std::sin(2.0 * M_PI * 7.8125 * t) : 0.0;
+      // An oscillation at the observer's bin (3 of 512 at 1 kHz: 5.86 Hz) during 0.5-4 s drives beta down; steady force else.
+      const double osc = (t > 0.5 && t < 4.0) ? 15.0 * std::sin(2.0 * M_PI * 5.859375 * t) : 0.0;
       op_in_.F_avatar_hand << 5.0 + osc, 1.0, -2.0, 0.1, 0.0, 0.0;
       op_in_.F_ext_avatar_hand = op_in_.F_avatar_hand;
       op_in_.F_ext_avatar_hand[1] += 6.0;  // contact on the lower arm the wrist sensor misses

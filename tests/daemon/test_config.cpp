@@ -77,6 +77,27 @@ TEST(Config, MinimalFileGetsDefaults) {
   EXPECT_EQ(cfg.arms[3].rt.phase_ns, 800'000u);
 }
 
+// The observer's frequency (docs/config.md observer.frequency_hz): bin k = round(f · N · T).
+TEST(Config, ObserverFrequencyPicksTheBin) {
+  auto bin_of = [](const std::string& extra) { return load_config(write_temp("obs.yaml", arms_block() + extra)).operator_params.observer.bin; };
+  EXPECT_EQ(bin_of(""), 3);  // 5.7 Hz · 512 · 1 ms = 2.92: the paper's "4th frequency", 5.86 Hz
+  EXPECT_EQ(bin_of("operator:\n  observer: {frequency_hz: 7.8}\n"), 4);                      // 3.99
+  EXPECT_EQ(bin_of("operator:\n  observer: {frequency_hz: 17.6}\n"), 9);                     // 9.01
+  EXPECT_EQ(bin_of("operator:\n  observer: {window_length: 1024, frequency_hz: 5.7}\n"), 6);  // 5.84
+  EXPECT_EQ(bin_of("realtime: {period_us: 2000}\noperator:\n  observer: {frequency_hz: 5.7}\n"), 6);  // 5.84
+  EXPECT_EQ(bin_of("operator:\n  observer: {bin: 4}\n"), 4);  // the older key, as before
+  EXPECT_EQ(load_config(kSrc + "/config/telemand.yaml").operator_params.observer.bin, 3);
+  const std::string both = error_of(arms_block() + "operator:\n  observer: {bin: 4, frequency_hz: 5.7}\n");
+  EXPECT_TRUE(std::regex_search(both, std::regex(R"(operator\.observer\.frequency_hz: expected either frequency_hz or bin \(frequency_hz picks the bin\), found "5\.7")")))
+      << both;
+  // Bins 1 .. 255 at N 512, 1 ms: 0.977 .. 499.0 Hz (half a bin spacing of 1.953125 Hz beyond).
+  const std::string low = error_of(arms_block() + "operator:\n  observer: {frequency_hz: 0.9}\n");
+  EXPECT_TRUE(std::regex_search(low, std::regex(R"(operator\.observer\.frequency_hz: expected a frequency whose bin round\(f · N · period\) lies in \[1, 255\] \(0\.976562 to 499\.023 Hz at N 512, period 1 ms\), found "0\.9")")))
+      << low;
+  const std::string typo = error_of(arms_block() + "operator:\n  observer: {frequency: 5.7}\n");
+  EXPECT_NE(typo.find("operator.observer.frequency: unknown key; did you mean 'frequency_hz'?"), std::string::npos) << typo;
+}
+
 TEST(Config, UnknownKeySuggestsNearest) {
   const std::string e = error_of(arms_block() + "avatar:\n  stifness: [1, 1, 1, 1, 1, 1]\n");
   EXPECT_NE(e.find("bad.yaml:"), std::string::npos) << e;

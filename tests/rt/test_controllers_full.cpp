@@ -192,11 +192,12 @@ TEST(OperatorFull, ObserverRemovesFeedbackOfAnOscillationWithinTheRateLimit) {
   in.dq_rad_s = JointVec::Zero(7);
   in.feedback_valid = true;
   ControllerOutput out;
-  // 5 N amplitude exactly at bin 4 of 512 at 1 kHz (7.8125 Hz): |X_4| = A N / 4 = 640 > 500, so the
+  // 5 N amplitude exactly at the default bin 3 of 512 at 1 kHz (5.859375 Hz, the paper's "ca. 5.7 Hz"):
+  // |X_3| = A N / 4 = 640 > 500, so the
   // beta target is 0 once the window is full; beta may fall 1/800 per sample: 0 within 0.8 s after
   // v crosses v_min (163 -> A N/4 with A = 1.27 N: a quarter of the window in, since the Hann window
   // weights the newest samples little; certainly within one window).
-  const double f_hz = 4.0 / 0.512;
+  const double f_hz = 3.0 / 0.512;
   int k_zero = -1;
   for (int k = 1; k <= 3000; ++k) {
     in.now_ns = static_cast<std::uint64_t>(k) * 1'000'000;

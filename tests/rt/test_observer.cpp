@@ -43,6 +43,9 @@ double rel_error(std::complex<double> got, std::complex<long double> want) {
   return static_cast<double>(std::abs(g - want) / std::abs(want));
 }
 
+// The default bin (ObserverParams::bin): the paper's 5.7 Hz at N 512, 1 kHz.
+constexpr int kDefaultBin = 3;
+
 // A sinusoid of amplitude A at bin k of a length-N window: x(t) = A cos(2πkt/N + phase).
 double tone(double A, int k, int N, long t, double phase) {
   return A * std::cos(2.0 * std::numbers::pi * k * static_cast<double>(t % N) / N + phase);
@@ -81,10 +84,15 @@ TEST(OscillationObserver, WindowedBinMatchesDirectHannDftOfLastNSamples) {
 TEST(OscillationObserver, BinCentredSinusoidGivesAmplitudeTimesNOver4) {
   const int N = 512;
   const double A = 2.0;
-  OscillationObserver obs;  // defaults: N 512, k 4, 1 ms
-  EXPECT_DOUBLE_EQ(obs.bin_frequency_hz(), 7.8125);
+  OscillationObserver obs;  // defaults: N 512, k 3, 1 ms
+  // The paper's "4th frequency (ca. 5.7 Hz)" counted from DC: k = 3, 3 / (512 · 1 ms) = 5.859375 Hz.
+  EXPECT_EQ(obs.params().bin, 3);
+  EXPECT_DOUBLE_EQ(obs.bin_frequency_hz(), 5.859375);
+  EXPECT_EQ(OscillationObserver::bin_for_frequency(5.7, 512, 1e-3), 3);     // round(2.918)
+  EXPECT_EQ(OscillationObserver::bin_for_frequency(7.8125, 512, 1e-3), 4);  // the former default
+  EXPECT_EQ(OscillationObserver::bin_for_frequency(5.7, 1024, 1e-3), 6);    // round(5.837)
   for (long t = 0; t < 3 * N; ++t) {
-    obs.update(Eigen::Vector3d(tone(A, 4, N, t, 0.3), 0.0, 0.0));
+    obs.update(Eigen::Vector3d(tone(A, kDefaultBin, N, t, 0.3), 0.0, 0.0));
     if (t >= N - 1) {
       // Hann coherent gain 0.5 times the N/2 of a real cosine's positive-frequency half.
       ASSERT_NEAR(obs.amplitude().x(), A * N / 4.0, 1e-9 * A * N) << "t " << t;
@@ -113,7 +121,7 @@ TEST(OscillationObserver, VIsEuclideanNormOverAxes) {
   const double a = 1.5, b = 2.0;
   OscillationObserver obs;
   for (long t = 0; t < 2 * N + 33; ++t) {
-    obs.update(Eigen::Vector3d(tone(a, 4, N, t, 0.0), tone(b, 4, N, t, 2.0), 0.0));
+    obs.update(Eigen::Vector3d(tone(a, kDefaultBin, N, t, 0.0), tone(b, kDefaultBin, N, t, 2.0), 0.0));
   }
   EXPECT_NEAR(obs.amplitude().x(), 128.0 * a, 1e-8);
   EXPECT_NEAR(obs.amplitude().y(), 128.0 * b, 1e-8);
@@ -127,7 +135,7 @@ TEST(OscillationObserver, AmplitudeScaleAppliesBeforeThresholds) {
   p.amplitude_scale = 1.0 / 512.0;  // the paper's plot units
   OscillationObserver obs;
   obs.configure(p);
-  for (long t = 0; t < 1024; ++t) obs.update(Eigen::Vector3d(tone(4.0, 4, 512, t, 0.0), 0.0, 0.0));
+  for (long t = 0; t < 1024; ++t) obs.update(Eigen::Vector3d(tone(4.0, kDefaultBin, 512, t, 0.0), 0.0, 0.0));
   EXPECT_NEAR(obs.v(), 1.0, 1e-10);  // 4 · 512 / 4 / 512
 }
 
@@ -176,7 +184,7 @@ TEST(OscillationObserver, StepOfStrongOscillationEndToEnd) {
   long first_below = -1, first_zero = -1;
   long t = 0;
   for (; t < 3000; ++t) {  // |X_4| = 128 · 100 ≫ 500
-    const double beta = obs.update(Eigen::Vector3d(tone(100.0, 4, N, t, 0.0), 0.0, 0.0));
+    const double beta = obs.update(Eigen::Vector3d(tone(100.0, kDefaultBin, N, t, 0.0), 0.0, 0.0));
     if (beta < 1.0 && first_below < 0) first_below = t;
     if (beta == 0.0 && first_zero < 0) first_zero = t;
   }
@@ -200,13 +208,13 @@ TEST(OscillationObserver, DisabledKeepsBetaOneButObserves) {
   OscillationObserver obs;
   obs.configure(p);
   for (long t = 0; t < 2000; ++t) {
-    ASSERT_EQ(obs.update(Eigen::Vector3d(tone(100.0, 4, 512, t, 0.0), 0.0, 0.0)), 1.0);
+    ASSERT_EQ(obs.update(Eigen::Vector3d(tone(100.0, kDefaultBin, 512, t, 0.0), 0.0, 0.0)), 1.0);
   }
   EXPECT_NEAR(obs.v(), 12800.0, 1e-6);
 }
 
 TEST(OscillationObserver, LongRunErrorStaysBounded) {
-  // 2·10^6 samples (33 min at 1 kHz) of large noise with an offset, then a small bin-4 tone.
+  // 2·10^6 samples (33 min at 1 kHz) of large noise with an offset, then a small tone at the default bin.
   const int N = 512;
   OscillationObserver obs;
   std::mt19937_64 rng(7);
@@ -220,10 +228,10 @@ TEST(OscillationObserver, LongRunErrorStaysBounded) {
     if (last.size() > static_cast<std::size_t>(N)) last.pop_front();
   }
   const std::vector<double> window(last.begin(), last.end());
-  EXPECT_LT(rel_error(obs.windowed_bin(0), direct_hann_dft(window, N, 4)), 1e-9);
-  const double A = 0.5;  // |X_4| = 64, far below the noise's ~1e3
+  EXPECT_LT(rel_error(obs.windowed_bin(0), direct_hann_dft(window, N, kDefaultBin)), 1e-9);
+  const double A = 0.5;  // |X_3| = 64, far below the noise's ~1e3
   for (long t = 0; t < 2 * N + 211; ++t) {
-    obs.update(Eigen::Vector3d(tone(A, 4, N, t, 0.7), 0.0, 0.0));
+    obs.update(Eigen::Vector3d(tone(A, kDefaultBin, N, t, 0.7), 0.0, 0.0));
   }
   EXPECT_NEAR(obs.amplitude().x(), A * N / 4.0, 1e-9 * A * N);
   EXPECT_NEAR(obs.amplitude().y(), 0.0, 1e-9 * A * N);
@@ -238,10 +246,10 @@ TEST(OscillationObserver, RebaseForgetsASpikeWithinTwoWindows) {
   const double A = 1.0;
   OscillationObserver obs;
   long t = 0;
-  for (; t < 700; ++t) obs.update(Eigen::Vector3d(tone(A, 4, N, t, 0.2), 0.0, 0.0));
+  for (; t < 700; ++t) obs.update(Eigen::Vector3d(tone(A, kDefaultBin, N, t, 0.2), 0.0, 0.0));
   obs.update(Eigen::Vector3d(1e15, 1e15, -1e15));
   ++t;
-  for (long end = t + 2 * N; t < end; ++t) obs.update(Eigen::Vector3d(tone(A, 4, N, t, 0.2), 0.0, 0.0));
+  for (long end = t + 2 * N; t < end; ++t) obs.update(Eigen::Vector3d(tone(A, kDefaultBin, N, t, 0.2), 0.0, 0.0));
   EXPECT_NEAR(obs.amplitude().x(), A * N / 4.0, 1e-9 * A * N);
   EXPECT_NEAR(obs.amplitude().y(), 0.0, 1e-9 * A * N);
   EXPECT_NEAR(obs.amplitude().z(), 0.0, 1e-9 * A * N);
@@ -250,7 +258,7 @@ TEST(OscillationObserver, RebaseForgetsASpikeWithinTwoWindows) {
 TEST(OscillationObserver, NonFiniteSamplesCountAsZero) {
   OscillationObserver obs;
   for (long t = 0; t < 700; ++t) {
-    const double x = (t == 300) ? std::nan("") : tone(1.0, 4, 512, t, 0.0);
+    const double x = (t == 300) ? std::nan("") : tone(1.0, kDefaultBin, 512, t, 0.0);
     obs.update(Eigen::Vector3d(x, t == 301 ? INFINITY : 0.0, 0.0));
     ASSERT_TRUE(std::isfinite(obs.v()));
     ASSERT_TRUE(std::isfinite(obs.beta()));
@@ -291,7 +299,7 @@ TEST(OscillationObserver, UpdateAllocatesNothing) {
     telemand::test::AllocGuard guard;
     obs.reset();
     for (long t = 0; t < 5000; ++t) {
-      sum += obs.update(Eigen::Vector3d(tone(3.0, 4, 512, t, 0.0), 1.0, -2.0));
+      sum += obs.update(Eigen::Vector3d(tone(3.0, kDefaultBin, 512, t, 0.0), 1.0, -2.0));
       sum += obs.v() + obs.amplitude().sum() + obs.windowed_bin(2).real();
     }
     EXPECT_EQ(guard.allocations(), 0u);

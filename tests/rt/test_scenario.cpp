@@ -336,6 +336,128 @@ hands:
   }
 }
 
+// Human-like motion (docs/scenarios.md "Human-like motion"): a move given by its peak speed.
+// Minimum jerk over d in T: x(T/2) = d/2, peak speed ds/dtau(1/2)/T · d = 1.875 d/T, velocity and
+// acceleration zero at both ends. d = 0.2 m at 0.5 m/s -> T = 1.875 · 0.2 / 0.5 = 0.75 s.
+TEST(Scenario, PeakSpeedSetsTheMoveDuration) {
+  const Scenario sc = parse_scenario(
+      "name: fast\nhands:\n  left:\n    keyframes:\n      - {t_s: 0}\n      - {t_s: 1.0}\n"
+      "      - {peak_speed_m_s: 0.5, xyz_m: [0.12, 0.16, 0]}\n      - {t_s: 2.5}\n",
+      "fast.yaml");
+  const auto& kf = sc.hands[0].keyframes;
+  ASSERT_EQ(kf.size(), 4u);
+  EXPECT_NEAR(kf[2].t_s, 1.75, 1e-12);  // 1.0 + 0.75
+  EXPECT_NEAR(sc.duration_s, 2.5, 1e-12);
+  const Eigen::Isometry3d T0 = Eigen::Isometry3d::Identity();
+  const Eigen::Vector3d u(0.6, 0.8, 0.0);  // the move's direction (0.12, 0.16) / 0.2
+  HandSample h;
+  sc.sample(ScenarioSide::kLeft, 1.0 + 0.375, T0, h);  // T/2
+  EXPECT_NEAR((h.p_m - 0.1 * u).norm(), 0.0, 1e-12);
+  EXPECT_NEAR(h.v_m_s.norm(), 0.5, 1e-12);
+  EXPECT_NEAR(h.v_m_s.dot(u), 0.5, 1e-12);
+  // The peak over the move, sampled every 0.1 ms, is the one at T/2.
+  double peak = 0.0;
+  for (int i = 0; i <= 7500; ++i) {
+    sc.sample(ScenarioSide::kLeft, 1.0 + 1e-4 * i, T0, h);
+    peak = std::max(peak, h.v_m_s.norm());
+  }
+  EXPECT_NEAR(peak, 0.5, 1e-9);
+  // Ends at rest: velocity 0 and acceleration ~0 (central difference of the velocity over ±1 µs;
+  // minimum jerk's acceleration is 60 tau (1 - tau)(1 - 2 tau) d/T², 1.7e-4 m/s² at 1 µs).
+  for (const double t_end : {1.0, 1.75}) {
+    sc.sample(ScenarioSide::kLeft, t_end, T0, h);
+    EXPECT_NEAR(h.v_m_s.norm(), 0.0, 1e-12) << t_end;
+    HandSample a, b;
+    sc.sample(ScenarioSide::kLeft, t_end - 1e-6, T0, a);
+    sc.sample(ScenarioSide::kLeft, t_end + 1e-6, T0, b);
+    EXPECT_LT((b.v_m_s - a.v_m_s).norm() / 2e-6, 1e-3) << t_end;
+  }
+  sc.sample(ScenarioSide::kLeft, 1.75, T0, h);
+  EXPECT_NEAR((h.p_m - 0.2 * u).norm(), 0.0, 1e-12);
+}
+
+// A wave of A = 0.05 m at 2 Hz, 2 cycles along y from the keyframe at 1 s (xyz [0.1, 0, 0]):
+// turning points +A at 1.125 s, -A at 1.375, +A at 1.625, -A at 1.875 s, back at 2.0 s; the
+// half swings peak at 1.875 · 2A / (T/2) = 7.5 A f = 0.75 m/s at the centre, as do the quarter
+// moves (1.875 A / (T/4)).
+TEST(Scenario, WaveIsMinimumJerkSwingsBetweenTurningPoints) {
+  const Scenario sc = parse_scenario(
+      "name: wave\nhands:\n  right:\n    keyframes:\n      - {t_s: 0}\n      - {t_s: 1.0, xyz_m: [0.1, 0, 0], grip: "
+      "0.5}\n      - wave: {amplitude_m: 0.05, frequency_hz: 2.0, axis: y, cycles: 2}\n      - {t_s: 3.0}\n",
+      "wave.yaml");
+  const auto& kf = sc.hands[1].keyframes;
+  ASSERT_EQ(kf.size(), 2u + 5u + 1u);
+  const double times[] = {1.125, 1.375, 1.625, 1.875, 2.0};
+  const double ys[] = {0.05, -0.05, 0.05, -0.05, 0.0};
+  for (int i = 0; i < 5; ++i) {
+    EXPECT_NEAR(kf[2 + i].t_s, times[i], 1e-12) << i;
+    EXPECT_NEAR(kf[2 + i].xyz_m.y(), ys[i], 1e-12) << i;
+    EXPECT_NEAR(kf[2 + i].xyz_m.x(), 0.1, 1e-12) << i;
+    EXPECT_DOUBLE_EQ(kf[2 + i].grip, 0.5) << i;
+  }
+  const Eigen::Isometry3d T0 = Eigen::Isometry3d::Identity();
+  HandSample h;
+  sc.sample(ScenarioSide::kRight, 1.25, T0, h);  // centre of the first half swing, going -y
+  EXPECT_NEAR(h.p_m.y(), 0.0, 1e-12);
+  EXPECT_NEAR(h.v_m_s.y(), -0.75, 1e-12);
+  sc.sample(ScenarioSide::kRight, 1.0625, T0, h);  // middle of the first quarter move
+  EXPECT_NEAR(h.p_m.y(), 0.025, 1e-12);
+  EXPECT_NEAR(h.v_m_s.y(), 0.75, 1e-12);
+  sc.sample(ScenarioSide::kRight, 1.625, T0, h);  // a turning point: at rest
+  EXPECT_NEAR(h.p_m.y(), 0.05, 1e-12);
+  EXPECT_NEAR(h.v_m_s.norm(), 0.0, 1e-12);
+  sc.sample(ScenarioSide::kRight, 2.5, T0, h);  // after the wave: back where it started
+  EXPECT_NEAR((h.p_m - Eigen::Vector3d(0.1, 0, 0)).norm(), 0.0, 1e-12);
+}
+
+TEST(Scenario, HumanLikeMotionErrorsNameTheKey) {
+  struct Case {
+    const char* text;
+    const char* expected;
+  };
+  const Case cases[] = {
+      {"name: a\nhands:\n  left:\n    keyframes: [{t_s: 0}, {t_s: 1, peak_speed_m_s: 0.5, xyz_m: [0.1, 0, 0]}]\n",
+       ":4:40: hands.left.keyframes[1].peak_speed_m_s: expected either t_s or peak_speed_m_s (the speed sets the "
+       "time), found \"0.5\""},
+      {"name: a\nhands:\n  left:\n    keyframes: [{t_s: 0, xyz_m: [0.1, 0, 0]}, {peak_speed_m_s: 0.5, xyz_m: [0.1, "
+       "0, 0]}]\n",
+       "hands.left.keyframes[1].peak_speed_m_s: expected a keyframe whose xyz_m differs from the previous one (the "
+       "speed sets the time of the move), found \"0.5\""},
+      {"name: a\nhands:\n  left:\n    keyframes: [{t_s: 0}, {peak_speed_m_s: 0, xyz_m: [0.1, 0, 0]}]\n",
+       "hands.left.keyframes[1].peak_speed_m_s: expected a finite number in [0.001, 5] (m/s), found \"0\""},
+      {"name: a\nhands:\n  left:\n    keyframes: [{t_s: 0, peak_speed_m_s: 1}]\n",
+       "hands.left.keyframes[0].peak_speed_m_s: expected no speed in the first keyframe"},
+      {"name: a\nhands:\n  left:\n    keyframes: [{xyz_m: [0, 0, 0]}, {t_s: 1}]\n",
+       "hands.left.keyframes[0].t_s: expected a finite number in [0, 0]"},
+      {"name: a\nhands:\n  left:\n    keyframes: [{t_s: 0}, {xyz_m: [0.1, 0, 0]}]\n",
+       "hands.left.keyframes[1].t_s: expected a number > 0 (times must increase), or peak_speed_m_s, found nothing"},
+      {"name: a\nhands:\n  left:\n    keyframes: [{t_s: 0}, {wave: {amplitude_m: 0.1, frequency_hz: 1, axis: w, "
+       "cycles: 2}}]\n",
+       ":4:91: hands.left.keyframes[1].wave.axis: expected one of x, y, z, found \"w\""},
+      {"name: a\nhands:\n  left:\n    keyframes: [{t_s: 0}, {wave: {amplitude_m: 0.1, frequency_hz: 1, axis: y, "
+       "cycles: 0}}]\n",
+       "hands.left.keyframes[1].wave.cycles: expected an integer in [1, 100], found \"0\""},
+      {"name: a\nhands:\n  left:\n    keyframes: [{t_s: 0}, {wave: {amplitude_m: 0.1, frequency_hz: 1, axis: y}}]\n",
+       "hands.left.keyframes[1].wave.cycles: expected an integer in [1, 100], found nothing (required key missing)"},
+      {"name: a\nhands:\n  left:\n    keyframes: [{t_s: 0}, {wave: {amplitude_m: 0.1, frequency_hz: 1, axis: y, "
+       "cycles: 1}, t_s: 2}]\n",
+       "hands.left.keyframes[1].t_s: unknown key"},
+      {"name: a\nhands:\n  left:\n    frame: common\n    keyframes: [{t_s: 0, xyz_m: [0, 1.95, 0], rpy_rad: [0, 0, "
+       "0]}, {wave: {amplitude_m: 0.1, frequency_hz: 1, axis: y, cycles: 1}}]\n",
+       "hands.left.keyframes[1].wave.amplitude_m: expected a number that keeps the wave in [-2, 2] m (the scenario "
+       "workspace) about 0, 1.95, 0, found \"0.1\""},
+      {"name: a\nhands:\n  left:\n    keyframes: [{t_s: 0}, {wave: {amplitude_m: 0.1, frequency_hz: 1, axis: y, "
+       "cycles: 1}}, {t_s: 0.5}]\n",
+       "hands.left.keyframes[2].t_s: expected a number > 1 (times must increase), found \"0.5\""},
+      {"name: a\nhands:\n  left:\n    keyframes: [{t_s: 0, wave: {amplitude_m: 0.1}}]\n",
+       "hands.left.keyframes[0].wave: expected a first keyframe with t_s: 0"},
+  };
+  for (const Case& c : cases) {
+    const std::string msg = load_error(c.text);
+    EXPECT_NE(msg.find(c.expected), std::string::npos) << "input:\n" << c.text << "message: " << msg;
+  }
+}
+
 TEST(Scenario, UnscriptedSideHoldsStartPose) {
   const Scenario sc = parse_scenario("name: x\nduration_s: 2\nhands:\n  left:\n    keyframes: [{t_s: 0}]\n", "x");
   EXPECT_FALSE(sc.hands[1].scripted);

@@ -6,7 +6,7 @@
 //     a lightly damped operator arm. The force-feedback loop then oscillates at about 17 Hz with
 //     about 11 N amplitude for as long as the vase is pressed (the control run with k_f = 0 shows
 //     that the oscillation lives in the force-feedback channel);
-//   - the natural frequency is not the paper's bin 4 (7.8 Hz at N 512, main lobe 3.9 .. 11.7 Hz), so
+//   - the natural frequency is not the paper's (default bin 3: 5.86 Hz at N 512, main lobe 2.0 .. 9.8 Hz), so
 //     the observer watches bin 9 (17.58 Hz; operator.observer.bin, window 512 unchanged, so the
 //     thresholds keep their amplitude meaning: v = A N / 4, v_min 163 = 1.27 N, v_max 500 = 3.91 N);
 //   - avatar.feedforward_fade_end_N = 0: the contact gate of the avatar's goal-velocity feedforward

@@ -44,6 +44,46 @@ Eigen::Vector3d vector3(MapReader& m, const std::string& key, double bound, cons
 ScenarioSide side_of(int i) { return i == 0 ? ScenarioSide::kLeft : ScenarioSide::kRight; }
 const char* side_name(ScenarioSide s) { return s == ScenarioSide::kLeft ? "left" : "right"; }
 
+// The peak speed of a minimum-jerk move over d in T: 1.875 d / T (ds/dtau at tau = 1/2).
+constexpr double kMinimumJerkPeak = 1.875;
+
+// A wave (docs/scenarios.md "Waves"): n cycles of amplitude A along a common-frame axis about the
+// previous keyframe's position, as minimum-jerk moves between the turning points — a quarter cycle
+// out to +A, 2n - 1 half cycles between +A and -A, a quarter cycle back — so every move peaks at
+// 7.5 A f and the hand is at rest only at the turning points. Orientation, grip and the tracker's
+// levels are held.
+void append_wave(MapReader& w, HandTrack& track) {
+  only(w, {"amplitude_m", "frequency_hz", "axis", "cycles"});
+  const double a = w.number("amplitude_m", std::nullopt, 1e-3, 0.5, "m");
+  const double f = w.number("frequency_hz", std::nullopt, 0.05, 5.0, "Hz");
+  const std::string axis = w.choice("axis", {"x", "y", "z"});
+  const long n = w.integer("cycles", std::nullopt, 1, 100);
+  const HandKeyframe start = track.keyframes.back();
+  Eigen::Vector3d e = Eigen::Vector3d::Zero();
+  e[axis == "x" ? 0 : axis == "y" ? 1 : 2] = 1.0;
+  for (const double sign : {1.0, -1.0}) {
+    const Eigen::Vector3d p = start.xyz_m + sign * a * e;
+    if (p.cwiseAbs().maxCoeff() > kScenarioWorkspace_m) {
+      w.fail("amplitude_m", "a number that keeps the wave in [-2, 2] m (the scenario workspace) about " +
+                                format_number(start.xyz_m[0]) + ", " + format_number(start.xyz_m[1]) + ", " +
+                                format_number(start.xyz_m[2]),
+             w.found("amplitude_m"));
+    }
+  }
+  const double period = 1.0 / f;
+  HandKeyframe kf = start;
+  double t = start.t_s + 0.25 * period;
+  for (long half = 0; half < 2 * n; ++half) {
+    kf.t_s = t;
+    kf.xyz_m = start.xyz_m + (half % 2 == 0 ? a : -a) * e;
+    track.keyframes.push_back(kf);
+    t += 0.5 * period;
+  }
+  kf.t_s = start.t_s + static_cast<double>(n) * period;
+  kf.xyz_m = start.xyz_m;
+  track.keyframes.push_back(kf);
+}
+
 // A hand track (section "hands") or a tracker track (section "trackers": clutch/button instead of grip).
 HandTrack parse_hand(MapReader& h, bool tracker) {
   only(h, {"frame", "keyframes"});
@@ -55,13 +95,26 @@ HandTrack parse_hand(MapReader& h, bool tracker) {
   std::vector<MapReader> keyframes = h.maps("keyframes", 1);
   for (std::size_t i = 0; i < keyframes.size(); ++i) {
     MapReader& k = keyframes[i];
+    if (i == 0 && k.has("wave")) {
+      k.fail("wave", "a first keyframe with t_s: 0 (a wave starts at the previous keyframe's pose)", k.found("wave"));
+    }
+    if (i > 0 && k.has("wave")) {
+      only(k, {"wave"});
+      MapReader w = k.map("wave");
+      append_wave(w, track);
+      continue;
+    }
     if (tracker) {
-      only(k, {"t_s", "xyz_m", "rpy_rad", "clutch", "button"});
+      only(k, {"t_s", "peak_speed_m_s", "xyz_m", "rpy_rad", "clutch", "button"});
     } else {
-      only(k, {"t_s", "xyz_m", "rpy_rad", "grip"});
+      only(k, {"t_s", "peak_speed_m_s", "xyz_m", "rpy_rad", "grip"});
     }
     HandKeyframe kf;
     if (i == 0) {
+      if (k.has("peak_speed_m_s")) {
+        k.fail("peak_speed_m_s", "no speed in the first keyframe (it is the start pose at t_s: 0)",
+               k.found("peak_speed_m_s"));
+      }
       kf.t_s = k.number("t_s", std::nullopt, 0.0, 0.0, "the first keyframe starts the scenario");
       if (track.frame == ScenarioFrame::kCommon) {
         for (const char* key : {"xyz_m", "rpy_rad"}) {
@@ -73,11 +126,27 @@ HandTrack parse_hand(MapReader& h, bool tracker) {
     } else {
       const HandKeyframe& prev = track.keyframes.back();
       kf = prev;  // omitted fields keep the previous keyframe's value
-      const std::string expected = "a number > " + format_number(prev.t_s) + " (times must increase)";
-      if (!k.has("t_s")) k.fail("t_s", expected, k.found("t_s"));
-      const double t = k.number("t_s", std::nullopt, -1e300, 1e6);
-      if (!(t > prev.t_s)) k.fail("t_s", expected, k.found("t_s"));
-      kf.t_s = t;
+      if (k.has("peak_speed_m_s")) {
+        // The move's duration from its peak speed: a minimum-jerk move over d peaks at 1.875 d / T.
+        if (k.has("t_s")) {
+          k.fail("peak_speed_m_s", "either t_s or peak_speed_m_s (the speed sets the time)", k.found("peak_speed_m_s"));
+        }
+        const double v = k.number("peak_speed_m_s", std::nullopt, 1e-3, 5.0, "m/s");
+        const Eigen::Vector3d to =
+            k.has("xyz_m") ? vector3(k, "xyz_m", kScenarioWorkspace_m, "the scenario workspace") : prev.xyz_m;
+        const double d = (to - prev.xyz_m).norm();
+        if (!(d > 0.0)) {
+          k.fail("peak_speed_m_s", "a keyframe whose xyz_m differs from the previous one (the speed sets the time of the move)",
+                 k.found("peak_speed_m_s"));
+        }
+        kf.t_s = prev.t_s + kMinimumJerkPeak * d / v;
+      } else {
+        const std::string expected = "a number > " + format_number(prev.t_s) + " (times must increase)";
+        if (!k.has("t_s")) k.fail("t_s", expected + ", or peak_speed_m_s", k.found("t_s"));
+        const double t = k.number("t_s", std::nullopt, -1e300, 1e6);
+        if (!(t > prev.t_s)) k.fail("t_s", expected, k.found("t_s"));
+        kf.t_s = t;
+      }
     }
     if (k.has("xyz_m")) kf.xyz_m = vector3(k, "xyz_m", kScenarioWorkspace_m, "the scenario workspace");
     if (k.has("rpy_rad")) kf.rpy_rad = vector3(k, "rpy_rad", kScenarioAngleBound_rad, "rpy angles");

@@ -42,7 +42,8 @@ operator:
     map_lambda: 0.05
     ik: {max_iterations: 10, lambda: 0.01}
     limit_avoidance: {t_p_deg: 10.0, t_v_deg_s: 40.0, gamma_p_Nm_rad: 2.0, gamma_v_Nm_rad_s: 2.0, tau_max_Nm: 20.0}
-  observer: {enabled: true, window_length: 512, bin: 4, v_min: 163, v_max: 500, removal_time_s: 0.8, restore_time_s: 1.7}
+  observer: {enabled: true, window_length: 512, frequency_hz: 5.7, v_min: 163, v_max: 500, removal_time_s: 0.8,
+    restore_time_s: 1.7}
   force_difference: {enabled: true, cutoff_hz: 2.0}
 avatar:
   stiffness: [1000, 1000, 1000, 60, 60, 60]

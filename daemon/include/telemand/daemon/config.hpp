@@ -152,7 +152,10 @@ DaemonConfig load_config(const std::string& path, const Overrides& overrides = {
 
 /// The controller keys of the `operator:` and `avatar:` sections beyond the gains (limit avoidance, predictive model,
 /// observer, force difference, safety stop) and `emulation:`. daemon/src/config_control.cpp; docs/config.md lists them.
-void read_operator_control(MapReader& r, rt::OperatorParams& p);
+/// `period_s`: the arm period (realtime.period_us), which turns observer.frequency_hz into the bin.
+void read_operator_control(MapReader& r, rt::OperatorParams& p, double period_s);
+/// observer.frequency_hz's default: the paper's "4th frequency (ca. 5.7 Hz)", bin 3 of 512 at 1 kHz.
+inline constexpr double kObserverDefaultHz = 5.7;
 void read_avatar_control(MapReader& r, rt::AvatarParams& p);
 void read_emulation(MapReader r, EmulationConfig& e);
 /// `mode:` and `tracker:` (after `hands:`: the poses are checked against the hand channels).

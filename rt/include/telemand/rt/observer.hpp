@@ -3,7 +3,8 @@
 // force-feedback torque (tau_o = alpha∘tau_cmd + beta·tau_f + ...).
 //
 // Per axis of the avatar feedback force (x, y, z) a Hann-windowed sliding DFT of length N
-// (paper: 512) gives the complex bin X_k (paper: k = 4). Then
+// (paper: 512) gives the complex bin X_k (paper: "the 4th frequency (ca. 5.7 Hz)", counted from DC:
+// k = 3, 5.86 Hz at 1 kHz). Then
 //   v      = amplitude_scale · ‖(|X_k,x|, |X_k,y|, |X_k,z|)‖
 //   s      = clamp((v − v_min) / (v_max − v_min), 0, 1)          (paper: v_min 163, v_max 500)
 //   target = 1 − s
@@ -18,8 +19,8 @@
 // N = 512, v = 163 is a 1.27 N and v = 500 a 3.91 N oscillation amplitude. (The paper's figure
 // plots |X_k| / 512; set amplitude_scale = 1/N and thresholds in those units if preferred.)
 //
-// Frequency: bin k of a length-N window at sample period T is k / (N·T); k = 4, N = 512 at 1 kHz
-// is 7.8125 Hz (the paper's "ca. 5.7 Hz" corresponds to a ~730 Hz sample rate).
+// Frequency: bin k of a length-N window at sample period T is k / (N·T); k = 3, N = 512 at 1 kHz
+// is 5.859375 Hz, the paper's "ca. 5.7 Hz" (bin_for_frequency() picks k for a frequency).
 //
 // Drift: the sliding recursion S_k(t) = (S_k(t−1) + x(t) − x(t−N))·e^{j2πk/N} is only marginally
 // stable in floating point. Instead of a damping factor r < 1 (which biases the result) the
@@ -43,7 +44,7 @@ namespace telemand::rt {
 struct ObserverParams {
   bool enabled = true;            ///< false: beta stays 1 (amplitudes are still computed)
   int window_length = 512;        ///< N, 4 ≤ N ≤ OscillationObserver::kMaxWindowLength
-  int bin = 4;                    ///< k, 1 ≤ k ≤ N/2 − 1
+  int bin = 3;                    ///< k, 1 ≤ k ≤ N/2 − 1 (3: 5.86 Hz at N 512, 1 kHz)
   double v_min = 163.0;           ///< v at or below: beta target 1 (units: see amplitude_scale)
   double v_max = 500.0;           ///< v at or above: beta target 0; v_max > v_min
   double amplitude_scale = 1.0;   ///< v = amplitude_scale · norm of raw |X_k|; 1/N = paper's plot
@@ -88,6 +89,9 @@ class OscillationObserver {
   [[nodiscard]] Eigen::Vector3d amplitude() const noexcept TELEMAND_NONBLOCKING;
   /// Raw complex windowed bin X_k of one axis (0 = x, 1 = y, 2 = z), convention above.
   [[nodiscard]] std::complex<double> windowed_bin(int axis) const noexcept TELEMAND_NONBLOCKING;
+  /// The bin nearest to f_hz for a window of n samples at period_s: round(f_hz · n · period_s)
+  /// (not clamped to the valid range). Not realtime context.
+  [[nodiscard]] static long bin_for_frequency(double f_hz, int n, double period_s) noexcept;
   /// Frequency of the observed bin, k / (N · sample_period_s), in Hz.
   [[nodiscard]] double bin_frequency_hz() const noexcept TELEMAND_NONBLOCKING;
   [[nodiscard]] const ObserverParams& params() const noexcept TELEMAND_NONBLOCKING { return params_; }
