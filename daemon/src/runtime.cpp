@@ -415,8 +415,8 @@ void Runtime::Impl::build() {
     const double period_s = static_cast<double>(cfg.period_ns) * 1e-9;
     std::ostringstream text;
     text << "oscillation observer: bin " << ob.bin << " of a " << ob.window_length << "-sample window at "
-         << period_s * 1e3 << " ms = " << std::fixed << std::setprecision(2)
-         << ob.bin / (ob.window_length * period_s) << " Hz" << (ob.enabled ? "" : " (observe only: enabled false)");
+         << period_s * 1e3 << " ms = " << std::fixed << std::setprecision(2) << ob.bin / (ob.window_length * period_s)
+         << " Hz" << (ob.enabled ? "" : " (observe only: enabled false)");
     log("info", text.str());
   }
   // 2. Scenario, read once here: the backend plays the virtual operator (handed over as

@@ -92,3 +92,49 @@ TEST(TrackingSplit, DemoPressIsContactAndTheReachesAreFree) {
                 r_all, r_f, r_c);
   }
 }
+
+// Human-like motion (docs/scenarios.md "Human-like motion"): config/scenarios/fast_reach.yaml has
+// minimum-jerk reaches at a peak hand speed of 0.5 m/s (0.25 m forward from 3.5 s, back from
+// 5.5 s, 0.158 m outward from 7.0 s and back from 8.5 s) and a wave (0.05 m along z, 1.25 Hz,
+// 2 cycles from 9.5 s: peak 7.5 A f = 0.47 m/s), all in free space. The run tracks throughout, the
+// operator's hand (the virtual human follows the scripted target through a force-limited spring)
+// peaks near the scripted 0.5 m/s, and the report's split puts every tracking cycle into free
+// motion (nothing is touched).
+TEST(TrackingSplit, FastReachRunsTrackedAndFree) {
+  daemon::DaemonConfig cfg = systest::load_scenario_config("fast_reach.yaml", "fast_reach");
+  systest::LockstepRun run(std::move(cfg));
+  run.step(12500);
+  const YAML::Node report = YAML::Load(run.runtime().report_json());
+  for (const auto side : {0, 1}) {
+    const auto op = static_cast<std::size_t>(side), av = static_cast<std::size_t>(side + 2);
+    const auto& ops = run.rec().samples[op];
+    const auto& avs = run.rec().samples[av];
+    ASSERT_EQ(avs.size(), 12500u);
+    // The operator hand's peak speed during the first reach (3.5 .. 4.4375 s), from positions.
+    double peak = 0.0;
+    for (std::size_t c = 3500; c < 4600; ++c) {
+      peak = std::max(peak, (systest::vec3(ops[c].p_common_hand) - systest::vec3(ops[c - 1].p_common_hand)).norm() / 1e-3);
+    }
+    EXPECT_GT(peak, 0.4) << side;
+    EXPECT_LT(peak, 0.6) << side;
+    // Tracking from the end of the 3 s initialisation on.
+    for (std::size_t c = 3400; c < avs.size(); ++c) {
+      ASSERT_EQ(systest::state_of(avs[c]), shm::ArmState::kTracking) << side << " cycle " << c;
+    }
+    const std::string name = shm::arm_name(static_cast<shm::ArmId>(av));
+    const YAML::Node tr = report["arms"][name]["translation_error_mm"];
+    const auto n = tr["samples"].as<std::uint64_t>();
+    EXPECT_GE(n, 12500u - 3400u) << name;
+    EXPECT_EQ(tr["free"]["samples"].as<std::uint64_t>(), n) << name;
+    EXPECT_EQ(tr["contact"]["samples"].as<std::uint64_t>(), 0u) << name;
+    // The avatar follows: the whole-run mean (rests included) stays within the paper's level of a
+    // few mm, and the worst lag during the 0.5 m/s reaches within a few cm.
+    EXPECT_GT(tr["mean"].as<double>(), 0.0) << name;
+    EXPECT_LT(tr["mean"].as<double>(), 10.0) << name;
+    EXPECT_LT(tr["max"].as<double>(), 40.0) << name;
+    std::printf("%s: operator hand peak %.3f m/s; translation error mean %.2f mm p95 %.2f mm max %.2f mm (%llu "
+                "samples, all free); rotation mean %.2f deg\n",
+                name.c_str(), peak, tr["mean"].as<double>(), tr["p95"].as<double>(), tr["max"].as<double>(),
+                static_cast<unsigned long long>(n), report["arms"][name]["rotation_error_deg"]["mean"].as<double>());
+  }
+}

@@ -8,7 +8,7 @@ pkg_check_modules(ZSTD REQUIRED IMPORTED_TARGET libzstd)
 pkg_check_modules(LIBWEBSOCKETS REQUIRED IMPORTED_TARGET libwebsockets)
 file(GLOB TELEMANDCTL_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/*.cpp)
 add_executable(telemandctl ${TELEMANDCTL_SOURCES})
-target_link_libraries(telemandctl PRIVATE telemand_shm Threads::Threads PkgConfig::ZSTD PkgConfig::LIBWEBSOCKETS)
+target_link_libraries(telemandctl PRIVATE telemand_shm telemand_eval Threads::Threads PkgConfig::ZSTD PkgConfig::LIBWEBSOCKETS)
 target_compile_definitions(telemandctl PRIVATE TELEMAND_VERSION_STRING="${PROJECT_VERSION}")
 install(TARGETS telemandctl RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR} COMPONENT telemand)
 # The encoding measurement of docs/recording.md (not a test, not installed): the channel module on

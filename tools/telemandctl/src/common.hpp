@@ -150,6 +150,7 @@ int cmd_request(const Options& opt);  // ack, mode, reload
 int cmd_calibrate(const Options& opt);
 int cmd_recover(const Options& opt);  // recover <arm|all>: backend recover, ack, wait for tracking
 int cmd_plot(const Options& opt);
+int cmd_metrics(const Options& opt);
 
 /// Enqueues `req` (type, arm, arg set by the caller; stamp, id, sender filled in when zero) into
 /// the daemon's request segment. CtlError: no request segment or daemon stopping (3),

@@ -46,6 +46,9 @@ constexpr const char* kUsage =
     "  plot FILE.csv|FILE.mcap --out FILE.png [--columns C1,...] [--rings R1,...] [--x COLUMN]\n"
     "       [--title T] [--size WxH] [--max-points N]\n"
     "                              time series of a recorded CSV drawn with gnuplot (no daemon needed)\n"
+    "  metrics FILE.csv [--max-shift-ms N]\n"
+    "                              evaluation metrics of recorded arm samples: temporal-shift latency,\n"
+    "                              2-30 Hz force oscillation (docs/metrics.md; no daemon needed)\n"
     "  serve [--port N] [--bind ADDR] [--encoding cdr|json] [--queue-kib N] [--queue-messages N]\n"
     "        [--poll-ms N]\n"
     "                              the rings live over the Foxglove WebSocket protocol (read-only;\n"
@@ -101,6 +104,7 @@ int run(int argc, char** argv) {
   if (opt.command == "calibrate") return cmd_calibrate(opt);
   if (opt.command == "recover") return cmd_recover(opt);
   if (opt.command == "plot") return cmd_plot(opt);
+  if (opt.command == "metrics") return cmd_metrics(opt);
   if (opt.command == "serve") return cmd_serve(opt);
   throw CtlError(kExitUsage, "unknown command '" + opt.command + "' (telemandctl help lists the commands)");
 }
