@@ -417,7 +417,7 @@ TEST(Scenario, HumanLikeMotionErrorsNameTheKey) {
   };
   const Case cases[] = {
       {"name: a\nhands:\n  left:\n    keyframes: [{t_s: 0}, {t_s: 1, peak_speed_m_s: 0.5, xyz_m: [0.1, 0, 0]}]\n",
-       ":4:40: hands.left.keyframes[1].peak_speed_m_s: expected either t_s or peak_speed_m_s (the speed sets the "
+       ":4:52: hands.left.keyframes[1].peak_speed_m_s: expected either t_s or peak_speed_m_s (the speed sets the "
        "time), found \"0.5\""},
       {"name: a\nhands:\n  left:\n    keyframes: [{t_s: 0, xyz_m: [0.1, 0, 0]}, {peak_speed_m_s: 0.5, xyz_m: [0.1, "
        "0, 0]}]\n",
@@ -433,7 +433,7 @@ TEST(Scenario, HumanLikeMotionErrorsNameTheKey) {
        "hands.left.keyframes[1].t_s: expected a number > 0 (times must increase), or peak_speed_m_s, found nothing"},
       {"name: a\nhands:\n  left:\n    keyframes: [{t_s: 0}, {wave: {amplitude_m: 0.1, frequency_hz: 1, axis: w, "
        "cycles: 2}}]\n",
-       ":4:91: hands.left.keyframes[1].wave.axis: expected one of x, y, z, found \"w\""},
+       ":4:76: hands.left.keyframes[1].wave.axis: expected one of x, y, z, found \"w\""},
       {"name: a\nhands:\n  left:\n    keyframes: [{t_s: 0}, {wave: {amplitude_m: 0.1, frequency_hz: 1, axis: y, "
        "cycles: 0}}]\n",
        "hands.left.keyframes[1].wave.cycles: expected an integer in [1, 100], found \"0\""},
@@ -520,6 +520,21 @@ TEST(Scenario, ShippedScenariosParse) {
     EXPECT_DOUBLE_EQ(y_abs_max, 0.15);
     EXPECT_DOUBLE_EQ(z_min, -0.15);
     EXPECT_EQ(h.keyframes.back().xyz_m, Eigen::Vector3d::Zero());  // back at the start
+  }
+  // fast_reach.yaml (docs/scenarios.md): 0.25 m at 0.5 m/s takes 1.875 · 0.25 / 0.5 = 0.9375 s; the
+  // outward reach of |(0.05, 0.15)| = 0.158114 m takes 0.592927 s; the wave (2 cycles at 1.25 Hz
+  // from 9.5 s) adds 5 keyframes and ends at 11.1 s.
+  const Scenario fr = load_scenario(dir + "fast_reach.yaml");
+  EXPECT_DOUBLE_EQ(fr.duration_s, 12.5);
+  for (const HandTrack& h : fr.hands) {
+    ASSERT_EQ(h.keyframes.size(), 16u);
+    EXPECT_NEAR(h.keyframes[2].t_s, 4.4375, 1e-12);
+    EXPECT_NEAR(h.keyframes[4].t_s, 6.4375, 1e-12);
+    EXPECT_NEAR(h.keyframes[6].t_s, 7.0 + 1.875 * std::sqrt(0.05 * 0.05 + 0.15 * 0.15) / 0.5, 1e-12);
+    EXPECT_NEAR(h.keyframes[10].t_s, 9.5 + 0.2, 1e-12);  // the first turning point, a quarter period in
+    EXPECT_NEAR(h.keyframes[10].xyz_m.z(), 0.05, 1e-12);
+    EXPECT_NEAR(h.keyframes[14].t_s, 11.1, 1e-12);
+    EXPECT_EQ(h.keyframes[14].xyz_m, Eigen::Vector3d::Zero());
   }
   const Scenario ll = load_scenario(dir + "link_loss.yaml");
   ASSERT_EQ(ll.events.size(), 1u);
