@@ -4,6 +4,7 @@
 // latency between the operator hand (the command) and the avatar hand, and the largest 2-30 Hz
 // sinusoid per axis of the avatar's wrist force and of the force fed back to the operator.
 #include <array>
+#include <charconv>
 #include <cstdio>
 #include <fstream>
 #include <map>
@@ -45,14 +46,14 @@ std::vector<std::string> split_plain(const std::string& line) {
 
 double cell_number(const std::vector<std::string>& cells, std::size_t i, const std::string& where) {
   const std::string text = i < cells.size() ? cells[i] : std::string();
-  try {
-    std::size_t used = 0;
-    const double v = std::stod(text, &used);
-    if (used == text.size()) return v;
-  } catch (const std::exception&) {
+  double v = 0.0;
+  const char* end = text.data() + text.size();
+  const auto res = std::from_chars(text.data(), end, v);
+  if (text.empty() || res.ec != std::errc() || res.ptr != end) {
+    throw CtlError(kExitUsage, "metrics: " + where + ": column " + std::to_string(i + 1) +
+                                   ": expected a number, found '" + text + "'");
   }
-  throw CtlError(kExitUsage, "metrics: " + where + ": column " + std::to_string(i + 1) +
-                                 ": expected a number, found '" + text + "'");
+  return v;
 }
 
 void print_band(const char* what, const std::vector<ev::Vec3>& F, std::size_t begin, std::size_t n, double dt_s) {
