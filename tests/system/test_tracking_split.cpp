@@ -53,8 +53,12 @@ TEST(TrackingSplit, DemoPressIsContactAndTheReachesAreFree) {
       const bool contact = k < over.size() && over[k] <= ci + h;
       if (systest::state_of(samples[c]) != shm::ArmState::kTracking) continue;
       const double t_s = static_cast<double>(c) * 1e-3;
-      if (t_s >= 11.5 && t_s <= 15.0) EXPECT_TRUE(contact) << name << " at " << t_s << " s";
-      if (t_s >= 3.5 && t_s <= 8.5) EXPECT_FALSE(contact) << name << " at " << t_s << " s";
+      if (t_s >= 11.5 && t_s <= 15.0) {
+        EXPECT_TRUE(contact) << name << " at " << t_s << " s";
+      }
+      if (t_s >= 3.5 && t_s <= 8.5) {
+        EXPECT_FALSE(contact) << name << " at " << t_s << " s";
+      }
       (contact ? n_contact : n_free)++;
     }
     const auto n_all = tr["samples"].as<std::uint64_t>();
