@@ -4,6 +4,7 @@
 #include <cmath>
 #include <cstdio>
 #include <cstring>
+#include <iomanip>
 #include <sstream>
 #include <thread>
 
@@ -424,6 +425,16 @@ void Runtime::Impl::build() {
       log("warning", a.name + ": operator.predictive_model is enabled, but arms." + cfg.arms[avatar].name +
                          " is not configured: this arm runs without the predictive model");
     }
+  }
+  // The frequency the oscillation observer watches (docs/control.md "observer").
+  if (arm_runs(cfg, 0) || arm_runs(cfg, 1)) {
+    const rt::ObserverParams& ob = cfg.operator_params.observer;
+    const double period_s = static_cast<double>(cfg.period_ns) * 1e-9;
+    std::ostringstream text;
+    text << "oscillation observer: bin " << ob.bin << " of a " << ob.window_length << "-sample window at "
+         << period_s * 1e3 << " ms = " << std::fixed << std::setprecision(2) << ob.bin / (ob.window_length * period_s)
+         << " Hz" << (ob.enabled ? "" : " (observe only: enabled false)");
+    log("info", text.str());
   }
   // 2. Scenario, read once here: the backend plays the virtual operator (handed over as
   // tm_scenario), the daemon the link events.
@@ -1129,14 +1140,39 @@ std::string Runtime::report_json() const {
       j.key("stopped").value(cs.stopped != 0);
       j.end_object();
     }
-    if (!t.is_operator()) {
-      const ErrorStats& e = t.avatar_arm()->tracking_error();
-      j.key("translation_error_mm").begin_object();
-      j.key("mean").value(e.mean_mm());
-      j.key("p95").value(e.quantile_mm(0.95));
-      j.key("max").value(e.max_mm);
-      j.key("samples").value(e.n);
+    if (t.is_operator()) {
+      // The observed bin and its frequency (docs/control.md "observer").
+      const rt::ObserverParams& ob = m.cfg.operator_params.observer;
+      j.key("observer").begin_object();
+      j.key("bin").value(ob.bin);
+      j.key("window_length").value(ob.window_length);
+      j.key("frequency_hz").value(ob.bin / (ob.window_length * static_cast<double>(m.cfg.period_ns) * 1e-9));
       j.end_object();
+    }
+    if (!t.is_operator()) {
+      // Whole run first, then free motion and contact (docs/report.md "Free motion and contact").
+      const TrackingErrorSplit::Totals e = t.avatar_arm()->tracking_error().totals();
+      auto stats = [&j](const ErrorStats& s) {
+        j.key("mean").value(s.mean());
+        j.key("p95").value(s.quantile(0.95));
+        j.key("max").value(s.max);
+        j.key("samples").value(s.n);
+      };
+      auto split = [&](const char* name, ErrorStats PoseErrorStats::* member) {
+        j.key(name).begin_object();
+        stats(e.all.*member);
+        j.key("free").begin_object();
+        stats(e.free.*member);
+        j.end_object();
+        j.key("contact").begin_object();
+        stats(e.contact.*member);
+        j.end_object();
+        j.end_object();
+      };
+      split("translation_error_mm", &PoseErrorStats::translation_mm);
+      split("rotation_error_deg", &PoseErrorStats::rotation_deg);
+      j.key("contact_force_N").value(TrackingErrorSplit::kContactForceN);
+      j.key("contact_hold_off_s").value(TrackingErrorSplit::kHoldOffS);
     }
     j.end_object();
   }

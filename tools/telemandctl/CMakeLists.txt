@@ -20,7 +20,7 @@ file(GLOB TELEMANDCTL_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/
 list(TRANSFORM TELEMAND_RECORDING_SOURCES PREPEND ${CMAKE_CURRENT_SOURCE_DIR}/)
 list(REMOVE_ITEM TELEMANDCTL_SOURCES ${TELEMAND_RECORDING_SOURCES})
 add_executable(telemandctl ${TELEMANDCTL_SOURCES})
-target_link_libraries(telemandctl PRIVATE telemand_recording telemand_shm Threads::Threads PkgConfig::LIBWEBSOCKETS)
+target_link_libraries(telemandctl PRIVATE telemand_recording telemand_shm telemand_eval Threads::Threads PkgConfig::LIBWEBSOCKETS)
 target_compile_definitions(telemandctl PRIVATE TELEMAND_VERSION_STRING="${PROJECT_VERSION}")
 install(TARGETS telemandctl RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR} COMPONENT telemand)
 # The encoding measurement of docs/recording.md (not a test, not installed): the channel module on
