@@ -247,12 +247,19 @@ async function main() {
       fail(`${topic}: log_time ${m.logTime} is not its stamp_ns ${stamp}`);
     }
     if (!byChannel.has(m.channelId)) byChannel.set(m.channelId, []);
-    const list = byChannel.get(m.channelId);
-    if (m.sequence !== list.length + 1) fail(`channel ${m.channelId}: sequence ${m.sequence}, expected ${list.length + 1}`);
-    list.push(values);
+    byChannel.get(m.channelId).push({ sequence: m.sequence, values });
     ++total;
     if (minTime === null || m.logTime < minTime) minTime = m.logTime;
     if (maxTime === null || m.logTime > maxTime) maxTime = m.logTime;
+  }
+  // The indexed reader yields log-time order; a multi-writer ring (events) is in ticket order,
+  // which its stamps need not follow. In file order (sequence) every channel counts 1, 2, ...
+  for (const [id, list] of byChannel) {
+    list.sort((a, b) => a.sequence - b.sequence);
+    list.forEach((m, i) => {
+      if (m.sequence !== i + 1) fail(`channel ${id}: sequence ${m.sequence}, expected ${i + 1}`);
+    });
+    byChannel.set(id, list.map((m) => m.values));
   }
   if (devicesOffsets.filter((d) => d === 0n).length > 1 && statusOffsets.size > 1) {
     fail("devices records keep their CLOCK_MONOTONIC stamp as log_time in a lockstep run");
