@@ -85,7 +85,7 @@ TEST(PythonReader, ReadsTheDaemonSegmentFromTheDocumentAlone) {
   ASSERT_EQ(run.exit_code, 0) << (run.lines.empty() ? "" : run.lines.back());
   ASSERT_EQ(run.lines.size(), 8u);
   EXPECT_TRUE(
-      contains(run.lines[0], "header magic=TELEMAND version=5 header_size=192 owner_pid=" + std::to_string(getpid()) +
+      contains(run.lines[0], "header magic=TELEMAND version=6 header_size=192 owner_pid=" + std::to_string(getpid()) +
                                  " ring_count=14 instance=" + inst + " state=1 heartbeat_ns=777 "))
       << run.lines[0];
   EXPECT_TRUE(contains(run.lines[0], "fingerprint_check=ok")) << run.lines[0];
