@@ -67,7 +67,8 @@ constexpr const char* kRestartUnderHot[] = {
     "reload.watch",  // read when the watcher starts
 };
 constexpr const char* kHot[] = {
-    "operator.**", "avatar.**", "passivity.**", "arms.*.q_null", "arms.*.dtau_max_Nm_s", "arms.*.ft_calibration.**", "reload.**",
+    "operator.**", "avatar.**", "passivity.**", "arms.*.q_null", "arms.*.dtau_max_Nm_s", "arms.*.ft_calibration.**",
+    "reload.**",
 };
 // An arm whose model keys change gets a new model at the next start: all its keys wait for it.
 constexpr const char* kModelKeys[] = {"urdf",    "root_link", "base_link", "tip_link",

@@ -86,9 +86,8 @@ void PassivityLayer::operator_update(const Vector6& F_felt, const Vector6& F_cha
       e.dissipated_J += -pc_share * F_pc_.segment<3>(3 * i).dot(v) * dt_s_;
     }
     const double predicted_out_W = finite ? F_channel.segment<3>(3 * i).dot(v) : 0.0;
-    const double alpha =
-        passivity_gain(e, predicted_out_W, finite ? v.squaredNorm() : 0.0, p_.enabled && finite, max_gain[i],
-                       step_of(max_gain[i]), dt_s_);
+    const double alpha = passivity_gain(e, predicted_out_W, finite ? v.squaredNorm() : 0.0, p_.enabled && finite,
+                                        max_gain[i], step_of(max_gain[i]), dt_s_);
     F_pc_.segment<3>(3 * i) = finite ? Eigen::Vector3d(-alpha * v) : Eigen::Vector3d::Zero();
   }
 }
@@ -105,7 +104,7 @@ Vector6 PassivityLayer::avatar_goal_twist(const Vector6& V) noexcept TELEMAND_NO
     const Eigen::Vector3d F = F_last_.segment<3>(3 * i);
     const Eigen::Vector3d v = V.segment<3>(3 * i);
     Eigen::Vector3d& drift = drift_[i];
-    const Eigen::Vector3d dv_pc = e.gain * F;  // the PC: the goal yields to the wrench
+    const Eigen::Vector3d dv_pc = e.gain * F;     // the PC: the goal yields to the wrench
     Eigen::Vector3d c = Eigen::Vector3d::Zero();  // the drift correction's displacement this cycle
     bool to_zero = false;
     const double d = drift.norm();

@@ -20,7 +20,9 @@ struct ReaderRun {
   std::vector<std::string> lines;
 };
 
-bool have_python() { return std::system("python3 -c 'import mmap, struct' >/dev/null 2>&1") == 0; }
+bool have_python() {
+  return std::system("python3 -c 'import mmap, struct' >/dev/null 2>&1") == 0;
+}
 
 ReaderRun run_reader(const std::string& args) {
   const std::string cmd = std::string("python3 ") + TELEMAND_SOURCE_DIR + "/tests/shm/shm_reader.py " + args + " 2>&1";
@@ -59,14 +61,16 @@ std::string expected_line(std::uint64_t i) {
   std::snprintf(buf, sizeof buf,
                 "record cycle=%llu stamp_ns=%llu arm=avatar_left state=tracking n_joints=7 q_rad0=%.6f "
                 "tau_terms_Nm67=%.6f beta=%.6f p_common_goal2=%.6f F_feedback_hand5=%.6f overruns=%llu",
-                static_cast<unsigned long long>(100 + i), static_cast<unsigned long long>(1'000'000'000 + i * 1'000'000),
-                0.5 + static_cast<double>(i), -1.25 * static_cast<double>(i), 0.125 * static_cast<double>(i),
-                3.0 + 0.001 * static_cast<double>(i), -7.5 + static_cast<double>(i),
-                static_cast<unsigned long long>(3 * i));
+                static_cast<unsigned long long>(100 + i),
+                static_cast<unsigned long long>(1'000'000'000 + i * 1'000'000), 0.5 + static_cast<double>(i),
+                -1.25 * static_cast<double>(i), 0.125 * static_cast<double>(i), 3.0 + 0.001 * static_cast<double>(i),
+                -7.5 + static_cast<double>(i), static_cast<unsigned long long>(3 * i));
   return buf;
 }
 
-bool contains(const std::string& s, const std::string& part) { return s.find(part) != std::string::npos; }
+bool contains(const std::string& s, const std::string& part) {
+  return s.find(part) != std::string::npos;
+}
 
 TEST(PythonReader, ReadsTheDaemonSegmentFromTheDocumentAlone) {
   if (!have_python()) GTEST_SKIP() << "python3 not available";
@@ -80,8 +84,8 @@ TEST(PythonReader, ReadsTheDaemonSegmentFromTheDocumentAlone) {
     left.publish(known_sample(i));
     right.publish(test::numbered_sample(i));  // decoys in the neighbouring ring
   }
-  const ReaderRun run = run_reader("--instance " + inst + " --ring sample.avatar_left --doc " + TELEMAND_SOURCE_DIR +
-                             "/docs/shm.md");
+  const ReaderRun run =
+      run_reader("--instance " + inst + " --ring sample.avatar_left --doc " + TELEMAND_SOURCE_DIR + "/docs/shm.md");
   ASSERT_EQ(run.exit_code, 0) << (run.lines.empty() ? "" : run.lines.back());
   ASSERT_EQ(run.lines.size(), 8u);
   EXPECT_TRUE(

@@ -180,8 +180,8 @@ TEST(Ring, OverwrittenSlotIsDetectedAsLapped) {
   ring.set_slot_seq(0, 17);
   ArmSample s{};
   EXPECT_EQ(r.try_read(s), Reader::Result::kEmpty);  // tickets 1..7 never written here
-  EXPECT_EQ(r.lost(), 1u);                            // ticket 0 is gone
-  EXPECT_EQ(r.next_index(), 1u);                      // oldest possibly intact: 9 - 8 = 1
+  EXPECT_EQ(r.lost(), 1u);                           // ticket 0 is gone
+  EXPECT_EQ(r.next_index(), 1u);                     // oldest possibly intact: 9 - 8 = 1
 }
 
 TEST(Ring, ReadOnlyMappingCanBeRead) {

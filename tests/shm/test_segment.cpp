@@ -28,7 +28,7 @@ std::vector<RingSpec> small_rings() {
 }
 
 bool object_exists(const std::string& instance, const char* suffix = "") {
-  struct stat st {};
+  struct stat st{};
   return stat(("/dev/shm/telemand." + instance + suffix).c_str(), &st) == 0;
 }
 
@@ -110,7 +110,7 @@ TEST(Segment, CreateWritesTheDocumentedHeader) {
     EXPECT_EQ(h.total_size, 200704u);
     EXPECT_EQ(seg.size_bytes(), 200704u);
 
-    struct stat st {};
+    struct stat st{};
     ASSERT_EQ(stat(("/dev/shm/telemand." + inst).c_str(), &st), 0);
     EXPECT_EQ(st.st_mode & 07777, 0640u);
     EXPECT_EQ(static_cast<std::uint64_t>(st.st_size), 200704u);
@@ -133,7 +133,7 @@ TEST(Segment, ModeIsEnforcedDespiteUmask) {
   const mode_t old = umask(0077);
   {
     Segment seg = Segment::create(inst, small_rings());
-    struct stat st {};
+    struct stat st{};
     ASSERT_EQ(stat(("/dev/shm/telemand." + inst).c_str(), &st), 0);
     EXPECT_EQ(st.st_mode & 07777, 0640u);
   }
@@ -263,7 +263,7 @@ bool give_to_other_user(const std::string& instance) {
 }
 
 uid_t object_uid(const std::string& instance) {
-  struct stat st {};
+  struct stat st{};
   return stat(("/dev/shm/telemand." + instance).c_str(), &st) == 0 ? st.st_uid : static_cast<uid_t>(-1);
 }
 
@@ -502,7 +502,7 @@ TEST(DaemonRings, ExactlyTheDocumentedSet) {
 TEST(RequestChannel, SendAndPopInOrder) {
   const std::string inst = unique_instance("req");
   RequestChannel daemon = RequestChannel::create(inst);
-  struct stat st {};
+  struct stat st{};
   ASSERT_EQ(stat(("/dev/shm/telemand." + inst + ".req").c_str(), &st), 0);
   EXPECT_EQ(st.st_mode & 07777, 0660u);
 

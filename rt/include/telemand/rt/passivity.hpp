@@ -27,26 +27,26 @@ namespace telemand::rt {
 /// `enabled` switches at once (the controller then acts only on excess observed after the switch).
 struct PassivityParams {
   bool enabled = false;
-  double damping_max_Ns_m = 40.0;        // operator PC: bound of alpha, translation
-  double damping_max_Nms_rad = 2.0;      // operator PC: bound of alpha, rotation
-  double admittance_max_m_Ns = 0.005;    // avatar PC: bound of beta, translation
-  double admittance_max_rad_Nms = 0.1;   // avatar PC: bound of beta, rotation
-  double ramp_s = 0.05;                  // alpha and beta change by at most their bound per ramp_s
-  double drift_rate_m_s = 0.02;          // avatar: largest speed of the drift correction
+  double damping_max_Ns_m = 40.0;       // operator PC: bound of alpha, translation
+  double damping_max_Nms_rad = 2.0;     // operator PC: bound of alpha, rotation
+  double admittance_max_m_Ns = 0.005;   // avatar PC: bound of beta, translation
+  double admittance_max_rad_Nms = 0.1;  // avatar PC: bound of beta, rotation
+  double ramp_s = 0.05;                 // alpha and beta change by at most their bound per ramp_s
+  double drift_rate_m_s = 0.02;         // avatar: largest speed of the drift correction
   double drift_rate_rad_s = 0.2;
-  double drift_max_m = 0.05;             // avatar: largest goal offset (the PC stops yielding there)
+  double drift_max_m = 0.05;  // avatar: largest goal offset (the PC stops yielding there)
   double drift_max_rad = 0.35;
 };
 
 /// The running figures of one part (translational or rotational) of one port. Energies in J.
 struct PortEnergies {
-  double in_J = 0.0;           // entered the channel at this port (P > 0), running total
-  double out_J = 0.0;          // left the channel at this port (P < 0), running total
-  double remote_in_J = 0.0;    // the partner's in_J, largest received
-  double remote_out_J = 0.0;   // the partner's out_J, largest received
-  double dissipated_J = 0.0;   // net energy the PC (and the drift correction) took from the port
-  double gain = 0.0;           // alpha (operator) or beta (avatar) in use
-  double baseline_J = 0.0;     // observed energy when the PC was switched on (<= 0)
+  double in_J = 0.0;          // entered the channel at this port (P > 0), running total
+  double out_J = 0.0;         // left the channel at this port (P < 0), running total
+  double remote_in_J = 0.0;   // the partner's in_J, largest received
+  double remote_out_J = 0.0;  // the partner's out_J, largest received
+  double dissipated_J = 0.0;  // net energy the PC (and the drift correction) took from the port
+  double gain = 0.0;          // alpha (operator) or beta (avatar) in use
+  double baseline_J = 0.0;    // observed energy when the PC was switched on (<= 0)
   /// remote_in_J - out_J: >= 0 while this port gave out no more than the partner put in.
   double observed_J() const noexcept TELEMAND_NONBLOCKING { return remote_in_J - out_J; }
 };
@@ -115,9 +115,9 @@ class PassivityLayer {
   double dt_s_ = 1e-3;
   PortEnergies parts_[2];
   Eigen::Vector3d drift_[2] = {Eigen::Vector3d::Zero(), Eigen::Vector3d::Zero()};
-  Vector6 F_pc_ = Vector6::Zero();     // operator: damping wrench for the next cycle
-  Vector6 F_last_ = Vector6::Zero();   // avatar: wrench of the last cycle
-  Vector6 V_used_ = Vector6::Zero();   // avatar: goal twist used this cycle
+  Vector6 F_pc_ = Vector6::Zero();    // operator: damping wrench for the next cycle
+  Vector6 F_last_ = Vector6::Zero();  // avatar: wrench of the last cycle
+  Vector6 V_used_ = Vector6::Zero();  // avatar: goal twist used this cycle
 };
 
 }  // namespace telemand::rt

@@ -151,14 +151,14 @@ struct ArmSample {
   double feedforward_gate;   // avatar: factor of the goal-velocity feedforward (0 in contact)
   // Layout 6 (docs/control.md "Passivity"), each [translational, rotational], energies in J; zero
   // while the passivity layer is off (the energies are observed whether it is on or not):
-  double energy_in_J[2];           // entered the channel at this arm's port (running total)
-  double energy_out_J[2];          // left the channel at this arm's port (running total)
-  double energy_remote_in_J[2];    // the partner's energy_in_J, latest received (largest)
-  double energy_remote_out_J[2];   // the partner's energy_out_J, latest received (largest)
-  double energy_observed_J[2];     // observed: energy_remote_in_J - energy_out_J (>= 0: passive)
-  double energy_dissipated_J[2];   // dissipated by the passivity controller (running total)
-  double passivity_damping[2];     // operator: alpha, Ns/m and Nms/rad; avatar: beta, m/(N s) and rad/(N m s)
-  double drift[2];                 // avatar: goal offset of the controller, m and rad; operator: 0
+  double energy_in_J[2];          // entered the channel at this arm's port (running total)
+  double energy_out_J[2];         // left the channel at this arm's port (running total)
+  double energy_remote_in_J[2];   // the partner's energy_in_J, latest received (largest)
+  double energy_remote_out_J[2];  // the partner's energy_out_J, latest received (largest)
+  double energy_observed_J[2];    // observed: energy_remote_in_J - energy_out_J (>= 0: passive)
+  double energy_dissipated_J[2];  // dissipated by the passivity controller (running total)
+  double passivity_damping[2];    // operator: alpha, Ns/m and Nms/rad; avatar: beta, m/(N s) and rad/(N m s)
+  double drift[2];                // avatar: goal offset of the controller, m and rad; operator: 0
 };
 static_assert(sizeof(ArmSample) == 1520);
 
