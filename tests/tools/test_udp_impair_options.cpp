@@ -88,13 +88,14 @@ TEST(UdpImpairOptions, SameNumbersGiveTheSameParamsAndVerdicts) {
 }
 
 // Every `emulation.<direction>` key: given alone in the file and as its option, the same field
-// moves to the same value (burst keys with their companion, as both readers require).
+// moves to the same value (burst keys with their companion and outliers.min_ms with a max_ms, as
+// both readers require).
 TEST(UdpImpairOptions, EveryKeyHasItsOption) {
   const std::vector<std::pair<std::string, std::string>> keys = {
       {"delay_ms", "12.5"},        {"jitter_ms", "3"},           {"loss", "0.2"},
       {"reorder", "0.1"},          {"reorder_ms", "4"},          {"duplicate", "0.3"},
       {"burst.mean_ms", "150"},    {"burst.fraction", "0.04"},   {"burst.loss", "0.7"},
-      {"outliers.probability", "0.01"}, {"outliers.min_ms", "0"}, {"outliers.max_ms", "2500"},
+      {"outliers.probability", "0.01"}, {"outliers.min_ms", "100"}, {"outliers.max_ms", "2500"},
   };
   for (const auto& [key, value] : keys) {
     std::string yaml = "  feedback:\n";
@@ -112,6 +113,10 @@ TEST(UdpImpairOptions, EveryKeyHasItsOption) {
       if (group == "burst" && key != "burst.fraction") {
         yaml += "      fraction: 0.02\n";
         args.insert(args.end(), {"--burst-fraction", "0.02"});
+      }
+      if (key == "outliers.min_ms") {  // min_ms <= max_ms
+        yaml += "      max_ms: 200\n";
+        args = {"--outliers-max-ms", "200"};
       }
     }
     args.insert(args.end(), {option_name(key), value});
