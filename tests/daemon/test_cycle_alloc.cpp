@@ -86,14 +86,17 @@ TEST(CycleAlloc, LinkEmulationAllocatesNothing) {
   }
   EXPECT_EQ(allocations, 0u);
   EXPECT_EQ(frees, 0u);
-  // The emulation ran: records went through it and some were lost, reordered, delivered.
+  // The emulation ran: records went through it and some were lost, reordered, delivered (jitter
+  // with the order kept releases records in bunches, of which the receiver takes the newest: about
+  // a quarter of the cycles get a new one; outliers up to 500 ms make the avatar hold and fade in
+  // again, so its state is not asserted here).
   const rt::LinkCounts& c = f.tasks[2]->avatar_arm()->command_link().counts();
   EXPECT_GT(c.arrived, 9000u);
   EXPECT_GT(c.lost, 0u);
   EXPECT_GT(c.reordered, 0u);
-  EXPECT_GT(c.delivered, 5000u);
-  EXPECT_GT(f.tasks[0]->operator_arm()->feedback_link().counts().delivered, 5000u);
-  EXPECT_EQ(f.tasks[2]->state(), shm::ArmState::kTracking) << warnings(f);
+  EXPECT_GT(c.delivered, 1000u);
+  EXPECT_GT(f.tasks[0]->operator_arm()->feedback_link().counts().delivered, 1000u);
+  EXPECT_NE(f.tasks[2]->state(), shm::ArmState::kFault) << warnings(f);
 }
 
 TEST(CycleAlloc, FaultPathsAllocateNothing) {
