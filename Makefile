@@ -69,6 +69,7 @@ bench: build
 	cmake --build $(BUILD) -j $(JOBS) --target benchmarks
 	@for b in $(BUILD)/tests/bench/bench_*; do [ -x "$$b" ] && "$$b"; done
 	python3 tests/bench/rt_floor.py --build $(BUILD) --config $(CONFIG) $(RT_FLOOR_ARGS)
+	tests/bench/flight_recorder.sh $(BUILD)
 
 install: build
 	cmake --install $(BUILD) $(if $(PREFIX),--prefix $(PREFIX),)
