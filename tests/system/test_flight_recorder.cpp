@@ -136,10 +136,14 @@ void check_window(const std::string& file, std::uint64_t t_ns, const std::vector
       EXPECT_LE(f.last, t_ns) << ring;
       EXPECT_EQ(f.schema, "telemand_shm/msg/DaemonStatus");
     }
-    if (ring.rfind("sample.", 0) == 0) EXPECT_EQ(f.schema, "telemand_shm/msg/ArmSample") << ring;
-    if (ring.rfind("sim.", 0) == 0) EXPECT_EQ(f.schema, "telemand_shm/msg/SimProbe") << ring;
-    if (ring.rfind("cmd.", 0) == 0) EXPECT_EQ(f.schema, "telemand_shm/msg/TeleopCommand") << ring;
-    if (ring.rfind("fb.", 0) == 0) EXPECT_EQ(f.schema, "telemand_shm/msg/AvatarFeedback") << ring;
+    const char* expected_schema = ring.rfind("sample.", 0) == 0 ? "telemand_shm/msg/ArmSample"
+                                  : ring.rfind("sim.", 0) == 0  ? "telemand_shm/msg/SimProbe"
+                                  : ring.rfind("cmd.", 0) == 0  ? "telemand_shm/msg/TeleopCommand"
+                                  : ring.rfind("fb.", 0) == 0   ? "telemand_shm/msg/AvatarFeedback"
+                                                                : nullptr;
+    if (expected_schema != nullptr) {
+      EXPECT_EQ(f.schema, expected_schema) << ring;
+    }
   }
 }
 
