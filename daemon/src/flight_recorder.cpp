@@ -488,8 +488,7 @@ void FlightRecorder::Impl::write(const Trigger& t) {
   const auto budget = static_cast<std::uint64_t>(cfg.disk_budget_mb * 1e6);
   std::string name = flight_file_name(instance, t.wall_ns, t.kinds[0]);
   if (bytes.size() > budget) {
-    const std::string text =
-        name + ": " + mb_text(bytes.size()) + " over flight_recorder.disk_budget_mb: not written";
+    const std::string text = name + ": " + mb_text(bytes.size()) + " over flight_recorder.disk_budget_mb: not written";
     log("error", "flight recorder: " + text);
     event(shm::kEventFlightRecordFailed, shm::EventSeverity::kError, text);
     return;
@@ -522,8 +521,8 @@ void FlightRecorder::Impl::write(const Trigger& t) {
   std::snprintf(span, sizeof span, "log time %.3f .. %.3f s, trigger at %.3f s",
                 first == ~std::uint64_t{0} ? 0.0 : static_cast<double>(first) * 1e-9, static_cast<double>(last) * 1e-9,
                 static_cast<double>(t.t_ns) * 1e-9);
-  log("info", "flight recorder: wrote " + final_path.string() + " (" + t.kinds_text() + "): " +
-                  std::to_string(writer.message_count()) + " messages, " + mb_text(bytes.size()) + ", " + span +
+  log("info", "flight recorder: wrote " + final_path.string() + " (" + t.kinds_text() +
+                  "): " + std::to_string(writer.message_count()) + " messages, " + mb_text(bytes.size()) + ", " + span +
                   (overwritten ? "; " + std::to_string(overwritten) + " records overwritten before written" : ""));
   event(shm::kEventFlightRecord, shm::EventSeverity::kInfo, name + " (" + t.kinds_text() + ")");
 }

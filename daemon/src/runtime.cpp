@@ -463,9 +463,7 @@ void Runtime::Impl::build() {
   if (cfg.flight_recorder.enabled) {
     flight = std::make_unique<FlightRecorder>(
         cfg, *segment,
-        [this](std::uint32_t code, shm::EventSeverity sev, const std::string& text) {
-          publish_event(code, sev, text);
-        },
+        [this](std::uint32_t code, shm::EventSeverity sev, const std::string& text) { publish_event(code, sev, text); },
         log);
   }
   // Memory is locked once for the process, before the backend and the threads exist (MCL_FUTURE

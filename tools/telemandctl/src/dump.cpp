@@ -81,12 +81,12 @@ int cmd_dump(const Options& opt) {
       return kExitFailure;
     }
     if (daemon_gone(liveness(a))) {
-      throw CtlError(kExitNoDaemon, strf("dump: daemon pid %d of instance '%s' went away",
-                                         a.segment.header().owner_pid, a.instance.c_str()));
+      throw CtlError(kExitNoDaemon, strf("dump: daemon pid %d of instance '%s' went away", a.segment.header().owner_pid,
+                                         a.instance.c_str()));
     }
     if (monotonic_ns() >= end_ns) {
-      throw CtlError(kExitFailure, strf("dump: no flight record within %g s (--timeout); see telemandctl events",
-                                        timeout_s));
+      throw CtlError(kExitFailure,
+                     strf("dump: no flight record within %g s (--timeout); see telemandctl events", timeout_s));
     }
     const timespec ts{0, 5'000'000};
     nanosleep(&ts, nullptr);

@@ -73,11 +73,11 @@ struct RequestsConfig {
 /// `flight_recorder:` the last seconds of every ring kept in memory and written to an MCAP file
 /// on a trigger (docs/recording.md "Flight recorder"; daemon/src/flight_recorder.cpp).
 struct FlightRecorderConfig {
-  bool enabled = false;                            // off by default: ~255 MB and a directory to provision
-  double seconds = 30.0;                           // the window before a trigger, run clock (ring stamps)
+  bool enabled = false;                                // off by default: ~255 MB and a directory to provision
+  double seconds = 30.0;                               // the window before a trigger, run clock (ring stamps)
   std::string directory = "/var/lib/telemand/flight";  // absolute (relative: against the config file)
-  double disk_budget_mb = 1024.0;                  // the recorder's files together, MB (10^6 bytes)
-  std::uint32_t overrun_burst = 10;                // deadline misses of one arm within 1 s that trigger; 0: off
+  double disk_budget_mb = 1024.0;                      // the recorder's files together, MB (10^6 bytes)
+  std::uint32_t overrun_burst = 10;                    // deadline misses of one arm within 1 s that trigger; 0: off
 };
 
 /// Command-line overrides applied on top of the file.
@@ -143,12 +143,12 @@ struct DaemonConfig {
   double avatar_null_stiffness = 0, avatar_null_damping = 0;
   EmulationConfig emulation;  // `emulation:`: link delays emulated in role both (docs/config.md)
   ReloadConfig reload;
-  DeviceLimits devices;           // `devices:`: the boundary checks of every device value (docs/safety.md)
-  LinkConfig link;                // split deployment (roles operator/avatar): the Cyclone DDS link, docs/link.md
-  CalibrationConfig calibration;  // `calibration:`, docs/calibration.md
-  HandsConfig hands;              // `hands:`, docs/hands.md
-  ModeConfig mode;                // `mode:` and `tracker:`, docs/modes.md
-  RequestsConfig requests;        // `requests:`, the request rate limit
+  DeviceLimits devices;                  // `devices:`: the boundary checks of every device value (docs/safety.md)
+  LinkConfig link;                       // split deployment (roles operator/avatar): the Cyclone DDS link, docs/link.md
+  CalibrationConfig calibration;         // `calibration:`, docs/calibration.md
+  HandsConfig hands;                     // `hands:`, docs/hands.md
+  ModeConfig mode;                       // `mode:` and `tracker:`, docs/modes.md
+  RequestsConfig requests;               // `requests:`, the request rate limit
   FlightRecorderConfig flight_recorder;  // `flight_recorder:`, docs/recording.md "Flight recorder"
   /// Every key read, with its effective value and position (hot reload diffs these; errors found
   /// after loading, e.g. array sizes against the model, cite the position).
