@@ -248,6 +248,12 @@ std::uint64_t realtime_ns() {
   return static_cast<std::uint64_t>(ts.tv_sec) * 1'000'000'000ull + static_cast<std::uint64_t>(ts.tv_nsec);
 }
 
+std::string number_text(double v) {
+  char b[32];
+  std::snprintf(b, sizeof b, "%g", v);
+  return b;
+}
+
 std::string mb_text(std::uint64_t bytes) {
   char b[32];
   std::snprintf(b, sizeof b, "%.1f MB", static_cast<double>(bytes) * 1e-6);
@@ -495,7 +501,7 @@ void FlightRecorder::Impl::write(const Trigger& t) {
   }
   for (const std::string& removed : enforce_disk_budget(cfg.directory, instance, budget, bytes.size()))
     log("info", "flight recorder: removed " + removed + " (flight_recorder.disk_budget_mb " +
-                    std::to_string(cfg.disk_budget_mb) + ")");
+                    number_text(cfg.disk_budget_mb) + ")");
   // A name already taken (two files within a millisecond) gets "-2", "-3", ...
   for (int n = 2; fs::exists(fs::path(cfg.directory) / name); ++n)
     name = name.substr(0, name.rfind(flight_trigger_name(t.kinds[0]))) + flight_trigger_name(t.kinds[0]) + "-" +
@@ -572,7 +578,7 @@ FlightRecorder::FlightRecorder(const DaemonConfig& cfg, const shm::Segment& segm
   char text[160];
   std::snprintf(text, sizeof text, "flight recorder: %g s of %zu rings in memory (%s allocated); files to ",
                 m.cfg.seconds, m.chans.size(), mb_text(memory_bytes()).c_str());
-  m.log("info", text + dir + " (flight_recorder.disk_budget_mb " + std::to_string(m.cfg.disk_budget_mb) + ")");
+  m.log("info", text + dir + " (flight_recorder.disk_budget_mb " + number_text(m.cfg.disk_budget_mb) + ")");
 }
 
 FlightRecorder::~FlightRecorder() {
