@@ -58,6 +58,7 @@ add_library(rtsan_daemon STATIC
   ${TELEMAND_SOURCE_DIR}/daemon/src/cycle_stages.cpp
   ${TELEMAND_SOURCE_DIR}/daemon/src/operator_arm.cpp
   ${TELEMAND_SOURCE_DIR}/daemon/src/avatar_arm.cpp
+  ${TELEMAND_SOURCE_DIR}/daemon/src/tracking_error.cpp
   ${TELEMAND_SOURCE_DIR}/daemon/src/device_checks.cpp)
 target_include_directories(rtsan_daemon PUBLIC ${TELEMAND_SOURCE_DIR}/plugins/include
   ${TELEMAND_SOURCE_DIR}/daemon/include ${TELEMAND_SOURCE_DIR}/daemon/link/include)

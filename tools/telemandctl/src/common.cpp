@@ -331,14 +331,14 @@ void sleep_s(double seconds) {
 
 namespace {
 volatile std::sig_atomic_t g_stop = 0;
-extern "C" void on_stop_signal(int) {
+extern "C" void telemandctl_on_stop_signal(int) {
   g_stop = 1;
 }
 }  // namespace
 
 void install_stop_signals() {
   struct sigaction sa{};
-  sa.sa_handler = on_stop_signal;
+  sa.sa_handler = telemandctl_on_stop_signal;
   sigemptyset(&sa.sa_mask);
   sa.sa_flags = 0;
   for (int sig : {SIGINT, SIGTERM, SIGHUP}) ::sigaction(sig, &sa, nullptr);
