@@ -103,14 +103,14 @@ TEST(FlightWindow, HoldsOneFullDefaultWindow) {
 }
 
 // Capacities of the shipped configuration (role both, four arms, 1 ms period, 30 s window) and
-// the memory the recorder allocates for it, from the record sizes of docs/shm.md: ArmSample 1392,
-// SimProbe 264, TeleopCommand 288, AvatarFeedback 288, DaemonStatus 1072, DeviceTable 4496,
+// the memory the recorder allocates for it, from the record sizes of docs/shm.md (layout 6): ArmSample 1520,
+// SimProbe 264, TeleopCommand 320, AvatarFeedback 320, DaemonStatus 1072, DeviceTable 4496,
 // Event 128 bytes, each slot 16 bytes more (log and publish time):
-//   sample.* 4 x 32000 x 1408 = 180,224,000     sim.*    4 x 32000 x 280 = 35,840,000
-//   cmd.*    2 x 32000 x  304 =  19,456,000     fb.*     2 x 32000 x 304 = 19,456,000
+//   sample.* 4 x 32000 x 1536 = 196,608,000     sim.*    4 x 32000 x 280 = 35,840,000
+//   cmd.*    2 x 32000 x  336 =  21,504,000     fb.*     2 x 32000 x 336 = 21,504,000
 //   status   321 x 1088       =     349,248     devices  321 x 4512      =  1,448,352
 //   events, replies 2 x 4096 x 144 = 1,179,648 plus one scratch record of the largest type
-//   (4496 / 8 + 1 words = 4504 bytes): 257,957,752 bytes (258.0 MB).
+//   (4496 / 8 + 1 words = 4504 bytes): 278,437,752 bytes (278.4 MB).
 TEST(FlightWindow, MemoryOfTheShippedConfiguration) {
   DaemonConfig cfg = shipped("memory");
   EXPECT_EQ(flight_capacity(cfg, "status"), 321u);  // 32 s x 10 Hz + 1
@@ -124,7 +124,7 @@ TEST(FlightWindow, MemoryOfTheShippedConfiguration) {
   cfg.reload.watch = false;
   const Runtime runtime(cfg);
   ASSERT_NE(runtime.flight_recorder(), nullptr);
-  EXPECT_EQ(runtime.flight_recorder()->memory_bytes(), 257'957'752u);
+  EXPECT_EQ(runtime.flight_recorder()->memory_bytes(), 278'437'752u);
   // An arm that does not run keeps one record of its rings.
   cfg.arms[0].present = false;
   EXPECT_EQ(flight_capacity(cfg, "sample.operator_left"), 1u);

@@ -236,7 +236,8 @@ TEST(RequestFlood, EventsKeptEveryRequestAccountedLogBounded) {
   }
   std::printf("log: %zu lines, %llu of them drop reports\n", log.size(), static_cast<unsigned long long>(drop_lines));
   EXPECT_EQ(drop_lines, reports);
-  EXPECT_LE(log.size(), answered + reports + 10) << log.size() << " log lines";
+  // (+12: the run's own lines, among them each operator arm's observer line at start.)
+  EXPECT_LE(log.size(), answered + reports + 12) << log.size() << " log lines";
 }
 
 // ---------------------------------------------------------------------------------------------

@@ -71,7 +71,7 @@ TEST(ScenarioTracker, LevelsHoldFromTheirKeyframeAndThePoseBlendsAsAHand) {
 TEST(ScenarioTracker, ErrorsNameTheKey) {
   const std::string g = error_of("name: t\ntrackers:\n  right:\n    keyframes:\n      - {t_s: 0, grip: 0.5}\n");
   EXPECT_NE(g.find("s.yaml:5:18: trackers.right.keyframes[0].grip: unknown key (expected one of: button, clutch, "
-                   "rpy_rad, t_s, xyz_m)"),
+                   "peak_speed_m_s, rpy_rad, t_s, xyz_m)"),
             std::string::npos)
       << g;
   const std::string e = error_of("name: t\ntrackers:\n  right:\n    keyframes:\n      - {t_s: 0, clutch: maybe}\n");
