@@ -66,7 +66,7 @@ void PassivityLayer::set_params(const PassivityParams& p) noexcept TELEMAND_NONB
 }
 
 void PassivityLayer::receive(const double remote_in_J[2], const double remote_out_J[2]) noexcept TELEMAND_NONBLOCKING {
-  for (int i = 0; i < 2; ++i) receive_totals(parts_[i], remote_in_J[i], remote_out_J[i]);
+  for (Eigen::Index i = 0; i < 2; ++i) receive_totals(parts_[i], remote_in_J[i], remote_out_J[i]);
 }
 
 double PassivityLayer::step_of(double max_gain) const noexcept TELEMAND_NONBLOCKING {
@@ -78,7 +78,7 @@ void PassivityLayer::operator_update(const Vector6& F_felt, const Vector6& F_cha
                                      double pc_share) noexcept TELEMAND_NONBLOCKING {
   const double max_gain[2] = {p_.damping_max_Ns_m, p_.damping_max_Nms_rad};
   const bool finite = F_felt.allFinite() && F_channel.allFinite() && V.allFinite() && std::isfinite(pc_share);
-  for (int i = 0; i < 2; ++i) {
+  for (Eigen::Index i = 0; i < 2; ++i) {
     PortEnergies& e = parts_[i];
     const auto v = V.segment<3>(3 * i);
     if (finite) {
@@ -99,7 +99,7 @@ Vector6 PassivityLayer::avatar_goal_twist(const Vector6& V) noexcept TELEMAND_NO
     V_used_.setZero();
     return V_used_;
   }
-  for (int i = 0; i < 2; ++i) {
+  for (Eigen::Index i = 0; i < 2; ++i) {
     PortEnergies& e = parts_[i];
     const Eigen::Vector3d F = F_last_.segment<3>(3 * i);
     const Eigen::Vector3d v = V.segment<3>(3 * i);
@@ -138,7 +138,7 @@ Vector6 PassivityLayer::avatar_goal_twist(const Vector6& V) noexcept TELEMAND_NO
 void PassivityLayer::avatar_update(const Vector6& F, const Vector6& V) noexcept TELEMAND_NONBLOCKING {
   const double max_gain[2] = {p_.admittance_max_m_Ns, p_.admittance_max_rad_Nms};
   const bool finite = F.allFinite() && V.allFinite();
-  for (int i = 0; i < 2; ++i) {
+  for (Eigen::Index i = 0; i < 2; ++i) {
     PortEnergies& e = parts_[i];
     const auto f = F.segment<3>(3 * i);
     if (finite) {

@@ -213,6 +213,7 @@ int main(int argc, char** argv) {
     usage(e.what());
   }
   std::vector<Spec> specs;
+  specs.reserve(opt.flows.size());
   for (const auto& f : opt.flows) specs.push_back(Spec{f.relay, parse_addr(f.listen), parse_addr(f.dest)});
   const LinkParams& params = opt.params;
   const double cut_at_s = opt.cut_at_s, cut_for_s = opt.cut_for_s;

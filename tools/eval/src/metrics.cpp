@@ -137,7 +137,9 @@ BandPeak band_amplitude(const std::vector<double>& x, double dt_s, double f_lo_h
   // Scan at a quarter bin, then golden-section search around the best point.
   const double step = 0.25 / (static_cast<double>(n) * dt_s);
   BandPeak best{hann_magnitude(y, dt_s, f_lo_hz), f_lo_hz};
-  for (double f = f_lo_hz + step; f <= f_hi_hz + 1e-12; f += step) {
+  const auto n_steps = static_cast<long>(std::floor((f_hi_hz + 1e-12 - f_lo_hz) / step));
+  for (long k = 1; k <= n_steps; ++k) {
+    const double f = f_lo_hz + static_cast<double>(k) * step;
     const double a = hann_magnitude(y, dt_s, f);
     if (a > best.amplitude) best = {a, f};
   }
