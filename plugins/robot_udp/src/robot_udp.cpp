@@ -412,11 +412,9 @@ class ArmLink {
 
   /// The SO_TIMESTAMPNS receive time (CLOCK_REALTIME) of the datagram in m on CLOCK_MONOTONIC;
   /// mono_now when there is none or it is not within the last second (a clock step).
-  std::uint64_t kernel_arrival(const msghdr& m, std::uint64_t mono_now,
-                               std::int64_t realtime_minus_mono) const noexcept {
+  std::uint64_t kernel_arrival(msghdr& m, std::uint64_t mono_now, std::int64_t realtime_minus_mono) const noexcept {
     if (!rx_stamps_) return mono_now;
-    for (const cmsghdr* c = CMSG_FIRSTHDR(&m); c != nullptr;
-         c = CMSG_NXTHDR(const_cast<msghdr*>(&m), const_cast<cmsghdr*>(c))) {
+    for (cmsghdr* c = CMSG_FIRSTHDR(&m); c != nullptr; c = CMSG_NXTHDR(&m, c)) {
       if (c->cmsg_level != SOL_SOCKET || c->cmsg_type != SCM_TIMESTAMPNS || c->cmsg_len < CMSG_LEN(sizeof(timespec)))
         continue;
       timespec ts{};
